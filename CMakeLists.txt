@@ -1,0 +1,46 @@
+cmake_minimum_required(VERSION 3.25)
+# C is required: idlc (Cyclone DDS) emits C99.
+project(spacemind VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_C_STANDARD 99)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "" FORCE)
+endif()
+
+option(SPACEMIND_BUILD_TESTS "Build the test suite" ON)
+option(SPACEMIND_BUILD_BENCH "Build benchmark programs" ON)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_C_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
+find_package(Threads REQUIRED)
+find_package(fastcdr REQUIRED)               # target: fastcdr
+find_package(fastrtps 2.9 REQUIRED)          # target: fastrtps
+find_package(CycloneDDS 0.10 REQUIRED)       # target: CycloneDDS::ddsc
+find_package(nlohmann_json 3.10 REQUIRED)    # target: nlohmann_json::nlohmann_json
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(TINYXML2 REQUIRED IMPORTED_TARGET tinyxml2)
+
+add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-Wall> $<$<COMPILE_LANGUAGE:CXX>:-Wextra>)
+
+# Where the shipped transport profiles live, for programs that are run from the build tree.
+set(SPACEMIND_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
+
+add_subdirectory(idl)
+add_subdirectory(components)
+add_subdirectory(deployment)
+add_subdirectory(ground)
+if(SPACEMIND_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+if(SPACEMIND_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,22 @@
+# components/core: the bus, the component framework, the container.
+add_library(sm_core STATIC
+  core/src/bus_fast.cpp
+  core/src/types_fast.cpp
+  core/src/component.cpp
+  core/src/container.cpp
+  core/src/executor.cpp
+  core/src/logger.cpp
+  core/src/params.cpp
+  core/src/registry.cpp
+  core/src/shm.cpp)
+target_include_directories(sm_core PUBLIC core/include)
+target_link_libraries(sm_core PUBLIC sm_types_fast nlohmann_json::nlohmann_json Threads::Threads)
+
+pkg_check_modules(HIREDIS REQUIRED IMPORTED_TARGET hiredis)
+
+# Every component type, registered by name. Link with $<LINK_LIBRARY:WHOLE_ARCHIVE,sm_components>.
+add_library(sm_components STATIC
+  health/health_monitor.cpp
+  demo/demo_components.cpp)
+target_include_directories(sm_components PUBLIC health)
+target_link_libraries(sm_components PUBLIC sm_core PkgConfig::HIREDIS)

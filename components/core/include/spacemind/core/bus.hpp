@@ -1,0 +1,275 @@
+// The bus: SpaceMind's DDS abstraction. Components use only this header and the generated types;
+// the vendor (Fast DDS) headers appear in the backend .cpp files alone.
+//
+//   Participant p({.domain_id = 7, .name = "perception"});
+//   Writer<sm::Image> w(p, topics::kImage, QosPreset::BulkImage);
+//   Reader<sm::Image> r(p, topics::kImage, QosPreset::BulkImage, [](const sm::Image& img) { ... });
+//
+// Lifetimes: a Participant must outlive every Writer, Reader, Client and Server made from it.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <random>
+#include <stdexcept>
+#include <string>
+#include <unordered_map>
+
+#include "spacemind/core/types.hpp"
+
+namespace sm::bus {
+
+using Millis = std::chrono::milliseconds;
+
+// Named QoS presets. QoS is always set explicitly (vendor defaults differ between Fast and Cyclone).
+enum class QosPreset {
+  Sensor,     // best effort, volatile, keep last 5: small high-rate sensor data (LiDAR, pose truth)
+  State,      // reliable, transient local, keep last 1: last value for late joiners (episode status)
+  Command,    // reliable, volatile, keep last 32: commands and requests, never replayed to late joiners
+  BulkImage,  // reliable, volatile, keep last 2: MiB-sized frames, newest wins, whole or nothing
+  Telemetry,  // reliable, volatile, keep last 64: heartbeats, events, telemetry points, records
+};
+
+struct QosSpec {
+  bool reliable = true;
+  bool transient_local = false;
+  int32_t depth = 1;
+};
+
+QosSpec qos_spec(QosPreset preset);
+const char* to_string(QosPreset preset);
+
+// Wall clock in ns since the Unix epoch (the stamp every header carries).
+std::uint64_t now_ns();
+
+class Error : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct ParticipantOptions {
+  int domain_id = 0;
+  std::string name = "spacemind";
+  // Fast DDS XML profile file whose default participant profile is used. Empty: the file named by
+  // $FASTRTPS_DEFAULT_PROFILES_FILE if set, else vendor defaults. The file must define
+  // <participant profile_name="spacemind">, as the shipped ones in deployment/profiles do.
+  std::string profile_file;
+};
+
+class Participant {
+ public:
+  explicit Participant(const ParticipantOptions& options);
+  ~Participant();
+  Participant(const Participant&) = delete;
+  Participant& operator=(const Participant&) = delete;
+
+  int domain_id() const;
+  const std::string& name() const;
+
+  struct Impl;
+  Impl& impl() { return *impl_; }
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+namespace detail {
+
+class WriterCore {
+ public:
+  WriterCore(Participant& participant, const std::string& topic, const TypeOps& ops, const QosSpec& qos);
+  ~WriterCore();
+  bool write(const void* sample);  // false: the middleware refused (backpressure or timeout)
+  std::size_t matched() const;
+  bool wait_for_match(std::size_t count, Millis timeout) const;
+  const std::string& topic() const;
+
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+class ReaderCore {
+ public:
+  // Called on the middleware's listener thread with a sample owned by the reader (valid during the call).
+  using OnSample = std::function<void(void* sample)>;
+  // With on_sample empty the reader is in take mode.
+  ReaderCore(Participant& participant, const std::string& topic, const TypeOps& ops, const QosSpec& qos,
+             OnSample on_sample);
+  ~ReaderCore();
+  bool take(void* sample);                 // non-blocking; true when a valid sample was copied out
+  bool wait_for_data(Millis timeout);      // take mode: true when unread data is available
+  std::size_t matched() const;
+  bool wait_for_match(std::size_t count, Millis timeout) const;
+  const std::string& topic() const;
+
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace detail
+
+// Typed writer. write() fills the header: seq (per writer, from 1), stamp_ns when 0, source when empty.
+template <class T>
+class Writer {
+ public:
+  // source: header.source for samples that leave it empty (default: the participant's name).
+  Writer(Participant& participant, const std::string& topic, QosPreset preset, std::string source = {})
+      : Writer(participant, topic, qos_spec(preset), std::move(source)) {}
+  Writer(Participant& participant, const std::string& topic, const QosSpec& qos, std::string source = {})
+      : core_(participant, topic, detail::type_ops<T>(), qos),
+        source_(source.empty() ? participant.name() : std::move(source)) {}
+
+  bool write(T& sample) {
+    auto& h = sample.header();
+    h.seq(seq_.fetch_add(1) + 1);
+    if (h.stamp_ns() == 0) h.stamp_ns(now_ns());
+    if (h.source().empty()) h.source(source_);
+    return core_.write(&sample);
+  }
+  std::size_t matched() const { return core_.matched(); }
+  bool wait_for_match(std::size_t count, Millis timeout) const { return core_.wait_for_match(count, timeout); }
+  const std::string& topic() const { return core_.topic(); }
+
+ private:
+  detail::WriterCore core_;
+  std::string source_;
+  std::atomic<std::uint64_t> seq_{0};
+};
+
+// Typed reader: callback mode (callback on the middleware thread; components re-post it to their
+// executor) or take mode.
+template <class T>
+class Reader {
+ public:
+  using Callback = std::function<void(const T&)>;
+
+  Reader(Participant& participant, const std::string& topic, QosPreset preset)
+      : core_(participant, topic, detail::type_ops<T>(), qos_spec(preset), {}) {}
+  Reader(Participant& participant, const std::string& topic, QosPreset preset, Callback callback)
+      : Reader(participant, topic, qos_spec(preset), std::move(callback)) {}
+  Reader(Participant& participant, const std::string& topic, const QosSpec& qos, Callback callback)
+      : core_(participant, topic, detail::type_ops<T>(), qos,
+              [cb = std::move(callback)](void* s) { cb(*static_cast<const T*>(s)); }) {}
+
+  std::optional<T> take() {
+    T sample;
+    if (core_.take(&sample)) return sample;
+    return std::nullopt;
+  }
+  // Waits up to timeout for a sample and takes it.
+  std::optional<T> take_wait(Millis timeout) {
+    auto deadline = std::chrono::steady_clock::now() + timeout;
+    for (;;) {
+      if (auto s = take()) return s;
+      auto left = std::chrono::duration_cast<Millis>(deadline - std::chrono::steady_clock::now());
+      if (left.count() <= 0 || !core_.wait_for_data(left)) return take();
+    }
+  }
+  std::size_t matched() const { return core_.matched(); }
+  bool wait_for_match(std::size_t count, Millis timeout) const { return core_.wait_for_match(count, timeout); }
+
+ private:
+  detail::ReaderCore core_;
+};
+
+// Request/reply over a pair of topics "<service>/request" and "<service>/reply". Req and Rep have
+// correlation_id(); Req also has requester(). Replies are kept transient-local (depth 32) so a reply
+// written before discovery completed still reaches the client; the client filters by correlation id.
+inline QosSpec request_qos() { return qos_spec(QosPreset::Command); }
+inline QosSpec reply_qos() { return QosSpec{true, true, 32}; }
+
+template <class Req, class Rep>
+class Client {
+ public:
+  Client(Participant& participant, const std::string& service)
+      : requests_(participant, service + "/request", request_qos()),
+        replies_(participant, service + "/reply", reply_qos(), [this](const Rep& r) { on_reply(r); }),
+        requester_(participant.name()) {
+    std::random_device rd;
+    id_base_ = (static_cast<std::uint64_t>(rd()) << 32);
+  }
+
+  // Both directions matched with at least one server.
+  bool wait_for_service(Millis timeout) {
+    auto deadline = std::chrono::steady_clock::now() + timeout;
+    if (!requests_.wait_for_match(1, timeout)) return false;
+    auto left = std::chrono::duration_cast<Millis>(deadline - std::chrono::steady_clock::now());
+    return replies_.wait_for_match(1, left.count() > 0 ? left : Millis(0));
+  }
+
+  // Sends the request (its correlation_id and requester are set here) and waits for the reply.
+  // nullopt on timeout, or when the request could not be written.
+  std::optional<Rep> call(Req request, Millis timeout) {
+    const auto id = id_base_ | (++counter_ & 0xffffffffu);
+    request.correlation_id(id);
+    request.requester(requester_);
+    std::unique_lock<std::mutex> lock(mu_);
+    pending_.emplace(id, std::nullopt);
+    lock.unlock();
+    bool written = requests_.write(request);
+    lock.lock();
+    if (written) cv_.wait_for(lock, timeout, [&] { return pending_[id].has_value(); });
+    auto result = std::move(pending_[id]);
+    pending_.erase(id);
+    return result;
+  }
+
+ private:
+  void on_reply(const Rep& reply) {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto it = pending_.find(reply.correlation_id());
+    if (it == pending_.end() || it->second) return;  // not ours, late, or a duplicate
+    it->second = reply;
+    cv_.notify_all();
+  }
+
+  Writer<Req> requests_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::unordered_map<std::uint64_t, std::optional<Rep>> pending_;
+  Reader<Rep> replies_;
+  std::string requester_;
+  std::uint64_t id_base_ = 0;
+  std::atomic<std::uint64_t> counter_{0};
+};
+
+template <class Req, class Rep>
+class Server {
+ public:
+  using Reply = std::function<void(Rep)>;  // may be called later, from any thread, at most once
+  using Handler = std::function<void(const Req&, Reply)>;
+
+  Server(Participant& participant, const std::string& service, Handler handler)
+      : replies_(participant, service + "/reply", reply_qos()),
+        handler_(std::move(handler)),
+        requests_(participant, service + "/request", request_qos(), [this](const Req& r) { on_request(r); }) {}
+
+  std::size_t matched_clients() const { return replies_.matched(); }
+
+ private:
+  void on_request(const Req& request) {
+    const auto id = request.correlation_id();
+    handler_(request, [this, id](Rep reply) {
+      reply.correlation_id(id);
+      std::lock_guard<std::mutex> lock(write_mu_);
+      replies_.write(reply);
+    });
+  }
+
+  Writer<Rep> replies_;
+  std::mutex write_mu_;
+  Handler handler_;
+  Reader<Req> requests_;  // last: no callback can arrive before the rest is built
+};
+
+}  // namespace sm::bus

@@ -1,0 +1,51 @@
+// The message types generated from idl/ (fastddsgen data classes only: no DDS headers here),
+// and the one list of types the bus can carry.
+#pragma once
+
+#include <smtypes/Agent.h>
+#include <smtypes/Commands.h>
+#include <smtypes/Common.h>
+#include <smtypes/Housekeeping.h>
+#include <smtypes/Sensors.h>
+
+// X-macro: every topic type. Adding a struct to idl/ that travels on its own topic means adding it here.
+#define SM_BUS_TYPES(X) \
+  X(Image)              \
+  X(Segmentation)       \
+  X(Lidar)              \
+  X(PoseTruth)          \
+  X(PoseChange)         \
+  X(AbsolutePose)       \
+  X(Exposure)           \
+  X(ToolRequest)        \
+  X(ToolReply)          \
+  X(StepRecord)         \
+  X(SkillRoute)         \
+  X(EpisodeStatus)      \
+  X(MutationRecord)     \
+  X(Heartbeat)          \
+  X(Event)              \
+  X(Command)            \
+  X(CommandAck)         \
+  X(TelemetryPoint)
+
+namespace sm::bus::detail {
+
+// Type-erased operations on one generated type; defined in the backend (types_fast.cpp).
+struct TypeOps {
+  const char* type_name;           // "sm::Heartbeat", as both vendors register it
+  void* (*new_type_support)();     // a new vendor TopicDataType, owned by the caller
+  void* (*new_sample)();
+  void (*delete_sample)(void*);
+};
+
+template <class T>
+const TypeOps& type_ops();
+
+#define SM_DECLARE_TYPE_OPS(T) \
+  template <>                  \
+  const TypeOps& type_ops<::sm::T>();
+SM_BUS_TYPES(SM_DECLARE_TYPE_OPS)
+#undef SM_DECLARE_TYPE_OPS
+
+}  // namespace sm::bus::detail

@@ -1,0 +1,160 @@
+// Demo components: a synthetic camera and a frame counter, to show a deployment working end to end
+// (samples crossing processes, params, a service address handed to a component, housekeeping).
+#include <hiredis/hiredis.h>
+
+#include <cmath>
+
+#include "spacemind/core/registry.hpp"
+#include "spacemind/core/topics.hpp"
+
+namespace sm::demo {
+
+// Publishes rgb8 frames with a moving gradient at a fixed rate.
+class FramePublisher : public Component {
+ public:
+  explicit FramePublisher(Context ctx) : Component(std::move(ctx), info()) {}
+  static const ComponentInfo& info() {
+    static const ComponentInfo i{"demo.FramePublisher",
+                                 "Synthetic camera: rgb8 frames with a moving gradient",
+                                 {
+                                     ParamSpec::Double("rate_hz", 5, "Hz", "frame rate").range(0.1, 200),
+                                     ParamSpec::Int("width", 320, "px", "frame width").range(1, 8192).fixed(),
+                                     ParamSpec::Int("height", 240, "px", "frame height").range(1, 8192).fixed(),
+                                     ParamSpec::String("topic", topics::kImage, "topic to publish on").fixed(),
+                                 }};
+    return i;
+  }
+
+ protected:
+  void on_configure() override {
+    writer_ = advertise<::sm::Image>(params().get_string("topic"), bus::QosPreset::BulkImage);
+  }
+  void on_activate() override { restart_timer(); }
+  void on_deactivate() override { cancel_timer(timer_); }
+  void on_param_changed(const std::string& name) override {
+    if (name == "rate_hz" && state() == ::sm::ComponentState::STATE_ACTIVE) restart_timer();
+  }
+
+ private:
+  void restart_timer() {
+    if (timer_) cancel_timer(timer_);
+    auto period = std::chrono::duration<double>(1.0 / params().get_double("rate_hz"));
+    timer_ = every(std::chrono::duration_cast<std::chrono::nanoseconds>(period), [this] { publish(); });
+  }
+  void publish() {
+    const auto w = static_cast<uint32_t>(params().get_int("width"));
+    const auto h = static_cast<uint32_t>(params().get_int("height"));
+    ::sm::Image img;
+    img.name("demo_" + std::to_string(frame_) + ".raw");
+    img.width(w);
+    img.height(h);
+    img.encoding("rgb8");
+    img.step(w * 3);
+    auto& data = img.data();
+    data.resize(static_cast<std::size_t>(w) * h * 3);
+    for (uint32_t y = 0; y < h; ++y)
+      for (uint32_t x = 0; x < w; ++x) {
+        auto* px = &data[(static_cast<std::size_t>(y) * w + x) * 3];
+        px[0] = static_cast<uint8_t>((x + frame_ * 4) & 0xff);
+        px[1] = static_cast<uint8_t>(y & 0xff);
+        px[2] = static_cast<uint8_t>(frame_ & 0xff);
+      }
+    ++frame_;
+    if (writer_->write(img)) count("frames_published");
+    else count("frames_dropped");
+  }
+
+  std::unique_ptr<bus::Writer<::sm::Image>> writer_;
+  std::uint64_t timer_ = 0;
+  std::uint64_t frame_ = 0;
+};
+SM_REGISTER_COMPONENT(FramePublisher)
+
+// Counts frames, checks that sequence numbers arrive in order, and (when given a Redis address)
+// stores the count in Redis once a second.
+class FrameCounter : public Component {
+ public:
+  explicit FrameCounter(Context ctx) : Component(std::move(ctx), info()) {}
+  ~FrameCounter() override {
+    stop();
+    if (redis_) redisFree(redis_);
+  }
+  static const ComponentInfo& info() {
+    static const ComponentInfo i{"demo.FrameCounter",
+                                 "Counts frames and gaps; optionally mirrors the count into Redis",
+                                 {
+                                     ParamSpec::String("topic", topics::kImage, "topic to count").fixed(),
+                                     ParamSpec::String("redis_host", "127.0.0.1", "Redis host (loopback)").fixed(),
+                                     ParamSpec::Int("redis_port", 0, "", "Redis port, 0 = do not use Redis")
+                                         .range(0, 65535)
+                                         .fixed(),
+                                     ParamSpec::String("redis_key", "spacemind:demo:frames_received", "key to SET"),
+                                 }};
+    return i;
+  }
+
+ protected:
+  void on_configure() override {
+    reader_ = subscribe<::sm::Image>(params().get_string("topic"), bus::QosPreset::BulkImage,
+                                     [this](const ::sm::Image& img) { on_frame(img); });
+  }
+  void on_activate() override {
+    timer_ = every(std::chrono::seconds(1), [this] { report(); });
+  }
+  void on_deactivate() override { cancel_timer(timer_); }
+
+ private:
+  void on_frame(const ::sm::Image& img) {
+    const auto& src = img.header().source();
+    auto& last = last_seq_[src];
+    if (last != 0 && img.header().seq() != last + 1) count("frames_gap", img.header().seq() - last - 1);
+    last = img.header().seq();
+    if (img.data().size() != static_cast<std::size_t>(img.step()) * img.height()) count("frames_malformed");
+    count("frames_received");
+  }
+
+  void report() {
+    const auto received = counter("frames_received");
+    log().info("frames received " + std::to_string(received) + " (+" + std::to_string(received - last_report_) +
+               "/s), gaps " + std::to_string(counter("frames_gap")));
+    telemetry("frames_per_s", static_cast<double>(received - last_report_), "Hz");
+    last_report_ = received;
+    const int port = static_cast<int>(params().get_int("redis_port"));
+    if (port == 0) return;
+    if (!redis_) {
+      timeval tv{1, 0};
+      redis_ = redisConnectWithTimeout(params().get_string("redis_host").c_str(), port, tv);
+      if (!redis_ || redis_->err) {
+        emit_event(::sm::Severity::SEVERITY_WARNING, "redis_unreachable",
+                   "cannot connect to Redis at " + params().get_string("redis_host") + ":" + std::to_string(port) +
+                       (redis_ ? std::string(": ") + redis_->errstr : std::string()));
+        if (redis_) redisFree(redis_);
+        redis_ = nullptr;
+        return;
+      }
+      redisSetTimeout(redis_, tv);
+    }
+    const std::string key = params().get_string("redis_key");
+    const std::string value = std::to_string(received);
+    const char* argv[] = {"SET", key.c_str(), value.c_str()};
+    const size_t lens[] = {3, key.size(), value.size()};
+    auto* reply = static_cast<redisReply*>(redisCommandArgv(redis_, 3, argv, lens));
+    if (!reply) {
+      redisFree(redis_);
+      redis_ = nullptr;
+      count("redis_errors");
+      return;
+    }
+    freeReplyObject(reply);
+    count("redis_writes");
+  }
+
+  std::unique_ptr<bus::Reader<::sm::Image>> reader_;
+  std::map<std::string, std::uint64_t> last_seq_;
+  std::uint64_t timer_ = 0;
+  std::uint64_t last_report_ = 0;
+  redisContext* redis_ = nullptr;
+};
+SM_REGISTER_COMPONENT(FrameCounter)
+
+}  // namespace sm::demo

@@ -1,0 +1,109 @@
+#include "health_monitor.hpp"
+
+#include <sstream>
+
+#include "spacemind/core/registry.hpp"
+#include "spacemind/core/topics.hpp"
+
+namespace sm::health {
+
+void HeartbeatTracker::heard(const std::string& component, const std::string& process, long pid,
+                             Clock::time_point now) {
+  auto& e = entries_[component];
+  if (e.silent) {
+    e.silent = false;
+    recovered_.push_back(Change{component, e, std::chrono::duration<double>(now - e.last).count(), false});
+  }
+  e.process = process;
+  e.pid = pid;
+  e.last = now;
+}
+
+std::vector<HeartbeatTracker::Change> HeartbeatTracker::check(Clock::time_point now,
+                                                              std::chrono::duration<double> timeout) {
+  std::vector<Change> out;
+  out.swap(recovered_);
+  for (auto& [name, e] : entries_) {
+    double age = std::chrono::duration<double>(now - e.last).count();
+    if (!e.silent && age > timeout.count()) {
+      e.silent = true;
+      out.push_back(Change{name, e, age, true});
+    }
+  }
+  return out;
+}
+
+const ComponentInfo& HealthMonitor::info() {
+  static const ComponentInfo i{
+      "health.Monitor",
+      "Watches heartbeats; reports a silent component as an event so the launcher restarts its process",
+      {
+          ParamSpec::Double("timeout_s", 2.5, "s", "silence after which a component is reported").range(1.2, 60),
+          ParamSpec::Double("check_period_s", 0.25, "s", "how often silence is checked").range(0.05, 5),
+          ParamSpec::String("watch", "", "comma-separated components that must appear (empty: any that is heard)"),
+          ParamSpec::Double("startup_grace_s", 10, "s", "time a watched component has to send its first heartbeat")
+              .range(0, 600),
+      }};
+  return i;
+}
+
+SM_REGISTER_COMPONENT(HealthMonitor)
+
+HealthMonitor::HealthMonitor(Context ctx) : Component(std::move(ctx), info()) {}
+
+void HealthMonitor::on_configure() {
+  std::istringstream in(params().get_string("watch"));
+  for (std::string w; std::getline(in, w, ',');) {
+    if (!w.empty()) watch_.insert(w);
+  }
+  heartbeats_ = subscribe<::sm::Heartbeat>(topics::kHeartbeat, bus::QosPreset::Telemetry, [this](const ::sm::Heartbeat& hb) {
+    if (hb.header().source() == name()) return;
+    tracker_.heard(hb.header().source(), hb.process(), hb.pid(), std::chrono::steady_clock::now());
+    count("heartbeats_received");
+  });
+}
+
+void HealthMonitor::on_activate() {
+  activated_ = std::chrono::steady_clock::now();
+  auto period = std::chrono::duration<double>(params().get_double("check_period_s"));
+  timer_ = every(std::chrono::duration_cast<std::chrono::nanoseconds>(period), [this] { check(); });
+}
+
+void HealthMonitor::on_deactivate() { cancel_timer(timer_); }
+
+void HealthMonitor::check() {
+  auto now = std::chrono::steady_clock::now();
+  auto timeout = std::chrono::duration<double>(params().get_double("timeout_s"));
+  for (const auto& c : tracker_.check(now, timeout)) {
+    char age[32];
+    std::snprintf(age, sizeof age, "%.1f", c.silent_for_s);
+    if (c.went_silent) {
+      count("silent_reports");
+      emit_event(::sm::Severity::SEVERITY_ERROR, "component_silent",
+                 "component '" + c.component + "' (process " + c.entry.process + ", pid " + std::to_string(c.entry.pid) +
+                     ") silent for " + age + " s",
+                 c.component, c.entry.process, c.entry.pid);
+    } else {
+      emit_event(::sm::Severity::SEVERITY_INFO, "component_recovered",
+                 "component '" + c.component + "' heard again (process " + c.entry.process + ", pid " +
+                     std::to_string(c.entry.pid) + ")",
+                 c.component, c.entry.process, c.entry.pid);
+    }
+  }
+  double since = std::chrono::duration<double>(now - activated_).count();
+  if (since > params().get_double("startup_grace_s")) {
+    for (const auto& w : watch_) {
+      if (tracker_.entries().count(w) || missing_reported_.count(w)) continue;
+      missing_reported_.insert(w);
+      emit_event(::sm::Severity::SEVERITY_ERROR, "component_missing",
+                 "watched component '" + w + "' has sent no heartbeat in " + std::to_string(static_cast<int>(since)) + " s",
+                 w);
+    }
+  }
+  std::size_t silent = 0;
+  for (const auto& kv : tracker_.entries()) silent += kv.second.silent ? 1 : 0;
+  telemetry("components_heard", static_cast<double>(tracker_.entries().size()), "");
+  telemetry("components_silent", static_cast<double>(silent), "");
+}
+
+}  // namespace sm::health

@@ -1,0 +1,61 @@
+// health.Monitor: watches every component's heartbeat and reports silence as an event.
+#pragma once
+
+#include <chrono>
+#include <map>
+#include <set>
+#include <string>
+
+#include "spacemind/core/component.hpp"
+
+namespace sm::health {
+
+// Pure bookkeeping, testable without DDS: who was heard when, and who has gone silent.
+class HeartbeatTracker {
+ public:
+  using Clock = std::chrono::steady_clock;
+  struct Entry {
+    std::string process;
+    long pid = 0;
+    Clock::time_point last;
+    bool silent = false;
+  };
+  struct Change {
+    std::string component;
+    Entry entry;
+    double silent_for_s;
+    bool went_silent;  // false: recovered
+  };
+
+  void heard(const std::string& component, const std::string& process, long pid, Clock::time_point now);
+  // Components that crossed the timeout (went silent) or came back since the last call.
+  std::vector<Change> check(Clock::time_point now, std::chrono::duration<double> timeout);
+  const std::map<std::string, Entry>& entries() const { return entries_; }
+
+ private:
+  std::map<std::string, Entry> entries_;
+  std::vector<Change> recovered_;
+};
+
+class HealthMonitor : public Component {
+ public:
+  explicit HealthMonitor(Context ctx);
+  static const ComponentInfo& info();
+
+ protected:
+  void on_configure() override;
+  void on_activate() override;
+  void on_deactivate() override;
+
+ private:
+  void check();
+
+  HeartbeatTracker tracker_;
+  std::set<std::string> watch_;
+  std::set<std::string> missing_reported_;
+  std::chrono::steady_clock::time_point activated_;
+  std::unique_ptr<bus::Reader<::sm::Heartbeat>> heartbeats_;
+  std::uint64_t timer_ = 0;
+};
+
+}  // namespace sm::health

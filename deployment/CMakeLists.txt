@@ -1,0 +1,9 @@
+add_library(sm_deployment STATIC src/deployment.cpp src/launcher.cpp)
+target_include_directories(sm_deployment PUBLIC src)
+target_link_libraries(sm_deployment PUBLIC sm_core PkgConfig::TINYXML2)
+target_compile_definitions(sm_deployment PRIVATE SM_PROFILES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/profiles")
+
+# The one command-line entry point: launch, validate, components, command, container.
+add_executable(spacemind src/main.cpp)
+target_link_libraries(spacemind PRIVATE sm_deployment "$<LINK_LIBRARY:WHOLE_ARCHIVE,sm_components>")
+set_target_properties(spacemind PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

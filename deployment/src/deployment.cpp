@@ -1,0 +1,395 @@
+#include "deployment.hpp"
+
+#include <tinyxml2.h>
+
+#include <algorithm>
+#include <regex>
+#include <set>
+#include <sstream>
+
+#include "spacemind/core/registry.hpp"
+
+namespace sm {
+
+const ProcessDecl* Deployment::process(const std::string& n) const {
+  for (const auto& p : processes)
+    if (p.name == n) return &p;
+  return nullptr;
+}
+
+std::string Diagnostic::str() const {
+  std::string s = file + ":" + std::to_string(line) + ": error: " + message;
+  if (!fix.empty()) s += "\n    fix: " + fix;
+  return s;
+}
+
+std::string LoadResult::report() const {
+  std::string out;
+  for (const auto& e : errors) out += e.str() + "\n";
+  return out;
+}
+
+std::optional<std::string> substitute(const std::string& text, const std::map<std::string, std::string>& vars,
+                                      std::string* unknown) {
+  std::string out;
+  std::size_t i = 0;
+  while (i < text.size()) {
+    auto start = text.find("${", i);
+    if (start == std::string::npos) {
+      out += text.substr(i);
+      break;
+    }
+    auto end = text.find('}', start);
+    if (end == std::string::npos) {
+      if (unknown) *unknown = text.substr(start);
+      return std::nullopt;
+    }
+    out += text.substr(i, start - i);
+    std::string key = text.substr(start + 2, end - start - 2);
+    auto it = vars.find(key);
+    if (it == vars.end()) {
+      if (unknown) *unknown = key;
+      return std::nullopt;
+    }
+    out += it->second;
+    i = end + 1;
+  }
+  return out;
+}
+
+std::map<std::string, std::string> service_vars(const Deployment& d, const std::map<std::string, int>& ports) {
+  std::map<std::string, std::string> vars;
+  vars["deployment.name"] = d.name;
+  vars["deployment.domain"] = std::to_string(d.domain_id);
+  for (const auto& s : d.services) {
+    vars[s.name + ".host"] = "127.0.0.1";
+    auto it = ports.find(s.name);
+    int port = it != ports.end() ? it->second : (s.auto_port ? 1 : s.port);
+    vars[s.name + ".port"] = std::to_string(port);
+    vars[s.name + ".url"] = "http://127.0.0.1:" + std::to_string(port);
+  }
+  return vars;
+}
+
+namespace {
+
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    cur[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j)
+      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
+    std::swap(prev, cur);
+  }
+  return prev[b.size()];
+}
+
+std::string closest(const std::string& word, const std::vector<std::string>& candidates) {
+  std::string best;
+  std::size_t best_d = 1000;
+  for (const auto& c : candidates) {
+    auto d = edit_distance(word, c);
+    if (d < best_d) best_d = d, best = c;
+  }
+  return best_d <= std::max<std::size_t>(2, word.size() / 3) ? best : std::string();
+}
+
+std::string join(const std::vector<std::string>& v) {
+  std::string s;
+  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + v[i];
+  return s;
+}
+
+bool valid_name(const std::string& s) { return std::regex_match(s, std::regex("[a-z][a-z0-9_]*")); }
+
+class Parser {
+ public:
+  Parser(std::string file, const Registry& reg) : file_(std::move(file)), reg_(reg) {}
+
+  LoadResult run() {
+    LoadResult result;
+    tinyxml2::XMLDocument doc;
+    auto rc = doc.LoadFile(file_.c_str());
+    if (rc == tinyxml2::XML_ERROR_FILE_NOT_FOUND || rc == tinyxml2::XML_ERROR_FILE_COULD_NOT_BE_OPENED) {
+      error(0, "cannot open the deployment file", "check the path");
+      result.errors = errors_;
+      return result;
+    }
+    if (rc != tinyxml2::XML_SUCCESS) {
+      error(doc.ErrorLineNum(), std::string("malformed XML: ") + (doc.ErrorStr() ? doc.ErrorStr() : "?"),
+            "fix the XML syntax (every element closed, attribute values quoted)");
+      result.errors = errors_;
+      return result;
+    }
+    const auto* root = doc.RootElement();
+    if (!root || std::string(root->Name()) != "deployment") {
+      error(root ? root->GetLineNum() : 1, "the root element must be <deployment>",
+            "<deployment name=\"...\" domain=\"0\"> ... </deployment>");
+      result.errors = errors_;
+      return result;
+    }
+    Deployment d;
+    d.file = file_;
+    parse_root(root, d);
+    validate_components(d);
+    result.errors = errors_;
+    if (errors_.empty()) result.deployment = std::move(d);
+    return result;
+  }
+
+ private:
+  void error(int line, std::string message, std::string fix = {}) {
+    errors_.push_back(Diagnostic{file_, line, std::move(message), std::move(fix)});
+  }
+
+  void check_attributes(const tinyxml2::XMLElement* e, const std::set<std::string>& allowed) {
+    for (auto* a = e->FirstAttribute(); a; a = a->Next()) {
+      if (!allowed.count(a->Name())) {
+        std::vector<std::string> v(allowed.begin(), allowed.end());
+        std::string near = closest(a->Name(), v);
+        error(e->GetLineNum(), std::string("unknown attribute '") + a->Name() + "' on <" + e->Name() + ">",
+              near.empty() ? "allowed attributes: " + join(v) : "did you mean '" + near + "'? allowed: " + join(v));
+      }
+    }
+  }
+
+  std::string required_attr(const tinyxml2::XMLElement* e, const char* attr, const std::string& example) {
+    const char* v = e->Attribute(attr);
+    if (!v || !*v) {
+      error(e->GetLineNum(), std::string("<") + e->Name() + "> needs a '" + attr + "' attribute", example);
+      return {};
+    }
+    return v;
+  }
+
+  bool parse_int(const tinyxml2::XMLElement* e, const char* attr, int lo, int hi, int* out) {
+    const char* v = e->Attribute(attr);
+    if (!v) return false;
+    try {
+      std::size_t used = 0;
+      int x = std::stoi(v, &used);
+      if (used != std::string(v).size() || x < lo || x > hi) throw std::out_of_range("range");
+      *out = x;
+      return true;
+    } catch (const std::exception&) {
+      error(e->GetLineNum(), std::string("'") + attr + "' must be an integer from " + std::to_string(lo) + " to " +
+                                 std::to_string(hi) + ", got '" + v + "'",
+            std::string(attr) + "=\"" + std::to_string(lo) + "\"");
+      return false;
+    }
+  }
+
+  bool parse_bool(const tinyxml2::XMLElement* e, const char* attr, bool* out) {
+    const char* v = e->Attribute(attr);
+    if (!v) return false;
+    std::string s = v;
+    if (s == "true") *out = true;
+    else if (s == "false") *out = false;
+    else {
+      error(e->GetLineNum(), std::string("'") + attr + "' must be true or false, got '" + s + "'",
+            std::string(attr) + "=\"true\"");
+      return false;
+    }
+    return true;
+  }
+
+  void parse_env(const tinyxml2::XMLElement* e, std::map<std::string, std::string>& env) {
+    check_attributes(e, {"name", "value"});
+    std::string n = required_attr(e, "name", "<env name=\"VAR\" value=\"text\"/>");
+    const char* v = e->Attribute("value");
+    if (!n.empty()) env[n] = v ? v : "";
+  }
+
+  void parse_root(const tinyxml2::XMLElement* root, Deployment& d) {
+    check_attributes(root, {"name", "domain", "transport"});
+    d.name = required_attr(root, "name", "<deployment name=\"demo\" domain=\"0\">");
+    parse_int(root, "domain", 0, 232, &d.domain_id);
+    if (const char* t = root->Attribute("transport")) d.transport = t;
+    if (d.transport != "loopback" && d.transport != "tuned" && d.transport.find(".xml") == std::string::npos)
+      error(root->GetLineNum(), "unknown transport '" + d.transport + "'",
+            "transport=\"loopback\" (tests, one machine), \"tuned\" (all interfaces) or a Fast DDS profile .xml path");
+    std::set<std::string> process_names, service_names;
+    for (auto* e = root->FirstChildElement(); e; e = e->NextSiblingElement()) {
+      std::string tag = e->Name();
+      if (tag == "env") {
+        parse_env(e, d.env);
+      } else if (tag == "service") {
+        ServiceDecl s = parse_service(e);
+        if (!s.name.empty() && !service_names.insert(s.name).second)
+          error(e->GetLineNum(), "duplicate service name '" + s.name + "'", "give each service a unique name");
+        d.services.push_back(std::move(s));
+      } else if (tag == "process") {
+        ProcessDecl p = parse_process(e);
+        if (!p.name.empty() && !process_names.insert(p.name).second)
+          error(e->GetLineNum(), "duplicate process name '" + p.name + "'", "give each process a unique name");
+        d.processes.push_back(std::move(p));
+      } else {
+        std::string near = closest(tag, {"env", "service", "process"});
+        error(e->GetLineNum(), "unknown element <" + tag + "> in <deployment>",
+              near.empty() ? "allowed: <env>, <service>, <process>" : "did you mean <" + near + ">?");
+      }
+    }
+    if (d.processes.empty())
+      error(root->GetLineNum(), "the deployment has no <process>",
+            "add <process name=\"main\"><component name=\"...\" type=\"...\"/></process>");
+  }
+
+  ServiceDecl parse_service(const tinyxml2::XMLElement* e) {
+    check_attributes(e, {"name", "type", "command", "port", "ready"});
+    ServiceDecl s;
+    s.line = e->GetLineNum();
+    s.name = required_attr(e, "name", "<service name=\"redis\" type=\"redis-server\"/>");
+    if (!s.name.empty() && !valid_name(s.name))
+      error(s.line, "service name '" + s.name + "' is not a lower-case identifier", "name=\"redis\"");
+    s.type = required_attr(e, "type", "type=\"redis-server\" or type=\"exec\"");
+    if (!s.type.empty() && s.type != "redis-server" && s.type != "exec")
+      error(s.line, "unknown service type '" + s.type + "'", "type=\"redis-server\" or type=\"exec\"");
+    if (const char* c = e->Attribute("command")) {
+      std::istringstream in(c);
+      for (std::string w; in >> w;) s.command.push_back(w);
+    }
+    if (s.type == "exec" && s.command.empty())
+      error(s.line, "an exec service needs a command", "command=\"program --port ${port}\"");
+    if (const char* p = e->Attribute("port")) {
+      if (std::string(p) == "auto") s.auto_port = true;
+      else if (parse_int(e, "port", 1, 65535, &s.port)) s.auto_port = false;
+    }
+    if (const char* r = e->Attribute("ready")) {
+      s.ready = r;
+      if (s.ready != "tcp" && s.ready != "none") error(s.line, "unknown ready check '" + s.ready + "'", "ready=\"tcp\" or ready=\"none\"");
+    }
+    for (auto* c = e->FirstChildElement(); c; c = c->NextSiblingElement())
+      error(c->GetLineNum(), std::string("<service> takes no child elements, found <") + c->Name() + ">");
+    return s;
+  }
+
+  ProcessDecl parse_process(const tinyxml2::XMLElement* e) {
+    check_attributes(e, {"name", "restart", "max-restarts", "required"});
+    ProcessDecl p;
+    p.line = e->GetLineNum();
+    p.name = required_attr(e, "name", "<process name=\"sensors\">");
+    if (!p.name.empty() && !valid_name(p.name))
+      error(p.line, "process name '" + p.name + "' is not a lower-case identifier ([a-z][a-z0-9_]*)", "name=\"sensors\"");
+    if (const char* r = e->Attribute("restart")) {
+      std::string s = r;
+      if (s == "never") p.restart = RestartPolicy::Never;
+      else if (s == "on-failure") p.restart = RestartPolicy::OnFailure;
+      else error(p.line, "unknown restart policy '" + s + "'", "restart=\"never\" or restart=\"on-failure\"");
+    }
+    parse_int(e, "max-restarts", 0, 1000, &p.max_restarts);
+    parse_bool(e, "required", &p.required);
+    for (auto* c = e->FirstChildElement(); c; c = c->NextSiblingElement()) {
+      std::string tag = c->Name();
+      if (tag == "env") parse_env(c, p.env);
+      else if (tag == "component") p.components.push_back(parse_component(c));
+      else {
+        std::string near = closest(tag, {"env", "component"});
+        error(c->GetLineNum(), "unknown element <" + tag + "> in <process>",
+              near.empty() ? "allowed: <env>, <component>" : "did you mean <" + near + ">?");
+      }
+    }
+    if (p.components.empty())
+      error(p.line, "process '" + p.name + "' has no <component>", "<component name=\"...\" type=\"...\"/>");
+    return p;
+  }
+
+  ComponentDecl parse_component(const tinyxml2::XMLElement* e) {
+    check_attributes(e, {"name", "type"});
+    ComponentDecl c;
+    c.line = e->GetLineNum();
+    c.name = required_attr(e, "name", "<component name=\"camera\" type=\"demo.FramePublisher\"/>");
+    if (!c.name.empty() && !valid_name(c.name))
+      error(c.line, "component name '" + c.name + "' is not a lower-case identifier ([a-z][a-z0-9_]*)",
+            "name=\"camera\"");
+    c.type = required_attr(e, "type", "type=\"<registered type>\" (spacemind components lists them)");
+    for (auto* p = e->FirstChildElement(); p; p = p->NextSiblingElement()) {
+      std::string tag = p->Name();
+      if (tag != "param") {
+        error(p->GetLineNum(), "unknown element <" + tag + "> in <component>", "<param name=\"...\" value=\"...\"/>");
+        continue;
+      }
+      check_attributes(p, {"name", "value"});
+      std::string n = required_attr(p, "name", "<param name=\"rate_hz\" value=\"10\"/>");
+      const char* v = p->Attribute("value");
+      if (!v) {
+        error(p->GetLineNum(), "<param name=\"" + n + "\"> needs a 'value' attribute", "value=\"...\"");
+        continue;
+      }
+      if (n.empty()) continue;
+      if (c.params.count(n)) {
+        error(p->GetLineNum(), "parameter '" + n + "' set twice (first at line " + std::to_string(c.param_lines[n]) + ")",
+              "keep one <param name=\"" + n + "\">");
+        continue;
+      }
+      c.params[n] = v;
+      c.param_lines[n] = p->GetLineNum();
+    }
+    return c;
+  }
+
+  void validate_components(const Deployment& d) {
+    auto vars = service_vars(d, {});
+    std::map<std::string, int> seen;  // component name -> line
+    for (const auto& p : d.processes) {
+      for (const auto& c : p.components) {
+        if (!c.name.empty()) {
+          auto [it, fresh] = seen.emplace(c.name, c.line);
+          if (!fresh)
+            error(c.line, "duplicate component name '" + c.name + "' (first defined at line " + std::to_string(it->second) + ")",
+                  "give each component a unique name, e.g. name=\"" + c.name + "_2\"");
+        }
+        if (c.type.empty()) continue;
+        const auto* entry = reg_.find(c.type);
+        if (!entry) {
+          std::string near = closest(c.type, reg_.types());
+          error(c.line, "unknown component type '" + c.type + "'",
+                near.empty() ? "registered types: " + join(reg_.types()) : "did you mean type=\"" + near + "\"?");
+          continue;
+        }
+        Params params(entry->info.params);
+        std::vector<std::string> names;
+        for (const auto& s : entry->info.params) names.push_back(s.name);
+        for (const auto& [pname, raw] : c.params) {
+          int line = c.param_lines.at(pname);
+          const ParamSpec* spec = params.spec(pname);
+          if (!spec) {
+            std::string near = closest(pname, names);
+            error(line, "component type '" + c.type + "' has no parameter '" + pname + "'",
+                  near.empty() ? (names.empty() ? "remove it: this type takes no parameters" : "parameters: " + join(names))
+                               : "did you mean name=\"" + near + "\"?");
+            continue;
+          }
+          std::string unknown;
+          auto text = substitute(raw, vars, &unknown);
+          if (!text) {
+            std::vector<std::string> known;
+            for (const auto& kv : vars) known.push_back("${" + kv.first + "}");
+            error(line, "parameter '" + pname + "' uses unknown variable '" + unknown + "'", "known: " + join(known));
+            continue;
+          }
+          std::string err;
+          if (!parse_param(*spec, *text, &err))
+            error(line, "parameter '" + pname + "' of '" + c.name + "' " + err,
+                  "value=\"" + (spec->default_text ? *spec->default_text : std::string("...")) + "\"");
+        }
+        for (const auto& s : entry->info.params) {
+          if (!s.default_text && !c.params.count(s.name))
+            error(c.line, "component '" + c.name + "' (" + c.type + ") is missing required parameter '" + s.name + "'",
+                  "<param name=\"" + s.name + "\" value=\"...\"/>  (" + to_string(s.type) +
+                      (s.unit.empty() ? "" : ", " + s.unit) + ": " + s.description + ")");
+        }
+      }
+    }
+  }
+
+  std::string file_;
+  const Registry& reg_;
+  std::vector<Diagnostic> errors_;
+};
+
+}  // namespace
+
+LoadResult load_deployment(const std::string& path, const Registry& registry) { return Parser(path, registry).run(); }
+
+}  // namespace sm

@@ -1,0 +1,83 @@
+// The deployment XML: the whole system in one file. Parsed and validated against the component
+// registry before anything starts; every error names the file, the line and what to write instead.
+#pragma once
+
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace sm {
+
+class Registry;
+
+struct ComponentDecl {
+  std::string name;
+  std::string type;
+  std::map<std::string, std::string> params;  // raw text, may contain ${service.var}
+  std::map<std::string, int> param_lines;
+  int line = 0;
+};
+
+enum class RestartPolicy { Never, OnFailure };
+
+struct ProcessDecl {
+  std::string name;
+  RestartPolicy restart = RestartPolicy::Never;
+  int max_restarts = 3;
+  bool required = true;
+  std::map<std::string, std::string> env;
+  std::vector<ComponentDecl> components;
+  int line = 0;
+};
+
+// A program started before the processes, e.g. redis-server on a free loopback port.
+struct ServiceDecl {
+  std::string name;
+  std::string type;                 // "redis-server" or "exec"
+  std::vector<std::string> command;  // exec: program and arguments (no shell); ${port} is substituted
+  bool auto_port = true;            // pick a free 127.0.0.1 port
+  int port = 0;                     // when not auto
+  std::string ready = "tcp";        // exec readiness: "tcp" (port accepts) or "none"
+  int line = 0;
+};
+
+struct Deployment {
+  std::string file;
+  std::string name;
+  int domain_id = 0;
+  std::string transport = "loopback";  // "loopback", "tuned" or a path to a Fast DDS profile file
+  std::map<std::string, std::string> env;
+  std::vector<ServiceDecl> services;
+  std::vector<ProcessDecl> processes;
+
+  const ProcessDecl* process(const std::string& name) const;
+};
+
+struct Diagnostic {
+  std::string file;
+  int line = 0;
+  std::string message;
+  std::string fix;  // what to write instead; may be empty
+  std::string str() const;
+};
+
+struct LoadResult {
+  std::optional<Deployment> deployment;
+  std::vector<Diagnostic> errors;
+  bool ok() const { return deployment.has_value() && errors.empty(); }
+  std::string report() const;  // all errors, one per line (plus fix lines)
+};
+
+// Parses and validates. Component types and params are checked against the registry.
+LoadResult load_deployment(const std::string& path, const Registry& registry);
+
+// Replaces ${name} by vars[name]. Unknown names: returns nullopt and sets *unknown to the name.
+std::optional<std::string> substitute(const std::string& text, const std::map<std::string, std::string>& vars,
+                                      std::string* unknown);
+
+// Variables a deployment's services provide (${redis.host}, ${redis.port}, ...). With ports empty,
+// placeholder values are used (for validation before anything has started).
+std::map<std::string, std::string> service_vars(const Deployment& d, const std::map<std::string, int>& ports);
+
+}  // namespace sm

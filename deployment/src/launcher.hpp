@@ -1,0 +1,30 @@
+// The launcher: validates a deployment, starts its services and processes, forwards their logs with
+// a prefix, restarts processes per policy (also when health reports one silent), and stops
+// everything cleanly on SIGINT/SIGTERM, leaving no process, service or shared-memory segment behind.
+#pragma once
+
+#include <optional>
+#include <string>
+
+namespace sm {
+
+struct LaunchOptions {
+  std::string deployment_file;
+  std::optional<int> domain_override;
+  std::optional<std::string> transport_override;
+  double duration_s = 0;  // > 0: stop cleanly after this long
+  std::string self_exe;   // the spacemind binary, run as "spacemind container ..." for each process
+};
+
+// Exit code: 0 clean stop, 1 a required process or a service failed, 2 invalid deployment.
+int launch(const LaunchOptions& options);
+
+// Transport resolution shared by launcher and tools: Fast DDS profile file and CYCLONEDDS_URI value.
+struct TransportFiles {
+  std::string fastdds_profile;
+  std::string cyclonedds_uri;
+};
+std::optional<TransportFiles> resolve_transport(const std::string& transport, std::string* error);
+std::string profiles_dir();
+
+}  // namespace sm

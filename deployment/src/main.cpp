@@ -1,0 +1,211 @@
+// spacemind: the one command-line entry point.
+//   spacemind launch FILE.xml [--domain N] [--transport loopback|tuned|FILE] [--duration S]
+//   spacemind validate FILE.xml
+//   spacemind components
+//   spacemind command --domain N --target NAME --name CMD [--args JSON] [--timeout S]
+//   spacemind container --deployment FILE --process NAME [--domain N] [--profile FILE] [--var K=V]...
+#include <unistd.h>
+
+#include <climits>
+#include <cstdio>
+#include <cstring>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "deployment.hpp"
+#include "launcher.hpp"
+#include "spacemind/core/bus.hpp"
+#include "spacemind/core/container.hpp"
+#include "spacemind/core/registry.hpp"
+#include "spacemind/core/topics.hpp"
+
+namespace {
+
+int usage() {
+  std::fprintf(stderr,
+               "usage:\n"
+               "  spacemind launch FILE.xml [--domain N] [--transport loopback|tuned|PROFILE.xml] [--duration S]\n"
+               "  spacemind validate FILE.xml\n"
+               "  spacemind components\n"
+               "  spacemind command --domain N --target NAME|* --name CMD [--args JSON] [--timeout S]\n"
+               "  spacemind container --deployment FILE --process NAME [--domain N] [--profile FILE] [--var K=V]...\n");
+  return 64;
+}
+
+std::string self_exe() {
+  char buf[PATH_MAX];
+  ssize_t n = ::readlink("/proc/self/exe", buf, sizeof buf - 1);
+  if (n <= 0) return "spacemind";
+  buf[n] = '\0';
+  return buf;
+}
+
+struct Args {
+  std::vector<std::string> positional;
+  std::multimap<std::string, std::string> opts;
+  std::string error;
+  std::string get(const std::string& k, const std::string& def = "") const {
+    auto it = opts.find(k);
+    return it == opts.end() ? def : it->second;
+  }
+};
+
+Args parse(int argc, char** argv, int first) {
+  Args a;
+  for (int i = first; i < argc; ++i) {
+    std::string s = argv[i];
+    if (s.rfind("--", 0) == 0) {
+      if (i + 1 >= argc) {
+        a.error = "option " + s + " needs a value";
+        break;
+      }
+      a.opts.emplace(s.substr(2), argv[++i]);
+    } else {
+      a.positional.push_back(s);
+    }
+  }
+  return a;
+}
+
+bool to_int(const std::string& s, int* out) {
+  try {
+    std::size_t used = 0;
+    *out = std::stoi(s, &used);
+    return used == s.size();
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
+int cmd_launch(const Args& a) {
+  if (a.positional.size() != 1) return usage();
+  sm::LaunchOptions o;
+  o.deployment_file = a.positional[0];
+  o.self_exe = self_exe();
+  if (a.opts.count("domain")) {
+    int d;
+    if (!to_int(a.get("domain"), &d) || d < 0 || d > 232) {
+      std::fprintf(stderr, "--domain must be an integer from 0 to 232\n");
+      return 64;
+    }
+    o.domain_override = d;
+  }
+  if (a.opts.count("transport")) o.transport_override = a.get("transport");
+  if (a.opts.count("duration")) o.duration_s = std::atof(a.get("duration").c_str());
+  return sm::launch(o);
+}
+
+int cmd_validate(const Args& a) {
+  if (a.positional.size() != 1) return usage();
+  auto r = sm::load_deployment(a.positional[0], sm::Registry::instance());
+  if (!r.ok()) {
+    std::fputs(r.report().c_str(), stderr);
+    return 2;
+  }
+  std::printf("%s: valid (%zu process(es), %zu service(s))\n", a.positional[0].c_str(), r.deployment->processes.size(),
+              r.deployment->services.size());
+  return 0;
+}
+
+int cmd_components() {
+  for (const auto& t : sm::Registry::instance().types()) {
+    const auto* e = sm::Registry::instance().find(t);
+    std::printf("%s\n    %s\n", t.c_str(), e->info.description.c_str());
+    for (const auto& p : e->info.params) {
+      std::printf("    param %-20s %-6s %-8s default %-10s %s\n", p.name.c_str(), sm::to_string(p.type),
+                  p.unit.empty() ? "-" : p.unit.c_str(), p.default_text ? p.default_text->c_str() : "(required)",
+                  p.description.c_str());
+    }
+  }
+  return 0;
+}
+
+int cmd_command(const Args& a) {
+  int domain = 0;
+  if (!to_int(a.get("domain", "0"), &domain)) return usage();
+  std::string target = a.get("target"), name = a.get("name");
+  if (target.empty() || name.empty()) return usage();
+  double timeout_s = std::atof(a.get("timeout", "5").c_str());
+  sm::bus::Participant p({domain, "spacemind-command", ""});
+  sm::bus::Client<sm::Command, sm::CommandAck> client(p, sm::topics::kCommandService);
+  auto timeout = sm::bus::Millis(static_cast<long>(timeout_s * 1000));
+  if (!client.wait_for_service(timeout)) {
+    std::fprintf(stderr, "no component answers commands on domain %d\n", domain);
+    return 1;
+  }
+  sm::Command c;
+  c.target(target);
+  c.name(name);
+  c.args_json(a.get("args", "{}"));
+  auto ack = client.call(c, timeout);
+  if (!ack) {
+    std::fprintf(stderr, "no acknowledgement from %s within %.1f s\n", target.c_str(), timeout_s);
+    return 1;
+  }
+  std::printf("%s %s: %s\n", ack->responder().c_str(), ack->accepted() ? "ACCEPTED" : "REJECTED", ack->message().c_str());
+  return ack->accepted() ? 0 : 1;
+}
+
+int cmd_container(const Args& a) {
+  std::string file = a.get("deployment"), process = a.get("process");
+  if (file.empty() || process.empty()) return usage();
+  auto r = sm::load_deployment(file, sm::Registry::instance());
+  if (!r.ok()) {
+    std::fputs(r.report().c_str(), stderr);
+    return 2;
+  }
+  const auto* p = r.deployment->process(process);
+  if (!p) {
+    std::fprintf(stderr, "%s: no process named '%s'\n", file.c_str(), process.c_str());
+    return 2;
+  }
+  sm::ContainerOptions o;
+  o.process = process;
+  o.domain_id = r.deployment->domain_id;
+  if (a.opts.count("domain") && !to_int(a.get("domain"), &o.domain_id)) return usage();
+  o.profile_file = a.get("profile");
+  std::map<std::string, std::string> vars = sm::service_vars(*r.deployment, {});
+  auto range = a.opts.equal_range("var");
+  for (auto it = range.first; it != range.second; ++it) {
+    auto eq = it->second.find('=');
+    if (eq != std::string::npos) vars[it->second.substr(0, eq)] = it->second.substr(eq + 1);
+  }
+  for (const auto& c : p->components) {
+    sm::HostedComponent hc{c.name, c.type, {}};
+    for (const auto& [k, v] : c.params) {
+      std::string unknown;
+      auto t = sm::substitute(v, vars, &unknown);
+      if (!t) {
+        std::fprintf(stderr, "%s: unknown variable '%s'\n", c.name.c_str(), unknown.c_str());
+        return 2;
+      }
+      hc.params[k] = *t;
+    }
+    o.components.push_back(std::move(hc));
+  }
+  return sm::run_container(o);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) return usage();
+  std::string sub = argv[1];
+  Args a = parse(argc, argv, 2);
+  if (!a.error.empty()) {
+    std::fprintf(stderr, "%s\n", a.error.c_str());
+    return 64;
+  }
+  try {
+    if (sub == "launch") return cmd_launch(a);
+    if (sub == "validate") return cmd_validate(a);
+    if (sub == "components") return cmd_components();
+    if (sub == "command") return cmd_command(a);
+    if (sub == "container") return cmd_container(a);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "spacemind %s: %s\n", sub.c_str(), e.what());
+    return 1;
+  }
+  return usage();
+}

@@ -1,0 +1,153 @@
+// sm-ground-listen: ground-side listener written with Cyclone DDS (C API, idlc-generated types).
+// Prints the heartbeats and events that the flight components (Fast DDS) publish; proves that the
+// two vendors interoperate on the wire, and seeds the ground console.
+//
+//   sm-ground-listen [--domain N] [--count N] [--timeout S] [--source NAME]
+//     --count N    exit 0 after N heartbeats (from --source when given)
+//     --timeout S  exit 1 if that has not happened after S seconds (0 = run until SIGINT/SIGTERM)
+// Transport: $CYCLONEDDS_URI (deployment/profiles/cyclonedds_loopback.xml for one machine).
+#include <dds/dds.h>
+#include <signal.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+
+extern "C" {
+#include <smtypes_c/Housekeeping.h>
+}
+
+namespace {
+volatile sig_atomic_t g_stop = 0;
+void on_signal(int) { g_stop = 1; }
+
+const char* state_name(sm_ComponentState s) {
+  switch (s) {
+    case sm_STATE_UNCONFIGURED: return "UNCONFIGURED";
+    case sm_STATE_CONFIGURED: return "CONFIGURED";
+    case sm_STATE_ACTIVE: return "ACTIVE";
+    case sm_STATE_INACTIVE: return "INACTIVE";
+    case sm_STATE_FINALIZED: return "FINALIZED";
+  }
+  return "?";
+}
+
+const char* severity_name(sm_Severity s) {
+  switch (s) {
+    case sm_SEVERITY_DEBUG: return "DEBUG";
+    case sm_SEVERITY_INFO: return "INFO";
+    case sm_SEVERITY_WARNING: return "WARNING";
+    case sm_SEVERITY_ERROR: return "ERROR";
+    case sm_SEVERITY_FATAL: return "FATAL";
+  }
+  return "?";
+}
+
+dds_entity_t make_reader(dds_entity_t participant, const dds_topic_descriptor_t* desc, const char* name) {
+  dds_entity_t topic = dds_create_topic(participant, desc, name, nullptr, nullptr);
+  if (topic < 0) {
+    std::fprintf(stderr, "cannot create topic %s: %s\n", name, dds_strretcode(-topic));
+    std::exit(2);
+  }
+  // Same QoS as the flight side's Telemetry preset, set explicitly.
+  dds_qos_t* qos = dds_create_qos();
+  dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
+  dds_qset_durability(qos, DDS_DURABILITY_VOLATILE);
+  dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, 64);
+  dds_entity_t reader = dds_create_reader(participant, topic, qos, nullptr);
+  dds_delete_qos(qos);
+  if (reader < 0) {
+    std::fprintf(stderr, "cannot create reader on %s: %s\n", name, dds_strretcode(-reader));
+    std::exit(2);
+  }
+  return reader;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  int domain = 0;
+  if (const char* env = std::getenv("SPACEMIND_DOMAIN_ID")) domain = std::atoi(env);
+  long want = 0;
+  double timeout_s = 0;
+  std::string source;
+  for (int i = 1; i < argc; ++i) {
+    std::string a = argv[i];
+    if (i + 1 >= argc) {
+      std::fprintf(stderr, "option %s needs a value\n", a.c_str());
+      return 64;
+    }
+    if (a == "--domain") domain = std::atoi(argv[++i]);
+    else if (a == "--count") want = std::atol(argv[++i]);
+    else if (a == "--timeout") timeout_s = std::atof(argv[++i]);
+    else if (a == "--source") source = argv[++i];
+    else {
+      std::fprintf(stderr, "usage: sm-ground-listen [--domain N] [--count N] [--timeout S] [--source NAME]\n");
+      return 64;
+    }
+  }
+  signal(SIGINT, on_signal);
+  signal(SIGTERM, on_signal);
+
+  dds_entity_t participant = dds_create_participant(static_cast<dds_domainid_t>(domain), nullptr, nullptr);
+  if (participant < 0) {
+    std::fprintf(stderr, "cannot create participant on domain %d: %s\n", domain, dds_strretcode(-participant));
+    return 2;
+  }
+  dds_entity_t hb_reader = make_reader(participant, &sm_Heartbeat_desc, "sm/hk/heartbeat");
+  dds_entity_t ev_reader = make_reader(participant, &sm_Event_desc, "sm/hk/event");
+  dds_entity_t waitset = dds_create_waitset(participant);
+  dds_entity_t hb_cond = dds_create_readcondition(hb_reader, DDS_ANY_STATE);
+  dds_entity_t ev_cond = dds_create_readcondition(ev_reader, DDS_ANY_STATE);
+  dds_waitset_attach(waitset, hb_cond, hb_reader);
+  dds_waitset_attach(waitset, ev_cond, ev_reader);
+  std::printf("ground listener (Cyclone DDS) on domain %d\n", domain);
+  std::fflush(stdout);
+
+  auto start = std::chrono::steady_clock::now();
+  long heard = 0;
+  int rc = 0;
+  constexpr int kMax = 16;
+  while (!g_stop) {
+    if (timeout_s > 0 && std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() > timeout_s) {
+      std::fprintf(stderr, "timeout: %ld of %ld heartbeat(s) after %.1f s\n", heard, want, timeout_s);
+      rc = 1;
+      break;
+    }
+    dds_waitset_wait(waitset, nullptr, 0, DDS_MSECS(200));
+    void* samples[kMax] = {nullptr};
+    dds_sample_info_t infos[kMax];
+    int n = dds_take(hb_reader, samples, infos, kMax, kMax);
+    for (int i = 0; i < n; ++i) {
+      if (!infos[i].valid_data) continue;
+      const auto* hb = static_cast<const sm_Heartbeat*>(samples[i]);
+      std::printf("heartbeat source=%s type=%s process=%s pid=%d seq=%llu state=%s uptime=%.1fs commands=%llu/%llu "
+                  "events=%llu errors=%llu",
+                  hb->header.source, hb->component_type, hb->process, hb->pid,
+                  static_cast<unsigned long long>(hb->header.seq), state_name(hb->state), hb->uptime_s,
+                  static_cast<unsigned long long>(hb->commands_accepted),
+                  static_cast<unsigned long long>(hb->commands_rejected),
+                  static_cast<unsigned long long>(hb->events_emitted), static_cast<unsigned long long>(hb->errors));
+      for (uint32_t k = 0; k < hb->counters._length; ++k)
+        std::printf(" %s=%llu", hb->counters._buffer[k].name,
+                    static_cast<unsigned long long>(hb->counters._buffer[k].value));
+      std::printf("\n");
+      if (source.empty() || source == hb->header.source) ++heard;
+    }
+    if (n > 0) dds_return_loan(hb_reader, samples, n);
+    void* evs[kMax] = {nullptr};
+    n = dds_take(ev_reader, evs, infos, kMax, kMax);
+    for (int i = 0; i < n; ++i) {
+      if (!infos[i].valid_data) continue;
+      const auto* e = static_cast<const sm_Event*>(evs[i]);
+      std::printf("event severity=%s source=%s id=%s subject=%s process=%s: %s\n", severity_name(e->severity),
+                  e->header.source, e->id, e->subject, e->process, e->message);
+    }
+    if (n > 0) dds_return_loan(ev_reader, evs, n);
+    std::fflush(stdout);
+    if (want > 0 && heard >= want) break;
+  }
+  dds_delete(participant);
+  return rc;
+}

@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# The one list of system packages SpaceMind needs (Debian 12). Idempotent: installs only what is missing.
+set -euo pipefail
+
+PACKAGES=(
+  # build
+  build-essential cmake ninja-build ccache pkg-config git
+  # flight DDS (Fast DDS 2.9 + fastddsgen, which needs a JRE)
+  libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools default-jre-headless
+  # ground DDS (Cyclone DDS C API + idlc)
+  cyclonedds-dev cyclonedds-tools
+  # libraries
+  libtinyxml2-dev nlohmann-json3-dev libhiredis-dev libcurl4-openssl-dev
+  # services used by deployments and tests
+  redis-server
+  # tests and benchmarks
+  libgtest-dev libgmock-dev libbenchmark-dev
+  # process tools used by tests (pgrep/ps)
+  procps
+)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#PACKAGES[@]} packages present"
+  exit 0
+fi
+
+echo "install-deps: installing ${missing[*]}"
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -q
+$SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
