@@ -9,25 +9,30 @@ namespace sm::health {
 
 void HeartbeatTracker::heard(const std::string& component, const std::string& process, long pid,
                              Clock::time_point now) {
-  auto& e = entries_[component];
-  if (e.silent) {
-    e.silent = false;
-    recovered_.push_back(Change{component, e, std::chrono::duration<double>(now - e.last).count(), false});
+  auto it = entries_.find(component);
+  if (it != entries_.end()) {
+    Entry& e = it->second;
+    const double quiet = std::chrono::duration<double>(now - e.last).count();
+    if (e.pid != pid) {
+      const long old_pid = e.pid;
+      e = Entry{process, pid, now, false};
+      pending_.push_back(Change{component, e, quiet, Kind::Restarted, old_pid});
+      return;
+    }
+    if (e.silent) pending_.push_back(Change{component, Entry{process, pid, now, false}, quiet, Kind::Recovered});
   }
-  e.process = process;
-  e.pid = pid;
-  e.last = now;
+  entries_[component] = Entry{process, pid, now, false};
 }
 
 std::vector<HeartbeatTracker::Change> HeartbeatTracker::check(Clock::time_point now,
                                                               std::chrono::duration<double> timeout) {
   std::vector<Change> out;
-  out.swap(recovered_);
+  out.swap(pending_);
   for (auto& [name, e] : entries_) {
     double age = std::chrono::duration<double>(now - e.last).count();
     if (!e.silent && age > timeout.count()) {
       e.silent = true;
-      out.push_back(Change{name, e, age, true});
+      out.push_back(Change{name, e, age, Kind::Silent});
     }
   }
   return out;
@@ -77,17 +82,25 @@ void HealthMonitor::check() {
   for (const auto& c : tracker_.check(now, timeout)) {
     char age[32];
     std::snprintf(age, sizeof age, "%.1f", c.silent_for_s);
-    if (c.went_silent) {
-      count("silent_reports");
-      emit_event(::sm::Severity::SEVERITY_ERROR, "component_silent",
-                 "component '" + c.component + "' (process " + c.entry.process + ", pid " + std::to_string(c.entry.pid) +
-                     ") silent for " + age + " s",
-                 c.component, c.entry.process, c.entry.pid);
-    } else {
-      emit_event(::sm::Severity::SEVERITY_INFO, "component_recovered",
-                 "component '" + c.component + "' heard again (process " + c.entry.process + ", pid " +
-                     std::to_string(c.entry.pid) + ")",
-                 c.component, c.entry.process, c.entry.pid);
+    const std::string who = "component '" + c.component + "' (process " + c.entry.process + ", pid " +
+                            std::to_string(c.entry.pid) + ")";
+    switch (c.kind) {
+      case HeartbeatTracker::Kind::Silent:
+        count("silent_reports");
+        emit_event(::sm::Severity::SEVERITY_ERROR, "component_silent", who + " silent for " + age + " s", c.component,
+                   c.entry.process, c.entry.pid);
+        break;
+      case HeartbeatTracker::Kind::Recovered:
+        emit_event(::sm::Severity::SEVERITY_INFO, "component_recovered", who + " heard again after " + age + " s",
+                   c.component, c.entry.process, c.entry.pid);
+        break;
+      case HeartbeatTracker::Kind::Restarted:
+        count("restart_reports");
+        emit_event(::sm::Severity::SEVERITY_WARNING, "component_restarted",
+                   who + " restarted: previous instance pid " + std::to_string(c.old_pid) + " went silent " + age +
+                       " s before the new one was heard",
+                   c.component, c.entry.process, c.entry.pid);
+        break;
     }
   }
   double since = std::chrono::duration<double>(now - activated_).count();

@@ -20,21 +20,24 @@ class HeartbeatTracker {
     Clock::time_point last;
     bool silent = false;
   };
+  enum class Kind { Silent, Recovered, Restarted };
   struct Change {
     std::string component;
-    Entry entry;
-    double silent_for_s;
-    bool went_silent;  // false: recovered
+    Entry entry;          // the component as now known (new pid after a restart)
+    double silent_for_s;  // how long it had been quiet
+    Kind kind;
+    long old_pid = 0;     // Restarted: the pid of the instance that is gone
   };
 
   void heard(const std::string& component, const std::string& process, long pid, Clock::time_point now);
-  // Components that crossed the timeout (went silent) or came back since the last call.
+  // Components that crossed the timeout (went silent), came back, or came back with a new pid
+  // (their process was restarted) since the last call.
   std::vector<Change> check(Clock::time_point now, std::chrono::duration<double> timeout);
   const std::map<std::string, Entry>& entries() const { return entries_; }
 
  private:
   std::map<std::string, Entry> entries_;
-  std::vector<Change> recovered_;
+  std::vector<Change> pending_;
 };
 
 class HealthMonitor : public Component {

@@ -88,6 +88,8 @@ std::size_t edit_distance(const std::string& a, const std::string& b) {
 std::string closest(const std::string& word, const std::vector<std::string>& candidates) {
   std::string best;
   std::size_t best_d = 1000;
+  for (const auto& c : candidates)  // a prefix ("rate" for "rate_hz") is the likeliest slip
+    if (!word.empty() && (c.rfind(word, 0) == 0 || word.rfind(c, 0) == 0)) return c;
   for (const auto& c : candidates) {
     auto d = edit_distance(word, c);
     if (d < best_d) best_d = d, best = c;

@@ -1,0 +1,61 @@
+// sm-bus-echo: a separate process that echoes sm::Image samples from <prefix>/ping to <prefix>/pong
+// with a chosen QoS preset. Used by the bus tests (so samples really cross a process boundary and a
+// transport) and by the bus benchmark. Prints "ready" once both directions have matched.
+//   sm-bus-echo --domain N --prefix TOPIC --qos sensor|state|command|bulk_image|telemetry [--profile FILE]
+#include <signal.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+
+#include "spacemind/core/bus.hpp"
+
+namespace {
+volatile sig_atomic_t g_stop = 0;
+void on_signal(int) { g_stop = 1; }
+
+bool parse_qos(const std::string& s, sm::bus::QosPreset* out) {
+  using Q = sm::bus::QosPreset;
+  for (Q q : {Q::Sensor, Q::State, Q::Command, Q::BulkImage, Q::Telemetry})
+    if (s == sm::bus::to_string(q)) {
+      *out = q;
+      return true;
+    }
+  return false;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  int domain = 0;
+  std::string prefix = "sm/test/echo", profile;
+  sm::bus::QosPreset qos = sm::bus::QosPreset::Command;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    std::string k = argv[i], v = argv[i + 1];
+    if (k == "--domain") domain = std::atoi(v.c_str());
+    else if (k == "--prefix") prefix = v;
+    else if (k == "--profile") profile = v;
+    else if (k == "--qos") {
+      if (!parse_qos(v, &qos)) {
+        std::fprintf(stderr, "unknown qos '%s'\n", v.c_str());
+        return 64;
+      }
+    }
+  }
+  signal(SIGINT, on_signal);
+  signal(SIGTERM, on_signal);
+  sm::bus::Participant p({domain, "bus-echo", profile});
+  sm::bus::Writer<sm::Image> out(p, prefix + "/pong", qos);
+  sm::bus::Reader<sm::Image> in(p, prefix + "/ping", qos, [&](const sm::Image& img) {
+    sm::Image copy = img;  // keep the ping's header stamp: the sender measures round trips with it
+    out.write(copy);
+  });
+  while (!g_stop && !(out.wait_for_match(1, sm::bus::Millis(100)) && in.wait_for_match(1, sm::bus::Millis(100)))) {
+  }
+  if (!g_stop) {
+    std::printf("ready\n");
+    std::fflush(stdout);
+  }
+  while (!g_stop) pause();
+  return 0;
+}

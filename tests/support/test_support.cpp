@@ -1,0 +1,149 @@
+#include "test_support.hpp"
+
+#include <fcntl.h>
+#include <sys/file.h>
+#include <sys/prctl.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+
+extern char** environ;
+
+namespace sm::test {
+
+int unique_domain() {
+  static int domain = [] {
+    for (int d = 20; d < 230; ++d) {
+      std::string path = "/tmp/spacemind-test-domain-" + std::to_string(d) + ".lock";
+      int fd = ::open(path.c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0666);
+      if (fd < 0) continue;
+      if (::flock(fd, LOCK_EX | LOCK_NB) == 0) return d;  // held until this process exits
+      ::close(fd);
+    }
+    throw std::runtime_error("no free test domain id");
+  }();
+  return domain;
+}
+
+std::string profiles_dir() { return SM_TEST_PROFILES_DIR; }
+std::string source_dir() { return SM_TEST_SOURCE_DIR; }
+std::string spacemind_exe() { return SM_TEST_SPACEMIND_EXE; }
+std::string ground_listen_exe() { return SM_TEST_GROUND_LISTEN_EXE; }
+std::string bus_echo_exe() { return SM_TEST_BUS_ECHO_EXE; }
+
+void use_loopback_transport() {
+  ::setenv("FASTRTPS_DEFAULT_PROFILES_FILE", (profiles_dir() + "/fastdds_loopback.xml").c_str(), 1);
+  ::setenv("CYCLONEDDS_URI", ("file://" + profiles_dir() + "/cyclonedds_loopback.xml").c_str(), 1);
+}
+
+std::string write_temp_file(const std::string& name, const std::string& text) {
+  static std::string dir = [] {
+    std::string tmpl = (std::filesystem::temp_directory_path() / "spacemind-test-XXXXXX").string();
+    std::vector<char> b(tmpl.begin(), tmpl.end());
+    b.push_back('\0');
+    if (!mkdtemp(b.data())) throw std::runtime_error("mkdtemp failed");
+    return std::string(b.data());
+  }();
+  std::string path = dir + "/" + name;
+  std::ofstream(path) << text;
+  return path;
+}
+
+Subprocess::Subprocess(std::vector<std::string> argv, std::map<std::string, std::string> extra_env) {
+  std::vector<std::string> env;
+  for (char** e = environ; *e; ++e) {
+    std::string kv = *e;
+    if (!extra_env.count(kv.substr(0, kv.find('=')))) env.push_back(kv);
+  }
+  for (const auto& kv : extra_env) env.push_back(kv.first + "=" + kv.second);
+  std::vector<char*> a, e;
+  for (auto& s : argv) a.push_back(s.data());
+  a.push_back(nullptr);
+  for (auto& s : env) e.push_back(s.data());
+  e.push_back(nullptr);
+  int fds[2];
+  if (::pipe2(fds, O_CLOEXEC) != 0) throw std::runtime_error("pipe failed");
+  pid_t parent = ::getpid();
+  pid_ = ::fork();
+  if (pid_ < 0) throw std::runtime_error("fork failed");
+  if (pid_ == 0) {
+    ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+    if (::getppid() != parent) ::_exit(127);
+    ::dup2(fds[1], STDOUT_FILENO);
+    ::dup2(fds[1], STDERR_FILENO);
+    ::execve(a[0], a.data(), e.data());
+    ::_exit(127);
+  }
+  ::close(fds[1]);
+  reader_ = std::thread([this, fd = fds[0]] { read_loop(fd); });
+}
+
+Subprocess::~Subprocess() {
+  if (running()) {
+    signal(SIGKILL);
+    wait_exit(std::chrono::seconds(5));
+  }
+  if (reader_.joinable()) reader_.join();
+}
+
+void Subprocess::read_loop(int fd) {
+  char buf[4096];
+  for (;;) {
+    ssize_t n = ::read(fd, buf, sizeof buf);
+    if (n <= 0) break;
+    std::lock_guard<std::mutex> l(mu_);
+    out_.append(buf, static_cast<std::size_t>(n));
+    cv_.notify_all();
+  }
+  ::close(fd);
+  std::lock_guard<std::mutex> l(mu_);
+  eof_ = true;
+  cv_.notify_all();
+}
+
+bool Subprocess::wait_for_output(const std::string& text, std::chrono::milliseconds timeout) {
+  std::unique_lock<std::mutex> l(mu_);
+  return cv_.wait_for(l, timeout, [&] { return out_.find(text) != std::string::npos || eof_; }) &&
+         out_.find(text) != std::string::npos;
+}
+
+std::string Subprocess::output() const {
+  std::lock_guard<std::mutex> l(mu_);
+  return out_;
+}
+
+void Subprocess::signal(int sig) {
+  if (pid_ > 0 && !exited_) ::kill(pid_, sig);
+}
+
+bool Subprocess::running() {
+  if (exited_) return false;
+  int st = 0;
+  pid_t r = ::waitpid(pid_, &st, WNOHANG);
+  if (r == pid_) {
+    exited_ = true;
+    status_ = st;
+    return false;
+  }
+  return true;
+}
+
+int Subprocess::wait_exit(std::chrono::milliseconds timeout) {
+  auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (running()) {
+    if (std::chrono::steady_clock::now() >= deadline) return -1;
+    // Polling the child's state: waitpid has no timeout form.
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  if (WIFEXITED(status_)) return WEXITSTATUS(status_);
+  if (WIFSIGNALED(status_)) return 128 + WTERMSIG(status_);
+  return -1;
+}
+
+}  // namespace sm::test

@@ -1,0 +1,58 @@
+// Shared helpers for the tests: a unique DDS domain per test process, child processes whose output
+// can be awaited, temp files, and paths of the programs under test.
+#pragma once
+
+#include <signal.h>
+#include <sys/types.h>
+
+#include <chrono>
+#include <condition_variable>
+#include <map>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace sm::test {
+
+// A DDS domain id no other running test process holds (flock on /tmp/spacemind-test-domain-<id>).
+int unique_domain();
+
+// Points the bus and Cyclone at the shipped loopback profiles (call once, before any participant).
+void use_loopback_transport();
+
+std::string profiles_dir();
+std::string source_dir();
+std::string spacemind_exe();
+std::string ground_listen_exe();
+std::string bus_echo_exe();
+
+// Writes text to a fresh file in a per-test temp dir; returns its path.
+std::string write_temp_file(const std::string& name, const std::string& text);
+
+class Subprocess {
+ public:
+  Subprocess(std::vector<std::string> argv, std::map<std::string, std::string> extra_env = {});
+  ~Subprocess();
+  pid_t pid() const { return pid_; }
+  // Waits until the combined stdout/stderr contains text. False on timeout or exit without it.
+  bool wait_for_output(const std::string& text, std::chrono::milliseconds timeout);
+  std::string output() const;
+  void signal(int sig);
+  // Waits for exit; returns the exit code (128+signal when killed), or -1 on timeout.
+  int wait_exit(std::chrono::milliseconds timeout);
+  bool running();
+
+ private:
+  void read_loop(int fd);
+  pid_t pid_ = -1;
+  int status_ = 0;
+  bool exited_ = false;
+  mutable std::mutex mu_;
+  std::condition_variable cv_;
+  std::string out_;
+  bool eof_ = false;
+  std::thread reader_;
+};
+
+}  // namespace sm::test

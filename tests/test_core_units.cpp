@@ -1,0 +1,125 @@
+// Plain classes of the framework, without DDS: params, executor, heartbeat tracking.
+#include <gtest/gtest.h>
+
+#include <future>
+
+#include "health_monitor.hpp"
+#include "spacemind/core/executor.hpp"
+#include "spacemind/core/params.hpp"
+
+using namespace std::chrono_literals;
+
+TEST(Params, DefaultsApplyAndValuesParseByType) {
+  sm::Params p({sm::ParamSpec::Double("rate_hz", 5, "Hz", "rate").range(0.1, 100),
+                sm::ParamSpec::Int("count", 3, "", "n"), sm::ParamSpec::Bool("on", false, "flag"),
+                sm::ParamSpec::String("mode", "a", "m").one_of({"a", "b"})});
+  EXPECT_TRUE(p.load({{"count", "7"}, {"on", "true"}}).empty());
+  EXPECT_DOUBLE_EQ(p.get_double("rate_hz"), 5.0);
+  EXPECT_EQ(p.get_int("count"), 7);
+  EXPECT_TRUE(p.get_bool("on"));
+  EXPECT_EQ(p.get_string("mode"), "a");
+}
+
+TEST(Params, BadValuesAreRejectedWithWhatIsExpected) {
+  sm::ParamSpec rate = sm::ParamSpec::Double("rate_hz", 5, "Hz", "rate").range(0.1, 100);
+  std::string err;
+  EXPECT_FALSE(sm::parse_param(rate, "fast", &err));
+  EXPECT_NE(err.find("a number in Hz between 0.1 and 100"), std::string::npos) << err;
+  EXPECT_NE(err.find("'fast'"), std::string::npos) << err;
+  EXPECT_FALSE(sm::parse_param(rate, "500", &err));
+  EXPECT_FALSE(sm::parse_param(rate, "nan", &err));
+  EXPECT_FALSE(sm::parse_param(rate, "inf", &err));
+  EXPECT_FALSE(sm::parse_param(sm::ParamSpec::Int("n", 1, "", ""), "1.5", &err));
+  EXPECT_FALSE(sm::parse_param(sm::ParamSpec::Bool("b", true, ""), "maybe", &err));
+  EXPECT_FALSE(sm::parse_param(sm::ParamSpec::String("m", "a", "").one_of({"a", "b"}), "c", &err));
+  EXPECT_NE(err.find("one of a, b"), std::string::npos) << err;
+}
+
+TEST(Params, MissingRequiredAndUnknownNamesAreReported) {
+  sm::Params p({sm::ParamSpec::Required("port", sm::ParamType::Int, "", "redis port")});
+  auto errors = p.load({{"prot", "1"}});
+  ASSERT_EQ(errors.size(), 2u);
+  EXPECT_NE(errors[0].find("prot: unknown parameter"), std::string::npos);
+  EXPECT_NE(errors[1].find("port: required parameter is missing"), std::string::npos);
+}
+
+TEST(Params, RuntimeSetRespectsFixedParams) {
+  sm::Params p({sm::ParamSpec::Int("width", 10, "px", "w").fixed(), sm::ParamSpec::Int("n", 1, "", "n")});
+  ASSERT_TRUE(p.load({}).empty());
+  EXPECT_NE(p.set("width", "20").find("cannot be changed while running"), std::string::npos);
+  EXPECT_EQ(p.set("n", "2"), "");
+  EXPECT_EQ(p.get_int("n"), 2);
+  EXPECT_NE(p.set("n", "x"), "");
+  EXPECT_EQ(p.get_int("n"), 2) << "a rejected value leaves the old one";
+}
+
+TEST(Executor, RunsPostedTasksInOrderOnItsOwnThread) {
+  sm::Executor ex;
+  ex.start();
+  std::vector<int> order;
+  std::promise<std::thread::id> where;
+  for (int i = 0; i < 100; ++i) ex.post([&order, i] { order.push_back(i); });
+  ex.post([&] { where.set_value(std::this_thread::get_id()); });
+  auto id = where.get_future().get();
+  EXPECT_NE(id, std::this_thread::get_id());
+  std::vector<int> expected(100);
+  std::iota(expected.begin(), expected.end(), 0);
+  EXPECT_EQ(order, expected);
+}
+
+TEST(Executor, TimerFiresRepeatedlyUntilCancelled) {
+  sm::Executor ex;
+  ex.start();
+  std::atomic<int> ticks{0};
+  std::promise<void> three;
+  auto id = ex.every(10ms, [&] {
+    if (++ticks == 3) three.set_value();
+  });
+  ASSERT_EQ(three.get_future().wait_for(5s), std::future_status::ready);
+  ex.cancel(id);
+  std::promise<int> after;
+  ex.post([&] { after.set_value(ticks.load()); });
+  int at_cancel = after.get_future().get();
+  std::promise<void> later;
+  ex.every(50ms, [&, fired = false]() mutable {
+    if (!fired) later.set_value();
+    fired = true;
+  });
+  later.get_future().wait();
+  EXPECT_EQ(ticks.load(), at_cancel) << "cancelled timer fired again";
+}
+
+TEST(HeartbeatTracker, ReportsSilenceOnceAndRecoveryOnce) {
+  using K = sm::health::HeartbeatTracker::Kind;
+  sm::health::HeartbeatTracker t;
+  using C = sm::health::HeartbeatTracker::Clock;
+  auto t0 = C::now();
+  t.heard("camera", "sensors", 100, t0);
+  EXPECT_TRUE(t.check(t0 + 2s, 2.5s).empty());
+  auto c = t.check(t0 + 3s, 2.5s);
+  ASSERT_EQ(c.size(), 1u);
+  EXPECT_EQ(c[0].kind, K::Silent);
+  EXPECT_EQ(c[0].component, "camera");
+  EXPECT_EQ(c[0].entry.process, "sensors");
+  EXPECT_EQ(c[0].entry.pid, 100);
+  EXPECT_TRUE(t.check(t0 + 4s, 2.5s).empty()) << "silence is reported once";
+  t.heard("camera", "sensors", 100, t0 + 5s);
+  c = t.check(t0 + 5s, 2.5s);
+  ASSERT_EQ(c.size(), 1u);
+  EXPECT_EQ(c[0].kind, K::Recovered);
+}
+
+TEST(HeartbeatTracker, NewPidForAKnownComponentIsARestart) {
+  using K = sm::health::HeartbeatTracker::Kind;
+  sm::health::HeartbeatTracker t;
+  auto t0 = sm::health::HeartbeatTracker::Clock::now();
+  t.heard("camera", "sensors", 100, t0);
+  t.heard("camera", "sensors", 200, t0 + 1s);
+  auto c = t.check(t0 + 1s, 2.5s);
+  ASSERT_EQ(c.size(), 1u);
+  EXPECT_EQ(c[0].kind, K::Restarted);
+  EXPECT_EQ(c[0].old_pid, 100);
+  EXPECT_EQ(c[0].entry.pid, 200);
+  EXPECT_DOUBLE_EQ(c[0].silent_for_s, 1.0);
+  EXPECT_TRUE(t.check(t0 + 2s, 2.5s).empty());
+}

@@ -1,0 +1,157 @@
+// Deployment XML validation: every error names file and line and says what to write instead.
+#include <gtest/gtest.h>
+
+#include "deployment.hpp"
+#include "spacemind/core/registry.hpp"
+#include "support/test_support.hpp"
+
+namespace {
+
+sm::LoadResult load(const std::string& name, const std::string& xml) {
+  return sm::load_deployment(sm::test::write_temp_file(name, xml), sm::Registry::instance());
+}
+
+// The error list must contain one at file:line mentioning every fragment.
+::testing::AssertionResult has_error(const sm::LoadResult& r, int line, std::vector<std::string> fragments) {
+  for (const auto& e : r.errors) {
+    if (e.line != line) continue;
+    std::string all = e.str();
+    bool ok = all.find(":" + std::to_string(line) + ": error: ") != std::string::npos;
+    for (const auto& f : fragments) ok = ok && all.find(f) != std::string::npos;
+    if (ok) return ::testing::AssertionSuccess();
+  }
+  return ::testing::AssertionFailure() << "no error at line " << line << " with the expected text; got:\n" << r.report();
+}
+
+TEST(Deployment, ShippedDemoIsValid) {
+  auto r = sm::load_deployment(sm::test::source_dir() + "/deployment/demo.xml", sm::Registry::instance());
+  ASSERT_TRUE(r.ok()) << r.report();
+  EXPECT_EQ(r.deployment->processes.size(), 3u);
+  ASSERT_EQ(r.deployment->services.size(), 1u);
+  EXPECT_EQ(r.deployment->services[0].type, "redis-server");
+}
+
+TEST(Deployment, UnknownComponentTypeNamesLineAndSuggestsTheClosestType) {
+  auto r = load("unknown_type.xml", R"(<deployment name="t" domain="1">
+  <process name="p">
+    <component name="cam" type="demo.FramePublisherr"/>
+  </process>
+</deployment>
+)");
+  EXPECT_FALSE(r.ok());
+  EXPECT_TRUE(has_error(r, 3, {"unknown_type.xml:3", "unknown component type 'demo.FramePublisherr'",
+                               "did you mean type=\"demo.FramePublisher\""}));
+}
+
+TEST(Deployment, MissingRequiredParamNamesTheComponentLineAndTheParam) {
+  // health.Monitor has defaults for everything; demo types too. Use an exec service var to force a
+  // required param through a registered type that has one: the test registers its own.
+  auto r = load("missing_param.xml", R"(<deployment name="t" domain="1">
+  <process name="p">
+    <component name="needy" type="test.NeedsPort"/>
+  </process>
+</deployment>
+)");
+  EXPECT_TRUE(has_error(r, 3, {"missing required parameter 'port'", "<param name=\"port\" value=\"...\"/>"}));
+}
+
+TEST(Deployment, BadParamValueNamesTheParamLineAndTheExpectedForm) {
+  auto r = load("bad_value.xml", R"(<deployment name="t" domain="1">
+  <process name="p">
+    <component name="cam" type="demo.FramePublisher">
+      <param name="width" value="640"/>
+      <param name="rate_hz" value="fast"/>
+    </component>
+  </process>
+</deployment>
+)");
+  EXPECT_TRUE(has_error(r, 5, {"parameter 'rate_hz' of 'cam'", "expects a number in Hz between 0.1 and 200", "'fast'",
+                               "fix: value=\"5\""}));
+}
+
+TEST(Deployment, DuplicateComponentNameNamesBothLines) {
+  auto r = load("dup.xml", R"(<deployment name="t" domain="1">
+  <process name="a">
+    <component name="cam" type="demo.FramePublisher"/>
+  </process>
+  <process name="b">
+    <component name="cam" type="demo.FrameCounter"/>
+  </process>
+</deployment>
+)");
+  EXPECT_TRUE(has_error(r, 6, {"duplicate component name 'cam' (first defined at line 3)", "unique name"}));
+}
+
+TEST(Deployment, DuplicateProcessNameIsAnError) {
+  auto r = load("dup_proc.xml", R"(<deployment name="t" domain="1">
+  <process name="a"><component name="x" type="demo.FrameCounter"/></process>
+  <process name="a"><component name="y" type="demo.FrameCounter"/></process>
+</deployment>
+)");
+  EXPECT_TRUE(has_error(r, 3, {"duplicate process name 'a'"}));
+}
+
+TEST(Deployment, UnknownParamAttributeElementAndVariableAreErrors) {
+  auto r = load("misc.xml", R"(<deployment name="t" domain="1" colour="red">
+  <proces name="x"/>
+  <process name="p" restart="sometimes">
+    <component name="cam" type="demo.FramePublisher">
+      <param name="rate" value="1"/>
+    </component>
+    <component name="c" type="demo.FrameCounter">
+      <param name="redis_port" value="${redis.port}"/>
+    </component>
+  </process>
+</deployment>
+)");
+  EXPECT_TRUE(has_error(r, 1, {"unknown attribute 'colour' on <deployment>"}));
+  EXPECT_TRUE(has_error(r, 2, {"unknown element <proces>", "did you mean <process>?"}));
+  EXPECT_TRUE(has_error(r, 3, {"unknown restart policy 'sometimes'", "restart=\"on-failure\""}));
+  EXPECT_TRUE(has_error(r, 5, {"has no parameter 'rate'", "did you mean name=\"rate_hz\"?"}));
+  EXPECT_TRUE(has_error(r, 8, {"unknown variable 'redis.port'"}));
+}
+
+TEST(Deployment, MalformedXmlGivesTheParserLine) {
+  auto r = load("broken.xml", "<deployment name=\"t\">\n  <process name=\"p\">\n</deployment>\n");
+  ASSERT_FALSE(r.errors.empty());
+  EXPECT_NE(r.errors[0].str().find("malformed XML"), std::string::npos) << r.report();
+  EXPECT_GT(r.errors[0].line, 0);
+}
+
+TEST(Deployment, DomainOutOfRangeIsAnError) {
+  auto r = load("domain.xml", R"(<deployment name="t" domain="999">
+  <process name="p"><component name="c" type="demo.FrameCounter"/></process>
+</deployment>
+)");
+  EXPECT_TRUE(has_error(r, 1, {"'domain' must be an integer from 0 to 232", "got '999'"}));
+}
+
+TEST(Deployment, ServiceVariablesSubstitute) {
+  auto r = load("vars.xml", R"(<deployment name="t" domain="1">
+  <service name="redis" type="redis-server"/>
+  <process name="p"><component name="c" type="demo.FrameCounter"><param name="redis_port" value="${redis.port}"/></component></process>
+</deployment>
+)");
+  ASSERT_TRUE(r.ok()) << r.report();
+  auto vars = sm::service_vars(*r.deployment, {{"redis", 6390}});
+  std::string unknown;
+  EXPECT_EQ(sm::substitute("${redis.host}:${redis.port}", vars, &unknown), "127.0.0.1:6390");
+  EXPECT_FALSE(sm::substitute("${nope}", vars, &unknown).has_value());
+  EXPECT_EQ(unknown, "nope");
+}
+
+}  // namespace
+
+// A component type with a required parameter, for the missing-param test.
+namespace sm::test {
+class NeedsPort : public Component {
+ public:
+  explicit NeedsPort(Context ctx) : Component(std::move(ctx), info()) {}
+  static const ComponentInfo& info() {
+    static const ComponentInfo i{"test.NeedsPort", "test type with a required param",
+                                 {ParamSpec::Required("port", ParamType::Int, "", "a TCP port")}};
+    return i;
+  }
+};
+SM_REGISTER_COMPONENT(NeedsPort)
+}  // namespace sm::test

@@ -1,0 +1,234 @@
+// The launcher and health end to end: real processes, a real redis-server, real DDS.
+#include <arpa/inet.h>
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <regex>
+#include <set>
+
+#include "spacemind/core/bus.hpp"
+#include "spacemind/core/shm.hpp"
+#include "spacemind/core/topics.hpp"
+#include "support/test_support.hpp"
+
+using namespace std::chrono_literals;
+
+namespace {
+
+std::vector<pid_t> started_pids(const std::string& out) {
+  std::vector<pid_t> pids;
+  std::regex re("started (?:process|service) \\w+ \\(pid (\\d+)\\)");
+  for (std::sregex_iterator it(out.begin(), out.end(), re), end; it != end; ++it) pids.push_back(std::stoi((*it)[1]));
+  return pids;
+}
+
+bool alive(pid_t pid) { return ::kill(pid, 0) == 0 || errno != ESRCH; }
+
+bool port_open(int port) {
+  int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = htons(static_cast<uint16_t>(port));
+  bool ok = ::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+  ::close(fd);
+  return ok;
+}
+
+std::set<std::string> shm_files() {
+  auto v = sm::fastdds_shm_files();
+  return {v.begin(), v.end()};
+}
+
+class LauncherTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    sm::test::use_loopback_transport();
+    domain_ = sm::test::unique_domain();
+  }
+  std::unique_ptr<sm::test::Subprocess> launch(const std::string& file, std::vector<std::string> extra = {}) {
+    std::vector<std::string> argv{sm::test::spacemind_exe(), "launch", file, "--domain", std::to_string(domain_)};
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    return std::make_unique<sm::test::Subprocess>(argv);
+  }
+  std::string data(const std::string& name) { return sm::test::source_dir() + "/tests/data/" + name; }
+  int domain_ = 0;
+};
+
+TEST_F(LauncherTest, DemoStartsExchangesSamplesAndStopsLeavingNothingBehind) {
+  const auto shm_before = shm_files();
+  auto l = launch(sm::test::source_dir() + "/deployment/demo.xml");
+  ASSERT_TRUE(l->wait_for_output("frames received 1", 30s)) << l->output();
+  // The frame counter mirrors its count into the redis-server the launcher started for it.
+  std::smatch m;
+  std::string out = l->output();
+  ASSERT_TRUE(std::regex_search(out, m, std::regex("service redis ready on 127\\.0\\.0\\.1:(\\d+)"))) << out;
+  const int redis_port = std::stoi(m[1]);
+  {
+    bool stored = false;
+    for (int i = 0; i < 50 && !stored; ++i) {  // the counter writes once per second
+      sm::test::Subprocess get({"/usr/bin/redis-cli", "-p", std::to_string(redis_port), "GET", "spacemind:demo:frames_received"});
+      ASSERT_EQ(get.wait_exit(5s), 0);
+      std::string v = get.output();
+      stored = !v.empty() && std::isdigit(static_cast<unsigned char>(v[0])) && std::stoi(v) > 0;
+      if (!stored) l->wait_for_output("redis-never-prints-this", 100ms);
+    }
+    EXPECT_TRUE(stored) << "frame count never reached Redis";
+  }
+  const auto pids = started_pids(l->output());
+  ASSERT_EQ(pids.size(), 4u) << "redis + 3 processes: " << l->output();
+  for (pid_t p : pids) EXPECT_TRUE(alive(p));
+
+  l->signal(SIGTERM);
+  EXPECT_EQ(l->wait_exit(30s), 0) << l->output();
+  for (pid_t p : pids) EXPECT_FALSE(alive(p)) << "pid " << p << " outlived the launcher";
+  EXPECT_FALSE(port_open(redis_port)) << "redis-server still listening";
+  std::vector<std::string> left;
+  for (const auto& f : shm_files())
+    if (!shm_before.count(f)) left.push_back(f);
+  EXPECT_TRUE(left.empty()) << "shared-memory files left behind: " << left.size() << " e.g. " << (left.empty() ? "" : left[0]);
+}
+
+TEST_F(LauncherTest, SigintStopsCleanlyToo) {
+  auto l = launch(data("health_restart.xml"));
+  ASSERT_TRUE(l->wait_for_output("deployment 'health_restart' up", 30s)) << l->output();
+  ASSERT_TRUE(l->wait_for_output("health: process up", 30s)) << l->output();
+  const auto pids = started_pids(l->output());
+  l->signal(SIGINT);
+  EXPECT_EQ(l->wait_exit(30s), 0) << l->output();
+  for (pid_t p : pids) EXPECT_FALSE(alive(p));
+}
+
+TEST_F(LauncherTest, InvalidDeploymentStartsNothingAndExitsTwo) {
+  auto bad = sm::test::write_temp_file("bad.xml", "<deployment name=\"x\" domain=\"1\">\n  <process name=\"p\">\n"
+                                                  "    <component name=\"c\" type=\"no.Such\"/>\n  </process>\n</deployment>\n");
+  auto l = launch(bad);
+  EXPECT_EQ(l->wait_exit(20s), 2);
+  EXPECT_NE(l->output().find("bad.xml:3: error: unknown component type 'no.Such'"), std::string::npos) << l->output();
+  EXPECT_NE(l->output().find("nothing was started"), std::string::npos);
+  EXPECT_EQ(l->output().find("started process"), std::string::npos);
+}
+
+// Waits for a heartbeat from `source` satisfying pred.
+std::optional<sm::Heartbeat> await_heartbeat(sm::bus::Reader<sm::Heartbeat>& r, const std::string& source,
+                                             std::chrono::milliseconds timeout,
+                                             const std::function<bool(const sm::Heartbeat&)>& pred) {
+  auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    auto hb = r.take_wait(200ms);
+    if (hb && hb->header().source() == source && pred(*hb)) return hb;
+  }
+  return std::nullopt;
+}
+
+std::optional<sm::Event> await_event(sm::bus::Reader<sm::Event>& r, const std::set<std::string>& ids,
+                                     const std::string& subject, std::chrono::milliseconds timeout) {
+  auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    auto e = r.take_wait(100ms);
+    if (e && ids.count(e->id()) && e->subject() == subject) return e;
+  }
+  return std::nullopt;
+}
+
+std::uint64_t counter_of(const sm::Heartbeat& hb, const std::string& name) {
+  for (const auto& c : hb.counters())
+    if (c.name() == name) return c.value();
+  return 0;
+}
+
+class HealthRestartTest : public LauncherTest {
+ protected:
+  void SetUp() override {
+    LauncherTest::SetUp();
+    bus_ = std::make_unique<sm::bus::Participant>(sm::bus::ParticipantOptions{domain_, "test-observer", ""});
+    hb_ = std::make_unique<sm::bus::Reader<sm::Heartbeat>>(*bus_, sm::topics::kHeartbeat, sm::bus::QosPreset::Telemetry);
+    ev_ = std::make_unique<sm::bus::Reader<sm::Event>>(*bus_, sm::topics::kEvent, sm::bus::QosPreset::Telemetry);
+    launcher_ = launch(data("health_restart.xml"));
+    // health must have heard the camera before we harm it.
+    ASSERT_TRUE(await_heartbeat(*hb_, "health", 30s, [](const auto& hb) { return counter_of(hb, "heartbeats_received") > 0; }))
+        << launcher_->output();
+    auto cam = await_heartbeat(*hb_, "camera", 10s, [](const auto& hb) { return hb.state() == sm::ComponentState::STATE_ACTIVE; });
+    ASSERT_TRUE(cam) << launcher_->output();
+    camera_pid_ = cam->pid();
+    ASSERT_GT(camera_pid_, 0);
+  }
+  void TearDown() override {
+    if (launcher_) {
+      launcher_->signal(SIGTERM);
+      EXPECT_EQ(launcher_->wait_exit(30s), 0) << launcher_->output();
+    }
+  }
+  std::unique_ptr<sm::bus::Participant> bus_;
+  std::unique_ptr<sm::bus::Reader<sm::Heartbeat>> hb_;
+  std::unique_ptr<sm::bus::Reader<sm::Event>> ev_;
+  std::unique_ptr<sm::test::Subprocess> launcher_;
+  long camera_pid_ = 0;
+};
+
+TEST_F(HealthRestartTest, KillNineIsReportedByHealthWithinThreeSecondsAndTheProcessIsRestarted) {
+  while (ev_->take()) {
+  }
+  const auto killed_at = std::chrono::steady_clock::now();
+  ASSERT_EQ(::kill(static_cast<pid_t>(camera_pid_), SIGKILL), 0);
+  // Health sees the old instance go (silent, or replaced by a new pid when the restart is quicker).
+  auto e = await_event(*ev_, {"component_silent", "component_restarted"}, "camera", 5s);
+  const auto reported_after = std::chrono::steady_clock::now() - killed_at;
+  ASSERT_TRUE(e.has_value()) << launcher_->output();
+  EXPECT_LT(reported_after, 3s) << "health took " << std::chrono::duration<double>(reported_after).count() << " s";
+  if (e->id() == "component_restarted")
+    EXPECT_NE(e->message().find("pid " + std::to_string(camera_pid_)), std::string::npos) << e->message();
+  auto fresh = await_heartbeat(*hb_, "camera", 15s, [&](const auto& hb) {
+    return hb.pid() != camera_pid_ && hb.state() == sm::ComponentState::STATE_ACTIVE;
+  });
+  ASSERT_TRUE(fresh) << "camera was not restarted:\n" << launcher_->output();
+  EXPECT_TRUE(launcher_->wait_for_output("restarting (1/3)", 5s)) << launcher_->output();
+}
+
+TEST_F(HealthRestartTest, HungProcessIsReportedSilentAndTheLauncherRestartsIt) {
+  while (ev_->take()) {
+  }
+  const auto stopped_at = std::chrono::steady_clock::now();
+  ASSERT_EQ(::kill(static_cast<pid_t>(camera_pid_), SIGSTOP), 0);  // alive but silent: only health can tell
+  auto e = await_event(*ev_, {"component_silent"}, "camera", 6s);
+  const auto reported_after = std::chrono::steady_clock::now() - stopped_at;
+  ASSERT_TRUE(e.has_value()) << launcher_->output();
+  EXPECT_LT(reported_after, 3s);
+  EXPECT_EQ(e->subject_pid(), camera_pid_);
+  EXPECT_EQ(e->process(), "sensors");
+  auto fresh = await_heartbeat(*hb_, "camera", 15s, [&](const auto& hb) { return hb.pid() != camera_pid_; });
+  ASSERT_TRUE(fresh) << "hung camera was not replaced:\n" << launcher_->output();
+  EXPECT_FALSE(alive(static_cast<pid_t>(camera_pid_))) << "the hung process was left running";
+  EXPECT_TRUE(launcher_->wait_for_output("health reports camera silent", 5s)) << launcher_->output();
+}
+
+TEST_F(LauncherTest, RequiredProcessFailingWithoutRestartStopsEverythingNonZero) {
+  sm::bus::Participant bus({domain_, "observer", ""});
+  sm::bus::Reader<sm::Heartbeat> hb(bus, sm::topics::kHeartbeat, sm::bus::QosPreset::Telemetry);
+  auto l = launch(data("required_never.xml"));
+  auto cam = await_heartbeat(hb, "camera", 30s, [](const auto&) { return true; });
+  ASSERT_TRUE(cam) << l->output();
+  const auto pids = started_pids(l->output());
+  ASSERT_EQ(::kill(static_cast<pid_t>(cam->pid()), SIGKILL), 0);
+  EXPECT_EQ(l->wait_exit(30s), 1) << l->output();
+  EXPECT_NE(l->output().find("required process sensors failed (killed by signal 9"), std::string::npos) << l->output();
+  for (pid_t p : pids) EXPECT_FALSE(alive(p));
+}
+
+TEST_F(LauncherTest, CycloneGroundListenerReceivesFastDdsHeartbeats) {
+  auto l = launch(data("health_restart.xml"));
+  ASSERT_TRUE(l->wait_for_output("deployment 'health_restart' up", 30s)) << l->output();
+  sm::test::Subprocess listener({sm::test::ground_listen_exe(), "--domain", std::to_string(domain_), "--count", "3",
+                                 "--source", "camera", "--timeout", "20"});
+  EXPECT_EQ(listener.wait_exit(30s), 0) << listener.output();
+  const std::string out = listener.output();
+  EXPECT_NE(out.find("heartbeat source=camera type=demo.FramePublisher process=sensors"), std::string::npos) << out;
+  EXPECT_NE(out.find("state=ACTIVE"), std::string::npos) << out;
+  l->signal(SIGTERM);
+  EXPECT_EQ(l->wait_exit(30s), 0);
+}
+
+}  // namespace
