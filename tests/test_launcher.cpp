@@ -74,7 +74,7 @@ TEST_F(LauncherTest, DemoStartsExchangesSamplesAndStopsLeavingNothingBehind) {
       ASSERT_EQ(get.wait_exit(5s), 0);
       std::string v = get.output();
       stored = !v.empty() && std::isdigit(static_cast<unsigned char>(v[0])) && std::stoi(v) > 0;
-      if (!stored) l->wait_for_output("redis-never-prints-this", 100ms);
+      if (!stored) std::this_thread::sleep_for(100ms);  // polling Redis, which the counter updates at 1 Hz
     }
     EXPECT_TRUE(stored) << "frame count never reached Redis";
   }

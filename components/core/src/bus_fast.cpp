@@ -177,7 +177,7 @@ WriterCore::WriterCore(Participant& participant, const std::string& topic, const
   qos.reliability().kind = spec.reliable ? fdds::RELIABLE_RELIABILITY_QOS : fdds::BEST_EFFORT_RELIABILITY_QOS;
   qos.reliability().max_blocking_time = to_duration(Millis(200));
   qos.durability().kind = spec.transient_local ? fdds::TRANSIENT_LOCAL_DURABILITY_QOS : fdds::VOLATILE_DURABILITY_QOS;
-  qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
+  qos.history().kind = spec.keep_all ? fdds::KEEP_ALL_HISTORY_QOS : fdds::KEEP_LAST_HISTORY_QOS;
   qos.history().depth = spec.depth;
   qos.resource_limits().max_instances = 1;
   qos.resource_limits().max_samples_per_instance = spec.depth;
@@ -239,7 +239,7 @@ ReaderCore::ReaderCore(Participant& participant, const std::string& topic, const
   fdds::DataReaderQos qos = fdds::DATAREADER_QOS_DEFAULT;
   qos.reliability().kind = spec.reliable ? fdds::RELIABLE_RELIABILITY_QOS : fdds::BEST_EFFORT_RELIABILITY_QOS;
   qos.durability().kind = spec.transient_local ? fdds::TRANSIENT_LOCAL_DURABILITY_QOS : fdds::VOLATILE_DURABILITY_QOS;
-  qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
+  qos.history().kind = spec.keep_all ? fdds::KEEP_ALL_HISTORY_QOS : fdds::KEEP_LAST_HISTORY_QOS;
   qos.history().depth = spec.depth;
   qos.resource_limits().max_instances = 1;
   qos.resource_limits().max_samples_per_instance = spec.depth;

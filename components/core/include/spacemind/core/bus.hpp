@@ -40,6 +40,7 @@ struct QosSpec {
   bool reliable = true;
   bool transient_local = false;
   int32_t depth = 1;
+  bool keep_all = false;  // keep all (up to depth) instead of keep last: write() blocks, then fails, when full
 };
 
 QosSpec qos_spec(QosPreset preset);
@@ -136,6 +137,8 @@ class Writer {
     if (h.source().empty()) h.source(source_);
     return core_.write(&sample);
   }
+  // Writes the sample unchanged, header included: for relays that keep the original stamp and source.
+  bool forward(const T& sample) { return core_.write(&sample); }
   std::size_t matched() const { return core_.matched(); }
   bool wait_for_match(std::size_t count, Millis timeout) const { return core_.wait_for_match(count, timeout); }
   const std::string& topic() const { return core_.topic(); }
