@@ -161,6 +161,10 @@ class HealthRestartTest : public LauncherTest {
       launcher_->signal(SIGTERM);
       EXPECT_EQ(launcher_->wait_exit(30s), 0) << launcher_->output();
     }
+    hb_.reset();
+    ev_.reset();
+    bus_.reset();
+    sm::clean_fastdds_shm();  // what this test's own observer participant leaves behind
   }
   std::unique_ptr<sm::bus::Participant> bus_;
   std::unique_ptr<sm::bus::Reader<sm::Heartbeat>> hb_;

@@ -20,7 +20,7 @@
     <!-- unicast discovery on 127.0.0.1 (lo has no multicast), same port rules as Fast DDS -->
     <Discovery>
       <ParticipantIndex>auto</ParticipantIndex>
-      <MaxAutoParticipantIndex>39</MaxAutoParticipantIndex>
+      <MaxAutoParticipantIndex>63</MaxAutoParticipantIndex>
       <Peers>
         <Peer address="127.0.0.1"/>
       </Peers>

@@ -14,8 +14,8 @@
         <interfaceWhiteList>
           <address>127.0.0.1</address>
         </interfaceWhiteList>
-        <!-- unicast discovery towards participant ids 0..39 on 127.0.0.1 (lo has no multicast) -->
-        <maxInitialPeersRange>40</maxInitialPeersRange>
+        <!-- unicast discovery towards participant ids 0..63 on 127.0.0.1 (lo has no multicast) -->
+        <maxInitialPeersRange>64</maxInitialPeersRange>
       </transport_descriptor>
     </transport_descriptors>
     <participant profile_name="spacemind" is_default_profile="true">

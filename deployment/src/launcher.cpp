@@ -215,8 +215,15 @@ class Launcher {
   bool spawn(Child& c) {
     int fds[2];
     if (::pipe2(fds, O_CLOEXEC) != 0) return false;
+    std::vector<std::string> args = c.argv;
+    if (!c.service) {
+      // A fresh RTPS participant id per process start (see bus::ParticipantOptions::participant_id).
+      args.push_back("--participant-id");
+      args.push_back(std::to_string(kFirstProcessParticipantId + next_participant_slot_));
+      next_participant_slot_ = (next_participant_slot_ + 1) % kProcessParticipantSlots;
+    }
     std::vector<char*> argv, envp;
-    for (auto& a : c.argv) argv.push_back(a.data());
+    for (auto& a : args) argv.push_back(a.data());
     argv.push_back(nullptr);
     for (auto& e : c.env) envp.push_back(e.data());
     envp.push_back(nullptr);
@@ -495,11 +502,13 @@ class Launcher {
       child_signal_ = false;
       if (reap(&rc)) return rc;  // waitpid(WNOHANG) is cheap; reaping every tick also covers coalesced SIGCHLDs
       handle_silent_reports();
-      for (auto& c : processes_)
-        if (c.restart_pending && Clock::now() >= c.restart_at && !spawn(c)) {
+      for (auto& c : processes_) {
+        if (!c.restart_pending || Clock::now() < c.restart_at) continue;
+        if (!spawn(c)) {
           c.restart_pending = false;
           c.finished = true;
         }
+      }
       bool all_done = true;
       for (auto& c : processes_) all_done = all_done && c.finished;
       if (all_done) {
@@ -564,6 +573,11 @@ class Launcher {
   std::unique_ptr<bus::Reader<::sm::Event>> events_;
   std::mutex mu_;
   std::deque<::sm::Event> silent_reports_;
+  // Processes get participant ids 16..63; tools, tests and the launcher itself take the free ids
+  // below 16 automatically. The loopback profiles discover ids 0..63.
+  static constexpr int kFirstProcessParticipantId = 16;
+  static constexpr int kProcessParticipantSlots = 48;
+  int next_participant_slot_ = 0;
   int stop_signal_ = 0;
   bool child_signal_ = false;
   bool stopping_ = false;

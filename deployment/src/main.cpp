@@ -29,7 +29,8 @@ int usage() {
                "  spacemind validate FILE.xml\n"
                "  spacemind components\n"
                "  spacemind command --domain N --target NAME|* --name CMD [--args JSON] [--timeout S]\n"
-               "  spacemind container --deployment FILE --process NAME [--domain N] [--profile FILE] [--var K=V]...\n");
+               "  spacemind container --deployment FILE --process NAME [--domain N] [--profile FILE] [--participant-id N]\n"
+               "                      [--var K=V]...\n");
   return 64;
 }
 
@@ -165,6 +166,7 @@ int cmd_container(const Args& a) {
   o.domain_id = r.deployment->domain_id;
   if (a.opts.count("domain") && !to_int(a.get("domain"), &o.domain_id)) return usage();
   o.profile_file = a.get("profile");
+  if (a.opts.count("participant-id") && !to_int(a.get("participant-id"), &o.participant_id)) return usage();
   std::map<std::string, std::string> vars = sm::service_vars(*r.deployment, {});
   auto range = a.opts.equal_range("var");
   for (auto it = range.first; it != range.second; ++it) {

@@ -135,6 +135,7 @@ Participant::Participant(const ParticipantOptions& options) : impl_(std::make_un
     factory->get_default_participant_qos(qos);
   }
   qos.name(options.name);
+  if (options.participant_id >= 0) qos.wire_protocol().participant_id = options.participant_id;
   impl_->participant = factory->create_participant(options.domain_id, qos);
   if (!impl_->participant)
     throw Error("cannot create DDS participant '" + options.name + "' on domain " + std::to_string(options.domain_id));

@@ -22,7 +22,7 @@ int run_container(const ContainerOptions& options) {
   std::unique_ptr<bus::Participant> participant;
   try {
     participant = std::make_unique<bus::Participant>(
-        bus::ParticipantOptions{options.domain_id, options.process, options.profile_file});
+        bus::ParticipantOptions{options.domain_id, options.process, options.profile_file, options.participant_id});
   } catch (const std::exception& e) {
     log.error(std::string("cannot join the bus: ") + e.what());
     return 2;

@@ -40,7 +40,16 @@ bool ends_with(const std::string& s, const std::string& suffix) {
 // `fastdds shm clean`.
 int clean_fastdds_shm(const std::string& dir) {
   int removed = 0;
-  for (const auto& n : fastdds_shm_files(dir)) {
+  const auto files = fastdds_shm_files(dir);
+  // A port that only senders opened (its listener died first) has no lock file at all.
+  for (const auto& n : files) {
+    if (n.rfind("fastrtps_port", 0) != 0 || ends_with(n, "_el") || ends_with(n, "_sl")) continue;
+    if (::access((dir + "/" + n + "_el").c_str(), F_OK) == 0 || ::access((dir + "/" + n + "_sl").c_str(), F_OK) == 0)
+      continue;
+    for (const std::string& f : {dir + "/" + n, dir + "/sem." + n + "_mutex"})
+      if (::unlink(f.c_str()) == 0) ++removed;
+  }
+  for (const auto& n : files) {
     if (n.rfind("fastrtps_", 0) != 0 || !(ends_with(n, "_el") || ends_with(n, "_sl"))) continue;
     std::string lock = dir + "/" + n;
     if (locked_by_someone(lock)) continue;

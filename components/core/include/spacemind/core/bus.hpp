@@ -61,6 +61,10 @@ struct ParticipantOptions {
   // $FASTRTPS_DEFAULT_PROFILES_FILE if set, else vendor defaults. The file must define
   // <participant profile_name="spacemind">, as the shipped ones in deployment/profiles do.
   std::string profile_file;
+  // RTPS participant id (selects the UDP and shared-memory ports); -1 lets the middleware pick the
+  // first free one. The launcher gives every process start a fresh id, so a restarted process
+  // never reopens the ports its dead predecessor left in an unknown state.
+  int participant_id = -1;
 };
 
 class Participant {

@@ -18,6 +18,7 @@ struct ContainerOptions {
   int domain_id = 0;
   std::string process;
   std::string profile_file;  // Fast DDS profile, empty: environment / defaults
+  int participant_id = -1;   // see bus::ParticipantOptions
   std::vector<HostedComponent> components;
 };
 
