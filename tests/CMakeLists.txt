@@ -13,3 +13,9 @@ add_executable(sm_system_tests test_launcher.cpp)
 target_link_libraries(sm_system_tests PRIVATE sm_test_support sm_core GTest::gtest_main)
 add_dependencies(sm_system_tests spacemind sm-ground-listen)
 gtest_discover_tests(sm_system_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE)
+
+# Simulator world and sensors (no Redis): parallel.
+add_executable(sm_sim_tests test_sim.cpp)
+target_link_libraries(sm_sim_tests PRIVATE sm_sim GTest::gtest_main)
+target_compile_definitions(sm_sim_tests PRIVATE SM_TEST_OUTPUT_DIR="${CMAKE_BINARY_DIR}/test-output")
+gtest_discover_tests(sm_sim_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)

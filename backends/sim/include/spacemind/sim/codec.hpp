@@ -1,0 +1,26 @@
+// Encoders and decoders the Redis contract needs: PNG (8-bit RGB, zlib) and standard base64.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace sm::sim {
+
+// 8-bit RGB (channels = 3) or grey (channels = 1) PNG. Level 1 zlib, "up" filter: fast, and the
+// mostly black frames of space compress well.
+std::vector<std::uint8_t> encode_png(const std::uint8_t* pixels, int width, int height, int channels, int level = 1);
+
+struct DecodedImage {
+  int width = 0, height = 0, channels = 0;
+  std::vector<std::uint8_t> pixels;
+};
+// Decodes any 8-bit PNG to RGB (libpng). nullopt and *error on failure.
+std::optional<DecodedImage> decode_png(const std::uint8_t* data, std::size_t size, std::string* error);
+
+std::string base64_encode(const std::uint8_t* data, std::size_t size);
+// Strict: rejects characters outside the alphabet, bad padding and truncated input.
+std::optional<std::vector<std::uint8_t>> base64_decode(const std::string& text, std::string* error);
+
+}  // namespace sm::sim

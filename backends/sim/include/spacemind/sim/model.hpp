@@ -1,0 +1,52 @@
+// Procedural, part-labelled satellite models. Each model is a list of primitives (box, cylinder,
+// frustum, dish, sphere) with a semantic part class; the data file describes them, the builder turns
+// them into triangle meshes scaled so the largest bounding-box dimension equals the satellite's
+// maximum diameter and centred on the bounding-box centre (as the reference loads its FBX files).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "spacemind/sim/frames.hpp"
+
+namespace sm::sim {
+
+struct PartClass {
+  std::string name;                  // "body", "solar_panel", ...
+  std::array<std::uint8_t, 3> seg;   // fixed segmentation colour
+};
+
+struct Mesh {
+  std::vector<Eigen::Vector3f> vertices;
+  std::vector<std::array<std::uint32_t, 3>> triangles;
+};
+
+struct Part {
+  std::string label;     // "solar_panel_left"
+  int part_class = 0;    // index into SatelliteModel::classes
+  Eigen::Vector3f albedo{0.6f, 0.6f, 0.6f};
+  Mesh mesh;             // in the target body frame, metres, after scaling
+};
+
+struct SatelliteModel {
+  std::string name;
+  std::string description;
+  double max_diameter_m = 1.0;
+  std::vector<PartClass> classes;  // shared palette (all models use the same list)
+  std::vector<Part> parts;
+  // Ground truth for inspection: part class name -> number of parts of that class.
+  std::map<std::string, int> part_counts() const;
+  double bounding_radius() const;  // of the scaled mesh, about the origin
+};
+
+// Loads every model from the data file (JSON). Throws std::runtime_error naming the file and entry.
+std::vector<SatelliteModel> load_satellites(const std::string& path);
+const SatelliteModel* find_model(const std::vector<SatelliteModel>& models, const std::string& name);
+
+// Default data file (backends/sim/data/satellites.json in the source tree, or $SPACEMIND_SIM_DATA).
+std::string default_satellites_file();
+
+}  // namespace sm::sim

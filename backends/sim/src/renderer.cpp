@@ -1,0 +1,283 @@
+#include "spacemind/sim/renderer.hpp"
+
+#include <embree3/rtcore.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <stdexcept>
+
+namespace sm::sim {
+
+double CameraModel::focal_px() const { return (width / 2.0) / std::tan(rad(hfov_deg) / 2.0); }
+
+struct Renderer::Embree {
+  RTCDevice device = nullptr;
+  RTCScene scene = nullptr;
+  ~Embree() {
+    if (scene) rtcReleaseScene(scene);
+    if (device) rtcReleaseDevice(device);
+  }
+};
+
+Renderer::Renderer(const SatelliteModel& model, CameraModel camera, LidarModel lidar, Lighting light)
+    : model_(model), camera_(camera), lidar_(lidar), light_(light), rt_(std::make_unique<Embree>()) {
+  rt_->device = rtcNewDevice("threads=1");
+  if (!rt_->device) throw std::runtime_error("Embree device creation failed");
+  rt_->scene = rtcNewScene(rt_->device);
+  rtcSetSceneFlags(rt_->scene, RTC_SCENE_FLAG_ROBUST);
+  for (std::size_t i = 0; i < model_.parts.size(); ++i) {
+    const Mesh& m = model_.parts[i].mesh;
+    RTCGeometry g = rtcNewGeometry(rt_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
+    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                                                          3 * sizeof(float), m.vertices.size()));
+    for (std::size_t k = 0; k < m.vertices.size(); ++k)
+      for (int c = 0; c < 3; ++c) v[3 * k + c] = m.vertices[k][c];
+    auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                                               3 * sizeof(unsigned), m.triangles.size()));
+    for (std::size_t k = 0; k < m.triangles.size(); ++k)
+      for (int c = 0; c < 3; ++c) idx[3 * k + c] = m.triangles[k][c];
+    rtcCommitGeometry(g);
+    unsigned id = rtcAttachGeometry(rt_->scene, g);
+    if (id != i) throw std::logic_error("Embree geometry ids out of order");
+    rtcReleaseGeometry(g);
+  }
+  rtcCommitScene(rt_->scene);
+}
+
+Renderer::~Renderer() = default;
+
+Renderer::Hit Renderer::cast(const Vec3& o, const Vec3& d, float tnear, float tfar) const {
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  RTCRayHit rh{};
+  rh.ray.org_x = static_cast<float>(o.x());
+  rh.ray.org_y = static_cast<float>(o.y());
+  rh.ray.org_z = static_cast<float>(o.z());
+  rh.ray.dir_x = static_cast<float>(d.x());
+  rh.ray.dir_y = static_cast<float>(d.y());
+  rh.ray.dir_z = static_cast<float>(d.z());
+  rh.ray.tnear = tnear;
+  rh.ray.tfar = tfar;
+  rh.ray.mask = 0xffffffffu;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rtcIntersect1(rt_->scene, &ctx, &rh);
+  Hit h;
+  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return h;
+  h.hit = true;
+  h.t = rh.ray.tfar;
+  h.part = static_cast<int>(rh.hit.geomID);
+  Vec3 n(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
+  n.normalize();
+  if (n.dot(d) > 0) n = -n;  // two-sided
+  h.normal_target = n;
+  return h;
+}
+
+bool Renderer::occluded(const Vec3& o, const Vec3& d, float tfar) const {
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  RTCRay r{};
+  r.org_x = static_cast<float>(o.x());
+  r.org_y = static_cast<float>(o.y());
+  r.org_z = static_cast<float>(o.z());
+  r.dir_x = static_cast<float>(d.x());
+  r.dir_y = static_cast<float>(d.y());
+  r.dir_z = static_cast<float>(d.z());
+  r.tnear = 0.0f;
+  r.tfar = tfar;
+  r.mask = 0xffffffffu;
+  rtcOccluded1(rt_->scene, &ctx, &r);
+  return r.tfar < 0;  // Embree sets tfar = -inf on occlusion
+}
+
+void Renderer::render(const Pose& servicer, double exposure_ev, Image8* rgb, Image8* seg) const {
+  const int W = camera_.width, H = camera_.height;
+  for (Image8* img : {rgb, seg}) {
+    if (!img) continue;
+    img->width = W;
+    img->height = H;
+    img->channels = 3;
+    img->pixels.assign(static_cast<std::size_t>(W) * H * 3, 0);
+  }
+  const Quat to_target = target_q_.conjugate();
+  const Vec3 cam_w = camera_position(servicer);
+  const Mat3 cam_R = (to_target * servicer.orientation).toRotationMatrix();  // camera axes in the target frame
+  const Vec3 cam_t = to_target * cam_w;
+  const Vec3 sun_t = to_target * light_.to_sun;
+  const double f = camera_.focal_px(), cx = W / 2.0, cy = H / 2.0;
+  const double gain = light_.exposure_gain * std::pow(2.0, exposure_ev);
+
+  // Only pixels inside the projection of the target's bounding sphere can see it.
+  int u0 = 0, u1 = W, v0 = 0, v1 = H;
+  const double R = model_.bounding_radius() * 1.01 + 1e-3;
+  const Vec3 c_cam = servicer.orientation.conjugate() * (Vec3::Zero() - cam_w);  // target centre, camera frame
+  if (c_cam.x() - R > 0.05) {
+    double umin = 1e18, umax = -1e18, vmin = 1e18, vmax = -1e18;
+    for (int k = 0; k < 8; ++k) {
+      Vec3 p = c_cam + Vec3((k & 1) ? R : -R, (k & 2) ? R : -R, (k & 4) ? R : -R);
+      double u = cx + f * p.y() / p.x(), v = cy + f * p.z() / p.x();
+      umin = std::min(umin, u), umax = std::max(umax, u), vmin = std::min(vmin, v), vmax = std::max(vmax, v);
+    }
+    u0 = std::clamp(static_cast<int>(std::floor(umin)), 0, W);
+    u1 = std::clamp(static_cast<int>(std::ceil(umax)) + 1, 0, W);
+    v0 = std::clamp(static_cast<int>(std::floor(vmin)), 0, H);
+    v1 = std::clamp(static_cast<int>(std::ceil(vmax)) + 1, 0, H);
+  } else if (c_cam.x() + R < 0) {
+    u1 = u0, v1 = v0;  // target entirely behind the camera
+  }
+  for (int v = v0; v < v1; ++v) {
+    for (int u = u0; u < u1; ++u) {
+      Vec3 d_cam(1.0, (u + 0.5 - cx) / f, (v + 0.5 - cy) / f);
+      Vec3 d = (cam_R * d_cam).normalized();
+      Hit h = cast(cam_t, d, 0.0f, std::numeric_limits<float>::infinity());
+      if (!h.hit) continue;
+      const std::size_t px = (static_cast<std::size_t>(v) * W + u) * 3;
+      const Part& part = model_.parts[h.part];
+      if (seg) {
+        const auto& c = model_.classes[part.part_class].seg;
+        seg->pixels[px] = c[0], seg->pixels[px + 1] = c[1], seg->pixels[px + 2] = c[2];
+      }
+      if (!rgb) continue;
+      double lit = light_.ambient;
+      const double ndl = h.normal_target.dot(sun_t);
+      if (ndl > 0) {
+        Vec3 p = cam_t + d * h.t + h.normal_target * 1e-4;
+        if (!occluded(p, sun_t, 1e3f)) lit += light_.sun * ndl;
+      }
+      for (int c = 0; c < 3; ++c) {
+        double linear = gain * part.albedo[c] * lit;
+        double s = linear <= 0 ? 0 : std::pow(linear, 1.0 / 2.2);  // display gamma; clips at 1 like a sensor
+        rgb->pixels[px + c] = static_cast<std::uint8_t>(std::lround(std::clamp(s, 0.0, 1.0) * 255.0));
+      }
+    }
+  }
+}
+
+LidarScan Renderer::lidar(const Pose& servicer, std::mt19937_64& noise, std::uint64_t sample_seed) const {
+  LidarScan scan;
+  const Quat to_target = target_q_.conjugate();
+  const Vec3 cam_t = to_target * camera_position(servicer);
+  const Mat3 cam_R = (to_target * servicer.orientation).toRotationMatrix();
+  std::normal_distribution<double> gauss(0.0, lidar_.noise_sigma_m > 0 ? lidar_.noise_sigma_m : 1.0);
+  std::vector<float> all;
+  for (int r = 0; r < lidar_.rows; ++r) {
+    double el = rad(lidar_.vfov_deg) * ((r + 0.5) / lidar_.rows - 0.5);
+    for (int c = 0; c < lidar_.columns; ++c) {
+      double az = rad(lidar_.hfov_deg) * ((c + 0.5) / lidar_.columns - 0.5);
+      Vec3 d_cam(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), -std::sin(el));
+      Hit h = cast(cam_t, cam_R * d_cam, static_cast<float>(lidar_.range_min_m), static_cast<float>(lidar_.range_max_m));
+      if (!h.hit) continue;
+      double range = h.t + (lidar_.noise_sigma_m > 0 ? gauss(noise) : 0.0);
+      if (range < lidar_.range_min_m || range > lidar_.range_max_m) continue;
+      Vec3 p = d_cam * range;
+      all.insert(all.end(), {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())});
+    }
+  }
+  scan.total_points = all.size() / 3;
+  if (scan.total_points <= static_cast<std::size_t>(lidar_.max_points)) {
+    scan.xyz = std::move(all);
+    return scan;
+  }
+  // Same count -> same indices (the reference samples with a fixed seed), kept in scan order.
+  std::vector<std::size_t> idx(scan.total_points);
+  std::iota(idx.begin(), idx.end(), 0);
+  std::mt19937_64 pick(sample_seed ^ scan.total_points);
+  std::shuffle(idx.begin(), idx.end(), pick);
+  idx.resize(lidar_.max_points);
+  std::sort(idx.begin(), idx.end());
+  scan.xyz.reserve(idx.size() * 3);
+  for (auto i : idx) scan.xyz.insert(scan.xyz.end(), {all[3 * i], all[3 * i + 1], all[3 * i + 2]});
+  return scan;
+}
+
+bool Renderer::inside(const Vec3& p) const {
+  // Parity of crossings along a fixed, slightly skewed direction.
+  const Vec3 d = Vec3(1.0, 0.0137, 0.0071).normalized();
+  int crossings = 0;
+  float t = 0.0f;
+  for (int i = 0; i < 64; ++i) {
+    Hit h = cast(p, d, t, std::numeric_limits<float>::infinity());
+    if (!h.hit) break;
+    ++crossings;
+    t = h.t + 1e-4f;
+  }
+  return crossings % 2 == 1;
+}
+
+bool Renderer::collides(const Pose& from, const Pose& to, const Vec3& half) const {
+  const Quat to_target = target_q_.conjugate();
+  // Samples on a 3x3x3 grid over the body box: swept from the start pose to the end pose.
+  std::vector<Vec3> samples;
+  for (int i = -1; i <= 1; ++i)
+    for (int j = -1; j <= 1; ++j)
+      for (int k = -1; k <= 1; ++k) samples.emplace_back(i * half.x(), j * half.y(), k * half.z());
+  for (const auto& s : samples) {
+    Vec3 a = to_target * (from.position + from.orientation * s);
+    Vec3 b = to_target * (to.position + to.orientation * s);
+    double len = (b - a).norm();
+    if (len > 1e-9 && cast(a, (b - a) / len, 0.0f, static_cast<float>(len)).hit) return true;
+    if (inside(b)) return true;
+  }
+  // Edges of the box at the end pose catch thin parts (panels) passing between the samples.
+  auto corner = [&](int i) {
+    return Vec3((i & 1) ? half.x() : -half.x(), (i & 2) ? half.y() : -half.y(), (i & 4) ? half.z() : -half.z());
+  };
+  for (int a = 0; a < 8; ++a)
+    for (int bit = 0; bit < 3; ++bit) {
+      if (a & (1 << bit)) continue;
+      Vec3 wa = to_target * (to.position + to.orientation * corner(a));
+      Vec3 wb = to_target * (to.position + to.orientation * corner(a | (1 << bit)));
+      double len = (wb - wa).norm();
+      if (cast(wa, (wb - wa) / len, 0.0f, static_cast<float>(len)).hit) return true;
+    }
+  return false;
+}
+
+namespace {
+// Closest point on triangle abc to p (Ericson, Real-Time Collision Detection 5.1.5).
+Vec3 closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+  Vec3 ab = b - a, ac = c - a, ap = p - a;
+  double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return a;
+  Vec3 bp = p - b;
+  double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return b;
+  double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + ab * (d1 / (d1 - d3));
+  Vec3 cp = p - c;
+  double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return c;
+  double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + ac * (d2 / (d2 - d6));
+  double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+  double denom = 1.0 / (va + vb + vc);
+  return a + ab * (vb * denom) + ac * (vc * denom);
+}
+}  // namespace
+
+double Renderer::surface_distance(const Vec3& world_point) const {
+  const Vec3 p = target_q_.conjugate() * world_point;
+  double best = std::numeric_limits<double>::infinity();
+  for (const auto& part : model_.parts) {
+    const auto& V = part.mesh.vertices;
+    for (const auto& t : part.mesh.triangles) {
+      Vec3 q = closest_on_triangle(p, V[t[0]].cast<double>(), V[t[1]].cast<double>(), V[t[2]].cast<double>());
+      best = std::min(best, (q - p).squaredNorm());
+    }
+  }
+  return std::sqrt(best);
+}
+
+bool Renderer::project(const Pose& servicer, const Vec3& world_point, double* u, double* v) const {
+  Vec3 p = servicer.orientation.conjugate() * (world_point - camera_position(servicer));
+  if (p.x() <= 1e-6) return false;
+  const double f = camera_.focal_px();
+  *u = camera_.width / 2.0 + f * p.y() / p.x();
+  *v = camera_.height / 2.0 + f * p.z() / p.x();
+  return true;
+}
+
+}  // namespace sm::sim
