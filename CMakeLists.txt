@@ -27,6 +27,7 @@ find_package(CycloneDDS 0.10 REQUIRED)       # target: CycloneDDS::ddsc
 find_package(nlohmann_json 3.10 REQUIRED)    # target: nlohmann_json::nlohmann_json
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(TINYXML2 REQUIRED IMPORTED_TARGET tinyxml2)
+pkg_check_modules(HIREDIS REQUIRED IMPORTED_TARGET GLOBAL hiredis)
 
 add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-Wall> $<$<COMPILE_LANGUAGE:CXX>:-Wextra>)
 
@@ -37,6 +38,7 @@ add_subdirectory(idl)
 add_subdirectory(components)
 add_subdirectory(deployment)
 add_subdirectory(ground)
+add_subdirectory(gateway_redis)
 add_subdirectory(backends/sim)
 add_subdirectory(tests/support)
 if(SPACEMIND_BUILD_BENCH)

@@ -12,7 +12,6 @@ add_library(sm_core STATIC
 target_include_directories(sm_core PUBLIC core/include)
 target_link_libraries(sm_core PUBLIC sm_types_fast nlohmann_json::nlohmann_json Threads::Threads)
 
-pkg_check_modules(HIREDIS REQUIRED IMPORTED_TARGET hiredis)
 
 # Every component type, registered by name. Link with $<LINK_LIBRARY:WHOLE_ARCHIVE,sm_components>.
 add_library(sm_components STATIC

@@ -11,6 +11,8 @@ PACKAGES=(
   cyclonedds-dev cyclonedds-tools
   # libraries
   libtinyxml2-dev nlohmann-json3-dev libhiredis-dev libcurl4-openssl-dev
+  # simulator: ray casting, maths, PNG
+  libembree-dev libeigen3-dev libpng-dev zlib1g-dev
   # services used by deployments and tests
   redis-server
   # tests and benchmarks

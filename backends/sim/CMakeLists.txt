@@ -4,7 +4,11 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(PNG REQUIRED)
 find_package(ZLIB REQUIRED)
 
-add_library(sm_sim STATIC src/frames.cpp src/model.cpp src/renderer.cpp src/codec.cpp src/simulator.cpp)
+add_library(sm_sim STATIC src/frames.cpp src/model.cpp src/renderer.cpp src/codec.cpp src/simulator.cpp src/contract.cpp)
 target_include_directories(sm_sim PUBLIC include)
 target_link_libraries(sm_sim PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE embree PNG::PNG ZLIB::ZLIB)
 target_compile_definitions(sm_sim PRIVATE SM_SIM_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+
+add_executable(sm-sim src/main.cpp)
+target_link_libraries(sm-sim PRIVATE sm_sim sm_redis)
+set_target_properties(sm-sim PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

@@ -1,0 +1,305 @@
+// sm-sim: the embedded simulator, a backend like UE5/AirSim, the Three.js environment or the lab
+// robot: it connects to Redis, listens on topic.pose_change / topic.pose / topic.exposure, and
+// publishes captures on topic.img and the latest_* keys, with the capture semantics of the chosen
+// flavour:
+//   airsim  - a capture after every pose / pose_change (a zero pose_change = "capture now");
+//             exposure changes take effect at the next capture
+//   threejs - also after exposure changes and periodically (--publish-hz, default 2)
+//   agv     - continuous camera stream (--stream-hz), 3-DoF open-loop timed motion (dx, dy, dyaw at
+//             0.3 m/s and 16 deg/s), optional key prefix, no segmentation
+//
+//   sm-sim --redis-port P [--redis-host H] [--redis-db N] [--redis-password S] [--key-prefix S]
+//          [--satellite CAPSTONE] [--flavour airsim|threejs|agv] [--task T] [--condition C1]
+//          [--stress E1,E3N] [--seed N] [--camera airsim|vga|WxH] [--fov DEG] [--dynamics kinematic|cw]
+//          [--lidar-noise M] [--capture-on-start] [--max-seconds S]
+#include <signal.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <deque>
+#include <map>
+#include <sstream>
+#include <thread>
+
+#include "redis_client.hpp"
+#include "spacemind/sim/codec.hpp"
+#include "spacemind/sim/contract.hpp"
+#include "spacemind/sim/simulator.hpp"
+
+using namespace sm::sim;
+namespace ct = sm::contract;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+volatile sig_atomic_t g_stop = 0;
+void on_signal(int) { g_stop = 1; }
+
+void log(const char* level, const std::string& text) { std::fprintf(stderr, "%s sm-sim: %s\n", level, text.c_str()); }
+
+std::uint64_t wall_ns() {
+  return static_cast<std::uint64_t>(
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count());
+}
+
+struct Args {
+  std::map<std::string, std::string> kv;
+  std::string get(const std::string& k, const std::string& d = "") const {
+    auto it = kv.find(k);
+    return it == kv.end() ? d : it->second;
+  }
+  bool has(const std::string& k) const { return kv.count(k) > 0; }
+};
+
+// One leg of an AGV motion: executes over `duration` seconds.
+struct Leg {
+  Vec3 d = Vec3::Zero();
+  double dyaw = 0;
+  double duration = 0;
+};
+
+class SimProcess {
+ public:
+  SimProcess(const Args& a, const SatelliteModel& model, SimConfig cfg)
+      : args_(a), sim_(model, std::move(cfg)), prefix_(a.get("key-prefix")) {
+    redis_.host = a.get("redis-host", "127.0.0.1");
+    redis_.port = std::atoi(a.get("redis-port", "6379").c_str());
+    redis_.db = std::atoi(a.get("redis-db", "0").c_str());
+    redis_.password = a.get("redis-password");
+    flavour_ = sim_.config().flavour;
+    publish_hz_ = std::atof(a.get("publish-hz", flavour_ == "agv" ? "10" : "2").c_str());
+    max_seconds_ = std::atof(a.get("max-seconds", "0").c_str());
+  }
+
+  int run() {
+    auto start = Clock::now();
+    bool first = true;
+    auto next_periodic = Clock::now();
+    while (!g_stop) {
+      if (max_seconds_ > 0 && std::chrono::duration<double>(Clock::now() - start).count() > max_seconds_) break;
+      if (!ensure_connected()) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(300));  // reconnect back-off
+        continue;
+      }
+      if (first) {
+        first = false;
+        log("I", "ready: " + sim_.config().satellite + ", flavour " + flavour_ + ", camera " +
+                     std::to_string(sim_.config().camera.width) + "x" + std::to_string(sim_.config().camera.height));
+        if (args_.has("capture-on-start") || flavour_ != "airsim") publish_capture();
+        next_periodic = Clock::now();
+      }
+      const bool periodic = flavour_ != "airsim" && publish_hz_ > 0;
+      int wait_ms = 200;
+      if (periodic) {
+        auto until = std::chrono::duration_cast<std::chrono::milliseconds>(next_periodic - Clock::now()).count();
+        wait_ms = static_cast<int>(std::clamp<long long>(until, 0, 200));
+      }
+      std::vector<sm::redis::Message> msgs;
+      std::string err;
+      if (!sub_.read_messages(&msgs, wait_ms, &err)) {
+        log("W", "Redis subscription lost: " + err);
+        cmd_.close();
+        continue;
+      }
+      bool capture = false;
+      for (const auto& m : msgs) capture = handle(m) || capture;
+      if (periodic && Clock::now() >= next_periodic) {
+        const double dt = 1.0 / publish_hz_;
+        next_periodic += std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(dt));
+        if (next_periodic < Clock::now()) next_periodic = Clock::now();
+        if (flavour_ == "agv") step_agv(dt);
+        else sim_.advance(dt);
+        capture = true;
+      }
+      if (capture) publish_capture();
+    }
+    log("I", "stopped after " + std::to_string(captures_) + " capture(s)");
+    return 0;
+  }
+
+ private:
+  bool ensure_connected() {
+    if (cmd_.connected() && sub_.connected()) return true;
+    std::string err;
+    if (!cmd_.connect(redis_, &err) || !sub_.connect(redis_, &err) ||
+        !sub_.subscribe({ct::kPoseChangeChannel, ct::kPoseChannel, ct::kExposureChannel}, &err)) {
+      if (!warned_) log("W", "cannot reach Redis at " + redis_.host + ":" + std::to_string(redis_.port) + ": " + err);
+      warned_ = true;
+      cmd_.close();
+      sub_.close();
+      return false;
+    }
+    warned_ = false;
+    // Stale keys from an earlier run must not look like fresh sensor data.
+    if (!connected_once_)
+      cmd_.command({"DEL", key(ct::kImageKey), key(ct::kSegmentationKey), key(ct::kLidarKey), key(ct::kPoseTruthKey)}, &err);
+    connected_once_ = true;
+    log("I", "connected to Redis " + redis_.host + ":" + std::to_string(redis_.port));
+    return true;
+  }
+
+  std::string key(const char* k) const { return prefix_ + k; }
+
+  // Returns true when the message calls for a capture now.
+  bool handle(const sm::redis::Message& m) {
+    std::string err;
+    if (m.channel == ct::kPoseChangeChannel) {
+      auto c = ct::parse_pose_change(m.payload, &err);
+      if (!c) return reject(m, err);
+      if (flavour_ == "agv") {
+        queue_agv(*c);
+        return false;
+      }
+      sim_.pose_change(Vec3(c->dx, c->dy, c->dz), Euler{c->dpitch, c->droll, c->dyaw});
+      return true;
+    }
+    if (m.channel == ct::kPoseChannel) {
+      if (flavour_ == "agv") return false;  // the lab robot has no absolute pose command
+      auto p = ct::parse_pose(m.payload, &err);
+      if (!p) return reject(m, err);
+      sim_.set_pose(p->x, p->y, p->z, p->pitch, p->roll, p->yaw);
+      return true;
+    }
+    if (m.channel == ct::kExposureChannel) {
+      if (flavour_ == "agv") return false;
+      auto ev = ct::parse_exposure(m.payload, &err);
+      if (!ev) return reject(m, err);
+      sim_.set_exposure(*ev);
+      return flavour_ == "threejs";
+    }
+    return false;
+  }
+
+  bool reject(const sm::redis::Message& m, const std::string& why) {
+    log("W", "ignored message on " + m.channel + ": " + why + " (payload: " + m.payload.substr(0, 80) + ")");
+    return false;
+  }
+
+  void queue_agv(const ct::PoseChange& c) {
+    if (c.dz != 0 || c.dpitch != 0 || c.droll != 0) log("W", "agv: ignoring dz/dpitch/droll (3-DoF robot)");
+    const double v = 0.3, w = rad(16.0), settle = 0.2;
+    if (c.dx != 0) legs_.push_back({Vec3(c.dx, 0, 0), 0, std::abs(c.dx) / v + settle});
+    if (c.dy != 0) legs_.push_back({Vec3(0, c.dy, 0), 0, std::abs(c.dy) / v + settle});
+    if (c.dyaw != 0) legs_.push_back({Vec3::Zero(), c.dyaw, std::abs(c.dyaw) / w + settle});
+  }
+
+  // Open-loop timed motion: the stream keeps running while the robot moves.
+  void step_agv(double dt) {
+    while (dt > 1e-9 && !legs_.empty()) {
+      Leg& leg = legs_.front();
+      const double used = std::min(dt, leg.duration - leg_done_);
+      const double frac = leg.duration > 0 ? used / leg.duration : 1.0;
+      sim_.pose_change(leg.d * frac, Euler{0, 0, leg.dyaw * frac});
+      leg_done_ += used;
+      dt -= used;
+      if (leg_done_ >= leg.duration - 1e-9) legs_.pop_front(), leg_done_ = 0;
+    }
+    if (dt > 0) sim_.advance(dt);
+  }
+
+  void publish_capture() {
+    std::uint64_t ts = std::max(wall_ns(), last_ts_ + 1);
+    last_ts_ = ts;
+    Capture c = sim_.capture(ts);
+    const std::string stamp = std::to_string(ts);
+    const std::string prefix = flavour_ == "threejs" ? "capture_" : flavour_ == "agv" ? "agv_color_" : "";
+    const std::string name = prefix + stamp + ".png";
+    auto rgb_png = encode_png(c.rgb.pixels.data(), c.rgb.width, c.rgb.height, 3);
+    const std::string image = ct::image_message(name, ts, c.rgb.width, c.rgb.height, rgb_png);
+    nlohmann::json lidar{{"timestamp", stamp}, {"total_points", c.lidar.total_points}};
+    nlohmann::json pts = nlohmann::json::array();
+    for (float f : c.lidar.xyz) pts.push_back(std::round(f * 1000.0f) / 1000.0);
+    lidar["points"] = std::move(pts);
+    if (c.lidar_dropped) lidar["total_points"] = 0;
+    std::string err;
+    bool ok = cmd_.command({"SET", key(ct::kPoseTruthKey), c.pose_truth.dump()}, &err).has_value();
+    ok = ok && cmd_.command({"SET", key(ct::kLidarKey), lidar.dump()}, &err).has_value();
+    if (ok && flavour_ != "agv") {
+      auto seg_png = encode_png(c.segmentation.pixels.data(), c.segmentation.width, c.segmentation.height, 3);
+      ok = cmd_.command({"SET", key(ct::kSegmentationKey),
+                         ct::image_message(name, ts, c.segmentation.width, c.segmentation.height, seg_png)},
+                        &err)
+               .has_value();
+    }
+    // The key first, then the notification: whoever reacts to topic.img finds the same frame there.
+    ok = ok && cmd_.command({"SET", key(ct::kImageKey), image}, &err).has_value();
+    ok = ok && cmd_.command({"PUBLISH", ct::kImageChannel, image}, &err).has_value();
+    if (!ok) {
+      log("W", "capture not published: " + err);
+      sub_.close();
+      return;
+    }
+    ++captures_;
+  }
+
+  Args args_;
+  Simulator sim_;
+  std::string prefix_, flavour_;
+  sm::redis::Options redis_;
+  sm::redis::Client cmd_, sub_;
+  double publish_hz_ = 2, max_seconds_ = 0;
+  bool warned_ = false, connected_once_ = false;
+  std::uint64_t last_ts_ = 0, captures_ = 0;
+  std::deque<Leg> legs_;
+  double leg_done_ = 0;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Args a;
+  for (int i = 1; i < argc; ++i) {
+    std::string k = argv[i];
+    if (k.rfind("--", 0) != 0) {
+      std::fprintf(stderr, "unexpected argument '%s'\n", k.c_str());
+      return 64;
+    }
+    k = k.substr(2);
+    if (k == "capture-on-start") a.kv[k] = "1";
+    else if (i + 1 < argc) a.kv[k] = argv[++i];
+    else {
+      std::fprintf(stderr, "option --%s needs a value\n", k.c_str());
+      return 64;
+    }
+  }
+  signal(SIGINT, on_signal);
+  signal(SIGTERM, on_signal);
+  signal(SIGPIPE, SIG_IGN);
+  try {
+    SimConfig cfg;
+    cfg.satellite = a.get("satellite", "CAPSTONE");
+    cfg.flavour = a.get("flavour", "airsim");
+    if (cfg.flavour != "airsim" && cfg.flavour != "threejs" && cfg.flavour != "agv")
+      throw std::runtime_error("unknown flavour '" + cfg.flavour + "' (airsim, threejs, agv)");
+    std::string cam = a.get("camera", cfg.flavour == "airsim" ? "airsim" : "vga");
+    if (cam == "airsim") cfg.camera = CameraModel::airsim();
+    else if (cam == "vga") cfg.camera = CameraModel::vga();
+    else {
+      int w = 0, h = 0;
+      if (std::sscanf(cam.c_str(), "%dx%d", &w, &h) != 2 || w <= 0 || h <= 0 || w > 8192 || h > 8192)
+        throw std::runtime_error("--camera must be airsim, vga or WIDTHxHEIGHT");
+      cfg.camera = CameraModel{w, h, 50.0};
+    }
+    if (a.has("fov")) cfg.camera.hfov_deg = std::atof(a.get("fov").c_str());
+    cfg.dynamics = a.get("dynamics", "kinematic");
+    cfg.seed = std::strtoull(a.get("seed", "42").c_str(), nullptr, 10);
+    cfg.lidar.noise_sigma_m = std::atof(a.get("lidar-noise", "0.01").c_str());
+    std::vector<std::string> stress;
+    std::istringstream in(a.get("stress"));
+    for (std::string s; std::getline(in, s, ',');)
+      if (!s.empty()) stress.push_back(s);
+    apply_preset(cfg, a.get("task", "rendezvous-hold-front"), a.get("condition", "C1"), stress);
+    auto models = load_satellites(a.get("satellites", default_satellites_file()));
+    const SatelliteModel* m = find_model(models, cfg.satellite);
+    if (!m) {
+      std::string known;
+      for (const auto& x : models) known += (known.empty() ? "" : ", ") + x.name;
+      throw std::runtime_error("unknown satellite '" + cfg.satellite + "' (known: " + known + ")");
+    }
+    SimProcess p(a, *m, cfg);
+    return p.run();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "E sm-sim: %s\n", e.what());
+    return 2;
+  }
+}
