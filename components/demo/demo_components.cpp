@@ -158,3 +158,56 @@ class FrameCounter : public Component {
 SM_REGISTER_COMPONENT(FrameCounter)
 
 }  // namespace sm::demo
+
+namespace sm::demo {
+
+// Logs what arrives from a backend through gateway_redis: one line per image, a LiDAR summary, and
+// (when enabled) the referee's pose truth.
+class SensorLogger : public Component {
+ public:
+  explicit SensorLogger(Context ctx) : Component(std::move(ctx), info()) {}
+  static const ComponentInfo& info() {
+    static const ComponentInfo i{"demo.SensorLogger",
+                                 "Logs images, LiDAR summaries and (optionally) pose truth as they arrive",
+                                 {ParamSpec::Bool("log_truth", true, "also log the referee's pose truth")}};
+    return i;
+  }
+
+ protected:
+  void on_configure() override {
+    images_ = subscribe<::sm::Image>(topics::kImage, bus::QosPreset::BulkImage, [this](const ::sm::Image& img) {
+      count("images");
+      log().info("image " + img.name() + " " + std::to_string(img.width()) + "x" + std::to_string(img.height()) + " " +
+                 img.encoding() + " " + std::to_string(img.data().size() / 1024) + " KiB stamp " +
+                 std::to_string(img.header().stamp_ns()));
+    });
+    lidar_ = subscribe<::sm::Lidar>(topics::kLidar, bus::QosPreset::Sensor, [this](const ::sm::Lidar& l) {
+      count("lidar_scans");
+      double nearest = -1;
+      for (std::size_t i = 0; i + 2 < l.xyz().size(); i += 3) {
+        double r = std::sqrt(double(l.xyz()[i]) * l.xyz()[i] + double(l.xyz()[i + 1]) * l.xyz()[i + 1] +
+                             double(l.xyz()[i + 2]) * l.xyz()[i + 2]);
+        if (nearest < 0 || r < nearest) nearest = r;
+      }
+      char buf[128];
+      std::snprintf(buf, sizeof buf, "lidar %zu points (total %u), nearest %.2f m", l.xyz().size() / 3, l.total_points(), nearest);
+      log().info(buf);
+    });
+    if (params().get_bool("log_truth"))
+      truth_ = subscribe<::sm::PoseTruth>(topics::kPoseTruth, bus::QosPreset::Sensor, [this](const ::sm::PoseTruth& t) {
+        count("truth");
+        char buf[160];
+        std::snprintf(buf, sizeof buf, "truth: distance %.2f m, azimuth %.1f deg, elevation %.1f deg, collision %s",
+                      t.distance(), t.azimuth_deg(), t.elevation_deg(), t.collision() ? "yes" : "no");
+        log().info(buf);
+      });
+  }
+
+ private:
+  std::unique_ptr<bus::Reader<::sm::Image>> images_;
+  std::unique_ptr<bus::Reader<::sm::Lidar>> lidar_;
+  std::unique_ptr<bus::Reader<::sm::PoseTruth>> truth_;
+};
+SM_REGISTER_COMPONENT(SensorLogger)
+
+}  // namespace sm::demo

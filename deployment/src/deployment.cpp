@@ -57,8 +57,10 @@ std::optional<std::string> substitute(const std::string& text, const std::map<st
   return out;
 }
 
-std::map<std::string, std::string> service_vars(const Deployment& d, const std::map<std::string, int>& ports) {
+std::map<std::string, std::string> service_vars(const Deployment& d, const std::map<std::string, int>& ports,
+                                                const std::string& bin_dir) {
   std::map<std::string, std::string> vars;
+  vars["spacemind.bin"] = bin_dir.empty() ? "/usr/local/bin" : bin_dir;
   vars["deployment.name"] = d.name;
   vars["deployment.domain"] = std::to_string(d.domain_id);
   for (const auto& s : d.services) {

@@ -78,6 +78,8 @@ std::optional<std::string> substitute(const std::string& text, const std::map<st
 
 // Variables a deployment's services provide (${redis.host}, ${redis.port}, ...). With ports empty,
 // placeholder values are used (for validation before anything has started).
-std::map<std::string, std::string> service_vars(const Deployment& d, const std::map<std::string, int>& ports);
+// ${spacemind.bin} is the folder of the spacemind executable (bin_dir; a placeholder when empty).
+std::map<std::string, std::string> service_vars(const Deployment& d, const std::map<std::string, int>& ports,
+                                                const std::string& bin_dir = "");
 
 }  // namespace sm

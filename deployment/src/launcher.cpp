@@ -264,6 +264,8 @@ class Launcher {
     return true;
   }
 
+  std::string bin_dir() const { return std::filesystem::path(opt_.self_exe).parent_path().string(); }
+
   std::string find_program(const std::string& prog) {
     if (prog.find('/') != std::string::npos) return prog;
     const char* path = std::getenv("PATH");
@@ -300,7 +302,7 @@ class Launcher {
         c.argv = {prog, "--bind", "127.0.0.1", "--port", std::to_string(port), "--save", "", "--appendonly", "no",
                   "--daemonize", "no", "--protected-mode", "yes", "--dir", run_dir_.empty() ? "/tmp" : run_dir_};
       } else {
-        std::map<std::string, std::string> vars = service_vars(d_, ports_);
+        std::map<std::string, std::string> vars = service_vars(d_, ports_, bin_dir());
         vars["port"] = std::to_string(port);
         for (const auto& w : s.command) {
           std::string unknown;
@@ -348,7 +350,7 @@ class Launcher {
   }
 
   void prepare_processes() {
-    auto vars = service_vars(d_, ports_);
+    auto vars = service_vars(d_, ports_, bin_dir());
     for (const auto& p : d_.processes) {
       Child c;
       c.name = p.name;
