@@ -19,3 +19,9 @@ add_executable(sm_sim_tests test_sim.cpp)
 target_link_libraries(sm_sim_tests PRIVATE sm_sim GTest::gtest_main)
 target_compile_definitions(sm_sim_tests PRIVATE SM_TEST_OUTPUT_DIR="${CMAKE_BINARY_DIR}/test-output")
 gtest_discover_tests(sm_sim_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
+
+# Redis contract (sm-sim + real redis-server) and gateway_redis (real Redis + real DDS).
+add_executable(sm_redis_tests test_redis_contract.cpp)
+target_link_libraries(sm_redis_tests PRIVATE sm_test_support sm_redis sm_sim GTest::gtest_main)
+add_dependencies(sm_redis_tests sm-sim)
+gtest_discover_tests(sm_redis_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)

@@ -11,6 +11,7 @@ target_compile_definitions(sm_test_support PRIVATE
   SM_TEST_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   SM_TEST_SPACEMIND_EXE="$<TARGET_FILE:spacemind>"
   SM_TEST_GROUND_LISTEN_EXE="$<TARGET_FILE:sm-ground-listen>"
-  SM_TEST_BUS_ECHO_EXE="$<TARGET_FILE:sm-bus-echo>")
+  SM_TEST_BUS_ECHO_EXE="$<TARGET_FILE:sm-bus-echo>"
+  SM_TEST_SIM_EXE="$<TARGET_FILE:sm-sim>")
 target_link_libraries(sm_test_support PUBLIC Threads::Threads)
 

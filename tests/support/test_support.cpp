@@ -1,6 +1,9 @@
 #include "test_support.hpp"
 
+#include <arpa/inet.h>
 #include <fcntl.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <sys/file.h>
 #include <sys/prctl.h>
 #include <sys/stat.h>
@@ -36,6 +39,38 @@ std::string source_dir() { return SM_TEST_SOURCE_DIR; }
 std::string spacemind_exe() { return SM_TEST_SPACEMIND_EXE; }
 std::string ground_listen_exe() { return SM_TEST_GROUND_LISTEN_EXE; }
 std::string bus_echo_exe() { return SM_TEST_BUS_ECHO_EXE; }
+std::string sim_exe() { return SM_TEST_SIM_EXE; }
+
+int free_loopback_port() {
+  int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t len = sizeof a;
+  int port = -1;
+  if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0 && ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) == 0)
+    port = ntohs(a.sin_port);
+  ::close(fd);
+  return port;
+}
+
+RedisServer::RedisServer() : port_(free_loopback_port()) { start(); }
+RedisServer::~RedisServer() { stop(); }
+
+void RedisServer::start() {
+  proc_ = std::make_unique<Subprocess>(std::vector<std::string>{"/usr/bin/redis-server", "--bind", "127.0.0.1", "--port",
+                                                                std::to_string(port_), "--save", "", "--appendonly", "no",
+                                                                "--daemonize", "no", "--dir", "/tmp"});
+  if (!proc_->wait_for_output("Ready to accept connections", std::chrono::seconds(15)))
+    throw std::runtime_error("redis-server did not start: " + proc_->output());
+}
+
+void RedisServer::stop() {
+  if (!proc_) return;
+  proc_->signal(SIGTERM);
+  proc_->wait_exit(std::chrono::seconds(10));
+  proc_.reset();
+}
 
 void use_loopback_transport() {
   ::setenv("FASTRTPS_DEFAULT_PROFILES_FILE", (profiles_dir() + "/fastdds_loopback.xml").c_str(), 1);

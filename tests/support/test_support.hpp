@@ -8,6 +8,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -29,6 +30,25 @@ std::string bus_echo_exe();
 
 // Writes text to a fresh file in a per-test temp dir; returns its path.
 std::string write_temp_file(const std::string& name, const std::string& text);
+
+class Subprocess;
+
+// A real redis-server on a free loopback port, stopped with the object. restart() keeps the port.
+class RedisServer {
+ public:
+  RedisServer();
+  ~RedisServer();
+  int port() const { return port_; }
+  void stop();
+  void start();
+
+ private:
+  int port_ = 0;
+  std::unique_ptr<Subprocess> proc_;
+};
+
+int free_loopback_port();
+std::string sim_exe();
 
 class Subprocess {
  public:
