@@ -189,8 +189,8 @@ class RedisGateway : public Component {
     count("payloads_rejected");
     auto now = std::chrono::steady_clock::now();
     std::lock_guard<std::mutex> l(reject_mu_);
-    auto& last = last_reject_event_[where];
-    if (now - last < std::chrono::seconds(1)) return;  // at most one event per second per source
+    auto& last = last_reject_event_[where + why];
+    if (now - last < std::chrono::seconds(1)) return;  // the same complaint at most once a second
     last = now;
     emit_event(::sm::Severity::SEVERITY_WARNING, "payload_rejected", where + ": " + why);
   }

@@ -1,0 +1,197 @@
+// gateway.Redis against a real redis-server and real DDS: Redis -> DDS with the backend's stamps and
+// no stale frames, DDS -> Redis in radians, malformed payloads rejected with a reason, Redis restart.
+#include <gtest/gtest.h>
+
+#include "redis_client.hpp"
+#include "spacemind/core/registry.hpp"
+#include "spacemind/core/topics.hpp"
+#include "spacemind/sim/codec.hpp"
+#include "spacemind/sim/contract.hpp"
+#include "support/test_support.hpp"
+
+using namespace std::chrono_literals;
+namespace ct = sm::contract;
+
+namespace {
+
+std::string image_json(std::uint64_t ts, int w = 8, int h = 6) {
+  std::vector<std::uint8_t> px(static_cast<std::size_t>(w) * h * 3, 200);
+  return ct::image_message(std::to_string(ts) + ".png", ts, w, h, sm::sim::encode_png(px.data(), w, h, 3));
+}
+
+class GatewayTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    sm::test::use_loopback_transport();
+    domain_ = sm::test::unique_domain();
+    host_ = std::make_unique<sm::bus::Participant>(sm::bus::ParticipantOptions{domain_, "gw-host", ""});
+    obs_ = std::make_unique<sm::bus::Participant>(sm::bus::ParticipantOptions{domain_, "observer", ""});
+    images_ = std::make_unique<sm::bus::Reader<sm::Image>>(*obs_, sm::topics::kImage, sm::bus::QosPreset::BulkImage);
+    lidar_ = std::make_unique<sm::bus::Reader<sm::Lidar>>(*obs_, sm::topics::kLidar, sm::bus::QosPreset::Sensor);
+    events_ = std::make_unique<sm::bus::Reader<sm::Event>>(*obs_, sm::topics::kEvent, sm::bus::QosPreset::Telemetry);
+    const auto* entry = sm::Registry::instance().find("gateway.Redis");
+    ASSERT_NE(entry, nullptr);
+    sm::Params params(entry->info.params);
+    ASSERT_TRUE(params.load({{"redis_port", std::to_string(redis_.port())}, {"max_payload_mib", "1"}, {"poll_hz", "20"}}).empty());
+    gw_ = entry->factory(sm::Context{host_.get(), "gateway_redis", "test", std::move(params)});
+    gw_->start();
+    ASSERT_TRUE(gw_->configure());
+    ASSERT_TRUE(gw_->activate());
+    std::string err;
+    ASSERT_TRUE(redis_cli_.connect({"127.0.0.1", redis_.port()}, &err)) << err;
+    ASSERT_TRUE(await_event("redis_connected", "", 10s)) << "gateway never connected";
+    ASSERT_TRUE(images_->wait_for_match(1, 10s));
+    wait_for_subscriber();
+  }
+  void TearDown() override {
+    if (gw_) gw_->stop();
+    gw_.reset();
+  }
+  // PUBSUB NUMSUB: the gateway's SUBSCRIBE has reached the server.
+  void wait_for_subscriber() {
+    for (int i = 0; i < 100; ++i) {
+      std::string err;
+      auto r = redis_cli_.command({"PUBSUB", "NUMSUB", ct::kImageChannel}, &err);
+      if (r && r->elements.size() == 2 && r->elements[1].integer > 0) return;
+      std::this_thread::sleep_for(50ms);  // polling the server's subscriber count
+    }
+    FAIL() << "gateway never subscribed";
+  }
+  void publish_image(const std::string& payload) {
+    std::string err;
+    if (!redis_cli_.connected()) ASSERT_TRUE(redis_cli_.connect({"127.0.0.1", redis_.port()}, &err)) << err;
+    ASSERT_TRUE(redis_cli_.command({"PUBLISH", ct::kImageChannel, payload}, &err)) << err;
+  }
+  std::optional<sm::Event> await_event(const std::string& id, const std::string& text, std::chrono::milliseconds timeout) {
+    auto deadline = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < deadline) {
+      auto e = events_->take_wait(100ms);
+      if (e && e->id() == id && e->message().find(text) != std::string::npos) return e;
+    }
+    return std::nullopt;
+  }
+
+  sm::test::RedisServer redis_;
+  int domain_ = 0;
+  std::unique_ptr<sm::bus::Participant> host_, obs_;
+  std::unique_ptr<sm::bus::Reader<sm::Image>> images_;
+  std::unique_ptr<sm::bus::Reader<sm::Lidar>> lidar_;
+  std::unique_ptr<sm::bus::Reader<sm::Event>> events_;
+  std::unique_ptr<sm::Component> gw_;
+  sm::redis::Client redis_cli_;
+};
+
+TEST_F(GatewayTest, ImageArrivesOnDdsWithTheBackendTimestampAsPng) {
+  publish_image(image_json(1751597219123456789ull));
+  auto img = images_->take_wait(5s);
+  ASSERT_TRUE(img);
+  EXPECT_EQ(img->header().stamp_ns(), 1751597219123456789ull) << "the backend's timestamp is kept";
+  EXPECT_EQ(img->encoding(), "png");
+  EXPECT_EQ(img->width(), 8u);
+  EXPECT_EQ(img->height(), 6u);
+  std::string err;
+  auto decoded = sm::sim::decode_png(img->data().data(), img->data().size(), &err);
+  ASSERT_TRUE(decoded) << err;
+  EXPECT_EQ(decoded->pixels[0], 200);
+}
+
+TEST_F(GatewayTest, StaleOrRepeatedFramesAreNeverPublishedAsNew) {
+  publish_image(image_json(2000));
+  ASSERT_TRUE(images_->take_wait(5s));
+  publish_image(image_json(2000));  // same frame again
+  publish_image(image_json(1500));  // older
+  publish_image(image_json(2500));
+  auto next = images_->take_wait(5s);
+  ASSERT_TRUE(next);
+  EXPECT_EQ(next->header().stamp_ns(), 2500u);
+  EXPECT_FALSE(images_->take_wait(300ms));
+}
+
+TEST_F(GatewayTest, LidarKeyBecomesALidarSampleOnlyWhenItChanges) {
+  std::string err;
+  ASSERT_TRUE(redis_cli_.command({"SET", ct::kLidarKey, R"({"timestamp":"10","points":[1,2,3,4,5,6],"total_points":900})"}, &err));
+  auto l = lidar_->take_wait(5s);
+  ASSERT_TRUE(l);
+  EXPECT_EQ(l->xyz().size(), 6u);
+  EXPECT_EQ(l->total_points(), 900u);
+  EXPECT_EQ(l->header().stamp_ns(), 10u);
+  EXPECT_FALSE(lidar_->take_wait(400ms)) << "the unchanged key is polled but not republished";
+}
+
+TEST_F(GatewayTest, MalformedPayloadsAreRejectedWithAReasonAndTheGatewayCarriesOn) {
+  struct Case {
+    std::string payload, reason;
+  };
+  std::string huge(2 * 1024 * 1024, 'x');
+  std::string good = image_json(42);
+  std::string truncated = good.substr(0, good.size() - 40) + "\"}";
+  const std::vector<Case> cases = {
+      {"{not json", "not valid JSON"},
+      {R"({"timestamp":"12","width":"eight","height":6,"data":""})", "field 'width'"},
+      {R"({"timestamp":12.5,"width":8,"height":6,"data":""})", "decimal ns string"},
+      {"{\"data\":\"" + huge + "\"}", "exceeds max_payload_mib"},
+      {truncated, "field 'data'"},
+      {image_json(43, 8, 6).replace(image_json(43, 8, 6).find("\"width\":8"), 9, "\"width\":9"), "PNG is 8x6 but the message says 9x6"},
+  };
+  for (const auto& c : cases) {
+    while (events_->take()) {
+    }
+    publish_image(c.payload);
+    EXPECT_TRUE(await_event("payload_rejected", c.reason, 5s)) << "expected a rejection naming: " << c.reason;
+  }
+  publish_image(image_json(9000));
+  auto img = images_->take_wait(5s);
+  ASSERT_TRUE(img) << "gateway stopped after bad input";
+  EXPECT_EQ(img->header().stamp_ns(), 9000u);
+  EXPECT_GE(gw_->counter("payloads_rejected"), cases.size());
+}
+
+TEST_F(GatewayTest, ReconnectsAfterARedisRestartWithoutLosingItsDdsSide) {
+  publish_image(image_json(100));
+  ASSERT_TRUE(images_->take_wait(5s));
+  redis_cli_.close();
+  redis_.stop();
+  ASSERT_TRUE(await_event("redis_disconnected", "", 10s));
+  redis_.start();
+  ASSERT_TRUE(await_event("redis_connected", "", 15s)) << "no reconnect";
+  std::string err;
+  ASSERT_TRUE(redis_cli_.connect({"127.0.0.1", redis_.port()}, &err)) << err;
+  wait_for_subscriber();
+  publish_image(image_json(200));
+  auto img = images_->take_wait(5s);
+  ASSERT_TRUE(img) << "no frame after the restart";
+  EXPECT_EQ(img->header().stamp_ns(), 200u);
+}
+
+TEST_F(GatewayTest, PoseChangeOnDdsIsPublishedToRedisInRadians) {
+  sm::redis::Client sub;
+  std::string err;
+  ASSERT_TRUE(sub.connect({"127.0.0.1", redis_.port()}, &err));
+  ASSERT_TRUE(sub.subscribe({ct::kPoseChangeChannel, ct::kExposureChannel}, &err));
+  sm::bus::Writer<sm::PoseChange> w(*obs_, sm::topics::kPoseChange, sm::bus::QosPreset::Command);
+  sm::bus::Writer<sm::Exposure> we(*obs_, sm::topics::kExposure, sm::bus::QosPreset::Command);
+  ASSERT_TRUE(w.wait_for_match(1, 10s));
+  ASSERT_TRUE(we.wait_for_match(1, 10s));
+  sm::PoseChange c;
+  c.command_id(7);
+  c.dx(1.5);
+  c.dyaw(0.1745);
+  ASSERT_TRUE(w.write(c));
+  sm::Exposure e;
+  e.exposure_ev(-2);
+  ASSERT_TRUE(we.write(e));
+  std::vector<sm::redis::Message> got;
+  auto deadline = std::chrono::steady_clock::now() + 5s;
+  while (got.size() < 2 && std::chrono::steady_clock::now() < deadline) ASSERT_TRUE(sub.read_messages(&got, 100, &err));
+  ASSERT_EQ(got.size(), 2u);
+  auto pc = ct::parse_pose_change(got[0].channel == ct::kPoseChangeChannel ? got[0].payload : got[1].payload, &err);
+  ASSERT_TRUE(pc) << err;
+  EXPECT_DOUBLE_EQ(pc->dx, 1.5);
+  EXPECT_DOUBLE_EQ(pc->dyaw, 0.1745);
+  EXPECT_EQ(pc->timestamp, std::to_string(c.header().stamp_ns()));
+  auto ev = ct::parse_exposure(got[0].channel == ct::kExposureChannel ? got[0].payload : got[1].payload, &err);
+  ASSERT_TRUE(ev);
+  EXPECT_DOUBLE_EQ(*ev, -2.0);
+}
+
+}  // namespace
