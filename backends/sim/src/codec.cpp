@@ -1,5 +1,6 @@
 #include "spacemind/sim/codec.hpp"
 
+#include <malloc.h>
 #include <png.h>
 #include <zlib.h>
 
@@ -72,6 +73,12 @@ std::optional<DecodedImage> decode_png(const std::uint8_t* data, std::size_t siz
     return std::nullopt;
   }
   return out;
+}
+
+void keep_large_buffers_in_heap() {
+  mallopt(M_MMAP_THRESHOLD, 256 * 1024 * 1024);
+  mallopt(M_TRIM_THRESHOLD, 256 * 1024 * 1024);
+  mallopt(M_TOP_PAD, 64 * 1024 * 1024);
 }
 
 static const char kB64[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";

@@ -265,6 +265,7 @@ int main(int argc, char** argv) {
   signal(SIGINT, on_signal);
   signal(SIGTERM, on_signal);
   signal(SIGPIPE, SIG_IGN);
+  keep_large_buffers_in_heap();
   try {
     SimConfig cfg;
     cfg.satellite = a.get("satellite", "CAPSTONE");

@@ -108,6 +108,12 @@ void Renderer::render(const Pose& servicer, double exposure_ev, Image8* rgb, Ima
   const Vec3 sun_t = to_target * light_.to_sun;
   const double f = camera_.focal_px(), cx = W / 2.0, cy = H / 2.0;
   const double gain = light_.exposure_gain * std::pow(2.0, exposure_ev);
+  // Display gamma through a table: linear sensor value in [0, 1] (clipped like a sensor) -> 8 bit.
+  static const std::vector<std::uint8_t> kGamma = [] {
+    std::vector<std::uint8_t> t(4097);
+    for (int i = 0; i <= 4096; ++i) t[i] = static_cast<std::uint8_t>(std::lround(std::pow(i / 4096.0, 1.0 / 2.2) * 255.0));
+    return t;
+  }();
 
   // Only pixels inside the projection of the target's bounding sphere can see it.
   int u0 = 0, u1 = W, v0 = 0, v1 = H;
@@ -147,9 +153,8 @@ void Renderer::render(const Pose& servicer, double exposure_ev, Image8* rgb, Ima
         if (!occluded(p, sun_t, 1e3f)) lit += light_.sun * ndl;
       }
       for (int c = 0; c < 3; ++c) {
-        double linear = gain * part.albedo[c] * lit;
-        double s = linear <= 0 ? 0 : std::pow(linear, 1.0 / 2.2);  // display gamma; clips at 1 like a sensor
-        rgb->pixels[px + c] = static_cast<std::uint8_t>(std::lround(std::clamp(s, 0.0, 1.0) * 255.0));
+        const double linear = std::clamp(gain * part.albedo[c] * lit, 0.0, 1.0);
+        rgb->pixels[px + c] = kGamma[static_cast<std::size_t>(linear * 4096.0 + 0.5)];
       }
     }
   }

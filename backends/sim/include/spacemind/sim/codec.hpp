@@ -19,6 +19,11 @@ struct DecodedImage {
 // Decodes any 8-bit PNG to RGB (libpng). nullopt and *error on failure.
 std::optional<DecodedImage> decode_png(const std::uint8_t* data, std::size_t size, std::string* error);
 
+// Keeps freed MiB-sized buffers in the heap instead of returning them to the kernel: page faults on
+// fresh buffers cost more than the work on them in a VM (see design/toolchain-notes.md). Call once
+// at the start of a program that makes a frame buffer per capture.
+void keep_large_buffers_in_heap();
+
 std::string base64_encode(const std::uint8_t* data, std::size_t size);
 // Strict: rejects characters outside the alphabet, bad padding and truncated input.
 std::optional<std::vector<std::uint8_t>> base64_decode(const std::string& text, std::string* error);
