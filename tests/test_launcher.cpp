@@ -222,6 +222,20 @@ TEST_F(LauncherTest, RequiredProcessFailingWithoutRestartStopsEverythingNonZero)
   for (pid_t p : pids) EXPECT_FALSE(alive(p));
 }
 
+TEST_F(LauncherTest, SimDeploymentDeliversSimulatorFramesThroughTheGatewayToDds) {
+  const auto shm_before = shm_files();
+  auto l = launch(sm::test::source_dir() + "/deployment/sim.xml");
+  EXPECT_TRUE(l->wait_for_output("sensor_log: image capture_", 30s)) << l->output();
+  EXPECT_TRUE(l->wait_for_output("sensor_log: lidar ", 10s)) << l->output();
+  EXPECT_TRUE(l->wait_for_output("sensor_log: truth: distance 10.00 m", 10s)) << l->output();
+  const auto pids = started_pids(l->output());
+  EXPECT_EQ(pids.size(), 5u) << "redis, sim, 3 processes";
+  l->signal(SIGTERM);
+  EXPECT_EQ(l->wait_exit(30s), 0) << l->output();
+  for (pid_t p : pids) EXPECT_FALSE(alive(p));
+  for (const auto& f : shm_files()) EXPECT_TRUE(shm_before.count(f)) << "left behind: " << f;
+}
+
 TEST_F(LauncherTest, CycloneGroundListenerReceivesFastDdsHeartbeats) {
   auto l = launch(data("health_restart.xml"));
   ASSERT_TRUE(l->wait_for_output("deployment 'health_restart' up", 30s)) << l->output();

@@ -12,3 +12,7 @@ target_compile_definitions(sm_sim PRIVATE SM_SIM_DATA_DIR="${CMAKE_CURRENT_SOURC
 add_executable(sm-sim src/main.cpp)
 target_link_libraries(sm-sim PRIVATE sm_sim sm_redis)
 set_target_properties(sm-sim PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+add_executable(sm-sim-drive src/drive.cpp)
+target_link_libraries(sm-sim-drive PRIVATE sm_sim sm_redis)
+set_target_properties(sm-sim-drive PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

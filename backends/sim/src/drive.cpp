@@ -1,0 +1,126 @@
+// sm-sim-drive: drive a simulator (or any backend of the Redis contract) by hand and look at what the
+// camera sees. Actions run in order; after each one that captures, the frame is saved as PNG.
+//   sm-sim-drive --redis-port P [--redis-host H] [--out DIR] ACTION...
+//     move DX DY DZ            body-frame translation, m
+//     turn DPITCH DROLL DYAW   body-frame rotation, degrees (sent as radians)
+//     expose EV                exposure compensation (a backend may capture only at the next motion)
+//     snapshot                 zero pose change: "capture now"
+//   e.g. sm-sim-drive --redis-port 6379 --out /tmp/look snapshot move 4 0 0 turn 0 0 10 snapshot
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include "redis_client.hpp"
+#include "spacemind/sim/codec.hpp"
+#include "spacemind/sim/contract.hpp"
+
+namespace ct = sm::contract;
+
+namespace {
+int usage() {
+  std::fprintf(stderr, "usage: sm-sim-drive --redis-port P [--redis-host H] [--out DIR] "
+                       "{move DX DY DZ | turn DPITCH DROLL DYAW | expose EV | snapshot}...\n");
+  return 64;
+}
+std::string now_ns() {
+  return std::to_string(std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count());
+}
+bool number(const char* s, double* out) {
+  char* end = nullptr;
+  *out = std::strtod(s, &end);
+  return end && *end == '\0' && std::isfinite(*out);
+}
+bool save(const std::string& dir, const std::string& file, const std::string& message_json) {
+  auto j = nlohmann::json::parse(message_json, nullptr, false);
+  if (j.is_discarded() || !j.contains("data")) return false;
+  std::string err;
+  auto png = sm::sim::base64_decode(j["data"].get<std::string>(), &err);
+  if (!png) return false;
+  std::ofstream(dir + "/" + file, std::ios::binary).write(reinterpret_cast<const char*>(png->data()), static_cast<std::streamsize>(png->size()));
+  return true;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  sm::redis::Options o;
+  std::string out = ".";
+  int i = 1;
+  for (; i + 1 < argc && std::string(argv[i]).rfind("--", 0) == 0; i += 2) {
+    std::string k = argv[i];
+    if (k == "--redis-port") o.port = std::atoi(argv[i + 1]);
+    else if (k == "--redis-host") o.host = argv[i + 1];
+    else if (k == "--out") out = argv[i + 1];
+    else return usage();
+  }
+  if (i >= argc) return usage();
+  std::filesystem::create_directories(out);
+  sm::redis::Client cmd, sub;
+  std::string err;
+  if (!cmd.connect(o, &err) || !sub.connect(o, &err) || !sub.subscribe({ct::kImageChannel}, &err)) {
+    std::fprintf(stderr, "cannot reach Redis at %s:%d: %s\n", o.host.c_str(), o.port, err.c_str());
+    return 1;
+  }
+  int shot = 0;
+  while (i < argc) {
+    std::string a = argv[i++];
+    std::string channel, payload;
+    double v[3] = {0, 0, 0};
+    int n = a == "move" || a == "turn" ? 3 : a == "expose" ? 1 : a == "snapshot" ? 0 : -1;
+    if (n < 0 || i + n > argc) return usage();
+    for (int k = 0; k < n; ++k)
+      if (!number(argv[i + k], &v[k])) {
+        std::fprintf(stderr, "%s: '%s' is not a number\n", a.c_str(), argv[i + k]);
+        return 64;
+      }
+    i += n;
+    const std::string ts = now_ns();
+    if (a == "expose") {
+      channel = ct::kExposureChannel, payload = ct::exposure_message(v[0], ts);
+    } else {
+      ct::PoseChange c;
+      if (a == "move") c.dx = v[0], c.dy = v[1], c.dz = v[2];
+      if (a == "turn") c.dpitch = v[0] * M_PI / 180, c.droll = v[1] * M_PI / 180, c.dyaw = v[2] * M_PI / 180;
+      c.timestamp = ts;
+      channel = ct::kPoseChangeChannel, payload = ct::pose_change_message(c);
+    }
+    if (!cmd.command({"PUBLISH", channel, payload}, &err)) {
+      std::fprintf(stderr, "publish failed: %s\n", err.c_str());
+      return 1;
+    }
+    if (a == "expose") {
+      std::printf("exposure %.2f EV sent (applies from the next capture)\n", v[0]);
+      continue;
+    }
+    // Wait for a frame newer than the command.
+    auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    std::string frame;
+    while (frame.empty() && std::chrono::steady_clock::now() < deadline) {
+      std::vector<sm::redis::Message> msgs;
+      if (!sub.read_messages(&msgs, 200, &err)) break;
+      for (auto& m : msgs) {
+        auto j = nlohmann::json::parse(m.payload, nullptr, false);
+        if (!j.is_discarded() && j.value("timestamp", std::string()) > ts) frame = m.payload;
+      }
+    }
+    if (frame.empty()) {
+      std::fprintf(stderr, "%s: no new frame within 10 s\n", a.c_str());
+      return 1;
+    }
+    ++shot;
+    const std::string base = "frame_" + std::to_string(shot);
+    save(out, base + "_rgb.png", frame);
+    auto seg = cmd.command({"GET", ct::kSegmentationKey}, &err);
+    if (seg && seg->type == sm::redis::Reply::Type::String) save(out, base + "_seg.png", seg->str);
+    auto truth = cmd.command({"GET", ct::kPoseTruthKey}, &err);
+    std::string where;
+    if (truth && truth->type == sm::redis::Reply::Type::String) {
+      auto t = nlohmann::json::parse(truth->str, nullptr, false);
+      if (!t.is_discarded())
+        where = " (truth: distance " + t["distance"].dump() + " m, azimuth " + t["azimuth_deg"].dump() + " deg)";
+    }
+    std::printf("%s -> %s/%s_rgb.png%s\n", a.c_str(), out.c_str(), base.c_str(), where.c_str());
+  }
+  return 0;
+}
