@@ -209,6 +209,10 @@ TEST_F(ContractTest, AgvFlavourStreamsWithAPrefixAndMovesOpenLoopIn3Dof) {
   EXPECT_LT(x_mid, -11.0 + 0.55) << "the frame stream shows the motion in progress";
   EXPECT_NEAR(x_end, -10.4, 1e-6);
   EXPECT_DOUBLE_EQ(z_end, 0.0) << "dz ignored by a 3-DoF robot";
+  json scan = json::parse(cmd_.command({"GET", "agv_test:latest_lidar_data"}, &err)->str);
+  for (const char* k : {"angle_min", "angle_max", "angle_increment", "range_min", "range_max"}) EXPECT_TRUE(scan.contains(k)) << k;
+  ASSERT_GT(scan["points"].size(), 3u) << "the planar scan sees the target ahead";
+  for (std::size_t i = 2; i < scan["points"].size(); i += 3) EXPECT_EQ(scan["points"][i].get<double>(), 0.0) << "2-D scan";
 }
 
 }  // namespace

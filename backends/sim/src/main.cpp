@@ -211,6 +211,11 @@ class SimProcess {
     for (float f : c.lidar.xyz) pts.push_back(std::round(f * 1000.0f) / 1000.0);
     lidar["points"] = std::move(pts);
     if (c.lidar_dropped) lidar["total_points"] = 0;
+    if (flavour_ == "agv") {  // LaserScan fields of the lab robot's bridge
+      lidar["angle_min"] = c.lidar.angle_min, lidar["angle_max"] = c.lidar.angle_max;
+      lidar["angle_increment"] = c.lidar.angle_increment;
+      lidar["range_min"] = c.lidar.range_min, lidar["range_max"] = c.lidar.range_max;
+    }
     std::string err;
     bool ok = cmd_.command({"SET", key(ct::kPoseTruthKey), c.pose_truth.dump()}, &err).has_value();
     ok = ok && cmd_.command({"SET", key(ct::kLidarKey), lidar.dump()}, &err).has_value();

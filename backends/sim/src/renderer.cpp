@@ -197,6 +197,30 @@ LidarScan Renderer::lidar(const Pose& servicer, std::mt19937_64& noise, std::uin
   return scan;
 }
 
+LidarScan Renderer::scan2d(const Pose& servicer, int beams, std::mt19937_64& noise) const {
+  LidarScan scan;
+  const Quat to_target = target_q_.conjugate();
+  const Vec3 o = to_target * camera_position(servicer);
+  const Mat3 R = (to_target * servicer.orientation).toRotationMatrix();
+  std::normal_distribution<double> gauss(0.0, lidar_.noise_sigma_m > 0 ? lidar_.noise_sigma_m : 1.0);
+  scan.angle_min = -M_PI;
+  scan.angle_increment = 2 * M_PI / beams;
+  scan.angle_max = M_PI - scan.angle_increment;
+  scan.range_min = lidar_.range_min_m;
+  scan.range_max = lidar_.range_max_m;
+  for (int i = 0; i < beams; ++i) {
+    const double a = scan.angle_min + i * scan.angle_increment;
+    const Vec3 d(std::cos(a), std::sin(a), 0.0);
+    Hit h = cast(o, R * d, static_cast<float>(lidar_.range_min_m), static_cast<float>(lidar_.range_max_m));
+    if (!h.hit) continue;
+    const double r = h.t + (lidar_.noise_sigma_m > 0 ? gauss(noise) : 0.0);
+    if (r < lidar_.range_min_m || r > lidar_.range_max_m) continue;
+    scan.xyz.insert(scan.xyz.end(), {static_cast<float>(r * d.x()), static_cast<float>(r * d.y()), 0.0f});
+  }
+  scan.total_points = scan.xyz.size() / 3;
+  return scan;
+}
+
 bool Renderer::inside(const Vec3& p) const {
   // Parity of crossings along a fixed, slightly skewed direction.
   const Vec3 d = Vec3(1.0, 0.0137, 0.0071).normalized();

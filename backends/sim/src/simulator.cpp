@@ -230,7 +230,7 @@ Capture Simulator::capture(std::uint64_t stamp_ns) {
   renderer_.set_target_attitude(spin_attitude());
   renderer_.render(pose_, exposure_, &c.rgb, cfg_.flavour == "agv" ? nullptr : &c.segmentation);
   std::mt19937_64 noise(cfg_.seed * 1000003u + frames_);
-  c.lidar = renderer_.lidar(pose_, noise, 42);
+  c.lidar = cfg_.flavour == "agv" ? renderer_.scan2d(pose_, 720, noise) : renderer_.lidar(pose_, noise, 42);
   if (cfg_.lidar_dropout > 0) {
     std::uniform_real_distribution<double> u(0, 1);
     if (u(rng_) < cfg_.lidar_dropout) {  // E4L: the whole cloud is lost

@@ -46,6 +46,8 @@ struct Image8 {
 struct LidarScan {
   std::vector<float> xyz;       // camera frame, m, flat
   std::size_t total_points = 0; // returns before down-sampling
+  // 2-D scans (the lab robot's LaserScan) only; all zero for 3-D scans.
+  double angle_min = 0, angle_max = 0, angle_increment = 0, range_min = 0, range_max = 0;
 };
 
 class Renderer {
@@ -64,6 +66,9 @@ class Renderer {
   // background), one ray per pixel, rendered together.
   void render(const Pose& servicer, double exposure_ev, Image8* rgb, Image8* segmentation) const;
   LidarScan lidar(const Pose& servicer, std::mt19937_64& noise, std::uint64_t sample_seed) const;
+  // A planar 360 deg scan in the body's x-y plane from the sensor position (the lab robot's LaserScan):
+  // every in-range return as (r cos a, r sin a, 0), a measured towards +y (right), no cap.
+  LidarScan scan2d(const Pose& servicer, int beams, std::mt19937_64& noise) const;
 
   // True when the servicer body (a box of the given half extents, body frame) touches the target
   // anywhere on the straight motion from `from` to `to`, or ends inside it.
