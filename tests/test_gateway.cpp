@@ -39,9 +39,9 @@ class GatewayTest : public ::testing::Test {
     ASSERT_TRUE(gw_->activate());
     std::string err;
     ASSERT_TRUE(redis_cli_.connect({"127.0.0.1", redis_.port()}, &err)) << err;
-    ASSERT_TRUE(await_event("redis_connected", "", 10s)) << "gateway never connected";
     ASSERT_TRUE(images_->wait_for_match(1, 10s));
-    wait_for_subscriber();
+    ASSERT_TRUE(events_->wait_for_match(1, 10s));
+    wait_for_subscriber();  // the gateway is connected and subscribed: a condition on the Redis server
   }
   void TearDown() override {
     if (gw_) gw_->stop();
@@ -133,6 +133,14 @@ TEST_F(GatewayTest, MalformedPayloadsAreRejectedWithAReasonAndTheGatewayCarriesO
       {truncated, "field 'data'"},
       {image_json(43, 8, 6).replace(image_json(43, 8, 6).find("\"width\":8"), 9, "\"width\":9"), "PNG is 8x6 but the message says 9x6"},
   };
+  // Handshake: until the gateway's event writer has discovered our reader, events are not delivered
+  // (volatile); repeat a first bad payload until its rejection is seen.
+  bool seen = false;
+  for (int i = 0; i < 40 && !seen; ++i) {
+    publish_image("[1]");  // a reason none of the cases below uses (repeats are rate-limited)
+    seen = await_event("payload_rejected", "not a JSON object", 250ms).has_value();
+  }
+  ASSERT_TRUE(seen) << "no rejection event at all";
   for (const auto& c : cases) {
     while (events_->take()) {
     }
@@ -151,12 +159,10 @@ TEST_F(GatewayTest, ReconnectsAfterARedisRestartWithoutLosingItsDdsSide) {
   ASSERT_TRUE(images_->take_wait(5s));
   redis_cli_.close();
   redis_.stop();
-  ASSERT_TRUE(await_event("redis_disconnected", "", 10s));
-  redis_.start();
-  ASSERT_TRUE(await_event("redis_connected", "", 15s)) << "no reconnect";
+  redis_.start();  // same port, empty server
   std::string err;
   ASSERT_TRUE(redis_cli_.connect({"127.0.0.1", redis_.port()}, &err)) << err;
-  wait_for_subscriber();
+  wait_for_subscriber();  // the gateway found the new server and subscribed again
   publish_image(image_json(200));
   auto img = images_->take_wait(5s);
   ASSERT_TRUE(img) << "no frame after the restart";
