@@ -7,6 +7,7 @@ find_package(ZLIB REQUIRED)
 add_library(sm_sim STATIC src/frames.cpp src/model.cpp src/renderer.cpp src/codec.cpp src/simulator.cpp src/contract.cpp)
 target_include_directories(sm_sim PUBLIC include)
 target_link_libraries(sm_sim PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE embree PNG::PNG ZLIB::ZLIB)
+target_compile_options(sm_sim PRIVATE -O3)  # the per-pixel loops vectorize at -O3
 target_compile_definitions(sm_sim PRIVATE SM_SIM_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 
 add_executable(sm-sim src/main.cpp)

@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cstring>
+#include <memory>
 
 namespace sm::sim {
 
@@ -24,22 +25,33 @@ void chunk(std::vector<std::uint8_t>& out, const char type[4], const std::uint8_
 
 std::vector<std::uint8_t> encode_png(const std::uint8_t* px, int w, int h, int channels, int level) {
   const std::size_t row = static_cast<std::size_t>(w) * channels;
-  std::vector<std::uint8_t> raw((row + 1) * h);
+  const std::size_t raw_size = (row + 1) * h;
+  std::unique_ptr<std::uint8_t[]> raw(new std::uint8_t[raw_size]);  // fully written: no zeroing
   for (int y = 0; y < h; ++y) {
-    std::uint8_t* dst = &raw[(row + 1) * y];
-    const std::uint8_t* src = px + row * y;
+    std::uint8_t* __restrict dst = &raw[(row + 1) * y];
+    const std::uint8_t* __restrict src = px + row * y;
     if (y == 0) {
       dst[0] = 0;  // none
       std::memcpy(dst + 1, src, row);
     } else {
       dst[0] = 2;  // up
-      const std::uint8_t* prev = src - row;
+      const std::uint8_t* __restrict prev = src - row;
       for (std::size_t i = 0; i < row; ++i) dst[1 + i] = static_cast<std::uint8_t>(src[i] - prev[i]);
     }
   }
-  uLongf zlen = compressBound(static_cast<uLong>(raw.size()));
-  std::vector<std::uint8_t> z(zlen);
-  compress2(z.data(), &zlen, raw.data(), static_cast<uLong>(raw.size()), level);
+  // Run-length deflate: rendered frames are runs of black and of flat shading, which RLE finds at a
+  // fraction of the cost of the usual string matching.
+  z_stream zs{};
+  deflateInit2(&zs, level, Z_DEFLATED, 15, 8, level <= 1 ? Z_RLE : Z_DEFAULT_STRATEGY);
+  const std::size_t zcap = deflateBound(&zs, static_cast<uLong>(raw_size));
+  std::unique_ptr<std::uint8_t[]> z(new std::uint8_t[zcap]);
+  zs.next_in = raw.get();
+  zs.avail_in = static_cast<uInt>(raw_size);
+  zs.next_out = z.get();
+  zs.avail_out = static_cast<uInt>(zcap);
+  deflate(&zs, Z_FINISH);
+  const std::size_t zlen = zs.total_out;
+  deflateEnd(&zs);
   std::vector<std::uint8_t> out = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
   std::uint8_t ihdr[13];
   for (int i = 0; i < 4; ++i) ihdr[i] = static_cast<std::uint8_t>(static_cast<std::uint32_t>(w) >> (24 - 8 * i));
@@ -48,7 +60,7 @@ std::vector<std::uint8_t> encode_png(const std::uint8_t* px, int w, int h, int c
   ihdr[9] = channels == 3 ? 2 : 0;   // colour type: truecolour or grey
   ihdr[10] = ihdr[11] = ihdr[12] = 0;
   chunk(out, "IHDR", ihdr, 13);
-  chunk(out, "IDAT", z.data(), zlen);
+  chunk(out, "IDAT", z.get(), zlen);
   chunk(out, "IEND", nullptr, 0);
   return out;
 }

@@ -138,15 +138,18 @@ void Renderer::render(const Pose& servicer, double exposure_ev, Image8* rgb, Ima
   rtcInitIntersectContext(&ctx);
   ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
   const float inf = std::numeric_limits<float>::infinity();
+  const Eigen::Matrix3f Rf = cam_R.cast<float>();
+  const float cxf = static_cast<float>(cx), cyf = static_cast<float>(cy), inv_f = static_cast<float>(1.0 / f);
+  const Eigen::Vector3f sun_f = sun_t.cast<float>(), cam_f = cam_t.cast<float>();
   for (int tv = v0; tv < v1; tv += 4) {
     for (int tu = u0; tu < u1; tu += 4) {
       alignas(64) RTCRayHit16 rh;
       alignas(64) int valid[16];
-      Vec3 dirs[16];
+      Eigen::Vector3f dirs[16];
       for (int k = 0; k < 16; ++k) {
         const int u = tu + (k & 3), v = tv + (k >> 2);
         valid[k] = (u < u1 && v < v1) ? -1 : 0;
-        dirs[k] = (cam_R * Vec3(1.0, (u + 0.5 - cx) / f, (v + 0.5 - cy) / f)).normalized();
+        dirs[k] = (Rf * Eigen::Vector3f(1.0f, (u + 0.5f - cxf) * inv_f, (v + 0.5f - cyf) * inv_f)).normalized();
         rh.ray.org_x[k] = static_cast<float>(cam_t.x());
         rh.ray.org_y[k] = static_cast<float>(cam_t.y());
         rh.ray.org_z[k] = static_cast<float>(cam_t.z());
@@ -163,19 +166,17 @@ void Renderer::render(const Pose& servicer, double exposure_ev, Image8* rgb, Ima
       rtcIntersect16(valid, rt_->scene, &ctx, &rh);
       alignas(64) RTCRay16 sh;
       alignas(64) int shadow_valid[16];
-      Vec3 normals[16];
-      double ndl[16];
+      float ndl[16];
       for (int k = 0; k < 16; ++k) {
         shadow_valid[k] = 0;
         ndl[k] = 0;
         if (!valid[k] || rh.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) continue;
-        Vec3 n(rh.hit.Ng_x[k], rh.hit.Ng_y[k], rh.hit.Ng_z[k]);
+        Eigen::Vector3f n(rh.hit.Ng_x[k], rh.hit.Ng_y[k], rh.hit.Ng_z[k]);
         n.normalize();
         if (n.dot(dirs[k]) > 0) n = -n;  // two-sided
-        normals[k] = n;
-        ndl[k] = n.dot(sun_t);
+        ndl[k] = n.dot(sun_f);
         if (!rgb || ndl[k] <= 0) continue;
-        const Vec3 p = cam_t + dirs[k] * rh.ray.tfar[k] + n * 1e-4;
+        const Eigen::Vector3f p = cam_f + dirs[k] * rh.ray.tfar[k] + n * 1e-4f;
         shadow_valid[k] = -1;
         sh.org_x[k] = static_cast<float>(p.x());
         sh.org_y[k] = static_cast<float>(p.y());
