@@ -19,3 +19,4 @@ add_library(sm_components STATIC
   demo/demo_components.cpp)
 target_include_directories(sm_components PUBLIC health)
 target_link_libraries(sm_components PUBLIC sm_core PkgConfig::HIREDIS)
+add_subdirectory(tools)

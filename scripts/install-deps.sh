@@ -13,6 +13,8 @@ PACKAGES=(
   libtinyxml2-dev nlohmann-json3-dev libhiredis-dev libcurl4-openssl-dev
   # simulator: ray casting, maths, PNG
   libembree-dev libeigen3-dev libpng-dev zlib1g-dev
+  # tools: sandboxed script runtime for execute_code
+  liblua5.4-dev
   # services used by deployments and tests
   redis-server
   # tests and benchmarks

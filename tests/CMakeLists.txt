@@ -25,3 +25,8 @@ add_executable(sm_redis_tests test_redis_contract.cpp)
 target_link_libraries(sm_redis_tests PRIVATE sm_test_support sm_redis sm_sim GTest::gtest_main)
 add_dependencies(sm_redis_tests sm-sim)
 gtest_discover_tests(sm_redis_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
+
+# Tools layer units (no DDS).
+add_executable(sm_tools_tests test_lua_sandbox.cpp)
+target_link_libraries(sm_tools_tests PRIVATE sm_tools_core GTest::gtest_main)
+gtest_discover_tests(sm_tools_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
