@@ -27,6 +27,6 @@ add_dependencies(sm_redis_tests sm-sim)
 gtest_discover_tests(sm_redis_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 
 # Tools layer units (no DDS).
-add_executable(sm_tools_tests test_lua_sandbox.cpp)
-target_link_libraries(sm_tools_tests PRIVATE sm_tools_core GTest::gtest_main)
+add_executable(sm_tools_tests test_lua_sandbox.cpp test_tool_registry.cpp)
+target_link_libraries(sm_tools_tests PRIVATE sm_tools_core sm_test_support GTest::gtest_main)
 gtest_discover_tests(sm_tools_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)

@@ -1,5 +1,6 @@
 pkg_check_modules(LUA REQUIRED IMPORTED_TARGET lua5.4)
-# Plain classes of the tools layer (no DDS): the execute_code sandbox.
-add_library(sm_tools_core STATIC src/lua_sandbox.cpp)
+# Plain classes of the tools layer (no DDS): registry, schema checks, profiles, the execute_code sandbox.
+add_library(sm_tools_core STATIC src/lua_sandbox.cpp src/tool_registry.cpp src/builtin_tools.cpp)
 target_include_directories(sm_tools_core PUBLIC src)
-target_link_libraries(sm_tools_core PRIVATE PkgConfig::LUA)
+target_link_libraries(sm_tools_core PUBLIC nlohmann_json::nlohmann_json PRIVATE PkgConfig::LUA)
+target_compile_definitions(sm_tools_core PRIVATE SM_CONFIG_DIR="${CMAKE_SOURCE_DIR}/config")
