@@ -20,3 +20,4 @@ add_library(sm_components STATIC
 target_include_directories(sm_components PUBLIC health)
 target_link_libraries(sm_components PUBLIC sm_core PkgConfig::HIREDIS)
 add_subdirectory(tools)
+add_subdirectory(perception)

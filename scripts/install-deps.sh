@@ -15,6 +15,8 @@ PACKAGES=(
   libembree-dev libeigen3-dev libpng-dev zlib1g-dev
   # tools: sandboxed script runtime for execute_code
   liblua5.4-dev
+  # perception: image statistics, crop, zoom, PNG
+  libopencv-dev
   # services used by deployments and tests
   redis-server
   # tests and benchmarks
