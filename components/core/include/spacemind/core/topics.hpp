@@ -1,18 +1,23 @@
 // Topic names: the one place they are spelled.
 #pragma once
 
+#include <string>
+
 namespace sm::topics {
 // sensors (gateway_redis -> flight)
 inline constexpr const char* kImage = "sm/sensor/image";
 inline constexpr const char* kSegmentation = "sm/sensor/segmentation";
 inline constexpr const char* kLidar = "sm/sensor/lidar";
 inline constexpr const char* kPoseTruth = "sm/referee/pose_truth";  // referee only
+inline constexpr const char* kTargetEstimate = "sm/perception/target_estimate";
 // commands (control -> gateway_redis)
 inline constexpr const char* kPoseChange = "sm/cmd/pose_change";
 inline constexpr const char* kAbsolutePose = "sm/cmd/pose";
 inline constexpr const char* kExposure = "sm/cmd/exposure";
 // agent records
 inline constexpr const char* kToolService = "sm/agent/tool";  // request/reply pair: <name>/request, <name>/reply
+// Each tool-serving component answers MCP tools/list and tools/call on kToolService + "/" + its name.
+inline std::string tool_backend_service(const std::string& component) { return std::string(kToolService) + "/" + component; }
 inline constexpr const char* kStepRecord = "sm/agent/step";
 inline constexpr const char* kSkillRoute = "sm/agent/skill_route";
 inline constexpr const char* kEpisodeStatus = "sm/agent/episode";

@@ -14,6 +14,7 @@
   X(Segmentation)       \
   X(Lidar)              \
   X(PoseTruth)          \
+  X(TargetEstimate)     \
   X(PoseChange)         \
   X(AbsolutePose)       \
   X(Exposure)           \

@@ -1,0 +1,194 @@
+// control.Control over a real bus: motions complete only on a newer observation; every refusal path
+// (step size, rotation, keep-out by LiDAR, budget, exposure range, bad values) sends nothing.
+#include <gtest/gtest.h>
+
+#include <atomic>
+
+#include "spacemind/core/registry.hpp"
+#include "spacemind/core/topics.hpp"
+#include "support/test_support.hpp"
+
+using namespace std::chrono_literals;
+using nlohmann::json;
+
+namespace {
+
+class ControlTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    sm::test::use_loopback_transport();
+    domain_ = sm::test::unique_domain();
+    host_ = std::make_unique<sm::bus::Participant>(sm::bus::ParticipantOptions{domain_, "control-host", ""});
+    world_ = std::make_unique<sm::bus::Participant>(sm::bus::ParticipantOptions{domain_, "world", ""});
+    images_ = std::make_unique<sm::bus::Writer<sm::Image>>(*world_, sm::topics::kImage, sm::bus::QosPreset::BulkImage);
+    lidar_ = std::make_unique<sm::bus::Writer<sm::Lidar>>(*world_, sm::topics::kLidar, sm::bus::QosPreset::Sensor);
+    commands_ = std::make_unique<sm::bus::Reader<sm::PoseChange>>(*world_, sm::topics::kPoseChange, sm::bus::QosPreset::Command,
+                                                                 [this](const sm::PoseChange& c) { on_command(c); });
+    exposures_ = std::make_unique<sm::bus::Reader<sm::Exposure>>(*world_, sm::topics::kExposure, sm::bus::QosPreset::Command);
+    const auto* entry = sm::Registry::instance().find("control.Control");
+    ASSERT_NE(entry, nullptr);
+    sm::Params params(entry->info.params);
+    ASSERT_TRUE(params.load({{"max_translation_m", "3"}, {"max_rotation_deg", "30"}, {"keep_out_m", "1"},
+                             {"delta_v_budget_m", "5"}, {"observation_timeout_s", "1"}})
+                    .empty());
+    control_ = entry->factory(sm::Context{host_.get(), "control", "test", std::move(params)});
+    control_->start();
+    ASSERT_TRUE(control_->configure());
+    ASSERT_TRUE(control_->activate());
+    client_ = std::make_unique<sm::bus::Client<sm::ToolRequest, sm::ToolReply>>(*world_, sm::topics::tool_backend_service("control"));
+    ASSERT_TRUE(client_->wait_for_service(10s));
+    ASSERT_TRUE(images_->wait_for_match(1, 10s));
+    ASSERT_TRUE(commands_->wait_for_match(1, 10s));
+    ASSERT_TRUE(lidar_->wait_for_match(1, 10s));
+  }
+  void TearDown() override {
+    client_.reset();
+    control_->stop();
+  }
+  // The fake backend: captures after each command unless told not to (or to send a stale frame).
+  void on_command(const sm::PoseChange& c) {
+    {
+      std::lock_guard<std::mutex> l(mu_);
+      received_.push_back(c);
+    }
+    if (mode_ == Mode::Silent) return;
+    sm::Image img;
+    img.name("frame.png");
+    img.encoding("png");
+    img.header().stamp_ns(mode_ == Mode::Stale ? c.header().stamp_ns() - 1000 : sm::bus::now_ns());
+    images_->write(img);
+  }
+  json call(const std::string& tool, json args) {
+    sm::ToolRequest r;
+    r.tool(tool);
+    r.mcp_json(json{{"method", "tools/call"}, {"params", {{"name", tool}, {"arguments", args}}}}.dump());
+    auto rep = client_->call(r, 10s);
+    EXPECT_TRUE(rep.has_value()) << "no reply from control";
+    return rep ? json::parse(rep->mcp_json()) : json();
+  }
+  static std::string text(const json& result) { return result["content"][0]["text"].get<std::string>(); }
+  void send_lidar_point(float x, float y, float z) {
+    sm::Lidar l;
+    l.xyz({x, y, z});
+    lidar_->write(l);
+  }
+
+  std::vector<sm::PoseChange> received() {
+    std::lock_guard<std::mutex> l(mu_);
+    return received_;
+  }
+  void clear_received() {
+    std::lock_guard<std::mutex> l(mu_);
+    received_.clear();
+  }
+
+  enum class Mode { Capture, Silent, Stale };
+  std::mutex mu_;
+  std::atomic<Mode> mode_{Mode::Capture};
+  std::vector<sm::PoseChange> received_;
+  int domain_ = 0;
+  std::unique_ptr<sm::bus::Participant> host_, world_;
+  std::unique_ptr<sm::bus::Writer<sm::Image>> images_;
+  std::unique_ptr<sm::bus::Writer<sm::Lidar>> lidar_;
+  std::unique_ptr<sm::bus::Reader<sm::PoseChange>> commands_;
+  std::unique_ptr<sm::bus::Reader<sm::Exposure>> exposures_;
+  std::unique_ptr<sm::Component> control_;
+  std::unique_ptr<sm::bus::Client<sm::ToolRequest, sm::ToolReply>> client_;
+};
+
+TEST_F(ControlTest, MotionCompletesOnANewerObservationWithDegreesSentAsRadians) {
+  auto r = call("set_attitude", {{"dpitch", -10}, {"droll", 0}, {"dyaw", 15}});
+  ASSERT_EQ(r["isError"], false) << r.dump();
+  EXPECT_NE(text(r).find("Attitude change sent: dpitch=-10.000°, droll=0.000°, dyaw=15.000°"), std::string::npos);
+  EXPECT_NE(text(r).find("observation received"), std::string::npos);
+  auto got = received();
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_NEAR(got[0].dyaw(), 15 * M_PI / 180, 1e-12);
+  EXPECT_NEAR(got[0].dpitch(), -10 * M_PI / 180, 1e-12);
+  EXPECT_EQ(got[0].dx(), 0.0) << "attitude and position are never coupled";
+  auto p = call("set_position", {{"dx", 1.5}, {"dy", 0}, {"dz", -0.2}});
+  ASSERT_EQ(p["isError"], false);
+  got = received();
+  ASSERT_EQ(got.size(), 2u);
+  EXPECT_GT(got[1].command_id(), got[0].command_id());
+}
+
+TEST_F(ControlTest, StaleObservationDoesNotCompleteAMotion) {
+  mode_ = Mode::Stale;
+  auto r = call("set_position", {{"dx", 0.5}, {"dy", 0}, {"dz", 0}});
+  EXPECT_EQ(r["isError"], true) << "a frame older than the command is not its observation";
+  EXPECT_NE(text(r).find("no observation newer than the command"), std::string::npos) << text(r);
+  EXPECT_GE(control_->counter("stale_observations_ignored"), 1u);
+}
+
+TEST_F(ControlTest, NoObservationTimesOutWithAnAnswerTheModelCanUse) {
+  mode_ = Mode::Silent;
+  auto r = call("set_position", {{"dx", 0.5}, {"dy", 0}, {"dz", 0}});
+  EXPECT_EQ(r["isError"], true);
+  EXPECT_NE(text(r).find("effect is unknown"), std::string::npos);
+}
+
+TEST_F(ControlTest, EveryRefusalSendsNothingAndSaysWhy) {
+  send_lidar_point(2.0f, 0.0f, 0.0f);  // target surface 2 m ahead
+  // The LiDAR sample must have reached control: a forward move that only the keep-out forbids.
+  std::string keep_out;
+  for (int i = 0; i < 50 && keep_out.find("keep-out") == std::string::npos; ++i) {
+    keep_out = text(call("set_position", {{"dx", 1.5}, {"dy", 0}, {"dz", 0}}));
+    if (keep_out.find("keep-out") == std::string::npos) {  // went through before the scan arrived: undo
+      call("set_position", {{"dx", -1.5}, {"dy", 0}, {"dz", 0}});
+      send_lidar_point(2.0f, 0.0f, 0.0f);
+      clear_received();
+    }
+  }
+  ASSERT_NE(keep_out.find("would leave 0.50 m to the nearest surface (LiDAR now 2.00 m), inside the 1.00 m keep-out"),
+            std::string::npos) << keep_out;
+  clear_received();
+  const std::vector<std::pair<std::pair<std::string, json>, std::string>> refusals = {
+      {{"set_position", {{"dx", 2.5}, {"dy", 2.5}, {"dz", 0}}}, "exceeds the 3.00 m limit per step"},
+      {{"set_attitude", {{"dpitch", 0}, {"droll", 0}, {"dyaw", 40}}}, "exceeds the 30.0 deg limit"},
+      {{"set_position", {{"dx", "fast"}, {"dy", 0}, {"dz", 0}}}, "argument 'dx' must be a finite number"},
+      {{"set_position", {{"dx", 1}, {"dy", 0}}}, "missing required argument 'dz'"},
+      {{"set_position", {{"dx", 1}, {"dy", 0}, {"dz", 0}, {"dw", 1}}}, "unknown argument 'dw'"},
+      {{"set_exposure", {{"exposure_value", 5}}}, "outside -3.0..3.0 EV"},
+  };
+  for (const auto& [call_args, why] : refusals) {
+    auto r = call(call_args.first, call_args.second);
+    EXPECT_EQ(r["isError"], true) << call_args.second.dump();
+    EXPECT_NE(text(r).find(why), std::string::npos) << text(r);
+  }
+  EXPECT_TRUE(received().empty()) << "a refused command was sent";
+  // Backing away from the surface is always allowed.
+  EXPECT_EQ(call("set_position", {{"dx", -1.0}, {"dy", 0}, {"dz", 0}})["isError"], false);
+}
+
+TEST_F(ControlTest, TranslationBudgetIsEnforced) {
+  EXPECT_EQ(call("set_position", {{"dx", 0}, {"dy", 2.5}, {"dz", 0}})["isError"], false);
+  EXPECT_EQ(call("set_position", {{"dx", 0}, {"dy", -2.0}, {"dz", 0}})["isError"], false);
+  auto r = call("set_position", {{"dx", 0}, {"dy", 1.0}, {"dz", 0}});
+  EXPECT_EQ(r["isError"], true);
+  EXPECT_NE(text(r).find("would exceed the translation budget (4.50 of 5.00 m used)"), std::string::npos) << text(r);
+  EXPECT_EQ(received().size(), 2u);
+}
+
+TEST_F(ControlTest, ExposureIsPublishedWithinRange) {
+  auto r = call("set_exposure", {{"exposure_value", -1.5}});
+  ASSERT_EQ(r["isError"], false);
+  auto e = exposures_->take_wait(5s);
+  ASSERT_TRUE(e);
+  EXPECT_DOUBLE_EQ(e->exposure_ev(), -1.5);
+}
+
+TEST_F(ControlTest, ToolsListDescribesFramesAndUnits) {
+  sm::ToolRequest r;
+  r.mcp_json(R"({"method":"tools/list"})");
+  auto rep = client_->call(r, 5s);
+  ASSERT_TRUE(rep);
+  json list = json::parse(rep->mcp_json());
+  ASSERT_EQ(list["tools"].size(), 3u);
+  for (const auto& t : list["tools"]) {
+    EXPECT_TRUE(t.contains("inputSchema"));
+    EXPECT_GT(t["description"].get<std::string>().size(), 80u) << t["name"];
+  }
+}
+
+}  // namespace
