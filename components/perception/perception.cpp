@@ -1,0 +1,169 @@
+// perception.Perception: keeps the latest image, segmentation and LiDAR scan from the bus, serves the
+// perception tools on them, and publishes a target estimate for every frame.
+#include <cmath>
+#include <limits>
+
+#include "perception_tools.hpp"
+#include "spacemind/core/registry.hpp"
+#include "spacemind/core/topics.hpp"
+#include "tool_backend.hpp"
+
+namespace sm::perception {
+
+using tools::json;
+using tools::ToolResult;
+
+class Perception : public tools::ToolBackend {
+ public:
+  explicit Perception(Context ctx) : ToolBackend(std::move(ctx), info()) {}
+  static const ComponentInfo& info() {
+    static const ComponentInfo i{
+        "perception.Perception",
+        "Perception tools on the latest frames (brightness, segmentation, crop, zoom, LiDAR) and a target estimate",
+        {
+            ParamSpec::Double("hfov_deg", 50.0, "deg", "camera horizontal field of view").range(1, 179),
+        }};
+    return i;
+  }
+
+ protected:
+  void on_configure() override {
+    estimate_ = advertise<::sm::TargetEstimate>(topics::kTargetEstimate, bus::QosPreset::Sensor);
+    images_ = subscribe<::sm::Image>(topics::kImage, bus::QosPreset::BulkImage, [this](const ::sm::Image& m) { on_image(m); });
+    segs_ = subscribe<::sm::Segmentation>(topics::kSegmentation, bus::QosPreset::BulkImage, [this](const ::sm::Segmentation& s) {
+      std::string err;
+      auto rgb = decode_to_rgb(s.encoding(), static_cast<int>(s.width()), static_cast<int>(s.height()),
+                               static_cast<int>(s.step()), s.data(), &err);
+      if (!rgb) return reject("segmentation", err);
+      seg_ = *rgb;
+      seg_stamp_ = s.header().stamp_ns();
+    });
+    lidar_ = subscribe<::sm::Lidar>(topics::kLidar, bus::QosPreset::Sensor, [this](const ::sm::Lidar& l) {
+      scan_ = l.xyz();
+      have_scan_ = true;
+    });
+    declare_tools();
+    serve_tools();
+  }
+
+ private:
+  void reject(const char* what, const std::string& err) {
+    count("frames_rejected");
+    emit_event(::sm::Severity::SEVERITY_WARNING, "frame_rejected", std::string(what) + ": " + err);
+  }
+
+  void on_image(const ::sm::Image& m) {
+    std::string err;
+    auto rgb = decode_to_rgb(m.encoding(), static_cast<int>(m.width()), static_cast<int>(m.height()),
+                             static_cast<int>(m.step()), m.data(), &err);
+    if (!rgb) return reject("image", err);
+    rgb_ = *rgb;
+    rgb_stamp_ = m.header().stamp_ns();
+    count("frames");
+    const bool seg_matches = !seg_.empty() && seg_stamp_ == rgb_stamp_;
+    TargetEstimate t = estimate_target(seg_matches ? seg_ : rgb_, seg_matches, params().get_double("hfov_deg"));
+    ::sm::TargetEstimate e;
+    e.header().stamp_ns(rgb_stamp_);
+    e.visible(t.visible);
+    e.bearing_az_deg(t.bearing_az_deg);
+    e.bearing_el_deg(t.bearing_el_deg);
+    e.apparent_size(t.apparent_size);
+    e.box_x(t.box.x), e.box_y(t.box.y), e.box_w(t.box.width), e.box_h(t.box.height);
+    auto s = summarize_lidar(scan_);
+    e.lidar_range_m(s ? s->nearest_m : std::numeric_limits<double>::quiet_NaN());
+    estimate_->write(e);
+  }
+
+  std::optional<std::string> no_image() const {
+    if (rgb_.empty()) return std::string("Error: no image received yet; take a step (or set_position 0,0,0) to get one.");
+    return std::nullopt;
+  }
+
+  json frame_info(const cv::Mat& m) const { return {{"width", m.cols}, {"height", m.rows}, {"stamp_ns", rgb_stamp_}}; }
+
+  void declare_tools() {
+    const json no_args = {{"type", "object"}, {"properties", json::object()}, {"additionalProperties", false}};
+    tools().add({"image_bright", "Image brightness",
+                 "Brightness of the latest camera image: mean of the pixels brighter than the image average (the lit "
+                 "target, not the black sky), min, max and range on 0-255, and an assessment: below 50 too dark "
+                 "(raise set_exposure), above 200 too bright (lower it).",
+                 no_args,
+                 {{"type", "object"},
+                  {"properties", {{"mean", {{"type", "number"}}}, {"min", {{"type", "number"}}}, {"max", {{"type", "number"}}},
+                                  {"range", {{"type", "number"}}}, {"assessment", {{"type", "string"}}}}},
+                  {"required", {"mean", "min", "max", "range", "assessment"}}},
+                 [this](const json&) {
+                   if (auto e = no_image()) return ToolResult::error(*e);
+                   Brightness b = brightness(rgb_);
+                   return ToolResult::text(brightness_text(b), {{"mean", b.mean}, {"min", b.min}, {"max", b.max},
+                                                                {"range", b.range}, {"assessment", b.assessment}});
+                 }});
+    tools().add({"part_segmentation", "Part segmentation",
+                 "The latest part-segmentation image: each part class of the target in one flat colour on black "
+                 "(body, solar panels, antennas, payload, thrusters, adapter ring, ...). Use it to find and count parts.",
+                 no_args, nullptr, [this](const json&) {
+                   if (seg_.empty()) return ToolResult::error("Error: no segmentation image available from this backend.");
+                   ToolResult r = ToolResult::text("segmentation " + std::to_string(seg_.cols) + "x" + std::to_string(seg_.rows),
+                                                   {{"image_width", seg_.cols}, {"image_height", seg_.rows}});
+                   r.add_image(png_base64(seg_), "image/png");
+                   return r;
+                 }});
+    tools().add({"image_crop", "Crop the image",
+                 "Crop the latest image between two pixel corners (x to the right, y down, origin top-left; any order; "
+                 "clamped to the image). Example: x1=412, y1=412, x2=612, y2=612 is the 200 px square at the centre of a "
+                 "1024x1024 image.",
+                 {{"type", "object"},
+                  {"properties", {{"x1", {{"type", "integer"}}}, {"y1", {{"type", "integer"}}}, {"x2", {{"type", "integer"}}},
+                                  {"y2", {{"type", "integer"}}}}},
+                  {"required", {"x1", "y1", "x2", "y2"}},
+                  {"additionalProperties", false}},
+                 nullptr, [this](const json& a) {
+                   if (auto e = no_image()) return ToolResult::error(*e);
+                   std::string err;
+                   auto c = crop(rgb_, a["x1"].get<int>(), a["y1"].get<int>(), a["x2"].get<int>(), a["y2"].get<int>(), &err);
+                   if (!c) return ToolResult::error("Error: " + err);
+                   ToolResult r = ToolResult::text("crop " + std::to_string(c->cols) + "x" + std::to_string(c->rows), frame_info(*c));
+                   r.add_image(png_base64(*c), "image/png");
+                   return r;
+                 }});
+    tools().add({"image_zoom", "Zoom the image",
+                 "Zoom the latest image about its centre, keeping its size: scale 2 shows the central half magnified, "
+                 "scale 0.5 zooms out (the whole frame shrunk, black around it). Range 0.1 to 16.",
+                 {{"type", "object"},
+                  {"properties", {{"scale", {{"type", "number"}, {"minimum", 0.1}, {"maximum", 16}}}}},
+                  {"required", {"scale"}},
+                  {"additionalProperties", false}},
+                 nullptr, [this](const json& a) {
+                   if (auto e = no_image()) return ToolResult::error(*e);
+                   std::string err;
+                   auto z = zoom(rgb_, a["scale"].get<double>(), &err);
+                   if (!z) return ToolResult::error("Error: " + err);
+                   ToolResult r = ToolResult::text("zoom x" + a["scale"].dump(), frame_info(*z));
+                   r.add_image(png_base64(*z), "image/png");
+                   return r;
+                 }});
+    tools().add({"lidar_info", "LiDAR summary",
+                 "Summary of the latest LiDAR scan in the camera frame (x forward, y right, z down, metres): number of "
+                 "points, nearest surface distance, centre of the points and their x extent.",
+                 no_args, nullptr, [this](const json&) {
+                   if (!have_scan_) return ToolResult::error("Error: No LiDAR data. Take a step to get a scan.");
+                   auto s = summarize_lidar(scan_);
+                   json st = s ? json{{"points", s->points}, {"nearest_m", s->nearest_m},
+                                      {"centre", {s->centre.x, s->centre.y, s->centre.z}}, {"min_x", s->min.x}, {"max_x", s->max.x}}
+                               : json{{"points", 0}};
+                   return ToolResult::text(lidar_text(s), st);
+                 }});
+  }
+
+  std::unique_ptr<bus::Writer<::sm::TargetEstimate>> estimate_;
+  std::unique_ptr<bus::Reader<::sm::Image>> images_;
+  std::unique_ptr<bus::Reader<::sm::Segmentation>> segs_;
+  std::unique_ptr<bus::Reader<::sm::Lidar>> lidar_;
+  cv::Mat rgb_, seg_;
+  std::uint64_t rgb_stamp_ = 0, seg_stamp_ = 0;
+  std::vector<float> scan_;
+  bool have_scan_ = false;
+};
+SM_REGISTER_COMPONENT(Perception)
+
+}  // namespace sm::perception
