@@ -2,8 +2,8 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # Unit and component tests: run in parallel.
-add_executable(sm_tests test_core_units.cpp test_deployment.cpp test_component.cpp test_bus.cpp test_gateway.cpp test_control.cpp test_perception_component.cpp)
-target_link_libraries(sm_tests PRIVATE sm_test_support sm_deployment sm_redis sm_sim "$<LINK_LIBRARY:WHOLE_ARCHIVE,sm_components,sm_gateway,sm_control,sm_perception>"
+add_executable(sm_tests test_core_units.cpp test_deployment.cpp test_component.cpp test_bus.cpp test_gateway.cpp test_control.cpp test_perception_component.cpp test_tools_component.cpp)
+target_link_libraries(sm_tests PRIVATE sm_test_support sm_deployment sm_redis sm_sim "$<LINK_LIBRARY:WHOLE_ARCHIVE,sm_components,sm_gateway,sm_control,sm_perception,sm_knowledge,sm_tools_component>"
   GTest::gtest_main)
 add_dependencies(sm_tests sm-bus-echo)
 gtest_discover_tests(sm_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)

@@ -130,6 +130,7 @@ std::optional<cv::Mat> decode_to_rgb(const std::string& encoding, int width, int
     return std::nullopt;
   };
   if (encoding == "png") {
+    if (data.empty()) return fail("image data is empty");
     cv::Mat bgr = cv::imdecode(cv::Mat(1, static_cast<int>(data.size()), CV_8UC1, const_cast<std::uint8_t*>(data.data())), cv::IMREAD_COLOR);
     if (bgr.empty()) return fail("image data is not a decodable PNG");
     cv::Mat rgb;

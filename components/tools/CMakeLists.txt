@@ -8,3 +8,5 @@ target_compile_definitions(sm_tools_core PRIVATE SM_CONFIG_DIR="${CMAKE_SOURCE_D
 # The bus side: components that serve tools (needs sm_core).
 add_library(sm_tool_backend STATIC src/tool_backend.cpp)
 target_link_libraries(sm_tool_backend PUBLIC sm_core sm_tools_core)
+add_library(sm_tools_component STATIC src/tools_component.cpp)
+target_link_libraries(sm_tools_component PUBLIC sm_core sm_tools_core)

@@ -102,9 +102,15 @@ class Component {
   std::unique_ptr<bus::Reader<T>> subscribe(const std::string& topic, bus::QosPreset qos,
                                             std::function<void(const T&)> on_sample) {
     auto shared = std::make_shared<std::function<void(const T&)>>(std::move(on_sample));
-    return std::make_unique<bus::Reader<T>>(participant(), topic, qos, [this, shared](const T& s) {
+    return std::make_unique<bus::Reader<T>>(participant(), topic, qos, [this, shared, topic](const T& s) {
       auto copy = std::make_shared<T>(s);
-      post([shared, copy] { (*shared)(*copy); });
+      post([this, shared, copy, topic] {
+        try {
+          (*shared)(*copy);
+        } catch (const std::exception& e) {  // a bad sample must not take the process down
+          emit_event(::sm::Severity::SEVERITY_ERROR, "handler_failed", "sample on " + topic + ": " + e.what());
+        }
+      });
     });
   }
 

@@ -1,0 +1,74 @@
+// knowledge.Knowledge: the knowledge_base tool. Answers with what the mission knows about the current
+// target (type, mission, size, known components) from config/knowledge/<satellite>.json; the reference
+// always answered "empty". Whether it answers is a deployment param, so ablations can switch it off.
+#include <fstream>
+
+#include "spacemind/core/registry.hpp"
+#include "tool_backend.hpp"
+
+namespace sm::knowledge {
+
+using tools::json;
+using tools::ToolResult;
+
+class Knowledge : public tools::ToolBackend {
+ public:
+  explicit Knowledge(Context ctx) : ToolBackend(std::move(ctx), info()) {}
+  static const ComponentInfo& info() {
+    static const ComponentInfo i{
+        "knowledge.Knowledge",
+        "knowledge_base tool: mission knowledge about the current target",
+        {
+            ParamSpec::String("satellite", "CAPSTONE", "the current target"),
+            ParamSpec::Bool("enabled", true, "answer with the mission's knowledge (false: report that none is available)"),
+            ParamSpec::String("knowledge_dir", SM_KNOWLEDGE_DIR, "folder with one <satellite>.json per target").fixed(),
+        }};
+    return i;
+  }
+
+ protected:
+  void on_configure() override {
+    load();
+    tools().add({"knowledge_base", "Mission knowledge about the target",
+                 "What the mission knows about the current target before looking: its type, mission, maximum "
+                 "diameter and the components it is known to carry. Use it to know what to look for; confirm what "
+                 "you report with the images.",
+                 {{"type", "object"}, {"properties", json::object()}, {"additionalProperties", false}},
+                 nullptr, [this](const json&) { return answer(); }});
+    serve_tools();
+  }
+  void on_param_changed(const std::string& name) override {
+    if (name == "satellite") load();  // throws (and the old value stays) when there is no such file
+  }
+
+ private:
+  void load() {
+    const std::string path = params().get_string("knowledge_dir") + "/" + params().get_string("satellite") + ".json";
+    std::ifstream in(path);
+    if (!in) throw std::runtime_error("no knowledge file " + path);
+    json j = json::parse(in, nullptr, false);
+    if (j.is_discarded() || !j.is_object()) throw std::runtime_error(path + " is not a JSON object");
+    entry_ = j;
+  }
+  ToolResult answer() const {
+    if (!params().get_bool("enabled"))
+      return ToolResult::text("The knowledge base has no entry for this target. Do not assume its type, size or "
+                              "components: rely on what you observe.",
+                              {{"available", false}});
+    std::string text = entry_.value("name", "?") + ": " + entry_.value("type", "?") + ". Mission: " +
+                       entry_.value("mission", "?") + ". Maximum diameter " + json(entry_.value("max_diameter_m", 0.0)).dump() +
+                       " m. Known components: ";
+    const json comps = entry_.value("known_components", json::array());
+    for (std::size_t i = 0; i < comps.size(); ++i) text += (i ? "; " : "") + comps[i].get<std::string>();
+    text += ".";
+    if (entry_.contains("notes")) text += " Notes: " + entry_["notes"].get<std::string>();
+    json st = entry_;
+    st["available"] = true;
+    return ToolResult::text(text, st);
+  }
+
+  json entry_;
+};
+SM_REGISTER_COMPONENT(Knowledge)
+
+}  // namespace sm::knowledge

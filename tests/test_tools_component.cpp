@@ -1,0 +1,130 @@
+// tools.Tools in front of real backends (perception, control, knowledge) on a real bus: profile
+// filtering, refusals outside the profile, routing, and profile changes with set_param.
+#include <gtest/gtest.h>
+
+#include "spacemind/core/registry.hpp"
+#include "spacemind/core/topics.hpp"
+#include "support/test_support.hpp"
+
+using namespace std::chrono_literals;
+using nlohmann::json;
+
+namespace {
+
+class ToolsComponentTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    sm::test::use_loopback_transport();
+    domain_ = sm::test::unique_domain();
+    host_ = std::make_unique<sm::bus::Participant>(sm::bus::ParticipantOptions{domain_, "flight", ""});
+    agent_ = std::make_unique<sm::bus::Participant>(sm::bus::ParticipantOptions{domain_, "agent", ""});
+    images_ = std::make_unique<sm::bus::Writer<sm::Image>>(*agent_, sm::topics::kImage, sm::bus::QosPreset::BulkImage);
+    // A stand-in backend: answers every motion with a newer frame.
+    world_ = std::make_unique<sm::bus::Reader<sm::PoseChange>>(*agent_, sm::topics::kPoseChange, sm::bus::QosPreset::Command,
+                                                              [this](const sm::PoseChange&) {
+                                                                sm::Image img;
+                                                                img.encoding("png");
+                                                                images_->write(img);
+                                                              });
+    for (auto [type, name] : {std::pair{"perception.Perception", "perception"}, std::pair{"control.Control", "control"},
+                              std::pair{"knowledge.Knowledge", "knowledge"}, std::pair{"tools.Tools", "tools"}})
+      make(type, name);
+    commands_ = std::make_unique<sm::bus::Client<sm::Command, sm::CommandAck>>(*agent_, sm::topics::kCommandService);
+    client_ = std::make_unique<sm::bus::Client<sm::ToolRequest, sm::ToolReply>>(*agent_, sm::topics::kToolService);
+    ASSERT_TRUE(client_->wait_for_service(10s));
+    ASSERT_TRUE(commands_->wait_for_service(10s));
+    ASSERT_TRUE(world_->wait_for_match(1, 10s));
+    ASSERT_TRUE(images_->wait_for_match(2, 10s)) << "control and perception read images";
+  }
+  void TearDown() override {
+    client_.reset();
+    for (auto it = comps_.rbegin(); it != comps_.rend(); ++it) (*it)->stop();
+    comps_.clear();
+  }
+  void make(const std::string& type, const std::string& name) {
+    const auto* e = sm::Registry::instance().find(type);
+    ASSERT_NE(e, nullptr) << type;
+    sm::Params p(e->info.params);
+    ASSERT_TRUE(p.load({}).empty());
+    auto c = e->factory(sm::Context{host_.get(), name, "flight", std::move(p)});
+    c->start();
+    ASSERT_TRUE(c->configure()) << type;
+    ASSERT_TRUE(c->activate()) << type;
+    comps_.push_back(std::move(c));
+  }
+  json request(const json& body, bool* protocol_error = nullptr) {
+    sm::ToolRequest r;
+    r.mcp_json(body.dump());
+    auto rep = client_->call(r, 20s);
+    EXPECT_TRUE(rep.has_value());
+    if (protocol_error && rep) *protocol_error = rep->is_error();
+    return rep ? json::parse(rep->mcp_json()) : json();
+  }
+  json call(const std::string& tool, json args = json::object()) {
+    return request({{"method", "tools/call"}, {"params", {{"name", tool}, {"arguments", args}}}});
+  }
+  std::set<std::string> listed() {
+    std::set<std::string> names;
+    json list = request({{"method", "tools/list"}});
+    EXPECT_TRUE(list.contains("tools")) << list.dump().substr(0, 400);
+    for (const auto& t : list["tools"]) names.insert(t["name"].get<std::string>());
+    return names;
+  }
+  bool set_profile(const std::string& p) {
+    sm::Command c;
+    c.target("tools");
+    c.name("set_param");
+    c.args_json(json{{"name", "profile"}, {"value", p}}.dump());
+    auto ack = commands_->call(c, 5s);
+    return ack && ack->accepted();
+  }
+
+  int domain_ = 0;
+  std::unique_ptr<sm::bus::Participant> host_, agent_;
+  std::unique_ptr<sm::bus::Writer<sm::Image>> images_;
+  std::unique_ptr<sm::bus::Reader<sm::PoseChange>> world_;
+  std::vector<std::unique_ptr<sm::Component>> comps_;
+  std::unique_ptr<sm::bus::Client<sm::Command, sm::CommandAck>> commands_;
+  std::unique_ptr<sm::bus::Client<sm::ToolRequest, sm::ToolReply>> client_;
+};
+
+TEST_F(ToolsComponentTest, ListShowsTheRegistryIntersectTheProfile) {
+  const std::set<std::string> hybrid = {"set_position", "set_attitude", "terminate_navigation", "image_bright",
+                                        "part_segmentation", "knowledge_base", "image_crop", "image_zoom", "set_exposure"};
+  EXPECT_EQ(listed(), hybrid);
+  auto meta = request({{"method", "tools/list"}})["_meta"];
+  EXPECT_EQ(meta["profile"], "hybrid_nav");
+  EXPECT_EQ(meta["passive_lidar_text"], true);
+  ASSERT_TRUE(set_profile("lab_nav_minimal"));
+  EXPECT_EQ(listed(), (std::set<std::string>{"set_position", "set_attitude", "terminate_navigation"}));
+  EXPECT_FALSE(set_profile("no_such_profile"));
+}
+
+TEST_F(ToolsComponentTest, CallsOutsideTheProfileAreRefusedWithTheReason) {
+  auto r = call("execute_code", {{"code", "return 1"}});
+  EXPECT_EQ(r["isError"], true);
+  EXPECT_NE(r["content"][0]["text"].get<std::string>().find("Tool 'execute_code' is not allowed by tool profile 'hybrid_nav'"),
+            std::string::npos);
+  ASSERT_TRUE(set_profile("hybrid_nav_with_code"));
+  auto ok = call("execute_code", {{"code", "return 6 * 7"}});
+  EXPECT_EQ(ok["isError"], false);
+  EXPECT_EQ(ok["structuredContent"]["value"], "42");
+  bool protocol_error = false;
+  request({{"method", "tools/call"}, {"params", {{"name", "teleport"}}}}, &protocol_error);
+  EXPECT_TRUE(protocol_error) << "unknown tool is a JSON-RPC error";
+}
+
+TEST_F(ToolsComponentTest, CallsAreRoutedToTheBackendThatDeclaredTheTool) {
+  auto k = call("knowledge_base");
+  ASSERT_EQ(k["isError"], false) << k.dump();
+  EXPECT_NE(k["content"][0]["text"].get<std::string>().find("CAPSTONE: 12U CubeSat"), std::string::npos);
+  auto m = call("set_position", {{"dx", 1.0}, {"dy", 0.0}, {"dz", 0.0}});
+  ASSERT_EQ(m["isError"], false) << m.dump();
+  EXPECT_NE(m["content"][0]["text"].get<std::string>().find("observation received"), std::string::npos);
+  auto bad = call("set_position", {{"dx", 10.0}, {"dy", 0.0}, {"dz", 0.0}});
+  EXPECT_EQ(bad["isError"], true) << "control's limits apply behind the tools endpoint";
+  auto t = call("terminate_navigation", {{"reason", "held at 2 m"}});
+  EXPECT_EQ(t["structuredContent"]["reason"], "held at 2 m");
+}
+
+}  // namespace
