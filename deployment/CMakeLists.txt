@@ -5,5 +5,5 @@ target_compile_definitions(sm_deployment PRIVATE SM_PROFILES_DIR="${CMAKE_CURREN
 
 # The one command-line entry point: launch, validate, components, command, container.
 add_executable(spacemind src/main.cpp)
-target_link_libraries(spacemind PRIVATE sm_deployment "$<LINK_LIBRARY:WHOLE_ARCHIVE,sm_components,sm_gateway,sm_control,sm_perception,sm_knowledge,sm_tools_component>")
+target_link_libraries(spacemind PRIVATE sm_deployment sm_mcp "$<LINK_LIBRARY:WHOLE_ARCHIVE,sm_components,sm_gateway,sm_control,sm_perception,sm_knowledge,sm_tools_component>")
 set_target_properties(spacemind PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

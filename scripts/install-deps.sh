@@ -17,6 +17,8 @@ PACKAGES=(
   liblua5.4-dev
   # perception: image statistics, crop, zoom, PNG
   libopencv-dev
+  # MCP Streamable HTTP
+  libcpp-httplib-dev
   # services used by deployments and tests
   redis-server
   # tests and benchmarks

@@ -33,3 +33,10 @@ gtest_discover_tests(sm_tools_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 add_executable(sm_perception_tests test_perception_tools.cpp)
 target_link_libraries(sm_perception_tests PRIVATE sm_perception_tools sm_sim GTest::gtest_main)
 gtest_discover_tests(sm_perception_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
+
+# MCP server end to end (deployment/tools.xml + spacemind mcp over stdio and HTTP).
+pkg_check_modules(HTTPLIB_T REQUIRED IMPORTED_TARGET cpp-httplib)
+add_executable(sm_mcp_tests test_mcp.cpp)
+target_link_libraries(sm_mcp_tests PRIVATE sm_test_support sm_sim nlohmann_json::nlohmann_json PkgConfig::HTTPLIB_T GTest::gtest_main)
+add_dependencies(sm_mcp_tests spacemind sm-sim)
+gtest_discover_tests(sm_mcp_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE)

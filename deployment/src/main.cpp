@@ -19,6 +19,9 @@
 #include "spacemind/core/container.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
+#include "mcp_server.hpp"
+
+#include <csignal>
 
 namespace {
 
@@ -28,6 +31,7 @@ int usage() {
                "  spacemind launch FILE.xml [--domain N] [--transport loopback|tuned|PROFILE.xml] [--duration S]\n"
                "  spacemind validate FILE.xml\n"
                "  spacemind components\n"
+               "  spacemind mcp [--domain N] [--http PORT [--bind 127.0.0.1] [--token T]] [--timeout S]   (stdio by default)\n"
                "  spacemind command --domain N --target NAME|* --name CMD [--args JSON] [--timeout S]\n"
                "  spacemind container --deployment FILE --process NAME [--domain N] [--profile FILE] [--participant-id N]\n"
                "                      [--var K=V]...\n");
@@ -148,6 +152,42 @@ int cmd_command(const Args& a) {
   return ack->accepted() ? 0 : 1;
 }
 
+// An MCP server for external hosts, in front of the deployment's tools endpoint (tools.Tools).
+volatile std::sig_atomic_t g_mcp_stop = 0;
+int cmd_mcp(const Args& a) {
+  int domain = 0;
+  if (!to_int(a.get("domain", std::getenv("SPACEMIND_DOMAIN_ID") ? std::getenv("SPACEMIND_DOMAIN_ID") : "0"), &domain)) return usage();
+  const double timeout_s = std::atof(a.get("timeout", "60").c_str());
+  sm::bus::Participant p({domain, "mcp-server", ""});
+  sm::bus::Client<sm::ToolRequest, sm::ToolReply> client(p, sm::topics::kToolService);
+  auto endpoint = [&](const nlohmann::json& request, bool* protocol_error) -> nlohmann::json {
+    *protocol_error = false;
+    if (!client.wait_for_service(sm::bus::Millis(5000))) {
+      *protocol_error = true;
+      return {{"error", {{"code", -32603}, {"message", "no tools endpoint (tools.Tools) on domain " + std::to_string(domain)}}}};
+    }
+    sm::ToolRequest req;
+    req.tool(request.value("params", nlohmann::json::object()).value("name", ""));
+    req.mcp_json(request.dump());
+    auto rep = client.call(req, sm::bus::Millis(static_cast<long>(timeout_s * 1000)));
+    if (!rep) {
+      *protocol_error = true;
+      return {{"error", {{"code", -32603}, {"message", "the tools endpoint did not answer in time"}}}};
+    }
+    nlohmann::json body = nlohmann::json::parse(rep->mcp_json(), nullptr, false);
+    *protocol_error = rep->is_error();
+    return body;
+  };
+  if (!a.opts.count("http")) return sm::tools::serve_stdio(endpoint);
+  sm::tools::HttpOptions o;
+  if (!to_int(a.get("http"), &o.port)) return usage();
+  o.bind = a.get("bind", "127.0.0.1");
+  o.bearer_token = a.get("token", std::getenv("SPACEMIND_MCP_TOKEN") ? std::getenv("SPACEMIND_MCP_TOKEN") : "");
+  std::signal(SIGINT, [](int) { g_mcp_stop = 1; });
+  std::signal(SIGTERM, [](int) { g_mcp_stop = 1; });
+  return sm::tools::serve_http(endpoint, o, [] { return g_mcp_stop != 0; });
+}
+
 int cmd_container(const Args& a) {
   std::string file = a.get("deployment"), process = a.get("process");
   if (file.empty() || process.empty()) return usage();
@@ -205,6 +245,7 @@ int main(int argc, char** argv) {
     if (sub == "components") return cmd_components();
     if (sub == "command") return cmd_command(a);
     if (sub == "container") return cmd_container(a);
+    if (sub == "mcp") return cmd_mcp(a);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "spacemind %s: %s\n", sub.c_str(), e.what());
     return 1;

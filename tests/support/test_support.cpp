@@ -90,7 +90,10 @@ std::string write_temp_file(const std::string& name, const std::string& text) {
   return path;
 }
 
-Subprocess::Subprocess(std::vector<std::string> argv, std::map<std::string, std::string> extra_env) {
+Subprocess::Subprocess(std::vector<std::string> argv, std::map<std::string, std::string> extra_env, bool with_stdin) {
+  int in_fds[2] = {-1, -1};
+  if (with_stdin && ::pipe2(in_fds, O_CLOEXEC) != 0) throw std::runtime_error("pipe failed");
+  if (with_stdin) ::signal(SIGPIPE, SIG_IGN);  // a child that exits must not kill the test through its stdin
   std::vector<std::string> env;
   for (char** e = environ; *e; ++e) {
     std::string kv = *e;
@@ -112,14 +115,35 @@ Subprocess::Subprocess(std::vector<std::string> argv, std::map<std::string, std:
     if (::getppid() != parent) ::_exit(127);
     ::dup2(fds[1], STDOUT_FILENO);
     ::dup2(fds[1], STDERR_FILENO);
+    if (with_stdin) ::dup2(in_fds[0], STDIN_FILENO);
     ::execve(a[0], a.data(), e.data());
     ::_exit(127);
   }
   ::close(fds[1]);
+  if (with_stdin) {
+    ::close(in_fds[0]);
+    stdin_fd_ = in_fds[1];
+  }
   reader_ = std::thread([this, fd = fds[0]] { read_loop(fd); });
 }
 
+bool Subprocess::write_stdin(const std::string& text) {
+  std::size_t done = 0;
+  while (stdin_fd_ >= 0 && done < text.size()) {
+    ssize_t n = ::write(stdin_fd_, text.data() + done, text.size() - done);
+    if (n <= 0) return false;
+    done += static_cast<std::size_t>(n);
+  }
+  return stdin_fd_ >= 0;
+}
+
+void Subprocess::close_stdin() {
+  if (stdin_fd_ >= 0) ::close(stdin_fd_);
+  stdin_fd_ = -1;
+}
+
 Subprocess::~Subprocess() {
+  close_stdin();
   if (running()) {
     signal(SIGKILL);
     wait_exit(std::chrono::seconds(5));

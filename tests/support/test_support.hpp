@@ -52,7 +52,7 @@ std::string sim_exe();
 
 class Subprocess {
  public:
-  Subprocess(std::vector<std::string> argv, std::map<std::string, std::string> extra_env = {});
+  Subprocess(std::vector<std::string> argv, std::map<std::string, std::string> extra_env = {}, bool with_stdin = false);
   ~Subprocess();
   pid_t pid() const { return pid_; }
   // Waits until the combined stdout/stderr contains text. False on timeout or exit without it.
@@ -62,8 +62,12 @@ class Subprocess {
   // Waits for exit; returns the exit code (128+signal when killed), or -1 on timeout.
   int wait_exit(std::chrono::milliseconds timeout);
   bool running();
+  // Writes to the child's standard input (open when constructed with with_stdin).
+  bool write_stdin(const std::string& text);
+  void close_stdin();
 
  private:
+  int stdin_fd_ = -1;
   void read_loop(int fd);
   pid_t pid_ = -1;
   int status_ = 0;

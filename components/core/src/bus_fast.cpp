@@ -2,6 +2,8 @@
 #include "spacemind/core/bus.hpp"
 
 #include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/log/Log.hpp>
+#include <fastdds/dds/log/StdoutErrConsumer.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
@@ -116,6 +118,14 @@ struct Participant::Impl {
 };
 
 Participant::Participant(const ParticipantOptions& options) : impl_(std::make_unique<Impl>()) {
+  // Middleware messages go to stderr, never stdout (stdout may carry a protocol, e.g. MCP over stdio).
+  static std::once_flag logs_once;
+  std::call_once(logs_once, [] {
+    fdds::Log::ClearConsumers();
+    auto consumer = std::make_unique<fdds::StdoutErrConsumer>();
+    consumer->stderr_threshold(fdds::Log::Kind::Info);
+    fdds::Log::RegisterConsumer(std::move(consumer));
+  });
   impl_->domain_id = options.domain_id;
   impl_->name = options.name;
   auto* factory = fdds::DomainParticipantFactory::get_instance();

@@ -1,0 +1,142 @@
+// The MCP server end to end: deployment/tools.xml on the embedded simulator, `spacemind mcp` over
+// stdio and over Streamable HTTP, as an external MCP host would use them.
+#include <gtest/gtest.h>
+#include <httplib.h>
+
+#include <nlohmann/json.hpp>
+#include <regex>
+#include <set>
+#include <sstream>
+
+#include "spacemind/sim/codec.hpp"
+#include "support/test_support.hpp"
+
+using namespace std::chrono_literals;
+using nlohmann::json;
+
+namespace {
+
+class McpTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    sm::test::use_loopback_transport();
+    domain_ = sm::test::unique_domain();
+    launcher_ = new sm::test::Subprocess({sm::test::spacemind_exe(), "launch", sm::test::source_dir() + "/deployment/tools.xml",
+                                          "--domain", std::to_string(domain_)});
+    ASSERT_TRUE(launcher_->wait_for_output("flight: process up", 60s)) << launcher_->output();
+    ASSERT_TRUE(launcher_->wait_for_output("io: process up", 60s)) << launcher_->output();
+  }
+  static void TearDownTestSuite() {
+    launcher_->signal(SIGTERM);
+    EXPECT_EQ(launcher_->wait_exit(30s), 0) << launcher_->output();
+    delete launcher_;
+  }
+  static int domain_;
+  static sm::test::Subprocess* launcher_;
+};
+int McpTest::domain_ = 0;
+sm::test::Subprocess* McpTest::launcher_ = nullptr;
+
+// Sends one request over stdio and returns the response with that id.
+json stdio_call(sm::test::Subprocess& mcp, int id, const std::string& method, json params) {
+  json req = {{"jsonrpc", "2.0"}, {"id", id}, {"method", method}, {"params", std::move(params)}};
+  EXPECT_TRUE(mcp.write_stdin(req.dump() + "\n"));
+  const std::string marker = "\"id\":" + std::to_string(id) + ",";
+  EXPECT_TRUE(mcp.wait_for_output(marker, 30s)) << mcp.output();
+  std::istringstream in(mcp.output());
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("{", 0) == 0 && line.find(marker) != std::string::npos) return json::parse(line);
+  return json();
+}
+
+TEST_F(McpTest, StdioServesInitializeListAndCallsWithImageContent) {
+  sm::test::Subprocess mcp({sm::test::spacemind_exe(), "mcp", "--domain", std::to_string(domain_)}, {}, true);
+  json init = stdio_call(mcp, 1, "initialize",
+                         {{"protocolVersion", "2025-06-18"}, {"capabilities", json::object()},
+                          {"clientInfo", {{"name", "test"}, {"version", "1"}}}});
+  EXPECT_EQ(init["result"]["protocolVersion"], "2025-06-18");
+  EXPECT_TRUE(init["result"]["capabilities"].contains("tools"));
+  ASSERT_TRUE(mcp.write_stdin(R"({"jsonrpc":"2.0","method":"notifications/initialized"})" "\n"));
+  json list = stdio_call(mcp, 2, "tools/list", json::object());
+  std::set<std::string> names;
+  for (const auto& t : list["result"]["tools"]) names.insert(t["name"].get<std::string>());
+  EXPECT_TRUE(names.count("image_bright") && names.count("set_position") && names.count("image_zoom") && names.count("execute_code"));
+  json move = stdio_call(mcp, 3, "tools/call", {{"name", "set_position"}, {"arguments", {{"dx", 1.0}, {"dy", 0.0}, {"dz", 0.0}}}});
+  EXPECT_EQ(move["result"]["isError"], false) << move.dump();
+  json bright = stdio_call(mcp, 4, "tools/call", {{"name", "image_bright"}, {"arguments", json::object()}});
+  EXPECT_EQ(bright["result"]["content"][0]["type"], "text");
+  EXPECT_TRUE(bright["result"]["structuredContent"].contains("mean"));
+  json zoom = stdio_call(mcp, 5, "tools/call", {{"name", "image_zoom"}, {"arguments", {{"scale", 2.0}}}});
+  ASSERT_EQ(zoom["result"]["content"].size(), 2u) << zoom.dump().substr(0, 300);
+  EXPECT_EQ(zoom["result"]["content"][1]["type"], "image");
+  EXPECT_EQ(zoom["result"]["content"][1]["mimeType"], "image/png");
+  std::string err;
+  EXPECT_TRUE(sm::sim::base64_decode(zoom["result"]["content"][1]["data"].get<std::string>(), &err)) << err;
+  json unknown = stdio_call(mcp, 6, "tools/call", {{"name", "warp_drive"}, {"arguments", json::object()}});
+  EXPECT_EQ(unknown["error"]["code"], -32602);
+  json bad = stdio_call(mcp, 7, "tools/call", {{"name", "set_position"}, {"arguments", {{"dx", "far"}, {"dy", 0}, {"dz", 0}}}});
+  EXPECT_EQ(bad["result"]["isError"], true);
+  EXPECT_NE(bad["result"]["content"][0]["text"].get<std::string>().find("argument 'dx'"), std::string::npos);
+  json nope = stdio_call(mcp, 8, "resources/list", json::object());
+  EXPECT_EQ(nope["error"]["code"], -32601);
+  ASSERT_TRUE(mcp.write_stdin("this is not json\n"));
+  EXPECT_TRUE(mcp.wait_for_output("\"code\":-32700", 10s));
+  mcp.close_stdin();
+  EXPECT_EQ(mcp.wait_exit(10s), 0) << "stdio server ends at EOF";
+}
+
+TEST_F(McpTest, StreamableHttpHasSessionsOriginCheckAndBearerToken) {
+  const int port = sm::test::free_loopback_port();
+  sm::test::Subprocess mcp({sm::test::spacemind_exe(), "mcp", "--domain", std::to_string(domain_), "--http",
+                            std::to_string(port), "--token", "s3cret"});
+  ASSERT_TRUE(mcp.wait_for_output("MCP Streamable HTTP on http://127.0.0.1:" + std::to_string(port), 15s)) << mcp.output();
+  httplib::Client http("127.0.0.1", port);
+  http.set_read_timeout(30, 0);
+  const httplib::Headers auth = {{"Authorization", "Bearer s3cret"}, {"Accept", "application/json, text/event-stream"}};
+  const std::string init = json{{"jsonrpc", "2.0"}, {"id", 1}, {"method", "initialize"},
+                                {"params", {{"protocolVersion", "2025-11-25"}, {"capabilities", json::object()},
+                                            {"clientInfo", {{"name", "t"}, {"version", "1"}}}}}}.dump();
+  auto noauth = http.Post("/mcp", init, "application/json");
+  ASSERT_TRUE(noauth);
+  EXPECT_EQ(noauth->status, 401);
+  httplib::Headers evil = auth;
+  evil.emplace("Origin", "http://evil.example");
+  auto cross = http.Post("/mcp", evil, init, "application/json");
+  ASSERT_TRUE(cross);
+  EXPECT_EQ(cross->status, 403) << "DNS-rebinding protection";
+  auto ok = http.Post("/mcp", auth, init, "application/json");
+  ASSERT_TRUE(ok);
+  ASSERT_EQ(ok->status, 200) << ok->body;
+  const std::string sid = ok->get_header_value("Mcp-Session-Id");
+  ASSERT_FALSE(sid.empty());
+  EXPECT_EQ(json::parse(ok->body)["result"]["protocolVersion"], "2025-11-25");
+  httplib::Headers session = auth;
+  session.emplace("Mcp-Session-Id", sid);
+  session.emplace("MCP-Protocol-Version", "2025-11-25");
+  auto note = http.Post("/mcp", session, R"({"jsonrpc":"2.0","method":"notifications/initialized"})", "application/json");
+  ASSERT_TRUE(note);
+  EXPECT_EQ(note->status, 202);
+  auto list = http.Post("/mcp", session, R"({"jsonrpc":"2.0","id":2,"method":"tools/list"})", "application/json");
+  ASSERT_TRUE(list);
+  EXPECT_GE(json::parse(list->body)["result"]["tools"].size(), 9u);
+  auto call = http.Post("/mcp", session,
+                        R"({"jsonrpc":"2.0","id":3,"method":"tools/call","params":{"name":"knowledge_base","arguments":{}}})",
+                        "application/json");
+  ASSERT_TRUE(call);
+  EXPECT_NE(call->body.find("CAPSTONE"), std::string::npos);
+  httplib::Headers stale = auth;
+  stale.emplace("Mcp-Session-Id", "not-a-session");
+  auto lost = http.Post("/mcp", stale, R"({"jsonrpc":"2.0","id":4,"method":"tools/list"})", "application/json");
+  ASSERT_TRUE(lost);
+  EXPECT_EQ(lost->status, 404);
+  auto get = http.Get("/mcp", auth);
+  ASSERT_TRUE(get);
+  EXPECT_EQ(get->status, 405);
+  auto del = http.Delete("/mcp", session);
+  ASSERT_TRUE(del);
+  EXPECT_EQ(del->status, 204);
+  mcp.signal(SIGTERM);
+  EXPECT_EQ(mcp.wait_exit(10s), 0) << mcp.output();
+}
+
+}  // namespace
