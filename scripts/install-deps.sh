@@ -34,6 +34,11 @@ for p in "${PACKAGES[@]}"; do
   fi
 done
 
+# Node.js runs the official MCP client in the tests; keep an existing installation (e.g. nodesource).
+if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
+  missing+=(nodejs npm)
+fi
+
 if [ ${#missing[@]} -eq 0 ]; then
   echo "install-deps: all ${#PACKAGES[@]} packages present"
   exit 0

@@ -5,6 +5,7 @@
 
 #include <nlohmann/json.hpp>
 #include <regex>
+#include <unistd.h>
 #include <set>
 #include <sstream>
 
@@ -137,6 +138,32 @@ TEST_F(McpTest, StreamableHttpHasSessionsOriginCheckAndBearerToken) {
   EXPECT_EQ(del->status, 204);
   mcp.signal(SIGTERM);
   EXPECT_EQ(mcp.wait_exit(10s), 0) << mcp.output();
+}
+
+// The official TypeScript MCP client (@modelcontextprotocol/sdk, installed by scripts/test.sh with
+// npm ci into tests/mcp_client) against both transports.
+std::string client_dir() { return sm::test::source_dir() + "/tests/mcp_client"; }
+bool client_installed() { return ::access((client_dir() + "/node_modules/@modelcontextprotocol/sdk/package.json").c_str(), F_OK) == 0; }
+
+TEST_F(McpTest, OfficialTypeScriptClientOverStdio) {
+  if (!client_installed()) GTEST_SKIP() << "npm packages missing: run `npm ci` in tests/mcp_client (scripts/test.sh does)";
+  sm::test::Subprocess node({"/usr/bin/env", "node", client_dir() + "/client.mjs", "stdio", sm::test::spacemind_exe(),
+                             std::to_string(domain_)});
+  EXPECT_EQ(node.wait_exit(90s), 0) << node.output();
+  EXPECT_NE(node.output().find("ALL PASS stdio"), std::string::npos) << node.output();
+}
+
+TEST_F(McpTest, OfficialTypeScriptClientOverStreamableHttp) {
+  if (!client_installed()) GTEST_SKIP() << "npm packages missing: run `npm ci` in tests/mcp_client (scripts/test.sh does)";
+  const int port = sm::test::free_loopback_port();
+  sm::test::Subprocess mcp({sm::test::spacemind_exe(), "mcp", "--domain", std::to_string(domain_), "--http", std::to_string(port)});
+  ASSERT_TRUE(mcp.wait_for_output("MCP Streamable HTTP on", 15s)) << mcp.output();
+  sm::test::Subprocess node({"/usr/bin/env", "node", client_dir() + "/client.mjs", "http",
+                             "http://127.0.0.1:" + std::to_string(port) + "/mcp"});
+  EXPECT_EQ(node.wait_exit(90s), 0) << node.output();
+  EXPECT_NE(node.output().find("ALL PASS http"), std::string::npos) << node.output();
+  mcp.signal(SIGTERM);
+  EXPECT_EQ(mcp.wait_exit(10s), 0);
 }
 
 }  // namespace
