@@ -8,3 +8,6 @@ set_target_properties(bus_bench bus_bench_cyclone PROPERTIES RUNTIME_OUTPUT_DIRE
 add_executable(sim_bench sim_bench.cpp)
 target_link_libraries(sim_bench PRIVATE sm_sim sm_redis sm_test_support "$<LINK_LIBRARY:WHOLE_ARCHIVE,sm_gateway>")
 set_target_properties(sim_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+add_executable(tools_bench tools_bench.cpp)
+target_link_libraries(tools_bench PRIVATE sm_sim sm_test_support "$<LINK_LIBRARY:WHOLE_ARCHIVE,sm_perception,sm_knowledge,sm_tools_component>")
+set_target_properties(tools_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

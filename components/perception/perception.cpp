@@ -4,6 +4,7 @@
 #include <limits>
 
 #include "perception_tools.hpp"
+#include "spacemind/sim/codec.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
 #include "tool_backend.hpp"
@@ -37,6 +38,8 @@ class Perception : public tools::ToolBackend {
       if (!rgb) return reject("segmentation", err);
       seg_ = *rgb;
       seg_stamp_ = s.header().stamp_ns();
+      // part_segmentation returns the backend's PNG as it came (no re-encoding); raw frames are encoded once.
+      seg_png_b64_ = s.encoding() == "png" ? sim::base64_encode(s.data().data(), s.data().size()) : png_base64(seg_);
     });
     lidar_ = subscribe<::sm::Lidar>(topics::kLidar, bus::QosPreset::Sensor, [this](const ::sm::Lidar& l) {
       scan_ = l.xyz();
@@ -105,7 +108,7 @@ class Perception : public tools::ToolBackend {
                    if (seg_.empty()) return ToolResult::error("Error: no segmentation image available from this backend.");
                    ToolResult r = ToolResult::text("segmentation " + std::to_string(seg_.cols) + "x" + std::to_string(seg_.rows),
                                                    {{"image_width", seg_.cols}, {"image_height", seg_.rows}});
-                   r.add_image(png_base64(seg_), "image/png");
+                   r.add_image(seg_png_b64_, "image/png");
                    return r;
                  }});
     tools().add({"image_crop", "Crop the image",
@@ -160,6 +163,7 @@ class Perception : public tools::ToolBackend {
   std::unique_ptr<bus::Reader<::sm::Segmentation>> segs_;
   std::unique_ptr<bus::Reader<::sm::Lidar>> lidar_;
   cv::Mat rgb_, seg_;
+  std::string seg_png_b64_;
   std::uint64_t rgb_stamp_ = 0, seg_stamp_ = 0;
   std::vector<float> scan_;
   bool have_scan_ = false;

@@ -54,7 +54,7 @@ std::optional<cv::Mat> zoom(const cv::Mat& rgb, double scale, std::string* error
   if (scale >= 1.0) {
     const int w = std::max(1, static_cast<int>(W / scale)), h = std::max(1, static_cast<int>(H / scale));
     cv::Mat centre = rgb(cv::Rect((W - w) / 2, (H - h) / 2, w, h));
-    cv::resize(centre, out, cv::Size(W, H), 0, 0, cv::INTER_LANCZOS4);
+    cv::resize(centre, out, cv::Size(W, H), 0, 0, cv::INTER_LINEAR);
   } else {
     const int w = std::max(1, static_cast<int>(std::lround(W * scale))), h = std::max(1, static_cast<int>(std::lround(H * scale)));
     cv::Mat small;
