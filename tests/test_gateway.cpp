@@ -42,6 +42,21 @@ class GatewayTest : public ::testing::Test {
     ASSERT_TRUE(images_->wait_for_match(1, 10s));
     ASSERT_TRUE(events_->wait_for_match(1, 10s));
     wait_for_subscriber();  // the gateway is connected and subscribed: a condition on the Redis server
+    // Handshake: until the gateway's writers have discovered our readers, samples are not delivered
+    // (volatile). Repeat a first frame and a first scan (stamp 1) until each has arrived.
+    bool image_seen = false, lidar_seen = false;
+    for (int i = 0; i < 50 && !(image_seen && lidar_seen); ++i) {
+      if (!image_seen) {
+        publish_image(image_json(1));
+        image_seen = images_->take_wait(200ms).has_value();
+      }
+      if (!lidar_seen) {
+        redis_cli_.command({"SET", ct::kLidarKey, R"({"timestamp":")" + std::to_string(i + 1) + R"(","points":[1,2,3]})"}, &err);
+        lidar_seen = lidar_->take_wait(200ms).has_value();
+      }
+    }
+    ASSERT_TRUE(image_seen && lidar_seen) << "handshake with the gateway failed";
+    redis_cli_.command({"DEL", ct::kLidarKey}, &err);
   }
   void TearDown() override {
     if (gw_) gw_->stop();
@@ -109,12 +124,12 @@ TEST_F(GatewayTest, StaleOrRepeatedFramesAreNeverPublishedAsNew) {
 
 TEST_F(GatewayTest, LidarKeyBecomesALidarSampleOnlyWhenItChanges) {
   std::string err;
-  ASSERT_TRUE(redis_cli_.command({"SET", ct::kLidarKey, R"({"timestamp":"10","points":[1,2,3,4,5,6],"total_points":900})"}, &err));
+  ASSERT_TRUE(redis_cli_.command({"SET", ct::kLidarKey, R"({"timestamp":"100","points":[1,2,3,4,5,6],"total_points":900})"}, &err));
   auto l = lidar_->take_wait(5s);
   ASSERT_TRUE(l);
   EXPECT_EQ(l->xyz().size(), 6u);
   EXPECT_EQ(l->total_points(), 900u);
-  EXPECT_EQ(l->header().stamp_ns(), 10u);
+  EXPECT_EQ(l->header().stamp_ns(), 100u);
   EXPECT_FALSE(lidar_->take_wait(400ms)) << "the unchanged key is polled but not republished";
 }
 

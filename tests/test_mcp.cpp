@@ -43,11 +43,18 @@ json stdio_call(sm::test::Subprocess& mcp, int id, const std::string& method, js
   json req = {{"jsonrpc", "2.0"}, {"id", id}, {"method", method}, {"params", std::move(params)}};
   EXPECT_TRUE(mcp.write_stdin(req.dump() + "\n"));
   const std::string marker = "\"id\":" + std::to_string(id) + ",";
-  EXPECT_TRUE(mcp.wait_for_output(marker, 30s)) << mcp.output();
-  std::istringstream in(mcp.output());
-  for (std::string line; std::getline(in, line);)
-    if (line.rfind("{", 0) == 0 && line.find(marker) != std::string::npos) return json::parse(line);
-  return json();
+  // The whole line: a large response (an image) arrives in several reads.
+  auto complete_line = [&](const std::string& out) -> std::string {
+    std::size_t at = out.find(marker);
+    if (at == std::string::npos) return {};
+    std::size_t start = out.rfind('\n', at);
+    start = start == std::string::npos ? 0 : start + 1;
+    std::size_t end = out.find('\n', at);
+    return end == std::string::npos ? std::string() : out.substr(start, end - start);
+  };
+  EXPECT_TRUE(mcp.wait_until([&](const std::string& out) { return !complete_line(out).empty(); }, 30s)) << mcp.output();
+  const std::string line = complete_line(mcp.output());
+  return line.empty() ? json() : json::parse(line);
 }
 
 TEST_F(McpTest, StdioServesInitializeListAndCallsWithImageContent) {

@@ -90,6 +90,11 @@ class Control : public tools::ToolBackend {
     c.dx(d.x), c.dy(d.y), c.dz(d.z);
     const double k = M_PI / 180.0;
     c.dpitch(r.x * k), c.droll(r.y * k), c.dyaw(r.z * k);
+    // Nobody listening (no gateway, or discovery not complete yet): say so instead of timing out.
+    if (!pose_change_->wait_for_match(1, bus::Millis(2000))) {
+      reply(ToolResult::error("Not sent: no backend is subscribed to motion commands (is gateway_redis running?)."));
+      return true;
+    }
     c.header().stamp_ns(bus::now_ns());
     if (!pose_change_->write(c)) {
       reply(ToolResult::error("the motion command could not be published; nothing was sent"));
@@ -215,6 +220,8 @@ class Control : public tools::ToolBackend {
       count("refusals");
       return ToolResult::error(fmt("Refused: exposure %.2f EV is outside %.1f..%.1f EV.", ev, lo, hi));
     }
+    if (!exposure_->wait_for_match(1, bus::Millis(2000)))
+      return ToolResult::error("Not sent: no backend is subscribed to exposure commands (is gateway_redis running?).");
     ::sm::Exposure e;
     e.command_id(++next_id_);
     e.exposure_ev(ev);

@@ -172,6 +172,11 @@ bool Subprocess::wait_for_output(const std::string& text, std::chrono::milliseco
          out_.find(text) != std::string::npos;
 }
 
+bool Subprocess::wait_until(const std::function<bool(const std::string&)>& pred, std::chrono::milliseconds timeout) {
+  std::unique_lock<std::mutex> l(mu_);
+  return cv_.wait_for(l, timeout, [&] { return pred(out_) || eof_; }) && pred(out_);
+}
+
 std::string Subprocess::output() const {
   std::lock_guard<std::mutex> l(mu_);
   return out_;

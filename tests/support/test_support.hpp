@@ -6,6 +6,7 @@
 #include <sys/types.h>
 
 #include <chrono>
+#include <functional>
 #include <condition_variable>
 #include <map>
 #include <memory>
@@ -58,6 +59,8 @@ class Subprocess {
   // Waits until the combined stdout/stderr contains text. False on timeout or exit without it.
   bool wait_for_output(const std::string& text, std::chrono::milliseconds timeout);
   std::string output() const;
+  // Waits until pred(output) holds. False on timeout or exit without it.
+  bool wait_until(const std::function<bool(const std::string&)>& pred, std::chrono::milliseconds timeout);
   void signal(int sig);
   // Waits for exit; returns the exit code (128+signal when killed), or -1 on timeout.
   int wait_exit(std::chrono::milliseconds timeout);
