@@ -4,9 +4,11 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/build.sh
 # The official MCP client used by tests/test_mcp.cpp (versions pinned by package-lock.json).
+# Without the registry those tests skip with a message saying so; nothing else depends on them.
 if command -v npm >/dev/null 2>&1; then
-  npm ci --prefix tests/mcp_client --no-audit --no-fund --loglevel=error
-  npm ci --prefix tests/conformance --no-audit --no-fund --loglevel=error
+  for d in tests/mcp_client tests/conformance; do
+    npm ci --prefix "$d" --no-audit --no-fund --loglevel=error || echo "test.sh: npm ci in $d failed; its tests will be skipped"
+  done
 fi
 cd build
 ctest -j2 --output-on-failure --timeout 300
