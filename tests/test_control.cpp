@@ -6,6 +6,7 @@
 
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
+#include "support/components.hpp"
 #include "support/test_support.hpp"
 
 using namespace std::chrono_literals;
@@ -25,16 +26,10 @@ class ControlTest : public ::testing::Test {
     commands_ = std::make_unique<sm::bus::Reader<sm::PoseChange>>(*world_, sm::topics::kPoseChange, sm::bus::QosPreset::Command,
                                                                  [this](const sm::PoseChange& c) { on_command(c); });
     exposures_ = std::make_unique<sm::bus::Reader<sm::Exposure>>(*world_, sm::topics::kExposure, sm::bus::QosPreset::Command);
-    const auto* entry = sm::Registry::instance().find("control.Control");
-    ASSERT_NE(entry, nullptr);
-    sm::Params params(entry->info.params);
-    ASSERT_TRUE(params.load({{"max_translation_m", "3"}, {"max_rotation_deg", "30"}, {"keep_out_m", "1"},
-                             {"delta_v_budget_m", "5"}, {"observation_timeout_s", "1"}})
-                    .empty());
-    control_ = entry->factory(sm::Context{host_.get(), "control", "test", std::move(params)});
-    control_->start();
-    ASSERT_TRUE(control_->configure());
-    ASSERT_TRUE(control_->activate());
+    control_ = sm::test::start_component(*host_, "control.Control", "control",
+                                         {{"max_translation_m", "3"}, {"max_rotation_deg", "30"}, {"keep_out_m", "1"},
+                                          {"delta_v_budget_m", "5"}, {"observation_timeout_s", "1"}});
+    ASSERT_TRUE(control_);
     client_ = std::make_unique<sm::bus::Client<sm::ToolRequest, sm::ToolReply>>(*world_, sm::topics::tool_backend_service("control"));
     ASSERT_TRUE(client_->wait_for_service(10s));
     ASSERT_TRUE(images_->wait_for_match(1, 10s));

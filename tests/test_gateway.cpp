@@ -7,6 +7,7 @@
 #include "spacemind/core/topics.hpp"
 #include "spacemind/sim/codec.hpp"
 #include "spacemind/sim/contract.hpp"
+#include "support/components.hpp"
 #include "support/test_support.hpp"
 
 using namespace std::chrono_literals;
@@ -29,14 +30,9 @@ class GatewayTest : public ::testing::Test {
     images_ = std::make_unique<sm::bus::Reader<sm::Image>>(*obs_, sm::topics::kImage, sm::bus::QosPreset::BulkImage);
     lidar_ = std::make_unique<sm::bus::Reader<sm::Lidar>>(*obs_, sm::topics::kLidar, sm::bus::QosPreset::Sensor);
     events_ = std::make_unique<sm::bus::Reader<sm::Event>>(*obs_, sm::topics::kEvent, sm::bus::QosPreset::Telemetry);
-    const auto* entry = sm::Registry::instance().find("gateway.Redis");
-    ASSERT_NE(entry, nullptr);
-    sm::Params params(entry->info.params);
-    ASSERT_TRUE(params.load({{"redis_port", std::to_string(redis_.port())}, {"max_payload_mib", "1"}, {"poll_hz", "20"}}).empty());
-    gw_ = entry->factory(sm::Context{host_.get(), "gateway_redis", "test", std::move(params)});
-    gw_->start();
-    ASSERT_TRUE(gw_->configure());
-    ASSERT_TRUE(gw_->activate());
+    gw_ = sm::test::start_component(*host_, "gateway.Redis", "gateway_redis",
+                                    {{"redis_port", std::to_string(redis_.port())}, {"max_payload_mib", "1"}, {"poll_hz", "20"}});
+    ASSERT_TRUE(gw_);
     std::string err;
     ASSERT_TRUE(redis_cli_.connect({"127.0.0.1", redis_.port()}, &err)) << err;
     ASSERT_TRUE(images_->wait_for_match(1, 10s));

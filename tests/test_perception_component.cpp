@@ -5,6 +5,7 @@
 #include "spacemind/core/topics.hpp"
 #include "spacemind/sim/codec.hpp"
 #include "spacemind/sim/simulator.hpp"
+#include "support/components.hpp"
 #include "support/test_support.hpp"
 
 using namespace std::chrono_literals;
@@ -23,14 +24,8 @@ class PerceptionComponentTest : public ::testing::Test {
     seg_w_ = std::make_unique<sm::bus::Writer<sm::Segmentation>>(*world_, sm::topics::kSegmentation, sm::bus::QosPreset::BulkImage);
     lidar_w_ = std::make_unique<sm::bus::Writer<sm::Lidar>>(*world_, sm::topics::kLidar, sm::bus::QosPreset::Sensor);
     estimates_ = std::make_unique<sm::bus::Reader<sm::TargetEstimate>>(*world_, sm::topics::kTargetEstimate, sm::bus::QosPreset::Sensor);
-    const auto* entry = sm::Registry::instance().find("perception.Perception");
-    ASSERT_NE(entry, nullptr);
-    sm::Params params(entry->info.params);
-    ASSERT_TRUE(params.load({}).empty());
-    comp_ = entry->factory(sm::Context{host_.get(), "perception", "test", std::move(params)});
-    comp_->start();
-    ASSERT_TRUE(comp_->configure());
-    ASSERT_TRUE(comp_->activate());
+    comp_ = sm::test::start_component(*host_, "perception.Perception", "perception");
+    ASSERT_TRUE(comp_);
     client_ = std::make_unique<sm::bus::Client<sm::ToolRequest, sm::ToolReply>>(*world_, sm::topics::tool_backend_service("perception"));
     ASSERT_TRUE(client_->wait_for_service(10s));
     ASSERT_TRUE(img_w_->wait_for_match(1, 10s));

@@ -4,6 +4,7 @@
 
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
+#include "support/components.hpp"
 #include "support/test_support.hpp"
 
 using namespace std::chrono_literals;
@@ -42,14 +43,8 @@ class ToolsComponentTest : public ::testing::Test {
     comps_.clear();
   }
   void make(const std::string& type, const std::string& name) {
-    const auto* e = sm::Registry::instance().find(type);
-    ASSERT_NE(e, nullptr) << type;
-    sm::Params p(e->info.params);
-    ASSERT_TRUE(p.load({}).empty());
-    auto c = e->factory(sm::Context{host_.get(), name, "flight", std::move(p)});
-    c->start();
-    ASSERT_TRUE(c->configure()) << type;
-    ASSERT_TRUE(c->activate()) << type;
+    auto c = sm::test::start_component(*host_, type, name, {}, "flight");
+    ASSERT_TRUE(c) << type;
     comps_.push_back(std::move(c));
   }
   json request(const json& body, bool* protocol_error = nullptr) {
