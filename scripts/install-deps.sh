@@ -19,6 +19,8 @@ PACKAGES=(
   libopencv-dev
   # MCP Streamable HTTP
   libcpp-httplib-dev
+  # skills: SKILL.md front matter
+  libyaml-cpp-dev
   # services used by deployments and tests
   redis-server
   # tests and benchmarks

@@ -1,0 +1,99 @@
+// SKILL.md loading: the reference's catalogues unmodified (skipped without ../shared), and every
+// malformed file rejected with its file and line.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "skill.hpp"
+#include "support/test_support.hpp"
+
+using namespace sm::skills;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string shared_dir() { return sm::test::source_dir() + "/../shared"; }
+
+TEST(SkillCatalogue, LoadsTheReferenceCataloguesUnmodified) {
+  const std::string ue5 = shared_dir() + "/reference/fixtures/skills-ue5", lab = shared_dir() + "/reference/fixtures/skills-lab";
+  if (!fs::is_directory(ue5) || !fs::is_directory(lab)) GTEST_SKIP() << "../shared/reference/fixtures not present (fresh clone without shared/)";
+  auto u = load_catalogue({ue5});
+  ASSERT_EQ(u.size(), 12u);
+  std::map<std::string, const Skill*> by_name;
+  for (const auto& s : u) by_name[s.name] = &s;
+  ASSERT_TRUE(by_name.count("task-rendezvous"));
+  EXPECT_EQ(by_name["task-rendezvous"]->kind, SkillKind::Task);
+  EXPECT_FALSE(by_name["task-rendezvous"]->routing_keywords.empty());
+  EXPECT_EQ(by_name["core-foundation"]->kind, SkillKind::Core);
+  EXPECT_EQ(by_name["mode-react"]->kind, SkillKind::None) << "mode skills have no kind";
+  EXPECT_EQ(by_name["mode-react"]->run_mode_scope, std::vector<std::string>{"*"});
+  EXPECT_FALSE(by_name["task-rendezvous"]->sections.empty());
+  EXPECT_EQ(by_name["task-rendezvous"]->sections.front().first, "task goal");
+  auto l = load_catalogue({lab});
+  EXPECT_EQ(l.size(), 9u);
+  auto both = load_catalogue({ue5, lab});
+  EXPECT_LT(both.size(), u.size() + l.size()) << "the first occurrence of a name wins across roots";
+}
+
+void expect_error(const std::string& text, const std::string& where, const std::string& what, const std::string& dir = "my-skill") {
+  try {
+    parse_skill(text, "skills/my-skill/SKILL.md", dir);
+    ADD_FAILURE() << "accepted: " << text;
+  } catch (const SkillError& e) {
+    EXPECT_NE(std::string(e.what()).find("skills/my-skill/SKILL.md:" + where + ": "), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+  }
+}
+
+TEST(SkillFile, ParsesFrontMatterMetadataLearnedFieldsAndSections) {
+  Skill s = parse_skill(R"(---
+name: my-skill
+description: Hold 2 m in front of the target.
+metadata:
+  skill_kind: helper
+  routing_summary: When the range is known.
+  routing_keywords: [range, hold]
+source: learned
+version: 3
+run_mode_scope: react
+task_scope:
+  - rendezvous-hold-front
+---
+# Intent
+Keep the range.
+
+# Rule
+Step 20 % of the range.
+)", "x/SKILL.md", "my-skill");
+  EXPECT_EQ(s.kind, SkillKind::Helper);
+  EXPECT_EQ(s.routing_keywords, (std::vector<std::string>{"range", "hold"}));
+  EXPECT_EQ(s.source, "learned");
+  EXPECT_EQ(s.version, 3);
+  EXPECT_EQ(s.run_mode_scope, std::vector<std::string>{"react"});
+  EXPECT_EQ(s.task_scope, std::vector<std::string>{"rendezvous-hold-front"});
+  ASSERT_EQ(s.sections.size(), 2u);
+  EXPECT_EQ(s.sections[1].first, "rule");
+  EXPECT_EQ(s.sections[1].second, "Step 20 % of the range.\n");
+}
+
+TEST(SkillFile, MalformedFilesNameTheFileAndLine) {
+  expect_error("# no front matter\n", "1", "must start with a '---' line");
+  expect_error("---\nname: my-skill\ndescription: x\n", "3", "not closed");
+  expect_error("---\nname: my-skill\ndescription: [unclosed\n---\n", "4", "invalid YAML");
+  expect_error("---\nname: other-skill\ndescription: x\n---\n", "2", "must equal its directory name 'my-skill'");
+  expect_error("---\nname: My_Skill\ndescription: x\n---\n", "2", "lower-case letters", "My_Skill");
+  expect_error("---\nname: my-skill\ndescription: " + std::string(1100, 'x') + "\n---\n", "3", "1-1024 characters");
+  expect_error("---\nname: my-skill\ndescription: x\ncolour: red\n---\n", "4", "unknown front-matter field 'colour'");
+  expect_error("---\nname: my-skill\ndescription: x\nmetadata:\n  skill_kind: wizard\n---\n", "5", "must be core, task or helper");
+  expect_error("---\nname: my-skill\ndescription: x\nversion: two\n---\n", "4", "version must be an integer");
+  expect_error("---\nname: my-skill\n---\n", "2", "missing required field 'description'");
+}
+
+TEST(SkillCatalogue, ADirectoryWithoutSkillMdIsAnError) {
+  const fs::path root = fs::path(sm::test::write_temp_file("x", "")).parent_path() / "skills_root";
+  fs::create_directories(root / "empty-skill");
+  EXPECT_THROW(load_catalogue({root.string()}), SkillError);
+}
+
+}  // namespace
