@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <set>
 
 #include "skill.hpp"
 #include "support/test_support.hpp"
@@ -96,4 +97,24 @@ TEST(SkillCatalogue, ADirectoryWithoutSkillMdIsAnError) {
   EXPECT_THROW(load_catalogue({root.string()}), SkillError);
 }
 
+}  // namespace
+
+namespace {
+TEST(SkillCatalogue, OurCatalogueLoadsAndRoutingCandidatesAreComplete) {
+  auto cat = load_catalogue({sm::test::source_dir() + "/skills"});
+  std::set<std::string> names;
+  for (const auto& s : cat) {
+    names.insert(s.name);
+    if (s.kind == SkillKind::Task || s.kind == SkillKind::Helper) {
+      EXPECT_FALSE(s.routing_summary.empty()) << s.name;
+      EXPECT_FALSE(s.routing_keywords.empty()) << s.name;
+    }
+    if (s.name.rfind("mode-", 0) == 0) EXPECT_EQ(s.kind, SkillKind::None) << s.name;
+  }
+  for (const char* n : {"core-foundation", "task-rendezvous", "task-search-approach", "task-inspection", "task-fly-around",
+                        "distance-strategy", "target-recovery", "perception-strategy", "compute-strategy", "mode-react",
+                        "mode-prospective-planner", "mode-prospective-selector", "lab-task-approach-front",
+                        "lab-task-search-approach", "lab-task-inspection"})
+    EXPECT_TRUE(names.count(n)) << n;
+}
 }  // namespace
