@@ -43,5 +43,5 @@ target_compile_definitions(sm_mcp_tests PRIVATE SM_TEST_OUTPUT_DIR="${CMAKE_BINA
 gtest_discover_tests(sm_mcp_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE)
 
 add_executable(sm_skills_tests test_skills.cpp)
-target_link_libraries(sm_skills_tests PRIVATE sm_skills sm_test_support GTest::gtest_main)
+target_link_libraries(sm_skills_tests PRIVATE sm_skills sm_tools_core sm_test_support GTest::gtest_main)
 gtest_discover_tests(sm_skills_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60)

@@ -118,3 +118,68 @@ TEST(SkillCatalogue, OurCatalogueLoadsAndRoutingCandidatesAreComplete) {
     EXPECT_TRUE(names.count(n)) << n;
 }
 }  // namespace
+
+#include "manifest.hpp"
+#include "tool_registry.hpp"
+
+namespace {
+
+std::vector<Skill> our_catalogue() { return load_catalogue({sm::test::source_dir() + "/skills"}); }
+std::vector<std::string> profile_names() {
+  return sm::tools::ToolProfiles::load(sm::tools::default_tool_profiles_file(), {}).names();
+}
+
+TEST(ManifestTest, ShippedManifestValidatesAgainstOurSkillsAndProfiles) {
+  auto cat = our_catalogue();
+  Manifest m = load_manifest(default_manifest_file(), cat, profile_names());
+  EXPECT_EQ(m.tasks.size(), 4u);
+  EXPECT_EQ(m.tasks.at("inspection-diagnosis").fallback_skills.front(), "task-inspection");
+  EXPECT_EQ(m.modes.at("prospective").at("planner"), std::vector<std::string>{"mode-prospective-planner"});
+  EXPECT_EQ(m.max_helper_skills, 2);
+}
+
+TEST(ManifestTest, EveryProblemIsReportedWithItsEntry) {
+  auto cat = our_catalogue();
+  const std::string bad = sm::test::write_temp_file("manifest.json", R"({
+    "tasks": {"t": {"evaluation_profile": "x", "default_tool_profile": "warp", "user_task": "go",
+                    "fallback_skills": ["distance-strategy", "no-such-skill"]}},
+    "modes": {"react": {"main": ["mode-missing"]}},
+    "free_task": {"default_tool_profile": "hybrid_nav"},
+    "skill_gateway": {"always_on_skills": ["core-foundation", "task-rendezvous"],
+                      "candidate_skills": ["task-rendezvous", "mode-react"], "fallback_skill": "task-rendezvous",
+                      "max_helper_skills": -1}})");
+  try {
+    load_manifest(bad, cat, profile_names());
+    FAIL() << "accepted";
+  } catch (const ManifestError& e) {
+    const std::string msg = e.what();
+    for (const char* want : {"tasks.t.fallback_skills: skill 'no-such-skill' is not in the catalogue",
+                             "tasks.t: the first fallback skill 'distance-strategy' must be a task skill",
+                             "tasks.t.default_tool_profile: tool profile 'warp' does not exist",
+                             "modes.react.main: skill 'mode-missing' is not in the catalogue",
+                             "'task-rendezvous' must be a core skill",
+                             "'task-rendezvous' is both always on and a candidate",
+                             "'mode-react' must be a task or helper skill",
+                             "max_helper_skills must be a non-negative integer"})
+      EXPECT_NE(msg.find(want), std::string::npos) << want << "\n" << msg;
+  }
+}
+
+TEST(PromptAssembly, OrderDedupDelimitersAndByteStability) {
+  auto cat = our_catalogue();
+  Manifest m = load_manifest(default_manifest_file(), cat, profile_names());
+  auto skills = prompt_skills(m, cat, "react", "main", {"task-rendezvous", "distance-strategy", "core-foundation"}, {});
+  std::vector<std::string> names;
+  for (const Skill* s : skills) names.push_back(s->name);
+  EXPECT_EQ(names, (std::vector<std::string>{"core-foundation", "task-rendezvous", "distance-strategy", "mode-react"}));
+  const std::string a = assemble_system_prompt(skills), b = assemble_system_prompt(skills);
+  EXPECT_EQ(a, b) << "byte-identical for the same inputs";
+  EXPECT_NE(a.find("Activated skills: core-foundation, task-rendezvous, distance-strategy, mode-react"), std::string::npos);
+  EXPECT_LT(a.find("===== BEGIN SKILL core-foundation ====="), a.find("===== BEGIN SKILL task-rendezvous ====="));
+  EXPECT_NE(a.find("===== END SKILL mode-react ====="), std::string::npos);
+  EXPECT_NE(a.find("dyaw > 0"), std::string::npos) << "the body is included";
+  auto planner = prompt_skills(m, cat, "prospective", "planner", {"task-rendezvous"}, {});
+  EXPECT_EQ(planner.back()->name, "mode-prospective-planner");
+}
+
+}  // namespace
