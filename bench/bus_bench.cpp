@@ -88,10 +88,9 @@ void throughput(const Config& c, sm::bus::Participant& p, uint32_t w, uint32_t h
   if (!out.wait_for_match(1, 10s)) std::exit(1);
   sm::Image img = frame(static_cast<std::size_t>(w) * h * 3, w, h);
   auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(c.seconds);
-  unsigned long long written = 0;
   while (std::chrono::steady_clock::now() < end) {
     img.header().stamp_ns(0);
-    if (out.write(img)) ++written;  // false = history full past the blocking time: retry
+    out.write(img);  // false = history full past the blocking time: the loop simply tries again
   }
   // Let what is in flight land (the sink times first and last arrival itself), then ask for its count.
   std::this_thread::sleep_for(500ms);
@@ -103,7 +102,6 @@ void throughput(const Config& c, sm::bus::Participant& p, uint32_t w, uint32_t h
   in >> word >> n >> first >> last;
   double secs = n > 1 ? (last - first) / 1e9 : 0;
   sm::bench::print_rate(c.label, what, secs > 0 ? (n - 1) / secs : 0, n, secs);
-  (void)written;
 }
 
 }  // namespace

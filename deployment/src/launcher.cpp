@@ -391,7 +391,6 @@ class Launcher {
       while ((r = ::read(g_signal_pipe[0], buf, sizeof buf)) > 0) {
         for (ssize_t i = 0; i < r; ++i) {
           if (buf[i] == SIGINT || buf[i] == SIGTERM) stop_signal_ = buf[i];
-          if (buf[i] == SIGCHLD) child_signal_ = true;
         }
       }
     }
@@ -501,8 +500,7 @@ class Launcher {
         log_.info(std::string("received ") + (stop_signal_ == SIGINT ? "SIGINT" : "SIGTERM") + "; stopping");
         return rc;
       }
-      child_signal_ = false;
-      if (reap(&rc)) return rc;  // waitpid(WNOHANG) is cheap; reaping every tick also covers coalesced SIGCHLDs
+      if (reap(&rc)) return rc;  // waitpid(WNOHANG) every tick: SIGCHLD only wakes the loop
       handle_silent_reports();
       for (auto& c : processes_) {
         if (!c.restart_pending || Clock::now() < c.restart_at) continue;
@@ -581,7 +579,6 @@ class Launcher {
   static constexpr int kProcessParticipantSlots = 48;
   int next_participant_slot_ = 0;
   int stop_signal_ = 0;
-  bool child_signal_ = false;
   bool stopping_ = false;
 };
 

@@ -179,10 +179,15 @@ class RedisGateway : public Component {
     std::string err;
     auto r = get.command({"MGET", prefix_ + ct::kSegmentationKey, prefix_ + ct::kLidarKey, prefix_ + ct::kPoseTruthKey}, &err);
     if (!r || r->type != redis::Reply::Type::Array || r->elements.size() != 3) return;
-    if (r->elements[0].type == redis::Reply::Type::String) on_segmentation_payload(r->elements[0].str);
-    if (r->elements[1].type == redis::Reply::Type::String) on_lidar_payload(r->elements[1].str);
-    if (r->elements[2].type == redis::Reply::Type::String && params().get_bool("publish_truth"))
-      on_truth_payload(r->elements[2].str);
+    // A key that has not changed since the last poll is not parsed again (it may hold MiB of base64).
+    auto changed = [this](int i, const redis::Reply& v) {
+      if (v.type != redis::Reply::Type::String || v.str == last_raw_[i]) return false;
+      last_raw_[i] = v.str;
+      return true;
+    };
+    if (changed(0, r->elements[0])) on_segmentation_payload(r->elements[0].str);
+    if (changed(1, r->elements[1])) on_lidar_payload(r->elements[1].str);
+    if (params().get_bool("publish_truth") && changed(2, r->elements[2])) on_truth_payload(r->elements[2].str);
   }
 
   void reject(const std::string& where, const std::string& why) {
@@ -257,45 +262,35 @@ class RedisGateway : public Component {
     return true;
   }
 
-  void on_image_payload(const std::string& payload, const std::string& where) {
+  // Image and segmentation messages share one schema; both become a PNG-encoded DDS sample.
+  template <class Msg>
+  bool image_sample(const std::string& payload, const std::string& where, std::atomic<std::uint64_t>& last,
+                    const char* kind, Msg* out) {
     auto j = parse(payload, where);
-    if (!j) return;
-    ::sm::Image img;
+    if (!j) return false;
     std::uint64_t stamp;
     std::string name;
     std::uint32_t w, h;
     std::vector<std::uint8_t> png;
-    if (!decode_image(*j, where, &stamp, &name, &w, &h, &png) || !fresh(last_image_, stamp, "images")) return;
-    img.header().stamp_ns(stamp);
-    img.name(name);
-    img.width(w);
-    img.height(h);
-    img.encoding("png");
-    img.step(0);
-    img.data(std::move(png));
-    if (image_->write(img)) count("images_published");
+    if (!decode_image(*j, where, &stamp, &name, &w, &h, &png) || !fresh(last, stamp, kind)) return false;
+    out->header().stamp_ns(stamp);
+    out->name(name);
+    out->width(w);
+    out->height(h);
+    out->encoding("png");
+    out->data(std::move(png));
+    return true;
+  }
+
+  void on_image_payload(const std::string& payload, const std::string& where) {
+    ::sm::Image img;
+    if (image_sample(payload, where, last_image_, "images", &img) && image_->write(img)) count("images_published");
   }
 
   void on_segmentation_payload(const std::string& payload) {
-    const std::string where = prefix_ + ct::kSegmentationKey;
-    auto j = parse(payload, where);
-    if (!j) return;
-    std::uint64_t stamp;
-    std::string err;
-    if (!stamp_field(*j, &stamp, &err)) return reject(where, err);
-    if (stamp <= last_seg_.load()) return;  // unchanged key: nothing to do
     ::sm::Segmentation seg;
-    std::string name;
-    std::uint32_t w, h;
-    std::vector<std::uint8_t> png;
-    if (!decode_image(*j, where, &stamp, &name, &w, &h, &png) || !fresh(last_seg_, stamp, "segmentations")) return;
-    seg.header().stamp_ns(stamp);
-    seg.name(name);
-    seg.width(w);
-    seg.height(h);
-    seg.encoding("png");
-    seg.data(std::move(png));
-    if (seg_->write(seg)) count("segmentations_published");
+    if (image_sample(payload, prefix_ + ct::kSegmentationKey, last_seg_, "segmentations", &seg) && seg_->write(seg))
+      count("segmentations_published");
   }
 
   void on_lidar_payload(const std::string& payload) {
@@ -390,6 +385,7 @@ class RedisGateway : public Component {
   std::atomic<bool> running_{false};
   std::thread reader_;
   std::atomic<std::uint64_t> last_image_{0}, last_seg_{0}, last_lidar_{0}, last_truth_{0};
+  std::string last_raw_[3];  // reader thread: last polled segmentation, lidar and truth payloads
   std::mutex reject_mu_;
   std::map<std::string, std::chrono::steady_clock::time_point> last_reject_event_;
   std::unique_ptr<bus::Writer<::sm::Image>> image_;

@@ -50,11 +50,6 @@ void Executor::cancel(std::uint64_t timer_id) {
                 timers_.end());
 }
 
-std::size_t Executor::backlog() const {
-  std::lock_guard<std::mutex> l(mu_);
-  return queue_.size();
-}
-
 void Executor::run() {
   std::unique_lock<std::mutex> l(mu_);
   while (!stopping_) {

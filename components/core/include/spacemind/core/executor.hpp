@@ -32,8 +32,6 @@ class Executor {
   // Calls task every period, first after one period. Returns an id for cancel().
   std::uint64_t every(std::chrono::nanoseconds period, Task task);
   void cancel(std::uint64_t timer_id);
-  // Number of tasks waiting (for telemetry).
-  std::size_t backlog() const;
 
  private:
   struct Timer {
