@@ -3,7 +3,7 @@ include(GoogleTest)
 
 # Unit and component tests: run in parallel.
 add_executable(sm_tests test_core_units.cpp test_deployment.cpp test_component.cpp test_bus.cpp test_gateway.cpp test_control.cpp test_perception_component.cpp test_tools_component.cpp)
-target_link_libraries(sm_tests PRIVATE sm_test_support sm_deployment sm_redis sm_sim "$<LINK_LIBRARY:WHOLE_ARCHIVE,sm_components,sm_gateway,sm_control,sm_perception,sm_knowledge,sm_tools_component>"
+target_link_libraries(sm_tests PRIVATE sm_test_support sm_deployment sm_redis sm_sim "$<LINK_LIBRARY:WHOLE_ARCHIVE,${SM_COMPONENT_LIBS}>"
   GTest::gtest_main)
 add_dependencies(sm_tests sm-bus-echo)
 gtest_discover_tests(sm_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
@@ -45,3 +45,9 @@ gtest_discover_tests(sm_mcp_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180 RU
 add_executable(sm_skills_tests test_skills.cpp)
 target_link_libraries(sm_skills_tests PRIVATE sm_skills sm_tools_core sm_test_support GTest::gtest_main)
 gtest_discover_tests(sm_skills_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60)
+
+# VLM client against misbehaving local HTTP servers.
+add_executable(sm_vlm_tests test_vlm_client.cpp)
+target_include_directories(sm_vlm_tests PRIVATE support)
+target_link_libraries(sm_vlm_tests PRIVATE sm_vlm sm_test_support PkgConfig::HTTPLIB_T Threads::Threads GTest::gtest_main)
+gtest_discover_tests(sm_vlm_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)

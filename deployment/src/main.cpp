@@ -20,6 +20,7 @@
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
 #include "mcp_server.hpp"
+#include "prompt_cmd.hpp"
 
 #include <csignal>
 
@@ -32,6 +33,8 @@ int usage() {
                "  spacemind validate FILE.xml\n"
                "  spacemind components\n"
                "  spacemind mcp [--domain N] [--http PORT [--bind 127.0.0.1] [--token T]] [--timeout S]   (stdio by default)\n"
+               "  spacemind prompt [--task T] [--mode standard|react|prospective] [--role main|planner|selector]\n"
+               "                   [--tool-profile P] [--skills TASK_SKILL,HELPER...] [--satellite S]   (what the model sees)\n"
                "  spacemind command --domain N --target NAME|* --name CMD [--args JSON] [--timeout S]\n"
                "  spacemind container --deployment FILE --process NAME [--domain N] [--profile FILE] [--participant-id N]\n"
                "                      [--var K=V]...\n");
@@ -246,6 +249,7 @@ int main(int argc, char** argv) {
     if (sub == "command") return cmd_command(a);
     if (sub == "container") return cmd_container(a);
     if (sub == "mcp") return cmd_mcp(a);
+    if (sub == "prompt") return sm::cli::cmd_prompt(a.opts);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "spacemind %s: %s\n", sub.c_str(), e.what());
     return 1;

@@ -129,6 +129,29 @@ std::vector<const Skill*> prompt_skills(const Manifest& m, const std::vector<Ski
   return out;
 }
 
+namespace {
+std::string trimmed(std::string t) {
+  while (!t.empty() && (t.front() == '\n' || t.front() == ' ' || t.front() == '\r')) t.erase(t.begin());
+  while (!t.empty() && (t.back() == '\n' || t.back() == ' ' || t.back() == '\r')) t.pop_back();
+  return t;
+}
+}  // namespace
+
+// Learned skills (learned, overlay, rewrite) are shown compactly: intent, trigger, rule and
+// constraints; the evidence section stays in the file for people, not in the prompt.
+std::string compact_learned(const Skill& s) {
+  auto section = [&](const char* name) {
+    for (const auto& [h, text] : s.sections)
+      if (h == name) return trimmed(text);
+    return std::string();
+  };
+  std::string trigger = section("trigger");
+  if (trigger.empty()) trigger = s.trigger_condition;
+  std::string out = "Intent:\n" + section("intent") + "\n\nTrigger:\n" + trigger + "\n\nRule:\n" + section("rule") +
+                    "\n\nConstraints:\n" + section("constraints");
+  return out;
+}
+
 std::string assemble_system_prompt(const std::vector<const Skill*>& skills) {
   std::string names;
   for (const Skill* s : skills) names += (names.empty() ? "" : ", ") + s->name;
@@ -145,7 +168,7 @@ std::string assemble_system_prompt(const std::vector<const Skill*>& skills) {
       if (!s->parent_skill.empty()) out += "Parent Skill: " + s->parent_skill + "\n";
       if (!s->trigger_condition.empty()) out += "Trigger Condition: " + s->trigger_condition + "\n";
     }
-    std::string body = s->body;
+    std::string body = s->source == "base" ? s->body : compact_learned(*s);
     while (!body.empty() && (body.front() == '\n' || body.front() == '\r')) body.erase(body.begin());
     while (!body.empty() && (body.back() == '\n' || body.back() == '\r' || body.back() == ' ')) body.pop_back();
     out += "\n" + body + "\n";

@@ -38,6 +38,8 @@ std::string default_manifest_file();
 // learned skills; duplicates dropped, order kept; each in a delimited block. Byte-identical for the
 // same inputs (it is built once per episode so prefix caching works).
 std::string assemble_system_prompt(const std::vector<const Skill*>& skills);
+// The compact prompt form of a learned skill: Intent, Trigger (or trigger_condition), Rule, Constraints.
+std::string compact_learned(const Skill& skill);
 std::vector<const Skill*> prompt_skills(const Manifest& m, const std::vector<Skill>& catalogue, const std::string& mode,
                                         const std::string& role, const std::vector<std::string>& routed,
                                         const std::vector<const Skill*>& learned);

@@ -19,7 +19,8 @@ inline constexpr const char* kToolService = "sm/agent/tool";  // request/reply p
 // Each tool-serving component answers MCP tools/list and tools/call on kToolService + "/" + its name.
 inline std::string tool_backend_service(const std::string& component) { return std::string(kToolService) + "/" + component; }
 inline constexpr const char* kStepRecord = "sm/agent/step";
-inline constexpr const char* kSkillRoute = "sm/agent/skill_route";
+inline constexpr const char* kSkillRoute = "sm/agent/skill_route";  // SkillRoute records
+inline constexpr const char* kRouteService = "sm/agent/route";      // RouteRequest / SkillRoute pair
 inline constexpr const char* kEpisodeStatus = "sm/agent/episode";
 inline constexpr const char* kMutationRecord = "sm/agent/mutation";
 // housekeeping

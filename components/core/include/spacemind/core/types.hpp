@@ -22,6 +22,7 @@
   X(ToolReply)          \
   X(StepRecord)         \
   X(SkillRoute)         \
+  X(RouteRequest)       \
   X(EpisodeStatus)      \
   X(MutationRecord)     \
   X(Heartbeat)          \

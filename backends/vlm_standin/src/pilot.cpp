@@ -1,0 +1,439 @@
+#include "pilot.hpp"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <regex>
+#include <set>
+
+#include "json_text.hpp"
+
+namespace sm::standin {
+
+const char* to_string(CallType t) {
+  switch (t) {
+    case CallType::Decision: return "decision";
+    case CallType::React: return "react";
+    case CallType::Plan: return "plan";
+    case CallType::Select: return "select";
+    case CallType::Route: return "route";
+    case CallType::Reflect: return "reflect";
+    case CallType::Report: return "report";
+    case CallType::Score: return "score";
+    case CallType::Text: return "text";
+  }
+  return "?";
+}
+
+std::string base64_decode(const std::string& in) {
+  static int table[256];
+  static bool init = false;
+  if (!init) {
+    std::fill(std::begin(table), std::end(table), -1);
+    const char* a = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    for (int i = 0; i < 64; ++i) table[static_cast<unsigned char>(a[i])] = i;
+    table['-'] = 62;
+    table['_'] = 63;
+    init = true;
+  }
+  std::string out;
+  out.reserve(in.size() * 3 / 4);
+  unsigned v = 0;
+  int bits = 0;
+  for (unsigned char c : in) {
+    if (table[c] < 0) continue;  // '=', whitespace
+    v = (v << 6) | table[c];
+    bits += 6;
+    if (bits >= 8) {
+      bits -= 8;
+      out += static_cast<char>((v >> bits) & 0xFF);
+    }
+  }
+  return out;
+}
+
+View look(const std::string& bytes, double hfov_deg) {
+  View v;
+  std::vector<unsigned char> buf(bytes.begin(), bytes.end());
+  cv::Mat bgr = buf.empty() ? cv::Mat() : cv::imdecode(buf, cv::IMREAD_COLOR);
+  if (bgr.empty()) return v;
+  v.decoded = true;
+  cv::Mat grey, mask;
+  cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+  mask = grey > 12;  // lit surface against the black sky
+  const int n = cv::countNonZero(mask);
+  if (n < 12) return v;
+  v.visible = true;
+  cv::Rect box = cv::boundingRect(mask);
+  cv::Moments m = cv::moments(mask, true);
+  const double cu = m.m10 / m.m00, cv_ = m.m01 / m.m00;
+  const double f = (bgr.cols / 2.0) / std::tan(hfov_deg * M_PI / 360.0);
+  v.az_deg = std::atan2(cu - bgr.cols / 2.0, f) * 180 / M_PI;
+  v.el_deg = -std::atan2(cv_ - bgr.rows / 2.0, f) * 180 / M_PI;
+  v.width_frac = static_cast<double>(box.width) / bgr.cols;
+  v.height_frac = static_cast<double>(box.height) / bgr.rows;
+  v.area_frac = static_cast<double>(n) / (static_cast<double>(bgr.cols) * bgr.rows);
+  v.touches_edge = box.x <= 0 || box.y <= 0 || box.x + box.width >= bgr.cols || box.y + box.height >= bgr.rows;
+  cv::Scalar mean = cv::mean(bgr, mask);
+  v.mean_b = mean[0];
+  v.mean_g = mean[1];
+  v.mean_r = mean[2];
+  return v;
+}
+
+Prompt parse_request(const json& body) {
+  Prompt p;
+  if (body.contains("messages") && body["messages"].is_array())
+    for (const auto& m : body["messages"]) {
+      if (!m.is_object()) continue;
+      const std::string role = m.value("role", "");
+      std::string& dst = role == "system" ? p.system : p.text;
+      const json& c = m.contains("content") ? m["content"] : json();
+      if (c.is_string()) dst += c.get<std::string>() + "\n";
+      else if (c.is_array())
+        for (const auto& part : c) {
+          if (!part.is_object()) continue;
+          if (part.value("type", "") == "text" && part.contains("text") && part["text"].is_string()) dst += part["text"].get<std::string>() + "\n";
+          if (part.value("type", "") == "image_url" && part.contains("image_url")) {
+            std::string url = part["image_url"].is_object() ? part["image_url"].value("url", "") : part["image_url"].is_string() ? part["image_url"].get<std::string>() : "";
+            auto comma = url.find(',');
+            if (url.rfind("data:", 0) == 0 && comma != std::string::npos) p.images.push_back(base64_decode(url.substr(comma + 1)));
+          }
+        }
+    }
+  if (body.contains("tools") && body["tools"].is_array())
+    for (const auto& t : body["tools"]) {
+      const json& f = t.contains("function") ? t["function"] : t;
+      if (f.is_object() && f.contains("name") && f["name"].is_string()) p.tools.push_back(f["name"]);
+    }
+  if (body.contains("response_format") && body["response_format"].is_object()) {
+    const json& rf = body["response_format"];
+    if (rf.contains("json_schema") && rf["json_schema"].is_object()) p.schema_name = rf["json_schema"].value("name", "");
+  }
+  return p;
+}
+
+namespace {
+
+std::string lower(std::string s) {
+  for (auto& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+bool has(const std::string& hay, const std::string& needle) { return hay.find(needle) != std::string::npos; }
+
+std::optional<double> find_number(const std::string& text, const std::regex& re) {
+  std::smatch m;
+  // the last occurrence wins: the current observation comes after memory
+  std::optional<double> out;
+  for (auto it = std::sregex_iterator(text.begin(), text.end(), re); it != std::sregex_iterator(); ++it) out = std::stod((*it)[1].str());
+  (void)m;
+  return out;
+}
+
+double r2(double v) { return std::round(v * 100.0) / 100.0; }
+double clamp(double v, double lim) { return std::max(-lim, std::min(lim, v)); }
+int count_of(const std::string& hay, const std::string& needle) {
+  int n = 0;
+  for (std::size_t pos = 0; (pos = hay.find(needle, pos)) != std::string::npos; pos += needle.size()) ++n;
+  return n;
+}
+
+char fmt_buf[512];
+template <class... A>
+std::string fmt(const char* f, A... a) {
+  std::snprintf(fmt_buf, sizeof fmt_buf, f, a...);
+  return fmt_buf;
+}
+
+// The user text without the memory block: the task and the current observation.
+std::string current_part(const std::string& text) {
+  auto pos = text.find("Mission:");
+  return pos == std::string::npos ? text : text.substr(pos);
+}
+
+std::string colour_name(const View& v) {
+  double r = v.mean_r, g = v.mean_g, b = v.mean_b;
+  double mx = std::max({r, g, b}), mn = std::min({r, g, b});
+  if (mx - mn < 20) return mx > 170 ? "white/silver" : "grey";
+  if (r >= g && r >= b) return g > 0.7 * r ? "gold" : "red";
+  if (b >= r && b >= g) return "blue";
+  return "green";
+}
+
+Action motion(double dx, double dy, double dz, std::string reason) {
+  return {"set_position", {{"dx", r2(dx)}, {"dy", r2(dy)}, {"dz", r2(dz)}}, std::move(reason)};
+}
+Action turn(double dpitch, double dyaw, std::string reason) {
+  return {"set_attitude", {{"dpitch", r2(dpitch)}, {"droll", 0.0}, {"dyaw", r2(dyaw)}}, std::move(reason)};
+}
+Action terminate(std::string reason) { return {"terminate_navigation", {{"reason", reason}}, reason}; }
+
+std::string inspection_report(const Prompt& p, const View& v) {
+  // what the knowledge base told us (its answer is in the memory text), plus what the image shows
+  std::smatch m;
+  std::string type = "unidentified spacecraft", mission = "unknown", components = "not identified";
+  static const std::regex kb(R"(([A-Za-z0-9 \-]+): ([^.]+)\. Mission: ([^.]+)\.[^\n]*?Known components: ([^\n]*?)\.(\s|$))");
+  if (std::regex_search(p.text, m, kb)) {
+    type = m[2].str();
+    mission = m[3].str();
+    components = m[4].str();
+  }
+  return "Type: " + type + ". Components: " + components + ". Appearance: " + colour_name(v) +
+         " body, " + (v.width_frac > v.height_frac * 1.3 ? "wider than tall (deployed panels)" : "compact") +
+         ". Function: " + mission + ". Status: intact, no visible damage or debris.";
+}
+
+}  // namespace
+
+CallType classify(const Prompt& p) {
+  const std::string s = p.schema_name;
+  if (s == "skill_route") return CallType::Route;
+  if (s == "prospective_plan") return CallType::Plan;
+  if (s == "prospective_selection") return CallType::Select;
+  if (s == "skill_mutation") return CallType::Reflect;
+  if (s == "inspection_report") return CallType::Report;
+  if (s == "inspection_score") return CallType::Score;
+  const std::string sys = lower(p.system), txt = lower(p.text);
+  if (!p.tools.empty()) return has(sys, "begin skill mode-react") ? CallType::React : CallType::Decision;
+  if (has(sys, "skill gateway")) return CallType::Route;
+  if (has(sys, "reflector") || has(txt, "episode summary")) return CallType::Reflect;
+  if (has(sys, "evaluator") && has(txt, "diagnosis")) return CallType::Score;
+  if (has(sys, "inspection report") || has(txt, "inspection report")) return CallType::Report;
+  if (has(txt, "\"candidates\"") && has(txt, "select")) return CallType::Select;
+  if (has(sys, "begin skill mode-prospective-planner") || has(txt, "three candidate")) return CallType::Plan;
+  if (has(sys, "begin skill mode-prospective-selector") || has(txt, "select one action")) return CallType::Select;
+  return CallType::Text;
+}
+
+Action decide(const Prompt& p, const PilotOptions& o) {
+  std::set<std::string> tools(p.tools.begin(), p.tools.end());
+  const bool any_tools = !tools.empty();  // planner calls list no tools; assume the navigation set
+  auto offered = [&](const std::string& t) { return !any_tools || tools.count(t) > 0; };
+  const std::string now = current_part(p.text);
+  const std::string lnow = lower(now);
+  View v = p.images.empty() ? View{} : look(p.images[0], o.hfov_deg);
+  static const std::regex range_re(R"(nearest surface distance=([0-9]+(?:\.[0-9]+)?)m)");
+  static const std::regex hold_re(R"(about ([0-9]+(?:\.[0-9]+)?) m)");
+  std::optional<double> range = find_number(now, range_re);
+  double hold = find_number(now, hold_re).value_or(2.0);
+  const bool inspect = has(lnow, "inspect");
+  const bool above = has(lnow, "above") && has(lnow, "fly");
+  const bool must_move = has(lnow, "must move");
+  if (inspect) hold = 4.0;
+
+  if (!v.decoded) return motion(0, 0, 0, "No readable image in this observation; holding position and waiting for a new frame.");
+  if (!v.visible) {
+    if (range && *range < hold) return motion(-1.0, 0, 0, fmt("Target not visible but LiDAR sees a surface at %.2f m; backing off.", *range));
+    int turns = count_of(p.text, "set_attitude");
+    if (turns >= 16 && offered("terminate_navigation")) return terminate("Target lost: not found after a full turn of searching.");
+    return turn(0, std::min(25.0, o.max_rotation_deg), "Target not in view; turning right to search for it.");
+  }
+  const double tol = 3.0;
+  if (std::fabs(v.az_deg) > tol || std::fabs(v.el_deg) > tol)
+    return turn(clamp(v.el_deg, o.max_rotation_deg), clamp(v.az_deg, o.max_rotation_deg),
+                fmt("Target visible %s of centre (azimuth %.1f deg, elevation %.1f deg); turning to centre it.",
+                    v.az_deg > 0 ? "right" : "left", v.az_deg, v.el_deg));
+  if (above) {
+    int climbs = count_of(p.text, "\"dz\": -");
+    if (range && *range > 5.0) return motion(std::min(*range - 4.0, o.max_translation_m), 0, 0, fmt("Centred, %.2f m away; closing to about 4 m before climbing.", *range));
+    if (climbs >= 6) return terminate("Above the target at a safe distance, looking down at it.");
+    return motion(0, 0, -1.5, "Centred; climbing (dz < 0) while pitching to keep the target in view.");
+  }
+  if (range) {
+    const double err = *range - hold;
+    if (std::fabs(err) <= 0.3) {
+      if (inspect) {
+        if (offered("knowledge_base") && !has(p.text, "Known components") && !must_move)
+          return {"knowledge_base", json::object(), "At inspection distance; asking the knowledge base what this target should carry."};
+        return terminate(inspection_report(p, v));
+      }
+      return terminate(fmt("Holding about %.1f m from the target's nearest surface (LiDAR %.2f m), target centred: goal met.", hold, *range));
+    }
+    double dx = clamp(*range < 5.0 ? err * 0.8 : err, o.max_translation_m);
+    if (std::fabs(dx) < 0.1) dx = err > 0 ? 0.1 : -0.1;
+    return motion(dx, 0, 0, fmt("Target centred, nearest surface %.2f m, goal %.1f m; moving %s %.2f m.", *range, hold, dx > 0 ? "forward" : "back", std::fabs(dx)));
+  }
+  // no LiDAR text: judge distance by apparent size
+  const double goal_width = inspect ? 0.45 : 0.6;
+  if (v.width_frac >= goal_width || (v.touches_edge && v.area_frac > 0.3)) {
+    if (inspect) return terminate(inspection_report(p, v));
+    return terminate(fmt("Target fills %.0f%% of the image width and is centred: holding about %.1f m in front of it.", v.width_frac * 100, hold));
+  }
+  double dx = v.width_frac < 0.15 ? 2.0 : v.width_frac < 0.35 ? 1.0 : 0.4;
+  return motion(std::min(dx, o.max_translation_m), 0, 0, fmt("No range reading; the target spans %.0f%% of the image width, approaching %.1f m.", v.width_frac * 100, dx));
+}
+
+namespace {
+
+json tool_message(const Action& a, const std::string& content) {
+  return {{"role", "assistant"},
+          {"content", content},
+          {"tool_calls", json::array({{{"id", "call_standin_1"}, {"type", "function"}, {"function", {{"name", a.tool}, {"arguments", a.args.dump()}}}}})}};
+}
+json text_message(const std::string& content) { return {{"role", "assistant"}, {"content", content}}; }
+
+std::string risk_of(const Action& a) {
+  if (a.tool != "set_position") return "low";
+  double d = std::fabs(a.args.value("dx", 0.0)) + std::fabs(a.args.value("dy", 0.0)) + std::fabs(a.args.value("dz", 0.0));
+  return d > 2.0 ? "medium" : "low";
+}
+
+json plan(const Prompt& p, const PilotOptions& o) {
+  Action a = decide(p, o);
+  json cands = json::array();
+  cands.push_back({{"action", a.tool}, {"args", a.args}, {"predicted_outcome", a.reason}, {"risk", risk_of(a)}, {"score", 0.8}});
+  Action half = a;
+  if (a.tool == "set_position" || a.tool == "set_attitude")
+    for (auto it = half.args.begin(); it != half.args.end(); ++it) *it = r2(it->get<double>() / 2);
+  cands.push_back({{"action", half.tool}, {"args", half.args}, {"predicted_outcome", "Half of the first candidate: slower but more cautious."}, {"risk", "low"}, {"score", 0.55}});
+  cands.push_back({{"action", "set_position"}, {"args", {{"dx", 0.0}, {"dy", 0.0}, {"dz", 0.0}}}, {"predicted_outcome", "Hold and observe again; no progress."}, {"risk", "low"}, {"score", 0.2}});
+  return {{"candidates", cands}, {"selected", 0}, {"reasoning", a.reason}};
+}
+
+json select(const Prompt& p, const PilotOptions& o) {
+  auto j = vlm::extract_json_object(p.text.substr(std::min(p.text.size(), p.text.find('{') == std::string::npos ? p.text.size() : p.text.find('{'))));
+  if (j && j->contains("candidates") && (*j)["candidates"].is_array() && !(*j)["candidates"].empty()) {
+    const json& c = (*j)["candidates"];
+    int best = -1;
+    double best_score = -1e9;
+    for (std::size_t i = 0; i < c.size(); ++i) {
+      if (!c[i].is_object()) continue;
+      double s = c[i].contains("score") && c[i]["score"].is_number() ? c[i]["score"].get<double>() : 0;
+      if (c[i].value("risk", "low") == "high") s -= 1.0;
+      if (s > best_score) best_score = s, best = static_cast<int>(i);
+    }
+    if (best >= 0)
+      return {{"selected", best}, {"action", c[best].value("action", "")}, {"args", c[best].value("args", json::object())},
+              {"reasoning", "Candidate " + std::to_string(best) + " has the best score for its risk."}};
+  }
+  Action a = decide(p, o);
+  return {{"action", a.tool}, {"args", a.args}, {"reasoning", a.reason}};
+}
+
+json route(const Prompt& p) {
+  auto j = vlm::extract_json_object(p.text);
+  if (!j || !j->contains("skill_catalog")) return {{"primary_skill", ""}, {"helper_skills", json::array()}, {"reason", "no routing request found"}};
+  const std::string task = lower(j->value("user_task", "") + " " + j->value("task_family", "") + " " + j->value("task_name", ""));
+  std::set<std::string> tools;
+  for (const auto& t : j->value("allowed_tools", json::array())) tools.insert(t.get<std::string>());
+  const int max_helpers = j->value("max_helper_skills", 2);
+  std::string best;
+  int best_score = -1;
+  std::vector<std::pair<int, std::string>> helpers;
+  for (const auto& s : (*j)["skill_catalog"]) {
+    int score = 0;
+    for (const auto& k : s.value("routing_keywords", json::array()))
+      if (k.is_string() && has(task, lower(k.get<std::string>()))) ++score;
+    bool fits = true;
+    for (const auto& t : s.value("allowed_tools_hint", json::array()))
+      if (!tools.count(t.get<std::string>())) fits = false;
+    const std::string name = s.value("name", ""), kind = s.value("skill_kind", "");
+    if (kind == "task" && fits && score > best_score) best_score = score, best = name;
+    if (kind == "helper" && fits) {
+      // helpers the task text calls for even without a keyword
+      if (name == "distance-strategy" && std::regex_search(task, std::regex(R"([0-9] m\b)"))) score += 2;
+      if (name == "target-recovery" && (has(task, "not in view") || has(task, "find it"))) score += 2;
+      if (name == "perception-strategy" && has(task, "inspect")) score += 2;
+      if (score > 0) helpers.push_back({-score, name});
+    }
+  }
+  std::sort(helpers.begin(), helpers.end());
+  json h = json::array();
+  for (const auto& e : helpers)
+    if (static_cast<int>(h.size()) < max_helpers) h.push_back(e.second);
+  return {{"primary_skill", best}, {"helper_skills", h}, {"reason", "The task text matches " + best + "'s keywords; helpers chosen for what the task needs."}};
+}
+
+json reflect(const Prompt& p) {
+  auto pos = p.text.find("Episode summary");
+  auto j = vlm::extract_json_object(pos == std::string::npos ? p.text : p.text.substr(pos));
+  if (!j || !j->contains("success")) return {{"decision_type", "no_change"}, {"reason", "no episode summary found"}};
+  if ((*j)["success"].is_boolean() && (*j)["success"].get<bool>())
+    return {{"decision_type", "no_change"}, {"target_skill", ""}, {"parent_skill", ""}, {"description", ""}, {"trigger_condition", ""},
+            {"reason", "The episode succeeded; it shows no new robust rule."}, {"intent", ""}, {"rule", ""}, {"constraints", ""}, {"evidence", ""}, {"status", "active"}};
+  const std::string fm = j->value("failure_mode", "failure");
+  const std::string task = j->value("task", "task"), mode = j->value("run_mode", j->value("mode", "standard"));
+  std::string rule = "Approach in smaller steps and sense again before each translation.";
+  if (fm == "timeout" || fm == "out_of_band") rule = "When the range is known and the target is centred, translate by 80% of the remaining distance instead of small steps.";
+  if (fm == "target_lost") rule = "Centre the target before every translation; if it leaves the view, turn back the way it went.";
+  if (fm == "collision" || fm == "overshoot") rule = "Inside 4 m, translate at most half of the remaining distance and re-measure.";
+  return {{"decision_type", "create"}, {"target_skill", task + "-" + mode + "-lesson"}, {"parent_skill", ""},
+          {"description", "Lesson from a " + fm + " episode of " + task + "."}, {"trigger_condition", "The situation that led to " + fm + " recurs."},
+          {"reason", "The episode ended with " + fm + "."}, {"intent", "Avoid " + fm + "."}, {"rule", rule},
+          {"constraints", "Never exceed the safety limits; keep the target in view."}, {"evidence", "episode " + j->value("episode_id", "")}, {"status", "active"}};
+}
+
+json score(const Prompt& p) {
+  std::string t = lower(p.text);
+  auto pos = t.find("diagnosis");
+  const std::string diag = pos == std::string::npos ? t : t.substr(pos);
+  auto labels = vlm::extract_json_object(p.text);
+  auto words_hit = [&](const std::string& ref) {
+    std::regex w("[a-z0-9]{4,}");
+    std::string r = lower(ref);
+    int n = 0, hit = 0;
+    for (auto it = std::sregex_iterator(r.begin(), r.end(), w); it != std::sregex_iterator(); ++it, ++n)
+      if (has(diag, (*it).str())) ++hit;
+    return n ? static_cast<double>(hit) / n : 0.0;
+  };
+  json b = {{"type", 0.0}, {"components", 0.0}, {"appearance", 0.0}, {"function", 0.0}, {"status", 0.0}};
+  if (labels) {
+    auto str = [&](const char* k) { return labels->contains(k) && (*labels)[k].is_string() ? (*labels)[k].get<std::string>() : std::string(); };
+    b["type"] = r2(20 * std::min(1.0, 1.5 * words_hit(str("type"))));
+    double comp = 0;
+    if (labels->contains("key_components") && (*labels)["key_components"].is_array())
+      for (const auto& c : (*labels)["key_components"])
+        if (c.is_string() && words_hit(c.get<std::string>()) >= 0.5) comp += 5;
+    b["components"] = std::min(30.0, comp);
+    b["appearance"] = r2(20 * std::min(1.0, 1.5 * words_hit(str("visual_appearance"))));
+    b["function"] = r2(15 * std::min(1.0, 1.5 * words_hit(str("function"))));
+    b["status"] = r2(15 * std::min(1.0, 1.5 * words_hit(str("status"))));
+  }
+  double total = 0;
+  for (auto it = b.begin(); it != b.end(); ++it) total += it->get<double>();
+  return {{"score", r2(total)}, {"breakdown", b}, {"reason", "Word overlap of the diagnosis with each labelled dimension (stand-in scorer)."}};
+}
+
+}  // namespace
+
+json answer(const json& body, const PilotOptions& o, CallType* type_out) {
+  Prompt p = parse_request(body);
+  CallType t = classify(p);
+  if (type_out) *type_out = t;
+  switch (t) {
+    case CallType::Decision: {
+      Action a = decide(p, o);
+      return tool_message(a, a.reason);
+    }
+    case CallType::React: {
+      Action a = decide(p, o);
+      return tool_message(a, "Thought: " + a.reason);
+    }
+    case CallType::Plan: return text_message(plan(p, o).dump());
+    case CallType::Select: return text_message(select(p, o).dump());
+    case CallType::Route: return text_message(route(p).dump());
+    case CallType::Reflect: return text_message(reflect(p).dump());
+    case CallType::Report: {
+      View v = p.images.empty() ? View{} : look(p.images[0], o.hfov_deg);
+      std::string r = inspection_report(p, v);
+      auto field = [&](const char* name, const char* next) {
+        auto a = r.find(std::string(name) + ": ");
+        auto b = next ? r.find(std::string(". ") + next + ": ") : std::string::npos;
+        if (a == std::string::npos) return std::string();
+        a += std::string(name).size() + 2;
+        return r.substr(a, (b == std::string::npos ? r.size() - 1 : b) - a);
+      };
+      return text_message(json({{"type", field("Type", "Components")}, {"components", field("Components", "Appearance")},
+                                {"appearance", field("Appearance", "Function")}, {"function", field("Function", "Status")},
+                                {"status", field("Status", nullptr)}}).dump());
+    }
+    case CallType::Score: return text_message(score(p).dump());
+    case CallType::Text: break;
+  }
+  return text_message("SpaceMind stand-in pilot (not a VLM): no rule for this request; it holds no tool call.");
+}
+
+}  // namespace sm::standin
