@@ -51,3 +51,25 @@ add_executable(sm_vlm_tests test_vlm_client.cpp)
 target_include_directories(sm_vlm_tests PRIVATE support)
 target_link_libraries(sm_vlm_tests PRIVATE sm_vlm sm_test_support PkgConfig::HTTPLIB_T Threads::Threads GTest::gtest_main)
 gtest_discover_tests(sm_vlm_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
+
+# Skill gateway: routing rules and the component over a real bus and real HTTP.
+add_executable(sm_gateway_tests test_skill_gateway.cpp)
+target_include_directories(sm_gateway_tests PRIVATE support)
+target_link_libraries(sm_gateway_tests PRIVATE sm_test_support sm_skills "$<LINK_LIBRARY:WHOLE_ARCHIVE,sm_skill_gateway>"
+  PkgConfig::HTTPLIB_T GTest::gtest_main)
+gtest_discover_tests(sm_gateway_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
+
+# The stand-in model server over real HTTP, and a simulator rendezvous flown by its decisions.
+add_executable(sm_standin_tests test_standin.cpp)
+target_include_directories(sm_standin_tests PRIVATE support)
+target_link_libraries(sm_standin_tests PRIVATE sm_test_support sm_vlm sm_skills sm_agent_logic sm_sim GTest::gtest_main)
+add_dependencies(sm_standin_tests sm-vlm-standin)
+target_compile_definitions(sm_standin_tests PRIVATE SM_STANDIN_EXE="$<TARGET_FILE:sm-vlm-standin>")
+gtest_discover_tests(sm_standin_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180)
+
+# `spacemind prompt` as a person runs it.
+add_executable(sm_prompt_tests test_prompt_cli.cpp)
+target_include_directories(sm_prompt_tests PRIVATE support)
+target_link_libraries(sm_prompt_tests PRIVATE sm_test_support GTest::gtest_main)
+add_dependencies(sm_prompt_tests spacemind)
+gtest_discover_tests(sm_prompt_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)

@@ -182,4 +182,29 @@ TEST(PromptAssembly, OrderDedupDelimitersAndByteStability) {
   EXPECT_EQ(planner.back()->name, "mode-prospective-planner");
 }
 
+TEST(PromptAssembly, LearnedSkillsAreShownCompactlyAfterTheModeSkills) {
+  auto cat = our_catalogue();
+  Manifest m = load_manifest(default_manifest_file(), cat, profile_names());
+  const std::string text =
+      "---\nname: rendezvous-standard-lesson\ndescription: Close faster when far.\nsource: learned\n"
+      "status: active\nversion: 2\nparent_skill: task-rendezvous\ntrigger_condition: range above 6 m\n"
+      "task_scope: [rendezvous-hold-front]\nrun_mode_scope: [standard]\n---\n"
+      "# Intent\nReach the band in fewer steps.\n\n# Trigger\nRange above 6 m and the target centred.\n\n"
+      "# Rule\nTranslate 80% of the remaining range.\n\n# Constraints\nNever inside 3 m.\n\n"
+      "# Evidence\nEpisode e-17 timed out after 50 steps.\n";
+  Skill learned = parse_skill(text, "learned/rendezvous-standard-lesson/SKILL.md", "rendezvous-standard-lesson");
+  auto skills = prompt_skills(m, cat, "react", "main", {"task-rendezvous"}, {&learned});
+  ASSERT_EQ(skills.back()->name, "rendezvous-standard-lesson") << "learned skills come last";
+  EXPECT_EQ(skills[skills.size() - 2]->name, "mode-react");
+  const std::string p = assemble_system_prompt(skills);
+  const std::string block = p.substr(p.find("===== BEGIN SKILL rendezvous-standard-lesson ====="));
+  EXPECT_NE(block.find("Source: learned\nParent Skill: task-rendezvous\nTrigger Condition: range above 6 m"), std::string::npos) << block;
+  EXPECT_NE(block.find("Intent:\nReach the band in fewer steps.\n\nTrigger:\nRange above 6 m and the target centred.\n\n"
+                       "Rule:\nTranslate 80% of the remaining range.\n\nConstraints:\nNever inside 3 m."),
+            std::string::npos)
+      << block;
+  EXPECT_EQ(block.find("e-17"), std::string::npos) << "the evidence stays out of the prompt";
+  EXPECT_EQ(block.find("# Rule"), std::string::npos) << "compact form, not the body";
+}
+
 }  // namespace
