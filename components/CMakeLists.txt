@@ -25,8 +25,10 @@ add_subdirectory(control)
 add_subdirectory(knowledge)
 add_subdirectory(vlm)
 add_subdirectory(skill_gateway)
+add_subdirectory(memory)
+add_subdirectory(referee)
 add_subdirectory(agent)
 
 # Every library that registers component types; programs hosting components link these with
 # "$<LINK_LIBRARY:WHOLE_ARCHIVE,${SM_COMPONENT_LIBS}>" so the registrations are kept.
-set(SM_COMPONENT_LIBS "sm_components,sm_gateway,sm_control,sm_perception,sm_knowledge,sm_tools_component,sm_skill_gateway" CACHE INTERNAL "")
+set(SM_COMPONENT_LIBS "sm_components,sm_gateway,sm_control,sm_perception,sm_knowledge,sm_tools_component,sm_skill_gateway,sm_memory,sm_referee,sm_agent" CACHE INTERNAL "")

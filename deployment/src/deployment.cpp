@@ -70,6 +70,11 @@ std::map<std::string, std::string> service_vars(const Deployment& d, const std::
     vars[s.name + ".port"] = std::to_string(port);
     vars[s.name + ".url"] = "http://127.0.0.1:" + std::to_string(port);
   }
+  for (const auto& a : d.args) {
+    std::string unknown;
+    auto v = substitute(a.value, vars, &unknown);
+    vars["arg." + a.name] = v ? *v : a.value;
+  }
   return vars;
 }
 
@@ -109,7 +114,8 @@ bool valid_name(const std::string& s) { return std::regex_match(s, std::regex("[
 
 class Parser {
  public:
-  Parser(std::string file, const Registry& reg) : file_(std::move(file)), reg_(reg) {}
+  Parser(std::string file, const Registry& reg, const std::map<std::string, std::string>& overrides)
+      : file_(std::move(file)), reg_(reg), overrides_(overrides) {}
 
   LoadResult run() {
     LoadResult result;
@@ -136,6 +142,18 @@ class Parser {
     Deployment d;
     d.file = file_;
     parse_root(root, d);
+    for (const auto& [name, value] : overrides_) {
+      auto it = std::find_if(d.args.begin(), d.args.end(), [&](const ArgDecl& a) { return a.name == name; });
+      if (it == d.args.end()) {
+        std::vector<std::string> known;
+        for (const auto& a : d.args) known.push_back(a.name);
+        std::string near = closest(name, known);
+        error(root->GetLineNum(), "unknown argument '" + name + "'",
+              known.empty() ? "this deployment declares no <arg>" : (near.empty() ? "" : "did you mean '" + near + "'? ") + "arguments: " + join(known));
+      } else {
+        it->value = value;
+      }
+    }
     validate_components(d);
     result.errors = errors_;
     if (errors_.empty()) result.deployment = std::move(d);
@@ -218,6 +236,18 @@ class Parser {
       std::string tag = e->Name();
       if (tag == "env") {
         parse_env(e, d.env);
+      } else if (tag == "arg") {
+        check_attributes(e, {"name", "default", "doc"});
+        ArgDecl a;
+        a.name = required_attr(e, "name", "<arg name=\"task\" default=\"rendezvous-hold-front\"/>");
+        a.value = e->Attribute("default") ? e->Attribute("default") : "";
+        a.doc = e->Attribute("doc") ? e->Attribute("doc") : "";
+        a.line = e->GetLineNum();
+        if (!a.name.empty() && !valid_name(a.name))
+          error(a.line, "argument name '" + a.name + "' must be lower case letters, digits and '_'", "name=\"episode_dir\"");
+        for (const auto& other : d.args)
+          if (other.name == a.name) error(a.line, "duplicate argument '" + a.name + "'", "give each <arg> a unique name");
+        d.args.push_back(std::move(a));
       } else if (tag == "service") {
         ServiceDecl s = parse_service(e);
         if (!s.name.empty() && !service_names.insert(s.name).second)
@@ -229,9 +259,9 @@ class Parser {
           error(e->GetLineNum(), "duplicate process name '" + p.name + "'", "give each process a unique name");
         d.processes.push_back(std::move(p));
       } else {
-        std::string near = closest(tag, {"env", "service", "process"});
+        std::string near = closest(tag, {"arg", "env", "service", "process"});
         error(e->GetLineNum(), "unknown element <" + tag + "> in <deployment>",
-              near.empty() ? "allowed: <env>, <service>, <process>" : "did you mean <" + near + ">?");
+              near.empty() ? "allowed: <arg>, <env>, <service>, <process>" : "did you mean <" + near + ">?");
       }
     }
     if (d.processes.empty())
@@ -389,11 +419,14 @@ class Parser {
 
   std::string file_;
   const Registry& reg_;
+  std::map<std::string, std::string> overrides_;
   std::vector<Diagnostic> errors_;
 };
 
 }  // namespace
 
-LoadResult load_deployment(const std::string& path, const Registry& registry) { return Parser(path, registry).run(); }
+LoadResult load_deployment(const std::string& path, const Registry& registry, const std::map<std::string, std::string>& overrides) {
+  return Parser(path, registry, overrides).run();
+}
 
 }  // namespace sm

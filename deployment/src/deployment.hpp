@@ -42,8 +42,17 @@ struct ServiceDecl {
   int line = 0;
 };
 
+// A deployment argument: <arg name="task" default="rendezvous-hold-front" doc="..."/>, used as
+// ${arg.task}, set with `spacemind launch FILE --arg task=search-then-approach`. A default may use
+// service variables (e.g. "${vlm.url}/v1"); they are substituted when the services are known.
+struct ArgDecl {
+  std::string name, value, doc;
+  int line = 0;
+};
+
 struct Deployment {
   std::string file;
+  std::vector<ArgDecl> args;
   std::string name;
   int domain_id = 0;
   std::string transport = "loopback";  // "loopback", "tuned" or a path to a Fast DDS profile file
@@ -70,7 +79,9 @@ struct LoadResult {
 };
 
 // Parses and validates. Component types and params are checked against the registry.
-LoadResult load_deployment(const std::string& path, const Registry& registry);
+// overrides: argument values by name; an unknown name is an error.
+LoadResult load_deployment(const std::string& path, const Registry& registry,
+                           const std::map<std::string, std::string>& overrides = {});
 
 // Replaces ${name} by vars[name]. Unknown names: returns nullopt and sets *unknown to the name.
 std::optional<std::string> substitute(const std::string& text, const std::map<std::string, std::string>& vars,

@@ -129,7 +129,7 @@ class Launcher {
   explicit Launcher(const LaunchOptions& o) : opt_(o), log_("launcher") {}
 
   int run() {
-    auto loaded = load_deployment(opt_.deployment_file, Registry::instance());
+    auto loaded = load_deployment(opt_.deployment_file, Registry::instance(), opt_.args);
     if (!loaded.ok()) {
       std::fputs(loaded.report().c_str(), stderr);
       std::fprintf(stderr, "%s: %zu error(s); nothing was started\n", opt_.deployment_file.c_str(), loaded.errors.size());

@@ -3,6 +3,7 @@
 // everything cleanly on SIGINT/SIGTERM, leaving no process, service or shared-memory segment behind.
 #pragma once
 
+#include <map>
 #include <optional>
 #include <string>
 
@@ -14,6 +15,7 @@ struct LaunchOptions {
   std::optional<std::string> transport_override;
   double duration_s = 0;  // > 0: stop cleanly after this long
   std::string self_exe;   // the spacemind binary, run as "spacemind container ..." for each process
+  std::map<std::string, std::string> args;  // <arg> values (--arg NAME=VALUE)
 };
 
 // Exit code: 0 clean stop, 1 a required process or a service failed, 2 invalid deployment.

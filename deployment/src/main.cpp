@@ -29,7 +29,7 @@ namespace {
 int usage() {
   std::fprintf(stderr,
                "usage:\n"
-               "  spacemind launch FILE.xml [--domain N] [--transport loopback|tuned|PROFILE.xml] [--duration S]\n"
+               "  spacemind launch FILE.xml [--domain N] [--transport loopback|tuned|PROFILE.xml] [--duration S] [--arg NAME=VALUE]...\n"
                "  spacemind validate FILE.xml\n"
                "  spacemind components\n"
                "  spacemind mcp [--domain N] [--http PORT [--bind 127.0.0.1] [--token T]] [--timeout S]   (stdio by default)\n"
@@ -101,6 +101,15 @@ int cmd_launch(const Args& a) {
   }
   if (a.opts.count("transport")) o.transport_override = a.get("transport");
   if (a.opts.count("duration")) o.duration_s = std::atof(a.get("duration").c_str());
+  auto range = a.opts.equal_range("arg");
+  for (auto it = range.first; it != range.second; ++it) {
+    auto eq = it->second.find('=');
+    if (eq == std::string::npos || eq == 0) {
+      std::fprintf(stderr, "--arg needs NAME=VALUE, got '%s'\n", it->second.c_str());
+      return 64;
+    }
+    o.args[it->second.substr(0, eq)] = it->second.substr(eq + 1);
+  }
   return sm::launch(o);
 }
 

@@ -8,6 +8,7 @@
 // event saying what was wrong. A lost Redis is reconnected without touching the DDS side.
 #include <atomic>
 #include <cmath>
+#include <limits>
 #include <thread>
 
 #include "redis_client.hpp"
@@ -374,6 +375,11 @@ class RedisGateway : public Component {
     }
     if (finite_number(*j, "delta_v_used_mps", &v, &err)) t.delta_v_used_mps(v);
     if (j->contains("collision") && j->at("collision").is_boolean()) t.collision(j->at("collision").get<bool>());
+    t.surface_distance_m(std::numeric_limits<double>::quiet_NaN());
+    if (j->contains("surface_distance_m") && finite_number(*j, "surface_distance_m", &v, &err)) t.surface_distance_m(v);
+    t.collision_count(-1);
+    if (j->contains("collision_count") && j->at("collision_count").is_number_integer()) t.collision_count(j->at("collision_count").get<int>());
+    if (j->contains("target_name") && j->at("target_name").is_string()) t.target_name(j->at("target_name").get<std::string>());
     if (!fresh(last_truth_, stamp, "truth")) return;
     t.header().stamp_ns(stamp);
     if (truth_->write(t)) count("truth_published");

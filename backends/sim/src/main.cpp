@@ -293,7 +293,7 @@ int main(int argc, char** argv) {
     std::vector<std::string> stress;
     std::istringstream in(a.get("stress"));
     for (std::string s; std::getline(in, s, ',');)
-      if (!s.empty()) stress.push_back(s);
+      if (!s.empty() && s != "none") stress.push_back(s);  // "none": no stress (deployments pass it as a default)
     apply_preset(cfg, a.get("task", "rendezvous-hold-front"), a.get("condition", "C1"), stress);
     auto models = load_satellites(a.get("satellites", default_satellites_file()));
     const SatelliteModel* m = find_model(models, cfg.satellite);

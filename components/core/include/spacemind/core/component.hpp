@@ -97,6 +97,10 @@ class Component {
   std::unique_ptr<bus::Writer<T>> advertise(const std::string& topic, bus::QosPreset qos) {
     return std::make_unique<bus::Writer<T>>(participant(), topic, qos, name());
   }
+  template <class T>
+  std::unique_ptr<bus::Writer<T>> advertise(const std::string& topic, const bus::QosSpec& qos) {
+    return std::make_unique<bus::Writer<T>>(participant(), topic, qos, name());
+  }
   // A reader whose callback runs on this component's executor thread.
   template <class T>
   std::unique_ptr<bus::Reader<T>> subscribe(const std::string& topic, bus::QosPreset qos,

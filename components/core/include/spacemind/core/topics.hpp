@@ -23,6 +23,8 @@ inline constexpr const char* kSkillRoute = "sm/agent/skill_route";  // SkillRout
 inline constexpr const char* kRouteService = "sm/agent/route";      // RouteRequest / SkillRoute pair
 inline constexpr const char* kEpisodeStatus = "sm/agent/episode";
 inline constexpr const char* kMutationRecord = "sm/agent/mutation";
+inline constexpr const char* kMemoryService = "sm/agent/memory";     // MemoryRequest / MemoryContext pair
+inline constexpr const char* kEpisodeResult = "sm/referee/result";   // EpisodeResult (referee)
 // housekeeping
 inline constexpr const char* kHeartbeat = "sm/hk/heartbeat";
 inline constexpr const char* kEvent = "sm/hk/event";

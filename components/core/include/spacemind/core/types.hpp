@@ -23,6 +23,9 @@
   X(StepRecord)         \
   X(SkillRoute)         \
   X(RouteRequest)       \
+  X(MemoryRequest)      \
+  X(MemoryContext)      \
+  X(EpisodeResult)      \
   X(EpisodeStatus)      \
   X(MutationRecord)     \
   X(Heartbeat)          \

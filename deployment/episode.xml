@@ -1,0 +1,91 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- One closed-loop episode on the embedded simulator: redis-server, sm-sim (AirSim capture
+     semantics), the stand-in model server, gateway_redis, the flight components (perception,
+     control, knowledge, tools), the agent with its skill gateway and memory, the referee (the only
+     reader of hidden truth) and health. `spacemind run` launches this file with its arguments and
+     follows the episode; `spacemind launch deployment/episode.xml --arg task=...` runs it bare. -->
+<deployment name="episode" domain="46" transport="loopback">
+  <arg name="task" default="rendezvous-hold-front" doc="manifest task"/>
+  <arg name="satellite" default="CAPSTONE" doc="CAPSTONE, IBEX, BioSentinel, New_Horizons, Huygens"/>
+  <arg name="mode" default="standard" doc="standard, react, prospective"/>
+  <arg name="condition" default="C1" doc="initial condition C1-C3"/>
+  <arg name="stress" default="none" doc="stress presets, comma-separated (E1, E3N, E4L, ...), or none"/>
+  <arg name="tool_profile" default="hybrid_nav" doc="tool profile"/>
+  <arg name="model" default="standin" doc="model alias in config/models.json"/>
+  <arg name="vlm_url" default="${vlm.url}/v1" doc="OpenAI-compatible endpoint (default: the stand-in started here)"/>
+  <arg name="episode_id" default="episode" doc="episode name"/>
+  <arg name="episode_dir" default="runs/episode" doc="episode folder: steps.jsonl, trace/, frames/, summary.json"/>
+  <arg name="delta_v_budget" default="0" doc="commanded-translation budget, m (0: none)"/>
+  <arg name="max_steps" default="50" doc="step limit"/>
+
+  <service name="redis" type="redis-server"/>
+  <service name="vlm" type="exec"
+           command="${spacemind.bin}/sm-vlm-standin --port ${port}"/>
+  <service name="sim" type="exec" ready="none"
+           command="${spacemind.bin}/sm-sim --redis-port ${redis.port} --satellite ${arg.satellite} --flavour airsim --task ${arg.task} --condition ${arg.condition} --stress ${arg.stress} --capture-on-start"/>
+
+  <process name="io" restart="on-failure" max-restarts="3">
+    <component name="gateway_redis" type="gateway.Redis">
+      <param name="redis_port" value="${redis.port}"/>
+    </component>
+  </process>
+
+  <process name="flight" restart="on-failure" max-restarts="3">
+    <component name="perception" type="perception.Perception">
+      <param name="hfov_deg" value="50"/>
+    </component>
+    <component name="control" type="control.Control">
+      <param name="max_translation_m" value="3.0"/>
+      <param name="max_rotation_deg" value="30"/>
+      <param name="keep_out_m" value="1.0"/>
+      <param name="observation_timeout_s" value="10"/>
+      <param name="delta_v_budget_m" value="${arg.delta_v_budget}"/>
+    </component>
+    <component name="knowledge" type="knowledge.Knowledge">
+      <param name="satellite" value="${arg.satellite}"/>
+    </component>
+    <component name="tools" type="tools.Tools">
+      <param name="profile" value="${arg.tool_profile}"/>
+    </component>
+  </process>
+
+  <process name="agent">
+    <component name="skill_gateway" type="skill_gateway.Gateway">
+      <param name="model" value="${arg.model}"/>
+      <param name="base_url" value="${arg.vlm_url}"/>
+      <param name="trace_dir" value="${arg.episode_dir}/trace"/>
+    </component>
+    <component name="memory" type="memory.Memory">
+      <param name="memory_steps" value="8"/>
+      <param name="episode_dir" value="${arg.episode_dir}"/>
+    </component>
+    <component name="agent" type="agent.Agent">
+      <param name="task" value="${arg.task}"/>
+      <param name="mode" value="${arg.mode}"/>
+      <param name="satellite" value="${arg.satellite}"/>
+      <param name="condition" value="${arg.condition}"/>
+      <param name="episode_id" value="${arg.episode_id}"/>
+      <param name="episode_dir" value="${arg.episode_dir}"/>
+      <param name="tool_profile" value="${arg.tool_profile}"/>
+      <param name="model" value="${arg.model}"/>
+      <param name="base_url" value="${arg.vlm_url}"/>
+      <param name="delta_v_budget_m" value="${arg.delta_v_budget}"/>
+      <param name="max_steps" value="${arg.max_steps}"/>
+    </component>
+  </process>
+
+  <process name="referee">
+    <component name="referee" type="referee.Referee">
+      <param name="satellite" value="${arg.satellite}"/>
+      <param name="condition" value="${arg.condition}"/>
+      <param name="delta_v_budget_m" value="${arg.delta_v_budget}"/>
+      <param name="episode_dir" value="${arg.episode_dir}"/>
+    </component>
+  </process>
+
+  <process name="health" restart="on-failure" max-restarts="3">
+    <component name="health" type="health.Monitor">
+      <param name="watch" value="gateway_redis,perception,control,knowledge,tools,skill_gateway,memory,agent,referee"/>
+    </component>
+  </process>
+</deployment>
