@@ -419,7 +419,7 @@ class Agent : public Component {
         result_text = r.hold_reason;
       }
       for (const auto& ref : r.refusals) result_text += (result_text.empty() ? "" : " | ") + ref;
-      rec.result_text(result_text.substr(0, 500));
+      rec.result_text(result_text.substr(0, 1000));
       steps_->write(rec);
       publish_status(::sm::EPISODE_RUNNING, static_cast<unsigned>(step), "", {{"tool", rec.tool()}});
       count("steps");

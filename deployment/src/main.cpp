@@ -21,6 +21,7 @@
 #include "spacemind/core/topics.hpp"
 #include "mcp_server.hpp"
 #include "prompt_cmd.hpp"
+#include "run_cmd.hpp"
 
 #include <csignal>
 
@@ -33,6 +34,9 @@ int usage() {
                "  spacemind validate FILE.xml\n"
                "  spacemind components\n"
                "  spacemind mcp [--domain N] [--http PORT [--bind 127.0.0.1] [--token T]] [--timeout S]   (stdio by default)\n"
+               "  spacemind run [--task T] [--satellite S] [--mode standard|react|prospective] [--condition C1|C2|C3]\n"
+               "                [--stress E1,...] [--tool-profile P] [--model ALIAS] [--vlm-url URL] [--out DIR]\n"
+               "                [--max-steps N] [--delta-v-budget M] [--domain N] [--timeout S]   (one closed-loop episode)\n"
                "  spacemind prompt [--task T] [--mode standard|react|prospective] [--role main|planner|selector]\n"
                "                   [--tool-profile P] [--skills TASK_SKILL,HELPER...] [--satellite S]   (what the model sees)\n"
                "  spacemind command --domain N --target NAME|* --name CMD [--args JSON] [--timeout S]\n"
@@ -259,6 +263,7 @@ int main(int argc, char** argv) {
     if (sub == "container") return cmd_container(a);
     if (sub == "mcp") return cmd_mcp(a);
     if (sub == "prompt") return sm::cli::cmd_prompt(a.opts);
+    if (sub == "run") return sm::cli::cmd_run(a.opts, self_exe());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "spacemind %s: %s\n", sub.c_str(), e.what());
     return 1;

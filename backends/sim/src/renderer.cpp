@@ -278,17 +278,23 @@ LidarScan Renderer::scan2d(const Pose& servicer, int beams, std::mt19937_64& noi
 }
 
 bool Renderer::inside(const Vec3& p) const {
-  // Parity of crossings along a fixed, slightly skewed direction.
-  const Vec3 d = Vec3(1.0, 0.0137, 0.0071).normalized();
-  int crossings = 0;
-  float t = 0.0f;
-  for (int i = 0; i < 64; ++i) {
-    Hit h = cast(p, d, t, std::numeric_limits<float>::infinity());
-    if (!h.hit) break;
-    ++crossings;
-    t = h.t + 1e-4f;
+  // Parity of crossings along three skewed directions; inside only when all three agree. One
+  // direction alone is fooled by open surfaces (a heat-shield cone, a dish): a point in front of
+  // them crosses them once along one ray and not at all along the others.
+  const Vec3 dirs[3] = {Vec3(1.0, 0.0137, 0.0071).normalized(), Vec3(-0.0113, 1.0, 0.0191).normalized(),
+                        Vec3(0.0173, -0.0089, 1.0).normalized()};
+  for (const Vec3& d : dirs) {
+    int crossings = 0;
+    float t = 0.0f;
+    for (int i = 0; i < 64; ++i) {
+      Hit h = cast(p, d, t, std::numeric_limits<float>::infinity());
+      if (!h.hit) break;
+      ++crossings;
+      t = h.t + 1e-4f;
+    }
+    if (crossings % 2 == 0) return false;
   }
-  return crossings % 2 == 1;
+  return true;
 }
 
 bool Renderer::collides(const Pose& from, const Pose& to, const Vec3& half) const {

@@ -175,7 +175,7 @@ std::string inspection_report(const Prompt& p, const View& v) {
   // what the knowledge base told us (its answer is in the memory text), plus what the image shows
   std::smatch m;
   std::string type = "unidentified spacecraft", mission = "unknown", components = "not identified";
-  static const std::regex kb(R"(([A-Za-z0-9 \-]+): ([^.]+)\. Mission: ([^.]+)\.[^\n]*?Known components: ([^\n]*?)\.(\s|$))");
+  static const std::regex kb(R"(([A-Za-z0-9_\-]+): ([^.:>]+)\. Mission: ([^.]+)\.[^\n]*?Known components: ([^\n]*?)\.(\s|$))");
   if (std::regex_search(p.text, m, kb)) {
     type = m[2].str();
     mission = m[3].str();
@@ -237,10 +237,20 @@ Action decide(const Prompt& p, const PilotOptions& o) {
                 fmt("Target visible %s of centre (azimuth %.1f deg, elevation %.1f deg); turning to centre it.",
                     v.az_deg > 0 ? "right" : "left", v.az_deg, v.el_deg));
   if (above) {
-    int climbs = count_of(p.text, "\"dz\": -");
-    if (range && *range > 5.0) return motion(std::min(*range - 4.0, o.max_translation_m), 0, 0, fmt("Centred, %.2f m away; closing to about 4 m before climbing.", *range));
-    if (climbs >= 6) return terminate("Above the target at a safe distance, looking down at it.");
-    return motion(0, 0, -1.5, "Centred; climbing (dz < 0) while pitching to keep the target in view.");
+    // orbit in the vertical plane: climb along body -z, re-centre by pitching down; the pitch
+    // turned so far (from the memory text) is the arc flown
+    double pitched = 0;
+    static const std::regex net(R"(net dpitch (-?[0-9]+(?:\.[0-9]+)?) deg)");
+    static const std::regex one(R"(set_attitude \{"dpitch":(-?[0-9]+(?:\.[0-9]+)?))");
+    for (auto it = std::sregex_iterator(p.text.begin(), p.text.end(), net); it != std::sregex_iterator(); ++it) pitched += std::stod((*it)[1]);
+    auto recent = p.text.find("Recent steps:");
+    if (recent != std::string::npos)
+      for (auto it = std::sregex_iterator(p.text.begin() + static_cast<long>(recent), p.text.end(), one); it != std::sregex_iterator(); ++it)
+        pitched += std::stod((*it)[1]);
+    if (range && *range > 4.5) return motion(std::min(*range - 3.5, o.max_translation_m), 0, 0, fmt("Centred, %.2f m away; closing to about 3.5 m before climbing.", *range));
+    if (range && *range < 2.5) return motion(-1.0, 0, 0, fmt("Only %.2f m from the surface; backing off before climbing.", *range));
+    if (pitched <= -80) return terminate(fmt("Above the target, looking down at it: pitched %.0f deg while climbing around it, range %.2f m.", pitched, range.value_or(-1)));
+    return motion(0, 0, -1.5, fmt("Centred; climbing (dz < 0) around the target, %.0f deg of the arc flown.", -pitched));
   }
   if (range) {
     const double err = *range - hold;
@@ -294,7 +304,14 @@ json plan(const Prompt& p, const PilotOptions& o) {
 }
 
 json select(const Prompt& p, const PilotOptions& o) {
-  auto j = vlm::extract_json_object(p.text.substr(std::min(p.text.size(), p.text.find('{') == std::string::npos ? p.text.size() : p.text.find('{'))));
+  std::optional<json> j;
+  for (const auto& cand : vlm::json_candidates(p.text)) {
+    auto x = vlm::parse_lenient(cand);
+    if (x && x->is_object() && x->contains("candidates")) {
+      j = x;
+      break;
+    }
+  }
   if (j && j->contains("candidates") && (*j)["candidates"].is_array() && !(*j)["candidates"].empty()) {
     const json& c = (*j)["candidates"];
     int best = -1;

@@ -287,7 +287,9 @@ StepResult StepRunner::prospective(const StepInput& in) {
           plan_problem = "a candidate lacks action, predicted_outcome or risk";
       if (plan_problem.empty()) candidates = (*j)["candidates"];
     }
-    r.analysis = "Plan: " + collapse(p.content, 1200);
+    auto pj = vlm::extract_json_object(p.content);
+    r.analysis = "Plan: " + (pj && pj->contains("reasoning") && (*pj)["reasoning"].is_string() ? collapse((*pj)["reasoning"].get<std::string>(), 600)
+                                                                                                  : collapse(p.content, 600));
   } else {
     plan_problem = p.error;
   }

@@ -20,7 +20,7 @@ struct StepView {
 
 class EpisodeMemory {
  public:
-  explicit EpisodeMemory(std::size_t detailed_steps = 8, std::size_t max_text = 240) : detailed_(detailed_steps), max_text_(max_text) {}
+  explicit EpisodeMemory(std::size_t detailed_steps = 8, std::size_t max_text = 600) : detailed_(detailed_steps), max_text_(max_text) {}
   void add(StepView s);
   unsigned last_step() const { return steps_.empty() ? 0 : steps_.back().step; }
   std::size_t size() const { return steps_.size(); }

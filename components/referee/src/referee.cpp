@@ -95,12 +95,14 @@ InspectionTruth inspection_truth(const std::string& satellite, const std::string
   t.name = satellite;
   json sats = read_json(satellites_file);
   const json* model = nullptr;
-  for (const auto& s : sats.value("satellites", json::array()))
-    if (s.value("name", "") == satellite) model = &s;
+  if (sats.contains("satellites") && sats["satellites"].is_array())
+    for (const auto& s : sats["satellites"])
+      if (s.value("name", "") == satellite) model = &s;
   if (!model) throw std::runtime_error("no satellite '" + satellite + "' in " + satellites_file);
   t.appearance = model->value("description", "");
   std::map<std::string, int> counts;
-  for (const auto& p : model->value("parts", json::array())) {
+  const json parts = model->value("parts", json::array());
+  for (const auto& p : parts) {
     const std::string c = p.value("class", "");
     if (!c.empty() && c != "body") ++counts[c];
   }

@@ -83,25 +83,30 @@ std::vector<std::string> json_candidates(const std::string& text) {
     out.push_back(text.substr(start, end == std::string::npos ? std::string::npos : end - start));
     pos = start;
   }
-  // balanced top-level objects (string-aware)
-  int depth = 0;
-  bool in_str = false, escape = false;
-  char quote = 0;
-  std::size_t open = 0;
-  for (std::size_t i = 0; i < text.size(); ++i) {
-    char c = text[i];
-    if (in_str) {
-      if (escape) escape = false;
-      else if (c == '\\') escape = true;
-      else if (c == quote) in_str = false;
-      continue;
+  // balanced top-level objects (string-aware); an opening brace that never closes (truncated text)
+  // does not hide the objects after it: scanning restarts just past it
+  for (std::size_t start = 0; start < text.size();) {
+    int depth = 0;
+    bool in_str = false, escape = false;
+    char quote = 0;
+    std::size_t open = std::string::npos;
+    for (std::size_t i = start; i < text.size(); ++i) {
+      char c = text[i];
+      if (in_str) {
+        if (escape) escape = false;
+        else if (c == '\\') escape = true;
+        else if (c == quote) in_str = false;
+        continue;
+      }
+      if (depth > 0 && (c == '"' || c == '\'')) { in_str = true; quote = c; continue; }
+      if (c == '{') {
+        if (depth++ == 0) open = i;
+      } else if (c == '}' && depth > 0) {
+        if (--depth == 0) out.push_back(text.substr(open, i - open + 1));
+      }
     }
-    if (depth > 0 && (c == '"' || c == '\'')) { in_str = true; quote = c; continue; }
-    if (c == '{') {
-      if (depth++ == 0) open = i;
-    } else if (c == '}' && depth > 0) {
-      if (--depth == 0) out.push_back(text.substr(open, i - open + 1));
-    }
+    if (depth == 0 || open == std::string::npos) break;
+    start = open + 1;
   }
   std::size_t first = text.find('{'), last = text.rfind('}');
   if (first != std::string::npos && last != std::string::npos && last > first) out.push_back(text.substr(first, last - first + 1));

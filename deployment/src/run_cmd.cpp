@@ -1,0 +1,210 @@
+// `spacemind run [--task T] [--satellite S] [--mode M] [--condition C] ...`
+// Launches deployment/episode.xml (redis-server, simulator, stand-in model, gateway, components,
+// referee) as a child `spacemind launch`, follows the episode on DDS as a ground observer, prints
+// one line per step and the referee's outcome, then stops the deployment cleanly. The launcher's
+// own log goes to <episode folder>/launch.log.
+#include "run_cmd.hpp"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
+#include <filesystem>
+#include <mutex>
+#include <optional>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "launcher.hpp"
+#include "spacemind/core/bus.hpp"
+#include "spacemind/core/topics.hpp"
+#include "spacemind/core/types.hpp"
+
+namespace sm::cli {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::atomic<bool> g_interrupted{false};
+
+std::string opt(const std::multimap<std::string, std::string>& o, const std::string& k, const std::string& def) {
+  auto it = o.find(k);
+  return it == o.end() ? def : it->second;
+}
+
+pid_t spawn(const std::vector<std::string>& argv, const std::string& log) {
+  pid_t pid = ::fork();
+  if (pid != 0) return pid;
+  int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd >= 0) {
+    ::dup2(fd, 1);
+    ::dup2(fd, 2);
+  }
+  int devnull = ::open("/dev/null", O_RDONLY);
+  if (devnull >= 0) ::dup2(devnull, 0);
+  std::vector<char*> args;
+  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  ::execv(args[0], args.data());
+  std::perror("execv");
+  ::_exit(127);
+}
+
+std::string fixed(double v, int dp) {
+  if (!std::isfinite(v)) return "n/a";
+  char b[32];
+  std::snprintf(b, sizeof b, "%.*f", dp, v);
+  return b;
+}
+
+}  // namespace
+
+int cmd_run(const std::multimap<std::string, std::string>& o, const std::string& self_exe) {
+  const std::string task = opt(o, "task", "rendezvous-hold-front"), satellite = opt(o, "satellite", "CAPSTONE");
+  const std::string mode = opt(o, "mode", "standard"), condition = opt(o, "condition", "C1");
+  char stamp[32];
+  std::time_t now = std::time(nullptr);
+  std::strftime(stamp, sizeof stamp, "%Y%m%d-%H%M%S", std::gmtime(&now));
+  const std::string episode_id = opt(o, "episode-id", task + "-" + satellite + "-" + mode + "-" + condition + "-" + stamp);
+  const fs::path out = fs::absolute(opt(o, "out", "runs/" + episode_id));
+  std::error_code ec;
+  fs::create_directories(out, ec);
+  if (ec) {
+    std::fprintf(stderr, "spacemind run: cannot create %s: %s\n", out.c_str(), ec.message().c_str());
+    return 1;
+  }
+  const int domain = std::atoi(opt(o, "domain", std::to_string(100 + ::getpid() % 100)).c_str());
+  const double timeout_s = std::atof(opt(o, "timeout", "900").c_str());
+  const std::string deployment = opt(o, "deployment", std::string(SM_DEPLOYMENT_DIR) + "/episode.xml");
+
+  std::vector<std::string> argv = {self_exe, "launch", deployment, "--domain", std::to_string(domain)};
+  auto arg = [&](const std::string& name, const std::string& value) {
+    argv.push_back("--arg");
+    argv.push_back(name + "=" + value);
+  };
+  arg("task", task);
+  arg("satellite", satellite);
+  arg("mode", mode);
+  arg("condition", condition);
+  arg("episode_id", episode_id);
+  arg("episode_dir", out.string());
+  if (o.count("stress")) arg("stress", opt(o, "stress", "none"));
+  if (o.count("tool-profile")) arg("tool_profile", opt(o, "tool-profile", ""));
+  if (o.count("model")) arg("model", opt(o, "model", ""));
+  if (o.count("vlm-url")) arg("vlm_url", opt(o, "vlm-url", ""));
+  if (o.count("max-steps")) arg("max_steps", opt(o, "max-steps", "50"));
+  if (o.count("delta-v-budget")) arg("delta_v_budget", opt(o, "delta-v-budget", "0"));
+
+  // the observer joins the same loopback domain
+  std::string err;
+  auto files = resolve_transport("loopback", &err);
+  if (!files) {
+    std::fprintf(stderr, "spacemind run: %s\n", err.c_str());
+    return 1;
+  }
+  ::setenv("FASTRTPS_DEFAULT_PROFILES_FILE", files->fastdds_profile.c_str(), 1);
+  ::setenv("CYCLONEDDS_URI", files->cyclonedds_uri.c_str(), 1);
+
+  std::printf("SpaceMind episode %s\n  task %s | satellite %s | mode %s | condition %s | domain %d\n  folder %s\n", episode_id.c_str(),
+              task.c_str(), satellite.c_str(), mode.c_str(), condition.c_str(), domain, out.c_str());
+  std::fflush(stdout);
+
+  std::mutex mu;
+  std::condition_variable cv;
+  std::optional<::sm::EpisodeResult> result;
+  bus::Participant p({domain, "ground-run", ""});
+  bus::Reader<::sm::StepRecord> steps(p, topics::kStepRecord, bus::QosSpec{true, false, 256}, [&](const ::sm::StepRecord& r) {
+    if (r.episode_id() != episode_id) return;
+    std::string line = "step " + std::to_string(r.step()) + "  " + (r.tool().empty() ? std::string("(no action)") : r.tool()) + " " +
+                       (r.tool().empty() ? "" : r.arguments_json());
+    if (line.size() > 150) line = line.substr(0, 147) + "...";
+    std::lock_guard<std::mutex> lock(mu);
+    std::printf("  %-72s range %s m%s\n", line.c_str(), fixed(r.range_m(), 2).c_str(), r.tool_ok() || r.tool().empty() ? "" : "  [refused/failed]");
+    std::fflush(stdout);
+  });
+  bus::Reader<::sm::EpisodeStatus> status(p, topics::kEpisodeStatus, bus::QosPreset::State, [&](const ::sm::EpisodeStatus& s) {
+    if (s.episode_id() != episode_id || s.state() != ::sm::EPISODE_STARTING) return;
+    auto j = nlohmann::json::parse(s.summary_json(), nullptr, false);
+    if (j.is_discarded() || !j.contains("route")) return;
+    std::string helpers;
+    for (const auto& h : j["route"].value("helper_skills", nlohmann::json::array())) helpers += " " + h.get<std::string>();
+    std::lock_guard<std::mutex> lock(mu);
+    std::printf("  skills: %s +%s (%s%s) | tool profile %s | model %s\n", j["route"].value("task_skill", "").c_str(), helpers.c_str(),
+                j["route"].value("fallback_used", false) ? "fallback: " : "", j["route"].value("reason", "").c_str(),
+                j.value("tool_profile", "").c_str(), j.value("model", "").c_str());
+    std::fflush(stdout);
+  });
+  bus::Reader<::sm::EpisodeResult> results(p, topics::kEpisodeResult, bus::QosSpec{true, true, 8}, [&](const ::sm::EpisodeResult& r) {
+    if (r.episode_id() != episode_id) return;
+    std::lock_guard<std::mutex> lock(mu);
+    result = r;
+    cv.notify_all();
+  });
+
+  pid_t child = spawn(argv, (out / "launch.log").string());
+  if (child < 0) {
+    std::perror("fork");
+    return 1;
+  }
+  struct sigaction sa {};
+  sa.sa_handler = [](int) { g_interrupted = true; };
+  ::sigaction(SIGINT, &sa, nullptr);
+  ::sigaction(SIGTERM, &sa, nullptr);
+
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  int launcher_status = 0;
+  bool launcher_exited = false;
+  {
+    std::unique_lock<std::mutex> lock(mu);
+    while (!result && !g_interrupted && std::chrono::steady_clock::now() < deadline) {
+      cv.wait_for(lock, std::chrono::milliseconds(200));
+      if (::waitpid(child, &launcher_status, WNOHANG) == child) {
+        launcher_exited = true;
+        break;
+      }
+    }
+  }
+  if (!launcher_exited) {
+    ::kill(child, SIGINT);
+    const auto stop_by = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+    while (std::chrono::steady_clock::now() < stop_by) {
+      if (::waitpid(child, &launcher_status, WNOHANG) == child) {
+        launcher_exited = true;
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));  // polling a child's exit; nothing to wait on
+    }
+    if (!launcher_exited) {
+      ::kill(child, SIGKILL);
+      ::waitpid(child, &launcher_status, 0);
+    }
+  }
+
+  std::lock_guard<std::mutex> lock(mu);
+  if (!result) {
+    const char* why = g_interrupted ? "interrupted" : launcher_exited ? "the deployment stopped before the episode ended" : "timed out";
+    std::printf("\nOUTCOME: no result (%s). See %s\n", why, (out / "launch.log").c_str());
+    return 1;
+  }
+  const auto& r = *result;
+  std::printf("\nOUTCOME: %s%s%s\n", r.success() ? "SUCCESS" : "FAILURE", r.success() ? "" : " - ", r.failure().c_str());
+  std::printf("  %s\n", r.detail().c_str());
+  std::printf("  steps %u | final surface distance %s m | commanded translation %s m", r.steps(), fixed(r.final_surface_distance_m(), 2).c_str(),
+              fixed(r.delta_v_used_m(), 2).c_str());
+  if (std::isfinite(r.inspection_score())) std::printf(" | inspection score %s / 100", fixed(r.inspection_score(), 1).c_str());
+  std::printf("\n  episode folder: %s (summary.json, steps.jsonl, trace/, frames/, launch.log)\n", out.c_str());
+  return r.success() ? 0 : 3;
+}
+
+}  // namespace sm::cli
