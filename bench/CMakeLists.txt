@@ -11,3 +11,6 @@ set_target_properties(sim_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINA
 add_executable(tools_bench tools_bench.cpp)
 target_link_libraries(tools_bench PRIVATE sm_sim sm_test_support "$<LINK_LIBRARY:WHOLE_ARCHIVE,sm_perception,sm_knowledge,sm_tools_component>")
 set_target_properties(tools_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+add_executable(prompt_bench prompt_bench.cpp)
+target_link_libraries(prompt_bench PRIVATE sm_sim sm_vlm)
+set_target_properties(prompt_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

@@ -17,12 +17,15 @@
   <arg name="episode_dir" default="runs/episode" doc="episode folder: steps.jsonl, trace/, frames/, summary.json"/>
   <arg name="delta_v_budget" default="0" doc="commanded-translation budget, m (0: none)"/>
   <arg name="max_steps" default="50" doc="step limit"/>
+  <arg name="standin_faults" default="none" doc="stand-in fault rates, e.g. server_error=1 or malformed=0.2,seed=3"/>
+  <arg name="sensor_outage_after" default="0" doc="fault injection: the simulator stops capturing after N frames (0: never)"/>
+  <arg name="observation_timeout" default="10" doc="longest wait for a new observation, s"/>
 
   <service name="redis" type="redis-server"/>
   <service name="vlm" type="exec"
-           command="${spacemind.bin}/sm-vlm-standin --port ${port}"/>
+           command="${spacemind.bin}/sm-vlm-standin --port ${port} --faults ${arg.standin_faults}"/>
   <service name="sim" type="exec" ready="none"
-           command="${spacemind.bin}/sm-sim --redis-port ${redis.port} --satellite ${arg.satellite} --flavour airsim --task ${arg.task} --condition ${arg.condition} --stress ${arg.stress} --capture-on-start"/>
+           command="${spacemind.bin}/sm-sim --redis-port ${redis.port} --satellite ${arg.satellite} --flavour airsim --task ${arg.task} --condition ${arg.condition} --stress ${arg.stress} --outage-after ${arg.sensor_outage_after} --capture-on-start"/>
 
   <process name="io" restart="on-failure" max-restarts="3">
     <component name="gateway_redis" type="gateway.Redis">
@@ -71,6 +74,7 @@
       <param name="base_url" value="${arg.vlm_url}"/>
       <param name="delta_v_budget_m" value="${arg.delta_v_budget}"/>
       <param name="max_steps" value="${arg.max_steps}"/>
+      <param name="observation_timeout_s" value="${arg.observation_timeout}"/>
     </component>
   </process>
 

@@ -347,6 +347,8 @@ class Agent : public Component {
     Observation obs = *first;
     bool have_obs = true;
     std::size_t prompt_bytes_total = 0;
+    auto t_prev_ready = Clock::now();
+    double prev_model_s = 0;
     nlohmann::json summary = {{"route", route_json}, {"tool_profile", profile_name}, {"model", cfg.alias}};
     for (int step = 1; step <= max_steps; ++step) {
       if (abort_) return finish(::sm::EPISODE_ABORTED, "aborted", "abort requested", summary);
@@ -391,9 +393,17 @@ class Agent : public Component {
       si.sensing_blocked = sensing_run >= params().get_int("sensing_limit");
       si.metadata = {{"episode_id", episode_id_}, {"step", step}, {"task_name", task}, {"run_mode", mode}, {"tool_profile", profile_name},
                      {"activated_skills", mode == "prospective" ? prompts.planner.skill_names : prompts.main.skill_names}};
-      prep_ms_.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t_step).count());
+      (void)t_step;
       if (step == 1 || step % params().get_int("keyframe_every") == 0) write_frame(static_cast<unsigned>(step), obs);
+      // framework overhead: the wall time from the previous step's prompt being ready to this one's,
+      // minus the model's own time (HTTP round trips) in between: tool execution, capture,
+      // transport, memory, prompt and image preparation
+      const auto t_ready = Clock::now();
+      const double overhead_s =
+          step > 1 ? std::chrono::duration<double>(t_ready - t_prev_ready).count() - prev_model_s : std::nan("");
       StepResult r = runner.run(si);
+      t_prev_ready = t_ready;
+      prev_model_s = r.model_latency_s;
       prompt_bytes_total += r.prompt_bytes;
 
       // bookkeeping
@@ -406,6 +416,9 @@ class Agent : public Component {
       rec.prompt_tokens(r.prompt_tokens);
       rec.completion_tokens(r.completion_tokens);
       rec.reasoning(r.analysis.substr(0, 1000));
+      rec.prompt_bytes(static_cast<std::uint32_t>(r.prompt_bytes));
+      rec.image_bytes(static_cast<std::uint32_t>(obs.image.bytes.size()));
+      rec.overhead_s(overhead_s);
       std::string result_text;
       if (r.action) {
         rec.tool(r.action->tool);
@@ -451,7 +464,9 @@ class Agent : public Component {
           for (const char* k : {"dx", "dy", "dz"}) delta_v_ += std::fabs(r.action->arguments.value(k, 0.0));
         const auto& st = r.action->outcome.structured;
         std::uint64_t seen = st.is_object() ? st.value("observation_stamp_ns", 0ull) : 0ull;
+        const bool sent_unobserved = st.is_object() && st.value("sent", false) && !st.value("completed", true);
         if (r.action->outcome.ok) after = std::max(obs.stamp, seen > 0 ? seen - 1 : obs.stamp);
+        else if (sent_unobserved) after = obs.stamp;  // it went out but nothing was seen: wait for a frame
         else have_obs = true;  // refused: nothing moved
         const double budget = params().get_double("delta_v_budget_m");
         if (budget > 0 && delta_v_ > budget) {
@@ -511,7 +526,6 @@ class Agent : public Component {
   unsigned step_ = 0;
   double delta_v_ = 0;
   std::uint64_t last_obs_stamp_ = 0;
-  std::vector<double> prep_ms_;
 };
 SM_REGISTER_COMPONENT(Agent)
 

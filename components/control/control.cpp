@@ -172,8 +172,10 @@ class Control : public tools::ToolBackend {
     count("motions_unobserved");
     emit_event(::sm::Severity::SEVERITY_WARNING, "observation_timeout",
                "no observation newer than command " + std::to_string(p.id) + " after " + fmt("%.1f", waited) + " s");
-    p.reply(ToolResult::error(p.text + " | but no observation newer than the command arrived within " + fmt("%.1f", waited) +
-                              " s: its effect is unknown; hold and check the next image."));
+    ToolResult r = ToolResult::error(p.text + " | but no observation newer than the command arrived within " + fmt("%.1f", waited) +
+                                     " s: its effect is unknown; hold and check the next image.");
+    r.structured = {{"command_id", p.id}, {"sent", true}, {"completed", false}};
+    p.reply(r);
   }
 
   void declare_tools() {

@@ -128,7 +128,9 @@ class Memory : public Component {
               {"arguments", json::parse(r.arguments_json().empty() ? "{}" : r.arguments_json(), nullptr, false)},
               {"result", r.result_text()}, {"reasoning", r.reasoning()}, {"tool_ok", r.tool_ok()},
               {"range_m", std::isfinite(r.range_m()) ? json(r.range_m()) : json(nullptr)}, {"model_latency_s", r.model_latency_s()},
-              {"prompt_tokens", r.prompt_tokens()}, {"completion_tokens", r.completion_tokens()}, {"stamp_ns", r.header().stamp_ns()}};
+              {"prompt_tokens", r.prompt_tokens()}, {"completion_tokens", r.completion_tokens()},
+              {"prompt_bytes", r.prompt_bytes()}, {"image_bytes", r.image_bytes()},
+              {"overhead_s", std::isfinite(r.overhead_s()) ? json(r.overhead_s()) : json(nullptr)}, {"stamp_ns", r.header().stamp_ns()}};
     std::string line = j.dump(-1, ' ', false, json::error_handler_t::replace) + "\n";
     int fd = ::open((dir + "/steps.jsonl").c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
     if (fd < 0) {

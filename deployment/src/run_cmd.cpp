@@ -79,6 +79,10 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
   const std::string episode_id = opt(o, "episode-id", task + "-" + satellite + "-" + mode + "-" + condition + "-" + stamp);
   const fs::path out = fs::absolute(opt(o, "out", "runs/" + episode_id));
   std::error_code ec;
+  if (fs::exists(out, ec) && !fs::is_empty(out, ec)) {
+    std::fprintf(stderr, "spacemind run: %s exists and is not empty; an episode folder holds one episode (choose another --out)\n", out.c_str());
+    return 1;
+  }
   fs::create_directories(out, ec);
   if (ec) {
     std::fprintf(stderr, "spacemind run: cannot create %s: %s\n", out.c_str(), ec.message().c_str());
@@ -105,6 +109,11 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
   if (o.count("vlm-url")) arg("vlm_url", opt(o, "vlm-url", ""));
   if (o.count("max-steps")) arg("max_steps", opt(o, "max-steps", "50"));
   if (o.count("delta-v-budget")) arg("delta_v_budget", opt(o, "delta-v-budget", "0"));
+  auto sets = o.equal_range("set");  // any other deployment argument: --set NAME=VALUE
+  for (auto it = sets.first; it != sets.second; ++it) {
+    argv.push_back("--arg");
+    argv.push_back(it->second);
+  }
 
   // the observer joins the same loopback domain
   std::string err;

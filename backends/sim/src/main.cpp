@@ -11,7 +11,8 @@
 //   sm-sim --redis-port P [--redis-host H] [--redis-db N] [--redis-password S] [--key-prefix S]
 //          [--satellite CAPSTONE] [--flavour airsim|threejs|agv] [--task T] [--condition C1]
 //          [--stress E1,E3N] [--seed N] [--camera airsim|vga|WxH] [--fov DEG] [--dynamics kinematic|cw]
-//          [--lidar-noise M] [--capture-on-start] [--max-seconds S]
+//          [--lidar-noise M] [--capture-on-start] [--max-seconds S] [--outage-after N]
+//   --outage-after N: fault injection, the sensors go silent after N captures (0: never)
 #include <signal.h>
 
 #include <chrono>
@@ -198,6 +199,11 @@ class SimProcess {
   }
 
   void publish_capture() {
+    const long outage = std::atol(args_.get("outage-after", "0").c_str());
+    if (outage > 0 && static_cast<long>(captures_) >= outage) {
+      if (!outage_logged_) log("W", "sensor outage injected: no captures after " + std::to_string(outage)), outage_logged_ = true;
+      return;
+    }
     std::uint64_t ts = std::max(wall_ns(), last_ts_ + 1);
     last_ts_ = ts;
     Capture c = sim_.capture(ts);
@@ -243,7 +249,7 @@ class SimProcess {
   sm::redis::Options redis_;
   sm::redis::Client cmd_, sub_;
   double publish_hz_ = 2, max_seconds_ = 0;
-  bool warned_ = false, connected_once_ = false;
+  bool warned_ = false, connected_once_ = false, outage_logged_ = false;
   std::uint64_t last_ts_ = 0, captures_ = 0;
   std::deque<Leg> legs_;
   double leg_done_ = 0;

@@ -12,6 +12,7 @@
 #include <iostream>
 #include <mutex>
 #include <random>
+#include <sstream>
 #include <string>
 #include <thread>
 
@@ -43,7 +44,8 @@ void usage() {
                "  --timeout-rate R    answer only after --timeout-s S [60]\n"
                "  --rate-limit-rate R HTTP 429 with Retry-After: 1\n"
                "  --server-error-rate R  HTTP 503\n"
-               "  --seed N            [1]\n");
+               "  --seed N            [1]\n"
+               "  --faults SPEC       the same in one word: none | server_error=1,rate_limit=0.2,seed=3,...\n");
 }
 
 }  // namespace
@@ -84,6 +86,29 @@ int main(int argc, char** argv) {
       else if (a == "--rate-limit-rate") rate(f.rate_limit);
       else if (a == "--server-error-rate") rate(f.server_error);
       else if (a == "--seed") f.seed = std::stoull(next());
+      else if (a == "--faults") {
+        // one word for deployments: none | name=rate,... (malformed, content_tool_call, wrong_tool,
+        // timeout, timeout_s, rate_limit, server_error, seed)
+        std::string spec = next();
+        if (spec != "none" && !spec.empty()) {
+          std::stringstream ss(spec);
+          for (std::string kv; std::getline(ss, kv, ',');) {
+            auto eq = kv.find('=');
+            if (eq == std::string::npos) throw std::invalid_argument(kv);
+            const std::string k = kv.substr(0, eq);
+            const double v = std::stod(kv.substr(eq + 1));
+            if (k == "malformed") f.malformed = v;
+            else if (k == "content_tool_call") f.content_tool_call = v;
+            else if (k == "wrong_tool") f.wrong_tool = v;
+            else if (k == "timeout") f.timeout = v;
+            else if (k == "timeout_s") f.timeout_s = v;
+            else if (k == "rate_limit") f.rate_limit = v;
+            else if (k == "server_error") f.server_error = v;
+            else if (k == "seed") f.seed = static_cast<unsigned long long>(v);
+            else throw std::invalid_argument(k);
+          }
+        }
+      }
       else if (a == "--help" || a == "-h") return usage(), 0;
       else {
         std::fprintf(stderr, "sm-vlm-standin: unknown option %s\n", a.c_str());

@@ -1,6 +1,7 @@
 #include "step.hpp"
 
 #include <algorithm>
+#include <chrono>
 
 #include "json_text.hpp"
 

@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <ctime>
 #include <filesystem>
+#include <algorithm>
 #include <fstream>
 #include <random>
 #include <set>
@@ -250,8 +251,7 @@ std::string TraceWriter::store_image(const Image& image) {
         if (w <= 0) break;
         off += static_cast<std::size_t>(w);
       }
-      ::fsync(fd);
-      ::close(fd);
+      ::close(fd);  // rename makes it appear whole; see append() for why there is no fsync
       if (off == image.bytes.size()) fs::rename(tmp, full);
       else fs::remove(tmp);
     }
@@ -264,10 +264,9 @@ void TraceWriter::append(const json& line) {
   std::lock_guard<std::mutex> lock(mu_);
   int fd = ::open(file_.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
   if (fd < 0) return;
-  ssize_t w = ::write(fd, s.data(), s.size());  // one write: lines never interleave
+  ssize_t w = ::write(fd, s.data(), s.size());  // one write: lines never interleave or tear
   (void)w;
-  ::fsync(fd);
-  ::close(fd);
+  ::close(fd);  // no fsync per line (it cost up to 40 ms): a crash can lose the tail, never earlier lines
 }
 
 // ---------------------------------------------------------------- tool calls
@@ -374,11 +373,33 @@ Client::Client(ModelConfig config, std::shared_ptr<TraceWriter> trace) : config_
   sleeper = [](double s) { std::this_thread::sleep_for(std::chrono::duration<double>(s)); };
 }
 
-json Client::request_body(const ChatRequest& r) const {
+json Client::request_body(const ChatRequest& request) const {
+  ChatRequest r = request;
+  for (auto& img : r.images) img = fit_image(img, config_.max_image_side);
+  return body_of(r);
+}
+
+ChatRequest Client::prepared(const ChatRequest& request) {
+  ChatRequest r = request;
+  for (auto& img : r.images) {
+    std::lock_guard<std::mutex> lock(cache_mu_);
+    auto hit = std::find_if(fit_cache_.begin(), fit_cache_.end(), [&](const auto& e) { return e.first == img.bytes; });
+    if (hit != fit_cache_.end()) {
+      img = hit->second;
+      continue;
+    }
+    Image fitted = fit_image(img, config_.max_image_side);
+    fit_cache_.emplace_back(img.bytes, fitted);
+    if (fit_cache_.size() > 4) fit_cache_.erase(fit_cache_.begin());
+    img = std::move(fitted);
+  }
+  return r;
+}
+
+json Client::body_of(const ChatRequest& r) const {
   json content = json::array();
   for (const auto& t : r.text) content.push_back({{"type", "text"}, {"text", t}});
-  for (const auto& img : r.images) {
-    Image fitted = fit_image(img, config_.max_image_side);
+  for (const auto& fitted : r.images) {
     std::string mime = fitted.mime.empty() ? detect_mime(fitted.bytes) : fitted.mime;
     if (mime.empty()) mime = "application/octet-stream";
     content.push_back({{"type", "image_url"}, {"image_url", {{"url", "data:" + mime + ";base64," + base64(fitted.bytes)}}}});
@@ -498,8 +519,9 @@ ChatResponse Client::attempt(const std::string& body, long& status, std::string&
   return r;
 }
 
-ChatResponse Client::chat(const ChatRequest& request) {
-  const std::string body = request_body(request).dump(-1, ' ', false, json::error_handler_t::replace);
+ChatResponse Client::chat(const ChatRequest& original) {
+  const ChatRequest request = prepared(original);
+  const std::string body = body_of(request).dump(-1, ' ', false, json::error_handler_t::replace);
   auto t0 = std::chrono::steady_clock::now();
   ChatResponse r;
   std::mt19937_64 rng(jitter_state_++);
@@ -569,7 +591,7 @@ void Client::trace(const ChatRequest& request, const ChatResponse& r) {
   if (!request.system.empty()) messages.push_back({{"role", "system"}, {"content", request.system}});
   json content = json::array();
   for (const auto& t : request.text) content.push_back({{"type", "text"}, {"text", t}});
-  for (const auto& img : request.images) content.push_back({{"type", "image_file"}, {"path", trace_->store_image(fit_image(img, config_.max_image_side))}});
+  for (const auto& img : request.images) content.push_back({{"type", "image_file"}, {"path", trace_->store_image(img)}});
   messages.push_back({{"role", "user"}, {"content", content}});
   for (const auto& m : request.extra_messages) messages.push_back(m);
   json line = {{"timestamp", now_iso()},

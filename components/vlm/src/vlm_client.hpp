@@ -96,7 +96,7 @@ struct ChatResponse {
   json raw;  // the response body (null when none)
 };
 
-// Appends one JSON object per call to <dir>/trace.jsonl (one write(2) per line, O_APPEND, fsync).
+// Appends one JSON object per call to <dir>/trace.jsonl (one write(2) per line, O_APPEND).
 // Images are written once to <dir>/images/<hash>.<ext> and referenced by path.
 class TraceWriter {
  public:
@@ -135,6 +135,12 @@ class Client {
  private:
   ChatResponse attempt(const std::string& body, long& status, std::string& retry_after, bool& retryable);
   void trace(const ChatRequest& request, const ChatResponse& response);
+  // The request with its images fitted (once; the last few results are cached by content, since a
+  // step sends the same observation in several calls).
+  ChatRequest prepared(const ChatRequest& request);
+  json body_of(const ChatRequest& prepared) const;
+  std::mutex cache_mu_;
+  std::vector<std::pair<std::string, Image>> fit_cache_;  // (original bytes, fitted)
 
   ModelConfig config_;
   std::shared_ptr<TraceWriter> trace_;
