@@ -14,3 +14,6 @@ set_target_properties(tools_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BI
 add_executable(prompt_bench prompt_bench.cpp)
 target_link_libraries(prompt_bench PRIVATE sm_sim sm_vlm)
 set_target_properties(prompt_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+add_executable(episode_stats episode_stats.cpp)
+target_link_libraries(episode_stats PRIVATE nlohmann_json::nlohmann_json)
+set_target_properties(episode_stats PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

@@ -73,3 +73,20 @@ target_include_directories(sm_prompt_tests PRIVATE support)
 target_link_libraries(sm_prompt_tests PRIVATE sm_test_support GTest::gtest_main)
 add_dependencies(sm_prompt_tests spacemind)
 gtest_discover_tests(sm_prompt_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
+
+# The reasoning modes' flows with scripted model replies (no simulator, no bus).
+add_executable(sm_agent_tests test_agent_modes.cpp)
+target_include_directories(sm_agent_tests PRIVATE support)
+target_link_libraries(sm_agent_tests PRIVATE sm_agent_logic sm_test_support PkgConfig::HTTPLIB_T Threads::Threads GTest::gtest_main)
+gtest_discover_tests(sm_agent_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
+
+# Memory rendering and the referee (plain logic).
+add_executable(sm_memory_referee_tests test_memory_referee.cpp)
+target_link_libraries(sm_memory_referee_tests PRIVATE sm_memory_logic sm_referee_logic sm_test_support GTest::gtest_main)
+gtest_discover_tests(sm_memory_referee_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60)
+
+# Whole episodes with `spacemind run` (each on its own domain; heavy, so long timeouts).
+add_executable(sm_episode_tests test_episodes.cpp)
+target_link_libraries(sm_episode_tests PRIVATE sm_test_support nlohmann_json::nlohmann_json GTest::gtest_main)
+add_dependencies(sm_episode_tests spacemind sm-sim sm-vlm-standin)
+gtest_discover_tests(sm_episode_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 200)

@@ -155,3 +155,31 @@ class NeedsPort : public Component {
 };
 SM_REGISTER_COMPONENT(NeedsPort)
 }  // namespace sm::test
+
+TEST(Deployment, ArgumentsHaveDefaultsOverridesAndServiceVariables) {
+  const std::string xml = R"(<deployment name="a" domain="3">
+  <arg name="satellite" default="CAPSTONE"/>
+  <arg name="url" default="${vlm.url}/v1" doc="where the model is"/>
+  <service name="vlm" type="exec" command="prog --port ${port}"/>
+  <process name="p"><component name="k" type="knowledge.Knowledge"><param name="satellite" value="${arg.satellite}"/></component></process>
+</deployment>)";
+  const std::string file = sm::test::write_temp_file("args.xml", xml);
+  auto r = sm::load_deployment(file, sm::Registry::instance());
+  ASSERT_TRUE(r.ok()) << r.report();
+  auto vars = sm::service_vars(*r.deployment, {{"vlm", 4321}});
+  EXPECT_EQ(vars["arg.satellite"], "CAPSTONE");
+  EXPECT_EQ(vars["arg.url"], "http://127.0.0.1:4321/v1") << "a default may use service variables";
+  auto o = sm::load_deployment(file, sm::Registry::instance(), {{"satellite", "IBEX"}});
+  ASSERT_TRUE(o.ok()) << o.report();
+  EXPECT_EQ(sm::service_vars(*o.deployment, {})["arg.satellite"], "IBEX");
+  auto bad = sm::load_deployment(file, sm::Registry::instance(), {{"satelite", "IBEX"}});
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.report().find("unknown argument 'satelite'"), std::string::npos) << bad.report();
+  EXPECT_NE(bad.report().find("did you mean 'satellite'?"), std::string::npos) << bad.report();
+}
+
+TEST(Deployment, ShippedEpisodeDeploymentIsValid) {
+  auto r = sm::load_deployment(sm::test::source_dir() + "/deployment/episode.xml", sm::Registry::instance());
+  ASSERT_TRUE(r.ok()) << r.report();
+  EXPECT_GE(r.deployment->args.size(), 10u);
+}

@@ -259,6 +259,20 @@ TEST(SimWorld, CollisionIsDetectedGeometricallyAndOnlyOnContact) {
   EXPECT_TRUE(s.capture(1).pose_truth.at("collision").get<bool>());
 }
 
+TEST(SimWorld, OpenSurfacesAheadAreNotMistakenForContact) {
+  // Huygens' heat shield is an open cone facing the servicer: a one-ray parity test called every
+  // point in front of it "inside" (false collisions on every approach step).
+  SimConfig cfg;
+  Simulator s(model("Huygens"), cfg);  // starts at (-11, 0, 0)
+  s.pose_change(Vec3(3, 0, 0), Euler{});
+  s.pose_change(Vec3(3, 0, 0), Euler{});
+  s.pose_change(Vec3(1, 0, 0), Euler{});
+  EXPECT_EQ(s.collisions(), 0);
+  EXPECT_GT(s.capture(1).pose_truth.at("surface_distance_m").get<double>(), 1.0);
+  s.pose_change(Vec3(6, 0, 0), Euler{});  // into the probe
+  EXPECT_EQ(s.collisions(), 1);
+}
+
 TEST(SimWorld, OrbitalModeDriftsBetweenCommandsAndCountsDeltaV) {
   SimConfig cfg;
   cfg.dynamics = "cw";

@@ -167,7 +167,7 @@ class Agent : public Component {
   // The LiDAR frame of the observation (same backend stamp), waiting briefly; else the latest.
   std::optional<LidarSummary> lidar_for(std::uint64_t stamp) {
     std::unique_lock<std::mutex> lock(mu_);
-    cv_.wait_for(lock, std::chrono::milliseconds(500), [&] { return abort_ || (lidar_frame_ && lidar_frame_->stamp >= stamp); });
+    cv_.wait_for(lock, std::chrono::milliseconds(200), [&] { return abort_ || (lidar_frame_ && lidar_frame_->stamp >= stamp); });
     if (!lidar_frame_) return std::nullopt;
     return lidar_frame_->summary;
   }

@@ -50,6 +50,7 @@ std::string thought_of(const std::string& text) {
   auto p = text.find("Thought:");
   if (p == std::string::npos) return collapse(text, 400);
   std::string t = text.substr(p + 8);
+  while (!t.empty() && (t.front() == ' ' || t.front() == '\n')) t.erase(t.begin());
   for (const char* cut : {"\nNext step I will", "\nObservation:", "\nAction:", "\nTool:", "<tool_call>"}) {
     auto c = t.find(cut);
     if (c != std::string::npos) t = t.substr(0, c);

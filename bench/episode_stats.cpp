@@ -1,0 +1,40 @@
+// episode_stats: reads steps.jsonl files and prints the per-step framework overhead (median, p99)
+// and the prompt size per step (median, max).
+#include <algorithm>
+#include <cstdio>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+static double pct(std::vector<double> v, double p) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(p * v.size()))];
+}
+
+int main(int argc, char** argv) {
+  std::vector<double> overhead_ms, model_ms, prompt_bytes, image_bytes;
+  int files = 0;
+  for (int i = 1; i < argc; ++i) {
+    std::ifstream in(argv[i]);
+    if (!in) continue;
+    ++files;
+    for (std::string l; std::getline(in, l);) {
+      auto j = nlohmann::json::parse(l, nullptr, false);
+      if (j.is_discarded()) continue;
+      if (j["overhead_s"].is_number()) overhead_ms.push_back(j["overhead_s"].get<double>() * 1000);
+      if (j["model_latency_s"].is_number()) model_ms.push_back(j["model_latency_s"].get<double>() * 1000);
+      if (j["prompt_bytes"].is_number()) prompt_bytes.push_back(j["prompt_bytes"].get<double>());
+      if (j["image_bytes"].is_number()) image_bytes.push_back(j["image_bytes"].get<double>());
+    }
+  }
+  std::printf("episodes %d, steps %zu\n", files, prompt_bytes.size());
+  std::printf("framework overhead per step (ms)   median %7.1f   p99 %7.1f   (n=%zu; goal <= 20 ms median)\n", pct(overhead_ms, 0.5),
+              pct(overhead_ms, 0.99), overhead_ms.size());
+  std::printf("stand-in model time per step (ms)  median %7.1f   p99 %7.1f\n", pct(model_ms, 0.5), pct(model_ms, 0.99));
+  std::printf("prompt text per step (bytes)       median %7.0f   max %7.0f\n", pct(prompt_bytes, 0.5), pct(prompt_bytes, 1.0));
+  std::printf("camera frame per step (PNG bytes)  median %7.0f   max %7.0f\n", pct(image_bytes, 0.5), pct(image_bytes, 1.0));
+  return files ? 0 : 1;
+}

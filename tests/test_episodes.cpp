@@ -1,0 +1,190 @@
+// Whole episodes through `spacemind run`: redis-server, the simulator, the stand-in model, the
+// gateway, every component and the referee, on a private loopback domain. The stand-in is a
+// rule-based pilot, so these check the system, not a model.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
+#include "support/test_support.hpp"
+
+using namespace std::chrono_literals;
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Episode {
+  int rc = -1;
+  std::string out;
+  fs::path dir;
+  json summary;
+  std::vector<json> steps;
+};
+
+Episode run(const std::vector<std::string>& args, std::chrono::seconds limit = 120s) {
+  static int n = 0;
+  Episode e;
+  e.dir = fs::path(sm::test::write_temp_file("episodes/.keep", "")).parent_path() / ("ep" + std::to_string(++n));
+  std::vector<std::string> argv = {sm::test::spacemind_exe(), "run", "--domain", std::to_string(sm::test::unique_domain()), "--out", e.dir.string()};
+  argv.insert(argv.end(), args.begin(), args.end());
+  sm::test::Subprocess p(argv);
+  e.rc = p.wait_exit(limit);
+  e.out = p.output();
+  if (e.rc == -1) {
+    p.signal(SIGINT);
+    p.wait_exit(40s);
+  }
+  std::ifstream s(e.dir / "summary.json");
+  if (s) e.summary = json::parse(s, nullptr, false);
+  std::ifstream st(e.dir / "steps.jsonl");
+  for (std::string l; std::getline(st, l);) e.steps.push_back(json::parse(l, nullptr, false));
+  return e;
+}
+
+std::string why(const Episode& e) {
+  std::ifstream log(e.dir / "launch.log");
+  std::string tail((std::istreambuf_iterator<char>(log)), {});
+  if (tail.size() > 4000) tail = tail.substr(tail.size() - 4000);
+  return e.out + "\n--- launch.log (tail) ---\n" + tail;
+}
+
+}  // namespace
+
+class RendezvousMatrix : public ::testing::TestWithParam<std::tuple<std::string, std::string>> {};
+
+TEST_P(RendezvousMatrix, SucceedsInTheBandWithTheStandIn) {
+  const auto& [satellite, mode] = GetParam();
+  Episode e = run({"--satellite", satellite, "--mode", mode});
+  ASSERT_EQ(e.rc, 0) << why(e);
+  EXPECT_EQ(e.summary["success"], true) << e.summary.dump(2);
+  EXPECT_EQ(e.summary["satellite"], satellite);
+  EXPECT_EQ(e.summary["mode"], mode);
+  EXPECT_EQ(e.summary["collisions"], 0);
+  const double d = e.summary["final_surface_distance_m"];
+  EXPECT_GE(d, 1.0);
+  EXPECT_LE(d, 3.0);
+  EXPECT_NE(e.out.find("OUTCOME: SUCCESS"), std::string::npos);
+}
+
+INSTANTIATE_TEST_SUITE_P(AllSatellitesAllModes, RendezvousMatrix,
+                         ::testing::Combine(::testing::Values("CAPSTONE", "IBEX", "BioSentinel", "New_Horizons", "Huygens"),
+                                            ::testing::Values("standard", "react", "prospective")),
+                         [](const auto& info) { return std::get<0>(info.param) + "_" + std::get<1>(info.param); });
+
+TEST(Episodes, TheEpisodeFolderHoldsStepsTracesFramesAndTheSummary) {
+  Episode e = run({});
+  ASSERT_EQ(e.rc, 0) << why(e);
+  const unsigned steps = e.summary["steps"];
+  ASSERT_EQ(e.steps.size(), steps) << "one record per step";
+  for (unsigned i = 0; i < steps; ++i) {
+    EXPECT_EQ(e.steps[i]["step"], i + 1);
+    EXPECT_TRUE(e.steps[i]["range_m"].is_number()) << "the LiDAR range of the observation";
+  }
+  EXPECT_EQ(e.steps.back()["tool"], "terminate_navigation");
+  std::ifstream trace(e.dir / "trace" / "trace.jsonl");
+  std::vector<json> calls;
+  for (std::string l; std::getline(trace, l);) calls.push_back(json::parse(l));
+  ASSERT_GE(calls.size(), steps + 1);
+  EXPECT_EQ(calls[0]["call_type"], "skill_route") << "the gateway's routing call comes first";
+  EXPECT_EQ(calls[1]["call_type"], "decision");
+  EXPECT_EQ(calls[1]["step"], 1);
+  EXPECT_TRUE(fs::exists(e.dir / "frames" / "step_001.png"));
+  EXPECT_TRUE(fs::exists(e.dir / "launch.log"));
+  // progress lines and the outcome
+  EXPECT_NE(e.out.find("skills: task-rendezvous"), std::string::npos) << e.out;
+  EXPECT_NE(e.out.find("step 1  set_position"), std::string::npos) << e.out;
+  EXPECT_NE(e.out.find("OUTCOME: SUCCESS"), std::string::npos);
+  // the same folder is not reused
+  sm::test::Subprocess again({sm::test::spacemind_exe(), "run", "--out", e.dir.string()});
+  EXPECT_EQ(again.wait_exit(30s), 1);
+  EXPECT_NE(again.output().find("not empty"), std::string::npos);
+}
+
+TEST(Episodes, SearchThenApproachFindsTheTarget) {
+  Episode e = run({"--task", "search-then-approach"});
+  ASSERT_EQ(e.rc, 0) << why(e);
+  EXPECT_EQ(e.summary["success"], true) << e.summary.dump(2);
+  EXPECT_EQ(e.steps.front()["tool"], "set_attitude") << "it starts by turning to look";
+}
+
+TEST(Episodes, InspectionReturnsAFiveFieldReportAndAScore) {
+  Episode e = run({"--task", "inspection-diagnosis"});
+  ASSERT_EQ(e.rc, 0) << why(e);
+  const json& report = e.summary["inspection_report"];
+  for (const char* k : {"type", "components", "appearance", "function", "status"}) {
+    ASSERT_TRUE(report.contains(k)) << k << e.summary.dump(2);
+    EXPECT_FALSE(report[k].get<std::string>().empty()) << k;
+  }
+  ASSERT_TRUE(e.summary["inspection_score"].is_number());
+  EXPECT_GT(e.summary["inspection_score"].get<double>(), 40);
+  EXPECT_LE(e.summary["inspection_score"].get<double>(), 100);
+  EXPECT_NE(e.out.find("inspection score"), std::string::npos);
+}
+
+TEST(Episodes, FlyAroundEndsAboveTheTarget) {
+  Episode e = run({"--task", "fly-around-above"});
+  ASSERT_EQ(e.rc, 0) << why(e);
+  EXPECT_EQ(e.summary["evaluation_profile"], "final_cone_position_success");
+  EXPECT_EQ(e.summary["success"], true) << e.summary.dump(2);
+}
+
+class HarderConditions : public ::testing::TestWithParam<std::vector<std::string>> {};
+
+TEST_P(HarderConditions, RunToACleanOutcome) {
+  Episode e = run(GetParam());
+  ASSERT_TRUE(e.rc == 0 || e.rc == 3) << "success or a named failure, never a hang or a crash\n" << why(e);
+  ASSERT_TRUE(e.summary.is_object()) << why(e);
+  if (e.rc == 3) {
+    const std::string f = e.summary["failure"];
+    const std::vector<std::string> names = {"collision", "timeout", "target_lost", "overshoot", "out_of_band", "delta_v_exceeded", "no_tool_calls", "aborted"};
+    EXPECT_NE(std::find(names.begin(), names.end(), f), names.end()) << f;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(ConditionsAndStress, HarderConditions,
+                         ::testing::Values(std::vector<std::string>{"--condition", "C2"}, std::vector<std::string>{"--condition", "C3"},
+                                           std::vector<std::string>{"--task", "search-then-approach", "--condition", "C2"},
+                                           std::vector<std::string>{"--task", "search-then-approach", "--condition", "C3"},
+                                           std::vector<std::string>{"--stress", "E1"}, std::vector<std::string>{"--stress", "E1T"},
+                                           std::vector<std::string>{"--stress", "E3N"}, std::vector<std::string>{"--stress", "E3F"},
+                                           std::vector<std::string>{"--stress", "E4L"}, std::vector<std::string>{"--stress", "E4E"},
+                                           std::vector<std::string>{"--delta-v-budget", "4"}),
+                         [](const auto& info) {
+                           std::string n;
+                           for (const auto& a : info.param)
+                             for (char c : a) n += std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
+                           return n;
+                         });
+
+TEST(EpisodeFaults, ASilentSimulatorEndsTheEpisodeAsSensorLoss) {
+  auto t0 = std::chrono::steady_clock::now();
+  Episode e = run({"--set", "sensor_outage_after=3", "--set", "observation_timeout=3"});
+  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_EQ(e.rc, 3) << why(e);
+  EXPECT_EQ(e.summary["failure"], "aborted");
+  EXPECT_NE(e.summary["detail"].get<std::string>().find("sensor_loss"), std::string::npos) << e.summary.dump(2);
+  EXPECT_LT(took, 60) << "bounded waits: control's 10 s, then the agent's 3 s";
+  ASSERT_FALSE(e.steps.empty());
+  EXPECT_EQ(e.steps.back()["tool_ok"], false) << "the last motion was never observed";
+}
+
+TEST(EpisodeFaults, AFailingModelEndpointIsRetriedThenHeldUntilTheNoActionLimit) {
+  Episode e = run({"--set", "standin_faults=server_error=1"});
+  ASSERT_EQ(e.rc, 3) << why(e);
+  EXPECT_EQ(e.summary["failure"], "no_tool_calls") << e.summary.dump(2);
+  ASSERT_EQ(e.steps.size(), 5u);
+  for (const auto& s : e.steps) {
+    EXPECT_EQ(s["tool"], "") << "a safe hold: nothing executed";
+    EXPECT_NE(s["result"].get<std::string>().find("HTTP 503"), std::string::npos);
+  }
+  std::ifstream trace(e.dir / "trace" / "trace.jsonl");
+  std::string first;
+  std::getline(trace, first);
+  std::getline(trace, first);  // the first decision call (after routing)
+  json call = json::parse(first);
+  EXPECT_EQ(call["attempts"], 4) << "retried before giving up";
+  EXPECT_EQ(e.summary["collisions"], 0);
+}
