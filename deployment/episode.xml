@@ -20,6 +20,8 @@
   <arg name="standin_faults" default="none" doc="stand-in fault rates, e.g. server_error=1 or malformed=0.2,seed=3"/>
   <arg name="sensor_outage_after" default="0" doc="fault injection: the simulator stops capturing after N frames (0: never)"/>
   <arg name="observation_timeout" default="10" doc="longest wait for a new observation, s"/>
+  <arg name="memory_summary" default="rule" doc="long-term memory summary: rule or llm"/>
+  <arg name="judge" default="rubric" doc="inspection scoring: rubric, or llm (a model judge beside the rubric)"/>
 
   <service name="redis" type="redis-server"/>
   <service name="vlm" type="exec"
@@ -61,6 +63,10 @@
     <component name="memory" type="memory.Memory">
       <param name="memory_steps" value="8"/>
       <param name="episode_dir" value="${arg.episode_dir}"/>
+      <param name="summary" value="${arg.memory_summary}"/>
+      <param name="model" value="${arg.model}"/>
+      <param name="base_url" value="${arg.vlm_url}"/>
+      <param name="trace_dir" value="${arg.episode_dir}/trace"/>
     </component>
     <component name="agent" type="agent.Agent">
       <param name="task" value="${arg.task}"/>
@@ -84,6 +90,9 @@
       <param name="condition" value="${arg.condition}"/>
       <param name="delta_v_budget_m" value="${arg.delta_v_budget}"/>
       <param name="episode_dir" value="${arg.episode_dir}"/>
+      <param name="judge" value="${arg.judge}"/>
+      <param name="model" value="${arg.model}"/>
+      <param name="base_url" value="${arg.vlm_url}"/>
     </component>
   </process>
 

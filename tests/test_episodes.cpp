@@ -131,6 +131,26 @@ TEST(Episodes, FlyAroundEndsAboveTheTarget) {
   EXPECT_EQ(e.summary["success"], true) << e.summary.dump(2);
 }
 
+TEST(Episodes, TheLlmOptionsSummarizeMemoryAndJudgeTheInspection) {
+  Episode s = run({"--task", "search-then-approach", "--set", "memory_summary=llm"});
+  ASSERT_EQ(s.rc, 0) << why(s);
+  ASSERT_GT(s.steps.size(), 9u) << "long enough for older steps to be summarized";
+  std::ifstream trace(s.dir / "trace" / "trace.jsonl");
+  bool summarized = false, used = false;
+  for (std::string l; std::getline(trace, l);) {
+    json c = json::parse(l);
+    if (c["call_type"] == "memory_summary" && c["response"].is_object()) summarized = true;
+    if (c["call_type"] == "decision" && c.dump().find(" (model):") != std::string::npos) used = true;
+  }
+  EXPECT_TRUE(summarized) << "a memory_summary call was made";
+  EXPECT_TRUE(used) << "a later decision prompt carries the model's summary";
+  Episode i = run({"--task", "inspection-diagnosis", "--set", "judge=llm"});
+  ASSERT_EQ(i.rc, 0) << why(i);
+  ASSERT_TRUE(i.summary.contains("llm_judge")) << i.summary.dump(2);
+  EXPECT_TRUE(i.summary["llm_judge"]["score"].is_number()) << i.summary.dump(2);
+  EXPECT_TRUE(i.summary["inspection_score"].is_number()) << "the deterministic rubric score stays";
+}
+
 class HarderConditions : public ::testing::TestWithParam<std::vector<std::string>> {};
 
 TEST_P(HarderConditions, RunToACleanOutcome) {

@@ -30,6 +30,12 @@ TEST(EpisodeMemory, RecentStepsInDetailOlderOnesSummarized) {
   EXPECT_NE(t.find("Step 5: no action (hold) -> REFUSED/FAILED: model call failed"), std::string::npos);
   EXPECT_NE(t.find("Step 6: set_position {\"dx\":2.0,\"dy\":0,\"dz\":0} -> Position change sent | LiDAR nearest 4.80 m | reasoning: closer"), std::string::npos);
   EXPECT_LT(t.find("Summary of steps"), t.find("Recent steps:"));
+  // a model's summary of steps 1-2 stands for them; step 3 keeps the rule-based summary
+  const std::string h = m.render("Summary of steps 1-2 (model):\nclosed 3 m, turned 10 deg\n", 2);
+  EXPECT_NE(h.find("closed 3 m, turned 10 deg"), std::string::npos) << h;
+  EXPECT_NE(h.find("Summary of steps 3-3:"), std::string::npos) << h;
+  EXPECT_EQ(h.find("Summary of steps 1-3:"), std::string::npos);
+  EXPECT_NE(h.find("Step 6: set_position"), std::string::npos);
 }
 
 namespace {

@@ -5,14 +5,19 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <condition_variable>
+#include <deque>
 #include <filesystem>
 #include <map>
+#include <set>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
 #include "memory.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
+#include "vlm_client.hpp"
 
 namespace sm::memory {
 
@@ -29,6 +34,11 @@ class Memory : public Component {
                                      ParamSpec::Bool("enabled", true, "false: every context is empty (ablation)"),
                                      ParamSpec::String("episode_dir", "", "folder for steps.jsonl (empty: not persisted)"),
                                      ParamSpec::Double("wait_s", 2.0, "s", "longest wait for a step record a request names").range(0, 60),
+                                     ParamSpec::String("summary", "rule", "long-term summary: rule (deterministic) or llm (a text-only model call, the rule summary as fallback)").fixed(),
+                                     ParamSpec::String("models_file", vlm::default_models_file(), "model endpoints (summary=llm)").fixed(),
+                                     ParamSpec::String("model", "standin", "model alias (summary=llm)"),
+                                     ParamSpec::String("base_url", "", "overrides the model's base_url (summary=llm)"),
+                                     ParamSpec::String("trace_dir", "", "trace of the summary calls (empty: none)"),
                                  }};
     return i;
   }
@@ -44,6 +54,26 @@ class Memory : public Component {
           post([this, req, reply = std::move(reply)] { on_request(req, reply); });
         });
     every(std::chrono::milliseconds(100), [this] { expire(); });
+    const std::string mode = params().get_string("summary");
+    if (mode != "rule" && mode != "llm") throw std::runtime_error("summary must be rule or llm");
+    if (mode == "llm") {
+      vlm::ModelConfig cfg = vlm::load_model_config(params().get_string("models_file"), params().get_string("model"));
+      if (!params().get_string("base_url").empty()) cfg.base_url = params().get_string("base_url");
+      std::shared_ptr<vlm::TraceWriter> trace;
+      if (!params().get_string("trace_dir").empty()) trace = std::make_shared<vlm::TraceWriter>(params().get_string("trace_dir"));
+      client_ = std::make_unique<vlm::Client>(cfg, trace);
+      worker_ = std::thread([this] { summarize_loop(); });
+    }
+  }
+
+ public:
+  ~Memory() override {
+    {
+      std::lock_guard<std::mutex> lock(work_mu_);
+      stopping_ = true;
+      work_cv_.notify_all();
+    }
+    if (worker_.joinable()) worker_.join();
   }
 
  public:
@@ -111,7 +141,13 @@ class Memory : public Component {
     c.episode_id(w.req.episode_id());
     c.complete(complete);
     if (params().get_bool("enabled")) {
-      c.text(m.render());
+      std::string text = m.render();
+      if (client_ && m.summarized_count() > 0) {
+        auto it = llm_summaries_.find(w.req.episode_id());
+        if (it != llm_summaries_.end()) text = m.render(it->second.second, it->second.first);
+        request_summary(w.req.episode_id(), m);
+      }
+      c.text(text);
       c.detailed_steps(static_cast<std::uint32_t>(m.detailed_count()));
       c.summarized_steps(static_cast<std::uint32_t>(m.summarized_count()));
     }
@@ -143,6 +179,62 @@ class Memory : public Component {
     if (w != static_cast<ssize_t>(line.size())) emit_event(::sm::Severity::SEVERITY_ERROR, "persist_failed", "short write to steps.jsonl");
   }
 
+  // summary=llm: older steps are condensed by a model on a worker thread (never the executor); until
+  // the answer is in, and whenever the call fails, the rule-based summary stands.
+  void request_summary(const std::string& episode, const EpisodeMemory& m) {
+    // one model call per 4 newly summarized steps; the latest answer covers the steps it saw and
+    // the rule-based summary covers the rest
+    const std::size_t n = m.summarized_count();
+    auto it = requested_.find(episode);
+    if (it != requested_.end() && n < it->second + 4) return;
+    requested_[episode] = n;
+    std::lock_guard<std::mutex> lock(work_mu_);
+    work_.push_back({{episode, n}, m.summarize(n)});
+    work_cv_.notify_one();
+  }
+  void summarize_loop() {
+    for (;;) {
+      std::pair<std::pair<std::string, std::size_t>, std::string> job;
+      {
+        std::unique_lock<std::mutex> lock(work_mu_);
+        work_cv_.wait(lock, [&] { return stopping_ || !work_.empty(); });
+        if (stopping_) return;
+        job = work_.front();
+        work_.pop_front();
+      }
+      vlm::ChatRequest r;
+      r.call_type = "memory_summary";
+      r.system = "You condense the older steps of a spacecraft navigation episode into a short memory for the pilot. "
+                 "Keep every number that matters (distances, net motions, angles), the refusals and what they taught. "
+                 "At most five short lines. Plain text, no preamble.";
+      r.text = {"Older steps, as recorded:\n" + job.second};
+      r.metadata = {{"episode_id", job.first.first}, {"summarized_steps", job.first.second}};
+      vlm::ChatResponse resp = client_->chat(r);
+      if (!resp.ok || resp.content.find_first_not_of(" \n") == std::string::npos) {
+        post([this, e = resp.error] {
+          count("llm_summary_failures");
+          emit_event(::sm::Severity::SEVERITY_WARNING, "llm_summary_failed", "keeping the rule-based summary: " + e);
+        });
+        continue;
+      }
+      std::string text = "Summary of steps 1-" + std::to_string(job.first.second) + " (model):\n" + resp.content;
+      if (text.back() != '\n') text += '\n';
+      post([this, key = job.first, text] {
+        auto& slot = llm_summaries_[key.first];
+        if (key.second >= slot.first) slot = {key.second, text};
+        count("llm_summaries");
+      });
+    }
+  }
+
+  std::unique_ptr<vlm::Client> client_;
+  std::map<std::string, std::pair<std::size_t, std::string>> llm_summaries_;  // episode -> (steps covered, text)
+  std::map<std::string, std::size_t> requested_;                               // episode -> steps in the last request
+  std::mutex work_mu_;
+  std::condition_variable work_cv_;
+  std::deque<std::pair<std::pair<std::string, std::size_t>, std::string>> work_;
+  bool stopping_ = false;
+  std::thread worker_;
   std::map<std::string, EpisodeMemory> episodes_;
   std::vector<Waiting> waiting_;
   std::unique_ptr<bus::Reader<::sm::StepRecord>> steps_;

@@ -9,12 +9,15 @@
 #include <fstream>
 #include <map>
 #include <set>
+#include <thread>
 
 #include "manifest.hpp"
 #include "referee.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
+#include "json_text.hpp"
 #include "tool_registry.hpp"
+#include "vlm_client.hpp"
 
 namespace sm::referee {
 
@@ -34,6 +37,10 @@ class Referee : public Component {
             ParamSpec::String("satellites_file", SM_SATELLITES_FILE, "the simulator's models (part lists)").fixed(),
             ParamSpec::String("knowledge_dir", SM_KNOWLEDGE_DIR, "mission knowledge (type, mission)").fixed(),
             ParamSpec::Double("truth_wait_s", 3.0, "s", "longest wait for the last observation's truth").range(0, 60),
+            ParamSpec::String("judge", "rubric", "inspection: rubric (deterministic) or llm (adds a model judge's score beside the rubric's)").fixed(),
+            ParamSpec::String("models_file", vlm::default_models_file(), "model endpoints (judge=llm)").fixed(),
+            ParamSpec::String("model", "standin", "model alias (judge=llm)"),
+            ParamSpec::String("base_url", "", "overrides the model's base_url (judge=llm)"),
         }};
     return i;
   }
@@ -50,6 +57,14 @@ class Referee : public Component {
     status_ = std::make_unique<bus::Reader<::sm::EpisodeStatus>>(participant(), topics::kEpisodeStatus, bus::QosPreset::State,
                                                                 [this](const ::sm::EpisodeStatus& s) { post([this, s] { on_status(s); }); });
     every(std::chrono::milliseconds(100), [this] { check_pending(); });
+    const std::string judge = params().get_string("judge");
+    if (judge != "rubric" && judge != "llm") throw std::runtime_error("judge must be rubric or llm");
+  }
+
+ public:
+  ~Referee() override {
+    for (auto& t : judges_)
+      if (t.joinable()) t.join();
   }
 
  public:
@@ -95,6 +110,7 @@ class Referee : public Component {
     }
     if (st == ::sm::EPISODE_RUNNING) return;
     if (judged_.count(s.episode_id())) return;
+    judged_.insert(s.episode_id());  // one verdict per episode, even while a model judge is pending
     auto summary = nlohmann::json::parse(s.summary_json().empty() ? "{}" : s.summary_json(), nullptr, false);
     if (summary.is_discarded()) summary = nlohmann::json::object();
     Pending p{s, summary, std::chrono::steady_clock::now() + std::chrono::milliseconds(static_cast<int>(params().get_double("truth_wait_s") * 1000))};
@@ -151,7 +167,49 @@ class Referee : public Component {
       }
     }
     Verdict v = judge(f, truth ? &*truth : nullptr);
+    if (params().get_string("judge") == "llm" && truth && f.report.is_object()) {
+      // the model judge runs off the executor; the verdict is published when it has answered
+      judges_.emplace_back([this, p, f, v, truth = *truth] {
+        nlohmann::json llm = llm_judge(f.report, truth);
+        post([this, p, f, v, llm] { publish(p, f, v, llm); });
+      });
+      return;
+    }
+    publish(p, f, v, nullptr);
+  }
+
+  // A text-only model call on the reference's rubric; the score is clamped to [0, 100] (2 dp), a
+  // non-numeric answer gives null and the reason invalid_scorer_response.
+  nlohmann::json llm_judge(const nlohmann::json& report, const InspectionTruth& t) {
+    vlm::ModelConfig cfg = vlm::load_model_config(params().get_string("models_file"), params().get_string("model"));
+    if (!params().get_string("base_url").empty()) cfg.base_url = params().get_string("base_url");
+    vlm::Client client(cfg);
+    nlohmann::json comps = nlohmann::json::object();
+    for (const auto& [c, n] : t.components) comps[c] = n;
+    nlohmann::json labels = {{"type", t.type}, {"name_or_mission", t.name}, {"function", t.function}, {"status", t.status},
+                             {"key_components", comps}, {"visual_appearance", t.appearance}};
+    vlm::ChatRequest r;
+    r.call_type = "inspection_score";
+    r.system = "You are a strict evaluator of spacecraft inspection reports. Score the diagnosis against the labels on five "
+               "dimensions: type 20, components 30 (about 5 per correct component, counts matter), appearance 20, function 15, "
+               "status 15. Give partial credit; penalise anything fabricated. Answer JSON only: "
+               "{\"score\": 0-100, \"breakdown\": {\"type\", \"components\", \"appearance\", \"function\", \"status\"}, \"reason\": \"...\"}";
+    r.text = {"Target: " + t.name + "\nLabels:\n" + labels.dump(2) + "\nDiagnosis:\n" + report.dump(2)};
+    r.schema_name = "inspection_score";
+    r.response_schema = {{"type", "object"}, {"properties", {{"score", {{"type", "number"}}}, {"breakdown", {{"type", "object"}}}, {"reason", {{"type", "string"}}}}},
+                         {"required", {"score", "reason"}}};
+    auto resp = client.chat(r);
+    auto j = resp.ok ? vlm::extract_json_object(resp.content) : std::nullopt;
+    if (!j || !j->contains("score") || !(*j)["score"].is_number())
+      return {{"score", nullptr}, {"reason", resp.ok ? "invalid_scorer_response" : "judge call failed: " + resp.error}};
+    const double score = std::round(std::clamp((*j)["score"].get<double>(), 0.0, 100.0) * 100) / 100;
+    return {{"score", score}, {"breakdown", j->value("breakdown", nlohmann::json::object())}, {"reason", j->value("reason", "")}, {"model", cfg.alias}};
+  }
+
+  void publish(const Pending& p, const EpisodeFacts& f, const Verdict& v, const nlohmann::json& llm) {
+    const auto& s = p.status;
     nlohmann::json j = v.to_json(f);
+    if (!llm.is_null()) j["llm_judge"] = llm;
     j["episode_id"] = s.episode_id();
     j["satellite"] = params().get_string("satellite");
     j["mode"] = s.mode();
@@ -203,6 +261,7 @@ class Referee : public Component {
   std::map<std::string, Episode> episodes_;
   std::vector<Pending> pending_;
   std::set<std::string> judged_;
+  std::vector<std::thread> judges_;
 };
 
 SM_REGISTER_COMPONENT(Referee)

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <regex>
 #include <set>
+#include <sstream>
 
 #include "json_text.hpp"
 
@@ -23,6 +24,7 @@ const char* to_string(CallType t) {
     case CallType::Reflect: return "reflect";
     case CallType::Report: return "report";
     case CallType::Score: return "score";
+    case CallType::Summary: return "summary";
     case CallType::Text: return "text";
   }
   return "?";
@@ -199,6 +201,7 @@ CallType classify(const Prompt& p) {
   const std::string sys = lower(p.system), txt = lower(p.text);
   if (!p.tools.empty()) return has(sys, "begin skill mode-react") ? CallType::React : CallType::Decision;
   if (has(sys, "skill gateway")) return CallType::Route;
+  if (has(sys, "condense the older steps")) return CallType::Summary;
   if (has(sys, "reflector") || has(txt, "episode summary")) return CallType::Reflect;
   if (has(sys, "evaluator") && has(txt, "diagnosis")) return CallType::Score;
   if (has(sys, "inspection report") || has(txt, "inspection report")) return CallType::Report;
@@ -448,6 +451,15 @@ json answer(const json& body, const PilotOptions& o, CallType* type_out) {
                                 {"status", field("Status", nullptr)}}).dump());
     }
     case CallType::Score: return text_message(score(p).dump());
+    case CallType::Summary: {
+      // keep the recorded lines that carry numbers, at most five
+      std::string out;
+      int n = 0;
+      std::istringstream in(p.text);
+      for (std::string line; std::getline(in, line) && n < 5;)
+        if (line.rfind("- ", 0) == 0) out += line + "\n", ++n;
+      return text_message(out.empty() ? "No older steps worth keeping." : out);
+    }
     case CallType::Text: break;
   }
   return text_message("SpaceMind stand-in pilot (not a VLM): no rule for this request; it holds no tool call.");

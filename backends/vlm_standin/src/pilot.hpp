@@ -14,7 +14,7 @@ namespace sm::standin {
 
 using nlohmann::json;
 
-enum class CallType { Decision, React, Plan, Select, Route, Reflect, Report, Score, Text };
+enum class CallType { Decision, React, Plan, Select, Route, Reflect, Report, Score, Summary, Text };
 const char* to_string(CallType t);
 
 // What the camera shows, from the pixels alone (lit surface against black space).

@@ -42,15 +42,15 @@ std::string EpisodeMemory::detail(const StepView& s) const {
   return line;
 }
 
-std::string EpisodeMemory::summarize(std::size_t n) const {
-  if (n == 0) return "";
+std::string EpisodeMemory::summarize_range(std::size_t from, std::size_t n) const {
+  if (n <= from || n > steps_.size()) return "";
   double fwd = 0, lat = 0, vert = 0, pitch = 0, yaw = 0, roll = 0;
   int moves = 0, turns = 0, holds = 0, refused = 0;
   std::vector<std::string> sensing, refusals;
   std::set<std::string> sensed;
   std::optional<double> first_range, last_range;
-  unsigned first_step = steps_[0].step, last_step = steps_[n - 1].step;
-  for (std::size_t i = 0; i < n; ++i) {
+  unsigned first_step = steps_[from].step, last_step = steps_[n - 1].step;
+  for (std::size_t i = from; i < n; ++i) {
     const auto& s = steps_[i];
     if (s.range_m) {
       if (!first_range) first_range = s.range_m;
@@ -97,11 +97,16 @@ std::string EpisodeMemory::summarize(std::size_t n) const {
   return out;
 }
 
-std::string EpisodeMemory::render() const {
+std::string EpisodeMemory::render(const std::string& head_summary, std::size_t head_covers) const {
   if (steps_.empty()) return "";
   const std::size_t older = summarized_count();
   std::string out = "[Memory]\n";
-  if (older) out += summarize(older);
+  if (head_covers > 0 && head_covers <= older) {
+    out += head_summary;
+    out += summarize_range(head_covers, older);
+  } else if (older) {
+    out += summarize(older);
+  }
   out += "Recent steps:\n";
   for (std::size_t i = older; i < steps_.size(); ++i) out += detail(steps_[i]) + "\n";
   return out;
