@@ -208,3 +208,17 @@ TEST(EpisodeFaults, AFailingModelEndpointIsRetriedThenHeldUntilTheNoActionLimit)
   EXPECT_EQ(call["attempts"], 4) << "retried before giving up";
   EXPECT_EQ(e.summary["collisions"], 0);
 }
+
+TEST(Episodes, VlmUrlPointsTheWholeEpisodeAtAnotherEndpoint) {
+  // an OpenAI-compatible server of our choosing (here a second stand-in, with a marker in its log)
+  const int port = sm::test::free_loopback_port();
+  sm::test::Subprocess external({SM_STANDIN_EXE, "--port", std::to_string(port)});
+  ASSERT_TRUE(external.wait_for_output("listening", 10s)) << external.output();
+  Episode e = run({"--vlm-url", "http://127.0.0.1:" + std::to_string(port) + "/v1", "--model", "standin"});
+  ASSERT_EQ(e.rc, 0) << why(e);
+  EXPECT_NE(external.output().find("call=route"), std::string::npos) << "the gateway used it";
+  EXPECT_NE(external.output().find("call=decision"), std::string::npos) << "the agent used it";
+  std::ifstream log(e.dir / "launch.log");
+  std::string all((std::istreambuf_iterator<char>(log)), {});
+  EXPECT_EQ(all.find("[vlm] [standin] #1 call"), std::string::npos) << "the deployment's own stand-in got no call";
+}
