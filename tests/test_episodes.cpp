@@ -222,3 +222,17 @@ TEST(Episodes, VlmUrlPointsTheWholeEpisodeAtAnotherEndpoint) {
   std::string all((std::istreambuf_iterator<char>(log)), {});
   EXPECT_EQ(all.find("[vlm] [standin] #1 call"), std::string::npos) << "the deployment's own stand-in got no call";
 }
+
+TEST(Episodes, UnknownTaskSatelliteModeOrConditionIsRefusedBeforeAnythingStarts) {
+  for (const auto& [opt, value, msg] : std::vector<std::tuple<std::string, std::string, std::string>>{
+           {"--task", "dock-with-iss", "unknown task 'dock-with-iss' (known: fly-around-above"},
+           {"--satellite", "Hubble", "unknown satellite 'Hubble' (known: CAPSTONE"},
+           {"--mode", "yolo", "unknown mode 'yolo' (known: standard, react, prospective)"},
+           {"--condition", "C9", "unknown condition 'C9' (known: C1, C2, C3)"}}) {
+    const fs::path dir = fs::path(sm::test::write_temp_file("refused/.keep", "")).parent_path() / value;
+    sm::test::Subprocess p({sm::test::spacemind_exe(), "run", opt, value, "--out", dir.string()});
+    EXPECT_EQ(p.wait_exit(20s), 64) << p.output();
+    EXPECT_NE(p.output().find(msg), std::string::npos) << p.output();
+    EXPECT_FALSE(fs::exists(dir)) << "nothing was started or written";
+  }
+}

@@ -17,7 +17,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
+#include <algorithm>
 #include <filesystem>
+#include <fstream>
 #include <mutex>
 #include <optional>
 #include <thread>
@@ -73,6 +75,33 @@ std::string fixed(double v, int dp) {
 int cmd_run(const std::multimap<std::string, std::string>& o, const std::string& self_exe) {
   const std::string task = opt(o, "task", "rendezvous-hold-front"), satellite = opt(o, "satellite", "CAPSTONE");
   const std::string mode = opt(o, "mode", "standard"), condition = opt(o, "condition", "C1");
+  // clear errors before anything starts
+  {
+    auto names = [](const std::string& file, const char* key) {
+      std::vector<std::string> out;
+      std::ifstream in(file);
+      auto j = nlohmann::json::parse(in, nullptr, false);
+      if (!j.is_discarded() && j.contains(key)) {
+        if (j[key].is_object())
+          for (auto it = j[key].begin(); it != j[key].end(); ++it) out.push_back(it.key());
+        else if (j[key].is_array())
+          for (const auto& e : j[key]) out.push_back(e.value("name", ""));
+      }
+      return out;
+    };
+    auto check = [](const std::string& what, const std::string& value, const std::vector<std::string>& known) {
+      if (known.empty() || std::find(known.begin(), known.end(), value) != known.end()) return true;
+      std::string k;
+      for (const auto& n : known) k += (k.empty() ? "" : ", ") + n;
+      std::fprintf(stderr, "spacemind run: unknown %s '%s' (known: %s)\n", what.c_str(), value.c_str(), k.c_str());
+      return false;
+    };
+    const bool ok = check("task", task, names(std::string(SM_CONFIG_DIR) + "/manifest.json", "tasks")) &&
+                    check("satellite", satellite, names(std::string(SM_SIM_DATA_DIR) + "/satellites.json", "satellites")) &&
+                    check("mode", mode, {"standard", "react", "prospective"}) &&
+                    check("condition", condition, names(std::string(SM_SIM_DATA_DIR) + "/scenarios.json", "conditions"));
+    if (!ok) return 64;
+  }
   char stamp[32];
   std::time_t now = std::time(nullptr);
   std::strftime(stamp, sizeof stamp, "%Y%m%d-%H%M%S", std::gmtime(&now));
@@ -204,6 +233,10 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
   if (!result) {
     const char* why = g_interrupted ? "interrupted" : launcher_exited ? "the deployment stopped before the episode ended" : "timed out";
     std::printf("\nOUTCOME: no result (%s). See %s\n", why, (out / "launch.log").c_str());
+    std::ifstream log(out / "launch.log");
+    int shown = 0;
+    for (std::string line; std::getline(log, line) && shown < 5;)
+      if (line.find(" E ") != std::string::npos || line.rfind("E ", 0) == 0) std::printf("  %s\n", line.c_str()), ++shown;
     return 1;
   }
   const auto& r = *result;
