@@ -62,7 +62,7 @@ gtest_discover_tests(sm_gateway_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 12
 # The stand-in model server over real HTTP, and a simulator rendezvous flown by its decisions.
 add_executable(sm_standin_tests test_standin.cpp)
 target_include_directories(sm_standin_tests PRIVATE support)
-target_link_libraries(sm_standin_tests PRIVATE sm_test_support sm_vlm sm_skills sm_agent_logic sm_sim GTest::gtest_main)
+target_link_libraries(sm_standin_tests PRIVATE sm_test_support sm_vlm sm_skills sm_agent_logic sm_sim PkgConfig::HTTPLIB_T GTest::gtest_main)
 add_dependencies(sm_standin_tests sm-vlm-standin)
 target_compile_definitions(sm_standin_tests PRIVATE SM_STANDIN_EXE="$<TARGET_FILE:sm-vlm-standin>")
 gtest_discover_tests(sm_standin_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180)

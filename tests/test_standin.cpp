@@ -17,6 +17,9 @@
 #include "tool_registry.hpp"
 #include "vlm_client.hpp"
 
+// After Eigen (via the simulator headers): httplib pulls in <resolv.h>, whose `_res` macro breaks Eigen.
+#include <httplib.h>
+
 using namespace std::chrono_literals;
 using nlohmann::json;
 using namespace sm::vlm;
@@ -124,10 +127,13 @@ ChatRequest decision_request(const std::string& task, const std::string& mode, c
 TEST(Standin, ListsItselfAsAStandInNotAVlm) {
   Standin s;
   ModelConfig c = s.config();
-  // /v1/models over plain HTTP through the client's transport is not needed: use a raw request
-  sm::test::Subprocess curl({"/usr/bin/env", "curl", "-s", c.base_url + "/models"});
-  ASSERT_EQ(curl.wait_exit(10s), 0);
-  json j = json::parse(curl.output());
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(c.base_url, m, std::regex(R"(:([0-9]+)/v1)")));
+  httplib::Client http("127.0.0.1", std::stoi(m[1]));
+  auto res = http.Get("/v1/models");
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 200);
+  json j = json::parse(res->body);
   EXPECT_EQ(j["data"][0]["id"], "spacemind-standin-pilot");
   EXPECT_NE(j["data"][0]["owned_by"].get<std::string>().find("not a VLM"), std::string::npos);
 }
