@@ -1,5 +1,6 @@
 // episode_stats: reads steps.jsonl files and prints the per-step framework overhead (median, p99)
-// and the prompt size per step (median, max).
+// with its breakdown (tools, waiting for the frame, model-client preparation, the rest), and the
+// prompt size per step (median, max).
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
@@ -15,7 +16,7 @@ static double pct(std::vector<double> v, double p) {
 }
 
 int main(int argc, char** argv) {
-  std::vector<double> overhead_ms, model_ms, prompt_bytes, image_bytes;
+  std::vector<double> framework_ms, capture_ms, overhead_ms, tool_ms, observe_ms, client_ms, rest_ms, model_ms, prompt_bytes, image_bytes;
   int files = 0;
   for (int i = 1; i < argc; ++i) {
     std::ifstream in(argv[i]);
@@ -24,7 +25,25 @@ int main(int argc, char** argv) {
     for (std::string l; std::getline(in, l);) {
       auto j = nlohmann::json::parse(l, nullptr, false);
       if (j.is_discarded()) continue;
-      if (j["overhead_s"].is_number()) overhead_ms.push_back(j["overhead_s"].get<double>() * 1000);
+      if (j["overhead_s"].is_number()) {
+        const double o = j["overhead_s"].get<double>() * 1000;
+        overhead_ms.push_back(o);
+        double parts = 0;
+        bool all = true;
+        for (auto [key, v] : {std::pair{"overhead_tool_s", &tool_ms}, {"overhead_observe_s", &observe_ms}, {"overhead_client_s", &client_ms}}) {
+          if (!j[key].is_number()) {
+            all = false;
+            continue;
+          }
+          v->push_back(j[key].get<double>() * 1000);
+          parts += v->back();
+        }
+        if (all) rest_ms.push_back(o - parts);
+        if (j["overhead_capture_s"].is_number()) {
+          capture_ms.push_back(j["overhead_capture_s"].get<double>() * 1000);
+          framework_ms.push_back(o - capture_ms.back());
+        }
+      }
       if (j["model_latency_s"].is_number()) model_ms.push_back(j["model_latency_s"].get<double>() * 1000);
       if (j["prompt_bytes"].is_number()) prompt_bytes.push_back(j["prompt_bytes"].get<double>());
       if (j["image_bytes"].is_number()) image_bytes.push_back(j["image_bytes"].get<double>());
@@ -33,6 +52,12 @@ int main(int argc, char** argv) {
   std::printf("episodes %d, steps %zu\n", files, prompt_bytes.size());
   std::printf("framework overhead per step (ms)   median %7.1f   p99 %7.1f   (n=%zu; goal <= 20 ms median)\n", pct(overhead_ms, 0.5),
               pct(overhead_ms, 0.99), overhead_ms.size());
+  for (auto [name, v] : {std::pair{"executing the tools", &tool_ms}, {"  of which the backend's capture", &capture_ms}, {"waiting for frame + LiDAR", &observe_ms},
+                         {"model client preparation", &client_ms}, {"memory, prompt, records", &rest_ms}})
+    if (!v->empty()) std::printf("  %-30s   median %7.1f   p99 %7.1f\n", name, pct(*v, 0.5), pct(*v, 0.99));
+  if (!framework_ms.empty())
+    std::printf("framework alone (minus capture)    median %7.1f   p99 %7.1f   (the simulator's render and encode removed)\n",
+                pct(framework_ms, 0.5), pct(framework_ms, 0.99));
   std::printf("stand-in model time per step (ms)  median %7.1f   p99 %7.1f\n", pct(model_ms, 0.5), pct(model_ms, 0.99));
   std::printf("prompt text per step (bytes)       median %7.0f   max %7.0f\n", pct(prompt_bytes, 0.5), pct(prompt_bytes, 1.0));
   std::printf("camera frame per step (PNG bytes)  median %7.0f   max %7.0f\n", pct(image_bytes, 0.5), pct(image_bytes, 1.0));

@@ -22,6 +22,7 @@ static void report(const char* what, std::vector<double> ms) {
 }
 
 int main(int argc, char** argv) {
+  sm::sim::keep_large_buffers_in_heap();  // as spacemind does
   const int n = argc > 1 ? std::atoi(argv[1]) : 50;
   auto models = sm::sim::load_satellites(sm::sim::default_satellites_file());
   sm::sim::SimConfig cfg;

@@ -3,10 +3,11 @@
 //      640x480 and 1024x1024, from the C1 start (11 m) and close in (3 m, target filling the view);
 //   2. gateway latency: PUBLISH of a 1024x1024 frame on topic.img -> sm::Image sample on DDS
 //      (real redis-server, gateway.Redis component, DDS reader in this process).
-//   sim_bench [--frames N]
+//   sim_bench [--frames N] [--threads N]   (--threads: as sm-sim --render-threads; default 1, one core)
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <future>
 
 #include "bench_util.hpp"
 #include "redis_client.hpp"
@@ -22,8 +23,11 @@ using namespace std::chrono_literals;
 
 namespace {
 
+int g_threads = 1;
+
 void sim_rate(const SatelliteModel& m, CameraModel cam, const char* label, double start_x, int frames) {
   SimConfig cfg;
+  cfg.render_threads = g_threads;
   cfg.camera = cam;
   cfg.initial.position = Vec3(start_x, 0, 0);
   cfg.lidar.noise_sigma_m = 0.01;
@@ -34,8 +38,11 @@ void sim_rate(const SatelliteModel& m, CameraModel cam, const char* label, doubl
     auto t0 = std::chrono::steady_clock::now();
     s.pose_change(Vec3(0, 0, 0), Euler{0, 0, i % 2 ? 0.01 : -0.01});
     Capture c = s.capture(static_cast<std::uint64_t>(i + 1));
+    auto seg_job = std::async(g_threads > 1 ? std::launch::async : std::launch::deferred, [&c] {
+      return encode_png(c.segmentation.pixels.data(), c.segmentation.width, c.segmentation.height, 3);
+    });  // as sm-sim does
     auto rgb = encode_png(c.rgb.pixels.data(), c.rgb.width, c.rgb.height, 3);
-    auto seg = encode_png(c.segmentation.pixels.data(), c.segmentation.width, c.segmentation.height, 3);
+    auto seg = seg_job.get();
     std::string a = sm::contract::image_message("x.png", c.stamp_ns, c.rgb.width, c.rgb.height, rgb);
     std::string b = sm::contract::image_message("x.png", c.stamp_ns, c.rgb.width, c.rgb.height, seg);
     std::string t = c.pose_truth.dump();
@@ -43,8 +50,8 @@ void sim_rate(const SatelliteModel& m, CameraModel cam, const char* label, doubl
     if (i >= 3) ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count()), bytes += a.size();
   }
   auto st = sm::bench::summarize(ms);
-  std::printf("sim %-9s %-24s %7.1f frames/s   median %6.2f ms  p99 %6.2f ms  (image message %zu KiB)\n", m.name.c_str(),
-              label, 1000.0 / st.median_us, st.median_us, st.p99_us, bytes / ms.size() / 1024);
+  std::printf("sim %-9s %-24s %d thr %7.1f frames/s   median %6.2f ms  p99 %6.2f ms  (image message %zu KiB)\n", m.name.c_str(),
+              label, g_threads, 1000.0 / st.median_us, st.median_us, st.p99_us, bytes / ms.size() / 1024);
 }
 
 void gateway_latency(int frames) {
@@ -98,6 +105,7 @@ int main(int argc, char** argv) {
   int frames = 60;
   for (int i = 1; i + 1 < argc; i += 2)
     if (std::string(argv[i]) == "--frames") frames = std::atoi(argv[i + 1]);
+    else if (std::string(argv[i]) == "--threads") g_threads = std::max(1, std::atoi(argv[i + 1]));
   auto models = load_satellites(default_satellites_file());
   for (const char* name : {"CAPSTONE", "New_Horizons"}) {
     const SatelliteModel& m = *find_model(models, name);

@@ -7,5 +7,5 @@ target_compile_definitions(sm_deployment PRIVATE SM_PROFILES_DIR="${CMAKE_CURREN
 add_executable(spacemind src/main.cpp src/prompt_cmd.cpp src/run_cmd.cpp)
 target_compile_definitions(spacemind PRIVATE SM_SKILLS_DIR="${CMAKE_SOURCE_DIR}/skills" SM_PROFILES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/profiles" SM_DEPLOYMENT_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
   SM_CONFIG_DIR="${CMAKE_SOURCE_DIR}/config" SM_SIM_DATA_DIR="${CMAKE_SOURCE_DIR}/backends/sim/data")
-target_link_libraries(spacemind PRIVATE sm_deployment sm_mcp sm_agent_logic "$<LINK_LIBRARY:WHOLE_ARCHIVE,${SM_COMPONENT_LIBS}>")
+target_link_libraries(spacemind PRIVATE sm_deployment sm_mcp sm_agent_logic sm_codec "$<LINK_LIBRARY:WHOLE_ARCHIVE,${SM_COMPONENT_LIBS}>")
 set_target_properties(spacemind PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

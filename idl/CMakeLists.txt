@@ -20,16 +20,22 @@ foreach(n ${SM_IDL_FILES})
 endforeach()
 
 set(FAST_SRCS "")
+set(FAST_OUTPUTS "")
 set(CYC_SRCS "")
 foreach(n ${SM_IDL_FILES})
+  list(APPEND FAST_OUTPUTS ${FAST_OUT}/${n}.cxx ${FAST_OUT}/${n}.h ${FAST_OUT}/${n}PubSubTypes.cxx ${FAST_OUT}/${n}PubSubTypes.h)
+endforeach()
+# One fastddsgen run for all files: one JVM start, and no concurrent runs (parallel runs that
+# include Common.idl were seen to read it as empty).
+add_custom_command(
+  OUTPUT ${FAST_OUTPUTS}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${FAST_OUT}
+  COMMAND ${FASTDDSGEN} -replace -d ${FAST_OUT} -I ${CMAKE_CURRENT_SOURCE_DIR} ${ALL_IDL}
+  DEPENDS ${ALL_IDL}
+  COMMENT "fastddsgen (all IDL files)"
+  VERBATIM)
+foreach(n ${SM_IDL_FILES})
   set(idl ${CMAKE_CURRENT_SOURCE_DIR}/${n}.idl)
-  add_custom_command(
-    OUTPUT ${FAST_OUT}/${n}.cxx ${FAST_OUT}/${n}.h ${FAST_OUT}/${n}PubSubTypes.cxx ${FAST_OUT}/${n}PubSubTypes.h
-    COMMAND ${CMAKE_COMMAND} -E make_directory ${FAST_OUT}
-    COMMAND ${FASTDDSGEN} -replace -d ${FAST_OUT} -I ${CMAKE_CURRENT_SOURCE_DIR} ${idl}
-    DEPENDS ${ALL_IDL}
-    COMMENT "fastddsgen ${n}.idl"
-    VERBATIM)
   add_custom_command(
     OUTPUT ${CYC_OUT}/${n}.c ${CYC_OUT}/${n}.h
     COMMAND ${CMAKE_COMMAND} -E make_directory ${CYC_OUT}

@@ -12,7 +12,7 @@ PACKAGES=(
   # libraries
   libtinyxml2-dev nlohmann-json3-dev libhiredis-dev libcurl4-openssl-dev
   # simulator: ray casting, maths, PNG
-  libembree-dev libeigen3-dev libpng-dev zlib1g-dev
+  libembree-dev libeigen3-dev libpng-dev zlib1g-dev libdeflate-dev
   # tools: sandboxed script runtime for execute_code
   liblua5.4-dev
   # perception: image statistics, crop, zoom, PNG

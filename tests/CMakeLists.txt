@@ -15,8 +15,10 @@ add_dependencies(sm_system_tests spacemind sm-ground-listen sm-sim)
 gtest_discover_tests(sm_system_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE)
 
 # Simulator world and sensors (no Redis): parallel.
-add_executable(sm_sim_tests test_sim.cpp)
-target_link_libraries(sm_sim_tests PRIVATE sm_sim GTest::gtest_main)
+find_package(PNG REQUIRED)
+find_package(ZLIB REQUIRED)
+add_executable(sm_sim_tests test_sim.cpp test_codec.cpp)
+target_link_libraries(sm_sim_tests PRIVATE sm_sim PNG::PNG ZLIB::ZLIB GTest::gtest_main)
 target_compile_definitions(sm_sim_tests PRIVATE SM_TEST_OUTPUT_DIR="${CMAKE_BINARY_DIR}/test-output")
 gtest_discover_tests(sm_sim_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 

@@ -82,6 +82,20 @@ TEST(Episodes, TheEpisodeFolderHoldsStepsTracesFramesAndTheSummary) {
   for (unsigned i = 0; i < steps; ++i) {
     EXPECT_EQ(e.steps[i]["step"], i + 1);
     EXPECT_TRUE(e.steps[i]["range_m"].is_number()) << "the LiDAR range of the observation";
+    // the framework-overhead breakdown: none at step 1, then parts that fit inside the whole
+    const json& r = e.steps[i];
+    if (i == 0) {
+      EXPECT_TRUE(r["overhead_s"].is_null());
+      continue;
+    }
+    ASSERT_TRUE(r["overhead_s"].is_number() && r["overhead_tool_s"].is_number() && r["overhead_client_s"].is_number() &&
+                r["overhead_observe_s"].is_number() && r["overhead_capture_s"].is_number())
+        << r.dump();
+    const double all = r["overhead_s"], tool = r["overhead_tool_s"], capture = r["overhead_capture_s"];
+    EXPECT_GT(tool, 0.0) << "the previous step moved: its motion took time";
+    EXPECT_GT(capture, 0.0) << "a new frame was rendered for this step";
+    EXPECT_LE(capture, tool) << "the backend's capture happens inside the motion tool call";
+    EXPECT_LE(tool + double(r["overhead_client_s"]) + double(r["overhead_observe_s"]), all + 1e-3) << r.dump();
   }
   EXPECT_EQ(e.steps.back()["tool"], "terminate_navigation");
   std::ifstream trace(e.dir / "trace" / "trace.jsonl");

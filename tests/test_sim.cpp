@@ -332,3 +332,16 @@ TEST(SimSnapshots, EverySatelliteUnderC1C2C3) {
 }
 
 }  // namespace
+
+TEST(SimRender, SharingARenderBetweenThreadsGivesTheSameFrames) {
+  for (const char* name : {"CAPSTONE", "New_Horizons"}) {
+    SimConfig one, three;
+    one.initial.position = three.initial.position = Vec3(-4, 0.3, -0.2);  // close: the target fills many bands
+    three.render_threads = 3;
+    Simulator a(model(name), one), b(model(name), three);
+    Capture ca = a.capture(1), cb = b.capture(1);
+    EXPECT_GT(std::count_if(ca.rgb.pixels.begin(), ca.rgb.pixels.end(), [](std::uint8_t v) { return v > 0; }), 10000) << name;
+    EXPECT_EQ(ca.rgb.pixels, cb.rgb.pixels) << name;
+    EXPECT_EQ(ca.segmentation.pixels, cb.segmentation.pixels) << name;
+  }
+}

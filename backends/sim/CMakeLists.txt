@@ -4,9 +4,18 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(PNG REQUIRED)
 find_package(ZLIB REQUIRED)
 
-add_library(sm_sim STATIC src/frames.cpp src/model.cpp src/renderer.cpp src/codec.cpp src/simulator.cpp src/contract.cpp)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
+
+# The project's one PNG and base64 path (the Redis contract, perception, the model client, the stand-in).
+add_library(sm_codec STATIC src/codec.cpp)
+target_include_directories(sm_codec PUBLIC include)
+target_link_libraries(sm_codec PRIVATE PNG::PNG ZLIB::ZLIB PkgConfig::LIBDEFLATE)
+target_compile_options(sm_codec PRIVATE -O3)
+
+add_library(sm_sim STATIC src/frames.cpp src/model.cpp src/renderer.cpp src/simulator.cpp src/contract.cpp)
 target_include_directories(sm_sim PUBLIC include)
-target_link_libraries(sm_sim PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE embree PNG::PNG ZLIB::ZLIB)
+target_link_libraries(sm_sim PUBLIC sm_codec Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE embree Threads::Threads)
 target_compile_options(sm_sim PRIVATE -O3)  # the per-pixel loops vectorize at -O3
 target_compile_definitions(sm_sim PRIVATE SM_SIM_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 

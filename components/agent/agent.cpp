@@ -117,6 +117,7 @@ class Agent : public Component {
  private:
   struct Observation {
     std::uint64_t stamp = 0;
+    std::int64_t arrival_wall_ns = 0;  // this host's wall clock when the frame reached the agent
     std::string name;
     vlm::Image image;
   };
@@ -141,6 +142,7 @@ class Agent : public Component {
     if (latest_ && i.header().stamp_ns() <= latest_->stamp) return;
     Observation o;
     o.stamp = i.header().stamp_ns();
+    o.arrival_wall_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
     o.name = i.name();
     o.image.bytes.assign(i.data().begin(), i.data().end());
     o.image.mime = i.encoding() == "png" ? "image/png" : "image/jpeg";
@@ -333,6 +335,7 @@ class Agent : public Component {
     if (!params().get_string("episode_dir").empty()) trace = std::make_shared<vlm::TraceWriter>(params().get_string("episode_dir") + "/trace");
     vlm::Client client(cfg, trace);
     StepRunner runner(client, [this](const std::string& t, const nlohmann::json& a) { return call_tool(t, a); });
+    client.warm_up(first->image);  // before the first step, not during it
 
     nlohmann::json route_json = {{"task_skill", decision.primary}, {"helper_skills", decision.helpers}, {"reason", decision.reason},
                                  {"fallback_used", decision.fallback_used}};
@@ -348,10 +351,12 @@ class Agent : public Component {
     bool have_obs = true;
     std::size_t prompt_bytes_total = 0;
     auto t_prev_ready = Clock::now();
-    double prev_model_s = 0;
+    double prev_model_s = 0, prev_tool_s = 0, prev_client_s = 0;
     nlohmann::json summary = {{"route", route_json}, {"tool_profile", profile_name}, {"model", cfg.alias}};
     for (int step = 1; step <= max_steps; ++step) {
       if (abort_) return finish(::sm::EPISODE_ABORTED, "aborted", "abort requested", summary);
+      const auto t_observe = Clock::now();
+      const bool fresh = !have_obs;  // a new frame was needed (the previous step moved)
       if (!have_obs) {
         auto o = wait_observation(after, params().get_double("observation_timeout_s"));
         if (!o) {
@@ -364,8 +369,12 @@ class Agent : public Component {
       have_obs = false;
       step_ = static_cast<unsigned>(step);
       last_obs_stamp_ = obs.stamp;
-      const auto t_step = Clock::now();
       auto lidar = lidar_for(obs.stamp);
+      const double observe_s = std::chrono::duration<double>(Clock::now() - t_observe).count();
+      // the backend's share: capture stamp -> frame here (render, encode, Redis, gateway), when its
+      // stamps are this host's wall clock (the simulator's and AirSim's are)
+      const double capture_age_s = (obs.arrival_wall_ns - static_cast<std::int64_t>(obs.stamp)) / 1e9;
+      const double capture_s = !fresh ? 0.0 : (capture_age_s >= 0 && capture_age_s < 60) ? capture_age_s : std::nan("");
       // memory through the previous step
       std::string memory_text;
       ::sm::MemoryRequest mreq;
@@ -393,7 +402,6 @@ class Agent : public Component {
       si.sensing_blocked = sensing_run >= params().get_int("sensing_limit");
       si.metadata = {{"episode_id", episode_id_}, {"step", step}, {"task_name", task}, {"run_mode", mode}, {"tool_profile", profile_name},
                      {"activated_skills", mode == "prospective" ? prompts.planner.skill_names : prompts.main.skill_names}};
-      (void)t_step;
       if (step == 1 || step % params().get_int("keyframe_every") == 0) write_frame(static_cast<unsigned>(step), obs);
       // framework overhead: the wall time from the previous step's prompt being ready to this one's,
       // minus the model's own time (HTTP round trips) in between: tool execution, capture,
@@ -403,7 +411,10 @@ class Agent : public Component {
           step > 1 ? std::chrono::duration<double>(t_ready - t_prev_ready).count() - prev_model_s : std::nan("");
       StepResult r = runner.run(si);
       t_prev_ready = t_ready;
+      const double tool_s = prev_tool_s, client_s = prev_client_s;
       prev_model_s = r.model_latency_s;
+      prev_tool_s = r.tool_s;
+      prev_client_s = r.client_prep_s;
       prompt_bytes_total += r.prompt_bytes;
 
       // bookkeeping
@@ -419,6 +430,10 @@ class Agent : public Component {
       rec.prompt_bytes(static_cast<std::uint32_t>(r.prompt_bytes));
       rec.image_bytes(static_cast<std::uint32_t>(obs.image.bytes.size()));
       rec.overhead_s(overhead_s);
+      rec.overhead_tool_s(step > 1 ? tool_s : std::nan(""));
+      rec.overhead_observe_s(step > 1 ? observe_s : std::nan(""));
+      rec.overhead_client_s(step > 1 ? client_s : std::nan(""));
+      rec.overhead_capture_s(step > 1 ? capture_s : std::nan(""));
       std::string result_text;
       if (r.action) {
         rec.tool(r.action->tool);

@@ -160,13 +160,17 @@ class Memory : public Component {
     if (dir.empty()) return;
     std::error_code ec;
     std::filesystem::create_directories(dir, ec);
+    auto finite = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
     json j = {{"episode_id", r.episode_id()}, {"step", r.step()}, {"mode", r.mode()}, {"tool", r.tool()},
               {"arguments", json::parse(r.arguments_json().empty() ? "{}" : r.arguments_json(), nullptr, false)},
               {"result", r.result_text()}, {"reasoning", r.reasoning()}, {"tool_ok", r.tool_ok()},
               {"range_m", std::isfinite(r.range_m()) ? json(r.range_m()) : json(nullptr)}, {"model_latency_s", r.model_latency_s()},
               {"prompt_tokens", r.prompt_tokens()}, {"completion_tokens", r.completion_tokens()},
               {"prompt_bytes", r.prompt_bytes()}, {"image_bytes", r.image_bytes()},
-              {"overhead_s", std::isfinite(r.overhead_s()) ? json(r.overhead_s()) : json(nullptr)}, {"stamp_ns", r.header().stamp_ns()}};
+              {"overhead_s", finite(r.overhead_s())}, {"overhead_tool_s", finite(r.overhead_tool_s())},
+              {"overhead_observe_s", finite(r.overhead_observe_s())}, {"overhead_client_s", finite(r.overhead_client_s())},
+              {"overhead_capture_s", finite(r.overhead_capture_s())},
+              {"stamp_ns", r.header().stamp_ns()}};
     std::string line = j.dump(-1, ' ', false, json::error_handler_t::replace) + "\n";
     int fd = ::open((dir + "/steps.jsonl").c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
     if (fd < 0) {

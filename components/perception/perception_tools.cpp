@@ -131,11 +131,10 @@ std::optional<cv::Mat> decode_to_rgb(const std::string& encoding, int width, int
   };
   if (encoding == "png") {
     if (data.empty()) return fail("image data is empty");
-    cv::Mat bgr = cv::imdecode(cv::Mat(1, static_cast<int>(data.size()), CV_8UC1, const_cast<std::uint8_t*>(data.data())), cv::IMREAD_COLOR);
-    if (bgr.empty()) return fail("image data is not a decodable PNG");
-    cv::Mat rgb;
-    cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
-    return rgb;
+    std::string why;
+    auto px = sim::decode_png(data.data(), data.size(), &why);
+    if (!px) return fail("image data is not a decodable PNG (" + why + ")");
+    return cv::Mat(px->height, px->width, CV_8UC3, px->pixels.data()).clone();
   }
   const int ch = encoding == "mono8" ? 1 : (encoding == "rgb8" || encoding == "bgr8") ? 3 : (encoding == "rgba8" || encoding == "bgra8") ? 4 : 0;
   if (ch == 0) return fail("unsupported encoding '" + encoding + "'");

@@ -22,6 +22,7 @@
 #include "mcp_server.hpp"
 #include "prompt_cmd.hpp"
 #include "run_cmd.hpp"
+#include "spacemind/sim/codec.hpp"
 
 #include <csignal>
 
@@ -250,6 +251,9 @@ int cmd_container(const Args& a) {
 
 int main(int argc, char** argv) {
   if (argc < 2) return usage();
+  // Frames, PNGs and request bodies are MiB-sized and made per step: keep freed ones in the heap, so
+  // each step does not pay fresh page faults (~10 ms per 3 MiB frame in a VM).
+  sm::sim::keep_large_buffers_in_heap();
   std::string sub = argv[1];
   Args a = parse(argc, argv, 2);
   if (!a.error.empty()) {

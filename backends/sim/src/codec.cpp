@@ -1,10 +1,12 @@
 #include "spacemind/sim/codec.hpp"
 
 #include <malloc.h>
+#include <libdeflate.h>
 #include <png.h>
 #include <zlib.h>
 
 #include <array>
+#include <cstdlib>
 #include <cstring>
 #include <memory>
 
@@ -40,18 +42,22 @@ std::vector<std::uint8_t> encode_png(const std::uint8_t* px, int w, int h, int c
     }
   }
   // Run-length deflate: rendered frames are runs of black and of flat shading, which RLE finds at a
-  // fraction of the cost of the usual string matching.
+  // fraction of the cost of the usual string matching. Raw deflate in a zlib wrapper written here,
+  // with libdeflate's Adler-32 (several times faster than zlib's, which was 7% of a capture).
   z_stream zs{};
-  deflateInit2(&zs, level, Z_DEFLATED, 15, 8, level <= 1 ? Z_RLE : Z_DEFAULT_STRATEGY);
-  const std::size_t zcap = deflateBound(&zs, static_cast<uLong>(raw_size));
+  deflateInit2(&zs, level, Z_DEFLATED, -15, 8, level <= 1 ? Z_RLE : Z_DEFAULT_STRATEGY);
+  const std::size_t zcap = deflateBound(&zs, static_cast<uLong>(raw_size)) + 6;
   std::unique_ptr<std::uint8_t[]> z(new std::uint8_t[zcap]);
+  z[0] = 0x78, z[1] = level <= 1 ? 0x01 : 0x9c;  // 32 KiB window, level hint; (z0 * 256 + z1) % 31 == 0
   zs.next_in = raw.get();
   zs.avail_in = static_cast<uInt>(raw_size);
-  zs.next_out = z.get();
-  zs.avail_out = static_cast<uInt>(zcap);
+  zs.next_out = z.get() + 2;
+  zs.avail_out = static_cast<uInt>(zcap - 6);
   deflate(&zs, Z_FINISH);
-  const std::size_t zlen = zs.total_out;
+  std::size_t zlen = 2 + zs.total_out;
   deflateEnd(&zs);
+  const std::uint32_t adler = libdeflate_adler32(1, raw.get(), raw_size);
+  for (int sh = 24; sh >= 0; sh -= 8) z[zlen++] = static_cast<std::uint8_t>(adler >> sh);
   std::vector<std::uint8_t> out = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
   std::uint8_t ihdr[13];
   for (int i = 0; i < 4; ++i) ihdr[i] = static_cast<std::uint8_t>(static_cast<std::uint32_t>(w) >> (24 - 8 * i));
@@ -65,7 +71,112 @@ std::vector<std::uint8_t> encode_png(const std::uint8_t* px, int w, int h, int c
   return out;
 }
 
-std::optional<DecodedImage> decode_png(const std::uint8_t* data, std::size_t size, std::string* error) {
+namespace {
+std::uint32_t be32(const std::uint8_t* p) {
+  return (std::uint32_t{p[0]} << 24) | (std::uint32_t{p[1]} << 16) | (std::uint32_t{p[2]} << 8) | p[3];
+}
+
+// Reverses the PNG row filters in place: row = filter byte + `row_bytes` bytes, `bpp` bytes/pixel.
+bool unfilter(std::uint8_t* raw, std::size_t row_bytes, int h, int bpp) {
+  const std::size_t stride = row_bytes + 1;
+  for (int y = 0; y < h; ++y) {
+    std::uint8_t* __restrict cur = raw + stride * y + 1;
+    const std::uint8_t* __restrict up = y ? raw + stride * (y - 1) + 1 : nullptr;
+    const std::uint8_t f = cur[-1];
+    switch (f) {
+      case 0:
+        break;
+      case 1:
+        for (std::size_t i = bpp; i < row_bytes; ++i) cur[i] = static_cast<std::uint8_t>(cur[i] + cur[i - bpp]);
+        break;
+      case 2:
+        if (up)
+          for (std::size_t i = 0; i < row_bytes; ++i) cur[i] = static_cast<std::uint8_t>(cur[i] + up[i]);
+        break;
+      case 3:
+        for (std::size_t i = 0; i < row_bytes; ++i) {
+          const int a = i >= static_cast<std::size_t>(bpp) ? cur[i - bpp] : 0, b = up ? up[i] : 0;
+          cur[i] = static_cast<std::uint8_t>(cur[i] + ((a + b) >> 1));
+        }
+        break;
+      case 4:
+        for (std::size_t i = 0; i < row_bytes; ++i) {
+          const bool left = i >= static_cast<std::size_t>(bpp);
+          const int a = left ? cur[i - bpp] : 0, b = up ? up[i] : 0, c = left && up ? up[i - bpp] : 0;
+          const int p = a + b - c, pa = std::abs(p - a), pb = std::abs(p - b), pc = std::abs(p - c);
+          cur[i] = static_cast<std::uint8_t>(cur[i] + (pa <= pb && pa <= pc ? a : pb <= pc ? b : c));
+        }
+        break;
+      default:
+        return false;
+    }
+  }
+  return true;
+}
+
+}  // namespace
+
+namespace detail {
+std::optional<DecodedImage> decode_png_fast(const std::uint8_t* d, std::size_t n, PixelOrder order) {
+  if (n < 33 || std::memcmp(d, "\x89PNG\r\n\x1a\n", 8) != 0 || be32(d + 8) != 13 || std::memcmp(d + 12, "IHDR", 4) != 0)
+    return std::nullopt;
+  const std::uint32_t w = be32(d + 16), h = be32(d + 20);
+  const int depth = d[24], type = d[25], interlace = d[28];
+  const int bpp = type == 0 ? 1 : type == 2 ? 3 : type == 6 ? 4 : 0;
+  if (depth != 8 || bpp == 0 || interlace != 0 || d[26] != 0 || d[27] != 0 || w == 0 || h == 0 || w > 16384 || h > 16384)
+    return std::nullopt;
+  // IDAT chunks, CRC-checked, concatenated
+  std::vector<std::uint8_t> z;
+  bool ended = false;
+  for (std::size_t o = 8; o + 12 <= n;) {
+    const std::uint32_t len = be32(d + o);
+    if (len > n - o - 12) return std::nullopt;
+    if (libdeflate_crc32(0, d + o + 4, len + 4) != be32(d + o + 8 + len)) return std::nullopt;
+    const std::uint8_t* type_p = d + o + 4;
+    if (std::memcmp(type_p, "IDAT", 4) == 0) z.insert(z.end(), d + o + 8, d + o + 8 + len);
+    if (std::memcmp(type_p, "IEND", 4) == 0) {
+      ended = true;
+      break;
+    }
+    o += 12 + len;
+  }
+  if (!ended || z.empty()) return std::nullopt;
+  const std::size_t row = static_cast<std::size_t>(w) * bpp, raw_size = (row + 1) * h;
+  std::unique_ptr<std::uint8_t[]> raw(new std::uint8_t[raw_size]);
+  thread_local std::unique_ptr<libdeflate_decompressor, void (*)(libdeflate_decompressor*)> inflater(libdeflate_alloc_decompressor(),
+                                                                                                       libdeflate_free_decompressor);
+  std::size_t got = 0;
+  if (!inflater || libdeflate_zlib_decompress(inflater.get(), z.data(), z.size(), raw.get(), raw_size, &got) != LIBDEFLATE_SUCCESS ||
+      got != raw_size)
+    return std::nullopt;
+  if (!unfilter(raw.get(), row, static_cast<int>(h), bpp)) return std::nullopt;
+  DecodedImage out;
+  out.width = static_cast<int>(w);
+  out.height = static_cast<int>(h);
+  out.channels = 3;
+  out.pixels.resize(static_cast<std::size_t>(w) * h * 3);
+  const bool bgr = order == PixelOrder::bgr;
+  for (std::uint32_t y = 0; y < h; ++y) {
+    const std::uint8_t* __restrict src = raw.get() + (row + 1) * y + 1;
+    std::uint8_t* __restrict dst = out.pixels.data() + static_cast<std::size_t>(w) * 3 * y;
+    if (bpp == 3 && !bgr) {
+      std::memcpy(dst, src, row);
+    } else if (bpp == 1) {
+      for (std::uint32_t x = 0; x < w; ++x) dst[3 * x] = dst[3 * x + 1] = dst[3 * x + 2] = src[x];
+    } else {
+      for (std::uint32_t x = 0; x < w; ++x) {
+        if (bpp == 4 && src[4 * x + 3] != 255) return std::nullopt;  // translucent: libpng composites it
+        const std::uint8_t* p = src + static_cast<std::size_t>(bpp) * x;
+        dst[3 * x] = bgr ? p[2] : p[0], dst[3 * x + 1] = p[1], dst[3 * x + 2] = bgr ? p[0] : p[2];
+      }
+    }
+  }
+  return out;
+}
+}  // namespace detail
+
+std::optional<DecodedImage> decode_png(const std::uint8_t* data, std::size_t size, std::string* error, PixelOrder order) {
+  if (auto fast = detail::decode_png_fast(data, size, order)) return fast;
   png_image img;
   std::memset(&img, 0, sizeof img);
   img.version = PNG_IMAGE_VERSION;
@@ -73,7 +184,7 @@ std::optional<DecodedImage> decode_png(const std::uint8_t* data, std::size_t siz
     if (error) *error = std::string("not a PNG: ") + img.message;
     return std::nullopt;
   }
-  img.format = PNG_FORMAT_RGB;
+  img.format = order == PixelOrder::bgr ? PNG_FORMAT_BGR : PNG_FORMAT_RGB;
   DecodedImage out;
   out.width = static_cast<int>(img.width);
   out.height = static_cast<int>(img.height);

@@ -11,7 +11,9 @@
 //   sm-sim --redis-port P [--redis-host H] [--redis-db N] [--redis-password S] [--key-prefix S]
 //          [--satellite CAPSTONE] [--flavour airsim|threejs|agv] [--task T] [--condition C1]
 //          [--stress E1,E3N] [--seed N] [--camera airsim|vga|WxH] [--fov DEG] [--dynamics kinematic|cw]
-//          [--lidar-noise M] [--capture-on-start] [--max-seconds S] [--outage-after N]
+//          [--lidar-noise M] [--capture-on-start] [--max-seconds S] [--outage-after N] [--render-threads N]
+//   --render-threads N: threads per capture (render and the two PNG encodes; the frames are the
+//                       same for any N); default: the machine's cores, at most 4
 //   --outage-after N: fault injection, the sensors go silent after N captures (0: never)
 #include <signal.h>
 
@@ -19,6 +21,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <deque>
+#include <future>
 #include <map>
 #include <sstream>
 #include <thread>
@@ -210,6 +213,10 @@ class SimProcess {
     const std::string stamp = std::to_string(ts);
     const std::string prefix = flavour_ == "threejs" ? "capture_" : flavour_ == "agv" ? "agv_color_" : "";
     const std::string name = prefix + stamp + ".png";
+    // the segmentation PNG on a second thread while this one encodes the RGB frame
+    std::future<std::vector<std::uint8_t>> seg_job;
+    auto encode_seg = [&c] { return encode_png(c.segmentation.pixels.data(), c.segmentation.width, c.segmentation.height, 3); };
+    if (flavour_ != "agv") seg_job = std::async(sim_.config().render_threads > 1 ? std::launch::async : std::launch::deferred, encode_seg);
     auto rgb_png = encode_png(c.rgb.pixels.data(), c.rgb.width, c.rgb.height, 3);
     const std::string image = ct::image_message(name, ts, c.rgb.width, c.rgb.height, rgb_png);
     nlohmann::json lidar{{"timestamp", stamp}, {"total_points", c.lidar.total_points}};
@@ -226,7 +233,7 @@ class SimProcess {
     bool ok = cmd_.command({"SET", key(ct::kPoseTruthKey), c.pose_truth.dump()}, &err).has_value();
     ok = ok && cmd_.command({"SET", key(ct::kLidarKey), lidar.dump()}, &err).has_value();
     if (ok && flavour_ != "agv") {
-      auto seg_png = encode_png(c.segmentation.pixels.data(), c.segmentation.width, c.segmentation.height, 3);
+      auto seg_png = seg_job.get();
       ok = cmd_.command({"SET", key(ct::kSegmentationKey),
                          ct::image_message(name, ts, c.segmentation.width, c.segmentation.height, seg_png)},
                         &err)
@@ -296,6 +303,9 @@ int main(int argc, char** argv) {
     cfg.dynamics = a.get("dynamics", "kinematic");
     cfg.seed = std::strtoull(a.get("seed", "42").c_str(), nullptr, 10);
     cfg.lidar.noise_sigma_m = std::atof(a.get("lidar-noise", "0.01").c_str());
+    const int cores = static_cast<int>(std::max(1u, std::min(4u, std::thread::hardware_concurrency())));
+    cfg.render_threads = std::atoi(a.get("render-threads", std::to_string(cores)).c_str());
+    if (cfg.render_threads < 1 || cfg.render_threads > 64) throw std::runtime_error("--render-threads must be 1-64");
     std::vector<std::string> stress;
     std::istringstream in(a.get("stress"));
     for (std::string s; std::getline(in, s, ',');)

@@ -7,6 +7,8 @@
 #include <limits>
 #include <numeric>
 #include <stdexcept>
+#include <thread>
+#include <vector>
 
 namespace sm::sim {
 
@@ -134,86 +136,95 @@ void Renderer::render(const Pose& servicer, double exposure_ev, Image8* rgb, Ima
     u1 = u0, v1 = v0;  // target entirely behind the camera
   }
   // 4x4 pixel tiles as 16-ray packets (coherent primary rays), then one shadow packet per tile.
-  RTCIntersectContext ctx;
-  rtcInitIntersectContext(&ctx);
-  ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
   const float inf = std::numeric_limits<float>::infinity();
   const Eigen::Matrix3f Rf = cam_R.cast<float>();
   const float cxf = static_cast<float>(cx), cyf = static_cast<float>(cy), inv_f = static_cast<float>(1.0 / f);
   const Eigen::Vector3f sun_f = sun_t.cast<float>(), cam_f = cam_t.cast<float>();
-  for (int tv = v0; tv < v1; tv += 4) {
-    for (int tu = u0; tu < u1; tu += 4) {
-      alignas(64) RTCRayHit16 rh;
-      alignas(64) int valid[16];
-      Eigen::Vector3f dirs[16];
-      for (int k = 0; k < 16; ++k) {
-        const int u = tu + (k & 3), v = tv + (k >> 2);
-        valid[k] = (u < u1 && v < v1) ? -1 : 0;
-        dirs[k] = (Rf * Eigen::Vector3f(1.0f, (u + 0.5f - cxf) * inv_f, (v + 0.5f - cyf) * inv_f)).normalized();
-        rh.ray.org_x[k] = static_cast<float>(cam_t.x());
-        rh.ray.org_y[k] = static_cast<float>(cam_t.y());
-        rh.ray.org_z[k] = static_cast<float>(cam_t.z());
-        rh.ray.dir_x[k] = static_cast<float>(dirs[k].x());
-        rh.ray.dir_y[k] = static_cast<float>(dirs[k].y());
-        rh.ray.dir_z[k] = static_cast<float>(dirs[k].z());
-        rh.ray.tnear[k] = 0.0f;
-        rh.ray.tfar[k] = inf;
-        rh.ray.mask[k] = 0xffffffffu;
-        rh.ray.flags[k] = 0;
-        rh.ray.time[k] = 0.0f;
-        rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
-      }
-      rtcIntersect16(valid, rt_->scene, &ctx, &rh);
-      alignas(64) RTCRay16 sh;
-      alignas(64) int shadow_valid[16];
-      float ndl[16];
-      for (int k = 0; k < 16; ++k) {
-        shadow_valid[k] = 0;
-        ndl[k] = 0;
-        if (!valid[k] || rh.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) continue;
-        Eigen::Vector3f n(rh.hit.Ng_x[k], rh.hit.Ng_y[k], rh.hit.Ng_z[k]);
-        n.normalize();
-        if (n.dot(dirs[k]) > 0) n = -n;  // two-sided
-        ndl[k] = n.dot(sun_f);
-        if (!rgb || ndl[k] <= 0) continue;
-        const Eigen::Vector3f p = cam_f + dirs[k] * rh.ray.tfar[k] + n * 1e-4f;
-        shadow_valid[k] = -1;
-        sh.org_x[k] = static_cast<float>(p.x());
-        sh.org_y[k] = static_cast<float>(p.y());
-        sh.org_z[k] = static_cast<float>(p.z());
-        sh.dir_x[k] = static_cast<float>(sun_t.x());
-        sh.dir_y[k] = static_cast<float>(sun_t.y());
-        sh.dir_z[k] = static_cast<float>(sun_t.z());
-        sh.tnear[k] = 0.0f;
-        sh.tfar[k] = 1e3f;
-        sh.mask[k] = 0xffffffffu;
-        sh.flags[k] = 0;
-        sh.time[k] = 0.0f;
-      }
-      if (rgb) {
-        RTCIntersectContext sctx;
-        rtcInitIntersectContext(&sctx);
-        rtcOccluded16(shadow_valid, rt_->scene, &sctx, &sh);
-      }
-      for (int k = 0; k < 16; ++k) {
-        if (!valid[k] || rh.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) continue;
-        const int u = tu + (k & 3), v = tv + (k >> 2);
-        const std::size_t px = (static_cast<std::size_t>(v) * W + u) * 3;
-        const Part& part = model_.parts[rh.hit.geomID[k]];
-        if (seg) {
-          const auto& c = model_.classes[part.part_class].seg;
-          seg->pixels[px] = c[0], seg->pixels[px + 1] = c[1], seg->pixels[px + 2] = c[2];
+  // One band: every `stride`-th row of tiles from `first`. Bands write disjoint rows; Embree
+  // queries on a committed scene are thread-safe.
+  auto band = [&](int first, int stride) {
+    RTCIntersectContext ctx;  // per thread: Embree may write to it during traversal
+    rtcInitIntersectContext(&ctx);
+    ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    for (int tv = v0 + 4 * first; tv < v1; tv += 4 * stride) {
+      for (int tu = u0; tu < u1; tu += 4) {
+        alignas(64) RTCRayHit16 rh;
+        alignas(64) int valid[16];
+        Eigen::Vector3f dirs[16];
+        for (int k = 0; k < 16; ++k) {
+          const int u = tu + (k & 3), v = tv + (k >> 2);
+          valid[k] = (u < u1 && v < v1) ? -1 : 0;
+          dirs[k] = (Rf * Eigen::Vector3f(1.0f, (u + 0.5f - cxf) * inv_f, (v + 0.5f - cyf) * inv_f)).normalized();
+          rh.ray.org_x[k] = static_cast<float>(cam_t.x());
+          rh.ray.org_y[k] = static_cast<float>(cam_t.y());
+          rh.ray.org_z[k] = static_cast<float>(cam_t.z());
+          rh.ray.dir_x[k] = static_cast<float>(dirs[k].x());
+          rh.ray.dir_y[k] = static_cast<float>(dirs[k].y());
+          rh.ray.dir_z[k] = static_cast<float>(dirs[k].z());
+          rh.ray.tnear[k] = 0.0f;
+          rh.ray.tfar[k] = inf;
+          rh.ray.mask[k] = 0xffffffffu;
+          rh.ray.flags[k] = 0;
+          rh.ray.time[k] = 0.0f;
+          rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
         }
-        if (!rgb) continue;
-        double lit = light_.ambient;
-        if (shadow_valid[k] && sh.tfar[k] >= 0) lit += light_.sun * ndl[k];  // tfar = -inf when occluded
-        for (int c = 0; c < 3; ++c) {
-          const double linear = std::clamp(gain * part.albedo[c] * lit, 0.0, 1.0);
-          rgb->pixels[px + c] = kGamma[static_cast<std::size_t>(linear * 4096.0 + 0.5)];
+        rtcIntersect16(valid, rt_->scene, &ctx, &rh);
+        alignas(64) RTCRay16 sh;
+        alignas(64) int shadow_valid[16];
+        float ndl[16];
+        for (int k = 0; k < 16; ++k) {
+          shadow_valid[k] = 0;
+          ndl[k] = 0;
+          if (!valid[k] || rh.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) continue;
+          Eigen::Vector3f n(rh.hit.Ng_x[k], rh.hit.Ng_y[k], rh.hit.Ng_z[k]);
+          n.normalize();
+          if (n.dot(dirs[k]) > 0) n = -n;  // two-sided
+          ndl[k] = n.dot(sun_f);
+          if (!rgb || ndl[k] <= 0) continue;
+          const Eigen::Vector3f p = cam_f + dirs[k] * rh.ray.tfar[k] + n * 1e-4f;
+          shadow_valid[k] = -1;
+          sh.org_x[k] = static_cast<float>(p.x());
+          sh.org_y[k] = static_cast<float>(p.y());
+          sh.org_z[k] = static_cast<float>(p.z());
+          sh.dir_x[k] = static_cast<float>(sun_t.x());
+          sh.dir_y[k] = static_cast<float>(sun_t.y());
+          sh.dir_z[k] = static_cast<float>(sun_t.z());
+          sh.tnear[k] = 0.0f;
+          sh.tfar[k] = 1e3f;
+          sh.mask[k] = 0xffffffffu;
+          sh.flags[k] = 0;
+          sh.time[k] = 0.0f;
+        }
+        if (rgb) {
+          RTCIntersectContext sctx;
+          rtcInitIntersectContext(&sctx);
+          rtcOccluded16(shadow_valid, rt_->scene, &sctx, &sh);
+        }
+        for (int k = 0; k < 16; ++k) {
+          if (!valid[k] || rh.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) continue;
+          const int u = tu + (k & 3), v = tv + (k >> 2);
+          const std::size_t px = (static_cast<std::size_t>(v) * W + u) * 3;
+          const Part& part = model_.parts[rh.hit.geomID[k]];
+          if (seg) {
+            const auto& c = model_.classes[part.part_class].seg;
+            seg->pixels[px] = c[0], seg->pixels[px + 1] = c[1], seg->pixels[px + 2] = c[2];
+          }
+          if (!rgb) continue;
+          double lit = light_.ambient;
+          if (shadow_valid[k] && sh.tfar[k] >= 0) lit += light_.sun * ndl[k];  // tfar = -inf when occluded
+          for (int c = 0; c < 3; ++c) {
+            const double linear = std::clamp(gain * part.albedo[c] * lit, 0.0, 1.0);
+            rgb->pixels[px + c] = kGamma[static_cast<std::size_t>(linear * 4096.0 + 0.5)];
+          }
         }
       }
     }
-  }
+  };
+  const int tile_rows = (v1 - v0 + 3) / 4, n = std::min(threads_, std::max(1, tile_rows / 8));
+  std::vector<std::thread> helpers;
+  for (int t = 1; t < n; ++t) helpers.emplace_back(band, t, n);
+  band(0, n);
+  for (auto& h : helpers) h.join();
 }
 
 LidarScan Renderer::lidar(const Pose& servicer, std::mt19937_64& noise, std::uint64_t sample_seed) const {

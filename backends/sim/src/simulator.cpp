@@ -63,7 +63,9 @@ void apply_preset(SimConfig& cfg, const std::string& task, const std::string& co
 
 Simulator::Simulator(const SatelliteModel& model, SimConfig cfg)
     : cfg_(std::move(cfg)), renderer_(model, cfg_.camera, cfg_.lidar), pose_(cfg_.initial),
-      exposure_(cfg_.initial_exposure), rng_(cfg_.seed) {}
+      exposure_(cfg_.initial_exposure), rng_(cfg_.seed) {
+  renderer_.set_threads(cfg_.render_threads);
+}
 
 Quat Simulator::spin_attitude() const {
   if (cfg_.spin_deg_s == 0) return Quat::Identity();

@@ -17,6 +17,7 @@
 #include <thread>
 
 #include "pilot.hpp"
+#include "spacemind/sim/codec.hpp"
 
 namespace {
 
@@ -51,6 +52,7 @@ void usage() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  sm::sim::keep_large_buffers_in_heap();  // a decoded frame per call: no fresh page faults each time
   std::string bind = "127.0.0.1", port_file;
   int port = 8765;
   Faults f;

@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "json_text.hpp"
+#include "spacemind/sim/codec.hpp"
 
 namespace sm::standin {
 
@@ -59,8 +60,13 @@ std::string base64_decode(const std::string& in) {
 
 View look(const std::string& bytes, double hfov_deg) {
   View v;
-  std::vector<unsigned char> buf(bytes.begin(), bytes.end());
-  cv::Mat bgr = buf.empty() ? cv::Mat() : cv::imdecode(buf, cv::IMREAD_COLOR);
+  cv::Mat bgr;
+  if (auto px = sim::decode_png(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), nullptr, sim::PixelOrder::bgr)) {
+    bgr = cv::Mat(px->height, px->width, CV_8UC3, px->pixels.data()).clone();
+  } else if (!bytes.empty()) {  // JPEG and the rest
+    std::vector<unsigned char> buf(bytes.begin(), bytes.end());
+    bgr = cv::imdecode(buf, cv::IMREAD_COLOR);
+  }
   if (bgr.empty()) return v;
   v.decoded = true;
   cv::Mat grey, mask;

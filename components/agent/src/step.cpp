@@ -128,7 +128,9 @@ json report_schema() {
 vlm::ChatResponse StepRunner::call(StepResult& r, const vlm::ChatRequest& req, bool with_tools) {
   r.prompt_bytes += req.system.size();
   for (const auto& t : req.text) r.prompt_bytes += t.size();
+  const auto t0 = std::chrono::steady_clock::now();
   vlm::ChatResponse resp = with_tools ? client_.decide(req) : client_.chat(req);
+  r.client_prep_s += std::max(0.0, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() - resp.latency_s);
   r.model_calls += 1 + (resp.repaired ? 1 : 0);
   r.model_latency_s += resp.latency_s;
   r.prompt_tokens += resp.prompt_tokens;
@@ -145,7 +147,9 @@ bool StepRunner::execute(StepResult& r, const StepInput& in, const std::string& 
     r.refusals.push_back(tool + ": refused, the consecutive sensing limit is reached; move or terminate");
     return false;
   }
+  const auto t0 = std::chrono::steady_clock::now();
   Executed e{tool, args, exec_(tool, args)};
+  r.tool_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   r.calls.push_back(e);
   r.action = std::move(e);
   return true;

@@ -63,6 +63,8 @@ struct StepResult {
   bool model_failed = false;
   int model_calls = 0;
   double model_latency_s = 0;
+  double tool_s = 0;         // wall time in tool executions
+  double client_prep_s = 0;  // wall time in the model client outside its HTTP round trips
   unsigned prompt_tokens = 0, completion_tokens = 0;
   std::size_t prompt_bytes = 0;  // text bytes sent (system + user), images excluded
 };

@@ -2,6 +2,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "spacemind/sim/codec.hpp"
 #include "vlm_client.hpp"
 
 namespace sm::vlm {
@@ -23,6 +24,20 @@ Image fit_image(const Image& image, int max_side) {
   if (max_side <= 0) return image;
   int w = 0, h = 0;
   if (png_size(image.bytes, &w, &h) && std::max(w, h) <= max_side) return image;
+  // PNG (every frame the backends send): the project's codec, ~3x faster than OpenCV's libpng path
+  if (w > 0 && h > 0) {
+    auto px = sim::decode_png(reinterpret_cast<const std::uint8_t*>(image.bytes.data()), image.bytes.size(), nullptr);
+    if (px) {
+      const cv::Mat m(px->height, px->width, CV_8UC3, px->pixels.data());
+      const double s = static_cast<double>(max_side) / std::max(m.cols, m.rows);
+      cv::Mat small;
+      cv::resize(m, small, cv::Size(std::max(1, static_cast<int>(m.cols * s + 0.5)), std::max(1, static_cast<int>(m.rows * s + 0.5))), 0,
+                 0, cv::INTER_AREA);
+      auto out = sim::encode_png(small.data, small.cols, small.rows, 3);
+      return Image{std::string(out.begin(), out.end()), "image/png"};
+    }
+  }
+  // anything else OpenCV reads (JPEG, WebP, 16-bit or palette PNG)
   std::vector<unsigned char> buf(image.bytes.begin(), image.bytes.end());
   cv::Mat m = cv::imdecode(buf, cv::IMREAD_UNCHANGED);
   if (m.empty() || std::max(m.cols, m.rows) <= max_side) return image;

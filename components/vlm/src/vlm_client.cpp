@@ -373,6 +373,12 @@ Client::Client(ModelConfig config, std::shared_ptr<TraceWriter> trace) : config_
   sleeper = [](double s) { std::this_thread::sleep_for(std::chrono::duration<double>(s)); };
 }
 
+void Client::warm_up(const Image& sample, int rounds) const {
+  ChatRequest r;
+  r.images = {sample};
+  for (int i = 0; i < rounds; ++i) (void)request_body(r).dump();
+}
+
 json Client::request_body(const ChatRequest& request) const {
   ChatRequest r = request;
   for (auto& img : r.images) img = fit_image(img, config_.max_image_side);

@@ -129,6 +129,10 @@ class Client {
   ChatResponse decide(const ChatRequest& request);
 
   json request_body(const ChatRequest& request) const;
+  // Runs the image path (decode, fit, encode, base64) on a sample frame a few times before the
+  // first real call, so the first steps do not pay one-off costs (library initialisation, heap
+  // growth and its page faults: 20-40 ms on the first two fits of a 1024x1024 frame).
+  void warm_up(const Image& sample, int rounds = 3) const;
   // Test hook: sleeps between attempts go through this (default: std::this_thread::sleep_for).
   std::function<void(double seconds)> sleeper;
 

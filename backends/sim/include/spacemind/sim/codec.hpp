@@ -1,4 +1,5 @@
-// Encoders and decoders the Redis contract needs: PNG (8-bit RGB, zlib) and standard base64.
+// Encoders and decoders the Redis contract needs (also used by perception, the model client and the
+// stand-in: the one PNG path of the project): PNG (8-bit RGB, zlib) and standard base64.
 #pragma once
 
 #include <cstdint>
@@ -16,8 +17,18 @@ struct DecodedImage {
   int width = 0, height = 0, channels = 0;
   std::vector<std::uint8_t> pixels;
 };
-// Decodes any 8-bit PNG to RGB (libpng). nullopt and *error on failure.
-std::optional<DecodedImage> decode_png(const std::uint8_t* data, std::size_t size, std::string* error);
+enum class PixelOrder { rgb, bgr };  // bgr: OpenCV's order
+// Decodes any 8-bit PNG to 3 channels. 8-bit non-interlaced grey/RGB/opaque RGBA (every frame the
+// backends send) goes through libdeflate, CRCs and Adler-32 checked; everything else, and anything
+// that path rejects, through libpng, whose message says what is wrong. nullopt and *error on failure.
+std::optional<DecodedImage> decode_png(const std::uint8_t* data, std::size_t size, std::string* error,
+                                       PixelOrder order = PixelOrder::rgb);
+namespace detail {
+// decode_png's fast path alone: the common case without libpng: 8-bit, non-interlaced grey, RGB or
+// opaque RGBA. libdeflate inflates these mostly-black frames ~30x faster than zlib. nullopt: not
+// handled here (libpng then decides, and says what is wrong with a bad file).
+std::optional<DecodedImage> decode_png_fast(const std::uint8_t* data, std::size_t size, PixelOrder order);
+}  // namespace detail
 
 // Keeps freed MiB-sized buffers in the heap instead of returning them to the kernel: page faults on
 // fresh buffers cost more than the work on them in a VM (see design/toolchain-notes.md). Call once

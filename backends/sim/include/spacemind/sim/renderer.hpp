@@ -4,6 +4,8 @@
 // origin with an attitude (spin); rays are taken into the target frame, the mesh never moves.
 #pragma once
 
+#include <algorithm>
+
 #include <cstdint>
 #include <memory>
 #include <random>
@@ -58,6 +60,9 @@ class Renderer {
   Renderer& operator=(const Renderer&) = delete;
 
   void set_target_attitude(const Quat& q) { target_q_ = q.normalized(); }
+  // Threads that share one render (interleaved 4-row bands; same image for any count). Default 1.
+  void set_threads(int n) { threads_ = std::max(1, std::min(n, 64)); }
+  int threads() const { return threads_; }
   const Quat& target_attitude() const { return target_q_; }
   const CameraModel& camera() const { return camera_; }
   const SatelliteModel& model() const { return model_; }
@@ -91,6 +96,7 @@ class Renderer {
 
   SatelliteModel model_;
   CameraModel camera_;
+  int threads_ = 1;
   LidarModel lidar_;
   Lighting light_;
   Quat target_q_ = Quat::Identity();

@@ -35,6 +35,7 @@ struct SimConfig {
   int exposure_disturb_step = 0;        // 0 = off
   double exposure_disturb_value = -3;
   std::uint64_t seed = 42;
+  int render_threads = 1;               // threads sharing each render (the image does not depend on it)
   Vec3 servicer_half_extents{0.45, 0.35, 0.35};  // servicer box 0.9 x 0.7 x 0.7 m
 };
 
