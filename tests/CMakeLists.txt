@@ -49,9 +49,10 @@ target_link_libraries(sm_skills_tests PRIVATE sm_skills sm_tools_core sm_test_su
 gtest_discover_tests(sm_skills_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60)
 
 # VLM client against misbehaving local HTTP servers.
-add_executable(sm_vlm_tests test_vlm_client.cpp)
-target_include_directories(sm_vlm_tests PRIVATE support)
-target_link_libraries(sm_vlm_tests PRIVATE sm_vlm sm_test_support PkgConfig::HTTPLIB_T Threads::Threads GTest::gtest_main)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+add_executable(sm_vlm_tests test_vlm_client.cpp test_image_fit.cpp)
+target_include_directories(sm_vlm_tests PRIVATE support ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(sm_vlm_tests PRIVATE sm_vlm sm_codec sm_test_support PkgConfig::HTTPLIB_T Threads::Threads ${OpenCV_LIBS} GTest::gtest_main)
 gtest_discover_tests(sm_vlm_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 
 # Skill gateway: routing rules and the component over a real bus and real HTTP.

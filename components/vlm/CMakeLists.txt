@@ -8,3 +8,4 @@ target_include_directories(sm_vlm PUBLIC src)
 target_link_libraries(sm_vlm PUBLIC nlohmann_json::nlohmann_json sm_tools_core PRIVATE CURL::libcurl sm_codec ${OpenCV_LIBS})
 target_include_directories(sm_vlm PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(sm_vlm PRIVATE SM_CONFIG_DIR="${CMAKE_SOURCE_DIR}/config")
+set_source_files_properties(src/image_fit.cpp PROPERTIES COMPILE_OPTIONS -O3)  # the resize loops vectorise

@@ -58,6 +58,9 @@ std::string detect_mime(const std::string& bytes);  // image/png, image/jpeg, im
 // Downscales so that max(width, height) <= max_side (PNG out); returns the input when it fits or
 // cannot be decoded.
 Image fit_image(const Image& image, int max_side);
+// Area (box-filter) downscale of 8-bit RGB, the weights of OpenCV's INTER_AREA; all-black rows are
+// skipped. out_w <= w and out_h <= h.
+std::vector<std::uint8_t> downscale_area_rgb(const std::uint8_t* rgb, int w, int h, int out_w, int out_h);
 
 struct ChatRequest {
   std::string call_type;          // decision, react, plan, select, route, reflect, report, score, ...
