@@ -105,6 +105,16 @@ TEST(Episodes, TheEpisodeFolderHoldsStepsTracesFramesAndTheSummary) {
   EXPECT_EQ(calls[0]["call_type"], "skill_route") << "the gateway's routing call comes first";
   EXPECT_EQ(calls[1]["call_type"], "decision");
   EXPECT_EQ(calls[1]["step"], 1);
+  // one system prompt, byte-identical in every decision call of the episode (vLLM prefix caching)
+  const json& first_system = calls[1]["request"]["messages"][0];
+  ASSERT_EQ(first_system["role"], "system");
+  int decisions = 0;
+  for (const auto& c : calls)
+    if (c["call_type"] == "decision") {
+      ++decisions;
+      EXPECT_EQ(c["request"]["messages"][0]["content"].get<std::string>(), first_system["content"].get<std::string>()) << "step " << c["step"];
+    }
+  EXPECT_EQ(decisions, static_cast<int>(steps));
   EXPECT_TRUE(fs::exists(e.dir / "frames" / "step_001.png"));
   EXPECT_TRUE(fs::exists(e.dir / "launch.log"));
   // progress lines and the outcome
