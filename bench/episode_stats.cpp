@@ -52,7 +52,7 @@ int main(int argc, char** argv) {
   std::printf("episodes %d, steps %zu\n", files, prompt_bytes.size());
   std::printf("framework overhead per step (ms)   median %7.1f   p99 %7.1f   (n=%zu; goal <= 20 ms median)\n", pct(overhead_ms, 0.5),
               pct(overhead_ms, 0.99), overhead_ms.size());
-  for (auto [name, v] : {std::pair{"executing the tools", &tool_ms}, {"  of which the backend's capture", &capture_ms}, {"waiting for frame + LiDAR", &observe_ms},
+  for (auto [name, v] : {std::pair{"executing the tools", &tool_ms}, {"  backend's capture (mostly in it)", &capture_ms}, {"waiting for frame + LiDAR", &observe_ms},
                          {"model client preparation", &client_ms}, {"memory, prompt, records", &rest_ms}})
     if (!v->empty()) std::printf("  %-30s   median %7.1f   p99 %7.1f\n", name, pct(*v, 0.5), pct(*v, 0.99));
   if (!framework_ms.empty())

@@ -127,6 +127,33 @@ TEST(PngDecode, OwnEncoderRoundTripsAtFrameSize) {
   EXPECT_EQ(got->pixels, px);
 }
 
+TEST(PngEncode, EveryLevelIsReadByLibpngExactly) {
+  // long runs (> 258), runs of exactly 3, 1-2 byte tails after a run, noise (worst case), flat
+  std::vector<std::vector<std::uint8_t>> images;
+  images.push_back(std::vector<std::uint8_t>(300 * 200 * 3, 0));
+  images.push_back(noise(300 * 200 * 3, 21u));
+  std::vector<std::uint8_t> runs(300 * 200 * 3);
+  for (std::size_t i = 0; i < runs.size(); ++i) runs[i] = static_cast<std::uint8_t>((i / ((i % 7) + 1)) % 5 == 0 ? 9 : (i * 31) % 11);
+  images.push_back(runs);
+  std::vector<std::uint8_t> ramp(300 * 200 * 3);
+  for (std::size_t i = 0; i < ramp.size(); ++i) ramp[i] = static_cast<std::uint8_t>(i / 261);  // runs of 261 = 258 + 3
+  images.push_back(ramp);
+  for (std::size_t k = 0; k < images.size(); ++k)
+    for (int level : {1, 6}) {
+      auto file = encode_png(images[k].data(), 300, 200, 3, level);
+      EXPECT_EQ(libpng_decode(file, false), images[k]) << "image " << k << ", level " << level;
+    }
+  const std::uint8_t one[3] = {200, 100, 50};
+  auto tiny = encode_png(one, 1, 1, 3);
+  EXPECT_EQ(libpng_decode(tiny, false), std::vector<std::uint8_t>(one, one + 3));
+  std::vector<std::uint8_t> grey(33 * 17);
+  for (std::size_t i = 0; i < grey.size(); ++i) grey[i] = static_cast<std::uint8_t>(i < 300 ? 0 : i);
+  auto g = encode_png(grey.data(), 33, 17, 1);
+  std::vector<std::uint8_t> rgb;
+  for (auto v : grey) rgb.insert(rgb.end(), {v, v, v});
+  EXPECT_EQ(libpng_decode(g, false), rgb);
+}
+
 TEST(PngDecode, DamagedFilesAreRejectedWithAReason) {
   auto px = noise(40 * 30 * 3, 5u);
   auto good = png_with_every_filter(px, 40, 30, 2);

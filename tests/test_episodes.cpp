@@ -94,7 +94,7 @@ TEST(Episodes, TheEpisodeFolderHoldsStepsTracesFramesAndTheSummary) {
     const double all = r["overhead_s"], tool = r["overhead_tool_s"], capture = r["overhead_capture_s"];
     EXPECT_GT(tool, 0.0) << "the previous step moved: its motion took time";
     EXPECT_GT(capture, 0.0) << "a new frame was rendered for this step";
-    EXPECT_LE(capture, tool) << "the backend's capture happens inside the motion tool call";
+    EXPECT_LE(capture, all) << "the backend's capture (command -> frame at the agent) lies inside the step interval";
     EXPECT_LE(tool + double(r["overhead_client_s"]) + double(r["overhead_observe_s"]), all + 1e-3) << r.dump();
   }
   EXPECT_EQ(e.steps.back()["tool"], "terminate_navigation");

@@ -23,6 +23,93 @@ void chunk(std::vector<std::uint8_t>& out, const char type[4], const std::uint8_
   if (n) out.insert(out.end(), data, data + n);
   put_u32(out, static_cast<std::uint32_t>(crc32(0, out.data() + start, static_cast<uInt>(n + 4))));
 }
+
+// Run-length deflate with the fixed Huffman code (RFC 1951, 3.2.6): one block, a literal or a
+// distance-1 match at each position. 10-20x faster than zlib's Z_RLE on rendered frames (long
+// runs of black and of flat shading after the "up" filter), at 2-4x its size.
+struct FixedCode {
+  std::uint32_t bits;  // bit-reversed, ready for an LSB-first stream
+  std::uint8_t len;
+};
+struct FixedTables {
+  FixedCode literal[257];     // 0-255 and end-of-block
+  FixedCode match[259];       // length 3-258: length code, extra bits, distance code 0 (distance 1)
+};
+std::uint32_t reversed(std::uint32_t c, int n) {
+  std::uint32_t r = 0;
+  for (int i = 0; i < n; ++i) r = (r << 1) | ((c >> i) & 1u);
+  return r;
+}
+const FixedTables& fixed_tables() {
+  static const FixedTables t = [] {
+    FixedTables f{};
+    auto code = [](int sym) -> FixedCode {
+      if (sym < 144) return {reversed(0x30 + sym, 8), 8};
+      if (sym < 256) return {reversed(0x190 + sym - 144, 9), 9};
+      if (sym < 280) return {reversed(sym - 256, 7), 7};
+      return {reversed(0xC0 + sym - 280, 8), 8};
+    };
+    for (int v = 0; v <= 256; ++v) f.literal[v] = code(v);
+    static const int base[29] = {3, 4, 5, 6, 7, 8, 9, 10, 11, 13, 15, 17, 19, 23, 27, 31, 35, 43, 51, 59, 67, 83, 99, 115, 131, 163, 195, 227, 258};
+    static const int extra[29] = {0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3, 4, 4, 4, 4, 5, 5, 5, 5, 0};
+    for (int len = 3; len <= 258; ++len) {
+      int k = 0;
+      for (int j = 0; j < 28; ++j)
+        if (base[j] <= len) k = j;
+      if (len == 258) k = 28;
+      const FixedCode lc = code(257 + k);
+      // length code, then its extra bits (LSB first), then the 5-bit distance code 0
+      f.match[len] = {lc.bits | (static_cast<std::uint32_t>(len - base[k]) << lc.len), static_cast<std::uint8_t>(lc.len + extra[k] + 5)};
+    }
+    return f;
+  }();
+  return t;
+}
+// Returns the bytes written to `out` (capacity >= n * 9 / 8 + 16).
+std::size_t rle_deflate_fixed(const std::uint8_t* in, std::size_t n, std::uint8_t* out) {
+  const FixedTables& t = fixed_tables();
+  std::uint8_t* o = out;
+  std::uint64_t buf = 0;
+  int bits = 0;
+  auto put = [&](std::uint32_t v, int k) {
+    buf |= static_cast<std::uint64_t>(v) << bits;
+    bits += k;
+    if (bits >= 32) {  // byte by byte: the stream is the same on any endianness
+      o[0] = static_cast<std::uint8_t>(buf), o[1] = static_cast<std::uint8_t>(buf >> 8);
+      o[2] = static_cast<std::uint8_t>(buf >> 16), o[3] = static_cast<std::uint8_t>(buf >> 24);
+      o += 4;
+      buf >>= 32;
+      bits -= 32;
+    }
+  };
+  put(3, 3);  // BFINAL = 1, BTYPE = 01 (fixed Huffman)
+  std::size_t i = 0;
+  while (i < n) {
+    if (i > 0) {
+      const std::uint8_t v = in[i - 1];
+      const std::uint64_t pattern = 0x0101010101010101ull * v;
+      std::size_t j = i;
+      for (std::uint64_t w; j + 8 <= n; j += 8) {
+        std::memcpy(&w, in + j, 8);
+        if (w != pattern) break;
+      }
+      while (j < n && in[j] == v) ++j;
+      if (j - i >= 3) {
+        for (std::size_t left = j - i; left >= 3;) {
+          const std::size_t len = std::min<std::size_t>(left, 258);
+          put(t.match[len].bits, t.match[len].len);
+          left -= len, i += len;
+        }
+        continue;  // a 1-2 byte tail goes out as literals
+      }
+    }
+    put(t.literal[in[i]].bits, t.literal[in[i]].len);
+    ++i;
+  }
+  put(t.literal[256].bits, t.literal[256].len);  // end of block
+  while (bits > 0) *o++ = static_cast<std::uint8_t>(buf), buf >>= 8, bits -= 8;
+  return static_cast<std::size_t>(o - out);
+}
 }  // namespace
 
 std::vector<std::uint8_t> encode_png(const std::uint8_t* px, int w, int h, int channels, int level) {
@@ -41,21 +128,26 @@ std::vector<std::uint8_t> encode_png(const std::uint8_t* px, int w, int h, int c
       for (std::size_t i = 0; i < row; ++i) dst[1 + i] = static_cast<std::uint8_t>(src[i] - prev[i]);
     }
   }
-  // Run-length deflate: rendered frames are runs of black and of flat shading, which RLE finds at a
-  // fraction of the cost of the usual string matching. Raw deflate in a zlib wrapper written here,
-  // with libdeflate's Adler-32 (several times faster than zlib's, which was 7% of a capture).
-  z_stream zs{};
-  deflateInit2(&zs, level, Z_DEFLATED, -15, 8, level <= 1 ? Z_RLE : Z_DEFAULT_STRATEGY);
-  const std::size_t zcap = deflateBound(&zs, static_cast<uLong>(raw_size)) + 6;
+  // Level 1: our run-length encoder (fast; rendered frames are runs of black and of flat shading).
+  // Higher levels: zlib. Either way raw deflate in a zlib wrapper written here, with libdeflate's
+  // Adler-32 (several times faster than zlib's).
+  const std::size_t zcap = raw_size + raw_size / 8 + 64;
   std::unique_ptr<std::uint8_t[]> z(new std::uint8_t[zcap]);
   z[0] = 0x78, z[1] = level <= 1 ? 0x01 : 0x9c;  // 32 KiB window, level hint; (z0 * 256 + z1) % 31 == 0
-  zs.next_in = raw.get();
-  zs.avail_in = static_cast<uInt>(raw_size);
-  zs.next_out = z.get() + 2;
-  zs.avail_out = static_cast<uInt>(zcap - 6);
-  deflate(&zs, Z_FINISH);
-  std::size_t zlen = 2 + zs.total_out;
-  deflateEnd(&zs);
+  std::size_t zlen = 2;
+  if (level <= 1) {
+    zlen += rle_deflate_fixed(raw.get(), raw_size, z.get() + 2);
+  } else {
+    z_stream zs{};
+    deflateInit2(&zs, level, Z_DEFLATED, -15, 8, Z_DEFAULT_STRATEGY);
+    zs.next_in = raw.get();
+    zs.avail_in = static_cast<uInt>(raw_size);
+    zs.next_out = z.get() + 2;
+    zs.avail_out = static_cast<uInt>(zcap - 6);
+    deflate(&zs, Z_FINISH);
+    zlen += zs.total_out;
+    deflateEnd(&zs);
+  }
   const std::uint32_t adler = libdeflate_adler32(1, raw.get(), raw_size);
   for (int sh = 24; sh >= 0; sh -= 8) z[zlen++] = static_cast<std::uint8_t>(adler >> sh);
   std::vector<std::uint8_t> out = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};

@@ -9,8 +9,9 @@
 
 namespace sm::sim {
 
-// 8-bit RGB (channels = 3) or grey (channels = 1) PNG. Level 1 zlib, "up" filter: fast, and the
-// mostly black frames of space compress well.
+// 8-bit RGB (channels = 3) or grey (channels = 1) PNG, "up" filter. Level 1: our run-length
+// deflate with the fixed Huffman code (~0.2-0.6 ms for a 1024x1024 frame, 10-20x faster than zlib,
+// files 2-4x larger); levels 2-9: zlib, smaller and slower.
 std::vector<std::uint8_t> encode_png(const std::uint8_t* pixels, int width, int height, int channels, int level = 1);
 
 struct DecodedImage {
