@@ -54,7 +54,7 @@ int main(int argc, char** argv) {
               pct(overhead_ms, 0.99), overhead_ms.size());
   for (auto [name, v] : {std::pair{"executing the tools", &tool_ms}, {"  backend's capture (mostly in it)", &capture_ms}, {"waiting for frame + LiDAR", &observe_ms},
                          {"model client preparation", &client_ms}, {"memory, prompt, records", &rest_ms}})
-    if (!v->empty()) std::printf("  %-30s   median %7.1f   p99 %7.1f\n", name, pct(*v, 0.5), pct(*v, 0.99));
+    if (!v->empty()) std::printf("  %-32s median %7.1f   p99 %7.1f\n", name, pct(*v, 0.5), pct(*v, 0.99));
   if (!framework_ms.empty())
     std::printf("framework alone (minus capture)    median %7.1f   p99 %7.1f   (the simulator's render and encode removed)\n",
                 pct(framework_ms, 0.5), pct(framework_ms, 0.99));
