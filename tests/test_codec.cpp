@@ -83,6 +83,13 @@ std::vector<std::uint8_t> noise(std::size_t n, unsigned seed, bool opaque_alpha_
   return v;
 }
 
+PixelSink into(std::vector<std::uint8_t>& v) {
+  return [&v](int w, int h) {
+    v.resize(static_cast<std::size_t>(w) * h * 3);
+    return v.data();
+  };
+}
+
 }  // namespace
 
 TEST(PngDecode, EveryFilterTypeMatchesLibpngForGreyRgbAndOpaqueRgba) {
@@ -100,8 +107,10 @@ TEST(PngDecode, EveryFilterTypeMatchesLibpngForGreyRgbAndOpaqueRgba) {
         EXPECT_EQ(got->height, h);
         EXPECT_EQ(got->channels, 3);
         EXPECT_EQ(got->pixels, libpng_decode(file, bgr)) << "colour type " << type << ", " << parts << " IDAT, bgr " << bgr;
-        EXPECT_TRUE(detail::decode_png_fast(file.data(), file.size(), bgr ? PixelOrder::bgr : PixelOrder::rgb))
+        std::vector<std::uint8_t> fast;
+        EXPECT_TRUE(detail::decode_png_fast(file.data(), file.size(), into(fast), bgr ? PixelOrder::bgr : PixelOrder::rgb))
             << "colour type " << type << " takes the libdeflate path, not the libpng fallback";
+        EXPECT_EQ(fast, got->pixels);
       }
     }
   }
@@ -115,7 +124,8 @@ TEST(PngDecode, TranslucentRgbaIsCompositedLikeLibpng) {
   auto got = decode_png(file.data(), file.size(), &err);
   ASSERT_TRUE(got) << err;
   EXPECT_EQ(got->pixels, libpng_decode(file, false));
-  EXPECT_FALSE(detail::decode_png_fast(file.data(), file.size(), PixelOrder::rgb)) << "translucent pixels are left to libpng";
+  std::vector<std::uint8_t> fast;
+  EXPECT_FALSE(detail::decode_png_fast(file.data(), file.size(), into(fast), PixelOrder::rgb)) << "translucent pixels are left to libpng";
 }
 
 TEST(PngDecode, OwnEncoderRoundTripsAtFrameSize) {

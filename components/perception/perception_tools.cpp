@@ -132,9 +132,13 @@ std::optional<cv::Mat> decode_to_rgb(const std::string& encoding, int width, int
   if (encoding == "png") {
     if (data.empty()) return fail("image data is empty");
     std::string why;
-    auto px = sim::decode_png(data.data(), data.size(), &why);
-    if (!px) return fail("image data is not a decodable PNG (" + why + ")");
-    return cv::Mat(px->height, px->width, CV_8UC3, px->pixels.data()).clone();
+    cv::Mat rgb;  // decoded straight into the matrix: no copy of the frame
+    auto into_mat = [&rgb](int w, int h) {
+      rgb.create(h, w, CV_8UC3);
+      return rgb.data;
+    };
+    if (!sim::decode_png_into(data.data(), data.size(), into_mat, &why)) return fail("image data is not a decodable PNG (" + why + ")");
+    return rgb;
   }
   const int ch = encoding == "mono8" ? 1 : (encoding == "rgb8" || encoding == "bgr8") ? 3 : (encoding == "rgba8" || encoding == "bgra8") ? 4 : 0;
   if (ch == 0) return fail("unsupported encoding '" + encoding + "'");

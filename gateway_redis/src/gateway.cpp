@@ -48,15 +48,6 @@ bool stamp_field(const json& j, std::uint64_t* out, std::string* err) {
   *out = *v;
   return true;
 }
-// PNG signature + IHDR width/height.
-bool png_size(const std::vector<std::uint8_t>& d, std::uint32_t* w, std::uint32_t* h) {
-  static const std::uint8_t sig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-  if (d.size() < 33 || !std::equal(sig, sig + 8, d.begin()) || std::string(d.begin() + 12, d.begin() + 16) != "IHDR")
-    return false;
-  auto be = [&](int o) { return (std::uint32_t(d[o]) << 24) | (d[o + 1] << 16) | (d[o + 2] << 8) | d[o + 3]; };
-  *w = be(16), *h = be(20);
-  return true;
-}
 }  // namespace
 
 class RedisGateway : public Component {
@@ -237,8 +228,8 @@ class RedisGateway : public Component {
       reject(where, "field 'data': " + err);
       return false;
     }
-    std::uint32_t pw = 0, ph = 0;
-    if (!png_size(*bytes, &pw, &ph)) {
+    int pw = 0, ph = 0;
+    if (!sim::png_dimensions(bytes->data(), bytes->size(), &pw, &ph)) {
       reject(where, "field 'data' is not a PNG file");
       return false;
     }

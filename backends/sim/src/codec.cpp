@@ -168,126 +168,144 @@ std::uint32_t be32(const std::uint8_t* p) {
   return (std::uint32_t{p[0]} << 24) | (std::uint32_t{p[1]} << 16) | (std::uint32_t{p[2]} << 8) | p[3];
 }
 
-// Reverses the PNG row filters in place: row = filter byte + `row_bytes` bytes, `bpp` bytes/pixel.
-bool unfilter(std::uint8_t* raw, std::size_t row_bytes, int h, int bpp) {
-  const std::size_t stride = row_bytes + 1;
-  for (int y = 0; y < h; ++y) {
-    std::uint8_t* __restrict cur = raw + stride * y + 1;
-    const std::uint8_t* __restrict up = y ? raw + stride * (y - 1) + 1 : nullptr;
-    const std::uint8_t f = cur[-1];
-    switch (f) {
-      case 0:
-        break;
-      case 1:
-        for (std::size_t i = bpp; i < row_bytes; ++i) cur[i] = static_cast<std::uint8_t>(cur[i] + cur[i - bpp]);
-        break;
-      case 2:
-        if (up)
-          for (std::size_t i = 0; i < row_bytes; ++i) cur[i] = static_cast<std::uint8_t>(cur[i] + up[i]);
-        break;
-      case 3:
-        for (std::size_t i = 0; i < row_bytes; ++i) {
-          const int a = i >= static_cast<std::size_t>(bpp) ? cur[i - bpp] : 0, b = up ? up[i] : 0;
-          cur[i] = static_cast<std::uint8_t>(cur[i] + ((a + b) >> 1));
-        }
-        break;
-      case 4:
-        for (std::size_t i = 0; i < row_bytes; ++i) {
-          const bool left = i >= static_cast<std::size_t>(bpp);
-          const int a = left ? cur[i - bpp] : 0, b = up ? up[i] : 0, c = left && up ? up[i - bpp] : 0;
-          const int p = a + b - c, pa = std::abs(p - a), pb = std::abs(p - b), pc = std::abs(p - c);
-          cur[i] = static_cast<std::uint8_t>(cur[i] + (pa <= pb && pa <= pc ? a : pb <= pc ? b : c));
-        }
-        break;
-      default:
-        return false;
-    }
+// Reverses one PNG row filter: `in` is the filtered row (after its filter byte), `up` the previous
+// unfiltered row (nullptr for the first), `out` receives the unfiltered row.
+bool unfilter_row(std::uint8_t filter, const std::uint8_t* __restrict in, const std::uint8_t* __restrict up, std::uint8_t* __restrict out,
+                  std::size_t n, std::size_t bpp) {
+  switch (filter) {
+    case 0:
+      std::memcpy(out, in, n);
+      return true;
+    case 1:
+      for (std::size_t i = 0; i < n; ++i) out[i] = static_cast<std::uint8_t>(in[i] + (i >= bpp ? out[i - bpp] : 0));
+      return true;
+    case 2:
+      if (!up) std::memcpy(out, in, n);
+      else
+        for (std::size_t i = 0; i < n; ++i) out[i] = static_cast<std::uint8_t>(in[i] + up[i]);
+      return true;
+    case 3:
+      for (std::size_t i = 0; i < n; ++i) {
+        const int l = i >= bpp ? out[i - bpp] : 0, u = up ? up[i] : 0;
+        out[i] = static_cast<std::uint8_t>(in[i] + ((l + u) >> 1));
+      }
+      return true;
+    case 4:
+      for (std::size_t i = 0; i < n; ++i) {
+        const bool left = i >= bpp;
+        const int l = left ? out[i - bpp] : 0, u = up ? up[i] : 0, c = left && up ? up[i - bpp] : 0;
+        const int p = l + u - c, pa = std::abs(p - l), pb = std::abs(p - u), pc = std::abs(p - c);
+        out[i] = static_cast<std::uint8_t>(in[i] + (pa <= pb && pa <= pc ? l : pb <= pc ? u : c));
+      }
+      return true;
+    default:
+      return false;
   }
+}
+}  // namespace
+
+bool png_dimensions(const std::uint8_t* d, std::size_t n, int* width, int* height) {
+  if (n < 33 || std::memcmp(d, "\x89PNG\r\n\x1a\n", 8) != 0 || be32(d + 8) != 13 || std::memcmp(d + 12, "IHDR", 4) != 0) return false;
+  const std::uint32_t w = be32(d + 16), h = be32(d + 20);
+  if (w == 0 || h == 0 || w > 0x7fffffffu || h > 0x7fffffffu) return false;
+  *width = static_cast<int>(w), *height = static_cast<int>(h);
   return true;
 }
 
-}  // namespace
-
 namespace detail {
-std::optional<DecodedImage> decode_png_fast(const std::uint8_t* d, std::size_t n, PixelOrder order) {
-  if (n < 33 || std::memcmp(d, "\x89PNG\r\n\x1a\n", 8) != 0 || be32(d + 8) != 13 || std::memcmp(d + 12, "IHDR", 4) != 0)
-    return std::nullopt;
-  const std::uint32_t w = be32(d + 16), h = be32(d + 20);
+bool decode_png_fast(const std::uint8_t* d, std::size_t n, const PixelSink& sink, PixelOrder order) {
+  int w = 0, h = 0;
+  if (!png_dimensions(d, n, &w, &h)) return false;
   const int depth = d[24], type = d[25], interlace = d[28];
-  const int bpp = type == 0 ? 1 : type == 2 ? 3 : type == 6 ? 4 : 0;
-  if (depth != 8 || bpp == 0 || interlace != 0 || d[26] != 0 || d[27] != 0 || w == 0 || h == 0 || w > 16384 || h > 16384)
-    return std::nullopt;
-  // IDAT chunks, CRC-checked, concatenated
-  std::vector<std::uint8_t> z;
+  const std::size_t bpp = type == 0 ? 1 : type == 2 ? 3 : type == 6 ? 4 : 0;
+  if (depth != 8 || bpp == 0 || interlace != 0 || d[26] != 0 || d[27] != 0 || w > 16384 || h > 16384) return false;
+  // IDAT chunks, CRC-checked; one (the usual case) is inflated in place, several are joined first
+  const std::uint8_t* zdata = nullptr;
+  std::size_t zsize = 0;
+  std::vector<std::uint8_t> joined;
+  int idats = 0;
   bool ended = false;
   for (std::size_t o = 8; o + 12 <= n;) {
     const std::uint32_t len = be32(d + o);
-    if (len > n - o - 12) return std::nullopt;
-    if (libdeflate_crc32(0, d + o + 4, len + 4) != be32(d + o + 8 + len)) return std::nullopt;
+    if (len > n - o - 12) return false;
+    if (libdeflate_crc32(0, d + o + 4, len + 4) != be32(d + o + 8 + len)) return false;
     const std::uint8_t* type_p = d + o + 4;
-    if (std::memcmp(type_p, "IDAT", 4) == 0) z.insert(z.end(), d + o + 8, d + o + 8 + len);
+    if (std::memcmp(type_p, "IDAT", 4) == 0) {
+      if (++idats == 2) joined.assign(zdata, zdata + zsize);
+      if (idats >= 2) joined.insert(joined.end(), d + o + 8, d + o + 8 + len);
+      else zdata = d + o + 8, zsize = len;
+    }
     if (std::memcmp(type_p, "IEND", 4) == 0) {
       ended = true;
       break;
     }
     o += 12 + len;
   }
-  if (!ended || z.empty()) return std::nullopt;
+  if (!ended || idats == 0) return false;
+  if (idats >= 2) zdata = joined.data(), zsize = joined.size();
   const std::size_t row = static_cast<std::size_t>(w) * bpp, raw_size = (row + 1) * h;
   std::unique_ptr<std::uint8_t[]> raw(new std::uint8_t[raw_size]);
   thread_local std::unique_ptr<libdeflate_decompressor, void (*)(libdeflate_decompressor*)> inflater(libdeflate_alloc_decompressor(),
                                                                                                        libdeflate_free_decompressor);
   std::size_t got = 0;
-  if (!inflater || libdeflate_zlib_decompress(inflater.get(), z.data(), z.size(), raw.get(), raw_size, &got) != LIBDEFLATE_SUCCESS ||
+  if (!inflater || libdeflate_zlib_decompress(inflater.get(), zdata, zsize, raw.get(), raw_size, &got) != LIBDEFLATE_SUCCESS ||
       got != raw_size)
-    return std::nullopt;
-  if (!unfilter(raw.get(), row, static_cast<int>(h), bpp)) return std::nullopt;
-  DecodedImage out;
-  out.width = static_cast<int>(w);
-  out.height = static_cast<int>(h);
-  out.channels = 3;
-  out.pixels.resize(static_cast<std::size_t>(w) * h * 3);
-  const bool bgr = order == PixelOrder::bgr;
-  for (std::uint32_t y = 0; y < h; ++y) {
-    const std::uint8_t* __restrict src = raw.get() + (row + 1) * y + 1;
-    std::uint8_t* __restrict dst = out.pixels.data() + static_cast<std::size_t>(w) * 3 * y;
-    if (bpp == 3 && !bgr) {
-      std::memcpy(dst, src, row);
-    } else if (bpp == 1) {
-      for (std::uint32_t x = 0; x < w; ++x) dst[3 * x] = dst[3 * x + 1] = dst[3 * x + 2] = src[x];
-    } else {
-      for (std::uint32_t x = 0; x < w; ++x) {
-        if (bpp == 4 && src[4 * x + 3] != 255) return std::nullopt;  // translucent: libpng composites it
-        const std::uint8_t* p = src + static_cast<std::size_t>(bpp) * x;
-        dst[3 * x] = bgr ? p[2] : p[0], dst[3 * x + 1] = p[1], dst[3 * x + 2] = bgr ? p[0] : p[2];
-      }
+    return false;
+  std::uint8_t* out = sink(w, h);
+  if (!out) return false;
+  // RGB in RGB order unfilters straight into the caller's rows; the rest through two scratch rows
+  const bool direct = bpp == 3 && order == PixelOrder::rgb, bgr = order == PixelOrder::bgr;
+  std::vector<std::uint8_t> rows(direct ? 0 : 2 * row);
+  const std::uint8_t* up = nullptr;
+  for (int y = 0; y < h; ++y) {
+    const std::uint8_t* in = raw.get() + (row + 1) * y;
+    std::uint8_t* dst = out + static_cast<std::size_t>(w) * 3 * y;
+    std::uint8_t* cur = direct ? dst : rows.data() + (y % 2) * row;
+    if (!unfilter_row(in[0], in + 1, up, cur, row, bpp)) return false;
+    up = cur;
+    if (direct) continue;
+    if (bpp == 1) {
+      for (int x = 0; x < w; ++x) dst[3 * x] = dst[3 * x + 1] = dst[3 * x + 2] = cur[x];
+      continue;
+    }
+    for (int x = 0; x < w; ++x) {
+      const std::uint8_t* p = cur + bpp * x;
+      if (bpp == 4 && p[3] != 255) return false;  // translucent: libpng composites it
+      dst[3 * x] = bgr ? p[2] : p[0], dst[3 * x + 1] = p[1], dst[3 * x + 2] = bgr ? p[0] : p[2];
     }
   }
-  return out;
+  return true;
 }
 }  // namespace detail
 
-std::optional<DecodedImage> decode_png(const std::uint8_t* data, std::size_t size, std::string* error, PixelOrder order) {
-  if (auto fast = detail::decode_png_fast(data, size, order)) return fast;
+bool decode_png_into(const std::uint8_t* data, std::size_t size, const PixelSink& sink, std::string* error, PixelOrder order) {
+  if (detail::decode_png_fast(data, size, sink, order)) return true;
   png_image img;
   std::memset(&img, 0, sizeof img);
   img.version = PNG_IMAGE_VERSION;
   if (!png_image_begin_read_from_memory(&img, data, size)) {
     if (error) *error = std::string("not a PNG: ") + img.message;
-    return std::nullopt;
+    return false;
   }
   img.format = order == PixelOrder::bgr ? PNG_FORMAT_BGR : PNG_FORMAT_RGB;
-  DecodedImage out;
-  out.width = static_cast<int>(img.width);
-  out.height = static_cast<int>(img.height);
-  out.channels = 3;
-  out.pixels.resize(PNG_IMAGE_SIZE(img));
-  if (!png_image_finish_read(&img, nullptr, out.pixels.data(), 0, nullptr)) {
-    if (error) *error = std::string("corrupt PNG: ") + img.message;
+  std::uint8_t* out = sink(static_cast<int>(img.width), static_cast<int>(img.height));
+  if (!out || !png_image_finish_read(&img, nullptr, out, 0, nullptr)) {
+    if (error) *error = std::string("corrupt PNG: ") + (out ? img.message : "no memory for the pixels");
     png_image_free(&img);
-    return std::nullopt;
+    return false;
   }
-  return out;
+  return true;
+}
+
+std::optional<DecodedImage> decode_png(const std::uint8_t* data, std::size_t size, std::string* error, PixelOrder order) {
+  DecodedImage img;
+  auto sink = [&img](int w, int h) {
+    img.width = w, img.height = h, img.channels = 3;
+    img.pixels.resize(static_cast<std::size_t>(w) * h * 3);
+    return img.pixels.data();
+  };
+  if (!decode_png_into(data, size, sink, error, order)) return std::nullopt;
+  return img;
 }
 
 void keep_large_buffers_in_heap() {

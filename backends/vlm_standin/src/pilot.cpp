@@ -61,9 +61,12 @@ std::string base64_decode(const std::string& in) {
 View look(const std::string& bytes, double hfov_deg) {
   View v;
   cv::Mat bgr;
-  if (auto px = sim::decode_png(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), nullptr, sim::PixelOrder::bgr)) {
-    bgr = cv::Mat(px->height, px->width, CV_8UC3, px->pixels.data()).clone();
-  } else if (!bytes.empty()) {  // JPEG and the rest
+  auto into_mat = [&bgr](int w, int h) {
+    bgr.create(h, w, CV_8UC3);
+    return bgr.data;
+  };
+  if (!sim::decode_png_into(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), into_mat, nullptr, sim::PixelOrder::bgr) &&
+      !bytes.empty()) {  // JPEG and the rest
     std::vector<unsigned char> buf(bytes.begin(), bytes.end());
     bgr = cv::imdecode(buf, cv::IMREAD_COLOR);
   }

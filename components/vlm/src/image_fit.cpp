@@ -11,17 +11,6 @@
 namespace sm::vlm {
 
 namespace {
-// Width and height from a PNG's IHDR, without decoding.
-bool png_size(const std::string& b, int* w, int* h) {
-  if (b.size() < 24 || b.compare(0, 8, "\x89PNG\r\n\x1a\n") != 0 || b.compare(12, 4, "IHDR") != 0) return false;
-  auto be = [&](std::size_t o) {
-    return (static_cast<unsigned char>(b[o]) << 24) | (static_cast<unsigned char>(b[o + 1]) << 16) |
-           (static_cast<unsigned char>(b[o + 2]) << 8) | static_cast<unsigned char>(b[o + 3]);
-  };
-  *w = be(16), *h = be(20);
-  return true;
-}
-
 // Source taps of each output index for an area (box) filter from n to m samples (m <= n): output i
 // averages [i*n/m, (i+1)*n/m), each source sample weighted by its overlap.
 struct Taps {
@@ -93,10 +82,12 @@ std::vector<std::uint8_t> downscale_area_rgb(const std::uint8_t* src, int w, int
 Image fit_image(const Image& image, int max_side) {
   if (max_side <= 0) return image;
   int w = 0, h = 0;
-  if (png_size(image.bytes, &w, &h) && std::max(w, h) <= max_side) return image;
+  const auto* bytes = reinterpret_cast<const std::uint8_t*>(image.bytes.data());
+  const bool png = sim::png_dimensions(bytes, image.bytes.size(), &w, &h);
+  if (png && std::max(w, h) <= max_side) return image;
   // PNG (every frame the backends send): the project's codec, ~3x faster than OpenCV's libpng path
-  if (w > 0 && h > 0) {
-    auto px = sim::decode_png(reinterpret_cast<const std::uint8_t*>(image.bytes.data()), image.bytes.size(), nullptr);
+  if (png) {
+    auto px = sim::decode_png(bytes, image.bytes.size(), nullptr);
     if (px) {
       const double s = static_cast<double>(max_side) / std::max(px->width, px->height);
       const int ow = std::max(1, static_cast<int>(px->width * s + 0.5)), oh = std::max(1, static_cast<int>(px->height * s + 0.5));

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -19,16 +20,24 @@ struct DecodedImage {
   std::vector<std::uint8_t> pixels;
 };
 enum class PixelOrder { rgb, bgr };  // bgr: OpenCV's order
-// Decodes any 8-bit PNG to 3 channels. 8-bit non-interlaced grey/RGB/opaque RGBA (every frame the
-// backends send) goes through libdeflate, CRCs and Adler-32 checked; everything else, and anything
-// that path rejects, through libpng, whose message says what is wrong. nullopt and *error on failure.
+// Width and height from a PNG's signature and IHDR, without decoding. False when it is not a PNG.
+bool png_dimensions(const std::uint8_t* data, std::size_t size, int* width, int* height);
+// Where decoded pixels go: called with the size, returns room for width * height * 3 bytes (it may
+// be called again with the same size if the fast path gives up), or nullptr to stop.
+using PixelSink = std::function<std::uint8_t*(int width, int height)>;
+// Decodes any 8-bit PNG to 3 channels straight into the sink's memory (a cv::Mat, a vector). 8-bit
+// non-interlaced grey/RGB/opaque RGBA (every frame the backends send) goes through libdeflate, CRCs
+// and Adler-32 checked; everything else, and anything that path rejects, through libpng, whose
+// message says what is wrong. False and *error on failure.
+bool decode_png_into(const std::uint8_t* data, std::size_t size, const PixelSink& sink, std::string* error,
+                     PixelOrder order = PixelOrder::rgb);
+// decode_png_into into a DecodedImage.
 std::optional<DecodedImage> decode_png(const std::uint8_t* data, std::size_t size, std::string* error,
                                        PixelOrder order = PixelOrder::rgb);
 namespace detail {
-// decode_png's fast path alone: the common case without libpng: 8-bit, non-interlaced grey, RGB or
-// opaque RGBA. libdeflate inflates these mostly-black frames ~30x faster than zlib. nullopt: not
-// handled here (libpng then decides, and says what is wrong with a bad file).
-std::optional<DecodedImage> decode_png_fast(const std::uint8_t* data, std::size_t size, PixelOrder order);
+// The fast path alone: 8-bit, non-interlaced grey, RGB or opaque RGBA. libdeflate inflates these
+// mostly-black frames ~30x faster than zlib. False: not handled here (libpng then decides).
+bool decode_png_fast(const std::uint8_t* data, std::size_t size, const PixelSink& sink, PixelOrder order);
 }  // namespace detail
 
 // Keeps freed MiB-sized buffers in the heap instead of returning them to the kernel: page faults on

@@ -5,7 +5,6 @@
 #pragma once
 
 #include <algorithm>
-
 #include <cstdint>
 #include <memory>
 #include <random>
@@ -62,7 +61,6 @@ class Renderer {
   void set_target_attitude(const Quat& q) { target_q_ = q.normalized(); }
   // Threads that share one render (interleaved 4-row bands; same image for any count). Default 1.
   void set_threads(int n) { threads_ = std::max(1, std::min(n, 64)); }
-  int threads() const { return threads_; }
   const Quat& target_attitude() const { return target_q_; }
   const CameraModel& camera() const { return camera_; }
   const SatelliteModel& model() const { return model_; }
