@@ -31,10 +31,17 @@ pkg_check_modules(HIREDIS REQUIRED IMPORTED_TARGET GLOBAL hiredis)
 
 add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-Wall> $<$<COMPILE_LANGUAGE:CXX>:-Wextra>)
 
-# Where the shipped transport profiles live, for programs that are run from the build tree.
-set(SPACEMIND_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
+# The SpaceMind home (config/, skills/, deployment/) is found at run time next to the programs:
+# <bin>/../share/spacemind. In the build tree it links to the sources, so edits need no rebuild;
+# `cmake --install` copies it (libs/paths).
+set(SM_BUILD_HOME ${CMAKE_BINARY_DIR}/share/spacemind)
+file(MAKE_DIRECTORY ${SM_BUILD_HOME})
+foreach(d config skills deployment)
+  file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/${d} ${SM_BUILD_HOME}/${d} SYMBOLIC)
+endforeach()
 
 add_subdirectory(idl)
+add_subdirectory(libs)
 add_subdirectory(components)
 add_subdirectory(deployment)
 add_subdirectory(ground)
@@ -49,3 +56,10 @@ if(SPACEMIND_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+# Install: the programs in bin/, the home in share/spacemind/ (what the programs read at run time).
+include(GNUInstallDirs)
+install(TARGETS spacemind sm-sim sm-sim-drive sm-vlm-standin sm-ground-listen RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY config skills DESTINATION ${CMAKE_INSTALL_DATADIR}/spacemind)
+install(DIRECTORY deployment/ DESTINATION ${CMAKE_INSTALL_DATADIR}/spacemind/deployment
+        FILES_MATCHING PATTERN "*.xml" PATTERN "README.md" PATTERN "src" EXCLUDE)

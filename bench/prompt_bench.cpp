@@ -9,10 +9,11 @@
 #include <filesystem>
 #include <vector>
 
-#include "spacemind/sim/codec.hpp"
+#include "spacemind/codec/png.hpp"
+#include "spacemind/codec/buffers.hpp"
 #include "spacemind/sim/model.hpp"
 #include "spacemind/sim/simulator.hpp"
-#include "vlm_client.hpp"
+#include "spacemind/vlm/client.hpp"
 
 using Clock = std::chrono::steady_clock;
 
@@ -22,14 +23,14 @@ static void report(const char* what, std::vector<double> ms) {
 }
 
 int main(int argc, char** argv) {
-  sm::sim::keep_large_buffers_in_heap();  // as spacemind does
+  sm::codec::keep_large_buffers_in_heap();  // as spacemind does
   const int n = argc > 1 ? std::atoi(argv[1]) : 50;
   auto models = sm::sim::load_satellites(sm::sim::default_satellites_file());
   sm::sim::SimConfig cfg;
   cfg.initial.position = sm::sim::Vec3(-4, 0, 0);
   sm::sim::Simulator sim(*sm::sim::find_model(models, "CAPSTONE"), cfg);
   auto cap = sim.capture(1);
-  auto png = sm::sim::encode_png(cap.rgb.pixels.data(), cap.rgb.width, cap.rgb.height, 3);
+  auto png = sm::codec::encode_png(cap.rgb.pixels.data(), cap.rgb.width, cap.rgb.height, 3);
   sm::vlm::Image img{std::string(png.begin(), png.end()), "image/png"};
   std::printf("frame %dx%d, PNG %zu bytes\n", cap.rgb.width, cap.rgb.height, img.bytes.size());
   sm::vlm::ModelConfig c;

@@ -10,11 +10,12 @@
 #include <future>
 
 #include "bench_util.hpp"
-#include "redis_client.hpp"
+#include "spacemind/redis/client.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
-#include "spacemind/sim/codec.hpp"
-#include "spacemind/sim/contract.hpp"
+#include "spacemind/codec/png.hpp"
+#include "spacemind/codec/buffers.hpp"
+#include "spacemind/redis/contract.hpp"
 #include "spacemind/sim/simulator.hpp"
 #include "support/test_support.hpp"
 
@@ -39,13 +40,13 @@ void sim_rate(const SatelliteModel& m, CameraModel cam, const char* label, doubl
     s.pose_change(Vec3(0, 0, 0), Euler{0, 0, i % 2 ? 0.01 : -0.01});
     Capture c = s.capture(static_cast<std::uint64_t>(i + 1));
     auto seg_job = std::async(g_threads > 1 ? std::launch::async : std::launch::deferred, [&c] {
-      return encode_png(c.segmentation.pixels.data(), c.segmentation.width, c.segmentation.height, 3);
+      return sm::codec::encode_png(c.segmentation.pixels.data(), c.segmentation.width, c.segmentation.height, 3);
     });  // as sm-sim does
-    auto rgb = encode_png(c.rgb.pixels.data(), c.rgb.width, c.rgb.height, 3);
+    auto rgb = sm::codec::encode_png(c.rgb.pixels.data(), c.rgb.width, c.rgb.height, 3);
     auto seg = seg_job.get();
     std::string a = sm::contract::image_message("x.png", c.stamp_ns, c.rgb.width, c.rgb.height, rgb);
     std::string b = sm::contract::image_message("x.png", c.stamp_ns, c.rgb.width, c.rgb.height, seg);
-    std::string t = c.pose_truth.dump();
+    std::string t = sm::contract::pose_truth_message(c.pose_truth);
     auto t1 = std::chrono::steady_clock::now();
     if (i >= 3) ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count()), bytes += a.size();
   }
@@ -62,7 +63,7 @@ void gateway_latency(int frames) {
   const auto* entry = sm::Registry::instance().find("gateway.Redis");
   sm::Params params(entry->info.params);
   params.load({{"redis_port", std::to_string(redis.port())}});
-  auto gw = entry->factory(sm::Context{&host, "gateway_redis", "bench", std::move(params)});
+  auto gw = entry->factory(sm::Context{&host, "gateway_redis", "bench", std::move(params), {}});
   gw->start();
   gw->configure();
   gw->activate();
@@ -82,7 +83,7 @@ void gateway_latency(int frames) {
   cfg.initial.position = Vec3(-5, 0, 0);
   Simulator s(*find_model(models, "CAPSTONE"), cfg);
   Capture c = s.capture(1);
-  auto png = encode_png(c.rgb.pixels.data(), c.rgb.width, c.rgb.height, 3);
+  auto png = sm::codec::encode_png(c.rgb.pixels.data(), c.rgb.width, c.rgb.height, 3);
   std::vector<double> us;
   for (int i = 0; i < frames + 5; ++i) {
     std::string msg = sm::contract::image_message("f.png", 1000 + i, 1024, 1024, png);
@@ -101,7 +102,7 @@ void gateway_latency(int frames) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  keep_large_buffers_in_heap();  // as sm-sim does
+  sm::codec::keep_large_buffers_in_heap();  // as sm-sim does
   int frames = 60;
   for (int i = 1; i + 1 < argc; i += 2)
     if (std::string(argv[i]) == "--frames") frames = std::atoi(argv[i + 1]);

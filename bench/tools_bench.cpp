@@ -7,7 +7,8 @@
 #include "bench_util.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
-#include "spacemind/sim/codec.hpp"
+#include "spacemind/codec/png.hpp"
+#include "spacemind/codec/buffers.hpp"
 #include "spacemind/sim/simulator.hpp"
 #include "support/test_support.hpp"
 
@@ -18,7 +19,7 @@ int main(int argc, char** argv) {
   int calls = 50;
   for (int i = 1; i + 1 < argc; i += 2)
     if (std::string(argv[i]) == "--calls") calls = std::atoi(argv[i + 1]);
-  sm::sim::keep_large_buffers_in_heap();
+  sm::codec::keep_large_buffers_in_heap();
   sm::test::use_loopback_transport();
   const int domain = sm::test::unique_domain();
   sm::bus::Participant flight({domain, "flight", ""}), agent({domain, "agent", ""});
@@ -27,9 +28,9 @@ int main(int argc, char** argv) {
                             std::pair{"tools.Tools", "tools"}}) {
     const auto* e = sm::Registry::instance().find(type);
     sm::Params p(e->info.params);
-    p.load(std::string(type) == "tools.Tools" ? std::map<std::string, std::string>{{"profile", "oracle_full"}, {"backends", "perception,knowledge"}}
+    p.load(std::string(type) == "tools.Tools" ? std::map<std::string, std::string>{{"tool_profile", "oracle_full"}, {"backends", "perception,knowledge"}}
                                               : std::map<std::string, std::string>{});
-    auto c = e->factory(sm::Context{&flight, name, "bench", std::move(p)});
+    auto c = e->factory(sm::Context{&flight, name, "bench", std::move(p), {}});
     c->start();
     c->configure();
     c->activate();
@@ -57,12 +58,12 @@ int main(int argc, char** argv) {
   lidar_w.write(l);
   sm::Segmentation seg;
   seg.encoding("png"), seg.width(1024), seg.height(1024);
-  seg.data(sm::sim::encode_png(cap.segmentation.pixels.data(), 1024, 1024, 3));
+  seg.data(sm::codec::encode_png(cap.segmentation.pixels.data(), 1024, 1024, 3));
   seg.header().stamp_ns(cap.stamp_ns);
   seg_w.write(seg);
   sm::Image img;
   img.encoding("png"), img.width(1024), img.height(1024);
-  img.data(sm::sim::encode_png(cap.rgb.pixels.data(), 1024, 1024, 3));
+  img.data(sm::codec::encode_png(cap.rgb.pixels.data(), 1024, 1024, 3));
   img.header().stamp_ns(cap.stamp_ns);
   img_w.write(img);
   est.take_wait(10s);  // perception has the frame

@@ -1,4 +1,6 @@
-# components/core: the bus, the component framework, the container.
+# components/core: typed params (plain, no DDS), the bus, the component framework, the container.
+add_library(sm_params STATIC core/src/params.cpp)
+target_include_directories(sm_params PUBLIC core/include)
 add_library(sm_core STATIC
   core/src/bus_fast.cpp
   core/src/types_fast.cpp
@@ -6,24 +8,21 @@ add_library(sm_core STATIC
   core/src/container.cpp
   core/src/executor.cpp
   core/src/logger.cpp
-  core/src/params.cpp
   core/src/registry.cpp
   core/src/shm.cpp)
 target_include_directories(sm_core PUBLIC core/include)
-target_link_libraries(sm_core PUBLIC sm_types_fast nlohmann_json::nlohmann_json Threads::Threads)
-
+target_link_libraries(sm_core PUBLIC sm_params sm_types_fast nlohmann_json::nlohmann_json Threads::Threads)
 
 # Every component type, registered by name. Link with $<LINK_LIBRARY:WHOLE_ARCHIVE,sm_components>.
 add_library(sm_components STATIC
   health/health_monitor.cpp
   demo/demo_components.cpp)
 target_include_directories(sm_components PUBLIC health)
-target_link_libraries(sm_components PUBLIC sm_core PkgConfig::HIREDIS)
+target_link_libraries(sm_components PUBLIC sm_core sm_redis sm_lidar)
 add_subdirectory(tools)
 add_subdirectory(perception)
 add_subdirectory(control)
 add_subdirectory(knowledge)
-add_subdirectory(vlm)
 add_subdirectory(skill_gateway)
 add_subdirectory(memory)
 add_subdirectory(referee)

@@ -19,8 +19,6 @@
   </process>
 
   <process name="health" restart="on-failure" max-restarts="3">
-    <component name="health" type="health.Monitor">
-      <param name="watch" value="camera,frame_counter"/>
-    </component>
+    <component name="health" type="health.Monitor"/>
   </process>
 </deployment>

@@ -3,19 +3,21 @@
      semantics), the stand-in model server, gateway_redis, the flight components (perception,
      control, knowledge, tools), the agent with its skill gateway and memory, the referee (the only
      reader of hidden truth) and health. `spacemind run` launches this file with its arguments and
-     follows the episode; `spacemind launch deployment/episode.xml --arg task=...` runs it bare. -->
+     follows the episode; `spacemind launch deployment/episode.xml --arg task=...` runs it bare.
+     Each value is stated once: as an <arg>, or in <defaults> for every component that takes it. -->
 <deployment name="episode" domain="46" transport="loopback">
   <arg name="task" default="rendezvous-hold-front" doc="manifest task"/>
   <arg name="satellite" default="CAPSTONE" doc="CAPSTONE, IBEX, BioSentinel, New_Horizons, Huygens"/>
   <arg name="mode" default="standard" doc="standard, react, prospective"/>
   <arg name="condition" default="C1" doc="initial condition C1-C3"/>
   <arg name="stress" default="none" doc="stress presets, comma-separated (E1, E3N, E4L, ...), or none"/>
+  <arg name="dynamics" default="kinematic" doc="kinematic (delta-v in m) or cw (Clohessy-Wiltshire, delta-v in m/s)"/>
   <arg name="tool_profile" default="hybrid_nav" doc="tool profile"/>
   <arg name="model" default="standin" doc="model alias in config/models.json"/>
   <arg name="vlm_url" default="${vlm.url}/v1" doc="OpenAI-compatible endpoint (default: the stand-in started here)"/>
   <arg name="episode_id" default="episode" doc="episode name"/>
   <arg name="episode_dir" default="runs/episode" doc="episode folder: steps.jsonl, trace/, frames/, summary.json"/>
-  <arg name="delta_v_budget" default="0" doc="commanded-translation budget, m (0: none)"/>
+  <arg name="delta_v_budget" default="0" doc="delta-v budget in the ledger's unit, m (kinematic) or m/s (cw); 0: none"/>
   <arg name="max_steps" default="50" doc="step limit"/>
   <arg name="standin_faults" default="none" doc="stand-in fault rates, e.g. server_error=1 or malformed=0.2,seed=3"/>
   <arg name="sensor_outage_after" default="0" doc="fault injection: the simulator stops capturing after N frames (0: never)"/>
@@ -23,11 +25,22 @@
   <arg name="memory_summary" default="rule" doc="long-term memory summary: rule or llm"/>
   <arg name="judge" default="rubric" doc="inspection scoring: rubric, or llm (a model judge beside the rubric)"/>
 
+  <defaults>
+    <param name="model" value="${arg.model}"/>
+    <param name="base_url" value="${arg.vlm_url}"/>
+    <param name="trace_dir" value="${arg.episode_dir}/trace"/>
+    <param name="episode_dir" value="${arg.episode_dir}"/>
+    <param name="satellite" value="${arg.satellite}"/>
+    <param name="condition" value="${arg.condition}"/>
+    <param name="tool_profile" value="${arg.tool_profile}"/>
+    <param name="observation_timeout_s" value="${arg.observation_timeout}"/>
+  </defaults>
+
   <service name="redis" type="redis-server"/>
   <service name="vlm" type="exec"
            command="${spacemind.bin}/sm-vlm-standin --port ${port} --faults ${arg.standin_faults}"/>
   <service name="sim" type="exec" ready="none"
-           command="${spacemind.bin}/sm-sim --redis-port ${redis.port} --satellite ${arg.satellite} --flavour airsim --task ${arg.task} --condition ${arg.condition} --stress ${arg.stress} --outage-after ${arg.sensor_outage_after} --capture-on-start"/>
+           command="${spacemind.bin}/sm-sim --redis-port ${redis.port} --satellite ${arg.satellite} --flavour airsim --task ${arg.task} --condition ${arg.condition} --stress ${arg.stress} --dynamics ${arg.dynamics} --outage-after ${arg.sensor_outage_after} --capture-on-start"/>
 
   <process name="io" restart="on-failure" max-restarts="3">
     <component name="gateway_redis" type="gateway.Redis">
@@ -43,62 +56,35 @@
       <param name="max_translation_m" value="3.0"/>
       <param name="max_rotation_deg" value="30"/>
       <param name="keep_out_m" value="1.0"/>
-      <param name="observation_timeout_s" value="10"/>
-      <param name="delta_v_budget_m" value="${arg.delta_v_budget}"/>
+      <param name="delta_v_budget" value="${arg.delta_v_budget}"/>
+      <param name="dynamics" value="${arg.dynamics}"/>
     </component>
-    <component name="knowledge" type="knowledge.Knowledge">
-      <param name="satellite" value="${arg.satellite}"/>
-    </component>
-    <component name="tools" type="tools.Tools">
-      <param name="profile" value="${arg.tool_profile}"/>
-    </component>
+    <component name="knowledge" type="knowledge.Knowledge"/>
+    <component name="tools" type="tools.Tools"/>
   </process>
 
   <process name="agent">
-    <component name="skill_gateway" type="skill_gateway.Gateway">
-      <param name="model" value="${arg.model}"/>
-      <param name="base_url" value="${arg.vlm_url}"/>
-      <param name="trace_dir" value="${arg.episode_dir}/trace"/>
-    </component>
+    <component name="skill_gateway" type="skill_gateway.Gateway"/>
     <component name="memory" type="memory.Memory">
       <param name="memory_steps" value="8"/>
-      <param name="episode_dir" value="${arg.episode_dir}"/>
       <param name="summary" value="${arg.memory_summary}"/>
-      <param name="model" value="${arg.model}"/>
-      <param name="base_url" value="${arg.vlm_url}"/>
-      <param name="trace_dir" value="${arg.episode_dir}/trace"/>
     </component>
     <component name="agent" type="agent.Agent">
       <param name="task" value="${arg.task}"/>
       <param name="mode" value="${arg.mode}"/>
-      <param name="satellite" value="${arg.satellite}"/>
-      <param name="condition" value="${arg.condition}"/>
       <param name="episode_id" value="${arg.episode_id}"/>
-      <param name="episode_dir" value="${arg.episode_dir}"/>
-      <param name="tool_profile" value="${arg.tool_profile}"/>
-      <param name="model" value="${arg.model}"/>
-      <param name="base_url" value="${arg.vlm_url}"/>
-      <param name="delta_v_budget_m" value="${arg.delta_v_budget}"/>
       <param name="max_steps" value="${arg.max_steps}"/>
-      <param name="observation_timeout_s" value="${arg.observation_timeout}"/>
     </component>
   </process>
 
   <process name="referee">
     <component name="referee" type="referee.Referee">
-      <param name="satellite" value="${arg.satellite}"/>
-      <param name="condition" value="${arg.condition}"/>
-      <param name="delta_v_budget_m" value="${arg.delta_v_budget}"/>
-      <param name="episode_dir" value="${arg.episode_dir}"/>
       <param name="judge" value="${arg.judge}"/>
-      <param name="model" value="${arg.model}"/>
-      <param name="base_url" value="${arg.vlm_url}"/>
     </component>
   </process>
 
+  <!-- health watches every other component of the deployment (its `watch` param defaults to that) -->
   <process name="health" restart="on-failure" max-restarts="3">
-    <component name="health" type="health.Monitor">
-      <param name="watch" value="gateway_redis,perception,control,knowledge,tools,skill_gateway,memory,agent,referee"/>
-    </component>
+    <component name="health" type="health.Monitor"/>
   </process>
 </deployment>

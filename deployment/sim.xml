@@ -18,8 +18,6 @@
   </process>
 
   <process name="health" restart="on-failure" max-restarts="3">
-    <component name="health" type="health.Monitor">
-      <param name="watch" value="gateway_redis,sensor_log"/>
-    </component>
+    <component name="health" type="health.Monitor"/>
   </process>
 </deployment>

@@ -28,13 +28,11 @@
       <param name="satellite" value="CAPSTONE"/>
     </component>
     <component name="tools" type="tools.Tools">
-      <param name="profile" value="oracle_full"/>
+      <param name="tool_profile" value="oracle_full"/>
     </component>
   </process>
 
   <process name="health" restart="on-failure" max-restarts="3">
-    <component name="health" type="health.Monitor">
-      <param name="watch" value="gateway_redis,perception,control,knowledge,tools"/>
-    </component>
+    <component name="health" type="health.Monitor"/>
   </process>
 </deployment>

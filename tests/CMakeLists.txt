@@ -3,7 +3,7 @@ include(GoogleTest)
 
 # Unit and component tests: run in parallel.
 add_executable(sm_tests test_core_units.cpp test_deployment.cpp test_component.cpp test_bus.cpp test_gateway.cpp test_control.cpp test_perception_component.cpp test_tools_component.cpp)
-target_link_libraries(sm_tests PRIVATE sm_test_support sm_deployment sm_redis sm_sim "$<LINK_LIBRARY:WHOLE_ARCHIVE,${SM_COMPONENT_LIBS}>"
+target_link_libraries(sm_tests PRIVATE sm_test_support sm_deployment sm_redis sm_redis_contract sm_codec sm_sim "$<LINK_LIBRARY:WHOLE_ARCHIVE,${SM_COMPONENT_LIBS}>"
   GTest::gtest_main)
 add_dependencies(sm_tests sm-bus-echo)
 gtest_discover_tests(sm_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
@@ -18,54 +18,59 @@ gtest_discover_tests(sm_system_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180
 find_package(PNG REQUIRED)
 find_package(ZLIB REQUIRED)
 add_executable(sm_sim_tests test_sim.cpp test_codec.cpp)
-target_link_libraries(sm_sim_tests PRIVATE sm_sim PNG::PNG ZLIB::ZLIB GTest::gtest_main)
+target_link_libraries(sm_sim_tests PRIVATE sm_sim sm_codec PNG::PNG ZLIB::ZLIB GTest::gtest_main)
 target_compile_definitions(sm_sim_tests PRIVATE SM_TEST_OUTPUT_DIR="${CMAKE_BINARY_DIR}/test-output")
 gtest_discover_tests(sm_sim_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 
 # Redis contract (sm-sim + real redis-server) and gateway_redis (real Redis + real DDS).
-add_executable(sm_redis_tests test_redis_contract.cpp)
-target_link_libraries(sm_redis_tests PRIVATE sm_test_support sm_redis sm_sim GTest::gtest_main)
+add_executable(sm_redis_tests test_redis_contract.cpp test_contract_payloads.cpp)
+target_link_libraries(sm_redis_tests PRIVATE sm_test_support sm_redis sm_redis_contract sm_codec sm_sim GTest::gtest_main)
 add_dependencies(sm_redis_tests sm-sim)
 gtest_discover_tests(sm_redis_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 
+# Control's safety limits and delta-v ledger (plain classes, no DDS).
+add_executable(sm_control_tests test_safety_limits.cpp)
+target_link_libraries(sm_control_tests PRIVATE sm_control_logic GTest::gtest_main)
+gtest_discover_tests(sm_control_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60)
+
 # Tools layer units (no DDS).
 add_executable(sm_tools_tests test_lua_sandbox.cpp test_tool_registry.cpp)
-target_link_libraries(sm_tools_tests PRIVATE sm_tools_core sm_test_support GTest::gtest_main)
+target_link_libraries(sm_tools_tests PRIVATE sm_tools sm_test_support GTest::gtest_main)
 gtest_discover_tests(sm_tools_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 add_executable(sm_perception_tests test_perception_tools.cpp)
-target_link_libraries(sm_perception_tests PRIVATE sm_perception_tools sm_sim GTest::gtest_main)
+target_link_libraries(sm_perception_tests PRIVATE sm_perception_tools sm_sim sm_codec GTest::gtest_main)
 gtest_discover_tests(sm_perception_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 
 # MCP server end to end (deployment/tools.xml + spacemind mcp over stdio and HTTP).
 pkg_check_modules(HTTPLIB_T REQUIRED IMPORTED_TARGET cpp-httplib)
 add_executable(sm_mcp_tests test_mcp.cpp)
-target_link_libraries(sm_mcp_tests PRIVATE sm_test_support sm_sim nlohmann_json::nlohmann_json PkgConfig::HTTPLIB_T GTest::gtest_main)
+target_link_libraries(sm_mcp_tests PRIVATE sm_test_support sm_sim sm_codec nlohmann_json::nlohmann_json PkgConfig::HTTPLIB_T GTest::gtest_main)
 add_dependencies(sm_mcp_tests spacemind sm-sim)
 target_compile_definitions(sm_mcp_tests PRIVATE SM_TEST_OUTPUT_DIR="${CMAKE_BINARY_DIR}/test-output")
 gtest_discover_tests(sm_mcp_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE)
 
 add_executable(sm_skills_tests test_skills.cpp)
-target_link_libraries(sm_skills_tests PRIVATE sm_skills sm_tools_core sm_test_support GTest::gtest_main)
+target_link_libraries(sm_skills_tests PRIVATE sm_skills sm_tools sm_test_support GTest::gtest_main)
 gtest_discover_tests(sm_skills_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60)
 
 # VLM client against misbehaving local HTTP servers.
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 add_executable(sm_vlm_tests test_vlm_client.cpp test_image_fit.cpp)
 target_include_directories(sm_vlm_tests PRIVATE support ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(sm_vlm_tests PRIVATE sm_vlm sm_codec sm_test_support PkgConfig::HTTPLIB_T Threads::Threads ${OpenCV_LIBS} GTest::gtest_main)
+target_link_libraries(sm_vlm_tests PRIVATE sm_vlm_client sm_codec sm_test_support PkgConfig::HTTPLIB_T Threads::Threads ${OpenCV_LIBS} GTest::gtest_main)
 gtest_discover_tests(sm_vlm_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 
 # Skill gateway: routing rules and the component over a real bus and real HTTP.
 add_executable(sm_gateway_tests test_skill_gateway.cpp)
 target_include_directories(sm_gateway_tests PRIVATE support)
-target_link_libraries(sm_gateway_tests PRIVATE sm_test_support sm_skills "$<LINK_LIBRARY:WHOLE_ARCHIVE,sm_skill_gateway>"
+target_link_libraries(sm_gateway_tests PRIVATE sm_test_support sm_skills sm_skill_router "$<LINK_LIBRARY:WHOLE_ARCHIVE,sm_skill_gateway>"
   PkgConfig::HTTPLIB_T GTest::gtest_main)
 gtest_discover_tests(sm_gateway_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 
 # The stand-in model server over real HTTP, and a simulator rendezvous flown by its decisions.
 add_executable(sm_standin_tests test_standin.cpp)
 target_include_directories(sm_standin_tests PRIVATE support)
-target_link_libraries(sm_standin_tests PRIVATE sm_test_support sm_vlm sm_skills sm_agent_logic sm_sim PkgConfig::HTTPLIB_T GTest::gtest_main)
+target_link_libraries(sm_standin_tests PRIVATE sm_test_support sm_vlm_client sm_skills sm_skill_router sm_agent_logic sm_sim sm_codec PkgConfig::HTTPLIB_T GTest::gtest_main)
 add_dependencies(sm_standin_tests sm-vlm-standin)
 target_compile_definitions(sm_standin_tests PRIVATE SM_STANDIN_EXE="$<TARGET_FILE:sm-vlm-standin>")
 gtest_discover_tests(sm_standin_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180)
@@ -78,9 +83,9 @@ add_dependencies(sm_prompt_tests spacemind)
 gtest_discover_tests(sm_prompt_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 
 # The reasoning modes' flows with scripted model replies (no simulator, no bus).
-add_executable(sm_agent_tests test_agent_modes.cpp)
+add_executable(sm_agent_tests test_agent_modes.cpp test_episode.cpp)
 target_include_directories(sm_agent_tests PRIVATE support)
-target_link_libraries(sm_agent_tests PRIVATE sm_agent_logic sm_test_support PkgConfig::HTTPLIB_T Threads::Threads GTest::gtest_main)
+target_link_libraries(sm_agent_tests PRIVATE sm_agent_logic sm_paths sm_test_support PkgConfig::HTTPLIB_T Threads::Threads GTest::gtest_main)
 gtest_discover_tests(sm_agent_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 
 # Memory rendering and the referee (plain logic).

@@ -2,7 +2,7 @@
 // recording tool executor: no simulator, no bus. Malformed replies end in a repair or a safe hold.
 #include <gtest/gtest.h>
 
-#include "json_text.hpp"
+#include "spacemind/vlm/json_text.hpp"
 #include "scripted_model.hpp"
 #include "step.hpp"
 

@@ -8,9 +8,9 @@
 #include <random>
 #include <vector>
 
-#include "spacemind/sim/codec.hpp"
+#include "spacemind/codec/png.hpp"
 
-using namespace sm::sim;
+using namespace sm::codec;
 
 namespace {
 

@@ -20,7 +20,7 @@ class ComponentTest : public ::testing::Test {
     ASSERT_NE(entry, nullptr);
     sm::Params params(entry->info.params);
     ASSERT_TRUE(params.load({{"rate_hz", "20"}, {"width", "8"}, {"height", "4"}}).empty());
-    component_ = entry->factory(sm::Context{host_.get(), "camera", "test_process", std::move(params)});
+    component_ = entry->factory(sm::Context{host_.get(), "camera", "test_process", std::move(params), {}});
     component_->on_shutdown_requested([this] { shutdown_requested_ = true; });
     component_->start();
     ASSERT_TRUE(component_->configure());

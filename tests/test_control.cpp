@@ -21,18 +21,19 @@ class ControlTest : public ::testing::Test {
     domain_ = sm::test::unique_domain();
     host_ = std::make_unique<sm::bus::Participant>(sm::bus::ParticipantOptions{domain_, "control-host", ""});
     world_ = std::make_unique<sm::bus::Participant>(sm::bus::ParticipantOptions{domain_, "world", ""});
-    images_ = std::make_unique<sm::bus::Writer<sm::Image>>(*world_, sm::topics::kImage, sm::bus::QosPreset::BulkImage);
+    frames_ = std::make_unique<sm::bus::Writer<sm::FrameNotice>>(*world_, sm::topics::kFrameNotice, sm::bus::QosPreset::Telemetry);
+    ledger_ = std::make_unique<sm::bus::Reader<sm::DeltaVLedger>>(*world_, sm::topics::kDeltaVLedger, sm::bus::QosPreset::State);
     lidar_ = std::make_unique<sm::bus::Writer<sm::Lidar>>(*world_, sm::topics::kLidar, sm::bus::QosPreset::Sensor);
     commands_ = std::make_unique<sm::bus::Reader<sm::PoseChange>>(*world_, sm::topics::kPoseChange, sm::bus::QosPreset::Command,
                                                                  [this](const sm::PoseChange& c) { on_command(c); });
     exposures_ = std::make_unique<sm::bus::Reader<sm::Exposure>>(*world_, sm::topics::kExposure, sm::bus::QosPreset::Command);
     control_ = sm::test::start_component(*host_, "control.Control", "control",
                                          {{"max_translation_m", "3"}, {"max_rotation_deg", "30"}, {"keep_out_m", "1"},
-                                          {"delta_v_budget_m", "5"}, {"observation_timeout_s", "1"}});
+                                          {"delta_v_budget", "5"}, {"observation_timeout_s", "1"}});
     ASSERT_TRUE(control_);
     client_ = std::make_unique<sm::bus::Client<sm::ToolRequest, sm::ToolReply>>(*world_, sm::topics::tool_backend_service("control"));
     ASSERT_TRUE(client_->wait_for_service(10s));
-    ASSERT_TRUE(images_->wait_for_match(1, 10s));
+    ASSERT_TRUE(frames_->wait_for_match(1, 10s));
     ASSERT_TRUE(commands_->wait_for_match(1, 10s));
     ASSERT_TRUE(lidar_->wait_for_match(1, 10s));
   }
@@ -47,11 +48,10 @@ class ControlTest : public ::testing::Test {
       received_.push_back(c);
     }
     if (mode_ == Mode::Silent) return;
-    sm::Image img;
-    img.name("frame.png");
-    img.encoding("png");
-    img.header().stamp_ns(mode_ == Mode::Stale ? c.header().stamp_ns() - 1000 : sm::bus::now_ns());
-    images_->write(img);
+    sm::FrameNotice f;  // what gateway_redis publishes beside each frame
+    f.name("frame.png");
+    f.header().stamp_ns(mode_ == Mode::Stale ? c.header().stamp_ns() - 1000 : sm::bus::now_ns());
+    frames_->write(f);
   }
   json call(const std::string& tool, json args) {
     sm::ToolRequest r;
@@ -83,7 +83,8 @@ class ControlTest : public ::testing::Test {
   std::vector<sm::PoseChange> received_;
   int domain_ = 0;
   std::unique_ptr<sm::bus::Participant> host_, world_;
-  std::unique_ptr<sm::bus::Writer<sm::Image>> images_;
+  std::unique_ptr<sm::bus::Writer<sm::FrameNotice>> frames_;
+  std::unique_ptr<sm::bus::Reader<sm::DeltaVLedger>> ledger_;
   std::unique_ptr<sm::bus::Writer<sm::Lidar>> lidar_;
   std::unique_ptr<sm::bus::Reader<sm::PoseChange>> commands_;
   std::unique_ptr<sm::bus::Reader<sm::Exposure>> exposures_;
@@ -156,13 +157,37 @@ TEST_F(ControlTest, EveryRefusalSendsNothingAndSaysWhy) {
   EXPECT_EQ(call("set_position", {{"dx", -1.0}, {"dy", 0}, {"dz", 0}})["isError"], false);
 }
 
-TEST_F(ControlTest, TranslationBudgetIsEnforced) {
+TEST_F(ControlTest, DeltaVBudgetIsEnforced) {
   EXPECT_EQ(call("set_position", {{"dx", 0}, {"dy", 2.5}, {"dz", 0}})["isError"], false);
   EXPECT_EQ(call("set_position", {{"dx", 0}, {"dy", -2.0}, {"dz", 0}})["isError"], false);
   auto r = call("set_position", {{"dx", 0}, {"dy", 1.0}, {"dz", 0}});
   EXPECT_EQ(r["isError"], true);
-  EXPECT_NE(text(r).find("would exceed the translation budget (4.50 of 5.00 m used)"), std::string::npos) << text(r);
+  EXPECT_NE(text(r).find("would exceed the delta-v budget (4.50 of 5.00 m used)"), std::string::npos) << text(r);
   EXPECT_EQ(received().size(), 2u);
+}
+
+// The one delta-v figure: every motion reply carries control's ledger (Euclidean per executed
+// translation, rotations free), and the ledger topic says the same; an unobserved motion counts.
+TEST_F(ControlTest, EveryMotionReplyAndTheLedgerTopicCarryTheSameLedger) {
+  auto a = call("set_position", {{"dx", 0.6}, {"dy", 0.8}, {"dz", 0}});  // 1.0 m (L1 would say 1.4)
+  ASSERT_EQ(a["isError"], false) << a.dump();
+  EXPECT_DOUBLE_EQ(a["structuredContent"]["delta_v"]["used"].get<double>(), 1.0);
+  EXPECT_EQ(a["structuredContent"]["delta_v"]["unit"], "m");
+  EXPECT_EQ(a["structuredContent"]["delta_v"]["last_command_id"], a["structuredContent"]["command_id"]);
+  auto b = call("set_attitude", {{"dpitch", 0}, {"droll", 0}, {"dyaw", 10}});
+  EXPECT_DOUBLE_EQ(b["structuredContent"]["delta_v"]["used"].get<double>(), 1.0) << "a rotation costs no delta-v";
+  mode_ = Mode::Silent;
+  auto c = call("set_position", {{"dx", 0}, {"dy", 0}, {"dz", 2.0}});
+  EXPECT_EQ(c["isError"], true) << "no observation";
+  EXPECT_DOUBLE_EQ(c["structuredContent"]["delta_v"]["used"].get<double>(), 3.0) << "a motion sent but never observed still counts";
+  std::optional<sm::DeltaVLedger> last;
+  for (int i = 0; i < 50 && !(last && last->last_command_id() == c["structuredContent"]["command_id"].get<std::uint64_t>()); ++i)
+    if (auto l = ledger_->take_wait(100ms)) last = l;
+  ASSERT_TRUE(last) << "no ledger on " << sm::topics::kDeltaVLedger;
+  EXPECT_DOUBLE_EQ(last->used(), 3.0);
+  EXPECT_EQ(last->unit(), "m");
+  EXPECT_EQ(last->motions(), 3u);
+  EXPECT_DOUBLE_EQ(last->budget(), 5.0);
 }
 
 TEST_F(ControlTest, ExposureIsPublishedWithinRange) {

@@ -2,11 +2,11 @@
 // no stale frames, DDS -> Redis in radians, malformed payloads rejected with a reason, Redis restart.
 #include <gtest/gtest.h>
 
-#include "redis_client.hpp"
+#include "spacemind/redis/client.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
-#include "spacemind/sim/codec.hpp"
-#include "spacemind/sim/contract.hpp"
+#include "spacemind/codec/png.hpp"
+#include "spacemind/redis/contract.hpp"
 #include "support/components.hpp"
 #include "support/test_support.hpp"
 
@@ -17,7 +17,7 @@ namespace {
 
 std::string image_json(std::uint64_t ts, int w = 8, int h = 6) {
   std::vector<std::uint8_t> px(static_cast<std::size_t>(w) * h * 3, 200);
-  return ct::image_message(std::to_string(ts) + ".png", ts, w, h, sm::sim::encode_png(px.data(), w, h, 3));
+  return ct::image_message(std::to_string(ts) + ".png", ts, w, h, sm::codec::encode_png(px.data(), w, h, 3));
 }
 
 class GatewayTest : public ::testing::Test {
@@ -101,7 +101,7 @@ TEST_F(GatewayTest, ImageArrivesOnDdsWithTheBackendTimestampAsPng) {
   EXPECT_EQ(img->width(), 8u);
   EXPECT_EQ(img->height(), 6u);
   std::string err;
-  auto decoded = sm::sim::decode_png(img->data().data(), img->data().size(), &err);
+  auto decoded = sm::codec::decode_png(img->data().data(), img->data().size(), &err);
   ASSERT_TRUE(decoded) << err;
   EXPECT_EQ(decoded->pixels[0], 200);
 }
@@ -152,7 +152,7 @@ TEST_F(GatewayTest, MalformedPayloadsAreRejectedWithAReasonAndTheGatewayCarriesO
   bool seen = false;
   for (int i = 0; i < 40 && !seen; ++i) {
     publish_image("[1]");  // a reason none of the cases below uses (repeats are rate-limited)
-    seen = await_event("payload_rejected", "not a JSON object", 250ms).has_value();
+    seen = await_event("payload_rejected", "expected a JSON object, got array", 250ms).has_value();
   }
   ASSERT_TRUE(seen) << "no rejection event at all";
   for (const auto& c : cases) {

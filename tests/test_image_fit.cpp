@@ -6,8 +6,8 @@
 #include <opencv2/imgproc.hpp>
 #include <random>
 
-#include "spacemind/sim/codec.hpp"
-#include "vlm_client.hpp"
+#include "spacemind/codec/png.hpp"
+#include "spacemind/vlm/client.hpp"
 
 using namespace sm::vlm;
 
@@ -56,11 +56,11 @@ TEST(ImageFit, BlackRowsStayBlackAndLitRowsKeepTheirMean) {
 
 TEST(ImageFit, AFrameIsFittedToTheModelsSideAsPng) {
   auto px = frame(1024, 1024, 4u, false);
-  auto png = sm::sim::encode_png(px.data(), 1024, 1024, 3);
+  auto png = sm::codec::encode_png(px.data(), 1024, 1024, 3);
   Image fitted = fit_image(Image{std::string(png.begin(), png.end()), "image/png"}, 640);
   EXPECT_EQ(fitted.mime, "image/png");
   std::string err;
-  auto back = sm::sim::decode_png(reinterpret_cast<const std::uint8_t*>(fitted.bytes.data()), fitted.bytes.size(), &err);
+  auto back = sm::codec::decode_png(reinterpret_cast<const std::uint8_t*>(fitted.bytes.data()), fitted.bytes.size(), &err);
   ASSERT_TRUE(back) << err;
   EXPECT_EQ(back->width, 640);
   EXPECT_EQ(back->height, 640);

@@ -4,7 +4,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "lua_sandbox.hpp"
+#include "spacemind/tools/lua_sandbox.hpp"
 
 using sm::tools::run_lua;
 using sm::tools::SandboxLimits;

@@ -9,7 +9,7 @@
 #include <set>
 #include <sstream>
 
-#include "spacemind/sim/codec.hpp"
+#include "spacemind/codec/base64.hpp"
 #include "support/test_support.hpp"
 
 using namespace std::chrono_literals;
@@ -79,7 +79,7 @@ TEST_F(McpTest, StdioServesInitializeListAndCallsWithImageContent) {
   EXPECT_EQ(zoom["result"]["content"][1]["type"], "image");
   EXPECT_EQ(zoom["result"]["content"][1]["mimeType"], "image/png");
   std::string err;
-  EXPECT_TRUE(sm::sim::base64_decode(zoom["result"]["content"][1]["data"].get<std::string>(), &err)) << err;
+  EXPECT_TRUE(sm::codec::base64_decode(zoom["result"]["content"][1]["data"].get<std::string>(), &err)) << err;
   json unknown = stdio_call(mcp, 6, "tools/call", {{"name", "warp_drive"}, {"arguments", json::object()}});
   EXPECT_EQ(unknown["error"]["code"], -32602);
   json bad = stdio_call(mcp, 7, "tools/call", {{"name", "set_position"}, {"arguments", {{"dx", "far"}, {"dy", 0}, {"dz", 0}}}});

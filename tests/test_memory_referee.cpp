@@ -70,7 +70,7 @@ TEST(Referee, FailuresAreNamed) {
   f.collisions = 1;
   EXPECT_EQ(referee::judge(f).failure, "collision");
   f = facts(2.0);
-  f.delta_v_budget_m = 5, f.delta_v_used_m = 6;
+  f.delta_v_budget = 5, f.delta_v_used = 6;
   EXPECT_EQ(referee::judge(f).failure, "delta_v_exceeded") << "a delta-v overrun fails even inside the band";
   f = facts(2.0, false);
   f.agent_failure = "timeout";
@@ -100,7 +100,7 @@ TEST(Referee, FlyAroundNeedsTheOverheadCone) {
 
 TEST(Referee, InspectionRubricIsDeterministicAndRewardsTruth) {
   const std::string root = sm::test::source_dir();
-  auto truth = referee::inspection_truth("CAPSTONE", root + "/backends/sim/data/satellites.json", root + "/config/knowledge");
+  auto truth = referee::inspection_truth("CAPSTONE", root + "/config/sim/satellites.json", root + "/config/knowledge");
   EXPECT_EQ(truth.type, "12U CubeSat");
   std::map<std::string, int> comps(truth.components.begin(), truth.components.end());
   EXPECT_EQ(comps["solar_panel"], 2);

@@ -3,7 +3,8 @@
 
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
-#include "spacemind/sim/codec.hpp"
+#include "spacemind/codec/png.hpp"
+#include "spacemind/codec/base64.hpp"
 #include "spacemind/sim/simulator.hpp"
 #include "support/components.hpp"
 #include "support/test_support.hpp"
@@ -43,7 +44,7 @@ class PerceptionComponentTest : public ::testing::Test {
     cfg.initial.position = sm::sim::Vec3(x, 0, 0);
     sm::sim::Simulator s(*sm::sim::find_model(models, "CAPSTONE"), cfg);
     auto c = s.capture(sm::bus::now_ns());
-    truth_surface_ = c.pose_truth["surface_distance_m"].get<double>();
+    truth_surface_ = c.pose_truth.surface_distance_m.value_or(0);
     sm::Lidar l;
     l.xyz(c.lidar.xyz);
     l.header().stamp_ns(c.stamp_ns);
@@ -52,14 +53,14 @@ class PerceptionComponentTest : public ::testing::Test {
     seg.header().stamp_ns(c.stamp_ns);
     seg.encoding("png");
     seg.width(1024), seg.height(1024);
-    seg.data(sm::sim::encode_png(c.segmentation.pixels.data(), 1024, 1024, 3));
+    seg.data(sm::codec::encode_png(c.segmentation.pixels.data(), 1024, 1024, 3));
     ASSERT_TRUE(seg_w_->write(seg));
     sm::Image img;
     img.header().stamp_ns(c.stamp_ns);
     img.name("frame.png");
     img.encoding("png");
     img.width(1024), img.height(1024);
-    img.data(sm::sim::encode_png(c.rgb.pixels.data(), 1024, 1024, 3));
+    img.data(sm::codec::encode_png(c.rgb.pixels.data(), 1024, 1024, 3));
     ASSERT_TRUE(img_w_->write(img));
     stamp_ = c.stamp_ns;
   }
@@ -113,9 +114,9 @@ TEST_F(PerceptionComponentTest, ToolsWorkOnTheLatestFrameAndReturnMcpImageConten
   EXPECT_EQ(z["content"][1]["type"], "image");
   EXPECT_EQ(z["content"][1]["mimeType"], "image/png");
   std::string err;
-  auto png = sm::sim::base64_decode(z["content"][1]["data"].get<std::string>(), &err);
+  auto png = sm::codec::base64_decode(z["content"][1]["data"].get<std::string>(), &err);
   ASSERT_TRUE(png) << err;
-  auto img = sm::sim::decode_png(png->data(), png->size(), &err);
+  auto img = sm::codec::decode_png(png->data(), png->size(), &err);
   ASSERT_TRUE(img) << err;
   EXPECT_EQ(img->width, 1024);
   auto seg = call("part_segmentation");

@@ -5,7 +5,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "perception_tools.hpp"
-#include "spacemind/sim/codec.hpp"
+#include "spacemind/codec/png.hpp"
 #include "spacemind/sim/simulator.hpp"
 
 using namespace sm::perception;
@@ -36,7 +36,7 @@ Frame frame(const std::string& condition, double extra_ev = 0, sim::Vec3 offset 
   f.rgb = cv::Mat(c.rgb.height, c.rgb.width, CV_8UC3, c.rgb.pixels.data()).clone();
   f.seg = cv::Mat(c.segmentation.height, c.segmentation.width, CV_8UC3, c.segmentation.pixels.data()).clone();
   f.lidar = c.lidar;
-  f.surface_m = c.pose_truth["surface_distance_m"].get<double>();
+  f.surface_m = c.pose_truth.surface_distance_m.value_or(0);
   return f;
 }
 
@@ -111,18 +111,20 @@ TEST(PerceptionZoom, ZoomsInAndReallyZoomsOutKeepingTheImageSize) {
 
 TEST(PerceptionLidar, SummaryMatchesTheKnownGeometry) {
   Frame f = frame("C1");
-  auto s = summarize_lidar(f.lidar.xyz);
-  ASSERT_TRUE(s);
-  EXPECT_EQ(s->points, f.lidar.xyz.size() / 3);
-  EXPECT_NEAR(s->nearest_m, f.surface_m, 0.05) << "nearest return = distance to the surface";
-  EXPECT_NEAR(s->centre.y, 0.0, 0.1) << "target dead ahead";
-  EXPECT_GT(s->min.x, 0);
-  EXPECT_GE(s->max.x, s->min.x);
+  auto s = sm::lidar::summarize(f.lidar.xyz);
+  ASSERT_TRUE(s.nearest_m);
+  EXPECT_EQ(s.points, f.lidar.xyz.size() / 3);
+  EXPECT_NEAR(*s.nearest_m, f.surface_m, 0.05) << "nearest return = distance to the surface";
+  EXPECT_NEAR(s.nearest.norm(), *s.nearest_m, 1e-9) << "the nearest point is the one at that range";
+  EXPECT_NEAR(s.centre.y, 0.0, 0.1) << "target dead ahead";
+  EXPECT_GT(s.min.x, 0);
+  EXPECT_GE(s.max.x, s.min.x);
   const std::string text = lidar_text(s);
   EXPECT_EQ(text.rfind("LiDAR: ", 0), 0u);
   EXPECT_NE(text.find("nearest surface distance="), std::string::npos);
-  EXPECT_EQ(lidar_text(summarize_lidar({})), "LiDAR: No point cloud. Target may be out of FOV.");
-  EXPECT_FALSE(summarize_lidar({1.0f, 2.0f}));
+  EXPECT_EQ(lidar_text(sm::lidar::summarize(std::vector<float>{})), "LiDAR: No point cloud. Target may be out of FOV.");
+  EXPECT_TRUE(sm::lidar::summarize(std::vector<float>{1.0f, 2.0f}).empty()) << "a partial point is no return";
+  EXPECT_TRUE(sm::lidar::summarize(std::vector<float>{0, 0, 0, NAN, 1, 1}).empty()) << "zero and non-finite points are no returns";
 }
 
 TEST(PerceptionTarget, BearingSignsFollowTheBodyFrame) {
@@ -138,7 +140,7 @@ TEST(PerceptionTarget, BearingSignsFollowTheBodyFrame) {
 
 TEST(PerceptionDecode, PngAndRawEncodingsDecodeToRgb) {
   Frame f = frame("C1");
-  auto png = sim::encode_png(f.rgb.data, f.rgb.cols, f.rgb.rows, 3);
+  auto png = sm::codec::encode_png(f.rgb.data, f.rgb.cols, f.rgb.rows, 3);
   std::string err;
   auto a = decode_to_rgb("png", 0, 0, 0, png, &err);
   ASSERT_TRUE(a) << err;

@@ -4,9 +4,12 @@
 
 #include <regex>
 
-#include "redis_client.hpp"
-#include "spacemind/sim/codec.hpp"
-#include "spacemind/sim/contract.hpp"
+#include <nlohmann/json.hpp>
+
+#include "spacemind/redis/client.hpp"
+#include "spacemind/codec/png.hpp"
+#include "spacemind/codec/base64.hpp"
+#include "spacemind/redis/contract.hpp"
 #include "support/test_support.hpp"
 
 using namespace std::chrono_literals;
@@ -50,15 +53,15 @@ class ContractTest : public ::testing::Test {
     EXPECT_TRUE(r && r->type == sm::redis::Reply::Type::String) << key << " missing";
     return r && r->type == sm::redis::Reply::Type::String ? json::parse(r->str) : json();
   }
-  static sm::sim::DecodedImage decode(const json& msg) {
+  static sm::codec::DecodedImage decode(const json& msg) {
     std::string err;
-    auto bytes = sm::sim::base64_decode(msg.at("data").get<std::string>(), &err);
+    auto bytes = sm::codec::base64_decode(msg.at("data").get<std::string>(), &err);
     EXPECT_TRUE(bytes) << err;
-    auto img = sm::sim::decode_png(bytes->data(), bytes->size(), &err);
+    auto img = sm::codec::decode_png(bytes->data(), bytes->size(), &err);
     EXPECT_TRUE(img) << err;
-    return img ? *img : sm::sim::DecodedImage{};
+    return img ? *img : sm::codec::DecodedImage{};
   }
-  static double mean(const sm::sim::DecodedImage& img) {
+  static double mean(const sm::codec::DecodedImage& img) {
     double s = 0;
     for (auto p : img.pixels) s += p;
     return img.pixels.empty() ? 0 : s / img.pixels.size();

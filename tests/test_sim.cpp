@@ -7,7 +7,8 @@
 #include <fstream>
 #include <set>
 
-#include "spacemind/sim/codec.hpp"
+#include "spacemind/codec/png.hpp"
+#include "spacemind/codec/base64.hpp"
 #include "spacemind/sim/simulator.hpp"
 
 using namespace sm::sim;
@@ -211,7 +212,7 @@ TEST(SimWorld, SameSeedGivesIdenticalFramesAndNoisyMotion) {
   Capture ca = a.capture(1), cb = b.capture(1);
   EXPECT_EQ(ca.rgb.pixels, cb.rgb.pixels);
   EXPECT_EQ(ca.lidar.xyz, cb.lidar.xyz);
-  EXPECT_EQ(ca.pose_truth.dump(), cb.pose_truth.dump());
+  EXPECT_EQ(sm::contract::pose_truth_message(ca.pose_truth), sm::contract::pose_truth_message(cb.pose_truth));
   cfg.seed = 43;
   Simulator c(model("IBEX"), cfg);
   c.pose_change(Vec3(2, 0, 0), Euler{0, 0, 0.1});
@@ -256,7 +257,7 @@ TEST(SimWorld, CollisionIsDetectedGeometricallyAndOnlyOnContact) {
   EXPECT_EQ(s.collisions(), 0);
   s.pose_change(Vec3(6, 0, 0), Euler{});  // through the dish
   EXPECT_EQ(s.collisions(), 1);
-  EXPECT_TRUE(s.capture(1).pose_truth.at("collision").get<bool>());
+  EXPECT_TRUE(s.capture(1).pose_truth.collision.value_or(false));
 }
 
 TEST(SimWorld, OpenSurfacesAheadAreNotMistakenForContact) {
@@ -268,7 +269,7 @@ TEST(SimWorld, OpenSurfacesAheadAreNotMistakenForContact) {
   s.pose_change(Vec3(3, 0, 0), Euler{});
   s.pose_change(Vec3(1, 0, 0), Euler{});
   EXPECT_EQ(s.collisions(), 0);
-  EXPECT_GT(s.capture(1).pose_truth.at("surface_distance_m").get<double>(), 1.0);
+  EXPECT_GT(s.capture(1).pose_truth.surface_distance_m.value_or(0), 1.0);
   s.pose_change(Vec3(6, 0, 0), Euler{});  // into the probe
   EXPECT_EQ(s.collisions(), 1);
 }
@@ -284,7 +285,7 @@ TEST(SimWorld, OrbitalModeDriftsBetweenCommandsAndCountsDeltaV) {
   s.pose_change(Vec3(3, 0, 0), Euler{});
   EXPECT_GT(s.delta_v_used(), 0.0);
   EXPECT_NEAR((s.pose().position - before).x(), 3.0, 0.05) << "commanded displacement is reached";
-  EXPECT_TRUE(s.capture(1).pose_truth.at("delta_v_used_mps").get<double>() > 0);
+  EXPECT_TRUE(s.capture(1).pose_truth.delta_v_used_mps.value_or(0) > 0);
   SimConfig vbar;
   vbar.dynamics = "cw";
   Simulator rest(model("CAPSTONE"), vbar);  // (-11, 0, 0): on the V-bar, at rest
@@ -295,19 +296,19 @@ TEST(SimWorld, OrbitalModeDriftsBetweenCommandsAndCountsDeltaV) {
 TEST(SimCodec, PngRoundTripsThroughLibpngAndBase64IsStrict) {
   std::vector<std::uint8_t> px(64 * 48 * 3);
   for (std::size_t i = 0; i < px.size(); ++i) px[i] = static_cast<std::uint8_t>(i * 7);
-  auto png = encode_png(px.data(), 64, 48, 3);
-  std::string b64 = base64_encode(png.data(), png.size());
+  auto png = sm::codec::encode_png(px.data(), 64, 48, 3);
+  std::string b64 = sm::codec::base64_encode(png.data(), png.size());
   std::string err;
-  auto raw = base64_decode(b64, &err);
+  auto raw = sm::codec::base64_decode(b64, &err);
   ASSERT_TRUE(raw) << err;
-  auto img = decode_png(raw->data(), raw->size(), &err);
+  auto img = sm::codec::decode_png(raw->data(), raw->size(), &err);
   ASSERT_TRUE(img) << err;
   EXPECT_EQ(img->width, 64);
   EXPECT_EQ(img->height, 48);
   EXPECT_EQ(img->pixels, px);
-  EXPECT_FALSE(base64_decode(b64.substr(0, b64.size() - 3), &err)) << "truncated";
-  EXPECT_FALSE(base64_decode("ab$d", &err)) << "bad character";
-  EXPECT_FALSE(decode_png(png.data(), png.size() / 2, &err)) << "truncated PNG";
+  EXPECT_FALSE(sm::codec::base64_decode(b64.substr(0, b64.size() - 3), &err)) << "truncated";
+  EXPECT_FALSE(sm::codec::base64_decode("ab$d", &err)) << "bad character";
+  EXPECT_FALSE(sm::codec::decode_png(png.data(), png.size() / 2, &err)) << "truncated PNG";
 }
 
 TEST(SimSnapshots, EverySatelliteUnderC1C2C3) {
@@ -321,7 +322,7 @@ TEST(SimSnapshots, EverySatelliteUnderC1C2C3) {
       Simulator s(m, cfg);
       Capture c = s.capture(1);
       for (auto [img, kind] : {std::pair{&c.rgb, "rgb"}, std::pair{&c.segmentation, "seg"}}) {
-        auto png = encode_png(img->pixels.data(), img->width, img->height, 3);
+        auto png = sm::codec::encode_png(img->pixels.data(), img->width, img->height, 3);
         std::ofstream(dir + "/" + m.name + "_" + cond + "_" + kind + ".png", std::ios::binary)
             .write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
       }

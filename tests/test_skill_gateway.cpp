@@ -5,14 +5,14 @@
 
 #include <condition_variable>
 
-#include "manifest.hpp"
+#include "spacemind/skills/manifest.hpp"
 #include "router.hpp"
 #include "scripted_model.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
 #include "support/components.hpp"
 #include "support/test_support.hpp"
-#include "tool_registry.hpp"
+#include "spacemind/tools/tool_registry.hpp"
 
 using namespace std::chrono_literals;
 using namespace sm::skills;
@@ -167,7 +167,7 @@ TEST(SkillGatewayComponent, EveryScriptedReplyEndsInItsRouteAndARecord) {
   sm::bus::Participant host({domain, "flight", ""});
   sm::bus::Participant agent({domain, "agent", ""});
   auto gw = sm::test::start_component(host, "skill_gateway.Gateway", "skill_gateway",
-                                      {{"base_url", server.base_url()}, {"timeout_s", "0.5"}, {"max_attempts", "1"}}, "flight");
+                                      {{"base_url", server.base_url()}, {"model_timeout_s", "0.5"}, {"model_attempts", "1"}}, "flight");
   ASSERT_TRUE(gw);
   std::mutex mu;
   std::condition_variable cv;

@@ -6,7 +6,7 @@
 #include <fstream>
 #include <set>
 
-#include "skill.hpp"
+#include "spacemind/skills/skill.hpp"
 #include "support/test_support.hpp"
 
 using namespace sm::skills;
@@ -119,8 +119,8 @@ TEST(SkillCatalogue, OurCatalogueLoadsAndRoutingCandidatesAreComplete) {
 }
 }  // namespace
 
-#include "manifest.hpp"
-#include "tool_registry.hpp"
+#include "spacemind/skills/manifest.hpp"
+#include "spacemind/tools/tool_registry.hpp"
 
 namespace {
 

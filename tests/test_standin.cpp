@@ -6,16 +6,16 @@
 #include <cmath>
 #include <regex>
 
-#include "json_text.hpp"
-#include "manifest.hpp"
+#include "spacemind/vlm/json_text.hpp"
+#include "spacemind/skills/manifest.hpp"
 #include "prompt.hpp"
 #include "router.hpp"
-#include "spacemind/sim/codec.hpp"
+#include "spacemind/codec/png.hpp"
 #include "spacemind/sim/model.hpp"
 #include "spacemind/sim/simulator.hpp"
 #include "test_support.hpp"
-#include "tool_registry.hpp"
-#include "vlm_client.hpp"
+#include "spacemind/tools/tool_registry.hpp"
+#include "spacemind/vlm/client.hpp"
 
 // After Eigen (via the simulator headers): httplib pulls in <resolv.h>, whose `_res` macro breaks Eigen.
 #include <httplib.h>
@@ -71,16 +71,16 @@ json nav_mcp_tools() {
 
 struct Frame {
   std::string png;
-  sm::agent::LidarSummary lidar;
-  json truth;
+  sm::lidar::Summary lidar;
+  sm::contract::PoseTruth truth;
 };
 
 Frame frame_of(sm::sim::Simulator& sim, std::uint64_t stamp) {
   auto cap = sim.capture(stamp);
   Frame f;
-  auto png = sm::sim::encode_png(cap.rgb.pixels.data(), cap.rgb.width, cap.rgb.height, cap.rgb.channels);
+  auto png = sm::codec::encode_png(cap.rgb.pixels.data(), cap.rgb.width, cap.rgb.height, cap.rgb.channels);
   f.png.assign(png.begin(), png.end());
-  f.lidar = sm::agent::summarize_lidar(cap.lidar.xyz.data(), cap.lidar.xyz.size());
+  f.lidar = sm::lidar::summarize(cap.lidar.xyz);
   f.truth = cap.pose_truth;
   return f;
 }
@@ -108,7 +108,7 @@ ChatRequest decision_request(const std::string& task, const std::string& mode, c
   sm::skills::Router router(s.manifest, s.catalogue);
   sm::skills::RouteInput in{task, s.manifest.tasks.at(task).user_task, mode, "hybrid_nav", {}};
   auto route = router.fallback(in, "test");
-  auto ep = sm::agent::episode_prompt(s.manifest, s.catalogue, mode, "main", route, {}, nav_mcp_tools());
+  auto ep = sm::agent::episode_prompt(s.manifest, s.catalogue, mode, "main", route.selected(), {}, nav_mcp_tools());
   sm::agent::StepContext step;
   step.user_task = s.manifest.tasks.at(task).user_task;
   step.lidar_text = true;
@@ -344,7 +344,7 @@ TEST(Standin, FliesASimulatorRendezvousToTheHoldBand) {
   std::string log;
   for (int step = 1; step <= 30 && !terminated; ++step) {
     Frame f = frame_of(*sim, step);
-    last = f.truth["surface_distance_m"].get<double>();
+    last = f.truth.surface_distance_m.value_or(0);
     if (first < 0) first = last;
     ChatResponse r = client.decide(decision_request("rendezvous-hold-front", "standard", f));
     ASSERT_TRUE(r.ok) << r.error;
@@ -362,7 +362,7 @@ TEST(Standin, FliesASimulatorRendezvousToTheHoldBand) {
   }
   std::printf("%s", log.c_str());
   Frame end = frame_of(*sim, 99);
-  const double final_range = end.truth["surface_distance_m"].get<double>();
+  const double final_range = end.truth.surface_distance_m.value_or(0);
   EXPECT_TRUE(terminated) << log;
   EXPECT_GT(first, 8.0);
   EXPECT_GE(final_range, 1.0) << log;

@@ -1,9 +1,9 @@
 // Tool registry, argument validation, MCP result shape, profiles and the built-in tools.
 #include <gtest/gtest.h>
 
-#include "builtin_tools.hpp"
+#include "spacemind/tools/builtin_tools.hpp"
 #include "support/test_support.hpp"
-#include "tool_registry.hpp"
+#include "spacemind/tools/tool_registry.hpp"
 
 using namespace sm::tools;
 

@@ -19,13 +19,13 @@ class ToolsComponentTest : public ::testing::Test {
     domain_ = sm::test::unique_domain();
     host_ = std::make_unique<sm::bus::Participant>(sm::bus::ParticipantOptions{domain_, "flight", ""});
     agent_ = std::make_unique<sm::bus::Participant>(sm::bus::ParticipantOptions{domain_, "agent", ""});
-    images_ = std::make_unique<sm::bus::Writer<sm::Image>>(*agent_, sm::topics::kImage, sm::bus::QosPreset::BulkImage);
-    // A stand-in backend: answers every motion with a newer frame.
+    frames_ = std::make_unique<sm::bus::Writer<sm::FrameNotice>>(*agent_, sm::topics::kFrameNotice, sm::bus::QosPreset::Telemetry);
+    // A stand-in backend (as gateway_redis): answers every motion with the notice of a newer frame.
     world_ = std::make_unique<sm::bus::Reader<sm::PoseChange>>(*agent_, sm::topics::kPoseChange, sm::bus::QosPreset::Command,
                                                               [this](const sm::PoseChange&) {
-                                                                sm::Image img;
-                                                                img.encoding("png");
-                                                                images_->write(img);
+                                                                sm::FrameNotice f;
+                                                                f.name("frame.png");
+                                                                frames_->write(f);
                                                               });
     for (auto [type, name] : {std::pair{"perception.Perception", "perception"}, std::pair{"control.Control", "control"},
                               std::pair{"knowledge.Knowledge", "knowledge"}, std::pair{"tools.Tools", "tools"}})
@@ -35,7 +35,7 @@ class ToolsComponentTest : public ::testing::Test {
     ASSERT_TRUE(client_->wait_for_service(10s));
     ASSERT_TRUE(commands_->wait_for_service(10s));
     ASSERT_TRUE(world_->wait_for_match(1, 10s));
-    ASSERT_TRUE(images_->wait_for_match(2, 10s)) << "control and perception read images";
+    ASSERT_TRUE(frames_->wait_for_match(1, 10s)) << "control reads frame notices";
   }
   void TearDown() override {
     client_.reset();
@@ -69,14 +69,14 @@ class ToolsComponentTest : public ::testing::Test {
     sm::Command c;
     c.target("tools");
     c.name("set_param");
-    c.args_json(json{{"name", "profile"}, {"value", p}}.dump());
+    c.args_json(json{{"name", "tool_profile"}, {"value", p}}.dump());
     auto ack = commands_->call(c, 5s);
     return ack && ack->accepted();
   }
 
   int domain_ = 0;
   std::unique_ptr<sm::bus::Participant> host_, agent_;
-  std::unique_ptr<sm::bus::Writer<sm::Image>> images_;
+  std::unique_ptr<sm::bus::Writer<sm::FrameNotice>> frames_;
   std::unique_ptr<sm::bus::Reader<sm::PoseChange>> world_;
   std::vector<std::unique_ptr<sm::Component>> comps_;
   std::unique_ptr<sm::bus::Client<sm::Command, sm::CommandAck>> commands_;

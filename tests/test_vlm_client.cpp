@@ -10,10 +10,10 @@
 #include <filesystem>
 #include <fstream>
 
-#include "json_text.hpp"
+#include "spacemind/vlm/json_text.hpp"
 #include "scripted_model.hpp"
 #include "test_support.hpp"
-#include "vlm_client.hpp"
+#include "spacemind/vlm/client.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;

@@ -1,10 +1,13 @@
-// control.Control: the motion and exposure tools, with the safety limits a deployment declares.
-// A command that breaks a limit is refused with a message the model can act on; it is never clipped
-// and never sent. A motion reports completion only when an observation newer than the command has
-// arrived (no stale frames, no fixed sleeps).
+// control.Control: the motion and exposure tools, with the safety limits a deployment declares
+// (src/safety_limits.hpp), and the owner of the episode's delta-v ledger. A command that breaks a
+// limit is refused with a message the model can act on; it is never clipped and never sent. A
+// motion reports completion only when an observation newer than the command has arrived (a small
+// FrameNotice, not the frame itself; no stale frames, no fixed sleeps). Every motion reply, the
+// DeltaVLedger topic and the delta_v_used telemetry point carry the same ledger.
 #include <cmath>
 #include <cstdio>
 
+#include "safety_limits.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
 #include "tool_backend.hpp"
@@ -29,33 +32,65 @@ class Control : public tools::ToolBackend {
   static const ComponentInfo& info() {
     static const ComponentInfo i{
         "control.Control",
-        "Motion and exposure tools with safety limits; completion on a newer observation",
+        "Motion and exposure tools with safety limits; completion on a newer observation; the delta-v ledger",
         {
             ParamSpec::Double("max_translation_m", 3.0, "m", "largest translation per step").range(0.01, 100),
             ParamSpec::Double("max_rotation_deg", 45.0, "deg", "largest rotation about any axis per step").range(0.1, 180),
             ParamSpec::Double("keep_out_m", 1.0, "m", "closest allowed distance to the target surface (LiDAR)").range(0, 100),
-            ParamSpec::Double("delta_v_budget_m", 0.0, "m", "total translation allowed in an episode, 0 = no budget").range(0, 1e6),
+            ParamSpec::Double("delta_v_budget", 0.0, "m or m/s", "the episode's delta-v budget in the ledger's unit, 0 = none").range(0, 1e6),
+            ParamSpec::String("dynamics", "kinematic", "kinematic (ledger in m: Euclidean per translation) or cw (ledger in m/s: the backend's report)")
+                .one_of({"kinematic", "cw"})
+                .fixed(),
             ParamSpec::Double("exposure_min_ev", -3.0, "EV", "lowest exposure").range(-20, 0),
             ParamSpec::Double("exposure_max_ev", 3.0, "EV", "highest exposure").range(0, 20),
             ParamSpec::Double("observation_timeout_s", 10.0, "s", "wait for an observation newer than a motion").range(0.1, 120),
-        }};
+        },
+        {
+            PortSpec::publishes<::sm::PoseChange>(topics::kPoseChange, bus::QosPreset::Command, "motion commands (body frame, m and rad, command id)"),
+            PortSpec::publishes<::sm::Exposure>(topics::kExposure, bus::QosPreset::Command, "exposure commands (EV)"),
+            PortSpec::publishes<::sm::DeltaVLedger>(topics::kDeltaVLedger, bus::QosPreset::State, "the delta-v ledger after every change (late joiners get the last)"),
+            PortSpec::subscribes<::sm::FrameNotice>(topics::kFrameNotice, bus::QosPreset::Telemetry, "a new frame exists: completes the motion in flight"),
+            PortSpec::subscribes<::sm::Lidar>(topics::kLidar, bus::QosPreset::Sensor, "the latest scan, for the keep-out check"),
+            PortSpec::subscribes<::sm::PropulsionReport>(topics::kPropulsion, bus::QosPreset::Telemetry, "cw: the backend's delta-v, what each motion cost"),
+            tool_port(),
+        },
+        {{"reset_budget", "{}", "resets the delta-v ledger to zero (a new episode)"}},
+        {{"observation_timeout", ::sm::Severity::SEVERITY_WARNING, "no observation newer than a motion arrived in time"},
+         {"delta_v_unknown", ::sm::Severity::SEVERITY_WARNING, "cw: no propulsion report came with a motion's observation"}},
+        {{"motions_sent", "", "motions published"},
+         {"motions_completed", "", "motions whose newer observation arrived"},
+         {"motions_unobserved", "", "motions that timed out without one"},
+         {"refusals", "", "commands refused by a safety limit"},
+         {"stale_observations_ignored", "", "frames not newer than the motion in flight"},
+         {"tool_requests", "", "MCP requests served"},
+         {"delta_v_used", "m or m/s", "the ledger after each change", true}},
+    };
     return i;
   }
 
  protected:
   void on_configure() override {
-    pose_change_ = advertise<::sm::PoseChange>(topics::kPoseChange, bus::QosPreset::Command);
-    exposure_ = advertise<::sm::Exposure>(topics::kExposure, bus::QosPreset::Command);
-    images_ = subscribe<::sm::Image>(topics::kImage, bus::QosPreset::BulkImage, [this](const ::sm::Image& img) { on_image(img); });
-    lidar_ = subscribe<::sm::Lidar>(topics::kLidar, bus::QosPreset::Sensor, [this](const ::sm::Lidar& l) { on_lidar(l); });
+    const Limits limits{params().get_double("max_translation_m"), params().get_double("max_rotation_deg"), params().get_double("keep_out_m"),
+                        params().get_double("exposure_min_ev"), params().get_double("exposure_max_ev")};
+    limits_ = std::make_unique<SafetyLimits>(limits);
+    ledger_ = DeltaVLedger(params().get_string("dynamics") == "cw" ? DeltaVLedger::Unit::MetresPerSecond : DeltaVLedger::Unit::Metres,
+                           params().get_double("delta_v_budget"));
+    pose_change_ = advertise<::sm::PoseChange>(topics::kPoseChange);
+    exposure_ = advertise<::sm::Exposure>(topics::kExposure);
+    ledger_writer_ = advertise<::sm::DeltaVLedger>(topics::kDeltaVLedger);
+    frames_ = subscribe<::sm::FrameNotice>(topics::kFrameNotice, [this](const ::sm::FrameNotice& f) { on_frame(f); });
+    lidar_ = subscribe<::sm::Lidar>(topics::kLidar, [this](const ::sm::Lidar& l) { scan_ = lidar::summarize(l.xyz()); });
+    propulsion_ = subscribe<::sm::PropulsionReport>(topics::kPropulsion, [this](const ::sm::PropulsionReport& r) { on_propulsion(r); });
     declare_tools();
     serve_tools();
+    publish_ledger();
     every(std::chrono::milliseconds(100), [this] { check_timeout(); });
   }
   std::optional<CommandResult> on_command(const std::string& name, const nlohmann::json&) override {
     if (name == "reset_budget") {
-      used_m_ = 0;
-      return CommandResult{true, "delta-v budget reset"};
+      ledger_.reset();
+      publish_ledger();
+      return CommandResult{true, "delta-v ledger reset"};
     }
     return std::nullopt;
   }
@@ -67,23 +102,22 @@ class Control : public tools::ToolBackend {
                               " is still waiting for its observation; wait for it before sending another motion."));
       return true;
     }
-    Vec d{0, 0, 0}, r{0, 0, 0};
+    Vec d, r;
     std::string text;
+    std::optional<std::string> why;
     if (name == "set_position") {
       d = {args["dx"].get<double>(), args["dy"].get<double>(), args["dz"].get<double>()};
-      if (auto why = check_translation(d)) return count("refusals"), reply(ToolResult::error(*why)), true;
+      why = limits_->check_translation(d, scan_, ledger_);
       text = fmt("Position change sent: dx=%.3fm, dy=%.3fm, dz=%.3fm", d.x, d.y, d.z);
     } else {
       r = {args["dpitch"].get<double>(), args["droll"].get<double>(), args["dyaw"].get<double>()};
-      const double lim = params().get_double("max_rotation_deg");
-      for (double a : {r.x, r.y, r.z})
-        if (std::abs(a) > lim) {
-          count("refusals");
-          reply(ToolResult::error(fmt("Refused: a rotation of %.1f deg exceeds the %.1f deg limit per step about each axis; "
-                                      "turn in smaller steps.", a, lim)));
-          return true;
-        }
+      why = limits_->check_rotation(r);
       text = fmt("Attitude change sent: dpitch=%.3f°, droll=%.3f°, dyaw=%.3f°", r.x, r.y, r.z);
+    }
+    if (why) {
+      count("refusals");
+      reply(ToolResult::error(*why));
+      return true;
     }
     ::sm::PoseChange c;
     c.command_id(++next_id_);
@@ -100,73 +134,94 @@ class Control : public tools::ToolBackend {
       reply(ToolResult::error("the motion command could not be published; nothing was sent"));
       return true;
     }
-    used_m_ += std::sqrt(d.x * d.x + d.y * d.y + d.z * d.z);
     count("motions_sent");
-    pending_ = Pending{c.command_id(), c.header().stamp_ns(), std::chrono::steady_clock::now(), std::move(reply), text};
+    Pending p{c.command_id(), c.header().stamp_ns(), std::chrono::steady_clock::now(), std::move(reply), text};
+    // The motion went out: a kinematic ledger counts it now (observed or not); an orbital one when
+    // the backend reports what it spent.
+    if (auto cost = ledger_.predicted_cost(d)) {
+      ledger_.record(p.id, *cost);
+      publish_ledger();
+    } else {
+      p.propulsion_before = propulsion_used_;
+    }
+    pending_ = std::move(p);
     return true;
   }
 
  private:
-  struct Vec {
-    double x, y, z;
-  };
   struct Pending {
     std::uint64_t id;
     std::uint64_t stamp_ns;
     std::chrono::steady_clock::time_point sent;
     Reply reply;
     std::string text;
+    std::optional<double> propulsion_before;  // cw: the backend's figure when the motion was sent
+    std::optional<std::pair<std::uint64_t, std::string>> frame;  // cw: the newer frame, waiting for its report
   };
 
-  std::optional<std::string> check_translation(const Vec& d) {
-    const double norm = std::sqrt(d.x * d.x + d.y * d.y + d.z * d.z);
-    const double max_t = params().get_double("max_translation_m");
-    if (norm > max_t)
-      return fmt("Refused: a translation of %.2f m exceeds the %.2f m limit per step; split it into moves of at most "
-                 "%.2f m.", norm, max_t, max_t);
-    if (nearest_) {
-      // Distance from the camera's new position to the nearest surface point seen by the LiDAR.
-      const Vec& p = *nearest_;
-      const double after = std::sqrt((p.x - d.x) * (p.x - d.x) + (p.y - d.y) * (p.y - d.y) + (p.z - d.z) * (p.z - d.z));
-      const double keep = params().get_double("keep_out_m");
-      const double now = std::sqrt(p.x * p.x + p.y * p.y + p.z * p.z);
-      if (after < keep && after < now)
-        return fmt("Refused: this move would leave %.2f m to the nearest surface (LiDAR now %.2f m), inside the %.2f m "
-                   "keep-out; move less towards the target.", after, now, keep);
-    }
-    const double budget = params().get_double("delta_v_budget_m");
-    if (budget > 0 && used_m_ + norm > budget)
-      return fmt("Refused: this %.2f m move would exceed the translation budget (%.2f of %.2f m used); finish with "
-                 "what remains or terminate.", norm, used_m_, budget);
-    return std::nullopt;
+  json ledger_json() const {
+    return {{"used", ledger_.used()}, {"unit", ledger_.unit_name()}, {"budget", ledger_.budget()}, {"motions", ledger_.motions()},
+            {"last_command_id", ledger_.last_command_id()}, {"last_step", ledger_.last_step()}};
+  }
+  void publish_ledger() {
+    ::sm::DeltaVLedger l;
+    l.unit(ledger_.unit_name());
+    l.used(ledger_.used());
+    l.budget(ledger_.budget());
+    l.motions(ledger_.motions());
+    l.last_command_id(ledger_.last_command_id());
+    l.last_step(ledger_.last_step());
+    ledger_writer_->write(l);
+    telemetry("delta_v_used", ledger_.used(), ledger_.unit_name());
   }
 
-  void on_image(const ::sm::Image& img) {
-    if (!pending_ || img.header().stamp_ns() <= pending_->stamp_ns) {
+  void on_frame(const ::sm::FrameNotice& f) {
+    if (!pending_ || f.header().stamp_ns() <= pending_->stamp_ns) {
       if (pending_) count("stale_observations_ignored");
       return;
     }
-    auto p = std::move(*pending_);
-    pending_.reset();
-    count("motions_completed");
-    p.reply(ToolResult::text(p.text + " | observation received (frame " + img.name() + ")",
-                             {{"command_id", p.id}, {"observation_stamp_ns", img.header().stamp_ns()}, {"completed", true}}));
+    if (ledger_.unit() == DeltaVLedger::Unit::MetresPerSecond && !pending_->frame) {
+      // the backend's delta-v comes with the same capture; complete when it is in
+      pending_->frame = std::make_pair(f.header().stamp_ns(), f.name());
+      if (propulsion_stamp_ >= f.header().stamp_ns()) complete();
+      return;
+    }
+    if (!pending_->frame) pending_->frame = std::make_pair(f.header().stamp_ns(), f.name());
+    complete();
   }
 
-  void on_lidar(const ::sm::Lidar& l) {
-    nearest_.reset();
-    double best = 1e18;
-    for (std::size_t i = 0; i + 2 < l.xyz().size(); i += 3) {
-      const double x = l.xyz()[i], y = l.xyz()[i + 1], z = l.xyz()[i + 2];
-      const double r = x * x + y * y + z * z;
-      if (r < best) best = r, nearest_ = Vec{x, y, z};
+  void on_propulsion(const ::sm::PropulsionReport& r) {
+    if (r.header().stamp_ns() < propulsion_stamp_) return;
+    propulsion_stamp_ = r.header().stamp_ns();
+    propulsion_used_ = r.delta_v_used_mps();
+    if (pending_ && pending_->frame && propulsion_stamp_ >= pending_->frame->first) complete();
+  }
+
+  // The motion in flight has its newer observation (and, cw, its propulsion report).
+  void complete() {
+    auto p = std::move(*pending_);
+    pending_.reset();
+    if (ledger_.unit() == DeltaVLedger::Unit::MetresPerSecond) {
+      const double before = p.propulsion_before.value_or(0.0);
+      ledger_.record(p.id, std::max(0.0, propulsion_used_.value_or(before) - before));
+      publish_ledger();
     }
+    count("motions_completed");
+    p.reply(ToolResult::text(p.text + " | observation received (frame " + p.frame->second + ")",
+                             {{"command_id", p.id}, {"observation_stamp_ns", p.frame->first}, {"completed", true}, {"delta_v", ledger_json()}}));
   }
 
   void check_timeout() {
     if (!pending_) return;
     const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - pending_->sent).count();
     if (waited < params().get_double("observation_timeout_s")) return;
+    if (pending_->frame) {  // cw: the frame came but its propulsion report did not
+      emit_event(::sm::Severity::SEVERITY_WARNING, "delta_v_unknown",
+                 "no propulsion report with the observation of command " + std::to_string(pending_->id) + "; its delta-v is not counted");
+      pending_->propulsion_before = propulsion_used_;  // counts nothing
+      complete();
+      return;
+    }
     auto p = std::move(*pending_);
     pending_.reset();
     count("motions_unobserved");
@@ -174,7 +229,7 @@ class Control : public tools::ToolBackend {
                "no observation newer than command " + std::to_string(p.id) + " after " + fmt("%.1f", waited) + " s");
     ToolResult r = ToolResult::error(p.text + " | but no observation newer than the command arrived within " + fmt("%.1f", waited) +
                                      " s: its effect is unknown; hold and check the next image.");
-    r.structured = {{"command_id", p.id}, {"sent", true}, {"completed", false}};
+    r.structured = {{"command_id", p.id}, {"sent", true}, {"completed", false}, {"delta_v", ledger_json()}};
     p.reply(r);
   }
 
@@ -217,10 +272,9 @@ class Control : public tools::ToolBackend {
   }
 
   ToolResult set_exposure(double ev) {
-    const double lo = params().get_double("exposure_min_ev"), hi = params().get_double("exposure_max_ev");
-    if (ev < lo || ev > hi) {
+    if (auto why = limits_->check_exposure(ev)) {
       count("refusals");
-      return ToolResult::error(fmt("Refused: exposure %.2f EV is outside %.1f..%.1f EV.", ev, lo, hi));
+      return ToolResult::error(*why);
     }
     if (!exposure_->wait_for_match(1, bus::Millis(2000)))
       return ToolResult::error("Not sent: no backend is subscribed to exposure commands (is gateway_redis running?).");
@@ -232,14 +286,19 @@ class Control : public tools::ToolBackend {
                             {{"command_id", e.command_id()}, {"exposure_value", ev}});
   }
 
+  std::unique_ptr<SafetyLimits> limits_;
+  DeltaVLedger ledger_;
   std::unique_ptr<bus::Writer<::sm::PoseChange>> pose_change_;
   std::unique_ptr<bus::Writer<::sm::Exposure>> exposure_;
-  std::unique_ptr<bus::Reader<::sm::Image>> images_;
+  std::unique_ptr<bus::Writer<::sm::DeltaVLedger>> ledger_writer_;
+  std::unique_ptr<bus::Reader<::sm::FrameNotice>> frames_;
   std::unique_ptr<bus::Reader<::sm::Lidar>> lidar_;
+  std::unique_ptr<bus::Reader<::sm::PropulsionReport>> propulsion_;
   std::optional<Pending> pending_;
-  std::optional<Vec> nearest_;
+  std::optional<lidar::Summary> scan_;
+  std::optional<double> propulsion_used_;
+  std::uint64_t propulsion_stamp_ = 0;
   std::uint64_t next_id_ = 0;
-  double used_m_ = 0;
 };
 SM_REGISTER_COMPONENT(Control)
 

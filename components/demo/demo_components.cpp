@@ -1,11 +1,12 @@
 // Demo components: a synthetic camera and a frame counter, to show a deployment working end to end
 // (samples crossing processes, params, a service address handed to a component, housekeeping).
-#include <hiredis/hiredis.h>
 
 #include <cmath>
 
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
+#include "spacemind/lidar/summary.hpp"
+#include "spacemind/redis/client.hpp"
 
 namespace sm::demo {
 
@@ -20,14 +21,17 @@ class FramePublisher : public Component {
                                      ParamSpec::Double("rate_hz", 5, "Hz", "frame rate").range(0.1, 200),
                                      ParamSpec::Int("width", 320, "px", "frame width").range(1, 8192).fixed(),
                                      ParamSpec::Int("height", 240, "px", "frame height").range(1, 8192).fixed(),
-                                     ParamSpec::String("topic", topics::kImage, "topic to publish on").fixed(),
-                                 }};
+                                 },
+                                 {PortSpec::publishes<::sm::Image>(topics::kImage, bus::QosPreset::BulkImage, "rgb8 frames")},
+                                 {},
+                                 {},
+                                 {{"frames_published", "", ""}, {"frames_dropped", "", "frames the middleware refused"}}};
     return i;
   }
 
  protected:
   void on_configure() override {
-    writer_ = advertise<::sm::Image>(params().get_string("topic"), bus::QosPreset::BulkImage);
+    writer_ = advertise<::sm::Image>(topics::kImage);
   }
   void on_activate() override { restart_timer(); }
   void on_deactivate() override { cancel_timer(timer_); }
@@ -77,26 +81,29 @@ class FrameCounter : public Component {
   explicit FrameCounter(Context ctx) : Component(std::move(ctx), info()) {}
   ~FrameCounter() override {
     stop();
-    if (redis_) redisFree(redis_);
   }
   static const ComponentInfo& info() {
     static const ComponentInfo i{"demo.FrameCounter",
                                  "Counts frames and gaps; optionally mirrors the count into Redis",
                                  {
-                                     ParamSpec::String("topic", topics::kImage, "topic to count").fixed(),
                                      ParamSpec::String("redis_host", "127.0.0.1", "Redis host (loopback)").fixed(),
                                      ParamSpec::Int("redis_port", 0, "", "Redis port, 0 = do not use Redis")
                                          .range(0, 65535)
                                          .fixed(),
                                      ParamSpec::String("redis_key", "spacemind:demo:frames_received", "key to SET"),
-                                 }};
+                                 },
+                                 {PortSpec::subscribes<::sm::Image>(topics::kImage, bus::QosPreset::BulkImage, "frames to count")},
+                                 {},
+                                 {{"redis_unreachable", ::sm::Severity::SEVERITY_WARNING, "the Redis given in redis_port cannot be reached"}},
+                                 {{"frames_received", "", ""}, {"frames_gap", "", "frames missing from a source's sequence"},
+                                  {"frames_malformed", "", "data size not step x height"}, {"redis_writes", "", ""}, {"redis_errors", "", ""},
+                                  {"frames_per_s", "Hz", "frames in the last second", true}}};
     return i;
   }
 
  protected:
   void on_configure() override {
-    reader_ = subscribe<::sm::Image>(params().get_string("topic"), bus::QosPreset::BulkImage,
-                                     [this](const ::sm::Image& img) { on_frame(img); });
+    reader_ = subscribe<::sm::Image>(topics::kImage, [this](const ::sm::Image& img) { on_frame(img); });
   }
   void on_activate() override {
     timer_ = every(std::chrono::seconds(1), [this] { report(); });
@@ -121,31 +128,18 @@ class FrameCounter : public Component {
     last_report_ = received;
     const int port = static_cast<int>(params().get_int("redis_port"));
     if (port == 0) return;
-    if (!redis_) {
-      timeval tv{1, 0};
-      redis_ = redisConnectWithTimeout(params().get_string("redis_host").c_str(), port, tv);
-      if (!redis_ || redis_->err) {
-        emit_event(::sm::Severity::SEVERITY_WARNING, "redis_unreachable",
-                   "cannot connect to Redis at " + params().get_string("redis_host") + ":" + std::to_string(port) +
-                       (redis_ ? std::string(": ") + redis_->errstr : std::string()));
-        if (redis_) redisFree(redis_);
-        redis_ = nullptr;
-        return;
-      }
-      redisSetTimeout(redis_, tv);
+    std::string err;
+    if (!redis_.connected() && !redis_.connect({params().get_string("redis_host"), port, 0, "", 1.0}, &err)) {
+      emit_event(::sm::Severity::SEVERITY_WARNING, "redis_unreachable",
+                 "cannot connect to Redis at " + params().get_string("redis_host") + ":" + std::to_string(port) + ": " + err);
+      return;
     }
-    const std::string key = params().get_string("redis_key");
     const std::string value = std::to_string(received);
-    const char* argv[] = {"SET", key.c_str(), value.c_str()};
-    const size_t lens[] = {3, key.size(), value.size()};
-    auto* reply = static_cast<redisReply*>(redisCommandArgv(redis_, 3, argv, lens));
-    if (!reply) {
-      redisFree(redis_);
-      redis_ = nullptr;
+    auto reply = redis_.command({"SET", params().get_string("redis_key"), value}, &err);
+    if (!reply || reply->type == redis::Reply::Type::Error) {
       count("redis_errors");
       return;
     }
-    freeReplyObject(reply);
     count("redis_writes");
   }
 
@@ -153,7 +147,7 @@ class FrameCounter : public Component {
   std::map<std::string, std::uint64_t> last_seq_;
   std::uint64_t timer_ = 0;
   std::uint64_t last_report_ = 0;
-  redisContext* redis_ = nullptr;
+  redis::Client redis_;  // executor thread only
 };
 SM_REGISTER_COMPONENT(FrameCounter)
 
@@ -169,32 +163,33 @@ class SensorLogger : public Component {
   static const ComponentInfo& info() {
     static const ComponentInfo i{"demo.SensorLogger",
                                  "Logs images, LiDAR summaries and (optionally) pose truth as they arrive",
-                                 {ParamSpec::Bool("log_truth", true, "also log the referee's pose truth")}};
+                                 {ParamSpec::Bool("log_truth", true, "also log the referee's pose truth")},
+                                 {PortSpec::subscribes<::sm::Image>(topics::kImage, bus::QosPreset::BulkImage, "one log line per frame"),
+                                  PortSpec::subscribes<::sm::Lidar>(topics::kLidar, bus::QosPreset::Sensor, "one log line per scan"),
+                                  PortSpec::subscribes<::sm::PoseTruth>(topics::kPoseTruth, bus::QosPreset::Sensor, "with log_truth")},
+                                 {},
+                                 {},
+                                 {{"images", "", ""}, {"lidar_scans", "", ""}, {"truth", "", ""}}};
     return i;
   }
 
  protected:
   void on_configure() override {
-    images_ = subscribe<::sm::Image>(topics::kImage, bus::QosPreset::BulkImage, [this](const ::sm::Image& img) {
+    images_ = subscribe<::sm::Image>(topics::kImage, [this](const ::sm::Image& img) {
       count("images");
       log().info("image " + img.name() + " " + std::to_string(img.width()) + "x" + std::to_string(img.height()) + " " +
                  img.encoding() + " " + std::to_string(img.data().size() / 1024) + " KiB stamp " +
                  std::to_string(img.header().stamp_ns()));
     });
-    lidar_ = subscribe<::sm::Lidar>(topics::kLidar, bus::QosPreset::Sensor, [this](const ::sm::Lidar& l) {
+    lidar_ = subscribe<::sm::Lidar>(topics::kLidar, [this](const ::sm::Lidar& l) {
       count("lidar_scans");
-      double nearest = -1;
-      for (std::size_t i = 0; i + 2 < l.xyz().size(); i += 3) {
-        double r = std::sqrt(double(l.xyz()[i]) * l.xyz()[i] + double(l.xyz()[i + 1]) * l.xyz()[i + 1] +
-                             double(l.xyz()[i + 2]) * l.xyz()[i + 2]);
-        if (nearest < 0 || r < nearest) nearest = r;
-      }
+      const lidar::Summary s = lidar::summarize(l.xyz());
       char buf[128];
-      std::snprintf(buf, sizeof buf, "lidar %zu points (total %u), nearest %.2f m", l.xyz().size() / 3, l.total_points(), nearest);
+      std::snprintf(buf, sizeof buf, "lidar %zu points (total %u), nearest %.2f m", s.points, l.total_points(), s.nearest_m.value_or(-1.0));
       log().info(buf);
     });
     if (params().get_bool("log_truth"))
-      truth_ = subscribe<::sm::PoseTruth>(topics::kPoseTruth, bus::QosPreset::Sensor, [this](const ::sm::PoseTruth& t) {
+      truth_ = subscribe<::sm::PoseTruth>(topics::kPoseTruth, [this](const ::sm::PoseTruth& t) {
         count("truth");
         char buf[160];
         std::snprintf(buf, sizeof buf, "truth: distance %.2f m, azimuth %.1f deg, elevation %.1f deg, collision %s",

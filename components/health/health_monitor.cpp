@@ -45,10 +45,18 @@ const ComponentInfo& HealthMonitor::info() {
       {
           ParamSpec::Double("timeout_s", 2.5, "s", "silence after which a component is reported").range(1.2, 60),
           ParamSpec::Double("check_period_s", 0.25, "s", "how often silence is checked").range(0.05, 5),
-          ParamSpec::String("watch", "", "comma-separated components that must appear (empty: any that is heard)"),
+          ParamSpec::String("watch", "", "comma-separated components that must appear (empty: every other component of the deployment)"),
           ParamSpec::Double("startup_grace_s", 10, "s", "time a watched component has to send its first heartbeat")
               .range(0, 600),
-      }};
+      },
+      {PortSpec::subscribes<::sm::Heartbeat>(topics::kHeartbeat, bus::QosPreset::Telemetry, "every component's 1 Hz heartbeat")},
+      {},
+      {{"component_silent", ::sm::Severity::SEVERITY_ERROR, "no heartbeat for timeout_s (the launcher restarts its process per policy)"},
+       {"component_recovered", ::sm::Severity::SEVERITY_INFO, "a silent component is heard again"},
+       {"component_restarted", ::sm::Severity::SEVERITY_WARNING, "a component is heard with a new pid"},
+       {"component_missing", ::sm::Severity::SEVERITY_ERROR, "a watched component sent no heartbeat within startup_grace_s"}},
+      {{"heartbeats_received", "", ""}, {"silent_reports", "", ""}, {"restart_reports", "", ""},
+       {"components_heard", "", "components heard so far", true}, {"components_silent", "", "components silent now", true}}};
   return i;
 }
 
@@ -61,7 +69,10 @@ void HealthMonitor::on_configure() {
   for (std::string w; std::getline(in, w, ',');) {
     if (!w.empty()) watch_.insert(w);
   }
-  heartbeats_ = subscribe<::sm::Heartbeat>(topics::kHeartbeat, bus::QosPreset::Telemetry, [this](const ::sm::Heartbeat& hb) {
+  if (params().get_string("watch").empty())
+    for (const auto& c : deployment_components())
+      if (c != name()) watch_.insert(c);
+  heartbeats_ = subscribe<::sm::Heartbeat>(topics::kHeartbeat, [this](const ::sm::Heartbeat& hb) {
     if (hb.header().source() == name()) return;
     tracker_.heard(hb.header().source(), hb.process(), hb.pid(), std::chrono::steady_clock::now());
     count("heartbeats_received");

@@ -4,6 +4,7 @@
 #include <fstream>
 
 #include "spacemind/core/registry.hpp"
+#include "spacemind/paths.hpp"
 #include "tool_backend.hpp"
 
 namespace sm::knowledge {
@@ -21,8 +22,13 @@ class Knowledge : public tools::ToolBackend {
         {
             ParamSpec::String("satellite", "CAPSTONE", "the current target"),
             ParamSpec::Bool("enabled", true, "answer with the mission's knowledge (false: report that none is available)"),
-            ParamSpec::String("knowledge_dir", SM_KNOWLEDGE_DIR, "folder with one <satellite>.json per target").fixed(),
-        }};
+            ParamSpec::String("knowledge_dir", "", "folder with one <satellite>.json per target (empty: the shipped config/knowledge)").fixed(),
+        },
+        {tool_port()},
+        {},
+        {},
+        {{"tool_requests", "", "MCP requests served"}},
+    };
     return i;
   }
 
@@ -43,7 +49,7 @@ class Knowledge : public tools::ToolBackend {
 
  private:
   void load() {
-    const std::string path = params().get_string("knowledge_dir") + "/" + params().get_string("satellite") + ".json";
+    const std::string path = paths::or_default(params().get_string("knowledge_dir"), "config/knowledge") + "/" + params().get_string("satellite") + ".json";
     std::ifstream in(path);
     if (!in) throw std::runtime_error("no knowledge file " + path);
     json j = json::parse(in, nullptr, false);

@@ -17,7 +17,7 @@
 #include "memory.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
-#include "vlm_client.hpp"
+#include "spacemind/vlm/endpoint.hpp"
 
 namespace sm::memory {
 
@@ -29,39 +29,36 @@ class Memory : public Component {
   static const ComponentInfo& info() {
     static const ComponentInfo i{"memory.Memory",
                                  "episode memory: last N steps in detail plus a long-term summary; persists step records",
-                                 {
+                                 vlm::with_endpoint_params({
                                      ParamSpec::Int("memory_steps", 8, "steps", "steps shown in detail").range(0, 100),
                                      ParamSpec::Bool("enabled", true, "false: every context is empty (ablation)"),
                                      ParamSpec::String("episode_dir", "", "folder for steps.jsonl (empty: not persisted)"),
                                      ParamSpec::Double("wait_s", 2.0, "s", "longest wait for a step record a request names").range(0, 60),
                                      ParamSpec::String("summary", "rule", "long-term summary: rule (deterministic) or llm (a text-only model call, the rule summary as fallback)").fixed(),
-                                     ParamSpec::String("models_file", vlm::default_models_file(), "model endpoints (summary=llm)").fixed(),
-                                     ParamSpec::String("model", "standin", "model alias (summary=llm)"),
-                                     ParamSpec::String("base_url", "", "overrides the model's base_url (summary=llm)"),
-                                     ParamSpec::String("trace_dir", "", "trace of the summary calls (empty: none)"),
-                                 }};
+                                 }),
+                                 {PortSpec::subscribes<::sm::StepRecord>(topics::kStepRecord, bus::QosPreset::Record, "every step of every episode"),
+                                  PortSpec::serves<::sm::MemoryRequest, ::sm::MemoryContext>(topics::kMemoryService, "the context through a step (waits for it, bounded by wait_s)")},
+                                 {},
+                                 {{"memory_incomplete", ::sm::Severity::SEVERITY_WARNING, "a request's step had not arrived within wait_s"},
+                                  {"persist_failed", ::sm::Severity::SEVERITY_ERROR, "steps.jsonl could not be written"},
+                                  {"llm_summary_failed", ::sm::Severity::SEVERITY_WARNING, "summary=llm: the model call failed; the rule summary stands"}},
+                                 {{"steps_recorded", "", ""}, {"duplicate_steps_ignored", "", ""}, {"contexts_served", "", ""},
+                                  {"incomplete_contexts", "", ""}, {"llm_summaries", "", ""}, {"llm_summary_failures", "", ""}}};
     return i;
   }
 
  protected:
   void on_configure() override {
-    steps_ = std::make_unique<bus::Reader<::sm::StepRecord>>(participant(), topics::kStepRecord, record_qos(),
-                                                            [this](const ::sm::StepRecord& r) {
-                                                              post([this, r] { on_step(r); });
-                                                            });
-    server_ = std::make_unique<bus::Server<::sm::MemoryRequest, ::sm::MemoryContext>>(
-        participant(), topics::kMemoryService, [this](const ::sm::MemoryRequest& req, std::function<void(::sm::MemoryContext)> reply) {
+    steps_ = subscribe<::sm::StepRecord>(topics::kStepRecord, [this](const ::sm::StepRecord& r) { on_step(r); });
+    server_ = serve<::sm::MemoryRequest, ::sm::MemoryContext>(
+        topics::kMemoryService, [this](const ::sm::MemoryRequest& req, std::function<void(::sm::MemoryContext)> reply) {
           post([this, req, reply = std::move(reply)] { on_request(req, reply); });
         });
     every(std::chrono::milliseconds(100), [this] { expire(); });
     const std::string mode = params().get_string("summary");
     if (mode != "rule" && mode != "llm") throw std::runtime_error("summary must be rule or llm");
     if (mode == "llm") {
-      vlm::ModelConfig cfg = vlm::load_model_config(params().get_string("models_file"), params().get_string("model"));
-      if (!params().get_string("base_url").empty()) cfg.base_url = params().get_string("base_url");
-      std::shared_ptr<vlm::TraceWriter> trace;
-      if (!params().get_string("trace_dir").empty()) trace = std::make_shared<vlm::TraceWriter>(params().get_string("trace_dir"));
-      client_ = std::make_unique<vlm::Client>(cfg, trace);
+      client_ = vlm::endpoint_client(params());
       worker_ = std::thread([this] { summarize_loop(); });
     }
   }
@@ -77,7 +74,6 @@ class Memory : public Component {
   }
 
  public:
-  static bus::QosSpec record_qos() { return bus::QosSpec{true, false, 256}; }
 
  private:
   struct Waiting {
@@ -170,6 +166,7 @@ class Memory : public Component {
               {"overhead_s", finite(r.overhead_s())}, {"overhead_tool_s", finite(r.overhead_tool_s())},
               {"overhead_observe_s", finite(r.overhead_observe_s())}, {"overhead_client_s", finite(r.overhead_client_s())},
               {"overhead_capture_s", finite(r.overhead_capture_s())},
+              {"delta_v_used", r.delta_v_used()}, {"delta_v_unit", r.delta_v_unit()},
               {"stamp_ns", r.header().stamp_ns()}};
     std::string line = j.dump(-1, ' ', false, json::error_handler_t::replace) + "\n";
     int fd = ::open((dir + "/steps.jsonl").c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);

@@ -4,7 +4,7 @@
 #include <limits>
 
 #include "perception_tools.hpp"
-#include "spacemind/sim/codec.hpp"
+#include "spacemind/codec/base64.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
 #include "tool_backend.hpp"
@@ -23,15 +23,26 @@ class Perception : public tools::ToolBackend {
         "Perception tools on the latest frames (brightness, segmentation, crop, zoom, LiDAR) and a target estimate",
         {
             ParamSpec::Double("hfov_deg", 50.0, "deg", "camera horizontal field of view").range(1, 179),
-        }};
+        },
+        {
+            PortSpec::publishes<::sm::TargetEstimate>(topics::kTargetEstimate, bus::QosPreset::Sensor, "where the target is in each frame"),
+            PortSpec::subscribes<::sm::Image>(topics::kImage, bus::QosPreset::BulkImage, "the latest frame (PNG or raw)"),
+            PortSpec::subscribes<::sm::Segmentation>(topics::kSegmentation, bus::QosPreset::BulkImage, "the latest part segmentation"),
+            PortSpec::subscribes<::sm::Lidar>(topics::kLidar, bus::QosPreset::Sensor, "the latest scan (lidar_info, the estimate's range)"),
+            tool_port(),
+        },
+        {},
+        {{"frame_rejected", ::sm::Severity::SEVERITY_WARNING, "a frame could not be decoded (the message says why)"}},
+        {{"frames", "", "frames decoded"}, {"frames_rejected", "", "frames that could not be"}, {"tool_requests", "", "MCP requests served"}},
+    };
     return i;
   }
 
  protected:
   void on_configure() override {
-    estimate_ = advertise<::sm::TargetEstimate>(topics::kTargetEstimate, bus::QosPreset::Sensor);
-    images_ = subscribe<::sm::Image>(topics::kImage, bus::QosPreset::BulkImage, [this](const ::sm::Image& m) { on_image(m); });
-    segs_ = subscribe<::sm::Segmentation>(topics::kSegmentation, bus::QosPreset::BulkImage, [this](const ::sm::Segmentation& s) {
+    estimate_ = advertise<::sm::TargetEstimate>(topics::kTargetEstimate);
+    images_ = subscribe<::sm::Image>(topics::kImage, [this](const ::sm::Image& m) { on_image(m); });
+    segs_ = subscribe<::sm::Segmentation>(topics::kSegmentation, [this](const ::sm::Segmentation& s) {
       std::string err;
       auto rgb = decode_to_rgb(s.encoding(), static_cast<int>(s.width()), static_cast<int>(s.height()),
                                static_cast<int>(s.step()), s.data(), &err);
@@ -39,12 +50,9 @@ class Perception : public tools::ToolBackend {
       seg_ = *rgb;
       seg_stamp_ = s.header().stamp_ns();
       // part_segmentation returns the backend's PNG as it came (no re-encoding); raw frames are encoded once.
-      seg_png_b64_ = s.encoding() == "png" ? sim::base64_encode(s.data().data(), s.data().size()) : png_base64(seg_);
+      seg_png_b64_ = s.encoding() == "png" ? codec::base64_encode(s.data().data(), s.data().size()) : png_base64(seg_);
     });
-    lidar_ = subscribe<::sm::Lidar>(topics::kLidar, bus::QosPreset::Sensor, [this](const ::sm::Lidar& l) {
-      scan_ = l.xyz();
-      have_scan_ = true;
-    });
+    lidar_ = subscribe<::sm::Lidar>(topics::kLidar, [this](const ::sm::Lidar& l) { scan_ = lidar::summarize(l.xyz()); });
     declare_tools();
     serve_tools();
   }
@@ -72,8 +80,7 @@ class Perception : public tools::ToolBackend {
     e.bearing_el_deg(t.bearing_el_deg);
     e.apparent_size(t.apparent_size);
     e.box_x(t.box.x), e.box_y(t.box.y), e.box_w(t.box.width), e.box_h(t.box.height);
-    auto s = summarize_lidar(scan_);
-    e.lidar_range_m(s ? s->nearest_m : std::numeric_limits<double>::quiet_NaN());
+    e.lidar_range_m(scan_ && scan_->nearest_m ? *scan_->nearest_m : std::numeric_limits<double>::quiet_NaN());
     estimate_->write(e);
   }
 
@@ -149,11 +156,11 @@ class Perception : public tools::ToolBackend {
                  "Summary of the latest LiDAR scan in the camera frame (x forward, y right, z down, metres): number of "
                  "points, nearest surface distance, centre of the points and their x extent.",
                  no_args, nullptr, [this](const json&) {
-                   if (!have_scan_) return ToolResult::error("Error: No LiDAR data. Take a step to get a scan.");
-                   auto s = summarize_lidar(scan_);
-                   json st = s ? json{{"points", s->points}, {"nearest_m", s->nearest_m},
-                                      {"centre", {s->centre.x, s->centre.y, s->centre.z}}, {"min_x", s->min.x}, {"max_x", s->max.x}}
-                               : json{{"points", 0}};
+                   if (!scan_) return ToolResult::error("Error: No LiDAR data. Take a step to get a scan.");
+                   const lidar::Summary& s = *scan_;
+                   json st = s.nearest_m ? json{{"points", s.points}, {"nearest_m", *s.nearest_m},
+                                                {"centre", {s.centre.x, s.centre.y, s.centre.z}}, {"min_x", s.min.x}, {"max_x", s.max.x}}
+                                         : json{{"points", 0}};
                    return ToolResult::text(lidar_text(s), st);
                  }});
   }
@@ -165,8 +172,7 @@ class Perception : public tools::ToolBackend {
   cv::Mat rgb_, seg_;
   std::string seg_png_b64_;
   std::uint64_t rgb_stamp_ = 0, seg_stamp_ = 0;
-  std::vector<float> scan_;
-  bool have_scan_ = false;
+  std::optional<lidar::Summary> scan_;
 };
 SM_REGISTER_COMPONENT(Perception)
 

@@ -5,7 +5,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "spacemind/sim/codec.hpp"
+#include "spacemind/codec/png.hpp"
+#include "spacemind/codec/base64.hpp"
 
 namespace sm::perception {
 
@@ -65,30 +66,12 @@ std::optional<cv::Mat> zoom(const cv::Mat& rgb, double scale, std::string* error
   return out;
 }
 
-std::optional<LidarSummary> summarize_lidar(const std::vector<float>& xyz) {
-  if (xyz.empty() || xyz.size() % 3 != 0) return std::nullopt;
-  LidarSummary s;
-  s.points = xyz.size() / 3;
-  s.nearest_m = 1e18;
-  s.min = {1e18, 1e18, 1e18};
-  s.max = {-1e18, -1e18, -1e18};
-  for (std::size_t i = 0; i < xyz.size(); i += 3) {
-    cv::Point3d p(xyz[i], xyz[i + 1], xyz[i + 2]);
-    s.nearest_m = std::min(s.nearest_m, std::sqrt(p.dot(p)));
-    s.centre += p;
-    s.min = {std::min(s.min.x, p.x), std::min(s.min.y, p.y), std::min(s.min.z, p.z)};
-    s.max = {std::max(s.max.x, p.x), std::max(s.max.y, p.y), std::max(s.max.z, p.z)};
-  }
-  s.centre *= 1.0 / static_cast<double>(s.points);
-  return s;
-}
-
-std::string lidar_text(const std::optional<LidarSummary>& s) {
-  if (!s) return "LiDAR: No point cloud. Target may be out of FOV.";
+std::string lidar_text(const lidar::Summary& s) {
+  if (!s.nearest_m) return "LiDAR: No point cloud. Target may be out of FOV.";
   char buf[320];
   std::snprintf(buf, sizeof buf,
                 "LiDAR: %zu points | nearest surface distance=%.3fm | center x=%.3f, y=%.3f, z=%.3fm | min x=%.3fm | max x=%.3fm",
-                s->points, s->nearest_m, s->centre.x, s->centre.y, s->centre.z, s->min.x, s->max.x);
+                s.points, *s.nearest_m, s.centre.x, s.centre.y, s.centre.z, s.min.x, s.max.x);
   return buf;
 }
 
@@ -119,8 +102,8 @@ TargetEstimate estimate_target(const cv::Mat& src, bool is_segmentation, double 
 
 std::string png_base64(const cv::Mat& rgb) {
   cv::Mat c = rgb.isContinuous() ? rgb : rgb.clone();
-  auto png = sim::encode_png(c.data, c.cols, c.rows, c.channels());
-  return sim::base64_encode(png.data(), png.size());
+  auto png = codec::encode_png(c.data, c.cols, c.rows, c.channels());
+  return codec::base64_encode(png.data(), png.size());
 }
 
 std::optional<cv::Mat> decode_to_rgb(const std::string& encoding, int width, int height, int step,
@@ -137,7 +120,7 @@ std::optional<cv::Mat> decode_to_rgb(const std::string& encoding, int width, int
       rgb.create(h, w, CV_8UC3);
       return rgb.data;
     };
-    if (!sim::decode_png_into(data.data(), data.size(), into_mat, &why)) return fail("image data is not a decodable PNG (" + why + ")");
+    if (!codec::decode_png_into(data.data(), data.size(), into_mat, &why)) return fail("image data is not a decodable PNG (" + why + ")");
     return rgb;
   }
   const int ch = encoding == "mono8" ? 1 : (encoding == "rgb8" || encoding == "bgr8") ? 3 : (encoding == "rgba8" || encoding == "bgra8") ? 4 : 0;

@@ -8,7 +8,8 @@
 
 #include <opencv2/core.hpp>
 
-#include "tool_registry.hpp"
+#include "spacemind/lidar/summary.hpp"
+#include "spacemind/tools/tool_registry.hpp"
 
 namespace sm::perception {
 
@@ -27,14 +28,8 @@ std::optional<cv::Mat> crop(const cv::Mat& rgb, int x1, int y1, int x2, int y2, 
 // image shrunk by s, centred on black); result is always W x H. Valid scales: 0.1 .. 16.
 std::optional<cv::Mat> zoom(const cv::Mat& rgb, double scale, std::string* error);
 
-struct LidarSummary {
-  std::size_t points = 0;
-  double nearest_m = 0;                      // nearest return's range from the sensor
-  cv::Point3d centre{0, 0, 0};               // mean of the points, camera frame
-  cv::Point3d min{0, 0, 0}, max{0, 0, 0};    // bounds
-};
-std::optional<LidarSummary> summarize_lidar(const std::vector<float>& xyz);
-std::string lidar_text(const std::optional<LidarSummary>& s);
+// lidar_info's text for the one LiDAR summary (libs/lidar).
+std::string lidar_text(const lidar::Summary& s);
 
 struct TargetEstimate {
   bool visible = false;

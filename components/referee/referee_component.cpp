@@ -1,9 +1,6 @@
 // referee.Referee: the only component that sees hidden truth (PoseTruth). It follows the episode's
 // step records and status; when the episode ends it waits (bounded) for the truth of the last
 // observation, judges, publishes an EpisodeResult and writes summary.json (temp + fsync + rename).
-#include <fcntl.h>
-#include <unistd.h>
-
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -11,13 +8,13 @@
 #include <set>
 #include <thread>
 
-#include "manifest.hpp"
 #include "referee.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
-#include "json_text.hpp"
-#include "tool_registry.hpp"
-#include "vlm_client.hpp"
+#include "spacemind/atomic_file.hpp"
+#include "spacemind/paths.hpp"
+#include "spacemind/vlm/json_text.hpp"
+#include "spacemind/vlm/endpoint.hpp"
 
 namespace sm::referee {
 
@@ -28,37 +25,47 @@ class Referee : public Component {
     static const ComponentInfo i{
         "referee.Referee",
         "judges each episode from hidden truth: distance band, overhead cone, collisions, delta-v, inspection rubric",
-        {
+        vlm::with_endpoint_params({
             ParamSpec::String("satellite", "CAPSTONE", "the target (inspection truth)"),
             ParamSpec::String("condition", "C1", "recorded in the result"),
-            ParamSpec::Double("delta_v_budget_m", 0, "m", "commanded-translation budget (0: none)").range(0, 1e6),
             ParamSpec::String("episode_dir", "", "where summary.json is written (empty: not written)"),
-            ParamSpec::String("manifest", skills::default_manifest_file(), "tasks and their evaluation profiles").fixed(),
-            ParamSpec::String("satellites_file", SM_SATELLITES_FILE, "the simulator's models (part lists)").fixed(),
-            ParamSpec::String("knowledge_dir", SM_KNOWLEDGE_DIR, "mission knowledge (type, mission)").fixed(),
+            ParamSpec::String("manifest", "", "tasks and their evaluation profiles (empty: the shipped config/manifest.json)").fixed(),
+            ParamSpec::String("satellites_file", "", "the simulator's models, part lists (empty: the shipped config/sim/satellites.json)").fixed(),
+            ParamSpec::String("knowledge_dir", "", "mission knowledge, type and mission (empty: the shipped config/knowledge)").fixed(),
             ParamSpec::Double("truth_wait_s", 3.0, "s", "longest wait for the last observation's truth").range(0, 60),
-            ParamSpec::String("judge", "rubric", "inspection: rubric (deterministic) or llm (adds a model judge's score beside the rubric's)").fixed(),
-            ParamSpec::String("models_file", vlm::default_models_file(), "model endpoints (judge=llm)").fixed(),
-            ParamSpec::String("model", "standin", "model alias (judge=llm)"),
-            ParamSpec::String("base_url", "", "overrides the model's base_url (judge=llm)"),
-        }};
+            ParamSpec::String("judge", "rubric", "inspection: rubric (deterministic) or llm (adds a model judge's score beside the rubric's)")
+                .one_of({"rubric", "llm"})
+                .fixed(),
+        }),
+        {
+            PortSpec::subscribes<::sm::PoseTruth>(topics::kPoseTruth, bus::QosPreset::Sensor, "hidden truth (only the referee reads it)"),
+            PortSpec::subscribes<::sm::StepRecord>(topics::kStepRecord, bus::QosPreset::Record, "step counts"),
+            PortSpec::subscribes<::sm::EpisodeStatus>(topics::kEpisodeStatus, bus::QosPreset::State, "the episode's start and end"),
+            PortSpec::subscribes<::sm::DeltaVLedger>(topics::kDeltaVLedger, bus::QosPreset::State, "control's delta-v ledger (the one figure)"),
+            PortSpec::publishes<::sm::EpisodeResult>(topics::kEpisodeResult, bus::QosPreset::Result, "the verdict (also in summary.json)"),
+        },
+        {},
+        {{"episode_judged", ::sm::Severity::SEVERITY_INFO, "a verdict (WARNING when the episode failed)"},
+         {"truth_late", ::sm::Severity::SEVERITY_WARNING, "judged without the last observation's truth"},
+         {"ledger_late", ::sm::Severity::SEVERITY_WARNING, "judged without control's ledger for the last motion"},
+         {"no_inspection_truth", ::sm::Severity::SEVERITY_ERROR, "the inspection truth could not be read"},
+         {"persist_failed", ::sm::Severity::SEVERITY_ERROR, "summary.json could not be written"}},
+        {{"truth_samples", "", ""}, {"successes", "", ""}, {"failures", "", ""}}};
     return i;
   }
 
  protected:
   void on_configure() override {
-    manifest_ = nlohmann::json::parse(read(params().get_string("manifest")), nullptr, false);
+    manifest_ = nlohmann::json::parse(read(paths::or_default(params().get_string("manifest"), "config/manifest.json")), nullptr, false);
     if (manifest_.is_discarded()) throw std::runtime_error("manifest is not JSON");
-    results_ = advertise<::sm::EpisodeResult>(topics::kEpisodeResult, result_qos());
-    truth_ = std::make_unique<bus::Reader<::sm::PoseTruth>>(participant(), topics::kPoseTruth, bus::QosPreset::Sensor,
-                                                           [this](const ::sm::PoseTruth& t) { post([this, t] { on_truth(t); }); });
-    steps_ = std::make_unique<bus::Reader<::sm::StepRecord>>(participant(), topics::kStepRecord, bus::QosSpec{true, false, 256},
-                                                            [this](const ::sm::StepRecord& r) { post([this, r] { on_step(r); }); });
-    status_ = std::make_unique<bus::Reader<::sm::EpisodeStatus>>(participant(), topics::kEpisodeStatus, bus::QosPreset::State,
-                                                                [this](const ::sm::EpisodeStatus& s) { post([this, s] { on_status(s); }); });
+    results_ = advertise<::sm::EpisodeResult>(topics::kEpisodeResult);
+    truth_ = subscribe<::sm::PoseTruth>(topics::kPoseTruth, [this](const ::sm::PoseTruth& t) { on_truth(t); });
+    steps_ = subscribe<::sm::StepRecord>(topics::kStepRecord, [this](const ::sm::StepRecord& r) { on_step(r); });
+    status_ = subscribe<::sm::EpisodeStatus>(topics::kEpisodeStatus, [this](const ::sm::EpisodeStatus& s) { on_status(s); });
+    ledger_ = subscribe<::sm::DeltaVLedger>(topics::kDeltaVLedger, [this](const ::sm::DeltaVLedger& l) {
+      if (!last_ledger_ || l.last_command_id() >= last_ledger_->last_command_id()) last_ledger_ = l;
+    });
     every(std::chrono::milliseconds(100), [this] { check_pending(); });
-    const std::string judge = params().get_string("judge");
-    if (judge != "rubric" && judge != "llm") throw std::runtime_error("judge must be rubric or llm");
   }
 
  public:
@@ -66,9 +73,6 @@ class Referee : public Component {
     for (auto& t : judges_)
       if (t.joinable()) t.join();
   }
-
- public:
-  static bus::QosSpec result_qos() { return bus::QosSpec{true, true, 8}; }
 
  private:
   static std::string read(const std::string& path) {
@@ -92,12 +96,6 @@ class Referee : public Component {
   void on_step(const ::sm::StepRecord& r) {
     auto& e = episodes_[r.episode_id()];
     e.steps = std::max(e.steps, r.step());
-    if (r.tool() == "set_position" && r.tool_ok()) {
-      auto a = nlohmann::json::parse(r.arguments_json(), nullptr, false);
-      if (a.is_object())
-        for (const char* k : {"dx", "dy", "dz"})
-          if (a.contains(k) && a[k].is_number()) e.delta_v += std::fabs(a[k].get<double>());
-    }
   }
 
   void on_status(const ::sm::EpisodeStatus& s) {
@@ -122,8 +120,13 @@ class Referee : public Component {
     for (auto it = pending_.begin(); it != pending_.end();) {
       const std::uint64_t need = it->summary.value("last_observation_stamp_ns", 0ull);
       const bool have = latest_ && latest_->stamp_ns >= need;
-      if (have || std::chrono::steady_clock::now() >= it->deadline) {
+      // control's ledger must include the episode's last motion (the agent names its command id)
+      const std::uint64_t last_motion = it->summary.contains("delta_v") ? it->summary["delta_v"].value("last_command_id", 0ull) : 0ull;
+      const bool have_ledger = last_motion == 0 || (last_ledger_ && last_ledger_->last_command_id() >= last_motion);
+      if ((have && have_ledger) || std::chrono::steady_clock::now() >= it->deadline) {
         if (!have) emit_event(::sm::Severity::SEVERITY_WARNING, "truth_late", "judging " + it->status.episode_id() + " without the last observation's truth");
+        if (!have_ledger)
+          emit_event(::sm::Severity::SEVERITY_WARNING, "ledger_late", "judging " + it->status.episode_id() + " without control's ledger for command " + std::to_string(last_motion));
         judge_and_publish(*it);
         it = pending_.erase(it);
       } else {
@@ -134,7 +137,6 @@ class Referee : public Component {
 
   struct Episode {
     unsigned steps = 0;
-    double delta_v = 0;
   };
   struct Pending {
     ::sm::EpisodeStatus status;
@@ -153,15 +155,19 @@ class Referee : public Component {
     f.agent_detail = p.summary.value("detail", "");
     const auto& e = episodes_[s.episode_id()];
     f.steps = std::max<unsigned>(e.steps, s.step());
-    f.delta_v_used_m = e.delta_v;
-    f.delta_v_budget_m = params().get_double("delta_v_budget_m");
+    if (last_ledger_) {
+      f.delta_v_used = last_ledger_->used();
+      f.delta_v_budget = last_ledger_->budget();
+      f.delta_v_unit = last_ledger_->unit();
+    }
     f.final_truth = latest_;
     f.collisions = std::max(0L, max_collisions_ - base_collisions_);
     if (p.summary.contains("report")) f.report = p.summary["report"];
     std::optional<InspectionTruth> truth;
     if (f.evaluation_profile == "inspection_diagnosis_model_score") {
       try {
-        truth = inspection_truth(params().get_string("satellite"), params().get_string("satellites_file"), params().get_string("knowledge_dir"));
+        truth = inspection_truth(params().get_string("satellite"), paths::or_default(params().get_string("satellites_file"), "config/sim/satellites.json"),
+                                 paths::or_default(params().get_string("knowledge_dir"), "config/knowledge"));
       } catch (const std::exception& ex) {
         emit_event(::sm::Severity::SEVERITY_ERROR, "no_inspection_truth", ex.what());
       }
@@ -181,9 +187,9 @@ class Referee : public Component {
   // A text-only model call on the reference's rubric; the score is clamped to [0, 100] (2 dp), a
   // non-numeric answer gives null and the reason invalid_scorer_response.
   nlohmann::json llm_judge(const nlohmann::json& report, const InspectionTruth& t) {
-    vlm::ModelConfig cfg = vlm::load_model_config(params().get_string("models_file"), params().get_string("model"));
-    if (!params().get_string("base_url").empty()) cfg.base_url = params().get_string("base_url");
-    vlm::Client client(cfg);
+    auto client_ptr = vlm::endpoint_client(params());
+    vlm::Client& client = *client_ptr;
+    const vlm::ModelConfig& cfg = client.config();
     nlohmann::json comps = nlohmann::json::object();
     for (const auto& [c, n] : t.components) comps[c] = n;
     nlohmann::json labels = {{"type", t.type}, {"name_or_mission", t.name}, {"function", t.function}, {"status", t.status},
@@ -225,7 +231,8 @@ class Referee : public Component {
     r.detail(v.detail);
     r.steps(f.steps);
     r.final_surface_distance_m(v.final_surface_distance_m);
-    r.delta_v_used_m(f.delta_v_used_m);
+    r.delta_v_used(f.delta_v_used);
+    r.delta_v_unit(f.delta_v_unit);
     r.inspection_score(v.inspection_score);
     r.result_json(j.dump());
     results_->write(r);
@@ -239,16 +246,9 @@ class Referee : public Component {
   void write_summary(const nlohmann::json& j) {
     const std::string dir = params().get_string("episode_dir");
     if (dir.empty()) return;
-    std::error_code ec;
-    std::filesystem::create_directories(dir, ec);
-    const std::string path = dir + "/summary.json", tmp = path + ".tmp";
-    const std::string text = j.dump(2) + "\n";
-    int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-    if (fd < 0) return emit_event(::sm::Severity::SEVERITY_ERROR, "persist_failed", "cannot write " + tmp);
-    ssize_t w = ::write(fd, text.data(), text.size());
-    ::fsync(fd);
-    ::close(fd);
-    if (w == static_cast<ssize_t>(text.size())) std::filesystem::rename(tmp, path, ec);
+    std::string err;
+    if (!files::write_atomic(dir + "/summary.json", j.dump(2) + "\n", &err))
+      emit_event(::sm::Severity::SEVERITY_ERROR, "persist_failed", err);
   }
 
   nlohmann::json manifest_;
@@ -256,6 +256,8 @@ class Referee : public Component {
   std::unique_ptr<bus::Reader<::sm::PoseTruth>> truth_;
   std::unique_ptr<bus::Reader<::sm::StepRecord>> steps_;
   std::unique_ptr<bus::Reader<::sm::EpisodeStatus>> status_;
+  std::unique_ptr<bus::Reader<::sm::DeltaVLedger>> ledger_;
+  std::optional<::sm::DeltaVLedger> last_ledger_;
   std::optional<Truth> latest_;
   long max_collisions_ = 0, base_collisions_ = 0;
   std::map<std::string, Episode> episodes_;

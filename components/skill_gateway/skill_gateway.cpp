@@ -6,12 +6,13 @@
 #include <deque>
 #include <thread>
 
-#include "manifest.hpp"
+#include "spacemind/skills/manifest.hpp"
 #include "router.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
-#include "tool_registry.hpp"
-#include "vlm_client.hpp"
+#include "spacemind/tools/tool_registry.hpp"
+#include "spacemind/paths.hpp"
+#include "spacemind/vlm/endpoint.hpp"
 
 namespace sm::skills {
 
@@ -26,38 +27,30 @@ class Gateway : public Component {
     static const ComponentInfo i{
         "skill_gateway.Gateway",
         "routes task and helper skills for each episode with one model call, validated, with fallback",
-        {
-            ParamSpec::String("manifest", default_manifest_file(), "the manifest (tasks, modes, gateway)").fixed(),
-            ParamSpec::String("skills_dirs", SM_SKILLS_DIR, "skill roots, ':'-separated, first wins").fixed(),
-            ParamSpec::String("tool_profiles", sm::tools::default_tool_profiles_file(), "tool profiles file").fixed(),
-            ParamSpec::String("models_file", vlm::default_models_file(), "model endpoints file").fixed(),
-            ParamSpec::String("model", "standin", "model alias in models_file"),
-            ParamSpec::String("base_url", "", "overrides the model's base_url (empty: keep)"),
-            ParamSpec::Double("timeout_s", 0, "s", "overrides the model's request timeout (0: keep)").range(0, 3600),
-            ParamSpec::Int("max_attempts", 0, "", "overrides the model's attempts (0: keep)").range(0, 20),
-            ParamSpec::String("trace_dir", "", "model-call trace folder (empty: no trace)"),
-        }};
+        vlm::with_endpoint_params({
+            ParamSpec::String("manifest", "", "the manifest: tasks, modes, gateway (empty: the shipped config/manifest.json)").fixed(),
+            ParamSpec::String("skills_dirs", "", "skill roots, ':'-separated, first wins (empty: the shipped skills/)").fixed(),
+            ParamSpec::String("tool_profiles", "", "tool profiles file (empty: the shipped config/tool_profiles.json)").fixed(),
+        }),
+        {PortSpec::serves<::sm::RouteRequest, ::sm::SkillRoute>(topics::kRouteService, "routes one episode's skills"),
+         PortSpec::publishes<::sm::SkillRoute>(topics::kSkillRoute, bus::QosPreset::State, "every routing decision, as a record")},
+        {},
+        {{"route_fallback", ::sm::Severity::SEVERITY_WARNING, "the model's answer was unusable: the task's declared skills"},
+         {"route_refused", ::sm::Severity::SEVERITY_ERROR, "no route: unknown task, mode or tool profile"}},
+        {{"routing_calls", "", "model calls made"}, {"fallbacks", "", "routes that fell back"}, {"declared_routes", "", "routes with routing off"}}};
     return i;
   }
 
  protected:
   void on_configure() override {
-    std::vector<std::string> roots;
-    std::string dirs = params().get_string("skills_dirs");
-    for (std::size_t pos = 0; pos <= dirs.size();) {
-      std::size_t end = dirs.find(':', pos);
-      if (end == std::string::npos) end = dirs.size();
-      if (end > pos) roots.push_back(dirs.substr(pos, end - pos));
-      pos = end + 1;
-    }
-    catalogue_ = load_catalogue(roots);
-    profiles_ = sm::tools::ToolProfiles::load(params().get_string("tool_profiles"), {});
-    manifest_ = load_manifest(params().get_string("manifest"), catalogue_, profiles_.names());
+    catalogue_ = load_catalogue(params().get_string("skills_dirs"));
+    profiles_ = sm::tools::ToolProfiles::load(paths::or_default(params().get_string("tool_profiles"), "config/tool_profiles.json"), {});
+    manifest_ = load_manifest(paths::or_default(params().get_string("manifest"), "config/manifest.json"), catalogue_, profiles_.names());
     router_ = std::make_unique<Router>(manifest_, catalogue_);
     make_client();
-    records_ = advertise<::sm::SkillRoute>(topics::kSkillRoute, bus::QosPreset::State);
-    server_ = std::make_unique<bus::Server<::sm::RouteRequest, ::sm::SkillRoute>>(
-        participant(), topics::kRouteService, [this](const ::sm::RouteRequest& req, std::function<void(::sm::SkillRoute)> reply) {
+    records_ = advertise<::sm::SkillRoute>(topics::kSkillRoute);
+    server_ = serve<::sm::RouteRequest, ::sm::SkillRoute>(
+        topics::kRouteService, [this](const ::sm::RouteRequest& req, std::function<void(::sm::SkillRoute)> reply) {
           std::lock_guard<std::mutex> lock(mu_);
           queue_.emplace_back(req, std::move(reply));
           cv_.notify_one();
@@ -65,18 +58,12 @@ class Gateway : public Component {
     worker_ = std::thread([this] { work(); });
   }
   void on_param_changed(const std::string& name) override {
-    if (name == "model" || name == "base_url" || name == "timeout_s" || name == "max_attempts" || name == "trace_dir") make_client();
+    if (name == "model" || name == "base_url" || name == "model_timeout_s" || name == "model_attempts" || name == "trace_dir") make_client();
   }
 
  private:
   void make_client() {
-    vlm::ModelConfig cfg = vlm::load_model_config(params().get_string("models_file"), params().get_string("model"));
-    if (!params().get_string("base_url").empty()) cfg.base_url = params().get_string("base_url");
-    if (params().get_double("timeout_s") > 0) cfg.timeout_s = params().get_double("timeout_s");
-    if (params().get_int("max_attempts") > 0) cfg.max_attempts = static_cast<int>(params().get_int("max_attempts"));
-    std::shared_ptr<vlm::TraceWriter> trace;
-    if (!params().get_string("trace_dir").empty()) trace = std::make_shared<vlm::TraceWriter>(params().get_string("trace_dir"));
-    auto client = std::make_shared<vlm::Client>(cfg, trace);
+    std::shared_ptr<vlm::Client> client = vlm::endpoint_client(params());
     std::lock_guard<std::mutex> lock(mu_);
     client_ = client;
   }
@@ -146,6 +133,10 @@ class Gateway : public Component {
         if (profile->allows(t)) in.visible_tools.push_back(t);
     std::sort(in.visible_tools.begin(), in.visible_tools.end());
 
+    if (req.declared_only()) {
+      count("declared_routes");
+      return record(rec, router_->fallback(in, "declared skills (routing off)"));
+    }
     vlm::ChatRequest call;
     call.call_type = "skill_route";
     call.system = router_->system_prompt();
@@ -160,6 +151,10 @@ class Gateway : public Component {
       count("fallbacks");
       emit_event(::sm::Severity::SEVERITY_WARNING, "route_fallback", d.reason);
     }
+    return record(rec, d);
+  }
+
+  static ::sm::SkillRoute record(::sm::SkillRoute rec, const RouteDecision& d) {
     rec.task_skill(d.primary);
     rec.helper_skills(d.helpers);
     rec.mode_skills(d.mode_skills);

@@ -154,6 +154,7 @@ class Parser {
         it->value = value;
       }
     }
+    apply_defaults(d);
     validate_components(d);
     result.errors = errors_;
     if (errors_.empty()) result.deployment = std::move(d);
@@ -248,6 +249,23 @@ class Parser {
         for (const auto& other : d.args)
           if (other.name == a.name) error(a.line, "duplicate argument '" + a.name + "'", "give each <arg> a unique name");
         d.args.push_back(std::move(a));
+      } else if (tag == "defaults") {
+        check_attributes(e, {});
+        for (auto* p = e->FirstChildElement(); p; p = p->NextSiblingElement()) {
+          if (std::string(p->Name()) != "param") {
+            error(p->GetLineNum(), std::string("unknown element <") + p->Name() + "> in <defaults>", "<param name=\"...\" value=\"...\"/>");
+            continue;
+          }
+          check_attributes(p, {"name", "value"});
+          DefaultDecl def;
+          def.name = required_attr(p, "name", "<param name=\"model\" value=\"${arg.model}\"/>");
+          def.value = p->Attribute("value") ? p->Attribute("value") : "";
+          def.line = p->GetLineNum();
+          if (!p->Attribute("value")) error(def.line, "<param name=\"" + def.name + "\"> in <defaults> needs a 'value' attribute", "value=\"...\"");
+          for (const auto& other : d.defaults)
+            if (other.name == def.name) error(def.line, "default '" + def.name + "' set twice (first at line " + std::to_string(other.line) + ")");
+          if (!def.name.empty()) d.defaults.push_back(std::move(def));
+        }
       } else if (tag == "service") {
         ServiceDecl s = parse_service(e);
         if (!s.name.empty() && !service_names.insert(s.name).second)
@@ -259,9 +277,9 @@ class Parser {
           error(e->GetLineNum(), "duplicate process name '" + p.name + "'", "give each process a unique name");
         d.processes.push_back(std::move(p));
       } else {
-        std::string near = closest(tag, {"arg", "env", "service", "process"});
+        std::string near = closest(tag, {"arg", "env", "defaults", "service", "process"});
         error(e->GetLineNum(), "unknown element <" + tag + "> in <deployment>",
-              near.empty() ? "allowed: <arg>, <env>, <service>, <process>" : "did you mean <" + near + ">?");
+              near.empty() ? "allowed: <arg>, <env>, <defaults>, <service>, <process>" : "did you mean <" + near + ">?");
       }
     }
     if (d.processes.empty())
@@ -362,6 +380,26 @@ class Parser {
     return c;
   }
 
+  // Each default goes to every component whose type declares the param and does not set it.
+  void apply_defaults(Deployment& d) {
+    for (const auto& def : d.defaults) {
+      bool taken = false;
+      for (auto& p : d.processes)
+        for (auto& c : p.components) {
+          const auto* entry = reg_.find(c.type);
+          if (!entry) continue;
+          const bool declares = std::any_of(entry->info.params.begin(), entry->info.params.end(), [&](const ParamSpec& s) { return s.name == def.name; });
+          if (!declares) continue;
+          taken = true;
+          if (c.params.count(def.name)) continue;
+          c.params[def.name] = def.value;
+          c.param_lines[def.name] = def.line;
+          c.from_defaults.insert(def.name);
+        }
+      if (!taken) error(def.line, "no component in this deployment has a parameter '" + def.name + "'", "remove the default, or check its name");
+    }
+  }
+
   void validate_components(const Deployment& d) {
     auto vars = service_vars(d, {});
     std::map<std::string, int> seen;  // component name -> line
@@ -404,7 +442,7 @@ class Parser {
           }
           std::string err;
           if (!parse_param(*spec, *text, &err))
-            error(line, "parameter '" + pname + "' of '" + c.name + "' " + err,
+            error(line, "parameter '" + pname + "' of '" + c.name + "'" + (c.from_defaults.count(pname) ? " (from <defaults>)" : "") + " " + err,
                   "value=\"" + (spec->default_text ? *spec->default_text : std::string("...")) + "\"");
         }
         for (const auto& s : entry->info.params) {

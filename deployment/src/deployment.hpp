@@ -4,6 +4,7 @@
 
 #include <map>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -14,8 +15,9 @@ class Registry;
 struct ComponentDecl {
   std::string name;
   std::string type;
-  std::map<std::string, std::string> params;  // raw text, may contain ${service.var}
+  std::map<std::string, std::string> params;  // raw text, may contain ${service.var}; <defaults> merged in
   std::map<std::string, int> param_lines;
+  std::set<std::string> from_defaults;        // params that came from <defaults>
   int line = 0;
 };
 
@@ -50,9 +52,19 @@ struct ArgDecl {
   int line = 0;
 };
 
+// A deployment-wide param value: <defaults><param name="model" value="${arg.model}"/></defaults>.
+// Every component whose type declares a param of that name gets it, unless the component sets the
+// param itself; a default that no component takes is an error. So a value the system shares (the
+// model, its endpoint, the episode folder) is stated once.
+struct DefaultDecl {
+  std::string name, value;
+  int line = 0;
+};
+
 struct Deployment {
   std::string file;
   std::vector<ArgDecl> args;
+  std::vector<DefaultDecl> defaults;  // already applied to the components' params
   std::string name;
   int domain_id = 0;
   std::string transport = "loopback";  // "loopback", "tuned" or a path to a Fast DDS profile file

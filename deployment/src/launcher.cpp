@@ -24,20 +24,17 @@
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/shm.hpp"
 #include "spacemind/core/topics.hpp"
+#include "spacemind/paths.hpp"
 
 extern char** environ;
 
 namespace sm {
 
-std::string profiles_dir() {
-  if (const char* env = std::getenv("SPACEMIND_PROFILES_DIR")) return env;
-  return SM_PROFILES_DIR;
-}
 
 std::optional<TransportFiles> resolve_transport(const std::string& transport, std::string* error) {
   namespace fs = std::filesystem;
   TransportFiles t;
-  std::string dir = profiles_dir();
+  std::string dir = paths::profiles_dir();
   if (transport == "loopback" || transport == "tuned") {
     t.fastdds_profile = dir + "/fastdds_" + transport + ".xml";
     t.cyclonedds_uri = "file://" + dir + "/cyclonedds_" + transport + ".xml";
@@ -46,7 +43,7 @@ std::optional<TransportFiles> resolve_transport(const std::string& transport, st
     t.cyclonedds_uri = "file://" + dir + "/cyclonedds_loopback.xml";
   }
   if (!fs::exists(t.fastdds_profile)) {
-    if (error) *error = "transport profile not found: " + t.fastdds_profile + " (set SPACEMIND_PROFILES_DIR)";
+    if (error) *error = "transport profile not found: " + t.fastdds_profile + " (SPACEMIND_HOME names the folder holding deployment/profiles)";
     return std::nullopt;
   }
   return t;

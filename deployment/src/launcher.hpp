@@ -27,6 +27,5 @@ struct TransportFiles {
   std::string cyclonedds_uri;
 };
 std::optional<TransportFiles> resolve_transport(const std::string& transport, std::string* error);
-std::string profiles_dir();
 
 }  // namespace sm

@@ -19,10 +19,10 @@
 #include "spacemind/core/container.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
-#include "mcp_server.hpp"
+#include "spacemind/tools/mcp_server.hpp"
 #include "prompt_cmd.hpp"
 #include "run_cmd.hpp"
-#include "spacemind/sim/codec.hpp"
+#include "spacemind/codec/buffers.hpp"
 
 #include <csignal>
 
@@ -231,6 +231,8 @@ int cmd_container(const Args& a) {
     auto eq = it->second.find('=');
     if (eq != std::string::npos) vars[it->second.substr(0, eq)] = it->second.substr(eq + 1);
   }
+  for (const auto& proc : r.deployment->processes)
+    for (const auto& c : proc.components) o.deployment_components.push_back(c.name);
   for (const auto& c : p->components) {
     sm::HostedComponent hc{c.name, c.type, {}};
     for (const auto& [k, v] : c.params) {
@@ -253,7 +255,7 @@ int main(int argc, char** argv) {
   if (argc < 2) return usage();
   // Frames, PNGs and request bodies are MiB-sized and made per step: keep freed ones in the heap, so
   // each step does not pay fresh page faults (~10 ms per 3 MiB frame in a VM).
-  sm::sim::keep_large_buffers_in_heap();
+  sm::codec::keep_large_buffers_in_heap();
   std::string sub = argv[1];
   Args a = parse(argc, argv, 2);
   if (!a.error.empty()) {

@@ -11,12 +11,13 @@
 #include <memory>
 #include <vector>
 
-#include "manifest.hpp"
+#include "spacemind/skills/manifest.hpp"
 #include "prompt.hpp"
 #include "router.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
-#include "tool_registry.hpp"
+#include "spacemind/paths.hpp"
+#include "spacemind/tools/tool_registry.hpp"
 
 namespace sm::cli {
 
@@ -46,7 +47,7 @@ int cmd_prompt(const std::multimap<std::string, std::string>& o) {
   const std::string mode = opt(o, "mode", "standard");
   const std::string role = opt(o, "role", mode == "prospective" ? "planner" : "main");
   try {
-    auto catalogue = skills::load_catalogue(split(opt(o, "skills-dirs", SM_SKILLS_DIR), ':'));
+    auto catalogue = skills::load_catalogue(split(opt(o, "skills-dirs", paths::skills_dir()), ':'));
     auto profiles = tools::ToolProfiles::load(tools::default_tool_profiles_file(), {});
     auto manifest = skills::load_manifest(opt(o, "manifest", skills::default_manifest_file()), catalogue, profiles.names());
     auto t = manifest.tasks.find(task);
@@ -90,7 +91,7 @@ int cmd_prompt(const std::multimap<std::string, std::string>& o) {
 
     // host the tool layer privately and ask it, as the agent does
     if (!std::getenv("FASTRTPS_DEFAULT_PROFILES_FILE"))
-      ::setenv("FASTRTPS_DEFAULT_PROFILES_FILE", (std::string(SM_PROFILES_DIR) + "/fastdds_loopback.xml").c_str(), 1);
+      ::setenv("FASTRTPS_DEFAULT_PROFILES_FILE", (paths::profiles_dir() + "/fastdds_loopback.xml").c_str(), 1);
     int domain = std::atoi(opt(o, "domain", std::to_string(150 + ::getpid() % 80)).c_str());
     bus::Participant participant({domain, "spacemind-prompt", ""});
     std::vector<std::unique_ptr<Component>> hosted;
@@ -100,7 +101,7 @@ int cmd_prompt(const std::multimap<std::string, std::string>& o) {
       Params p(entry->info.params);
       auto errors = p.load(params);
       if (!errors.empty()) throw std::runtime_error(type + ": " + errors.front());
-      auto c = entry->factory(Context{&participant, name, "prompt", std::move(p)});
+      auto c = entry->factory(Context{&participant, name, "prompt", std::move(p), {}});
       c->start();
       if (!c->configure() || !c->activate()) throw std::runtime_error(type + " did not start");
       hosted.push_back(std::move(c));
@@ -108,7 +109,7 @@ int cmd_prompt(const std::multimap<std::string, std::string>& o) {
     host("perception.Perception", "perception", {});
     host("control.Control", "control", {});
     host("knowledge.Knowledge", "knowledge", {{"satellite", opt(o, "satellite", "CAPSTONE")}});
-    host("tools.Tools", "tools", {{"profile", profile_name}});
+    host("tools.Tools", "tools", {{"tool_profile", profile_name}});
     bus::Client<::sm::ToolRequest, ::sm::ToolReply> client(participant, topics::kToolService);
     nlohmann::json mcp_tools = nlohmann::json::array();
     if (client.wait_for_service(bus::Millis(5000))) {
@@ -125,20 +126,18 @@ int cmd_prompt(const std::multimap<std::string, std::string>& o) {
       return 1;
     }
 
-    agent::EpisodePrompt ep = agent::episode_prompt(manifest, catalogue, mode, role, route, {}, mcp_tools);
+    agent::EpisodePrompt ep = agent::episode_prompt(manifest, catalogue, mode, role, route.selected(), {}, mcp_tools);
     agent::StepContext step;
     step.user_task = t->second.user_task;
     step.lidar_text = profile->passive_lidar_text && role == "main";
     step.code_guidance = profile->code_guidance;
-    step.lidar.points = 2048;
-    step.lidar.nearest_m = 9.871;
-    step.lidar.center[0] = 10.512;
-    step.lidar.min[0] = 9.871;
-    step.lidar.min[1] = -0.612;
-    step.lidar.min[2] = -0.598;
-    step.lidar.max[0] = 11.204;
-    step.lidar.max[1] = 0.615;
-    step.lidar.max[2] = 0.603;
+    lidar::Summary example;
+    example.points = 2048;
+    example.nearest_m = 9.871;
+    example.centre = {10.512, 0, 0};
+    example.min = {9.871, -0.612, -0.598};
+    example.max = {11.204, 0.615, 0.603};
+    step.lidar = example;
     std::string names;
     for (const auto& n : ep.skill_names) names += (names.empty() ? "" : ", ") + n;
     std::printf("# SpaceMind prompt: task %s, mode %s, role %s, tool profile %s\n", task.c_str(), mode.c_str(), role.c_str(), profile_name.c_str());

@@ -1,6 +1,7 @@
 // `spacemind run [--task T] [--satellite S] [--mode M] [--condition C] ...`
 // Launches deployment/episode.xml (redis-server, simulator, stand-in model, gateway, components,
-// referee) as a child `spacemind launch`, follows the episode on DDS as a ground observer, prints
+// referee) as a child `spacemind launch`, follows the episode as a ground observer (Cyclone DDS,
+// ground/src/episode_follower.hpp), prints
 // one line per step and the referee's outcome, then stops the deployment cleanly. The launcher's
 // own log goes to <episode folder>/launch.log.
 #include "run_cmd.hpp"
@@ -28,9 +29,8 @@
 #include <nlohmann/json.hpp>
 
 #include "launcher.hpp"
-#include "spacemind/core/bus.hpp"
-#include "spacemind/core/topics.hpp"
-#include "spacemind/core/types.hpp"
+#include "episode_follower.hpp"
+#include "spacemind/paths.hpp"
 
 namespace sm::cli {
 
@@ -96,10 +96,10 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
       std::fprintf(stderr, "spacemind run: unknown %s '%s' (known: %s)\n", what.c_str(), value.c_str(), k.c_str());
       return false;
     };
-    const bool ok = check("task", task, names(std::string(SM_CONFIG_DIR) + "/manifest.json", "tasks")) &&
-                    check("satellite", satellite, names(std::string(SM_SIM_DATA_DIR) + "/satellites.json", "satellites")) &&
+    const bool ok = check("task", task, names(paths::config_file("manifest.json"), "tasks")) &&
+                    check("satellite", satellite, names(paths::config_file("sim/satellites.json"), "satellites")) &&
                     check("mode", mode, {"standard", "react", "prospective"}) &&
-                    check("condition", condition, names(std::string(SM_SIM_DATA_DIR) + "/scenarios.json", "conditions"));
+                    check("condition", condition, names(paths::config_file("sim/scenarios.json"), "conditions"));
     if (!ok) return 64;
   }
   char stamp[32];
@@ -119,7 +119,7 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
   }
   const int domain = std::atoi(opt(o, "domain", std::to_string(100 + ::getpid() % 100)).c_str());
   const double timeout_s = std::atof(opt(o, "timeout", "900").c_str());
-  const std::string deployment = opt(o, "deployment", std::string(SM_DEPLOYMENT_DIR) + "/episode.xml");
+  const std::string deployment = opt(o, "deployment", paths::deployment_dir() + "/episode.xml");
 
   std::vector<std::string> argv = {self_exe, "launch", deployment, "--domain", std::to_string(domain)};
   auto arg = [&](const std::string& name, const std::string& value) {
@@ -158,37 +158,32 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
               task.c_str(), satellite.c_str(), mode.c_str(), condition.c_str(), domain, out.c_str());
   std::fflush(stdout);
 
-  std::mutex mu;
-  std::condition_variable cv;
-  std::optional<::sm::EpisodeResult> result;
-  bus::Participant p({domain, "ground-run", ""});
-  bus::Reader<::sm::StepRecord> steps(p, topics::kStepRecord, bus::QosSpec{true, false, 256}, [&](const ::sm::StepRecord& r) {
-    if (r.episode_id() != episode_id) return;
-    std::string line = "step " + std::to_string(r.step()) + "  " + (r.tool().empty() ? std::string("(no action)") : r.tool()) + " " +
-                       (r.tool().empty() ? "" : r.arguments_json());
-    if (line.size() > 150) line = line.substr(0, 147) + "...";
-    std::lock_guard<std::mutex> lock(mu);
-    std::printf("  %-72s range %s m%s\n", line.c_str(), fixed(r.range_m(), 2).c_str(), r.tool_ok() || r.tool().empty() ? "" : "  [refused/failed]");
-    std::fflush(stdout);
-  });
-  bus::Reader<::sm::EpisodeStatus> status(p, topics::kEpisodeStatus, bus::QosPreset::State, [&](const ::sm::EpisodeStatus& s) {
-    if (s.episode_id() != episode_id || s.state() != ::sm::EPISODE_STARTING) return;
-    auto j = nlohmann::json::parse(s.summary_json(), nullptr, false);
-    if (j.is_discarded() || !j.contains("route")) return;
-    std::string helpers;
-    for (const auto& h : j["route"].value("helper_skills", nlohmann::json::array())) helpers += " " + h.get<std::string>();
-    std::lock_guard<std::mutex> lock(mu);
-    std::printf("  skills: %s +%s (%s%s) | tool profile %s | model %s\n", j["route"].value("task_skill", "").c_str(), helpers.c_str(),
-                j["route"].value("fallback_used", false) ? "fallback: " : "", j["route"].value("reason", "").c_str(),
-                j.value("tool_profile", "").c_str(), j.value("model", "").c_str());
-    std::fflush(stdout);
-  });
-  bus::Reader<::sm::EpisodeResult> results(p, topics::kEpisodeResult, bus::QosSpec{true, true, 8}, [&](const ::sm::EpisodeResult& r) {
-    if (r.episode_id() != episode_id) return;
-    std::lock_guard<std::mutex> lock(mu);
-    result = r;
-    cv.notify_all();
-  });
+  std::optional<ground::FollowedVerdict> result;
+  std::unique_ptr<ground::EpisodeFollower> follower;
+  try {
+    ground::EpisodeFollower::Callbacks cb;
+    cb.on_start = [](const std::string& summary_json) {
+      auto j = nlohmann::json::parse(summary_json, nullptr, false);
+      if (j.is_discarded() || !j.contains("route")) return;
+      std::string helpers;
+      for (const auto& h : j["route"].value("helper_skills", nlohmann::json::array())) helpers += " " + h.get<std::string>();
+      std::printf("  skills: %s +%s (%s%s) | tool profile %s | model %s\n", j["route"].value("task_skill", "").c_str(), helpers.c_str(),
+                  j["route"].value("fallback_used", false) ? "fallback: " : "", j["route"].value("reason", "").c_str(),
+                  j.value("tool_profile", "").c_str(), j.value("model", "").c_str());
+      std::fflush(stdout);
+    };
+    cb.on_step = [](const ground::FollowedStep& r) {
+      std::string line = "step " + std::to_string(r.step) + "  " + (r.tool.empty() ? std::string("(no action)") : r.tool) + " " +
+                         (r.tool.empty() ? "" : r.arguments_json);
+      if (line.size() > 150) line = line.substr(0, 147) + "...";
+      std::printf("  %-72s range %s m%s\n", line.c_str(), fixed(r.range_m, 2).c_str(), r.tool_ok || r.tool.empty() ? "" : "  [refused/failed]");
+      std::fflush(stdout);
+    };
+    follower = std::make_unique<ground::EpisodeFollower>(domain, episode_id, cb);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "spacemind run: the ground follower cannot start: %s\n", e.what());
+    return 1;
+  }
 
   pid_t child = spawn(argv, (out / "launch.log").string());
   if (child < 0) {
@@ -203,14 +198,13 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
   int launcher_status = 0;
   bool launcher_exited = false;
-  {
-    std::unique_lock<std::mutex> lock(mu);
-    while (!result && !g_interrupted && std::chrono::steady_clock::now() < deadline) {
-      cv.wait_for(lock, std::chrono::milliseconds(200));
-      if (::waitpid(child, &launcher_status, WNOHANG) == child) {
-        launcher_exited = true;
-        break;
-      }
+  while (!g_interrupted && std::chrono::steady_clock::now() < deadline) {
+    result = follower->poll(std::chrono::milliseconds(200));
+    if (result) break;
+    if (::waitpid(child, &launcher_status, WNOHANG) == child) {
+      launcher_exited = true;
+      result = follower->poll(std::chrono::milliseconds(0));  // a verdict that came with the exit
+      break;
     }
   }
   if (!launcher_exited) {
@@ -229,7 +223,6 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
     }
   }
 
-  std::lock_guard<std::mutex> lock(mu);
   if (!result) {
     const char* why = g_interrupted ? "interrupted" : launcher_exited ? "the deployment stopped before the episode ended" : "timed out";
     std::printf("\nOUTCOME: no result (%s). See %s\n", why, (out / "launch.log").c_str());
@@ -240,13 +233,13 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
     return 1;
   }
   const auto& r = *result;
-  std::printf("\nOUTCOME: %s%s%s\n", r.success() ? "SUCCESS" : "FAILURE", r.success() ? "" : " - ", r.failure().c_str());
-  std::printf("  %s\n", r.detail().c_str());
-  std::printf("  steps %u | final surface distance %s m | commanded translation %s m", r.steps(), fixed(r.final_surface_distance_m(), 2).c_str(),
-              fixed(r.delta_v_used_m(), 2).c_str());
-  if (std::isfinite(r.inspection_score())) std::printf(" | inspection score %s / 100", fixed(r.inspection_score(), 1).c_str());
+  std::printf("\nOUTCOME: %s%s%s\n", r.success ? "SUCCESS" : "FAILURE", r.success ? "" : " - ", r.failure.c_str());
+  std::printf("  %s\n", r.detail.c_str());
+  std::printf("  steps %u | final surface distance %s m | delta-v %s %s", r.steps, fixed(r.final_surface_distance_m, 2).c_str(),
+              fixed(r.delta_v_used, 2).c_str(), r.delta_v_unit.c_str());
+  if (std::isfinite(r.inspection_score)) std::printf(" | inspection score %s / 100", fixed(r.inspection_score, 1).c_str());
   std::printf("\n  episode folder: %s (summary.json, steps.jsonl, trace/, frames/, launch.log)\n", out.c_str());
-  return r.success() ? 0 : 3;
+  return r.success ? 0 : 3;
 }
 
 }  // namespace sm::cli

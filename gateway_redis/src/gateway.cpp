@@ -1,6 +1,9 @@
-// gateway.Redis: the DDS <-> Redis contract bridge.
+// gateway.Redis: the DDS <-> Redis contract bridge. The contract itself (names, every payload's
+// parse and format, the validation errors) is libs/redis's; this component is the wiring.
 //   Redis -> DDS: topic.img (+ latest_segmentation_data, latest_lidar_data, latest_pose_truth) ->
-//                 sm::Image, sm::Segmentation, sm::Lidar, sm::PoseTruth (truth to the referee topic only)
+//                 sm::Image (+ a FrameNotice), sm::Segmentation, sm::Lidar, sm::PoseTruth (truth to
+//                 the referee topic only; its delta-v, when the backend gives one, also as a
+//                 PropulsionReport)
 //   DDS -> Redis: sm::PoseChange -> topic.pose_change, sm::AbsolutePose -> topic.pose,
 //                 sm::Exposure -> topic.exposure
 // Samples keep the backend's timestamp; a sample is published only when its timestamp is newer than
@@ -11,44 +14,14 @@
 #include <limits>
 #include <thread>
 
-#include "redis_client.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
-#include "spacemind/sim/codec.hpp"
-#include "spacemind/sim/contract.hpp"
+#include "spacemind/redis/client.hpp"
+#include "spacemind/redis/contract.hpp"
 
 namespace sm::gateway {
 
 namespace ct = sm::contract;
-using nlohmann::json;
-
-namespace {
-// Reads a JSON number that must be finite.
-bool finite_number(const json& j, const char* key, double* out, std::string* err) {
-  if (!j.contains(key) || !j.at(key).is_number() || !std::isfinite(j.at(key).get<double>())) {
-    *err = std::string("field '") + key + "' missing or not a finite number";
-    return false;
-  }
-  *out = j.at(key).get<double>();
-  return true;
-}
-bool stamp_field(const json& j, std::uint64_t* out, std::string* err) {
-  if (!j.contains("timestamp")) {
-    *err = "field 'timestamp' missing";
-    return false;
-  }
-  const auto& t = j.at("timestamp");
-  std::optional<std::uint64_t> v;
-  if (t.is_string()) v = ct::parse_stamp(t.get<std::string>());
-  else if (t.is_number_unsigned()) v = t.get<std::uint64_t>();
-  if (!v) {
-    *err = "field 'timestamp' must be a decimal ns string, got " + t.dump().substr(0, 40);
-    return false;
-  }
-  *out = *v;
-  return true;
-}
-}  // namespace
 
 class RedisGateway : public Component {
  public:
@@ -71,7 +44,29 @@ class RedisGateway : public Component {
             ParamSpec::Double("max_payload_mib", 64, "MiB", "larger payloads are rejected").range(0.01, 1024),
             ParamSpec::Double("poll_hz", 10, "Hz", "how often the latest_* keys are checked between images").range(0.5, 100),
             ParamSpec::Bool("publish_truth", true, "publish latest_pose_truth on the referee topic"),
-        }};
+        },
+        {
+            PortSpec::publishes<::sm::Image>(topics::kImage, bus::QosPreset::BulkImage, "topic.img: the PNG as it came, the backend's stamp"),
+            PortSpec::publishes<::sm::FrameNotice>(topics::kFrameNotice, bus::QosPreset::Telemetry, "after each Image: that it exists (no pixels)"),
+            PortSpec::publishes<::sm::Segmentation>(topics::kSegmentation, bus::QosPreset::BulkImage, "latest_segmentation_data (polled)"),
+            PortSpec::publishes<::sm::Lidar>(topics::kLidar, bus::QosPreset::Sensor, "latest_lidar_data (polled)"),
+            PortSpec::publishes<::sm::PoseTruth>(topics::kPoseTruth, bus::QosPreset::Sensor, "latest_pose_truth (polled), for the referee only"),
+            PortSpec::publishes<::sm::PropulsionReport>(topics::kPropulsion, bus::QosPreset::Telemetry, "the backend's delta_v_used_mps, when it reports one"),
+            PortSpec::subscribes<::sm::PoseChange>(topics::kPoseChange, bus::QosPreset::Command, "-> topic.pose_change (m, rad)"),
+            PortSpec::subscribes<::sm::AbsolutePose>(topics::kAbsolutePose, bus::QosPreset::Command, "-> topic.pose"),
+            PortSpec::subscribes<::sm::Exposure>(topics::kExposure, bus::QosPreset::Command, "-> topic.exposure (EV)"),
+        },
+        {},
+        {{"redis_connected", ::sm::Severity::SEVERITY_INFO, "connected (again) to Redis"},
+         {"redis_unreachable", ::sm::Severity::SEVERITY_WARNING, "Redis cannot be reached; retrying, the DDS side stays up"},
+         {"redis_disconnected", ::sm::Severity::SEVERITY_WARNING, "the connection was lost; reconnecting"},
+         {"payload_rejected", ::sm::Severity::SEVERITY_WARNING, "a payload broke the contract (the message says how); at most once a second per complaint"},
+         {"command_not_delivered", ::sm::Severity::SEVERITY_ERROR, "a motion or exposure command could not be published to Redis"}},
+        {{"images_published", "", ""}, {"segmentations_published", "", ""}, {"lidar_published", "", ""}, {"truth_published", "", ""},
+         {"payloads_rejected", "", "payloads that broke the contract"}, {"commands_forwarded", "", "commands published to Redis"},
+         {"commands_lost", "", "commands that could not be"}, {"stale_images", "", "frames older than the last one"},
+         {"stale_segmentations", "", ""}, {"stale_lidar", "", ""}, {"stale_truth", "", ""}},
+    };
     return i;
   }
 
@@ -83,19 +78,21 @@ class RedisGateway : public Component {
     opts_.password = params().get_string("redis_password");
     opts_.timeout_s = 1.0;
     prefix_ = params().get_string("key_prefix");
-    image_ = advertise<::sm::Image>(topics::kImage, bus::QosPreset::BulkImage);
-    seg_ = advertise<::sm::Segmentation>(topics::kSegmentation, bus::QosPreset::BulkImage);
-    lidar_ = advertise<::sm::Lidar>(topics::kLidar, bus::QosPreset::Sensor);
-    truth_ = advertise<::sm::PoseTruth>(topics::kPoseTruth, bus::QosPreset::Sensor);
-    pose_change_ = subscribe<::sm::PoseChange>(topics::kPoseChange, bus::QosPreset::Command, [this](const auto& c) {
+    image_ = advertise<::sm::Image>(topics::kImage);
+    frame_ = advertise<::sm::FrameNotice>(topics::kFrameNotice);
+    seg_ = advertise<::sm::Segmentation>(topics::kSegmentation);
+    lidar_ = advertise<::sm::Lidar>(topics::kLidar);
+    truth_ = advertise<::sm::PoseTruth>(topics::kPoseTruth);
+    propulsion_ = advertise<::sm::PropulsionReport>(topics::kPropulsion);
+    pose_change_ = subscribe<::sm::PoseChange>(topics::kPoseChange, [this](const auto& c) {
       ct::PoseChange m{c.dx(), c.dy(), c.dz(), c.dpitch(), c.droll(), c.dyaw(), std::to_string(c.header().stamp_ns())};
       send(ct::kPoseChangeChannel, ct::pose_change_message(m), c.command_id());
     });
-    pose_ = subscribe<::sm::AbsolutePose>(topics::kAbsolutePose, bus::QosPreset::Command, [this](const auto& c) {
+    pose_ = subscribe<::sm::AbsolutePose>(topics::kAbsolutePose, [this](const auto& c) {
       ct::AbsolutePose m{c.x(), c.y(), c.z(), c.pitch(), c.roll(), c.yaw(), std::to_string(c.header().stamp_ns())};
       send(ct::kPoseChannel, ct::pose_message(m), c.command_id());
     });
-    exposure_ = subscribe<::sm::Exposure>(topics::kExposure, bus::QosPreset::Command, [this](const auto& c) {
+    exposure_ = subscribe<::sm::Exposure>(topics::kExposure, [this](const auto& c) {
       send(ct::kExposureChannel, ct::exposure_message(c.exposure_ev(), std::to_string(c.header().stamp_ns())), c.command_id());
     });
   }
@@ -162,7 +159,7 @@ class RedisGateway : public Component {
         get.close();
         continue;
       }
-      for (const auto& m : msgs) on_image_payload(m.payload, "topic.img");
+      for (const auto& m : msgs) on_image_payload(m.payload);
       poll_keys(get);
     }
   }
@@ -192,56 +189,18 @@ class RedisGateway : public Component {
     emit_event(::sm::Severity::SEVERITY_WARNING, "payload_rejected", where + ": " + why);
   }
 
-  std::optional<json> parse(const std::string& payload, const std::string& where) {
+  // The payload within the size limit, parsed by the contract; a rejection says why.
+  template <class Parse>
+  auto parsed(const std::string& payload, const std::string& where, Parse parse) -> decltype(parse(payload, nullptr)) {
     const double limit = params().get_double("max_payload_mib") * 1024 * 1024;
     if (static_cast<double>(payload.size()) > limit) {
       reject(where, "payload of " + std::to_string(payload.size()) + " bytes exceeds max_payload_mib");
       return std::nullopt;
     }
-    auto j = json::parse(payload, nullptr, false);
-    if (j.is_discarded() || !j.is_object()) {
-      reject(where, j.is_discarded() ? "not valid JSON" : "not a JSON object");
-      return std::nullopt;
-    }
-    return j;
-  }
-
-  // Common part of image and segmentation messages.
-  bool decode_image(const json& j, const std::string& where, std::uint64_t* stamp, std::string* name, std::uint32_t* w,
-                    std::uint32_t* h, std::vector<std::uint8_t>* png) {
     std::string err;
-    double dw = 0, dh = 0;
-    if (!stamp_field(j, stamp, &err) || !finite_number(j, "width", &dw, &err) || !finite_number(j, "height", &dh, &err)) {
-      reject(where, err);
-      return false;
-    }
-    if (dw < 1 || dh < 1 || dw > 16384 || dh > 16384 || dw != std::floor(dw) || dh != std::floor(dh)) {
-      reject(where, "width/height must be integers from 1 to 16384");
-      return false;
-    }
-    if (!j.contains("data") || !j.at("data").is_string()) {
-      reject(where, "field 'data' missing or not a base64 string");
-      return false;
-    }
-    auto bytes = sim::base64_decode(j.at("data").get_ref<const std::string&>(), &err);
-    if (!bytes) {
-      reject(where, "field 'data': " + err);
-      return false;
-    }
-    int pw = 0, ph = 0;
-    if (!sim::png_dimensions(bytes->data(), bytes->size(), &pw, &ph)) {
-      reject(where, "field 'data' is not a PNG file");
-      return false;
-    }
-    if (pw != dw || ph != dh) {
-      reject(where, "PNG is " + std::to_string(pw) + "x" + std::to_string(ph) + " but the message says " +
-                        std::to_string(static_cast<long>(dw)) + "x" + std::to_string(static_cast<long>(dh)));
-      return false;
-    }
-    *w = pw, *h = ph;
-    *name = j.contains("name") && j.at("name").is_string() ? j.at("name").get<std::string>() : "";
-    *png = std::move(*bytes);
-    return true;
+    auto m = parse(payload, &err);
+    if (!m) reject(where, err);
+    return m;
   }
 
   // Publishes only samples newer than the last of their kind.
@@ -256,27 +215,28 @@ class RedisGateway : public Component {
 
   // Image and segmentation messages share one schema; both become a PNG-encoded DDS sample.
   template <class Msg>
-  bool image_sample(const std::string& payload, const std::string& where, std::atomic<std::uint64_t>& last,
-                    const char* kind, Msg* out) {
-    auto j = parse(payload, where);
-    if (!j) return false;
-    std::uint64_t stamp;
-    std::string name;
-    std::uint32_t w, h;
-    std::vector<std::uint8_t> png;
-    if (!decode_image(*j, where, &stamp, &name, &w, &h, &png) || !fresh(last, stamp, kind)) return false;
-    out->header().stamp_ns(stamp);
-    out->name(name);
-    out->width(w);
-    out->height(h);
+  bool image_sample(const std::string& payload, const std::string& where, std::atomic<std::uint64_t>& last, const char* kind, Msg* out) {
+    auto m = parsed(payload, where, ct::parse_image_message);
+    if (!m || !fresh(last, m->stamp_ns, kind)) return false;
+    out->header().stamp_ns(m->stamp_ns);
+    out->name(m->name);
+    out->width(static_cast<std::uint32_t>(m->width));
+    out->height(static_cast<std::uint32_t>(m->height));
     out->encoding("png");
-    out->data(std::move(png));
+    out->data(std::move(m->png));
     return true;
   }
 
-  void on_image_payload(const std::string& payload, const std::string& where) {
+  void on_image_payload(const std::string& payload) {
     ::sm::Image img;
-    if (image_sample(payload, where, last_image_, "images", &img) && image_->write(img)) count("images_published");
+    if (!image_sample(payload, ct::kImageChannel, last_image_, "images", &img) || !image_->write(img)) return;
+    count("images_published");
+    ::sm::FrameNotice f;
+    f.header().stamp_ns(img.header().stamp_ns());
+    f.name(img.name());
+    f.width(img.width());
+    f.height(img.height());
+    frame_->write(f);
   }
 
   void on_segmentation_payload(const std::string& payload) {
@@ -286,94 +246,51 @@ class RedisGateway : public Component {
   }
 
   void on_lidar_payload(const std::string& payload) {
-    const std::string where = prefix_ + ct::kLidarKey;
-    auto j = parse(payload, where);
-    if (!j) return;
-    std::uint64_t stamp;
-    std::string err;
-    if (!stamp_field(*j, &stamp, &err)) return reject(where, err);
-    if (stamp <= last_lidar_.load()) return;
-    if (!j->contains("points") || !j->at("points").is_array()) return reject(where, "field 'points' missing or not an array");
-    const auto& pts = j->at("points");
-    if (pts.size() % 3 != 0) return reject(where, "field 'points' has " + std::to_string(pts.size()) + " numbers, not a multiple of 3");
+    auto m = parsed(payload, prefix_ + ct::kLidarKey, ct::parse_lidar_message);
+    if (!m || !fresh(last_lidar_, m->stamp_ns, "lidar")) return;
     ::sm::Lidar l;
-    l.xyz().reserve(pts.size());
-    for (const auto& p : pts) {
-      if (!p.is_number() || !std::isfinite(p.get<double>())) return reject(where, "field 'points' holds a non-number");
-      l.xyz().push_back(p.get<float>());
-    }
-    double total = static_cast<double>(pts.size() / 3);
-    if (j->contains("total_points") && !finite_number(*j, "total_points", &total, &err)) return reject(where, err);
-    l.total_points(static_cast<std::uint32_t>(std::max(0.0, total)));
-    double v;
-    if (j->contains("angle_min") && finite_number(*j, "angle_min", &v, &err)) l.angle_min(static_cast<float>(v));
-    if (j->contains("angle_max") && finite_number(*j, "angle_max", &v, &err)) l.angle_max(static_cast<float>(v));
-    if (j->contains("angle_increment") && finite_number(*j, "angle_increment", &v, &err)) l.angle_increment(static_cast<float>(v));
-    if (j->contains("range_min") && finite_number(*j, "range_min", &v, &err)) l.range_min(static_cast<float>(v));
-    if (j->contains("range_max") && finite_number(*j, "range_max", &v, &err)) l.range_max(static_cast<float>(v));
-    if (!fresh(last_lidar_, stamp, "lidar")) return;
-    l.header().stamp_ns(stamp);
+    l.header().stamp_ns(m->stamp_ns);
+    l.xyz(std::move(m->xyz));
+    l.total_points(m->total_points);
+    l.angle_min(m->angle_min), l.angle_max(m->angle_max), l.angle_increment(m->angle_increment);
+    l.range_min(m->range_min), l.range_max(m->range_max);
     if (lidar_->write(l)) count("lidar_published");
   }
 
   void on_truth_payload(const std::string& payload) {
-    const std::string where = prefix_ + ct::kPoseTruthKey;
-    auto j = parse(payload, where);
-    if (!j) return;
-    std::uint64_t stamp;
-    std::string err;
-    if (!stamp_field(*j, &stamp, &err)) return reject(where, err);
-    if (stamp <= last_truth_.load()) return;
-    auto vec = [&](const json& o, const char* key, ::sm::Vec3* out) {
-      if (!o.contains(key) || !o.at(key).is_object()) {
-        err = std::string("field '") + key + "' missing";
-        return false;
-      }
-      double x, y, z;
-      if (!finite_number(o.at(key), "x", &x, &err) || !finite_number(o.at(key), "y", &y, &err) ||
-          !finite_number(o.at(key), "z", &z, &err))
-        return false;
-      out->x(x), out->y(y), out->z(z);
-      return true;
-    };
+    auto m = parsed(payload, prefix_ + ct::kPoseTruthKey, ct::parse_pose_truth);
+    if (!m || !fresh(last_truth_, m->stamp_ns, "truth")) return;
+    auto vec = [](const ct::Vec3& v, ::sm::Vec3& out) { out.x(v.x), out.y(v.y), out.z(v.z); };
     ::sm::PoseTruth t;
-    if (!vec(*j, "relative_position", &t.relative_position())) return reject(where, err);
-    if (!j->contains("service_spacecraft_pose") || !j->at("service_spacecraft_pose").is_object())
-      return reject(where, "field 'service_spacecraft_pose' missing");
-    const auto& sp = j->at("service_spacecraft_pose");
-    if (!vec(sp, "position", &t.servicer_position())) return reject(where, "service_spacecraft_pose: " + err);
-    double v;
-    const auto& rp = t.relative_position();
-    t.distance(j->contains("distance") && finite_number(*j, "distance", &v, &err) ? v : std::sqrt(rp.x() * rp.x() + rp.y() * rp.y() + rp.z() * rp.z()));
-    if (finite_number(*j, "azimuth_deg", &v, &err)) t.azimuth_deg(v);
-    if (finite_number(*j, "elevation_deg", &v, &err)) t.elevation_deg(v);
-    if (sp.contains("orientation") && sp.at("orientation").is_object()) {
-      const auto& q = sp.at("orientation");
-      double w, x, y, z;
-      if (finite_number(q, "w", &w, &err) && finite_number(q, "x", &x, &err) && finite_number(q, "y", &y, &err) &&
-          finite_number(q, "z", &z, &err)) {
-        t.has_orientation(true);
-        t.servicer_orientation().w(w), t.servicer_orientation().x(x), t.servicer_orientation().y(y), t.servicer_orientation().z(z);
-      }
+    t.header().stamp_ns(m->stamp_ns);
+    vec(m->relative_position, t.relative_position());
+    t.distance(m->range());
+    t.azimuth_deg(m->azimuth_deg.value_or(0));
+    t.elevation_deg(m->elevation_deg.value_or(0));
+    vec(m->servicer_position, t.servicer_position());
+    if (m->servicer_orientation) {
+      const auto& q = *m->servicer_orientation;
+      t.servicer_orientation().w(q.w), t.servicer_orientation().x(q.x), t.servicer_orientation().y(q.y), t.servicer_orientation().z(q.z);
+      t.has_orientation(true);
     }
-    if (sp.contains("attitude_rpy_rad") && sp.at("attitude_rpy_rad").is_object()) {
-      const auto& e = sp.at("attitude_rpy_rad");
-      double p, r, y;
-      if (finite_number(e, "pitch", &p, &err) && finite_number(e, "roll", &r, &err) && finite_number(e, "yaw", &y, &err)) {
-        t.servicer_attitude().pitch(p), t.servicer_attitude().roll(r), t.servicer_attitude().yaw(y);
-        t.has_orientation(true);
-      }
+    if (m->servicer_attitude) {
+      const auto& e = *m->servicer_attitude;
+      t.servicer_attitude().pitch(e.pitch), t.servicer_attitude().roll(e.roll), t.servicer_attitude().yaw(e.yaw);
+      t.has_orientation(true);
     }
-    if (finite_number(*j, "delta_v_used_mps", &v, &err)) t.delta_v_used_mps(v);
-    if (j->contains("collision") && j->at("collision").is_boolean()) t.collision(j->at("collision").get<bool>());
-    t.surface_distance_m(std::numeric_limits<double>::quiet_NaN());
-    if (j->contains("surface_distance_m") && finite_number(*j, "surface_distance_m", &v, &err)) t.surface_distance_m(v);
-    t.collision_count(-1);
-    if (j->contains("collision_count") && j->at("collision_count").is_number_integer()) t.collision_count(j->at("collision_count").get<int>());
-    if (j->contains("target_name") && j->at("target_name").is_string()) t.target_name(j->at("target_name").get<std::string>());
-    if (!fresh(last_truth_, stamp, "truth")) return;
-    t.header().stamp_ns(stamp);
+    if (m->velocity_world_mps) vec(*m->velocity_world_mps, t.velocity_world_mps());
+    t.delta_v_used_mps(m->delta_v_used_mps.value_or(0));
+    t.collision(m->collision.value_or(false));
+    t.surface_distance_m(m->surface_distance_m.value_or(std::numeric_limits<double>::quiet_NaN()));
+    t.collision_count(m->collision_count ? static_cast<std::int32_t>(*m->collision_count) : -1);
+    t.target_name(m->target_name);
     if (truth_->write(t)) count("truth_published");
+    if (m->delta_v_used_mps) {
+      ::sm::PropulsionReport r;
+      r.header().stamp_ns(m->stamp_ns);
+      r.delta_v_used_mps(*m->delta_v_used_mps);
+      propulsion_->write(r);
+    }
   }
 
   redis::Options opts_;
@@ -386,9 +303,11 @@ class RedisGateway : public Component {
   std::mutex reject_mu_;
   std::map<std::string, std::chrono::steady_clock::time_point> last_reject_event_;
   std::unique_ptr<bus::Writer<::sm::Image>> image_;
+  std::unique_ptr<bus::Writer<::sm::FrameNotice>> frame_;
   std::unique_ptr<bus::Writer<::sm::Segmentation>> seg_;
   std::unique_ptr<bus::Writer<::sm::Lidar>> lidar_;
   std::unique_ptr<bus::Writer<::sm::PoseTruth>> truth_;
+  std::unique_ptr<bus::Writer<::sm::PropulsionReport>> propulsion_;
   std::unique_ptr<bus::Reader<::sm::PoseChange>> pose_change_;
   std::unique_ptr<bus::Reader<::sm::AbsolutePose>> pose_;
   std::unique_ptr<bus::Reader<::sm::Exposure>> exposure_;

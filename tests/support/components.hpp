@@ -27,7 +27,7 @@ inline std::unique_ptr<sm::Component> start_component(sm::bus::Participant& part
     ADD_FAILURE() << type << ": " << errors.front();
     return nullptr;
   }
-  auto c = entry->factory(sm::Context{&participant, name, process, std::move(p)});
+  auto c = entry->factory(sm::Context{&participant, name, process, std::move(p), {}});
   c->start();
   if (!c->configure() || !c->activate()) {
     ADD_FAILURE() << type << " did not start";

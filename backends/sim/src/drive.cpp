@@ -12,9 +12,8 @@
 #include <filesystem>
 #include <fstream>
 
-#include "redis_client.hpp"
-#include "spacemind/sim/codec.hpp"
-#include "spacemind/sim/contract.hpp"
+#include "spacemind/redis/client.hpp"
+#include "spacemind/redis/contract.hpp"
 
 namespace ct = sm::contract;
 
@@ -33,12 +32,13 @@ bool number(const char* s, double* out) {
   return end && *end == '\0' && std::isfinite(*out);
 }
 bool save(const std::string& dir, const std::string& file, const std::string& message_json) {
-  auto j = nlohmann::json::parse(message_json, nullptr, false);
-  if (j.is_discarded() || !j.contains("data")) return false;
   std::string err;
-  auto png = sm::sim::base64_decode(j["data"].get<std::string>(), &err);
-  if (!png) return false;
-  std::ofstream(dir + "/" + file, std::ios::binary).write(reinterpret_cast<const char*>(png->data()), static_cast<std::streamsize>(png->size()));
+  auto m = ct::parse_image_message(message_json, &err);
+  if (!m) {
+    std::fprintf(stderr, "%s: not saved: %s\n", file.c_str(), err.c_str());
+    return false;
+  }
+  std::ofstream(dir + "/" + file, std::ios::binary).write(reinterpret_cast<const char*>(m->png.data()), static_cast<std::streamsize>(m->png.size()));
   return true;
 }
 }  // namespace
@@ -100,8 +100,8 @@ int main(int argc, char** argv) {
       std::vector<sm::redis::Message> msgs;
       if (!sub.read_messages(&msgs, 200, &err)) break;
       for (auto& m : msgs) {
-        auto j = nlohmann::json::parse(m.payload, nullptr, false);
-        if (!j.is_discarded() && j.value("timestamp", std::string()) > ts) frame = m.payload;
+        auto img = ct::parse_image_message(m.payload, &err);
+        if (img && img->stamp_ns > std::stoull(ts)) frame = m.payload;
       }
     }
     if (frame.empty()) {
@@ -116,9 +116,11 @@ int main(int argc, char** argv) {
     auto truth = cmd.command({"GET", ct::kPoseTruthKey}, &err);
     std::string where;
     if (truth && truth->type == sm::redis::Reply::Type::String) {
-      auto t = nlohmann::json::parse(truth->str, nullptr, false);
-      if (!t.is_discarded())
-        where = " (truth: distance " + t["distance"].dump() + " m, azimuth " + t["azimuth_deg"].dump() + " deg)";
+      if (auto t = ct::parse_pose_truth(truth->str, &err)) {
+        char b[96];
+        std::snprintf(b, sizeof b, " (truth: distance %.3f m, azimuth %.1f deg)", t->range(), t->azimuth_deg.value_or(0));
+        where = b;
+      }
     }
     std::printf("%s -> %s/%s_rgb.png%s\n", a.c_str(), out.c_str(), base.c_str(), where.c_str());
   }

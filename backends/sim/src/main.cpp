@@ -26,12 +26,14 @@
 #include <sstream>
 #include <thread>
 
-#include "redis_client.hpp"
-#include "spacemind/sim/codec.hpp"
-#include "spacemind/sim/contract.hpp"
+#include "spacemind/redis/client.hpp"
+#include "spacemind/codec/png.hpp"
+#include "spacemind/codec/buffers.hpp"
+#include "spacemind/redis/contract.hpp"
 #include "spacemind/sim/simulator.hpp"
 
 using namespace sm::sim;
+namespace codec = sm::codec;
 namespace ct = sm::contract;
 using Clock = std::chrono::steady_clock;
 
@@ -215,23 +217,22 @@ class SimProcess {
     const std::string name = prefix + stamp + ".png";
     // the segmentation PNG on a second thread while this one encodes the RGB frame
     std::future<std::vector<std::uint8_t>> seg_job;
-    auto encode_seg = [&c] { return encode_png(c.segmentation.pixels.data(), c.segmentation.width, c.segmentation.height, 3); };
+    auto encode_seg = [&c] { return codec::encode_png(c.segmentation.pixels.data(), c.segmentation.width, c.segmentation.height, 3); };
     if (flavour_ != "agv") seg_job = std::async(sim_.config().render_threads > 1 ? std::launch::async : std::launch::deferred, encode_seg);
-    auto rgb_png = encode_png(c.rgb.pixels.data(), c.rgb.width, c.rgb.height, 3);
+    auto rgb_png = codec::encode_png(c.rgb.pixels.data(), c.rgb.width, c.rgb.height, 3);
     const std::string image = ct::image_message(name, ts, c.rgb.width, c.rgb.height, rgb_png);
-    nlohmann::json lidar{{"timestamp", stamp}, {"total_points", c.lidar.total_points}};
-    nlohmann::json pts = nlohmann::json::array();
-    for (float f : c.lidar.xyz) pts.push_back(std::round(f * 1000.0f) / 1000.0);
-    lidar["points"] = std::move(pts);
-    if (c.lidar_dropped) lidar["total_points"] = 0;
+    ct::LidarMessage lidar;
+    lidar.stamp_ns = ts;
+    lidar.xyz = c.lidar.xyz;
+    lidar.total_points = c.lidar_dropped ? 0 : static_cast<std::uint32_t>(c.lidar.total_points);
     if (flavour_ == "agv") {  // LaserScan fields of the lab robot's bridge
-      lidar["angle_min"] = c.lidar.angle_min, lidar["angle_max"] = c.lidar.angle_max;
-      lidar["angle_increment"] = c.lidar.angle_increment;
-      lidar["range_min"] = c.lidar.range_min, lidar["range_max"] = c.lidar.range_max;
+      lidar.has_scan_fields = true;
+      lidar.angle_min = c.lidar.angle_min, lidar.angle_max = c.lidar.angle_max, lidar.angle_increment = c.lidar.angle_increment;
+      lidar.range_min = c.lidar.range_min, lidar.range_max = c.lidar.range_max;
     }
     std::string err;
-    bool ok = cmd_.command({"SET", key(ct::kPoseTruthKey), c.pose_truth.dump()}, &err).has_value();
-    ok = ok && cmd_.command({"SET", key(ct::kLidarKey), lidar.dump()}, &err).has_value();
+    bool ok = cmd_.command({"SET", key(ct::kPoseTruthKey), ct::pose_truth_message(c.pose_truth)}, &err).has_value();
+    ok = ok && cmd_.command({"SET", key(ct::kLidarKey), ct::lidar_message(lidar)}, &err).has_value();
     if (ok && flavour_ != "agv") {
       auto seg_png = seg_job.get();
       ok = cmd_.command({"SET", key(ct::kSegmentationKey),
@@ -283,7 +284,7 @@ int main(int argc, char** argv) {
   signal(SIGINT, on_signal);
   signal(SIGTERM, on_signal);
   signal(SIGPIPE, SIG_IGN);
-  keep_large_buffers_in_heap();
+  sm::codec::keep_large_buffers_in_heap();
   try {
     SimConfig cfg;
     cfg.satellite = a.get("satellite", "CAPSTONE");

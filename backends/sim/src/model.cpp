@@ -7,6 +7,8 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
+#include "spacemind/paths.hpp"
+
 namespace sm::sim {
 
 namespace {
@@ -124,8 +126,7 @@ double SatelliteModel::bounding_radius() const {
 }
 
 std::string default_satellites_file() {
-  if (const char* env = std::getenv("SPACEMIND_SIM_DATA")) return std::string(env) + "/satellites.json";
-  return SM_SIM_DATA_DIR "/satellites.json";
+  return paths::config_file("sim/satellites.json");
 }
 
 std::vector<SatelliteModel> load_satellites(const std::string& path) {

@@ -5,11 +5,12 @@
 #include <fstream>
 #include <stdexcept>
 
+#include "spacemind/paths.hpp"
+
 namespace sm::sim {
 
 std::string default_scenarios_file() {
-  if (const char* env = std::getenv("SPACEMIND_SIM_DATA")) return std::string(env) + "/scenarios.json";
-  return SM_SIM_DATA_DIR "/scenarios.json";
+  return paths::config_file("sim/scenarios.json");
 }
 
 namespace {
@@ -17,13 +18,6 @@ std::string keys_of(const nlohmann::json& obj) {
   std::string s;
   for (auto it = obj.begin(); it != obj.end(); ++it) s += (s.empty() ? "" : ", ") + it.key();
   return s;
-}
-double round_to(double v, int digits) {
-  const double k = std::pow(10.0, digits);
-  return std::round(v * k) / k;
-}
-nlohmann::json xyz(const Vec3& v, int digits) {
-  return {{"x", round_to(v.x(), digits)}, {"y", round_to(v.y(), digits)}, {"z", round_to(v.z(), digits)}};
 }
 }  // namespace
 
@@ -190,40 +184,39 @@ void Simulator::set_exposure(double ev) {
   exposure_ = cfg_.flavour == "threejs" ? std::clamp(ev, -3.0, 3.0) : ev;
 }
 
-nlohmann::json Simulator::truth(std::uint64_t stamp_ns) const {
+contract::PoseTruth Simulator::truth(std::uint64_t stamp_ns) const {
   const Vec3 cam = camera_position(pose_);
   const Vec3 rel = pose_.orientation.conjugate() * (Vec3::Zero() - cam);
   const Euler e = euler_from_quat(pose_.orientation);
   const Quat& q = pose_.orientation;
   const Quat& tq = renderer_.target_attitude();
-  const double az = rel.x() == 0 && rel.y() == 0 ? 0.0 : deg(std::atan2(rel.y(), rel.x()));
-  const double el = deg(std::atan2(-rel.z(), std::hypot(rel.x(), rel.y())));
-  nlohmann::json j;
-  j["timestamp"] = std::to_string(stamp_ns);
-  j["relative_position"] = xyz(rel, 3);
-  j["distance"] = round_to(rel.norm(), 3);
-  j["azimuth_deg"] = round_to(az, 1);
-  j["elevation_deg"] = round_to(el, 1);
-  j["service_spacecraft_pose"] = {
-      {"position", xyz(pose_.position, 3)},
-      {"orientation", {{"w", round_to(q.w(), 4)}, {"x", round_to(q.x(), 4)}, {"y", round_to(q.y(), 4)}, {"z", round_to(q.z(), 4)}}},
-      {"attitude_rpy_rad", {{"pitch", round_to(e.pitch, 4)}, {"roll", round_to(e.roll, 4)}, {"yaw", round_to(e.yaw, 4)}}},
-      {"velocity_world_mps", xyz(velocity_, 4)},
-      {"angular_velocity_rpy_rad_s", {{"pitch", 0.0}, {"roll", 0.0}, {"yaw", 0.0}}}};
-  j["camera_pose"] = {{"position", xyz(cam, 3)},
-                      {"forward_world", xyz(q * Vec3::UnitX(), 4)},
-                      {"up_world", xyz(q * Vec3(0, 0, -1), 4)}};
+  auto v3 = [](const Vec3& v) { return contract::Vec3{v.x(), v.y(), v.z()}; };
+  auto q4 = [](const Quat& x) { return contract::Quat{x.w(), x.x(), x.y(), x.z()}; };
+  contract::PoseTruth t;
+  t.stamp_ns = stamp_ns;
+  t.relative_position = v3(rel);
+  t.distance = rel.norm();
+  t.azimuth_deg = rel.x() == 0 && rel.y() == 0 ? 0.0 : deg(std::atan2(rel.y(), rel.x()));
+  t.elevation_deg = deg(std::atan2(-rel.z(), std::hypot(rel.x(), rel.y())));
+  t.servicer_position = v3(pose_.position);
+  t.servicer_orientation = q4(q);
+  t.servicer_attitude = contract::Rpy{e.pitch, e.roll, e.yaw};
+  t.velocity_world_mps = v3(velocity_);
+  t.angular_velocity_rad_s = contract::Rpy{};
+  t.camera_position = v3(cam);
+  t.camera_forward = v3(q * Vec3::UnitX());
+  t.camera_up = v3(q * Vec3(0, 0, -1));
   // SpaceMind extras (referee only): geometry the reference could not give.
-  j["target_name"] = renderer_.model().name;
-  j["target_attitude"] = {{"w", round_to(tq.w(), 4)}, {"x", round_to(tq.x(), 4)}, {"y", round_to(tq.y(), 4)}, {"z", round_to(tq.z(), 4)}};
-  j["surface_distance_m"] = round_to(renderer_.surface_distance(cam), 3);
-  j["body_surface_distance_m"] = round_to(renderer_.surface_distance(pose_.position), 3);
-  j["collision"] = collided_since_capture_;
-  j["collision_count"] = collisions_;
-  j["delta_v_used_mps"] = round_to(delta_v_, 4);
-  j["sim_time_s"] = round_to(sim_time_, 3);
-  j["exposure_value"] = exposure_;
-  return j;
+  t.target_name = renderer_.model().name;
+  t.target_attitude = q4(tq);
+  t.surface_distance_m = renderer_.surface_distance(cam);
+  t.body_surface_distance_m = renderer_.surface_distance(pose_.position);
+  t.collision = collided_since_capture_;
+  t.collision_count = collisions_;
+  t.delta_v_used_mps = delta_v_;
+  t.sim_time_s = sim_time_;
+  t.exposure_value = exposure_;
+  return t;
 }
 
 Capture Simulator::capture(std::uint64_t stamp_ns) {

@@ -17,7 +17,7 @@
 #include <thread>
 
 #include "pilot.hpp"
-#include "spacemind/sim/codec.hpp"
+#include "spacemind/codec/buffers.hpp"
 
 namespace {
 
@@ -52,7 +52,7 @@ void usage() {
 }  // namespace
 
 int main(int argc, char** argv) {
-  sm::sim::keep_large_buffers_in_heap();  // a decoded frame per call: no fresh page faults each time
+  sm::codec::keep_large_buffers_in_heap();  // a decoded frame per call: no fresh page faults each time
   std::string bind = "127.0.0.1", port_file;
   int port = 8765;
   Faults f;

@@ -10,8 +10,9 @@
 #include <set>
 #include <sstream>
 
-#include "json_text.hpp"
-#include "spacemind/sim/codec.hpp"
+#include "spacemind/vlm/json_text.hpp"
+#include "spacemind/codec/png.hpp"
+#include "spacemind/codec/base64.hpp"
 
 namespace sm::standin {
 
@@ -65,7 +66,7 @@ View look(const std::string& bytes, double hfov_deg) {
     bgr.create(h, w, CV_8UC3);
     return bgr.data;
   };
-  if (!sim::decode_png_into(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), into_mat, nullptr, sim::PixelOrder::bgr) &&
+  if (!codec::decode_png_into(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), into_mat, nullptr, codec::PixelOrder::bgr) &&
       !bytes.empty()) {  // JPEG and the rest
     std::vector<unsigned char> buf(bytes.begin(), bytes.end());
     bgr = cv::imdecode(buf, cv::IMREAD_COLOR);

@@ -8,9 +8,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "manifest.hpp"
-#include "router.hpp"
-#include "tool_registry.hpp"
+#include "spacemind/lidar/summary.hpp"
+#include "spacemind/skills/manifest.hpp"
 
 namespace sm::agent {
 
@@ -20,27 +19,19 @@ using nlohmann::json;
 // parameters = inputSchema).
 json openai_tools(const json& mcp_tools);
 
-// The LiDAR summary appended to the task text when the tool profile asks for it. nullopt range
-// renders the "no point cloud" line.
-struct LidarSummary {
-  std::size_t points = 0;
-  std::optional<double> nearest_m;
-  double center[3] = {0, 0, 0}, min[3] = {0, 0, 0}, max[3] = {0, 0, 0};
-  bool read_error = false;
-};
-std::string lidar_block(const LidarSummary& s);
-// Summary of a flat xyz point list (camera frame, m): finite, non-zero points only; nearest = the
-// smallest Euclidean norm (the same measure the referee uses).
-LidarSummary summarize_lidar(const float* xyz, std::size_t floats);
+// The LiDAR block appended to the task text when the tool profile asks for it (the one summary of
+// libs/lidar); no scan, or one without returns, renders the "no point cloud" line.
+std::string lidar_block(const std::optional<lidar::Summary>& s);
 
 struct StepContext {
   std::string user_task;
   bool lidar_text = false;  // profile.passive_lidar_text
-  LidarSummary lidar;
+  std::optional<lidar::Summary> lidar;
   bool code_guidance = false;                  // profile.code_guidance
   std::string sensing_warning_tool;            // non-empty: the model sensed too often
   int sensing_count = 0;
-  double delta_v_budget_m = 0, delta_v_used_m = 0;  // budget 0 = off
+  double delta_v_budget = 0, delta_v_used = 0;  // control's ledger; budget 0 = off
+  std::string delta_v_unit = "m";
 };
 std::string task_text(const StepContext& c);
 
@@ -51,7 +42,7 @@ struct EpisodePrompt {
   json tools;  // OpenAI format; empty array when the role gets none
 };
 EpisodePrompt episode_prompt(const skills::Manifest& m, const std::vector<skills::Skill>& catalogue, const std::string& mode,
-                             const std::string& role, const skills::RouteDecision& route,
+                             const std::string& role, const std::vector<std::string>& routed_skills,
                              const std::vector<const skills::Skill*>& learned, const json& mcp_tools);
 
 }  // namespace sm::agent

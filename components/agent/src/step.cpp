@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <chrono>
 
-#include "json_text.hpp"
+#include "spacemind/vlm/json_text.hpp"
 
 namespace sm::agent {
 

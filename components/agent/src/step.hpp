@@ -11,7 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "prompt.hpp"
-#include "vlm_client.hpp"
+#include "spacemind/vlm/client.hpp"
 
 namespace sm::agent {
 
@@ -77,7 +77,7 @@ json report_schema();
 
 class StepRunner {
  public:
-  StepRunner(vlm::Client& client, ToolExecutor exec, int react_rounds = 3) : client_(client), exec_(std::move(exec)), react_rounds_(react_rounds) {}
+  StepRunner(vlm::Model& model, ToolExecutor exec, int react_rounds = 3) : client_(model), exec_(std::move(exec)), react_rounds_(react_rounds) {}
   StepResult run(const StepInput& in);
 
  private:
@@ -88,7 +88,7 @@ class StepRunner {
   // Executes one call unless it is refused (sensing limit). Returns false when refused.
   bool execute(StepResult& r, const StepInput& in, const std::string& tool, const json& args);
 
-  vlm::Client& client_;
+  vlm::Model& client_;
   ToolExecutor exec_;
   int react_rounds_;
 };

@@ -32,6 +32,8 @@ QosSpec qos_spec(QosPreset preset) {
     case QosPreset::Command: return {true, false, 32};
     case QosPreset::BulkImage: return {true, false, 2};
     case QosPreset::Telemetry: return {true, false, 64};
+    case QosPreset::Record: return {true, false, 256};
+    case QosPreset::Result: return {true, true, 8};
   }
   return {};
 }
@@ -43,8 +45,21 @@ const char* to_string(QosPreset preset) {
     case QosPreset::Command: return "command";
     case QosPreset::BulkImage: return "bulk_image";
     case QosPreset::Telemetry: return "telemetry";
+    case QosPreset::Record: return "record";
+    case QosPreset::Result: return "result";
   }
   return "?";
+}
+
+std::string describe(const QosSpec& q) {
+  for (QosPreset p : {QosPreset::Sensor, QosPreset::State, QosPreset::Command, QosPreset::BulkImage, QosPreset::Telemetry,
+                      QosPreset::Record, QosPreset::Result}) {
+    const QosSpec s = qos_spec(p);
+    if (s.reliable == q.reliable && s.transient_local == q.transient_local && s.depth == q.depth && s.keep_all == q.keep_all)
+      return to_string(p);
+  }
+  return std::string(q.reliable ? "reliable" : "best effort") + (q.transient_local ? ", transient local" : ", volatile") +
+         (q.keep_all ? ", keep all " : ", keep last ") + std::to_string(q.depth);
 }
 
 std::uint64_t now_ns() {

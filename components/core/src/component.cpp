@@ -8,15 +8,78 @@
 
 namespace sm {
 
+const char* to_string(PortKind kind) {
+  switch (kind) {
+    case PortKind::Publishes: return "publishes";
+    case PortKind::Subscribes: return "subscribes";
+    case PortKind::Serves: return "serves";
+    case PortKind::Calls: return "calls";
+  }
+  return "?";
+}
+
+namespace {
+// A declared topic matches: "{name}" is the instance's name, any other "{...}" one path segment.
+bool topic_matches(const std::string& pattern, const std::string& topic, const std::string& instance) {
+  std::size_t p = 0, t = 0;
+  while (p < pattern.size()) {
+    if (pattern[p] == '{') {
+      const std::size_t close = pattern.find('}', p);
+      if (close == std::string::npos) return pattern.compare(p, std::string::npos, topic, t, std::string::npos) == 0;
+      const std::string var = pattern.substr(p + 1, close - p - 1);
+      p = close + 1;
+      if (var == "name") {
+        if (topic.compare(t, instance.size(), instance) != 0) return false;
+        t += instance.size();
+      } else {
+        const std::size_t end = topic.find('/', t);
+        const std::size_t next = end == std::string::npos ? topic.size() : end;
+        if (next == t) return false;
+        t = next;
+      }
+      continue;
+    }
+    if (t >= topic.size() || topic[t] != pattern[p]) return false;
+    ++p, ++t;
+  }
+  return t == topic.size();
+}
+}  // namespace
+
+const PortSpec* ComponentInfo::port(PortKind kind, const std::string& topic, const std::string& instance) const {
+  for (const auto& p : ports)
+    if (p.kind == kind && topic_matches(p.topic, topic, instance)) return &p;
+  return nullptr;
+}
+bool ComponentInfo::declares_event(const std::string& id) const {
+  for (const auto& e : events)
+    if (e.id == id) return true;
+  return false;
+}
+bool ComponentInfo::declares_command(const std::string& n) const {
+  for (const auto& c : commands)
+    if (c.name == n) return true;
+  return false;
+}
+
 Component::Component(Context context, const ComponentInfo& info)
-    : ctx_(std::move(context)), type_(info.type), log_(ctx_.name), started_(std::chrono::steady_clock::now()) {}
+    : ctx_(std::move(context)), info_(info), type_(info.type), log_(ctx_.name), started_(std::chrono::steady_clock::now()) {}
+
+const PortSpec& Component::declared(PortKind kind, const std::string& topic, const std::string& type) const {
+  const PortSpec* p = info_.port(kind, topic, name());
+  if (!p || p->type != type)
+    throw std::logic_error(type_ + " " + to_string(kind) + " " + type + " on '" + topic +
+                           "' but its ComponentInfo does not declare that port (add it to ports)");
+  return *p;
+}
 
 Component::~Component() { stop(); }
 
 void Component::start() {
-  heartbeat_writer_ = advertise<::sm::Heartbeat>(topics::kHeartbeat, bus::QosPreset::Telemetry);
-  event_writer_ = advertise<::sm::Event>(topics::kEvent, bus::QosPreset::Telemetry);
-  telemetry_writer_ = advertise<::sm::TelemetryPoint>(topics::kTelemetry, bus::QosPreset::Telemetry);
+  // housekeeping: every component's ports (components/core/README.md), not declared per type
+  heartbeat_writer_ = std::make_unique<bus::Writer<::sm::Heartbeat>>(participant(), topics::kHeartbeat, bus::QosPreset::Telemetry, name());
+  event_writer_ = std::make_unique<bus::Writer<::sm::Event>>(participant(), topics::kEvent, bus::QosPreset::Telemetry, name());
+  telemetry_writer_ = std::make_unique<bus::Writer<::sm::TelemetryPoint>>(participant(), topics::kTelemetry, bus::QosPreset::Telemetry, name());
   command_server_ = std::make_unique<bus::Server<::sm::Command, ::sm::CommandAck>>(
       participant(), topics::kCommandService,
       [this](const ::sm::Command& cmd, std::function<void(::sm::CommandAck)> reply) {
@@ -88,6 +151,11 @@ void Component::emit_event(::sm::Severity severity, const std::string& id, const
                            const std::string& subject, const std::string& subject_process, long subject_pid) {
   ++events_emitted_;
   if (severity >= ::sm::Severity::SEVERITY_ERROR) ++errors_;
+  if (!info_.declares_event(id) && !builtin_event(id)) {
+    std::lock_guard<std::mutex> l(counters_mu_);
+    if (undeclared_events_.insert(id).second)
+      log_.error("event '" + id + "' is not declared in " + type_ + "'s ComponentInfo (its documentation misses it)");
+  }
   static const char* kNames[] = {"DEBUG", "INFO", "WARNING", "ERROR", "FATAL"};
   LogLevel level = severity >= ::sm::Severity::SEVERITY_ERROR     ? LogLevel::Error
                    : severity == ::sm::Severity::SEVERITY_WARNING ? LogLevel::Warn
@@ -193,11 +261,12 @@ void Component::handle_command(const ::sm::Command& cmd, std::function<void(::sm
     bool known = false;
     try {
       result = run_builtin(cmd.name(), args, &known);
-      if (!known) {
+      if (!known && !info_.declares_command(cmd.name())) {
+        result = {false, "unknown command '" + cmd.name() + "' for " + type_ + " (" + command_list() + ")"};
+      } else if (!known) {
         auto custom = on_command(cmd.name(), args);
         if (custom) result = *custom;
-        else result = {false, "unknown command '" + cmd.name() + "' for " + type_ +
-                                  " (built-in: noop, reset_counters, set_param, shutdown)"};
+        else result = {false, "unknown command '" + cmd.name() + "' for " + type_ + " (" + command_list() + ")"};
       }
     } catch (const std::exception& e) {
       result = {false, cmd.name() + " failed: " + e.what()};
@@ -214,6 +283,17 @@ void Component::handle_command(const ::sm::Command& cmd, std::function<void(::sm
   log_.info("command " + cmd.name() + " from " + cmd.requester() + ": " + (result.accepted ? "accepted" : "rejected") +
             " (" + result.message + ")");
   if (cmd.name() == "shutdown" && result.accepted && shutdown_hook_) shutdown_hook_();
+}
+
+bool Component::builtin_event(const std::string& id) {
+  // the lifecycle's own events (run_lifecycle) and a failed sample handler (subscribe)
+  return id == "configure_failed" || id == "activate_failed" || id == "deactivate_failed" || id == "handler_failed";
+}
+
+std::string Component::command_list() const {
+  std::string s = "built-in: noop, reset_counters, set_param, shutdown";
+  for (const auto& c : info_.commands) s += ", " + c.name;
+  return s;
 }
 
 }  // namespace sm

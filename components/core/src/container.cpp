@@ -46,7 +46,7 @@ int run_container(const ContainerOptions& options) {
       break;
     }
     try {
-      auto c = entry->factory(Context{participant.get(), hc.name, options.process, std::move(params)});
+      auto c = entry->factory(Context{participant.get(), hc.name, options.process, std::move(params), options.deployment_components});
       c->on_shutdown_requested([&shutdown] { shutdown = true; });
       c->start();
       components.push_back(std::move(c));

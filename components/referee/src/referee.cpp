@@ -171,8 +171,9 @@ json Verdict::to_json(const EpisodeFacts& f) const {
             {"steps", f.steps},
             {"terminated_by_agent", f.terminated},
             {"termination_reason", f.termination_reason},
-            {"delta_v_used_m", r2(f.delta_v_used_m * 10) / 10},
-            {"delta_v_budget_m", f.delta_v_budget_m},
+            {"delta_v_used", std::round(f.delta_v_used * 1000) / 1000},
+            {"delta_v_budget", f.delta_v_budget},
+            {"delta_v_unit", f.delta_v_unit},
             {"collisions", f.collisions}};
   j["final_surface_distance_m"] = std::isfinite(final_surface_distance_m) ? json(std::round(final_surface_distance_m * 1000) / 1000) : json(nullptr);
   if (f.final_truth) {
@@ -203,8 +204,9 @@ Verdict judge(const EpisodeFacts& f, const InspectionTruth* truth, const Limits&
   }
   if (f.agent_failure == "aborted") return fail("aborted", f.agent_detail);
   if (f.collisions > 0) return fail("collision", std::to_string(f.collisions) + " contact(s) with the target");
-  if (f.delta_v_budget_m > 0 && f.delta_v_used_m > f.delta_v_budget_m)
-    return fail("delta_v_exceeded", "commanded translation " + json(r2(f.delta_v_used_m)).dump() + " m > budget " + json(f.delta_v_budget_m).dump() + " m");
+  if (f.delta_v_budget > 0 && f.delta_v_used > f.delta_v_budget)
+    return fail("delta_v_exceeded", "delta-v " + json(r2(f.delta_v_used)).dump() + " " + f.delta_v_unit + " > budget " +
+                                        json(f.delta_v_budget).dump() + " " + f.delta_v_unit);
   if (!f.terminated) {
     if (f.agent_failure == "no_tool_calls") return fail("no_tool_calls", f.agent_detail);
     if (f.agent_failure == "timeout" || f.agent_failure.empty()) return fail("timeout", f.agent_detail.empty() ? "the step limit was reached" : f.agent_detail);

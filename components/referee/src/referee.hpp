@@ -47,7 +47,8 @@ struct EpisodeFacts {
   std::string agent_failure;             // the agent's own ending when it did not terminate: timeout, no_tool_calls, aborted
   std::string agent_detail;
   unsigned steps = 0;
-  double delta_v_used_m = 0, delta_v_budget_m = 0;
+  double delta_v_used = 0, delta_v_budget = 0;  // control's ledger; budget 0 = none
+  std::string delta_v_unit = "m";              // "m" (kinematic) or "m/s" (orbital)
   std::optional<Truth> final_truth;
   long collisions = 0;                   // the largest collision count seen
   json report;                           // inspection: the five-field report (null otherwise)

@@ -4,7 +4,7 @@
 #include <set>
 #include <sstream>
 
-#include "json_text.hpp"
+#include "spacemind/vlm/json_text.hpp"
 
 namespace sm::skills {
 

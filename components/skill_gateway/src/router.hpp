@@ -9,7 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "manifest.hpp"
+#include "spacemind/skills/manifest.hpp"
 
 namespace sm::skills {
 

@@ -1,13 +1,18 @@
 #include "tool_backend.hpp"
 
 #include "spacemind/core/topics.hpp"
-#include "tool_service.hpp"
+#include "spacemind/tools/tool_service.hpp"
 
 namespace sm::tools {
 
+PortSpec ToolBackend::tool_port() {
+  return PortSpec::serves<::sm::ToolRequest, ::sm::ToolReply>(std::string(topics::kToolService) + "/{name}",
+                                                              "MCP tools/list and tools/call for this component's tools (tools.Tools forwards to it)");
+}
+
 void ToolBackend::serve_tools() {
-  server_ = std::make_unique<bus::Server<::sm::ToolRequest, ::sm::ToolReply>>(
-      participant(), topics::tool_backend_service(name()),
+  server_ = serve<::sm::ToolRequest, ::sm::ToolReply>(
+      topics::tool_backend_service(name()),
       [this](const ::sm::ToolRequest& req, std::function<void(::sm::ToolReply)> reply) {
         post([this, req, reply = std::move(reply)] {
           auto send = [this, reply](const json& body, bool is_error) {

@@ -7,13 +7,15 @@
 #include <memory>
 
 #include "spacemind/core/component.hpp"
-#include "tool_registry.hpp"
+#include "spacemind/tools/tool_registry.hpp"
 
 namespace sm::tools {
 
 class ToolBackend : public Component {
  public:
   using Reply = std::function<void(ToolResult)>;
+  // The port every tool backend declares in its ComponentInfo.
+  static PortSpec tool_port();
 
  protected:
   ToolBackend(Context ctx, const ComponentInfo& info) : Component(std::move(ctx), info) {}

@@ -6,10 +6,10 @@
 #include <set>
 #include <sstream>
 
-#include "builtin_tools.hpp"
+#include "spacemind/tools/builtin_tools.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
-#include "tool_service.hpp"
+#include "spacemind/tools/tool_service.hpp"
 
 namespace sm::tools {
 
@@ -25,11 +25,20 @@ class ToolsComponent : public Component {
         "tools.Tools",
         "Tool endpoint: profile filtering and routing of MCP tools/list and tools/call to the tool backends",
         {
-            ParamSpec::String("profile", "hybrid_nav", "active tool profile (config/tool_profiles.json)"),
+            ParamSpec::String("tool_profile", "hybrid_nav", "active tool profile (config/tool_profiles.json)"),
             ParamSpec::String("backends", "perception,control,knowledge", "components serving tools, comma-separated").fixed(),
-            ParamSpec::String("profiles_file", "", "tool profile file (empty: config/tool_profiles.json)").fixed(),
+            ParamSpec::String("profiles_file", "", "tool profile file (empty: the shipped config/tool_profiles.json)").fixed(),
             ParamSpec::Double("call_timeout_s", 30.0, "s", "longest wait for a backend's answer").range(0.1, 600),
-        }};
+        },
+        {
+            PortSpec::serves<::sm::ToolRequest, ::sm::ToolReply>(topics::kToolService, "the one tool endpoint: MCP tools/list and tools/call, filtered by the profile"),
+            PortSpec::calls<::sm::ToolRequest, ::sm::ToolReply>(std::string(topics::kToolService) + "/{backend}", "each backend named in backends"),
+        },
+        {},
+        {},
+        {{"tool_calls", "", "tools/call requests"}, {"calls_refused_by_profile", "", "calls outside the active profile"},
+         {"calls_timed_out", "", "calls a backend did not answer in time"}},
+    };
     return i;
   }
 
@@ -40,21 +49,21 @@ class ToolsComponent : public Component {
     const std::string file = params().get_string("profiles_file").empty() ? default_tool_profiles_file()
                                                                           : params().get_string("profiles_file");
     profiles_ = ToolProfiles::load(file, {});
-    if (!profiles_.find(params().get_string("profile")))
-      throw std::runtime_error("unknown tool profile '" + params().get_string("profile") + "'");
+    if (!profiles_.find(params().get_string("tool_profile")))
+      throw std::runtime_error("unknown tool profile '" + params().get_string("tool_profile") + "'");
     std::istringstream in(params().get_string("backends"));
     for (std::string b; std::getline(in, b, ',');)
       if (!b.empty())
-        backends_.emplace(b, std::make_unique<bus::Client<::sm::ToolRequest, ::sm::ToolReply>>(participant(), topics::tool_backend_service(b)));
+        backends_.emplace(b, client<::sm::ToolRequest, ::sm::ToolReply>(topics::tool_backend_service(b)));
     forwarder_.start();
-    server_ = std::make_unique<bus::Server<::sm::ToolRequest, ::sm::ToolReply>>(
-        participant(), topics::kToolService, [this](const ::sm::ToolRequest& req, std::function<void(::sm::ToolReply)> reply) {
+    server_ = serve<::sm::ToolRequest, ::sm::ToolReply>(
+        topics::kToolService, [this](const ::sm::ToolRequest& req, std::function<void(::sm::ToolReply)> reply) {
           // Calls wait for the world (a motion waits for its observation): off the executor thread.
           forwarder_.post([this, req, reply] { reply(handle(req)); });
         });
   }
   void on_param_changed(const std::string& name) override {
-    if (name == "profile" && !profiles_.find(params().get_string("profile")))
+    if (name == "tool_profile" && !profiles_.find(params().get_string("tool_profile")))
       throw std::runtime_error("unknown tool profile (known: " + join(profiles_.names()) + ")");
   }
 
@@ -95,7 +104,7 @@ class ToolsComponent : public Component {
     if (request.is_discarded() || !request.is_object()) return make_reply(rpc_error(-32700, "mcp_json is not valid JSON"), true);
     const std::string method = request.value("method", "");
     discover();
-    const ToolProfile& profile = *profiles_.find(params().get_string("profile"));
+    const ToolProfile& profile = *profiles_.find(params().get_string("tool_profile"));
     if (method == "tools/list") {
       json tools = json::array();
       std::map<std::string, json> all;

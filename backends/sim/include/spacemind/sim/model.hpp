@@ -46,7 +46,7 @@ struct SatelliteModel {
 std::vector<SatelliteModel> load_satellites(const std::string& path);
 const SatelliteModel* find_model(const std::vector<SatelliteModel>& models, const std::string& name);
 
-// Default data file (backends/sim/data/satellites.json in the source tree, or $SPACEMIND_SIM_DATA).
+// The shipped models: config/sim/satellites.json in the SpaceMind home.
 std::string default_satellites_file();
 
 }  // namespace sm::sim

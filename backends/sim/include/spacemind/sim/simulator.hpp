@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "spacemind/redis/contract.hpp"
 #include "spacemind/sim/renderer.hpp"
 
 namespace sm::sim {
@@ -50,7 +51,7 @@ struct Capture {
   Image8 rgb, segmentation;
   LidarScan lidar;
   bool lidar_dropped = false;
-  nlohmann::json pose_truth;
+  contract::PoseTruth pose_truth;  // latest_pose_truth (referee only)
 };
 
 class Simulator {
@@ -81,7 +82,7 @@ class Simulator {
   void move_to(const Pose& next);
   void drift(double dt_s);
   Quat spin_attitude() const;
-  nlohmann::json truth(std::uint64_t stamp_ns) const;
+  contract::PoseTruth truth(std::uint64_t stamp_ns) const;
 
   SimConfig cfg_;
   Renderer renderer_;

@@ -33,7 +33,9 @@ enum class QosPreset {
   State,      // reliable, transient local, keep last 1: last value for late joiners (episode status)
   Command,    // reliable, volatile, keep last 32: commands and requests, never replayed to late joiners
   BulkImage,  // reliable, volatile, keep last 2: MiB-sized frames, newest wins, whole or nothing
-  Telemetry,  // reliable, volatile, keep last 64: heartbeats, events, telemetry points, records
+  Telemetry,  // reliable, volatile, keep last 64: heartbeats, events, telemetry points, frame notices
+  Record,     // reliable, volatile, keep last 256: step records (memory and the referee must see every one)
+  Result,     // reliable, transient local, keep last 8: verdicts, also for a follower that joins late
 };
 
 struct QosSpec {
@@ -45,6 +47,8 @@ struct QosSpec {
 
 QosSpec qos_spec(QosPreset preset);
 const char* to_string(QosPreset preset);
+// "reliable, transient local, keep last 8" (the preset's name when it is one).
+std::string describe(const QosSpec& qos);
 
 // Wall clock in ns since the Unix epoch (the stamp every header carries).
 std::uint64_t now_ns();

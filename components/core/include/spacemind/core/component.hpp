@@ -11,6 +11,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -23,11 +24,89 @@
 
 namespace sm {
 
+// A port: a topic a component publishes or subscribes to, or a request/reply service it serves or
+// calls. Declared once in ComponentInfo; advertise(), subscribe(), serve() and client() take the
+// QoS from the declaration and refuse a port that is not declared, so the generated documentation
+// (`spacemind components --markdown TYPE`) is the code's own account of its wiring.
+enum class PortKind { Publishes, Subscribes, Serves, Calls };
+const char* to_string(PortKind kind);
+
+struct PortSpec {
+  PortKind kind = PortKind::Publishes;
+  std::string topic;  // a service's base name for Serves/Calls; "{name}" stands for the instance name
+  std::string type;   // "sm::Image"; a service: "sm::ToolRequest -> sm::ToolReply"
+  bus::QosSpec qos;   // topics only (services use bus::request_qos / reply_qos)
+  std::string qos_name;
+  std::string description;
+
+  template <class T>
+  static PortSpec publishes(std::string topic, bus::QosPreset qos, std::string description) {
+    return {PortKind::Publishes, std::move(topic), bus::detail::type_ops<T>().type_name, bus::qos_spec(qos), bus::to_string(qos), std::move(description)};
+  }
+  template <class T>
+  static PortSpec publishes(std::string topic, const bus::QosSpec& qos, std::string description) {
+    return {PortKind::Publishes, std::move(topic), bus::detail::type_ops<T>().type_name, qos, bus::describe(qos), std::move(description)};
+  }
+  template <class T>
+  static PortSpec subscribes(std::string topic, bus::QosPreset qos, std::string description) {
+    return {PortKind::Subscribes, std::move(topic), bus::detail::type_ops<T>().type_name, bus::qos_spec(qos), bus::to_string(qos), std::move(description)};
+  }
+  template <class T>
+  static PortSpec subscribes(std::string topic, const bus::QosSpec& qos, std::string description) {
+    return {PortKind::Subscribes, std::move(topic), bus::detail::type_ops<T>().type_name, qos, bus::describe(qos), std::move(description)};
+  }
+  template <class Req, class Rep>
+  static PortSpec serves(std::string service, std::string description) {
+    return {PortKind::Serves, std::move(service), service_type<Req, Rep>(), {}, "request/reply", std::move(description)};
+  }
+  template <class Req, class Rep>
+  static PortSpec calls(std::string service, std::string description) {
+    return {PortKind::Calls, std::move(service), service_type<Req, Rep>(), {}, "request/reply", std::move(description)};
+  }
+
+ private:
+  template <class Req, class Rep>
+  static std::string service_type() {
+    return std::string(bus::detail::type_ops<Req>().type_name) + " -> " + bus::detail::type_ops<Rep>().type_name;
+  }
+};
+
+// A component-specific command (the built-in noop, reset_counters, set_param and shutdown are every
+// component's).
+struct CommandSpec {
+  std::string name;
+  std::string arguments;  // JSON shape, e.g. "{}" or "{\"reason\": string}"
+  std::string description;
+};
+
+// An event id the component may emit, with its usual severity.
+struct EventSpec {
+  std::string id;
+  ::sm::Severity severity = ::sm::Severity::SEVERITY_INFO;
+  std::string description;
+};
+
+// A counter in the heartbeat, or a telemetry point.
+struct TelemetrySpec {
+  std::string name;
+  std::string unit;  // "" for counters
+  std::string description;
+  bool point = false;  // true: a TelemetryPoint (published as <instance>.<name>), false: a heartbeat counter
+};
+
 // What the registry knows about a component type without creating one.
 struct ComponentInfo {
   std::string type;         // "health.Monitor"
   std::string description;  // one line
   std::vector<ParamSpec> params;
+  std::vector<PortSpec> ports;
+  std::vector<CommandSpec> commands;
+  std::vector<EventSpec> events;
+  std::vector<TelemetrySpec> telemetry;
+
+  const PortSpec* port(PortKind kind, const std::string& topic, const std::string& instance) const;
+  bool declares_event(const std::string& id) const;
+  bool declares_command(const std::string& name) const;
 };
 
 struct Context {
@@ -35,6 +114,7 @@ struct Context {
   std::string name;     // instance name, unique in the deployment
   std::string process;  // deployment process hosting it
   Params params;        // validated values
+  std::vector<std::string> deployment_components;  // every component of the deployment (empty when hosted alone)
 };
 
 struct CommandResult {
@@ -92,21 +172,21 @@ class Component {
   }
   void cancel_timer(std::uint64_t id) { executor_.cancel(id); }
 
-  // A writer whose samples carry this component's name as header.source.
+  // Ports, as declared in ComponentInfo (std::logic_error for one that is not): a writer whose
+  // samples carry this component's name as header.source; a reader whose callback runs on this
+  // component's executor thread (a bad sample becomes an event, never a crash) or, with
+  // subscribe_direct, on the middleware thread without a copy (for MiB frames a component hands to
+  // another thread itself); a request/reply server and client.
   template <class T>
-  std::unique_ptr<bus::Writer<T>> advertise(const std::string& topic, bus::QosPreset qos) {
-    return std::make_unique<bus::Writer<T>>(participant(), topic, qos, name());
+  std::unique_ptr<bus::Writer<T>> advertise(const std::string& topic) {
+    const PortSpec& p = declared(PortKind::Publishes, topic, bus::detail::type_ops<T>().type_name);
+    return std::make_unique<bus::Writer<T>>(participant(), topic, p.qos, name());
   }
   template <class T>
-  std::unique_ptr<bus::Writer<T>> advertise(const std::string& topic, const bus::QosSpec& qos) {
-    return std::make_unique<bus::Writer<T>>(participant(), topic, qos, name());
-  }
-  // A reader whose callback runs on this component's executor thread.
-  template <class T>
-  std::unique_ptr<bus::Reader<T>> subscribe(const std::string& topic, bus::QosPreset qos,
-                                            std::function<void(const T&)> on_sample) {
+  std::unique_ptr<bus::Reader<T>> subscribe(const std::string& topic, std::function<void(const T&)> on_sample) {
+    const PortSpec& p = declared(PortKind::Subscribes, topic, bus::detail::type_ops<T>().type_name);
     auto shared = std::make_shared<std::function<void(const T&)>>(std::move(on_sample));
-    return std::make_unique<bus::Reader<T>>(participant(), topic, qos, [this, shared, topic](const T& s) {
+    return std::make_unique<bus::Reader<T>>(participant(), topic, p.qos, [this, shared, topic](const T& s) {
       auto copy = std::make_shared<T>(s);
       post([this, shared, copy, topic] {
         try {
@@ -117,6 +197,23 @@ class Component {
       });
     });
   }
+  template <class T>
+  std::unique_ptr<bus::Reader<T>> subscribe_direct(const std::string& topic, std::function<void(const T&)> on_sample) {
+    const PortSpec& p = declared(PortKind::Subscribes, topic, bus::detail::type_ops<T>().type_name);
+    return std::make_unique<bus::Reader<T>>(participant(), topic, p.qos, std::move(on_sample));
+  }
+  template <class Req, class Rep>
+  std::unique_ptr<bus::Server<Req, Rep>> serve(const std::string& service, typename bus::Server<Req, Rep>::Handler handler) {
+    declared(PortKind::Serves, service, PortSpec::serves<Req, Rep>("", "").type);
+    return std::make_unique<bus::Server<Req, Rep>>(participant(), service, std::move(handler));
+  }
+  template <class Req, class Rep>
+  std::unique_ptr<bus::Client<Req, Rep>> client(const std::string& service) {
+    declared(PortKind::Calls, service, PortSpec::calls<Req, Rep>("", "").type);
+    return std::make_unique<bus::Client<Req, Rep>>(participant(), service);
+  }
+  // Every component of the deployment this one runs in (from the container).
+  const std::vector<std::string>& deployment_components() const { return ctx_.deployment_components; }
 
   void emit_event(::sm::Severity severity, const std::string& id, const std::string& message,
                   const std::string& subject = "", const std::string& subject_process = "", long subject_pid = 0);
@@ -124,12 +221,16 @@ class Component {
   void telemetry(const std::string& point, double value, const std::string& unit);
 
  private:
+  const PortSpec& declared(PortKind kind, const std::string& topic, const std::string& type) const;
+  static bool builtin_event(const std::string& id);
+  std::string command_list() const;
   void publish_heartbeat();
   void handle_command(const ::sm::Command& cmd, std::function<void(::sm::CommandAck)> reply);
   CommandResult run_builtin(const std::string& name, const nlohmann::json& args, bool* known);
   bool run_lifecycle(const char* what, void (Component::*handler)(), ::sm::ComponentState next);
 
   Context ctx_;
+  const ComponentInfo& info_;
   std::string type_;
   Logger log_;
   Executor executor_;
@@ -139,6 +240,7 @@ class Component {
 
   mutable std::mutex counters_mu_;
   std::map<std::string, std::uint64_t> counters_;
+  std::set<std::string> undeclared_events_;
   std::atomic<std::uint64_t> commands_accepted_{0}, commands_rejected_{0}, events_emitted_{0}, errors_{0};
 
   std::unique_ptr<bus::Writer<::sm::Heartbeat>> heartbeat_writer_;

@@ -20,6 +20,7 @@ struct ContainerOptions {
   std::string profile_file;  // Fast DDS profile, empty: environment / defaults
   int participant_id = -1;   // see bus::ParticipantOptions
   std::vector<HostedComponent> components;
+  std::vector<std::string> deployment_components;  // every component of the deployment (all processes)
 };
 
 // Returns the process exit code: 0 after a clean stop, 2 when a component could not be created,

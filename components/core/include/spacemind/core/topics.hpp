@@ -8,12 +8,15 @@ namespace sm::topics {
 inline constexpr const char* kImage = "sm/sensor/image";
 inline constexpr const char* kSegmentation = "sm/sensor/segmentation";
 inline constexpr const char* kLidar = "sm/sensor/lidar";
+inline constexpr const char* kFrameNotice = "sm/sensor/frame";        // FrameNotice: a frame exists (no pixels)
+inline constexpr const char* kPropulsion = "sm/sensor/propulsion";    // PropulsionReport: the backend's delta-v
 inline constexpr const char* kPoseTruth = "sm/referee/pose_truth";  // referee only
 inline constexpr const char* kTargetEstimate = "sm/perception/target_estimate";
 // commands (control -> gateway_redis)
 inline constexpr const char* kPoseChange = "sm/cmd/pose_change";
 inline constexpr const char* kAbsolutePose = "sm/cmd/pose";
 inline constexpr const char* kExposure = "sm/cmd/exposure";
+inline constexpr const char* kDeltaVLedger = "sm/control/delta_v";    // DeltaVLedger (control owns it)
 // agent records
 inline constexpr const char* kToolService = "sm/agent/tool";  // request/reply pair: <name>/request, <name>/reply
 // Each tool-serving component answers MCP tools/list and tools/call on kToolService + "/" + its name.

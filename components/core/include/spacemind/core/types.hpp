@@ -13,11 +13,14 @@
   X(Image)              \
   X(Segmentation)       \
   X(Lidar)              \
+  X(FrameNotice)        \
+  X(PropulsionReport)   \
   X(PoseTruth)          \
   X(TargetEstimate)     \
   X(PoseChange)         \
   X(AbsolutePose)       \
   X(Exposure)           \
+  X(DeltaVLedger)       \
   X(ToolRequest)        \
   X(ToolReply)          \
   X(StepRecord)         \

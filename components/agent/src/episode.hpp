@@ -1,0 +1,163 @@
+// One episode as plain logic: the handshake with the services, the first observation, the visible
+// tools, the routed skills and the episode's fixed prompts, then per step the observation, the
+// memory context, the mode's decision (step.hpp), the guards, the records and the ending. It talks
+// to the world only through the narrow interfaces below, so tests drive it with fakes and no DDS;
+// the agent component (agent.cpp) implements them on the bus.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "spacemind/core/types.hpp"
+#include "spacemind/lidar/summary.hpp"
+#include "spacemind/skills/manifest.hpp"
+#include "spacemind/tools/tool_registry.hpp"
+#include "spacemind/vlm/client.hpp"
+#include "step.hpp"
+
+namespace sm::agent {
+
+// A camera frame as the agent received it.
+struct Observation {
+  std::uint64_t stamp = 0;           // the backend's capture stamp
+  std::int64_t arrival_wall_ns = 0;  // this host's wall clock when the frame reached the agent
+  std::string name;
+  vlm::Image image;
+};
+
+// Control's delta-v ledger as the agent reads it (a motion reply's "delta_v", or the ledger topic).
+struct Ledger {
+  double used = 0, budget = 0;  // budget 0 = none
+  std::string unit = "m";
+  unsigned motions = 0;
+  std::uint64_t last_command_id = 0;
+  static std::optional<Ledger> from_json(const json& j);  // nullopt unless used and unit are there
+  json to_json() const;
+};
+
+// The camera, the LiDAR and the ledger.
+class Observations {
+ public:
+  virtual ~Observations() = default;
+  // A frame newer than `after` (0: any) within timeout_s; nullopt on timeout or abort.
+  virtual std::optional<Observation> next(std::uint64_t after, double timeout_s) = 0;
+  // The scan taken with the frame of this stamp (waiting briefly), else the latest; nullopt: none yet.
+  virtual std::optional<lidar::Summary> lidar_for(std::uint64_t stamp) = 0;
+  // Control's latest ledger, when one has been heard.
+  virtual std::optional<Ledger> ledger() = 0;
+};
+
+// The tool endpoint (tools.Tools).
+class ToolLayer {
+ public:
+  virtual ~ToolLayer() = default;
+  virtual bool ready(double timeout_s) = 0;
+  virtual std::optional<json> list() = 0;  // the MCP tools/list result; nullopt when it failed
+  virtual ToolOutcome call(const std::string& tool, const json& arguments) = 0;
+};
+
+// The episode memory (memory.Memory).
+class MemoryService {
+ public:
+  virtual ~MemoryService() = default;
+  virtual bool ready(double timeout_s) = 0;
+  // The rendered context through a step; nullopt when memory did not answer.
+  virtual std::optional<std::string> context(const std::string& episode_id, unsigned through_step) = 0;
+};
+
+// Skill routing (the skill gateway: routing and its fallback live only there).
+struct RouteQuery {
+  std::string episode_id, task, user_task, mode, tool_profile;
+  std::vector<std::string> visible_tools;  // sorted
+  bool declared_only = false;              // routing off: the task's declared skills
+};
+struct Route {
+  std::string task_skill;
+  std::vector<std::string> helpers;
+  std::string reason;
+  bool fallback_used = false;
+  json to_json() const;
+};
+class SkillRouting {
+ public:
+  virtual ~SkillRouting() = default;
+  virtual bool ready(double timeout_s) = 0;
+  // nullopt: the gateway did not answer, or answered with an error (*error says which).
+  virtual std::optional<Route> route(const RouteQuery& query, std::string* error) = 0;
+};
+
+// Where the episode's records and events go.
+class EpisodeSink {
+ public:
+  virtual ~EpisodeSink() = default;
+  virtual bool ready(double timeout_s) = 0;  // somebody records the steps
+  virtual void step(::sm::StepRecord& record) = 0;
+  virtual void status(::sm::EpisodeStatus& status) = 0;
+  virtual void event(::sm::Severity severity, const std::string& id, const std::string& message) = 0;
+  virtual void key_frame(unsigned step, const Observation& observation) = 0;
+  virtual void count(const std::string& counter) = 0;
+};
+
+class Clock {
+ public:
+  virtual ~Clock() = default;
+  virtual std::chrono::steady_clock::time_point now() = 0;
+};
+class SteadyClock : public Clock {
+ public:
+  std::chrono::steady_clock::time_point now() override { return std::chrono::steady_clock::now(); }
+};
+
+struct EpisodeConfig {
+  std::string task = "rendezvous-hold-front", user_task, mode = "standard";
+  std::string satellite = "CAPSTONE", condition = "C1";
+  std::string episode_id;       // required
+  std::string tool_profile;     // empty: the task's default
+  std::string model_alias;      // recorded
+  int max_steps = 50;
+  int sensing_warn_after = 3, sensing_limit = 5, no_action_limit = 5;
+  double observation_timeout_s = 10, startup_timeout_s = 30;
+  int keyframe_every = 10;
+  bool route = true;            // false: the task's declared skills, without a routing call
+};
+
+struct Interfaces {
+  vlm::Model& model;
+  Observations& observations;
+  ToolLayer& tools;
+  MemoryService& memory;
+  SkillRouting& routing;
+  EpisodeSink& sink;
+  Clock& clock;
+};
+
+class EpisodeRunner {
+ public:
+  EpisodeRunner(EpisodeConfig config, const skills::Manifest& manifest, const std::vector<skills::Skill>& catalogue,
+                const tools::ToolProfiles& profiles, Interfaces io);
+  // Runs the episode to its end and returns the final status (also given to the sink). `abort`
+  // may be set from another thread; the episode then ends as aborted at the next wait.
+  ::sm::EpisodeStatus run(const std::atomic<bool>& abort);
+
+ private:
+  ::sm::EpisodeStatus finish(::sm::EpisodeState state, const std::string& failure, const std::string& detail, json summary);
+  ::sm::EpisodeStatus make_status(::sm::EpisodeState state, unsigned step, const std::string& failure, const json& summary) const;
+  json inspection_report(const ModePrompts& prompts, const StepInput& si, const std::string& reason);
+
+  EpisodeConfig cfg_;
+  const skills::Manifest& manifest_;
+  const std::vector<skills::Skill>& catalogue_;
+  const tools::ToolProfiles& profiles_;
+  Interfaces io_;
+  unsigned step_ = 0;
+  std::uint64_t last_obs_stamp_ = 0;
+  std::optional<Ledger> ledger_;
+};
+
+}  // namespace sm::agent

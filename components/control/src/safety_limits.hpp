@@ -1,0 +1,73 @@
+// Control's safety rules and its delta-v ledger, as plain classes (no DDS): every check a motion or
+// an exposure command passes before control sends it, and the one count of what motions cost.
+// A command that breaks a limit is refused with a message the model can act on; it is never clipped
+// and never sent.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "spacemind/lidar/summary.hpp"
+
+namespace sm::control {
+
+struct Vec {
+  double x = 0, y = 0, z = 0;
+  double norm() const;
+};
+
+// The one delta-v figure of an episode. Kinematic backends: each executed translation costs its
+// Euclidean length (m); rotations cost nothing. Orbital (Clohessy-Wiltshire) backends: each motion
+// costs what the backend reports it spent (m/s).
+class DeltaVLedger {
+ public:
+  enum class Unit { Metres, MetresPerSecond };
+  explicit DeltaVLedger(Unit unit = Unit::Metres, double budget = 0) : unit_(unit), budget_(budget) {}
+
+  Unit unit() const { return unit_; }
+  const char* unit_name() const { return unit_ == Unit::Metres ? "m" : "m/s"; }
+  double used() const { return used_; }
+  double budget() const { return budget_; }  // 0 = none
+  unsigned motions() const { return motions_; }
+  std::uint64_t last_command_id() const { return last_command_id_; }
+  double last_step() const { return last_step_; }
+
+  // What a translation will cost, when it can be known before it is sent (kinematic); nullopt for
+  // orbital backends, whose cost is reported after the motion.
+  std::optional<double> predicted_cost(const Vec& translation) const;
+  void record(std::uint64_t command_id, double cost);
+  void reset() { *this = DeltaVLedger(unit_, budget_); }
+
+ private:
+  Unit unit_;
+  double budget_;
+  double used_ = 0, last_step_ = 0;
+  unsigned motions_ = 0;
+  std::uint64_t last_command_id_ = 0;
+};
+
+struct Limits {
+  double max_translation_m = 3.0;   // per step, Euclidean
+  double max_rotation_deg = 45.0;   // per step, about any axis
+  double keep_out_m = 1.0;          // closest allowed distance to the nearest LiDAR return
+  double exposure_min_ev = -3.0, exposure_max_ev = 3.0;
+};
+
+class SafetyLimits {
+ public:
+  explicit SafetyLimits(Limits limits) : limits_(limits) {}
+  const Limits& limits() const { return limits_; }
+
+  // A body-frame translation (m), given the latest LiDAR scan (camera frame) and the ledger.
+  // nullopt: allowed; else why not, worded for the model.
+  std::optional<std::string> check_translation(const Vec& d, const std::optional<lidar::Summary>& scan, const DeltaVLedger& ledger) const;
+  // A body-frame rotation (degrees: pitch, roll, yaw).
+  std::optional<std::string> check_rotation(const Vec& deg) const;
+  std::optional<std::string> check_exposure(double ev) const;
+
+ private:
+  Limits limits_;
+};
+
+}  // namespace sm::control

@@ -1,0 +1,93 @@
+#include "episode_follower.hpp"
+
+#include <dds/dds.h>
+
+#include <stdexcept>
+
+extern "C" {
+#include <smtypes_c/Agent.h>
+}
+
+namespace sm::ground {
+
+namespace {
+
+// The flight side's presets (components/core bus.hpp), set explicitly: Cyclone's defaults differ.
+dds_entity_t reader(dds_entity_t participant, const dds_topic_descriptor_t* desc, const char* topic_name, bool transient_local, int depth) {
+  dds_entity_t topic = dds_create_topic(participant, desc, topic_name, nullptr, nullptr);
+  if (topic < 0) throw std::runtime_error(std::string("cannot create topic ") + topic_name + ": " + dds_strretcode(-topic));
+  dds_qos_t* qos = dds_create_qos();
+  dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
+  dds_qset_durability(qos, transient_local ? DDS_DURABILITY_TRANSIENT_LOCAL : DDS_DURABILITY_VOLATILE);
+  dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, depth);
+  dds_entity_t r = dds_create_reader(participant, topic, qos, nullptr);
+  dds_delete_qos(qos);
+  if (r < 0) throw std::runtime_error(std::string("cannot create a reader on ") + topic_name + ": " + dds_strretcode(-r));
+  return r;
+}
+
+// Takes every available sample of a reader and hands each valid one to fn.
+template <class T, class F>
+void take_all(dds_entity_t r, F fn) {
+  constexpr int kMax = 16;
+  for (;;) {
+    void* samples[kMax] = {nullptr};
+    dds_sample_info_t infos[kMax];
+    const int n = dds_take(r, samples, infos, kMax, kMax);
+    if (n <= 0) return;
+    for (int i = 0; i < n; ++i)
+      if (infos[i].valid_data) fn(*static_cast<const T*>(samples[i]));
+    dds_return_loan(r, samples, n);
+    if (n < kMax) return;
+  }
+}
+
+}  // namespace
+
+struct EpisodeFollower::Impl {
+  std::string episode_id;
+  Callbacks callbacks;
+  dds_entity_t participant = 0, steps = 0, status = 0, results = 0, waitset = 0;
+  std::optional<FollowedVerdict> verdict;
+};
+
+EpisodeFollower::EpisodeFollower(int domain, std::string episode_id, Callbacks callbacks) : impl_(std::make_unique<Impl>()) {
+  impl_->episode_id = std::move(episode_id);
+  impl_->callbacks = std::move(callbacks);
+  impl_->participant = dds_create_participant(static_cast<dds_domainid_t>(domain), nullptr, nullptr);
+  if (impl_->participant < 0)
+    throw std::runtime_error("Cyclone DDS cannot join domain " + std::to_string(domain) + ": " + dds_strretcode(-impl_->participant));
+  try {
+    impl_->steps = reader(impl_->participant, &sm_StepRecord_desc, "sm/agent/step", false, 256);
+    // deeper than the writer keeps (1): the starting status must not be overwritten before it is taken
+    impl_->status = reader(impl_->participant, &sm_EpisodeStatus_desc, "sm/agent/episode", true, 32);
+    impl_->results = reader(impl_->participant, &sm_EpisodeResult_desc, "sm/referee/result", true, 8);
+  } catch (...) {
+    dds_delete(impl_->participant);
+    throw;
+  }
+  impl_->waitset = dds_create_waitset(impl_->participant);
+  for (dds_entity_t r : {impl_->steps, impl_->status, impl_->results})
+    dds_waitset_attach(impl_->waitset, dds_create_readcondition(r, DDS_ANY_STATE), r);
+}
+
+EpisodeFollower::~EpisodeFollower() { dds_delete(impl_->participant); }
+
+std::optional<FollowedVerdict> EpisodeFollower::poll(std::chrono::milliseconds wait) {
+  Impl& m = *impl_;
+  if (!m.verdict) dds_waitset_wait(m.waitset, nullptr, 0, DDS_MSECS(wait.count()));
+  take_all<sm_EpisodeStatus>(m.status, [&](const sm_EpisodeStatus& s) {
+    if (m.episode_id == s.episode_id && s.state == sm_EPISODE_STARTING && m.callbacks.on_start) m.callbacks.on_start(s.summary_json);
+  });
+  take_all<sm_StepRecord>(m.steps, [&](const sm_StepRecord& r) {
+    if (m.episode_id != r.episode_id || !m.callbacks.on_step) return;
+    m.callbacks.on_step(FollowedStep{r.step, r.tool, r.arguments_json, r.range_m, r.tool_ok});
+  });
+  take_all<sm_EpisodeResult>(m.results, [&](const sm_EpisodeResult& r) {
+    if (m.episode_id != r.episode_id) return;
+    m.verdict = FollowedVerdict{r.success, r.failure, r.detail, r.steps, r.final_surface_distance_m, r.inspection_score, r.delta_v_used, r.delta_v_unit};
+  });
+  return m.verdict;
+}
+
+}  // namespace sm::ground

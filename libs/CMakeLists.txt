@@ -1,0 +1,55 @@
+# Libraries: plain code with no ports and no DDS, used by components, adapters and programs.
+# Each has its headers under include/spacemind/<name>/ and one CMake target.
+
+# Where SpaceMind finds config/, skills/ and deployment/ at run time ($SPACEMIND_HOME, else
+# <program>/../share/spacemind).
+add_library(sm_paths STATIC paths/src/paths.cpp paths/src/atomic_file.cpp)
+target_include_directories(sm_paths PUBLIC paths/include)
+
+# The one image codec: PNG encode/decode (own fast deflate and libdeflate inflate, libpng and zlib
+# for the rest) and base64.
+find_package(PNG REQUIRED)
+find_package(ZLIB REQUIRED)
+pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
+add_library(sm_codec STATIC codec/src/png.cpp codec/src/base64.cpp codec/src/buffers.cpp)
+target_include_directories(sm_codec PUBLIC codec/include)
+target_link_libraries(sm_codec PRIVATE PNG::PNG ZLIB::ZLIB PkgConfig::LIBDEFLATE)
+target_compile_options(sm_codec PRIVATE -O3)
+
+# The Redis client (hiredis) and the Redis contract (names, every payload parsed and formatted).
+add_library(sm_redis STATIC redis/src/client.cpp)
+target_include_directories(sm_redis PUBLIC redis/include)
+target_link_libraries(sm_redis PUBLIC PkgConfig::HIREDIS)
+add_library(sm_redis_contract STATIC redis/src/contract.cpp)
+target_include_directories(sm_redis_contract PUBLIC redis/include)
+target_link_libraries(sm_redis_contract PUBLIC nlohmann_json::nlohmann_json PRIVATE sm_codec)
+
+# The one LiDAR summary.
+add_library(sm_lidar STATIC lidar/src/summary.cpp)
+target_include_directories(sm_lidar PUBLIC lidar/include)
+
+# Tools as the model sees them: registry, schema checks, profiles, the execute_code sandbox, MCP
+# request handling; and the MCP server (stdio and Streamable HTTP).
+pkg_check_modules(LUA REQUIRED IMPORTED_TARGET lua5.4)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
+add_library(sm_tools STATIC tools/src/lua_sandbox.cpp tools/src/tool_registry.cpp tools/src/builtin_tools.cpp tools/src/tool_service.cpp)
+target_include_directories(sm_tools PUBLIC tools/include)
+target_link_libraries(sm_tools PUBLIC nlohmann_json::nlohmann_json PRIVATE sm_paths PkgConfig::LUA)
+add_library(sm_mcp_server STATIC tools/src/mcp_server.cpp)
+target_link_libraries(sm_mcp_server PUBLIC sm_tools PRIVATE PkgConfig::HTTPLIB Threads::Threads)
+
+# The VLM client: OpenAI-compatible chat completions (libcurl), model config, tool-call recovery,
+# trace, image fit, and the one model-endpoint parameter set.
+find_package(CURL REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+add_library(sm_vlm_client STATIC vlm_client/src/config.cpp vlm_client/src/client.cpp vlm_client/src/tool_calls.cpp
+  vlm_client/src/trace.cpp vlm_client/src/json_text.cpp vlm_client/src/image.cpp vlm_client/src/endpoint.cpp)
+target_include_directories(sm_vlm_client PUBLIC vlm_client/include PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(sm_vlm_client PUBLIC nlohmann_json::nlohmann_json sm_params PRIVATE sm_tools sm_paths sm_codec CURL::libcurl ${OpenCV_LIBS})
+set_source_files_properties(vlm_client/src/image.cpp PROPERTIES COMPILE_OPTIONS -O3)  # the resize loops vectorise
+
+# Skills: SKILL.md files, catalogues, the manifest and system-prompt assembly.
+find_package(yaml-cpp REQUIRED)
+add_library(sm_skills STATIC skills/src/skill.cpp skills/src/manifest.cpp)
+target_include_directories(sm_skills PUBLIC skills/include)
+target_link_libraries(sm_skills PUBLIC nlohmann_json::nlohmann_json PRIVATE sm_paths yaml-cpp)

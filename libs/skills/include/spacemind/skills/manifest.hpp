@@ -1,0 +1,47 @@
+// The manifest (config/manifest.json): tasks, modes and their mode skills, the gateway's always-on
+// skills, candidates, fallback and helper limit. Validated against the skill catalogue and the tool
+// profiles when loaded; every problem is reported at once, naming the entry.
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "spacemind/skills/skill.hpp"
+
+namespace sm::skills {
+
+struct TaskSpec {
+  std::string name, task_family, evaluation_profile, default_tool_profile, user_task;
+  std::vector<std::string> fallback_skills;  // first = task skill, rest = helpers
+};
+
+struct Manifest {
+  std::map<std::string, TaskSpec> tasks;
+  std::map<std::string, std::map<std::string, std::vector<std::string>>> modes;  // mode -> role -> skills
+  std::string free_task_tool_profile;
+  std::vector<std::string> always_on, candidates;
+  std::string fallback_skill;
+  int max_helper_skills = 2;
+};
+
+class ManifestError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Throws ManifestError listing every problem (one per line).
+Manifest load_manifest(const std::string& path, const std::vector<Skill>& catalogue, const std::vector<std::string>& tool_profiles);
+std::string default_manifest_file();
+
+// The system prompt for one role: always-on, then routed task and helpers, then mode skills, then
+// learned skills; duplicates dropped, order kept; each in a delimited block. Byte-identical for the
+// same inputs (it is built once per episode so prefix caching works).
+std::string assemble_system_prompt(const std::vector<const Skill*>& skills);
+// The compact prompt form of a learned skill: Intent, Trigger (or trigger_condition), Rule, Constraints.
+std::string compact_learned(const Skill& skill);
+std::vector<const Skill*> prompt_skills(const Manifest& m, const std::vector<Skill>& catalogue, const std::string& mode,
+                                        const std::string& role, const std::vector<std::string>& routed,
+                                        const std::vector<const Skill*>& learned);
+
+}  // namespace sm::skills

@@ -1,0 +1,66 @@
+#include "spacemind/vlm/trace.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <filesystem>
+
+namespace sm::vlm {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::uint64_t fnv1a(const std::string& s) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (unsigned char c : s) h = (h ^ c) * 1099511628211ull;
+  return h;
+}
+
+}  // namespace
+
+
+TraceWriter::TraceWriter(std::string dir) : dir_(std::move(dir)) {
+  fs::create_directories(fs::path(dir_) / "images");
+  file_ = (fs::path(dir_) / "trace.jsonl").string();
+}
+
+std::string TraceWriter::store_image(const Image& image) {
+  std::string mime = image.mime.empty() ? detect_mime(image.bytes) : image.mime;
+  std::string ext = mime == "image/png" ? "png" : mime == "image/jpeg" ? "jpg" : mime == "image/gif" ? "gif" : mime == "image/webp" ? "webp" : "bin";
+  char name[32];
+  std::snprintf(name, sizeof name, "%016llx", static_cast<unsigned long long>(fnv1a(image.bytes)));
+  std::string rel = std::string("images/") + name + "." + ext;
+  fs::path full = fs::path(dir_) / rel;
+  std::lock_guard<std::mutex> lock(mu_);
+  if (!fs::exists(full)) {
+    // temp + fsync + rename: a reader never sees a half-written image
+    fs::path tmp = full;
+    tmp += ".tmp";
+    int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (fd >= 0) {
+      std::size_t off = 0;
+      while (off < image.bytes.size()) {
+        ssize_t w = ::write(fd, image.bytes.data() + off, image.bytes.size() - off);
+        if (w <= 0) break;
+        off += static_cast<std::size_t>(w);
+      }
+      ::close(fd);  // rename makes it appear whole; see append() for why there is no fsync
+      if (off == image.bytes.size()) fs::rename(tmp, full);
+      else fs::remove(tmp);
+    }
+  }
+  return rel;
+}
+
+void TraceWriter::append(const json& line) {
+  std::string s = line.dump(-1, ' ', false, json::error_handler_t::replace) + "\n";
+  std::lock_guard<std::mutex> lock(mu_);
+  int fd = ::open(file_.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (fd < 0) return;
+  ssize_t w = ::write(fd, s.data(), s.size());  // one write: lines never interleave or tear
+  (void)w;
+  ::close(fd);  // no fsync per line (it cost up to 40 ms): a crash can lose the tail, never earlier lines
+}
+
+}  // namespace sm::vlm
