@@ -6,6 +6,7 @@ add_library(sm_core STATIC
   core/src/types_fast.cpp
   core/src/component.cpp
   core/src/container.cpp
+  core/src/docs.cpp
   core/src/executor.cpp
   core/src/logger.cpp
   core/src/registry.cpp

@@ -2,7 +2,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # Unit and component tests: run in parallel.
-add_executable(sm_tests test_core_units.cpp test_deployment.cpp test_component.cpp test_bus.cpp test_gateway.cpp test_control.cpp test_perception_component.cpp test_tools_component.cpp)
+add_executable(sm_tests test_core_units.cpp test_component_docs.cpp test_deployment.cpp test_component.cpp test_bus.cpp test_gateway.cpp test_control.cpp test_perception_component.cpp test_tools_component.cpp)
 target_link_libraries(sm_tests PRIVATE sm_test_support sm_deployment sm_redis sm_redis_contract sm_codec sm_sim "$<LINK_LIBRARY:WHOLE_ARCHIVE,${SM_COMPONENT_LIBS}>"
   GTest::gtest_main)
 add_dependencies(sm_tests sm-bus-echo)
@@ -94,8 +94,18 @@ target_link_libraries(sm_memory_referee_tests PRIVATE sm_memory_logic sm_referee
 gtest_discover_tests(sm_memory_referee_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60)
 
 # Whole episodes with `spacemind run` (each on its own domain; heavy, so long timeouts).
-add_executable(sm_episode_tests test_episodes.cpp)
-target_link_libraries(sm_episode_tests PRIVATE sm_test_support nlohmann_json::nlohmann_json GTest::gtest_main)
+add_executable(sm_episode_tests test_episodes.cpp test_install.cpp)
+target_link_libraries(sm_episode_tests PRIVATE sm_test_support sm_core nlohmann_json::nlohmann_json GTest::gtest_main)
 add_dependencies(sm_episode_tests spacemind sm-sim sm-vlm-standin)
 target_compile_definitions(sm_episode_tests PRIVATE SM_STANDIN_EXE="$<TARGET_FILE:sm-vlm-standin>")
 gtest_discover_tests(sm_episode_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 200)
+
+# The architecture's layers (shared/design/ARCHITECTURE.md): include rules, no Embree in the flight
+# binary; and the checker itself finds each kind of violation in a seeded tree.
+add_test(NAME Layers.TheSourceTreeKeepsTheArchitecturesLayers
+         COMMAND ${CMAKE_SOURCE_DIR}/scripts/check-layers.sh --root ${CMAKE_SOURCE_DIR} --binary $<TARGET_FILE:spacemind>)
+set_tests_properties(Layers.TheSourceTreeKeepsTheArchitecturesLayers PROPERTIES PASS_REGULAR_EXPRESSION "layers: all rules hold")
+add_test(NAME Layers.TheCheckerReportsEachKindOfViolation
+         COMMAND ${CMAKE_SOURCE_DIR}/scripts/check-layers.sh --root ${CMAKE_SOURCE_DIR}/tests/data/layers-violation)
+set_tests_properties(Layers.TheCheckerReportsEachKindOfViolation PROPERTIES
+  PASS_REGULAR_EXPRESSION "rule 1.*rule 2.*rule 3.*rule 4.*rule 5.*layers: 5 violation")

@@ -3,19 +3,16 @@
 
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
-#include "support/test_support.hpp"
+#include "support/bus_test.hpp"
 
 using namespace std::chrono_literals;
 
 namespace {
 
-class ComponentTest : public ::testing::Test {
+class ComponentTest : public sm::test::BusTest {
  protected:
   void SetUp() override {
-    sm::test::use_loopback_transport();
-    domain_ = sm::test::unique_domain();
-    host_ = std::make_unique<sm::bus::Participant>(sm::bus::ParticipantOptions{domain_, "host", ""});
-    ops_ = std::make_unique<sm::bus::Participant>(sm::bus::ParticipantOptions{domain_, "operator", ""});
+    BusTest::SetUp();
     const auto* entry = sm::Registry::instance().find("demo.FramePublisher");
     ASSERT_NE(entry, nullptr);
     sm::Params params(entry->info.params);
@@ -25,7 +22,7 @@ class ComponentTest : public ::testing::Test {
     component_->start();
     ASSERT_TRUE(component_->configure());
     ASSERT_TRUE(component_->activate());
-    client_ = std::make_unique<sm::bus::Client<sm::Command, sm::CommandAck>>(*ops_, sm::topics::kCommandService);
+    client_ = std::make_unique<sm::bus::Client<sm::Command, sm::CommandAck>>(*world_, sm::topics::kCommandService);
     ASSERT_TRUE(client_->wait_for_service(10s));
   }
   void TearDown() override {
@@ -42,15 +39,13 @@ class ComponentTest : public ::testing::Test {
     return client_->call(c, timeout);
   }
 
-  int domain_ = 0;
-  std::unique_ptr<sm::bus::Participant> host_, ops_;
   std::unique_ptr<sm::Component> component_;
   std::unique_ptr<sm::bus::Client<sm::Command, sm::CommandAck>> client_;
   std::atomic<bool> shutdown_requested_{false};
 };
 
 TEST_F(ComponentTest, PublishesHeartbeatsWithIdentityAndState) {
-  sm::bus::Reader<sm::Heartbeat> hb(*ops_, sm::topics::kHeartbeat, sm::bus::QosPreset::Telemetry);
+  sm::bus::Reader<sm::Heartbeat> hb(*world_, sm::topics::kHeartbeat, sm::bus::QosPreset::Telemetry);
   std::optional<sm::Heartbeat> got;
   auto deadline = std::chrono::steady_clock::now() + 5s;
   while (std::chrono::steady_clock::now() < deadline) {
@@ -134,7 +129,7 @@ TEST_F(ComponentTest, ShutdownIsAcknowledgedThenRequested) {
 }
 
 TEST_F(ComponentTest, PublishesFramesAtItsRate) {
-  sm::bus::Reader<sm::Image> frames(*ops_, sm::topics::kImage, sm::bus::QosPreset::BulkImage);
+  sm::bus::Reader<sm::Image> frames(*world_, sm::topics::kImage, sm::bus::QosPreset::BulkImage);
   auto img = frames.take_wait(5s);
   ASSERT_TRUE(img.has_value());
   EXPECT_EQ(img->width(), 8u);
@@ -144,3 +139,40 @@ TEST_F(ComponentTest, PublishesFramesAtItsRate) {
 }
 
 }  // namespace
+
+// Ports are declared in ComponentInfo; creating one that is not declared fails configure with a
+// reason, so the generated documentation cannot miss a port.
+namespace sm::test {
+class UndeclaredPort : public Component {
+ public:
+  explicit UndeclaredPort(Context ctx) : Component(std::move(ctx), info()) {}
+  static const ComponentInfo& info() {
+    static const ComponentInfo i{"test.UndeclaredPort", "publishes a topic it does not declare", {},
+                                 {PortSpec::publishes<::sm::Image>(topics::kImage, bus::QosPreset::BulkImage, "declared")}};
+    return i;
+  }
+
+ protected:
+  void on_configure() override {
+    image_ = advertise<::sm::Image>(topics::kImage);     // declared: fine
+    lidar_ = advertise<::sm::Lidar>(topics::kLidar);     // not declared: refused
+  }
+  std::unique_ptr<bus::Writer<::sm::Image>> image_;
+  std::unique_ptr<bus::Writer<::sm::Lidar>> lidar_;
+};
+SM_REGISTER_COMPONENT(UndeclaredPort)
+}  // namespace sm::test
+
+TEST(ComponentPorts, AnUndeclaredPortFailsConfigureAndAnUndeclaredCommandIsRejected) {
+  sm::test::use_loopback_transport();
+  sm::bus::Participant p({sm::test::unique_domain(), "host", ""});
+  const auto* entry = sm::Registry::instance().find("test.UndeclaredPort");
+  ASSERT_NE(entry, nullptr);
+  auto c = entry->factory(sm::Context{&p, "x", "test", sm::Params(entry->info.params), {}});
+  c->start();
+  EXPECT_FALSE(c->configure()) << "advertising sm/sensor/lidar was not declared";
+  EXPECT_EQ(c->counter("errors"), 1u);
+  c->stop();
+  EXPECT_TRUE(sm::Registry::instance().find("control.Control")->info.declares_command("reset_budget"));
+  EXPECT_FALSE(sm::Registry::instance().find("control.Control")->info.declares_command("fly_home"));
+}

@@ -7,26 +7,23 @@
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
 #include "support/components.hpp"
-#include "support/test_support.hpp"
+#include "support/bus_test.hpp"
 
 using namespace std::chrono_literals;
 using nlohmann::json;
 
 namespace {
 
-class ControlTest : public ::testing::Test {
+class ControlTest : public sm::test::BusTest {
  protected:
   void SetUp() override {
-    sm::test::use_loopback_transport();
-    domain_ = sm::test::unique_domain();
-    host_ = std::make_unique<sm::bus::Participant>(sm::bus::ParticipantOptions{domain_, "control-host", ""});
-    world_ = std::make_unique<sm::bus::Participant>(sm::bus::ParticipantOptions{domain_, "world", ""});
-    frames_ = std::make_unique<sm::bus::Writer<sm::FrameNotice>>(*world_, sm::topics::kFrameNotice, sm::bus::QosPreset::Telemetry);
-    ledger_ = std::make_unique<sm::bus::Reader<sm::DeltaVLedger>>(*world_, sm::topics::kDeltaVLedger, sm::bus::QosPreset::State);
-    lidar_ = std::make_unique<sm::bus::Writer<sm::Lidar>>(*world_, sm::topics::kLidar, sm::bus::QosPreset::Sensor);
-    commands_ = std::make_unique<sm::bus::Reader<sm::PoseChange>>(*world_, sm::topics::kPoseChange, sm::bus::QosPreset::Command,
+    BusTest::SetUp();
+    frames_ = writer<sm::FrameNotice>(sm::topics::kFrameNotice, sm::bus::QosPreset::Telemetry);
+    ledger_ = reader<sm::DeltaVLedger>(sm::topics::kDeltaVLedger, sm::bus::QosPreset::State);
+    lidar_ = writer<sm::Lidar>(sm::topics::kLidar, sm::bus::QosPreset::Sensor);
+    commands_ = reader<sm::PoseChange>(sm::topics::kPoseChange, sm::bus::QosPreset::Command,
                                                                  [this](const sm::PoseChange& c) { on_command(c); });
-    exposures_ = std::make_unique<sm::bus::Reader<sm::Exposure>>(*world_, sm::topics::kExposure, sm::bus::QosPreset::Command);
+    exposures_ = reader<sm::Exposure>(sm::topics::kExposure, sm::bus::QosPreset::Command);
     control_ = sm::test::start_component(*host_, "control.Control", "control",
                                          {{"max_translation_m", "3"}, {"max_rotation_deg", "30"}, {"keep_out_m", "1"},
                                           {"delta_v_budget", "5"}, {"observation_timeout_s", "1"}});
@@ -81,8 +78,6 @@ class ControlTest : public ::testing::Test {
   std::mutex mu_;
   std::atomic<Mode> mode_{Mode::Capture};
   std::vector<sm::PoseChange> received_;
-  int domain_ = 0;
-  std::unique_ptr<sm::bus::Participant> host_, world_;
   std::unique_ptr<sm::bus::Writer<sm::FrameNotice>> frames_;
   std::unique_ptr<sm::bus::Reader<sm::DeltaVLedger>> ledger_;
   std::unique_ptr<sm::bus::Writer<sm::Lidar>> lidar_;

@@ -1,6 +1,8 @@
 // Deployment XML validation: every error names file and line and says what to write instead.
 #include <gtest/gtest.h>
 
+#include <fstream>
+
 #include "deployment.hpp"
 #include "spacemind/core/registry.hpp"
 #include "support/test_support.hpp"
@@ -182,4 +184,63 @@ TEST(Deployment, ShippedEpisodeDeploymentIsValid) {
   auto r = sm::load_deployment(sm::test::source_dir() + "/deployment/episode.xml", sm::Registry::instance());
   ASSERT_TRUE(r.ok()) << r.report();
   EXPECT_GE(r.deployment->args.size(), 10u);
+}
+
+// <defaults>: a deployment-wide value goes to every component that declares the param, unless the
+// component sets it; a default nobody takes, or one that is invalid for a taker, is an error.
+TEST(Deployment, DefaultsStateAValueOnceForEveryComponentThatTakesIt) {
+  const std::string xml = R"(<deployment name="a" domain="3">
+  <arg name="satellite" default="IBEX"/>
+  <defaults>
+    <param name="satellite" value="${arg.satellite}"/>
+    <param name="episode_dir" value="/tmp/ep"/>
+  </defaults>
+  <process name="p">
+    <component name="k" type="knowledge.Knowledge"/>
+    <component name="r" type="referee.Referee"><param name="satellite" value="CAPSTONE"/></component>
+    <component name="m" type="memory.Memory"/>
+  </process>
+</deployment>)";
+  auto r = sm::load_deployment(sm::test::write_temp_file("defaults.xml", xml), sm::Registry::instance());
+  ASSERT_TRUE(r.ok()) << r.report();
+  const auto& comps = r.deployment->processes[0].components;
+  EXPECT_EQ(comps[0].params.at("satellite"), "${arg.satellite}") << "knowledge takes the default";
+  EXPECT_EQ(comps[1].params.at("satellite"), "CAPSTONE") << "a component's own value wins";
+  EXPECT_EQ(comps[1].params.at("episode_dir"), "/tmp/ep");
+  EXPECT_EQ(comps[2].params.at("episode_dir"), "/tmp/ep");
+  EXPECT_FALSE(comps[0].params.count("episode_dir")) << "knowledge has no such param";
+  EXPECT_FALSE(comps[2].params.count("satellite"));
+
+  const std::string nobody = R"(<deployment name="a" domain="3">
+  <defaults><param name="satelite" value="IBEX"/></defaults>
+  <process name="p"><component name="k" type="knowledge.Knowledge"/></process>
+</deployment>)";
+  auto bad = sm::load_deployment(sm::test::write_temp_file("defaults-typo.xml", nobody), sm::Registry::instance());
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.report().find("defaults-typo.xml:2: error: no component in this deployment has a parameter 'satelite'"), std::string::npos)
+      << bad.report();
+
+  const std::string invalid = R"(<deployment name="a" domain="3">
+  <defaults><param name="max_steps" value="many"/></defaults>
+  <process name="p"><component name="agent" type="agent.Agent"/></process>
+</deployment>)";
+  auto inv = sm::load_deployment(sm::test::write_temp_file("defaults-bad.xml", invalid), sm::Registry::instance());
+  ASSERT_FALSE(inv.ok());
+  EXPECT_NE(inv.report().find("defaults-bad.xml:2: error: parameter 'max_steps' of 'agent' (from <defaults>)"), std::string::npos) << inv.report();
+}
+
+// The episode deployment states the model, its endpoint, the satellite and the episode folder once.
+TEST(Deployment, TheEpisodeDeploymentStatesEachSharedValueOnce) {
+  std::ifstream in(sm::test::source_dir() + "/deployment/episode.xml");
+  const std::string text((std::istreambuf_iterator<char>(in)), {});
+  for (const char* ref : {"${arg.model}", "${arg.vlm_url}", "${arg.episode_dir}\"", "${arg.delta_v_budget}", "${arg.observation_timeout}"}) {
+    std::size_t n = 0;
+    for (auto p = text.find(ref); p != std::string::npos; p = text.find(ref, p + 1)) ++n;
+    EXPECT_EQ(n, 1u) << ref << " is referenced " << n << " times";
+  }
+  auto r = sm::load_deployment(sm::test::source_dir() + "/deployment/episode.xml", sm::Registry::instance());
+  ASSERT_TRUE(r.ok()) << r.report();
+  for (const auto& p : r.deployment->processes)
+    for (const auto& c : p.components)
+      if (c.type == "health.Monitor") EXPECT_FALSE(c.params.count("watch")) << "health watches the whole deployment by default";
 }

@@ -8,6 +8,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "spacemind/core/bus.hpp"
+#include "spacemind/core/topics.hpp"
 #include "support/test_support.hpp"
 
 using namespace std::chrono_literals;
@@ -24,11 +26,12 @@ struct Episode {
   std::vector<json> steps;
 };
 
-Episode run(const std::vector<std::string>& args, std::chrono::seconds limit = 120s) {
+Episode run(const std::vector<std::string>& args, std::chrono::seconds limit = 120s, int domain = -1) {
   static int n = 0;
   Episode e;
   e.dir = fs::path(sm::test::write_temp_file("episodes/.keep", "")).parent_path() / ("ep" + std::to_string(++n));
-  std::vector<std::string> argv = {sm::test::spacemind_exe(), "run", "--domain", std::to_string(sm::test::unique_domain()), "--out", e.dir.string()};
+  if (domain < 0) domain = sm::test::unique_domain();
+  std::vector<std::string> argv = {sm::test::spacemind_exe(), "run", "--domain", std::to_string(domain), "--out", e.dir.string()};
   argv.insert(argv.end(), args.begin(), args.end());
   sm::test::Subprocess p(argv);
   e.rc = p.wait_exit(limit);
@@ -260,3 +263,63 @@ TEST(Episodes, UnknownTaskSatelliteModeOrConditionIsRefusedBeforeAnythingStarts)
     EXPECT_FALSE(fs::exists(dir)) << "nothing was started or written";
   }
 }
+
+// One owner per fact: control's delta-v ledger. The same executed moves give the same figure in
+// control's motion replies, its telemetry point, every StepRecord (steps.jsonl) and summary.json,
+// for kinematic dynamics (m, Euclidean per translation) and for Clohessy-Wiltshire (m/s, what the
+// backend reports).
+class DeltaVFigures : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(DeltaVFigures, AreTheSameInTheMotionRepliesTelemetryStepRecordsAndTheSummary) {
+  const std::string dynamics = GetParam();
+  sm::test::use_loopback_transport();
+  const int domain = sm::test::unique_domain();
+  sm::bus::Participant observer({domain, "delta-v-observer", ""});
+  std::mutex mu;
+  std::vector<json> replies;       // control's motion replies, in order
+  std::vector<double> telemetry;   // control.delta_v_used points
+  sm::bus::Reader<sm::ToolReply> r(observer, sm::topics::tool_backend_service("control") + "/reply", sm::bus::reply_qos(),
+                                   [&](const sm::ToolReply& x) {
+                                     auto j = json::parse(x.mcp_json(), nullptr, false);
+                                     if (!j.is_object() || !j.contains("structuredContent") || !j["structuredContent"].contains("delta_v")) return;
+                                     std::lock_guard<std::mutex> l(mu);
+                                     replies.push_back(j["structuredContent"]["delta_v"]);
+                                   });
+  sm::bus::Reader<sm::TelemetryPoint> t(observer, sm::topics::kTelemetry, sm::bus::QosPreset::Telemetry, [&](const sm::TelemetryPoint& p) {
+    if (p.name() != "control.delta_v_used") return;
+    std::lock_guard<std::mutex> l(mu);
+    telemetry.push_back(p.value());
+  });
+  Episode e = run({"--set", "dynamics=" + dynamics}, 120s, domain);
+  ASSERT_EQ(e.rc, 0) << why(e);
+  const std::string unit = dynamics == "cw" ? "m/s" : "m";
+  std::lock_guard<std::mutex> l(mu);
+  // the motion steps of steps.jsonl, each with the ledger its reply gave
+  std::vector<double> step_figures;
+  for (const auto& s : e.steps) {
+    EXPECT_EQ(s["delta_v_unit"], unit);
+    if (s["tool"] == "set_position" || s["tool"] == "set_attitude") step_figures.push_back(s["delta_v_used"].get<double>());
+  }
+  ASSERT_GE(step_figures.size(), 3u) << "the stand-in closes in with several moves";
+  // the agent may ask a capture-on-command backend for its first frame with a zero motion: free
+  if (replies.size() == step_figures.size() + 1 && replies.front()["used"].get<double>() == 0.0) replies.erase(replies.begin());
+  ASSERT_EQ(replies.size(), step_figures.size()) << "one reply per motion";
+  for (std::size_t i = 0; i < replies.size(); ++i) {
+    EXPECT_EQ(replies[i]["unit"], unit);
+    EXPECT_DOUBLE_EQ(replies[i]["used"].get<double>(), step_figures[i]) << "motion " << i + 1 << ": reply vs StepRecord";
+  }
+  ASSERT_FALSE(telemetry.empty());
+  EXPECT_DOUBLE_EQ(telemetry.back(), step_figures.back()) << "telemetry vs StepRecord";
+  EXPECT_DOUBLE_EQ(e.summary["delta_v_used"].get<double>(), std::round(step_figures.back() * 1000) / 1000) << "summary.json vs StepRecord";
+  EXPECT_EQ(e.summary["delta_v_unit"], unit);
+  EXPECT_GT(step_figures.back(), 0.0);
+  if (dynamics == "kinematic") {
+    double euclid = 0;
+    for (const auto& s : e.steps)
+      if (s["tool"] == "set_position" && s["tool_ok"] == true)
+        euclid += std::hypot(s["arguments"]["dx"].get<double>(), s["arguments"]["dy"].get<double>(), s["arguments"]["dz"].get<double>());
+    EXPECT_NEAR(step_figures.back(), euclid, 1e-9) << "Euclidean per executed translation";
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(KinematicAndOrbital, DeltaVFigures, ::testing::Values("kinematic", "cw"));

@@ -8,7 +8,7 @@
 #include "spacemind/codec/png.hpp"
 #include "spacemind/redis/contract.hpp"
 #include "support/components.hpp"
-#include "support/test_support.hpp"
+#include "support/bus_test.hpp"
 
 using namespace std::chrono_literals;
 namespace ct = sm::contract;
@@ -20,16 +20,13 @@ std::string image_json(std::uint64_t ts, int w = 8, int h = 6) {
   return ct::image_message(std::to_string(ts) + ".png", ts, w, h, sm::codec::encode_png(px.data(), w, h, 3));
 }
 
-class GatewayTest : public ::testing::Test {
+class GatewayTest : public sm::test::BusTest {
  protected:
   void SetUp() override {
-    sm::test::use_loopback_transport();
-    domain_ = sm::test::unique_domain();
-    host_ = std::make_unique<sm::bus::Participant>(sm::bus::ParticipantOptions{domain_, "gw-host", ""});
-    obs_ = std::make_unique<sm::bus::Participant>(sm::bus::ParticipantOptions{domain_, "observer", ""});
-    images_ = std::make_unique<sm::bus::Reader<sm::Image>>(*obs_, sm::topics::kImage, sm::bus::QosPreset::BulkImage);
-    lidar_ = std::make_unique<sm::bus::Reader<sm::Lidar>>(*obs_, sm::topics::kLidar, sm::bus::QosPreset::Sensor);
-    events_ = std::make_unique<sm::bus::Reader<sm::Event>>(*obs_, sm::topics::kEvent, sm::bus::QosPreset::Telemetry);
+    BusTest::SetUp();
+    images_ = reader<sm::Image>(sm::topics::kImage, sm::bus::QosPreset::BulkImage);
+    lidar_ = reader<sm::Lidar>(sm::topics::kLidar, sm::bus::QosPreset::Sensor);
+    events_ = reader<sm::Event>(sm::topics::kEvent, sm::bus::QosPreset::Telemetry);
     gw_ = sm::test::start_component(*host_, "gateway.Redis", "gateway_redis",
                                     {{"redis_port", std::to_string(redis_.port())}, {"max_payload_mib", "1"}, {"poll_hz", "20"}});
     ASSERT_TRUE(gw_);
@@ -83,8 +80,6 @@ class GatewayTest : public ::testing::Test {
   }
 
   sm::test::RedisServer redis_;
-  int domain_ = 0;
-  std::unique_ptr<sm::bus::Participant> host_, obs_;
   std::unique_ptr<sm::bus::Reader<sm::Image>> images_;
   std::unique_ptr<sm::bus::Reader<sm::Lidar>> lidar_;
   std::unique_ptr<sm::bus::Reader<sm::Event>> events_;
@@ -188,8 +183,8 @@ TEST_F(GatewayTest, PoseChangeOnDdsIsPublishedToRedisInRadians) {
   std::string err;
   ASSERT_TRUE(sub.connect({"127.0.0.1", redis_.port()}, &err));
   ASSERT_TRUE(sub.subscribe({ct::kPoseChangeChannel, ct::kExposureChannel}, &err));
-  sm::bus::Writer<sm::PoseChange> w(*obs_, sm::topics::kPoseChange, sm::bus::QosPreset::Command);
-  sm::bus::Writer<sm::Exposure> we(*obs_, sm::topics::kExposure, sm::bus::QosPreset::Command);
+  sm::bus::Writer<sm::PoseChange> w(*world_, sm::topics::kPoseChange, sm::bus::QosPreset::Command);
+  sm::bus::Writer<sm::Exposure> we(*world_, sm::topics::kExposure, sm::bus::QosPreset::Command);
   ASSERT_TRUE(w.wait_for_match(1, 10s));
   ASSERT_TRUE(we.wait_for_match(1, 10s));
   sm::PoseChange c;

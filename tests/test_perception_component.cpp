@@ -7,24 +7,21 @@
 #include "spacemind/codec/base64.hpp"
 #include "spacemind/sim/simulator.hpp"
 #include "support/components.hpp"
-#include "support/test_support.hpp"
+#include "support/bus_test.hpp"
 
 using namespace std::chrono_literals;
 using nlohmann::json;
 
 namespace {
 
-class PerceptionComponentTest : public ::testing::Test {
+class PerceptionComponentTest : public sm::test::BusTest {
  protected:
   void SetUp() override {
-    sm::test::use_loopback_transport();
-    domain_ = sm::test::unique_domain();
-    host_ = std::make_unique<sm::bus::Participant>(sm::bus::ParticipantOptions{domain_, "perception-host", ""});
-    world_ = std::make_unique<sm::bus::Participant>(sm::bus::ParticipantOptions{domain_, "world", ""});
-    img_w_ = std::make_unique<sm::bus::Writer<sm::Image>>(*world_, sm::topics::kImage, sm::bus::QosPreset::BulkImage);
-    seg_w_ = std::make_unique<sm::bus::Writer<sm::Segmentation>>(*world_, sm::topics::kSegmentation, sm::bus::QosPreset::BulkImage);
-    lidar_w_ = std::make_unique<sm::bus::Writer<sm::Lidar>>(*world_, sm::topics::kLidar, sm::bus::QosPreset::Sensor);
-    estimates_ = std::make_unique<sm::bus::Reader<sm::TargetEstimate>>(*world_, sm::topics::kTargetEstimate, sm::bus::QosPreset::Sensor);
+    BusTest::SetUp();
+    img_w_ = writer<sm::Image>(sm::topics::kImage, sm::bus::QosPreset::BulkImage);
+    seg_w_ = writer<sm::Segmentation>(sm::topics::kSegmentation, sm::bus::QosPreset::BulkImage);
+    lidar_w_ = writer<sm::Lidar>(sm::topics::kLidar, sm::bus::QosPreset::Sensor);
+    estimates_ = reader<sm::TargetEstimate>(sm::topics::kTargetEstimate, sm::bus::QosPreset::Sensor);
     comp_ = sm::test::start_component(*host_, "perception.Perception", "perception");
     ASSERT_TRUE(comp_);
     client_ = std::make_unique<sm::bus::Client<sm::ToolRequest, sm::ToolReply>>(*world_, sm::topics::tool_backend_service("perception"));
@@ -81,10 +78,8 @@ class PerceptionComponentTest : public ::testing::Test {
     return std::nullopt;
   }
 
-  int domain_ = 0;
   std::uint64_t stamp_ = 0;
   double truth_surface_ = 0;
-  std::unique_ptr<sm::bus::Participant> host_, world_;
   std::unique_ptr<sm::bus::Writer<sm::Image>> img_w_;
   std::unique_ptr<sm::bus::Writer<sm::Segmentation>> seg_w_;
   std::unique_ptr<sm::bus::Writer<sm::Lidar>> lidar_w_;

@@ -5,23 +5,20 @@
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
 #include "support/components.hpp"
-#include "support/test_support.hpp"
+#include "support/bus_test.hpp"
 
 using namespace std::chrono_literals;
 using nlohmann::json;
 
 namespace {
 
-class ToolsComponentTest : public ::testing::Test {
+class ToolsComponentTest : public sm::test::BusTest {
  protected:
   void SetUp() override {
-    sm::test::use_loopback_transport();
-    domain_ = sm::test::unique_domain();
-    host_ = std::make_unique<sm::bus::Participant>(sm::bus::ParticipantOptions{domain_, "flight", ""});
-    agent_ = std::make_unique<sm::bus::Participant>(sm::bus::ParticipantOptions{domain_, "agent", ""});
-    frames_ = std::make_unique<sm::bus::Writer<sm::FrameNotice>>(*agent_, sm::topics::kFrameNotice, sm::bus::QosPreset::Telemetry);
+    BusTest::SetUp();
+    frames_ = writer<sm::FrameNotice>(sm::topics::kFrameNotice, sm::bus::QosPreset::Telemetry);
     // A stand-in backend (as gateway_redis): answers every motion with the notice of a newer frame.
-    world_ = std::make_unique<sm::bus::Reader<sm::PoseChange>>(*agent_, sm::topics::kPoseChange, sm::bus::QosPreset::Command,
+    backend_ = reader<sm::PoseChange>(sm::topics::kPoseChange, sm::bus::QosPreset::Command,
                                                               [this](const sm::PoseChange&) {
                                                                 sm::FrameNotice f;
                                                                 f.name("frame.png");
@@ -30,11 +27,11 @@ class ToolsComponentTest : public ::testing::Test {
     for (auto [type, name] : {std::pair{"perception.Perception", "perception"}, std::pair{"control.Control", "control"},
                               std::pair{"knowledge.Knowledge", "knowledge"}, std::pair{"tools.Tools", "tools"}})
       make(type, name);
-    commands_ = std::make_unique<sm::bus::Client<sm::Command, sm::CommandAck>>(*agent_, sm::topics::kCommandService);
-    client_ = std::make_unique<sm::bus::Client<sm::ToolRequest, sm::ToolReply>>(*agent_, sm::topics::kToolService);
+    commands_ = std::make_unique<sm::bus::Client<sm::Command, sm::CommandAck>>(*world_, sm::topics::kCommandService);
+    client_ = std::make_unique<sm::bus::Client<sm::ToolRequest, sm::ToolReply>>(*world_, sm::topics::kToolService);
     ASSERT_TRUE(client_->wait_for_service(10s));
     ASSERT_TRUE(commands_->wait_for_service(10s));
-    ASSERT_TRUE(world_->wait_for_match(1, 10s));
+    ASSERT_TRUE(backend_->wait_for_match(1, 10s));
     ASSERT_TRUE(frames_->wait_for_match(1, 10s)) << "control reads frame notices";
   }
   void TearDown() override {
@@ -74,10 +71,8 @@ class ToolsComponentTest : public ::testing::Test {
     return ack && ack->accepted();
   }
 
-  int domain_ = 0;
-  std::unique_ptr<sm::bus::Participant> host_, agent_;
   std::unique_ptr<sm::bus::Writer<sm::FrameNotice>> frames_;
-  std::unique_ptr<sm::bus::Reader<sm::PoseChange>> world_;
+  std::unique_ptr<sm::bus::Reader<sm::PoseChange>> backend_;
   std::vector<std::unique_ptr<sm::Component>> comps_;
   std::unique_ptr<sm::bus::Client<sm::Command, sm::CommandAck>> commands_;
   std::unique_ptr<sm::bus::Client<sm::ToolRequest, sm::ToolReply>> client_;

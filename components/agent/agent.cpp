@@ -277,12 +277,7 @@ class Agent : public Component {
         runner.run(abort_);
       } catch (const std::exception& e) {
         emit_event(::sm::Severity::SEVERITY_ERROR, "episode_crashed", e.what());
-        ::sm::EpisodeStatus s;
-        s.episode_id(cfg.episode_id);
-        s.task(cfg.task), s.satellite(cfg.satellite), s.mode(cfg.mode), s.condition(cfg.condition);
-        s.state(::sm::EPISODE_ABORTED);
-        s.failure("aborted");
-        s.summary_json(json({{"detail", std::string("internal error: ") + e.what()}, {"terminated", false}}).dump());
+        ::sm::EpisodeStatus s = aborted_status(cfg, std::string("internal error: ") + e.what());
         status_->write(s);
       }
       running_ = false;

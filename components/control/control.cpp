@@ -23,7 +23,15 @@ std::string fmt(const char* f, double a, double b = 0, double c = 0, double d = 
   std::snprintf(buf, sizeof buf, f, a, b, c, d);
   return buf;
 }
-json number_arg(const char* description) { return {{"type", "number"}, {"description", description}}; }
+// An input schema of numbers, every one required and nothing else allowed.
+json numbers_schema(const std::vector<std::pair<const char*, const char*>>& args) {
+  json props = json::object(), required = json::array();
+  for (const auto& [name, description] : args) {
+    props[name] = {{"type", "number"}, {"description", description}};
+    required.push_back(name);
+  }
+  return {{"type", "object"}, {"properties", props}, {"required", required}, {"additionalProperties", false}};
+}
 }  // namespace
 
 class Control : public tools::ToolBackend {
@@ -241,33 +249,22 @@ class Control : public tools::ToolBackend {
                  "after the move has arrived. Limits: at most the deployment's step size, and never closer to the "
                  "surface than the keep-out distance; a refused move is not executed and the reason says what fits. "
                  "Example: dx=2.0, dy=0.0, dz=0.0 closes 2 m straight ahead.",
-                 {{"type", "object"},
-                  {"properties", {{"dx", number_arg("forward (+) / back (-), m")},
-                                  {"dy", number_arg("right (+) / left (-), m")},
-                                  {"dz", number_arg("down (+) / up (-), m")}}},
-                  {"required", {"dx", "dy", "dz"}},
-                  {"additionalProperties", false}},
+                 numbers_schema({{"dx", "forward (+) / back (-), m"}, {"dy", "right (+) / left (-), m"}, {"dz", "down (+) / up (-), m"}}),
                  nullptr, [](const json&) { return ToolResult::error("set_position runs asynchronously"); }});
     tools().add({"set_attitude", "Rotate the spacecraft",
                  "Rotate the servicer about its BODY axes, degrees: dyaw > 0 turns right, dpitch > 0 noses up, droll > 0 "
                  "rolls right. To bring a target that is right of the image centre to the centre, yaw right (dyaw > 0); "
                  "below the centre, pitch down (dpitch < 0). Typical steps 5-20 deg; the deployment limits each axis per "
                  "step. Returns once a new image taken after the turn has arrived.",
-                 {{"type", "object"},
-                  {"properties", {{"dpitch", number_arg("nose up (+) / down (-), degrees")},
-                                  {"droll", number_arg("roll right (+) / left (-), degrees")},
-                                  {"dyaw", number_arg("turn right (+) / left (-), degrees")}}},
-                  {"required", {"dpitch", "droll", "dyaw"}},
-                  {"additionalProperties", false}},
+                 numbers_schema({{"dpitch", "nose up (+) / down (-), degrees"},
+                                 {"droll", "roll right (+) / left (-), degrees"},
+                                 {"dyaw", "turn right (+) / left (-), degrees"}}),
                  nullptr, [](const json&) { return ToolResult::error("set_attitude runs asynchronously"); }});
     tools().add({"set_exposure", "Set camera exposure",
                  "Set the camera's exposure compensation in EV stops (0 = nominal, +1 doubles the light, -1 halves it), "
                  "within the deployment's range (normally -3 to +3). Use it when image_bright says the target is too "
                  "dark or too bright. Some backends apply it from the next captured frame.",
-                 {{"type", "object"},
-                  {"properties", {{"exposure_value", number_arg("EV stops, e.g. 1.5 or -2")}}},
-                  {"required", {"exposure_value"}},
-                  {"additionalProperties", false}},
+                 numbers_schema({{"exposure_value", "EV stops, e.g. 1.5 or -2"}}),
                  nullptr, [this](const json& a) { return set_exposure(a["exposure_value"].get<double>()); }});
   }
 

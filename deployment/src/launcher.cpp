@@ -257,7 +257,7 @@ class Launcher {
     c.pid = pid;
     c.started_at = Clock::now();
     c.restart_pending = false;
-    log_.info("started " + std::string(c.service ? "service " : "process ") + c.name + " (pid " + std::to_string(pid) + ")");
+    log_.info("started " + std::string(c.service ? "service " : "process ") + c.name + " (pid " + std::to_string(pid) + "): " + c.argv[0]);
     return true;
   }
 

@@ -17,6 +17,7 @@
 #include "launcher.hpp"
 #include "spacemind/core/bus.hpp"
 #include "spacemind/core/container.hpp"
+#include "spacemind/core/docs.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
 #include "spacemind/tools/mcp_server.hpp"
@@ -33,7 +34,7 @@ int usage() {
                "usage:\n"
                "  spacemind launch FILE.xml [--domain N] [--transport loopback|tuned|PROFILE.xml] [--duration S] [--arg NAME=VALUE]...\n"
                "  spacemind validate FILE.xml\n"
-               "  spacemind components\n"
+               "  spacemind components [--markdown TYPE]   (--markdown: the tables a component README embeds)\n"
                "  spacemind mcp [--domain N] [--http PORT [--bind 127.0.0.1] [--token T]] [--timeout S]   (stdio by default)\n"
                "  spacemind run [--task T] [--satellite S] [--mode standard|react|prospective] [--condition C1|C2|C3]\n"
                "                [--stress E1,...] [--tool-profile P] [--model ALIAS] [--vlm-url URL] [--out DIR]\n"
@@ -131,7 +132,18 @@ int cmd_validate(const Args& a) {
   return 0;
 }
 
-int cmd_components() {
+int cmd_components(const Args& a) {
+  if (a.opts.count("markdown")) {
+    const auto* e = sm::Registry::instance().find(a.get("markdown"));
+    if (!e) {
+      std::string known;
+      for (const auto& t : sm::Registry::instance().types()) known += " " + t;
+      std::fprintf(stderr, "spacemind components: no component type '%s' (types:%s)\n", a.get("markdown").c_str(), known.c_str());
+      return 2;
+    }
+    std::fputs(sm::component_markdown(e->info).c_str(), stdout);
+    return 0;
+  }
   for (const auto& t : sm::Registry::instance().types()) {
     const auto* e = sm::Registry::instance().find(t);
     std::printf("%s\n    %s\n", t.c_str(), e->info.description.c_str());
@@ -265,7 +277,7 @@ int main(int argc, char** argv) {
   try {
     if (sub == "launch") return cmd_launch(a);
     if (sub == "validate") return cmd_validate(a);
-    if (sub == "components") return cmd_components();
+    if (sub == "components") return cmd_components(a);
     if (sub == "command") return cmd_command(a);
     if (sub == "container") return cmd_container(a);
     if (sub == "mcp") return cmd_mcp(a);

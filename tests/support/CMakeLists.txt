@@ -9,6 +9,8 @@ target_include_directories(sm_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..
 target_compile_definitions(sm_test_support PRIVATE
   SM_TEST_PROFILES_DIR="${CMAKE_SOURCE_DIR}/deployment/profiles"
   SM_TEST_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  SM_TEST_BINARY_DIR="${CMAKE_BINARY_DIR}"
+  SM_TEST_CMAKE="${CMAKE_COMMAND}"
   SM_TEST_SPACEMIND_EXE="$<TARGET_FILE:spacemind>"
   SM_TEST_GROUND_LISTEN_EXE="$<TARGET_FILE:sm-ground-listen>"
   SM_TEST_BUS_ECHO_EXE="$<TARGET_FILE:sm-bus-echo>"

@@ -35,6 +35,8 @@ int unique_domain() {
 }
 
 std::string profiles_dir() { return SM_TEST_PROFILES_DIR; }
+std::string binary_dir() { return SM_TEST_BINARY_DIR; }
+std::string cmake_exe() { return SM_TEST_CMAKE; }
 std::string source_dir() { return SM_TEST_SOURCE_DIR; }
 std::string spacemind_exe() { return SM_TEST_SPACEMIND_EXE; }
 std::string ground_listen_exe() { return SM_TEST_GROUND_LISTEN_EXE; }
@@ -90,7 +92,7 @@ std::string write_temp_file(const std::string& name, const std::string& text) {
   return path;
 }
 
-Subprocess::Subprocess(std::vector<std::string> argv, std::map<std::string, std::string> extra_env, bool with_stdin) {
+Subprocess::Subprocess(std::vector<std::string> argv, std::map<std::string, std::string> extra_env, bool with_stdin, const std::string& cwd) {
   int in_fds[2] = {-1, -1};
   if (with_stdin && ::pipe2(in_fds, O_CLOEXEC) != 0) throw std::runtime_error("pipe failed");
   if (with_stdin) ::signal(SIGPIPE, SIG_IGN);  // a child that exits must not kill the test through its stdin
@@ -116,6 +118,7 @@ Subprocess::Subprocess(std::vector<std::string> argv, std::map<std::string, std:
     ::dup2(fds[1], STDOUT_FILENO);
     ::dup2(fds[1], STDERR_FILENO);
     if (with_stdin) ::dup2(in_fds[0], STDIN_FILENO);
+    if (!cwd.empty() && ::chdir(cwd.c_str()) != 0) ::_exit(126);
     ::execve(a[0], a.data(), e.data());
     ::_exit(127);
   }

@@ -28,6 +28,8 @@ std::string source_dir();
 std::string spacemind_exe();
 std::string ground_listen_exe();
 std::string bus_echo_exe();
+std::string binary_dir();  // the build folder
+std::string cmake_exe();   // the cmake that configured it
 
 // Writes text to a fresh file in a per-test temp dir; returns its path.
 std::string write_temp_file(const std::string& name, const std::string& text);
@@ -53,7 +55,9 @@ std::string sim_exe();
 
 class Subprocess {
  public:
-  Subprocess(std::vector<std::string> argv, std::map<std::string, std::string> extra_env = {}, bool with_stdin = false);
+  // cwd: the child's working directory (empty: the test's).
+  Subprocess(std::vector<std::string> argv, std::map<std::string, std::string> extra_env = {}, bool with_stdin = false,
+             const std::string& cwd = "");
   ~Subprocess();
   pid_t pid() const { return pid_; }
   // Waits until the combined stdout/stderr contains text. False on timeout or exit without it.

@@ -10,9 +10,10 @@
 #include <set>
 #include <sstream>
 
-#include "spacemind/vlm/json_text.hpp"
-#include "spacemind/codec/png.hpp"
 #include "spacemind/codec/base64.hpp"
+#include "spacemind/vlm/json_text.hpp"
+#include "spacemind/codec/base64.hpp"
+#include "spacemind/codec/png.hpp"
 
 namespace sm::standin {
 
@@ -32,32 +33,6 @@ const char* to_string(CallType t) {
   return "?";
 }
 
-std::string base64_decode(const std::string& in) {
-  static int table[256];
-  static bool init = false;
-  if (!init) {
-    std::fill(std::begin(table), std::end(table), -1);
-    const char* a = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    for (int i = 0; i < 64; ++i) table[static_cast<unsigned char>(a[i])] = i;
-    table['-'] = 62;
-    table['_'] = 63;
-    init = true;
-  }
-  std::string out;
-  out.reserve(in.size() * 3 / 4);
-  unsigned v = 0;
-  int bits = 0;
-  for (unsigned char c : in) {
-    if (table[c] < 0) continue;  // '=', whitespace
-    v = (v << 6) | table[c];
-    bits += 6;
-    if (bits >= 8) {
-      bits -= 8;
-      out += static_cast<char>((v >> bits) & 0xFF);
-    }
-  }
-  return out;
-}
 
 View look(const std::string& bytes, double hfov_deg) {
   View v;
@@ -112,7 +87,9 @@ Prompt parse_request(const json& body) {
           if (part.value("type", "") == "image_url" && part.contains("image_url")) {
             std::string url = part["image_url"].is_object() ? part["image_url"].value("url", "") : part["image_url"].is_string() ? part["image_url"].get<std::string>() : "";
             auto comma = url.find(',');
-            if (url.rfind("data:", 0) == 0 && comma != std::string::npos) p.images.push_back(base64_decode(url.substr(comma + 1)));
+            if (url.rfind("data:", 0) != 0 || comma == std::string::npos) continue;
+            // a data URL that is not base64 is an image the pilot cannot see (it does not guess)
+            if (auto bytes = codec::base64_decode_string(std::string_view(url).substr(comma + 1), nullptr)) p.images.push_back(std::move(*bytes));
           }
         }
     }

@@ -56,6 +56,4 @@ Action decide(const Prompt& p, const PilotOptions& o);
 // The assistant message (role, content, tool_calls) for any call.
 json answer(const json& body, const PilotOptions& o, CallType* type_out = nullptr);
 
-std::string base64_decode(const std::string& in);
-
 }  // namespace sm::standin

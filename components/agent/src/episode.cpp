@@ -45,20 +45,31 @@ EpisodeRunner::EpisodeRunner(EpisodeConfig config, const skills::Manifest& manif
                              const tools::ToolProfiles& profiles, Interfaces io)
     : cfg_(std::move(config)), manifest_(manifest), catalogue_(catalogue), profiles_(profiles), io_(io) {}
 
-::sm::EpisodeStatus EpisodeRunner::make_status(::sm::EpisodeState state, unsigned step, const std::string& failure, const json& summary) const {
+namespace {
+::sm::EpisodeStatus status_of(const EpisodeConfig& cfg, ::sm::EpisodeState state, unsigned step, const std::string& failure,
+                              const json& summary, const std::optional<Ledger>& ledger) {
   ::sm::EpisodeStatus s;
-  s.episode_id(cfg_.episode_id);
-  s.task(cfg_.task);
-  s.satellite(cfg_.satellite);
-  s.mode(cfg_.mode);
-  s.condition(cfg_.condition);
+  s.episode_id(cfg.episode_id);
+  s.task(cfg.task);
+  s.satellite(cfg.satellite);
+  s.mode(cfg.mode);
+  s.condition(cfg.condition);
   s.state(state);
   s.step(step);
   s.failure(failure);
   s.summary_json(summary.dump());
-  s.delta_v_used(ledger_ ? ledger_->used : 0.0);
-  s.delta_v_unit(ledger_ ? ledger_->unit : std::string("m"));
+  s.delta_v_used(ledger ? ledger->used : 0.0);
+  s.delta_v_unit(ledger ? ledger->unit : std::string("m"));
   return s;
+}
+}  // namespace
+
+::sm::EpisodeStatus aborted_status(const EpisodeConfig& config, const std::string& detail) {
+  return status_of(config, ::sm::EPISODE_ABORTED, 0, "aborted", {{"detail", detail}, {"terminated", false}}, std::nullopt);
+}
+
+::sm::EpisodeStatus EpisodeRunner::make_status(::sm::EpisodeState state, unsigned step, const std::string& failure, const json& summary) const {
+  return status_of(cfg_, state, step, failure, summary, ledger_);
 }
 
 ::sm::EpisodeStatus EpisodeRunner::finish(::sm::EpisodeState state, const std::string& failure, const std::string& detail, json summary) {

@@ -137,6 +137,9 @@ struct Interfaces {
   Clock& clock;
 };
 
+// The status of an episode that ended before the runner could end it (an internal error).
+::sm::EpisodeStatus aborted_status(const EpisodeConfig& config, const std::string& detail);
+
 class EpisodeRunner {
  public:
   EpisodeRunner(EpisodeConfig config, const skills::Manifest& manifest, const std::vector<skills::Skill>& catalogue,

@@ -3,32 +3,13 @@
 #include <algorithm>
 #include <chrono>
 
+#include "spacemind/codec/base64.hpp"
 #include "spacemind/vlm/json_text.hpp"
 
 namespace sm::agent {
 
 namespace {
 
-std::string b64decode(const std::string& in) {
-  static int t[256];
-  static bool init = false;
-  if (!init) {
-    std::fill(std::begin(t), std::end(t), -1);
-    const char* a = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    for (int i = 0; i < 64; ++i) t[static_cast<unsigned char>(a[i])] = i;
-    init = true;
-  }
-  std::string out;
-  unsigned v = 0;
-  int bits = 0;
-  for (unsigned char c : in) {
-    if (t[c] < 0) continue;
-    v = (v << 6) | t[c];
-    bits += 6;
-    if (bits >= 8) out += static_cast<char>((v >> (bits -= 8)) & 0xFF);
-  }
-  return out;
-}
 
 std::string collapse(const std::string& s, std::size_t n) {
   std::string out;
@@ -88,8 +69,12 @@ ToolOutcome outcome_from_mcp(const json& result) {
     if (!c.is_object()) continue;
     const std::string type = c.value("type", "");
     if (type == "text") o.text += (o.text.empty() ? "" : "\n") + c.value("text", "");
-    if (type == "image" && c.contains("data") && c["data"].is_string())
-      o.images.push_back({b64decode(c["data"].get<std::string>()), c.value("mimeType", "")});
+    if (type == "image" && c.contains("data") && c["data"].is_string()) {
+      std::string err;
+      auto bytes = codec::base64_decode_string(c["data"].get_ref<const std::string&>(), &err);
+      if (bytes) o.images.push_back({std::move(*bytes), c.value("mimeType", "")});
+      else o.text += (o.text.empty() ? "" : "\n") + std::string("(an image the tool returned is unreadable: ") + err + ")";
+    }
   }
   if (result.contains("structuredContent")) o.structured = result["structuredContent"];
   return o;

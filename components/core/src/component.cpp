@@ -108,8 +108,7 @@ bool Component::run_lifecycle(const char* what, void (Component::*handler)(), ::
       state_ = next;
       return true;
     } catch (const std::exception& e) {
-      ++errors_;
-      log_.error(std::string(what) + " failed: " + e.what());
+      log_.error(std::string(what) + " failed: " + e.what());  // the ERROR event below counts it
       emit_event(::sm::Severity::SEVERITY_ERROR, std::string(what) + "_failed", e.what());
       return false;
     }

@@ -1,0 +1,1 @@
+#include "spacemind/sim/simulator.hpp"  // rule 1: from backends/

@@ -1,0 +1,1 @@
+#include "spacemind/vlm/client.hpp"  // rule 5: core includes a library

@@ -1,0 +1,1 @@
+#include "router.hpp"  // rule 4: the skill gateway's private header

@@ -1,0 +1,1 @@
+#include <fastdds/dds/domain/DomainParticipant.hpp>  // rule 3: vendor header

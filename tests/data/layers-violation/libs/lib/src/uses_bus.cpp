@@ -1,0 +1,1 @@
+#include "spacemind/core/bus.hpp"  // rule 2: a library on the bus
