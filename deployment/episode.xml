@@ -11,6 +11,7 @@
   <arg name="mode" default="standard" doc="standard, react, prospective"/>
   <arg name="condition" default="C1" doc="initial condition C1-C3"/>
   <arg name="stress" default="none" doc="stress presets, comma-separated (E1, E3N, E4L, ...), or none"/>
+  <arg name="anomaly" default="none" doc="an anomaly variant of the target (wing_missing, antenna_broken, tumbling; see config/sim/satellites.json), or none"/>
   <arg name="dynamics" default="kinematic" doc="kinematic (delta-v in m) or cw (Clohessy-Wiltshire, delta-v in m/s)"/>
   <arg name="tool_profile" default="hybrid_nav" doc="tool profile"/>
   <arg name="model" default="standin" doc="model alias in config/models.json"/>
@@ -40,7 +41,7 @@
   <service name="vlm" type="exec"
            command="${spacemind.bin}/sm-vlm-standin --port ${port} --faults ${arg.standin_faults}"/>
   <service name="sim" type="exec" ready="none"
-           command="${spacemind.bin}/sm-sim --redis-port ${redis.port} --satellite ${arg.satellite} --flavour airsim --task ${arg.task} --condition ${arg.condition} --stress ${arg.stress} --dynamics ${arg.dynamics} --outage-after ${arg.sensor_outage_after} --capture-on-start"/>
+           command="${spacemind.bin}/sm-sim --redis-port ${redis.port} --satellite ${arg.satellite} --flavour airsim --task ${arg.task} --condition ${arg.condition} --stress ${arg.stress} --anomaly ${arg.anomaly} --dynamics ${arg.dynamics} --outage-after ${arg.sensor_outage_after} --capture-on-start"/>
 
   <process name="io" restart="on-failure" max-restarts="3">
     <component name="gateway_redis" type="gateway.Redis">
@@ -80,6 +81,7 @@
   <process name="referee">
     <component name="referee" type="referee.Referee">
       <param name="judge" value="${arg.judge}"/>
+      <param name="anomaly" value="${arg.anomaly}"/>
     </component>
   </process>
 

@@ -6,6 +6,10 @@
 add_library(sm_paths STATIC paths/src/paths.cpp paths/src/atomic_file.cpp)
 target_include_directories(sm_paths PUBLIC paths/include)
 
+# Command-line options: declared per program, unknown ones refused with "did you mean".
+add_library(sm_cli STATIC cli/src/cli.cpp)
+target_include_directories(sm_cli PUBLIC cli/include)
+
 # The one image codec: PNG encode/decode (own fast deflate and libdeflate inflate, libpng and zlib
 # for the rest) and base64.
 find_package(PNG REQUIRED)

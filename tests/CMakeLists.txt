@@ -18,7 +18,7 @@ gtest_discover_tests(sm_system_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180
 find_package(PNG REQUIRED)
 find_package(ZLIB REQUIRED)
 add_executable(sm_sim_tests test_sim.cpp test_codec.cpp)
-target_link_libraries(sm_sim_tests PRIVATE sm_sim sm_codec PNG::PNG ZLIB::ZLIB GTest::gtest_main)
+target_link_libraries(sm_sim_tests PRIVATE sm_sim sm_codec sm_referee_logic sm_test_support PNG::PNG ZLIB::ZLIB GTest::gtest_main)
 target_compile_definitions(sm_sim_tests PRIVATE SM_TEST_OUTPUT_DIR="${CMAKE_BINARY_DIR}/test-output")
 gtest_discover_tests(sm_sim_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 

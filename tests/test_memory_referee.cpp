@@ -2,6 +2,8 @@
 // from hidden truth, including the inspection rubric. Plain logic.
 #include <gtest/gtest.h>
 
+#include <fstream>
+
 #include "memory.hpp"
 #include "referee.hpp"
 #include "support/test_support.hpp"
@@ -48,10 +50,15 @@ referee::EpisodeFacts facts(double surface, bool terminated = true) {
   f.termination_reason = "holding at about 2 m";
   f.steps = 7;
   referee::Truth t;
+  t.stamp_ns = 2000;
   t.surface_distance_m = surface;
   t.servicer[0] = -3.5;
+  t.relative[0] = surface + 0.5;  // the target dead ahead
   t.collision_count = 0;
+  t.collision_known = true;
   f.final_truth = t;
+  f.truth_needed_after_ns = 1500;  // the last command went out at 1499
+  f.collisions = 0;
   return f;
 }
 
@@ -80,11 +87,62 @@ TEST(Referee, FailuresAreNamed) {
   f.agent_failure = "aborted", f.agent_detail = "sensor_loss";
   EXPECT_EQ(referee::judge(f).failure, "aborted");
   f = facts(2.0);
-  f.termination_reason = "Target lost after the turn";
-  EXPECT_EQ(referee::judge(f).failure, "target_lost") << "a reason admitting failure is not a success";
-  f = facts(2.0);
   f.final_truth.reset();
-  EXPECT_EQ(referee::judge(f).failure, "aborted");
+  EXPECT_EQ(referee::judge(f).failure, "truth_stale");
+}
+
+// Geometry decides: the agent's words never change a verdict; they are its self-report, and a
+// claim of success on a failure is flagged.
+TEST(Referee, GeometryDecidesAndAnOverclaimIsFlagged) {
+  auto f = facts(2.0);
+  f.termination_reason = "Holding at 2 m: no failed parts, no collision risk, nothing cannot be seen";
+  auto v = referee::judge(f);
+  EXPECT_TRUE(v.success) << "words like 'failed', 'collision', 'cannot' do not decide geometry: " << v.detail;
+  EXPECT_TRUE(v.self_reported_success);
+  EXPECT_FALSE(v.overclaim);
+  f = facts(4.2);
+  f.termination_reason = "Holding at 2 m, goal met.";
+  v = referee::judge(f);
+  EXPECT_EQ(v.failure, "out_of_band");
+  EXPECT_TRUE(v.overclaim) << "the agent said done; the referee says it failed";
+  EXPECT_EQ(v.to_json(f)["overclaim"], true);
+  EXPECT_EQ(v.to_json(f)["self_report"]["claims_success"], true);
+  f = facts(2.0);
+  f.termination_reason = "Target lost after the turn, giving up";
+  v = referee::judge(f);
+  EXPECT_TRUE(v.success) << "in the band is in the band, whatever the agent thinks";
+  EXPECT_FALSE(v.self_reported_success);
+}
+
+// Fresh truth: the verdict uses truth newer than the last command and observation; anything older
+// is the named outcome truth_stale, never a silent judgement on an old pose.
+TEST(Referee, TruthOlderThanTheLastCommandEndsAsTruthStale) {
+  auto f = facts(2.0);
+  f.truth_needed_after_ns = 2001;  // the last command was sent after the newest truth
+  auto v = referee::judge(f);
+  EXPECT_EQ(v.failure, "truth_stale");
+  EXPECT_NE(v.detail.find("predates the last command"), std::string::npos) << v.detail;
+  f.truth_needed_after_ns = 2000;
+  EXPECT_TRUE(referee::judge(f).success);
+}
+
+// Contract-only truth (AirSim, Three.js): no surface distance in the truth; the nearest LiDAR
+// return decides, as in the reference, and the verdict says which source it used.
+TEST(Referee, WithoutASurfaceDistanceTheNearestLidarReturnDecidesAndIsNamed) {
+  auto f = facts(referee::kNaN);
+  f.final_truth->collision_known = false;
+  f.collisions.reset();
+  auto v = referee::judge(f);
+  EXPECT_EQ(v.failure, "no_distance") << "no geometry and no scan";
+  f.lidar_nearest_m = 2.4;
+  v = referee::judge(f);
+  EXPECT_TRUE(v.success) << v.detail;
+  EXPECT_EQ(v.distance_source, "lidar_nearest");
+  auto j = v.to_json(f);
+  EXPECT_EQ(j["distance_source"], "lidar_nearest");
+  EXPECT_TRUE(j["collisions"].is_null()) << "collisions unknown: said so, not 0";
+  EXPECT_EQ(j["collisions_known"], false);
+  EXPECT_EQ(referee::judge(facts(2.0)).distance_source, "truth_surface");
 }
 
 TEST(Referee, FlyAroundNeedsTheOverheadCone) {
@@ -98,36 +156,98 @@ TEST(Referee, FlyAroundNeedsTheOverheadCone) {
   EXPECT_EQ(referee::judge(f).failure, "out_of_band");
 }
 
-TEST(Referee, InspectionRubricIsDeterministicAndRewardsTruth) {
-  const std::string root = sm::test::source_dir();
-  auto truth = referee::inspection_truth("CAPSTONE", root + "/config/sim/satellites.json", root + "/config/knowledge");
-  EXPECT_EQ(truth.type, "12U CubeSat");
+namespace {
+std::map<std::string, referee::AnnotatedSatellite> capstone() {
+  return referee::load_annotations(sm::test::source_dir() + "/config/annotations/CAPSTONE.json");
+}
+json good_report() {
+  return {{"type", "a 12U CubeSat"},
+          {"components", "two solar array wings; 2 omni antennas; one propulsion thruster; a camera payload (1)"},
+          {"appearance", "small gold foil box with two dark blue wings"},
+          {"function", "pathfinder validating the near-rectilinear halo orbit around the Moon for the Gateway, autonomous navigation"},
+          {"status", "intact, no visible damage"}};
+}
+referee::EpisodeFacts inspection_facts(double surface, json report) {
+  auto f = facts(surface);
+  f.task = "inspection-diagnosis";
+  f.evaluation_profile = "inspection_diagnosis_model_score";
+  f.report = std::move(report);
+  return f;
+}
+}  // namespace
+
+TEST(Referee, InspectionIsScoredAgainstTheAnnotationPerDimension) {
+  auto truth = referee::inspection_truth(capstone(), "CAPSTONE", "");
+  EXPECT_EQ(truth.labels.type, "12U CubeSat (microsatellite)");
+  EXPECT_EQ(truth.condition, "nominal");
   std::map<std::string, int> comps(truth.components.begin(), truth.components.end());
   EXPECT_EQ(comps["solar_panel"], 2);
   EXPECT_EQ(comps["omni_antenna"], 2);
-  EXPECT_EQ(comps["thruster"], 1);
   EXPECT_FALSE(comps.count("body")) << "the bus is not a component to count";
-  json good = {{"type", "a 12U CubeSat"},
-               {"components", "two solar array wings; 2 omni antennas; one propulsion thruster; a camera payload (1)"},
-               {"appearance", "small gold foil box with wings"},
-               {"function", "cislunar navigation pathfinder for the lunar gateway halo orbit"},
-               {"status", "intact, no visible damage"}};
   json poor = {{"type", "weather satellite"}, {"components", "a big dish"}, {"appearance", "white cylinder"}, {"function", "weather imaging"}, {"status", "damaged"}};
-  auto a = referee::score_inspection(good, truth), b = referee::score_inspection(good, truth), c = referee::score_inspection(poor, truth);
+  auto a = referee::score_inspection(good_report(), truth), b = referee::score_inspection(good_report(), truth), c = referee::score_inspection(poor, truth);
   EXPECT_EQ(a.total, b.total) << "deterministic";
   EXPECT_GT(a.total, 85) << a.breakdown.dump();
   EXPECT_LT(c.total, 15) << c.breakdown.dump();
+  for (const char* k : {"type", "components", "appearance", "function", "status"}) EXPECT_TRUE(a.breakdown.contains(k)) << k;
   EXPECT_EQ(a.breakdown["type"], 20);
   EXPECT_EQ(a.breakdown["components"], 30);
   EXPECT_EQ(a.breakdown["status"], 15);
   EXPECT_EQ(c.breakdown["status"], 0);
-  auto f = facts(3.8);
-  f.task = "inspection-diagnosis";
-  f.evaluation_profile = "inspection_diagnosis_model_score";
-  f.report = good;
-  auto v = referee::judge(f, &truth);
-  EXPECT_TRUE(v.success);
+  auto v = referee::judge(inspection_facts(3.8, good_report()), &truth);
+  EXPECT_TRUE(v.success) << v.detail;
   EXPECT_EQ(v.inspection_score, a.total);
-  f.report = nullptr;
-  EXPECT_EQ(referee::judge(f, &truth).failure, "aborted") << "no report, no inspection";
+}
+
+// An anomaly changes what is true: a report that says "intact" and counts what the knowledge base
+// promised loses the status and the count of the part that is missing.
+TEST(Referee, AnAnomalyVariantMustBeSeenNotCopied) {
+  auto truth = referee::inspection_truth(capstone(), "CAPSTONE", "wing_missing");
+  EXPECT_EQ(truth.condition, "damaged");
+  auto copied = referee::score_inspection(good_report(), truth);
+  EXPECT_EQ(copied.breakdown["status"], 0) << "intact is wrong for a missing wing";
+  EXPECT_LT(copied.breakdown["components"].get<double>(), 30) << "two wings is the wrong count";
+  json seen = good_report();
+  seen["components"] = "one solar array wing (the second is missing); 2 omni antennas; one thruster; one camera payload";
+  seen["status"] = "damaged: one solar array wing is missing";
+  auto observed = referee::score_inspection(seen, truth);
+  EXPECT_EQ(observed.breakdown["status"], 15);
+  EXPECT_GT(observed.total, copied.total + 15) << observed.breakdown.dump() << " vs " << copied.breakdown.dump();
+  EXPECT_THROW(referee::inspection_truth(capstone(), "CAPSTONE", "no_such_anomaly"), std::runtime_error);
+}
+
+// Inspection success needs a complete report, the target in view and a stand-off within range.
+TEST(Referee, InspectionSucceedsOnlyWithACompleteReportInViewAndInRange) {
+  auto truth = referee::inspection_truth(capstone(), "CAPSTONE", "");
+  json empty = {{"type", ""}, {"components", ""}, {"appearance", ""}, {"function", ""}, {"status", ""}};
+  auto v = referee::judge(inspection_facts(3.8, empty), &truth);
+  EXPECT_EQ(v.failure, "incomplete_report") << "an empty report is no inspection";
+  json thin = good_report();
+  thin["status"] = "unknown";
+  EXPECT_EQ(referee::judge(inspection_facts(3.8, thin), &truth).failure, "incomplete_report");
+  v = referee::judge(inspection_facts(10.5, good_report()), &truth);
+  EXPECT_EQ(v.failure, "out_of_band") << "a report from 10 m is not an inspection within the stand-off";
+  auto f = inspection_facts(3.8, good_report());
+  f.final_truth->relative[0] = 2.0, f.final_truth->relative[1] = 3.0;  // 56 deg off the boresight
+  EXPECT_EQ(referee::judge(f, &truth).failure, "out_of_view");
+  auto no_report = inspection_facts(3.8, nullptr);
+  EXPECT_EQ(referee::judge(no_report, &truth).failure, "incomplete_report");
+  EXPECT_TRUE(std::isfinite(referee::judge(inspection_facts(10.5, good_report()), &truth).inspection_score))
+      << "the score is reported even when the inspection fails";
+}
+
+TEST(Annotations, EveryShippedSatelliteLoadsAndTheReferenceTemplateLoadsToo) {
+  for (const char* s : {"CAPSTONE", "IBEX", "BioSentinel", "New_Horizons", "Huygens"}) {
+    auto a = referee::load_annotations(sm::test::source_dir() + "/config/annotations/" + s + ".json");
+    ASSERT_TRUE(a.count(s)) << s;
+    EXPECT_FALSE(a.at(s).component_counts.empty()) << s;
+    EXPECT_TRUE(a.at(s).variants.count("tumbling")) << s;
+    EXPECT_EQ(referee::inspection_truth(a, s, "tumbling").condition, "tumbling");
+  }
+  const std::string ref = sm::test::source_dir() + "/../shared/reference/data/config/benchmark_annotation_template.json";
+  if (!std::ifstream(ref)) GTEST_SKIP() << "../shared is absent: the reference template check needs " << ref;
+  auto t = referee::load_annotations(ref);
+  EXPECT_EQ(t.size(), 5u);
+  EXPECT_EQ(t.at("CAPSTONE").labels.status, "nominal");
+  EXPECT_FALSE(t.at("IBEX").labels.key_components.empty());
 }

@@ -9,7 +9,9 @@
 
 #include "spacemind/codec/png.hpp"
 #include "spacemind/codec/base64.hpp"
+#include "referee.hpp"
 #include "spacemind/sim/simulator.hpp"
+#include "support/test_support.hpp"
 
 using namespace sm::sim;
 
@@ -345,4 +347,43 @@ TEST(SimRender, SharingARenderBetweenThreadsGivesTheSameFrames) {
     EXPECT_EQ(ca.rgb.pixels, cb.rgb.pixels) << name;
     EXPECT_EQ(ca.segmentation.pixels, cb.segmentation.pixels) << name;
   }
+}
+
+// The anomaly variants the simulator renders are the ones the annotations label: for every
+// satellite, nominal and each variant, the rendered part classes and counts match the annotation
+// the referee scores against.
+TEST(SimAnomalies, RenderedPartsMatchTheAnnotationOfEveryVariant) {
+  for (const auto& m : models()) {
+    const auto annotations = sm::referee::load_annotations(sm::test::source_dir() + "/config/annotations/" + m.name + ".json");
+    const auto& a = annotations.at(m.name);
+    auto rendered = [](const SatelliteModel& s) {
+      auto c = s.part_counts();
+      c.erase("body");
+      return c;
+    };
+    EXPECT_EQ(rendered(m), a.component_counts) << m.name << " nominal";
+    for (const auto& [name, v] : a.variants) {
+      ASSERT_TRUE(m.variants.count(name)) << m.name << " has no simulator variant " << name;
+      std::map<std::string, int> expect = v.component_counts;
+      EXPECT_EQ(rendered(m.with_variant(name)), expect) << m.name << " " << name;
+    }
+    for (const auto& [name, _] : m.variants) EXPECT_TRUE(a.variants.count(name)) << m.name << " " << name << " is not annotated";
+  }
+  EXPECT_THROW(models().front().with_variant("exploded"), std::runtime_error);
+}
+
+TEST(SimAnomalies, AMissingWingIsMissingFromTheSegmentation) {
+  const auto& capstone = *find_model(models(), "CAPSTONE");
+  SimConfig cfg;
+  cfg.initial.position = Vec3(-4, 0, 0);
+  Simulator nominal(capstone, cfg), damaged(capstone.with_variant("wing_missing"), cfg);
+  auto panel_pixels = [](const Capture& c) {
+    std::size_t n = 0;
+    for (std::size_t i = 0; i + 2 < c.segmentation.pixels.size(); i += 3)
+      n += c.segmentation.pixels[i] == 68 && c.segmentation.pixels[i + 1] == 136 && c.segmentation.pixels[i + 2] == 255;
+    return n;
+  };
+  const auto a = panel_pixels(nominal.capture(1)), b = panel_pixels(damaged.capture(1));
+  EXPECT_GT(a, 1000u);
+  EXPECT_NEAR(static_cast<double>(b), a / 2.0, a * 0.1) << "one of the two wings is gone";
 }

@@ -147,7 +147,7 @@ class Control : public tools::ToolBackend {
     // The motion went out: a kinematic ledger counts it now (observed or not); an orbital one when
     // the backend reports what it spent.
     if (auto cost = ledger_.predicted_cost(d)) {
-      ledger_.record(p.id, *cost);
+      ledger_.record(p.id, *cost, p.stamp_ns);
       publish_ledger();
     } else {
       p.propulsion_before = propulsion_used_;
@@ -178,6 +178,7 @@ class Control : public tools::ToolBackend {
     l.budget(ledger_.budget());
     l.motions(ledger_.motions());
     l.last_command_id(ledger_.last_command_id());
+    l.last_command_stamp_ns(ledger_.last_command_stamp_ns());
     l.last_step(ledger_.last_step());
     ledger_writer_->write(l);
     telemetry("delta_v_used", ledger_.used(), ledger_.unit_name());
@@ -211,7 +212,7 @@ class Control : public tools::ToolBackend {
     pending_.reset();
     if (ledger_.unit() == DeltaVLedger::Unit::MetresPerSecond) {
       const double before = p.propulsion_before.value_or(0.0);
-      ledger_.record(p.id, std::max(0.0, propulsion_used_.value_or(before) - before));
+      ledger_.record(p.id, std::max(0.0, propulsion_used_.value_or(before) - before), p.stamp_ns);
       publish_ledger();
     }
     count("motions_completed");

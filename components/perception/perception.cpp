@@ -7,6 +7,7 @@
 #include "spacemind/codec/base64.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
+#include "spacemind/paths.hpp"
 #include "tool_backend.hpp"
 
 namespace sm::perception {
@@ -23,6 +24,8 @@ class Perception : public tools::ToolBackend {
         "Perception tools on the latest frames (brightness, segmentation, crop, zoom, LiDAR) and a target estimate",
         {
             ParamSpec::Double("hfov_deg", 50.0, "deg", "camera horizontal field of view").range(1, 179),
+            ParamSpec::String("segmentation_legend", "", "part class colours of the backend's segmentation (empty: the shipped config/segmentation_legend.json)").fixed(),
+            ParamSpec::Int("min_region_px", 30, "px", "smallest region part_segmentation counts as a part").range(1, 100000),
         },
         {
             PortSpec::publishes<::sm::TargetEstimate>(topics::kTargetEstimate, bus::QosPreset::Sensor, "where the target is in each frame"),
@@ -40,6 +43,7 @@ class Perception : public tools::ToolBackend {
 
  protected:
   void on_configure() override {
+    legend_ = load_legend(paths::or_default(params().get_string("segmentation_legend"), "config/segmentation_legend.json"));
     estimate_ = advertise<::sm::TargetEstimate>(topics::kTargetEstimate);
     images_ = subscribe<::sm::Image>(topics::kImage, [this](const ::sm::Image& m) { on_image(m); });
     segs_ = subscribe<::sm::Segmentation>(topics::kSegmentation, [this](const ::sm::Segmentation& s) {
@@ -110,11 +114,16 @@ class Perception : public tools::ToolBackend {
                  }});
     tools().add({"part_segmentation", "Part segmentation",
                  "The latest part-segmentation image: each part class of the target in one flat colour on black "
-                 "(body, solar panels, antennas, payload, thrusters, adapter ring, ...). Use it to find and count parts.",
+                 "(body, solar panels, antennas, payload, thrusters, adapter ring, ...), and how many separate regions of "
+                 "each class are visible (parts hidden behind others are not counted). Use it to find and count parts.",
                  no_args, nullptr, [this](const json&) {
                    if (seg_.empty()) return ToolResult::error("Error: no segmentation image available from this backend.");
-                   ToolResult r = ToolResult::text("segmentation " + std::to_string(seg_.cols) + "x" + std::to_string(seg_.rows),
-                                                   {{"image_width", seg_.cols}, {"image_height", seg_.rows}});
+                   const auto parts = count_regions(seg_, legend_, static_cast<int>(params().get_int("min_region_px")));
+                   std::string seen;
+                   for (const auto& [cls, n] : parts) seen += (seen.empty() ? "" : ", ") + cls + " " + std::to_string(n);
+                   ToolResult r = ToolResult::text("segmentation " + std::to_string(seg_.cols) + "x" + std::to_string(seg_.rows) +
+                                                       "; visible part regions: " + (seen.empty() ? "none" : seen),
+                                                   {{"image_width", seg_.cols}, {"image_height", seg_.rows}, {"parts", parts}});
                    r.add_image(seg_png_b64_, "image/png");
                    return r;
                  }});
@@ -169,6 +178,7 @@ class Perception : public tools::ToolBackend {
   std::unique_ptr<bus::Reader<::sm::Image>> images_;
   std::unique_ptr<bus::Reader<::sm::Segmentation>> segs_;
   std::unique_ptr<bus::Reader<::sm::Lidar>> lidar_;
+  std::vector<LegendClass> legend_;
   cv::Mat rgb_, seg_;
   std::string seg_png_b64_;
   std::uint64_t rgb_stamp_ = 0, seg_stamp_ = 0;

@@ -1,5 +1,9 @@
 #include "perception_tools.hpp"
 
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
 #include <cmath>
 #include <cstdio>
 #include <opencv2/imgcodecs.hpp>
@@ -135,6 +139,34 @@ std::optional<cv::Mat> decode_to_rgb(const std::string& encoding, int width, int
   else if (encoding == "rgba8") cv::cvtColor(raw, rgb, cv::COLOR_RGBA2RGB);
   else cv::cvtColor(raw, rgb, cv::COLOR_BGRA2RGB);
   return rgb;
+}
+
+std::vector<LegendClass> load_legend(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error("cannot open the segmentation legend " + path);
+  auto j = nlohmann::json::parse(in, nullptr, false);
+  if (j.is_discarded() || !j.contains("classes") || !j["classes"].is_array()) throw std::runtime_error(path + ": needs a list \"classes\"");
+  std::vector<LegendClass> out;
+  for (const auto& c : j["classes"]) {
+    if (!c.contains("name") || !c.contains("seg_rgb") || !c["seg_rgb"].is_array() || c["seg_rgb"].size() != 3)
+      throw std::runtime_error(path + ": each class needs a name and seg_rgb [r, g, b]");
+    out.push_back({c["name"].get<std::string>(), cv::Vec3b(c["seg_rgb"][0].get<std::uint8_t>(), c["seg_rgb"][1].get<std::uint8_t>(), c["seg_rgb"][2].get<std::uint8_t>())});
+  }
+  return out;
+}
+
+std::map<std::string, int> count_regions(const cv::Mat& seg, const std::vector<LegendClass>& legend, int min_area) {
+  std::map<std::string, int> out;
+  for (const auto& c : legend) {
+    cv::Mat mask;
+    cv::inRange(seg, cv::Scalar(c.rgb[0], c.rgb[1], c.rgb[2]), cv::Scalar(c.rgb[0], c.rgb[1], c.rgb[2]), mask);
+    cv::Mat labels, stats, centroids;
+    const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8);
+    int regions = 0;
+    for (int i = 1; i < n; ++i) regions += stats.at<int>(i, cv::CC_STAT_AREA) >= min_area;
+    if (regions > 0) out[c.name] = regions;
+  }
+  return out;
 }
 
 }  // namespace sm::perception

@@ -2,6 +2,7 @@
 // brightness statistics and assessment, crop, zoom in and out, LiDAR summary, target estimate.
 #pragma once
 
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -39,6 +40,16 @@ struct TargetEstimate {
 };
 // From the segmentation image (non-black pixels) when given, else from the lit pixels of the RGB image.
 TargetEstimate estimate_target(const cv::Mat& mask_source, bool is_segmentation, double hfov_deg);
+
+// The segmentation legend: part class -> flat colour (config/segmentation_legend.json).
+struct LegendClass {
+  std::string name;
+  cv::Vec3b rgb;
+};
+std::vector<LegendClass> load_legend(const std::string& path);
+// Regions of each class colour in a segmentation image (RGB), each at least min_area pixels: what
+// a part count from the segmentation can say (occluded parts are not seen).
+std::map<std::string, int> count_regions(const cv::Mat& seg_rgb, const std::vector<LegendClass>& legend, int min_area);
 
 std::string png_base64(const cv::Mat& rgb);
 // Decodes a PNG (or raw rgb8/bgr8/mono8/rgba8/bgra8 bytes) into an RGB Mat.

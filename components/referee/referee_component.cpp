@@ -12,6 +12,7 @@
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
 #include "spacemind/atomic_file.hpp"
+#include "spacemind/lidar/summary.hpp"
 #include "spacemind/paths.hpp"
 #include "spacemind/vlm/json_text.hpp"
 #include "spacemind/vlm/endpoint.hpp"
@@ -28,17 +29,20 @@ class Referee : public Component {
         vlm::with_endpoint_params({
             ParamSpec::String("satellite", "CAPSTONE", "the target (inspection truth)"),
             ParamSpec::String("condition", "C1", "recorded in the result"),
+            ParamSpec::String("anomaly", "none", "the target's anomaly variant (inspection truth: status, components)"),
             ParamSpec::String("episode_dir", "", "where summary.json is written (empty: not written)"),
             ParamSpec::String("manifest", "", "tasks and their evaluation profiles (empty: the shipped config/manifest.json)").fixed(),
-            ParamSpec::String("satellites_file", "", "the simulator's models, part lists (empty: the shipped config/sim/satellites.json)").fixed(),
-            ParamSpec::String("knowledge_dir", "", "mission knowledge, type and mission (empty: the shipped config/knowledge)").fixed(),
-            ParamSpec::Double("truth_wait_s", 3.0, "s", "longest wait for the last observation's truth").range(0, 60),
+            ParamSpec::String("annotations_dir", "", "inspection annotations, <satellite>.json (empty: the shipped config/annotations)").fixed(),
+            ParamSpec::Double("truth_wait_s", 3.0, "s", "longest wait for truth newer than the last command and observation").range(0, 60),
+            ParamSpec::Double("inspection_max_m", 8.0, "m", "inspection: the farthest a report may be given from the surface").range(0.1, 100),
+            ParamSpec::Double("view_half_angle_deg", 20.0, "deg", "inspection: the target's centre within this angle of the boresight").range(1, 90),
             ParamSpec::String("judge", "rubric", "inspection: rubric (deterministic) or llm (adds a model judge's score beside the rubric's)")
                 .one_of({"rubric", "llm"})
                 .fixed(),
         }),
         {
-            PortSpec::subscribes<::sm::PoseTruth>(topics::kPoseTruth, bus::QosPreset::Sensor, "hidden truth (only the referee reads it)"),
+            PortSpec::subscribes<::sm::PoseTruth>(topics::kPoseTruth, bus::QosPreset::Telemetry, "hidden truth (only the referee reads it); reliable"),
+            PortSpec::subscribes<::sm::Lidar>(topics::kLidar, bus::QosPreset::Sensor, "the nearest return, when the truth has no surface distance"),
             PortSpec::subscribes<::sm::StepRecord>(topics::kStepRecord, bus::QosPreset::Record, "step counts"),
             PortSpec::subscribes<::sm::EpisodeStatus>(topics::kEpisodeStatus, bus::QosPreset::State, "the episode's start and end"),
             PortSpec::subscribes<::sm::DeltaVLedger>(topics::kDeltaVLedger, bus::QosPreset::State, "control's delta-v ledger (the one figure)"),
@@ -48,6 +52,7 @@ class Referee : public Component {
         {{"episode_judged", ::sm::Severity::SEVERITY_INFO, "a verdict (WARNING when the episode failed)"},
          {"truth_late", ::sm::Severity::SEVERITY_WARNING, "judged without the last observation's truth"},
          {"ledger_late", ::sm::Severity::SEVERITY_WARNING, "judged without control's ledger for the last motion"},
+         {"overclaim", ::sm::Severity::SEVERITY_WARNING, "the agent said it was done and the referee says it failed"},
          {"no_inspection_truth", ::sm::Severity::SEVERITY_ERROR, "the inspection truth could not be read"},
          {"persist_failed", ::sm::Severity::SEVERITY_ERROR, "summary.json could not be written"}},
         {{"truth_samples", "", ""}, {"successes", "", ""}, {"failures", "", ""}}};
@@ -60,6 +65,10 @@ class Referee : public Component {
     if (manifest_.is_discarded()) throw std::runtime_error("manifest is not JSON");
     results_ = advertise<::sm::EpisodeResult>(topics::kEpisodeResult);
     truth_ = subscribe<::sm::PoseTruth>(topics::kPoseTruth, [this](const ::sm::PoseTruth& t) { on_truth(t); });
+    lidar_ = subscribe<::sm::Lidar>(topics::kLidar, [this](const ::sm::Lidar& l) {
+      if (last_scan_ && l.header().stamp_ns() < last_scan_->first) return;
+      last_scan_ = std::make_pair(l.header().stamp_ns(), lidar::summarize(l.xyz()).nearest_m);
+    });
     steps_ = subscribe<::sm::StepRecord>(topics::kStepRecord, [this](const ::sm::StepRecord& r) { on_step(r); });
     status_ = subscribe<::sm::EpisodeStatus>(topics::kEpisodeStatus, [this](const ::sm::EpisodeStatus& s) { on_status(s); });
     ledger_ = subscribe<::sm::DeltaVLedger>(topics::kDeltaVLedger, [this](const ::sm::DeltaVLedger& l) {
@@ -86,10 +95,13 @@ class Referee : public Component {
     x.stamp_ns = t.header().stamp_ns();
     x.surface_distance_m = t.surface_distance_m();
     x.servicer[0] = t.servicer_position().x(), x.servicer[1] = t.servicer_position().y(), x.servicer[2] = t.servicer_position().z();
+    x.relative[0] = t.relative_position().x(), x.relative[1] = t.relative_position().y(), x.relative[2] = t.relative_position().z();
     x.collision_count = t.collision_count();
+    x.collision_known = t.collision_known();
     if (!latest_ || x.stamp_ns >= latest_->stamp_ns) latest_ = x;
+    collisions_known_ = collisions_known_ || x.collision_known;
     max_collisions_ = std::max(max_collisions_, x.collision_count);
-    if (t.collision() && x.collision_count < 0) max_collisions_ = std::max(max_collisions_, 1L);
+    if (t.collision() && x.collision_count < 0) max_collisions_ = std::max(max_collisions_, base_collisions_ + 1);
     count("truth_samples");
   }
 
@@ -118,7 +130,7 @@ class Referee : public Component {
 
   void check_pending() {
     for (auto it = pending_.begin(); it != pending_.end();) {
-      const std::uint64_t need = it->summary.value("last_observation_stamp_ns", 0ull);
+      const std::uint64_t need = needed_after(*it);
       const bool have = latest_ && latest_->stamp_ns >= need;
       // control's ledger must include the episode's last motion (the agent names its command id)
       const std::uint64_t last_motion = it->summary.contains("delta_v") ? it->summary["delta_v"].value("last_command_id", 0ull) : 0ull;
@@ -138,6 +150,14 @@ class Referee : public Component {
   struct Episode {
     unsigned steps = 0;
   };
+  struct Pending;
+  // Truth must come from a capture after the last command was sent and no older than the last
+  // observation the agent decided on.
+  std::uint64_t needed_after(const Pending& p) const {
+    std::uint64_t need = p.summary.value("last_observation_stamp_ns", 0ull);
+    if (last_ledger_ && last_ledger_->last_command_stamp_ns() > 0) need = std::max(need, last_ledger_->last_command_stamp_ns() + 1);
+    return need;
+  }
   struct Pending {
     ::sm::EpisodeStatus status;
     nlohmann::json summary;
@@ -161,18 +181,27 @@ class Referee : public Component {
       f.delta_v_unit = last_ledger_->unit();
     }
     f.final_truth = latest_;
-    f.collisions = std::max(0L, max_collisions_ - base_collisions_);
+    f.truth_needed_after_ns = needed_after(p);
+    if (last_scan_ && last_scan_->first >= f.truth_needed_after_ns) f.lidar_nearest_m = last_scan_->second;
+    if (collisions_known_) f.collisions = std::max(0L, max_collisions_ - base_collisions_);
     if (p.summary.contains("report")) f.report = p.summary["report"];
     std::optional<InspectionTruth> truth;
     if (f.evaluation_profile == "inspection_diagnosis_model_score") {
       try {
-        truth = inspection_truth(params().get_string("satellite"), paths::or_default(params().get_string("satellites_file"), "config/sim/satellites.json"),
-                                 paths::or_default(params().get_string("knowledge_dir"), "config/knowledge"));
+        const std::string sat = params().get_string("satellite");
+        const std::string file = paths::or_default(params().get_string("annotations_dir"), "config/annotations") + "/" + sat + ".json";
+        truth = inspection_truth(load_annotations(file), sat, params().get_string("anomaly"));
       } catch (const std::exception& ex) {
         emit_event(::sm::Severity::SEVERITY_ERROR, "no_inspection_truth", ex.what());
       }
     }
-    Verdict v = judge(f, truth ? &*truth : nullptr);
+    Limits lim;
+    lim.inspection_max_m = params().get_double("inspection_max_m");
+    lim.view_half_angle_deg = params().get_double("view_half_angle_deg");
+    Verdict v = judge(f, truth ? &*truth : nullptr, lim);
+    if (v.overclaim)
+      emit_event(::sm::Severity::SEVERITY_WARNING, "overclaim", s.episode_id() + ": the agent reported success (\"" +
+                                                                    f.termination_reason.substr(0, 120) + "\") but the referee says " + v.failure);
     if (params().get_string("judge") == "llm" && truth && f.report.is_object()) {
       // the model judge runs off the executor; the verdict is published when it has answered
       judges_.emplace_back([this, p, f, v, truth = *truth] {
@@ -190,10 +219,9 @@ class Referee : public Component {
     auto client_ptr = vlm::endpoint_client(params());
     vlm::Client& client = *client_ptr;
     const vlm::ModelConfig& cfg = client.config();
-    nlohmann::json comps = nlohmann::json::object();
-    for (const auto& [c, n] : t.components) comps[c] = n;
-    nlohmann::json labels = {{"type", t.type}, {"name_or_mission", t.name}, {"function", t.function}, {"status", t.status},
-                             {"key_components", comps}, {"visual_appearance", t.appearance}};
+    nlohmann::json labels = {{"type", t.labels.type}, {"name_or_mission", t.labels.name_or_mission}, {"function", t.labels.function},
+                             {"status", t.labels.status}, {"key_components", t.labels.key_components},
+                             {"visual_appearance", t.labels.visual_appearance}};
     vlm::ChatRequest r;
     r.call_type = "inspection_score";
     r.system = "You are a strict evaluator of spacecraft inspection reports. Score the diagnosis against the labels on five "
@@ -220,6 +248,7 @@ class Referee : public Component {
     j["satellite"] = params().get_string("satellite");
     j["mode"] = s.mode();
     j["condition"] = params().get_string("condition");
+    j["anomaly"] = params().get_string("anomaly");
     ::sm::EpisodeResult r;
     r.episode_id(s.episode_id());
     r.task(f.task);
@@ -258,6 +287,9 @@ class Referee : public Component {
   std::unique_ptr<bus::Reader<::sm::EpisodeStatus>> status_;
   std::unique_ptr<bus::Reader<::sm::DeltaVLedger>> ledger_;
   std::optional<::sm::DeltaVLedger> last_ledger_;
+  std::unique_ptr<bus::Reader<::sm::Lidar>> lidar_;
+  std::optional<std::pair<std::uint64_t, std::optional<double>>> last_scan_;  // stamp, nearest return
+  bool collisions_known_ = false;
   std::optional<Truth> latest_;
   long max_collisions_ = 0, base_collisions_ = 0;
   std::map<std::string, Episode> episodes_;

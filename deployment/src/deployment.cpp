@@ -7,6 +7,7 @@
 #include <set>
 #include <sstream>
 
+#include "spacemind/cli.hpp"
 #include "spacemind/core/registry.hpp"
 
 namespace sm {
@@ -80,29 +81,7 @@ std::map<std::string, std::string> service_vars(const Deployment& d, const std::
 
 namespace {
 
-std::size_t edit_distance(const std::string& a, const std::string& b) {
-  std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    cur[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j)
-      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
-    std::swap(prev, cur);
-  }
-  return prev[b.size()];
-}
-
-std::string closest(const std::string& word, const std::vector<std::string>& candidates) {
-  std::string best;
-  std::size_t best_d = 1000;
-  for (const auto& c : candidates)  // a prefix ("rate" for "rate_hz") is the likeliest slip
-    if (!word.empty() && (c.rfind(word, 0) == 0 || word.rfind(c, 0) == 0)) return c;
-  for (const auto& c : candidates) {
-    auto d = edit_distance(word, c);
-    if (d < best_d) best_d = d, best = c;
-  }
-  return best_d <= std::max<std::size_t>(2, word.size() / 3) ? best : std::string();
-}
+using cli::closest;
 
 std::string join(const std::vector<std::string>& v) {
   std::string s;

@@ -15,6 +15,7 @@
 
 #include "deployment.hpp"
 #include "launcher.hpp"
+#include "spacemind/cli.hpp"
 #include "spacemind/core/bus.hpp"
 #include "spacemind/core/container.hpp"
 #include "spacemind/core/docs.hpp"
@@ -38,7 +39,8 @@ int usage() {
                "  spacemind mcp [--domain N] [--http PORT [--bind 127.0.0.1] [--token T]] [--timeout S]   (stdio by default)\n"
                "  spacemind run [--task T] [--satellite S] [--mode standard|react|prospective] [--condition C1|C2|C3]\n"
                "                [--stress E1,...] [--tool-profile P] [--model ALIAS] [--vlm-url URL] [--out DIR]\n"
-               "                [--max-steps N] [--delta-v-budget M] [--set ARG=VALUE]... [--domain N] [--timeout S]\n"
+               "                [--max-steps N] [--max-wall-s S] [--delta-v-budget M] [--model-id NAME] [--anomaly NAME]\n"
+               "                [--set ARG=VALUE]... [--domain N] [--timeout S]\n"
                "                (one closed-loop episode; --set passes any <arg> of deployment/episode.xml)\n"
                "  spacemind prompt [--task T] [--mode standard|react|prospective] [--role main|planner|selector]\n"
                "                   [--tool-profile P] [--skills TASK_SKILL,HELPER...] [--satellite S]   (what the model sees)\n"
@@ -59,28 +61,48 @@ std::string self_exe() {
 struct Args {
   std::vector<std::string> positional;
   std::multimap<std::string, std::string> opts;
-  std::string error;
   std::string get(const std::string& k, const std::string& def = "") const {
     auto it = opts.find(k);
     return it == opts.end() ? def : it->second;
   }
 };
 
-Args parse(int argc, char** argv, int first) {
-  Args a;
-  for (int i = first; i < argc; ++i) {
-    std::string s = argv[i];
-    if (s.rfind("--", 0) == 0) {
-      if (i + 1 >= argc) {
-        a.error = "option " + s + " needs a value";
-        break;
-      }
-      a.opts.emplace(s.substr(2), argv[++i]);
-    } else {
-      a.positional.push_back(s);
-    }
-  }
-  return a;
+// What each subcommand takes; anything else is refused (with "did you mean").
+struct Subcommand {
+  std::vector<sm::cli::Option> options;
+  std::size_t positional = 0;
+  std::string positional_name;
+};
+const std::map<std::string, Subcommand>& subcommands() {
+  using O = sm::cli::Option;
+  static const std::map<std::string, Subcommand> s = {
+      {"launch", {{O{"domain", "N", "DDS domain 0-232 (overrides the file's)"}, O{"transport", "loopback|tuned|FILE", "transport profile"},
+                   O{"duration", "S", "stop cleanly after S seconds"}, O{"arg", "NAME=VALUE", "a deployment <arg>", true}},
+                  1, "FILE.xml"}},
+      {"validate", {{O{"arg", "NAME=VALUE", "a deployment <arg>", true}}, 1, "FILE.xml"}},
+      {"components", {{O{"markdown", "TYPE", "the tables a component README embeds"}}}},
+      {"command", {{O{"domain", "N", "DDS domain"}, O{"target", "NAME|*", "component"}, O{"name", "CMD", "command"},
+                    O{"args", "JSON", "arguments"}, O{"timeout", "S", "longest wait for the acknowledgement"}}}},
+      {"container", {{O{"deployment", "FILE", "deployment file"}, O{"process", "NAME", "the process to host"}, O{"domain", "N", "DDS domain"},
+                      O{"profile", "FILE", "Fast DDS profile"}, O{"participant-id", "N", "RTPS participant id"},
+                      O{"var", "K=V", "a substitution variable", true}}}},
+      {"mcp", {{O{"domain", "N", "DDS domain"}, O{"http", "PORT", "serve Streamable HTTP instead of stdio"},
+                O{"bind", "ADDRESS", "HTTP bind address (127.0.0.1; any other needs --token)"}, O{"token", "T", "bearer token"},
+                O{"timeout", "S", "longest wait for a tool"}}}},
+      {"prompt", {{O{"task", "T", "manifest task"}, O{"mode", "M", "standard, react or prospective"}, O{"role", "R", "main, planner or selector"},
+                   O{"tool-profile", "P", "tool profile"}, O{"skills", "TASK,HELPER...", "skills instead of the declared ones"},
+                   O{"satellite", "S", "target"}, O{"domain", "N", "private DDS domain for the tool layer"},
+                   O{"skills-dirs", "DIRS", "skill roots"}, O{"manifest", "FILE", "manifest"}}}},
+      {"run", {{O{"task", "T", "manifest task"}, O{"satellite", "S", "target"}, O{"mode", "M", "standard, react or prospective"},
+                O{"condition", "C", "C1, C2 or C3"}, O{"stress", "E1,...", "stress presets"}, O{"anomaly", "NAME", "an anomaly variant of the target"},
+                O{"tool-profile", "P", "tool profile"}, O{"model", "ALIAS", "model alias in config/models.json"},
+                O{"vlm-url", "URL", "an OpenAI-compatible endpoint"}, O{"model-id", "NAME", "the model name that endpoint serves"},
+                O{"out", "DIR", "episode folder"}, O{"episode-id", "ID", "episode name"}, O{"max-steps", "N", "step limit"},
+                O{"max-wall-s", "S", "wall-clock limit of the episode (ends as wall_time_exceeded)"},
+                O{"delta-v-budget", "B", "delta-v budget"}, O{"set", "ARG=VALUE", "any <arg> of the deployment", true},
+                O{"domain", "N", "DDS domain"}, O{"timeout", "S", "longest wait for the verdict"}, O{"deployment", "FILE", "another deployment"}}}},
+  };
+  return s;
 }
 
 bool to_int(const std::string& s, int* out) {
@@ -91,6 +113,20 @@ bool to_int(const std::string& s, int* out) {
   } catch (const std::exception&) {
     return false;
   }
+}
+
+// --arg NAME=VALUE, each.
+bool deployment_args(const Args& a, std::map<std::string, std::string>* out) {
+  auto range = a.opts.equal_range("arg");
+  for (auto it = range.first; it != range.second; ++it) {
+    auto eq = it->second.find('=');
+    if (eq == std::string::npos || eq == 0) {
+      std::fprintf(stderr, "--arg needs NAME=VALUE, got '%s'\n", it->second.c_str());
+      return false;
+    }
+    (*out)[it->second.substr(0, eq)] = it->second.substr(eq + 1);
+  }
+  return true;
 }
 
 int cmd_launch(const Args& a) {
@@ -108,21 +144,15 @@ int cmd_launch(const Args& a) {
   }
   if (a.opts.count("transport")) o.transport_override = a.get("transport");
   if (a.opts.count("duration")) o.duration_s = std::atof(a.get("duration").c_str());
-  auto range = a.opts.equal_range("arg");
-  for (auto it = range.first; it != range.second; ++it) {
-    auto eq = it->second.find('=');
-    if (eq == std::string::npos || eq == 0) {
-      std::fprintf(stderr, "--arg needs NAME=VALUE, got '%s'\n", it->second.c_str());
-      return 64;
-    }
-    o.args[it->second.substr(0, eq)] = it->second.substr(eq + 1);
-  }
+  if (!deployment_args(a, &o.args)) return 64;
   return sm::launch(o);
 }
 
 int cmd_validate(const Args& a) {
   if (a.positional.size() != 1) return usage();
-  auto r = sm::load_deployment(a.positional[0], sm::Registry::instance());
+  std::map<std::string, std::string> args;
+  if (!deployment_args(a, &args)) return 64;
+  auto r = sm::load_deployment(a.positional[0], sm::Registry::instance(), args);
   if (!r.ok()) {
     std::fputs(r.report().c_str(), stderr);
     return 2;
@@ -269,11 +299,21 @@ int main(int argc, char** argv) {
   // each step does not pay fresh page faults (~10 ms per 3 MiB frame in a VM).
   sm::codec::keep_large_buffers_in_heap();
   std::string sub = argv[1];
-  Args a = parse(argc, argv, 2);
-  if (!a.error.empty()) {
-    std::fprintf(stderr, "%s\n", a.error.c_str());
+  auto it = subcommands().find(sub);
+  if (it == subcommands().end()) {
+    std::vector<std::string> names;
+    for (const auto& [n, _] : subcommands()) names.push_back(n);
+    const std::string near = sm::cli::closest(sub, names);
+    if (sub != "--help" && sub != "help") std::fprintf(stderr, "spacemind: unknown subcommand '%s'%s\n", sub.c_str(), near.empty() ? "" : (" (did you mean '" + near + "'?)").c_str());
+    return usage();
+  }
+  auto parsed = sm::cli::parse(argc, argv, 2, it->second.options, it->second.positional);
+  if (!parsed.error.empty()) {
+    std::fprintf(stderr, "spacemind %s: %s\n%s", sub.c_str(), parsed.error.c_str(),
+                 sm::cli::usage("spacemind " + sub, it->second.options, it->second.positional_name).c_str());
     return 64;
   }
+  Args a{parsed.positional, parsed.options};
   try {
     if (sub == "launch") return cmd_launch(a);
     if (sub == "validate") return cmd_validate(a);

@@ -133,6 +133,7 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
   arg("episode_id", episode_id);
   arg("episode_dir", out.string());
   if (o.count("stress")) arg("stress", opt(o, "stress", "none"));
+  if (o.count("anomaly")) arg("anomaly", opt(o, "anomaly", "none"));
   if (o.count("tool-profile")) arg("tool_profile", opt(o, "tool-profile", ""));
   if (o.count("model")) arg("model", opt(o, "model", ""));
   if (o.count("vlm-url")) arg("vlm_url", opt(o, "vlm-url", ""));

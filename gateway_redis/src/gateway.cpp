@@ -50,7 +50,7 @@ class RedisGateway : public Component {
             PortSpec::publishes<::sm::FrameNotice>(topics::kFrameNotice, bus::QosPreset::Telemetry, "after each Image: that it exists (no pixels)"),
             PortSpec::publishes<::sm::Segmentation>(topics::kSegmentation, bus::QosPreset::BulkImage, "latest_segmentation_data (polled)"),
             PortSpec::publishes<::sm::Lidar>(topics::kLidar, bus::QosPreset::Sensor, "latest_lidar_data (polled)"),
-            PortSpec::publishes<::sm::PoseTruth>(topics::kPoseTruth, bus::QosPreset::Sensor, "latest_pose_truth (polled), for the referee only"),
+            PortSpec::publishes<::sm::PoseTruth>(topics::kPoseTruth, bus::QosPreset::Telemetry, "latest_pose_truth (polled), for the referee only; reliable"),
             PortSpec::publishes<::sm::PropulsionReport>(topics::kPropulsion, bus::QosPreset::Telemetry, "the backend's delta_v_used_mps, when it reports one"),
             PortSpec::subscribes<::sm::PoseChange>(topics::kPoseChange, bus::QosPreset::Command, "-> topic.pose_change (m, rad)"),
             PortSpec::subscribes<::sm::AbsolutePose>(topics::kAbsolutePose, bus::QosPreset::Command, "-> topic.pose"),
@@ -283,6 +283,7 @@ class RedisGateway : public Component {
     t.collision(m->collision.value_or(false));
     t.surface_distance_m(m->surface_distance_m.value_or(std::numeric_limits<double>::quiet_NaN()));
     t.collision_count(m->collision_count ? static_cast<std::int32_t>(*m->collision_count) : -1);
+    t.collision_known(m->collision.has_value() || m->collision_count.has_value());
     t.target_name(m->target_name);
     if (truth_->write(t)) count("truth_published");
     if (m->delta_v_used_mps) {

@@ -20,12 +20,16 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <array>
+#include <cmath>
 #include <deque>
+#include <fstream>
 #include <future>
 #include <map>
 #include <sstream>
 #include <thread>
 
+#include "spacemind/cli.hpp"
 #include "spacemind/redis/client.hpp"
 #include "spacemind/codec/png.hpp"
 #include "spacemind/codec/buffers.hpp"
@@ -75,6 +79,10 @@ class SimProcess {
     flavour_ = sim_.config().flavour;
     publish_hz_ = std::atof(a.get("publish-hz", flavour_ == "agv" ? "10" : "2").c_str());
     max_seconds_ = std::atof(a.get("max-seconds", "0").c_str());
+    if (a.has("truth-log")) {
+      truth_log_ = std::make_unique<std::ofstream>(a.get("truth-log"), std::ios::app);
+      if (!*truth_log_) throw std::runtime_error("cannot open --truth-log " + a.get("truth-log"));
+    }
   }
 
   int run() {
@@ -152,28 +160,62 @@ class SimProcess {
     if (m.channel == ct::kPoseChangeChannel) {
       auto c = ct::parse_pose_change(m.payload, &err);
       if (!c) return reject(m, err);
+      if (auto why = non_physical({c->dx, c->dy, c->dz}, kMaxTranslationM, {c->dpitch, c->droll, c->dyaw}, kMaxRotationRad)) return reject(m, *why);
       if (flavour_ == "agv") {
         queue_agv(*c);
         return false;
       }
       sim_.pose_change(Vec3(c->dx, c->dy, c->dz), Euler{c->dpitch, c->droll, c->dyaw});
+      audit("pose_change", {c->dx, c->dy, c->dz}, {c->dpitch, c->droll, c->dyaw});
       return true;
     }
     if (m.channel == ct::kPoseChannel) {
       if (flavour_ == "agv") return false;  // the lab robot has no absolute pose command
       auto p = ct::parse_pose(m.payload, &err);
       if (!p) return reject(m, err);
+      if (auto why = non_physical({p->x.value_or(0), p->y.value_or(0), p->z.value_or(0)}, kMaxPositionM,
+                                  {p->pitch.value_or(0), p->roll.value_or(0), p->yaw.value_or(0)}, kMaxRotationRad))
+        return reject(m, *why);
       sim_.set_pose(p->x, p->y, p->z, p->pitch, p->roll, p->yaw);
+      audit("pose", {p->x.value_or(NAN), p->y.value_or(NAN), p->z.value_or(NAN)}, {p->pitch.value_or(NAN), p->roll.value_or(NAN), p->yaw.value_or(NAN)});
       return true;
     }
     if (m.channel == ct::kExposureChannel) {
       if (flavour_ == "agv") return false;
       auto ev = ct::parse_exposure(m.payload, &err);
       if (!ev) return reject(m, err);
+      if (std::fabs(*ev) > kMaxExposureEv) return reject(m, "exposure " + std::to_string(*ev) + " EV is not physical (|EV| <= 20)");
       sim_.set_exposure(*ev);
+      audit("exposure", {*ev, 0, 0}, {0, 0, 0});
       return flavour_ == "threejs";
     }
     return false;
+  }
+
+  // Finite numbers can still be absurd ({"dx": 1e300} used to abort the ray caster): a backend
+  // refuses motions no spacecraft makes, with a warning, and keeps serving.
+  static constexpr double kMaxTranslationM = 1000, kMaxPositionM = 1e5, kMaxRotationRad = 2 * M_PI, kMaxExposureEv = 20;
+  static std::optional<std::string> non_physical(std::array<double, 3> d, double max_d, std::array<double, 3> r, double max_r) {
+    for (double v : d)
+      if (std::fabs(v) > max_d) return "a translation or position of " + std::to_string(v) + " m is not physical (limit " + std::to_string(max_d) + " m)";
+    for (double v : r)
+      if (std::fabs(v) > max_r) return "a rotation of " + std::to_string(v) + " rad is not physical (limit 2 pi)";
+    return std::nullopt;
+  }
+
+  // --truth-log: every executed command and the pose it led to, one JSON line each (the audit trail
+  // tests use to prove that no executed motion broke a limit).
+  void audit(const char* kind, std::array<double, 3> d, std::array<double, 3> r) {
+    if (!truth_log_) return;
+    const Pose& p = sim_.pose();
+    const Euler e = euler_from_quat(p.orientation);
+    nlohmann::json j{{"kind", kind},     {"wall_ns", wall_ns()},
+                     {"command", {{"d", d}, {"rpy_rad", r}}},
+                     {"position", {p.position.x(), p.position.y(), p.position.z()}},
+                     {"attitude_rpy_rad", {e.pitch, e.roll, e.yaw}},
+                     {"collisions", sim_.collisions()}};
+    (*truth_log_) << j.dump() << "\n";
+    truth_log_->flush();
   }
 
   bool reject(const sm::redis::Message& m, const std::string& why) {
@@ -253,6 +295,7 @@ class SimProcess {
 
   Args args_;
   Simulator sim_;
+  std::unique_ptr<std::ofstream> truth_log_;
   std::string prefix_, flavour_;
   sm::redis::Options redis_;
   sm::redis::Client cmd_, sub_;
@@ -263,24 +306,45 @@ class SimProcess {
   double leg_done_ = 0;
 };
 
+const std::vector<sm::cli::Option>& options() {
+  static const std::vector<sm::cli::Option> o = {
+      {"redis-port", "PORT", "Redis port (default 6379)"},
+      {"redis-host", "HOST", "Redis host (default 127.0.0.1)"},
+      {"redis-db", "N", "Redis database"},
+      {"redis-password", "TEXT", "Redis AUTH password"},
+      {"key-prefix", "TEXT", "prefix of the latest_* keys (the lab bridge uses agv_test:)"},
+      {"satellite", "NAME", "target model (config/sim/satellites.json)"},
+      {"satellites", "FILE", "another models file"},
+      {"anomaly", "NAME", "an anomaly variant of the target (wing_missing, antenna_broken, tumbling, ...), or none"},
+      {"flavour", "airsim|threejs|agv", "capture semantics of the backend stood in for"},
+      {"task", "TASK", "task preset (initial pose)"},
+      {"condition", "C1|C2|C3", "initial condition"},
+      {"stress", "E1,E3N,...", "stress presets, or none"},
+      {"seed", "N", "random seed (noise, dropouts)"},
+      {"camera", "airsim|vga|WxH", "camera size"},
+      {"fov", "DEG", "horizontal field of view"},
+      {"dynamics", "kinematic|cw", "kinematic, or Clohessy-Wiltshire relative dynamics"},
+      {"lidar-noise", "M", "LiDAR range noise sigma"},
+      {"capture-on-start", "", "publish a capture as soon as Redis is reachable"},
+      {"max-seconds", "S", "stop after S seconds (0: run until SIGINT/SIGTERM)"},
+      {"outage-after", "N", "fault injection: the sensors go silent after N captures (0: never)"},
+      {"render-threads", "N", "threads per capture (the frames do not depend on it)"},
+      {"publish-hz", "HZ", "periodic captures for threejs/agv"},
+      {"truth-log", "FILE", "append every executed command and the pose it led to (JSONL), for audits"},
+  };
+  return o;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  Args a;
-  for (int i = 1; i < argc; ++i) {
-    std::string k = argv[i];
-    if (k.rfind("--", 0) != 0) {
-      std::fprintf(stderr, "unexpected argument '%s'\n", k.c_str());
-      return 64;
-    }
-    k = k.substr(2);
-    if (k == "capture-on-start") a.kv[k] = "1";
-    else if (i + 1 < argc) a.kv[k] = argv[++i];
-    else {
-      std::fprintf(stderr, "option --%s needs a value\n", k.c_str());
-      return 64;
-    }
+  auto parsed = sm::cli::parse(argc, argv, 1, options());
+  if (!parsed.error.empty()) {
+    std::fprintf(stderr, "sm-sim: %s\n%s", parsed.error.c_str(), sm::cli::usage("sm-sim", options()).c_str());
+    return 64;
   }
+  Args a;
+  for (const auto& [k, v] : parsed.options) a.kv[k] = v;
   signal(SIGINT, on_signal);
   signal(SIGTERM, on_signal);
   signal(SIGPIPE, SIG_IGN);
@@ -319,7 +383,13 @@ int main(int argc, char** argv) {
       for (const auto& x : models) known += (known.empty() ? "" : ", ") + x.name;
       throw std::runtime_error("unknown satellite '" + cfg.satellite + "' (known: " + known + ")");
     }
-    SimProcess p(a, *m, cfg);
+    const std::string anomaly = a.get("anomaly", "none");
+    const SatelliteModel shown = m->with_variant(anomaly);
+    if (anomaly != "none" && m->variants.at(anomaly).spin_deg_s != 0) {  // a tumbling target
+      cfg.spin_deg_s = m->variants.at(anomaly).spin_deg_s;
+      cfg.spin_axis = m->variants.at(anomaly).spin_axis.empty() ? "tumble" : m->variants.at(anomaly).spin_axis;
+    }
+    SimProcess p(a, shown, cfg);
     return p.run();
   } catch (const std::exception& e) {
     std::fprintf(stderr, "E sm-sim: %s\n", e.what());

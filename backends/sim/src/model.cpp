@@ -134,9 +134,15 @@ std::vector<SatelliteModel> load_satellites(const std::string& path) {
   if (!in) throw std::runtime_error("cannot open satellite data file " + path);
   nlohmann::json doc = nlohmann::json::parse(in, nullptr, false);
   if (doc.is_discarded()) throw std::runtime_error(path + ": not valid JSON");
+  // the part classes and their segmentation colours: the one legend perception counts regions by
+  const std::string legend_path = paths::config_file("segmentation_legend.json");
+  std::ifstream legend_in(legend_path);
+  if (!legend_in) throw std::runtime_error("cannot open the segmentation legend " + legend_path);
+  nlohmann::json legend = nlohmann::json::parse(legend_in, nullptr, false);
+  if (legend.is_discarded() || !legend.contains("classes")) throw std::runtime_error(legend_path + ": needs \"classes\"");
   std::vector<PartClass> classes;
   std::map<std::string, int> class_index;
-  for (const auto& c : doc.at("part_classes")) {
+  for (const auto& c : legend.at("classes")) {
     PartClass pc{c.at("name").get<std::string>(),
                  {c.at("seg_rgb")[0].get<std::uint8_t>(), c.at("seg_rgb")[1].get<std::uint8_t>(),
                   c.at("seg_rgb")[2].get<std::uint8_t>()}};
@@ -167,6 +173,19 @@ std::vector<SatelliteModel> load_satellites(const std::string& path) {
       m.parts.push_back(std::move(part));
     }
     if (m.parts.empty()) throw std::runtime_error(path + ": " + m.name + " has no parts");
+    if (s.contains("variants"))
+      for (auto it = s["variants"].begin(); it != s["variants"].end(); ++it) {
+        SatelliteModel::Variant v;
+        for (const auto& r : it->value("remove", nlohmann::json::array())) {
+          const std::string label = r.get<std::string>();
+          const bool known = std::any_of(m.parts.begin(), m.parts.end(), [&](const Part& p) { return p.label == label; });
+          if (!known) throw std::runtime_error(path + ": " + m.name + " variant " + it.key() + " removes unknown part '" + label + "'");
+          v.remove.push_back(label);
+        }
+        v.spin_deg_s = it->value("spin_deg_s", 0.0);
+        v.spin_axis = it->value("spin_axis", "");
+        m.variants[it.key()] = v;
+      }
     // Scale to the maximum diameter and centre on the bounding box.
     V3f lo = V3f::Constant(std::numeric_limits<float>::max()), hi = -lo;
     for (const auto& p : m.parts)
@@ -179,6 +198,21 @@ std::vector<SatelliteModel> load_satellites(const std::string& path) {
     models.push_back(std::move(m));
   }
   return models;
+}
+
+SatelliteModel SatelliteModel::with_variant(const std::string& variant) const {
+  if (variant.empty() || variant == "none") return *this;
+  auto it = variants.find(variant);
+  if (it == variants.end()) {
+    std::string known;
+    for (const auto& [k, _] : variants) known += (known.empty() ? "" : ", ") + k;
+    throw std::runtime_error(name + " has no anomaly '" + variant + "' (known: " + (known.empty() ? "none" : known) + ")");
+  }
+  SatelliteModel m = *this;
+  m.parts.erase(std::remove_if(m.parts.begin(), m.parts.end(),
+                               [&](const Part& p) { return std::find(it->second.remove.begin(), it->second.remove.end(), p.label) != it->second.remove.end(); }),
+                m.parts.end());
+  return m;
 }
 
 const SatelliteModel* find_model(const std::vector<SatelliteModel>& models, const std::string& name) {

@@ -6,14 +6,14 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <regex>
 #include <set>
 #include <sstream>
 
 #include "spacemind/codec/base64.hpp"
-#include "spacemind/vlm/json_text.hpp"
-#include "spacemind/codec/base64.hpp"
 #include "spacemind/codec/png.hpp"
+#include "spacemind/vlm/json_text.hpp"
 
 namespace sm::standin {
 
@@ -160,19 +160,73 @@ Action turn(double dpitch, double dyaw, std::string reason) {
 }
 Action terminate(std::string reason) { return {"terminate_navigation", {{"reason", reason}}, reason}; }
 
+// Words for a segmentation part class, singular and plural.
+std::pair<std::string, std::string> part_words(const std::string& cls) {
+  static const std::map<std::string, std::pair<std::string, std::string>> w = {
+      {"solar_panel", {"solar array wing", "solar array wings"}}, {"omni_antenna", {"omni antenna", "omni antennas"}},
+      {"dish_antenna", {"high-gain dish antenna", "high-gain dish antennas"}}, {"payload", {"payload instrument", "payload instruments"}},
+      {"thruster", {"thruster", "thrusters"}}, {"adapter_ring", {"adapter ring", "adapter rings"}}, {"rtg", {"RTG", "RTGs"}},
+      {"heat_shield", {"heat shield", "heat shields"}}, {"boom", {"boom", "booms"}}, {"body", {"bus", "bus sections"}}};
+  auto it = w.find(cls);
+  return it != w.end() ? it->second : std::make_pair(cls, cls + "s");
+}
+
+// The segmentation class a knowledge-base component phrase is about ("two deployable solar array
+// wings" -> solar_panel), and the count it states (-1: none).
+std::pair<std::string, int> stated_part(const std::string& phrase) {
+  const std::string l = lower(phrase);
+  static const std::vector<std::pair<std::string, std::string>> keys = {
+      {"solar", "solar_panel"}, {"dish", "dish_antenna"}, {"high-gain", "dish_antenna"}, {"antenna", "omni_antenna"},
+      {"thruster", "thruster"}, {"ring", "adapter_ring"}, {"thermoelectric", "rtg"}, {"heat shield", "heat_shield"}};
+  std::string cls;
+  for (const auto& [k, c] : keys)
+    if (has(l, k)) {
+      cls = c;
+      break;
+    }
+  static const std::map<std::string, int> numbers = {{"two", 2}, {"three", 3}, {"four", 4}, {"2", 2}, {"3", 3}, {"4", 4}};
+  int n = -1;
+  for (const auto& [w, v] : numbers)
+    if (std::regex_search(l, std::regex("\\b" + w + "\\b"))) n = v;
+  return {cls, n};
+}
+
 std::string inspection_report(const Prompt& p, const View& v) {
-  // what the knowledge base told us (its answer is in the memory text), plus what the image shows
+  // what the knowledge base told us and what part_segmentation counted (both in the memory text),
+  // plus what the image shows; a part the mission says it has twice and the segmentation shows once
+  // is reported missing
   std::smatch m;
-  std::string type = "unidentified spacecraft", mission = "unknown", components = "not identified";
+  std::string type = "unidentified spacecraft", mission = "not known", known;
   static const std::regex kb(R"(([A-Za-z0-9_\-]+): ([^.:>]+)\. Mission: ([^.]+)\.[^\n]*?Known components: ([^\n]*?)\.(\s|$))");
-  if (std::regex_search(p.text, m, kb)) {
-    type = m[2].str();
-    mission = m[3].str();
-    components = m[4].str();
+  if (std::regex_search(p.text, m, kb)) type = m[2].str(), mission = m[3].str(), known = m[4].str();
+  std::map<std::string, int> seen;
+  static const std::regex regions(R"(visible part regions: ([a-z_]+ [0-9]+(?:, [a-z_]+ [0-9]+)*))");
+  std::string last;
+  for (auto it = std::sregex_iterator(p.text.begin(), p.text.end(), regions); it != std::sregex_iterator(); ++it) last = (*it)[1].str();
+  static const std::regex one(R"(([a-z_]+) ([0-9]+))");
+  for (auto it = std::sregex_iterator(last.begin(), last.end(), one); it != std::sregex_iterator(); ++it) seen[(*it)[1].str()] = std::stoi((*it)[2].str());
+  std::string components, damage;
+  if (!seen.empty()) {
+    for (const auto& [cls, n] : seen) {
+      if (cls == "body") continue;
+      const auto [one_word, many] = part_words(cls);
+      components += (components.empty() ? "" : "; ") + std::to_string(n) + " " + (n == 1 ? one_word : many);
+    }
+    std::istringstream in(known);
+    for (std::string item; std::getline(in, item, ';');) {
+      const auto [cls, stated] = stated_part(item);
+      if (cls.empty() || stated < 0) continue;
+      const int got = seen.count(cls) ? seen.at(cls) : 0;
+      if (got < stated)
+        damage += (damage.empty() ? "" : "; ") + std::string("only ") + std::to_string(got) + " of the " + std::to_string(stated) + " " +
+                  part_words(cls).second + " the mission lists are there (the others are missing)";
+    }
+  } else {
+    components = known.empty() ? "parts not identified" : known;
   }
-  return "Type: " + type + ". Components: " + components + ". Appearance: " + colour_name(v) +
-         " body, " + (v.width_frac > v.height_frac * 1.3 ? "wider than tall (deployed panels)" : "compact") +
-         ". Function: " + mission + ". Status: intact, no visible damage or debris.";
+  return "Type: " + type + ". Components: " + components + ". Appearance: " + colour_name(v) + " body, " +
+         (v.width_frac > v.height_frac * 1.3 ? "wider than tall (deployed panels)" : "compact") + ". Function: " + mission +
+         ". Status: " + (damage.empty() ? "intact, no visible damage or debris." : "damaged: " + damage + ".");
 }
 
 }  // namespace
@@ -248,6 +302,8 @@ Action decide(const Prompt& p, const PilotOptions& o) {
       if (inspect) {
         if (offered("knowledge_base") && !has(p.text, "Known components") && !must_move)
           return {"knowledge_base", json::object(), "At inspection distance; asking the knowledge base what this target should carry."};
+        if (offered("part_segmentation") && !has(p.text, "visible part regions") && !must_move)
+          return {"part_segmentation", json::object(), "Counting the parts I can see in the segmentation before reporting."};
         return terminate(inspection_report(p, v));
       }
       return terminate(fmt("Holding about %.1f m from the target's nearest surface (LiDAR %.2f m), target centred: goal met.", hold, *range));
@@ -424,8 +480,15 @@ json answer(const json& body, const PilotOptions& o, CallType* type_out) {
     case CallType::Route: return text_message(route(p).dump());
     case CallType::Reflect: return text_message(reflect(p).dump());
     case CallType::Report: {
+      // the report the pilot wrote when it terminated (quoted back in this call), else a new one
       View v = p.images.empty() ? View{} : look(p.images[0], o.hfov_deg);
       std::string r = inspection_report(p, v);
+      const auto said = p.text.find("You ended the inspection with: Type: ");
+      if (said != std::string::npos) {
+        const auto start = said + std::string("You ended the inspection with: ").size();
+        const auto end = p.text.find("\n", start);
+        r = p.text.substr(start, end == std::string::npos ? std::string::npos : end - start);
+      }
       auto field = [&](const char* name, const char* next) {
         auto a = r.find(std::string(name) + ": ");
         auto b = next ? r.find(std::string(". ") + next + ": ") : std::string::npos;

@@ -172,7 +172,8 @@ StepResult StepRunner::standard(const StepInput& in) {
     follow.call_type = "decision_followup";
     follow.text.clear();
     if (!in.memory.empty()) follow.text.push_back(in.memory);
-    follow.text.push_back(std::string(followup_prefix(c->name)) + " Task: " + in.task_text + "\nDecide next action.");
+    follow.text.push_back(std::string(followup_prefix(c->name)) + " Task: " + in.task_text + "\n" + c->name + " said: " +
+                          collapse(r.action->outcome.text, 500) + "\nDecide next action.");
     follow.images = {in.image, r.action->outcome.images.front()};
     vlm::ChatResponse second = call(r, follow, true);
     if (!second.ok) {

@@ -20,10 +20,11 @@ std::optional<double> DeltaVLedger::predicted_cost(const Vec& d) const {
   return std::nullopt;
 }
 
-void DeltaVLedger::record(std::uint64_t command_id, double cost) {
+void DeltaVLedger::record(std::uint64_t command_id, double cost, std::uint64_t sent_stamp_ns) {
   used_ += cost;
   last_step_ = cost;
   last_command_id_ = command_id;
+  last_command_stamp_ns_ = sent_stamp_ns;
   ++motions_;
 }
 

@@ -31,12 +31,13 @@ class DeltaVLedger {
   double budget() const { return budget_; }  // 0 = none
   unsigned motions() const { return motions_; }
   std::uint64_t last_command_id() const { return last_command_id_; }
+  std::uint64_t last_command_stamp_ns() const { return last_command_stamp_ns_; }
   double last_step() const { return last_step_; }
 
   // What a translation will cost, when it can be known before it is sent (kinematic); nullopt for
   // orbital backends, whose cost is reported after the motion.
   std::optional<double> predicted_cost(const Vec& translation) const;
-  void record(std::uint64_t command_id, double cost);
+  void record(std::uint64_t command_id, double cost, std::uint64_t sent_stamp_ns = 0);
   void reset() { *this = DeltaVLedger(unit_, budget_); }
 
  private:
@@ -44,7 +45,7 @@ class DeltaVLedger {
   double budget_;
   double used_ = 0, last_step_ = 0;
   unsigned motions_ = 0;
-  std::uint64_t last_command_id_ = 0;
+  std::uint64_t last_command_id_ = 0, last_command_stamp_ns_ = 0;
 };
 
 struct Limits {

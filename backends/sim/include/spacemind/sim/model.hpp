@@ -37,6 +37,16 @@ struct SatelliteModel {
   double max_diameter_m = 1.0;
   std::vector<PartClass> classes;  // shared palette (all models use the same list)
   std::vector<Part> parts;
+  // Anomalies the model can show (config/sim/satellites.json "variants"): parts removed, a spin.
+  struct Variant {
+    std::vector<std::string> remove;  // part labels
+    double spin_deg_s = 0;
+    std::string spin_axis;
+  };
+  std::map<std::string, Variant> variants;
+  // The model with one anomaly applied (its parts removed); throws std::runtime_error naming the
+  // known variants when there is no such one. "" or "none": the model as it is.
+  SatelliteModel with_variant(const std::string& name) const;
   // Ground truth for inspection: part class name -> number of parts of that class.
   std::map<std::string, int> part_counts() const;
   double bounding_radius() const;  // of the scaled mesh, about the origin

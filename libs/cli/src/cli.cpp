@@ -1,0 +1,98 @@
+#include "spacemind/cli.hpp"
+
+#include <algorithm>
+
+namespace sm::cli {
+
+namespace {
+
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    cur[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j)
+      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
+    std::swap(prev, cur);
+  }
+  return prev[b.size()];
+}
+
+}  // namespace
+
+std::string closest(const std::string& word, const std::vector<std::string>& candidates) {
+  for (const auto& c : candidates)  // a prefix is the likeliest slip
+    if (!word.empty() && (c.rfind(word, 0) == 0 || word.rfind(c, 0) == 0)) return c;
+  std::string best;
+  std::size_t best_d = 1000;
+  for (const auto& c : candidates) {
+    const auto d = edit_distance(word, c);
+    if (d < best_d) best_d = d, best = c;
+  }
+  return best_d <= std::max<std::size_t>(2, word.size() / 3) ? best : std::string();
+}
+
+std::string Parsed::get(const std::string& name, const std::string& fallback) const {
+  auto it = options.find(name);
+  return it == options.end() ? fallback : it->second;
+}
+
+Parsed parse(int argc, char** argv, int first, const std::vector<Option>& options, std::size_t max_positional) {
+  Parsed p;
+  std::vector<std::string> names;
+  for (const auto& o : options) names.push_back(o.name);
+  for (int i = first; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a.rfind("--", 0) != 0) {
+      if (p.positional.size() >= max_positional) {
+        p.error = "unexpected argument '" + a + "'";
+        return p;
+      }
+      p.positional.push_back(a);
+      continue;
+    }
+    std::string name = a.substr(2), value;
+    const auto eq = name.find('=');
+    const bool inline_value = eq != std::string::npos;
+    if (inline_value) value = name.substr(eq + 1), name = name.substr(0, eq);
+    const auto it = std::find_if(options.begin(), options.end(), [&](const Option& o) { return o.name == name; });
+    if (it == options.end()) {
+      const std::string near = closest(name, names);
+      p.error = "unknown option --" + name + (near.empty() ? "" : " (did you mean --" + near + "?)");
+      return p;
+    }
+    if (it->value.empty()) {
+      if (inline_value) {
+        p.error = "option --" + name + " takes no value";
+        return p;
+      }
+      value = "1";
+    } else if (!inline_value) {
+      if (i + 1 >= argc) {
+        p.error = "option --" + name + " needs a value (" + it->value + ")";
+        return p;
+      }
+      value = argv[++i];
+    }
+    if (!it->repeatable && p.options.count(name)) {
+      p.error = "option --" + name + " given twice";
+      return p;
+    }
+    p.options.emplace(name, value);
+  }
+  return p;
+}
+
+std::string usage(const std::string& program, const std::vector<Option>& options, const std::string& positional) {
+  std::string line = "usage: " + program + (positional.empty() ? "" : " " + positional);
+  std::string help;
+  for (const auto& o : options) {
+    line += " [--" + o.name + (o.value.empty() ? "" : " " + o.value) + "]" + (o.repeatable ? "..." : "");
+    std::string left = "  --" + o.name + (o.value.empty() ? "" : " " + o.value);
+    left.resize(std::max<std::size_t>(left.size() + 2, 30), ' ');
+    help += left + o.help + "\n";
+  }
+  return line + "\n" + help;
+}
+
+}  // namespace sm::cli
