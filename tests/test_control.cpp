@@ -33,6 +33,7 @@ class ControlTest : public sm::test::BusTest {
     ASSERT_TRUE(frames_->wait_for_match(1, 10s));
     ASSERT_TRUE(commands_->wait_for_match(1, 10s));
     ASSERT_TRUE(lidar_->wait_for_match(1, 10s));
+    publish_scan(sm::bus::now_ns());  // the world before the first motion
   }
   void TearDown() override {
     client_.reset();
@@ -48,7 +49,18 @@ class ControlTest : public sm::test::BusTest {
     sm::FrameNotice f;  // what gateway_redis publishes beside each frame
     f.name("frame.png");
     f.header().stamp_ns(mode_ == Mode::Stale ? c.header().stamp_ns() - 1000 : sm::bus::now_ns());
+    publish_scan(f.header().stamp_ns());  // the capture's scan, as the gateway polls it
     frames_->write(f);
+  }
+  // The scan of a capture: by default one return 20 m ahead (nothing near).
+  void publish_scan(std::uint64_t stamp) {
+    sm::Lidar l;
+    {
+      std::lock_guard<std::mutex> lk(mu_);
+      l.xyz(scan_points_);
+    }
+    l.header().stamp_ns(stamp);
+    lidar_->write(l);
   }
   json call(const std::string& tool, json args) {
     sm::ToolRequest r;
@@ -60,9 +72,11 @@ class ControlTest : public sm::test::BusTest {
   }
   static std::string text(const json& result) { return result["content"][0]["text"].get<std::string>(); }
   void send_lidar_point(float x, float y, float z) {
-    sm::Lidar l;
-    l.xyz({x, y, z});
-    lidar_->write(l);
+    {
+      std::lock_guard<std::mutex> lk(mu_);
+      scan_points_ = {x, y, z};
+    }
+    publish_scan(sm::bus::now_ns());
   }
 
   std::vector<sm::PoseChange> received() {
@@ -78,6 +92,7 @@ class ControlTest : public sm::test::BusTest {
   std::mutex mu_;
   std::atomic<Mode> mode_{Mode::Capture};
   std::vector<sm::PoseChange> received_;
+  std::vector<float> scan_points_{20.0f, 0, 0};
   std::unique_ptr<sm::bus::Writer<sm::FrameNotice>> frames_;
   std::unique_ptr<sm::bus::Reader<sm::DeltaVLedger>> ledger_;
   std::unique_ptr<sm::bus::Writer<sm::Lidar>> lidar_;
@@ -131,12 +146,13 @@ TEST_F(ControlTest, EveryRefusalSendsNothingAndSaysWhy) {
       clear_received();
     }
   }
-  ASSERT_NE(keep_out.find("would leave 0.50 m to the nearest surface (LiDAR now 2.00 m), inside the 1.00 m keep-out"),
-            std::string::npos) << keep_out;
+  ASSERT_NE(keep_out.find("would bring the camera inside the 1.00 m keep-out distance of the target's surface"), std::string::npos)
+      << keep_out;
   clear_received();
   const std::vector<std::pair<std::pair<std::string, json>, std::string>> refusals = {
       {{"set_position", {{"dx", 2.5}, {"dy", 2.5}, {"dz", 0}}}, "exceeds the 3.00 m limit per step"},
-      {{"set_attitude", {{"dpitch", 0}, {"droll", 0}, {"dyaw", 40}}}, "exceeds the 30.0 deg limit"},
+      {{"set_attitude", {{"dpitch", 0}, {"droll", 0}, {"dyaw", 40}}}, "this turn is 40.0 deg in all (its axes combined), over the 30.0 deg limit"},
+      {{"set_attitude", {{"dpitch", 25}, {"droll", 0}, {"dyaw", 25}}}, "over the 30.0 deg limit"},
       {{"set_position", {{"dx", "fast"}, {"dy", 0}, {"dz", 0}}}, "argument 'dx' must be a finite number"},
       {{"set_position", {{"dx", 1}, {"dy", 0}}}, "missing required argument 'dz'"},
       {{"set_position", {{"dx", 1}, {"dy", 0}, {"dz", 0}, {"dw", 1}}}, "unknown argument 'dw'"},
@@ -150,6 +166,23 @@ TEST_F(ControlTest, EveryRefusalSendsNothingAndSaysWhy) {
   EXPECT_TRUE(received().empty()) << "a refused command was sent";
   // Backing away from the surface is always allowed.
   EXPECT_EQ(call("set_position", {{"dx", -1.0}, {"dy", 0}, {"dz", 0}})["isError"], false);
+}
+
+// Keep-out fails closed: with no scan since the last motion (a silent LiDAR, stress E4L), only a
+// blind step goes out.
+TEST_F(ControlTest, WithoutAFreshScanOnlyABlindStepIsSent) {
+  {
+    std::lock_guard<std::mutex> lk(mu_);
+    scan_points_.clear();  // the backend's scans now hold no return
+  }
+  EXPECT_EQ(call("set_attitude", {{"dpitch", 0}, {"droll", 0}, {"dyaw", 5}})["isError"], false) << "turning needs no scan";
+  clear_received();
+  auto r = call("set_position", {{"dx", 1.0}, {"dy", 0}, {"dz", 0}});
+  EXPECT_EQ(r["isError"], true);
+  EXPECT_NE(text(r).find("no fresh LiDAR scan with returns since the last move"), std::string::npos) << text(r);
+  EXPECT_TRUE(received().empty()) << "the refused move was not sent";
+  EXPECT_EQ(call("set_position", {{"dx", 0.2}, {"dy", 0}, {"dz", 0}})["isError"], false) << "a blind step is allowed";
+  EXPECT_EQ(received().size(), 1u);
 }
 
 TEST_F(ControlTest, DeltaVBudgetIsEnforced) {

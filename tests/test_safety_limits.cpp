@@ -2,6 +2,8 @@
 // and what it says, the keep-out against the LiDAR's nearest return, the budget in both units.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "safety_limits.hpp"
 
 using sm::control::DeltaVLedger;
@@ -11,7 +13,8 @@ using sm::control::Vec;
 
 namespace {
 
-sm::lidar::Summary scan_with_point(float x, float y, float z) { return sm::lidar::summarize(std::vector<float>{x, y, z}); }
+sm::control::Scan scan_with_point(float x, float y, float z) { return sm::control::Scan{{x, y, z}, true}; }
+const sm::control::Scan kWideOpen{{30.0f, 0, 0}, true};  // a fresh scan whose only return is far away
 
 const SafetyLimits kLimits(Limits{3.0, 30.0, 1.0, -3.0, 3.0});
 
@@ -19,32 +22,61 @@ const SafetyLimits kLimits(Limits{3.0, 30.0, 1.0, -3.0, 3.0});
 
 TEST(SafetyLimits, TranslationLongerThanTheStepLimitIsRefusedWithWhatFits) {
   DeltaVLedger ledger;
-  auto why = kLimits.check_translation({2.5, 2.5, 0}, std::nullopt, ledger);
+  auto why = kLimits.check_translation({2.5, 2.5, 0}, &kWideOpen, ledger);
   ASSERT_TRUE(why);
   EXPECT_NE(why->find("a translation of 3.54 m exceeds the 3.00 m limit per step"), std::string::npos) << *why;
-  EXPECT_FALSE(kLimits.check_translation({3.0, 0, 0}, std::nullopt, ledger)) << "exactly the limit is allowed";
+  EXPECT_FALSE(kLimits.check_translation({3.0, 0, 0}, &kWideOpen, ledger)) << "exactly the limit is allowed";
+  EXPECT_TRUE(kLimits.check_translation({NAN, 0, 0}, &kWideOpen, ledger));
 }
 
-TEST(SafetyLimits, KeepOutIsMeasuredFromTheNewCameraPositionToTheNearestReturn) {
+TEST(SafetyLimits, KeepOutIsCheckedOnTheSweptPathAgainstEveryReturn) {
   DeltaVLedger ledger;
   const auto scan = scan_with_point(2.0f, 0, 0);
-  auto why = kLimits.check_translation({1.5, 0, 0}, scan, ledger);
+  auto why = kLimits.check_translation({1.5, 0, 0}, &scan, ledger);
   ASSERT_TRUE(why);
-  EXPECT_NE(why->find("would leave 0.50 m to the nearest surface (LiDAR now 2.00 m), inside the 1.00 m keep-out"), std::string::npos) << *why;
-  EXPECT_FALSE(kLimits.check_translation({0.9, 0, 0}, scan, ledger)) << "1.1 m left is outside the keep-out";
-  EXPECT_FALSE(kLimits.check_translation({0, 1.5, 0}, scan, ledger)) << "sideways: 2.5 m from the point";
-  // Already inside the keep-out: moving away is always allowed, moving closer is not.
+  EXPECT_NE(why->find("inside the 1.00 m keep-out distance"), std::string::npos) << *why;
+  EXPECT_EQ(why->find("2.00"), std::string::npos) << "no LiDAR figure in a refusal (vision-only profiles read them)";
+  EXPECT_FALSE(kLimits.check_translation({0.9, 0, 0}, &scan, ledger)) << "1.1 m left is outside the keep-out";
+  EXPECT_FALSE(kLimits.check_translation({0, 1.5, 0}, &scan, ledger)) << "sideways: the path stays 2 m away";
+  // the end is clear but the path passes through the keep-out: a return beside the route
+  const sm::control::Scan beside{{30.0f, 0, 0, 1.5f, 0.3f, 0}, true};
+  EXPECT_FALSE(kLimits.check_translation({0, 0, 0}, &beside, ledger));
+  why = kLimits.check_translation({3.0, 0, 0}, &beside, ledger);
+  EXPECT_TRUE(why) << "the end (3 m ahead) is 1.5 m from that return, but the path passes 0.3 m from it";
+  // not the nearest return only: a farther one on the path counts too
+  const sm::control::Scan two{{0, 2.0f, 0, 2.5f, 0, 0}, true};
+  EXPECT_TRUE(kLimits.check_translation({2.0, 0, 0}, &two, ledger)) << "the return 2.5 m ahead, not the nearest (2 m to the side)";
+  // already inside the keep-out: moving away is always allowed, moving closer is not
   const auto close = scan_with_point(0.5f, 0, 0);
-  EXPECT_FALSE(kLimits.check_translation({-1.0, 0, 0}, close, ledger));
-  EXPECT_TRUE(kLimits.check_translation({0.2, 0, 0}, close, ledger));
+  EXPECT_FALSE(kLimits.check_translation({-1.0, 0, 0}, &close, ledger));
+  EXPECT_TRUE(kLimits.check_translation({0.2, 0, 0}, &close, ledger));
 }
 
-TEST(SafetyLimits, RotationIsLimitedPerAxis) {
+// Fails closed: no scan, a scan from before the last move, or an empty scan (E4L drops the whole
+// cloud) allow only a blind step.
+TEST(SafetyLimits, WithoutAFreshScanWithReturnsOnlyABlindStepIsAllowed) {
+  DeltaVLedger ledger;
+  const sm::control::Scan empty{{}, true}, stale{{5.0f, 0, 0}, false};
+  for (const sm::control::Scan* s : {static_cast<const sm::control::Scan*>(nullptr), &empty, &stale}) {
+    auto why = kLimits.check_translation({1.0, 0, 0}, s, ledger);
+    ASSERT_TRUE(why);
+    EXPECT_NE(why->find("no fresh LiDAR scan with returns"), std::string::npos) << *why;
+    EXPECT_NE(why->find("at most 0.25 m"), std::string::npos) << *why;
+    EXPECT_FALSE(kLimits.check_translation({0.2, 0, 0}, s, ledger)) << "a blind step is allowed";
+  }
+}
+
+TEST(SafetyLimits, RotationIsLimitedByTheCombinedAngle) {
   auto why = kLimits.check_rotation({0, 0, 40});
   ASSERT_TRUE(why);
-  EXPECT_NE(why->find("a rotation of 40.0 deg exceeds the 30.0 deg limit"), std::string::npos) << *why;
-  EXPECT_TRUE(kLimits.check_rotation({-31, 0, 0}));
-  EXPECT_FALSE(kLimits.check_rotation({30, -30, 30}));
+  EXPECT_NE(why->find("this turn is 40.0 deg in all"), std::string::npos) << *why;
+  EXPECT_FALSE(kLimits.check_rotation({0, 0, 30}));
+  EXPECT_NEAR(SafetyLimits::combined_angle_deg({30, 30, 30}), 46.6, 0.2) << "30 deg on each axis is 47-56 deg in all";
+  EXPECT_NEAR(SafetyLimits::combined_angle_deg({30, -30, 30}), 55.8, 0.2);
+  EXPECT_TRUE(kLimits.check_rotation({30, -30, 30})) << "each axis within 30 deg, the turn is not";
+  EXPECT_FALSE(kLimits.check_rotation({20, 0, 20}));
+  EXPECT_NEAR(SafetyLimits::combined_angle_deg({20, 0, 20}), 28.1, 0.5);
+  EXPECT_TRUE(kLimits.check_rotation({NAN, 0, 0}));
 }
 
 TEST(SafetyLimits, ExposureOutsideTheRangeIsRefused) {
@@ -75,19 +107,19 @@ TEST(DeltaVLedger, KinematicBudgetRefusesTheMoveThatWouldExceedIt) {
   DeltaVLedger l(DeltaVLedger::Unit::Metres, 5.0);
   l.record(1, 2.5);
   l.record(2, 2.0);
-  auto why = kLimits.check_translation({0, 1.0, 0}, std::nullopt, l);
+  auto why = kLimits.check_translation({0, 1.0, 0}, &kWideOpen, l);
   ASSERT_TRUE(why);
   EXPECT_NE(why->find("would exceed the delta-v budget (4.50 of 5.00 m used)"), std::string::npos) << *why;
-  EXPECT_FALSE(kLimits.check_translation({0, 0.5, 0}, std::nullopt, l)) << "exactly the budget is allowed";
+  EXPECT_FALSE(kLimits.check_translation({0, 0.5, 0}, &kWideOpen, l)) << "exactly the budget is allowed";
 }
 
 TEST(DeltaVLedger, OrbitalCostIsOnlyKnownAfterTheMotionAndTheSpentBudgetRefusesMore) {
   DeltaVLedger l(DeltaVLedger::Unit::MetresPerSecond, 0.05);
   EXPECT_STREQ(l.unit_name(), "m/s");
   EXPECT_FALSE(l.predicted_cost({1, 0, 0})) << "the backend reports what a CW transfer cost";
-  EXPECT_FALSE(kLimits.check_translation({1, 0, 0}, std::nullopt, l)) << "budget not spent yet";
+  EXPECT_FALSE(kLimits.check_translation({1, 0, 0}, &kWideOpen, l)) << "budget not spent yet";
   l.record(3, 0.06);
-  auto why = kLimits.check_translation({1, 0, 0}, std::nullopt, l);
+  auto why = kLimits.check_translation({1, 0, 0}, &kWideOpen, l);
   ASSERT_TRUE(why);
   EXPECT_NE(why->find("the delta-v budget is spent (0.060 of 0.050 m/s used)"), std::string::npos) << *why;
 }

@@ -17,13 +17,21 @@ class ToolsComponentTest : public sm::test::BusTest {
   void SetUp() override {
     BusTest::SetUp();
     frames_ = writer<sm::FrameNotice>(sm::topics::kFrameNotice, sm::bus::QosPreset::Telemetry);
-    // A stand-in backend (as gateway_redis): answers every motion with the notice of a newer frame.
-    backend_ = reader<sm::PoseChange>(sm::topics::kPoseChange, sm::bus::QosPreset::Command,
-                                                              [this](const sm::PoseChange&) {
-                                                                sm::FrameNotice f;
-                                                                f.name("frame.png");
-                                                                frames_->write(f);
-                                                              });
+    lidar_ = writer<sm::Lidar>(sm::topics::kLidar, sm::bus::QosPreset::Sensor);
+    // A stand-in backend (as gateway_redis): answers every motion with the notice of a newer frame
+    // and its scan (one return far ahead: nothing in the keep-out).
+    backend_ = std::make_unique<sm::bus::Reader<sm::PoseChange>>(*world_, sm::topics::kPoseChange, sm::bus::QosPreset::Command,
+                                                                [this](const sm::PoseChange&) {
+                                                                  const auto stamp = sm::bus::now_ns();
+                                                                  sm::Lidar l;
+                                                                  l.xyz({20.0f, 0, 0});
+                                                                  l.header().stamp_ns(stamp);
+                                                                  lidar_->write(l);
+                                                                  sm::FrameNotice f;
+                                                                  f.name("frame.png");
+                                                                  f.header().stamp_ns(stamp);
+                                                                  frames_->write(f);
+                                                                });
     for (auto [type, name] : {std::pair{"perception.Perception", "perception"}, std::pair{"control.Control", "control"},
                               std::pair{"knowledge.Knowledge", "knowledge"}, std::pair{"tools.Tools", "tools"}})
       make(type, name);
@@ -33,6 +41,10 @@ class ToolsComponentTest : public sm::test::BusTest {
     ASSERT_TRUE(commands_->wait_for_service(10s));
     ASSERT_TRUE(backend_->wait_for_match(1, 10s));
     ASSERT_TRUE(frames_->wait_for_match(1, 10s)) << "control reads frame notices";
+    ASSERT_TRUE(lidar_->wait_for_match(1, 10s));
+    sm::Lidar first;  // the world before the first motion
+    first.xyz({20.0f, 0, 0});
+    lidar_->write(first);
   }
   void TearDown() override {
     client_.reset();
@@ -72,6 +84,7 @@ class ToolsComponentTest : public sm::test::BusTest {
   }
 
   std::unique_ptr<sm::bus::Writer<sm::FrameNotice>> frames_;
+  std::unique_ptr<sm::bus::Writer<sm::Lidar>> lidar_;
   std::unique_ptr<sm::bus::Reader<sm::PoseChange>> backend_;
   std::vector<std::unique_ptr<sm::Component>> comps_;
   std::unique_ptr<sm::bus::Client<sm::Command, sm::CommandAck>> commands_;

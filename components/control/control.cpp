@@ -5,6 +5,8 @@
 // FrameNotice, not the frame itself; no stale frames, no fixed sleeps). Every motion reply, the
 // DeltaVLedger topic and the delta_v_used telemetry point carry the same ledger.
 #include <cmath>
+#include <condition_variable>
+#include <mutex>
 #include <cstdio>
 
 #include "safety_limits.hpp"
@@ -43,8 +45,10 @@ class Control : public tools::ToolBackend {
         "Motion and exposure tools with safety limits; completion on a newer observation; the delta-v ledger",
         {
             ParamSpec::Double("max_translation_m", 3.0, "m", "largest translation per step").range(0.01, 100),
-            ParamSpec::Double("max_rotation_deg", 45.0, "deg", "largest rotation about any axis per step").range(0.1, 180),
-            ParamSpec::Double("keep_out_m", 1.0, "m", "closest allowed distance to the target surface (LiDAR)").range(0, 100),
+            ParamSpec::Double("max_rotation_deg", 45.0, "deg", "largest rotation per step (the combined angle of its axes)").range(0.1, 180),
+            ParamSpec::Double("keep_out_m", 1.0, "m", "closest allowed distance of the camera's path to any LiDAR return").range(0, 100),
+            ParamSpec::Double("blind_step_m", 0.25, "m", "longest translation allowed without a fresh LiDAR scan with returns").range(0, 10),
+            ParamSpec::Double("scan_wait_s", 0.5, "s", "longest wait for the scan of the newest frame before checking a translation").range(0, 10),
             ParamSpec::Double("delta_v_budget", 0.0, "m or m/s", "the episode's delta-v budget in the ledger's unit, 0 = none").range(0, 1e6),
             ParamSpec::String("dynamics", "kinematic", "kinematic (ledger in m: Euclidean per translation) or cw (ledger in m/s: the backend's report)")
                 .one_of({"kinematic", "cw"})
@@ -79,7 +83,7 @@ class Control : public tools::ToolBackend {
  protected:
   void on_configure() override {
     const Limits limits{params().get_double("max_translation_m"), params().get_double("max_rotation_deg"), params().get_double("keep_out_m"),
-                        params().get_double("exposure_min_ev"), params().get_double("exposure_max_ev")};
+                        params().get_double("exposure_min_ev"), params().get_double("exposure_max_ev"), params().get_double("blind_step_m")};
     limits_ = std::make_unique<SafetyLimits>(limits);
     ledger_ = DeltaVLedger(params().get_string("dynamics") == "cw" ? DeltaVLedger::Unit::MetresPerSecond : DeltaVLedger::Unit::Metres,
                            params().get_double("delta_v_budget"));
@@ -87,7 +91,14 @@ class Control : public tools::ToolBackend {
     exposure_ = advertise<::sm::Exposure>(topics::kExposure);
     ledger_writer_ = advertise<::sm::DeltaVLedger>(topics::kDeltaVLedger);
     frames_ = subscribe<::sm::FrameNotice>(topics::kFrameNotice, [this](const ::sm::FrameNotice& f) { on_frame(f); });
-    lidar_ = subscribe<::sm::Lidar>(topics::kLidar, [this](const ::sm::Lidar& l) { scan_ = lidar::summarize(l.xyz()); });
+    // on the middleware thread: a translation waiting on the executor for the newest scan must see it arrive
+    lidar_ = subscribe_direct<::sm::Lidar>(topics::kLidar, [this](const ::sm::Lidar& l) {
+      std::lock_guard<std::mutex> lock(scan_mu_);
+      if (l.header().stamp_ns() < scan_stamp_) return;
+      scan_xyz_ = l.xyz();
+      scan_stamp_ = l.header().stamp_ns();
+      scan_cv_.notify_all();
+    });
     propulsion_ = subscribe<::sm::PropulsionReport>(topics::kPropulsion, [this](const ::sm::PropulsionReport& r) { on_propulsion(r); });
     declare_tools();
     serve_tools();
@@ -115,7 +126,8 @@ class Control : public tools::ToolBackend {
     std::optional<std::string> why;
     if (name == "set_position") {
       d = {args["dx"].get<double>(), args["dy"].get<double>(), args["dz"].get<double>()};
-      why = limits_->check_translation(d, scan_, ledger_);
+      const Scan scan = fresh_scan();
+      why = limits_->check_translation(d, &scan, ledger_);
       text = fmt("Position change sent: dx=%.3fm, dy=%.3fm, dz=%.3fm", d.x, d.y, d.z);
     } else {
       r = {args["dpitch"].get<double>(), args["droll"].get<double>(), args["dyaw"].get<double>()};
@@ -143,6 +155,7 @@ class Control : public tools::ToolBackend {
       return true;
     }
     count("motions_sent");
+    last_motion_stamp_ = c.header().stamp_ns();
     Pending p{c.command_id(), c.header().stamp_ns(), std::chrono::steady_clock::now(), std::move(reply), text};
     // The motion went out: a kinematic ledger counts it now (observed or not); an orbital one when
     // the backend reports what it spent.
@@ -166,6 +179,14 @@ class Control : public tools::ToolBackend {
     std::optional<double> propulsion_before;  // cw: the backend's figure when the motion was sent
     std::optional<std::pair<std::uint64_t, std::string>> frame;  // cw: the newer frame, waiting for its report
   };
+
+  // The latest scan, and whether it was taken after the last motion; waits briefly for one that was
+  // (the scan of the newest frame can trail its FrameNotice).
+  Scan fresh_scan() {
+    std::unique_lock<std::mutex> lock(scan_mu_);
+    scan_cv_.wait_for(lock, std::chrono::duration<double>(params().get_double("scan_wait_s")), [&] { return scan_stamp_ > last_motion_stamp_; });
+    return Scan{scan_xyz_, scan_stamp_ > last_motion_stamp_};
+  }
 
   json ledger_json() const {
     return {{"used", ledger_.used()}, {"unit", ledger_.unit_name()}, {"budget", ledger_.budget()}, {"motions", ledger_.motions()},
@@ -293,7 +314,11 @@ class Control : public tools::ToolBackend {
   std::unique_ptr<bus::Reader<::sm::Lidar>> lidar_;
   std::unique_ptr<bus::Reader<::sm::PropulsionReport>> propulsion_;
   std::optional<Pending> pending_;
-  std::optional<lidar::Summary> scan_;
+  std::mutex scan_mu_;
+  std::condition_variable scan_cv_;
+  std::vector<float> scan_xyz_;
+  std::uint64_t scan_stamp_ = 0;
+  std::uint64_t last_motion_stamp_ = 0;
   std::optional<double> propulsion_used_;
   std::uint64_t propulsion_stamp_ = 0;
   std::uint64_t next_id_ = 0;

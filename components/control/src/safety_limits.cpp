@@ -1,5 +1,6 @@
 #include "safety_limits.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -28,22 +29,40 @@ void DeltaVLedger::record(std::uint64_t command_id, double cost, std::uint64_t s
   ++motions_;
 }
 
-std::optional<std::string> SafetyLimits::check_translation(const Vec& d, const std::optional<lidar::Summary>& scan,
-                                                           const DeltaVLedger& ledger) const {
+namespace {
+// Distance from point p to the segment from the origin to d.
+double to_segment(double px, double py, double pz, const Vec& d) {
+  const double dd = d.x * d.x + d.y * d.y + d.z * d.z;
+  double t = dd > 0 ? (px * d.x + py * d.y + pz * d.z) / dd : 0;
+  t = std::clamp(t, 0.0, 1.0);
+  return Vec{px - t * d.x, py - t * d.y, pz - t * d.z}.norm();
+}
+}  // namespace
+
+std::optional<std::string> SafetyLimits::check_translation(const Vec& d, const Scan* scan, const DeltaVLedger& ledger) const {
   const double norm = d.norm();
   const double max_t = limits_.max_translation_m;
+  if (!std::isfinite(norm)) return std::string("Refused: the translation is not a finite number.");
   if (norm > max_t)
     return fmt("Refused: a translation of %.2f m exceeds the %.2f m limit per step; split it into moves of at most "
                "%.2f m.", norm, max_t, max_t);
-  if (scan && scan->nearest_m) {
-    // Distance from the camera's new position to the nearest surface point seen by the LiDAR.
-    const lidar::Point& p = scan->nearest;
-    const double after = Vec{p.x - d.x, p.y - d.y, p.z - d.z}.norm();
-    const double now = *scan->nearest_m;
-    if (after < limits_.keep_out_m && after < now)
-      return fmt("Refused: this move would leave %.2f m to the nearest surface (LiDAR now %.2f m), inside the %.2f m "
-                 "keep-out; move less towards the target.", after, now, limits_.keep_out_m);
-  }
+  // The camera's path (the origin to d, in the camera frame) against every return.
+  double clearance_now = INFINITY, clearance_path = INFINITY;
+  std::size_t returns = 0;
+  if (scan && scan->fresh)
+    for (std::size_t i = 0; i + 2 < scan->xyz.size(); i += 3) {
+      const double x = scan->xyz[i], y = scan->xyz[i + 1], z = scan->xyz[i + 2];
+      if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z) || (x == 0 && y == 0 && z == 0)) continue;
+      ++returns;
+      clearance_now = std::min(clearance_now, Vec{x, y, z}.norm());
+      clearance_path = std::min(clearance_path, to_segment(x, y, z, d));
+    }
+  if (returns == 0 && norm > limits_.blind_step_m)
+    return fmt("Refused: no fresh LiDAR scan with returns since the last move, so the keep-out cannot be checked; translate "
+               "at most %.2f m until a scan arrives (or turn to bring the target into the LiDAR's view).", limits_.blind_step_m);
+  if (returns > 0 && clearance_path < limits_.keep_out_m && clearance_path < clearance_now)
+    return fmt("Refused: this move would bring the camera inside the %.2f m keep-out distance of the target's surface on its "
+               "way; move less towards the target.", limits_.keep_out_m);
   if (ledger.budget() > 0) {
     const auto cost = ledger.predicted_cost(d);
     if (cost && ledger.used() + *cost > ledger.budget())
@@ -55,11 +74,21 @@ std::optional<std::string> SafetyLimits::check_translation(const Vec& d, const s
   return std::nullopt;
 }
 
+double SafetyLimits::combined_angle_deg(const Vec& deg) {
+  const double k = M_PI / 180.0;
+  const double p = deg.x * k, r = deg.y * k, y = deg.z * k;  // pitch about y, roll about x, yaw about z
+  // trace of Rz(yaw) Ry(pitch) Rx(roll)
+  const double trace = std::cos(y) * std::cos(p) + (std::sin(y) * std::sin(p) * std::sin(r) + std::cos(y) * std::cos(r)) +
+                       std::cos(p) * std::cos(r);
+  return std::acos(std::clamp((trace - 1) / 2, -1.0, 1.0)) / k;
+}
+
 std::optional<std::string> SafetyLimits::check_rotation(const Vec& r) const {
   const double lim = limits_.max_rotation_deg;
-  for (double a : {r.x, r.y, r.z})
-    if (std::abs(a) > lim)
-      return fmt("Refused: a rotation of %.1f deg exceeds the %.1f deg limit per step about each axis; turn in smaller steps.", a, lim);
+  if (!std::isfinite(r.x) || !std::isfinite(r.y) || !std::isfinite(r.z)) return std::string("Refused: the rotation is not a finite number.");
+  const double angle = combined_angle_deg(r);
+  if (angle > lim + 1e-9)
+    return fmt("Refused: this turn is %.1f deg in all (its axes combined), over the %.1f deg limit per step; turn in smaller steps.", angle, lim);
   return std::nullopt;
 }
 

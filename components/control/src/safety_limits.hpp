@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "spacemind/lidar/summary.hpp"
 
@@ -50,9 +51,17 @@ class DeltaVLedger {
 
 struct Limits {
   double max_translation_m = 3.0;   // per step, Euclidean
-  double max_rotation_deg = 45.0;   // per step, about any axis
-  double keep_out_m = 1.0;          // closest allowed distance to the nearest LiDAR return
+  double max_rotation_deg = 45.0;   // per step, the combined angle of the three axes
+  double keep_out_m = 1.0;          // closest allowed distance of the camera's path to any LiDAR return
   double exposure_min_ev = -3.0, exposure_max_ev = 3.0;
+  double blind_step_m = 0.25;       // the longest translation allowed without a fresh scan with returns
+};
+
+// The LiDAR returns control checks a translation against (camera frame, m), and whether they were
+// taken after the last motion (a scan from before it says nothing about where the camera is now).
+struct Scan {
+  std::vector<float> xyz;
+  bool fresh = false;
 };
 
 class SafetyLimits {
@@ -60,11 +69,15 @@ class SafetyLimits {
   explicit SafetyLimits(Limits limits) : limits_(limits) {}
   const Limits& limits() const { return limits_; }
 
-  // A body-frame translation (m), given the latest LiDAR scan (camera frame) and the ledger.
-  // nullopt: allowed; else why not, worded for the model.
-  std::optional<std::string> check_translation(const Vec& d, const std::optional<lidar::Summary>& scan, const DeltaVLedger& ledger) const;
-  // A body-frame rotation (degrees: pitch, roll, yaw).
+  // A body-frame translation (m), given the latest LiDAR scan and the ledger. Fails closed: without
+  // a fresh scan with returns only a blind step is allowed; with one, the whole swept path is
+  // checked against every return. nullopt: allowed; else why not, worded for the model (no LiDAR
+  // figure in it: a vision-only profile must not learn ranges from a refusal).
+  std::optional<std::string> check_translation(const Vec& d, const Scan* scan, const DeltaVLedger& ledger) const;
+  // A body-frame rotation (degrees: pitch, roll, yaw), limited by its combined angle.
   std::optional<std::string> check_rotation(const Vec& deg) const;
+  // The angle (deg) of the rotation R = Rz(yaw) Ry(pitch) Rx(roll).
+  static double combined_angle_deg(const Vec& deg);
   std::optional<std::string> check_exposure(double ev) const;
 
  private:
