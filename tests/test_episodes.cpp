@@ -5,6 +5,8 @@
 
 #include <filesystem>
 #include <fstream>
+#include <set>
+#include <regex>
 
 #include <nlohmann/json.hpp>
 
@@ -323,3 +325,40 @@ TEST_P(DeltaVFigures, AreTheSameInTheMotionRepliesTelemetryStepRecordsAndTheSumm
 }
 
 INSTANTIATE_TEST_SUITE_P(KinematicAndOrbital, DeltaVFigures, ::testing::Values("kinematic", "cw"));
+
+// A vision-only episode shows the model no range: no text it is sent (system, memory, task, tool
+// results) carries a LiDAR figure, whatever component wrote it.
+TEST(Episodes, AVisionOnlyEpisodeSendsTheModelNoRange) {
+  Episode e = run({"--tool-profile", "vision_only", "--max-steps", "12"});
+  ASSERT_FALSE(e.summary.is_null()) << why(e);
+  // the ranges this episode's LiDAR measured, as any component would print them
+  std::set<std::string> measured;
+  for (const auto& s : e.steps)
+    if (s["range_m"].is_number())
+      for (const char* f : {"%.1f", "%.2f", "%.3f"}) {
+        char b[32];
+        std::snprintf(b, sizeof b, f, s["range_m"].get<double>());
+        if (std::string(b) != "0.0") measured.insert(b);
+      }
+  ASSERT_FALSE(measured.empty()) << "the record keeps the range (for the referee and the operator), the prompt must not";
+  std::ifstream trace(e.dir / "trace" / "trace.jsonl");
+  ASSERT_TRUE(trace) << "no trace";
+  int decision_calls = 0;
+  for (std::string line; std::getline(trace, line);) {
+    auto j = json::parse(line, nullptr, false);
+    ASSERT_FALSE(j.is_discarded());
+    if (j.value("call_type", "").rfind("decision", 0) != 0) continue;
+    ++decision_calls;
+    for (const auto& m : j["request"]["messages"]) {
+      if (m.value("role", "") != "user") continue;  // the system message is the skills: fixed, no measurement
+      std::string text;
+      for (const auto& part : m["content"])
+        if (part.value("type", "") == "text") text += part["text"].get<std::string>() + "\n";
+      for (const char* phrase : {"[Sensor] LiDAR", "LiDAR nearest", "nearest surface distance=", "LiDAR now"})
+        EXPECT_EQ(text.find(phrase), std::string::npos) << "step " << j.value("step", 0) << " shows '" << phrase << "':\n" << text;
+      for (const auto& r : measured)
+        EXPECT_EQ(text.find(r + " m"), std::string::npos) << "step " << j.value("step", 0) << " shows the measured range " << r << " m:\n" << text;
+    }
+  }
+  EXPECT_GE(decision_calls, 2) << "several steps, so memory was in play";
+}

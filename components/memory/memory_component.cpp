@@ -90,8 +90,9 @@ class Memory : public Component {
   }
 
   void on_step(const ::sm::StepRecord& r) {
+    // a range the model was not shown (a vision-only profile) never reaches its prompt through memory
     StepView v{r.step(), r.tool(), r.arguments_json(), r.result_text(), r.reasoning(), r.tool_ok(),
-               std::isfinite(r.range_m()) ? std::optional<double>(r.range_m()) : std::nullopt};
+               r.range_visible() && std::isfinite(r.range_m()) ? std::optional<double>(r.range_m()) : std::nullopt};
     EpisodeMemory& m = episode(r.episode_id());
     if (r.step() <= m.last_step()) {
       count("duplicate_steps_ignored");
@@ -160,7 +161,8 @@ class Memory : public Component {
     json j = {{"episode_id", r.episode_id()}, {"step", r.step()}, {"mode", r.mode()}, {"tool", r.tool()},
               {"arguments", json::parse(r.arguments_json().empty() ? "{}" : r.arguments_json(), nullptr, false)},
               {"result", r.result_text()}, {"reasoning", r.reasoning()}, {"tool_ok", r.tool_ok()},
-              {"range_m", std::isfinite(r.range_m()) ? json(r.range_m()) : json(nullptr)}, {"model_latency_s", r.model_latency_s()},
+              {"range_m", std::isfinite(r.range_m()) ? json(r.range_m()) : json(nullptr)}, {"range_visible", r.range_visible()},
+              {"model_latency_s", r.model_latency_s()},
               {"prompt_tokens", r.prompt_tokens()}, {"completion_tokens", r.completion_tokens()},
               {"prompt_bytes", r.prompt_bytes()}, {"image_bytes", r.image_bytes()},
               {"overhead_s", finite(r.overhead_s())}, {"overhead_tool_s", finite(r.overhead_tool_s())},

@@ -230,6 +230,7 @@ namespace {
     rec.step(static_cast<std::uint32_t>(step));
     rec.mode(mode);
     rec.range_m(lidar && lidar->nearest_m ? *lidar->nearest_m : std::nan(""));
+    rec.range_visible(profile->passive_lidar_text);  // memory repeats a range only to a model that saw it
     rec.model_latency_s(r.model_latency_s);
     rec.prompt_tokens(r.prompt_tokens);
     rec.completion_tokens(r.completion_tokens);
