@@ -20,6 +20,8 @@
   <arg name="episode_dir" default="runs/episode" doc="episode folder: steps.jsonl, trace/, frames/, summary.json"/>
   <arg name="delta_v_budget" default="0" doc="delta-v budget in the ledger's unit, m (kinematic) or m/s (cw); 0: none"/>
   <arg name="max_steps" default="50" doc="step limit"/>
+  <arg name="max_wall_s" default="1800" doc="wall-clock limit of the episode, s; ends as wall_time_exceeded (0: none)"/>
+  <arg name="model_id" default="" doc="the model name the endpoint serves (empty: the alias's)"/>
   <arg name="standin_faults" default="none" doc="stand-in fault rates, e.g. server_error=1 or malformed=0.2,seed=3"/>
   <arg name="sensor_outage_after" default="0" doc="fault injection: the simulator stops capturing after N frames (0: never)"/>
   <arg name="observation_timeout" default="10" doc="longest wait for a new observation, s"/>
@@ -29,6 +31,7 @@
   <defaults>
     <param name="model" value="${arg.model}"/>
     <param name="base_url" value="${arg.vlm_url}"/>
+    <param name="model_id" value="${arg.model_id}"/>
     <param name="trace_dir" value="${arg.episode_dir}/trace"/>
     <param name="episode_dir" value="${arg.episode_dir}"/>
     <param name="satellite" value="${arg.satellite}"/>
@@ -75,6 +78,7 @@
       <param name="mode" value="${arg.mode}"/>
       <param name="episode_id" value="${arg.episode_id}"/>
       <param name="max_steps" value="${arg.max_steps}"/>
+      <param name="max_wall_s" value="${arg.max_wall_s}"/>
     </component>
   </process>
 

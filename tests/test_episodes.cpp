@@ -362,3 +362,48 @@ TEST(Episodes, AVisionOnlyEpisodeSendsTheModelNoRange) {
   }
   EXPECT_GE(decision_calls, 2) << "several steps, so memory was in play";
 }
+
+// `spacemind run` prints the skills line and every step line every time: the follower reads the
+// step history (transient local) and the route from any status, however late discovery is.
+TEST(Episodes, RunPrintsTheSkillsLineAndEveryStepTwentyTimesInARow) {
+  for (int i = 0; i < 20; ++i) {
+    Episode e = run({});
+    ASSERT_EQ(e.rc, 0) << "run " << i + 1 << "\n" << why(e);
+    EXPECT_NE(e.out.find("  skills: task-rendezvous"), std::string::npos) << "run " << i + 1 << " has no skills line:\n" << e.out;
+    const unsigned steps = e.summary["steps"];
+    std::size_t last = e.out.find("  skills: ");
+    for (unsigned s = 1; s <= steps; ++s) {
+      const auto at = e.out.find("  step " + std::to_string(s) + "  ");
+      ASSERT_NE(at, std::string::npos) << "run " << i + 1 << " misses step " << s << ":\n" << e.out;
+      EXPECT_GT(at, last) << "run " << i + 1 << ": step " << s << " out of order:\n" << e.out;
+      last = at;
+    }
+  }
+}
+
+// --max-wall-s ends an episode whose model is slow as a named outcome, within the bound.
+TEST(Episodes, AWallClockLimitEndsASlowModelsEpisodeAsANamedOutcome) {
+  const auto t0 = std::chrono::steady_clock::now();
+  Episode e = run({"--max-wall-s", "6", "--set", "standin_faults=timeout=1,timeout_s=30"}, 90s);
+  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_FALSE(e.summary.is_null()) << why(e);
+  EXPECT_EQ(e.summary["failure"], "wall_time_exceeded") << e.summary.dump(2);
+  EXPECT_LT(took, 40) << "the 30 s model call was cancelled at the 6 s bound";
+}
+
+// --vlm-url takes any model the endpoint serves: a name that is no alias in config/models.json is
+// sent as the served model id (the generic openai-compatible entry), and --model-id sets it outright.
+TEST(Episodes, AnEndpointOfOnesOwnTakesAnyServedModelId) {
+  for (const std::vector<std::string>& how : {std::vector<std::string>{"--vlm-url", "${vlm.url}/v1", "--model", "my-org/custom-vl-7b"},
+                                              std::vector<std::string>{"--model-id", "my-org/custom-vl-7b"}}) {
+    std::vector<std::string> args = how;
+    args.insert(args.end(), {"--max-steps", "2"});
+    Episode e = run(args);
+    ASSERT_FALSE(e.summary.is_null()) << why(e);
+    EXPECT_NE(e.out.find("(my-org/custom-vl-7b)"), std::string::npos) << "the skills line names the served model:\n" << e.out;
+    std::ifstream t(e.dir / "trace" / "trace.jsonl");
+    std::string trace((std::istreambuf_iterator<char>(t)), {});
+    EXPECT_NE(trace.find("\"model\":\"my-org/custom-vl-7b\""), std::string::npos) << "the request names the served model";
+    EXPECT_EQ(trace.find("spacemind-standin-pilot"), std::string::npos);
+  }
+}

@@ -35,12 +35,14 @@ class GatewayTest : public sm::test::BusTest {
     ASSERT_TRUE(images_->wait_for_match(1, 10s));
     ASSERT_TRUE(events_->wait_for_match(1, 10s));
     wait_for_subscriber();  // the gateway is connected and subscribed: a condition on the Redis server
-    // Handshake: until the gateway's writers have discovered our readers, samples are not delivered
-    // (volatile). Repeat a first frame and a first scan (stamp 1) until each has arrived.
+    // Handshake: until the gateway's writers have discovered our readers, samples may not be
+    // delivered. Repeat a first frame and a first scan until each has arrived, each with a new stamp
+    // below 100: the gateway rightly drops a repeated stamp, so repeating stamp 1 after a first copy
+    // was lost could never succeed (the cause of the old failure under load).
     bool image_seen = false, lidar_seen = false;
     for (int i = 0; i < 50 && !(image_seen && lidar_seen); ++i) {
       if (!image_seen) {
-        publish_image(image_json(1));
+        publish_image(image_json(static_cast<std::uint64_t>(i + 1)));
         image_seen = images_->take_wait(200ms).has_value();
       }
       if (!lidar_seen) {
@@ -70,6 +72,15 @@ class GatewayTest : public sm::test::BusTest {
     if (!redis_cli_.connected()) ASSERT_TRUE(redis_cli_.connect({"127.0.0.1", redis_.port()}, &err)) << err;
     ASSERT_TRUE(redis_cli_.command({"PUBLISH", ct::kImageChannel, payload}, &err)) << err;
   }
+  // The next frame from the test itself: handshake frames (stamps below 100) still in flight are skipped.
+  std::optional<sm::Image> next_image(std::chrono::milliseconds timeout) {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    for (auto now = std::chrono::steady_clock::now(); now < deadline; now = std::chrono::steady_clock::now()) {
+      auto img = images_->take_wait(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - now));
+      if (img && img->header().stamp_ns() >= 100) return img;
+    }
+    return std::nullopt;
+  }
   std::optional<sm::Event> await_event(const std::string& id, const std::string& text, std::chrono::milliseconds timeout) {
     auto deadline = std::chrono::steady_clock::now() + timeout;
     while (std::chrono::steady_clock::now() < deadline) {
@@ -89,7 +100,7 @@ class GatewayTest : public sm::test::BusTest {
 
 TEST_F(GatewayTest, ImageArrivesOnDdsWithTheBackendTimestampAsPng) {
   publish_image(image_json(1751597219123456789ull));
-  auto img = images_->take_wait(5s);
+  auto img = next_image(5s);
   ASSERT_TRUE(img);
   EXPECT_EQ(img->header().stamp_ns(), 1751597219123456789ull) << "the backend's timestamp is kept";
   EXPECT_EQ(img->encoding(), "png");
@@ -103,14 +114,14 @@ TEST_F(GatewayTest, ImageArrivesOnDdsWithTheBackendTimestampAsPng) {
 
 TEST_F(GatewayTest, StaleOrRepeatedFramesAreNeverPublishedAsNew) {
   publish_image(image_json(2000));
-  ASSERT_TRUE(images_->take_wait(5s));
+  ASSERT_TRUE(next_image(5s));
   publish_image(image_json(2000));  // same frame again
   publish_image(image_json(1500));  // older
   publish_image(image_json(2500));
-  auto next = images_->take_wait(5s);
+  auto next = next_image(5s);
   ASSERT_TRUE(next);
   EXPECT_EQ(next->header().stamp_ns(), 2500u);
-  EXPECT_FALSE(images_->take_wait(300ms));
+  EXPECT_FALSE(next_image(300ms));
 }
 
 TEST_F(GatewayTest, LidarKeyBecomesALidarSampleOnlyWhenItChanges) {
@@ -157,7 +168,7 @@ TEST_F(GatewayTest, MalformedPayloadsAreRejectedWithAReasonAndTheGatewayCarriesO
     EXPECT_TRUE(await_event("payload_rejected", c.reason, 5s)) << "expected a rejection naming: " << c.reason;
   }
   publish_image(image_json(9000));
-  auto img = images_->take_wait(5s);
+  auto img = next_image(5s);
   ASSERT_TRUE(img) << "gateway stopped after bad input";
   EXPECT_EQ(img->header().stamp_ns(), 9000u);
   EXPECT_GE(gw_->counter("payloads_rejected"), cases.size());
@@ -165,7 +176,7 @@ TEST_F(GatewayTest, MalformedPayloadsAreRejectedWithAReasonAndTheGatewayCarriesO
 
 TEST_F(GatewayTest, ReconnectsAfterARedisRestartWithoutLosingItsDdsSide) {
   publish_image(image_json(100));
-  ASSERT_TRUE(images_->take_wait(5s));
+  ASSERT_TRUE(next_image(5s));
   redis_cli_.close();
   redis_.stop();
   redis_.start();  // same port, empty server
@@ -173,9 +184,47 @@ TEST_F(GatewayTest, ReconnectsAfterARedisRestartWithoutLosingItsDdsSide) {
   ASSERT_TRUE(redis_cli_.connect({"127.0.0.1", redis_.port()}, &err)) << err;
   wait_for_subscriber();  // the gateway found the new server and subscribed again
   publish_image(image_json(200));
-  auto img = images_->take_wait(5s);
+  auto img = next_image(5s);
   ASSERT_TRUE(img) << "no frame after the restart";
   EXPECT_EQ(img->header().stamp_ns(), 200u);
+}
+
+// A topic.img message that never reached the gateway (a reconnect, a slow subscriber) is recovered
+// from latest_image_data, once.
+TEST_F(GatewayTest, ALostTopicImgIsRecoveredFromTheLatestImageKey) {
+  std::string err;
+  ASSERT_TRUE(redis_cli_.command({"SET", ct::kImageKey, image_json(300)}, &err)) << err;  // no PUBLISH
+  auto img = next_image(5s);
+  ASSERT_TRUE(img) << "the frame in the key never reached DDS";
+  EXPECT_EQ(img->header().stamp_ns(), 300u);
+  EXPECT_GE(gw_->counter("images_recovered"), 1u);
+  EXPECT_FALSE(next_image(400ms)) << "an unchanged key is not republished";
+  publish_image(image_json(300));  // the same frame arriving late on the channel is not new either
+  EXPECT_FALSE(next_image(400ms));
+}
+
+// A gateway started after the backend puts the newest frame on DDS at once, not at the next capture.
+TEST(GatewayBootstrap, AGatewayStartedAfterTheBackendPublishesTheNewestFrameAtOnce) {
+  sm::test::use_loopback_transport();
+  const int domain = sm::test::unique_domain();
+  sm::bus::Participant host({domain, "host", ""}), world({domain, "world", ""});
+  sm::test::RedisServer redis;
+  sm::redis::Client cli;
+  std::string err;
+  ASSERT_TRUE(cli.connect({"127.0.0.1", redis.port()}, &err)) << err;
+  ASSERT_TRUE(cli.command({"SET", ct::kImageKey, image_json(5000)}, &err)) << err;  // the backend's last capture
+  sm::bus::Reader<sm::Image> images(world, sm::topics::kImage, sm::bus::QosPreset::BulkImage);
+  auto gw = sm::test::start_component(host, "gateway.Redis", "gateway_redis", {{"redis_port", std::to_string(redis.port())}});
+  ASSERT_TRUE(gw);
+  auto img = images.take_wait(10s);
+  ASSERT_TRUE(img) << "no frame without a new capture";
+  EXPECT_EQ(img->header().stamp_ns(), 5000u);
+  // and a reader that joins later still gets it (the newest frame stays on DDS)
+  sm::bus::Reader<sm::Image> late(world, sm::topics::kImage, sm::bus::QosPreset::BulkImage);
+  auto again = late.take_wait(10s);
+  ASSERT_TRUE(again) << "a late reader got no frame";
+  EXPECT_EQ(again->header().stamp_ns(), 5000u);
+  gw->stop();
 }
 
 TEST_F(GatewayTest, PoseChangeOnDdsIsPublishedToRedisInRadians) {

@@ -46,6 +46,7 @@ class Agent : public Component {
             ParamSpec::Double("startup_timeout_s", 30, "s", "longest wait for services and the first frame").range(0.1, 600),
             ParamSpec::Double("tool_timeout_s", 30, "s", "longest wait for a tool result").range(0.1, 600),
             ParamSpec::Double("route_timeout_s", 180, "s", "longest wait for the skill gateway's route").range(0.1, 3600),
+            ParamSpec::Double("max_wall_s", 0, "s", "wall-clock limit of an episode, ended as wall_time_exceeded (0: none)").range(0, 86400),
             ParamSpec::Int("keyframe_every", 10, "steps", "a key frame every N steps (plus the first and last)").range(1, 1000),
             ParamSpec::Bool("route", true, "ask the skill gateway to route (false: it gives the task's declared skills)"),
             ParamSpec::Bool("auto_start", true, "start the episode when activated"),
@@ -223,7 +224,7 @@ class Agent : public Component {
       rr.tool_profile(q.tool_profile);
       rr.visible_tools(q.visible_tools);
       rr.declared_only(q.declared_only);
-      const double timeout = a.params().get_double("route_timeout_s");
+      const double timeout = q.timeout_s > 0 ? std::min(q.timeout_s, a.params().get_double("route_timeout_s")) : a.params().get_double("route_timeout_s");
       auto rep = a.router_->call(rr, ms(timeout));
       if (!rep) {
         char b[80];
@@ -267,6 +268,7 @@ class Agent : public Component {
       try {
         auto model = vlm::endpoint_client(params());
         cfg.model_alias = model->config().alias;
+        cfg.model_id = model->config().model;
         BusObservations observations{*this};
         BusTools tools{*this};
         BusMemory memory{*this};
@@ -312,6 +314,7 @@ class Agent : public Component {
     c.startup_timeout_s = params().get_double("startup_timeout_s");
     c.keyframe_every = static_cast<int>(params().get_int("keyframe_every"));
     c.route = params().get_bool("route");
+    c.max_wall_s = params().get_double("max_wall_s");
     return c;
   }
 

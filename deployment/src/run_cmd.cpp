@@ -22,6 +22,7 @@
 #include <filesystem>
 #include <fstream>
 #include <mutex>
+#include <map>
 #include <optional>
 #include <thread>
 #include <vector>
@@ -118,7 +119,8 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
     return 1;
   }
   const int domain = std::atoi(opt(o, "domain", std::to_string(100 + ::getpid() % 100)).c_str());
-  const double timeout_s = std::atof(opt(o, "timeout", "900").c_str());
+  // the follower's own bound: past the episode's wall-clock limit, with time for the verdict
+  const double timeout_s = std::atof(opt(o, "timeout", std::to_string(std::atof(opt(o, "max-wall-s", "1800").c_str()) + 120)).c_str());
   const std::string deployment = opt(o, "deployment", paths::deployment_dir() + "/episode.xml");
 
   std::vector<std::string> argv = {self_exe, "launch", deployment, "--domain", std::to_string(domain)};
@@ -135,9 +137,28 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
   if (o.count("stress")) arg("stress", opt(o, "stress", "none"));
   if (o.count("anomaly")) arg("anomaly", opt(o, "anomaly", "none"));
   if (o.count("tool-profile")) arg("tool_profile", opt(o, "tool-profile", ""));
-  if (o.count("model")) arg("model", opt(o, "model", ""));
+  if (o.count("model")) {
+    // with an endpoint of one's own, a name that is no alias is the model that endpoint serves
+    const std::string m = opt(o, "model", "");
+    std::vector<std::string> aliases;
+    {
+      std::ifstream in(paths::config_file("models.json"));
+      auto j = nlohmann::json::parse(in, nullptr, false);
+      if (!j.is_discarded() && j.contains("models") && j["models"].is_object())
+        for (auto it = j["models"].begin(); it != j["models"].end(); ++it) aliases.push_back(it.key());
+    }
+    if (o.count("vlm-url") && std::find(aliases.begin(), aliases.end(), m) == aliases.end() && !o.count("model-id")) {
+      std::printf("  model %s is not an alias in config/models.json: sent as the served model id (entry openai-compatible)\n", m.c_str());
+      arg("model", "openai-compatible");
+      arg("model_id", m);
+    } else {
+      arg("model", m);
+    }
+  }
   if (o.count("vlm-url")) arg("vlm_url", opt(o, "vlm-url", ""));
   if (o.count("max-steps")) arg("max_steps", opt(o, "max-steps", "50"));
+  if (o.count("max-wall-s")) arg("max_wall_s", opt(o, "max-wall-s", "1800"));
+  if (o.count("model-id")) arg("model_id", opt(o, "model-id", ""));
   if (o.count("delta-v-budget")) arg("delta_v_budget", opt(o, "delta-v-budget", "0"));
   auto sets = o.equal_range("set");  // any other deployment argument: --set NAME=VALUE
   for (auto it = sets.first; it != sets.second; ++it) {
@@ -161,24 +182,44 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
 
   std::optional<ground::FollowedVerdict> result;
   std::unique_ptr<ground::EpisodeFollower> follower;
+  struct Printer {
+    bool started = false;
+    unsigned next = 1;
+    std::map<unsigned, std::string> pending;
+    void flush(bool all = false) {  // in step order; with all, also after a gap
+      for (auto it = pending.begin(); it != pending.end() && (all || it->first <= next);) {
+        if (it->first >= next) std::fputs(it->second.c_str(), stdout), next = it->first + 1;
+        it = pending.erase(it);
+      }
+      std::fflush(stdout);
+    }
+  } print;
   try {
     ground::EpisodeFollower::Callbacks cb;
-    cb.on_start = [](const std::string& summary_json) {
+    // The skills line first, then each step once, in order, however the samples arrive (a late
+    // discovery delivers the history at once).
+    cb.on_start = [&](const std::string& summary_json) {
+      if (print.started) return;
       auto j = nlohmann::json::parse(summary_json, nullptr, false);
       if (j.is_discarded() || !j.contains("route")) return;
       std::string helpers;
       for (const auto& h : j["route"].value("helper_skills", nlohmann::json::array())) helpers += " " + h.get<std::string>();
       std::printf("  skills: %s +%s (%s%s) | tool profile %s | model %s\n", j["route"].value("task_skill", "").c_str(), helpers.c_str(),
                   j["route"].value("fallback_used", false) ? "fallback: " : "", j["route"].value("reason", "").c_str(),
-                  j.value("tool_profile", "").c_str(), j.value("model", "").c_str());
-      std::fflush(stdout);
+                  j.value("tool_profile", "").c_str(),
+                  (j.value("model", "") + (j.value("model_id", "").empty() ? "" : " (" + j.value("model_id", "") + ")")).c_str());
+      print.started = true;
+      print.flush();
     };
-    cb.on_step = [](const ground::FollowedStep& r) {
+    cb.on_step = [&](const ground::FollowedStep& r) {
       std::string line = "step " + std::to_string(r.step) + "  " + (r.tool.empty() ? std::string("(no action)") : r.tool) + " " +
                          (r.tool.empty() ? "" : r.arguments_json);
       if (line.size() > 150) line = line.substr(0, 147) + "...";
-      std::printf("  %-72s range %s m%s\n", line.c_str(), fixed(r.range_m, 2).c_str(), r.tool_ok || r.tool.empty() ? "" : "  [refused/failed]");
-      std::fflush(stdout);
+      char buf[400];
+      std::snprintf(buf, sizeof buf, "  %-72s range %s m%s\n", line.c_str(), fixed(r.range_m, 2).c_str(),
+                    r.tool_ok || r.tool.empty() ? "" : "  [refused/failed]");
+      print.pending.emplace(r.step, buf);
+      if (print.started) print.flush();
     };
     follower = std::make_unique<ground::EpisodeFollower>(domain, episode_id, cb);
   } catch (const std::exception& e) {
@@ -224,6 +265,7 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
     }
   }
 
+  print.flush(true);
   if (!result) {
     const char* why = g_interrupted ? "interrupted" : launcher_exited ? "the deployment stopped before the episode ended" : "timed out";
     std::printf("\nOUTCOME: no result (%s). See %s\n", why, (out / "launch.log").c_str());

@@ -12,6 +12,7 @@
 #include <atomic>
 #include <cmath>
 #include <limits>
+#include <regex>
 #include <thread>
 
 #include "spacemind/core/registry.hpp"
@@ -65,6 +66,7 @@ class RedisGateway : public Component {
         {{"images_published", "", ""}, {"segmentations_published", "", ""}, {"lidar_published", "", ""}, {"truth_published", "", ""},
          {"payloads_rejected", "", "payloads that broke the contract"}, {"commands_forwarded", "", "commands published to Redis"},
          {"commands_lost", "", "commands that could not be"}, {"stale_images", "", "frames older than the last one"},
+         {"images_recovered", "", "frames taken from latest_image_data (bootstrap, or a lost topic.img)"},
          {"stale_segmentations", "", ""}, {"stale_lidar", "", ""}, {"stale_truth", "", ""}},
     };
     return i;
@@ -141,6 +143,10 @@ class RedisGateway : public Component {
                      "connected to Redis " + opts_.host + ":" + std::to_string(opts_.port));
           was_connected = true;
           last_error.clear();
+          // bootstrap: the newest frame is on DDS at once, not at the next capture (a gateway
+          // started, or reconnected, after the backend)
+          last_image_head_.clear();
+          recover_image(get, true);
         } else {
           if (was_connected || last_error != err)
             emit_event(::sm::Severity::SEVERITY_WARNING, "redis_unreachable",
@@ -160,8 +166,28 @@ class RedisGateway : public Component {
         continue;
       }
       for (const auto& m : msgs) on_image_payload(m.payload);
+      recover_image(get, false);
       poll_keys(get);
     }
+  }
+
+  // A topic.img message lost (a reconnect, a slow subscriber) is recovered from latest_image_data:
+  // its head (the timestamp comes before the MiB of base64) is read each poll, and the whole key
+  // only when it holds a frame newer than the last published.
+  void recover_image(redis::Client& get, bool always) {
+    std::string err;
+    const std::string key = prefix_ + ct::kImageKey;
+    auto head = get.command({"GETRANGE", key, "0", "255"}, &err);
+    if (!head || head->type != redis::Reply::Type::String || head->str.empty()) return;
+    static const std::regex stamp_re(R"re("timestamp"\s*:\s*"?([0-9]{1,19}))re");
+    std::smatch m;
+    bool newer;
+    if (std::regex_search(head->str, m, stamp_re)) newer = std::stoull(m[1].str()) > last_image_.load();
+    else newer = always || head->str != last_image_head_;  // a backend that writes the timestamp later in the JSON
+    last_image_head_ = head->str;
+    if (!newer) return;
+    auto full = get.command({"GET", key}, &err);
+    if (full && full->type == redis::Reply::Type::String && on_image_payload(full->str, key)) count("images_recovered");
   }
 
   void poll_keys(redis::Client& get) {
@@ -227,9 +253,9 @@ class RedisGateway : public Component {
     return true;
   }
 
-  void on_image_payload(const std::string& payload) {
+  bool on_image_payload(const std::string& payload, const std::string& where = ct::kImageChannel) {
     ::sm::Image img;
-    if (!image_sample(payload, ct::kImageChannel, last_image_, "images", &img) || !image_->write(img)) return;
+    if (!image_sample(payload, where, last_image_, "images", &img) || !image_->write(img)) return false;
     count("images_published");
     ::sm::FrameNotice f;
     f.header().stamp_ns(img.header().stamp_ns());
@@ -237,6 +263,7 @@ class RedisGateway : public Component {
     f.width(img.width());
     f.height(img.height());
     frame_->write(f);
+    return true;
   }
 
   void on_segmentation_payload(const std::string& payload) {
@@ -301,6 +328,7 @@ class RedisGateway : public Component {
   std::thread reader_;
   std::atomic<std::uint64_t> last_image_{0}, last_seg_{0}, last_lidar_{0}, last_truth_{0};
   std::string last_raw_[3];  // reader thread: last polled segmentation, lidar and truth payloads
+  std::string last_image_head_;  // reader thread: the head of latest_image_data at the last poll
   std::mutex reject_mu_;
   std::map<std::string, std::chrono::steady_clock::time_point> last_reject_event_;
   std::unique_ptr<bus::Writer<::sm::Image>> image_;

@@ -58,7 +58,7 @@ EpisodeFollower::EpisodeFollower(int domain, std::string episode_id, Callbacks c
   if (impl_->participant < 0)
     throw std::runtime_error("Cyclone DDS cannot join domain " + std::to_string(domain) + ": " + dds_strretcode(-impl_->participant));
   try {
-    impl_->steps = reader(impl_->participant, &sm_StepRecord_desc, "sm/agent/step", false, 256);
+    impl_->steps = reader(impl_->participant, &sm_StepRecord_desc, "sm/agent/step", true, 256);  // the whole episode, however late discovery is
     // deeper than the writer keeps (1): the starting status must not be overwritten before it is taken
     impl_->status = reader(impl_->participant, &sm_EpisodeStatus_desc, "sm/agent/episode", true, 32);
     impl_->results = reader(impl_->participant, &sm_EpisodeResult_desc, "sm/referee/result", true, 8);

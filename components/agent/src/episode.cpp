@@ -94,6 +94,15 @@ namespace {
   const auto t0 = io_.clock.now();
   auto left = [&] { return std::max(0.0, cfg_.startup_timeout_s - elapsed(t0, io_.clock.now())); };
   const json none = json::object();
+  // the wall-clock bound, from the start: a model call in flight is cancelled when it passes
+  auto over_time = [this, t0] { return cfg_.max_wall_s > 0 && elapsed(t0, io_.clock.now()) > cfg_.max_wall_s; };
+  auto wall_left = [this, t0] { return cfg_.max_wall_s > 0 ? std::max(0.01, cfg_.max_wall_s - elapsed(t0, io_.clock.now())) : 0.0; };
+  auto wall_exceeded = [&](json summary) {
+    char b[96];
+    std::snprintf(b, sizeof b, "the episode ran past its %g s wall-clock limit", cfg_.max_wall_s);
+    return finish(::sm::EPISODE_FAILED, "wall_time_exceeded", b, std::move(summary));
+  };
+  io_.model.set_cancel([&abort, over_time] { return abort.load() || over_time(); });
 
   // the services, within the startup timeout
   if (!io_.tools.ready(left())) return finish(::sm::EPISODE_ABORTED, "aborted", "no tools endpoint (tools.Tools)", none);
@@ -130,7 +139,8 @@ namespace {
   // skill routing: one call through the gateway, which owns the rules and the fallback
   const std::string user_task = spec ? spec->user_task : cfg_.user_task;
   std::string route_error;
-  auto route = io_.routing.route(RouteQuery{cfg_.episode_id, task, user_task, mode, profile_name, visible, !cfg_.route}, &route_error);
+  auto route = io_.routing.route(RouteQuery{cfg_.episode_id, task, user_task, mode, profile_name, visible, !cfg_.route, wall_left()}, &route_error);
+  if (over_time()) return wall_exceeded(none);
   if (!route) return finish(::sm::EPISODE_ABORTED, "aborted", "no skill route: " + route_error, none);
   std::vector<std::string> routed{route->task_skill};
   routed.insert(routed.end(), route->helpers.begin(), route->helpers.end());
@@ -146,7 +156,7 @@ namespace {
   io_.model.prepare(first->image);  // before the first step, not during it
 
   const json route_json = route->to_json();
-  json start = {{"route", route_json}, {"tool_profile", profile_name}, {"model", cfg_.model_alias}};
+  json start = {{"route", route_json}, {"tool_profile", profile_name}, {"model", cfg_.model_alias}, {"model_id", cfg_.model_id}};
   ::sm::EpisodeStatus starting = make_status(::sm::EPISODE_STARTING, 0, "", start);
   io_.sink.status(starting);
   io_.sink.event(::sm::Severity::SEVERITY_INFO, "episode_started",
@@ -164,12 +174,14 @@ namespace {
   auto mean_prompt = [&](unsigned steps) { return prompt_bytes_total / static_cast<std::size_t>(std::max(1u, steps)); };
   for (int step = 1; step <= cfg_.max_steps; ++step) {
     if (abort) return finish(::sm::EPISODE_ABORTED, "aborted", "abort requested", summary);
+    if (over_time()) return wall_exceeded(summary);
     const auto t_observe = io_.clock.now();
     const bool fresh = !have_obs;  // a new frame was needed (the previous step moved)
     if (!have_obs) {
       auto o = io_.observations.next(after, cfg_.observation_timeout_s);
       if (!o) {
         if (abort) return finish(::sm::EPISODE_ABORTED, "aborted", "abort requested", summary);
+        if (over_time()) return wall_exceeded(summary);
         return finish(::sm::EPISODE_ABORTED, "aborted",
                       "sensor_loss: no new observation within " + seconds(cfg_.observation_timeout_s) + "; holding", summary);
       }
@@ -259,9 +271,13 @@ namespace {
     for (const auto& ref : r.refusals) result_text += (result_text.empty() ? "" : " | ") + ref;
     rec.result_text(result_text.substr(0, 1000));
     io_.sink.step(rec);
-    ::sm::EpisodeStatus running = make_status(::sm::EPISODE_RUNNING, static_cast<unsigned>(step), "", {{"tool", rec.tool()}});
+    // every status says what the episode is (the route too), so a late follower knows it
+    json now = start;
+    now["tool"] = rec.tool();
+    ::sm::EpisodeStatus running = make_status(::sm::EPISODE_RUNNING, static_cast<unsigned>(step), "", now);
     io_.sink.status(running);
     io_.sink.count("steps");
+    if (over_time()) return wall_exceeded(summary);  // the step's model calls may have been cut short
 
     if (!r.action) {
       ++idle_run;

@@ -76,6 +76,7 @@ struct RouteQuery {
   std::string episode_id, task, user_task, mode, tool_profile;
   std::vector<std::string> visible_tools;  // sorted
   bool declared_only = false;              // routing off: the task's declared skills
+  double timeout_s = 0;                    // > 0: wait no longer than this (what the wall-clock bound leaves)
 };
 struct Route {
   std::string task_skill;
@@ -120,11 +121,13 @@ struct EpisodeConfig {
   std::string episode_id;       // required
   std::string tool_profile;     // empty: the task's default
   std::string model_alias;      // recorded
+  std::string model_id;         // recorded: the name the endpoint serves
   int max_steps = 50;
   int sensing_warn_after = 3, sensing_limit = 5, no_action_limit = 5;
   double observation_timeout_s = 10, startup_timeout_s = 30;
   int keyframe_every = 10;
   bool route = true;            // false: the task's declared skills, without a routing call
+  double max_wall_s = 0;        // > 0: the episode ends as wall_time_exceeded after this long
 };
 
 struct Interfaces {

@@ -30,9 +30,9 @@ QosSpec qos_spec(QosPreset preset) {
     case QosPreset::Sensor: return {false, false, 5};
     case QosPreset::State: return {true, true, 1};
     case QosPreset::Command: return {true, false, 32};
-    case QosPreset::BulkImage: return {true, false, 2};
+    case QosPreset::BulkImage: return {true, true, 2};
     case QosPreset::Telemetry: return {true, false, 64};
-    case QosPreset::Record: return {true, false, 256};
+    case QosPreset::Record: return {true, true, 256};
     case QosPreset::Result: return {true, true, 8};
   }
   return {};

@@ -80,7 +80,10 @@ Client::Client(ModelConfig config, std::shared_ptr<TraceWriter> trace) : config_
   static CurlGlobal global;
   std::random_device rd;
   jitter_state_ = (static_cast<unsigned long long>(rd()) << 32) ^ rd();
-  sleeper = [](double s) { std::this_thread::sleep_for(std::chrono::duration<double>(s)); };
+  sleeper = [this](double s) {  // a retry wait that a cancellation ends early
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(s);
+    while (!cancelled() && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  };
 }
 
 void Client::warm_up(const Image& sample, int rounds) const {
@@ -171,6 +174,12 @@ ChatResponse Client::attempt(const std::string& body, long& status, std::string&
   curl_easy_setopt(h, CURLOPT_HEADERFUNCTION, on_header);
   curl_easy_setopt(h, CURLOPT_HEADERDATA, &retry_after);
   curl_easy_setopt(h, CURLOPT_NOSIGNAL, 1L);
+  // a cancelled call stops at once, not at its timeout
+  curl_easy_setopt(h, CURLOPT_NOPROGRESS, 0L);
+  curl_easy_setopt(h, CURLOPT_XFERINFODATA, this);
+  curl_easy_setopt(h, CURLOPT_XFERINFOFUNCTION, +[](void* self, curl_off_t, curl_off_t, curl_off_t, curl_off_t) -> int {
+    return static_cast<Client*>(self)->cancelled() ? 1 : 0;
+  });
   curl_easy_setopt(h, CURLOPT_CONNECTTIMEOUT_MS, static_cast<long>(config_.connect_timeout_s * 1000));
   curl_easy_setopt(h, CURLOPT_TIMEOUT_MS, static_cast<long>(config_.timeout_s * 1000));
   curl_easy_setopt(h, CURLOPT_PROXY, "");  // never route a model call through an environment proxy
@@ -181,6 +190,10 @@ ChatResponse Client::attempt(const std::string& body, long& status, std::string&
   curl_slist_free_all(headers);
   curl_easy_cleanup(h);
   r.http_status = status;
+  if (rc == CURLE_ABORTED_BY_CALLBACK) {
+    r.error = "cancelled";
+    return r;
+  }
   if (rc != CURLE_OK) {
     r.error = std::string("transport: ") + curl_easy_strerror(rc) + (errbuf[0] ? std::string(" (") + errbuf + ")" : "");
     retryable = rc == CURLE_COULDNT_CONNECT || rc == CURLE_OPERATION_TIMEDOUT || rc == CURLE_RECV_ERROR ||
@@ -255,6 +268,7 @@ ChatResponse Client::chat(const ChatRequest& original) {
       double base = std::min(config_.backoff_max_s, config_.backoff_initial_s * std::pow(2.0, n - 1));
       wait = base * std::uniform_real_distribution<double>(0.5, 1.0)(rng);  // jitter
     }
+    if (cancelled()) break;
     sleeper(wait);
   }
   r.latency_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

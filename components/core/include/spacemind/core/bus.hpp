@@ -32,9 +32,9 @@ enum class QosPreset {
   Sensor,     // best effort, volatile, keep last 5: small high-rate sensor data (LiDAR, pose truth)
   State,      // reliable, transient local, keep last 1: last value for late joiners (episode status)
   Command,    // reliable, volatile, keep last 32: commands and requests, never replayed to late joiners
-  BulkImage,  // reliable, volatile, keep last 2: MiB-sized frames, newest wins, whole or nothing
+  BulkImage,  // reliable, transient local, keep last 2: MiB-sized frames, newest wins, whole or nothing; a late reader gets the newest
   Telemetry,  // reliable, volatile, keep last 64: heartbeats, events, telemetry points, frame notices
-  Record,     // reliable, volatile, keep last 256: step records (memory and the referee must see every one)
+  Record,     // reliable, transient local, keep last 256: step records (memory, the referee and a late follower see every one)
   Result,     // reliable, transient local, keep last 8: verdicts, also for a follower that joins late
 };
 

@@ -60,6 +60,9 @@ class Model {
   virtual ChatResponse decide(const ChatRequest& request) = 0;
   // Called once with a sample frame before the first step, so that one-off costs are not paid in it.
   virtual void prepare(const Image& /*sample*/) {}
+  // While this returns true, calls in flight end at once with ok=false and error "cancelled" (an
+  // episode's wall-clock bound, an abort).
+  virtual void set_cancel(std::function<bool()> /*cancelled*/) {}
 };
 
 class Client : public Model {
@@ -79,6 +82,8 @@ class Client : public Model {
   // growth and its page faults: 20-40 ms on the first two fits of a 1024x1024 frame).
   void warm_up(const Image& sample, int rounds = 3) const;
   void prepare(const Image& sample) override { warm_up(sample); }
+  void set_cancel(std::function<bool()> cancelled) override { cancelled_ = std::move(cancelled); }
+  bool cancelled() const { return cancelled_ && cancelled_(); }
   // Test hook: sleeps between attempts go through this (default: std::this_thread::sleep_for).
   std::function<void(double seconds)> sleeper;
 
@@ -94,6 +99,7 @@ class Client : public Model {
 
   ModelConfig config_;
   std::shared_ptr<TraceWriter> trace_;
+  std::function<bool()> cancelled_;
   unsigned long long jitter_state_;
 };
 

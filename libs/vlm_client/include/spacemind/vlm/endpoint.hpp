@@ -3,6 +3,7 @@
 //   models_file      the endpoints file (empty: the shipped config/models.json)
 //   model            alias in models_file
 //   base_url         overrides the alias's base_url (empty: keep)
+//   model_id         overrides the served model name (empty: keep): any model an endpoint serves
 //   model_timeout_s  overrides the alias's request timeout (0: keep)
 //   model_attempts   overrides the alias's attempts (0: keep)
 //   trace_dir        folder of the model-call trace (empty: no trace)
