@@ -59,7 +59,7 @@ endif()
 
 # Install: the programs in bin/, the home in share/spacemind/ (what the programs read at run time).
 include(GNUInstallDirs)
-install(TARGETS spacemind sm-sim sm-sim-drive sm-vlm-standin sm-ground-listen RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS spacemind sm-sim sm-sim-drive sm-vlm-standin sm-ground-listen sm-lua-sandbox RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY config skills DESTINATION ${CMAKE_INSTALL_DATADIR}/spacemind)
 install(DIRECTORY deployment/ DESTINATION ${CMAKE_INSTALL_DATADIR}/spacemind/deployment
         FILES_MATCHING PATTERN "*.xml" PATTERN "README.md" PATTERN "src" EXCLUDE)

@@ -36,9 +36,17 @@ target_include_directories(sm_lidar PUBLIC lidar/include)
 # request handling; and the MCP server (stdio and Streamable HTTP).
 pkg_check_modules(LUA REQUIRED IMPORTED_TARGET lua5.4)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
-add_library(sm_tools STATIC tools/src/lua_sandbox.cpp tools/src/tool_registry.cpp tools/src/builtin_tools.cpp tools/src/tool_service.cpp)
+# The Lua runtime alone (the sandbox program links only this), then the tools library around it.
+add_library(sm_lua_runtime STATIC tools/src/lua_sandbox.cpp)
+target_include_directories(sm_lua_runtime PUBLIC tools/include)
+target_link_libraries(sm_lua_runtime PRIVATE PkgConfig::LUA)
+add_executable(sm-lua-sandbox tools/src/lua_sandbox_main.cpp)
+target_link_libraries(sm-lua-sandbox PRIVATE sm_lua_runtime nlohmann_json::nlohmann_json)
+set_target_properties(sm-lua-sandbox PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+add_library(sm_tools STATIC tools/src/lua_isolated.cpp tools/src/tool_registry.cpp tools/src/builtin_tools.cpp tools/src/tool_service.cpp)
 target_include_directories(sm_tools PUBLIC tools/include)
-target_link_libraries(sm_tools PUBLIC nlohmann_json::nlohmann_json PRIVATE sm_paths PkgConfig::LUA)
+target_link_libraries(sm_tools PUBLIC nlohmann_json::nlohmann_json sm_lua_runtime PRIVATE sm_paths)
+add_dependencies(sm_tools sm-lua-sandbox)  # execute_code starts it: whatever links sm_tools needs it at run time
 add_library(sm_mcp_server STATIC tools/src/mcp_server.cpp)
 target_link_libraries(sm_mcp_server PUBLIC sm_tools PRIVATE PkgConfig::HTTPLIB Threads::Threads)
 

@@ -67,6 +67,48 @@ TEST(Executor, RunsPostedTasksInOrderOnItsOwnThread) {
   EXPECT_EQ(order, expected);
 }
 
+// A task that throws is reported and the thread carries on (it used to end the process).
+TEST(Executor, ATaskThatThrowsIsReportedAndTheNextStillRuns) {
+  sm::Executor ex;
+  std::promise<std::string> reported;
+  ex.on_error([&](const std::string& what) { reported.set_value(what); });
+  ex.start();
+  ex.post([] { throw std::runtime_error("handler blew up"); });
+  std::promise<void> next;
+  ex.post([&] { next.set_value(); });
+  EXPECT_EQ(next.get_future().wait_for(5s), std::future_status::ready);
+  EXPECT_EQ(reported.get_future().get(), "handler blew up");
+}
+
+// A pool runs tasks side by side, refuses past its queue bound, and survives a throwing task.
+TEST(WorkerPool, RunsSideBySideRefusesPastItsBoundAndSurvivesAThrow) {
+  sm::WorkerPool pool(2, 1);
+  std::promise<std::string> error;
+  pool.on_error([&](const std::string& what) { error.set_value(what); });
+  std::promise<void> release_p;
+  std::shared_future<void> release = release_p.get_future().share();
+  std::promise<void> first_p, second_p;
+  ASSERT_TRUE(pool.post([&] {
+    first_p.set_value();
+    release.wait();
+  }));
+  ASSERT_EQ(first_p.get_future().wait_for(5s), std::future_status::ready);
+  ASSERT_TRUE(pool.post([&] {
+    second_p.set_value();
+    release.wait();
+  }));
+  ASSERT_EQ(second_p.get_future().wait_for(5s), std::future_status::ready) << "a second task runs while the first waits";
+  ASSERT_TRUE(pool.post([] { throw std::runtime_error("x"); }));  // queued (1 of 1)
+  EXPECT_FALSE(pool.post([] {})) << "the queue is full";
+  release_p.set_value();
+  std::promise<void> after;
+  for (int i = 0; i < 100 && !pool.post([&] { after.set_value(); }); ++i) std::this_thread::yield();
+  EXPECT_EQ(after.get_future().wait_for(5s), std::future_status::ready);
+  auto reported = error.get_future();
+  ASSERT_EQ(reported.wait_for(5s), std::future_status::ready);
+  EXPECT_EQ(reported.get(), "x");
+}
+
 TEST(Executor, TimerFiresRepeatedlyUntilCancelled) {
   sm::Executor ex;
   ex.start();

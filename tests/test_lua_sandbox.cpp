@@ -3,6 +3,8 @@
 
 #include <filesystem>
 #include <fstream>
+#include <atomic>
+#include <thread>
 
 #include "spacemind/tools/lua_sandbox.hpp"
 
@@ -113,4 +115,62 @@ TEST(LuaSandbox, OutputIsCappedAndRunsShareNothing) {
   EXPECT_NE(r.output.find("[output truncated]"), std::string::npos);
   ASSERT_TRUE(run_lua("leak = 42").ok);
   EXPECT_EQ(run_lua("return leak").value, "nil") << "globals do not survive between runs";
+}
+
+// ------------------------------------------------------------ in its own process (execute_code)
+
+// The hook never fires inside a C function: in-process, this pattern ran 5 s against a 2 s limit
+// (250 characters: more than 30 s). In the sandbox program it is killed at the limit.
+TEST(IsolatedSandbox, APatternMatchInsideCIsStoppedAtTheWallClockLimit) {
+  ASSERT_FALSE(sm::tools::sandbox_helper().empty()) << "sm-lua-sandbox was not built beside the tests";
+  SandboxLimits lim;
+  lim.wall = std::chrono::milliseconds(2000);
+  for (int n : {150, 250}) {
+    auto r = sm::tools::run_lua_isolated("return string.find(string.rep('a'," + std::to_string(n) + "),'.-.-.-.-b')", lim);
+    EXPECT_FALSE(r.ok) << n;
+    EXPECT_NE(r.error.find("wall-clock limit of 2000 ms exceeded"), std::string::npos) << r.error;
+    EXPECT_LT(r.wall_ms, 2800) << n << " characters";
+    EXPECT_GE(r.wall_ms, 1900) << "it ran until its limit";
+  }
+}
+
+TEST(IsolatedSandbox, GivesWhatTheRuntimeGivesAndKeepsItsLimits) {
+  auto r = sm::tools::run_lua_isolated("local d = math.sqrt(3^2 + 4^2)\nprint('distance', d)\nd * 2");
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_EQ(r.output, "distance\t5.0\n");
+  EXPECT_EQ(r.value, "10.0");
+  auto e = sm::tools::run_lua_isolated("error('bad things')");
+  EXPECT_FALSE(e.ok);
+  EXPECT_NE(e.error.find("bad things"), std::string::npos);
+  SandboxLimits small;
+  small.instructions = 100000;
+  auto loop = sm::tools::run_lua_isolated("while true do end", small);
+  EXPECT_FALSE(loop.ok);
+  EXPECT_NE(loop.error.find("instruction budget"), std::string::npos) << loop.error;
+  small.memory_bytes = 4 << 20;
+  auto big = sm::tools::run_lua_isolated("return #string.rep('x', 64 * 1024 * 1024)", small);
+  EXPECT_FALSE(big.ok);
+  EXPECT_NE(big.error.find("memory limit"), std::string::npos) << big.error;
+  auto huge = sm::tools::run_lua_isolated("return string.rep('v', 1000000)");
+  ASSERT_TRUE(huge.ok) << huge.error;
+  EXPECT_LE(huge.value.size(), SandboxLimits{}.max_output_bytes + 64) << "a huge value comes back capped";
+  auto utf = sm::tools::run_lua_isolated("return '\\xff\\xfe'");
+  EXPECT_TRUE(utf.ok) << "bytes that are not UTF-8 do not break the reply: " << utf.error;
+}
+
+// Scripts in flight at once do not wait for each other.
+TEST(IsolatedSandbox, ScriptsRunSideBySide) {
+  SandboxLimits lim;
+  lim.wall = std::chrono::milliseconds(1500);
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<std::thread> ts;
+  std::atomic<int> stopped{0};
+  for (int i = 0; i < 3; ++i)
+    ts.emplace_back([&] {
+      auto r = sm::tools::run_lua_isolated("return string.find(string.rep('a',250),'.-.-.-.-b')", lim);
+      if (!r.ok && r.error.find("wall-clock") != std::string::npos) ++stopped;
+    });
+  for (auto& t : ts) t.join();
+  EXPECT_EQ(stopped, 3);
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 3.5);
 }

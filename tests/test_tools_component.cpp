@@ -2,6 +2,9 @@
 // filtering, refusals outside the profile, routing, and profile changes with set_param.
 #include <gtest/gtest.h>
 
+#include <optional>
+#include <thread>
+
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
 #include "support/components.hpp"
@@ -128,6 +131,54 @@ TEST_F(ToolsComponentTest, CallsAreRoutedToTheBackendThatDeclaredTheTool) {
   EXPECT_EQ(bad["isError"], true) << "control's limits apply behind the tools endpoint";
   auto t = call("terminate_navigation", {{"reason", "held at 2 m"}});
   EXPECT_EQ(t["structuredContent"]["reason"], "held at 2 m");
+}
+
+// A script stuck in a C function (Lua's pattern matcher never reaches the instruction hook) is
+// stopped at its wall-clock limit in its own process, and other calls, motions included, are
+// answered meanwhile.
+TEST_F(ToolsComponentTest, AStuckScriptStopsAtItsLimitAndOtherCallsProceedMeanwhile) {
+  ASSERT_TRUE(set_profile("hybrid_nav_with_code"));
+  sm::bus::Client<sm::ToolRequest, sm::ToolReply> other(*world_, sm::topics::kToolService);
+  ASSERT_TRUE(other.wait_for_service(10s));
+  const auto t0 = std::chrono::steady_clock::now();
+  std::optional<json> script;
+  std::thread stuck([&] {
+    sm::ToolRequest r;
+    r.mcp_json(json{{"method", "tools/call"},
+                    {"params", {{"name", "execute_code"}, {"arguments", {{"code", "return string.find(string.rep('a',250),'.-.-.-.-b')"}}}}}}
+                   .dump());
+    auto rep = other.call(r, 30s);
+    if (rep) script = json::parse(rep->mcp_json());
+  });
+  // while it runs: a motion and a terminate are answered at once
+  auto m = call("set_position", {{"dx", 1.0}, {"dy", 0.0}, {"dz", 0.0}});
+  auto t = call("terminate_navigation", {{"reason", "meanwhile"}});
+  const double meanwhile = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  stuck.join();
+  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(m["isError"], false) << m.dump();
+  EXPECT_EQ(t["structuredContent"]["reason"], "meanwhile");
+  EXPECT_LT(meanwhile, 1.9) << "the other calls waited for the script";
+  ASSERT_TRUE(script) << "the script's call got no reply";
+  EXPECT_EQ((*script)["isError"], true);
+  EXPECT_NE((*script)["structuredContent"]["error"].get<std::string>().find("wall-clock limit of 2000 ms exceeded"), std::string::npos)
+      << script->dump();
+  EXPECT_LT(took, 3.5) << "the 2 s limit held inside a C function (250 characters took > 30 s in-process)";
+}
+
+// Malformed requests are answered with a JSON-RPC error; nothing a caller sends kills the endpoint.
+TEST_F(ToolsComponentTest, MalformedRequestsGetAnErrorAndTheEndpointCarriesOn) {
+  for (const json& body : {json{{"method", "tools/call"}, {"params", "not an object"}}, json{{"method", "tools/call"}, {"params", json::array()}},
+                           json{{"method", "tools/call"}, {"params", {{"name", 42}}}},
+                           json{{"method", "tools/call"}, {"params", {{"name", "set_position"}, {"arguments", "dx=1"}}}},
+                           json{{"method", 7}}, json::array({1, 2})}) {
+    bool protocol_error = false;
+    json r = request(body, &protocol_error);
+    EXPECT_TRUE(protocol_error) << body.dump() << " -> " << r.dump();
+    EXPECT_TRUE(r.contains("error")) << body.dump() << " -> " << r.dump();
+  }
+  auto t = call("terminate_navigation", {{"reason", "still here"}});
+  EXPECT_EQ(t["structuredContent"]["reason"], "still here");
 }
 
 }  // namespace

@@ -86,6 +86,10 @@ void Component::start() {
         if (cmd.target() != name() && cmd.target() != "*") return;  // not for us
         post([this, cmd, reply = std::move(reply)] { handle_command(cmd, reply); });
       });
+  executor_.on_error([this](const std::string& what) {
+    log_.error("a task failed: " + what);
+    emit_event(::sm::Severity::SEVERITY_ERROR, "handler_failed", what);
+  });
   executor_.start();
   post([this] { publish_heartbeat(); });
   every(std::chrono::seconds(1), [this] { publish_heartbeat(); });

@@ -1,6 +1,8 @@
 #include "spacemind/core/executor.hpp"
 
 #include <algorithm>
+#include <cstdio>
+#include <exception>
 
 namespace sm {
 
@@ -50,6 +52,42 @@ void Executor::cancel(std::uint64_t timer_id) {
                 timers_.end());
 }
 
+void Executor::on_error(std::function<void(const std::string&)> handler) {
+  std::lock_guard<std::mutex> l(mu_);
+  on_error_ = std::move(handler);
+}
+
+namespace {
+void run_guarded(const std::function<void()>& t, const std::function<void(const std::string&)>& on_error) {
+  std::string what;
+  try {
+    t();
+    return;
+  } catch (const std::exception& e) {
+    what = e.what();
+  } catch (...) {
+    what = "an exception that is not a std::exception";
+  }
+  if (on_error) {
+    try {
+      on_error(what);
+      return;
+    } catch (...) {
+    }
+  }
+  std::fprintf(stderr, "task failed: %s\n", what.c_str());
+}
+}  // namespace
+
+void Executor::guarded(const Task& t) {
+  std::function<void(const std::string&)> handler;
+  {
+    std::lock_guard<std::mutex> l(mu_);
+    handler = on_error_;
+  }
+  run_guarded(t, handler);
+}
+
 void Executor::run() {
   std::unique_lock<std::mutex> l(mu_);
   while (!stopping_) {
@@ -57,7 +95,7 @@ void Executor::run() {
       Task t = std::move(queue_.front());
       queue_.pop_front();
       l.unlock();
-      t();
+      guarded(t);
       l.lock();
       continue;
     }
@@ -70,12 +108,59 @@ void Executor::run() {
       while (due->next <= now) due->next += due->period;
       Task copy = due->task;
       l.unlock();
-      copy();
+      guarded(copy);
       l.lock();
       continue;
     }
     if (due) cv_.wait_until(l, due->next);
     else cv_.wait(l);
+  }
+}
+
+WorkerPool::WorkerPool(unsigned threads, std::size_t max_queued) : max_queued_(max_queued) {
+  for (unsigned i = 0; i < std::max(1u, threads); ++i) threads_.emplace_back([this] { run(); });
+}
+
+WorkerPool::~WorkerPool() { stop(); }
+
+bool WorkerPool::post(Task task) {
+  {
+    std::lock_guard<std::mutex> l(mu_);
+    if (stopping_ || queue_.size() >= max_queued_) return false;
+    queue_.push_back(std::move(task));
+  }
+  cv_.notify_one();
+  return true;
+}
+
+void WorkerPool::on_error(std::function<void(const std::string&)> handler) {
+  std::lock_guard<std::mutex> l(mu_);
+  on_error_ = std::move(handler);
+}
+
+void WorkerPool::stop() {
+  {
+    std::lock_guard<std::mutex> l(mu_);
+    stopping_ = true;
+    queue_.clear();
+  }
+  cv_.notify_all();
+  for (auto& t : threads_)
+    if (t.joinable() && t.get_id() != std::this_thread::get_id()) t.join();
+  threads_.clear();
+}
+
+void WorkerPool::run() {
+  std::unique_lock<std::mutex> l(mu_);
+  while (true) {
+    cv_.wait(l, [this] { return stopping_ || !queue_.empty(); });
+    if (stopping_) return;
+    Task t = std::move(queue_.front());
+    queue_.pop_front();
+    auto handler = on_error_;
+    l.unlock();
+    run_guarded(t, handler);
+    l.lock();
   }
 }
 

@@ -47,7 +47,7 @@ void add_execute_code(ToolRegistry& registry, SandboxLimits limits) {
          {"wall_ms", {{"type", "number"}}}}},
        {"required", {"ok", "stdout", "value", "error", "wall_ms"}}},
       [limits](const json& args) {
-        SandboxResult r = run_lua(args.at("code").get<std::string>(), limits);
+        SandboxResult r = run_lua_isolated(args.at("code").get<std::string>(), limits);
         std::string text = "runtime=lua\nexit_code=" + std::string(r.ok ? "0" : "1") + "\nstdout:\n" +
                            (r.output.empty() ? "(empty)" : r.output);
         if (!r.value.empty()) text += "\nvalue:\n" + r.value;

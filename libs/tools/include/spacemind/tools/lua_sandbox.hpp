@@ -27,7 +27,16 @@ struct SandboxResult {
   double wall_ms = 0;
 };
 
-// Runs one script in a fresh Lua state (nothing survives between runs).
+// Runs one script in a fresh Lua state (nothing survives between runs), in this process. The
+// instruction hook cannot interrupt a C function (a pattern match, string.rep): use it only where a
+// stall harms nobody else (the sandbox program itself, tests of the runtime).
 SandboxResult run_lua(const std::string& code, const SandboxLimits& limits = {});
+
+// Runs one script in the sm-lua-sandbox program (its own process: no other descriptors, no new
+// files or processes, CPU and address space capped), killed at limits.wall plus 300 ms wherever it
+// is. What execute_code uses. Without the program it runs nothing and says so in error.
+SandboxResult run_lua_isolated(const std::string& code, const SandboxLimits& limits = {});
+// Where sm-lua-sandbox was found (beside the running program, or in <home>/../../bin); "" if nowhere.
+std::string sandbox_helper();
 
 }  // namespace sm::tools
