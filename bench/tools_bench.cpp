@@ -44,7 +44,7 @@ int main(int argc, char** argv) {
   auto cap = s.capture(sm::bus::now_ns());
   sm::bus::Writer<sm::Image> img_w(agent, sm::topics::kImage, sm::bus::QosPreset::BulkImage);
   sm::bus::Writer<sm::Segmentation> seg_w(agent, sm::topics::kSegmentation, sm::bus::QosPreset::BulkImage);
-  sm::bus::Writer<sm::Lidar> lidar_w(agent, sm::topics::kLidar, sm::bus::QosPreset::Telemetry);
+  sm::bus::Writer<sm::Lidar> lidar_w(agent, sm::topics::kLidar, sm::bus::QosPreset::State);
   sm::bus::Reader<sm::TargetEstimate> est(agent, sm::topics::kTargetEstimate, sm::bus::QosPreset::Sensor);
   img_w.wait_for_match(1, 10s);
   seg_w.wait_for_match(1, 10s);

@@ -44,7 +44,7 @@ gtest_discover_tests(sm_perception_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT
 # MCP server end to end (deployment/tools.xml + spacemind mcp over stdio and HTTP).
 pkg_check_modules(HTTPLIB_T REQUIRED IMPORTED_TARGET cpp-httplib)
 add_executable(sm_mcp_tests test_mcp.cpp)
-target_link_libraries(sm_mcp_tests PRIVATE sm_test_support sm_sim sm_codec nlohmann_json::nlohmann_json PkgConfig::HTTPLIB_T GTest::gtest_main)
+target_link_libraries(sm_mcp_tests PRIVATE sm_test_support sm_mcp_server sm_sim sm_codec nlohmann_json::nlohmann_json PkgConfig::HTTPLIB_T GTest::gtest_main)
 add_dependencies(sm_mcp_tests spacemind sm-sim)
 target_compile_definitions(sm_mcp_tests PRIVATE SM_TEST_OUTPUT_DIR="${CMAKE_BINARY_DIR}/test-output")
 gtest_discover_tests(sm_mcp_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE)
@@ -70,7 +70,7 @@ gtest_discover_tests(sm_gateway_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 12
 # The stand-in model server over real HTTP, and a simulator rendezvous flown by its decisions.
 add_executable(sm_standin_tests test_standin.cpp)
 target_include_directories(sm_standin_tests PRIVATE support)
-target_link_libraries(sm_standin_tests PRIVATE sm_test_support sm_vlm_client sm_skills sm_skill_router sm_agent_logic sm_sim sm_codec PkgConfig::HTTPLIB_T GTest::gtest_main)
+target_link_libraries(sm_standin_tests PRIVATE sm_test_support sm_standin sm_vlm_client sm_skills sm_skill_router sm_agent_logic sm_sim sm_codec PkgConfig::HTTPLIB_T GTest::gtest_main)
 add_dependencies(sm_standin_tests sm-vlm-standin)
 target_compile_definitions(sm_standin_tests PRIVATE SM_STANDIN_EXE="$<TARGET_FILE:sm-vlm-standin>")
 gtest_discover_tests(sm_standin_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180)

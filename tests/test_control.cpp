@@ -20,7 +20,7 @@ class ControlTest : public sm::test::BusTest {
     BusTest::SetUp();
     frames_ = writer<sm::FrameNotice>(sm::topics::kFrameNotice, sm::bus::QosPreset::Telemetry);
     ledger_ = reader<sm::DeltaVLedger>(sm::topics::kDeltaVLedger, sm::bus::QosPreset::State);
-    lidar_ = writer<sm::Lidar>(sm::topics::kLidar, sm::bus::QosPreset::Sensor);
+    lidar_ = writer<sm::Lidar>(sm::topics::kLidar, sm::bus::QosPreset::State);
     commands_ = reader<sm::PoseChange>(sm::topics::kPoseChange, sm::bus::QosPreset::Command,
                                                                  [this](const sm::PoseChange& c) { on_command(c); });
     exposures_ = reader<sm::Exposure>(sm::topics::kExposure, sm::bus::QosPreset::Command);

@@ -25,7 +25,7 @@ class GatewayTest : public sm::test::BusTest {
   void SetUp() override {
     BusTest::SetUp();
     images_ = reader<sm::Image>(sm::topics::kImage, sm::bus::QosPreset::BulkImage);
-    lidar_ = reader<sm::Lidar>(sm::topics::kLidar, sm::bus::QosPreset::Sensor);
+    lidar_ = reader<sm::Lidar>(sm::topics::kLidar, sm::bus::QosPreset::State);
     events_ = reader<sm::Event>(sm::topics::kEvent, sm::bus::QosPreset::Telemetry);
     gw_ = sm::test::start_component(*host_, "gateway.Redis", "gateway_redis",
                                     {{"redis_port", std::to_string(redis_.port())}, {"max_payload_mib", "1"}, {"poll_hz", "20"}});

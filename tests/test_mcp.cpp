@@ -8,8 +8,10 @@
 #include <unistd.h>
 #include <set>
 #include <sstream>
+#include <thread>
 
 #include "spacemind/codec/base64.hpp"
+#include "spacemind/tools/mcp_server.hpp"
 #include "support/test_support.hpp"
 
 using namespace std::chrono_literals;
@@ -147,6 +149,69 @@ TEST_F(McpTest, StreamableHttpHasSessionsOriginCheckAndBearerToken) {
   EXPECT_EQ(mcp.wait_exit(10s), 0) << mcp.output();
 }
 
+// Malformed messages over stdio get an error and the server carries on (a non-object params used to
+// throw through it and end the process).
+TEST_F(McpTest, StdioAnswersMalformedMessagesAndCarriesOn) {
+  sm::test::Subprocess mcp({sm::test::spacemind_exe(), "mcp", "--domain", std::to_string(domain_)}, {}, true);
+  json init = stdio_call(mcp, 1, "initialize", {{"protocolVersion", "2025-06-18"}, {"capabilities", json::object()},
+                                                {"clientInfo", {{"name", "t"}, {"version", "1"}}}});
+  ASSERT_TRUE(init.contains("result")) << init.dump();
+  EXPECT_EQ(stdio_call(mcp, 2, "tools/list", "not an object")["error"]["code"], -32602);
+  EXPECT_EQ(stdio_call(mcp, 3, "tools/call", json::array({"set_position"}))["error"]["code"], -32602);
+  EXPECT_EQ(stdio_call(mcp, 4, "initialize", 42)["error"]["code"], -32602);
+  EXPECT_EQ(stdio_call(mcp, 5, "tools/list", {{"name", 7}})["result"]["tools"].size() > 0, true) << "an odd field in params is ignored";
+  ASSERT_TRUE(mcp.write_stdin(R"({"jsonrpc":2,"id":6,"method":"ping"})" "\n"));
+  EXPECT_TRUE(mcp.wait_for_output("\"id\":6,", 10s)) << mcp.output();
+  json ping = stdio_call(mcp, 7, "ping", json::object());
+  EXPECT_TRUE(ping.contains("result")) << "still serving: " << mcp.output();
+  mcp.close_stdin();
+  EXPECT_EQ(mcp.wait_exit(10s), 0) << mcp.output();
+}
+
+// Off loopback a token is required; HTTP sessions are bounded (the least recently used goes) and
+// expire when idle.
+TEST_F(McpTest, HttpNeedsATokenOffLoopbackAndBoundsAndExpiresSessions) {
+  for (const std::vector<std::string>& bad : {std::vector<std::string>{"--bind", "0.0.0.0"}, std::vector<std::string>{"--bind", "::"},
+                                              std::vector<std::string>{"--bind", "0.0.0.0", "--token", "short"}}) {
+    std::vector<std::string> argv = {sm::test::spacemind_exe(), "mcp", "--domain", std::to_string(domain_), "--http", "1"};
+    argv.insert(argv.end(), bad.begin(), bad.end());
+    sm::test::Subprocess refused(argv);
+    EXPECT_EQ(refused.wait_exit(10s), 64) << bad[1] << ": " << refused.output();
+    EXPECT_NE(refused.output().find("not loopback"), std::string::npos) << refused.output();
+  }
+  const int port = sm::test::free_loopback_port();
+  sm::test::Subprocess mcp({sm::test::spacemind_exe(), "mcp", "--domain", std::to_string(domain_), "--http", std::to_string(port),
+                            "--max-sessions", "2", "--session-idle-s", "1.5"});
+  ASSERT_TRUE(mcp.wait_for_output("MCP Streamable HTTP on", 15s)) << mcp.output();
+  httplib::Client http("127.0.0.1", port);
+  const std::string init = json{{"jsonrpc", "2.0"}, {"id", 1}, {"method", "initialize"},
+                                {"params", {{"protocolVersion", "2025-11-25"}, {"capabilities", json::object()},
+                                            {"clientInfo", {{"name", "t"}, {"version", "1"}}}}}}.dump();
+  auto open = [&] {
+    auto r = http.Post("/mcp", init, "application/json");
+    return r && r->status == 200 ? r->get_header_value("Mcp-Session-Id") : std::string();
+  };
+  auto ping = [&](const std::string& sid) {
+    auto r = http.Post("/mcp", httplib::Headers{{"Mcp-Session-Id", sid}}, R"({"jsonrpc":"2.0","id":2,"method":"ping"})", "application/json");
+    return r ? r->status : -1;
+  };
+  const std::string a = open(), b = open();
+  ASSERT_FALSE(a.empty());
+  ASSERT_FALSE(b.empty());
+  EXPECT_NE(a, b);
+  EXPECT_EQ(ping(a), 200);  // a is now the more recently used
+  const std::string c = open();
+  EXPECT_EQ(ping(b), 404) << "at the bound, the least recently used session went";
+  EXPECT_EQ(ping(a), 200);
+  EXPECT_EQ(ping(c), 200);
+  // idle expiry: time has to pass here, nothing to synchronise with
+  std::this_thread::sleep_for(1800ms);
+  EXPECT_EQ(ping(a), 404) << "an idle session expires";
+  EXPECT_FALSE(open().empty()) << "and a new one can be opened";
+  mcp.signal(SIGTERM);
+  EXPECT_EQ(mcp.wait_exit(10s), 0) << mcp.output();
+}
+
 // The official TypeScript MCP client (@modelcontextprotocol/sdk, installed by scripts/test.sh with
 // npm ci into tests/mcp_client) against both transports.
 std::string client_dir() { return sm::test::source_dir() + "/tests/mcp_client"; }
@@ -196,3 +261,20 @@ TEST_F(McpTest, OfficialConformanceSuitePassesWithItsBaseline) {
 }
 
 }  // namespace
+
+TEST(McpHttpOptions, TokensCompareWholeAndLoopbackIsRecognised) {
+  using sm::tools::tokens_equal;
+  EXPECT_TRUE(tokens_equal("Bearer abc", "Bearer abc"));
+  EXPECT_FALSE(tokens_equal("Bearer ab", "Bearer abc")) << "a prefix is not the token";
+  EXPECT_FALSE(tokens_equal("Bearer abcd", "Bearer abc")) << "nor is a longer string";
+  EXPECT_FALSE(tokens_equal("", "Bearer abc"));
+  EXPECT_FALSE(tokens_equal("Bearer abd", "Bearer abc"));
+  for (const char* h : {"127.0.0.1", "127.1.2.3", "::1", "localhost"}) EXPECT_TRUE(sm::tools::is_loopback_address(h)) << h;
+  for (const char* h : {"0.0.0.0", "::", "10.0.0.1", "192.168.1.2", "example.org", ""}) EXPECT_FALSE(sm::tools::is_loopback_address(h)) << h;
+  sm::tools::HttpOptions o;
+  EXPECT_EQ(sm::tools::check_http_options(o), "");
+  o.bind = "0.0.0.0";
+  EXPECT_NE(sm::tools::check_http_options(o), "");
+  o.bearer_token = "0123456789abcdef";
+  EXPECT_EQ(sm::tools::check_http_options(o), "");
+}

@@ -20,7 +20,7 @@ class PerceptionComponentTest : public sm::test::BusTest {
     BusTest::SetUp();
     img_w_ = writer<sm::Image>(sm::topics::kImage, sm::bus::QosPreset::BulkImage);
     seg_w_ = writer<sm::Segmentation>(sm::topics::kSegmentation, sm::bus::QosPreset::BulkImage);
-    lidar_w_ = writer<sm::Lidar>(sm::topics::kLidar, sm::bus::QosPreset::Sensor);
+    lidar_w_ = writer<sm::Lidar>(sm::topics::kLidar, sm::bus::QosPreset::State);
     estimates_ = reader<sm::TargetEstimate>(sm::topics::kTargetEstimate, sm::bus::QosPreset::Sensor);
     comp_ = sm::test::start_component(*host_, "perception.Perception", "perception");
     ASSERT_TRUE(comp_);

@@ -16,6 +16,10 @@
 #include "test_support.hpp"
 #include "spacemind/tools/tool_registry.hpp"
 #include "spacemind/vlm/client.hpp"
+#include "pilot.hpp"
+
+#include <atomic>
+#include <thread>
 
 // After Eigen (via the simulator headers): httplib pulls in <resolv.h>, whose `_res` macro breaks Eigen.
 #include <httplib.h>
@@ -368,4 +372,35 @@ TEST(Standin, FliesASimulatorRendezvousToTheHoldBand) {
   EXPECT_GE(final_range, 1.0) << log;
   EXPECT_LE(final_range, 3.0) << log;
   EXPECT_EQ(sim->collisions(), 0) << log;
+}
+
+// The stand-in answers on several HTTP threads at once: each decision's text is its own (it was
+// formatted into one buffer shared by every thread).
+TEST(Standin, ConcurrentDecisionsKeepTheirOwnText) {
+  std::vector<std::uint8_t> black(16 * 16 * 3, 0);
+  const auto png = sm::codec::encode_png(black.data(), 16, 16, 3);
+  std::atomic<int> wrong{0};
+  std::string example;
+  std::mutex mu;
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 8; ++t)
+    threads.emplace_back([&, t] {
+      sm::standin::Prompt p;
+      char text[160];
+      std::snprintf(text, sizeof text, "Mission: hold about 2 m. LiDAR: nearest surface distance=1.%d%dm", t, t);
+      p.text = text;
+      p.images = {std::string(png.begin(), png.end())};
+      char want[120];
+      std::snprintf(want, sizeof want, "Target not visible but LiDAR sees a surface at 1.%d%d m; backing off.", t, t);
+      for (int i = 0; i < 3000; ++i) {
+        const auto a = sm::standin::decide(p, {});
+        if (a.reason != want) {
+          ++wrong;
+          std::lock_guard<std::mutex> l(mu);
+          example = a.reason + " (wanted: " + want + ")";
+        }
+      }
+    });
+  for (auto& th : threads) th.join();
+  EXPECT_EQ(wrong.load(), 0) << example;
 }

@@ -20,7 +20,7 @@ class ToolsComponentTest : public sm::test::BusTest {
   void SetUp() override {
     BusTest::SetUp();
     frames_ = writer<sm::FrameNotice>(sm::topics::kFrameNotice, sm::bus::QosPreset::Telemetry);
-    lidar_ = writer<sm::Lidar>(sm::topics::kLidar, sm::bus::QosPreset::Sensor);
+    lidar_ = writer<sm::Lidar>(sm::topics::kLidar, sm::bus::QosPreset::State);
     // A stand-in backend (as gateway_redis): answers every motion with the notice of a newer frame
     // and its scan (one return far ahead: nothing in the keep-out).
     backend_ = std::make_unique<sm::bus::Reader<sm::PoseChange>>(*world_, sm::topics::kPoseChange, sm::bus::QosPreset::Command,

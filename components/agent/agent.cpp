@@ -56,7 +56,7 @@ class Agent : public Component {
         }),
         {
             PortSpec::subscribes<::sm::Image>(topics::kImage, bus::QosPreset::BulkImage, "the observation (kept as it came, PNG or JPEG)"),
-            PortSpec::subscribes<::sm::Lidar>(topics::kLidar, bus::QosPreset::Sensor, "the scan of each observation"),
+            PortSpec::subscribes<::sm::Lidar>(topics::kLidar, bus::QosPreset::State, "the scan of each observation"),
             PortSpec::subscribes<::sm::DeltaVLedger>(topics::kDeltaVLedger, bus::QosPreset::State, "control's ledger (the prompt's budget line)"),
             PortSpec::calls<::sm::ToolRequest, ::sm::ToolReply>(topics::kToolService, "tools/list and tools/call through tools.Tools"),
             PortSpec::calls<::sm::MemoryRequest, ::sm::MemoryContext>(topics::kMemoryService, "the memory context before each step"),

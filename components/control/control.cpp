@@ -62,7 +62,7 @@ class Control : public tools::ToolBackend {
             PortSpec::publishes<::sm::Exposure>(topics::kExposure, bus::QosPreset::Command, "exposure commands (EV)"),
             PortSpec::publishes<::sm::DeltaVLedger>(topics::kDeltaVLedger, bus::QosPreset::State, "the delta-v ledger after every change (late joiners get the last)"),
             PortSpec::subscribes<::sm::FrameNotice>(topics::kFrameNotice, bus::QosPreset::Telemetry, "a new frame exists: completes the motion in flight"),
-            PortSpec::subscribes<::sm::Lidar>(topics::kLidar, bus::QosPreset::Sensor, "the latest scan, for the keep-out check"),
+            PortSpec::subscribes<::sm::Lidar>(topics::kLidar, bus::QosPreset::State, "the latest scan, for the keep-out check"),
             PortSpec::subscribes<::sm::PropulsionReport>(topics::kPropulsion, bus::QosPreset::Telemetry, "cw: the backend's delta-v, what each motion cost"),
             tool_port(),
         },

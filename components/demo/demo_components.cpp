@@ -165,7 +165,7 @@ class SensorLogger : public Component {
                                  "Logs images, LiDAR summaries and (optionally) pose truth as they arrive",
                                  {ParamSpec::Bool("log_truth", true, "also log the referee's pose truth")},
                                  {PortSpec::subscribes<::sm::Image>(topics::kImage, bus::QosPreset::BulkImage, "one log line per frame"),
-                                  PortSpec::subscribes<::sm::Lidar>(topics::kLidar, bus::QosPreset::Sensor, "one log line per scan"),
+                                  PortSpec::subscribes<::sm::Lidar>(topics::kLidar, bus::QosPreset::State, "one log line per scan"),
                                   PortSpec::subscribes<::sm::PoseTruth>(topics::kPoseTruth, bus::QosPreset::Sensor, "with log_truth")},
                                  {},
                                  {},

@@ -31,7 +31,7 @@ class Perception : public tools::ToolBackend {
             PortSpec::publishes<::sm::TargetEstimate>(topics::kTargetEstimate, bus::QosPreset::Sensor, "where the target is in each frame"),
             PortSpec::subscribes<::sm::Image>(topics::kImage, bus::QosPreset::BulkImage, "the latest frame (PNG or raw)"),
             PortSpec::subscribes<::sm::Segmentation>(topics::kSegmentation, bus::QosPreset::BulkImage, "the latest part segmentation"),
-            PortSpec::subscribes<::sm::Lidar>(topics::kLidar, bus::QosPreset::Sensor, "the latest scan (lidar_info, the estimate's range)"),
+            PortSpec::subscribes<::sm::Lidar>(topics::kLidar, bus::QosPreset::State, "the latest scan (lidar_info, the estimate's range)"),
             tool_port(),
         },
         {},

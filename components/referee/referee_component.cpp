@@ -42,7 +42,7 @@ class Referee : public Component {
         }),
         {
             PortSpec::subscribes<::sm::PoseTruth>(topics::kPoseTruth, bus::QosPreset::Telemetry, "hidden truth (only the referee reads it); reliable"),
-            PortSpec::subscribes<::sm::Lidar>(topics::kLidar, bus::QosPreset::Sensor, "the nearest return, when the truth has no surface distance"),
+            PortSpec::subscribes<::sm::Lidar>(topics::kLidar, bus::QosPreset::State, "the nearest return, when the truth has no surface distance"),
             PortSpec::subscribes<::sm::StepRecord>(topics::kStepRecord, bus::QosPreset::Record, "step counts"),
             PortSpec::subscribes<::sm::EpisodeStatus>(topics::kEpisodeStatus, bus::QosPreset::State, "the episode's start and end"),
             PortSpec::subscribes<::sm::DeltaVLedger>(topics::kDeltaVLedger, bus::QosPreset::State, "control's delta-v ledger (the one figure)"),

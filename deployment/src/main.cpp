@@ -36,7 +36,8 @@ int usage() {
                "  spacemind launch FILE.xml [--domain N] [--transport loopback|tuned|PROFILE.xml] [--duration S] [--arg NAME=VALUE]...\n"
                "  spacemind validate FILE.xml\n"
                "  spacemind components [--markdown TYPE]   (--markdown: the tables a component README embeds)\n"
-               "  spacemind mcp [--domain N] [--http PORT [--bind 127.0.0.1] [--token T]] [--timeout S]   (stdio by default)\n"
+               "  spacemind mcp [--domain N] [--http PORT [--bind 127.0.0.1] [--token T] [--max-sessions N] [--session-idle-s S]]\n"
+               "                [--timeout S]   (stdio by default; a bind other than loopback needs a token)\n"
                "  spacemind run [--task T] [--satellite S] [--mode standard|react|prospective] [--condition C1|C2|C3]\n"
                "                [--stress E1,...] [--tool-profile P] [--model ALIAS] [--vlm-url URL] [--out DIR]\n"
                "                [--max-steps N] [--max-wall-s S] [--delta-v-budget M] [--model-id NAME] [--anomaly NAME]\n"
@@ -88,7 +89,8 @@ const std::map<std::string, Subcommand>& subcommands() {
                       O{"var", "K=V", "a substitution variable", true}}}},
       {"mcp", {{O{"domain", "N", "DDS domain"}, O{"http", "PORT", "serve Streamable HTTP instead of stdio"},
                 O{"bind", "ADDRESS", "HTTP bind address (127.0.0.1; any other needs --token)"}, O{"token", "T", "bearer token"},
-                O{"timeout", "S", "longest wait for a tool"}}}},
+                O{"timeout", "S", "longest wait for a tool"}, O{"max-sessions", "N", "HTTP sessions kept at once (64)"},
+                O{"session-idle-s", "S", "an HTTP session unused this long expires (1800)"}}}},
       {"prompt", {{O{"task", "T", "manifest task"}, O{"mode", "M", "standard, react or prospective"}, O{"role", "R", "main, planner or selector"},
                    O{"tool-profile", "P", "tool profile"}, O{"skills", "TASK,HELPER...", "skills instead of the declared ones"},
                    O{"satellite", "S", "target"}, O{"domain", "N", "private DDS domain for the tool layer"},
@@ -218,6 +220,18 @@ int cmd_mcp(const Args& a) {
   int domain = 0;
   if (!to_int(a.get("domain", std::getenv("SPACEMIND_DOMAIN_ID") ? std::getenv("SPACEMIND_DOMAIN_ID") : "0"), &domain)) return usage();
   const double timeout_s = std::atof(a.get("timeout", "60").c_str());
+  sm::tools::HttpOptions o;
+  if (a.opts.count("http")) {  // refused before anything starts
+    if (!to_int(a.get("http"), &o.port)) return usage();
+    o.bind = a.get("bind", "127.0.0.1");
+    o.bearer_token = a.get("token", std::getenv("SPACEMIND_MCP_TOKEN") ? std::getenv("SPACEMIND_MCP_TOKEN") : "");
+    if (!to_int(a.get("max-sessions", "64"), &o.max_sessions)) return usage();
+    o.session_idle_s = std::atof(a.get("session-idle-s", "1800").c_str());
+    if (const std::string why = sm::tools::check_http_options(o); !why.empty()) {
+      std::fprintf(stderr, "spacemind mcp: %s\n", why.c_str());
+      return 64;
+    }
+  }
   sm::bus::Participant p({domain, "mcp-server", ""});
   sm::bus::Client<sm::ToolRequest, sm::ToolReply> client(p, sm::topics::kToolService);
   auto endpoint = [&](const nlohmann::json& request, bool* protocol_error) -> nlohmann::json {
@@ -227,7 +241,8 @@ int cmd_mcp(const Args& a) {
       return {{"error", {{"code", -32603}, {"message", "no tools endpoint (tools.Tools) on domain " + std::to_string(domain)}}}};
     }
     sm::ToolRequest req;
-    req.tool(request.value("params", nlohmann::json::object()).value("name", ""));
+    const auto& params = request.contains("params") ? request["params"] : nlohmann::json();
+    if (params.is_object() && params.contains("name") && params["name"].is_string()) req.tool(params["name"].get<std::string>());
     req.mcp_json(request.dump());
     auto rep = client.call(req, sm::bus::Millis(static_cast<long>(timeout_s * 1000)));
     if (!rep) {
@@ -239,10 +254,6 @@ int cmd_mcp(const Args& a) {
     return body;
   };
   if (!a.opts.count("http")) return sm::tools::serve_stdio(endpoint);
-  sm::tools::HttpOptions o;
-  if (!to_int(a.get("http"), &o.port)) return usage();
-  o.bind = a.get("bind", "127.0.0.1");
-  o.bearer_token = a.get("token", std::getenv("SPACEMIND_MCP_TOKEN") ? std::getenv("SPACEMIND_MCP_TOKEN") : "");
   std::signal(SIGINT, [](int) { g_mcp_stop = 1; });
   std::signal(SIGTERM, [](int) { g_mcp_stop = 1; });
   return sm::tools::serve_http(endpoint, o, [] { return g_mcp_stop != 0; });

@@ -130,11 +130,12 @@ int count_of(const std::string& hay, const std::string& needle) {
   return n;
 }
 
-char fmt_buf[512];
+// Each call its own buffer: the server answers on several threads at once.
 template <class... A>
 std::string fmt(const char* f, A... a) {
-  std::snprintf(fmt_buf, sizeof fmt_buf, f, a...);
-  return fmt_buf;
+  char buf[512];
+  std::snprintf(buf, sizeof buf, f, a...);
+  return buf;
 }
 
 // The user text without the memory block: the task and the current observation.

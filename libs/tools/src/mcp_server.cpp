@@ -2,9 +2,14 @@
 
 #include <httplib.h>
 
+#include <arpa/inet.h>
+
+#include <chrono>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <random>
 
@@ -25,16 +30,19 @@ std::optional<json> McpSession::handle_text(const std::string& text) {
 
 std::optional<json> McpSession::handle(const json& msg) {
   if (msg.is_array()) return rpc_error(nullptr, -32600, "batch requests are not supported");
-  if (!msg.is_object() || msg.value("jsonrpc", "") != "2.0") return rpc_error(msg.is_object() && msg.contains("id") ? msg["id"] : json(), -32600, "not a JSON-RPC 2.0 message");
+  const json no_id;
+  if (!msg.is_object() || !msg.contains("jsonrpc") || msg["jsonrpc"] != "2.0")
+    return rpc_error(msg.is_object() && msg.contains("id") ? msg["id"] : no_id, -32600, "not a JSON-RPC 2.0 message");
   if (!msg.contains("method")) return std::nullopt;  // a response to us: we send no requests
-  if (!msg["method"].is_string()) return rpc_error(msg.value("id", json()), -32600, "method must be a string");
+  if (!msg["method"].is_string()) return rpc_error(msg.contains("id") ? msg["id"] : no_id, -32600, "method must be a string");
   const std::string method = msg["method"].get<std::string>();
   const bool notification = !msg.contains("id");
   const json id = notification ? json() : msg["id"];
-  const json params = msg.value("params", json::object());
   if (notification) return std::nullopt;  // notifications/initialized, cancelled, ...
+  const json params = msg.contains("params") ? msg["params"] : json::object();
+  if (!params.is_object()) return rpc_error(id, -32602, "params must be an object");
   if (method == "initialize") {
-    const std::string asked = params.value("protocolVersion", "");
+    const std::string asked = params.contains("protocolVersion") && params["protocolVersion"].is_string() ? params["protocolVersion"].get<std::string>() : "";
     protocol_version_ = kSupportedProtocolVersions[0];
     for (const char* v : kSupportedProtocolVersions)
       if (asked == v) protocol_version_ = v;
@@ -51,7 +59,13 @@ std::optional<json> McpSession::handle(const json& msg) {
     if (method == "tools/call" && params.contains("arguments") && !params["arguments"].is_object())
       return rpc_error(id, -32602, "tools/call params.arguments must be an object");
     bool protocol_error = false;
-    json out = endpoint_({{"method", method}, {"params", params}}, &protocol_error);
+    json out;
+    try {  // whatever the endpoint throws is this request's error, never the server's end
+      out = endpoint_({{"method", method}, {"params", params}}, &protocol_error);
+    } catch (const std::exception& e) {
+      return rpc_error(id, -32603, std::string("internal error: ") + e.what());
+    }
+    if (!out.is_object()) return rpc_error(id, -32603, "internal error: the tools endpoint gave no JSON object");
     if (protocol_error) {
       const json& e = out.value("error", json::object());
       return rpc_error(id, e.value("code", -32603), e.value("message", "internal error"));
@@ -67,7 +81,12 @@ int serve_stdio(ToolEndpoint endpoint) {
   std::string line;
   while (std::getline(std::cin, line)) {
     if (line.empty() || line == "\r") continue;
-    auto reply = session.handle_text(line);
+    std::optional<json> reply;
+    try {
+      reply = session.handle_text(line);
+    } catch (const std::exception& e) {
+      reply = rpc_error(nullptr, -32603, std::string("internal error: ") + e.what());
+    }
     if (!reply) continue;
     const std::string out = reply->dump() + "\n";
     std::fwrite(out.data(), 1, out.size(), stdout);
@@ -84,18 +103,76 @@ bool local_origin(const std::string& origin) {
   }
   return false;
 }
+// 128 bits from the kernel's generator: a session id is a capability, so it must not be guessable
+// from earlier ones (a seeded mt19937_64 is).
 std::string new_session_id() {
-  static std::mt19937_64 rng{std::random_device{}()};
+  unsigned char raw[16] = {};
+  std::ifstream urandom("/dev/urandom", std::ios::binary);
+  urandom.read(reinterpret_cast<char*>(raw), sizeof raw);
+  if (!urandom) {  // not expected on Linux; still unpredictable enough for a loopback default
+    std::random_device rd;
+    for (auto& b : raw) b = static_cast<unsigned char>(rd());
+  }
   char buf[33];
-  std::snprintf(buf, sizeof buf, "%016llx%016llx", static_cast<unsigned long long>(rng()), static_cast<unsigned long long>(rng()));
+  for (int i = 0; i < 16; ++i) std::snprintf(buf + 2 * i, 3, "%02x", raw[i]);
   return buf;
 }
 }  // namespace
 
+bool tokens_equal(const std::string& given, const std::string& expected) {
+  // Time depends on the expected token's length only, never on where the first difference is.
+  unsigned char diff = given.size() == expected.size() ? 0 : 1;
+  for (std::size_t i = 0; i < expected.size(); ++i) diff |= static_cast<unsigned char>((i < given.size() ? given[i] : 0) ^ expected[i]);
+  return diff == 0;
+}
+
+bool is_loopback_address(const std::string& host) {
+  if (host == "localhost") return true;
+  in_addr v4{};
+  if (::inet_pton(AF_INET, host.c_str(), &v4) == 1) return (ntohl(v4.s_addr) >> 24) == 127;
+  in6_addr v6{};
+  if (::inet_pton(AF_INET6, host.c_str(), &v6) == 1) return IN6_IS_ADDR_LOOPBACK(&v6);
+  return false;
+}
+
+std::string check_http_options(const HttpOptions& o) {
+  if (o.port < 1 || o.port > 65535) return "port " + std::to_string(o.port) + " is not in 1..65535";
+  if (!is_loopback_address(o.bind) && o.bearer_token.empty())
+    return "binding " + o.bind + " (not loopback) needs a bearer token (--token T or SPACEMIND_MCP_TOKEN): the tools move the spacecraft";
+  if (!o.bearer_token.empty() && o.bearer_token.size() < 16 && !is_loopback_address(o.bind))
+    return "a token for a bind that is not loopback must have at least 16 characters";
+  if (o.max_sessions < 1) return "max_sessions must be at least 1";
+  return "";
+}
+
 int serve_http(ToolEndpoint endpoint, const HttpOptions& o, const std::function<bool()>& stop) {
+  if (const std::string why = check_http_options(o); !why.empty()) {
+    std::fprintf(stderr, "MCP HTTP refused: %s\n", why.c_str());
+    return 64;
+  }
   httplib::Server server;
+  server.set_payload_max_length(16u << 20);  // a tools/call body is small; a MiB image never comes this way
+  server.set_read_timeout(30, 0);
+  // Sessions: bounded in number (the least recently used goes first) and expiring when idle; a
+  // request holds its session by shared_ptr, so a DELETE or an eviction never frees one in use.
+  using SteadyClock = std::chrono::steady_clock;
+  struct Entry {
+    std::shared_ptr<McpSession> session;
+    SteadyClock::time_point last_used;
+  };
   std::mutex mu;
-  std::map<std::string, std::unique_ptr<McpSession>> sessions;
+  std::map<std::string, Entry> sessions;
+  const auto idle_limit = std::chrono::duration_cast<SteadyClock::duration>(std::chrono::duration<double>(o.session_idle_s));
+  auto expire = [&](SteadyClock::time_point now) {  // under mu
+    for (auto it = sessions.begin(); it != sessions.end();)
+      it = now - it->second.last_used > idle_limit ? sessions.erase(it) : std::next(it);
+    while (sessions.size() >= static_cast<std::size_t>(o.max_sessions)) {
+      auto oldest = sessions.begin();
+      for (auto it = sessions.begin(); it != sessions.end(); ++it)
+        if (it->second.last_used < oldest->second.last_used) oldest = it;
+      sessions.erase(oldest);
+    }
+  };
   auto refuse = [](httplib::Response& res, int status, const std::string& message) {
     res.status = status;
     res.set_content(rpc_error(nullptr, -32600, message).dump(), "application/json");
@@ -108,7 +185,7 @@ int serve_http(ToolEndpoint endpoint, const HttpOptions& o, const std::function<
       for (const auto& a : o.allowed_origins) ok = ok || origin == a;
       if (!ok) return refuse(res, 403, "origin '" + origin + "' is not allowed"), false;
     }
-    if (!o.bearer_token.empty() && req.get_header_value("Authorization") != "Bearer " + o.bearer_token) {
+    if (!o.bearer_token.empty() && !tokens_equal(req.get_header_value("Authorization"), "Bearer " + o.bearer_token)) {
       res.set_header("WWW-Authenticate", "Bearer");
       return refuse(res, 401, "missing or wrong bearer token"), false;
     }
@@ -123,19 +200,27 @@ int serve_http(ToolEndpoint endpoint, const HttpOptions& o, const std::function<
       return;
     }
     const bool is_init = msg.is_object() && msg.value("method", "") == "initialize";
-    McpSession* session = nullptr;
+    std::shared_ptr<McpSession> session;
     std::string sid;
     {
       std::lock_guard<std::mutex> l(mu);
+      const auto now = SteadyClock::now();
       if (is_init) {
+        expire(now);
         sid = new_session_id();
-        session = sessions.emplace(sid, std::make_unique<McpSession>(endpoint)).first->second.get();
+        session = std::make_shared<McpSession>(endpoint);
+        sessions[sid] = Entry{session, now};
       } else {
         sid = req.get_header_value("Mcp-Session-Id");
-        auto it = sessions.find(sid);
         if (sid.empty()) return refuse(res, 400, "missing Mcp-Session-Id header (initialize first)");
+        auto it = sessions.find(sid);
+        if (it != sessions.end() && now - it->second.last_used > idle_limit) {
+          sessions.erase(it);
+          it = sessions.end();
+        }
         if (it == sessions.end()) return refuse(res, 404, "unknown or expired session");
-        session = it->second.get();
+        it->second.last_used = now;
+        session = it->second.session;
       }
     }
     if (!is_init && req.has_header("MCP-Protocol-Version")) {
@@ -144,7 +229,12 @@ int serve_http(ToolEndpoint endpoint, const HttpOptions& o, const std::function<
       for (const char* s : kSupportedProtocolVersions) known = known || v == s;
       if (!known) return refuse(res, 400, "unsupported MCP-Protocol-Version " + v);
     }
-    auto reply = session->handle(msg);
+    std::optional<json> reply;
+    try {
+      reply = session->handle(msg);
+    } catch (const std::exception& e) {
+      reply = rpc_error(nullptr, -32603, std::string("internal error: ") + e.what());
+    }
     res.set_header("Mcp-Session-Id", sid);
     if (!reply) {
       res.status = 202;  // notification or response accepted

@@ -1,6 +1,7 @@
 // MCP server for external hosts: the same tools the agent uses, over stdio (newline-delimited
 // JSON-RPC, logs on stderr) or Streamable HTTP (one endpoint, session ids, 127.0.0.1 by default,
-// optional bearer token, Origin check). Protocol versions 2025-11-25, 2025-06-18 and 2025-03-26.
+// bearer token compared in constant time and required off loopback, Origin check, sessions bounded
+// and expiring). Protocol versions 2025-11-25, 2025-06-18 and 2025-03-26.
 #pragma once
 
 #include <functional>
@@ -40,9 +41,16 @@ int serve_stdio(ToolEndpoint endpoint);
 struct HttpOptions {
   std::string bind = "127.0.0.1";
   int port = 8050;
-  std::string bearer_token;                 // empty: no authentication
+  std::string bearer_token;                 // empty: no authentication (loopback binds only)
   std::vector<std::string> allowed_origins; // besides localhost / 127.0.0.1 origins
+  int max_sessions = 64;                    // at the bound, initialize drops the least recently used
+  double session_idle_s = 1800;             // a session unused this long is gone (404: initialize again)
 };
+// "" when the options may be served, else why not (a non-loopback bind without a token, ...).
+std::string check_http_options(const HttpOptions& options);
+bool is_loopback_address(const std::string& host);
+// Constant-time in the position of the first difference.
+bool tokens_equal(const std::string& given, const std::string& expected);
 // Serves POST/GET/DELETE on /mcp until stop is set. Returns the exit code.
 int serve_http(ToolEndpoint endpoint, const HttpOptions& options, const std::function<bool()>& stop);
 
