@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <sstream>
 
+#include "spacemind/cli.hpp"
 #include "bench_util.hpp"
 #include "spacemind/core/bus.hpp"
 #include "support/test_support.hpp"
@@ -109,12 +110,12 @@ void throughput(const Config& c, sm::bus::Participant& p, uint32_t w, uint32_t h
 int main(int argc, char** argv) {
   Config c;
   c.profile = sm::test::profiles_dir() + "/fastdds_loopback.xml";
-  for (int i = 1; i + 1 < argc; i += 2) {
-    std::string k = argv[i];
-    if (k == "--profile") c.profile = argv[i + 1];
-    else if (k == "--label") c.label = argv[i + 1];
-    else if (k == "--seconds") c.seconds = std::atof(argv[i + 1]);
-  }
+  const auto a = sm::cli::parse_or_exit(argc, argv, "bus_bench",
+                                        {{"profile", "FILE", "Fast DDS profile [loopback]"}, {"label", "TEXT", "names the figures"},
+                                         {"seconds", "S", "each throughput run"}});
+  c.profile = a.get("profile", c.profile);
+  c.label = a.get("label", c.label);
+  if (a.has("seconds")) c.seconds = std::atof(a.get("seconds").c_str());
   c.domain = sm::test::unique_domain();
   ::setenv("FASTRTPS_DEFAULT_PROFILES_FILE", c.profile.c_str(), 1);
   sm::bus::Participant p({c.domain, "bench", c.profile});

@@ -12,6 +12,7 @@
 #include <sstream>
 #include <thread>
 
+#include "spacemind/cli.hpp"
 #include "bench_util.hpp"
 #include "support/test_support.hpp"
 
@@ -224,14 +225,15 @@ int main(int argc, char** argv) {
   std::string role, prefix, label = "cyclonedds";
   int domain = -1;
   double seconds = 5;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    std::string k = argv[i], v = argv[i + 1];
-    if (k == "--role") role = v;
-    else if (k == "--domain") domain = std::atoi(v.c_str());
-    else if (k == "--prefix") prefix = v;
-    else if (k == "--label") label = v;
-    else if (k == "--seconds") seconds = std::atof(v.c_str());
-  }
+  const auto a = sm::cli::parse_or_exit(argc, argv, "bus_bench_cyclone",
+                                        {{"role", "pong|sink", "serve the other side of a run (else: run the figures)"},
+                                         {"domain", "N", "DDS domain"}, {"prefix", "TOPIC", "topic prefix"},
+                                         {"label", "TEXT", "names the figures"}, {"seconds", "S", "each throughput run"}});
+  role = a.get("role", role);
+  if (a.has("domain")) domain = std::atoi(a.get("domain").c_str());
+  prefix = a.get("prefix", prefix);
+  label = a.get("label", label);
+  if (a.has("seconds")) seconds = std::atof(a.get("seconds").c_str());
   signal(SIGTERM, on_signal);
   signal(SIGINT, on_signal);
   if (role == "pong") return run_pong(domain, prefix);

@@ -9,6 +9,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "spacemind/cli.hpp"
+
 static double pct(std::vector<double> v, double p) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
@@ -18,9 +20,13 @@ static double pct(std::vector<double> v, double p) {
 int main(int argc, char** argv) {
   std::vector<double> framework_ms, capture_ms, overhead_ms, tool_ms, observe_ms, client_ms, rest_ms, model_ms, prompt_bytes, image_bytes;
   int files = 0;
-  for (int i = 1; i < argc; ++i) {
-    std::ifstream in(argv[i]);
-    if (!in) continue;
+  const auto a = sm::cli::parse_or_exit(argc, argv, "episode_stats", {}, 100000, "STEPS.JSONL...");
+  for (const auto& file : a.positional) {
+    std::ifstream in(file);
+    if (!in) {
+      std::fprintf(stderr, "episode_stats: cannot read %s\n", file.c_str());
+      continue;
+    }
     ++files;
     for (std::string l; std::getline(in, l);) {
       auto j = nlohmann::json::parse(l, nullptr, false);

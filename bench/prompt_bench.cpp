@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <vector>
 
+#include "spacemind/cli.hpp"
 #include "spacemind/codec/png.hpp"
 #include "spacemind/codec/buffers.hpp"
 #include "spacemind/sim/model.hpp"
@@ -24,7 +25,8 @@ static void report(const char* what, std::vector<double> ms) {
 
 int main(int argc, char** argv) {
   sm::codec::keep_large_buffers_in_heap();  // as spacemind does
-  const int n = argc > 1 ? std::atoi(argv[1]) : 50;
+  const auto a = sm::cli::parse_or_exit(argc, argv, "prompt_bench", {}, 1, "[ROUNDS (50)]");
+  const int n = a.positional.empty() ? 50 : std::atoi(a.positional[0].c_str());
   auto models = sm::sim::load_satellites(sm::sim::default_satellites_file());
   sm::sim::SimConfig cfg;
   cfg.initial.position = sm::sim::Vec3(-4, 0, 0);

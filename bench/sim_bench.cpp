@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <future>
 
+#include "spacemind/cli.hpp"
 #include "bench_util.hpp"
 #include "spacemind/redis/client.hpp"
 #include "spacemind/core/registry.hpp"
@@ -104,9 +105,9 @@ void gateway_latency(int frames) {
 int main(int argc, char** argv) {
   sm::codec::keep_large_buffers_in_heap();  // as sm-sim does
   int frames = 60;
-  for (int i = 1; i + 1 < argc; i += 2)
-    if (std::string(argv[i]) == "--frames") frames = std::atoi(argv[i + 1]);
-    else if (std::string(argv[i]) == "--threads") g_threads = std::max(1, std::atoi(argv[i + 1]));
+  const auto a = sm::cli::parse_or_exit(argc, argv, "sim_bench", {{"frames", "N", "frames per figure [60]"}, {"threads", "N", "render threads"}});
+  if (a.has("frames")) frames = std::atoi(a.get("frames").c_str());
+  if (a.has("threads")) g_threads = std::max(1, std::atoi(a.get("threads").c_str()));
   auto models = load_satellites(default_satellites_file());
   for (const char* name : {"CAPSTONE", "New_Horizons"}) {
     const SatelliteModel& m = *find_model(models, name);

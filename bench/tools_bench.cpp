@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include "spacemind/cli.hpp"
 #include "bench_util.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
@@ -17,8 +18,8 @@ using nlohmann::json;
 
 int main(int argc, char** argv) {
   int calls = 50;
-  for (int i = 1; i + 1 < argc; i += 2)
-    if (std::string(argv[i]) == "--calls") calls = std::atoi(argv[i + 1]);
+  const auto a = sm::cli::parse_or_exit(argc, argv, "tools_bench", {{"calls", "N", "calls per tool [50]"}});
+  if (a.has("calls")) calls = std::atoi(a.get("calls").c_str());
   sm::codec::keep_large_buffers_in_heap();
   sm::test::use_loopback_transport();
   const int domain = sm::test::unique_domain();

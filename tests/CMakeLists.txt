@@ -11,7 +11,7 @@ gtest_discover_tests(sm_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 # System tests: whole deployments; serial, because they compare /dev/shm before and after and time health.
 add_executable(sm_system_tests test_launcher.cpp)
 target_link_libraries(sm_system_tests PRIVATE sm_test_support sm_core GTest::gtest_main)
-add_dependencies(sm_system_tests spacemind sm-ground-listen sm-sim)
+add_dependencies(sm_system_tests spacemind sm-ground-listen sm-sim sm-sim-drive sm-vlm-standin tools_bench sim_bench)
 gtest_discover_tests(sm_system_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE)
 
 # Simulator world and sensors (no Redis): parallel.

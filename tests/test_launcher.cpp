@@ -250,3 +250,35 @@ TEST_F(LauncherTest, CycloneGroundListenerReceivesFastDdsHeartbeats) {
 }
 
 }  // namespace
+
+// Every program and subcommand refuses a misspelt option, with the usage and "did you mean", and
+// starts nothing (`spacemind run --satelite IBEX` used to fly CAPSTONE).
+TEST(Programs, EveryProgramRefusesAMisspeltOptionWithDidYouMean) {
+  const std::string bin = sm::test::binary_dir() + "/bin/";
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
+      {{"spacemind", "run", "--satelite", "IBEX"}, "--satellite"},
+      {{"spacemind", "launch", "--domian", "3", "x.xml"}, "--domain"},
+      {{"spacemind", "mcp", "--htp", "8050"}, "--http"},
+      {{"spacemind", "prompt", "--tsk", "x"}, "--task"},
+      {{"spacemind", "components", "--markdwn"}, "--markdown"},
+      {{"spacemind", "command", "--targt", "x"}, "--target"},
+      {{"sm-sim", "--satelite", "IBEX"}, "--satellite"},
+      {{"sm-vlm-standin", "--prot", "0"}, "--port"},
+      {{"sm-vlm-standin", "--faults", "servr_error=1"}, "server_error"},
+      {{"sm-ground-listen", "--domian", "3"}, "--domain"},
+      {{"sm-sim-drive", "--redis-prot", "1", "move", "1", "0", "0"}, "--redis-port"},
+      {{"tools_bench", "--cals", "3"}, "--calls"},
+      {{"sim_bench", "--frame", "3"}, "--frames"},
+  };
+  for (const auto& [args, suggestion] : cases) {
+    std::vector<std::string> argv = args;
+    argv[0] = bin + argv[0];
+    sm::test::Subprocess p(argv);
+    const int rc = p.wait_exit(20s);
+    std::string line;
+    for (const auto& a : args) line += a + " ";
+    EXPECT_EQ(rc, 64) << line << "\n" << p.output();
+    EXPECT_NE(p.output().find("did you mean " + suggestion), std::string::npos) << line << "\n" << p.output();
+    EXPECT_NE(p.output().find("usage"), std::string::npos) << line << "\n" << p.output();
+  }
+}

@@ -2,6 +2,9 @@
 // contract (reference-spec §1), capture semantics per flavour, and bad input.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <fstream>
+
 #include <regex>
 
 #include <nlohmann/json.hpp>
@@ -186,6 +189,31 @@ TEST_F(ContractTest, MalformedCommandsAreIgnoredAndTheSimulatorCarriesOn) {
   ASSERT_TRUE(next_image(10s));
   EXPECT_NEAR(get(ct::kPoseTruthKey)["service_spacecraft_pose"]["position"]["x"].get<double>(), -11.0, 1e-6);
   EXPECT_TRUE(sim_->running());
+}
+
+// Finite but absurd commands ({"dx": 1e300} aborted sm-sim in the ray caster) are refused with a
+// warning; the simulator keeps serving, and its truth log holds only what it executed.
+TEST_F(ContractTest, AbsurdMotionsAndExposuresAreRefusedAndTheSimulatorKeepsServing) {
+  const std::string log = sm::test::write_temp_file("contract-truth.jsonl", "");
+  start_sim("airsim", {"--truth-log", log});
+  publish(ct::kPoseChangeChannel, R"({"dx":1e300,"dy":0,"dz":0,"dpitch":0,"droll":0,"dyaw":0,"timestamp":"2"})");
+  publish(ct::kPoseChangeChannel, R"({"dx":0,"dy":-5000,"dz":0,"dpitch":0,"droll":0,"dyaw":0,"timestamp":"3"})");
+  publish(ct::kPoseChangeChannel, R"({"dx":0,"dy":0,"dz":0,"dpitch":0,"droll":0,"dyaw":100,"timestamp":"4"})");
+  publish(ct::kExposureChannel, ct::exposure_message(1e9, "5"));
+  EXPECT_FALSE(next_image(700ms)) << "an absurd command moves nothing and captures nothing";
+  ASSERT_TRUE(sim_->wait_for_output("is not physical", 5s)) << sim_->output();
+  publish(ct::kPoseChangeChannel, zero);
+  ASSERT_TRUE(next_image(10s)) << "still serving:\n" << sim_->output();
+  EXPECT_TRUE(sim_->running());
+  EXPECT_NEAR(get(ct::kPoseTruthKey)["service_spacecraft_pose"]["position"]["x"].get<double>(), -11.0, 1e-6) << "nothing moved";
+  std::ifstream in(log);
+  int executed = 0;
+  for (std::string line; std::getline(in, line);) {
+    auto j = json::parse(line);
+    ++executed;
+    for (double v : j["command"]["d"]) EXPECT_LE(std::fabs(v), 1000) << line;
+  }
+  EXPECT_EQ(executed, 1) << "only the zero move was executed";
 }
 
 TEST_F(ContractTest, AgvFlavourStreamsWithAPrefixAndMovesOpenLoopIn3Dof) {

@@ -12,5 +12,5 @@ target_link_libraries(sm-sim PRIVATE sm_sim sm_redis sm_redis_contract sm_codec 
 set_target_properties(sm-sim PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 add_executable(sm-sim-drive src/drive.cpp)
-target_link_libraries(sm-sim-drive PRIVATE sm_sim sm_redis sm_redis_contract sm_codec)
+target_link_libraries(sm-sim-drive PRIVATE sm_sim sm_redis sm_redis_contract sm_codec sm_cli)
 set_target_properties(sm-sim-drive PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

@@ -14,6 +14,9 @@
 #include <cstdlib>
 #include <cstring>
 #include <string>
+#include <vector>
+
+#include "spacemind/cli.hpp"
 
 extern "C" {
 #include <smtypes_c/Housekeeping.h>
@@ -72,21 +75,19 @@ int main(int argc, char** argv) {
   long want = 0;
   double timeout_s = 0;
   std::string source;
-  for (int i = 1; i < argc; ++i) {
-    std::string a = argv[i];
-    if (i + 1 >= argc) {
-      std::fprintf(stderr, "option %s needs a value\n", a.c_str());
-      return 64;
-    }
-    if (a == "--domain") domain = std::atoi(argv[++i]);
-    else if (a == "--count") want = std::atol(argv[++i]);
-    else if (a == "--timeout") timeout_s = std::atof(argv[++i]);
-    else if (a == "--source") source = argv[++i];
-    else {
-      std::fprintf(stderr, "usage: sm-ground-listen [--domain N] [--count N] [--timeout S] [--source NAME]\n");
-      return 64;
-    }
+  static const std::vector<sm::cli::Option> options = {{"domain", "N", "DDS domain [$SPACEMIND_DOMAIN_ID or 0]"},
+                                                      {"count", "N", "exit 0 after N heartbeats (from --source when given)"},
+                                                      {"timeout", "S", "exit 1 if that has not happened after S seconds (0: run until a signal)"},
+                                                      {"source", "NAME", "count only this component's heartbeats"}};
+  const auto parsed = sm::cli::parse(argc, argv, 1, options);
+  if (!parsed.error.empty()) {
+    std::fprintf(stderr, "sm-ground-listen: %s\n%s", parsed.error.c_str(), sm::cli::usage("sm-ground-listen", options).c_str());
+    return 64;
   }
+  if (parsed.has("domain")) domain = std::atoi(parsed.get("domain").c_str());
+  want = std::atol(parsed.get("count", "0").c_str());
+  timeout_s = std::atof(parsed.get("timeout", "0").c_str());
+  source = parsed.get("source", "");
   signal(SIGINT, on_signal);
   signal(SIGTERM, on_signal);
 

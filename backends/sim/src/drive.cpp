@@ -12,6 +12,9 @@
 #include <filesystem>
 #include <fstream>
 
+#include <algorithm>
+
+#include "spacemind/cli.hpp"
 #include "spacemind/redis/client.hpp"
 #include "spacemind/redis/contract.hpp"
 
@@ -46,14 +49,20 @@ bool save(const std::string& dir, const std::string& file, const std::string& me
 int main(int argc, char** argv) {
   sm::redis::Options o;
   std::string out = ".";
+  // options first, then the commands (whose numbers may be negative: never taken for options)
   int i = 1;
-  for (; i + 1 < argc && std::string(argv[i]).rfind("--", 0) == 0; i += 2) {
-    std::string k = argv[i];
-    if (k == "--redis-port") o.port = std::atoi(argv[i + 1]);
-    else if (k == "--redis-host") o.host = argv[i + 1];
-    else if (k == "--out") out = argv[i + 1];
-    else return usage();
+  while (i < argc && std::string(argv[i]).rfind("--", 0) == 0) i += std::string(argv[i]).find('=') == std::string::npos ? 2 : 1;
+  i = std::min(i, argc);
+  static const std::vector<sm::cli::Option> options = {{"redis-port", "P", "Redis port"}, {"redis-host", "H", "Redis host [127.0.0.1]"},
+                                                      {"out", "DIR", "where snapshots go [.]"}};
+  const auto parsed = sm::cli::parse(i, argv, 1, options);
+  if (!parsed.error.empty()) {
+    std::fprintf(stderr, "sm-sim-drive: %s\n", parsed.error.c_str());
+    return usage();
   }
+  if (parsed.has("redis-port")) o.port = std::atoi(parsed.get("redis-port").c_str());
+  o.host = parsed.get("redis-host", o.host);
+  out = parsed.get("out", out);
   if (i >= argc) return usage();
   std::filesystem::create_directories(out);
   sm::redis::Client cmd, sub;

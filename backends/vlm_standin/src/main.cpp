@@ -17,6 +17,7 @@
 #include <thread>
 
 #include "pilot.hpp"
+#include "spacemind/cli.hpp"
 #include "spacemind/codec/buffers.hpp"
 
 namespace {
@@ -30,23 +31,31 @@ struct Faults {
   unsigned long long seed = 1;
 };
 
+const std::vector<sm::cli::Option>& options() {
+  static const std::vector<sm::cli::Option> o = {
+      {"port", "P", "listen port (0: any free port; printed) [8765]"},
+      {"bind", "ADDR", "loopback address [127.0.0.1]"},
+      {"port-file", "F", "write the bound port to F"},
+      {"hfov-deg", "D", "camera horizontal field of view [50]"},
+      {"max-translation-m", "M", "step limit it keeps to [3]"},
+      {"max-rotation-deg", "D", "step limit it keeps to [30]"},
+      {"malformed-rate", "R", "fault rate in [0,1]: broken JSON (tool arguments or JSON replies)"},
+      {"content-tool-call-rate", "R", "fault rate: tool call written into the content as <tool_call>{...}</tool_call>"},
+      {"wrong-tool-rate", "R", "fault rate: a tool that was not offered"},
+      {"timeout-rate", "R", "fault rate: answer only after --timeout-s"},
+      {"timeout-s", "S", "the slow answer's delay [60]"},
+      {"rate-limit-rate", "R", "fault rate: HTTP 429 with Retry-After: 1"},
+      {"server-error-rate", "R", "fault rate: HTTP 503"},
+      {"seed", "N", "fault draws per request from this seed [1]"},
+      {"faults", "SPEC", "the same in one word: none | server_error=1,rate_limit=0.2,seed=3,..."},
+      {"help", "", "this text"},
+  };
+  return o;
+}
+
 void usage() {
-  std::fprintf(stderr,
-               "sm-vlm-standin: the SpaceMind stand-in pilot behind an OpenAI-compatible API (for tests and demos; not a VLM)\n"
-               "  --port P            listen port (0: any free port; printed)      [8765]\n"
-               "  --bind ADDR         loopback address                              [127.0.0.1]\n"
-               "  --port-file F       write the bound port to F\n"
-               "  --hfov-deg D        camera horizontal field of view               [50]\n"
-               "  --max-translation-m M / --max-rotation-deg D   step limits it keeps to [3 / 30]\n"
-               "faults, each a rate in [0,1], drawn per request from --seed:\n"
-               "  --malformed-rate R  broken JSON (tool arguments or JSON replies)\n"
-               "  --content-tool-call-rate R  tool call written into the content as <tool_call>{...}</tool_call>\n"
-               "  --wrong-tool-rate R a tool that was not offered\n"
-               "  --timeout-rate R    answer only after --timeout-s S [60]\n"
-               "  --rate-limit-rate R HTTP 429 with Retry-After: 1\n"
-               "  --server-error-rate R  HTTP 503\n"
-               "  --seed N            [1]\n"
-               "  --faults SPEC       the same in one word: none | server_error=1,rate_limit=0.2,seed=3,...\n");
+  std::fprintf(stderr, "sm-vlm-standin: the SpaceMind stand-in pilot behind an OpenAI-compatible API (for tests and demos; not a VLM)\n%s",
+               sm::cli::usage("sm-vlm-standin", options()).c_str());
 }
 
 }  // namespace
@@ -57,70 +66,68 @@ int main(int argc, char** argv) {
   int port = 8765;
   Faults f;
   sm::standin::PilotOptions opt;
-  for (int i = 1; i < argc; ++i) {
-    std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "sm-vlm-standin: %s needs a value\n", a.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
+  const auto parsed = sm::cli::parse(argc, argv, 1, options());
+  if (!parsed.error.empty()) {
+    std::fprintf(stderr, "sm-vlm-standin: %s\n", parsed.error.c_str());
+    usage();
+    return 64;
+  }
+  if (parsed.has("help")) return usage(), 0;
+  std::string a;  // the option being read, for the error message
+  try {
+    auto num = [&](const char* name, double fallback) {
+      a = std::string("--") + name;
+      return parsed.has(name) ? std::stod(parsed.get(name)) : fallback;
     };
-    auto rate = [&](double& dst) {
-      dst = std::stod(next());
-      if (dst < 0 || dst > 1) {
-        std::fprintf(stderr, "sm-vlm-standin: %s must be in [0,1]\n", a.c_str());
-        std::exit(2);
-      }
+    auto rate = [&](const char* name, double& dst) {
+      dst = num(name, dst);
+      if (!(dst >= 0 && dst <= 1)) throw std::invalid_argument("a rate is in [0,1]");
     };
-    try {
-      if (a == "--port") port = std::stoi(next());
-      else if (a == "--bind") bind = next();
-      else if (a == "--port-file") port_file = next();
-      else if (a == "--hfov-deg") opt.hfov_deg = std::stod(next());
-      else if (a == "--max-translation-m") opt.max_translation_m = std::stod(next());
-      else if (a == "--max-rotation-deg") opt.max_rotation_deg = std::stod(next());
-      else if (a == "--malformed-rate") rate(f.malformed);
-      else if (a == "--content-tool-call-rate") rate(f.content_tool_call);
-      else if (a == "--wrong-tool-rate") rate(f.wrong_tool);
-      else if (a == "--timeout-rate") rate(f.timeout);
-      else if (a == "--timeout-s") f.timeout_s = std::stod(next());
-      else if (a == "--rate-limit-rate") rate(f.rate_limit);
-      else if (a == "--server-error-rate") rate(f.server_error);
-      else if (a == "--seed") f.seed = std::stoull(next());
-      else if (a == "--faults") {
-        // one word for deployments: none | name=rate,... (malformed, content_tool_call, wrong_tool,
-        // timeout, timeout_s, rate_limit, server_error, seed)
-        std::string spec = next();
-        if (spec != "none" && !spec.empty()) {
-          std::stringstream ss(spec);
-          for (std::string kv; std::getline(ss, kv, ',');) {
-            auto eq = kv.find('=');
-            if (eq == std::string::npos) throw std::invalid_argument(kv);
-            const std::string k = kv.substr(0, eq);
-            const double v = std::stod(kv.substr(eq + 1));
-            if (k == "malformed") f.malformed = v;
-            else if (k == "content_tool_call") f.content_tool_call = v;
-            else if (k == "wrong_tool") f.wrong_tool = v;
-            else if (k == "timeout") f.timeout = v;
-            else if (k == "timeout_s") f.timeout_s = v;
-            else if (k == "rate_limit") f.rate_limit = v;
-            else if (k == "server_error") f.server_error = v;
-            else if (k == "seed") f.seed = static_cast<unsigned long long>(v);
-            else throw std::invalid_argument(k);
-          }
+    port = static_cast<int>(num("port", port));
+    bind = parsed.get("bind", bind);
+    port_file = parsed.get("port-file", "");
+    opt.hfov_deg = num("hfov-deg", opt.hfov_deg);
+    opt.max_translation_m = num("max-translation-m", opt.max_translation_m);
+    opt.max_rotation_deg = num("max-rotation-deg", opt.max_rotation_deg);
+    rate("malformed-rate", f.malformed);
+    rate("content-tool-call-rate", f.content_tool_call);
+    rate("wrong-tool-rate", f.wrong_tool);
+    rate("timeout-rate", f.timeout);
+    f.timeout_s = num("timeout-s", f.timeout_s);
+    rate("rate-limit-rate", f.rate_limit);
+    rate("server-error-rate", f.server_error);
+    f.seed = static_cast<unsigned long long>(num("seed", static_cast<double>(f.seed)));
+    // one word for deployments: none | name=rate,... (malformed, content_tool_call, wrong_tool,
+    // timeout, timeout_s, rate_limit, server_error, seed)
+    a = "--faults";
+    const std::string spec = parsed.get("faults", "none");
+    if (spec != "none" && !spec.empty()) {
+      static const std::vector<std::string> keys = {"malformed", "content_tool_call", "wrong_tool", "timeout",
+                                                    "timeout_s", "rate_limit", "server_error", "seed"};
+      std::stringstream ss(spec);
+      for (std::string kv; std::getline(ss, kv, ',');) {
+        auto eq = kv.find('=');
+        if (eq == std::string::npos) throw std::invalid_argument("'" + kv + "' is not name=value");
+        const std::string k = kv.substr(0, eq);
+        const double v = std::stod(kv.substr(eq + 1));
+        if (k == "malformed") f.malformed = v;
+        else if (k == "content_tool_call") f.content_tool_call = v;
+        else if (k == "wrong_tool") f.wrong_tool = v;
+        else if (k == "timeout") f.timeout = v;
+        else if (k == "timeout_s") f.timeout_s = v;
+        else if (k == "rate_limit") f.rate_limit = v;
+        else if (k == "server_error") f.server_error = v;
+        else if (k == "seed") f.seed = static_cast<unsigned long long>(v);
+        else {
+          const std::string near = sm::cli::closest(k, keys);
+          throw std::invalid_argument("unknown fault '" + k + "'" + (near.empty() ? "" : " (did you mean " + near + "?)"));
         }
       }
-      else if (a == "--help" || a == "-h") return usage(), 0;
-      else {
-        std::fprintf(stderr, "sm-vlm-standin: unknown option %s\n", a.c_str());
-        usage();
-        return 2;
-      }
-    } catch (const std::exception&) {
-      std::fprintf(stderr, "sm-vlm-standin: bad value for %s\n", a.c_str());
-      return 2;
     }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "sm-vlm-standin: bad value for %s: %s\n", a.c_str(), e.what());
+    usage();
+    return 64;
   }
   if (bind.rfind("127.", 0) != 0 && bind != "localhost") {
     std::fprintf(stderr, "sm-vlm-standin: refusing to bind %s: loopback only\n", bind.c_str());

@@ -1,6 +1,8 @@
 #include "spacemind/cli.hpp"
 
 #include <algorithm>
+#include <cstdio>
+#include <cstdlib>
 
 namespace sm::cli {
 
@@ -79,6 +81,22 @@ Parsed parse(int argc, char** argv, int first, const std::vector<Option>& option
       return p;
     }
     p.options.emplace(name, value);
+  }
+  return p;
+}
+
+Parsed parse_or_exit(int argc, char** argv, const std::string& program, const std::vector<Option>& options,
+                     std::size_t max_positional, const std::string& positional) {
+  std::vector<Option> with_help = options;
+  with_help.push_back({"help", "", "this text"});
+  Parsed p = parse(argc, argv, 1, with_help, max_positional);
+  if (p.error.empty() && p.has("help")) {
+    std::fputs(usage(program, options, positional).c_str(), stdout);
+    std::exit(0);
+  }
+  if (!p.error.empty()) {
+    std::fprintf(stderr, "%s: %s\n%s", program.c_str(), p.error.c_str(), usage(program, options, positional).c_str());
+    std::exit(64);
   }
   return p;
 }

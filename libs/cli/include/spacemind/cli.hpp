@@ -26,6 +26,10 @@ struct Parsed {
 
 // argv[first..argc) against the declared options; positional arguments only up to max_positional.
 Parsed parse(int argc, char** argv, int first, const std::vector<Option>& options, std::size_t max_positional = 0);
+// For programs whose options are all they take: parse, and on an error print it with the usage on
+// stderr and exit 64; --help (always accepted) prints the usage and exits 0.
+Parsed parse_or_exit(int argc, char** argv, const std::string& program, const std::vector<Option>& options,
+                     std::size_t max_positional = 0, const std::string& positional = "");
 // "usage: PROGRAM [--name VALUE] ..." with one help line per option.
 std::string usage(const std::string& program, const std::vector<Option>& options, const std::string& positional = "");
 
