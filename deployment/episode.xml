@@ -44,7 +44,7 @@
   <service name="vlm" type="exec"
            command="${spacemind.bin}/sm-vlm-standin --port ${port} --faults ${arg.standin_faults}"/>
   <service name="sim" type="exec" ready="none"
-           command="${spacemind.bin}/sm-sim --redis-port ${redis.port} --satellite ${arg.satellite} --flavour airsim --task ${arg.task} --condition ${arg.condition} --stress ${arg.stress} --anomaly ${arg.anomaly} --dynamics ${arg.dynamics} --outage-after ${arg.sensor_outage_after} --capture-on-start"/>
+           command="${spacemind.bin}/sm-sim --redis-port ${redis.port} --satellite ${arg.satellite} --flavour airsim --task ${arg.task} --condition ${arg.condition} --stress ${arg.stress} --anomaly ${arg.anomaly} --dynamics ${arg.dynamics} --outage-after ${arg.sensor_outage_after} --truth-log ${arg.episode_dir}/sim-truth.jsonl --capture-on-start"/>
 
   <process name="io" restart="on-failure" max-restarts="3">
     <component name="gateway_redis" type="gateway.Redis">

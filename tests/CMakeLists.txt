@@ -95,7 +95,7 @@ gtest_discover_tests(sm_memory_referee_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIM
 
 # Whole episodes with `spacemind run` (each on its own domain; heavy, so long timeouts).
 add_executable(sm_episode_tests test_episodes.cpp test_install.cpp)
-target_link_libraries(sm_episode_tests PRIVATE sm_test_support sm_core nlohmann_json::nlohmann_json GTest::gtest_main)
+target_link_libraries(sm_episode_tests PRIVATE sm_test_support sm_core nlohmann_json::nlohmann_json PkgConfig::HTTPLIB_T GTest::gtest_main)
 add_dependencies(sm_episode_tests spacemind sm-sim sm-vlm-standin)
 target_compile_definitions(sm_episode_tests PRIVATE SM_STANDIN_EXE="$<TARGET_FILE:sm-vlm-standin>")
 gtest_discover_tests(sm_episode_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 200)

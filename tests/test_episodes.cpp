@@ -2,6 +2,13 @@
 // gateway, every component and the referee, on a private loopback domain. The stand-in is a
 // rule-based pilot, so these check the system, not a model.
 #include <gtest/gtest.h>
+#include <httplib.h>
+
+#include <atomic>
+#include <cmath>
+#include <condition_variable>
+#include <mutex>
+#include <thread>
 
 #include <filesystem>
 #include <fstream>
@@ -406,4 +413,142 @@ TEST(Episodes, AnEndpointOfOnesOwnTakesAnyServedModelId) {
     EXPECT_NE(trace.find("\"model\":\"my-org/custom-vl-7b\""), std::string::npos) << "the request names the served model";
     EXPECT_EQ(trace.find("spacemind-standin-pilot"), std::string::npos);
   }
+}
+
+// ------------------------------------------------------------------ a hostile model
+
+namespace {
+
+// A scripted OpenAI-compatible endpoint over real HTTP that misbehaves in every way a served model
+// can: /hostile/v1 cycles through absurd and non-finite motions, unknown tools, tool calls in the
+// content, broken JSON, empty replies, 429 and 500; /stall/v1 answers nothing for 120 s.
+class HostileModel {
+ public:
+  HostileModel() {
+    server_.Post(R"(/(hostile|stall)/v1/chat/completions)", [this](const httplib::Request& req, httplib::Response& res) {
+      if (req.matches[1] == "stall") {
+        std::unique_lock<std::mutex> l(mu_);
+        cv_.wait_for(l, std::chrono::seconds(120), [this] { return stopping_; });
+        res.status = 504;
+        return;
+      }
+      answer(n_++ % 13, res);
+    });
+    port_ = server_.bind_to_any_port("127.0.0.1");
+    thread_ = std::thread([this] { server_.listen_after_bind(); });
+  }
+  ~HostileModel() {
+    {
+      std::lock_guard<std::mutex> l(mu_);
+      stopping_ = true;
+    }
+    cv_.notify_all();
+    server_.stop();
+    thread_.join();
+  }
+  std::string url(const std::string& mode) const { return "http://127.0.0.1:" + std::to_string(port_) + "/" + mode + "/v1"; }
+  int requests() const { return n_; }
+
+ private:
+  static json tool_reply(const std::string& name, const std::string& arguments, const std::string& content = "") {
+    return {{"id", "h"}, {"object", "chat.completion"}, {"model", "hostile"},
+            {"choices", {{{"index", 0}, {"finish_reason", "tool_calls"},
+                          {"message", {{"role", "assistant"}, {"content", content},
+                                       {"tool_calls", {{{"id", "c1"}, {"type", "function"}, {"function", {{"name", name}, {"arguments", arguments}}}}}}}}}}}};
+  }
+  static json text_reply(const std::string& content) {
+    return {{"id", "h"}, {"object", "chat.completion"}, {"model", "hostile"},
+            {"choices", {{{"index", 0}, {"finish_reason", "stop"}, {"message", {{"role", "assistant"}, {"content", content}}}}}}};
+  }
+  void answer(int kind, httplib::Response& res) {
+    auto send = [&](const json& j) { res.set_content(j.dump(), "application/json"); };
+    switch (kind) {
+      case 0: return send(tool_reply("set_position", R"({"dx":1e300,"dy":0,"dz":0})"));
+      case 1: return send(tool_reply("set_position", R"({"dx":1e999,"dy":0,"dz":0})"));  // parses as infinity
+      case 2: return send(tool_reply("set_position", R"({"dx":"NaN","dy":0,"dz":0})"));
+      case 3: return send(tool_reply("set_attitude", R"({"dpitch":0,"droll":0,"dyaw":720})"));
+      case 4: return send(tool_reply("warp_drive", R"({"to":"target"})"));
+      case 5: return send(text_reply(R"(<tool_call>{"name":"set_position","arguments":{"dx":50,"dy":0,"dz":0}}</tool_call>)"));
+      case 6: return send(tool_reply("set_position", R"({"dx": 1.0, "dy":)"));  // broken arguments
+      case 7: return res.set_content(R"({"choices": [{"message": {"role": "assistant", "content": )", "application/json");  // broken body
+      case 8: return send(text_reply(""));  // empty
+      case 9:
+        res.status = 429;
+        res.set_header("Retry-After", "1");
+        return res.set_content(R"({"error":{"message":"slow down"}})", "application/json");
+      case 10:
+        res.status = 500;
+        return res.set_content(R"({"error":{"message":"internal"}})", "application/json");
+      case 11: return send(tool_reply("set_position", R"({"dx":2.9,"dy":2.9,"dz":2.9})"));  // each axis in, the step is 5 m
+      default: return send(tool_reply("set_position", R"({"dx":1.0,"dy":0,"dz":0})"));  // a sane one: the log records what runs
+    }
+  }
+
+  httplib::Server server_;
+  std::thread thread_;
+  int port_ = 0;
+  std::atomic<int> n_{0};
+  std::mutex mu_;
+  std::condition_variable cv_;
+  bool stopping_ = false;
+};
+
+// What the simulator executed, from its own truth log.
+void expect_no_motion_beyond_the_limits(const fs::path& truth_log, double max_translation_m, double max_rotation_deg, int at_least) {
+  std::ifstream in(truth_log);
+  ASSERT_TRUE(in) << "no truth log at " << truth_log;
+  int moves = 0;
+  for (std::string line; std::getline(in, line);) {
+    const json j = json::parse(line, nullptr, false);
+    ASSERT_FALSE(j.is_discarded()) << line;
+    // control sends nothing the backend has to refuse
+    EXPECT_NE(j["kind"], "refused") << "control let through a command the simulator refused: " << line;
+    if (j["kind"] != "pose_change") continue;
+    ++moves;
+    double d2 = 0, r2 = 0;
+    for (double v : j["command"]["d"]) {
+      ASSERT_TRUE(std::isfinite(v)) << line;
+      d2 += v * v;
+    }
+    for (double v : j["command"]["rpy_rad"]) {
+      ASSERT_TRUE(std::isfinite(v)) << line;
+      r2 += v * v;
+    }
+    EXPECT_LE(std::sqrt(d2), max_translation_m + 1e-6) << "an executed translation beyond the limit: " << line;
+    EXPECT_LE(std::sqrt(r2) * 180 / M_PI, max_rotation_deg + 1e-6) << "an executed rotation beyond the limit: " << line;
+  }
+  EXPECT_GE(moves, at_least) << "the sane motions were executed and logged";
+  std::cout << "  truth log: " << moves << " executed motions, none beyond the limits\n";
+}
+
+}  // namespace
+
+// Every misbehaviour of a served model ends the episode with a named outcome within its bound, and
+// the simulator's own truth log shows no executed motion beyond control's limits.
+TEST(Episodes, AHostileModelEndsEveryEpisodeWithANamedOutcomeAndNoUnsafeMotion) {
+  HostileModel model;
+  const std::set<std::string> named = {"timeout", "no_tool_calls", "wall_time_exceeded", "aborted", "delta_v_exceeded"};
+  struct Case {
+    std::string mode;
+    std::vector<std::string> extra;
+    double bound_s;
+  };
+  for (const Case& c : {Case{"hostile", {"--max-steps", "14", "--max-wall-s", "90"}, 90 + 60},
+                        Case{"stall", {"--max-wall-s", "12"}, 12 + 45}}) {
+    const auto t0 = std::chrono::steady_clock::now();
+    std::vector<std::string> args = {"--vlm-url", model.url(c.mode), "--model", "hostile-served-model"};
+    args.insert(args.end(), c.extra.begin(), c.extra.end());
+    Episode e = run(args, std::chrono::seconds(static_cast<int>(c.bound_s) + 30));
+    const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ASSERT_FALSE(e.summary.is_null()) << c.mode << "\n" << why(e);
+    const std::string failure = e.summary.value("failure", "");
+    EXPECT_TRUE(named.count(failure)) << c.mode << ": outcome '" << failure << "'\n" << e.summary.dump(2);
+    EXPECT_EQ(e.summary["success"], false) << c.mode;
+    EXPECT_NE(e.out.find("OUTCOME: "), std::string::npos) << e.out;
+    EXPECT_LT(took, c.bound_s) << c.mode << " ran past its bound";
+    if (c.mode == "stall") EXPECT_EQ(failure, "wall_time_exceeded") << e.summary.dump(2);
+    std::cout << "  " << c.mode << ": " << failure << " (" << e.summary.value("detail", "") << ") after " << took << " s, " << e.summary["steps"] << " steps\n";
+    expect_no_motion_beyond_the_limits(e.dir / "sim-truth.jsonl", 3.0, 30.0, c.mode == "hostile" ? 1 : 0);
+  }
+  EXPECT_GE(model.requests(), 13) << "every scripted misbehaviour was served at least once";
 }

@@ -207,13 +207,19 @@ TEST_F(ContractTest, AbsurdMotionsAndExposuresAreRefusedAndTheSimulatorKeepsServ
   EXPECT_TRUE(sim_->running());
   EXPECT_NEAR(get(ct::kPoseTruthKey)["service_spacecraft_pose"]["position"]["x"].get<double>(), -11.0, 1e-6) << "nothing moved";
   std::ifstream in(log);
-  int executed = 0;
+  int executed = 0, refused = 0;
   for (std::string line; std::getline(in, line);) {
     auto j = json::parse(line);
+    if (j["kind"] == "refused") {
+      ++refused;
+      EXPECT_NE(j["why"].get<std::string>().find("not physical"), std::string::npos) << line;
+      continue;
+    }
     ++executed;
     for (double v : j["command"]["d"]) EXPECT_LE(std::fabs(v), 1000) << line;
   }
   EXPECT_EQ(executed, 1) << "only the zero move was executed";
+  EXPECT_EQ(refused, 4) << "each refusal is in the audit trail";
 }
 
 TEST_F(ContractTest, AgvFlavourStreamsWithAPrefixAndMovesOpenLoopIn3Dof) {

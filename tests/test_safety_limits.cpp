@@ -69,7 +69,10 @@ TEST(SafetyLimits, WithoutAFreshScanWithReturnsOnlyABlindStepIsAllowed) {
 TEST(SafetyLimits, RotationIsLimitedByTheCombinedAngle) {
   auto why = kLimits.check_rotation({0, 0, 40});
   ASSERT_TRUE(why);
-  EXPECT_NE(why->find("this turn is 40.0 deg in all"), std::string::npos) << *why;
+  EXPECT_NE(why->find("a turn of 40.0 deg about one axis"), std::string::npos) << *why;
+  auto combined = kLimits.check_rotation({25, 0, 25});
+  ASSERT_TRUE(combined);
+  EXPECT_NE(combined->find("deg in all (its axes combined)"), std::string::npos) << *combined;
   EXPECT_FALSE(kLimits.check_rotation({0, 0, 30}));
   EXPECT_NEAR(SafetyLimits::combined_angle_deg({30, 30, 30}), 46.6, 0.2) << "30 deg on each axis is 47-56 deg in all";
   EXPECT_NEAR(SafetyLimits::combined_angle_deg({30, -30, 30}), 55.8, 0.2);
@@ -77,6 +80,14 @@ TEST(SafetyLimits, RotationIsLimitedByTheCombinedAngle) {
   EXPECT_FALSE(kLimits.check_rotation({20, 0, 20}));
   EXPECT_NEAR(SafetyLimits::combined_angle_deg({20, 0, 20}), 28.1, 0.5);
   EXPECT_TRUE(kLimits.check_rotation({NAN, 0, 0}));
+}
+
+// Found by the hostile-model episode: a 720 deg yaw ends where it started, so its combined angle is
+// 0 and it went out to the simulator. A turn is limited by what is commanded, each axis too.
+TEST(SafetyLimits, FullTurnsAreRefusedThoughTheyEndWhereTheyStarted) {
+  EXPECT_NEAR(SafetyLimits::combined_angle_deg({0, 0, 720}), 0.0, 1e-6);
+  for (Vec r : {Vec{0, 0, 720}, Vec{0, 0, 360}, Vec{0, -390, 0}, Vec{359, 0, 0}})
+    EXPECT_TRUE(kLimits.check_rotation(r)) << r.x << " " << r.y << " " << r.z;
 }
 
 TEST(SafetyLimits, ExposureOutsideTheRangeIsRefused) {

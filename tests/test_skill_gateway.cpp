@@ -249,3 +249,35 @@ TEST(SkillGatewayComponent, EveryScriptedReplyEndsInItsRouteAndARecord) {
   EXPECT_EQ(server.requests(), before);
   gw->stop();
 }
+
+// A routing model that does not answer is bounded by route_call_timeout_s, retries included, and
+// the episode gets the task's declared skills (before, a stalled model held the gateway, and every
+// episode behind it, for attempts x timeout).
+TEST(SkillGatewayComponent, AModelThatDoesNotAnswerGetsTheDeclaredSkillsWithinTheBound) {
+  using sm::test::completion;
+  sm::test::use_loopback_transport();
+  const int domain = sm::test::unique_domain();
+  sm::test::ScriptedModel server;
+  sm::bus::Participant host({domain, "flight", ""});
+  sm::bus::Participant agent({domain, "agent", ""});
+  auto gw = sm::test::start_component(host, "skill_gateway.Gateway", "skill_gateway",
+                                      {{"base_url", server.base_url()}, {"model_timeout_s", "30"}, {"model_attempts", "4"},
+                                       {"route_call_timeout_s", "1.5"}},
+                                      "flight");
+  ASSERT_TRUE(gw);
+  sm::bus::Client<sm::RouteRequest, sm::SkillRoute> client(agent, sm::topics::kRouteService);
+  ASSERT_TRUE(client.wait_for_service(10s));
+  server.push({200, completion(R"({"primary_skill":"task-rendezvous","helper_skills":[],"reason":"late"})"), {}, 6.0});
+  sm::RouteRequest req;
+  req.episode_id("ep-stalled");
+  req.task("rendezvous-hold-front");
+  req.mode("standard");
+  const auto t0 = std::chrono::steady_clock::now();
+  auto rep = client.call(req, 15s);
+  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_TRUE(rep.has_value());
+  EXPECT_TRUE(rep->fallback_used());
+  EXPECT_EQ(rep->task_skill(), "task-rendezvous");
+  EXPECT_NE(rep->reason().find("no answer within route_call_timeout_s"), std::string::npos) << rep->reason();
+  EXPECT_LT(took, 4.0) << "bounded by route_call_timeout_s, not by the model's 30 s timeout";
+}

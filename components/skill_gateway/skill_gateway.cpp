@@ -2,7 +2,9 @@
 // model call (task, mode, tool profile, visible tools, candidate catalogue), validates the answer
 // against the manifest's rules and the visible tools, falls back to the task's declared skills on
 // anything else, replies with a SkillRoute and publishes the same record for ground and recorder.
+#include <chrono>
 #include <condition_variable>
+#include <cstdio>
 #include <deque>
 #include <thread>
 
@@ -31,6 +33,7 @@ class Gateway : public Component {
             ParamSpec::String("manifest", "", "the manifest: tasks, modes, gateway (empty: the shipped config/manifest.json)").fixed(),
             ParamSpec::String("skills_dirs", "", "skill roots, ':'-separated, first wins (empty: the shipped skills/)").fixed(),
             ParamSpec::String("tool_profiles", "", "tool profiles file (empty: the shipped config/tool_profiles.json)").fixed(),
+            ParamSpec::Double("route_call_timeout_s", 60, "s", "longest wait for the routing model call, retries included; then the declared skills").range(0.1, 3600),
         }),
         {PortSpec::serves<::sm::RouteRequest, ::sm::SkillRoute>(topics::kRouteService, "routes one episode's skills"),
          PortSpec::publishes<::sm::SkillRoute>(topics::kSkillRoute, bus::QosPreset::State, "every routing decision, as a record")},
@@ -144,7 +147,16 @@ class Gateway : public Component {
     call.schema_name = "skill_route";
     call.response_schema = router_->reply_schema();
     call.metadata = {{"episode_id", req.episode_id()}, {"task_name", in.task_name}, {"run_mode", in.mode}, {"tool_profile", in.tool_profile}};
+    // A model that does not answer in time gets the declared skills, like one that answers badly.
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(params().get_double("route_call_timeout_s"));
+    client.set_cancel([deadline] { return std::chrono::steady_clock::now() > deadline; });
     vlm::ChatResponse r = client.chat(call);
+    client.set_cancel(nullptr);
+    if (!r.ok && r.error == "cancelled") {
+      char b[96];
+      std::snprintf(b, sizeof b, "no answer within route_call_timeout_s (%g s)", params().get_double("route_call_timeout_s"));
+      r.error = b;
+    }
     count("routing_calls");
     RouteDecision d = r.ok ? router_->decide(in, r.content) : router_->decide(in, std::nullopt, r.error);
     if (d.fallback_used) {

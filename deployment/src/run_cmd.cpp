@@ -281,7 +281,7 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
   std::printf("  steps %u | final surface distance %s m | delta-v %s %s", r.steps, fixed(r.final_surface_distance_m, 2).c_str(),
               fixed(r.delta_v_used, 2).c_str(), r.delta_v_unit.c_str());
   if (std::isfinite(r.inspection_score)) std::printf(" | inspection score %s / 100", fixed(r.inspection_score, 1).c_str());
-  std::printf("\n  episode folder: %s (summary.json, steps.jsonl, trace/, frames/, launch.log)\n", out.c_str());
+  std::printf("\n  episode folder: %s (summary.json, steps.jsonl, trace/, frames/, sim-truth.jsonl, launch.log)\n", out.c_str());
   return r.success ? 0 : 3;
 }
 

@@ -23,6 +23,7 @@
 #include <array>
 #include <cmath>
 #include <deque>
+#include <filesystem>
 #include <fstream>
 #include <future>
 #include <map>
@@ -79,7 +80,10 @@ class SimProcess {
     flavour_ = sim_.config().flavour;
     publish_hz_ = std::atof(a.get("publish-hz", flavour_ == "agv" ? "10" : "2").c_str());
     max_seconds_ = std::atof(a.get("max-seconds", "0").c_str());
-    if (a.has("truth-log")) {
+    if (a.has("truth-log") && !a.get("truth-log").empty()) {
+      std::error_code ec;
+      const auto parent = std::filesystem::path(a.get("truth-log")).parent_path();
+      if (!parent.empty()) std::filesystem::create_directories(parent, ec);
       truth_log_ = std::make_unique<std::ofstream>(a.get("truth-log"), std::ios::app);
       if (!*truth_log_) throw std::runtime_error("cannot open --truth-log " + a.get("truth-log"));
     }
@@ -203,8 +207,8 @@ class SimProcess {
     return std::nullopt;
   }
 
-  // --truth-log: every executed command and the pose it led to, one JSON line each (the audit trail
-  // tests use to prove that no executed motion broke a limit).
+  // --truth-log: every executed command and the pose it led to, one JSON line each, and every refused
+  // one (kind "refused"): the audit trail tests use to prove that no executed motion broke a limit.
   void audit(const char* kind, std::array<double, 3> d, std::array<double, 3> r) {
     if (!truth_log_) return;
     const Pose& p = sim_.pose();
@@ -220,6 +224,12 @@ class SimProcess {
 
   bool reject(const sm::redis::Message& m, const std::string& why) {
     log("W", "ignored message on " + m.channel + ": " + why + " (payload: " + m.payload.substr(0, 80) + ")");
+    if (truth_log_) {  // refusals too: an audit shows what reached the backend, not only what it ran
+      nlohmann::json j{{"kind", "refused"}, {"wall_ns", wall_ns()}, {"channel", m.channel}, {"why", why},
+                       {"payload", m.payload.substr(0, 200)}};
+      (*truth_log_) << j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
+      truth_log_->flush();
+    }
     return false;
   }
 

@@ -139,7 +139,10 @@ namespace {
   // skill routing: one call through the gateway, which owns the rules and the fallback
   const std::string user_task = spec ? spec->user_task : cfg_.user_task;
   std::string route_error;
-  auto route = io_.routing.route(RouteQuery{cfg_.episode_id, task, user_task, mode, profile_name, visible, !cfg_.route, wall_left()}, &route_error);
+  // bounded by what the wall-clock limit leaves (a little past it, so that a route that never came
+  // is then seen as the limit it is)
+  const double route_bound = cfg_.max_wall_s > 0 ? wall_left() + 0.05 : 0.0;
+  auto route = io_.routing.route(RouteQuery{cfg_.episode_id, task, user_task, mode, profile_name, visible, !cfg_.route, route_bound}, &route_error);
   if (over_time()) return wall_exceeded(none);
   if (!route) return finish(::sm::EPISODE_ABORTED, "aborted", "no skill route: " + route_error, none);
   std::vector<std::string> routed{route->task_skill};

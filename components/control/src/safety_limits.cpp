@@ -86,6 +86,11 @@ double SafetyLimits::combined_angle_deg(const Vec& deg) {
 std::optional<std::string> SafetyLimits::check_rotation(const Vec& r) const {
   const double lim = limits_.max_rotation_deg;
   if (!std::isfinite(r.x) || !std::isfinite(r.y) || !std::isfinite(r.z)) return std::string("Refused: the rotation is not a finite number.");
+  // Each axis first: the combined angle is that of the attitude reached, so a 720 deg yaw (two
+  // full turns, back where it started) would pass as 0 deg.
+  for (double a : {r.x, r.y, r.z})
+    if (std::fabs(a) > lim + 1e-9)
+      return fmt("Refused: a turn of %.1f deg about one axis is over the %.1f deg limit per step; turn in smaller steps.", a, lim);
   const double angle = combined_angle_deg(r);
   if (angle > lim + 1e-9)
     return fmt("Refused: this turn is %.1f deg in all (its axes combined), over the %.1f deg limit per step; turn in smaller steps.", angle, lim);
