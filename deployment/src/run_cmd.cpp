@@ -24,6 +24,7 @@
 #include <mutex>
 #include <map>
 #include <optional>
+#include <set>
 #include <thread>
 #include <vector>
 
@@ -186,6 +187,7 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
     bool started = false;
     unsigned next = 1;
     std::map<unsigned, std::string> pending;
+    std::set<unsigned> seen;
     void flush(bool all = false) {  // in step order; with all, also after a gap
       for (auto it = pending.begin(); it != pending.end() && (all || it->first <= next);) {
         if (it->first >= next) std::fputs(it->second.c_str(), stdout), next = it->first + 1;
@@ -219,6 +221,7 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
       std::snprintf(buf, sizeof buf, "  %-72s range %s m%s\n", line.c_str(), fixed(r.range_m, 2).c_str(),
                     r.tool_ok || r.tool.empty() ? "" : "  [refused/failed]");
       print.pending.emplace(r.step, buf);
+      print.seen.insert(r.step);
       if (print.started) print.flush();
     };
     follower = std::make_unique<ground::EpisodeFollower>(domain, episode_id, cb);
@@ -242,7 +245,15 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
   bool launcher_exited = false;
   while (!g_interrupted && std::chrono::steady_clock::now() < deadline) {
     result = follower->poll(std::chrono::milliseconds(200));
-    if (result) break;
+    if (result) {
+      // The verdict can overtake the records on a cold start (the follower discovered the referee
+      // before the agent): the deployment still holds them (transient local), so take them before
+      // stopping it, within a bound.
+      const auto records_by = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+      while ((!print.started || print.seen.size() < result->steps) && std::chrono::steady_clock::now() < records_by && !g_interrupted)
+        follower->poll(std::chrono::milliseconds(100));
+      break;
+    }
     if (::waitpid(child, &launcher_status, WNOHANG) == child) {
       launcher_exited = true;
       result = follower->poll(std::chrono::milliseconds(0));  // a verdict that came with the exit

@@ -75,9 +75,11 @@ EpisodeFollower::~EpisodeFollower() { dds_delete(impl_->participant); }
 
 std::optional<FollowedVerdict> EpisodeFollower::poll(std::chrono::milliseconds wait) {
   Impl& m = *impl_;
-  if (!m.verdict) dds_waitset_wait(m.waitset, nullptr, 0, DDS_MSECS(wait.count()));
+  dds_waitset_wait(m.waitset, nullptr, 0, DDS_MSECS(wait.count()));
   take_all<sm_EpisodeStatus>(m.status, [&](const sm_EpisodeStatus& s) {
-    if (m.episode_id == s.episode_id && s.state == sm_EPISODE_STARTING && m.callbacks.on_start) m.callbacks.on_start(s.summary_json);
+    // any status: the writer keeps only the last one, so a follower that joins late never sees the
+    // starting one; every status carries the route
+    if (m.episode_id == s.episode_id && m.callbacks.on_start) m.callbacks.on_start(s.summary_json);
   });
   take_all<sm_StepRecord>(m.steps, [&](const sm_StepRecord& r) {
     if (m.episode_id != r.episode_id || !m.callbacks.on_step) return;

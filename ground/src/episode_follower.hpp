@@ -30,7 +30,7 @@ struct FollowedVerdict {
 class EpisodeFollower {
  public:
   struct Callbacks {
-    std::function<void(const std::string& summary_json)> on_start;  // the EPISODE_STARTING status's summary
+    std::function<void(const std::string& summary_json)> on_start;  // each status's summary (route, tool profile, model), from the first seen
     std::function<void(const FollowedStep&)> on_step;
   };
   // Joins `domain` (transport from $CYCLONEDDS_URI) and follows the episode named episode_id.
