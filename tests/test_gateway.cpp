@@ -213,6 +213,15 @@ TEST(GatewayBootstrap, AGatewayStartedAfterTheBackendPublishesTheNewestFrameAtOn
   std::string err;
   ASSERT_TRUE(cli.connect({"127.0.0.1", redis.port()}, &err)) << err;
   ASSERT_TRUE(cli.command({"SET", ct::kImageKey, image_json(5000)}, &err)) << err;  // the backend's last capture
+  ct::LidarMessage scan;
+  scan.stamp_ns = 5000;
+  scan.xyz = {4.0f, 0.0f, 0.0f};
+  scan.total_points = 1;
+  ASSERT_TRUE(cli.command({"SET", ct::kLidarKey, ct::lidar_message(scan)}, &err)) << err;
+  ct::PoseTruth truth;
+  truth.stamp_ns = 5000;
+  truth.relative_position = {0, 0, 4};
+  ASSERT_TRUE(cli.command({"SET", ct::kPoseTruthKey, ct::pose_truth_message(truth)}, &err)) << err;
   sm::bus::Reader<sm::Image> images(world, sm::topics::kImage, sm::bus::QosPreset::BulkImage);
   auto gw = sm::test::start_component(host, "gateway.Redis", "gateway_redis", {{"redis_port", std::to_string(redis.port())}});
   ASSERT_TRUE(gw);
@@ -224,6 +233,19 @@ TEST(GatewayBootstrap, AGatewayStartedAfterTheBackendPublishesTheNewestFrameAtOn
   auto again = late.take_wait(10s);
   ASSERT_TRUE(again) << "a late reader got no frame";
   EXPECT_EQ(again->header().stamp_ns(), 5000u);
+  // so do the scan (control's keep-out needs it) and the truth (the referee judges on it), for
+  // readers that join after the gateway published them
+  for (int i = 0; i < 200 && (gw->counter("lidar_published") < 1 || gw->counter("truth_published") < 1); ++i)
+    std::this_thread::sleep_for(50ms);  // polling the gateway's counters: they have no signal to wait on
+  ASSERT_GE(gw->counter("lidar_published"), 1u);
+  ASSERT_GE(gw->counter("truth_published"), 1u);
+  sm::bus::Reader<sm::Lidar> late_scan(world, sm::topics::kLidar, sm::bus::QosPreset::State);
+  auto l = late_scan.take_wait(10s);
+  ASSERT_TRUE(l) << "a late reader got no scan";
+  EXPECT_EQ(l->header().stamp_ns(), 5000u);
+  sm::bus::Reader<sm::PoseTruth> late_truth(world, sm::topics::kPoseTruth, sm::bus::QosPreset::State);
+  auto t = late_truth.take_wait(10s);
+  ASSERT_TRUE(t) << "a late referee got no truth";
   gw->stop();
 }
 

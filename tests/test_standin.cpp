@@ -404,3 +404,22 @@ TEST(Standin, ConcurrentDecisionsKeepTheirOwnText) {
   for (auto& th : threads) th.join();
   EXPECT_EQ(wrong.load(), 0) << example;
 }
+
+// The stand-in reports a part missing when the knowledge base states more of it than the
+// segmentation counts; a size is not a count ("a 2.1 m dish" is one dish: New Horizons was
+// reported damaged on every nominal inspection).
+TEST(Standin, AnInspectionReportCountsPartsNotSizes) {
+  auto report = [](const std::string& known, const std::string& regions) {
+    json body = {{"model", "spacemind-standin-pilot"},
+                 {"messages", {{{"role", "system"}, {"content", "Write the inspection report."}},
+                               {{"role", "user"}, {"content", "Probe: interplanetary probe. Mission: flyby of Pluto. Known components: " + known +
+                                                                  ".\nvisible part regions: " + regions}}}},
+                 {"response_format", {{"type", "json_schema"}, {"json_schema", {{"name", "inspection_report"}, {"schema", {{"type", "object"}}}}}}}};
+    json msg = sm::standin::answer(body, {});
+    return json::parse(msg.at("content").get<std::string>());
+  };
+  const json nominal = report("2.1 m high-gain dish antenna; low-gain antenna; two imagers", "dish_antenna 1, omni_antenna 1, payload 2");
+  EXPECT_EQ(nominal["status"].get<std::string>().rfind("intact", 0), 0u) << nominal.dump();
+  const json missing = report("two solar array wings; 1 omni antenna", "solar_panel 1, omni_antenna 1");
+  EXPECT_NE(missing["status"].get<std::string>().find("only 1 of the 2"), std::string::npos) << missing.dump();
+}

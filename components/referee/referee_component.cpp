@@ -41,7 +41,7 @@ class Referee : public Component {
                 .fixed(),
         }),
         {
-            PortSpec::subscribes<::sm::PoseTruth>(topics::kPoseTruth, bus::QosPreset::Telemetry, "hidden truth (only the referee reads it); reliable"),
+            PortSpec::subscribes<::sm::PoseTruth>(topics::kPoseTruth, bus::QosPreset::State, "hidden truth (only the referee reads it); reliable, the latest kept for a late reader"),
             PortSpec::subscribes<::sm::Lidar>(topics::kLidar, bus::QosPreset::State, "the nearest return, when the truth has no surface distance"),
             PortSpec::subscribes<::sm::StepRecord>(topics::kStepRecord, bus::QosPreset::Record, "step counts"),
             PortSpec::subscribes<::sm::EpisodeStatus>(topics::kEpisodeStatus, bus::QosPreset::State, "the episode's start and end"),

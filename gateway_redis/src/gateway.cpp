@@ -51,7 +51,7 @@ class RedisGateway : public Component {
             PortSpec::publishes<::sm::FrameNotice>(topics::kFrameNotice, bus::QosPreset::Telemetry, "after each Image: that it exists (no pixels)"),
             PortSpec::publishes<::sm::Segmentation>(topics::kSegmentation, bus::QosPreset::BulkImage, "latest_segmentation_data (polled)"),
             PortSpec::publishes<::sm::Lidar>(topics::kLidar, bus::QosPreset::State, "latest_lidar_data (polled)"),
-            PortSpec::publishes<::sm::PoseTruth>(topics::kPoseTruth, bus::QosPreset::Telemetry, "latest_pose_truth (polled), for the referee only; reliable"),
+            PortSpec::publishes<::sm::PoseTruth>(topics::kPoseTruth, bus::QosPreset::State, "latest_pose_truth (polled), for the referee only; reliable, the latest kept for a late reader"),
             PortSpec::publishes<::sm::PropulsionReport>(topics::kPropulsion, bus::QosPreset::Telemetry, "the backend's delta_v_used_mps, when it reports one"),
             PortSpec::subscribes<::sm::PoseChange>(topics::kPoseChange, bus::QosPreset::Command, "-> topic.pose_change (m, rad)"),
             PortSpec::subscribes<::sm::AbsolutePose>(topics::kAbsolutePose, bus::QosPreset::Command, "-> topic.pose"),

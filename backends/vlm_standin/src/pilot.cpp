@@ -185,10 +185,18 @@ std::pair<std::string, int> stated_part(const std::string& phrase) {
       cls = c;
       break;
     }
-  static const std::map<std::string, int> numbers = {{"two", 2}, {"three", 3}, {"four", 4}, {"2", 2}, {"3", 3}, {"4", 4}};
+  // a count, never a size: "2 wings" and "two wings" are 2, "a 2.1 m dish" is one dish
+  static const std::vector<std::pair<std::regex, int>> numbers = [] {
+    std::vector<std::pair<std::regex, int>> out;
+    for (auto [w, v] : std::vector<std::pair<std::string, int>>{{"two", 2}, {"three", 3}, {"four", 4}})
+      out.emplace_back(std::regex("\\b" + w + "\\b"), v);
+    for (auto [w, v] : std::vector<std::pair<std::string, int>>{{"2", 2}, {"3", 3}, {"4", 4}})
+      out.emplace_back(std::regex("(^|[^0-9.])" + w + "(?![0-9.])(?!\\s*(m|cm|mm|km|kg|w|u)\\b)"), v);
+    return out;
+  }();
   int n = -1;
-  for (const auto& [w, v] : numbers)
-    if (std::regex_search(l, std::regex("\\b" + w + "\\b"))) n = v;
+  for (const auto& [re, v] : numbers)
+    if (std::regex_search(l, re)) n = v;
   return {cls, n};
 }
 
