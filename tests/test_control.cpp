@@ -151,8 +151,9 @@ TEST_F(ControlTest, EveryRefusalSendsNothingAndSaysWhy) {
   clear_received();
   const std::vector<std::pair<std::pair<std::string, json>, std::string>> refusals = {
       {{"set_position", {{"dx", 2.5}, {"dy", 2.5}, {"dz", 0}}}, "exceeds the 3.00 m limit per step"},
-      {{"set_attitude", {{"dpitch", 0}, {"droll", 0}, {"dyaw", 40}}}, "this turn is 40.0 deg in all (its axes combined), over the 30.0 deg limit"},
-      {{"set_attitude", {{"dpitch", 25}, {"droll", 0}, {"dyaw", 25}}}, "over the 30.0 deg limit"},
+      {{"set_attitude", {{"dpitch", 0}, {"droll", 0}, {"dyaw", 40}}}, "a turn of 40.0 deg about one axis is over the 30.0 deg limit"},
+      {{"set_attitude", {{"dpitch", 0}, {"droll", 0}, {"dyaw", 720}}}, "a turn of 720.0 deg about one axis"},
+      {{"set_attitude", {{"dpitch", 25}, {"droll", 0}, {"dyaw", 25}}}, "deg in all (its axes combined), over the 30.0 deg limit"},
       {{"set_position", {{"dx", "fast"}, {"dy", 0}, {"dz", 0}}}, "argument 'dx' must be a finite number"},
       {{"set_position", {{"dx", 1}, {"dy", 0}}}, "missing required argument 'dz'"},
       {{"set_position", {{"dx", 1}, {"dy", 0}, {"dz", 0}, {"dw", 1}}}, "unknown argument 'dw'"},

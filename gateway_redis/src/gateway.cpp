@@ -187,7 +187,7 @@ class RedisGateway : public Component {
     last_image_head_ = head->str;
     if (!newer) return;
     auto full = get.command({"GET", key}, &err);
-    if (full && full->type == redis::Reply::Type::String && on_image_payload(full->str, key)) count("images_recovered");
+    if (full && full->type == redis::Reply::Type::String) on_image_payload(full->str, key, "images_recovered");
   }
 
   void poll_keys(redis::Client& get) {
@@ -253,9 +253,13 @@ class RedisGateway : public Component {
     return true;
   }
 
-  bool on_image_payload(const std::string& payload, const std::string& where = ct::kImageChannel) {
+  // also_count: counted once the frame is known good, before it is on DDS (a reader that has the
+  // frame sees the counter too)
+  bool on_image_payload(const std::string& payload, const std::string& where = ct::kImageChannel, const char* also_count = nullptr) {
     ::sm::Image img;
-    if (!image_sample(payload, where, last_image_, "images", &img) || !image_->write(img)) return false;
+    if (!image_sample(payload, where, last_image_, "images", &img)) return false;
+    if (also_count) count(also_count);
+    if (!image_->write(img)) return false;
     count("images_published");
     ::sm::FrameNotice f;
     f.header().stamp_ns(img.header().stamp_ns());
