@@ -36,7 +36,7 @@ add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-Wall> $<$<COMPILE_LANGUAGE:CXX>:-
 # `cmake --install` copies it (libs/paths).
 set(SM_BUILD_HOME ${CMAKE_BINARY_DIR}/share/spacemind)
 file(MAKE_DIRECTORY ${SM_BUILD_HOME})
-foreach(d config skills deployment)
+foreach(d config skills deployment campaigns)
   file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/${d} ${SM_BUILD_HOME}/${d} SYMBOLIC)
 endforeach()
 
@@ -60,6 +60,6 @@ endif()
 # Install: the programs in bin/, the home in share/spacemind/ (what the programs read at run time).
 include(GNUInstallDirs)
 install(TARGETS spacemind sm-sim sm-sim-drive sm-vlm-standin sm-ground-listen sm-lua-sandbox RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(DIRECTORY config skills DESTINATION ${CMAKE_INSTALL_DATADIR}/spacemind)
+install(DIRECTORY config skills campaigns DESTINATION ${CMAKE_INSTALL_DATADIR}/spacemind)
 install(DIRECTORY deployment/ DESTINATION ${CMAKE_INSTALL_DATADIR}/spacemind/deployment
         FILES_MATCHING PATTERN "*.xml" PATTERN "README.md" PATTERN "src" EXCLUDE)

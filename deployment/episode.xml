@@ -27,6 +27,11 @@
   <arg name="observation_timeout" default="10" doc="longest wait for a new observation, s"/>
   <arg name="memory_summary" default="rule" doc="long-term memory summary: rule or llm"/>
   <arg name="judge" default="rubric" doc="inspection scoring: rubric, or llm (a model judge beside the rubric)"/>
+  <arg name="seed" default="1" doc="the simulator's random seed (noise, dropouts)"/>
+  <arg name="memory" default="true" doc="ablation: false gives the model no memory context"/>
+  <arg name="knowledge" default="true" doc="ablation: false makes knowledge_base report that none is available"/>
+  <arg name="routing" default="true" doc="ablation: false skips the routing call (the task's declared skills)"/>
+  <arg name="flavour" default="airsim" doc="capture semantics of the simulated backend: airsim, threejs or agv"/>
 
   <defaults>
     <param name="model" value="${arg.model}"/>
@@ -44,7 +49,7 @@
   <service name="vlm" type="exec"
            command="${spacemind.bin}/sm-vlm-standin --port ${port} --faults ${arg.standin_faults}"/>
   <service name="sim" type="exec" ready="none"
-           command="${spacemind.bin}/sm-sim --redis-port ${redis.port} --satellite ${arg.satellite} --flavour airsim --task ${arg.task} --condition ${arg.condition} --stress ${arg.stress} --anomaly ${arg.anomaly} --dynamics ${arg.dynamics} --outage-after ${arg.sensor_outage_after} --truth-log ${arg.episode_dir}/sim-truth.jsonl --capture-on-start"/>
+           command="${spacemind.bin}/sm-sim --redis-port ${redis.port} --satellite ${arg.satellite} --flavour ${arg.flavour} --seed ${arg.seed} --task ${arg.task} --condition ${arg.condition} --stress ${arg.stress} --anomaly ${arg.anomaly} --dynamics ${arg.dynamics} --outage-after ${arg.sensor_outage_after} --truth-log ${arg.episode_dir}/sim-truth.jsonl --capture-on-start"/>
 
   <process name="io" restart="on-failure" max-restarts="3">
     <component name="gateway_redis" type="gateway.Redis">
@@ -63,7 +68,9 @@
       <param name="delta_v_budget" value="${arg.delta_v_budget}"/>
       <param name="dynamics" value="${arg.dynamics}"/>
     </component>
-    <component name="knowledge" type="knowledge.Knowledge"/>
+    <component name="knowledge" type="knowledge.Knowledge">
+      <param name="enabled" value="${arg.knowledge}"/>
+    </component>
     <component name="tools" type="tools.Tools"/>
   </process>
 
@@ -72,6 +79,7 @@
     <component name="memory" type="memory.Memory">
       <param name="memory_steps" value="8"/>
       <param name="summary" value="${arg.memory_summary}"/>
+      <param name="enabled" value="${arg.memory}"/>
     </component>
     <component name="agent" type="agent.Agent">
       <param name="task" value="${arg.task}"/>
@@ -79,6 +87,7 @@
       <param name="episode_id" value="${arg.episode_id}"/>
       <param name="max_steps" value="${arg.max_steps}"/>
       <param name="max_wall_s" value="${arg.max_wall_s}"/>
+      <param name="route" value="${arg.routing}"/>
     </component>
   </process>
 

@@ -19,8 +19,10 @@ PACKAGES=(
   libopencv-dev
   # MCP Streamable HTTP
   libcpp-httplib-dev
-  # skills: SKILL.md front matter
+  # skills: SKILL.md front matter; campaign files
   libyaml-cpp-dev
+  # campaigns: the results database, the report's plots
+  libsqlite3-dev gnuplot-nox
   # services used by deployments and tests
   redis-server
   # tests and benchmarks

@@ -249,6 +249,9 @@ class Referee : public Component {
     j["mode"] = s.mode();
     j["condition"] = params().get_string("condition");
     j["anomaly"] = params().get_string("anomaly");
+    // what produced the numbers, as the agent recorded it (route, profile, model, prompt)
+    for (const char* k : {"route", "tool_profile", "model", "model_id", "prompt_hash", "learned_skills"})
+      if (p.summary.contains(k)) j[k] = p.summary[k];
     ::sm::EpisodeResult r;
     r.episode_id(s.episode_id());
     r.task(f.task);

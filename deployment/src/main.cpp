@@ -24,6 +24,7 @@
 #include "spacemind/tools/mcp_server.hpp"
 #include "prompt_cmd.hpp"
 #include "run_cmd.hpp"
+#include "campaign_cmd.hpp"
 #include "spacemind/codec/buffers.hpp"
 
 #include <csignal>
@@ -43,6 +44,8 @@ int usage() {
                "                [--max-steps N] [--max-wall-s S] [--delta-v-budget M] [--model-id NAME] [--anomaly NAME]\n"
                "                [--set ARG=VALUE]... [--domain N] [--timeout S]\n"
                "                (one closed-loop episode; --set passes any <arg> of deployment/episode.xml)\n"
+               "  spacemind campaign list | run NAME|FILE [--jobs N] [--resume] [--out DIR] | status NAME | report NAME\n"
+               "                (the paper's experiments: campaigns/*.yaml into SQLite, then its tables and plots)\n"
                "  spacemind prompt [--task T] [--mode standard|react|prospective] [--role main|planner|selector]\n"
                "                   [--tool-profile P] [--skills TASK_SKILL,HELPER...] [--satellite S]   (what the model sees)\n"
                "  spacemind command --domain N --target NAME|* --name CMD [--args JSON] [--timeout S]\n"
@@ -103,6 +106,13 @@ const std::map<std::string, Subcommand>& subcommands() {
                 O{"max-wall-s", "S", "wall-clock limit of the episode (ends as wall_time_exceeded)"},
                 O{"delta-v-budget", "B", "delta-v budget"}, O{"set", "ARG=VALUE", "any <arg> of the deployment", true},
                 O{"domain", "N", "DDS domain"}, O{"timeout", "S", "longest wait for the verdict"}, O{"deployment", "FILE", "another deployment"}}}},
+      {"campaign", {{O{"jobs", "N", "episodes at once (1)"}, O{"executor", "local", "where episodes run"},
+                     O{"resume", "", "continue a campaign's database: finished episodes are kept, the rest run"},
+                     O{"out", "DIR", "campaign folder (runs/campaigns/NAME): results.sqlite, episodes/, report/"},
+                     O{"retries", "N", "infrastructure failures retried per episode (2)"}, O{"model", "ALIAS", "model alias"},
+                     O{"vlm-url", "URL", "an OpenAI-compatible endpoint every episode shares"}, O{"model-id", "NAME", "the model that endpoint serves"},
+                     O{"limit", "N", "start at most N episodes this time"}, O{"timeout", "S", "each episode's longest wait for its verdict"}},
+                    2, "list | run NAME|FILE | status NAME|DIR | report NAME|DIR"}},
   };
   return s;
 }
@@ -334,6 +344,7 @@ int main(int argc, char** argv) {
     if (sub == "mcp") return cmd_mcp(a);
     if (sub == "prompt") return sm::cli::cmd_prompt(a.opts);
     if (sub == "run") return sm::cli::cmd_run(a.opts, self_exe());
+    if (sub == "campaign") return sm::cli::cmd_campaign(a.positional, a.opts, self_exe());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "spacemind %s: %s\n", sub.c_str(), e.what());
     return 1;

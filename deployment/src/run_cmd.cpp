@@ -33,6 +33,7 @@
 #include "launcher.hpp"
 #include "episode_follower.hpp"
 #include "spacemind/paths.hpp"
+#include "spacemind/campaign/domain_lease.hpp"
 
 namespace sm::cli {
 
@@ -119,7 +120,18 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
     std::fprintf(stderr, "spacemind run: cannot create %s: %s\n", out.c_str(), ec.message().c_str());
     return 1;
   }
-  const int domain = std::atoi(opt(o, "domain", std::to_string(100 + ::getpid() % 100)).c_str());
+  // a domain of its own: the machine-wide allocator's lease, inherited by the deployment it launches
+  // (no two episodes on one machine share a domain, whoever started them)
+  std::optional<campaign::DomainLease> lease;
+  if (!o.count("domain")) {
+    lease = campaign::DomainLease::acquire();
+    if (!lease) {
+      std::fprintf(stderr, "spacemind run: no free DDS domain id (20-229 are all held); give --domain\n");
+      return 1;
+    }
+    ::fcntl(lease->fd(), F_SETFD, ::fcntl(lease->fd(), F_GETFD) & ~FD_CLOEXEC);
+  }
+  const int domain = lease ? lease->domain() : std::atoi(opt(o, "domain", "0").c_str());
   // the follower's own bound: past the episode's wall-clock limit, with time for the verdict
   const double timeout_s = std::atof(opt(o, "timeout", std::to_string(std::atof(opt(o, "max-wall-s", "1800").c_str()) + 120)).c_str());
   const std::string deployment = opt(o, "deployment", paths::deployment_dir() + "/episode.xml");

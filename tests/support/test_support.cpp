@@ -1,5 +1,7 @@
 #include "test_support.hpp"
 
+#include "spacemind/campaign/domain_lease.hpp"
+
 #include <arpa/inet.h>
 #include <fcntl.h>
 #include <netinet/in.h>
@@ -21,17 +23,13 @@ extern char** environ;
 namespace sm::test {
 
 int unique_domain() {
-  static int domain = [] {
-    for (int d = 20; d < 230; ++d) {
-      std::string path = "/tmp/spacemind-test-domain-" + std::to_string(d) + ".lock";
-      int fd = ::open(path.c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0666);
-      if (fd < 0) continue;
-      if (::flock(fd, LOCK_EX | LOCK_NB) == 0) return d;  // held until this process exits
-      ::close(fd);
-    }
-    throw std::runtime_error("no free test domain id");
+  // the allocator every deployment on this machine uses (held until this process exits)
+  static auto lease = [] {
+    auto l = sm::campaign::DomainLease::acquire();
+    if (!l) throw std::runtime_error("no free DDS domain id");
+    return std::move(*l);
   }();
-  return domain;
+  return lease.domain();
 }
 
 std::string profiles_dir() { return SM_TEST_PROFILES_DIR; }

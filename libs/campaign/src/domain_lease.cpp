@@ -1,0 +1,41 @@
+#include "spacemind/campaign/domain_lease.hpp"
+
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <cstdlib>
+
+namespace sm::campaign {
+
+std::string DomainLease::lock_dir() {
+  const char* d = std::getenv("SPACEMIND_LOCK_DIR");
+  return d && *d ? d : "/tmp";
+}
+
+std::optional<DomainLease> DomainLease::acquire(int lo, int hi) {
+  for (int d = lo; d <= hi; ++d) {
+    const std::string path = lock_dir() + "/spacemind-domain-" + std::to_string(d) + ".lock";
+    int fd = ::open(path.c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0666);
+    if (fd < 0) continue;
+    if (::flock(fd, LOCK_EX | LOCK_NB) == 0) return DomainLease(d, fd);
+    ::close(fd);
+  }
+  return std::nullopt;
+}
+
+DomainLease::DomainLease(DomainLease&& o) noexcept : domain_(o.domain_), fd_(o.fd_) { o.fd_ = -1; }
+DomainLease& DomainLease::operator=(DomainLease&& o) noexcept {
+  if (this != &o) {
+    if (fd_ >= 0) ::close(fd_);
+    domain_ = o.domain_;
+    fd_ = o.fd_;
+    o.fd_ = -1;
+  }
+  return *this;
+}
+DomainLease::~DomainLease() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+}  // namespace sm::campaign
