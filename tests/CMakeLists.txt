@@ -109,3 +109,10 @@ add_test(NAME Layers.TheCheckerReportsEachKindOfViolation
          COMMAND ${CMAKE_SOURCE_DIR}/scripts/check-layers.sh --root ${CMAKE_SOURCE_DIR}/tests/data/layers-violation)
 set_tests_properties(Layers.TheCheckerReportsEachKindOfViolation PROPERTIES
   PASS_REGULAR_EXPRESSION "rule 1.*rule 2.*rule 3.*rule 4.*rule 5.*layers: 5 violation")
+
+# Campaigns: files, the results database, the domain allocator, and whole campaigns (heavy).
+find_package(SQLite3 REQUIRED)
+add_executable(sm_campaign_tests test_campaign.cpp)
+target_link_libraries(sm_campaign_tests PRIVATE sm_test_support sm_campaign SQLite::SQLite3 nlohmann_json::nlohmann_json GTest::gtest_main)
+add_dependencies(sm_campaign_tests spacemind sm-sim sm-vlm-standin)
+gtest_discover_tests(sm_campaign_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 300)

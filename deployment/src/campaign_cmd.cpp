@@ -417,6 +417,11 @@ int cmd_run(const std::string& target, const std::multimap<std::string, std::str
   }
   // episodes a killed runner left 'running': imported if they finished, else run again
   for (const auto& r : db.running()) {
+    // its processes may still be shutting down (they hold the episode's domain until they are gone)
+    if (r.domain >= 0 && !campaign::DomainLease::wait_free(r.domain, 60)) {
+      std::fprintf(stderr, "spacemind campaign: %s is still running (its domain %d is held); try again when it has stopped\n", r.key.c_str(), r.domain);
+      return 1;
+    }
     if (import_finished(db, r, 0, 0)) {
       std::printf("campaign: %s had finished before the runner stopped; imported\n", r.key.c_str());
     } else {

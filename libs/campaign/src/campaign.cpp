@@ -115,7 +115,13 @@ struct Loader {
   void check_value(const YAML::Node& at, const std::string& arg, const std::string& value) {
     auto check = [&](const std::vector<std::string>& list, const char* what, const std::string& value) {
       if (list.empty() || std::find(list.begin(), list.end(), value) != list.end()) return;
-      const std::string near = cli::closest(value, list);
+      std::string near = cli::closest(value, list);
+      auto lower = [](std::string t) {
+        for (auto& ch : t) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+        return t;
+      };
+      for (const auto& k : list)
+        if (lower(k) == lower(value)) near = k;  // a case slip
       std::string all;
       for (const auto& k : list) all += (all.empty() ? "" : ", ") + k;
       error(at, std::string("unknown ") + what + " '" + value + "'" + (near.empty() ? "" : " (did you mean '" + near + "'?)") +

@@ -14,6 +14,9 @@ class DomainLease {
  public:
   // The first free id in [lo, hi]; nullopt when all are taken.
   static std::optional<DomainLease> acquire(int lo = 20, int hi = 229);
+  // Waits (up to timeout_s) until nobody holds this domain: a killed runner's episodes are still
+  // shutting down while their processes hold it. True when it is free.
+  static bool wait_free(int domain, double timeout_s);
   DomainLease(DomainLease&& o) noexcept;
   DomainLease& operator=(DomainLease&& o) noexcept;
   DomainLease(const DomainLease&) = delete;

@@ -1,0 +1,401 @@
+// Campaigns: the file format and its expansion, the results database under parallel writers, the
+// domain allocator, and whole campaigns with the stand-in (a rule-based pilot, not a VLM): the
+// smoke campaign and its report against the database, a runner killed with -9 and resumed, and two
+// campaigns at once on one machine.
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <set>
+
+#include <nlohmann/json.hpp>
+
+#include "spacemind/campaign/campaign.hpp"
+#include "spacemind/campaign/domain_lease.hpp"
+#include "spacemind/campaign/results.hpp"
+#include "support/test_support.hpp"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using namespace std::chrono_literals;
+namespace cp = sm::campaign;
+
+namespace {
+
+std::vector<std::string> episode_args() {  // every <arg> of the shipped episode deployment
+  std::ifstream in(sm::test::source_dir() + "/deployment/episode.xml");
+  std::string text((std::istreambuf_iterator<char>(in)), {});
+  std::vector<std::string> out;
+  std::regex re("<arg name=\"([a-z_]+)\"");
+  for (auto it = std::sregex_iterator(text.begin(), text.end(), re); it != std::sregex_iterator(); ++it) out.push_back((*it)[1]);
+  return out;
+}
+
+cp::Known known() {
+  auto k = cp::Known::shipped();
+  k.args = episode_args();
+  return k;
+}
+
+// rows as the official reader sees them
+std::vector<std::map<std::string, std::string>> query(const fs::path& db, const std::string& sql) {
+  sqlite3* h = nullptr;
+  EXPECT_EQ(sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  std::vector<std::map<std::string, std::string>> out;
+  sqlite3_stmt* s = nullptr;
+  EXPECT_EQ(sqlite3_prepare_v2(h, sql.c_str(), -1, &s, nullptr), SQLITE_OK) << sqlite3_errmsg(h);
+  while (s && sqlite3_step(s) == SQLITE_ROW) {
+    std::map<std::string, std::string> row;
+    for (int i = 0; i < sqlite3_column_count(s); ++i) {
+      auto t = sqlite3_column_text(s, i);
+      row[sqlite3_column_name(s, i)] = t ? reinterpret_cast<const char*>(t) : "NULL";
+    }
+    out.push_back(row);
+  }
+  sqlite3_finalize(s);
+  sqlite3_close(h);
+  return out;
+}
+
+std::vector<std::vector<std::string>> read_csv(const fs::path& f) {
+  std::ifstream in(f);
+  std::vector<std::vector<std::string>> out;
+  for (std::string line; std::getline(in, line);) {
+    std::vector<std::string> cells;
+    std::string cur;
+    bool q = false;
+    for (std::size_t i = 0; i < line.size(); ++i) {
+      const char c = line[i];
+      if (q && c == '"' && i + 1 < line.size() && line[i + 1] == '"') cur += '"', ++i;
+      else if (c == '"') q = !q;
+      else if (c == ',' && !q) cells.push_back(cur), cur.clear();
+      else cur += c;
+    }
+    cells.push_back(cur);
+    out.push_back(cells);
+  }
+  return out;
+}
+
+fs::path temp_dir(const std::string& name) {
+  fs::path d = fs::path(sm::test::write_temp_file(name + ".keep", "")).parent_path() / name;
+  fs::create_directories(d);
+  return d;
+}
+
+json read_json(const fs::path& f) {
+  std::ifstream in(f);
+  return json::parse(in, nullptr, false);
+}
+
+// every episode folder holds only its own episode: the summary and each step name it, the
+// summary's target is the one the database asked for, and the final position the referee used is
+// the last one the episode's own simulator executed
+void expect_isolated(const fs::path& db, const std::string& campaign) {
+  for (const auto& r : query(db, "SELECT key, folder, satellite, args FROM episodes WHERE state='done'")) {
+    const fs::path dir = r.at("folder");
+    const json s = read_json(dir / "summary.json");
+    ASSERT_TRUE(s.is_object()) << dir;
+    EXPECT_EQ(s.value("episode_id", ""), campaign + "." + r.at("key"));
+    EXPECT_EQ(s.value("satellite", ""), json::parse(r.at("args")).value("satellite", "CAPSTONE"));
+    std::ifstream st(dir / "steps.jsonl");
+    int n = 0;
+    for (std::string line; std::getline(st, line); ++n) EXPECT_EQ(json::parse(line).value("episode_id", ""), campaign + "." + r.at("key")) << dir;
+    EXPECT_GT(n, 0) << dir;
+    std::ifstream tr(dir / "sim-truth.jsonl");
+    json last;
+    for (std::string line; std::getline(tr, line);) {
+      auto j = json::parse(line, nullptr, false);
+      if (j.is_object() && j.contains("position")) last = j;
+    }
+    ASSERT_TRUE(s.contains("final_servicer_position_m")) << dir;
+    if (last.is_null()) continue;  // nothing moved (an inspection from where it started)
+    for (int i = 0; i < 3; ++i) EXPECT_NEAR(s["final_servicer_position_m"][i].get<double>(), last["position"][i].get<double>(), 0.01) << dir;
+  }
+}
+
+}  // namespace
+
+TEST(CampaignFile, ExpandsTheMatrixGroupsOverridesRoundsAndSeeds) {
+  const auto f = sm::test::write_temp_file("c1.yaml", R"(
+name: t
+layout: reasoning
+args: {tool_profile: hybrid_nav}
+matrix: {mode: [standard, react], condition: [C1, C2]}
+repetitions: 2
+seed: 7
+overrides:
+  - match: {mode: react, condition: C2}
+    args: {max_steps: 20}
+groups:
+  - {name: budget, args: {condition: C2, delta_v_budget: e2}, matrix: {task: [rendezvous-hold-front]}}
+  - {name: chain, rounds: 3, matrix: {satellite: [IBEX]}}
+)");
+  std::string err;
+  auto c = cp::load(f, known(), &err);
+  ASSERT_TRUE(c) << err;
+  // main: 2 x 2 x 2 reps; budget: 1 x 2 reps; chain: 3 rounds x 2 reps
+  ASSERT_EQ(c->episodes.size(), 8u + 2u + 6u);
+  EXPECT_EQ(c->episodes[0].key, "standard-C1-rep1");
+  EXPECT_EQ(c->episodes[0].args.at("tool_profile"), "hybrid_nav");
+  std::set<std::string> keys;
+  std::set<std::uint64_t> seeds;
+  for (const auto& e : c->episodes) {
+    keys.insert(e.key);
+    seeds.insert(e.seed);
+    EXPECT_EQ(e.args.at("seed"), std::to_string(e.seed));
+    const bool overridden = e.group == "main" && e.args.at("mode") == "react" && e.args.at("condition") == "C2";
+    EXPECT_EQ(e.args.count("max_steps") == 1, overridden) << e.key;
+  }
+  EXPECT_EQ(keys.size(), c->episodes.size());
+  EXPECT_EQ(seeds.size(), c->episodes.size());
+  // the reference's E2 preset: 1.5 x (|(-15,2,-1)| - 2 m) = 19.7 m at the C2 rendezvous pose
+  EXPECT_EQ(c->episodes[8].key, "budget-rendezvous-hold-front-rep1");
+  EXPECT_EQ(c->episodes[8].args.at("delta_v_budget"), "19.7");
+  EXPECT_EQ(c->episodes[10].key, "chain-IBEX-round1-rep1");
+  EXPECT_EQ(c->episodes[15].round, 3);
+  // the same file gives the same seeds
+  auto again = cp::load(f, known(), &err);
+  ASSERT_TRUE(again);
+  for (std::size_t i = 0; i < c->episodes.size(); ++i) EXPECT_EQ(again->episodes[i].seed, c->episodes[i].seed);
+}
+
+TEST(CampaignFile, RefusesUnknownKeysArgsAndValuesNamingEach) {
+  const auto f = sm::test::write_temp_file("bad.yaml", R"(
+name: bad
+matirx: {mode: [standard]}
+args: {satelite: CAPSTONE}
+matrix: {satellite: [Capstone, IBEX, IBEX], mode: [fast], stress: ["E1,E9"]}
+)");
+  std::string err;
+  EXPECT_FALSE(cp::load(f, known(), &err));
+  EXPECT_NE(err.find("unknown key 'matirx' (did you mean 'matrix'?)"), std::string::npos) << err;
+  EXPECT_NE(err.find("'satelite' is not an arg of the deployment (did you mean 'satellite'?)"), std::string::npos) << err;
+  EXPECT_NE(err.find("unknown satellite 'Capstone' (did you mean 'CAPSTONE'?)"), std::string::npos) << err;
+  EXPECT_NE(err.find("lists 'IBEX' twice"), std::string::npos) << err;
+  EXPECT_NE(err.find("unknown mode 'fast'"), std::string::npos) << err;
+  EXPECT_NE(err.find("unknown stress preset 'E9'"), std::string::npos) << err;
+  EXPECT_NE(err.find("bad.yaml:3"), std::string::npos) << "errors name the line: " << err;
+}
+
+TEST(ShippedCampaigns, HaveThePapersEpisodeCountsAndSetOnlyDeploymentArgs) {
+  const std::map<std::string, std::size_t> expected = {{"smoke", 4},           {"paper-tools", 9}, {"paper-reasoning", 135},
+                                                       {"paper-evolution", 30}, {"paper-lab", 18},  {"stress", 171}};
+  for (const auto& [name, n] : expected) {
+    std::string err;
+    auto c = cp::load(sm::test::source_dir() + "/campaigns/" + name + ".yaml", known(), &err);
+    ASSERT_TRUE(c) << name << ": " << err;
+    EXPECT_EQ(c->episodes.size(), n) << name;
+  }
+  std::string err;
+  auto stress = cp::load(sm::test::source_dir() + "/campaigns/stress.yaml", known(), &err);
+  ASSERT_TRUE(stress);
+  std::map<std::string, std::string> budget;
+  for (const auto& e : stress->episodes)
+    if (e.args.count("delta_v_budget")) budget[e.group + "/" + e.args.at("task")] = e.args.at("delta_v_budget");
+  EXPECT_EQ(budget["E2/rendezvous-hold-front"], "19.7");
+  EXPECT_EQ(budget["E2/search-then-approach"], "19.7");
+  EXPECT_EQ(budget["FAxE2/fly-around-above"], "18.1");  // the reference's fly-around budget
+}
+
+TEST(DomainLease, NoTwoHoldersShareADomainAndADeadHoldersDomainIsFreed) {
+  const std::string dir = temp_dir("locks").string();
+  ::setenv("SPACEMIND_LOCK_DIR", dir.c_str(), 1);
+  auto a = cp::DomainLease::acquire(100, 102);
+  ASSERT_TRUE(a);
+  int p[2];
+  ASSERT_EQ(::pipe(p), 0);
+  pid_t child = ::fork();
+  if (child == 0) {
+    auto b = cp::DomainLease::acquire(100, 102);
+    const int d = b ? b->domain() : -1;
+    (void)!::write(p[1], &d, sizeof d);
+    ::pause();  // holds it until killed
+    ::_exit(0);
+  }
+  int theirs = -1;
+  ASSERT_EQ(::read(p[0], &theirs, sizeof theirs), static_cast<ssize_t>(sizeof theirs));
+  EXPECT_EQ(a->domain(), 100);
+  EXPECT_EQ(theirs, 101);
+  auto c = cp::DomainLease::acquire(100, 102);
+  ASSERT_TRUE(c);
+  EXPECT_EQ(c->domain(), 102);
+  EXPECT_FALSE(cp::DomainLease::acquire(100, 102)) << "all three are held";
+  EXPECT_FALSE(cp::DomainLease::wait_free(101, 0.2)) << "held by a live process";
+  ::kill(child, SIGKILL);
+  ::waitpid(child, nullptr, 0);
+  EXPECT_TRUE(cp::DomainLease::wait_free(101, 5));
+  auto d = cp::DomainLease::acquire(100, 102);
+  ASSERT_TRUE(d);
+  EXPECT_EQ(d->domain(), 101) << "a killed holder's domain is free again";
+  ::unsetenv("SPACEMIND_LOCK_DIR");
+}
+
+TEST(ResultsDb, ParallelWritersClaimEachEpisodeOnceAndLoseNothing) {
+  const auto f = sm::test::write_temp_file("many.yaml", "name: many\nmatrix: {satellite: [CAPSTONE, IBEX, BioSentinel, New_Horizons, Huygens]}\nrepetitions: 12\n");
+  std::string err;
+  auto c = cp::load(f, known(), &err);
+  ASSERT_TRUE(c) << err;
+  const std::string db_path = (temp_dir("db") / "results.sqlite").string();
+  {
+    cp::ResultsDb db(db_path);
+    ASSERT_EQ(db.register_campaign(*c, {{"model", "standin"}}), "");
+  }
+  std::vector<pid_t> writers;
+  for (int w = 0; w < 4; ++w) {
+    pid_t pid = ::fork();
+    if (pid == 0) {
+      int rc = 0;
+      try {
+        cp::ResultsDb db(db_path);
+        while (auto r = db.claim_next("/nowhere", 100 + w)) {
+          if (r->order % 7 == 3 && r->infra_attempts == 0) db.infra_failure(r->key, "a backend that never answered", 3);
+          else db.finish(r->key, {{"success", r->order % 2 == 0}, {"steps", static_cast<int>(r->order)}, {"writer", w}}, json::object(), json::object());
+        }
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "writer %d: %s\n", w, e.what());
+        rc = 1;
+      }
+      ::_exit(rc);
+    }
+    writers.push_back(pid);
+  }
+  for (pid_t pid : writers) {
+    int st = 0;
+    ::waitpid(pid, &st, 0);
+    EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0);
+  }
+  const auto rows = query(db_path, "SELECT key, state, attempts, infra_attempts, steps_taken, ord FROM episodes ORDER BY ord");
+  ASSERT_EQ(rows.size(), 60u);
+  for (const auto& r : rows) {
+    EXPECT_EQ(r.at("state"), "done") << r.at("key");
+    EXPECT_EQ(r.at("steps_taken"), r.at("ord"));
+    const int ord = std::stoi(r.at("ord"));
+    EXPECT_EQ(r.at("attempts"), ord % 7 == 3 ? "2" : "1") << "an episode is claimed once per attempt: " << r.at("key");
+    EXPECT_EQ(r.at("infra_attempts"), ord % 7 == 3 ? "1" : "0");
+  }
+  // the same database refuses a changed file
+  const auto g = sm::test::write_temp_file("many2.yaml", "name: many\nmatrix: {satellite: [CAPSTONE, IBEX]}\nrepetitions: 12\nargs: {max_steps: 9}\n");
+  auto c2 = cp::load(g, known(), &err);
+  ASSERT_TRUE(c2) << err;
+  cp::ResultsDb db(db_path);
+  EXPECT_NE(db.register_campaign(*c2, {}).find("differs from the one this database holds"), std::string::npos);
+}
+
+TEST(CampaignRun, SmokeRunsEndToEndAndTheReportMatchesTheDatabase) {
+  const fs::path out = temp_dir("smoke");
+  sm::test::Subprocess run({sm::test::spacemind_exe(), "campaign", "run", "smoke", "--jobs", "2", "--out", out.string()});
+  ASSERT_EQ(run.wait_exit(240s), 0) << run.output();
+  EXPECT_NE(run.output().find("[   4/4]"), std::string::npos) << run.output();
+  const fs::path db = out / "results.sqlite";
+  const auto rows = query(db, "SELECT key, state, success, task, mode, condition, tool_profile, args, summary FROM episodes");
+  ASSERT_EQ(rows.size(), 4u);
+  for (const auto& r : rows) {
+    EXPECT_EQ(r.at("state"), "done") << r.at("key");
+    const json s = json::parse(r.at("summary"));
+    EXPECT_EQ(s.value("model", ""), "standin");
+    EXPECT_EQ(s.value("prompt_hash", "").size(), 16u);
+    EXPECT_TRUE(s.contains("route"));
+    EXPECT_EQ(r.at("tool_profile"), json::parse(r.at("args")).value("tool_profile", "")) << "the profile the episode flew is the one asked for";
+  }
+  expect_isolated(db, "smoke");
+  const auto meta = query(db, "SELECT v FROM meta WHERE k='provenance'");
+  ASSERT_EQ(meta.size(), 1u);
+  EXPECT_TRUE(json::parse(meta[0].at("v")).contains("git_commit"));
+
+  sm::test::Subprocess rep({sm::test::spacemind_exe(), "campaign", "report", out.string()});
+  ASSERT_EQ(rep.wait_exit(60s), 0) << rep.output();
+  EXPECT_NE(rep.output().find("stand-in (rule-based, not a VLM)"), std::string::npos);
+  // Table 5's cells, recounted from the database
+  const auto t5 = read_csv(out / "report" / "table5_reasoning.csv");
+  ASSERT_GE(t5.size(), 2u);
+  const auto& h = t5[0];
+  auto col = [&](const std::string& name) { return static_cast<std::size_t>(std::find(h.begin(), h.end(), name) - h.begin()); };
+  std::size_t checked = 0;
+  for (std::size_t i = 1; i < t5.size(); ++i) {
+    if (t5[i][1].rfind("ours", 0) != 0) continue;
+    for (const auto& [task, label] : std::vector<std::pair<std::string, std::string>>{{"rendezvous-hold-front", "Rndz"}, {"search-then-approach", "Search"}})
+      for (const std::string cond : {"C1", "C2", "C3"}) {
+        const auto n = query(db, "SELECT COUNT(*) AS n, SUM(success) AS k FROM episodes WHERE state='done' AND task='" + task + "' AND mode='" +
+                                     t5[i][0] + "' AND condition='" + cond + "'");
+        const std::string expected = n[0].at("n") == "0" ? "-" : n[0].at("k") + "/" + n[0].at("n");
+        EXPECT_EQ(t5[i][col(label + " " + cond)], expected) << t5[i][0] << " " << label << " " << cond;
+        ++checked;
+      }
+    const auto insp = query(db, "SELECT AVG(inspection_score) AS a FROM episodes WHERE task='inspection-diagnosis' AND condition='C1' AND mode='" + t5[i][0] + "'");
+    if (insp[0].at("a") != "NULL") EXPECT_NEAR(std::stod(t5[i][col("Insp C1")]), std::stod(insp[0].at("a")), 0.051);
+  }
+  EXPECT_EQ(checked, 18u);
+  const auto summary = read_csv(out / "report" / "summary.csv");
+  EXPECT_EQ(summary[1][0], "done");
+  EXPECT_EQ(summary[1][1], "4");
+  EXPECT_TRUE(fs::exists(out / "report" / "fig3_pass_rate.svg"));
+  EXPECT_TRUE(fs::exists(out / "report" / "routing.csv"));
+}
+
+TEST(CampaignRun, AKilledRunnerIsResumedWithoutLosingOrRepeatingAnEpisode) {
+  const auto f = sm::test::write_temp_file("resume.yaml",
+                                           "name: resume\nargs: {task: rendezvous-hold-front, condition: C1, mode: standard}\n"
+                                           "matrix: {satellite: [CAPSTONE, IBEX, BioSentinel, Huygens]}\n");
+  const fs::path out = temp_dir("resume");
+  const fs::path db = out / "results.sqlite";
+  {
+    sm::test::Subprocess run({sm::test::spacemind_exe(), "campaign", "run", f, "--jobs", "1", "--out", out.string()});
+    ASSERT_TRUE(run.wait_for_output("[   2/4]", 120s)) << run.output();
+    run.signal(SIGKILL);
+    run.wait_exit(10s);
+  }
+  const auto before = query(db, "SELECT key, finished_at, attempts FROM episodes WHERE state='done'");
+  ASSERT_GE(before.size(), 2u);
+  sm::test::Subprocess again({sm::test::spacemind_exe(), "campaign", "run", f, "--jobs", "2", "--out", out.string(), "--resume"});
+  ASSERT_EQ(again.wait_exit(240s), 0) << again.output();
+  const auto after = query(db, "SELECT key, state, finished_at, attempts FROM episodes");
+  ASSERT_EQ(after.size(), 4u);
+  for (const auto& r : after) EXPECT_EQ(r.at("state"), "done") << r.at("key");
+  for (const auto& b : before)
+    for (const auto& a : after)
+      if (a.at("key") == b.at("key")) {
+        EXPECT_EQ(a.at("finished_at"), b.at("finished_at")) << "a finished episode is never run again: " << a.at("key");
+        EXPECT_EQ(a.at("attempts"), "1");
+      }
+  EXPECT_EQ(again.output().find(before[0].at("key") + " "), std::string::npos) << again.output();
+  expect_isolated(db, "resume");
+  // without --resume the database is not touched
+  sm::test::Subprocess refused({sm::test::spacemind_exe(), "campaign", "run", f, "--out", out.string()});
+  EXPECT_EQ(refused.wait_exit(30s), 1);
+  EXPECT_NE(refused.output().find("--resume continues it"), std::string::npos) << refused.output();
+}
+
+TEST(CampaignRun, TwoCampaignsAtOnceOnOneMachineDoNotCrossTalk) {
+  const auto a = sm::test::write_temp_file("ca.yaml", "name: ca\nargs: {task: rendezvous-hold-front, satellite: CAPSTONE}\nrepetitions: 3\n");
+  const auto b = sm::test::write_temp_file("cb.yaml", "name: cb\nargs: {task: rendezvous-hold-front, satellite: Huygens, condition: C3}\nrepetitions: 3\n");
+  const fs::path oa = temp_dir("ca"), ob = temp_dir("cb");
+  sm::test::Subprocess ra({sm::test::spacemind_exe(), "campaign", "run", a, "--jobs", "2", "--out", oa.string()});
+  sm::test::Subprocess rb({sm::test::spacemind_exe(), "campaign", "run", b, "--jobs", "2", "--out", ob.string()});
+  ASSERT_EQ(ra.wait_exit(240s), 0) << ra.output();
+  ASSERT_EQ(rb.wait_exit(240s), 0) << rb.output();
+  expect_isolated(oa / "results.sqlite", "ca");
+  expect_isolated(ob / "results.sqlite", "cb");
+  // episodes that overlapped in time never shared a domain
+  struct Span {
+    double from, to;
+    std::string domain, key;
+  };
+  std::vector<Span> spans;
+  for (const auto& db : {oa / "results.sqlite", ob / "results.sqlite"})
+    for (const auto& r : query(db, "SELECT key, domain, started_at, finished_at FROM episodes"))
+      spans.push_back({std::stod(r.at("started_at")), std::stod(r.at("finished_at")), r.at("domain"), r.at("key")});
+  ASSERT_EQ(spans.size(), 6u);
+  int overlaps = 0;
+  for (std::size_t i = 0; i < spans.size(); ++i)
+    for (std::size_t j = i + 1; j < spans.size(); ++j)
+      if (spans[i].from < spans[j].to && spans[j].from < spans[i].to) {
+        ++overlaps;
+        EXPECT_NE(spans[i].domain, spans[j].domain) << spans[i].key << " and " << spans[j].key;
+      }
+  EXPECT_GT(overlaps, 0) << "the two campaigns did run side by side";
+}
