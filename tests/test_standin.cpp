@@ -423,3 +423,32 @@ TEST(Standin, AnInspectionReportCountsPartsNotSizes) {
   const json missing = report("two solar array wings; 1 omni antenna", "solar_panel 1, omni_antenna 1");
   EXPECT_NE(missing["status"].get<std::string>().find("only 1 of the 2"), std::string::npos) << missing.dump();
 }
+
+// A served model's shape, for throughput figures: each call takes at least --latency-s, and no more
+// than --concurrency are served at once (the rest wait their turn). Six calls at once with a batch
+// of two take three service times: the third and later answers come at least two latencies in.
+TEST(Standin, LatencyAndABatchLimitShapeHowCallsAreServed) {
+  auto sim = make_sim("CAPSTONE", "rendezvous-hold-front", "C1");
+  Frame f = frame_of(*sim, 1);
+  const ChatRequest req = decision_request("rendezvous-hold-front", "standard", f);
+  Standin s({"--latency-s", "0.4", "--concurrency", "2"});
+  std::vector<double> done_s(6, 0);
+  std::vector<bool> ok(6, false);
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<std::thread> calls;
+  for (int i = 0; i < 6; ++i)
+    calls.emplace_back([&, i] {
+      Client client(s.config());
+      ok[i] = client.decide(req).ok;
+      done_s[i] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    });
+  for (auto& t : calls) t.join();
+  std::sort(done_s.begin(), done_s.end());
+  for (int i = 0; i < 6; ++i) EXPECT_TRUE(ok[i]);
+  EXPECT_GE(done_s[0], 0.4) << "no answer before its service time";
+  EXPECT_GE(done_s[2], 0.8) << "the third call waited for a slot";
+  EXPECT_GE(done_s[4], 1.2) << "the fifth waited for two batches";
+  sm::test::Subprocess bad({SM_STANDIN_EXE, "--port", "0", "--concurrency", "-1"});
+  EXPECT_EQ(bad.wait_exit(10s), 64);
+  EXPECT_NE(bad.output().find("--concurrency 0-4096"), std::string::npos) << bad.output();
+}

@@ -5,6 +5,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <csignal>
 #include <cstdio>
 #include <cstring>
@@ -47,6 +48,8 @@ const std::vector<sm::cli::Option>& options() {
       {"rate-limit-rate", "R", "fault rate: HTTP 429 with Retry-After: 1"},
       {"server-error-rate", "R", "fault rate: HTTP 503"},
       {"seed", "N", "fault draws per request from this seed [1]"},
+      {"latency-s", "S", "a served model's time per call: each answer takes at least S seconds [0]"},
+      {"concurrency", "N", "calls served at once, like a server's batch; the rest wait their turn (0: no limit) [0]"},
       {"faults", "SPEC", "the same in one word: none | server_error=1,rate_limit=0.2,seed=3,..."},
       {"help", "", "this text"},
   };
@@ -63,6 +66,8 @@ void usage() {
 int main(int argc, char** argv) {
   sm::codec::keep_large_buffers_in_heap();  // a decoded frame per call: no fresh page faults each time
   std::string bind = "127.0.0.1", port_file;
+  double latency_s = 0;
+  int concurrency = 0;
   int port = 8765;
   Faults f;
   sm::standin::PilotOptions opt;
@@ -94,6 +99,12 @@ int main(int argc, char** argv) {
     rate("wrong-tool-rate", f.wrong_tool);
     rate("timeout-rate", f.timeout);
     f.timeout_s = num("timeout-s", f.timeout_s);
+    latency_s = num("latency-s", 0);
+    concurrency = static_cast<int>(num("concurrency", 0));
+    if (latency_s < 0 || latency_s > 600 || concurrency < 0 || concurrency > 4096) {
+      std::fprintf(stderr, "sm-vlm-standin: --latency-s must be 0-600 and --concurrency 0-4096\n");
+      return 64;
+    }
     rate("rate-limit-rate", f.rate_limit);
     rate("server-error-rate", f.server_error);
     f.seed = static_cast<unsigned long long>(num("seed", static_cast<double>(f.seed)));
@@ -142,9 +153,14 @@ int main(int argc, char** argv) {
     return std::uniform_real_distribution<double>(0, 1)(rng) < r;
   };
   std::atomic<unsigned long long> served{0};
+  // a served model's batch: at most `concurrency` calls in service, each for at least latency_s
+  std::mutex slots_mu;
+  std::condition_variable slots_cv;
+  int in_service = 0;
 
   httplib::Server server;
   g_server = &server;
+  server.new_task_queue = [] { return new httplib::ThreadPool(64); };  // callers beyond the batch wait in a queue, not at accept
   server.set_payload_max_length(64 << 20);
   server.Get("/v1/models", [](const httplib::Request&, httplib::Response& res) {
     nlohmann::json j = {{"object", "list"},
@@ -153,6 +169,27 @@ int main(int argc, char** argv) {
   });
   server.Post("/v1/chat/completions", [&](const httplib::Request& req, httplib::Response& res) {
     const unsigned long long n = ++served;
+    struct Slot {
+      std::mutex& mu;
+      std::condition_variable& cv;
+      int& used;
+      bool held = false;
+      ~Slot() {
+        if (!held) return;
+        { std::lock_guard<std::mutex> l(mu); --used; }
+        cv.notify_one();
+      }
+    } slot{slots_mu, slots_cv, in_service};
+    const auto service_until = [&] {
+      if (concurrency > 0) {
+        std::unique_lock<std::mutex> l(slots_mu);
+        slots_cv.wait(l, [&] { return in_service < concurrency || g_stop; });
+        ++in_service;
+        slot.held = true;
+      }
+      return std::chrono::steady_clock::now() +
+             std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(latency_s));
+    }();
     nlohmann::json body = nlohmann::json::parse(req.body, nullptr, false);
     if (body.is_discarded() || !body.is_object() || !body.contains("messages")) {
       res.status = 400;
@@ -209,6 +246,10 @@ int main(int argc, char** argv) {
                             {"system_fingerprint", "spacemind-standin"},
                             {"choices", {{{"index", 0}, {"message", msg}, {"finish_reason", msg.contains("tool_calls") ? "tool_calls" : "stop"}}}},
                             {"usage", {{"prompt_tokens", prompt_chars / 4}, {"completion_tokens", msg.dump().size() / 4}, {"total_tokens", prompt_chars / 4 + msg.dump().size() / 4}}}};
+    // the modelled service time (a served model's, not synchronisation); the slot is freed after it
+    while (!g_stop && std::chrono::steady_clock::now() < service_until)
+      std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(service_until - std::chrono::steady_clock::now(),
+                                                                                std::chrono::milliseconds(50)));
     res.set_content(reply.dump(), "application/json");
     std::string what = msg.contains("tool_calls") ? msg["tool_calls"][0]["function"]["name"].get<std::string>() : "text";
     std::printf("[standin] #%llu call=%s answer=%s%s%s\n", n, sm::standin::to_string(type), what.c_str(), fault.empty() ? "" : " fault=", fault.c_str());
