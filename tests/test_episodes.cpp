@@ -312,7 +312,7 @@ TEST_P(DeltaVFigures, AreTheSameInTheMotionRepliesTelemetryStepRecordsAndTheSumm
   ASSERT_GE(step_figures.size(), 3u) << "the stand-in closes in with several moves";
   // the agent may ask a capture-on-command backend for its first frame with a zero motion: free
   if (replies.size() == step_figures.size() + 1 && replies.front()["used"].get<double>() == 0.0) replies.erase(replies.begin());
-  ASSERT_EQ(replies.size(), step_figures.size()) << "one reply per motion";
+  ASSERT_EQ(replies.size(), step_figures.size()) << "one reply per motion (telemetry points seen: " << telemetry.size() << ")\n" << e.out;
   for (std::size_t i = 0; i < replies.size(); ++i) {
     EXPECT_EQ(replies[i]["unit"], unit);
     EXPECT_DOUBLE_EQ(replies[i]["used"].get<double>(), step_figures[i]) << "motion " << i + 1 << ": reply vs StepRecord";
