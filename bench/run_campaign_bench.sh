@@ -15,7 +15,7 @@ STANDIN_PID=
 
 figure() {  # campaign folder -> "episodes/min setup-median setup-p99"
   "$BIN/spacemind" campaign report "$1" > /dev/null
-  awk -F, '/episodes per minute/ {epm=$2} /set-up, median/ {med=$2} /set-up, p99/ {p99=$2} END {print epm, med, p99}' "$1/report/timing.csv"
+  awk -F, '/episodes per minute/ {epm=$NF} /set-up, median/ {med=$NF} /set-up, p99/ {p99=$NF} END {print epm, med, p99}' "$1/report/timing.csv"
 }
 
 cat > "$WORK/cold.yaml" <<YAML
