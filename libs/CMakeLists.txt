@@ -71,4 +71,4 @@ target_link_libraries(sm_skills PUBLIC nlohmann_json::nlohmann_json PRIVATE sm_p
 find_package(SQLite3 REQUIRED)
 add_library(sm_campaign STATIC campaign/src/campaign.cpp campaign/src/results.cpp campaign/src/report.cpp campaign/src/domain_lease.cpp)
 target_include_directories(sm_campaign PUBLIC campaign/include)
-target_link_libraries(sm_campaign PUBLIC nlohmann_json::nlohmann_json PRIVATE SQLite::SQLite3 yaml-cpp sm_paths sm_cli)
+target_link_libraries(sm_campaign PUBLIC nlohmann_json::nlohmann_json PRIVATE SQLite::SQLite3 yaml-cpp sm_paths sm_cli sm_codec)

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "spacemind/codec/hash.hpp"
 #include "spacemind/vlm/json_text.hpp"
 
 namespace sm::agent {
@@ -161,14 +162,10 @@ namespace {
   const json route_json = route->to_json();
   // provenance of every number the episode produces: which prompt (system texts and tool schemas)
   // and which model
-  std::uint64_t h = 1469598103934665603ull;
-  for (const auto* part : {&prompts.main, &prompts.planner, &prompts.selector})
-    for (const std::string& text : {part->system, part->tools.dump()})
-      for (unsigned char c : text) h = (h ^ c) * 1099511628211ull;
-  char prompt_hash[17];
-  std::snprintf(prompt_hash, sizeof prompt_hash, "%016llx", static_cast<unsigned long long>(h));
+  codec::Fnv1a prompt_hash;
+  for (const auto* part : {&prompts.main, &prompts.planner, &prompts.selector}) prompt_hash.add(part->system).add(part->tools.dump());
   json start = {{"route", route_json}, {"tool_profile", profile_name}, {"model", cfg_.model_alias}, {"model_id", cfg_.model_id},
-                {"prompt_hash", prompt_hash}, {"learned_skills", json::array()}};
+                {"prompt_hash", prompt_hash.hex()}, {"learned_skills", json::array()}};
   ::sm::EpisodeStatus starting = make_status(::sm::EPISODE_STARTING, 0, "", start);
   io_.sink.status(starting);
   io_.sink.event(::sm::Severity::SEVERITY_INFO, "episode_started",

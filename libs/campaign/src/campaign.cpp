@@ -13,19 +13,12 @@
 #include <nlohmann/json.hpp>
 
 #include "spacemind/cli.hpp"
+#include "spacemind/codec/hash.hpp"
 #include "spacemind/paths.hpp"
 
 namespace sm::campaign {
 
 namespace fs = std::filesystem;
-
-std::string fnv1a_hex(const std::string& bytes) {
-  std::uint64_t h = 1469598103934665603ull;
-  for (unsigned char c : bytes) h = (h ^ c) * 1099511628211ull;
-  char b[17];
-  std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(h));
-  return b;
-}
 
 namespace {
 
@@ -211,7 +204,7 @@ std::optional<Campaign> load(const std::string& path, const Known& known, std::s
   Loader L{&known, path, {}};
   Campaign c;
   c.file = path;
-  c.file_hash = fnv1a_hex(text);
+  c.file_hash = codec::fnv1a_hex(text);
   if (!root.IsMap()) {
     if (error) *error = path + ": a campaign file is a YAML map (name, args, matrix, ...)";
     return std::nullopt;
@@ -330,7 +323,7 @@ std::optional<Campaign> load(const std::string& path, const Known& known, std::s
           e.key = (key.empty() ? "episode" : key) + (g.rounds > 0 ? "-round" + std::to_string(r) : "") + (reps > 1 ? "-rep" + std::to_string(rep) : "");
           e.args = a;
           // the seed is the campaign's and the episode's: the same key always gets the same seed
-          e.seed = std::stoull(fnv1a_hex(std::to_string(base_seed) + "/" + e.key).substr(0, 8), nullptr, 16);
+          e.seed = codec::fnv1a(std::to_string(base_seed) + "/" + e.key) >> 32;  // 32 bits: any backend takes it
           e.args["seed"] = std::to_string(e.seed);
           e.order = c.episodes.size();
           if (!keys.insert(e.key).second) L.error(g.at, "two episodes get the key '" + e.key + "' (vary an axis or name the groups apart)");

@@ -5,19 +5,11 @@
 
 #include <filesystem>
 
+#include "spacemind/codec/hash.hpp"
+
 namespace sm::vlm {
 
 namespace fs = std::filesystem;
-
-namespace {
-
-std::uint64_t fnv1a(const std::string& s) {
-  std::uint64_t h = 1469598103934665603ull;
-  for (unsigned char c : s) h = (h ^ c) * 1099511628211ull;
-  return h;
-}
-
-}  // namespace
 
 
 TraceWriter::TraceWriter(std::string dir) : dir_(std::move(dir)) {
@@ -28,9 +20,7 @@ TraceWriter::TraceWriter(std::string dir) : dir_(std::move(dir)) {
 std::string TraceWriter::store_image(const Image& image) {
   std::string mime = image.mime.empty() ? detect_mime(image.bytes) : image.mime;
   std::string ext = mime == "image/png" ? "png" : mime == "image/jpeg" ? "jpg" : mime == "image/gif" ? "gif" : mime == "image/webp" ? "webp" : "bin";
-  char name[32];
-  std::snprintf(name, sizeof name, "%016llx", static_cast<unsigned long long>(fnv1a(image.bytes)));
-  std::string rel = std::string("images/") + name + "." + ext;
+  std::string rel = "images/" + codec::fnv1a_hex(image.bytes) + "." + ext;
   fs::path full = fs::path(dir_) / rel;
   std::lock_guard<std::mutex> lock(mu_);
   if (!fs::exists(full)) {

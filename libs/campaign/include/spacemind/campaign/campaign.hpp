@@ -51,6 +51,4 @@ std::optional<Campaign> load(const std::string& path, const Known& known, std::s
 std::string resolve(const std::string& name_or_file);
 std::vector<std::string> shipped_names();
 
-std::string fnv1a_hex(const std::string& bytes);
-
 }  // namespace sm::campaign
