@@ -175,7 +175,7 @@ matrix: {satellite: [Capstone, IBEX, IBEX], mode: [fast], stress: ["E1,E9"]}
   EXPECT_FALSE(cp::load(f, known(), &err));
   EXPECT_NE(err.find("unknown key 'matirx' (did you mean 'matrix'?)"), std::string::npos) << err;
   EXPECT_NE(err.find("'satelite' is not an arg of the deployment (did you mean 'satellite'?)"), std::string::npos) << err;
-  EXPECT_NE(err.find("unknown satellite 'Capstone' (did you mean 'CAPSTONE'?)"), std::string::npos) << err;
+  EXPECT_NE(err.find("unknown satellite 'Capstone' (known: CAPSTONE, IBEX, BioSentinel, New_Horizons, Huygens); did you mean 'CAPSTONE'?"), std::string::npos) << err;
   EXPECT_NE(err.find("lists 'IBEX' twice"), std::string::npos) << err;
   EXPECT_NE(err.find("unknown mode 'fast'"), std::string::npos) << err;
   EXPECT_NE(err.find("unknown stress preset 'E9'"), std::string::npos) << err;

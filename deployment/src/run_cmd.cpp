@@ -33,6 +33,7 @@
 #include "launcher.hpp"
 #include "episode_follower.hpp"
 #include "spacemind/paths.hpp"
+#include "spacemind/campaign/campaign.hpp"
 #include "spacemind/campaign/domain_lease.hpp"
 
 namespace sm::cli {
@@ -80,29 +81,13 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
   const std::string mode = opt(o, "mode", "standard"), condition = opt(o, "condition", "C1");
   // clear errors before anything starts
   {
-    auto names = [](const std::string& file, const char* key) {
-      std::vector<std::string> out;
-      std::ifstream in(file);
-      auto j = nlohmann::json::parse(in, nullptr, false);
-      if (!j.is_discarded() && j.contains(key)) {
-        if (j[key].is_object())
-          for (auto it = j[key].begin(); it != j[key].end(); ++it) out.push_back(it.key());
-        else if (j[key].is_array())
-          for (const auto& e : j[key]) out.push_back(e.value("name", ""));
+    const auto known = campaign::Known::shipped();
+    bool ok = true;
+    for (const auto& [arg, value] : {std::pair{"task", task}, {"satellite", satellite}, {"mode", mode}, {"condition", condition}})
+      if (const std::string why = known.problem(arg, value); !why.empty()) {
+        std::fprintf(stderr, "spacemind run: %s\n", why.c_str());
+        ok = false;
       }
-      return out;
-    };
-    auto check = [](const std::string& what, const std::string& value, const std::vector<std::string>& known) {
-      if (known.empty() || std::find(known.begin(), known.end(), value) != known.end()) return true;
-      std::string k;
-      for (const auto& n : known) k += (k.empty() ? "" : ", ") + n;
-      std::fprintf(stderr, "spacemind run: unknown %s '%s' (known: %s)\n", what.c_str(), value.c_str(), k.c_str());
-      return false;
-    };
-    const bool ok = check("task", task, names(paths::config_file("manifest.json"), "tasks")) &&
-                    check("satellite", satellite, names(paths::config_file("sim/satellites.json"), "satellites")) &&
-                    check("mode", mode, {"standard", "react", "prospective"}) &&
-                    check("condition", condition, names(paths::config_file("sim/scenarios.json"), "conditions"));
     if (!ok) return 64;
   }
   char stamp[32];

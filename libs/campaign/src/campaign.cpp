@@ -106,34 +106,12 @@ struct Loader {
   }
 
   void check_value(const YAML::Node& at, const std::string& arg, const std::string& value) {
-    auto check = [&](const std::vector<std::string>& list, const char* what, const std::string& value) {
-      if (list.empty() || std::find(list.begin(), list.end(), value) != list.end()) return;
-      std::string near = cli::closest(value, list);
-      auto lower = [](std::string t) {
-        for (auto& ch : t) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-        return t;
-      };
-      for (const auto& k : list)
-        if (lower(k) == lower(value)) near = k;  // a case slip
-      std::string all;
-      for (const auto& k : list) all += (all.empty() ? "" : ", ") + k;
-      error(at, std::string("unknown ") + what + " '" + value + "'" + (near.empty() ? "" : " (did you mean '" + near + "'?)") +
-                    "; known: " + all);
-    };
     if (!k().args.empty() && std::find(k().args.begin(), k().args.end(), arg) == k().args.end()) {
       const std::string near = cli::closest(arg, k().args);
       error(at, "'" + arg + "' is not an arg of the deployment" + (near.empty() ? "" : " (did you mean '" + near + "'?)"));
       return;
     }
-    if (arg == "task") check(k().tasks, "task", value);
-    if (arg == "satellite") check(k().satellites, "satellite", value);
-    if (arg == "mode") check(k().modes, "mode", value);
-    if (arg == "condition") check(k().conditions, "condition", value);
-    if (arg == "tool_profile") check(k().tool_profiles, "tool profile", value);
-    if (arg == "stress" && value != "none") {
-      std::stringstream ss(value);
-      for (std::string p; std::getline(ss, p, ',');) check(k().stress, "stress preset", p);
-    }
+    if (const std::string why = k().problem(arg, value); !why.empty()) error(at, why);
   }
 
   // delta_v_budget: e2 -> the reference's stress budget, 1.5 x (initial distance - 2 m) from the
@@ -154,6 +132,35 @@ struct Loader {
 };
 
 }  // namespace
+
+std::string Known::problem(const std::string& arg, const std::string& value) const {
+  auto check = [](const std::vector<std::string>& list, const std::string& what, const std::string& v) -> std::string {
+    if (list.empty() || std::find(list.begin(), list.end(), v) != list.end()) return "";
+    std::string near = cli::closest(v, list);
+    auto lower = [](std::string t) {
+      for (auto& ch : t) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+      return t;
+    };
+    for (const auto& k : list)
+      if (lower(k) == lower(v)) near = k;  // a case slip
+    std::string all;
+    for (const auto& k : list) all += (all.empty() ? "" : ", ") + k;
+    return "unknown " + what + " '" + v + "' (known: " + all + ")" + (near.empty() ? "" : "; did you mean '" + near + "'?");
+  };
+  if (arg == "task") return check(tasks, "task", value);
+  if (arg == "satellite") return check(satellites, "satellite", value);
+  if (arg == "mode") return check(modes, "mode", value);
+  if (arg == "condition") return check(conditions, "condition", value);
+  if (arg == "tool_profile") return check(tool_profiles, "tool profile", value);
+  if (arg == "stress" && value != "none") {
+    std::string out;
+    std::stringstream ss(value);
+    for (std::string p; std::getline(ss, p, ',');)
+      if (std::string w = check(stress, "stress preset", p); !w.empty()) out += (out.empty() ? "" : "\n") + w;
+    return out;
+  }
+  return "";
+}
 
 Known Known::shipped() {
   Known k;

@@ -43,6 +43,9 @@ struct Campaign {
 struct Known {
   std::vector<std::string> tasks, satellites, modes, conditions, tool_profiles, stress, args;
   static Known shipped();  // from config/ (manifest, sim, tool profiles); args left empty
+  // "" when the value is known for this arg (or nothing is known of it), else what is wrong:
+  // "unknown satellite 'Hubble' (known: CAPSTONE, ...)" and, for a near miss, "did you mean"
+  std::string problem(const std::string& arg, const std::string& value) const;
 };
 
 // Loads and expands a campaign file; nullopt with every problem named (file, key, value) in error.
