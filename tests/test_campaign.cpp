@@ -399,3 +399,41 @@ TEST(CampaignRun, TwoCampaignsAtOnceOnOneMachineDoNotCrossTalk) {
       }
   EXPECT_GT(overlaps, 0) << "the two campaigns did run side by side";
 }
+
+// The stress report sets the reference's phase-E results beside ours: the CLI finds them in the
+// project's shared/ folder (before, it looked in the wrong place and every reference cell was "-").
+TEST(CampaignReport, TheStressTableSetsTheReferencesPhaseEResultsBesideOurs) {
+  const fs::path shared = fs::path(sm::test::source_dir()).parent_path() / "shared" / "reference/data/config/phase_e_results.jsonl";
+  if (!fs::exists(shared)) GTEST_SKIP() << "../shared is absent: the reference's phase-E results are not here";
+  const auto f = sm::test::write_temp_file("e2.yaml", "name: e2\nlayout: stress\nargs: {condition: C2, delta_v_budget: e2}\n"
+                                                      "groups: [{name: E2, matrix: {task: [rendezvous-hold-front], mode: [standard], satellite: [CAPSTONE, IBEX]}}]\n");
+  std::string err;
+  auto c = cp::load(f, known(), &err);
+  ASSERT_TRUE(c) << err;
+  const fs::path out = temp_dir("e2");
+  {
+    cp::ResultsDb db((out / "results.sqlite").string());
+    ASSERT_EQ(db.register_campaign(*c, {}), "");
+    bool first = true;
+    while (auto r = db.claim_next((out / "episodes").string(), 100)) {
+      db.finish(r->key, {{"success", first}, {"task", "rendezvous-hold-front"}, {"mode", "standard"}, {"model", "standin"}}, json::object(), json::object());
+      first = false;
+    }
+  }
+  sm::test::Subprocess rep({sm::test::spacemind_exe(), "campaign", "report", out.string()}, {{"SPACEMIND_SHARED", ""}});
+  ASSERT_EQ(rep.wait_exit(60s), 0) << rep.output();
+  // what the reference's file says for E2 / rendezvous / standard
+  int pass = 0, runs = 0;
+  std::ifstream in(shared);
+  for (std::string line; std::getline(in, line);) {
+    const auto j = json::parse(line);
+    if (j.value("scenario", "") == "E2" && j.value("task", "") == "rendezvous-hold-front" && j.value("mode", "") == "standard")
+      ++runs, pass += j.value("success", false) ? 1 : 0;
+  }
+  ASSERT_GT(runs, 0);
+  const auto t = read_csv(out / "report" / "stress.csv");
+  ASSERT_EQ(t.size(), 2u);
+  EXPECT_EQ(t[1][0], "E2");
+  EXPECT_EQ(t[1][3], "1/2");
+  EXPECT_EQ(t[1][4], std::to_string(pass) + "/" + std::to_string(runs));
+}

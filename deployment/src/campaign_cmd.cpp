@@ -12,7 +12,6 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/file.h>
-#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -31,6 +30,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "child_process.hpp"
 #include "deployment.hpp"
 #include "spacemind/atomic_file.hpp"
 #include "spacemind/campaign/campaign.hpp"
@@ -57,46 +57,24 @@ std::string opt(const std::multimap<std::string, std::string>& o, const std::str
 
 double now_s() { return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count(); }
 
-// stdout of a program (no shell), "" when it fails
-std::string capture(const std::vector<std::string>& argv) {
-  int p[2];
-  if (::pipe2(p, O_CLOEXEC) != 0) return "";
-  pid_t pid = ::fork();
-  if (pid == 0) {
-    ::dup2(p[1], 1);
-    int devnull = ::open("/dev/null", O_WRONLY);
-    if (devnull >= 0) ::dup2(devnull, 2);
-    std::vector<char*> a;
-    for (const auto& s : argv) a.push_back(const_cast<char*>(s.c_str()));
-    a.push_back(nullptr);
-    ::execvp(a[0], a.data());
-    ::_exit(127);
-  }
-  ::close(p[1]);
-  std::string out;
-  char buf[4096];
-  for (ssize_t n; (n = ::read(p[0], buf, sizeof buf)) > 0;) out.append(buf, static_cast<std::size_t>(n));
-  ::close(p[0]);
-  int st = 0;
-  ::waitpid(pid, &st, 0);
-  if (!WIFEXITED(st) || WEXITSTATUS(st) != 0) return "";
-  while (!out.empty() && (out.back() == '\n' || out.back() == ' ')) out.pop_back();
-  return out;
-}
-
 json read_json_file(const fs::path& f) {
   std::ifstream in(f);
   auto j = json::parse(in, nullptr, false);
   return j.is_discarded() ? json() : j;
 }
 
-// where the sources of this home are (the build tree links config/ to them), for the git commit
-json provenance(const std::multimap<std::string, std::string>& o) {
+// The source tree this home comes from (the build tree links config/ to it); an installed home
+// is its own.
+fs::path source_root() {
   std::error_code ec;
   const fs::path cfg = fs::canonical(paths::home() + "/config", ec);
-  const std::string dir = ec ? paths::home() : cfg.parent_path().string();
-  std::string commit = capture({"git", "-C", dir, "rev-parse", "HEAD"});
-  const std::string dirty = commit.empty() ? "" : capture({"git", "-C", dir, "status", "--porcelain", "--untracked-files=no"});
+  return ec ? fs::path(paths::home()) : cfg.parent_path();
+}
+
+json provenance(const std::multimap<std::string, std::string>& o) {
+  const std::string dir = source_root().string();
+  std::string commit = capture_stdout({"git", "-C", dir, "rev-parse", "HEAD"});
+  const std::string dirty = commit.empty() ? "" : capture_stdout({"git", "-C", dir, "status", "--porcelain", "--untracked-files=no"});
   json p = {{"git_commit", commit.empty() ? json(nullptr) : json(commit)}, {"git_dirty", !dirty.empty()},
             {"model", opt(o, "model", "standin")}, {"model_id", opt(o, "model-id", "")},
             {"endpoint", opt(o, "vlm-url", "the stand-in started per episode")}, {"started_at", now_s()}};
@@ -114,15 +92,20 @@ Out out_of(const Campaign& c, const std::multimap<std::string, std::string>& o) 
   return r;
 }
 
-// a DIR holding results.sqlite, or a campaign NAME|FILE whose default --out holds it
-std::optional<fs::path> find_db(const std::string& what, const std::multimap<std::string, std::string>& o, std::string* err) {
+// The results of a campaign: a DIR holding results.sqlite, or a campaign NAME|FILE whose default
+// --out holds them (--out wins). Says why on stderr when there are none.
+std::optional<std::pair<fs::path, std::unique_ptr<ResultsDb>>> open_results(const std::string& what,
+                                                                           const std::multimap<std::string, std::string>& o) {
   std::error_code ec;
-  if (o.count("out")) return fs::absolute(opt(o, "out")) / "results.sqlite";
-  if (fs::is_directory(what, ec) && fs::exists(fs::path(what) / "results.sqlite", ec)) return fs::absolute(what) / "results.sqlite";
-  const fs::path d = fs::absolute("runs/campaigns/" + fs::path(what).stem().string()) / "results.sqlite";
-  if (fs::exists(d, ec)) return d;
-  *err = "no results for '" + what + "' (looked in " + d.string() + "; give the campaign's --out or its folder)";
-  return std::nullopt;
+  fs::path f;
+  if (o.count("out")) f = fs::absolute(opt(o, "out")) / "results.sqlite";
+  else if (fs::exists(fs::path(what) / "results.sqlite", ec)) f = fs::absolute(what) / "results.sqlite";
+  else f = fs::absolute("runs/campaigns/" + fs::path(what).stem().string()) / "results.sqlite";
+  if (!fs::exists(f, ec)) {
+    std::fprintf(stderr, "spacemind campaign: no results for '%s' (looked for %s; give the campaign's folder or --out)\n", what.c_str(), f.c_str());
+    return std::nullopt;
+  }
+  return std::make_pair(f, std::make_unique<ResultsDb>(f.string()));
 }
 
 struct StepStats {
@@ -183,26 +166,13 @@ pid_t spawn_episode(const std::string& self_exe, const Campaign& c, const Row& r
   }
   for (const char* k : {"model", "vlm-url", "model-id", "timeout"})
     if (o.count(k)) argv.push_back(std::string("--") + k), argv.push_back(opt(o, k));
-  pid_t pid = ::fork();
-  if (pid != 0) return pid;
-  ::prctl(PR_SET_PDEATHSIG, SIGTERM);  // a runner killed with -9 takes its episodes with it
-  ::sigprocmask(SIG_SETMASK, &old_mask, nullptr);
-  ::signal(SIGINT, SIG_DFL);
-  ::signal(SIGTERM, SIG_DFL);
-  ::setpgid(0, 0);  // Ctrl-C reaches the runner only; it stops the episodes itself
-  int flags = ::fcntl(lease_fd, F_GETFD);
-  ::fcntl(lease_fd, F_SETFD, flags & ~FD_CLOEXEC);  // the domain stays taken while the episode lives
-  const std::string log = r.folder + ".log";
-  int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd >= 0) ::dup2(fd, 1), ::dup2(fd, 2);
-  int devnull = ::open("/dev/null", O_RDONLY);
-  if (devnull >= 0) ::dup2(devnull, 0);
-  std::vector<char*> a;
-  for (const auto& s : argv) a.push_back(const_cast<char*>(s.c_str()));
-  a.push_back(nullptr);
-  ::execv(a[0], a.data());
-  std::perror("execv");
-  ::_exit(127);
+  SpawnOptions so;
+  so.log = r.folder + ".log";
+  so.own_process_group = true;       // Ctrl-C reaches the runner only; it stops the episodes itself
+  so.parent_death_signal = SIGTERM;  // a runner killed with -9 takes its episodes with it
+  so.keep_fd = lease_fd;             // the domain stays taken while the episode lives
+  so.signal_mask = &old_mask;
+  return spawn(argv, so);
 }
 
 std::string last_outcome_line(const std::string& log) {
@@ -437,18 +407,15 @@ int cmd_run(const std::string& target, const std::multimap<std::string, std::str
 }
 
 int cmd_status(const std::string& target, const std::multimap<std::string, std::string>& o) {
-  std::string err;
-  auto f = find_db(target, o, &err);
-  if (!f) {
-    std::fprintf(stderr, "spacemind campaign: %s\n", err.c_str());
-    return 1;
-  }
-  ResultsDb db(f->string());
+  auto opened = open_results(target, o);
+  if (!opened) return 1;
+  auto& [f, dbp] = *opened;
+  ResultsDb& db = *dbp;
   const auto meta = db.meta();
   const auto k = db.counts();
   const auto rows = db.rows();
   std::printf("campaign %s (%s)\n  results %s\n", meta.value("campaign", json::object()).value("name", "?").c_str(),
-              meta.value("campaign", json::object()).value("file", "?").c_str(), f->c_str());
+              meta.value("campaign", json::object()).value("file", "?").c_str(), f.c_str());
   const auto prov = meta.value("provenance", json::object());
   std::printf("  commit %s%s | model %s | endpoint %s\n", prov.value("git_commit", json("unknown")).is_string() ? prov["git_commit"].get<std::string>().c_str() : "unknown",
               prov.value("git_dirty", false) ? " (with uncommitted changes)" : "", prov.value("model", "?").c_str(), prov.value("endpoint", "?").c_str());
@@ -463,33 +430,37 @@ int cmd_status(const std::string& target, const std::multimap<std::string, std::
   return 0;
 }
 
+// The project's shared data (the reference's results): $SPACEMIND_SHARED, else shared/ beside the
+// source tree this home comes from.
+std::optional<fs::path> shared_dir() {
+  std::error_code ec;
+  if (const char* e = std::getenv("SPACEMIND_SHARED"); e && *e) return fs::path(e);
+  const fs::path beside = source_root().parent_path() / "shared";
+  if (fs::is_directory(beside, ec)) return beside;
+  return std::nullopt;
+}
+
 std::vector<json> reference_phase_e() {
   std::vector<json> out;
-  for (const std::string& f : {paths::home() + "/../shared/reference/data/config/phase_e_results.jsonl",
-                               std::string(std::getenv("SPACEMIND_SHARED") ? std::getenv("SPACEMIND_SHARED") : "") + "/reference/data/config/phase_e_results.jsonl"}) {
-    std::ifstream in(f);
-    if (!in) continue;
-    for (std::string line; std::getline(in, line);) {
-      auto j = json::parse(line, nullptr, false);
-      if (j.is_object()) out.push_back(j);
-    }
-    if (!out.empty()) break;
+  const auto dir = shared_dir();
+  if (!dir) return out;
+  std::ifstream in(*dir / "reference/data/config/phase_e_results.jsonl");
+  for (std::string line; std::getline(in, line);) {
+    auto j = json::parse(line, nullptr, false);
+    if (j.is_object()) out.push_back(j);
   }
   return out;
 }
 
 int cmd_report(const std::string& target, const std::multimap<std::string, std::string>& o) {
-  std::string err;
-  auto f = find_db(target, o, &err);
-  if (!f) {
-    std::fprintf(stderr, "spacemind campaign: %s\n", err.c_str());
-    return 1;
-  }
-  ResultsDb db(f->string());
+  auto opened = open_results(target, o);
+  if (!opened) return 1;
+  auto& [f, dbp] = *opened;
+  ResultsDb& db = *dbp;
   const auto rows = db.rows();
   auto rep = campaign::make_report(db.meta(), rows, read_json_file(paths::config_file("manifest.json")),
                                    read_json_file(paths::home() + "/campaigns/published/paper.json"), reference_phase_e());
-  const fs::path dir = f->parent_path() / "report";
+  const fs::path dir = f.parent_path() / "report";
   std::error_code ec;
   fs::create_directories(dir, ec);
   std::string werr;
@@ -500,7 +471,7 @@ int cmd_report(const std::string& target, const std::multimap<std::string, std::
     const std::string data = (dir / (p.name + ".dat")).string(), gp = (dir / (p.name + ".gp")).string(), svg = (dir / (p.name + ".svg")).string();
     files::write_atomic(data, p.data(), &werr);
     files::write_atomic(gp, p.gnuplot(data, svg + ".tmp"), &werr);
-    const std::string r = capture({"gnuplot", gp});
+    const std::string r = capture_stdout({"gnuplot", gp});
     if (fs::exists(svg + ".tmp", ec) && fs::file_size(svg + ".tmp", ec) > 0) {
       fs::rename(svg + ".tmp", svg, ec);
     } else {

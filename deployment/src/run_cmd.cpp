@@ -6,7 +6,6 @@
 // own log goes to <episode folder>/launch.log.
 #include "run_cmd.hpp"
 
-#include <fcntl.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -30,6 +29,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "child_process.hpp"
 #include "launcher.hpp"
 #include "episode_follower.hpp"
 #include "spacemind/paths.hpp"
@@ -47,24 +47,6 @@ std::atomic<bool> g_interrupted{false};
 std::string opt(const std::multimap<std::string, std::string>& o, const std::string& k, const std::string& def) {
   auto it = o.find(k);
   return it == o.end() ? def : it->second;
-}
-
-pid_t spawn(const std::vector<std::string>& argv, const std::string& log) {
-  pid_t pid = ::fork();
-  if (pid != 0) return pid;
-  int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd >= 0) {
-    ::dup2(fd, 1);
-    ::dup2(fd, 2);
-  }
-  int devnull = ::open("/dev/null", O_RDONLY);
-  if (devnull >= 0) ::dup2(devnull, 0);
-  std::vector<char*> args;
-  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-  args.push_back(nullptr);
-  ::execv(args[0], args.data());
-  std::perror("execv");
-  ::_exit(127);
 }
 
 std::string fixed(double v, int dp) {
@@ -114,7 +96,6 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
       std::fprintf(stderr, "spacemind run: no free DDS domain id (20-229 are all held); give --domain\n");
       return 1;
     }
-    ::fcntl(lease->fd(), F_SETFD, ::fcntl(lease->fd(), F_GETFD) & ~FD_CLOEXEC);
   }
   const int domain = lease ? lease->domain() : std::atoi(opt(o, "domain", "0").c_str());
   // the follower's own bound: past the episode's wall-clock limit, with time for the verdict
@@ -227,7 +208,10 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
     return 1;
   }
 
-  pid_t child = spawn(argv, (out / "launch.log").string());
+  SpawnOptions so;
+  so.log = (out / "launch.log").string();
+  so.keep_fd = lease ? lease->fd() : -1;  // the deployment holds the domain while it lives
+  pid_t child = spawn(argv, so);
   if (child < 0) {
     std::perror("fork");
     return 1;

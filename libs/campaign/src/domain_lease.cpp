@@ -1,12 +1,12 @@
 #include "spacemind/campaign/domain_lease.hpp"
 
 #include <fcntl.h>
-#include <signal.h>
 #include <sys/file.h>
-#include <sys/time.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdlib>
+#include <thread>
 
 namespace sm::campaign {
 
@@ -28,20 +28,13 @@ std::optional<DomainLease> DomainLease::acquire(int lo, int hi) {
 
 bool DomainLease::wait_free(int domain, double timeout_s) {
   const std::string path = lock_dir() + "/spacemind-domain-" + std::to_string(domain) + ".lock";
-  int fd = ::open(path.c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0666);
+  const int fd = ::open(path.c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0666);
   if (fd < 0) return true;  // no lock file can be held
-  // a blocking flock, bounded by an interval timer's SIGALRM (the lock has no timed wait)
-  struct sigaction sa {}, old {};
-  sa.sa_handler = [](int) {};
-  ::sigaction(SIGALRM, &sa, &old);
-  itimerval t{}, old_t{};
-  t.it_value.tv_sec = static_cast<time_t>(timeout_s);
-  t.it_value.tv_usec = static_cast<suseconds_t>((timeout_s - static_cast<double>(t.it_value.tv_sec)) * 1e6);
-  ::setitimer(ITIMER_REAL, &t, &old_t);
-  const bool free = ::flock(fd, LOCK_EX) == 0;
-  itimerval zero{};
-  ::setitimer(ITIMER_REAL, &zero, nullptr);
-  ::sigaction(SIGALRM, &old, nullptr);
+  // flock has no timed form: try it until the deadline (no signals or timers of the process touched)
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  bool free = false;
+  while (!(free = ::flock(fd, LOCK_EX | LOCK_NB) == 0) && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
   ::close(fd);
   return free;
 }

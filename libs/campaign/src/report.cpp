@@ -336,8 +336,8 @@ Report make_report(const nlohmann::json& meta, const std::vector<Row>& rows, con
       if (std::find(sats.begin(), sats.end(), arg(r, "satellite")) == sats.end()) sats.push_back(arg(r, "satellite"));
     for (const auto& s : sats) {
       std::vector<std::string> line = {s, ours};
-      for (const char* task : {"lab-rendezvous", "lab-search"}) {
-        Cell c = cell(rows, [&](const Row& r) { return arg(r, "satellite") == s && arg(r, "task").find(task + 4) != std::string::npos; });
+      for (const char* kind : {"rendezvous", "search"}) {
+        Cell c = cell(rows, [&](const Row& r) { return arg(r, "satellite") == s && arg(r, "task").find(kind) != std::string::npos; });
         line.push_back(std::to_string(c.pass)), line.push_back(std::to_string(c.n)), line.push_back(pct(c.pass, c.n));
       }
       Cell ic = cell(rows, [&](const Row& r) { return arg(r, "satellite") == s && arg(r, "task").find("inspection") != std::string::npos; });
@@ -381,7 +381,9 @@ Report make_report(const nlohmann::json& meta, const std::vector<Row>& rows, con
       t.rows.push_back({g, task, mode, insp ? fmt(c.score(), 1) + " (" + std::to_string(c.n) + ")" : frac(c.pass, c.n),
                         rn == 0 ? "-" : insp ? fmt(rsn ? rs / rsn : NAN, 1) + " (" + std::to_string(rn) + ")" : frac(rp, rn)});
     }
-    t.note = "The reference's rows come from shared/reference/data/config/phase_e_results.jsonl (its world_model mode is our prospective).";
+    t.note = reference_phase_e.empty()
+                 ? "The reference's results were not found (set SPACEMIND_SHARED to the folder holding reference/data/config/phase_e_results.jsonl)."
+                 : "The reference's rows come from shared/reference/data/config/phase_e_results.jsonl (its world_model mode is our prospective).";
     rep.tables.push_back(t);
   }
 

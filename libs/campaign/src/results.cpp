@@ -194,21 +194,6 @@ std::optional<Row> ResultsDb::claim_next(const std::string& folder_root, int dom
   return read_row(q);
 }
 
-std::optional<Row> ResultsDb::claim(std::size_t order, const std::string& folder_root, int domain) {
-  Stmt q(db_, std::string("UPDATE episodes SET state='running', attempts=attempts+1, started_at=?, domain=?, folder=?||'/'||key "
-                          "WHERE ord=? AND state='pending' RETURNING ") +
-                  kColumns);
-  q.bind(1, now_s()).bind(2, static_cast<long long>(domain)).bind(3, folder_root).bind(4, static_cast<long long>(order));
-  if (q.step() != SQLITE_ROW) return std::nullopt;
-  return read_row(q);
-}
-
-void ResultsDb::set_domain(const std::string& key, int domain) {
-  Stmt q(db_, "UPDATE episodes SET domain=? WHERE key=?");
-  q.bind(1, static_cast<long long>(domain)).bind(2, key);
-  q.step();
-}
-
 void ResultsDb::finish(const std::string& key, const nlohmann::json& s, const nlohmann::json& steps, const nlohmann::json& timing) {
   auto num = [&](const char* k) { return s.contains(k) && s[k].is_number() ? s[k].get<double>() : NAN; };
   auto str = [&](const char* k) { return s.contains(k) && s[k].is_string() ? s[k].get<std::string>() : std::string(); };

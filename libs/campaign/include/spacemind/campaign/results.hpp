@@ -58,9 +58,6 @@ class ResultsDb {
   // Takes the next pending episode (in campaign order; rounds of a group only after the previous
   // round is done) and marks it running with its folder and domain; nullopt when none is ready.
   std::optional<Row> claim_next(const std::string& folder_root, int domain);
-  // Takes this one (Slurm array task INDEX = the campaign order), if it is pending.
-  std::optional<Row> claim(std::size_t order, const std::string& folder_root, int domain);
-  void set_domain(const std::string& key, int domain);
 
   void finish(const std::string& key, const nlohmann::json& summary, const nlohmann::json& steps, const nlohmann::json& timing);
   // An infrastructure failure: back to pending while infra_attempts < max_attempts, else infra_failed.

@@ -1,0 +1,60 @@
+#include "child_process.hpp"
+
+#include <fcntl.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+
+namespace sm::cli {
+
+namespace {
+[[noreturn]] void exec_or_exit(const std::vector<std::string>& argv) {
+  std::vector<char*> a;
+  for (const auto& s : argv) a.push_back(const_cast<char*>(s.c_str()));
+  a.push_back(nullptr);
+  ::execvp(a[0], a.data());
+  std::perror("exec");
+  ::_exit(127);
+}
+}  // namespace
+
+pid_t spawn(const std::vector<std::string>& argv, const SpawnOptions& o) {
+  const pid_t pid = ::fork();
+  if (pid != 0) return pid;
+  if (o.parent_death_signal) ::prctl(PR_SET_PDEATHSIG, o.parent_death_signal);
+  if (o.signal_mask) ::sigprocmask(SIG_SETMASK, o.signal_mask, nullptr);
+  if (o.own_process_group) ::setpgid(0, 0);
+  if (o.keep_fd >= 0) ::fcntl(o.keep_fd, F_SETFD, ::fcntl(o.keep_fd, F_GETFD) & ~FD_CLOEXEC);
+  if (!o.log.empty()) {
+    const int fd = ::open(o.log.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (fd >= 0) ::dup2(fd, 1), ::dup2(fd, 2);
+  }
+  const int devnull = ::open("/dev/null", O_RDONLY);
+  if (devnull >= 0) ::dup2(devnull, 0);
+  exec_or_exit(argv);
+}
+
+std::string capture_stdout(const std::vector<std::string>& argv) {
+  int p[2];
+  if (::pipe2(p, O_CLOEXEC) != 0) return "";
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::dup2(p[1], 1);
+    const int devnull = ::open("/dev/null", O_WRONLY);
+    if (devnull >= 0) ::dup2(devnull, 2);
+    exec_or_exit(argv);
+  }
+  ::close(p[1]);
+  std::string out;
+  char buf[4096];
+  for (ssize_t n; (n = ::read(p[0], buf, sizeof buf)) > 0;) out.append(buf, static_cast<std::size_t>(n));
+  ::close(p[0]);
+  int st = 0;
+  if (pid < 0 || ::waitpid(pid, &st, 0) != pid || !WIFEXITED(st) || WEXITSTATUS(st) != 0) return "";
+  while (!out.empty() && (out.back() == '\n' || out.back() == ' ')) out.pop_back();
+  return out;
+}
+
+}  // namespace sm::cli
