@@ -25,6 +25,14 @@
     <participant profile_name="spacemind" is_default_profile="true">
       <rtps>
         <builtin>
+          <!-- A participant that starts later learns of an earlier one only from the earlier one's
+               periodic announcement (3 s by default): an observer created before a deployment was
+               found by it only ~3 s in, after a short episode's motions (DeltaVFigures failed ~1 in
+               10). Announce every 0.5 s; a lost participant is still dropped after 20 s. -->
+          <discovery_config>
+            <leaseDuration><sec>20</sec></leaseDuration>
+            <leaseAnnouncement><sec>0</sec><nanosec>500000000</nanosec></leaseAnnouncement>
+          </discovery_config>
           <initialPeersList>
             <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
           </initialPeersList>
