@@ -32,6 +32,7 @@
   <arg name="knowledge" default="true" doc="ablation: false makes knowledge_base report that none is available"/>
   <arg name="routing" default="true" doc="ablation: false skips the routing call (the task's declared skills)"/>
   <arg name="flavour" default="airsim" doc="capture semantics of the simulated backend: airsim, threejs or agv"/>
+  <arg name="auto_start" default="true" doc="false: the agent waits for a begin_episode command (warm episodes: the campaign runner keeps the deployment up)"/>
 
   <defaults>
     <param name="model" value="${arg.model}"/>
@@ -48,7 +49,7 @@
   <service name="redis" type="redis-server"/>
   <service name="vlm" type="exec"
            command="${spacemind.bin}/sm-vlm-standin --port ${port} --faults ${arg.standin_faults}"/>
-  <service name="sim" type="exec" ready="none"
+  <service name="sim" type="exec" ready="none" scene-reset="true"
            command="${spacemind.bin}/sm-sim --redis-port ${redis.port} --satellite ${arg.satellite} --flavour ${arg.flavour} --seed ${arg.seed} --task ${arg.task} --condition ${arg.condition} --stress ${arg.stress} --anomaly ${arg.anomaly} --dynamics ${arg.dynamics} --outage-after ${arg.sensor_outage_after} --truth-log ${arg.episode_dir}/sim-truth.jsonl --capture-on-start"/>
 
   <process name="io" restart="on-failure" max-restarts="3">
@@ -88,6 +89,7 @@
       <param name="max_steps" value="${arg.max_steps}"/>
       <param name="max_wall_s" value="${arg.max_wall_s}"/>
       <param name="route" value="${arg.routing}"/>
+      <param name="auto_start" value="${arg.auto_start}"/>
     </component>
   </process>
 

@@ -335,6 +335,44 @@ TEST(CampaignRun, SmokeRunsEndToEndAndTheReportMatchesTheDatabase) {
   EXPECT_EQ(summary[1][1], "4");
   EXPECT_TRUE(fs::exists(out / "report" / "fig3_pass_rate.svg"));
   EXPECT_TRUE(fs::exists(out / "report" / "routing.csv"));
+
+  // Warm: the two jobs launched one deployment each and ran every other episode on it.
+  const auto launched = query(db, "SELECT json_extract(timing, '$.path') AS path, SUM(json_extract(timing, '$.launched')) AS n FROM episodes");
+  EXPECT_EQ(launched[0].at("path"), "warm");
+  EXPECT_LE(std::stoi(launched[0].at("n")), 2);
+  // The cold path gives the same outcomes, field for field: nothing of an episode (delta-v ledger,
+  // collisions, memory, the last frame, the scene) reaches the next one on a warm deployment.
+  const fs::path cold = temp_dir("smoke-cold");
+  sm::test::Subprocess run_cold({sm::test::spacemind_exe(), "campaign", "run", "smoke", "--jobs", "2", "--cold", "--out", cold.string()});
+  ASSERT_EQ(run_cold.wait_exit(240s), 0) << run_cold.output();
+  const std::string fields = "SELECT key, success, failure, steps_taken, round(distance_m, 3) AS d, round(delta_v_used, 3) AS dv, "
+                             "round(inspection_score, 1) AS score, overclaim, json_extract(timing, '$.path') AS path FROM episodes ORDER BY ord";
+  const auto w = query(db, fields), c = query(cold / "results.sqlite", fields);
+  ASSERT_EQ(w.size(), c.size());
+  for (std::size_t i = 0; i < w.size(); ++i) {
+    EXPECT_EQ(c[i].at("path"), "cold");
+    for (const char* k : {"key", "success", "failure", "steps_taken", "d", "dv", "score", "overclaim"})
+      EXPECT_EQ(w[i].at(k), c[i].at(k)) << w[i].at("key") << " " << k << ": warm and cold differ";
+  }
+}
+
+// A warm deployment is relaunched when the next episode changes what a running one cannot (here
+// the referee's judge, a fixed param); the episodes around it stay warm.
+TEST(CampaignRun, AWarmDeploymentIsRelaunchedOnlyWhenAnEpisodeChangesWhatCannotChangeWhileRunning) {
+  const auto f = sm::test::write_temp_file("relaunch.yaml",
+                                           "name: relaunch\nargs: {task: rendezvous-hold-front, mode: standard}\n"
+                                           "groups:\n  - {name: a, args: {judge: rubric}, matrix: {satellite: [CAPSTONE, IBEX]}}\n"
+                                           "  - {name: b, args: {judge: llm}, matrix: {satellite: [CAPSTONE, IBEX]}}\n");
+  const fs::path out = temp_dir("relaunch");
+  sm::test::Subprocess run({sm::test::spacemind_exe(), "campaign", "run", f, "--jobs", "1", "--out", out.string()});
+  ASSERT_EQ(run.wait_exit(240s), 0) << run.output();
+  const auto rows = query(out / "results.sqlite", "SELECT key, state, json_extract(timing, '$.launched') AS launched FROM episodes ORDER BY ord");
+  ASSERT_EQ(rows.size(), 4u);
+  const std::vector<std::string> expect = {"1", "0", "1", "0"};
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    EXPECT_EQ(rows[i].at("state"), "done") << rows[i].at("key");
+    EXPECT_EQ(rows[i].at("launched"), expect[i]) << rows[i].at("key");
+  }
 }
 
 TEST(CampaignRun, AKilledRunnerIsResumedWithoutLosingOrRepeatingAnEpisode) {

@@ -108,6 +108,34 @@ TEST_F(ComponentTest, SetParamValidatesTypeRangeAndMutability) {
   EXPECT_FALSE(malformed->accepted());
 }
 
+// Warm episodes: begin_episode sets the episode's params all or none, and a fixed one (which only a
+// relaunch can change) refuses the whole command, leaving every value as it was.
+TEST_F(ComponentTest, BeginEpisodeSetsTheParamsAllOrNoneAndAFixedOneRefusesIt) {
+  auto ok = send("camera", "begin_episode", R"({"params": {"rate_hz": "12"}, "not_before_ns": 5, "episode_id": "e1"})");
+  ASSERT_TRUE(ok.has_value());
+  EXPECT_TRUE(ok->accepted()) << ok->message();
+  EXPECT_NE(ok->message().find("rate_hz changed"), std::string::npos) << ok->message();
+  auto same = send("camera", "begin_episode", R"({"params": {"rate_hz": "12", "width": "8"}})");
+  ASSERT_TRUE(same.has_value());
+  EXPECT_TRUE(same->accepted()) << "an unchanged fixed param is no change: " << same->message();
+  auto fixed = send("camera", "begin_episode", R"({"params": {"rate_hz": "30", "width": "16"}})");
+  ASSERT_TRUE(fixed.has_value());
+  EXPECT_FALSE(fixed->accepted());
+  EXPECT_NE(fixed->message().find("cannot be changed while running"), std::string::npos) << fixed->message();
+  auto unknown = send("camera", "begin_episode", R"({"params": {"rate_hz": "30", "colour": "red"}})");
+  ASSERT_TRUE(unknown.has_value());
+  EXPECT_FALSE(unknown->accepted());
+  EXPECT_NE(unknown->message().find("no parameter 'colour'"), std::string::npos) << unknown->message();
+  // neither refused command left rate_hz at 30: a begin that sets it to 12 changes nothing
+  auto again = send("camera", "begin_episode", R"({"params": {"rate_hz": "12"}})");
+  ASSERT_TRUE(again.has_value());
+  EXPECT_TRUE(again->accepted());
+  EXPECT_EQ(again->message(), "episode begun") << "rate_hz is still 12";
+  auto bad = send("camera", "begin_episode", R"({"params": [1, 2]})");
+  ASSERT_TRUE(bad.has_value());
+  EXPECT_FALSE(bad->accepted());
+}
+
 TEST_F(ComponentTest, ResetCountersZeroesCommandAndComponentCounters) {
   ASSERT_TRUE(send("camera", "noop"));
   ASSERT_TRUE(send("camera", "bogus"));

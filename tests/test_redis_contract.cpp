@@ -253,3 +253,60 @@ TEST_F(ContractTest, AgvFlavourStreamsWithAPrefixAndMovesOpenLoopIn3Dof) {
 }
 
 }  // namespace
+
+namespace {
+// The contract's scene-reset extension: PUBLISH the request, BLPOP the answer.
+std::optional<ct::SceneResetReply> reset_scene(sm::redis::Client& c, const std::string& id, const std::vector<std::string>& argv) {
+  std::string err;
+  if (!c.command({"PUBLISH", ct::kSceneResetChannel, ct::scene_reset_message({id, argv})}, &err)) return std::nullopt;
+  auto r = c.command({"BLPOP", std::string(ct::kSceneResetReplyPrefix) + id, "10"}, &err);
+  if (!r || r->type != sm::redis::Reply::Type::Array || r->elements.size() != 2) return std::nullopt;
+  return ct::parse_scene_reset_reply(r->elements[1].str, &err);
+}
+}  // namespace
+
+// Warm episodes: a scene reset rebuilds the scene from the same options as the command line (the
+// target and initial condition change, the old frame's keys are gone, the next capture is stamped
+// after the reset), and an option the process was started with cannot change.
+TEST_F(ContractTest, ASceneResetRebuildsTheSceneFromTheOptionsAndRefusesWhatCannotChange) {
+  start_sim("airsim", {"--task", "rendezvous-hold-front", "--condition", "C1"});
+  publish(ct::kPoseChangeChannel, zero);
+  auto before = next_image(10s);
+  ASSERT_TRUE(before) << sim_->output();
+  const double c1 = get(ct::kPoseTruthKey).at("distance").get<double>();
+  EXPECT_EQ(get(ct::kPoseTruthKey).value("target_name", ""), "CAPSTONE");
+
+  auto ok = reset_scene(cmd_, "t1", {"sm-sim", "--redis-port", "1", "--flavour", "airsim", "--camera", "vga", "--satellite", "IBEX",
+                                     "--task", "rendezvous-hold-front", "--condition", "C3"});
+  ASSERT_TRUE(ok) << sim_->output();
+  EXPECT_TRUE(ok->ok) << ok->error;
+  EXPECT_GT(ok->stamp_ns, std::stoull(before->at("timestamp").get<std::string>()));
+  std::string err;
+  auto gone = cmd_.command({"GET", ct::kPoseTruthKey}, &err);
+  ASSERT_TRUE(gone);
+  EXPECT_EQ(gone->type, sm::redis::Reply::Type::Nil) << "the last scene's truth is not the new scene's";
+  publish(ct::kPoseChangeChannel, zero);
+  auto after = next_image(10s);
+  ASSERT_TRUE(after) << sim_->output();
+  EXPECT_GT(std::stoull(after->at("timestamp").get<std::string>()), ok->stamp_ns);
+  const json t = get(ct::kPoseTruthKey);
+  EXPECT_EQ(t.value("target_name", ""), "IBEX");
+  EXPECT_NE(t.at("distance").get<double>(), c1) << "C3 starts elsewhere than C1";
+
+  auto refused = reset_scene(cmd_, "t2", {"--flavour", "threejs", "--camera", "vga", "--satellite", "CAPSTONE"});
+  ASSERT_TRUE(refused);
+  EXPECT_FALSE(refused->ok);
+  EXPECT_NE(refused->error.find("--flavour cannot change"), std::string::npos) << refused->error;
+  auto unknown = reset_scene(cmd_, "t3", {"--flavour", "airsim", "--camera", "vga", "--satellite", "Voyager"});
+  ASSERT_TRUE(unknown);
+  EXPECT_FALSE(unknown->ok);
+  EXPECT_NE(unknown->error.find("unknown satellite"), std::string::npos) << unknown->error;
+  // a refused reset leaves the scene as it was
+  publish(ct::kPoseChangeChannel, zero);
+  ASSERT_TRUE(next_image(10s));
+  EXPECT_EQ(get(ct::kPoseTruthKey).value("target_name", ""), "IBEX");
+  // and a malformed request is refused without an answer, the simulator serving on
+  publish(ct::kSceneResetChannel, R"({"id": "../x", "argv": []})");
+  publish(ct::kPoseChangeChannel, zero);
+  EXPECT_TRUE(next_image(10s)) << sim_->output();
+}

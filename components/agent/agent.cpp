@@ -110,6 +110,24 @@ class Agent : public Component {
     }
     return std::nullopt;
   }
+  // Warm episodes: what the last episode saw is dropped (a frame, scan or ledger stamped before
+  // not_before_ns is the last episode's), then {"start": true} starts the new one.
+  void on_begin_episode(const nlohmann::json& args, std::uint64_t not_before_ns) override {
+    if (running_) {  // the last episode's thread is finishing (its verdict is out): a bounded wait
+      std::unique_lock<std::mutex> lock(mu_);
+      if (!ended_cv_.wait_for(lock, std::chrono::seconds(5), [&] { return !running_.load(); })) throw std::runtime_error("an episode is running");
+    }
+    if (thread_.joinable()) thread_.join();
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      // what came in after not_before (the reset scene's first frame, control's fresh ledger) stays
+      if (latest_ && latest_->stamp < not_before_ns) latest_.reset();
+      if (lidar_frame_ && lidar_frame_->stamp < not_before_ns) lidar_frame_.reset();
+      if (ledger_seen_ && ledger_stamp_ < not_before_ns) ledger_seen_.reset();
+      not_before_ns_ = not_before_ns;
+    }
+    if (args.value("start", false)) start_episode();
+  }
 
  private:
   struct LidarFrame {
@@ -124,7 +142,7 @@ class Agent : public Component {
       return;
     }
     std::lock_guard<std::mutex> lock(mu_);
-    if (latest_ && i.header().stamp_ns() <= latest_->stamp) return;
+    if ((latest_ && i.header().stamp_ns() <= latest_->stamp) || i.header().stamp_ns() < not_before_ns_) return;
     Observation o;
     o.stamp = i.header().stamp_ns();
     o.arrival_wall_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
@@ -137,14 +155,19 @@ class Agent : public Component {
   void on_lidar(const ::sm::Lidar& l) {
     LidarFrame f{l.header().stamp_ns(), lidar::summarize(l.xyz())};
     std::lock_guard<std::mutex> lock(mu_);
-    if (lidar_frame_ && f.stamp < lidar_frame_->stamp) return;
+    if ((lidar_frame_ && f.stamp < lidar_frame_->stamp) || f.stamp < not_before_ns_) return;
     lidar_frame_ = f;
     cv_.notify_all();
   }
   void on_ledger(const ::sm::DeltaVLedger& l) {
     Ledger x{l.used(), l.budget(), l.unit(), l.motions(), l.last_command_id()};
     std::lock_guard<std::mutex> lock(mu_);
-    if (!ledger_seen_ || x.last_command_id >= ledger_seen_->last_command_id) ledger_seen_ = x;
+    if (l.header().stamp_ns() < not_before_ns_) return;
+    // a ledger of this episode replaces the last episode's (control reset it), then the later motion wins
+    if (!ledger_seen_ || ledger_stamp_ < not_before_ns_ || x.last_command_id >= ledger_seen_->last_command_id) {
+      ledger_seen_ = x;
+      ledger_stamp_ = l.header().stamp_ns();
+    }
   }
 
   // ---------------------------------------------------------------- the episode's interfaces on the bus
@@ -165,6 +188,7 @@ class Agent : public Component {
     }
     std::optional<Ledger> ledger() override {
       std::lock_guard<std::mutex> lock(a.mu_);
+      if (a.ledger_stamp_ < a.not_before_ns_) return std::nullopt;
       return a.ledger_seen_;
     }
   };
@@ -282,7 +306,11 @@ class Agent : public Component {
         ::sm::EpisodeStatus s = aborted_status(cfg, std::string("internal error: ") + e.what());
         status_->write(s);
       }
-      running_ = false;
+      {
+        std::lock_guard<std::mutex> lock(mu_);
+        running_ = false;
+      }
+      ended_cv_.notify_all();
     });
   }
   void stop_episode() {
@@ -330,7 +358,9 @@ class Agent : public Component {
   std::unique_ptr<bus::Writer<::sm::StepRecord>> steps_;
   std::unique_ptr<bus::Writer<::sm::EpisodeStatus>> status_;
   std::mutex mu_;
-  std::condition_variable cv_;
+  std::condition_variable cv_, ended_cv_;
+  std::uint64_t not_before_ns_ = 0;  // warm episodes: older samples are the last episode's
+  std::uint64_t ledger_stamp_ = 0;
   std::optional<Observation> latest_;
   std::optional<LidarFrame> lidar_frame_;
   std::optional<Ledger> ledger_seen_;

@@ -94,7 +94,7 @@ class Control : public tools::ToolBackend {
     // on the middleware thread: a translation waiting on the executor for the newest scan must see it arrive
     lidar_ = subscribe_direct<::sm::Lidar>(topics::kLidar, [this](const ::sm::Lidar& l) {
       std::lock_guard<std::mutex> lock(scan_mu_);
-      if (l.header().stamp_ns() < scan_stamp_) return;
+      if (l.header().stamp_ns() < scan_stamp_ || l.header().stamp_ns() < not_before_ns_) return;
       scan_xyz_ = l.xyz();
       scan_stamp_ = l.header().stamp_ns();
       scan_cv_.notify_all();
@@ -112,6 +112,21 @@ class Control : public tools::ToolBackend {
       return CommandResult{true, "delta-v ledger reset"};
     }
     return std::nullopt;
+  }
+  // Warm episodes: a fresh ledger (the episode's dynamics and budget); scans and propulsion reports
+  // of the last episode no longer count. Command ids keep counting, so no two episodes share one.
+  void on_begin_episode(const nlohmann::json&, std::uint64_t not_before_ns) override {
+    if (pending_) throw std::runtime_error("motion " + std::to_string(pending_->id) + " is still waiting for its observation");
+    ledger_ = DeltaVLedger(params().get_string("dynamics") == "cw" ? DeltaVLedger::Unit::MetresPerSecond : DeltaVLedger::Unit::Metres,
+                           params().get_double("delta_v_budget"));
+    {
+      std::lock_guard<std::mutex> lock(scan_mu_);
+      if (scan_stamp_ < not_before_ns) scan_xyz_.clear(), scan_stamp_ = 0;
+      last_motion_stamp_ = not_before_ns;  // a translation needs a scan of the new scene
+      not_before_ns_ = not_before_ns;
+    }
+    if (propulsion_stamp_ < not_before_ns) propulsion_used_.reset(), propulsion_stamp_ = not_before_ns;
+    publish_ledger();
   }
 
   bool call_async(const std::string& name, const json& args, Reply reply) override {
@@ -319,6 +334,7 @@ class Control : public tools::ToolBackend {
   std::vector<float> scan_xyz_;
   std::uint64_t scan_stamp_ = 0;
   std::uint64_t last_motion_stamp_ = 0;
+  std::uint64_t not_before_ns_ = 0;  // scan_mu_: warm episodes, older scans are the last episode's
   std::optional<double> propulsion_used_;
   std::uint64_t propulsion_stamp_ = 0;
   std::uint64_t next_id_ = 0;

@@ -43,7 +43,7 @@ class Memory : public Component {
                                   {"persist_failed", ::sm::Severity::SEVERITY_ERROR, "steps.jsonl could not be written"},
                                   {"llm_summary_failed", ::sm::Severity::SEVERITY_WARNING, "summary=llm: the model call failed; the rule summary stands"}},
                                  {{"steps_recorded", "", ""}, {"duplicate_steps_ignored", "", ""}, {"contexts_served", "", ""},
-                                  {"incomplete_contexts", "", ""}, {"llm_summaries", "", ""}, {"llm_summary_failures", "", ""}}};
+                                  {"incomplete_contexts", "", ""}, {"other_episode_steps_ignored", "", "warm episodes: records of an earlier episode"}, {"llm_summaries", "", ""}, {"llm_summary_failures", "", ""}}};
     return i;
   }
 
@@ -89,7 +89,20 @@ class Memory : public Component {
     return it->second;
   }
 
+  // Warm episodes: the last episode's memory goes; a late record of it is not this episode's (and
+  // never lands in this episode's steps.jsonl).
+  void on_begin_episode(const nlohmann::json& args, std::uint64_t) override {
+    current_ = args.value("episode_id", std::string());
+    for (auto it = episodes_.begin(); it != episodes_.end();) it = it->first == current_ ? std::next(it) : episodes_.erase(it);
+    llm_summaries_.clear();
+    requested_.clear();
+  }
+
   void on_step(const ::sm::StepRecord& r) {
+    if (!current_.empty() && r.episode_id() != current_) {
+      count("other_episode_steps_ignored");
+      return;
+    }
     // a range the model was not shown (a vision-only profile) never reaches its prompt through memory
     StepView v{r.step(), r.tool(), r.arguments_json(), r.result_text(), r.reasoning(), r.tool_ok(),
                r.range_visible() && std::isfinite(r.range_m()) ? std::optional<double>(r.range_m()) : std::nullopt};
@@ -239,6 +252,7 @@ class Memory : public Component {
   bool stopping_ = false;
   std::thread worker_;
   std::map<std::string, EpisodeMemory> episodes_;
+  std::string current_;  // warm episodes: the episode begun last (empty: any)
   std::vector<Waiting> waiting_;
   std::unique_ptr<bus::Reader<::sm::StepRecord>> steps_;
   std::unique_ptr<bus::Server<::sm::MemoryRequest, ::sm::MemoryContext>> server_;

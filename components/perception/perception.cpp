@@ -47,6 +47,7 @@ class Perception : public tools::ToolBackend {
     estimate_ = advertise<::sm::TargetEstimate>(topics::kTargetEstimate);
     images_ = subscribe<::sm::Image>(topics::kImage, [this](const ::sm::Image& m) { on_image(m); });
     segs_ = subscribe<::sm::Segmentation>(topics::kSegmentation, [this](const ::sm::Segmentation& s) {
+      if (s.header().stamp_ns() < not_before_ns_) return;
       std::string err;
       auto rgb = decode_to_rgb(s.encoding(), static_cast<int>(s.width()), static_cast<int>(s.height()),
                                static_cast<int>(s.step()), s.data(), &err);
@@ -56,7 +57,11 @@ class Perception : public tools::ToolBackend {
       // part_segmentation returns the backend's PNG as it came (no re-encoding); raw frames are encoded once.
       seg_png_b64_ = s.encoding() == "png" ? codec::base64_encode(s.data().data(), s.data().size()) : png_base64(seg_);
     });
-    lidar_ = subscribe<::sm::Lidar>(topics::kLidar, [this](const ::sm::Lidar& l) { scan_ = lidar::summarize(l.xyz()); });
+    lidar_ = subscribe<::sm::Lidar>(topics::kLidar, [this](const ::sm::Lidar& l) {
+      if (l.header().stamp_ns() < not_before_ns_) return;
+      scan_ = lidar::summarize(l.xyz());
+      scan_stamp_ = l.header().stamp_ns();
+    });
     declare_tools();
     serve_tools();
   }
@@ -67,7 +72,16 @@ class Perception : public tools::ToolBackend {
     emit_event(::sm::Severity::SEVERITY_WARNING, "frame_rejected", std::string(what) + ": " + err);
   }
 
+  // Warm episodes: the tools never answer from the last episode's frame or scan.
+  void on_begin_episode(const nlohmann::json&, std::uint64_t not_before_ns) override {
+    not_before_ns_ = not_before_ns;
+    if (rgb_stamp_ < not_before_ns) rgb_ = cv::Mat(), rgb_stamp_ = 0;
+    if (seg_stamp_ < not_before_ns) seg_ = cv::Mat(), seg_png_b64_.clear(), seg_stamp_ = 0;
+    if (scan_stamp_ < not_before_ns) scan_.reset(), scan_stamp_ = 0;
+  }
+
   void on_image(const ::sm::Image& m) {
+    if (m.header().stamp_ns() < not_before_ns_) return;
     std::string err;
     auto rgb = decode_to_rgb(m.encoding(), static_cast<int>(m.width()), static_cast<int>(m.height()),
                              static_cast<int>(m.step()), m.data(), &err);
@@ -181,7 +195,7 @@ class Perception : public tools::ToolBackend {
   std::vector<LegendClass> legend_;
   cv::Mat rgb_, seg_;
   std::string seg_png_b64_;
-  std::uint64_t rgb_stamp_ = 0, seg_stamp_ = 0;
+  std::uint64_t rgb_stamp_ = 0, seg_stamp_ = 0, scan_stamp_ = 0, not_before_ns_ = 0;
   std::optional<lidar::Summary> scan_;
 };
 SM_REGISTER_COMPONENT(Perception)

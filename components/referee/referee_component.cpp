@@ -66,15 +66,29 @@ class Referee : public Component {
     results_ = advertise<::sm::EpisodeResult>(topics::kEpisodeResult);
     truth_ = subscribe<::sm::PoseTruth>(topics::kPoseTruth, [this](const ::sm::PoseTruth& t) { on_truth(t); });
     lidar_ = subscribe<::sm::Lidar>(topics::kLidar, [this](const ::sm::Lidar& l) {
-      if (last_scan_ && l.header().stamp_ns() < last_scan_->first) return;
+      if ((last_scan_ && l.header().stamp_ns() < last_scan_->first) || l.header().stamp_ns() < not_before_ns_) return;
       last_scan_ = std::make_pair(l.header().stamp_ns(), lidar::summarize(l.xyz()).nearest_m);
     });
     steps_ = subscribe<::sm::StepRecord>(topics::kStepRecord, [this](const ::sm::StepRecord& r) { on_step(r); });
     status_ = subscribe<::sm::EpisodeStatus>(topics::kEpisodeStatus, [this](const ::sm::EpisodeStatus& s) { on_status(s); });
     ledger_ = subscribe<::sm::DeltaVLedger>(topics::kDeltaVLedger, [this](const ::sm::DeltaVLedger& l) {
+      if (l.header().stamp_ns() < not_before_ns_) return;
       if (!last_ledger_ || l.last_command_id() >= last_ledger_->last_command_id()) last_ledger_ = l;
     });
     every(std::chrono::milliseconds(100), [this] { check_pending(); });
+  }
+  // Warm episodes: the last episode's truth, scan, ledger and collision count are not this one's
+  // (the scene was reset); samples stamped before not_before_ns are ignored from now on.
+  void on_begin_episode(const nlohmann::json&, std::uint64_t not_before_ns) override {
+    if (!pending_.empty()) throw std::runtime_error("the verdict on " + pending_.front().status.episode_id() + " is still pending");
+    not_before_ns_ = not_before_ns;
+    // what came in after not_before (the reset scene's first capture, control's fresh ledger) stays
+    if (latest_ && latest_->stamp_ns < not_before_ns) latest_.reset();
+    if (last_scan_ && last_scan_->first < not_before_ns) last_scan_.reset();
+    if (last_ledger_ && last_ledger_->header().stamp_ns() < not_before_ns) last_ledger_.reset();
+    collisions_known_ = false;
+    max_collisions_ = base_collisions_ = 0;
+    episodes_.clear();
   }
 
  public:
@@ -91,6 +105,7 @@ class Referee : public Component {
   }
 
   void on_truth(const ::sm::PoseTruth& t) {
+    if (t.header().stamp_ns() < not_before_ns_) return;
     Truth x;
     x.stamp_ns = t.header().stamp_ns();
     x.surface_distance_m = t.surface_distance_m();
@@ -267,12 +282,12 @@ class Referee : public Component {
     r.delta_v_unit(f.delta_v_unit);
     r.inspection_score(v.inspection_score);
     r.result_json(j.dump());
+    write_summary(j);  // first: whoever sees the verdict on the bus finds summary.json
     results_->write(r);
     judged_.insert(s.episode_id());
     count(v.success ? "successes" : "failures");
     emit_event(v.success ? ::sm::Severity::SEVERITY_INFO : ::sm::Severity::SEVERITY_WARNING, "episode_judged",
                s.episode_id() + ": " + (v.success ? "success" : v.failure) + " (" + v.detail + ")");
-    write_summary(j);
   }
 
   void write_summary(const nlohmann::json& j) {
@@ -293,6 +308,7 @@ class Referee : public Component {
   std::unique_ptr<bus::Reader<::sm::Lidar>> lidar_;
   std::optional<std::pair<std::uint64_t, std::optional<double>>> last_scan_;  // stamp, nearest return
   bool collisions_known_ = false;
+  std::uint64_t not_before_ns_ = 0;
   std::optional<Truth> latest_;
   long max_collisions_ = 0, base_collisions_ = 0;
   std::map<std::string, Episode> episodes_;

@@ -16,6 +16,8 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
+#include <thread>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -39,6 +41,8 @@
 #include "spacemind/campaign/results.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/paths.hpp"
+#include "run_cmd.hpp"
+#include "warm_session.hpp"
 
 namespace sm::cli {
 
@@ -148,31 +152,14 @@ StepStats step_stats(const fs::path& steps_file) {
   return s;
 }
 
-volatile sig_atomic_t g_stop = 0;
+std::atomic<bool> g_stop{false};
 
-struct Child {
-  pid_t pid;
-  Row row;
-  campaign::DomainLease lease;
-  double spawned_s;
-};
-
-pid_t spawn_episode(const std::string& self_exe, const Campaign& c, const Row& r, int domain, int lease_fd,
-                    const std::multimap<std::string, std::string>& o, const sigset_t& old_mask) {
-  std::vector<std::string> argv = {self_exe, "run", "--out", r.folder, "--episode-id", c.name + "." + r.key, "--domain", std::to_string(domain)};
-  for (auto it = r.args.begin(); it != r.args.end(); ++it) {
-    argv.push_back("--set");
-    argv.push_back(it.key() + "=" + it.value().get<std::string>());
-  }
-  for (const char* k : {"model", "vlm-url", "model-id", "timeout"})
-    if (o.count(k)) argv.push_back(std::string("--") + k), argv.push_back(opt(o, k));
-  SpawnOptions so;
-  so.log = r.folder + ".log";
-  so.own_process_group = true;       // Ctrl-C reaches the runner only; it stops the episodes itself
-  so.parent_death_signal = SIGTERM;  // a runner killed with -9 takes its episodes with it
-  so.keep_fd = lease_fd;             // the domain stays taken while the episode lives
-  so.signal_mask = &old_mask;
-  return spawn(argv, so);
+std::string hms(double s) {
+  if (!std::isfinite(s) || s < 0) return "-";
+  char b[32];
+  const long t = std::lround(s);
+  std::snprintf(b, sizeof b, "%ld:%02ld:%02ld", t / 3600, (t / 60) % 60, t % 60);
+  return b;
 }
 
 std::string last_outcome_line(const std::string& log) {
@@ -185,144 +172,400 @@ std::string last_outcome_line(const std::string& log) {
   return outcome.empty() ? last : outcome;
 }
 
-std::string hms(double s) {
-  if (!std::isfinite(s) || s < 0) return "-";
-  char b[32];
-  const long t = std::lround(s);
-  std::snprintf(b, sizeof b, "%ld:%02ld:%02ld", t / 3600, (t / 60) % 60, t % 60);
-  return b;
-}
-
 // An episode ended with a summary: the model's outcome (success or not) goes into the database.
-bool import_finished(ResultsDb& db, const Row& r, double spawned_s, double ended_s) {
+// timing: what the runner measured (wall_s from begun_s; set-up to the first step, the first model
+// call taken out; teardown after the last step), with the path's own figures added.
+bool import_finished(ResultsDb& db, const Row& r, double begun_s, double ended_s, json timing = json::object()) {
   const fs::path dir = r.folder;
   json summary = read_json_file(dir / "summary.json");
   if (!summary.is_object() || !summary.contains("success")) return false;
   StepStats st = step_stats(dir / "steps.jsonl");
-  json timing = json::object();
-  if (spawned_s > 0) {
-    timing["wall_s"] = ended_s - spawned_s;
-    if (st.first_stamp_s) timing["setup_s"] = *st.first_stamp_s - spawned_s - st.first_model_s.value_or(0.0);
+  if (begun_s > 0) {
+    timing["wall_s"] = ended_s - begun_s;
+    if (st.first_stamp_s) timing["setup_s"] = *st.first_stamp_s - begun_s - st.first_model_s.value_or(0.0);
     if (st.last_stamp_s) timing["teardown_s"] = ended_s - *st.last_stamp_s;
   }
   db.finish(r.key, summary, st.stats, timing);
   return true;
 }
 
+// ------------------------------------------------------------------------------------- the worker
+// `spacemind campaign worker DIR`: claims the database's episodes one after another and runs them,
+// warm (one deployment for all, see warm_session.hpp) or --cold (a `spacemind run` each), until none
+// is left, --max-episodes is reached, or SIGINT/SIGTERM (the episode in flight is released, not
+// counted). The local executor runs --jobs of them; a Slurm array task is one.
+
+pid_t spawn_cold(const std::string& self_exe, const std::string& campaign_name, const Row& r, int domain, int lease_fd,
+                 const std::multimap<std::string, std::string>& o) {
+  std::vector<std::string> argv = {self_exe, "run", "--out", r.folder, "--episode-id", campaign_name + "." + r.key, "--domain", std::to_string(domain)};
+  for (auto it = r.args.begin(); it != r.args.end(); ++it) {
+    argv.push_back("--set");
+    argv.push_back(it.key() + "=" + it.value().get<std::string>());
+  }
+  for (const char* k : {"model", "vlm-url", "model-id", "timeout"})
+    if (o.count(k)) argv.push_back(std::string("--") + k), argv.push_back(opt(o, k));
+  SpawnOptions so;
+  so.log = r.folder + ".log";
+  so.own_process_group = true;       // a terminal's Ctrl-C reaches the worker only; it stops the episode itself
+  so.parent_death_signal = SIGTERM;  // a worker killed with -9 takes its episode with it
+  so.keep_fd = lease_fd;             // the domain stays taken while the episode lives
+  return spawn(argv, so);
+}
+
+// A cold episode: its own deployment, launched and stopped by `spacemind run`.
+EpisodeOutcome run_cold(const std::string& self_exe, const std::string& campaign_name, const Row& r, int domain, int lease_fd,
+                        const std::multimap<std::string, std::string>& o) {
+  EpisodeOutcome out;
+  out.begun_s = now_s();
+  out.launched = true;
+  const pid_t pid = spawn_cold(self_exe, campaign_name, r, domain, lease_fd, o);
+  if (pid < 0) {
+    out.why = std::string("fork: ") + std::strerror(errno);
+    return out;
+  }
+  int st = 0;
+  bool signalled = false;
+  for (;;) {
+    if (::waitpid(pid, &st, WNOHANG) == pid) break;
+    if (g_stop && !signalled) ::kill(pid, SIGINT), signalled = true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));  // a child's exit: nothing to wait on but polling
+  }
+  out.ended_s = now_s();
+  const int rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  if (signalled) out.kind = EpisodeOutcome::Kind::Interrupted;
+  else if (rc == 0 || rc == 3) out.kind = EpisodeOutcome::Kind::Finished;
+  else if (rc == 64 || rc == 2) out.kind = EpisodeOutcome::Kind::Refused, out.why = last_outcome_line(r.folder + ".log");
+  else
+    out.why = (WIFSIGNALED(st) ? "killed by signal " + std::to_string(WTERMSIG(st)) : "exit " + std::to_string(rc)) + ": " +
+              last_outcome_line(r.folder + ".log");
+  return out;
+}
+
+int cmd_worker(const std::string& dir_arg, const std::multimap<std::string, std::string>& o, const std::string& self_exe) {
+  const fs::path dir = fs::absolute(dir_arg);
+  std::error_code ec;
+  if (!fs::exists(dir / "results.sqlite", ec)) {
+    std::fprintf(stderr, "spacemind campaign worker: no results.sqlite in %s (a campaign runner registers it)\n", dir.c_str());
+    return 64;
+  }
+  ResultsDb db((dir / "results.sqlite").string());
+  const json meta = db.meta().value("campaign", json::object());
+  const std::string name = meta.value("name", "campaign");
+  const std::string deployment = paths::deployment_dir() + "/" + meta.value("deployment", std::string("episode.xml"));
+  const bool cold = o.count("cold") > 0;
+  const int attempts = std::max(1, std::atoi(opt(o, "retries", "2").c_str()) + 1);
+  const std::size_t max = o.count("max-episodes") ? static_cast<std::size_t>(std::atoll(opt(o, "max-episodes").c_str())) : SIZE_MAX;
+  char host[256] = "host";
+  ::gethostname(host, sizeof host - 1);
+  const std::string id = opt(o, "worker", std::string(host) + "-" + std::to_string(::getpid()));
+  struct sigaction sa {};
+  sa.sa_handler = [](int) { g_stop = true; };
+  ::sigaction(SIGINT, &sa, nullptr);
+  ::sigaction(SIGTERM, &sa, nullptr);
+
+  std::optional<campaign::DomainLease> lease;
+  for (int i = 0; i < 600 && !g_stop && !(lease = campaign::DomainLease::acquire()); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));  // another campaign holds them all: bounded wait
+  if (!lease) {
+    std::fprintf(stderr, "spacemind campaign worker: no free DDS domain id (20-229 are all held)\n");
+    return 75;
+  }
+  const fs::path episodes = dir / "episodes", logs = dir / "workers";
+  fs::create_directories(episodes, ec);
+  fs::create_directories(logs, ec);
+  const auto margs = model_args(o, false);
+  std::unique_ptr<WarmSession> session;
+  if (!cold) session = std::make_unique<WarmSession>(self_exe, deployment, lease->domain(), lease->fd(), (logs / (id + "-deployment")).string());
+  std::printf("worker %s: %s, domain %d, %s\n", id.c_str(), dir.c_str(), lease->domain(), cold ? "cold episodes" : "warm episodes");
+  std::fflush(stdout);
+  std::size_t ran = 0;
+  int rc = 0;
+  while (!g_stop && ran < max) {
+    auto row = db.claim_next(episodes.string(), lease->domain());
+    if (!row) {
+      const auto k = db.counts();
+      if (k.pending == 0 || k.running == 0) break;  // nothing left (or nothing that can become ready)
+      for (int i = 0; i < 10 && !g_stop; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));  // a later round waits for this one
+      continue;
+    }
+    ++ran;
+    fs::remove_all(row->folder, ec);  // a previous attempt's leftovers
+    fs::create_directories(row->folder, ec);
+    EpisodeOutcome r;
+    if (cold) {
+      fs::remove_all(row->folder, ec);  // `spacemind run` wants an empty or new folder
+      r = run_cold(self_exe, name, *row, lease->domain(), lease->fd(), o);
+    } else {
+      EpisodeRequest q;
+      q.episode_id = name + "." + row->key;
+      q.folder = row->folder;
+      for (auto it = row->args.begin(); it != row->args.end(); ++it) q.args[it.key()] = it.value().get<std::string>();
+      for (const auto& [k, v] : margs) q.args[k] = v;
+      const double max_wall = q.args.count("max_wall_s") ? std::atof(q.args["max_wall_s"].c_str()) : 1800;
+      q.timeout_s = o.count("timeout") ? std::atof(opt(o, "timeout").c_str()) : max_wall + 120;
+      r = session->run(q, g_stop);
+    }
+    json timing = {{"path", cold ? "cold" : "warm"}, {"worker", id}, {"launched", r.launched}};
+    if (r.launched && !cold) timing["launch_s"] = r.launch_s;
+    switch (r.kind) {
+      case EpisodeOutcome::Kind::Finished:
+        if (!import_finished(db, *row, r.begun_s, r.ended_s, timing)) db.infra_failure(row->key, "the episode ended without a summary.json", attempts);
+        break;
+      case EpisodeOutcome::Kind::Refused:
+        db.release(row->key);
+        std::fprintf(stderr, "worker %s: %s was refused: %s\n", id.c_str(), row->key.c_str(), r.why.c_str());
+        rc = 64;
+        g_stop = true;
+        break;
+      case EpisodeOutcome::Kind::InfraFailure:
+        db.infra_failure(row->key, r.why, attempts);
+        std::fprintf(stderr, "worker %s: %s: infrastructure failure: %s\n", id.c_str(), row->key.c_str(), r.why.c_str());
+        break;
+      case EpisodeOutcome::Kind::Interrupted:
+        db.release(row->key);
+        break;
+    }
+    std::fflush(stderr);
+  }
+  if (session) session->shutdown();
+  std::printf("worker %s: %zu episode(s), %d deployment launch(es)\n", id.c_str(), ran, session ? session->launches() : static_cast<int>(ran));
+  if (rc) return rc;
+  return g_stop ? 130 : 0;
+}
+
+// ------------------------------------------------------------------------------------- the runner
+// Progress from the database, whoever runs the episodes: one line per episode that ended since t0
+// (and per infrastructure failure), with done/total, the running success rate and an ETA.
+struct Progress {
+  double t0 = now_s();
+  std::size_t total = 0, finished_here = 0;
+  std::map<std::string, int> seen;  // key -> infra attempts reported (ended: -1)
+  std::size_t position = 0;          // episodes ended, as of the line being printed
+
+  void update(ResultsDb& db) {
+    const auto rows = db.rows();
+    // the rows this update reports as ended count up from those ended before
+    std::size_t ended = 0, fresh = 0;
+    for (const auto& r : rows) {
+      const bool over = r.state == "done" || r.state == "infra_failed";
+      ended += over;
+      auto it = seen.find(r.key);
+      if (over && (it == seen.end() || it->second >= 0) && (r.state != "done" || r.finished_at >= t0)) ++fresh;
+    }
+    position = ended - fresh;
+    for (const auto& r : rows) {
+      auto it = seen.find(r.key);
+      if (r.state == "done" && r.finished_at >= t0 && (it == seen.end() || it->second >= 0)) {
+        seen[r.key] = -1;
+        ++finished_here;
+        ++position;
+        const json& s = r.summary;
+        std::string what = s.value("success", false) ? "SUCCESS" : "FAILURE " + s.value("failure", std::string("?"));
+        if (r.distance_m) {
+          char b[48];
+          std::snprintf(b, sizeof b, " %.2f m", *r.distance_m);
+          what += b;
+        }
+        if (r.inspection_score) what += " score " + std::to_string(static_cast<int>(*r.inspection_score));
+        line(db, r, what + ", " + std::to_string(r.steps_taken) + " steps");
+      } else if (r.infra_attempts > 0 && (it == seen.end() ? 0 : it->second) < r.infra_attempts && (it == seen.end() || it->second >= 0)) {
+        seen[r.key] = r.state == "infra_failed" ? -1 : r.infra_attempts;
+        if (r.state == "infra_failed") ++position;
+        line(db, r, "INFRASTRUCTURE FAILURE (" + r.infra_error + ")" + (r.state == "pending" ? "; to be retried" : ""));
+      }
+    }
+  }
+  void line(ResultsDb& db, const Row& r, const std::string& what) {
+    const auto k = db.counts();
+    const double el = now_s() - t0;
+    const double rate = finished_here > 0 ? finished_here / el : 0;
+    const std::size_t left = k.pending + k.running;
+    std::printf("[%4zu/%zu] %-58s %s\n           %zu/%zu succeeded (%s) | infra failures %zu | %.1f episodes/min | ETA %s\n",
+                position, k.total, r.key.c_str(), what.c_str(), k.successes, k.done,
+                k.done ? (std::to_string(static_cast<int>(std::lround(100.0 * k.successes / k.done))) + "%").c_str() : "-",
+                k.infra_failed, rate * 60, rate > 0 ? hms(left / rate).c_str() : "-");
+    std::fflush(stdout);
+  }
+};
+
+std::vector<std::string> worker_options(const std::multimap<std::string, std::string>& o) {
+  std::vector<std::string> a;
+  for (const char* k : {"model", "vlm-url", "model-id", "timeout", "retries"})
+    if (o.count(k)) a.push_back(std::string("--") + k), a.push_back(opt(o, k));
+  if (o.count("cold")) a.push_back("--cold");
+  return a;
+}
+
+int finish_line(const Campaign& c, ResultsDb& db, const Progress& pr, bool stopped, bool config_error, bool limited) {
+  const auto k = db.counts();
+  const double el = now_s() - pr.t0;
+  std::printf("campaign %s: %zu/%zu done, %zu succeeded, %zu infrastructure failure(s), %zu pending; %s wall, %.1f episodes/min\n",
+              c.name.c_str(), k.done, k.total, k.successes, k.infra_failed, k.pending, hms(el).c_str(),
+              pr.finished_here && el > 0 ? 60.0 * pr.finished_here / el : 0.0);
+  if (config_error) return 64;
+  if (stopped) {
+    std::printf("campaign: stopped; `spacemind campaign run %s --resume` continues\n", c.file.c_str());
+    return 130;
+  }
+  return k.infra_failed || (k.pending && !limited) ? 2 : 0;
+}
+
+// --executor local: --jobs workers on this machine.
 int run_local(const std::string& self_exe, const Campaign& c, const Out& out, ResultsDb& db, const std::multimap<std::string, std::string>& o) {
   const int jobs = std::max(1, std::atoi(opt(o, "jobs", "1").c_str()));
-  const int attempts = std::max(1, std::atoi(opt(o, "retries", "2").c_str()) + 1);
   const std::size_t limit = o.count("limit") ? static_cast<std::size_t>(std::atoll(opt(o, "limit").c_str())) : SIZE_MAX;
-
   sigset_t mask, old;
   sigemptyset(&mask);
   sigaddset(&mask, SIGCHLD);
   sigaddset(&mask, SIGINT);
   sigaddset(&mask, SIGTERM);
   ::sigprocmask(SIG_BLOCK, &mask, &old);
-
-  std::vector<Child> children;
+  Progress pr;
   const auto c0 = db.counts();
-  const std::size_t total = c0.total, already = c0.done + c0.infra_failed;
-  std::size_t started = 0, finished_here = 0, config_error = 0;
-  const double t0 = now_s();
-  bool stopping = false;
-  auto progress = [&](const Row& r, const std::string& what) {
-    const auto k = db.counts();
-    const double el = now_s() - t0;
-    const double rate = finished_here > 0 ? finished_here / el : 0;
-    const std::size_t left = k.pending + k.running;
-    std::printf("[%4zu/%zu] %-58s %s\n           %zu/%zu succeeded (%s) | infra failures %zu | %.1f episodes/min | ETA %s\n",
-                k.done + k.infra_failed, total, r.key.c_str(), what.c_str(), k.successes, k.done,
-                k.done ? (std::to_string(static_cast<int>(std::lround(100.0 * k.successes / k.done))) + "%").c_str() : "-",
-                k.infra_failed, rate * 60, rate > 0 ? hms(left / rate * 1.0).c_str() : "-");
-    std::fflush(stdout);
-  };
-  std::printf("campaign %s: %zu episodes, %zu already ended, --jobs %d, results %s\n", c.name.c_str(), total, already, jobs, out.db.c_str());
+  std::printf("campaign %s: %zu episodes, %zu already ended, --jobs %d (%s), results %s\n", c.name.c_str(), c0.total, c0.done + c0.infra_failed, jobs,
+              o.count("cold") ? "cold: a deployment per episode" : "warm: one deployment per job", out.db.c_str());
   std::fflush(stdout);
-  while (true) {
-    while (!stopping && !g_stop && static_cast<int>(children.size()) < jobs && started < limit) {
-      auto lease = campaign::DomainLease::acquire();
-      if (!lease) {
-        std::fprintf(stderr, "campaign: no free DDS domain id (all of 20-229 are held); waiting for one\n");
-        break;
-      }
-      auto row = db.claim_next(out.episodes.string(), lease->domain());
-      if (!row) break;
-      std::error_code ec;
-      fs::remove_all(row->folder, ec);  // a previous attempt's leftovers
-      fs::create_directories(out.episodes, ec);
-      const double t = now_s();
-      pid_t pid = spawn_episode(self_exe, c, *row, lease->domain(), lease->fd(), o, old);
-      if (pid < 0) {
-        db.infra_failure(row->key, std::string("fork: ") + std::strerror(errno), attempts);
-        continue;
-      }
-      ++started;
-      children.push_back(Child{pid, *row, std::move(*lease), t});
+  std::error_code ec;
+  fs::create_directories(out.dir / "workers", ec);
+  std::map<pid_t, int> workers;
+  for (int i = 0; i < jobs; ++i) {
+    std::vector<std::string> argv = {self_exe, "campaign", "worker", out.dir.string(), "--worker", "local-" + std::to_string(i + 1)};
+    for (const auto& a : worker_options(o)) argv.push_back(a);
+    if (limit != SIZE_MAX) {
+      const std::size_t share = limit / jobs + (static_cast<std::size_t>(i) < limit % jobs ? 1 : 0);
+      if (share == 0) continue;
+      argv.push_back("--max-episodes");
+      argv.push_back(std::to_string(share));
     }
-    if (children.empty()) break;
-    timespec ts{1, 0};
+    SpawnOptions so;
+    so.log = (out.dir / "workers" / ("local-" + std::to_string(i + 1) + ".log")).string();
+    so.own_process_group = true;       // Ctrl-C reaches the runner only; it stops the workers itself
+    so.parent_death_signal = SIGTERM;  // a runner killed with -9 takes its workers with it
+    so.signal_mask = &old;
+    const pid_t pid = spawn(argv, so);
+    if (pid > 0) workers[pid] = i;
+  }
+  bool stopping = false, config_error = false;
+  while (!workers.empty()) {
+    timespec ts{0, 500000000};
     siginfo_t info;
     const int sig = ::sigtimedwait(&mask, &info, &ts);
-    if (sig == SIGINT || sig == SIGTERM) {
-      if (!stopping) {
-        std::printf("campaign: stopping (%d running episode(s) are stopped cleanly; --resume continues)\n", static_cast<int>(children.size()));
-        std::fflush(stdout);
-        for (auto& ch : children) ::kill(ch.pid, SIGINT);
-      }
+    if ((sig == SIGINT || sig == SIGTERM || g_stop) && !stopping) {
+      std::printf("campaign: stopping (the running episodes are stopped cleanly; --resume continues)\n");
+      std::fflush(stdout);
+      for (const auto& [pid, i] : workers) ::kill(pid, SIGINT);
       stopping = true;
     }
-    for (auto it = children.begin(); it != children.end();) {
+    for (auto it = workers.begin(); it != workers.end();) {
       int st = 0;
-      if (::waitpid(it->pid, &st, WNOHANG) != it->pid) {
+      if (::waitpid(it->first, &st, WNOHANG) != it->first) {
         ++it;
         continue;
       }
-      const double ended = now_s();
       const int rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-      const Row& r = it->row;
-      if ((rc == 0 || rc == 3) && import_finished(db, r, it->spawned_s, ended)) {
-        ++finished_here;
-        const json s = read_json_file(fs::path(r.folder) / "summary.json");
-        std::string what = s.value("success", false) ? "SUCCESS" : "FAILURE " + s.value("failure", std::string("?"));
-        if (s.contains("final_surface_distance_m") && s["final_surface_distance_m"].is_number()) {
-          char b[48];
-          std::snprintf(b, sizeof b, " %.2f m", s["final_surface_distance_m"].get<double>());
-          what += b;
-        }
-        if (s.contains("inspection_score") && s["inspection_score"].is_number()) what += " score " + std::to_string(static_cast<int>(s["inspection_score"].get<double>()));
-        progress(r, what + ", " + std::to_string(s.value("steps", 0)) + " steps");
-      } else if (stopping) {
-        db.release(r.key);  // interrupted: not an attempt
-      } else if (rc == 64 || rc == 2) {
-        ++config_error;
-        db.release(r.key);
-        std::fprintf(stderr, "campaign: %s was refused (%s); stopping - fix the campaign file\n", r.key.c_str(),
-                     last_outcome_line(r.folder + ".log").c_str());
+      if (rc == 64) {
+        config_error = true;
+        std::fprintf(stderr, "campaign: an episode was refused (%s); stopping - fix the campaign file\n",
+                     last_outcome_line((out.dir / "workers" / ("local-" + std::to_string(it->second + 1) + ".log")).string()).c_str());
+        if (!stopping)
+          for (const auto& [pid, i] : workers) ::kill(pid, SIGINT);
         stopping = true;
-        for (auto& ch : children) ::kill(ch.pid, SIGINT);
-      } else {
-        const std::string why = (WIFSIGNALED(st) ? "killed by signal " + std::to_string(WTERMSIG(st)) : "exit " + std::to_string(rc)) + ": " +
-                                last_outcome_line(r.folder + ".log");
-        db.infra_failure(r.key, why, attempts);
-        progress(r, "INFRASTRUCTURE FAILURE (" + why + ")");
+      } else if (rc != 0 && rc != 130 && !stopping) {
+        std::fprintf(stderr, "campaign: worker local-%d ended with %s (see %s)\n", it->second + 1,
+                     WIFSIGNALED(st) ? ("signal " + std::to_string(WTERMSIG(st))).c_str() : ("exit " + std::to_string(rc)).c_str(),
+                     (out.dir / "workers").c_str());
       }
-      it = children.erase(it);
+      it = workers.erase(it);
     }
+    pr.update(db);
   }
   ::sigprocmask(SIG_SETMASK, &old, nullptr);
-  const auto k = db.counts();
-  const double el = now_s() - t0;
-  std::printf("campaign %s: %zu/%zu done, %zu succeeded, %zu infrastructure failure(s), %zu pending; %s wall, %.1f episodes/min\n",
-              c.name.c_str(), k.done, k.total, k.successes, k.infra_failed, k.pending, hms(el).c_str(),
-              finished_here && el > 0 ? 60.0 * finished_here / el : 0.0);
-  if (config_error) return 64;
-  if (stopping || g_stop) {
-    std::printf("campaign: stopped; `spacemind campaign run %s --resume` continues\n", c.file.c_str());
-    return 130;
+  // a worker that died mid-episode leaves it running: not an attempt of the model
+  for (const auto& r : db.running()) db.release(r.key);
+  pr.update(db);
+  return finish_line(c, db, pr, stopping || g_stop, config_error, limit != SIZE_MAX);
+}
+
+// --executor slurm: the campaign as a Slurm job array; each array task is one worker (a warm batch of
+// --batch episodes, or one episode each with --cold), writing into the same database. The runner
+// shows progress from the database until the array is gone, submits the retries of
+// infrastructure failures as another array, and on Ctrl-C cancels the array (its tasks release
+// their episodes). A runner that was killed finds its array again (slurm/job) on --resume.
+bool slurm_job_alive(const std::string& job) {
+  return !job.empty() && !capture_stdout({"squeue", "--noheader", "--jobs", job, "--format", "%i"}).empty();
+}
+
+int run_slurm(const std::string& self_exe, const Campaign& c, const Out& out, ResultsDb& db, const std::multimap<std::string, std::string>& o) {
+  const int jobs = std::max(1, std::atoi(opt(o, "jobs", "1").c_str()));
+  const int rounds = std::max(1, std::atoi(opt(o, "retries", "2").c_str()) + 1);
+  const fs::path sdir = out.dir / "slurm";
+  std::error_code ec;
+  fs::create_directories(sdir, ec);
+  for (const std::string& p : {self_exe, out.dir.string()})
+    if (p.find('\'') != std::string::npos) {
+      std::fprintf(stderr, "spacemind campaign: a path with a quote cannot go into a batch script: %s\n", p.c_str());
+      return 64;
+    }
+  if (capture_stdout({"sbatch", "--version"}).empty()) {
+    std::fprintf(stderr, "spacemind campaign: --executor slurm needs sbatch and squeue (Slurm's client commands) on PATH\n");
+    return 1;
   }
-  return k.infra_failed ? 2 : 0;
+  Progress pr;
+  std::string job;
+  {
+    std::ifstream in(sdir / "job");
+    std::getline(in, job);
+    if (!slurm_job_alive(job)) job.clear();
+    else std::printf("campaign %s: following Slurm job %s, still in the queue\n", c.name.c_str(), job.c_str());
+  }
+  bool stopping = false;
+  for (int submitted = 0; !stopping;) {
+    if (job.empty()) {
+      const auto k = db.counts();
+      if (k.pending == 0 || submitted >= rounds) break;
+      const std::size_t batch = o.count("batch") ? std::max<std::size_t>(1, std::atoll(opt(o, "batch").c_str()))
+                                : o.count("cold")  ? 1
+                                                   : (k.pending + jobs - 1) / jobs;
+      const std::size_t tasks = (k.pending + batch - 1) / batch;
+      std::string cmd = "exec '" + self_exe + "' campaign worker '" + out.dir.string() +
+                        "' --worker slurm-${SLURM_ARRAY_JOB_ID}-${SLURM_ARRAY_TASK_ID} --max-episodes " + std::to_string(batch);
+      for (const auto& a : worker_options(o)) cmd += " '" + a + "'";
+      const std::string script = "#!/bin/sh\n#SBATCH --job-name=spacemind-" + c.name + "\n#SBATCH --array=0-" + std::to_string(tasks - 1) + "%" +
+                                 std::to_string(jobs) + "\n#SBATCH --ntasks=1\n#SBATCH --output=" + (sdir / "%A_%a.log").string() + "\n" + cmd + "\n";
+      std::string werr;
+      const std::string file = (sdir / ("campaign-" + std::to_string(submitted + 1) + ".sbatch")).string();
+      if (!files::write_atomic(file, script, &werr)) {
+        std::fprintf(stderr, "spacemind campaign: %s\n", werr.c_str());
+        return 1;
+      }
+      job = capture_stdout({"sbatch", "--parsable", file});
+      job = job.substr(0, job.find(';'));
+      if (job.empty() || job.find_first_not_of("0123456789") != std::string::npos) {
+        std::fprintf(stderr, "spacemind campaign: sbatch did not take %s (is slurmctld up?)\n", file.c_str());
+        return 1;
+      }
+      files::write_atomic((sdir / "job").string(), job + "\n", &werr);
+      ++submitted;
+      std::printf("campaign %s: %zu pending episode(s) as Slurm job %s: %zu array task(s) of up to %zu, %d at once\n", c.name.c_str(), k.pending,
+                  job.c_str(), tasks, batch, jobs);
+      std::fflush(stdout);
+    }
+    while (slurm_job_alive(job)) {
+      for (int i = 0; i < 10 && !g_stop; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the queue: nothing to wait on
+      pr.update(db);
+      if (g_stop && !stopping) {
+        std::printf("campaign: stopping: cancelling Slurm job %s (its tasks release their episodes; --resume continues)\n", job.c_str());
+        std::fflush(stdout);
+        capture_stdout({"scancel", job});
+        stopping = true;
+      }
+    }
+    job.clear();
+    pr.update(db);
+  }
+  for (const auto& r : db.running()) db.release(r.key);  // a task killed mid-episode
+  pr.update(db);
+  return finish_line(c, db, pr, stopping, false, false);
 }
 
 int cmd_run(const std::string& target, const std::multimap<std::string, std::string>& o, const std::string& self_exe) {
@@ -356,8 +599,8 @@ int cmd_run(const std::string& target, const std::multimap<std::string, std::str
     }
   }
   const std::string executor = opt(o, "executor", "local");
-  if (executor != "local") {
-    std::fprintf(stderr, "spacemind campaign: executor '%s' is not available (local)\n", executor.c_str());
+  if (executor != "local" && executor != "slurm") {
+    std::fprintf(stderr, "spacemind campaign: unknown executor '%s' (local or slurm)\n", executor.c_str());
     return 64;
   }
   const Out out = out_of(*c, o);
@@ -385,8 +628,15 @@ int cmd_run(const std::string& target, const std::multimap<std::string, std::str
     std::fprintf(stderr, "spacemind campaign: %s: %s\n", out.db.c_str(), why.c_str());
     return 1;
   }
-  // episodes a killed runner left 'running': imported if they finished, else run again
-  for (const auto& r : db.running()) {
+  // episodes a killed runner left 'running': imported if they finished, else run again (unless a
+  // Slurm array of this campaign is still in the queue: its tasks are running them)
+  std::string slurm_job;
+  {
+    std::ifstream in(out.dir / "slurm" / "job");
+    std::getline(in, slurm_job);
+  }
+  const bool attached = executor == "slurm" && slurm_job_alive(slurm_job);
+  for (const auto& r : attached ? std::vector<Row>{} : db.running()) {
     // its processes may still be shutting down (they hold the episode's domain until they are gone)
     if (r.domain >= 0 && !campaign::DomainLease::wait_free(r.domain, 60)) {
       std::fprintf(stderr, "spacemind campaign: %s is still running (its domain %d is held); try again when it has stopped\n", r.key.c_str(), r.domain);
@@ -400,9 +650,10 @@ int cmd_run(const std::string& target, const std::multimap<std::string, std::str
     }
   }
   struct sigaction sa {};
-  sa.sa_handler = [](int) { g_stop = 1; };
+  sa.sa_handler = [](int) { g_stop = true; };
   ::sigaction(SIGINT, &sa, nullptr);
   ::sigaction(SIGTERM, &sa, nullptr);
+  if (executor == "slurm") return run_slurm(self_exe, *c, out, db, o);
   return run_local(self_exe, *c, out, db, o);
 }
 
@@ -498,16 +749,18 @@ int cmd_campaign(const std::vector<std::string>& pos, const std::multimap<std::s
     }
     return 0;
   }
-  if (pos.size() != 2 || (action != "run" && action != "status" && action != "report")) {
+  if (pos.size() != 2 || (action != "run" && action != "status" && action != "report" && action != "worker")) {
     std::fprintf(stderr,
                  "usage: spacemind campaign list\n"
-                 "       spacemind campaign run NAME|FILE [--jobs N] [--executor local] [--resume] [--out DIR] [--retries N]\n"
-                 "                                        [--model ALIAS] [--vlm-url URL] [--model-id ID] [--limit N]\n"
+                 "       spacemind campaign run NAME|FILE [--jobs N] [--executor local|slurm] [--cold] [--batch N] [--resume] [--out DIR]\n"
+                 "                                        [--retries N] [--model ALIAS] [--vlm-url URL] [--model-id ID] [--limit N]\n"
+                 "       spacemind campaign worker DIR [--cold] [--max-episodes N] [--worker ID] (what each job runs)\n"
                  "       spacemind campaign status NAME|DIR [--out DIR]\n"
                  "       spacemind campaign report NAME|DIR [--out DIR]\n");
     return 64;
   }
   if (action == "run") return cmd_run(pos[1], o, self_exe);
+  if (action == "worker") return cmd_worker(pos[1], o, self_exe);
   if (action == "status") return cmd_status(pos[1], o);
   return cmd_report(pos[1], o);
 }

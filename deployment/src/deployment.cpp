@@ -267,7 +267,7 @@ class Parser {
   }
 
   ServiceDecl parse_service(const tinyxml2::XMLElement* e) {
-    check_attributes(e, {"name", "type", "command", "port", "ready"});
+    check_attributes(e, {"name", "type", "command", "port", "ready", "scene-reset"});
     ServiceDecl s;
     s.line = e->GetLineNum();
     s.name = required_attr(e, "name", "<service name=\"redis\" type=\"redis-server\"/>");
@@ -289,6 +289,10 @@ class Parser {
     if (const char* r = e->Attribute("ready")) {
       s.ready = r;
       if (s.ready != "tcp" && s.ready != "none") error(s.line, "unknown ready check '" + s.ready + "'", "ready=\"tcp\" or ready=\"none\"");
+    }
+    if (const char* r = e->Attribute("scene-reset")) {
+      s.scene_reset = std::string(r) == "true";
+      if (std::string(r) != "true" && std::string(r) != "false") error(s.line, "scene-reset must be true or false", "scene-reset=\"true\"");
     }
     for (auto* c = e->FirstChildElement(); c; c = c->NextSiblingElement())
       error(c->GetLineNum(), std::string("<service> takes no child elements, found <") + c->Name() + ">");

@@ -41,6 +41,9 @@ struct ServiceDecl {
   bool auto_port = true;            // pick a free 127.0.0.1 port
   int port = 0;                     // when not auto
   std::string ready = "tcp";        // exec readiness: "tcp" (port accepts) or "none"
+  // scene-reset="true": a simulated backend whose scene is reset between warm episodes (its command
+  // may then differ from episode to episode: the differences go to it as a scene reset)
+  bool scene_reset = false;
   int line = 0;
 };
 

@@ -44,7 +44,7 @@ int usage() {
                "                [--max-steps N] [--max-wall-s S] [--delta-v-budget M] [--model-id NAME] [--anomaly NAME]\n"
                "                [--set ARG=VALUE]... [--domain N] [--timeout S]\n"
                "                (one closed-loop episode; --set passes any <arg> of deployment/episode.xml)\n"
-               "  spacemind campaign list | run NAME|FILE [--jobs N] [--resume] [--out DIR] | status NAME | report NAME\n"
+               "  spacemind campaign list | run NAME|FILE [--jobs N] [--executor local|slurm] [--cold] [--resume] [--out DIR] | status NAME | report NAME\n"
                "                (the paper's experiments: campaigns/*.yaml into SQLite, then its tables and plots)\n"
                "  spacemind prompt [--task T] [--mode standard|react|prospective] [--role main|planner|selector]\n"
                "                   [--tool-profile P] [--skills TASK_SKILL,HELPER...] [--satellite S]   (what the model sees)\n"
@@ -106,13 +106,16 @@ const std::map<std::string, Subcommand>& subcommands() {
                 O{"max-wall-s", "S", "wall-clock limit of the episode (ends as wall_time_exceeded)"},
                 O{"delta-v-budget", "B", "delta-v budget"}, O{"set", "ARG=VALUE", "any <arg> of the deployment", true},
                 O{"domain", "N", "DDS domain"}, O{"timeout", "S", "longest wait for the verdict"}, O{"deployment", "FILE", "another deployment"}}}},
-      {"campaign", {{O{"jobs", "N", "episodes at once (1)"}, O{"executor", "local", "where episodes run"},
+      {"campaign", {{O{"jobs", "N", "episodes at once (1)"}, O{"executor", "local|slurm", "where episodes run: this machine, or a Slurm job array"},
+                     O{"cold", "", "a deployment per episode (default: warm, one deployment per job runs episode after episode)"},
+                     O{"batch", "N", "slurm: episodes per array task (default: the pending ones over --jobs; 1 with --cold)"},
+                     O{"max-episodes", "N", "worker: stop after N episodes"}, O{"worker", "ID", "worker: its name in logs and timings"},
                      O{"resume", "", "continue a campaign's database: finished episodes are kept, the rest run"},
                      O{"out", "DIR", "campaign folder (runs/campaigns/NAME): results.sqlite, episodes/, report/"},
                      O{"retries", "N", "infrastructure failures retried per episode (2)"}, O{"model", "ALIAS", "model alias"},
                      O{"vlm-url", "URL", "an OpenAI-compatible endpoint every episode shares"}, O{"model-id", "NAME", "the model that endpoint serves"},
                      O{"limit", "N", "start at most N episodes this time"}, O{"timeout", "S", "each episode's longest wait for its verdict"}},
-                    2, "list | run NAME|FILE | status NAME|DIR | report NAME|DIR"}},
+                    2, "list | run NAME|FILE | status NAME|DIR | report NAME|DIR | worker DIR"}},
   };
   return s;
 }

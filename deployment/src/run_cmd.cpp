@@ -58,6 +58,31 @@ std::string fixed(double v, int dp) {
 
 }  // namespace
 
+std::map<std::string, std::string> model_args(const std::multimap<std::string, std::string>& o, bool say) {
+  std::map<std::string, std::string> out;
+  if (o.count("model")) {
+    // with an endpoint of one's own, a name that is no alias is the model that endpoint serves
+    const std::string m = opt(o, "model", "");
+    std::vector<std::string> aliases;
+    {
+      std::ifstream in(paths::config_file("models.json"));
+      auto j = nlohmann::json::parse(in, nullptr, false);
+      if (!j.is_discarded() && j.contains("models") && j["models"].is_object())
+        for (auto it = j["models"].begin(); it != j["models"].end(); ++it) aliases.push_back(it.key());
+    }
+    if (o.count("vlm-url") && std::find(aliases.begin(), aliases.end(), m) == aliases.end() && !o.count("model-id")) {
+      if (say) std::printf("  model %s is not an alias in config/models.json: sent as the served model id (entry openai-compatible)\n", m.c_str());
+      out["model"] = "openai-compatible";
+      out["model_id"] = m;
+    } else {
+      out["model"] = m;
+    }
+  }
+  if (o.count("vlm-url")) out["vlm_url"] = opt(o, "vlm-url", "");
+  if (o.count("model-id")) out["model_id"] = opt(o, "model-id", "");
+  return out;
+}
+
 int cmd_run(const std::multimap<std::string, std::string>& o, const std::string& self_exe) {
   const std::string task = opt(o, "task", "rendezvous-hold-front"), satellite = opt(o, "satellite", "CAPSTONE");
   const std::string mode = opt(o, "mode", "standard"), condition = opt(o, "condition", "C1");
@@ -116,28 +141,9 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
   if (o.count("stress")) arg("stress", opt(o, "stress", "none"));
   if (o.count("anomaly")) arg("anomaly", opt(o, "anomaly", "none"));
   if (o.count("tool-profile")) arg("tool_profile", opt(o, "tool-profile", ""));
-  if (o.count("model")) {
-    // with an endpoint of one's own, a name that is no alias is the model that endpoint serves
-    const std::string m = opt(o, "model", "");
-    std::vector<std::string> aliases;
-    {
-      std::ifstream in(paths::config_file("models.json"));
-      auto j = nlohmann::json::parse(in, nullptr, false);
-      if (!j.is_discarded() && j.contains("models") && j["models"].is_object())
-        for (auto it = j["models"].begin(); it != j["models"].end(); ++it) aliases.push_back(it.key());
-    }
-    if (o.count("vlm-url") && std::find(aliases.begin(), aliases.end(), m) == aliases.end() && !o.count("model-id")) {
-      std::printf("  model %s is not an alias in config/models.json: sent as the served model id (entry openai-compatible)\n", m.c_str());
-      arg("model", "openai-compatible");
-      arg("model_id", m);
-    } else {
-      arg("model", m);
-    }
-  }
-  if (o.count("vlm-url")) arg("vlm_url", opt(o, "vlm-url", ""));
+  for (const auto& [k, v] : model_args(o, true)) arg(k, v);
   if (o.count("max-steps")) arg("max_steps", opt(o, "max-steps", "50"));
   if (o.count("max-wall-s")) arg("max_wall_s", opt(o, "max-wall-s", "1800"));
-  if (o.count("model-id")) arg("model_id", opt(o, "model-id", ""));
   if (o.count("delta-v-budget")) arg("delta_v_budget", opt(o, "delta-v-budget", "0"));
   auto sets = o.equal_range("set");  // any other deployment argument: --set NAME=VALUE
   for (auto it = sets.first; it != sets.second; ++it) {

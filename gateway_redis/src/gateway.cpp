@@ -9,6 +9,8 @@
 // Samples keep the backend's timestamp; a sample is published only when its timestamp is newer than
 // the last one of its kind (never a stale frame as new). Malformed payloads are rejected with an
 // event saying what was wrong. A lost Redis is reconnected without touching the DDS side.
+#include <unistd.h>
+
 #include <atomic>
 #include <cmath>
 #include <limits>
@@ -45,6 +47,7 @@ class RedisGateway : public Component {
             ParamSpec::Double("max_payload_mib", 64, "MiB", "larger payloads are rejected").range(0.01, 1024),
             ParamSpec::Double("poll_hz", 10, "Hz", "how often the latest_* keys are checked between images").range(0.5, 100),
             ParamSpec::Bool("publish_truth", true, "publish latest_pose_truth on the referee topic"),
+            ParamSpec::Double("scene_reset_timeout_s", 10, "s", "warm episodes: longest wait for the backend's answer to a scene reset").range(0.1, 120),
         },
         {
             PortSpec::publishes<::sm::Image>(topics::kImage, bus::QosPreset::BulkImage, "topic.img: the PNG as it came, the backend's stamp"),
@@ -67,7 +70,7 @@ class RedisGateway : public Component {
          {"payloads_rejected", "", "payloads that broke the contract"}, {"commands_forwarded", "", "commands published to Redis"},
          {"commands_lost", "", "commands that could not be"}, {"stale_images", "", "frames older than the last one"},
          {"images_recovered", "", "frames taken from latest_image_data (bootstrap, or a lost topic.img)"},
-         {"stale_segmentations", "", ""}, {"stale_lidar", "", ""}, {"stale_truth", "", ""}},
+         {"scene_resets", "", "warm episodes: scenes the backend reset"}, {"stale_segmentations", "", ""}, {"stale_lidar", "", ""}, {"stale_truth", "", ""}},
     };
     return i;
   }
@@ -103,6 +106,36 @@ class RedisGateway : public Component {
     reader_ = std::thread([this] { reader_loop(); });
   }
   void on_deactivate() override { stop_reader(); }
+
+  // Warm episodes: {"scene": [the backend's options]} resets a simulated backend's scene through
+  // the contract's extension (contract.hpp) and waits for its answer; a backend that refuses, or
+  // never answers, refuses the episode (it would fly in the last episode's scene).
+  void on_begin_episode(const nlohmann::json& args, std::uint64_t) override {
+    if (!args.contains("scene")) return;
+    ct::SceneReset r;
+    if (!args["scene"].is_array()) throw std::runtime_error("scene must be an array of the backend's options");
+    for (const auto& a : args["scene"]) r.argv.push_back(a.is_string() ? a.get<std::string>() : a.dump());
+    r.id = name() + "." + std::to_string(::getpid()) + "." + std::to_string(++resets_);
+    redis::Options o = opts_;
+    const double wait_s = params().get_double("scene_reset_timeout_s");
+    o.timeout_s = wait_s + 2;
+    redis::Client c;
+    std::string err;
+    if (!c.connect(o, &err)) throw std::runtime_error("scene reset: Redis: " + err);
+    const std::string reply_key = std::string(ct::kSceneResetReplyPrefix) + r.id;
+    auto pub = c.command({"PUBLISH", ct::kSceneResetChannel, ct::scene_reset_message(r)}, &err);
+    if (!pub || pub->type == redis::Reply::Type::Error) throw std::runtime_error("scene reset: PUBLISH failed: " + (pub ? pub->str : err));
+    if (pub->integer == 0) throw std::runtime_error("scene reset: no backend listens on " + std::string(ct::kSceneResetChannel) + " (is this a simulated backend?)");
+    char t[32];
+    std::snprintf(t, sizeof t, "%.3f", wait_s);
+    auto got = c.command({"BLPOP", reply_key, t}, &err);
+    if (!got || got->type != redis::Reply::Type::Array || got->elements.size() != 2)
+      throw std::runtime_error("scene reset: the backend did not answer within " + std::string(t) + " s" + (err.empty() ? "" : ": " + err));
+    auto rep = ct::parse_scene_reset_reply(got->elements[1].str, &err);
+    if (!rep) throw std::runtime_error("scene reset: a malformed answer: " + err);
+    if (!rep->ok) throw std::runtime_error("scene reset refused by the backend: " + rep->error);
+    count("scene_resets");
+  }
 
  private:
   void stop_reader() {
@@ -328,6 +361,7 @@ class RedisGateway : public Component {
   redis::Options opts_;
   std::string prefix_;
   redis::Client cmd_;  // executor thread only
+  std::uint64_t resets_ = 0;
   std::atomic<bool> running_{false};
   std::thread reader_;
   std::atomic<std::uint64_t> last_image_{0}, last_seg_{0}, last_lidar_{0}, last_truth_{0};

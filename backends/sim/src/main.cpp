@@ -69,24 +69,71 @@ struct Leg {
   double duration = 0;
 };
 
+// The scene the options describe: the target (with its anomaly variant) and the simulator's
+// configuration. Used at start and by a scene reset, so both read the options the same way.
+struct Scene {
+  SatelliteModel model;
+  SimConfig cfg;
+};
+Scene build_scene(const Args& a) {
+  Scene scene;
+  SimConfig& cfg = scene.cfg;
+  cfg.satellite = a.get("satellite", "CAPSTONE");
+  cfg.flavour = a.get("flavour", "airsim");
+  if (cfg.flavour != "airsim" && cfg.flavour != "threejs" && cfg.flavour != "agv")
+    throw std::runtime_error("unknown flavour '" + cfg.flavour + "' (airsim, threejs, agv)");
+  std::string cam = a.get("camera", cfg.flavour == "airsim" ? "airsim" : "vga");
+  if (cam == "airsim") cfg.camera = CameraModel::airsim();
+  else if (cam == "vga") cfg.camera = CameraModel::vga();
+  else {
+    int w = 0, h = 0;
+    if (std::sscanf(cam.c_str(), "%dx%d", &w, &h) != 2 || w <= 0 || h <= 0 || w > 8192 || h > 8192)
+      throw std::runtime_error("--camera must be airsim, vga or WIDTHxHEIGHT");
+    cfg.camera = CameraModel{w, h, 50.0};
+  }
+  if (a.has("fov")) cfg.camera.hfov_deg = std::atof(a.get("fov").c_str());
+  cfg.dynamics = a.get("dynamics", "kinematic");
+  cfg.seed = std::strtoull(a.get("seed", "42").c_str(), nullptr, 10);
+  cfg.lidar.noise_sigma_m = std::atof(a.get("lidar-noise", "0.01").c_str());
+  const int cores = static_cast<int>(std::max(1u, std::min(4u, std::thread::hardware_concurrency())));
+  cfg.render_threads = std::atoi(a.get("render-threads", std::to_string(cores)).c_str());
+  if (cfg.render_threads < 1 || cfg.render_threads > 64) throw std::runtime_error("--render-threads must be 1-64");
+  std::vector<std::string> stress;
+  std::istringstream in(a.get("stress"));
+  for (std::string s; std::getline(in, s, ',');)
+    if (!s.empty() && s != "none") stress.push_back(s);  // "none": no stress (deployments pass it as a default)
+  apply_preset(cfg, a.get("task", "rendezvous-hold-front"), a.get("condition", "C1"), stress);
+  auto models = load_satellites(a.get("satellites", default_satellites_file()));
+  const SatelliteModel* m = find_model(models, cfg.satellite);
+  if (!m) {
+    std::string known;
+    for (const auto& x : models) known += (known.empty() ? "" : ", ") + x.name;
+    throw std::runtime_error("unknown satellite '" + cfg.satellite + "' (known: " + known + ")");
+  }
+  const std::string anomaly = a.get("anomaly", "none");
+  scene.model = m->with_variant(anomaly);
+  if (anomaly != "none" && m->variants.at(anomaly).spin_deg_s != 0) {  // a tumbling target
+    cfg.spin_deg_s = m->variants.at(anomaly).spin_deg_s;
+    cfg.spin_axis = m->variants.at(anomaly).spin_axis.empty() ? "tumble" : m->variants.at(anomaly).spin_axis;
+  }
+  return scene;
+}
+
+const std::vector<sm::cli::Option>& options();
+
 class SimProcess {
  public:
-  SimProcess(const Args& a, const SatelliteModel& model, SimConfig cfg)
-      : args_(a), sim_(model, std::move(cfg)), prefix_(a.get("key-prefix")) {
+  SimProcess(const Args& a, Scene scene) : args_(a), prefix_(a.get("key-prefix")) {
     redis_.host = a.get("redis-host", "127.0.0.1");
     redis_.port = std::atoi(a.get("redis-port", "6379").c_str());
     redis_.db = std::atoi(a.get("redis-db", "0").c_str());
     redis_.password = a.get("redis-password");
-    flavour_ = sim_.config().flavour;
+    flavour_ = scene.cfg.flavour;
     publish_hz_ = std::atof(a.get("publish-hz", flavour_ == "agv" ? "10" : "2").c_str());
     max_seconds_ = std::atof(a.get("max-seconds", "0").c_str());
-    if (a.has("truth-log") && !a.get("truth-log").empty()) {
-      std::error_code ec;
-      const auto parent = std::filesystem::path(a.get("truth-log")).parent_path();
-      if (!parent.empty()) std::filesystem::create_directories(parent, ec);
-      truth_log_ = std::make_unique<std::ofstream>(a.get("truth-log"), std::ios::app);
-      if (!*truth_log_) throw std::runtime_error("cannot open --truth-log " + a.get("truth-log"));
-    }
+    truth_log_ = open_truth_log(a);
+    scene_ = std::move(scene);
+    sim_ = std::make_unique<Simulator>(scene_.model, scene_.cfg);
   }
 
   int run() {
@@ -101,8 +148,8 @@ class SimProcess {
       }
       if (first) {
         first = false;
-        log("I", "ready: " + sim_.config().satellite + ", flavour " + flavour_ + ", camera " +
-                     std::to_string(sim_.config().camera.width) + "x" + std::to_string(sim_.config().camera.height));
+        log("I", "ready: " + sim_->config().satellite + ", flavour " + flavour_ + ", camera " +
+                     std::to_string(sim_->config().camera.width) + "x" + std::to_string(sim_->config().camera.height));
         if (args_.has("capture-on-start") || flavour_ != "airsim") publish_capture();
         next_periodic = Clock::now();
       }
@@ -126,7 +173,7 @@ class SimProcess {
         next_periodic += std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(dt));
         if (next_periodic < Clock::now()) next_periodic = Clock::now();
         if (flavour_ == "agv") step_agv(dt);
-        else sim_.advance(dt);
+        else sim_->advance(dt);
         capture = true;
       }
       if (capture) publish_capture();
@@ -140,7 +187,7 @@ class SimProcess {
     if (cmd_.connected() && sub_.connected()) return true;
     std::string err;
     if (!cmd_.connect(redis_, &err) || !sub_.connect(redis_, &err) ||
-        !sub_.subscribe({ct::kPoseChangeChannel, ct::kPoseChannel, ct::kExposureChannel}, &err)) {
+        !sub_.subscribe({ct::kPoseChangeChannel, ct::kPoseChannel, ct::kExposureChannel, ct::kSceneResetChannel}, &err)) {
       if (!warned_) log("W", "cannot reach Redis at " + redis_.host + ":" + std::to_string(redis_.port) + ": " + err);
       warned_ = true;
       cmd_.close();
@@ -161,6 +208,7 @@ class SimProcess {
   // Returns true when the message calls for a capture now.
   bool handle(const sm::redis::Message& m) {
     std::string err;
+    if (m.channel == ct::kSceneResetChannel) return reset_scene(m);
     if (m.channel == ct::kPoseChangeChannel) {
       auto c = ct::parse_pose_change(m.payload, &err);
       if (!c) return reject(m, err);
@@ -169,7 +217,7 @@ class SimProcess {
         queue_agv(*c);
         return false;
       }
-      sim_.pose_change(Vec3(c->dx, c->dy, c->dz), Euler{c->dpitch, c->droll, c->dyaw});
+      sim_->pose_change(Vec3(c->dx, c->dy, c->dz), Euler{c->dpitch, c->droll, c->dyaw});
       audit("pose_change", {c->dx, c->dy, c->dz}, {c->dpitch, c->droll, c->dyaw});
       return true;
     }
@@ -180,7 +228,7 @@ class SimProcess {
       if (auto why = non_physical({p->x.value_or(0), p->y.value_or(0), p->z.value_or(0)}, kMaxPositionM,
                                   {p->pitch.value_or(0), p->roll.value_or(0), p->yaw.value_or(0)}, kMaxRotationRad))
         return reject(m, *why);
-      sim_.set_pose(p->x, p->y, p->z, p->pitch, p->roll, p->yaw);
+      sim_->set_pose(p->x, p->y, p->z, p->pitch, p->roll, p->yaw);
       audit("pose", {p->x.value_or(NAN), p->y.value_or(NAN), p->z.value_or(NAN)}, {p->pitch.value_or(NAN), p->roll.value_or(NAN), p->yaw.value_or(NAN)});
       return true;
     }
@@ -189,7 +237,7 @@ class SimProcess {
       auto ev = ct::parse_exposure(m.payload, &err);
       if (!ev) return reject(m, err);
       if (std::fabs(*ev) > kMaxExposureEv) return reject(m, "exposure " + std::to_string(*ev) + " EV is not physical (|EV| <= 20)");
-      sim_.set_exposure(*ev);
+      sim_->set_exposure(*ev);
       audit("exposure", {*ev, 0, 0}, {0, 0, 0});
       return flavour_ == "threejs";
     }
@@ -211,15 +259,75 @@ class SimProcess {
   // one (kind "refused"): the audit trail tests use to prove that no executed motion broke a limit.
   void audit(const char* kind, std::array<double, 3> d, std::array<double, 3> r) {
     if (!truth_log_) return;
-    const Pose& p = sim_.pose();
+    const Pose& p = sim_->pose();
     const Euler e = euler_from_quat(p.orientation);
     nlohmann::json j{{"kind", kind},     {"wall_ns", wall_ns()},
                      {"command", {{"d", d}, {"rpy_rad", r}}},
                      {"position", {p.position.x(), p.position.y(), p.position.z()}},
                      {"attitude_rpy_rad", {e.pitch, e.roll, e.yaw}},
-                     {"collisions", sim_.collisions()}};
+                     {"collisions", sim_->collisions()}};
     (*truth_log_) << j.dump() << "\n";
     truth_log_->flush();
+  }
+
+  static std::unique_ptr<std::ofstream> open_truth_log(const Args& a) {
+    if (!a.has("truth-log") || a.get("truth-log").empty()) return nullptr;
+    std::error_code ec;
+    const auto parent = std::filesystem::path(a.get("truth-log")).parent_path();
+    if (!parent.empty()) std::filesystem::create_directories(parent, ec);
+    auto log = std::make_unique<std::ofstream>(a.get("truth-log"), std::ios::app);
+    if (!*log) throw std::runtime_error("cannot open --truth-log " + a.get("truth-log"));
+    return log;
+  }
+
+  // A scene reset (contract.hpp): the same options as the command line build a new scene; what
+  // the process was started with (Redis, key prefix, flavour, camera, rates) cannot change. Answers
+  // on the reply key; returns whether the new scene is captured now (--capture-on-start).
+  bool reset_scene(const sm::redis::Message& m) {
+    std::string err;
+    auto r = ct::parse_scene_reset(m.payload, &err);
+    if (!r) return reject(m, err);
+    ct::SceneResetReply reply;
+    bool capture = false;
+    try {
+      std::vector<std::string> words = r->argv;
+      if (!words.empty() && words.front().rfind("-", 0) != 0) words.erase(words.begin());  // the program
+      std::vector<char*> argv{const_cast<char*>("sm-sim")};
+      for (auto& w : words) argv.push_back(w.data());
+      auto parsed = sm::cli::parse(static_cast<int>(argv.size()), argv.data(), 1, options());
+      if (!parsed.error.empty()) throw std::runtime_error(parsed.error);
+      Args a;
+      for (const auto& [k, v] : parsed.options) a.kv[k] = v;
+      for (const char* fixed : {"flavour", "camera", "key-prefix", "render-threads", "publish-hz", "max-seconds"})
+        if (a.get(fixed) != args_.get(fixed)) throw std::runtime_error(std::string("--") + fixed + " cannot change in a scene reset (restart the backend)");
+      for (const char* kept : {"redis-host", "redis-port", "redis-db", "redis-password", "flavour", "camera", "key-prefix", "render-threads", "publish-hz", "max-seconds"})
+        if (args_.has(kept)) a.kv[kept] = args_.get(kept);
+        else a.kv.erase(kept);
+      Scene scene = build_scene(a);
+      auto log_file = open_truth_log(a);  // both throw before anything changed
+      truth_log_ = std::move(log_file);
+      scene_ = std::move(scene);
+      sim_ = std::make_unique<Simulator>(scene_.model, scene_.cfg);
+      args_ = a;
+      legs_.clear();
+      leg_done_ = 0;
+      scene_captures_ = 0;
+      outage_logged_ = false;
+      cmd_.command({"DEL", key(ct::kImageKey), key(ct::kSegmentationKey), key(ct::kLidarKey), key(ct::kPoseTruthKey)}, &err);
+      last_ts_ = std::max(wall_ns(), last_ts_ + 1);
+      reply.ok = true;
+      reply.stamp_ns = last_ts_;
+      capture = a.has("capture-on-start") || flavour_ != "airsim";
+      log("I", "scene reset: " + scene_.cfg.satellite + ", " + a.get("task", "rendezvous-hold-front") + " " + a.get("condition", "C1"));
+    } catch (const std::exception& e) {
+      reply.ok = false;
+      reply.error = e.what();
+      log("W", std::string("scene reset refused: ") + e.what());
+    }
+    const std::string k = std::string(ct::kSceneResetReplyPrefix) + r->id;
+    cmd_.command({"RPUSH", k, ct::scene_reset_reply_message(reply)}, &err);
+    cmd_.command({"EXPIRE", k, "60"}, &err);
+    return capture;
   }
 
   bool reject(const sm::redis::Message& m, const std::string& why) {
@@ -247,30 +355,30 @@ class SimProcess {
       Leg& leg = legs_.front();
       const double used = std::min(dt, leg.duration - leg_done_);
       const double frac = leg.duration > 0 ? used / leg.duration : 1.0;
-      sim_.pose_change(leg.d * frac, Euler{0, 0, leg.dyaw * frac});
+      sim_->pose_change(leg.d * frac, Euler{0, 0, leg.dyaw * frac});
       leg_done_ += used;
       dt -= used;
       if (leg_done_ >= leg.duration - 1e-9) legs_.pop_front(), leg_done_ = 0;
     }
-    if (dt > 0) sim_.advance(dt);
+    if (dt > 0) sim_->advance(dt);
   }
 
   void publish_capture() {
     const long outage = std::atol(args_.get("outage-after", "0").c_str());
-    if (outage > 0 && static_cast<long>(captures_) >= outage) {
+    if (outage > 0 && static_cast<long>(scene_captures_) >= outage) {
       if (!outage_logged_) log("W", "sensor outage injected: no captures after " + std::to_string(outage)), outage_logged_ = true;
       return;
     }
     std::uint64_t ts = std::max(wall_ns(), last_ts_ + 1);
     last_ts_ = ts;
-    Capture c = sim_.capture(ts);
+    Capture c = sim_->capture(ts);
     const std::string stamp = std::to_string(ts);
     const std::string prefix = flavour_ == "threejs" ? "capture_" : flavour_ == "agv" ? "agv_color_" : "";
     const std::string name = prefix + stamp + ".png";
     // the segmentation PNG on a second thread while this one encodes the RGB frame
     std::future<std::vector<std::uint8_t>> seg_job;
     auto encode_seg = [&c] { return codec::encode_png(c.segmentation.pixels.data(), c.segmentation.width, c.segmentation.height, 3); };
-    if (flavour_ != "agv") seg_job = std::async(sim_.config().render_threads > 1 ? std::launch::async : std::launch::deferred, encode_seg);
+    if (flavour_ != "agv") seg_job = std::async(sim_->config().render_threads > 1 ? std::launch::async : std::launch::deferred, encode_seg);
     auto rgb_png = codec::encode_png(c.rgb.pixels.data(), c.rgb.width, c.rgb.height, 3);
     const std::string image = ct::image_message(name, ts, c.rgb.width, c.rgb.height, rgb_png);
     ct::LidarMessage lidar;
@@ -301,17 +409,19 @@ class SimProcess {
       return;
     }
     ++captures_;
+    ++scene_captures_;
   }
 
   Args args_;
-  Simulator sim_;
+  Scene scene_;
+  std::unique_ptr<Simulator> sim_;
   std::unique_ptr<std::ofstream> truth_log_;
   std::string prefix_, flavour_;
   sm::redis::Options redis_;
   sm::redis::Client cmd_, sub_;
   double publish_hz_ = 2, max_seconds_ = 0;
   bool warned_ = false, connected_once_ = false, outage_logged_ = false;
-  std::uint64_t last_ts_ = 0, captures_ = 0;
+  std::uint64_t last_ts_ = 0, captures_ = 0, scene_captures_ = 0;  // captures: since start, and of this scene
   std::deque<Leg> legs_;
   double leg_done_ = 0;
 };
@@ -360,46 +470,8 @@ int main(int argc, char** argv) {
   signal(SIGPIPE, SIG_IGN);
   sm::codec::keep_large_buffers_in_heap();
   try {
-    SimConfig cfg;
-    cfg.satellite = a.get("satellite", "CAPSTONE");
-    cfg.flavour = a.get("flavour", "airsim");
-    if (cfg.flavour != "airsim" && cfg.flavour != "threejs" && cfg.flavour != "agv")
-      throw std::runtime_error("unknown flavour '" + cfg.flavour + "' (airsim, threejs, agv)");
-    std::string cam = a.get("camera", cfg.flavour == "airsim" ? "airsim" : "vga");
-    if (cam == "airsim") cfg.camera = CameraModel::airsim();
-    else if (cam == "vga") cfg.camera = CameraModel::vga();
-    else {
-      int w = 0, h = 0;
-      if (std::sscanf(cam.c_str(), "%dx%d", &w, &h) != 2 || w <= 0 || h <= 0 || w > 8192 || h > 8192)
-        throw std::runtime_error("--camera must be airsim, vga or WIDTHxHEIGHT");
-      cfg.camera = CameraModel{w, h, 50.0};
-    }
-    if (a.has("fov")) cfg.camera.hfov_deg = std::atof(a.get("fov").c_str());
-    cfg.dynamics = a.get("dynamics", "kinematic");
-    cfg.seed = std::strtoull(a.get("seed", "42").c_str(), nullptr, 10);
-    cfg.lidar.noise_sigma_m = std::atof(a.get("lidar-noise", "0.01").c_str());
-    const int cores = static_cast<int>(std::max(1u, std::min(4u, std::thread::hardware_concurrency())));
-    cfg.render_threads = std::atoi(a.get("render-threads", std::to_string(cores)).c_str());
-    if (cfg.render_threads < 1 || cfg.render_threads > 64) throw std::runtime_error("--render-threads must be 1-64");
-    std::vector<std::string> stress;
-    std::istringstream in(a.get("stress"));
-    for (std::string s; std::getline(in, s, ',');)
-      if (!s.empty() && s != "none") stress.push_back(s);  // "none": no stress (deployments pass it as a default)
-    apply_preset(cfg, a.get("task", "rendezvous-hold-front"), a.get("condition", "C1"), stress);
-    auto models = load_satellites(a.get("satellites", default_satellites_file()));
-    const SatelliteModel* m = find_model(models, cfg.satellite);
-    if (!m) {
-      std::string known;
-      for (const auto& x : models) known += (known.empty() ? "" : ", ") + x.name;
-      throw std::runtime_error("unknown satellite '" + cfg.satellite + "' (known: " + known + ")");
-    }
-    const std::string anomaly = a.get("anomaly", "none");
-    const SatelliteModel shown = m->with_variant(anomaly);
-    if (anomaly != "none" && m->variants.at(anomaly).spin_deg_s != 0) {  // a tumbling target
-      cfg.spin_deg_s = m->variants.at(anomaly).spin_deg_s;
-      cfg.spin_axis = m->variants.at(anomaly).spin_axis.empty() ? "tumble" : m->variants.at(anomaly).spin_axis;
-    }
-    SimProcess p(a, shown, cfg);
+    Scene scene = build_scene(a);
+    SimProcess p(a, std::move(scene));
     return p.run();
   } catch (const std::exception& e) {
     std::fprintf(stderr, "E sm-sim: %s\n", e.what());

@@ -245,9 +245,57 @@ CommandResult Component::run_builtin(const std::string& cmd, const nlohmann::jso
     }
     return {true, pname + " = " + text};
   }
+  if (cmd == "begin_episode") return begin_episode(args);
   if (cmd == "shutdown") return {true, name() + " shutting down"};
   *known = false;
   return {};
+}
+
+CommandResult Component::begin_episode(const nlohmann::json& args) {
+  if (!args.is_object() || (args.contains("params") && !args["params"].is_object()) ||
+      (args.contains("not_before_ns") && !args["not_before_ns"].is_number_unsigned()))
+    return {false, "begin_episode needs {\"params\": {NAME: VALUE, ...}, \"not_before_ns\": N}"};
+  const std::uint64_t not_before = args.value("not_before_ns", std::uint64_t{0});
+  std::vector<std::pair<std::string, std::string>> old;  // what to restore, in the order set
+  auto restore = [&] {
+    for (auto it = old.rbegin(); it != old.rend(); ++it) ctx_.params.set(it->first, it->second);
+  };
+  std::vector<std::string> changed;
+  if (args.contains("params")) {
+    for (auto it = args["params"].begin(); it != args["params"].end(); ++it) {
+      const std::string pname = it.key();
+      const std::string text = it.value().is_string() ? it.value().get<std::string>() : it.value().dump();
+      const ParamSpec* spec = ctx_.params.spec(pname);
+      if (!spec) {
+        restore();
+        return {false, "begin_episode: " + type_ + " has no parameter '" + pname + "'"};
+      }
+      const std::string before = to_text(ctx_.params.value(pname));
+      if (before == text) continue;
+      if (const std::string err = ctx_.params.set(pname, text); !err.empty()) {
+        restore();
+        return {false, "begin_episode: " + err};
+      }
+      old.emplace_back(pname, before);
+      changed.push_back(pname);
+    }
+  }
+  try {
+    for (const auto& n : changed) on_param_changed(n);
+    on_begin_episode(args, not_before);
+  } catch (const std::exception& e) {
+    restore();
+    for (const auto& n : changed) {
+      try {
+        on_param_changed(n);
+      } catch (const std::exception&) {
+      }
+    }
+    return {false, "begin_episode refused by " + name() + ": " + e.what()};
+  }
+  std::string list;
+  for (const auto& n : changed) list += (list.empty() ? "" : ", ") + n;
+  return {true, "episode begun" + (list.empty() ? std::string() : " (" + list + " changed)")};
 }
 
 void Component::handle_command(const ::sm::Command& cmd, std::function<void(::sm::CommandAck)> reply) {
@@ -294,7 +342,7 @@ bool Component::builtin_event(const std::string& id) {
 }
 
 std::string Component::command_list() const {
-  std::string s = "built-in: noop, reset_counters, set_param, shutdown";
+  std::string s = "built-in: noop, reset_counters, set_param, begin_episode, shutdown";
   for (const auto& c : info_.commands) s += ", " + c.name;
   return s;
 }

@@ -157,7 +157,8 @@ std::string ResultsDb::register_campaign(const Campaign& c, const nlohmann::json
       }
     }
     nlohmann::json m = {{"name", c.name}, {"file", c.file}, {"file_hash", c.file_hash}, {"layout", c.layout},
-                        {"description", c.description}, {"episodes", c.episodes.size()}, {"axes", c.axes}};
+                        {"description", c.description}, {"episodes", c.episodes.size()}, {"axes", c.axes},
+                        {"deployment", c.deployment}};
     Stmt up(db_, "INSERT OR REPLACE INTO meta (k, v) VALUES ('campaign', ?)");
     up.bind(1, m.dump());
     up.step();

@@ -29,6 +29,11 @@ std::optional<json> object(const std::string& payload, std::string* error) {
 
 std::string shown(const json& v) { return v.dump().substr(0, 40); }
 
+std::nullopt_t fail(std::string* error, const std::string& why) {
+  if (error) *error = why;
+  return std::nullopt;
+}
+
 // Present and a finite number -> value; absent -> nullopt with ok; anything else -> error.
 bool number(const json& j, const char* key, std::optional<double>* out, std::string* error, const std::string& where = "") {
   if (!j.contains(key)) return true;
@@ -389,6 +394,40 @@ std::optional<PoseTruth> parse_pose_truth(const std::string& payload, std::strin
     t.collision_count = j->at("collision_count").get<long>();
   }
   return t;
+}
+
+std::string scene_reset_message(const SceneReset& r) { return json{{"id", r.id}, {"argv", r.argv}}.dump(); }
+
+std::optional<SceneReset> parse_scene_reset(const std::string& payload, std::string* error) {
+  auto j = object(payload, error);
+  if (!j) return std::nullopt;
+  SceneReset r;
+  if (!j->contains("id") || !(*j)["id"].is_string()) return fail(error, "id must be a string");
+  r.id = (*j)["id"].get<std::string>();
+  if (r.id.empty() || r.id.size() > 64 ||
+      r.id.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_.-") != std::string::npos)
+    return fail(error, "id must be 1-64 characters of A-Z a-z 0-9 _ . -");
+  if (!j->contains("argv") || !(*j)["argv"].is_array()) return fail(error, "argv must be an array of strings");
+  for (const auto& a : (*j)["argv"]) {
+    if (!a.is_string()) return fail(error, "argv must be an array of strings");
+    r.argv.push_back(a.get<std::string>());
+  }
+  return r;
+}
+
+std::string scene_reset_reply_message(const SceneResetReply& r) {
+  return json{{"ok", r.ok}, {"error", r.error}, {"stamp_ns", r.stamp_ns}}.dump();
+}
+
+std::optional<SceneResetReply> parse_scene_reset_reply(const std::string& payload, std::string* error) {
+  auto j = object(payload, error);
+  if (!j) return std::nullopt;
+  SceneResetReply r;
+  if (!j->contains("ok") || !(*j)["ok"].is_boolean()) return fail(error, "ok must be true or false");
+  r.ok = (*j)["ok"].get<bool>();
+  if (j->contains("error") && (*j)["error"].is_string()) r.error = (*j)["error"].get<std::string>();
+  if (j->contains("stamp_ns") && (*j)["stamp_ns"].is_number_unsigned()) r.stamp_ns = (*j)["stamp_ns"].get<std::uint64_t>();
+  return r;
 }
 
 }  // namespace sm::contract

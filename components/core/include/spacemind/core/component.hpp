@@ -1,7 +1,7 @@
 // Component base class. A component is a small class constructed from a Context; it declares its
 // ports in on_configure() and runs on its own executor thread. It gets for free: a 1 Hz heartbeat
 // with counters, events with severity, telemetry counters and points, and the commands noop,
-// reset_counters, set_param and shutdown, each answered with a CommandAck.
+// reset_counters, set_param, begin_episode and shutdown, each answered with a CommandAck.
 #pragma once
 
 #include <atomic>
@@ -159,6 +159,12 @@ class Component {
   }
   // After set_param changed a value. Throw to reject; the old value is restored.
   virtual void on_param_changed(const std::string& /*name*/) {}
+  // A new episode on a deployment that stays up (warm episodes). The built-in begin_episode
+  // command {"params": {NAME: VALUE, ...}, "not_before_ns": N, ...} has set the episode's params (all
+  // or none; a fixed param refuses the command) and calls this on the executor: drop what belongs
+  // to the previous episode. A sample stamped before not_before_ns belongs to it. Throw to refuse;
+  // the old params are restored.
+  virtual void on_begin_episode(const nlohmann::json& /*args*/, std::uint64_t /*not_before_ns*/) {}
 
   bus::Participant& participant() { return *ctx_.participant; }
   const Params& params() const { return ctx_.params; }
@@ -227,6 +233,7 @@ class Component {
   void publish_heartbeat();
   void handle_command(const ::sm::Command& cmd, std::function<void(::sm::CommandAck)> reply);
   CommandResult run_builtin(const std::string& name, const nlohmann::json& args, bool* known);
+  CommandResult begin_episode(const nlohmann::json& args);
   bool run_lifecycle(const char* what, void (Component::*handler)(), ::sm::ComponentState next);
 
   Context ctx_;

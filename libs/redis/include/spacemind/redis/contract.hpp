@@ -111,4 +111,26 @@ struct PoseTruth {
 std::string pose_truth_message(const PoseTruth& t);
 std::optional<PoseTruth> parse_pose_truth(const std::string& payload, std::string* error);
 
+// SpaceMind's extension, not in the reference's contract: a scene reset, so that a simulated
+// backend runs episode after episode without a restart (warm episodes). Who asks PUBLISHes a
+// SceneReset on kSceneResetChannel; the backend rebuilds its scene from the options (its own
+// command-line options, e.g. {"--satellite", "IBEX", "--condition", "C2"}), deletes the latest_*
+// keys and answers with RPUSH on kSceneResetReplyPrefix + id (the asker BLPOPs it; it expires after
+// 60 s). A backend without the extension never answers: the asker times out and says so.
+inline constexpr const char* kSceneResetChannel = "spacemind.scene_reset";
+inline constexpr const char* kSceneResetReplyPrefix = "spacemind.scene_reset.reply.";
+struct SceneReset {
+  std::string id;                 // unique per request: [A-Za-z0-9_.-]{1,64}
+  std::vector<std::string> argv;  // the backend's options, as on its command line
+};
+struct SceneResetReply {
+  bool ok = false;
+  std::string error;              // why not, when !ok
+  std::uint64_t stamp_ns = 0;     // the reset: every capture of the new scene is stamped after it
+};
+std::string scene_reset_message(const SceneReset& r);
+std::optional<SceneReset> parse_scene_reset(const std::string& payload, std::string* error);
+std::string scene_reset_reply_message(const SceneResetReply& r);
+std::optional<SceneResetReply> parse_scene_reset_reply(const std::string& payload, std::string* error);
+
 }  // namespace sm::contract
