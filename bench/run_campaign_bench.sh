@@ -1,14 +1,15 @@
 #!/usr/bin/env bash
 # Campaign throughput, with the stand-in (a rule-based pilot, not a VLM):
-#  1. the cold path (each episode launches and tears down its deployment): episodes per minute and
-#     per-episode set-up (median, p99) for --jobs 1 and 2;
+#  1. cold (each episode launches and tears down its deployment) and warm (one deployment per job
+#     flies episode after episode): episodes per minute and per-episode set-up (median, p99) for
+#     --jobs 1 and 2;
 #  2. a shared endpoint shaped like a served VLM (1.5 s per call, 8 calls at once): episodes per
-#     hour against --jobs 1, 2, 4, 8.
-# Usage: bench/run_campaign_bench.sh [EPISODES]   (default 10 for part 1; part 2 runs 8 per setting)
+#     hour against --jobs 1, 2, 4, 8 (warm).
+# Usage: bench/run_campaign_bench.sh [EPISODES]   (default 20 for part 1; part 2 runs 8 per setting)
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 BIN="$ROOT/build/bin"
-N="${1:-10}"
+N="${1:-20}"
 WORK="$(mktemp -d /tmp/spacemind-campaign-bench-XXXXXX)"
 trap 'kill $STANDIN_PID 2>/dev/null || true; rm -rf "$WORK"' EXIT
 STANDIN_PID=
@@ -23,14 +24,17 @@ name: bench-cold
 args: {task: rendezvous-hold-front, satellite: CAPSTONE, mode: standard, condition: C1}
 repetitions: $N
 YAML
-echo "== cold path: $N rendezvous episodes (stand-in, not a VLM) =="
-printf "%-8s %16s %18s %15s %10s\n" jobs "episodes/min" "set-up median s" "set-up p99 s" "wall s"
-for j in 1 2; do
-  start=$(date +%s.%N)
-  "$BIN/spacemind" campaign run "$WORK/cold.yaml" --jobs "$j" --out "$WORK/cold-$j" > "$WORK/cold-$j.log"
-  end=$(date +%s.%N)
-  read -r epm med p99 < <(figure "$WORK/cold-$j")
-  printf "%-8s %16s %18s %15s %10.1f\n" "$j" "$epm" "$med" "$p99" "$(awk "BEGIN {print $end - $start}")"
+echo "== $N rendezvous episodes (stand-in, not a VLM) =="
+printf "%-6s %-8s %16s %18s %15s %10s\n" path jobs "episodes/min" "set-up median s" "set-up p99 s" "wall s"
+for path in cold warm; do
+  for j in 1 2; do
+    flag=(); [ "$path" = cold ] && flag=(--cold)
+    start=$(date +%s.%N)
+    "$BIN/spacemind" campaign run "$WORK/cold.yaml" --jobs "$j" "${flag[@]}" --out "$WORK/$path-$j" > "$WORK/$path-$j.log"
+    end=$(date +%s.%N)
+    read -r epm med p99 < <(figure "$WORK/$path-$j")
+    printf "%-6s %-8s %16s %18s %15s %10.1f\n" "$path" "$j" "$epm" "$med" "$p99" "$(awk "BEGIN {print $end - $start}")"
+  done
 done
 
 echo

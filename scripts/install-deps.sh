@@ -23,6 +23,8 @@ PACKAGES=(
   libyaml-cpp-dev
   # campaigns: the results database, the report's plots
   libsqlite3-dev gnuplot-nox
+  # campaigns on Slurm: the executor's client commands, and the single-node cluster its test starts
+  slurmctld slurmd slurm-client munge
   # services used by deployments and tests
   redis-server
   # tests and benchmarks

@@ -475,3 +475,72 @@ TEST(CampaignReport, TheStressTableSetsTheReferencesPhaseEResultsBesideOurs) {
   EXPECT_EQ(t[1][3], "1/2");
   EXPECT_EQ(t[1][4], std::to_string(pass) + "/" + std::to_string(runs));
 }
+
+// --executor slurm against a real single-node Slurm (munged, slurmctld and slurmd started here as
+// root on loopback by scripts/slurm-single-node.sh): the smoke campaign as a job array whose tasks
+// are warm workers writing into one database; the report is the local run's.
+TEST(CampaignSlurm, SmokeRunsAsAJobArrayOnARealSingleNodeCluster) {
+  if (::geteuid() != 0) GTEST_SKIP() << "the single-node Slurm cluster runs its daemons as root; run the suite as root";
+  for (const char* p : {"/usr/sbin/slurmctld", "/usr/sbin/slurmd", "/usr/sbin/munged", "/usr/bin/sbatch"})
+    if (!fs::exists(p)) GTEST_SKIP() << p << " is not installed (Debian: slurmctld slurmd slurm-client munge; scripts/install-deps.sh)";
+  const fs::path cluster = fs::path("/tmp") / ("sm-slurm-" + std::to_string(::getpid()));
+  const std::string script = sm::test::source_dir() + "/scripts/slurm-single-node.sh";
+  const std::string ctld = std::to_string(sm::test::free_loopback_port()), slurmd = std::to_string(sm::test::free_loopback_port());
+  sm::test::Subprocess start({script, "start", cluster.string(), ctld, slurmd});
+  ASSERT_EQ(start.wait_exit(60s), 0) << start.output();
+  struct Stop {
+    std::string script, dir;
+    ~Stop() {
+      sm::test::Subprocess stop({script, "stop", dir});
+      stop.wait_exit(30s);
+    }
+  } stop_cluster{script, cluster.string()};
+  const std::map<std::string, std::string> env = {{"SLURM_CONF", (cluster / "slurm.conf").string()}};
+
+  const fs::path out = temp_dir("smoke-slurm");
+  sm::test::Subprocess run({sm::test::spacemind_exe(), "campaign", "run", "smoke", "--executor", "slurm", "--jobs", "2", "--out", out.string()}, env);
+  ASSERT_EQ(run.wait_exit(300s), 0) << run.output();
+  EXPECT_NE(run.output().find("as Slurm job"), std::string::npos) << run.output();
+  EXPECT_NE(run.output().find("[   4/4]"), std::string::npos) << run.output();
+  const fs::path db = out / "results.sqlite";
+  const auto rows = query(db, "SELECT key, state, json_extract(timing, '$.worker') AS worker, json_extract(timing, '$.path') AS path FROM episodes");
+  ASSERT_EQ(rows.size(), 4u);
+  std::set<std::string> workers;
+  for (const auto& r : rows) {
+    EXPECT_EQ(r.at("state"), "done") << r.at("key");
+    EXPECT_EQ(r.at("path"), "warm");
+    EXPECT_TRUE(std::regex_match(r.at("worker"), std::regex("slurm-[0-9]+-[01]"))) << "an array task ran it: " << r.at("worker");
+    workers.insert(r.at("worker"));
+  }
+  EXPECT_EQ(workers.size(), 2u) << "two array tasks of two episodes each";
+  expect_isolated(db, "smoke");
+  // the report's tables from this database, as for a local run
+  sm::test::Subprocess rep({sm::test::spacemind_exe(), "campaign", "report", out.string()});
+  ASSERT_EQ(rep.wait_exit(60s), 0) << rep.output();
+  const auto summary = read_csv(out / "report" / "summary.csv");
+  EXPECT_EQ(summary[1][0], "done");
+  EXPECT_EQ(summary[1][1], "4");
+
+  // A runner killed with -9 leaves its array running; --resume follows the same job to the end
+  // (no episode re-run: the array's tasks still own them).
+  const fs::path out2 = temp_dir("resume-slurm");
+  const auto f = sm::test::write_temp_file("resume-slurm.yaml", "name: rs\nargs: {task: rendezvous-hold-front}\n"
+                                                                 "matrix: {satellite: [CAPSTONE, IBEX, BioSentinel, Huygens]}\n");
+  {
+    sm::test::Subprocess first({sm::test::spacemind_exe(), "campaign", "run", f, "--executor", "slurm", "--jobs", "1", "--out", out2.string()}, env);
+    ASSERT_TRUE(first.wait_for_output("[   1/4]", 120s)) << first.output();
+    first.signal(SIGKILL);
+    first.wait_exit(10s);
+  }
+  sm::test::Subprocess again({sm::test::spacemind_exe(), "campaign", "run", f, "--executor", "slurm", "--resume", "--out", out2.string()}, env);
+  ASSERT_EQ(again.wait_exit(300s), 0) << again.output();
+  EXPECT_NE(again.output().find("following Slurm job"), std::string::npos) << again.output();
+  for (const auto& r : query(out2 / "results.sqlite", "SELECT key, state, attempts FROM episodes")) {
+    EXPECT_EQ(r.at("state"), "done") << r.at("key");
+    EXPECT_EQ(r.at("attempts"), "1") << r.at("key");
+  }
+  // nothing left in the queue
+  sm::test::Subprocess q({"/usr/bin/squeue", "--noheader"}, env);
+  ASSERT_EQ(q.wait_exit(30s), 0);
+  EXPECT_EQ(q.output(), "");
+}

@@ -434,20 +434,26 @@ Report make_report(const nlohmann::json& meta, const std::vector<Row>& rows, con
     rep.tables.push_back(t);
     std::vector<double> wall, setup;
     double first = INFINITY, last = 0;
+    std::size_t warm = 0, launches = 0;
     for (const auto& r : rows) {
       if (!done(r)) continue;
+      if (r.timing.value("path", "") == "warm") ++warm;
+      if (r.timing.value("launched", false)) ++launches;
       if (r.timing.contains("wall_s") && r.timing["wall_s"].is_number()) wall.push_back(r.timing["wall_s"].get<double>());
       if (r.timing.contains("setup_s") && r.timing["setup_s"].is_number()) setup.push_back(r.timing["setup_s"].get<double>());
       first = std::min(first, r.started_at), last = std::max(last, r.finished_at);
     }
     Table tm{"timing", "Timing", {"figure", "value"}, {}, ""};
     tm.rows.push_back({"episodes done", std::to_string(wall.size())});
+    tm.rows.push_back({"of them warm (on a deployment that stayed up)", std::to_string(warm)});
+    tm.rows.push_back({"deployment launches", std::to_string(launches)});
     tm.rows.push_back({"episode wall time, median (s)", fmt(median(wall), 2)});
     tm.rows.push_back({"episode wall time, p99 (s)", fmt(quantile(wall, 0.99), 2)});
     tm.rows.push_back({"per-episode set-up, median (s)", fmt(median(setup), 3)});
     tm.rows.push_back({"per-episode set-up, p99 (s)", fmt(quantile(setup, 0.99), 3)});
     tm.rows.push_back({"episodes per minute (first start to last end)", wall.empty() || last <= first ? "-" : fmt(60.0 * wall.size() / (last - first), 1)});
-    tm.note = "Set-up: from starting the episode to the end of its first step, less that step's model call.";
+    tm.note = "Set-up: from starting the episode (cold: launching its deployment; warm: its begin, a relaunch included) to the end "
+              "of its first step, less that step's model call.";
     rep.tables.push_back(tm);
   }
   return rep;
