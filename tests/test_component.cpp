@@ -118,6 +118,10 @@ TEST_F(ComponentTest, BeginEpisodeSetsTheParamsAllOrNoneAndAFixedOneRefusesIt) {
   auto same = send("camera", "begin_episode", R"({"params": {"rate_hz": "12", "width": "8"}})");
   ASSERT_TRUE(same.has_value());
   EXPECT_TRUE(same->accepted()) << "an unchanged fixed param is no change: " << same->message();
+  auto spelt = send("camera", "begin_episode", R"({"params": {"width": "08", "rate_hz": "12.0"}})");
+  ASSERT_TRUE(spelt.has_value());
+  EXPECT_TRUE(spelt->accepted()) << "the same value spelt otherwise is no change: " << spelt->message();
+  EXPECT_EQ(spelt->message(), "episode begun");
   auto fixed = send("camera", "begin_episode", R"({"params": {"rate_hz": "30", "width": "16"}})");
   ASSERT_TRUE(fixed.has_value());
   EXPECT_FALSE(fixed->accepted());

@@ -2,6 +2,9 @@
 // no stale frames, DDS -> Redis in radians, malformed payloads rejected with a reason, Redis restart.
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <thread>
+
 #include "spacemind/redis/client.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
@@ -281,3 +284,64 @@ TEST_F(GatewayTest, PoseChangeOnDdsIsPublishedToRedisInRadians) {
 }
 
 }  // namespace
+
+// Warm episodes fail closed: the gateway refuses an episode whose scene no backend reset (nobody
+// listens for the reset, the backend refuses it, or never answers), so no episode flies in the
+// last one's scene; a backend that answers ok lets it begin.
+TEST_F(GatewayTest, AWarmEpisodeIsRefusedUnlessTheBackendResetTheScene) {
+  sm::bus::Client<sm::Command, sm::CommandAck> commands(*world_, sm::topics::kCommandService);
+  ASSERT_TRUE(commands.wait_for_service(10s));
+  auto begin = [&](const std::string& args) {
+    sm::Command c;
+    c.target("gateway_redis");
+    c.name("begin_episode");
+    c.args_json(args);
+    return commands.call(c, 10s);
+  };
+  const std::string scene = R"({"scene": ["sm-sim", "--satellite", "IBEX"], "params": {"scene_reset_timeout_s": "0.5"}})";
+  auto nobody = begin(scene);
+  ASSERT_TRUE(nobody);
+  EXPECT_FALSE(nobody->accepted());
+  EXPECT_NE(nobody->message().find("no backend listens"), std::string::npos) << nobody->message();
+
+  // a backend: listens on the reset channel and answers as told
+  std::atomic<int> mode{0};  // 0: refuse, 1: stay silent, 2: ok
+  std::atomic<bool> done{false};
+  sm::redis::Client sub, answer;
+  std::string err;
+  ASSERT_TRUE(sub.connect({"127.0.0.1", redis_.port()}, &err)) << err;
+  ASSERT_TRUE(answer.connect({"127.0.0.1", redis_.port()}, &err)) << err;
+  ASSERT_TRUE(sub.subscribe({ct::kSceneResetChannel}, &err)) << err;
+  std::thread backend([&] {
+    while (!done) {
+      std::vector<sm::redis::Message> msgs;
+      std::string e;
+      if (!sub.read_messages(&msgs, 100, &e)) return;
+      for (const auto& m : msgs) {
+        auto r = ct::parse_scene_reset(m.payload, &e);
+        if (!r || mode == 1) continue;
+        ct::SceneResetReply rep;
+        rep.ok = mode == 2;
+        rep.error = mode == 2 ? "" : "unknown satellite 'IBEX2'";
+        rep.stamp_ns = 42;
+        answer.command({"RPUSH", std::string(ct::kSceneResetReplyPrefix) + r->id, ct::scene_reset_reply_message(rep)}, &e);
+      }
+    }
+  });
+  auto refused = begin(scene);
+  ASSERT_TRUE(refused);
+  EXPECT_FALSE(refused->accepted());
+  EXPECT_NE(refused->message().find("refused by the backend: unknown satellite"), std::string::npos) << refused->message();
+  mode = 1;
+  auto silent = begin(scene);
+  ASSERT_TRUE(silent);
+  EXPECT_FALSE(silent->accepted());
+  EXPECT_NE(silent->message().find("did not answer within 0.500 s"), std::string::npos) << silent->message();
+  mode = 2;
+  auto ok = begin(scene);
+  ASSERT_TRUE(ok);
+  EXPECT_TRUE(ok->accepted()) << ok->message();
+  EXPECT_EQ(gw_->counter("scene_resets"), 1u);
+  done = true;
+  backend.join();
+}

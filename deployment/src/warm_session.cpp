@@ -85,10 +85,10 @@ Resolved resolve(const Deployment& d) {
   return r;
 }
 
-// What the next episode changes on a running deployment, or why it cannot.
+// What the next episode sets on a running deployment, or why it cannot.
 struct Plan {
   std::string relaunch;                            // non-empty: why the deployment must be relaunched
-  std::map<std::string, json> params;              // component -> {param: value} that changed
+  std::map<std::string, json> params;              // component -> {param: value}, every one the file sets
   std::optional<std::vector<std::string>> scene;   // the backend's options for its scene reset
 };
 
@@ -122,7 +122,15 @@ Plan plan(const Resolved& cur, const Resolved& next) {
         for (const auto& s : info->params)
           if (s.name == pname) spec = &s;
       if (!spec || !spec->runtime) return p.relaunch = name + "." + pname + " cannot change while running", p;
-      p.params[name][pname] = v.text;
+    }
+    // every value, not only the changed ones: a process the launcher restarted came back with the
+    // launch's values, and begin_episode skips what is already set
+    for (const auto& [pname, v] : after) {
+      const ParamSpec* spec = nullptr;
+      if (info)
+        for (const auto& sp : info->params)
+          if (sp.name == pname) spec = &sp;
+      if (!v.needs_service && spec && spec->runtime) p.params[name][pname] = v.text;
     }
   }
   return p;

@@ -271,7 +271,9 @@ CommandResult Component::begin_episode(const nlohmann::json& args) {
         return {false, "begin_episode: " + type_ + " has no parameter '" + pname + "'"};
       }
       const std::string before = to_text(ctx_.params.value(pname));
-      if (before == text) continue;
+      std::string perr;
+      const auto parsed = parse_param(*spec, text, &perr);
+      if (parsed && to_text(*parsed) == before) continue;  // the same value ("3.0" is 3)
       if (const std::string err = ctx_.params.set(pname, text); !err.empty()) {
         restore();
         return {false, "begin_episode: " + err};
