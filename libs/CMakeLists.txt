@@ -72,3 +72,9 @@ find_package(SQLite3 REQUIRED)
 add_library(sm_campaign STATIC campaign/src/campaign.cpp campaign/src/results.cpp campaign/src/report.cpp campaign/src/domain_lease.cpp)
 target_include_directories(sm_campaign PUBLIC campaign/include)
 target_link_libraries(sm_campaign PUBLIC nlohmann_json::nlohmann_json PRIVATE SQLite::SQLite3 yaml-cpp sm_paths sm_cli sm_codec)
+
+# Skill self-evolution, the pure logic: the mutation schema, the quality gate and its text
+# measures, and the learned-skill store (versioned files, the audit log, retrieval, outcomes).
+add_library(sm_evolution STATIC evolution/src/gate.cpp evolution/src/store.cpp)
+target_include_directories(sm_evolution PUBLIC evolution/include)
+target_link_libraries(sm_evolution PUBLIC nlohmann_json::nlohmann_json sm_skills PRIVATE sm_paths yaml-cpp)

@@ -117,3 +117,7 @@ target_link_libraries(sm_campaign_tests PRIVATE sm_test_support sm_campaign SQLi
 target_compile_definitions(sm_campaign_tests PRIVATE SM_STANDIN_EXE="$<TARGET_FILE:sm-vlm-standin>")
 add_dependencies(sm_campaign_tests spacemind sm-sim sm-vlm-standin)
 gtest_discover_tests(sm_campaign_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 300)
+
+add_executable(sm_evolution_tests test_evolution.cpp)
+target_link_libraries(sm_evolution_tests PRIVATE sm_evolution sm_skills sm_tools sm_test_support GTest::gtest_main)
+gtest_discover_tests(sm_evolution_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
