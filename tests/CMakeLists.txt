@@ -119,5 +119,6 @@ add_dependencies(sm_campaign_tests spacemind sm-sim sm-vlm-standin)
 gtest_discover_tests(sm_campaign_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 300)
 
 add_executable(sm_evolution_tests test_evolution.cpp)
+add_dependencies(sm_evolution_tests spacemind)
 target_link_libraries(sm_evolution_tests PRIVATE sm_evolution sm_skills sm_tools sm_test_support GTest::gtest_main)
 gtest_discover_tests(sm_evolution_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)

@@ -367,3 +367,52 @@ TEST(LearnedStore, RetrievalRanksByTriggerWithinTheExactScopeAndBadSkillsAreDisa
   EXPECT_TRUE(store.auto_disable("rendezvous-hold-front", "standard", 10, 2).empty()) << "dark-exposure was never applied";
   fs::remove_all(ws);
 }
+
+// The operator's view: list, show, diff, revert and disable a workspace's learned skills from the
+// command line; revert and disable are audited.
+TEST(SkillsCli, ListShowDiffRevertAndDisableAWorkspace) {
+  const fs::path ws = temp_ws("cli");
+  {
+    LearnedStore store(ws.string(), "rendezvous-hold-front");
+    Mutation m = create("close-steps", "the range is under 4 m", "Halve the step size.");
+    store.apply(m, gate(m), "ep-1");
+    m.decision_type = "overlay";
+    m.parent_skill = "close-steps";
+    m.rule = "Use steps of at most 1 m.";
+    store.apply(m, gate(m, store.learned()), "ep-2");
+  }
+  auto run = [&](std::vector<std::string> args) {
+    args.insert(args.begin(), sm::test::spacemind_exe());
+    sm::test::Subprocess p(args);
+    const int rc = p.wait_exit(std::chrono::seconds(30));
+    return std::make_pair(rc, p.output());
+  };
+  auto [rc, out] = run({"skills", "list", ws.string()});
+  ASSERT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("close-steps"), std::string::npos) << out;
+  EXPECT_NE(out.find("v2"), std::string::npos) << out;
+  EXPECT_NE(out.find("audit: 2 entries (2 accepted)"), std::string::npos) << out;
+  std::tie(rc, out) = run({"skills", "diff", ws.string(), "close-steps"});
+  ASSERT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("- Halve the step size."), std::string::npos) << out;
+  EXPECT_NE(out.find("+ Use steps of at most 1 m."), std::string::npos) << out;
+  std::tie(rc, out) = run({"skills", "show", ws.string(), "close-steps", "--version", "1"});
+  ASSERT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("version: 1"), std::string::npos) << out;
+  std::tie(rc, out) = run({"skills", "revert", ws.string(), "close-steps", "--version", "1"});
+  ASSERT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("version 1 restored as version 3"), std::string::npos) << out;
+  std::tie(rc, out) = run({"skills", "disable", ws.string(), "close-steps", "--reason", "it overshoots"});
+  ASSERT_EQ(rc, 0) << out;
+  LearnedStore store(ws.string(), "rendezvous-hold-front");
+  ASSERT_EQ(store.learned().size(), 1u);
+  EXPECT_EQ(store.learned()[0].status, "disabled");
+  EXPECT_NE(store.learned()[0].body.find("Halve the step size."), std::string::npos) << "the reverted text, disabled";
+  EXPECT_EQ(store.audit().back()["verdict"]["reason"], "operator: it overshoots");
+  std::tie(rc, out) = run({"skills", "revert", ws.string(), "close-steps", "--version", "7"});
+  EXPECT_EQ(rc, 1);
+  std::tie(rc, out) = run({"skills", "list", "/nonexistent"});
+  EXPECT_EQ(rc, 1);
+  EXPECT_NE(out.find("not a learned-skill workspace"), std::string::npos) << out;
+  fs::remove_all(ws);
+}

@@ -25,6 +25,7 @@
 #include "prompt_cmd.hpp"
 #include "run_cmd.hpp"
 #include "campaign_cmd.hpp"
+#include "skills_cmd.hpp"
 #include "spacemind/codec/buffers.hpp"
 
 #include <csignal>
@@ -46,6 +47,8 @@ int usage() {
                "                (one closed-loop episode; --set passes any <arg> of deployment/episode.xml)\n"
                "  spacemind campaign list | run NAME|FILE [--jobs N] [--executor local|slurm] [--cold] [--resume] [--out DIR] | status NAME | report NAME\n"
                "                (the paper's experiments: campaigns/*.yaml into SQLite, then its tables and plots)\n"
+               "  spacemind skills list|show|diff|revert|disable|audit WORKSPACE [NAME]\n"
+               "                (a learned-skill workspace: versions, diffs, the audit log)\n"
                "  spacemind prompt [--task T] [--mode standard|react|prospective] [--role main|planner|selector]\n"
                "                   [--tool-profile P] [--skills TASK_SKILL,HELPER...] [--satellite S]   (what the model sees)\n"
                "  spacemind command --domain N --target NAME|* --name CMD [--args JSON] [--timeout S]\n"
@@ -116,6 +119,9 @@ const std::map<std::string, Subcommand>& subcommands() {
                      O{"vlm-url", "URL", "an OpenAI-compatible endpoint every episode shares"}, O{"model-id", "NAME", "the model that endpoint serves"},
                      O{"limit", "N", "start at most N episodes this time"}, O{"timeout", "S", "each episode's longest wait for its verdict"}},
                     2, "list | run NAME|FILE | status NAME|DIR | report NAME|DIR | worker DIR"}},
+      {"skills", {{O{"version", "N", "a version of the skill"}, O{"from", "N", "diff: the older version"}, O{"to", "N", "diff: the newer version"},
+                   O{"reason", "TEXT", "disable: why (goes into the audit log)"}},
+                  3, "list|show|diff|revert|disable|audit WORKSPACE [NAME]"}},
   };
   return s;
 }
@@ -348,6 +354,7 @@ int main(int argc, char** argv) {
     if (sub == "prompt") return sm::cli::cmd_prompt(a.opts);
     if (sub == "run") return sm::cli::cmd_run(a.opts, self_exe());
     if (sub == "campaign") return sm::cli::cmd_campaign(a.positional, a.opts, self_exe());
+    if (sub == "skills") return sm::cli::cmd_skills(a.positional, a.opts);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "spacemind %s: %s\n", sub.c_str(), e.what());
     return 1;
