@@ -350,9 +350,9 @@ TEST(LearnedStore, RetrievalRanksByTriggerWithinTheExactScopeAndBadSkillsAreDisa
   for (const auto& s : all)
     if (s.name == "close-steps") close = &s;
   ASSERT_NE(close, nullptr);
-  const std::string c = LearnedStore::compact(*close);
-  EXPECT_NE(c.find("Trigger: lidar range under 4 m"), std::string::npos) << c;
-  EXPECT_NE(c.find("Rule: Halve the step size."), std::string::npos) << c;
+  const std::string c = sm::skills::compact_learned(*close);  // how the prompt shows it
+  EXPECT_NE(c.find("Trigger:\nlidar range under 4 m"), std::string::npos) << c;
+  EXPECT_NE(c.find("Rule:\nHalve the step size."), std::string::npos) << c;
   // outcomes: with close-steps two failures, without it two successes -> disabled, and why
   for (int i = 0; i < 2; ++i) {
     store.record_outcome("w" + std::to_string(i), "rendezvous-hold-front", "standard", false, {{"close-steps", 1, 0}});

@@ -62,16 +62,6 @@ std::string body_of(const Mutation& m, const std::string& evidence_default) {
          "\n\n# Rule\n" + m.rule + "\n\n# Constraints\n" + m.constraints + "\n\n# Evidence\n" + or_default(m.evidence, evidence_default) + "\n";
 }
 
-std::string section(const skills::Skill& s, const std::string& name) {
-  for (const auto& [h, t] : s.sections)
-    if (h == name) {
-      std::string x = t;
-      while (!x.empty() && (x.back() == '\n' || x.back() == ' ')) x.pop_back();
-      return x;
-    }
-  return "";
-}
-
 // A rewritten base skill: its front matter (name, description, metadata: still routable) with the
 // learned fields set, and the new body.
 std::string render_rewrite(const skills::Skill& base, const Mutation& m, int version, const std::string& origin, const std::string& snapshot) {
@@ -308,11 +298,6 @@ std::vector<AppliedSkill> LearnedStore::retrieve(const std::string& task, const 
   std::sort(out.begin(), out.end(), [](const AppliedSkill& a, const AppliedSkill& b) { return a.score != b.score ? a.score > b.score : a.name < b.name; });
   if (out.size() > k) out.resize(k);
   return out;
-}
-
-std::string LearnedStore::compact(const skills::Skill& s) {
-  return "## Learned skill: " + s.name + " (v" + std::to_string(s.version) + ")\nIntent: " + section(s, "intent") + "\nTrigger: " +
-         section(s, "trigger") + "\nRule: " + section(s, "rule") + "\nConstraints: " + section(s, "constraints") + "\n";
 }
 
 std::vector<std::string> LearnedStore::auto_disable(const std::string& task, const std::string& mode, std::size_t window, std::size_t min_each) {

@@ -62,9 +62,8 @@ class LearnedStore {
   // task and mode (case-insensitive, exact), ranked as the spec does (4 + trigger score +
   // min(0.1 x version, 1); trigger score 0.5 when the trigger has no tokens, else
   // min(1.5 x shared tokens, 6)), then by name.
+  // (The prompt shows them in skills::compact_learned's form.)
   std::vector<AppliedSkill> retrieve(const std::string& task, const std::string& mode, const std::string& query, std::size_t k = 3) const;
-  // The compact form injected into a prompt.
-  static std::string compact(const skills::Skill& s);
 
   // Disables every active learned skill of this task and mode whose episodes over the last
   // `window` outcomes did worse than those without it (at least min_each of each kind); the audit
