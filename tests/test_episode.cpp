@@ -348,3 +348,32 @@ TEST(Episode, AnAbortEndsTheEpisodeAsAborted) {
   EXPECT_EQ(s.state(), sm::EPISODE_ABORTED);
   EXPECT_TRUE(e.model.requests.empty());
 }
+
+// Self-evolution: the learned skills retrieved for an episode are in every prompt of it, in the
+// compact Intent/Trigger/Rule form, byte-identical from step to step, and the episode records
+// which (and which version) it applied.
+TEST(Episode, LearnedSkillsAreInEveryPromptOfTheEpisodeAndRecorded) {
+  Episode e;
+  const std::string text =
+      "---\nname: close-steps\ndescription: \"Learned create skill\"\nsource: learned\ntask_scope: [\"rendezvous-hold-front\"]\n"
+      "run_mode_scope: [\"standard\"]\ntrigger_condition: \"the range is under 4 m\"\ndecision_type: create\nversion: 2\n"
+      "origin_episode_id: \"e1\"\nbase_snapshot_id: \"b\"\nstatus: active\n---\n# Intent\nStop overshooting.\n\n# Trigger\nthe range is under 4 m\n\n"
+      "# Rule\nUse steps of at most 1 m.\n\n# Constraints\nStay within the step limit.\n\n# Evidence\nEpisode e1.\n";
+  e.cfg.learned.push_back(sm::skills::parse_skill(text, "close-steps/SKILL.md", "close-steps"));
+  e.cfg.learned_scores.push_back(7.2);
+  e.model.script = {tool_call("set_position", move(1.0)), tool_call("set_position", move(0.5)),
+                    tool_call("terminate_navigation", {{"reason", "holding"}})};
+  e.run();
+  ASSERT_EQ(e.model.requests.size(), 3u);
+  EXPECT_NE(e.model.requests[0].system.find("Rule:\nUse steps of at most 1 m."), std::string::npos) << e.model.requests[0].system;
+  EXPECT_EQ(e.model.requests[0].system.find("Episode e1."), std::string::npos) << "the evidence stays in the file, not the prompt";
+  for (const auto& r : e.model.requests) EXPECT_EQ(r.system, e.model.requests[0].system) << "byte-identical within the episode";
+  const json start = json::parse(e.sink.statuses.front().summary_json());
+  ASSERT_EQ(start["learned_skills"].size(), 1u);
+  EXPECT_EQ(start["learned_skills"][0]["name"], "close-steps");
+  EXPECT_EQ(start["learned_skills"][0]["version"], 2);
+  Episode plain;
+  plain.model.script = {tool_call("terminate_navigation", {{"reason", "holding"}})};
+  plain.run();
+  EXPECT_EQ(plain.model.requests[0].system.find("close-steps"), std::string::npos);
+}

@@ -355,9 +355,10 @@ TEST(LearnedStore, RetrievalRanksByTriggerWithinTheExactScopeAndBadSkillsAreDisa
   EXPECT_NE(c.find("Rule:\nHalve the step size."), std::string::npos) << c;
   // outcomes: with close-steps two failures, without it two successes -> disabled, and why
   for (int i = 0; i < 2; ++i) {
-    store.record_outcome("w" + std::to_string(i), "rendezvous-hold-front", "standard", false, {{"close-steps", 1, 0}});
-    store.record_outcome("n" + std::to_string(i), "rendezvous-hold-front", "standard", true, {});
+    store.record_outcome("w" + std::to_string(i), "rendezvous-hold-front", "standard", false, "collision", {{"close-steps", 1, 0}});
+    store.record_outcome("n" + std::to_string(i), "rendezvous-hold-front", "standard", true, "", {});
   }
+  EXPECT_EQ(store.recent_failures("rendezvous-hold-front", "standard"), "collision success collision success ");
   EXPECT_EQ(store.auto_disable("rendezvous-hold-front", "standard", 10, 2), std::vector<std::string>{"close-steps"});
   bool audited = false;
   for (const auto& a : store.audit())

@@ -11,6 +11,7 @@
 #include "spacemind/atomic_file.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
+#include "spacemind/evolution/store.hpp"
 #include "spacemind/paths.hpp"
 #include "spacemind/vlm/endpoint.hpp"
 
@@ -50,6 +51,8 @@ class Agent : public Component {
             ParamSpec::Int("keyframe_every", 10, "steps", "a key frame every N steps (plus the first and last)").range(1, 1000),
             ParamSpec::Bool("route", true, "ask the skill gateway to route (false: it gives the task's declared skills)"),
             ParamSpec::Bool("auto_start", true, "start the episode when activated"),
+            ParamSpec::String("learned_workspace", "", "self-evolution: the learned-skill workspace whose skills this episode may apply (empty: none)"),
+            ParamSpec::Int("learned_top_k", 3, "", "self-evolution: learned skills applied at most").range(0, 20),
             ParamSpec::String("manifest", "", "the manifest (empty: the shipped config/manifest.json)").fixed(),
             ParamSpec::String("skills_dirs", "", "skill roots, ':'-separated (empty: the shipped skills/)").fixed(),
             ParamSpec::String("tool_profiles", "", "tool profiles (empty: the shipped config/tool_profiles.json)").fixed(),
@@ -290,6 +293,7 @@ class Agent : public Component {
     thread_ = std::thread([this] {
       EpisodeConfig cfg = config();
       try {
+        retrieve_learned(cfg);
         auto model = vlm::endpoint_client(params());
         cfg.model_alias = model->config().alias;
         cfg.model_id = model->config().model;
@@ -317,6 +321,22 @@ class Agent : public Component {
     abort_ = true;
     cv_.notify_all();
     if (thread_.joinable()) thread_.join();
+  }
+
+  // Self-evolution: the top-k learned skills of the workspace for this task and mode, ranked by
+  // their trigger against the task and the recent failures (libs/evolution/store.hpp).
+  void retrieve_learned(EpisodeConfig& cfg) const {
+    const std::string ws = params().get_string("learned_workspace");
+    if (ws.empty() || params().get_int("learned_top_k") == 0) return;
+    const std::string bound = evolution::LearnedStore::bound_task(ws);
+    if (!bound.empty() && bound != cfg.task) throw std::runtime_error("learned workspace " + ws + " is bound to task " + bound + ", not " + cfg.task);
+    evolution::LearnedStore store(ws, bound);
+    const auto picked = store.retrieve(cfg.task, cfg.mode, cfg.user_task + " " + store.recent_failures(cfg.task, cfg.mode),
+                                       static_cast<std::size_t>(params().get_int("learned_top_k")));
+    const auto all = store.learned();
+    for (const auto& p : picked)
+      for (const auto& s : all)
+        if (s.name == p.name) cfg.learned.push_back(s), cfg.learned_scores.push_back(p.score);
   }
 
   EpisodeConfig config() const {

@@ -148,13 +148,20 @@ namespace {
   if (!route) return finish(::sm::EPISODE_ABORTED, "aborted", "no skill route: " + route_error, none);
   std::vector<std::string> routed{route->task_skill};
   routed.insert(routed.end(), route->helpers.begin(), route->helpers.end());
+  std::vector<const skills::Skill*> learned;
+  json learned_json = json::array();
+  for (std::size_t i = 0; i < cfg_.learned.size(); ++i) {
+    learned.push_back(&cfg_.learned[i]);
+    learned_json.push_back({{"name", cfg_.learned[i].name}, {"version", cfg_.learned[i].version},
+                            {"score", i < cfg_.learned_scores.size() ? json(cfg_.learned_scores[i]) : json(nullptr)}});
+  }
   ModePrompts prompts;
   if (mode == "prospective") {
-    prompts.planner = episode_prompt(manifest_, catalogue_, mode, "planner", routed, {}, mcp_tools);
-    prompts.selector = episode_prompt(manifest_, catalogue_, mode, "selector", routed, {}, mcp_tools);
+    prompts.planner = episode_prompt(manifest_, catalogue_, mode, "planner", routed, learned, mcp_tools);
+    prompts.selector = episode_prompt(manifest_, catalogue_, mode, "selector", routed, learned, mcp_tools);
     prompts.main.tools = openai_tools(mcp_tools);  // the actions' schemas
   } else {
-    prompts.main = episode_prompt(manifest_, catalogue_, mode, "main", routed, {}, mcp_tools);
+    prompts.main = episode_prompt(manifest_, catalogue_, mode, "main", routed, learned, mcp_tools);
   }
   StepRunner runner(io_.model, [this](const std::string& t, const json& a) { return io_.tools.call(t, a); });
   io_.model.prepare(first->image);  // before the first step, not during it
@@ -165,7 +172,7 @@ namespace {
   codec::Fnv1a prompt_hash;
   for (const auto* part : {&prompts.main, &prompts.planner, &prompts.selector}) prompt_hash.add(part->system).add(part->tools.dump());
   json start = {{"route", route_json}, {"tool_profile", profile_name}, {"model", cfg_.model_alias}, {"model_id", cfg_.model_id},
-                {"prompt_hash", prompt_hash.hex()}, {"learned_skills", json::array()}};
+                {"prompt_hash", prompt_hash.hex()}, {"learned_skills", learned_json}};
   ::sm::EpisodeStatus starting = make_status(::sm::EPISODE_STARTING, 0, "", start);
   io_.sink.status(starting);
   io_.sink.event(::sm::Severity::SEVERITY_INFO, "episode_started",

@@ -128,6 +128,10 @@ struct EpisodeConfig {
   int keyframe_every = 10;
   bool route = true;            // false: the task's declared skills, without a routing call
   double max_wall_s = 0;        // > 0: the episode ends as wall_time_exceeded after this long
+  // learned skills retrieved for this episode (self-evolution), in rank order, with their
+  // retrieval scores: shown in every prompt of the episode (byte-identical within it) and recorded
+  std::vector<skills::Skill> learned;
+  std::vector<double> learned_scores;
 };
 
 struct Interfaces {

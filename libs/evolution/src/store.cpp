@@ -270,12 +270,27 @@ json LearnedStore::apply(const Mutation& proposed, const GateVerdict& v, const s
   return entry;
 }
 
+std::string LearnedStore::bound_task(const std::string& dir) {
+  auto j = json::parse(read(fs::path(dir) / "workspace.json"), nullptr, false);
+  return j.is_object() ? j.value("task", "") : "";
+}
+
+std::string LearnedStore::recent_failures(const std::string& task, const std::string& mode, std::size_t last) const {
+  std::vector<std::string> f;
+  for (const auto& o : outcomes())
+    if (o.value("task", "") == task && o.value("mode", "") == mode) f.push_back(o.value("success", false) ? "success" : o.value("failure", ""));
+  std::string out;
+  for (std::size_t i = f.size() > last ? f.size() - last : 0; i < f.size(); ++i) out += f[i] + " ";
+  return out;
+}
+
 void LearnedStore::record_outcome(const std::string& episode_id, const std::string& task, const std::string& mode, bool success,
-                                  const std::vector<AppliedSkill>& applied) {
+                                  const std::string& failure, const std::vector<AppliedSkill>& applied) {
   WriteLock lock(dir_);
   json a = json::array();
   for (const auto& s : applied) a.push_back({{"name", s.name}, {"version", s.version}});
-  append("outcomes.jsonl", {{"at", now_s()}, {"episode_id", episode_id}, {"task", task}, {"mode", mode}, {"success", success}, {"applied", a}});
+  append("outcomes.jsonl", {{"at", now_s()}, {"episode_id", episode_id}, {"task", task}, {"mode", mode}, {"success", success},
+                            {"failure", failure}, {"applied", a}});
 }
 
 std::vector<AppliedSkill> LearnedStore::retrieve(const std::string& task, const std::string& mode, const std::string& query, std::size_t k) const {

@@ -56,7 +56,11 @@ class LearnedStore {
   // The episode's outcome and the learned skills it had (outcome tracking; the spec's
   // applied_next_episode / success_after_apply, kept as a log rather than edits).
   void record_outcome(const std::string& episode_id, const std::string& task, const std::string& mode, bool success,
-                      const std::vector<AppliedSkill>& applied);
+                      const std::string& failure, const std::vector<AppliedSkill>& applied);
+  // The retrieval query of the next episode of task and mode: the failure modes of its last 5.
+  std::string recent_failures(const std::string& task, const std::string& mode, std::size_t last = 5) const;
+  // The task a workspace is bound to ("" when shared or when there is no workspace yet).
+  static std::string bound_task(const std::string& dir);
 
   // The top k learned skills for an episode: active, source learned or overlay, scopes matching
   // task and mode (case-insensitive, exact), ranked as the spec does (4 + trigger score +
