@@ -28,7 +28,8 @@ add_subdirectory(skill_gateway)
 add_subdirectory(memory)
 add_subdirectory(referee)
 add_subdirectory(agent)
+add_subdirectory(evolution)
 
 # Every library that registers component types; programs hosting components link these with
 # "$<LINK_LIBRARY:WHOLE_ARCHIVE,${SM_COMPONENT_LIBS}>" so the registrations are kept.
-set(SM_COMPONENT_LIBS "sm_components,sm_gateway,sm_control,sm_perception,sm_knowledge,sm_tools_component,sm_skill_gateway,sm_memory,sm_referee,sm_agent" CACHE INTERNAL "")
+set(SM_COMPONENT_LIBS "sm_components,sm_gateway,sm_control,sm_perception,sm_knowledge,sm_tools_component,sm_skill_gateway,sm_memory,sm_referee,sm_agent,sm_evolution_component" CACHE INTERNAL "")

@@ -6,6 +6,7 @@
 #include "health_monitor.hpp"
 #include "spacemind/core/executor.hpp"
 #include "spacemind/core/params.hpp"
+#include "support/test_support.hpp"
 
 using namespace std::chrono_literals;
 
@@ -164,4 +165,14 @@ TEST(HeartbeatTracker, NewPidForAKnownComponentIsARestart) {
   EXPECT_EQ(c[0].entry.pid, 200);
   EXPECT_DOUBLE_EQ(c[0].silent_for_s, 1.0);
   EXPECT_TRUE(t.check(t0 + 2s, 2.5s).empty());
+}
+
+// The test support's Subprocess: once wait_exit() returns, output() holds everything written to
+// the child's stdout until the pipe closes (bounded), not only what the reader had read when the
+// exit was seen: a run's closing OUTCOME line was missed that way once in CI, the episode itself a
+// success. Here the last bytes come 0.3 s after the child's exit, from what it left behind.
+TEST(Subprocess, OutputAfterWaitExitHoldsEverythingWrittenUntilThePipeCloses) {
+  sm::test::Subprocess p({"/bin/sh", "-c", "printf first; (sleep 0.3; printf last) & exit 0"});
+  ASSERT_EQ(p.wait_exit(std::chrono::seconds(30)), 0);
+  EXPECT_EQ(p.output(), "firstlast");
 }

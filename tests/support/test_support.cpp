@@ -206,6 +206,12 @@ int Subprocess::wait_exit(std::chrono::milliseconds timeout) {
     // Polling the child's state: waitpid has no timeout form.
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
+  // The child's last words may still be in the pipe: wait (bounded: a grandchild could keep it
+  // open) until the reader has read to its end, so output() after wait_exit() has everything.
+  {
+    std::unique_lock<std::mutex> l(mu_);
+    cv_.wait_for(l, std::chrono::seconds(5), [&] { return eof_; });
+  }
   if (WIFEXITED(status_)) return WEXITSTATUS(status_);
   if (WIFSIGNALED(status_)) return 128 + WTERMSIG(status_);
   return -1;
