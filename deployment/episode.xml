@@ -32,6 +32,7 @@
   <arg name="knowledge" default="true" doc="ablation: false makes knowledge_base report that none is available"/>
   <arg name="routing" default="true" doc="ablation: false skips the routing call (the task's declared skills)"/>
   <arg name="flavour" default="airsim" doc="capture semantics of the simulated backend: airsim, threejs or agv"/>
+  <arg name="learned_workspace" default="" doc="self-evolution: the learned-skill workspace the agent applies and the evolution component writes (empty: evolution off)"/>
   <arg name="auto_start" default="true" doc="false: the agent waits for a begin_episode command (warm episodes: the campaign runner keeps the deployment up)"/>
 
   <defaults>
@@ -90,6 +91,7 @@
       <param name="max_wall_s" value="${arg.max_wall_s}"/>
       <param name="route" value="${arg.routing}"/>
       <param name="auto_start" value="${arg.auto_start}"/>
+      <param name="learned_workspace" value="${arg.learned_workspace}"/>
     </component>
   </process>
 
@@ -97,6 +99,15 @@
     <component name="referee" type="referee.Referee">
       <param name="judge" value="${arg.judge}"/>
       <param name="anomaly" value="${arg.anomaly}"/>
+    </component>
+  </process>
+
+  <!-- self-evolution: reflects on each verdict when learned_workspace is set (else it only listens) -->
+  <process name="evolution">
+    <component name="evolution" type="evolution.Evolution">
+      <param name="workspace" value="${arg.learned_workspace}"/>
+      <param name="task" value="${arg.task}"/>
+      <param name="mode" value="${arg.mode}"/>
     </component>
   </process>
 

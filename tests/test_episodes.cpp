@@ -552,3 +552,33 @@ TEST(Episodes, AHostileModelEndsEveryEpisodeWithANamedOutcomeAndNoUnsafeMotion) 
   }
   EXPECT_GE(model.requests(), 13) << "every scripted misbehaviour was served at least once";
 }
+
+// Self-evolution end to end, with the stand-in (a rule-based pilot, not a VLM) whose base policy
+// has a documented weakness: without a LiDAR range it stops when the target spans 60% of the image
+// width, short of the band for a large target. Round 1 fails; the reflection writes a rule; the
+// gate accepts it; round 2, with the rule in its prompt, succeeds; without it, round 2 fails again.
+// The mutation reaches the ground side (the run's Cyclone follower prints it).
+TEST(Episodes, AFailedRoundTeachesARuleThatTheNextRoundFollowsOnlyFromItsPrompt) {
+  const fs::path ws = fs::path(sm::test::write_temp_file("evolution/.keep", "")).parent_path() / ("ws-" + std::to_string(::getpid()));
+  fs::remove_all(ws);
+  const std::vector<std::string> args = {"--satellite", "Huygens", "--tool-profile", "vision_only", "--set", "learned_workspace=" + ws.string()};
+  Episode r1 = run(args);
+  ASSERT_EQ(r1.rc, 3) << why(r1);
+  EXPECT_EQ(r1.summary["failure"], "out_of_band");
+  EXPECT_NE(r1.out.find("learned: create rendezvous-hold-front-standard-lesson v1 - applied"), std::string::npos) << r1.out;
+  ASSERT_TRUE(fs::exists(ws / "learned_skills" / "rendezvous-hold-front-standard-lesson" / "SKILL.md"));
+
+  Episode r2 = run(args);
+  ASSERT_EQ(r2.rc, 0) << why(r2);
+  EXPECT_EQ(r2.summary["success"], true);
+  ASSERT_EQ(r2.summary["learned_skills"].size(), 1u) << r2.summary.dump(2);
+  EXPECT_EQ(r2.summary["learned_skills"][0]["name"], "rendezvous-hold-front-standard-lesson");
+  std::ifstream trace(r2.dir / "trace" / "trace.jsonl");
+  const std::string t((std::istreambuf_iterator<char>(trace)), {});
+  EXPECT_NE(t.find("fills at least 85% of the image width"), std::string::npos) << "the rule is in the episode's prompts";
+
+  Episode without = run({"--satellite", "Huygens", "--tool-profile", "vision_only"});
+  ASSERT_EQ(without.rc, 3) << why(without);
+  EXPECT_EQ(without.summary["failure"], "out_of_band") << "without the rule in its prompt the stand-in fails again";
+  fs::remove_all(ws);
+}

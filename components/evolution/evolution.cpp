@@ -147,13 +147,15 @@ class Evolution : public Component {
     for (const auto& s : e.start.value("learned_skills", json::array())) j.applied.push_back({s.value("name", ""), s.value("version", 0), 0});
     json applied = json::array();
     for (const auto& a : j.applied) applied.push_back(a.name);
+    const std::string termination = result.value("termination_reason", std::string());  // the pilot's own words
     j.digest = {{"episode_id", r.episode_id()}, {"task", j.task}, {"run_mode", j.mode}, {"tool_profile", j.profile}, {"target_name", r.satellite()},
-                {"success", r.success()}, {"failure_mode", r.failure()}, {"termination_reason", r.detail()}, {"total_steps", r.steps()},
-                {"tool_counts", counts}, {"trajectory_summary", "Tool trajectory: " + traj + ". Termination: " + r.detail()},
-                {"final_surface_distance_m", std::isfinite(r.final_surface_distance_m()) ? json(r.final_surface_distance_m()) : json(nullptr)},
+                {"success", r.success()}, {"failure_mode", r.failure()}, {"termination_reason", termination}, {"total_steps", r.steps()},
+                {"tool_counts", counts}, {"trajectory_summary", "Tool trajectory: " + traj + ". Termination: " + termination},
                 {"applied_learned_skills", applied}};
+    // the verdict's outcome and failure name are the lesson's signal; its measured distances are
+    // hidden truth and stay out of what a rule could be written from
     if (r.success()) j.digest["success_pattern"] = "succeeded in " + std::to_string(r.steps()) + " steps; last tool " + last;
-    else j.digest["failure_pattern"] = r.failure() + " after " + std::to_string(r.steps()) + " steps; last effective tool " + last + ": " + r.detail();
+    else j.digest["failure_pattern"] = r.failure() + " after " + std::to_string(r.steps()) + " steps; last effective tool " + last;
     {
       std::lock_guard<std::mutex> l(mu_);
       jobs_.push_back(std::move(j));

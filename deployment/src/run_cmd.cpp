@@ -167,6 +167,12 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
 
   std::optional<ground::FollowedVerdict> result;
   std::unique_ptr<ground::EpisodeFollower> follower;
+  bool mutation_seen = false;
+  std::string mutation_line;
+  // self-evolution on: the reflection follows the verdict, and the deployment stays up until it is in
+  bool evolving = false;
+  for (auto it = sets.first; it != sets.second; ++it)
+    if (it->second.rfind("learned_workspace=", 0) == 0 && it->second.size() > 18) evolving = true;
   struct Printer {
     bool started = false;
     unsigned next = 1;
@@ -208,6 +214,13 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
       print.seen.insert(r.step);
       if (print.started) print.flush();
     };
+    cb.on_mutation = [&](const ground::FollowedMutation& m) {
+      if (mutation_seen) return;
+      mutation_seen = true;
+      mutation_line = "  learned: " + m.action + (m.skill.empty() ? "" : " " + m.skill + " v" + std::to_string(m.version)) + " - " +
+                      (m.applied ? "applied" : m.action == "no_change" ? "nothing to learn" : "rejected by the gate") + " (" + m.gate_result +
+                      (m.reason.empty() ? "" : ": " + m.reason.substr(0, 160)) + ")\n";
+    };
     follower = std::make_unique<ground::EpisodeFollower>(domain, episode_id, cb);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "spacemind run: the ground follower cannot start: %s\n", e.what());
@@ -238,6 +251,9 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
       // stopping it, within a bound.
       const auto records_by = std::chrono::steady_clock::now() + std::chrono::seconds(10);
       while ((!print.started || print.seen.size() < result->steps) && std::chrono::steady_clock::now() < records_by && !g_interrupted)
+        follower->poll(std::chrono::milliseconds(100));
+      const auto reflected_by = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+      while (evolving && !mutation_seen && std::chrono::steady_clock::now() < reflected_by && !g_interrupted)
         follower->poll(std::chrono::milliseconds(100));
       break;
     }
@@ -279,7 +295,9 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
   std::printf("  steps %u | final surface distance %s m | delta-v %s %s", r.steps, fixed(r.final_surface_distance_m, 2).c_str(),
               fixed(r.delta_v_used, 2).c_str(), r.delta_v_unit.c_str());
   if (std::isfinite(r.inspection_score)) std::printf(" | inspection score %s / 100", fixed(r.inspection_score, 1).c_str());
-  std::printf("\n  episode folder: %s (summary.json, steps.jsonl, trace/, frames/, sim-truth.jsonl, launch.log)\n", out.c_str());
+  std::printf("\n");
+  if (evolving) std::fputs(mutation_line.empty() ? "  learned: no reflection arrived within 120 s of the verdict\n" : mutation_line.c_str(), stdout);
+  std::printf("  episode folder: %s (summary.json, steps.jsonl, trace/, frames/, sim-truth.jsonl, launch.log)\n", out.c_str());
   return r.success ? 0 : 3;
 }
 

@@ -47,7 +47,7 @@ void take_all(dds_entity_t r, F fn) {
 struct EpisodeFollower::Impl {
   std::string episode_id;
   Callbacks callbacks;
-  dds_entity_t participant = 0, steps = 0, status = 0, results = 0, waitset = 0;
+  dds_entity_t participant = 0, steps = 0, status = 0, results = 0, mutations = 0, waitset = 0;
   std::optional<FollowedVerdict> verdict;
 };
 
@@ -62,12 +62,13 @@ EpisodeFollower::EpisodeFollower(int domain, std::string episode_id, Callbacks c
     // deeper than the writer keeps (1): the starting status must not be overwritten before it is taken
     impl_->status = reader(impl_->participant, &sm_EpisodeStatus_desc, "sm/agent/episode", true, 32);
     impl_->results = reader(impl_->participant, &sm_EpisodeResult_desc, "sm/referee/result", true, 8);
+    impl_->mutations = reader(impl_->participant, &sm_MutationRecord_desc, "sm/agent/mutation", true, 256);
   } catch (...) {
     dds_delete(impl_->participant);
     throw;
   }
   impl_->waitset = dds_create_waitset(impl_->participant);
-  for (dds_entity_t r : {impl_->steps, impl_->status, impl_->results})
+  for (dds_entity_t r : {impl_->steps, impl_->status, impl_->results, impl_->mutations})
     dds_waitset_attach(impl_->waitset, dds_create_readcondition(r, DDS_ANY_STATE), r);
 }
 
@@ -88,6 +89,10 @@ std::optional<FollowedVerdict> EpisodeFollower::poll(std::chrono::milliseconds w
   take_all<sm_EpisodeResult>(m.results, [&](const sm_EpisodeResult& r) {
     if (m.episode_id != r.episode_id) return;
     m.verdict = FollowedVerdict{r.success, r.failure, r.detail, r.steps, r.final_surface_distance_m, r.inspection_score, r.delta_v_used, r.delta_v_unit};
+  });
+  take_all<sm_MutationRecord>(m.mutations, [&](const sm_MutationRecord& r) {
+    if (m.episode_id != r.episode_id || !m.callbacks.on_mutation) return;
+    m.callbacks.on_mutation(FollowedMutation{r.action, r.skill_name, r.parent, r.reason, r.gate_result, r.version, r.applied});
   });
   return m.verdict;
 }

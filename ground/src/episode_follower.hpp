@@ -27,11 +27,19 @@ struct FollowedVerdict {
   std::string delta_v_unit;
 };
 
+// A self-evolution proposal for the followed episode, as the evolution component published it.
+struct FollowedMutation {
+  std::string action, skill, parent, reason, gate_result;
+  unsigned version = 0;
+  bool applied = false;
+};
+
 class EpisodeFollower {
  public:
   struct Callbacks {
     std::function<void(const std::string& summary_json)> on_start;  // each status's summary (route, tool profile, model), from the first seen
     std::function<void(const FollowedStep&)> on_step;
+    std::function<void(const FollowedMutation&)> on_mutation;  // self-evolution, after the verdict
   };
   // Joins `domain` (transport from $CYCLONEDDS_URI) and follows the episode named episode_id.
   // Throws std::runtime_error when Cyclone DDS cannot start.

@@ -321,8 +321,14 @@ Action decide(const Prompt& p, const PilotOptions& o) {
     if (std::fabs(dx) < 0.1) dx = err > 0 ? 0.1 : -0.1;
     return motion(dx, 0, 0, fmt("Target centred, nearest surface %.2f m, goal %.1f m; moving %s %.2f m.", *range, hold, dx > 0 ? "forward" : "back", std::fabs(dx)));
   }
-  // no LiDAR text: judge distance by apparent size
-  const double goal_width = inspect ? 0.45 : 0.6;
+  // No LiDAR text: judge distance by apparent size. The base policy's documented weakness: it stops
+  // when the target spans 60% of the image width, which for a large target (Huygens) is still out
+  // of the hold band. It fixes that only by reading a learned rule in its prompt that says how much
+  // of the image width the target must fill ("... fills at least N% of the image width").
+  double goal_width = inspect ? 0.45 : 0.6;
+  static const std::regex learned_width(R"(fills at least ([0-9]{2})% of the image width)");
+  std::smatch lw;
+  if (!inspect && std::regex_search(p.system, lw, learned_width)) goal_width = std::stod(lw[1]) / 100.0;
   if (v.width_frac >= goal_width || (v.touches_edge && v.area_frac > 0.3)) {
     if (inspect) return terminate(inspection_report(p, v));
     return terminate(fmt("Target fills %.0f%% of the image width and is centred: holding about %.1f m in front of it.", v.width_frac * 100, hold));
@@ -429,11 +435,19 @@ json reflect(const Prompt& p) {
   const std::string fm = j->value("failure_mode", "failure");
   const std::string task = j->value("task", "task"), mode = j->value("run_mode", j->value("mode", "standard"));
   std::string rule = "Approach in smaller steps and sense again before each translation.";
+  std::string trigger = "The situation that led to " + fm + " recurs.";
   if (fm == "timeout" || fm == "out_of_band") rule = "When the range is known and the target is centred, translate by 80% of the remaining distance instead of small steps.";
+  // an approach judged by apparent size (no range in the episode) that stopped short: the lesson
+  // its own policy can use, in the words it reads (see decide())
+  const std::string profile = j->value("tool_profile", "");
+  if (fm == "out_of_band" && profile == "vision_only") {
+    trigger = "No LiDAR range is given and the target looks large in the image.";
+    rule = "Keep approaching in short steps until the target fills at least 85% of the image width before holding.";
+  }
   if (fm == "target_lost") rule = "Centre the target before every translation; if it leaves the view, turn back the way it went.";
   if (fm == "collision" || fm == "overshoot") rule = "Inside 4 m, translate at most half of the remaining distance and re-measure.";
   return {{"decision_type", "create"}, {"target_skill", task + "-" + mode + "-lesson"}, {"parent_skill", ""},
-          {"description", "Lesson from a " + fm + " episode of " + task + "."}, {"trigger_condition", "The situation that led to " + fm + " recurs."},
+          {"description", "Lesson from a " + fm + " episode of " + task + "."}, {"trigger_condition", trigger},
           {"reason", "The episode ended with " + fm + "."}, {"intent", "Avoid " + fm + "."}, {"rule", rule},
           {"constraints", "Never exceed the safety limits; keep the target in view."}, {"evidence", "episode " + j->value("episode_id", "")}, {"status", "active"}};
 }
