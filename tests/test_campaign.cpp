@@ -553,3 +553,45 @@ TEST(CampaignSlurm, SmokeRunsAsAJobArrayOnARealSingleNodeCluster) {
   ASSERT_EQ(q.wait_exit(30s), 0);
   EXPECT_EQ(q.output(), "");
 }
+
+// An evolution campaign: a group's rounds run in order on one learned-skill workspace, warm; each
+// episode's reflection is in the workspace before the next round begins, so round 2 applies what
+// round 1 taught (stand-in, not a VLM: its documented weakness is the lesson). The report's Table 6
+// and the learned-skill and audit tables come from the database and the workspace.
+TEST(CampaignRun, AnEvolutionCampaignsRoundsShareAWorkspaceAndTheReportShowsWhatWasLearned) {
+  const auto f = sm::test::write_temp_file("evo.yaml",
+                                           "name: evo\nlayout: evolution\nevolution: true\n"
+                                           "args: {mode: standard, tool_profile: vision_only, task: rendezvous-hold-front}\n"
+                                           "groups:\n  - {name: G5, rounds: 2, matrix: {satellite: [Huygens], condition: [C1]}}\n");
+  const fs::path out = temp_dir("evo");
+  sm::test::Subprocess run({sm::test::spacemind_exe(), "campaign", "run", f, "--jobs", "1", "--out", out.string()});
+  ASSERT_EQ(run.wait_exit(240s), 0) << run.output();
+  const auto rows = query(out / "results.sqlite", "SELECT round, success, failure, json_extract(timing, '$.reflected') AS reflected, "
+                                                  "json_array_length(json_extract(summary, '$.learned_skills')) AS learned FROM episodes ORDER BY round");
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[0].at("success"), "0");
+  EXPECT_EQ(rows[0].at("failure"), "out_of_band");
+  EXPECT_EQ(rows[0].at("learned"), "0");
+  EXPECT_EQ(rows[1].at("success"), "1") << "round 2 applies round 1's lesson";
+  EXPECT_EQ(rows[1].at("learned"), "1");
+  for (const auto& r : rows) EXPECT_EQ(r.at("reflected"), "1") << "each reflection was in before the next round";
+  ASSERT_TRUE(fs::exists(out / "workspaces" / "G5" / "learned_skills" / "rendezvous-hold-front-standard-lesson" / "SKILL.md"));
+  sm::test::Subprocess rep({sm::test::spacemind_exe(), "campaign", "report", out.string()});
+  ASSERT_EQ(rep.wait_exit(60s), 0) << rep.output();
+  const auto t6 = read_csv(out / "report" / "table6_evolution.csv");
+  ASSERT_GE(t6.size(), 2u);
+  const auto& h = t6[0];
+  const auto verdict = static_cast<std::size_t>(std::find(h.begin(), h.end(), "ours: verdict") - h.begin());
+  ASSERT_LT(verdict, h.size());
+  EXPECT_EQ(t6[1][verdict], "improved");
+  const auto skills = read_csv(out / "report" / "learned_skills.csv");
+  ASSERT_EQ(skills.size(), 2u);
+  EXPECT_EQ(skills[1][1], "rendezvous-hold-front-standard-lesson");
+  EXPECT_EQ(skills[1][5], "1 episode(s)");
+  EXPECT_EQ(skills[1][6], "1/1");
+  const auto audit = read_csv(out / "report" / "mutation_audit.csv");
+  ASSERT_EQ(audit.size(), 2u);
+  EXPECT_EQ(audit[1][1], "2") << "one proposal per episode";
+  EXPECT_EQ(audit[1][2], "1");
+  EXPECT_EQ(audit[1][3], "1");
+}

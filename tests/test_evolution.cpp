@@ -363,7 +363,7 @@ TEST(LearnedStore, RetrievalRanksByTriggerWithinTheExactScopeAndBadSkillsAreDisa
   bool audited = false;
   for (const auto& a : store.audit())
     if (a.contains("applied") && a["applied"].value("decision_type", "") == "disable")
-      audited = a["verdict"].value("reason", "").find("0/2 episodes succeeded with it, 2/2 without") != std::string::npos;
+      audited = a["verdict"].value("reason", "").find("0/2 episodes succeeded with it, 2/2 without") != std::string::npos && a["origin"] == "outcome";
   EXPECT_TRUE(audited);
   EXPECT_TRUE(store.auto_disable("rendezvous-hold-front", "standard", 10, 2).empty()) << "dark-exposure was never applied";
   fs::remove_all(ws);
@@ -410,6 +410,7 @@ TEST(SkillsCli, ListShowDiffRevertAndDisableAWorkspace) {
   EXPECT_EQ(store.learned()[0].status, "disabled");
   EXPECT_NE(store.learned()[0].body.find("Halve the step size."), std::string::npos) << "the reverted text, disabled";
   EXPECT_EQ(store.audit().back()["verdict"]["reason"], "operator: it overshoots");
+  EXPECT_EQ(store.audit().back()["origin"], "operator");
   std::tie(rc, out) = run({"skills", "revert", ws.string(), "close-steps", "--version", "7"});
   EXPECT_EQ(rc, 1);
   std::tie(rc, out) = run({"skills", "list", "/nonexistent"});

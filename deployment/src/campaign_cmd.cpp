@@ -41,6 +41,7 @@
 #include "spacemind/campaign/results.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/paths.hpp"
+#include "spacemind/evolution/store.hpp"
 #include "run_cmd.hpp"
 #include "warm_session.hpp"
 
@@ -252,6 +253,7 @@ int cmd_worker(const std::string& dir_arg, const std::multimap<std::string, std:
   const json meta = db.meta().value("campaign", json::object());
   const std::string name = meta.value("name", "campaign");
   const std::string deployment = paths::deployment_dir() + "/" + meta.value("deployment", std::string("episode.xml"));
+  const bool evolution = meta.value("evolution", false);
   const bool cold = o.count("cold") > 0;
   const int attempts = std::max(1, std::atoi(opt(o, "retries", "2").c_str()) + 1);
   const std::size_t max = o.count("max-episodes") ? static_cast<std::size_t>(std::atoll(opt(o, "max-episodes").c_str())) : SIZE_MAX;
@@ -292,6 +294,8 @@ int cmd_worker(const std::string& dir_arg, const std::multimap<std::string, std:
     fs::remove_all(row->folder, ec);  // a previous attempt's leftovers
     fs::create_directories(row->folder, ec);
     EpisodeOutcome r;
+    // self-evolution: a group's rounds share one learned-skill workspace
+    if (evolution) row->args["learned_workspace"] = (dir / "workspaces" / row->group).string();
     if (cold) {
       fs::remove_all(row->folder, ec);  // `spacemind run` wants an empty or new folder
       r = run_cold(self_exe, name, *row, lease->domain(), lease->fd(), o);
@@ -306,6 +310,7 @@ int cmd_worker(const std::string& dir_arg, const std::multimap<std::string, std:
       r = session->run(q, g_stop);
     }
     json timing = {{"path", cold ? "cold" : "warm"}, {"worker", id}, {"launched", r.launched}};
+    if (evolution && !cold) timing["reflected"] = r.reflected;
     if (r.launched && !cold) timing["launch_s"] = r.launch_s;
     switch (r.kind) {
       case EpisodeOutcome::Kind::Finished:
@@ -583,10 +588,6 @@ int cmd_run(const std::string& target, const std::multimap<std::string, std::str
     std::fprintf(stderr, "spacemind campaign: %s needs the deployment %s, which this installation does not have\n", c->name.c_str(), deployment.c_str());
     return 2;
   }
-  if (c->needs_evolution) {
-    std::fprintf(stderr, "spacemind campaign: %s needs the self-evolution component (a shared learned-skill workspace), not built yet\n", c->name.c_str());
-    return 2;
-  }
   {  // every arg the file sets must be one the deployment declares
     auto d = load_deployment(deployment, Registry::instance());
     if (d.deployment) {
@@ -714,6 +715,48 @@ int cmd_report(const std::string& target, const std::multimap<std::string, std::
   const fs::path dir = f.parent_path() / "report";
   std::error_code ec;
   fs::create_directories(dir, ec);
+  // self-evolution: what each group's workspace learned, and its audit trail in numbers
+  const fs::path workspaces = f.parent_path() / "workspaces";
+  if (db.meta().value("campaign", json::object()).value("evolution", false) && fs::is_directory(workspaces, ec)) {
+    campaign::Table t{"learned_skills", "Learned skills per group (workspaces/<group>; `spacemind skills list|diff|audit` shows the rest)",
+                      {"group", "skill", "version", "source", "status", "applied in", "succeeded after", "trigger"}, {}, ""};
+    campaign::Table a{"mutation_audit", "Mutation audit per group (every proposal, rejects included)",
+                      {"group", "proposals", "applied", "no_change", "rejected", "rejections by reason", "disabled by outcome"}, {}, ""};
+    std::vector<fs::path> groups;
+    for (const auto& e : fs::directory_iterator(workspaces, ec))
+      if (fs::exists(e.path() / "workspace.json")) groups.push_back(e.path());
+    std::sort(groups.begin(), groups.end());
+    for (const auto& g : groups) {
+      evolution::LearnedStore store(g.string(), evolution::LearnedStore::bound_task(g.string()));
+      const auto outcomes = store.outcomes();
+      for (const auto& s : store.learned()) {
+        int applied = 0, ok = 0;
+        for (const auto& o : outcomes)
+          for (const auto& x : o.value("applied", json::array()))
+            if (x.value("name", "") == s.name) ++applied, ok += o.value("success", false) ? 1 : 0;
+        t.rows.push_back({g.filename().string(), s.name, std::to_string(s.version), s.source, s.status, std::to_string(applied) + " episode(s)",
+                          std::to_string(ok) + "/" + std::to_string(applied), s.trigger_condition.substr(0, 80)});
+      }
+      int proposals = 0, applied = 0, none = 0, rejected = 0, disabled = 0;
+      std::map<std::string, int> why;
+      for (const auto& e : store.audit()) {
+        if (!e.contains("verdict")) continue;  // an operator's revert
+        if (e.value("origin", "") == "outcome") ++disabled;
+        if (e.value("origin", "") != "reflection") continue;  // outcome-driven disables and the operator's commands
+        ++proposals;
+        const std::string code = e["verdict"].value("code", "");
+        if (code == "no_change") ++none;
+        else if (e["verdict"].value("accepted", false)) ++applied;
+        else ++rejected, ++why[code];
+      }
+      std::string reasons;
+      for (const auto& [k, n] : why) reasons += (reasons.empty() ? "" : ", ") + k + " " + std::to_string(n);
+      a.rows.push_back({g.filename().string(), std::to_string(proposals), std::to_string(applied), std::to_string(none), std::to_string(rejected),
+                        reasons.empty() ? "-" : reasons, std::to_string(disabled)});
+    }
+    rep.tables.push_back(t);
+    rep.tables.push_back(a);
+  }
   std::string werr;
   for (const auto& t : rep.tables)
     if (!files::write_atomic((dir / (t.name + ".csv")).string(), t.csv(), &werr)) std::fprintf(stderr, "campaign report: %s\n", werr.c_str());

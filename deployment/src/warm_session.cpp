@@ -176,6 +176,7 @@ struct WarmSession::Impl {
   std::unique_ptr<bus::Participant> participant;
   std::unique_ptr<bus::Client<::sm::Command, ::sm::CommandAck>> commands;
   std::unique_ptr<bus::Reader<::sm::EpisodeResult>> results;
+  std::unique_ptr<bus::Reader<::sm::MutationRecord>> mutations;
   int launches = 0;
 
   bool alive() {
@@ -189,6 +190,7 @@ struct WarmSession::Impl {
   }
 
   void shutdown() {
+    mutations.reset();
     results.reset();
     commands.reset();
     participant.reset();
@@ -232,6 +234,7 @@ struct WarmSession::Impl {
     participant = std::make_unique<bus::Participant>(bus::ParticipantOptions{domain, "spacemind-warm-session", "", -1});
     commands = std::make_unique<bus::Client<::sm::Command, ::sm::CommandAck>>(*participant, topics::kCommandService);
     results = std::make_unique<bus::Reader<::sm::EpisodeResult>>(*participant, topics::kEpisodeResult, bus::QosPreset::Result);
+    mutations = std::make_unique<bus::Reader<::sm::MutationRecord>>(*participant, topics::kMutationRecord, bus::QosPreset::Record);
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(90);
     for (const auto& [name, type] : r.components) {
       for (;;) {
@@ -367,6 +370,12 @@ EpisodeOutcome WarmSession::run(const EpisodeRequest& req, const std::atomic<boo
     return s.shutdown(), fail(EpisodeOutcome::Kind::InfraFailure, "the referee's verdict came without summary.json in " + req.folder);
   if (!wait_for_lines(fs::path(req.folder) / "steps.jsonl", verdict->steps(), 5.0))
     return s.shutdown(), fail(EpisodeOutcome::Kind::InfraFailure, "steps.jsonl did not get the episode's " + std::to_string(verdict->steps()) + " records");
+  // self-evolution: the reflection on this episode is in the workspace before the next begins
+  if (args.count("learned_workspace") && !args.at("learned_workspace").empty()) {
+    const auto by = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+    while (!out.reflected && !stop && std::chrono::steady_clock::now() < by && s.alive())
+      if (auto m = s.mutations->take_wait(bus::Millis(200)); m && m->episode_id() == req.episode_id) out.reflected = true;
+  }
   out.kind = EpisodeOutcome::Kind::Finished;
   out.ended_s = now_s();
   return out;

@@ -5,7 +5,9 @@
 //      resets its scene (the Redis contract's scene-reset extension) and answers;
 //   2. every other component's begin_episode sets the params that changed and drops what belonged
 //      to the last episode (samples stamped before the begin);
-//   3. the agent's begin_episode starts the episode; the referee's verdict ends it.
+//   3. the agent's begin_episode starts the episode; the referee's verdict ends it (with a
+//      learned-skill workspace, the evolution component's MutationRecord for it: the next episode
+//      of the group must find what this one taught).
 // Whatever cannot change on a running deployment (a fixed param, a value that needs a service's
 // port, another service's command, a component the new args add or remove) relaunches it: that
 // episode starts cold. A deployment that stops, or an episode that never gets its verdict, is an
@@ -34,6 +36,7 @@ struct EpisodeOutcome {
   double ended_s = 0;       // the verdict, with summary.json and steps.jsonl complete
   bool launched = false;    // this episode (re)launched the deployment
   double launch_s = 0;      // how long that took, to every component answering
+  bool reflected = false;   // self-evolution (learned_workspace set): the episode's MutationRecord came
 };
 
 class WarmSession {

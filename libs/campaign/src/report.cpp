@@ -292,6 +292,9 @@ Report make_report(const nlohmann::json& meta, const std::vector<Row>& rows, con
     int max_round = 0;
     for (const auto& r : rows) max_round = std::max(max_round, r.round);
     for (int i = 1; i <= max_round; ++i) t.header.push_back("round " + std::to_string(i));
+    t.header.push_back("ours: baseline (round 1)");
+    t.header.push_back("ours: best after");
+    t.header.push_back("ours: verdict");
     t.header.push_back("paper baseline");
     t.header.push_back("paper best");
     const auto& pub = published.value("table6_evolution", nlohmann::json::object()).value("rows", nlohmann::json::object());
@@ -318,6 +321,18 @@ Report make_report(const nlohmann::json& meta, const std::vector<Row>& rows, con
         else line.push_back(ok(*x) ? "OK " + fmt(x->distance_m.value_or(NAN), 3) + " m, " + std::to_string(x->steps_taken) + " st" : "FAIL " + std::to_string(x->steps_taken) + " st"),
             curve.push_back(ok(*x) ? 1 : 0);
       }
+      // ours: round 1 against the best later round (success first, then score), and what changed
+      const std::size_t base_col = 4;  // round 1's cell
+      double best = NAN;
+      std::size_t best_col = 0;
+      for (std::size_t i = 1; i < curve.size(); ++i)
+        if (!std::isnan(curve[i]) && (std::isnan(best) || curve[i] > best)) best = curve[i], best_col = base_col + i;
+      line.push_back(curve.empty() || std::isnan(curve[0]) ? "-" : line[base_col]);
+      line.push_back(best_col ? line[best_col] : "-");
+      line.push_back(curve.empty() || std::isnan(curve[0]) || std::isnan(best) ? "-"
+                     : best > curve[0] + 1e-9                                   ? "improved"
+                     : best < curve[0] - 1e-9                                   ? "worse"
+                                                                                : "same");
       line.push_back(pub.contains(g) ? pub[g].value("baseline", "") : "-");
       line.push_back(pub.contains(g) ? pub[g].value("best", "") : "-");
       t.rows.push_back(line);

@@ -158,7 +158,7 @@ std::string ResultsDb::register_campaign(const Campaign& c, const nlohmann::json
     }
     nlohmann::json m = {{"name", c.name}, {"file", c.file}, {"file_hash", c.file_hash}, {"layout", c.layout},
                         {"description", c.description}, {"episodes", c.episodes.size()}, {"axes", c.axes},
-                        {"deployment", c.deployment}};
+                        {"deployment", c.deployment}, {"evolution", c.needs_evolution}};
     Stmt up(db_, "INSERT OR REPLACE INTO meta (k, v) VALUES ('campaign', ?)");
     up.bind(1, m.dump());
     up.step();

@@ -224,9 +224,10 @@ void LearnedStore::append(const std::string& file, const json& line) const {
   if (!ok) throw std::runtime_error("cannot append to " + path + ": " + std::strerror(errno));
 }
 
-json LearnedStore::apply(const Mutation& proposed, const GateVerdict& v, const std::string& episode_id, const skills::Skill* rewrite_base) {
+json LearnedStore::apply(const Mutation& proposed, const GateVerdict& v, const std::string& episode_id, const skills::Skill* rewrite_base,
+                         const std::string& origin) {
   WriteLock lock(dir_);
-  json entry = {{"at", now_s()}, {"episode_id", episode_id}, {"origin", "reflection"}, {"proposal", proposed.to_json()},
+  json entry = {{"at", now_s()}, {"episode_id", episode_id}, {"origin", origin}, {"proposal", proposed.to_json()},
                 {"verdict", {{"accepted", v.accepted}, {"code", v.code}, {"reason", v.reason}, {"similar_to", v.similar_to}, {"similarity", v.similarity}}},
                 {"base_snapshot_id", base_snapshot_}};
   const Mutation& m = v.final;
@@ -339,12 +340,12 @@ std::vector<std::string> LearnedStore::auto_disable(const std::string& task, con
     std::snprintf(why, sizeof why, "outcome: %zu/%zu episodes succeeded with it, %zu/%zu without (last %zu of %s/%s)", with_ok, with, without_ok,
                   without, recent.size(), task.c_str(), mode.c_str());
     std::string err;
-    if (disable(s.name, why, &err)) disabled.push_back(s.name);
+    if (disable(s.name, why, &err, "outcome")) disabled.push_back(s.name);
   }
   return disabled;
 }
 
-bool LearnedStore::disable(const std::string& name, const std::string& why, std::string* error) {
+bool LearnedStore::disable(const std::string& name, const std::string& why, std::string* error, const std::string& origin) {
   Mutation m;
   m.decision_type = "disable";
   m.target_skill = name;
@@ -359,7 +360,7 @@ bool LearnedStore::disable(const std::string& name, const std::string& why, std:
     *error = "'" + name + "' is not an active learned skill";
     return false;
   }
-  json e = apply(m, v, "", nullptr);
+  json e = apply(m, v, "", nullptr, origin);
   if (!e["verdict"].value("accepted", false)) {
     *error = e["verdict"].value("reason", "");
     return false;

@@ -50,8 +50,9 @@ class LearnedStore {
   // Applies what the gate accepted (a no_change or a rejection writes no skill) and appends the
   // proposal, whole, with the verdict to the audit log. base: the skill a rewrite starts from.
   // Returns the audit entry; a rendered file that would not load is refused and audited as such.
+  // origin: who proposed it (reflection, outcome, operator), as the audit log records it.
   nlohmann::json apply(const Mutation& proposed, const GateVerdict& verdict, const std::string& episode_id,
-                       const skills::Skill* rewrite_base = nullptr);
+                       const skills::Skill* rewrite_base = nullptr, const std::string& origin = "reflection");
 
   // The episode's outcome and the learned skills it had (outcome tracking; the spec's
   // applied_next_episode / success_after_apply, kept as a log rather than edits).
@@ -75,7 +76,7 @@ class LearnedStore {
   std::vector<std::string> auto_disable(const std::string& task, const std::string& mode, std::size_t window = 10, std::size_t min_each = 2);
 
   // Operator commands (each audited, origin "operator"). False and *error on a bad name/version.
-  bool disable(const std::string& name, const std::string& why, std::string* error);
+  bool disable(const std::string& name, const std::string& why, std::string* error, const std::string& origin = "operator");
   bool revert(const std::string& name, int version, std::string* error);
   std::vector<int> versions(const std::string& name) const;
   std::optional<std::string> version_text(const std::string& name, int version) const;
