@@ -522,10 +522,11 @@ TEST(CampaignSlurm, SmokeRunsAsAJobArrayOnARealSingleNodeCluster) {
   EXPECT_EQ(summary[1][1], "4");
 
   // A runner killed with -9 leaves its array running; --resume follows the same job to the end
-  // (no episode re-run: the array's tasks still own them). The episodes share a model that takes
-  // 0.3 s a call, so that the array is still in the queue when the runner comes back.
+  // (no episode re-run: the array's tasks still own them). The runner is killed as soon as it has
+  // submitted, and the episodes share a model that takes 0.5 s a call (about 3 s an episode), so
+  // the array is still in the queue when the runner comes back, however loaded the machine.
   const int port = sm::test::free_loopback_port();
-  sm::test::Subprocess model({SM_STANDIN_EXE, "--port", std::to_string(port), "--latency-s", "0.3", "--concurrency", "4"});
+  sm::test::Subprocess model({SM_STANDIN_EXE, "--port", std::to_string(port), "--latency-s", "0.5", "--concurrency", "4"});
   ASSERT_TRUE(model.wait_for_output("listening", 10s)) << model.output();
   const std::string url = "http://127.0.0.1:" + std::to_string(port) + "/v1";
   const fs::path out2 = temp_dir("resume-slurm");
@@ -535,7 +536,7 @@ TEST(CampaignSlurm, SmokeRunsAsAJobArrayOnARealSingleNodeCluster) {
     sm::test::Subprocess first({sm::test::spacemind_exe(), "campaign", "run", f, "--executor", "slurm", "--jobs", "1", "--out", out2.string(),
                                 "--vlm-url", url, "--model", "standin"},
                                env);
-    ASSERT_TRUE(first.wait_for_output("[   1/4]", 120s)) << first.output();
+    ASSERT_TRUE(first.wait_for_output("as Slurm job", 120s)) << first.output();
     first.signal(SIGKILL);
     first.wait_exit(10s);
   }

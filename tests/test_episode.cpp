@@ -372,6 +372,8 @@ TEST(Episode, LearnedSkillsAreInEveryPromptOfTheEpisodeAndRecorded) {
   ASSERT_EQ(start["learned_skills"].size(), 1u);
   EXPECT_EQ(start["learned_skills"][0]["name"], "close-steps");
   EXPECT_EQ(start["learned_skills"][0]["version"], 2);
+  ASSERT_EQ(e.routing.queries.size(), 1u);
+  EXPECT_EQ(e.routing.queries[0].learned, std::vector<std::string>{"close-steps@2"}) << "the route's record will list it";
   Episode plain;
   plain.model.script = {tool_call("terminate_navigation", {{"reason", "holding"}})};
   plain.run();

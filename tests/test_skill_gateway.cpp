@@ -206,6 +206,7 @@ TEST(SkillGatewayComponent, EveryScriptedReplyEndsInItsRouteAndARecord) {
     req.task(s.task);
     req.mode("standard");
     req.tool_profile(s.profile);
+    req.learned_skills({"close-steps@2"});
     auto rep = client.call(req, 15s);
     ASSERT_TRUE(rep.has_value());
     EXPECT_EQ(rep->error(), "");
@@ -235,6 +236,7 @@ TEST(SkillGatewayComponent, EveryScriptedReplyEndsInItsRouteAndARecord) {
         EXPECT_EQ(r.helper_skills(), rep->helper_skills());
         EXPECT_EQ(r.fallback_used(), rep->fallback_used());
         EXPECT_EQ(r.reason(), rep->reason());
+        EXPECT_EQ(r.learned_skills(), std::vector<std::string>{"close-steps@2"}) << "the record lists the learned skills applied";
       }
     lock.unlock();
     EXPECT_TRUE(seen) << "SkillRoute record published";

@@ -251,6 +251,7 @@ class Agent : public Component {
       rr.tool_profile(q.tool_profile);
       rr.visible_tools(q.visible_tools);
       rr.declared_only(q.declared_only);
+      rr.learned_skills(q.learned);
       const double timeout = q.timeout_s > 0 ? std::min(q.timeout_s, a.params().get_double("route_timeout_s")) : a.params().get_double("route_timeout_s");
       auto rep = a.router_->call(rr, ms(timeout));
       if (!rep) {

@@ -102,6 +102,7 @@ class Gateway : public Component {
   ::sm::SkillRoute route(const ::sm::RouteRequest& req, vlm::Client& client) {
     ::sm::SkillRoute rec;
     rec.episode_id(req.episode_id());
+    rec.learned_skills(req.learned_skills());  // the record lists every skill the episode's prompt holds
     rec.task(req.task());
     rec.mode(req.mode());
     RouteInput in;

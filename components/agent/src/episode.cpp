@@ -143,7 +143,10 @@ namespace {
   // bounded by what the wall-clock limit leaves (a little past it, so that a route that never came
   // is then seen as the limit it is)
   const double route_bound = cfg_.max_wall_s > 0 ? wall_left() + 0.05 : 0.0;
-  auto route = io_.routing.route(RouteQuery{cfg_.episode_id, task, user_task, mode, profile_name, visible, !cfg_.route, route_bound}, &route_error);
+  std::vector<std::string> learned_names;
+  for (const auto& l : cfg_.learned) learned_names.push_back(l.name + "@" + std::to_string(l.version));
+  auto route = io_.routing.route(RouteQuery{cfg_.episode_id, task, user_task, mode, profile_name, visible, !cfg_.route, route_bound, learned_names},
+                                 &route_error);
   if (over_time()) return wall_exceeded(none);
   if (!route) return finish(::sm::EPISODE_ABORTED, "aborted", "no skill route: " + route_error, none);
   std::vector<std::string> routed{route->task_skill};

@@ -77,6 +77,7 @@ struct RouteQuery {
   std::vector<std::string> visible_tools;  // sorted
   bool declared_only = false;              // routing off: the task's declared skills
   double timeout_s = 0;                    // > 0: wait no longer than this (what the wall-clock bound leaves)
+  std::vector<std::string> learned;        // the learned skills applied, "name@version" (the route's record lists them)
 };
 struct Route {
   std::string task_skill;
