@@ -129,7 +129,7 @@ TEST_F(ComponentTest, BeginEpisodeSetsTheParamsAllOrNoneAndAFixedOneRefusesIt) {
   auto unknown = send("camera", "begin_episode", R"({"params": {"rate_hz": "30", "colour": "red"}})");
   ASSERT_TRUE(unknown.has_value());
   EXPECT_FALSE(unknown->accepted());
-  EXPECT_NE(unknown->message().find("no parameter 'colour'"), std::string::npos) << unknown->message();
+  EXPECT_NE(unknown->message().find("unknown parameter 'colour'"), std::string::npos) << unknown->message();
   // neither refused command left rate_hz at 30: a begin that sets it to 12 changes nothing
   auto again = send("camera", "begin_episode", R"({"params": {"rate_hz": "12"}})");
   ASSERT_TRUE(again.has_value());

@@ -359,7 +359,10 @@ TEST(LearnedStore, RetrievalRanksByTriggerWithinTheExactScopeAndBadSkillsAreDisa
     store.record_outcome("n" + std::to_string(i), "rendezvous-hold-front", "standard", true, "", {});
   }
   EXPECT_EQ(store.recent_failures("rendezvous-hold-front", "standard"), "collision success collision success ");
-  EXPECT_EQ(store.auto_disable("rendezvous-hold-front", "standard", 10, 2), std::vector<std::string>{"close-steps"});
+  const auto disabled = store.auto_disable("rendezvous-hold-front", "standard", 10, 2);
+  ASSERT_EQ(disabled.size(), 1u);
+  EXPECT_EQ(disabled[0].first, "close-steps");
+  EXPECT_NE(disabled[0].second.find("0/2 episodes succeeded with it, 2/2 without"), std::string::npos) << disabled[0].second;
   bool audited = false;
   for (const auto& a : store.audit())
     if (a.contains("applied") && a["applied"].value("decision_type", "") == "disable")

@@ -5,6 +5,7 @@
 #include <atomic>
 #include <condition_variable>
 #include <ctime>
+#include <filesystem>
 #include <thread>
 
 #include "episode.hpp"
@@ -328,7 +329,8 @@ class Agent : public Component {
   // their trigger against the task and the recent failures (libs/evolution/store.hpp).
   void retrieve_learned(EpisodeConfig& cfg) const {
     const std::string ws = params().get_string("learned_workspace");
-    if (ws.empty() || params().get_int("learned_top_k") == 0) return;
+    // no workspace yet: nothing learned (and a reader creates none: the evolution component binds it)
+    if (ws.empty() || params().get_int("learned_top_k") == 0 || !std::filesystem::exists(std::filesystem::path(ws) / "workspace.json")) return;
     const std::string bound = evolution::LearnedStore::bound_task(ws);
     if (!bound.empty() && bound != cfg.task) throw std::runtime_error("learned workspace " + ws + " is bound to task " + bound + ", not " + cfg.task);
     evolution::LearnedStore store(ws, bound);

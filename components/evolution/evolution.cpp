@@ -247,11 +247,9 @@ class Evolution : public Component {
       count("mutations_rejected");
       emit_event(::sm::Severity::SEVERITY_INFO, "mutation_rejected", j.episode_id + ": " + audit["verdict"].value("reason", ""));
     }
-    for (const auto& name : store.auto_disable(j.task, j.mode, static_cast<std::size_t>(params().get_int("disable_window")),
-                                               static_cast<std::size_t>(params().get_int("disable_min")))) {
+    for (const auto& [name, why] : store.auto_disable(j.task, j.mode, static_cast<std::size_t>(params().get_int("disable_window")),
+                                                      static_cast<std::size_t>(params().get_int("disable_min")))) {
       count("skills_disabled");
-      const auto all = store.audit();
-      const std::string why = all.empty() ? "" : all.back()["verdict"].value("reason", "");
       emit_event(::sm::Severity::SEVERITY_WARNING, "skill_disabled", name + ": " + why);
       publish(j.episode_id, "disable", name, store.versions(name).empty() ? 0 : store.versions(name).back(), "", why, "outcome", true);
     }

@@ -25,6 +25,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <set>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -226,11 +227,8 @@ EpisodeOutcome run_cold(const std::string& self_exe, const std::string& campaign
   }
   int st = 0;
   bool signalled = false;
-  for (;;) {
-    if (::waitpid(pid, &st, WNOHANG) == pid) break;
+  while (!wait_exit(pid, &st, 0.2))
     if (g_stop && !signalled) ::kill(pid, SIGINT), signalled = true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));  // a child's exit: nothing to wait on but polling
-  }
   out.ended_s = now_s();
   const int rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
   if (signalled) out.kind = EpisodeOutcome::Kind::Interrupted;
@@ -291,15 +289,14 @@ int cmd_worker(const std::string& dir_arg, const std::multimap<std::string, std:
       continue;
     }
     ++ran;
-    fs::remove_all(row->folder, ec);  // a previous attempt's leftovers
-    fs::create_directories(row->folder, ec);
+    fs::remove_all(row->folder, ec);  // a previous attempt's leftovers (`spacemind run` creates its own)
     EpisodeOutcome r;
     // self-evolution: a group's rounds share one learned-skill workspace
     if (evolution) row->args["learned_workspace"] = (dir / "workspaces" / row->group).string();
     if (cold) {
-      fs::remove_all(row->folder, ec);  // `spacemind run` wants an empty or new folder
       r = run_cold(self_exe, name, *row, lease->domain(), lease->fd(), o);
     } else {
+      fs::create_directories(row->folder, ec);
       EpisodeRequest q;
       q.episode_id = name + "." + row->key;
       q.folder = row->folder;
@@ -343,41 +340,37 @@ int cmd_worker(const std::string& dir_arg, const std::multimap<std::string, std:
 // (and per infrastructure failure), with done/total, the running success rate and an ETA.
 struct Progress {
   double t0 = now_s();
-  std::size_t total = 0, finished_here = 0;
-  std::map<std::string, int> seen;  // key -> infra attempts reported (ended: -1)
-  std::size_t position = 0;          // episodes ended, as of the line being printed
+  std::size_t finished_here = 0, position = 0;  // position: episodes ended, as of the line being printed
+  std::set<std::string> ended;                  // counted in position
+  std::map<std::string, int> infra;             // infrastructure attempts already reported
+
+  // What had ended before this runner started is counted, not reported.
+  explicit Progress(ResultsDb& db) {
+    for (const auto& r : db.rows()) {
+      if (r.state == "done" || r.state == "infra_failed") ended.insert(r.key), ++position;
+      infra[r.key] = r.infra_attempts;
+    }
+  }
 
   void update(ResultsDb& db) {
-    const auto rows = db.rows();
-    // the rows this update reports as ended count up from those ended before
-    std::size_t ended = 0, fresh = 0;
-    for (const auto& r : rows) {
-      const bool over = r.state == "done" || r.state == "infra_failed";
-      ended += over;
-      auto it = seen.find(r.key);
-      if (over && (it == seen.end() || it->second >= 0) && (r.state != "done" || r.finished_at >= t0)) ++fresh;
-    }
-    position = ended - fresh;
-    for (const auto& r : rows) {
-      auto it = seen.find(r.key);
-      if (r.state == "done" && r.finished_at >= t0 && (it == seen.end() || it->second >= 0)) {
-        seen[r.key] = -1;
-        ++finished_here;
-        ++position;
-        const json& s = r.summary;
-        std::string what = s.value("success", false) ? "SUCCESS" : "FAILURE " + s.value("failure", std::string("?"));
-        if (r.distance_m) {
-          char b[48];
-          std::snprintf(b, sizeof b, " %.2f m", *r.distance_m);
-          what += b;
-        }
-        if (r.inspection_score) what += " score " + std::to_string(static_cast<int>(*r.inspection_score));
-        line(db, r, what + ", " + std::to_string(r.steps_taken) + " steps");
-      } else if (r.infra_attempts > 0 && (it == seen.end() ? 0 : it->second) < r.infra_attempts && (it == seen.end() || it->second >= 0)) {
-        seen[r.key] = r.state == "infra_failed" ? -1 : r.infra_attempts;
-        if (r.state == "infra_failed") ++position;
+    for (const auto& r : db.rows()) {
+      if (r.infra_attempts > infra[r.key]) {
+        infra[r.key] = r.infra_attempts;
+        if (r.state == "infra_failed" && ended.insert(r.key).second) ++position;
         line(db, r, "INFRASTRUCTURE FAILURE (" + r.infra_error + ")" + (r.state == "pending" ? "; to be retried" : ""));
+        continue;
       }
+      if (r.state != "done" || !ended.insert(r.key).second) continue;
+      ++finished_here;
+      ++position;
+      std::string what = r.success.value_or(false) ? "SUCCESS" : "FAILURE " + (r.failure.empty() ? std::string("?") : r.failure);
+      if (r.distance_m) {
+        char b[48];
+        std::snprintf(b, sizeof b, " %.2f m", *r.distance_m);
+        what += b;
+      }
+      if (r.inspection_score) what += " score " + std::to_string(static_cast<int>(*r.inspection_score));
+      line(db, r, what + ", " + std::to_string(r.steps_taken) + " steps");
     }
   }
   void line(ResultsDb& db, const Row& r, const std::string& what) {
@@ -425,7 +418,7 @@ int run_local(const std::string& self_exe, const Campaign& c, const Out& out, Re
   sigaddset(&mask, SIGINT);
   sigaddset(&mask, SIGTERM);
   ::sigprocmask(SIG_BLOCK, &mask, &old);
-  Progress pr;
+  Progress pr(db);
   const auto c0 = db.counts();
   std::printf("campaign %s: %zu episodes, %zu already ended, --jobs %d (%s), results %s\n", c.name.c_str(), c0.total, c0.done + c0.infra_failed, jobs,
               o.count("cold") ? "cold: a deployment per episode" : "warm: one deployment per job", out.db.c_str());
@@ -515,7 +508,7 @@ int run_slurm(const std::string& self_exe, const Campaign& c, const Out& out, Re
     std::fprintf(stderr, "spacemind campaign: --executor slurm needs sbatch and squeue (Slurm's client commands) on PATH\n");
     return 1;
   }
-  Progress pr;
+  Progress pr(db);
   std::string job;
   {
     std::ifstream in(sdir / "job");

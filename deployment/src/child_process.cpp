@@ -5,7 +5,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdio>
+#include <thread>
 
 namespace sm::cli {
 
@@ -34,6 +36,24 @@ pid_t spawn(const std::vector<std::string>& argv, const SpawnOptions& o) {
   const int devnull = ::open("/dev/null", O_RDONLY);
   if (devnull >= 0) ::dup2(devnull, 0);
   exec_or_exit(argv);
+}
+
+bool wait_exit(pid_t pid, int* status, double timeout_s) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  for (;;) {
+    if (::waitpid(pid, status, WNOHANG) == pid) return true;
+    if (std::chrono::steady_clock::now() >= until) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));  // a child's exit: nothing to wait on but polling
+  }
+}
+
+int stop_child(pid_t pid, double grace_s) {
+  int st = 0;
+  ::kill(pid, SIGINT);
+  if (wait_exit(pid, &st, grace_s)) return st;
+  ::kill(pid, SIGKILL);
+  ::waitpid(pid, &st, 0);
+  return st;
 }
 
 std::string capture_stdout(const std::vector<std::string>& argv) {

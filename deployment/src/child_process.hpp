@@ -22,6 +22,12 @@ struct SpawnOptions {
 // The child's pid, or -1 (errno set) when fork fails; exit 127 in the child when exec fails.
 pid_t spawn(const std::vector<std::string>& argv, const SpawnOptions& o);
 
+// Waits up to timeout_s for the child to exit (polling: waitpid has no timeout form); true, with
+// its wait status in *status, when it has.
+bool wait_exit(pid_t pid, int* status, double timeout_s);
+// Stops a child: SIGINT, then SIGKILL when it has not exited after grace_s. Returns its wait status.
+int stop_child(pid_t pid, double grace_s);
+
 // A program's standard output, trailing white space trimmed; "" when it cannot run or fails.
 std::string capture_stdout(const std::vector<std::string>& argv);
 

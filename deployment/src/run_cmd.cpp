@@ -263,21 +263,8 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
       break;
     }
   }
-  if (!launcher_exited) {
-    ::kill(child, SIGINT);
-    const auto stop_by = std::chrono::steady_clock::now() + std::chrono::seconds(30);
-    while (std::chrono::steady_clock::now() < stop_by) {
-      if (::waitpid(child, &launcher_status, WNOHANG) == child) {
-        launcher_exited = true;
-        break;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));  // polling a child's exit; nothing to wait on
-    }
-    if (!launcher_exited) {
-      ::kill(child, SIGKILL);
-      ::waitpid(child, &launcher_status, 0);
-    }
-  }
+  // launcher_exited stays "it stopped by itself": a timeout's message must not say otherwise
+  if (!launcher_exited) stop_child(child, 30);
 
   print.flush(true);
   if (!result) {

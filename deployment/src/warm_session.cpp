@@ -13,7 +13,6 @@
 #include <fstream>
 #include <optional>
 #include <set>
-#include <thread>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -106,31 +105,25 @@ Plan plan(const Resolved& cur, const Resolved& next) {
   for (const auto& [name, type] : next.components) {
     const ComponentInfo* info = nullptr;
     if (auto* e = Registry::instance().find(type)) info = &e->info;
-    const auto& before = cur.params.count(name) ? cur.params.at(name) : std::map<std::string, Resolved::Param>{};
-    const auto& after = next.params.count(name) ? next.params.at(name) : std::map<std::string, Resolved::Param>{};
-    std::set<std::string> names;
-    for (const auto& kv : before) names.insert(kv.first);
-    for (const auto& kv : after) names.insert(kv.first);
-    for (const auto& pname : names) {
-      const bool in_before = before.count(pname), in_after = after.count(pname);
-      if (in_before && in_after && before.at(pname).text == after.at(pname).text) continue;
-      if (!in_after) return p.relaunch = name + "." + pname + " goes back to its default", p;
-      const auto& v = after.at(pname);
-      if (v.needs_service) return p.relaunch = name + "." + pname + " depends on a service's port", p;
-      const ParamSpec* spec = nullptr;
+    auto spec_of = [&](const std::string& pname) -> const ParamSpec* {
       if (info)
         for (const auto& s : info->params)
-          if (s.name == pname) spec = &s;
-      if (!spec || !spec->runtime) return p.relaunch = name + "." + pname + " cannot change while running", p;
-    }
-    // every value, not only the changed ones: a process the launcher restarted came back with the
-    // launch's values, and begin_episode skips what is already set
+          if (s.name == pname) return &s;
+      return nullptr;
+    };
+    const auto& before = cur.params.count(name) ? cur.params.at(name) : std::map<std::string, Resolved::Param>{};
+    const auto& after = next.params.count(name) ? next.params.at(name) : std::map<std::string, Resolved::Param>{};
+    for (const auto& [pname, v] : before)
+      if (!after.count(pname)) return p.relaunch = name + "." + pname + " goes back to its default", p;
     for (const auto& [pname, v] : after) {
-      const ParamSpec* spec = nullptr;
-      if (info)
-        for (const auto& sp : info->params)
-          if (sp.name == pname) spec = &sp;
-      if (!v.needs_service && spec && spec->runtime) p.params[name][pname] = v.text;
+      const ParamSpec* spec = spec_of(pname);
+      const bool runtime = spec && spec->runtime && !v.needs_service;
+      const bool changed = !before.count(pname) || before.at(pname).text != v.text;
+      if (changed && !runtime)
+        return p.relaunch = name + "." + pname + (v.needs_service ? " depends on a service's port" : " cannot change while running"), p;
+      // every runtime value, not only the changed ones: a process the launcher restarted came back
+      // with the launch's values, and begin_episode skips what is already set
+      if (runtime) p.params[name][pname] = v.text;
     }
   }
   return p;
@@ -196,18 +189,7 @@ struct WarmSession::Impl {
     participant.reset();
     current.reset();
     if (child <= 0) return;
-    ::kill(child, SIGINT);
-    int st = 0;
-    const auto stop_by = std::chrono::steady_clock::now() + std::chrono::seconds(30);
-    while (std::chrono::steady_clock::now() < stop_by)
-      if (::waitpid(child, &st, WNOHANG) == child) {
-        child = -1;
-        return;
-      } else {
-        std::this_thread::sleep_for(std::chrono::milliseconds(20));  // a child's exit: nothing to wait on but polling
-      }
-    ::kill(child, SIGKILL);
-    ::waitpid(child, &st, 0);
+    stop_child(child, 30);
     child = -1;
   }
 
@@ -328,9 +310,7 @@ EpisodeOutcome WarmSession::run(const EpisodeRequest& req, const std::atomic<boo
       }
     }
     if (refused.empty()) {
-      // what the running deployment now has
-      for (const auto& [name, changed] : p.params)
-        for (auto it = changed.begin(); it != changed.end(); ++it) s.current->params[name][it.key()] = {it.value().get<std::string>(), false};
+      s.current = next;  // what the running deployment now has
       break;
     }
     // a deployment that refuses gets one relaunch; a fresh one that refuses is a failure
@@ -370,14 +350,14 @@ EpisodeOutcome WarmSession::run(const EpisodeRequest& req, const std::atomic<boo
     return s.shutdown(), fail(EpisodeOutcome::Kind::InfraFailure, "the referee's verdict came without summary.json in " + req.folder);
   if (!wait_for_lines(fs::path(req.folder) / "steps.jsonl", verdict->steps(), 5.0))
     return s.shutdown(), fail(EpisodeOutcome::Kind::InfraFailure, "steps.jsonl did not get the episode's " + std::to_string(verdict->steps()) + " records");
+  out.kind = EpisodeOutcome::Kind::Finished;
+  out.ended_s = now_s();  // the episode's end; the reflection below is not its time
   // self-evolution: the reflection on this episode is in the workspace before the next begins
   if (args.count("learned_workspace") && !args.at("learned_workspace").empty()) {
     const auto by = std::chrono::steady_clock::now() + std::chrono::seconds(120);
     while (!out.reflected && !stop && std::chrono::steady_clock::now() < by && s.alive())
       if (auto m = s.mutations->take_wait(bus::Millis(200)); m && m->episode_id() == req.episode_id) out.reflected = true;
   }
-  out.kind = EpisodeOutcome::Kind::Finished;
-  out.ended_s = now_s();
   return out;
 }
 

@@ -132,8 +132,7 @@ class SimProcess {
     publish_hz_ = std::atof(a.get("publish-hz", flavour_ == "agv" ? "10" : "2").c_str());
     max_seconds_ = std::atof(a.get("max-seconds", "0").c_str());
     truth_log_ = open_truth_log(a);
-    scene_ = std::move(scene);
-    sim_ = std::make_unique<Simulator>(scene_.model, scene_.cfg);
+    sim_ = std::make_unique<Simulator>(scene.model, std::move(scene.cfg));  // it keeps its own copy of the model
   }
 
   int run() {
@@ -298,16 +297,19 @@ class SimProcess {
       if (!parsed.error.empty()) throw std::runtime_error(parsed.error);
       Args a;
       for (const auto& [k, v] : parsed.options) a.kv[k] = v;
-      for (const char* fixed : {"flavour", "camera", "key-prefix", "render-threads", "publish-hz", "max-seconds"})
-        if (a.get(fixed) != args_.get(fixed)) throw std::runtime_error(std::string("--") + fixed + " cannot change in a scene reset (restart the backend)");
-      for (const char* kept : {"redis-host", "redis-port", "redis-db", "redis-password", "flavour", "camera", "key-prefix", "render-threads", "publish-hz", "max-seconds"})
-        if (args_.has(kept)) a.kv[kept] = args_.get(kept);
-        else a.kv.erase(kept);
+      // the connection the reset came over is the process's, whatever the options say; what the
+      // process was started with besides cannot change
+      static const char* const kConnection[] = {"redis-host", "redis-port", "redis-db", "redis-password"};
+      static const char* const kStartOnly[] = {"flavour", "camera", "key-prefix", "render-threads", "publish-hz", "max-seconds"};
+      for (const char* o : kStartOnly)
+        if (a.get(o) != args_.get(o)) throw std::runtime_error(std::string("--") + o + " cannot change in a scene reset (restart the backend)");
+      for (const char* o : kConnection)
+        if (args_.has(o)) a.kv[o] = args_.get(o);
+        else a.kv.erase(o);
       Scene scene = build_scene(a);
       auto log_file = open_truth_log(a);  // both throw before anything changed
       truth_log_ = std::move(log_file);
-      scene_ = std::move(scene);
-      sim_ = std::make_unique<Simulator>(scene_.model, scene_.cfg);
+      sim_ = std::make_unique<Simulator>(scene.model, std::move(scene.cfg));
       args_ = a;
       legs_.clear();
       leg_done_ = 0;
@@ -318,7 +320,7 @@ class SimProcess {
       reply.ok = true;
       reply.stamp_ns = last_ts_;
       capture = a.has("capture-on-start") || flavour_ != "airsim";
-      log("I", "scene reset: " + scene_.cfg.satellite + ", " + a.get("task", "rendezvous-hold-front") + " " + a.get("condition", "C1"));
+      log("I", "scene reset: " + sim_->config().satellite + ", " + a.get("task", "rendezvous-hold-front") + " " + a.get("condition", "C1"));
     } catch (const std::exception& e) {
       reply.ok = false;
       reply.error = e.what();
@@ -413,7 +415,6 @@ class SimProcess {
   }
 
   Args args_;
-  Scene scene_;
   std::unique_ptr<Simulator> sim_;
   std::unique_ptr<std::ofstream> truth_log_;
   std::string prefix_, flavour_;

@@ -228,21 +228,7 @@ CommandResult Component::run_builtin(const std::string& cmd, const nlohmann::jso
     const std::string pname = args["name"].get<std::string>();
     const auto& v = args["value"];
     const std::string text = v.is_string() ? v.get<std::string>() : v.dump();
-    std::optional<ParamValue> old;
-    if (ctx_.params.spec(pname)) {
-      try {
-        old = ctx_.params.value(pname);
-      } catch (const std::exception&) {
-      }
-    }
-    std::string err = ctx_.params.set(pname, text);
-    if (!err.empty()) return {false, err};
-    try {
-      on_param_changed(pname);
-    } catch (const std::exception& e) {
-      if (old) ctx_.params.set(pname, to_text(*old));
-      return {false, pname + " rejected by " + name() + ": " + e.what()};
-    }
+    if (const std::string err = set_params({{pname, text}}, nullptr, nullptr); !err.empty()) return {false, err};
     return {true, pname + " = " + text};
   }
   if (cmd == "begin_episode") return begin_episode(args);
@@ -251,50 +237,54 @@ CommandResult Component::run_builtin(const std::string& cmd, const nlohmann::jso
   return {};
 }
 
-CommandResult Component::begin_episode(const nlohmann::json& args) {
-  if (!args.is_object() || (args.contains("params") && !args["params"].is_object()) ||
-      (args.contains("not_before_ns") && !args["not_before_ns"].is_number_unsigned()))
-    return {false, "begin_episode needs {\"params\": {NAME: VALUE, ...}, \"not_before_ns\": N}"};
-  const std::uint64_t not_before = args.value("not_before_ns", std::uint64_t{0});
+std::string Component::set_params(const nlohmann::json& values, const std::function<void()>& then, std::vector<std::string>* changed_out) {
   std::vector<std::pair<std::string, std::string>> old;  // what to restore, in the order set
   auto restore = [&] {
     for (auto it = old.rbegin(); it != old.rend(); ++it) ctx_.params.set(it->first, it->second);
   };
   std::vector<std::string> changed;
-  if (args.contains("params")) {
-    for (auto it = args["params"].begin(); it != args["params"].end(); ++it) {
-      const std::string pname = it.key();
-      const std::string text = it.value().is_string() ? it.value().get<std::string>() : it.value().dump();
-      const ParamSpec* spec = ctx_.params.spec(pname);
-      if (!spec) {
-        restore();
-        return {false, "begin_episode: " + type_ + " has no parameter '" + pname + "'"};
-      }
-      const std::string before = to_text(ctx_.params.value(pname));
-      std::string perr;
-      const auto parsed = parse_param(*spec, text, &perr);
-      if (parsed && to_text(*parsed) == before) continue;  // the same value ("3.0" is 3)
-      if (const std::string err = ctx_.params.set(pname, text); !err.empty()) {
-        restore();
-        return {false, "begin_episode: " + err};
-      }
-      old.emplace_back(pname, before);
-      changed.push_back(pname);
+  for (auto it = values.begin(); it != values.end(); ++it) {
+    const std::string pname = it.key();
+    const std::string text = it.value().is_string() ? it.value().get<std::string>() : it.value().dump();
+    const ParamSpec* spec = ctx_.params.spec(pname);
+    const std::string before = spec ? to_text(ctx_.params.value(pname)) : "";
+    std::string perr;
+    const auto parsed = spec ? parse_param(*spec, text, &perr) : std::nullopt;
+    if (parsed && to_text(*parsed) == before) continue;  // the same value ("3.0" is 3)
+    if (const std::string err = ctx_.params.set(pname, text); !err.empty()) {
+      restore();
+      return err;
     }
+    old.emplace_back(pname, before);
+    changed.push_back(pname);
   }
+  std::string rejected_by;
   try {
-    for (const auto& n : changed) on_param_changed(n);
-    on_begin_episode(args, not_before);
+    for (const auto& n : changed) rejected_by = n, on_param_changed(n);
+    rejected_by.clear();
+    if (then) then();
   } catch (const std::exception& e) {
     restore();
     for (const auto& n : changed) {
       try {
-        on_param_changed(n);
+        on_param_changed(n);  // back to the old values
       } catch (const std::exception&) {
       }
     }
-    return {false, "begin_episode refused by " + name() + ": " + e.what()};
+    return (rejected_by.empty() ? "refused by " : rejected_by + " rejected by ") + name() + ": " + e.what();
   }
+  if (changed_out) *changed_out = changed;
+  return "";
+}
+
+CommandResult Component::begin_episode(const nlohmann::json& args) {
+  if (!args.is_object() || (args.contains("params") && !args["params"].is_object()) ||
+      (args.contains("not_before_ns") && !args["not_before_ns"].is_number_unsigned()))
+    return {false, "begin_episode needs {\"params\": {NAME: VALUE, ...}, \"not_before_ns\": N}"};
+  const std::uint64_t not_before = args.value("not_before_ns", std::uint64_t{0});
+  std::vector<std::string> changed;
+  const std::string err = set_params(args.value("params", nlohmann::json::object()), [&] { on_begin_episode(args, not_before); }, &changed);
+  if (!err.empty()) return {false, "begin_episode: " + err};
   std::string list;
   for (const auto& n : changed) list += (list.empty() ? "" : ", ") + n;
   return {true, "episode begun" + (list.empty() ? std::string() : " (" + list + " changed)")};

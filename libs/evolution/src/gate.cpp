@@ -1,6 +1,8 @@
 // The quality gate and its text measures: see gate.hpp.
 #include "spacemind/evolution/gate.hpp"
 
+#include "text.hpp"
+
 #include <algorithm>
 #include <cctype>
 #include <map>
@@ -11,16 +13,6 @@ namespace sm::evolution {
 using nlohmann::json;
 
 namespace {
-
-std::string trim(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t\r\n"), e = s.find_last_not_of(" \t\r\n");
-  return b == std::string::npos ? "" : s.substr(b, e - b + 1);
-}
-
-std::string lower(std::string s) {
-  for (auto& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
 
 // Raw lower-case words, in order ("keep-out" -> "keep", "out"; "set_position" stays one word).
 std::vector<std::string> words(const std::string& text) {

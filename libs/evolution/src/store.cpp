@@ -19,6 +19,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "spacemind/atomic_file.hpp"
+#include "text.hpp"
 
 namespace sm::evolution {
 
@@ -32,11 +33,6 @@ double now_s() { return std::chrono::duration<double>(std::chrono::system_clock:
 std::string read(const fs::path& f) {
   std::ifstream in(f);
   return in ? std::string((std::istreambuf_iterator<char>(in)), {}) : std::string();
-}
-
-std::string lower(std::string s) {
-  for (auto& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return s;
 }
 
 // [a-z0-9]+ tokens of three or more characters (the spec's retrieval tokens).
@@ -316,13 +312,13 @@ std::vector<AppliedSkill> LearnedStore::retrieve(const std::string& task, const 
   return out;
 }
 
-std::vector<std::string> LearnedStore::auto_disable(const std::string& task, const std::string& mode, std::size_t window, std::size_t min_each) {
+std::vector<std::pair<std::string, std::string>> LearnedStore::auto_disable(const std::string& task, const std::string& mode, std::size_t window, std::size_t min_each) {
   auto all = outcomes();
   std::vector<json> recent;
   for (const auto& o : all)
     if (o.value("task", "") == task && o.value("mode", "") == mode) recent.push_back(o);
   if (recent.size() > window) recent.erase(recent.begin(), recent.end() - static_cast<long>(window));
-  std::vector<std::string> disabled;
+  std::vector<std::pair<std::string, std::string>> disabled;
   for (const auto& s : learned()) {
     if (s.status == "disabled") continue;
     std::size_t with = 0, with_ok = 0, without = 0, without_ok = 0;
@@ -340,7 +336,7 @@ std::vector<std::string> LearnedStore::auto_disable(const std::string& task, con
     std::snprintf(why, sizeof why, "outcome: %zu/%zu episodes succeeded with it, %zu/%zu without (last %zu of %s/%s)", with_ok, with, without_ok,
                   without, recent.size(), task.c_str(), mode.c_str());
     std::string err;
-    if (disable(s.name, why, &err, "outcome")) disabled.push_back(s.name);
+    if (disable(s.name, why, &err, "outcome")) disabled.emplace_back(s.name, why);
   }
   return disabled;
 }

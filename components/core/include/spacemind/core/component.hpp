@@ -234,6 +234,9 @@ class Component {
   void handle_command(const ::sm::Command& cmd, std::function<void(::sm::CommandAck)> reply);
   CommandResult run_builtin(const std::string& name, const nlohmann::json& args, bool* known);
   CommandResult begin_episode(const nlohmann::json& args);
+  // set_param and begin_episode: sets {NAME: VALUE} all or none, calls on_param_changed for each
+  // changed one, then `then`; a throw restores every old value. "" or why not.
+  std::string set_params(const nlohmann::json& values, const std::function<void()>& then, std::vector<std::string>* changed);
   bool run_lifecycle(const char* what, void (Component::*handler)(), ::sm::ComponentState next);
 
   Context ctx_;
