@@ -17,3 +17,7 @@ set_target_properties(prompt_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_B
 add_executable(episode_stats episode_stats.cpp)
 target_link_libraries(episode_stats PRIVATE sm_cli nlohmann_json::nlohmann_json)
 set_target_properties(episode_stats PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+add_executable(ground_recorder_bench ground_recorder_bench.cpp)
+target_link_libraries(ground_recorder_bench PRIVATE sm_cli sm_core sm_mcap sm_test_support)
+add_dependencies(ground_recorder_bench sm-ground)
+set_target_properties(ground_recorder_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

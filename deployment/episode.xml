@@ -23,6 +23,7 @@
   <arg name="max_wall_s" default="1800" doc="wall-clock limit of the episode, s; ends as wall_time_exceeded (0: none)"/>
   <arg name="model_id" default="" doc="the model name the endpoint serves (empty: the alias's)"/>
   <arg name="standin_faults" default="none" doc="stand-in fault rates, e.g. server_error=1 or malformed=0.2,seed=3"/>
+  <arg name="standin_latency" default="0" doc="the stand-in's time per call, s (a served model's pace; 0: at once)"/>
   <arg name="sensor_outage_after" default="0" doc="fault injection: the simulator stops capturing after N frames (0: never)"/>
   <arg name="observation_timeout" default="10" doc="longest wait for a new observation, s"/>
   <arg name="memory_summary" default="rule" doc="long-term memory summary: rule or llm"/>
@@ -49,7 +50,7 @@
 
   <service name="redis" type="redis-server"/>
   <service name="vlm" type="exec"
-           command="${spacemind.bin}/sm-vlm-standin --port ${port} --faults ${arg.standin_faults}"/>
+           command="${spacemind.bin}/sm-vlm-standin --port ${port} --faults ${arg.standin_faults} --latency-s ${arg.standin_latency}"/>
   <service name="sim" type="exec" ready="none" scene-reset="true"
            command="${spacemind.bin}/sm-sim --redis-port ${redis.port} --satellite ${arg.satellite} --flavour ${arg.flavour} --seed ${arg.seed} --task ${arg.task} --condition ${arg.condition} --stress ${arg.stress} --anomaly ${arg.anomaly} --dynamics ${arg.dynamics} --outage-after ${arg.sensor_outage_after} --truth-log ${arg.episode_dir}/sim-truth.jsonl --capture-on-start"/>
 

@@ -78,3 +78,10 @@ target_link_libraries(sm_campaign PUBLIC nlohmann_json::nlohmann_json PRIVATE SQ
 add_library(sm_evolution STATIC evolution/src/gate.cpp evolution/src/store.cpp)
 target_include_directories(sm_evolution PUBLIC evolution/include)
 target_link_libraries(sm_evolution PUBLIC nlohmann_json::nlohmann_json sm_skills PRIVATE sm_paths yaml-cpp)
+
+# MCAP recordings (the ground recorder's format): writer that survives being killed, sequential reader.
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
+add_library(sm_mcap STATIC mcap/src/writer.cpp mcap/src/reader.cpp)
+target_include_directories(sm_mcap PUBLIC mcap/include)
+target_link_libraries(sm_mcap PRIVATE PkgConfig::ZSTD PkgConfig::LZ4 ZLIB::ZLIB)

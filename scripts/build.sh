@@ -4,6 +4,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
+# The web console embeds uPlot from npm (ground/web/package-lock.json); configure stops without it.
+if [ ! -d ground/web/node_modules/uplot ]; then
+  npm ci --prefix ground/web --no-audit --no-fund --loglevel=error
+fi
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
 if [ $# -gt 0 ]; then
   cmake --build build --target "$@"

@@ -21,6 +21,8 @@ PACKAGES=(
   libcpp-httplib-dev
   # skills: SKILL.md front matter; campaign files
   libyaml-cpp-dev
+  # ground recorder: MCAP chunk compression
+  libzstd-dev liblz4-dev
   # campaigns: the results database, the report's plots
   libsqlite3-dev gnuplot-nox
   # campaigns on Slurm: the executor's client commands, and the single-node cluster its test starts
@@ -31,6 +33,8 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   # process tools used by tests (pgrep/ps)
   procps
+  # ground console browser test
+  chromium
 )
 
 missing=()

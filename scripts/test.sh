@@ -3,10 +3,12 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/build.sh
-# The official MCP client used by tests/test_mcp.cpp (versions pinned by package-lock.json).
+# The official MCP client used by tests/test_mcp.cpp and the official MCAP readers used by
+# tests/test_mcap.cpp, and playwright-core driving the ground console in chromium (tests/ground_browser)
+# (versions pinned by package-lock.json).
 # Without the registry those tests skip with a message saying so; nothing else depends on them.
 if command -v npm >/dev/null 2>&1; then
-  for d in tests/mcp_client tests/conformance; do
+  for d in tests/mcp_client tests/conformance tests/ground_js tests/ground_browser; do
     npm ci --prefix "$d" --no-audit --no-fund --loglevel=error || echo "test.sh: npm ci in $d failed; its tests will be skipped"
   done
 fi

@@ -123,3 +123,16 @@ add_executable(sm_evolution_tests test_evolution.cpp)
 add_dependencies(sm_evolution_tests spacemind)
 target_link_libraries(sm_evolution_tests PRIVATE sm_evolution sm_skills sm_tools sm_test_support GTest::gtest_main)
 gtest_discover_tests(sm_evolution_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
+
+# MCAP writer and reader, a killed writer's file, and the official MCAP readers (tests/ground_js).
+add_executable(sm_mcap_tests test_mcap.cpp)
+target_link_libraries(sm_mcap_tests PRIVATE sm_mcap sm_test_support nlohmann_json::nlohmann_json GTest::gtest_main)
+target_compile_definitions(sm_mcap_tests PRIVATE SM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+gtest_discover_tests(sm_mcap_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
+
+# The ground segment: sm-ground's recorder (official MCAP readers), console commanding, replay, and
+# the console in headless Chromium during a live episode (tests/ground_js, tests/ground_browser).
+add_executable(sm_ground_tests test_ground.cpp)
+target_link_libraries(sm_ground_tests PRIVATE sm_test_support sm_core sm_mcap nlohmann_json::nlohmann_json PkgConfig::HTTPLIB_T GTest::gtest_main)
+add_dependencies(sm_ground_tests sm-ground spacemind sm-sim sm-vlm-standin)
+gtest_discover_tests(sm_ground_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 240)

@@ -83,6 +83,33 @@ std::map<std::string, std::string> model_args(const std::multimap<std::string, s
   return out;
 }
 
+// sm-ground console on the episode's domain, recording into <out>/recording/; prints its URL (with
+// the command token) once it serves. -1 when it does not start within 20 s (its log says why).
+pid_t start_console(const std::string& self_exe, int domain, const fs::path& out, const std::string& port) {
+  const fs::path url_file = out / "console.url";
+  const std::string exe = (fs::path(self_exe).parent_path() / "sm-ground").string();
+  SpawnOptions so;
+  so.log = (out / "console.log").string();
+  so.parent_death_signal = SIGTERM;
+  const pid_t pid = spawn({exe, "console", "--domain", std::to_string(domain), "--port", port, "--record", (out / "recording").string(),
+                           "--url-file", url_file.string()},
+                          so);
+  const auto by = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  int status = 0;
+  bool exited = pid < 0;
+  while (!exited && !fs::exists(url_file) && std::chrono::steady_clock::now() < by) exited = wait_exit(pid, &status, 0.05);
+  std::string url;
+  if (std::ifstream in(url_file); in) std::getline(in, url);
+  if (url.empty()) {
+    std::fprintf(stderr, "spacemind run: the ground console did not start; see %s\n", so.log.c_str());
+    if (!exited) stop_child(pid, 5);
+    return -1;
+  }
+  std::printf("  console %s\n  recording %s (open it in Foxglove)\n", url.c_str(), (out / "recording").c_str());
+  std::fflush(stdout);
+  return pid;
+}
+
 int cmd_run(const std::multimap<std::string, std::string>& o, const std::string& self_exe) {
   const std::string task = opt(o, "task", "rendezvous-hold-front"), satellite = opt(o, "satellite", "CAPSTONE");
   const std::string mode = opt(o, "mode", "standard"), condition = opt(o, "condition", "C1");
@@ -226,6 +253,19 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
     std::fprintf(stderr, "spacemind run: the ground follower cannot start: %s\n", e.what());
     return 1;
   }
+
+  // the ground console (and its recorder) first, so that it sees the episode from its first sample
+  pid_t console = -1;
+  if (o.count("console")) {
+    console = start_console(self_exe, domain, out, opt(o, "console-port", "0"));
+    if (console < 0) return 1;
+  }
+  struct ConsoleStopper {
+    pid_t pid;
+    ~ConsoleStopper() {
+      if (pid > 0) stop_child(pid, 10);
+    }
+  } console_stopper{console};
 
   SpawnOptions so;
   so.log = (out / "launch.log").string();

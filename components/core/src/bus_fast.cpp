@@ -25,32 +25,6 @@ namespace fdds = eprosima::fastdds::dds;
 
 namespace sm::bus {
 
-QosSpec qos_spec(QosPreset preset) {
-  switch (preset) {
-    case QosPreset::Sensor: return {false, false, 5};
-    case QosPreset::State: return {true, true, 1};
-    case QosPreset::Command: return {true, false, 32};
-    case QosPreset::BulkImage: return {true, true, 2};
-    case QosPreset::Telemetry: return {true, false, 64};
-    case QosPreset::Record: return {true, true, 256};
-    case QosPreset::Result: return {true, true, 8};
-  }
-  return {};
-}
-
-const char* to_string(QosPreset preset) {
-  switch (preset) {
-    case QosPreset::Sensor: return "sensor";
-    case QosPreset::State: return "state";
-    case QosPreset::Command: return "command";
-    case QosPreset::BulkImage: return "bulk_image";
-    case QosPreset::Telemetry: return "telemetry";
-    case QosPreset::Record: return "record";
-    case QosPreset::Result: return "result";
-  }
-  return "?";
-}
-
 std::string describe(const QosSpec& q) {
   for (QosPreset p : {QosPreset::Sensor, QosPreset::State, QosPreset::Command, QosPreset::BulkImage, QosPreset::Telemetry,
                       QosPreset::Record, QosPreset::Result}) {

@@ -21,32 +21,13 @@
 #include <string>
 #include <unordered_map>
 
+#include "spacemind/core/qos.hpp"
 #include "spacemind/core/types.hpp"
 
 namespace sm::bus {
 
 using Millis = std::chrono::milliseconds;
 
-// Named QoS presets. QoS is always set explicitly (vendor defaults differ between Fast and Cyclone).
-enum class QosPreset {
-  Sensor,     // best effort, volatile, keep last 5: small high-rate sensor data (LiDAR, pose truth)
-  State,      // reliable, transient local, keep last 1: last value for late joiners (episode status)
-  Command,    // reliable, volatile, keep last 32: commands and requests, never replayed to late joiners
-  BulkImage,  // reliable, transient local, keep last 2: MiB-sized frames, newest wins, whole or nothing; a late reader gets the newest
-  Telemetry,  // reliable, volatile, keep last 64: heartbeats, events, telemetry points, frame notices
-  Record,     // reliable, transient local, keep last 256: step records (memory, the referee and a late follower see every one)
-  Result,     // reliable, transient local, keep last 8: verdicts, also for a follower that joins late
-};
-
-struct QosSpec {
-  bool reliable = true;
-  bool transient_local = false;
-  int32_t depth = 1;
-  bool keep_all = false;  // keep all (up to depth) instead of keep last: write() blocks, then fails, when full
-};
-
-QosSpec qos_spec(QosPreset preset);
-const char* to_string(QosPreset preset);
 // "reliable, transient local, keep last 8" (the preset's name when it is one).
 std::string describe(const QosSpec& qos);
 
@@ -194,10 +175,8 @@ class Reader {
 };
 
 // Request/reply over a pair of topics "<service>/request" and "<service>/reply". Req and Rep have
-// correlation_id(); Req also has requester(). Replies are kept transient-local (depth 32) so a reply
-// written before discovery completed still reaches the client; the client filters by correlation id.
-inline QosSpec request_qos() { return qos_spec(QosPreset::Command); }
-inline QosSpec reply_qos() { return QosSpec{true, true, 32}; }
+// correlation_id(); Req also has requester(). Their QoS (qos.hpp): replies are kept transient-local so a
+// reply written before discovery completed still reaches the client; the client filters by correlation id.
 
 template <class Req, class Rep>
 class Client {

@@ -1,0 +1,53 @@
+#include "commander.hpp"
+
+#include <dds/dds.h>
+
+#include <stdexcept>
+
+#include "spacemind/core/topics.hpp"
+
+extern "C" {
+#include <smtypes_c/Housekeeping.h>
+}
+
+namespace sm::ground {
+
+Commander::Commander(int participant, ConsoleState& state, std::string requester)
+    : state_(state), requester_(std::move(requester)), next_id_(wall_ns() / 1000) {  // microseconds: never a flight CLI's small ids
+  const std::string name = std::string(topics::kCommandService) + "/request";
+  dds_entity_t topic = dds_create_topic(participant, &sm_Command_desc, name.c_str(), nullptr, nullptr);
+  if (topic < 0) throw std::runtime_error("cannot create topic " + name + ": " + dds_strretcode(-topic));
+  const bus::QosSpec q = bus::request_qos();
+  dds_qos_t* qos = dds_create_qos();
+  dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
+  dds_qset_durability(qos, q.transient_local ? DDS_DURABILITY_TRANSIENT_LOCAL : DDS_DURABILITY_VOLATILE);
+  dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, q.depth);
+  writer_ = dds_create_writer(participant, topic, qos, nullptr);
+  dds_delete_qos(qos);
+  if (writer_ < 0) throw std::runtime_error("cannot create the command writer: " + std::string(dds_strretcode(-writer_)));
+}
+
+std::uint64_t Commander::send(const std::string& target, const std::string& name, const nlohmann::json& args, const std::string& origin) {
+  if (target.empty()) throw std::invalid_argument("a command needs a target (a component name, or \"*\")");
+  if (name.empty()) throw std::invalid_argument("a command needs a name");
+  if (!args.is_object()) throw std::invalid_argument("a command's args must be a JSON object");
+  const std::uint64_t id = next_id_++;
+  const std::string args_text = args.dump();
+  const std::string requester = requester_ + " (" + origin + ")";
+  state_.command_sent(id, target, name, args, origin);
+  sm_Command c{};
+  c.header.stamp_ns = wall_ns();
+  c.header.source = const_cast<char*>(requester_.c_str());
+  c.header.seq = id;
+  c.correlation_id = id;
+  c.requester = const_cast<char*>(requester.c_str());
+  c.target = const_cast<char*>(target.c_str());
+  c.name = const_cast<char*>(name.c_str());
+  c.args_json = const_cast<char*>(args_text.c_str());
+  std::lock_guard<std::mutex> lock(mu_);
+  const dds_return_t rc = dds_write(writer_, &c);
+  if (rc < 0) state_.command_failed(id, std::string("not sent: ") + dds_strretcode(-rc));
+  return id;
+}
+
+}  // namespace sm::ground

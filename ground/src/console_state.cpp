@@ -1,0 +1,415 @@
+#include "console_state.hpp"
+
+#include <cmath>
+
+#include "spacemind/codec/png.hpp"
+#include "spacemind/core/topics.hpp"
+
+extern "C" {
+#include <smtypes_c/Agent.h>
+#include <smtypes_c/Commands.h>
+#include <smtypes_c/Housekeeping.h>
+#include <smtypes_c/Sensors.h>
+}
+
+namespace sm::ground {
+
+using nlohmann::json;
+
+namespace {
+
+constexpr std::size_t kMaxEvents = 500;
+constexpr std::size_t kMaxSse = 4096;
+
+std::string str(const char* s) { return s ? s : ""; }
+json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+template <class Seq>
+json strings(const Seq& seq) {
+  json a = json::array();
+  for (uint32_t i = 0; i < seq._length; ++i) a.push_back(str(seq._buffer[i]));
+  return a;
+}
+
+// A JSON text from the flight side, parsed; kept as a string when it does not parse.
+json parsed(const char* text) {
+  const std::string s = str(text);
+  if (s.empty()) return json::object();
+  json j = json::parse(s, nullptr, false);
+  return j.is_discarded() ? json(s) : j;
+}
+
+const char* state_name(sm_ComponentState s) {
+  switch (s) {
+    case sm_STATE_UNCONFIGURED: return "UNCONFIGURED";
+    case sm_STATE_CONFIGURED: return "CONFIGURED";
+    case sm_STATE_ACTIVE: return "ACTIVE";
+    case sm_STATE_INACTIVE: return "INACTIVE";
+    case sm_STATE_FINALIZED: return "FINALIZED";
+  }
+  return "UNKNOWN";
+}
+
+const char* severity_name(sm_Severity s) {
+  switch (s) {
+    case sm_SEVERITY_DEBUG: return "DEBUG";
+    case sm_SEVERITY_INFO: return "INFO";
+    case sm_SEVERITY_WARNING: return "WARNING";
+    case sm_SEVERITY_ERROR: return "ERROR";
+    case sm_SEVERITY_FATAL: return "FATAL";
+  }
+  return "UNKNOWN";
+}
+
+const char* episode_state_name(sm_EpisodeState s) {
+  switch (s) {
+    case sm_EPISODE_STARTING: return "STARTING";
+    case sm_EPISODE_RUNNING: return "RUNNING";
+    case sm_EPISODE_SUCCEEDED: return "SUCCEEDED";
+    case sm_EPISODE_FAILED: return "FAILED";
+    case sm_EPISODE_ABORTED: return "ABORTED";
+  }
+  return "UNKNOWN";
+}
+
+bool ended(const std::string& state) { return state == "SUCCEEDED" || state == "FAILED" || state == "ABORTED"; }
+
+}  // namespace
+
+ConsoleState::ConsoleState(ConsoleOptions options) : options_(std::move(options)) {}
+
+void ConsoleState::on_sample(const CapturedSample& s) {
+  const std::string& t = s.topic->name;
+  const void* p = s.sample;
+  std::lock_guard<std::mutex> lock(mu_);
+  if (t == topics::kHeartbeat) on_heartbeat(p);
+  else if (t == topics::kEvent) on_event(p);
+  else if (t == topics::kEpisodeStatus) on_status(p);
+  else if (t == topics::kStepRecord) on_step(p);
+  else if (t == topics::kSkillRoute) on_route(p);
+  else if (t == topics::kEpisodeResult) on_result(p);
+  else if (t == topics::kMutationRecord) on_mutation(p);
+  else if (t == topics::kDeltaVLedger) on_ledger(p);
+  else if (t == topics::kImage) on_image(p);
+  else if (t == topics::kLidar) on_lidar(p);
+  else if (t == topics::kPoseTruth) on_truth(p);
+  else if (t == std::string(topics::kCommandService) + "/reply") on_ack(p);
+}
+
+void ConsoleState::on_heartbeat(const void* sample) {
+  const auto& h = *static_cast<const sm_Heartbeat*>(sample);
+  const std::string name = str(h.header.source);
+  Component& c = components_[name];
+  if (c.pid != 0 && c.pid != h.pid) ++c.restarts;  // the launcher restarted its process
+  c.pid = h.pid;
+  c.seen = std::chrono::steady_clock::now();
+  json counters = json::object();
+  for (uint32_t i = 0; i < h.counters._length; ++i) counters[str(h.counters._buffer[i].name)] = h.counters._buffer[i].value;
+  c.last = {{"name", name},
+            {"type", str(h.component_type)},
+            {"process", str(h.process)},
+            {"pid", h.pid},
+            {"state", state_name(h.state)},
+            {"uptime_s", h.uptime_s},
+            {"commands_accepted", h.commands_accepted},
+            {"commands_rejected", h.commands_rejected},
+            {"events_emitted", h.events_emitted},
+            {"errors", h.errors},
+            {"counters", counters},
+            {"stamp_ns", h.header.stamp_ns}};
+  publish_locked("heartbeat", component_json(c, c.seen));
+}
+
+void ConsoleState::on_event(const void* sample) {
+  const auto& e = *static_cast<const sm_Event*>(sample);
+  json j = {{"stamp_ns", e.header.stamp_ns}, {"source", str(e.header.source)}, {"severity", severity_name(e.severity)},
+            {"id", str(e.id)},           {"message", str(e.message)},       {"subject", str(e.subject)}};
+  events_.push_back(j);
+  while (events_.size() > kMaxEvents) events_.pop_front();
+  publish_locked("event", j);
+}
+
+bool ConsoleState::is_current(const std::string& episode_id) {
+  if (episode_id.empty()) return false;
+  if (episode_ && episode_id == episode_id_) return true;
+  episode_ = Episode{};
+  episode_id_ = episode_id;
+  episode_->header = {{"episode_id", episode_id}};
+  publish_locked("reset", json::object());
+  return true;
+}
+
+void ConsoleState::on_status(const void* sample) {
+  const auto& s = *static_cast<const sm_EpisodeStatus*>(sample);
+  if (!is_current(str(s.episode_id))) return;
+  json& h = episode_->header;
+  const std::string state = episode_state_name(s.state);
+  // a late status never takes an ended episode back (transient-local history arrives in any order)
+  if (h.contains("state") && ended(h["state"].get<std::string>()) && !ended(state)) return;
+  h = {{"episode_id", str(s.episode_id)}, {"task", str(s.task)},   {"satellite", str(s.satellite)}, {"mode", str(s.mode)},
+       {"condition", str(s.condition)},   {"state", state},        {"step", s.step},                {"failure", str(s.failure)},
+       {"summary", parsed(s.summary_json)}, {"delta_v_used", num(s.delta_v_used)}, {"delta_v_unit", str(s.delta_v_unit)}};
+  publish_locked("episode", episode_json(false));
+}
+
+void ConsoleState::on_step(const void* sample) {
+  const auto& r = *static_cast<const sm_StepRecord*>(sample);
+  if (!is_current(str(r.episode_id))) return;
+  json j = {{"step", r.step},
+            {"mode", str(r.mode)},
+            {"tool", str(r.tool)},
+            {"arguments", parsed(r.arguments_json)},
+            {"result", str(r.result_text)},
+            {"reasoning", str(r.reasoning)},
+            {"tool_ok", r.tool_ok},
+            {"range_m", num(r.range_m)},
+            {"delta_v_used", num(r.delta_v_used)},
+            {"delta_v_unit", str(r.delta_v_unit)},
+            {"model_latency_s", num(r.model_latency_s)},
+            {"stamp_ns", r.header.stamp_ns}};
+  const bool fresh = episode_->steps.emplace(r.step, j).second;
+  if (!fresh) return;  // the same record again (history of a reader that rejoined)
+  j["episode_id"] = episode_id_;
+  publish_locked("step", j);
+}
+
+void ConsoleState::on_route(const void* sample) {
+  const auto& r = *static_cast<const sm_SkillRoute*>(sample);
+  if (!is_current(str(r.episode_id))) return;
+  episode_->route = {{"task_skill", str(r.task_skill)},   {"helper_skills", strings(r.helper_skills)},
+                     {"mode_skills", strings(r.mode_skills)}, {"learned_skills", strings(r.learned_skills)},
+                     {"reason", str(r.reason)},           {"fallback_used", r.fallback_used},
+                     {"tool_profile", str(r.tool_profile)}, {"error", str(r.error)}};
+  publish_locked("episode", episode_json(false));
+}
+
+void ConsoleState::on_result(const void* sample) {
+  const auto& r = *static_cast<const sm_EpisodeResult*>(sample);
+  if (!is_current(str(r.episode_id))) return;
+  episode_->verdict = {{"success", r.success},
+                       {"failure", str(r.failure)},
+                       {"detail", str(r.detail)},
+                       {"steps", r.steps},
+                       {"final_surface_distance_m", num(r.final_surface_distance_m)},
+                       {"inspection_score", num(r.inspection_score)},
+                       {"delta_v_used", num(r.delta_v_used)},
+                       {"delta_v_unit", str(r.delta_v_unit)}};
+  json j = episode_->verdict;
+  j["episode_id"] = episode_id_;
+  publish_locked("verdict", j);
+}
+
+void ConsoleState::on_mutation(const void* sample) {
+  const auto& m = *static_cast<const sm_MutationRecord*>(sample);
+  if (!is_current(str(m.episode_id))) return;
+  json j = {{"action", str(m.action)}, {"skill_name", str(m.skill_name)}, {"version", m.version}, {"parent", str(m.parent)},
+            {"reason", str(m.reason)}, {"gate_result", str(m.gate_result)}, {"applied", m.applied}};
+  episode_->mutations.push_back(j);
+  j["episode_id"] = episode_id_;
+  publish_locked("mutation", j);
+}
+
+void ConsoleState::on_ledger(const void* sample) {
+  const auto& l = *static_cast<const sm_DeltaVLedger*>(sample);
+  ledger_ = {{"used", num(l.used)}, {"unit", str(l.unit)}, {"budget", num(l.budget)}, {"motions", l.motions}};
+  publish_locked("ledger", ledger_);
+}
+
+void ConsoleState::on_image(const void* sample) {
+  const auto& img = *static_cast<const sm_Image*>(sample);
+  Frame f;
+  f.encoding = str(img.encoding);
+  f.name = str(img.name);
+  f.width = img.width;
+  f.height = img.height;
+  f.step = img.step;
+  f.stamp_ns = img.header.stamp_ns;
+  f.seq = frame_ ? frame_->seq + 1 : 1;
+  f.bytes.assign(reinterpret_cast<const char*>(img.data._buffer), img.data._length);
+  frame_ = std::move(f);
+  publish_locked("frame", frame_json());
+}
+
+void ConsoleState::on_lidar(const void* sample) {
+  const auto& l = *static_cast<const sm_Lidar*>(sample);
+  json points = json::array();
+  for (uint32_t i = 0; i + 2 < l.xyz._length; i += 3) points.push_back({l.xyz._buffer[i], l.xyz._buffer[i + 1]});
+  lidar_ = {{"stamp_ns", l.header.stamp_ns}, {"points", points}, {"total_points", l.total_points}};
+  publish_locked("lidar", lidar_);
+}
+
+void ConsoleState::on_truth(const void* sample) {
+  const auto& t = *static_cast<const sm_PoseTruth*>(sample);
+  // kept, never published as an SSE event: truth is shown only to a page that asks for it
+  truth_ = {{"label", "TRUTH (referee only, never shown to the model)"},
+            {"stamp_ns", t.header.stamp_ns},
+            {"target", str(t.target_name)},
+            {"distance_m", num(t.distance)},
+            {"surface_distance_m", num(t.surface_distance_m)},
+            {"azimuth_deg", num(t.azimuth_deg)},
+            {"elevation_deg", num(t.elevation_deg)},
+            {"collision_count", t.collision_count},
+            {"delta_v_used_mps", num(t.delta_v_used_mps)}};
+}
+
+void ConsoleState::on_ack(const void* sample) {
+  const auto& a = *static_cast<const sm_CommandAck*>(sample);
+  auto it = commands_.find(a.correlation_id);
+  if (it == commands_.end()) return;  // someone else's command
+  json& c = it->second.json;
+  json ack = {{"responder", str(a.responder)}, {"accepted", a.accepted}, {"message", str(a.message)}};
+  for (const json& seen : c["acks"])
+    if (seen["responder"] == ack["responder"]) return;  // the same ack again
+  c["acks"].push_back(ack);
+  const bool all_accepted = c["status"] != "refused" && a.accepted;
+  c["status"] = all_accepted ? "accepted" : "refused";
+  c["responder"] = str(a.responder);
+  c["message"] = str(a.message);
+  c["ack_ns"] = wall_ns();
+  c["round_trip_ms"] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - it->second.sent).count();
+  publish_locked("command", c);
+}
+
+void ConsoleState::command_sent(std::uint64_t correlation_id, const std::string& target, const std::string& name, const json& args,
+                                const std::string& origin) {
+  std::lock_guard<std::mutex> lock(mu_);
+  Command& c = commands_[correlation_id];
+  c.sent = std::chrono::steady_clock::now();
+  c.json = {{"correlation_id", correlation_id}, {"target", target}, {"name", name}, {"args", args}, {"origin", origin},
+            {"sent_ns", wall_ns()}, {"status", "pending"}, {"responder", ""}, {"message", ""}, {"ack_ns", nullptr},
+            {"acks", json::array()}};
+  publish_locked("command", c.json);
+}
+
+void ConsoleState::command_failed(std::uint64_t correlation_id, const std::string& why) {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = commands_.find(correlation_id);
+  if (it == commands_.end()) return;
+  it->second.json["status"] = "refused";
+  it->second.json["message"] = why;
+  publish_locked("command", it->second.json);
+}
+
+void ConsoleState::expire_commands() {
+  std::lock_guard<std::mutex> lock(mu_);
+  const auto now = std::chrono::steady_clock::now();
+  for (auto& [id, c] : commands_) {
+    if (c.json["status"] != "pending") continue;
+    if (std::chrono::duration<double>(now - c.sent).count() < options_.command_timeout_s) continue;
+    c.json["status"] = "timeout";
+    c.json["message"] = "no acknowledgement within " + std::to_string(static_cast<int>(options_.command_timeout_s)) + " s";
+    publish_locked("command", c.json);
+  }
+}
+
+std::optional<json> ConsoleState::command(std::uint64_t correlation_id) const {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = commands_.find(correlation_id);
+  if (it == commands_.end()) return std::nullopt;
+  return it->second.json;
+}
+
+json ConsoleState::component_json(const Component& c, std::chrono::steady_clock::time_point now) const {
+  json j = c.last;
+  const double age = std::chrono::duration<double>(now - c.seen).count();
+  j["heartbeat_age_s"] = age;
+  j["silent"] = age > options_.silent_after_s;
+  j["restarts"] = c.restarts;
+  return j;
+}
+
+json ConsoleState::episode_json(bool with_lists) const {
+  if (!episode_) return nullptr;
+  json j = episode_->header;
+  j["route"] = episode_->route.is_null() ? json(nullptr) : episode_->route;
+  j["verdict"] = episode_->verdict.is_null() ? json(nullptr) : episode_->verdict;
+  if (with_lists) {
+    json steps = json::array();
+    for (const auto& [n, s] : episode_->steps) steps.push_back(s);
+    j["steps"] = steps;
+    j["mutations"] = episode_->mutations;
+  }
+  return j;
+}
+
+json ConsoleState::frame_json() const {
+  if (!frame_) return nullptr;
+  return {{"seq", frame_->seq}, {"stamp_ns", frame_->stamp_ns}, {"width", frame_->width}, {"height", frame_->height},
+          {"encoding", frame_->encoding}, {"name", frame_->name}};
+}
+
+json ConsoleState::snapshot(bool truth) const {
+  std::lock_guard<std::mutex> lock(mu_);
+  const auto now = std::chrono::steady_clock::now();
+  json components = json::array();
+  for (const auto& [name, c] : components_) components.push_back(component_json(c, now));
+  json commands = json::array();
+  for (const auto& [id, c] : commands_) commands.push_back(c.json);
+  json j = {{"ground",
+             {{"domain", options_.domain}, {"vendor", "Cyclone DDS"}, {"now_ns", wall_ns()},
+              {"recording", options_.recording.empty() ? json(nullptr) : json(options_.recording)},
+              {"campaign", options_.campaign}, {"commands_enabled", true}}},
+            {"components", components},
+            {"events", json(std::vector<json>(events_.begin(), events_.end()))},
+            {"episode", episode_json(true)},
+            {"ledger", ledger_.is_null() ? json(nullptr) : ledger_},
+            {"frame", frame_json()},
+            {"lidar", lidar_.is_null() ? json(nullptr) : lidar_},
+            {"commands", commands}};
+  if (truth) j["truth"] = truth_.is_null() ? json(nullptr) : truth_;
+  return j;
+}
+
+bool ConsoleState::frame(std::string& content_type, std::string& bytes) const {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (!frame_) return false;
+  const Frame& f = *frame_;
+  if (f.encoding == "png" || f.encoding == "jpeg") {
+    content_type = f.encoding == "png" ? "image/png" : "image/jpeg";
+    bytes = f.bytes;
+    return true;
+  }
+  const int channels = f.encoding == "mono8" ? 1 : f.encoding == "rgb8" ? 3 : f.encoding == "rgba8" ? 4 : 0;
+  if (channels == 0 || f.step != f.width * static_cast<std::uint32_t>(channels) ||
+      f.bytes.size() < static_cast<std::size_t>(f.step) * f.height)
+    return false;  // bgr and padded rows are not shown
+  const auto png = codec::encode_png(reinterpret_cast<const std::uint8_t*>(f.bytes.data()), static_cast<int>(f.width),
+                                     static_cast<int>(f.height), channels);
+  content_type = "image/png";
+  bytes.assign(png.begin(), png.end());
+  return true;
+}
+
+void ConsoleState::publish_locked(const std::string& name, const json& data) {
+  sse_.push_back({next_event_++, name, data.dump(-1, ' ', false, json::error_handler_t::replace)});
+  while (sse_.size() > kMaxSse) sse_.pop_front();
+  cv_.notify_all();
+}
+
+void ConsoleState::publish(const std::string& name, const json& data) {
+  std::lock_guard<std::mutex> lock(mu_);
+  publish_locked(name, data);
+}
+
+void ConsoleState::reset_episode() {
+  std::lock_guard<std::mutex> lock(mu_);
+  episode_.reset();
+  episode_id_.clear();
+  publish_locked("reset", json::object());
+}
+
+std::vector<SseEvent> ConsoleState::events_after(std::uint64_t after, std::chrono::milliseconds wait) const {
+  std::unique_lock<std::mutex> lock(mu_);
+  cv_.wait_for(lock, wait, [&] { return next_event_ - 1 > after; });
+  std::vector<SseEvent> out;
+  for (const SseEvent& e : sse_)
+    if (e.id > after) out.push_back(e);
+  return out;
+}
+
+std::uint64_t ConsoleState::last_event_id() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return next_event_ - 1;
+}
+
+}  // namespace sm::ground
