@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <set>
 #include <thread>
@@ -81,7 +82,49 @@ int main(int argc, char** argv) {
   std::vector<std::unique_ptr<sm::bus::Writer<sm::Heartbeat>>> heartbeats;
   for (const char* c : components) heartbeats.push_back(std::make_unique<sm::bus::Writer<sm::Heartbeat>>(part, sm::topics::kHeartbeat, QosPreset::Telemetry, c));
   std::vector<uint8_t> pixels(static_cast<std::size_t>(size) * size * 3);
-  for (std::size_t i = 0; i < pixels.size(); ++i) pixels[i] = static_cast<uint8_t>((i * 2654435761u) >> 24);  // texture that compresses poorly
+  std::uint64_t x = 0x9E3779B97F4A7C15ull;  // xorshift noise: frames that barely compress (the worst case)
+  for (auto& px : pixels) {
+    x ^= x << 13, x ^= x >> 7, x ^= x << 17;
+    px = static_cast<uint8_t>(x);
+  }
+
+  // A writer matched here may not be matched yet in the recorder, and a volatile reader never gets
+  // what came before its match: every writer sends probes (source "probe-N", left out of the
+  // figures) until the recording holds one from each, and only then does the measured stream start.
+  std::vector<std::function<void(const std::string&)>> probes = {
+      [&](const std::string& src) { sm::Image m; m.header().source(src); images.write(m); },
+      [&](const std::string& src) { sm::FrameNotice m; m.header().source(src); notices.write(m); },
+      [&](const std::string& src) { sm::Lidar m; m.header().source(src); lidar.write(m); },
+      [&](const std::string& src) { sm::Event m; m.header().source(src); events.write(m); },
+      [&](const std::string& src) { sm::TelemetryPoint m; m.header().source(src); telemetry.write(m); },
+      [&](const std::string& src) { sm::StepRecord m; m.header().source(src); steps.write(m); },
+      [&](const std::string& src) { sm::DeltaVLedger m; m.header().source(src); ledger.write(m); }};
+  for (auto& w : heartbeats) probes.push_back([&w](const std::string& src) { sm::Heartbeat m; m.header().source(src); w->write(m); });
+  std::string file;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.path().extension() == ".mcap") file = e.path().string();
+  auto sources_in_file = [&] {
+    std::set<std::string> out;
+    try {
+      sm::mcap::Reader r(file);
+      sm::mcap::Message m;
+      std::string source;
+      std::uint64_t seq = 0;
+      while (r.next(m))
+        if (header_of(m.data, source, seq)) out.insert(source);
+    } catch (...) {
+    }
+    return out;
+  };
+  const auto prime_by = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  for (std::set<std::string> seen; seen.size() < probes.size() && std::chrono::steady_clock::now() < prime_by;) {
+    for (std::size_t i = 0; i < probes.size(); ++i)
+      if (!seen.count("probe-" + std::to_string(i))) probes[i]("probe-" + std::to_string(i));
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));  // the probes' pace; the recorder flushes each second
+    seen = sources_in_file();
+    for (auto it = seen.begin(); it != seen.end();) it = it->rfind("probe-", 0) == 0 ? std::next(it) : seen.erase(it);
+    if (seen.size() == probes.size()) break;
+  }
 
   const auto t0 = std::chrono::steady_clock::now();
   const auto period = std::chrono::duration<double>(1.0 / rate);
@@ -141,23 +184,22 @@ int main(int argc, char** argv) {
   }
   const double sent_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   // the recorder has everything once its file holds the last image: then stop it
-  std::string file;
-  for (const auto& e : fs::directory_iterator(dir))
-    if (e.path().extension() == ".mcap") file = e.path().string();
   auto recorded = [&](const std::string& topic) {
     std::uint64_t n = 0;
     try {
       sm::mcap::Reader r(file);
       sm::mcap::Message m;
+      std::string source;
+      std::uint64_t seq = 0;
       while (r.next(m))
-        if (r.channels().at(m.channel_id).topic == topic) ++n;
+        if (r.channels().at(m.channel_id).topic == topic && header_of(m.data, source, seq) && source.rfind("probe-", 0) != 0) ++n;
     } catch (...) {
     }
     return n;
   };
   const auto drain_by = std::chrono::steady_clock::now() + std::chrono::seconds(30);
   while (recorded(sm::topics::kImage) < published[sm::topics::kImage] && std::chrono::steady_clock::now() < drain_by)
-    std::this_thread::sleep_for(std::chrono::milliseconds(500));  // polling the file, bounded
+    std::this_thread::sleep_for(std::chrono::seconds(2));  // polling the file (a full read), bounded
   rec.signal(SIGINT);
   rec.wait_exit(std::chrono::seconds(60));
 
@@ -171,7 +213,7 @@ int main(int argc, char** argv) {
     if (ch.topic.rfind("sm/", 0) != 0) continue;  // the ROS 2 image copy
     std::string source;
     std::uint64_t seq = 0;
-    if (header_of(m.data, source, seq)) seen[ch.topic][source].insert(seq);
+    if (header_of(m.data, source, seq) && source.rfind("probe-", 0) != 0) seen[ch.topic][source].insert(seq);
     if (ch.topic == sm::topics::kImage && m.log_time_ns >= m.publish_time_ns) latency_ms.push_back((m.log_time_ns - m.publish_time_ns) / 1e6);
   }
   std::uint64_t lost_total = 0;

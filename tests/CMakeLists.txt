@@ -133,6 +133,6 @@ gtest_discover_tests(sm_mcap_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 # The ground segment: sm-ground's recorder (official MCAP readers), console commanding, replay, and
 # the console in headless Chromium during a live episode (tests/ground_js, tests/ground_browser).
 add_executable(sm_ground_tests test_ground.cpp)
-target_link_libraries(sm_ground_tests PRIVATE sm_test_support sm_core sm_mcap nlohmann_json::nlohmann_json PkgConfig::HTTPLIB_T GTest::gtest_main)
+target_link_libraries(sm_ground_tests PRIVATE sm_test_support sm_core sm_mcap sm_campaign nlohmann_json::nlohmann_json PkgConfig::HTTPLIB_T GTest::gtest_main)
 add_dependencies(sm_ground_tests sm-ground spacemind sm-sim sm-vlm-standin)
 gtest_discover_tests(sm_ground_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 240)

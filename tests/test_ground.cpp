@@ -14,6 +14,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "spacemind/campaign/campaign.hpp"
+#include "spacemind/campaign/results.hpp"
 #include "spacemind/core/bus.hpp"
 #include "spacemind/core/topics.hpp"
 #include "spacemind/mcap/mcap.hpp"
@@ -245,6 +247,54 @@ TEST_F(GroundRecorderTest, EveryPublishedSampleIsInTheRecordingAndTheOfficialRea
   fs::remove_all(dir);
 }
 
+// With --split-episode each episode gets a file of its own, named for it, holding its samples.
+TEST_F(GroundRecorderTest, SplitPerEpisodeGivesEachEpisodeAFileNamedForIt) {
+  const std::string dir = fresh_dir("split");
+  sm::bus::Writer<sm::EpisodeStatus> status(*world_, sm::topics::kEpisodeStatus, sm::bus::QosPreset::State, "agent");
+  sm::bus::Writer<sm::StepRecord> steps(*world_, sm::topics::kStepRecord, sm::bus::QosPreset::Record, "agent");
+  sm::test::Subprocess rec({ground_exe(), "record", dir, "--domain", std::to_string(domain_), "--split-episode"});
+  ASSERT_TRUE(rec.wait_for_output("recording domain", 20s)) << rec.output();
+  auto file_of = [&](const std::string& id) {
+    std::string safe = id;
+    for (char& ch : safe) ch = ch == '/' ? '_' : ch;
+    for (const auto& e : fs::directory_iterator(dir))
+      if (e.path().filename().string().find(safe + ".mcap") != std::string::npos) return e.path().string();
+    return std::string();
+  };
+  auto episode = [&](const std::string& id, unsigned n) {
+    sm::EpisodeStatus st;
+    st.episode_id(id);
+    st.state(sm::EPISODE_RUNNING);
+    ASSERT_TRUE(status.write(st));
+    ASSERT_TRUE(wait_for([&] { return !file_of(id).empty(); }, 20s)) << "a file for " << id;  // transient local: arrives once matched
+    for (unsigned i = 1; i <= n; ++i) {
+      sm::StepRecord r;
+      r.episode_id(id);
+      r.step(i);
+      ASSERT_TRUE(steps.write(r));
+    }
+    ASSERT_TRUE(wait_for([&] { return count_published(file_of(id))["sm/agent/step"] == static_cast<int>(n); }, 20s));
+  };
+  episode("ep-a", 3);
+  episode("ep-b/../x", 2);  // not a path: the name is made safe
+  rec.signal(SIGINT);
+  ASSERT_EQ(rec.wait_exit(20s), 0) << rec.output();
+  std::vector<std::string> files;
+  for (const auto& e : fs::directory_iterator(dir)) files.push_back(e.path().filename().string());
+  std::sort(files.begin(), files.end());
+  ASSERT_EQ(files.size(), 2u) << "the empty file before the first episode is not kept";
+  EXPECT_EQ(files[0], "spacemind-1-ep-a.mcap");
+  EXPECT_EQ(files[1], "spacemind-2-ep-b_.._x.mcap");
+  EXPECT_EQ(count_published(dir + "/" + files[0])["sm/agent/step"], 3);
+  EXPECT_EQ(count_published(dir + "/" + files[1])["sm/agent/step"], 2);
+  sm::mcap::Reader closed(dir + "/" + files[0]);
+  sm::mcap::Message m;
+  while (closed.next(m)) {
+  }
+  EXPECT_FALSE(closed.truncated()) << "a rotated file is closed with its summary and footer";
+  fs::remove_all(dir);
+}
+
 // A recorder killed with -9 leaves a file the official stream reader reads, CRCs checked, up to
 // its last chunk: everything that had been flushed is there, decoded as published.
 TEST_F(GroundRecorderTest, ARecorderKilledWithSignal9LeavesAFileReadableToItsLastChunk) {
@@ -335,6 +385,22 @@ TEST(GroundConsole, CommandsNeedTheTokenAndThisOriginAndShowTheirAcks) {
   }, 15s)) << cmd.dump();
   EXPECT_EQ(cmd["status"], "accepted");
   EXPECT_EQ(cmd["origin"], "console 127.0.0.1");
+  // a command nobody answers shows as timed out, not as pending forever
+  auto lost = c.Post("/api/command", httplib::Headers{{"Authorization", "Bearer " + url->token}},
+                     json{{"target", "nobody"}, {"name", "noop"}}.dump(), "application/json");
+  ASSERT_TRUE(lost && lost->status == 202);
+  const auto lost_id = json::parse(lost->body)["correlation_id"].get<std::uint64_t>();
+  json timed_out;
+  ASSERT_TRUE(wait_for([&] {
+    timed_out = get_json(c, "/api/command/" + std::to_string(lost_id));
+    return timed_out.is_object() && timed_out["status"] != "pending";
+  }, 15s));
+  EXPECT_EQ(timed_out["status"], "timeout") << timed_out.dump();
+  // the components' telemetry points are shown with them
+  json state = get_json(c, "/api/state");
+  bool telemetry = false;
+  for (const json& comp : state["components"]) telemetry |= !comp["telemetry"].empty();
+  EXPECT_TRUE(telemetry) << "no component shows a telemetry point";
   auto bad = c.Post("/api/command", httplib::Headers{{"Authorization", "Bearer " + url->token}}, "{\"target\": \"agent\"}", "application/json");
   ASSERT_TRUE(bad);
   EXPECT_EQ(bad->status, 400) << "no command name: a clear error";
@@ -342,6 +408,47 @@ TEST(GroundConsole, CommandsNeedTheTokenAndThisOriginAndShowTheirAcks) {
   EXPECT_EQ(console.wait_exit(20s), 0);
   demo.signal(SIGINT);
   demo.wait_exit(30s);
+}
+
+// The campaign page reads the campaign's database: progress, success rate, groups, recent episodes.
+TEST(GroundConsole, TheCampaignPageReadsTheCampaignDatabase) {
+  const std::string dir = fresh_dir("campaign");
+  {
+    const std::string f = sm::test::write_temp_file("two.yaml", "name: two\nmatrix: {satellite: [CAPSTONE, IBEX]}\nrepetitions: 2\n");
+    std::string err;
+    auto c = sm::campaign::load(f, sm::campaign::Known::shipped(), &err);
+    ASSERT_TRUE(c) << err;
+    sm::campaign::ResultsDb db(dir + "/results.sqlite");
+    ASSERT_EQ(db.register_campaign(*c, {{"model", "standin"}}), "");
+    for (int i = 0; i < 3; ++i) {
+      auto r = db.claim_next(dir, 100);
+      ASSERT_TRUE(r);
+      db.finish(r->key, {{"success", i != 1}, {"steps", 4 + i}, {"failure", i == 1 ? "timeout" : ""}}, json::object(), json::object());
+    }
+  }
+  sm::test::use_loopback_transport();
+  sm::test::Subprocess console({ground_exe(), "console", "--domain", std::to_string(sm::test::unique_domain()), "--port", "0", "--campaign", dir});
+  ASSERT_TRUE(console.wait_for_output("#token=", 20s)) << console.output();
+  const auto url = parse_url(console.output());
+  ASSERT_TRUE(url);
+  httplib::Client c(url->host, url->port);
+  const json j = get_json(c, "/api/campaign");
+  ASSERT_TRUE(j.is_object()) << console.output();
+  EXPECT_EQ(j["available"], true);
+  EXPECT_EQ(j["name"], "two");
+  EXPECT_EQ(j["total"], 4);
+  EXPECT_EQ(j["done"], 3);
+  EXPECT_EQ(j["succeeded"], 2);
+  EXPECT_NEAR(j["success_rate"].get<double>(), 2.0 / 3.0, 1e-9);
+  ASSERT_FALSE(j["groups"].empty());
+  int in_groups = 0;
+  for (const json& g : j["groups"]) in_groups += g["episodes"].get<int>();
+  EXPECT_EQ(in_groups, 4) << j["groups"].dump();
+  ASSERT_EQ(j["recent"].size(), 3u);
+  EXPECT_EQ(get_json(c, "/api/state")["ground"]["campaign"], true);
+  console.signal(SIGINT);
+  EXPECT_EQ(console.wait_exit(20s), 0);
+  fs::remove_all(dir);
 }
 
 // The main job with --console: the page in a real headless Chromium shows live heartbeats, a camera

@@ -20,6 +20,7 @@ namespace {
 
 constexpr std::size_t kMaxEvents = 500;
 constexpr std::size_t kMaxSse = 4096;
+constexpr std::size_t kKeptEpisodes = 8;  // the current one and the last few (late records still land)
 
 std::string str(const char* s) { return s ? s : ""; }
 json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
@@ -93,6 +94,7 @@ void ConsoleState::on_sample(const CapturedSample& s) {
   else if (t == topics::kImage) on_image(p);
   else if (t == topics::kLidar) on_lidar(p);
   else if (t == topics::kPoseTruth) on_truth(p);
+  else if (t == topics::kTelemetry) on_telemetry(p);
   else if (t == std::string(topics::kCommandService) + "/reply") on_ack(p);
 }
 
@@ -120,6 +122,13 @@ void ConsoleState::on_heartbeat(const void* sample) {
   publish_locked("heartbeat", component_json(c, c.seen));
 }
 
+// The latest value of each telemetry point, shown with its component (no event of its own: points
+// can come at any rate; the component's next heartbeat carries them to the page).
+void ConsoleState::on_telemetry(const void* sample) {
+  const auto& tp = *static_cast<const sm_TelemetryPoint*>(sample);
+  components_[str(tp.header.source)].telemetry[str(tp.name)] = {{"value", num(tp.value)}, {"unit", str(tp.unit)}, {"stamp_ns", tp.header.stamp_ns}};
+}
+
 void ConsoleState::on_event(const void* sample) {
   const auto& e = *static_cast<const sm_Event*>(sample);
   json j = {{"stamp_ns", e.header.stamp_ns}, {"source", str(e.header.source)}, {"severity", severity_name(e.severity)},
@@ -129,32 +138,43 @@ void ConsoleState::on_event(const void* sample) {
   publish_locked("event", j);
 }
 
-bool ConsoleState::is_current(const std::string& episode_id) {
-  if (episode_id.empty()) return false;
-  if (episode_ && episode_id == episode_id_) return true;
-  episode_ = Episode{};
-  episode_id_ = episode_id;
-  episode_->header = {{"episode_id", episode_id}};
+// An id not seen before is a new episode and becomes the current one; a late sample of an earlier
+// episode (a reflection's mutation, history re-delivered) updates that one without switching.
+ConsoleState::Episode* ConsoleState::episode_for(const std::string& episode_id) {
+  if (episode_id.empty()) return nullptr;
+  auto it = episodes_.find(episode_id);
+  if (it != episodes_.end()) return &it->second;
+  Episode& e = episodes_[episode_id];
+  e.header = {{"episode_id", episode_id}};
+  order_.push_back(episode_id);
+  while (order_.size() > kKeptEpisodes) {
+    episodes_.erase(order_.front());
+    order_.pop_front();
+  }
   publish_locked("reset", json::object());
-  return true;
+  return &e;
 }
+
+bool ConsoleState::is_current(const Episode* e) const { return e && !order_.empty() && &episodes_.at(order_.back()) == e; }
 
 void ConsoleState::on_status(const void* sample) {
   const auto& s = *static_cast<const sm_EpisodeStatus*>(sample);
-  if (!is_current(str(s.episode_id))) return;
-  json& h = episode_->header;
+  Episode* e = episode_for(str(s.episode_id));
+  if (!e) return;
+  json& h = e->header;
   const std::string state = episode_state_name(s.state);
   // a late status never takes an ended episode back (transient-local history arrives in any order)
   if (h.contains("state") && ended(h["state"].get<std::string>()) && !ended(state)) return;
   h = {{"episode_id", str(s.episode_id)}, {"task", str(s.task)},   {"satellite", str(s.satellite)}, {"mode", str(s.mode)},
        {"condition", str(s.condition)},   {"state", state},        {"step", s.step},                {"failure", str(s.failure)},
        {"summary", parsed(s.summary_json)}, {"delta_v_used", num(s.delta_v_used)}, {"delta_v_unit", str(s.delta_v_unit)}};
-  publish_locked("episode", episode_json(false));
+  if (is_current(e)) publish_locked("episode", episode_json(*e, false));
 }
 
 void ConsoleState::on_step(const void* sample) {
   const auto& r = *static_cast<const sm_StepRecord*>(sample);
-  if (!is_current(str(r.episode_id))) return;
+  Episode* e = episode_for(str(r.episode_id));
+  if (!e) return;
   json j = {{"step", r.step},
             {"mode", str(r.mode)},
             {"tool", str(r.tool)},
@@ -167,26 +187,28 @@ void ConsoleState::on_step(const void* sample) {
             {"delta_v_unit", str(r.delta_v_unit)},
             {"model_latency_s", num(r.model_latency_s)},
             {"stamp_ns", r.header.stamp_ns}};
-  const bool fresh = episode_->steps.emplace(r.step, j).second;
-  if (!fresh) return;  // the same record again (history of a reader that rejoined)
-  j["episode_id"] = episode_id_;
+  const bool fresh = e->steps.emplace(r.step, j).second;
+  if (!fresh || !is_current(e)) return;  // the same record again (history of a reader that rejoined)
+  j["episode_id"] = str(r.episode_id);
   publish_locked("step", j);
 }
 
 void ConsoleState::on_route(const void* sample) {
   const auto& r = *static_cast<const sm_SkillRoute*>(sample);
-  if (!is_current(str(r.episode_id))) return;
-  episode_->route = {{"task_skill", str(r.task_skill)},   {"helper_skills", strings(r.helper_skills)},
+  Episode* e = episode_for(str(r.episode_id));
+  if (!e) return;
+  e->route = {{"task_skill", str(r.task_skill)},   {"helper_skills", strings(r.helper_skills)},
                      {"mode_skills", strings(r.mode_skills)}, {"learned_skills", strings(r.learned_skills)},
                      {"reason", str(r.reason)},           {"fallback_used", r.fallback_used},
                      {"tool_profile", str(r.tool_profile)}, {"error", str(r.error)}};
-  publish_locked("episode", episode_json(false));
+  if (is_current(e)) publish_locked("episode", episode_json(*e, false));
 }
 
 void ConsoleState::on_result(const void* sample) {
   const auto& r = *static_cast<const sm_EpisodeResult*>(sample);
-  if (!is_current(str(r.episode_id))) return;
-  episode_->verdict = {{"success", r.success},
+  Episode* e = episode_for(str(r.episode_id));
+  if (!e) return;
+  e->verdict = {{"success", r.success},
                        {"failure", str(r.failure)},
                        {"detail", str(r.detail)},
                        {"steps", r.steps},
@@ -194,19 +216,20 @@ void ConsoleState::on_result(const void* sample) {
                        {"inspection_score", num(r.inspection_score)},
                        {"delta_v_used", num(r.delta_v_used)},
                        {"delta_v_unit", str(r.delta_v_unit)}};
-  json j = episode_->verdict;
-  j["episode_id"] = episode_id_;
-  publish_locked("verdict", j);
+  json j = e->verdict;
+  j["episode_id"] = str(r.episode_id);
+  if (is_current(e)) publish_locked("verdict", j);
 }
 
 void ConsoleState::on_mutation(const void* sample) {
   const auto& m = *static_cast<const sm_MutationRecord*>(sample);
-  if (!is_current(str(m.episode_id))) return;
+  Episode* e = episode_for(str(m.episode_id));
+  if (!e) return;
   json j = {{"action", str(m.action)}, {"skill_name", str(m.skill_name)}, {"version", m.version}, {"parent", str(m.parent)},
             {"reason", str(m.reason)}, {"gate_result", str(m.gate_result)}, {"applied", m.applied}};
-  episode_->mutations.push_back(j);
-  j["episode_id"] = episode_id_;
-  publish_locked("mutation", j);
+  e->mutations.push_back(j);
+  j["episode_id"] = str(m.episode_id);
+  if (is_current(e)) publish_locked("mutation", j);
 }
 
 void ConsoleState::on_ledger(const void* sample) {
@@ -310,7 +333,8 @@ std::optional<json> ConsoleState::command(std::uint64_t correlation_id) const {
 }
 
 json ConsoleState::component_json(const Component& c, std::chrono::steady_clock::time_point now) const {
-  json j = c.last;
+  json j = c.last.is_null() ? json{{"name", ""}} : c.last;
+  j["telemetry"] = c.telemetry;
   const double age = std::chrono::duration<double>(now - c.seen).count();
   j["heartbeat_age_s"] = age;
   j["silent"] = age > options_.silent_after_s;
@@ -318,16 +342,15 @@ json ConsoleState::component_json(const Component& c, std::chrono::steady_clock:
   return j;
 }
 
-json ConsoleState::episode_json(bool with_lists) const {
-  if (!episode_) return nullptr;
-  json j = episode_->header;
-  j["route"] = episode_->route.is_null() ? json(nullptr) : episode_->route;
-  j["verdict"] = episode_->verdict.is_null() ? json(nullptr) : episode_->verdict;
+json ConsoleState::episode_json(const Episode& e, bool with_lists) const {
+  json j = e.header;
+  j["route"] = e.route.is_null() ? json(nullptr) : e.route;
+  j["verdict"] = e.verdict.is_null() ? json(nullptr) : e.verdict;
   if (with_lists) {
     json steps = json::array();
-    for (const auto& [n, s] : episode_->steps) steps.push_back(s);
+    for (const auto& [n, s] : e.steps) steps.push_back(s);
     j["steps"] = steps;
-    j["mutations"] = episode_->mutations;
+    j["mutations"] = e.mutations;
   }
   return j;
 }
@@ -342,7 +365,8 @@ json ConsoleState::snapshot(bool truth) const {
   std::lock_guard<std::mutex> lock(mu_);
   const auto now = std::chrono::steady_clock::now();
   json components = json::array();
-  for (const auto& [name, c] : components_) components.push_back(component_json(c, now));
+  for (const auto& [name, c] : components_)
+    if (!c.last.is_null()) components.push_back(component_json(c, now));  // telemetry alone: no heartbeat yet
   json commands = json::array();
   for (const auto& [id, c] : commands_) commands.push_back(c.json);
   json j = {{"ground",
@@ -351,7 +375,7 @@ json ConsoleState::snapshot(bool truth) const {
               {"campaign", options_.campaign}, {"commands_enabled", true}}},
             {"components", components},
             {"events", json(std::vector<json>(events_.begin(), events_.end()))},
-            {"episode", episode_json(true)},
+            {"episode", order_.empty() ? json(nullptr) : episode_json(episodes_.at(order_.back()), true)},
             {"ledger", ledger_.is_null() ? json(nullptr) : ledger_},
             {"frame", frame_json()},
             {"lidar", lidar_.is_null() ? json(nullptr) : lidar_},
@@ -393,8 +417,8 @@ void ConsoleState::publish(const std::string& name, const json& data) {
 
 void ConsoleState::reset_episode() {
   std::lock_guard<std::mutex> lock(mu_);
-  episode_.reset();
-  episode_id_.clear();
+  episodes_.clear();
+  order_.clear();
   publish_locked("reset", json::object());
 }
 

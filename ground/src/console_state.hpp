@@ -60,7 +60,8 @@ class ConsoleState {
 
  private:
   struct Component {
-    nlohmann::json last;  // the heartbeat as JSON
+    nlohmann::json last;  // the heartbeat as JSON (null until the first)
+    nlohmann::json telemetry = nlohmann::json::object();  // name -> latest point
     std::chrono::steady_clock::time_point seen;
     long pid = 0;
     int restarts = 0;
@@ -84,6 +85,7 @@ class ConsoleState {
 
   void on_heartbeat(const void* sample);
   void on_event(const void* sample);
+  void on_telemetry(const void* sample);
   void on_status(const void* sample);
   void on_step(const void* sample);
   void on_route(const void* sample);
@@ -94,9 +96,10 @@ class ConsoleState {
   void on_lidar(const void* sample);
   void on_truth(const void* sample);
   void on_ack(const void* sample);
-  bool is_current(const std::string& episode_id);  // switches to a new episode when it is one
+  Episode* episode_for(const std::string& episode_id);  // nullptr for an empty id
+  bool is_current(const Episode* e) const;
   nlohmann::json component_json(const Component& c, std::chrono::steady_clock::time_point now) const;
-  nlohmann::json episode_json(bool with_lists) const;
+  nlohmann::json episode_json(const Episode& e, bool with_lists) const;
   nlohmann::json frame_json() const;
   void publish_locked(const std::string& name, const nlohmann::json& data);
 
@@ -105,8 +108,8 @@ class ConsoleState {
   mutable std::condition_variable cv_;
   std::map<std::string, Component> components_;
   std::deque<nlohmann::json> events_;
-  std::optional<Episode> episode_;
-  std::string episode_id_;
+  std::map<std::string, Episode> episodes_;  // the last few, by id
+  std::deque<std::string> order_;            // first seen first; the back is the current episode
   nlohmann::json ledger_, lidar_, truth_;
   std::optional<Frame> frame_;
   std::map<std::uint64_t, Command> commands_;

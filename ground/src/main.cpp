@@ -8,6 +8,7 @@
 //   sm-ground replay FILE [--domain N] [--rate X] [--wait-readers S]
 //       publishes a recording back onto a domain
 // Transport: $CYCLONEDDS_URI (deployment/profiles/cyclonedds_loopback.xml for one machine).
+#include <malloc.h>
 #include <signal.h>
 #include <sys/resource.h>
 #include <unistd.h>
@@ -201,6 +202,11 @@ int replay_main(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Frames are MiB each: keep freed blocks for reuse instead of returning them to the kernel after
+  // every sample (page faults cost more than the copies in this VM; toolchain-notes.md).
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  mallopt(M_TOP_PAD, 64 << 20);
   signal(SIGINT, on_signal);
   signal(SIGTERM, on_signal);
   signal(SIGPIPE, SIG_IGN);

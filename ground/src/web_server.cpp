@@ -72,7 +72,7 @@ json campaign_json(const std::string& dir) {
                       {"steps", finished[i]->steps_taken},
                       {"delta_v", finished[i]->delta_v_used ? json(*finished[i]->delta_v_used) : json(nullptr)}});
   const json meta = db.meta();
-  return {{"available", true}, {"name", meta.value("name", std::string())}, {"total", rows.size()}, {"done", done},
+  return {{"available", true}, {"name", meta.value("campaign", json::object()).value("name", std::string())}, {"total", rows.size()}, {"done", done},
           {"succeeded", ok}, {"failed", done - ok}, {"aborted", aborted},
           {"success_rate", done ? json(double(ok) / done) : json(nullptr)}, {"groups", gj}, {"recent", recent}};
 }

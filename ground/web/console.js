@@ -280,7 +280,9 @@ function insertComponentRow(name) {
 }
 
 function fillComponentRow(row, c) {
-  const counters = Object.entries(c.counters || {}).map(([k, v]) => `${k}=${v}`).join(' ');
+  const counters = Object.entries(c.counters || {}).map(([k, v]) => `${k}=${v}`)
+    .concat(Object.entries(c.telemetry || {}).map(([k, t]) => `${k}=${fmtNum(t.value)}${t.unit ? ' ' + t.unit : ''}`))
+    .join(' ');
   row.replaceChildren(
     td(c.name, 'name'), td(c.type, 'dim'), td(c.process), td(c.pid, 'num'),
     td(c.state, `comp-state state-${String(c.state || '').toUpperCase()}`),
