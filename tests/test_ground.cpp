@@ -518,6 +518,11 @@ TEST(GroundReplay, AReplayedEpisodeGivesAConsoleTheSameFinalStepsAndVerdict) {
   std::ifstream sin(out + "/summary.json");
   const json summary = json::parse(sin, nullptr, false);
   EXPECT_EQ(state["episode"]["verdict"]["success"], summary.value("success", false));
+  // the referee's truth was recorded and replayed, but is shown only when asked for, labelled
+  EXPECT_FALSE(state.contains("truth")) << "truth in the default state";
+  const json with_truth = get_json(c, "/api/state?truth=1");
+  ASSERT_TRUE(with_truth["truth"].is_object()) << "the recording's pose truth reached the console";
+  EXPECT_NE(with_truth["truth"]["label"].get<std::string>().find("TRUTH"), std::string::npos);
   console.signal(SIGINT);
   console.wait_exit(20s);
   fs::remove_all(fs::path(out).parent_path());

@@ -4,6 +4,9 @@
 
 #include <stdexcept>
 
+#include "spacemind/core/qos.hpp"
+#include "spacemind/core/topics.hpp"
+
 extern "C" {
 #include <smtypes_c/Agent.h>
 }
@@ -12,14 +15,16 @@ namespace sm::ground {
 
 namespace {
 
-// The flight side's presets (components/core bus.hpp), set explicitly: Cyclone's defaults differ.
-dds_entity_t reader(dds_entity_t participant, const dds_topic_descriptor_t* desc, const char* topic_name, bool transient_local, int depth) {
+// The flight side's presets (components/core qos.hpp), set explicitly: Cyclone's defaults differ.
+// depth: deeper than the writer's where a burst must not overwrite what is not yet taken.
+dds_entity_t reader(dds_entity_t participant, const dds_topic_descriptor_t* desc, const char* topic_name, bus::QosPreset preset, int depth = 0) {
+  const bus::QosSpec q = bus::qos_spec(preset);
   dds_entity_t topic = dds_create_topic(participant, desc, topic_name, nullptr, nullptr);
   if (topic < 0) throw std::runtime_error(std::string("cannot create topic ") + topic_name + ": " + dds_strretcode(-topic));
   dds_qos_t* qos = dds_create_qos();
-  dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
-  dds_qset_durability(qos, transient_local ? DDS_DURABILITY_TRANSIENT_LOCAL : DDS_DURABILITY_VOLATILE);
-  dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, depth);
+  dds_qset_reliability(qos, q.reliable ? DDS_RELIABILITY_RELIABLE : DDS_RELIABILITY_BEST_EFFORT, DDS_SECS(1));
+  dds_qset_durability(qos, q.transient_local ? DDS_DURABILITY_TRANSIENT_LOCAL : DDS_DURABILITY_VOLATILE);
+  dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, depth > q.depth ? depth : q.depth);
   dds_entity_t r = dds_create_reader(participant, topic, qos, nullptr);
   dds_delete_qos(qos);
   if (r < 0) throw std::runtime_error(std::string("cannot create a reader on ") + topic_name + ": " + dds_strretcode(-r));
@@ -58,11 +63,12 @@ EpisodeFollower::EpisodeFollower(int domain, std::string episode_id, Callbacks c
   if (impl_->participant < 0)
     throw std::runtime_error("Cyclone DDS cannot join domain " + std::to_string(domain) + ": " + dds_strretcode(-impl_->participant));
   try {
-    impl_->steps = reader(impl_->participant, &sm_StepRecord_desc, "sm/agent/step", true, 256);  // the whole episode, however late discovery is
+    using bus::QosPreset;
+    impl_->steps = reader(impl_->participant, &sm_StepRecord_desc, topics::kStepRecord, QosPreset::Record);  // the whole episode, however late discovery is
     // deeper than the writer keeps (1): the starting status must not be overwritten before it is taken
-    impl_->status = reader(impl_->participant, &sm_EpisodeStatus_desc, "sm/agent/episode", true, 32);
-    impl_->results = reader(impl_->participant, &sm_EpisodeResult_desc, "sm/referee/result", true, 8);
-    impl_->mutations = reader(impl_->participant, &sm_MutationRecord_desc, "sm/agent/mutation", true, 256);
+    impl_->status = reader(impl_->participant, &sm_EpisodeStatus_desc, topics::kEpisodeStatus, QosPreset::State, 32);
+    impl_->results = reader(impl_->participant, &sm_EpisodeResult_desc, topics::kEpisodeResult, QosPreset::Result);
+    impl_->mutations = reader(impl_->participant, &sm_MutationRecord_desc, topics::kMutationRecord, QosPreset::Record);
   } catch (...) {
     dds_delete(impl_->participant);
     throw;
