@@ -44,6 +44,20 @@ bool header_of(const std::string& cdr, std::string& source, std::uint64_t& seq) 
   return true;
 }
 
+// Every message of a (possibly still growing) recording with its topic and header; a file that
+// cannot be read yet is read as far as it goes.
+void scan(const std::string& file, const std::function<void(const std::string&, const std::string&, std::uint64_t)>& fn) {
+  try {
+    sm::mcap::Reader r(file);
+    sm::mcap::Message m;
+    std::string source;
+    std::uint64_t seq = 0;
+    while (r.next(m))
+      if (header_of(m.data, source, seq)) fn(r.channels().at(m.channel_id).topic, source, seq);
+  } catch (const std::exception&) {
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -105,15 +119,7 @@ int main(int argc, char** argv) {
     if (e.path().extension() == ".mcap") file = e.path().string();
   auto sources_in_file = [&] {
     std::set<std::string> out;
-    try {
-      sm::mcap::Reader r(file);
-      sm::mcap::Message m;
-      std::string source;
-      std::uint64_t seq = 0;
-      while (r.next(m))
-        if (header_of(m.data, source, seq)) out.insert(source);
-    } catch (...) {
-    }
+    scan(file, [&](const std::string&, const std::string& source, std::uint64_t) { out.insert(source); });
     return out;
   };
   const auto prime_by = std::chrono::steady_clock::now() + std::chrono::seconds(30);
@@ -186,15 +192,7 @@ int main(int argc, char** argv) {
   // the recorder has everything once its file holds the last image: then stop it
   auto recorded = [&](const std::string& topic) {
     std::uint64_t n = 0;
-    try {
-      sm::mcap::Reader r(file);
-      sm::mcap::Message m;
-      std::string source;
-      std::uint64_t seq = 0;
-      while (r.next(m))
-        if (r.channels().at(m.channel_id).topic == topic && header_of(m.data, source, seq) && source.rfind("probe-", 0) != 0) ++n;
-    } catch (...) {
-    }
+    scan(file, [&](const std::string& t, const std::string& source, std::uint64_t) { n += t == topic && source.rfind("probe-", 0) != 0; });
     return n;
   };
   const auto drain_by = std::chrono::steady_clock::now() + std::chrono::seconds(30);

@@ -1,5 +1,5 @@
 # Ground segment: Cyclone DDS (C API) programs and libraries using the idlc-generated types.
-add_executable(sm-ground-listen src/listener.cpp)
+add_executable(sm-ground-listen src/listener.cpp src/enum_names.cpp)
 target_link_libraries(sm-ground-listen PRIVATE sm_types_cyclone sm_cli)
 set_target_properties(sm-ground-listen PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
@@ -16,7 +16,7 @@ endforeach()
 configure_file(src/idl_schema.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/idl_schema.cpp @ONLY)
 
 # sm-ground: the console (web, commanding), the flight recorder (MCAP) and replay, on Cyclone DDS.
-add_library(sm_ground STATIC src/topic_table.cpp src/capture.cpp src/recorder.cpp src/console_state.cpp src/commander.cpp
+add_library(sm_ground STATIC src/topic_table.cpp src/enum_names.cpp src/capture.cpp src/recorder.cpp src/console_state.cpp src/commander.cpp
   src/web_server.cpp src/replay.cpp ${CMAKE_CURRENT_BINARY_DIR}/idl_schema.cpp)
 target_include_directories(sm_ground PUBLIC src ${CMAKE_SOURCE_DIR}/components/core/include)
 target_link_libraries(sm_ground PUBLIC sm_mcap nlohmann_json::nlohmann_json PRIVATE sm_types_cyclone sm_ground_web sm_codec sm_campaign

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "enum_names.hpp"
 #include "spacemind/codec/png.hpp"
 #include "spacemind/core/topics.hpp"
 
@@ -38,39 +39,6 @@ json parsed(const char* text) {
   if (s.empty()) return json::object();
   json j = json::parse(s, nullptr, false);
   return j.is_discarded() ? json(s) : j;
-}
-
-const char* state_name(sm_ComponentState s) {
-  switch (s) {
-    case sm_STATE_UNCONFIGURED: return "UNCONFIGURED";
-    case sm_STATE_CONFIGURED: return "CONFIGURED";
-    case sm_STATE_ACTIVE: return "ACTIVE";
-    case sm_STATE_INACTIVE: return "INACTIVE";
-    case sm_STATE_FINALIZED: return "FINALIZED";
-  }
-  return "UNKNOWN";
-}
-
-const char* severity_name(sm_Severity s) {
-  switch (s) {
-    case sm_SEVERITY_DEBUG: return "DEBUG";
-    case sm_SEVERITY_INFO: return "INFO";
-    case sm_SEVERITY_WARNING: return "WARNING";
-    case sm_SEVERITY_ERROR: return "ERROR";
-    case sm_SEVERITY_FATAL: return "FATAL";
-  }
-  return "UNKNOWN";
-}
-
-const char* episode_state_name(sm_EpisodeState s) {
-  switch (s) {
-    case sm_EPISODE_STARTING: return "STARTING";
-    case sm_EPISODE_RUNNING: return "RUNNING";
-    case sm_EPISODE_SUCCEEDED: return "SUCCEEDED";
-    case sm_EPISODE_FAILED: return "FAILED";
-    case sm_EPISODE_ABORTED: return "ABORTED";
-  }
-  return "UNKNOWN";
 }
 
 bool ended(const std::string& state) { return state == "SUCCEEDED" || state == "FAILED" || state == "ABORTED"; }
@@ -111,7 +79,7 @@ void ConsoleState::on_heartbeat(const void* sample) {
             {"type", str(h.component_type)},
             {"process", str(h.process)},
             {"pid", h.pid},
-            {"state", state_name(h.state)},
+            {"state", component_state_name(h.state)},
             {"uptime_s", h.uptime_s},
             {"commands_accepted", h.commands_accepted},
             {"commands_rejected", h.commands_rejected},

@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "enum_names.hpp"
 #include "spacemind/cli.hpp"
 
 extern "C" {
@@ -25,28 +26,6 @@ extern "C" {
 namespace {
 volatile sig_atomic_t g_stop = 0;
 void on_signal(int) { g_stop = 1; }
-
-const char* state_name(sm_ComponentState s) {
-  switch (s) {
-    case sm_STATE_UNCONFIGURED: return "UNCONFIGURED";
-    case sm_STATE_CONFIGURED: return "CONFIGURED";
-    case sm_STATE_ACTIVE: return "ACTIVE";
-    case sm_STATE_INACTIVE: return "INACTIVE";
-    case sm_STATE_FINALIZED: return "FINALIZED";
-  }
-  return "?";
-}
-
-const char* severity_name(sm_Severity s) {
-  switch (s) {
-    case sm_SEVERITY_DEBUG: return "DEBUG";
-    case sm_SEVERITY_INFO: return "INFO";
-    case sm_SEVERITY_WARNING: return "WARNING";
-    case sm_SEVERITY_ERROR: return "ERROR";
-    case sm_SEVERITY_FATAL: return "FATAL";
-  }
-  return "?";
-}
 
 dds_entity_t make_reader(dds_entity_t participant, const dds_topic_descriptor_t* desc, const char* name) {
   dds_entity_t topic = dds_create_topic(participant, desc, name, nullptr, nullptr);
@@ -126,7 +105,7 @@ int main(int argc, char** argv) {
       std::printf("heartbeat source=%s type=%s process=%s pid=%d seq=%llu state=%s uptime=%.1fs commands=%llu/%llu "
                   "events=%llu errors=%llu",
                   hb->header.source, hb->component_type, hb->process, hb->pid,
-                  static_cast<unsigned long long>(hb->header.seq), state_name(hb->state), hb->uptime_s,
+                  static_cast<unsigned long long>(hb->header.seq), sm::ground::component_state_name(hb->state), hb->uptime_s,
                   static_cast<unsigned long long>(hb->commands_accepted),
                   static_cast<unsigned long long>(hb->commands_rejected),
                   static_cast<unsigned long long>(hb->events_emitted), static_cast<unsigned long long>(hb->errors));
@@ -142,7 +121,7 @@ int main(int argc, char** argv) {
     for (int i = 0; i < n; ++i) {
       if (!infos[i].valid_data) continue;
       const auto* e = static_cast<const sm_Event*>(evs[i]);
-      std::printf("event severity=%s source=%s id=%s subject=%s process=%s: %s\n", severity_name(e->severity),
+      std::printf("event severity=%s source=%s id=%s subject=%s process=%s: %s\n", sm::ground::severity_name(e->severity),
                   e->header.source, e->id, e->subject, e->process, e->message);
     }
     if (n > 0) dds_return_loan(ev_reader, evs, n);
