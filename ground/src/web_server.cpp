@@ -170,7 +170,9 @@ WebServer::~WebServer() { stop(); }
 
 int WebServer::start() {
   Impl& m = *impl_;
-  m.server.new_task_queue = [] { return new httplib::ThreadPool(16); };
+  // each open page holds a thread for its event stream
+  m.server.new_task_queue = [] { return new httplib::ThreadPool(32); };
+  m.server.set_payload_max_length(64 * 1024);  // a command is a few hundred bytes
   m.routes();
   m.port = m.options.port == 0 ? m.server.bind_to_any_port(m.options.bind) : (m.server.bind_to_port(m.options.bind, m.options.port) ? m.options.port : -1);
   if (m.port < 0) throw std::runtime_error("the console cannot listen on " + m.options.bind + ":" + std::to_string(m.options.port));
