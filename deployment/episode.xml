@@ -34,6 +34,8 @@
   <arg name="routing" default="true" doc="ablation: false skips the routing call (the task's declared skills)"/>
   <arg name="flavour" default="airsim" doc="capture semantics of the simulated backend: airsim, threejs or agv"/>
   <arg name="learned_workspace" default="" doc="self-evolution: the learned-skill workspace the agent applies and the evolution component writes (empty: evolution off)"/>
+  <arg name="completion" default="capture_stamp" doc="motion completion: capture_stamp (a backend that captures after each command), or timed (a streaming robot that never acknowledges: flavour agv, the lab)"/>
+  <arg name="degrees_of_freedom" default="6" doc="6, or 3 for a planar robot (flavour agv): dz, dpitch and droll are refused with a reason"/>
   <arg name="auto_start" default="true" doc="false: the agent waits for a begin_episode command (warm episodes: the campaign runner keeps the deployment up)"/>
 
   <defaults>
@@ -70,6 +72,8 @@
       <param name="keep_out_m" value="1.0"/>
       <param name="delta_v_budget" value="${arg.delta_v_budget}"/>
       <param name="dynamics" value="${arg.dynamics}"/>
+      <param name="completion" value="${arg.completion}"/>
+      <param name="degrees_of_freedom" value="${arg.degrees_of_freedom}"/>
     </component>
     <component name="knowledge" type="knowledge.Knowledge">
       <param name="enabled" value="${arg.knowledge}"/>

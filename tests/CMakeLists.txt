@@ -2,10 +2,10 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # Unit and component tests: run in parallel.
-add_executable(sm_tests test_core_units.cpp test_component_docs.cpp test_deployment.cpp test_component.cpp test_bus.cpp test_gateway.cpp test_control.cpp test_perception_component.cpp test_tools_component.cpp test_follower.cpp test_evolution_component.cpp)
+add_executable(sm_tests test_core_units.cpp test_component_docs.cpp test_deployment.cpp test_component.cpp test_bus.cpp test_gateway.cpp test_control.cpp test_perception_component.cpp test_tools_component.cpp test_follower.cpp test_evolution_component.cpp test_lab_completion.cpp)
 target_link_libraries(sm_tests PRIVATE sm_test_support sm_ground_follow sm_deployment sm_redis sm_redis_contract sm_codec sm_sim "$<LINK_LIBRARY:WHOLE_ARCHIVE,${SM_COMPONENT_LIBS}>"
   GTest::gtest_main)
-add_dependencies(sm_tests sm-bus-echo sm-vlm-standin)
+add_dependencies(sm_tests sm-bus-echo sm-vlm-standin sm-sim)
 target_compile_definitions(sm_tests PRIVATE SM_STANDIN_EXE="$<TARGET_FILE:sm-vlm-standin>")
 gtest_discover_tests(sm_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 

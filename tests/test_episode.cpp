@@ -79,7 +79,7 @@ struct FakeWorld : Observations, ToolLayer {
   std::optional<Ledger> ledger() override { return topic_ledger; }
   // ToolLayer
   bool ready(double) override { return tools_ready; }
-  std::optional<json> list() override {
+  std::optional<json> list(double) override {
     json num = {{"type", "number"}};
     auto obj = [](json props, std::vector<std::string> req) {
       return json{{"type", "object"}, {"properties", props}, {"required", req}, {"additionalProperties", false}};

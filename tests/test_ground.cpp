@@ -490,16 +490,24 @@ TEST(GroundReplay, AReplayedEpisodeGivesAConsoleTheSameFinalStepsAndVerdict) {
   std::ifstream in(out + "/steps.jsonl");
   for (std::string line; std::getline(in, line);)
     if (!line.empty()) expected.push_back(json::parse(line));
-  ASSERT_FALSE(expected.empty());
+  ASSERT_FALSE(expected.empty()) << "no steps.jsonl from the episode:\n" << run.output();
   const std::string file = only_mcap(out + "/recording");
   ASSERT_FALSE(file.empty()) << "the episode's recording";
+  {
+    // the episode starts only once the console sees the deployment: its recording has it all
+    auto n = count_messages(file);
+    EXPECT_GE(n["sm/sensor/image"], static_cast<int>(expected.size())) << "a frame for every step";
+    EXPECT_GE(n["sm/referee/pose_truth"], 1);
+    EXPECT_GE(n["sm/agent/episode"], 2) << "the episode's start and end";
+    EXPECT_EQ(n["sm/agent/step"], static_cast<int>(expected.size()));
+  }
 
   const int domain = sm::test::unique_domain();
   sm::test::Subprocess console({ground_exe(), "console", "--domain", std::to_string(domain), "--port", "0"});
   ASSERT_TRUE(console.wait_for_output("#token=", 20s)) << console.output();
   const auto url = parse_url(console.output());
   ASSERT_TRUE(url);
-  sm::test::Subprocess replay({ground_exe(), "replay", file, "--domain", std::to_string(domain), "--rate", "0", "--wait-readers", "20"});
+  sm::test::Subprocess replay({ground_exe(), "replay", file, "--domain", std::to_string(domain), "--rate", "2", "--wait-readers", "20"});
   ASSERT_EQ(replay.wait_exit(120s), 0) << replay.output();
   EXPECT_EQ(replay.output().find("not every topic had a reader"), std::string::npos) << replay.output();
   httplib::Client c(url->host, url->port);

@@ -4,6 +4,7 @@
 
 #include <cmath>
 
+#include "execution_model.hpp"
 #include "safety_limits.hpp"
 
 using sm::control::DeltaVLedger;
@@ -133,4 +134,23 @@ TEST(DeltaVLedger, OrbitalCostIsOnlyKnownAfterTheMotionAndTheSpentBudgetRefusesM
   auto why = kLimits.check_translation({1, 0, 0}, &kWideOpen, l);
   ASSERT_TRUE(why);
   EXPECT_NE(why->find("the delta-v budget is spent (0.060 of 0.050 m/s used)"), std::string::npos) << *why;
+}
+
+// The lab executor's time: latency, then forward, lateral and yaw legs at their speeds, each with its
+// settle; a motion with no planar part still waits for the stop.
+TEST(ExecutionModel, EachPlanarLegTakesItsDistanceOverItsSpeedPlusASettle) {
+  const sm::control::ExecutionModel m{0.3, 16, 0.2, 0.1};
+  EXPECT_NEAR(sm::control::modelled_execution_s(m, {0.6, 0, 0}, 0), 0.1 + 2.0 + 0.2, 1e-12);
+  EXPECT_NEAR(sm::control::modelled_execution_s(m, {-0.3, 0.15, 0}, -8), 0.1 + 1.0 + 0.2 + 0.5 + 0.2 + 0.5 + 0.2, 1e-12);
+  EXPECT_NEAR(sm::control::modelled_execution_s(m, {0, 0, 0}, 0), 0.1 + 0.2, 1e-12);
+  EXPECT_NEAR(sm::control::modelled_execution_s(m, {0, 0, 0.5}, 0), 0.1 + 0.2, 1e-12) << "dz is not a leg of a planar robot";
+}
+
+TEST(ExecutionModel, OnlyMotionOutOfThePlaneIsAPlanarProblem) {
+  EXPECT_FALSE(sm::control::planar_problem({0.5, -0.2, 0}, {0, 0, 12}));
+  EXPECT_TRUE(sm::control::planar_problem({0, 0, 0.1}, {0, 0, 0}));
+  EXPECT_TRUE(sm::control::planar_problem({0, 0, 0}, {3, 0, 0}));
+  auto why = sm::control::planar_problem({0, 0, 0}, {0, -2, 0});
+  ASSERT_TRUE(why);
+  EXPECT_NE(why->find("droll=-2.000 deg"), std::string::npos) << *why;
 }

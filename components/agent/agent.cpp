@@ -201,10 +201,10 @@ class Agent : public Component {
     Agent& a;
     explicit BusTools(Agent& x) : a(x) {}
     bool ready(double timeout_s) override { return a.tools_->wait_for_service(ms(timeout_s)); }
-    std::optional<json> list() override {
+    std::optional<json> list(double timeout_s) override {
       ::sm::ToolRequest req;
       req.mcp_json(R"({"method":"tools/list"})");
-      auto rep = a.tools_->call(req, ms(10));
+      auto rep = a.tools_->call(req, ms(timeout_s));
       if (!rep) return std::nullopt;
       json j = json::parse(rep->mcp_json(), nullptr, false);
       if (j.is_discarded()) return std::nullopt;

@@ -1,6 +1,6 @@
 # Control: the safety limits and the delta-v ledger as plain classes (sm_control_logic), and the
 # component (sm_control, WHOLE_ARCHIVE).
-add_library(sm_control_logic STATIC src/safety_limits.cpp)
+add_library(sm_control_logic STATIC src/safety_limits.cpp src/execution_model.cpp)
 target_include_directories(sm_control_logic PUBLIC src)
 target_link_libraries(sm_control_logic PUBLIC sm_lidar)
 add_library(sm_control STATIC control.cpp)

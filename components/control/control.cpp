@@ -2,13 +2,15 @@
 // (src/safety_limits.hpp), and the owner of the episode's delta-v ledger. A command that breaks a
 // limit is refused with a message the model can act on; it is never clipped and never sent. A
 // motion reports completion only when an observation newer than the command has arrived (a small
-// FrameNotice, not the frame itself; no stale frames, no fixed sleeps). Every motion reply, the
+// FrameNotice, not the frame itself; no stale frames, no fixed sleeps): stamped after it, or, for a
+// streaming robot that never acknowledges (completion=timed), received after its modelled end. Every motion reply, the
 // DeltaVLedger topic and the delta_v_used telemetry point carry the same ledger.
 #include <cmath>
 #include <condition_variable>
 #include <mutex>
 #include <cstdio>
 
+#include "execution_model.hpp"
 #include "safety_limits.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
@@ -55,7 +57,18 @@ class Control : public tools::ToolBackend {
                 .fixed(),
             ParamSpec::Double("exposure_min_ev", -3.0, "EV", "lowest exposure").range(-20, 0),
             ParamSpec::Double("exposure_max_ev", 3.0, "EV", "highest exposure").range(0, 20),
-            ParamSpec::Double("observation_timeout_s", 10.0, "s", "wait for an observation newer than a motion").range(0.1, 120),
+            ParamSpec::Double("observation_timeout_s", 10.0, "s", "wait for an observation newer than a motion (timed: after its modelled end)").range(0.1, 120),
+            ParamSpec::String("completion", "capture_stamp",
+                              "capture_stamp: a motion completes on the first frame stamped after it (a backend that captures on command, "
+                              "on our clock); timed: on the first frame received after its modelled execution, on this host's clock (a "
+                              "streaming robot that never acknowledges; its clock may be off)")
+                .one_of({"capture_stamp", "timed"}),
+            ParamSpec::String("degrees_of_freedom", "6", "6, or 3 for a planar robot (dx, dy, dyaw; dz, dpitch, droll refused with a reason)")
+                .one_of({"6", "3"}),
+            ParamSpec::Double("exec_linear_mps", 0.3, "m/s", "timed: the robot's forward and lateral speed").range(0.01, 20),
+            ParamSpec::Double("exec_angular_degps", 16.0, "deg/s", "timed: the robot's yaw rate").range(0.1, 720),
+            ParamSpec::Double("exec_settle_s", 0.2, "s", "timed: stop and settle after each leg of a motion").range(0, 10),
+            ParamSpec::Double("exec_latency_s", 0.1, "s", "timed: from sending a motion to the robot moving (say more, never less)").range(0, 10),
         },
         {
             PortSpec::publishes<::sm::PoseChange>(topics::kPoseChange, bus::QosPreset::Command, "motion commands (body frame, m and rad, command id)"),
@@ -73,7 +86,7 @@ class Control : public tools::ToolBackend {
          {"motions_completed", "", "motions whose newer observation arrived"},
          {"motions_unobserved", "", "motions that timed out without one"},
          {"refusals", "", "commands refused by a safety limit"},
-         {"stale_observations_ignored", "", "frames not newer than the motion in flight"},
+         {"stale_observations_ignored", "", "frames not newer than the motion in flight (timed: received before its modelled end)"},
          {"tool_requests", "", "MCP requests served"},
          {"delta_v_used", "m or m/s", "the ledger after each change", true}},
     };
@@ -90,7 +103,11 @@ class Control : public tools::ToolBackend {
     pose_change_ = advertise<::sm::PoseChange>(topics::kPoseChange);
     exposure_ = advertise<::sm::Exposure>(topics::kExposure);
     ledger_writer_ = advertise<::sm::DeltaVLedger>(topics::kDeltaVLedger);
-    frames_ = subscribe<::sm::FrameNotice>(topics::kFrameNotice, [this](const ::sm::FrameNotice& f) { on_frame(f); });
+    // the arrival on this host's clock is stamped on the middleware thread, before the executor's queue
+    frames_ = subscribe_direct<::sm::FrameNotice>(topics::kFrameNotice, [this](const ::sm::FrameNotice& f) {
+      const auto arrived = std::chrono::steady_clock::now();
+      post([this, f, arrived] { on_frame(f, arrived); });
+    });
     // on the middleware thread: a translation waiting on the executor for the newest scan must see it arrive
     lidar_ = subscribe_direct<::sm::Lidar>(topics::kLidar, [this](const ::sm::Lidar& l) {
       std::lock_guard<std::mutex> lock(scan_mu_);
@@ -139,13 +156,14 @@ class Control : public tools::ToolBackend {
     Vec d, r;
     std::string text;
     std::optional<std::string> why;
-    if (name == "set_position") {
-      d = {args["dx"].get<double>(), args["dy"].get<double>(), args["dz"].get<double>()};
+    if (name == "set_position") d = {args["dx"].get<double>(), args["dy"].get<double>(), args["dz"].get<double>()};
+    else r = {args["dpitch"].get<double>(), args["droll"].get<double>(), args["dyaw"].get<double>()};
+    if (params().get_string("degrees_of_freedom") == "3") why = planar_problem(d, r);
+    if (!why && name == "set_position") {
       const Scan scan = fresh_scan();
       why = limits_->check_translation(d, &scan, ledger_);
       text = fmt("Position change sent: dx=%.3fm, dy=%.3fm, dz=%.3fm", d.x, d.y, d.z);
-    } else {
-      r = {args["dpitch"].get<double>(), args["droll"].get<double>(), args["dyaw"].get<double>()};
+    } else if (!why) {
       why = limits_->check_rotation(r);
       text = fmt("Attitude change sent: dpitch=%.3f°, droll=%.3f°, dyaw=%.3f°", r.x, r.y, r.z);
     }
@@ -172,6 +190,11 @@ class Control : public tools::ToolBackend {
     count("motions_sent");
     last_motion_stamp_ = c.header().stamp_ns();
     Pending p{c.command_id(), c.header().stamp_ns(), std::chrono::steady_clock::now(), std::move(reply), text};
+    p.done_by = p.sent;
+    if (timed()) {
+      p.done_by += std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+          std::chrono::duration<double>(modelled_execution_s(execution_model(), d, r.z)));
+    }
     // The motion went out: a kinematic ledger counts it now (observed or not); an orbital one when
     // the backend reports what it spent.
     if (auto cost = ledger_.predicted_cost(d)) {
@@ -193,6 +216,7 @@ class Control : public tools::ToolBackend {
     std::string text;
     std::optional<double> propulsion_before;  // cw: the backend's figure when the motion was sent
     std::optional<std::pair<std::uint64_t, std::string>> frame;  // cw: the newer frame, waiting for its report
+    std::chrono::steady_clock::time_point done_by = {};  // when the robot has stopped after it (timed: modelled; else: sent)
   };
 
   // The latest scan, and whether it was taken after the last motion; waits briefly for one that was
@@ -220,8 +244,22 @@ class Control : public tools::ToolBackend {
     telemetry("delta_v_used", ledger_.used(), ledger_.unit_name());
   }
 
-  void on_frame(const ::sm::FrameNotice& f) {
-    if (!pending_ || f.header().stamp_ns() <= pending_->stamp_ns) {
+  bool timed() const { return params().get_string("completion") == "timed"; }
+  ExecutionModel execution_model() const {
+    return {params().get_double("exec_linear_mps"), params().get_double("exec_angular_degps"), params().get_double("exec_settle_s"),
+            params().get_double("exec_latency_s")};
+  }
+
+  // Whether a frame can be the motion's observation. capture_stamp: stamped after the command (the
+  // backend's clock is ours). timed: received after the modelled end of the motion; the robot's
+  // stamp is not compared with anything of ours.
+  bool observes(const ::sm::FrameNotice& f, std::chrono::steady_clock::time_point arrived) const {
+    if (timed()) return arrived >= pending_->done_by;
+    return f.header().stamp_ns() > pending_->stamp_ns;
+  }
+
+  void on_frame(const ::sm::FrameNotice& f, std::chrono::steady_clock::time_point arrived) {
+    if (!pending_ || !observes(f, arrived)) {
       if (pending_) count("stale_observations_ignored");
       return;
     }
@@ -258,8 +296,10 @@ class Control : public tools::ToolBackend {
 
   void check_timeout() {
     if (!pending_) return;
-    const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - pending_->sent).count();
-    if (waited < params().get_double("observation_timeout_s")) return;
+    const auto now = std::chrono::steady_clock::now();
+    const double waited = std::chrono::duration<double>(now - pending_->sent).count();
+    // timed: the wait for a frame starts when the robot has stopped
+    if (std::chrono::duration<double>(now - pending_->done_by).count() < params().get_double("observation_timeout_s")) return;
     if (pending_->frame) {  // cw: the frame came but its propulsion report did not
       emit_event(::sm::Severity::SEVERITY_WARNING, "delta_v_unknown",
                  "no propulsion report with the observation of command " + std::to_string(pending_->id) + "; its delta-v is not counted");

@@ -27,7 +27,9 @@
 #include <thread>
 #include <vector>
 
+#include <httplib.h>
 #include <nlohmann/json.hpp>
+#include <regex>
 
 #include "child_process.hpp"
 #include "launcher.hpp"
@@ -85,7 +87,7 @@ std::map<std::string, std::string> model_args(const std::multimap<std::string, s
 
 // sm-ground console on the episode's domain, recording into <out>/recording/; prints its URL (with
 // the command token) once it serves. -1 when it does not start within 20 s (its log says why).
-pid_t start_console(const std::string& self_exe, int domain, const fs::path& out, const std::string& port) {
+pid_t start_console(const std::string& self_exe, int domain, const fs::path& out, const std::string& port, std::string* url_out) {
   const fs::path url_file = out / "console.url";
   const std::string exe = (fs::path(self_exe).parent_path() / "sm-ground").string();
   SpawnOptions so;
@@ -107,7 +109,45 @@ pid_t start_console(const std::string& self_exe, int domain, const fs::path& out
   }
   std::printf("  console %s\n  recording %s (open it in Foxglove)\n", url.c_str(), (out / "recording").c_str());
   std::fflush(stdout);
+  *url_out = url;
   return pid;
+}
+
+// With the console: the episode starts only once the console has seen the heartbeats of the
+// components that fly it, so that its recording holds the episode from the start (discovery of a
+// deployment's participants can take seconds on a loaded machine, and a short episode is over by
+// then). The start is a command through the console, as an operator would send it.
+bool start_through_console(const std::string& url, const std::vector<std::string>& components, double timeout_s, std::string* why) {
+  std::smatch m;
+  if (!std::regex_search(url, m, std::regex(R"(http://([0-9.]+):(\d+)/#token=([0-9A-Za-z]+))"))) {
+    *why = "cannot read the console's URL '" + url + "'";
+    return false;
+  }
+  httplib::Client c(m[1].str(), std::stoi(m[2].str()));
+  c.set_connection_timeout(2, 0);
+  c.set_read_timeout(5, 0);
+  const auto by = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  std::set<std::string> seen;
+  while (seen.size() < components.size() && std::chrono::steady_clock::now() < by && !g_interrupted) {
+    if (auto r = c.Get("/api/state"); r && r->status == 200) {
+      const auto j = nlohmann::json::parse(r->body, nullptr, false);
+      if (j.is_object())
+        for (const auto& comp : j.value("components", nlohmann::json::array()))
+          if (std::find(components.begin(), components.end(), comp.value("name", "")) != components.end()) seen.insert(comp.value("name", ""));
+    }
+    if (seen.size() < components.size()) std::this_thread::sleep_for(std::chrono::milliseconds(100));  // polling the console, bounded
+  }
+  if (seen.size() < components.size()) {
+    *why = "the console had not seen every component of the episode within " + fixed(timeout_s, 0) + " s";
+    return false;
+  }
+  const std::string body = nlohmann::json{{"target", "agent"}, {"name", "start_episode"}, {"args", nlohmann::json::object()}}.dump();
+  auto r = c.Post("/api/command", httplib::Headers{{"Authorization", "Bearer " + m[3].str()}}, body, "application/json");
+  if (!r || r->status != 202) {
+    *why = "the console did not take the start command" + (r ? ": " + r->body : std::string());
+    return false;
+  }
+  return true;
 }
 
 int cmd_run(const std::multimap<std::string, std::string>& o, const std::string& self_exe) {
@@ -172,6 +212,7 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
   if (o.count("max-steps")) arg("max_steps", opt(o, "max-steps", "50"));
   if (o.count("max-wall-s")) arg("max_wall_s", opt(o, "max-wall-s", "1800"));
   if (o.count("delta-v-budget")) arg("delta_v_budget", opt(o, "delta-v-budget", "0"));
+  if (o.count("console")) arg("auto_start", "false");  // started through the console once it sees the deployment
   auto sets = o.equal_range("set");  // any other deployment argument: --set NAME=VALUE
   for (auto it = sets.first; it != sets.second; ++it) {
     argv.push_back("--arg");
@@ -256,8 +297,9 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
 
   // the ground console (and its recorder) first, so that it sees the episode from its first sample
   pid_t console = -1;
+  std::string console_url;
   if (o.count("console")) {
-    console = start_console(self_exe, domain, out, opt(o, "console-port", "0"));
+    console = start_console(self_exe, domain, out, opt(o, "console-port", "0"), &console_url);
     if (console < 0) return 1;
   }
   struct ConsoleStopper {
@@ -280,6 +322,14 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
   ::sigaction(SIGINT, &sa, nullptr);
   ::sigaction(SIGTERM, &sa, nullptr);
 
+  if (console > 0) {
+    std::string why;
+    if (!start_through_console(console_url, {"agent", "gateway_redis", "referee", "memory", "tools"}, 60, &why)) {
+      std::fprintf(stderr, "spacemind run: %s; stopping\n", why.c_str());
+      stop_child(child, 30);
+      return 1;
+    }
+  }
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
   int launcher_status = 0;
   bool launcher_exited = false;

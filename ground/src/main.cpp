@@ -180,7 +180,8 @@ int record_main(int argc, char** argv) {
 int replay_main(int argc, char** argv) {
   const auto options = join({kCommon,
                              {{"rate", "X", "speed: 2 is twice as fast, 0 as fast as possible [1]"},
-                              {"wait-readers", "S", "first wait up to S s for a reader on every topic (a console) [0]"}}});
+                              {"wait-readers", "S", "first wait up to S s for a reader on every topic (a console) [0]"},
+                              {"linger", "S", "afterwards keep the recording's last state on the bus for late subscribers [2]"}}});
   const auto p = sm::cli::parse_or_exit(argc, argv, "sm-ground replay", options, 1, "FILE");
   if (p.positional.empty()) {
     std::fprintf(stderr, "sm-ground replay: which recording? (sm-ground replay FILE)\n");
@@ -191,6 +192,7 @@ int replay_main(int argc, char** argv) {
   o.domain = domain_of(p);
   o.rate = std::atof(p.get("rate", "1").c_str());
   o.wait_readers_s = std::atof(p.get("wait-readers", "0").c_str());
+  o.linger_s = std::atof(p.get("linger", "2").c_str());
   const auto st = sm::ground::replay(o, g_stop);
   std::printf("sm-ground: replayed %llu messages onto domain %d (%llu skipped, %llu malformed)%s%s\n",
               static_cast<unsigned long long>(st.published), o.domain, static_cast<unsigned long long>(st.skipped),

@@ -104,6 +104,11 @@ ReplayStats replay(const ReplayOptions& options, const std::atomic<bool>& stop) 
   stats.truncated = reader.truncated();
   // a reliable writer's last samples still in flight: wait (bounded) until they are acknowledged
   for (dds_entity_t w : all) dds_wait_for_acks(w, DDS_SECS(2));
+  // then the writers stay for a while with their transient-local history (the last episode
+  // status, verdict, scan, truth), as the flight side's do: a subscriber whose match completes late
+  // still gets the recorded end state
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(options.linger_s);
+  while (!stop && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(std::chrono::milliseconds(50));
   return stats;
 }
 

@@ -15,6 +15,7 @@ struct ReplayOptions {
   int domain = 0;
   double rate = 1.0;          // 2: twice as fast; 0: as fast as possible
   double wait_readers_s = 0;  // before the first message, wait (bounded) until every writer has a reader
+  double linger_s = 2;        // after the last, keep the writers (their late-joiner history) this long
 };
 
 struct ReplayStats {

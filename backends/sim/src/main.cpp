@@ -5,8 +5,12 @@
 //   airsim  - a capture after every pose / pose_change (a zero pose_change = "capture now");
 //             exposure changes take effect at the next capture
 //   threejs - also after exposure changes and periodically (--publish-hz, default 2)
-//   agv     - continuous camera stream (--stream-hz), 3-DoF open-loop timed motion (dx, dy, dyaw at
-//             0.3 m/s and 16 deg/s), optional key prefix, no segmentation
+//   agv     - continuous camera stream (--publish-hz, default 10), 3-DoF open-loop timed motion (dx,
+//             then dy, then dyaw, at --agv-linear-mps 0.3 and --agv-angular-degps 16, --agv-settle-s
+//             0.2 after each leg, starting --command-latency-s after the command), optional key
+//             prefix, no segmentation, never an acknowledgement
+//   --clock-offset-s S: the backend's clock runs S seconds off ours (every stamp it writes), as a
+//             lab robot's may
 //
 //   sm-sim --redis-port P [--redis-host H] [--redis-db N] [--redis-password S] [--key-prefix S]
 //          [--satellite CAPSTONE] [--flavour airsim|threejs|agv] [--task T] [--condition C1]
@@ -62,11 +66,13 @@ struct Args {
   bool has(const std::string& k) const { return kv.count(k) > 0; }
 };
 
-// One leg of an AGV motion: executes over `duration` seconds.
+// One leg of an AGV motion: moves over `duration` seconds at a constant speed, then stands still
+// for `settle` seconds (stopped).
 struct Leg {
   Vec3 d = Vec3::Zero();
   double dyaw = 0;
   double duration = 0;
+  double settle = 0;
 };
 
 // The scene the options describe: the target (with its anomaly variant) and the simulator's
@@ -131,6 +137,7 @@ class SimProcess {
     flavour_ = scene.cfg.flavour;
     publish_hz_ = std::atof(a.get("publish-hz", flavour_ == "agv" ? "10" : "2").c_str());
     max_seconds_ = std::atof(a.get("max-seconds", "0").c_str());
+    clock_offset_ns_ = static_cast<std::int64_t>(std::atof(a.get("clock-offset-s", "0").c_str()) * 1e9);
     truth_log_ = open_truth_log(a);
     sim_ = std::make_unique<Simulator>(scene.model, std::move(scene.cfg));  // it keeps its own copy of the model
   }
@@ -300,7 +307,7 @@ class SimProcess {
       // the connection the reset came over is the process's, whatever the options say; what the
       // process was started with besides cannot change
       static const char* const kConnection[] = {"redis-host", "redis-port", "redis-db", "redis-password"};
-      static const char* const kStartOnly[] = {"flavour", "camera", "key-prefix", "render-threads", "publish-hz", "max-seconds"};
+      static const char* const kStartOnly[] = {"flavour", "camera", "key-prefix", "render-threads", "publish-hz", "max-seconds", "clock-offset-s"};
       for (const char* o : kStartOnly)
         if (a.get(o) != args_.get(o)) throw std::runtime_error(std::string("--") + o + " cannot change in a scene reset (restart the backend)");
       for (const char* o : kConnection)
@@ -316,7 +323,7 @@ class SimProcess {
       scene_captures_ = 0;
       outage_logged_ = false;
       cmd_.command({"DEL", key(ct::kImageKey), key(ct::kSegmentationKey), key(ct::kLidarKey), key(ct::kPoseTruthKey)}, &err);
-      last_ts_ = std::max(wall_ns(), last_ts_ + 1);
+      last_ts_ = std::max(backend_ns(), last_ts_ + 1);
       reply.ok = true;
       reply.stamp_ns = last_ts_;
       capture = a.has("capture-on-start") || flavour_ != "airsim";
@@ -343,24 +350,30 @@ class SimProcess {
     return false;
   }
 
+  // The backend's clock: ours plus --clock-offset-s.
+  std::uint64_t backend_ns() const { return static_cast<std::uint64_t>(static_cast<std::int64_t>(wall_ns()) + clock_offset_ns_); }
+
   void queue_agv(const ct::PoseChange& c) {
     if (c.dz != 0 || c.dpitch != 0 || c.droll != 0) log("W", "agv: ignoring dz/dpitch/droll (3-DoF robot)");
-    const double v = 0.3, w = rad(16.0), settle = 0.2;
-    if (c.dx != 0) legs_.push_back({Vec3(c.dx, 0, 0), 0, std::abs(c.dx) / v + settle});
-    if (c.dy != 0) legs_.push_back({Vec3(0, c.dy, 0), 0, std::abs(c.dy) / v + settle});
-    if (c.dyaw != 0) legs_.push_back({Vec3::Zero(), c.dyaw, std::abs(c.dyaw) / w + settle});
+    const double v = std::max(1e-3, std::atof(args_.get("agv-linear-mps", "0.3").c_str()));
+    const double w = rad(std::max(1e-3, std::atof(args_.get("agv-angular-degps", "16").c_str())));
+    const double settle = std::atof(args_.get("agv-settle-s", "0.2").c_str()), latency = std::atof(args_.get("command-latency-s", "0").c_str());
+    if (latency > 0) legs_.push_back({Vec3::Zero(), 0, 0, latency});  // the command reaching the wheels: nothing moves yet
+    if (c.dx != 0) legs_.push_back({Vec3(c.dx, 0, 0), 0, std::abs(c.dx) / v, settle});
+    if (c.dy != 0) legs_.push_back({Vec3(0, c.dy, 0), 0, std::abs(c.dy) / v, settle});
+    if (c.dyaw != 0) legs_.push_back({Vec3::Zero(), c.dyaw, std::abs(c.dyaw) / w, settle});
   }
 
   // Open-loop timed motion: the stream keeps running while the robot moves.
   void step_agv(double dt) {
     while (dt > 1e-9 && !legs_.empty()) {
       Leg& leg = legs_.front();
-      const double used = std::min(dt, leg.duration - leg_done_);
-      const double frac = leg.duration > 0 ? used / leg.duration : 1.0;
-      sim_->pose_change(leg.d * frac, Euler{0, 0, leg.dyaw * frac});
+      const double used = std::min(dt, leg.duration + leg.settle - leg_done_);
+      const double moving = std::max(0.0, std::min(leg_done_ + used, leg.duration) - leg_done_);  // of this slice, the part in motion
+      if (moving > 0) sim_->pose_change(leg.d * (moving / leg.duration), Euler{0, 0, leg.dyaw * (moving / leg.duration)});
       leg_done_ += used;
       dt -= used;
-      if (leg_done_ >= leg.duration - 1e-9) legs_.pop_front(), leg_done_ = 0;
+      if (leg_done_ >= leg.duration + leg.settle - 1e-9) legs_.pop_front(), leg_done_ = 0;
     }
     if (dt > 0) sim_->advance(dt);
   }
@@ -371,7 +384,7 @@ class SimProcess {
       if (!outage_logged_) log("W", "sensor outage injected: no captures after " + std::to_string(outage)), outage_logged_ = true;
       return;
     }
-    std::uint64_t ts = std::max(wall_ns(), last_ts_ + 1);
+    std::uint64_t ts = std::max(backend_ns(), last_ts_ + 1);
     last_ts_ = ts;
     Capture c = sim_->capture(ts);
     const std::string stamp = std::to_string(ts);
@@ -421,6 +434,7 @@ class SimProcess {
   sm::redis::Options redis_;
   sm::redis::Client cmd_, sub_;
   double publish_hz_ = 2, max_seconds_ = 0;
+  std::int64_t clock_offset_ns_ = 0;
   bool warned_ = false, connected_once_ = false, outage_logged_ = false;
   std::uint64_t last_ts_ = 0, captures_ = 0, scene_captures_ = 0;  // captures: since start, and of this scene
   std::deque<Leg> legs_;
@@ -451,6 +465,11 @@ const std::vector<sm::cli::Option>& options() {
       {"outage-after", "N", "fault injection: the sensors go silent after N captures (0: never)"},
       {"render-threads", "N", "threads per capture (the frames do not depend on it)"},
       {"publish-hz", "HZ", "periodic captures for threejs/agv"},
+      {"clock-offset-s", "S", "the backend's clock runs S s off this host's (every stamp it writes)"},
+      {"agv-linear-mps", "V", "agv: forward and lateral speed [0.3]"},
+      {"agv-angular-degps", "W", "agv: yaw rate [16]"},
+      {"agv-settle-s", "S", "agv: stop and settle after each leg [0.2]"},
+      {"command-latency-s", "S", "agv: from a command to the wheels moving [0]"},
       {"truth-log", "FILE", "append every executed command and the pose it led to (JSONL), for audits"},
   };
   return o;

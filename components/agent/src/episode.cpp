@@ -129,7 +129,7 @@ namespace {
                                                                : manifest_.free_task_tool_profile;
   const tools::ToolProfile* profile = profiles_.find(profile_name);
   if (!profile) return finish(::sm::EPISODE_ABORTED, "aborted", "unknown tool profile '" + profile_name + "'", none);
-  const auto listed = io_.tools.list();
+  const auto listed = io_.tools.list(std::max(10.0, left()));  // still the startup: its bound, at least 10 s
   if (!listed || !listed->is_object() || !listed->contains("tools")) return finish(::sm::EPISODE_ABORTED, "aborted", "tools/list failed", none);
   json mcp_tools = json::array();
   std::vector<std::string> visible;

@@ -58,7 +58,9 @@ class ToolLayer {
  public:
   virtual ~ToolLayer() = default;
   virtual bool ready(double timeout_s) = 0;
-  virtual std::optional<json> list() = 0;  // the MCP tools/list result; nullopt when it failed
+  // The MCP tools/list result; nullopt when it failed or took longer than timeout_s (the first list
+  // can wait for the tool layer to ask each backend).
+  virtual std::optional<json> list(double timeout_s) = 0;
   virtual ToolOutcome call(const std::string& tool, const json& arguments) = 0;
 };
 

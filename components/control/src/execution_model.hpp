@@ -1,0 +1,33 @@
+// A streaming, unacknowledged robot (the lab AGV): it moves open-loop and never says it is done,
+// and its camera streams all the time, so a frame that arrives after the command may show the
+// robot mid-motion. Its executor is modelled from its deployment params, and a motion is complete
+// only when a frame arrives after the modelled execution has elapsed, on this host's clock (the
+// robot's clock may be off by seconds; its stamps are never compared with ours).
+#pragma once
+
+#include <optional>
+#include <string>
+
+#include "safety_limits.hpp"
+
+namespace sm::control {
+
+// The lab robot's executor (reference: forward, then lateral, then yaw, each at a fixed speed,
+// stopped and settled after each leg).
+struct ExecutionModel {
+  double linear_mps = 0.3;     // forward and lateral speed
+  double angular_degps = 16;   // yaw rate
+  double settle_s = 0.2;       // stop and settle after each leg
+  double latency_s = 0.1;      // command to first movement (transport, the executor's loop)
+};
+
+// Seconds from sending a motion until the robot has stopped after it: the latency, then one leg per
+// non-zero component of (dx, dy, dyaw) at its speed, each with its settle time. A motion with no
+// planar component takes the latency and one settle (the executor stops).
+double modelled_execution_s(const ExecutionModel& m, const Vec& translation_m, double dyaw_deg);
+
+// A planar robot moves in x, y and yaw only: the reason a motion with dz, dpitch or droll is
+// refused (a message the model can act on), or nullopt when it has none.
+std::optional<std::string> planar_problem(const Vec& translation_m, const Vec& rotation_deg);
+
+}  // namespace sm::control
