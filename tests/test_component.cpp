@@ -208,3 +208,40 @@ TEST(ComponentPorts, AnUndeclaredPortFailsConfigureAndAnUndeclaredCommandIsRejec
   EXPECT_TRUE(sm::Registry::instance().find("control.Control")->info.declares_command("reset_budget"));
   EXPECT_FALSE(sm::Registry::instance().find("control.Control")->info.declares_command("fly_home"));
 }
+
+// Commands are served from start(), before configure: a component's own command then would run on
+// ports that do not exist yet (the agent's start_episode crashed it so, under load). It is refused
+// until the component is active; the housekeeping commands answer at any time.
+TEST(ComponentCommands, AComponentsOwnCommandIsRefusedUntilItIsActive) {
+  sm::test::use_loopback_transport();
+  const int domain = sm::test::unique_domain();
+  sm::bus::Participant host({domain, "host", ""}), world({domain, "world", ""});
+  const auto* entry = sm::Registry::instance().find("control.Control");
+  ASSERT_NE(entry, nullptr);
+  sm::Params params(entry->info.params);
+  ASSERT_TRUE(params.load({}).empty());  // the defaults
+  auto c = entry->factory(sm::Context{&host, "control", "test", std::move(params), {}});
+  c->start();
+  sm::bus::Client<sm::Command, sm::CommandAck> client(world, sm::topics::kCommandService);
+  ASSERT_TRUE(client.wait_for_service(10s));
+  auto send = [&](const std::string& name) {
+    sm::Command cmd;
+    cmd.target("control");
+    cmd.name(name);
+    cmd.args_json("{}");
+    return client.call(cmd, 5s);
+  };
+  auto early = send("reset_budget");
+  ASSERT_TRUE(early.has_value());
+  EXPECT_FALSE(early->accepted());
+  EXPECT_NE(early->message().find("not active yet (unconfigured)"), std::string::npos) << early->message();
+  auto noop = send("noop");
+  ASSERT_TRUE(noop.has_value());
+  EXPECT_TRUE(noop->accepted()) << "housekeeping answers before configure";
+  ASSERT_TRUE(c->configure());
+  ASSERT_TRUE(c->activate());
+  auto later = send("reset_budget");
+  ASSERT_TRUE(later.has_value());
+  EXPECT_TRUE(later->accepted()) << later->message();
+  c->stop();
+}

@@ -299,7 +299,39 @@ TEST_P(DeltaVFigures, AreTheSameInTheMotionRepliesTelemetryStepRecordsAndTheSumm
     std::lock_guard<std::mutex> l(mu);
     telemetry.push_back(p.value());
   });
-  Episode e = run({"--set", "dynamics=" + dynamics}, 120s, domain);
+  // Telemetry is volatile: a point reaches only readers matched when it is written. So the episode
+  // waits (auto_start=false) until this observer's reader has matched every component's telemetry
+  // writer, and is then started by command (under load a short episode was over before the match).
+  Episode e;
+  std::thread runner([&] { e = run({"--set", "dynamics=" + dynamics, "--set", "auto_start=false"}, 120s, domain); });
+  constexpr std::size_t kComponents = 11;  // episode.xml: every component publishes telemetry
+  const auto match_by = std::chrono::steady_clock::now() + 60s;
+  while (t.matched() < kComponents && std::chrono::steady_clock::now() < match_by) std::this_thread::sleep_for(50ms);  // polling a match count, bounded
+  const bool matched = t.matched() >= kComponents;
+  sm::bus::Client<sm::Command, sm::CommandAck> commands(observer, sm::topics::kCommandService);
+  std::optional<sm::CommandAck> ack;
+  // the agent's command reader may match after another component's: a start that reached nobody
+  // is sent again; "an episode is running" means an earlier one got through
+  // (refused while the agent is not active yet: asked again after a back-off)
+  for (int i = 0; matched && i < 40 && !(ack && ack->accepted()) && commands.wait_for_service(30s); ++i) {
+    sm::Command start;
+    start.target("agent");
+    start.name("start_episode");
+    start.args_json("{}");
+    ack = commands.call(start, 3s);
+    if (ack && !ack->accepted() && ack->message() == "an episode is running") ack->accepted(true);
+    if (ack && !ack->accepted()) std::this_thread::sleep_for(500ms);  // retry back-off, bounded by the loop
+  }
+  if (!ack || !ack->accepted()) {
+    sm::Command stop;  // nothing started: end the deployment instead of waiting out its limit
+    stop.target("*");
+    stop.name("shutdown");
+    stop.args_json("{}");
+    commands.call(stop, 5s);
+  }
+  runner.join();
+  ASSERT_TRUE(matched) << "the observer matched " << t.matched() << " telemetry writers of " << kComponents;
+  ASSERT_TRUE(ack && ack->accepted()) << "start_episode: " << (ack ? ack->message() : std::string("no ack"));
   ASSERT_EQ(e.rc, 0) << why(e);
   const std::string unit = dynamics == "cw" ? "m/s" : "m";
   std::lock_guard<std::mutex> l(mu);

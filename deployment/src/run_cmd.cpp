@@ -133,7 +133,9 @@ bool start_through_console(const std::string& url, const std::vector<std::string
       const auto j = nlohmann::json::parse(r->body, nullptr, false);
       if (j.is_object())
         for (const auto& comp : j.value("components", nlohmann::json::array()))
-          if (std::find(components.begin(), components.end(), comp.value("name", "")) != components.end()) seen.insert(comp.value("name", ""));
+          if (comp.value("state", "") == "ACTIVE" &&  // an episode starts only on active components
+              std::find(components.begin(), components.end(), comp.value("name", "")) != components.end())
+            seen.insert(comp.value("name", ""));
     }
     if (seen.size() < components.size()) std::this_thread::sleep_for(std::chrono::milliseconds(100));  // polling the console, bounded
   }
@@ -141,13 +143,32 @@ bool start_through_console(const std::string& url, const std::vector<std::string
     *why = "the console had not seen every component of the episode within " + fixed(timeout_s, 0) + " s";
     return false;
   }
+  // the start, until the agent acknowledges it (a command can reach a reader that matched late)
   const std::string body = nlohmann::json{{"target", "agent"}, {"name", "start_episode"}, {"args", nlohmann::json::object()}}.dump();
-  auto r = c.Post("/api/command", httplib::Headers{{"Authorization", "Bearer " + m[3].str()}}, body, "application/json");
-  if (!r || r->status != 202) {
-    *why = "the console did not take the start command" + (r ? ": " + r->body : std::string());
-    return false;
+  std::string last = "no answer";
+  for (int attempt = 0; attempt < 10 && !g_interrupted; ++attempt) {
+    auto r = c.Post("/api/command", httplib::Headers{{"Authorization", "Bearer " + m[3].str()}}, body, "application/json");
+    if (!r || r->status != 202) {
+      *why = "the console did not take the start command" + (r ? ": " + r->body : std::string());
+      return false;
+    }
+    const auto id = nlohmann::json::parse(r->body, nullptr, false).value("correlation_id", 0ull);
+    const auto answer_by = std::chrono::steady_clock::now() + std::chrono::seconds(10);  // the console times a command out after 5 s
+    while (std::chrono::steady_clock::now() < answer_by && !g_interrupted) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));  // polling the console's command log, bounded
+      auto s = c.Get(("/api/command/" + std::to_string(id)).c_str());
+      if (!s || s->status != 200) continue;
+      const auto j = nlohmann::json::parse(s->body, nullptr, false);
+      const std::string status = j.is_object() ? j.value("status", "") : "";
+      if (status == "pending") continue;
+      last = status + (j.value("message", "").empty() ? "" : ": " + j.value("message", ""));
+      if (status == "accepted" || j.value("message", "") == "an episode is running") return true;
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));  // back-off before asking again
   }
-  return true;
+  *why = "the agent did not start the episode (" + last + ")";
+  return false;
 }
 
 int cmd_run(const std::multimap<std::string, std::string>& o, const std::string& self_exe) {

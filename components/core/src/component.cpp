@@ -290,6 +290,19 @@ CommandResult Component::begin_episode(const nlohmann::json& args) {
   return {true, "episode begun" + (list.empty() ? std::string() : " (" + list + " changed)")};
 }
 
+namespace {
+const char* state_label(::sm::ComponentState s) {
+  switch (s) {
+    case ::sm::ComponentState::STATE_UNCONFIGURED: return "unconfigured";
+    case ::sm::ComponentState::STATE_CONFIGURED: return "configured";
+    case ::sm::ComponentState::STATE_ACTIVE: return "active";
+    case ::sm::ComponentState::STATE_INACTIVE: return "inactive";
+    case ::sm::ComponentState::STATE_FINALIZED: return "finalized";
+  }
+  return "unknown";
+}
+}  // namespace
+
 void Component::handle_command(const ::sm::Command& cmd, std::function<void(::sm::CommandAck)> reply) {
   CommandResult result;
   nlohmann::json args = nlohmann::json::object();
@@ -298,8 +311,14 @@ void Component::handle_command(const ::sm::Command& cmd, std::function<void(::sm
     args = nlohmann::json::parse(cmd.args_json(), nullptr, false);
     parsed = !args.is_discarded();
   }
+  // Commands are served from start(), before configure: what works on the component's own state
+  // (an episode, its ports) waits until it is active. The housekeeping ones answer at any time.
+  const bool housekeeping = cmd.name() == "noop" || cmd.name() == "reset_counters" || cmd.name() == "set_param" || cmd.name() == "shutdown";
+  const ::sm::ComponentState now = state_.load();
   if (!parsed) {
     result = {false, "args_json is not valid JSON: " + cmd.args_json().substr(0, 80)};
+  } else if (!housekeeping && now != ::sm::ComponentState::STATE_ACTIVE) {
+    result = {false, cmd.name() + " refused: " + name() + " is not active yet (" + state_label(now) + "); send it again once it is"};
   } else {
     bool known = false;
     try {
