@@ -1,11 +1,14 @@
 #include "capture.hpp"
 
+#include "dds_entities.hpp"
+
 #include <dds/dds.h>
 #include <dds/ddsi/ddsi_serdata.h>
 
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <optional>
 #include <stdexcept>
 
 namespace sm::ground {
@@ -16,20 +19,6 @@ std::uint64_t wall_ns() {
 }
 
 namespace {
-
-dds_entity_t make_reader(dds_entity_t participant, const GroundTopic& t) {
-  dds_entity_t topic = dds_create_topic(participant, t.descriptor, t.name.c_str(), nullptr, nullptr);
-  if (topic < 0) throw std::runtime_error("cannot create topic " + t.name + ": " + dds_strretcode(-topic));
-  const bus::QosSpec q = ground_reader_qos(t);
-  dds_qos_t* qos = dds_create_qos();
-  dds_qset_reliability(qos, q.reliable ? DDS_RELIABILITY_RELIABLE : DDS_RELIABILITY_BEST_EFFORT, DDS_SECS(1));
-  dds_qset_durability(qos, q.transient_local ? DDS_DURABILITY_TRANSIENT_LOCAL : DDS_DURABILITY_VOLATILE);
-  dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, q.depth);
-  dds_entity_t r = dds_create_reader(participant, topic, qos, nullptr);
-  dds_delete_qos(qos);
-  if (r < 0) throw std::runtime_error("cannot create a reader on " + t.name + ": " + dds_strretcode(-r));
-  return r;
-}
 
 // A decoded sample that frees what idlc's deserializer allocated.
 struct Decoded {
@@ -51,7 +40,7 @@ Capture::Capture(int domain, std::vector<Sink> sinks) : sinks_(std::move(sinks))
     waitset_ = dds_create_waitset(participant_);
     const auto& table = ground_topics();
     for (std::size_t i = 0; i < table.size(); ++i) {
-      readers_.push_back(make_reader(participant_, table[i]));
+      readers_.push_back(make_reader(participant_, table[i].descriptor, table[i].name, ground_reader_qos(table[i])));
       dds_set_status_mask(readers_.back(), DDS_SAMPLE_LOST_STATUS | DDS_SAMPLE_REJECTED_STATUS);
       dds_waitset_attach(waitset_, dds_create_readcondition(readers_.back(), DDS_ANY_STATE), static_cast<dds_attach_t>(i));
     }
@@ -119,16 +108,19 @@ void Capture::drain(std::size_t index) {
         const uint32_t size = ddsi_serdata_size(data[i]);
         buffer_.resize(size);
         ddsi_serdata_to_ser(data[i], 0, size, buffer_.data());
-        Decoded decoded(t.descriptor);
-        if (ddsi_serdata_to_sample(data[i], decoded.sample, nullptr, nullptr)) {
-          const CapturedSample s{index, &t, decoded.sample, buffer_.data(), size, static_cast<std::uint64_t>(infos[i].source_timestamp), wall_ns()};
-          ++taken_;
-          for (const Sink& sink : sinks_) {
-            try {
-              sink(s);
-            } catch (const std::exception& e) {  // one bad sample never stops the capture
-              std::fprintf(stderr, "sm-ground: a %s sample was not handled: %s\n", t.name.c_str(), e.what());
-            }
+        std::optional<Decoded> decoded;
+        bool decodes = false;
+        auto decode = [&]() -> const void* {
+          if (!decoded) decoded.emplace(t.descriptor), decodes = ddsi_serdata_to_sample(data[i], decoded->sample, nullptr, nullptr);
+          return decodes ? decoded->sample : nullptr;
+        };
+        const CapturedSample s{index, &t, buffer_.data(), size, static_cast<std::uint64_t>(infos[i].source_timestamp), wall_ns(), decode};
+        ++taken_;
+        for (const Sink& sink : sinks_) {
+          try {
+            sink(s);
+          } catch (const std::exception& e) {  // one bad sample never stops the capture
+            std::fprintf(stderr, "sm-ground: a %s sample was not handled: %s\n", t.name.c_str(), e.what());
           }
         }
       }

@@ -1,5 +1,7 @@
 #include "commander.hpp"
 
+#include "dds_entities.hpp"
+
 #include <dds/dds.h>
 
 #include <stdexcept>
@@ -14,17 +16,7 @@ namespace sm::ground {
 
 Commander::Commander(int participant, ConsoleState& state, std::string requester)
     : state_(state), requester_(std::move(requester)), next_id_(wall_ns() / 1000) {  // microseconds: never a flight CLI's small ids
-  const std::string name = std::string(topics::kCommandService) + "/request";
-  dds_entity_t topic = dds_create_topic(participant, &sm_Command_desc, name.c_str(), nullptr, nullptr);
-  if (topic < 0) throw std::runtime_error("cannot create topic " + name + ": " + dds_strretcode(-topic));
-  const bus::QosSpec q = bus::request_qos();
-  dds_qos_t* qos = dds_create_qos();
-  dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
-  dds_qset_durability(qos, q.transient_local ? DDS_DURABILITY_TRANSIENT_LOCAL : DDS_DURABILITY_VOLATILE);
-  dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, q.depth);
-  writer_ = dds_create_writer(participant, topic, qos, nullptr);
-  dds_delete_qos(qos);
-  if (writer_ < 0) throw std::runtime_error("cannot create the command writer: " + std::string(dds_strretcode(-writer_)));
+  writer_ = make_writer(participant, &sm_Command_desc, std::string(topics::kCommandService) + "/request", bus::request_qos());
 }
 
 std::uint64_t Commander::send(const std::string& target, const std::string& name, const nlohmann::json& args, const std::string& origin) {

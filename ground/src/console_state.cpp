@@ -49,7 +49,8 @@ ConsoleState::ConsoleState(ConsoleOptions options) : options_(std::move(options)
 
 void ConsoleState::on_sample(const CapturedSample& s) {
   const std::string& t = s.topic->name;
-  const void* p = s.sample;
+  const void* p = s.sample();
+  if (!p) return;  // bytes that do not decode: recorded, not shown
   std::lock_guard<std::mutex> lock(mu_);
   if (t == topics::kHeartbeat) on_heartbeat(p);
   else if (t == topics::kEvent) on_event(p);
@@ -208,15 +209,15 @@ void ConsoleState::on_ledger(const void* sample) {
 
 void ConsoleState::on_image(const void* sample) {
   const auto& img = *static_cast<const sm_Image*>(sample);
-  Frame f;
-  f.encoding = str(img.encoding);
-  f.name = str(img.name);
-  f.width = img.width;
-  f.height = img.height;
-  f.step = img.step;
-  f.stamp_ns = img.header.stamp_ns;
-  f.seq = frame_ ? frame_->seq + 1 : 1;
-  f.bytes.assign(reinterpret_cast<const char*>(img.data._buffer), img.data._length);
+  auto f = std::make_shared<Frame>();
+  f->encoding = str(img.encoding);
+  f->name = str(img.name);
+  f->width = img.width;
+  f->height = img.height;
+  f->step = img.step;
+  f->stamp_ns = img.header.stamp_ns;
+  f->seq = frame_ ? frame_->seq + 1 : 1;
+  f->bytes.assign(reinterpret_cast<const char*>(img.data._buffer), img.data._length);
   frame_ = std::move(f);
   publish_locked("frame", frame_json());
 }
@@ -301,7 +302,7 @@ std::optional<json> ConsoleState::command(std::uint64_t correlation_id) const {
 }
 
 json ConsoleState::component_json(const Component& c, std::chrono::steady_clock::time_point now) const {
-  json j = c.last.is_null() ? json{{"name", ""}} : c.last;
+  json j = c.last;
   j["telemetry"] = c.telemetry;
   const double age = std::chrono::duration<double>(now - c.seen).count();
   j["heartbeat_age_s"] = age;
@@ -352,10 +353,15 @@ json ConsoleState::snapshot(bool truth) const {
   return j;
 }
 
+// Outside mu_: the capture thread never waits for a page's copy or a PNG encode.
 bool ConsoleState::frame(std::string& content_type, std::string& bytes) const {
-  std::lock_guard<std::mutex> lock(mu_);
-  if (!frame_) return false;
-  const Frame& f = *frame_;
+  std::shared_ptr<const Frame> latest;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    latest = frame_;
+  }
+  if (!latest) return false;
+  const Frame& f = *latest;
   if (f.encoding == "png" || f.encoding == "jpeg") {
     content_type = f.encoding == "png" ? "image/png" : "image/jpeg";
     bytes = f.bytes;
@@ -365,10 +371,14 @@ bool ConsoleState::frame(std::string& content_type, std::string& bytes) const {
   if (channels == 0 || f.step != f.width * static_cast<std::uint32_t>(channels) ||
       f.bytes.size() < static_cast<std::size_t>(f.step) * f.height)
     return false;  // bgr and padded rows are not shown
-  const auto png = codec::encode_png(reinterpret_cast<const std::uint8_t*>(f.bytes.data()), static_cast<int>(f.width),
-                                     static_cast<int>(f.height), channels);
+  std::lock_guard<std::mutex> lock(f.png_mu);
+  if (f.png.empty()) {
+    const auto png = codec::encode_png(reinterpret_cast<const std::uint8_t*>(f.bytes.data()), static_cast<int>(f.width),
+                                       static_cast<int>(f.height), channels);
+    f.png.assign(png.begin(), png.end());
+  }
   content_type = "image/png";
-  bytes.assign(png.begin(), png.end());
+  bytes = f.png;
   return true;
 }
 

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <deque>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -77,6 +78,8 @@ class ConsoleState {
     std::string encoding, name, bytes;
     std::uint32_t width = 0, height = 0, step = 0;
     std::uint64_t stamp_ns = 0, seq = 0;
+    mutable std::mutex png_mu;  // a raw frame is encoded once, by the first page that asks for it
+    mutable std::string png;
   };
   struct Command {
     nlohmann::json json;
@@ -111,7 +114,7 @@ class ConsoleState {
   std::map<std::string, Episode> episodes_;  // the last few, by id
   std::deque<std::string> order_;            // first seen first; the back is the current episode
   nlohmann::json ledger_, lidar_, truth_;
-  std::optional<Frame> frame_;
+  std::shared_ptr<const Frame> frame_;  // shared: served (and encoded) outside mu_
   std::map<std::uint64_t, Command> commands_;
   std::deque<SseEvent> sse_;
   std::uint64_t next_event_ = 1;

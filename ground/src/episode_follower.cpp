@@ -4,6 +4,7 @@
 
 #include <stdexcept>
 
+#include "dds_entities.hpp"
 #include "spacemind/core/qos.hpp"
 #include "spacemind/core/topics.hpp"
 
@@ -15,20 +16,12 @@ namespace sm::ground {
 
 namespace {
 
-// The flight side's presets (components/core qos.hpp), set explicitly: Cyclone's defaults differ.
-// depth: deeper than the writer's where a burst must not overwrite what is not yet taken.
-dds_entity_t reader(dds_entity_t participant, const dds_topic_descriptor_t* desc, const char* topic_name, bus::QosPreset preset, int depth = 0) {
-  const bus::QosSpec q = bus::qos_spec(preset);
-  dds_entity_t topic = dds_create_topic(participant, desc, topic_name, nullptr, nullptr);
-  if (topic < 0) throw std::runtime_error(std::string("cannot create topic ") + topic_name + ": " + dds_strretcode(-topic));
-  dds_qos_t* qos = dds_create_qos();
-  dds_qset_reliability(qos, q.reliable ? DDS_RELIABILITY_RELIABLE : DDS_RELIABILITY_BEST_EFFORT, DDS_SECS(1));
-  dds_qset_durability(qos, q.transient_local ? DDS_DURABILITY_TRANSIENT_LOCAL : DDS_DURABILITY_VOLATILE);
-  dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, depth > q.depth ? depth : q.depth);
-  dds_entity_t r = dds_create_reader(participant, topic, qos, nullptr);
-  dds_delete_qos(qos);
-  if (r < 0) throw std::runtime_error(std::string("cannot create a reader on ") + topic_name + ": " + dds_strretcode(-r));
-  return r;
+// The flight side's preset, with a history at least `depth` deep (a burst must not overwrite what
+// is not yet taken).
+dds_entity_t reader(dds_entity_t participant, const dds_topic_descriptor_t* desc, const char* topic, bus::QosPreset preset, int depth = 0) {
+  bus::QosSpec q = bus::qos_spec(preset);
+  if (depth > q.depth) q.depth = depth;
+  return make_reader(participant, desc, topic, q);
 }
 
 // Takes every available sample of a reader and hands each valid one to fn.

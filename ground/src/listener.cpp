@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "dds_entities.hpp"
 #include "enum_names.hpp"
 #include "spacemind/cli.hpp"
 
@@ -27,24 +28,14 @@ namespace {
 volatile sig_atomic_t g_stop = 0;
 void on_signal(int) { g_stop = 1; }
 
-dds_entity_t make_reader(dds_entity_t participant, const dds_topic_descriptor_t* desc, const char* name) {
-  dds_entity_t topic = dds_create_topic(participant, desc, name, nullptr, nullptr);
-  if (topic < 0) {
-    std::fprintf(stderr, "cannot create topic %s: %s\n", name, dds_strretcode(-topic));
+// The flight side's Telemetry preset (qos.hpp); exits with 2 when Cyclone refuses.
+dds_entity_t telemetry_reader(dds_entity_t participant, const dds_topic_descriptor_t* desc, const char* name) {
+  try {
+    return sm::ground::make_reader(participant, desc, name, sm::bus::qos_spec(sm::bus::QosPreset::Telemetry));
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s\n", e.what());
     std::exit(2);
   }
-  // Same QoS as the flight side's Telemetry preset, set explicitly.
-  dds_qos_t* qos = dds_create_qos();
-  dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
-  dds_qset_durability(qos, DDS_DURABILITY_VOLATILE);
-  dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, 64);
-  dds_entity_t reader = dds_create_reader(participant, topic, qos, nullptr);
-  dds_delete_qos(qos);
-  if (reader < 0) {
-    std::fprintf(stderr, "cannot create reader on %s: %s\n", name, dds_strretcode(-reader));
-    std::exit(2);
-  }
-  return reader;
 }
 }  // namespace
 
@@ -75,8 +66,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "cannot create participant on domain %d: %s\n", domain, dds_strretcode(-participant));
     return 2;
   }
-  dds_entity_t hb_reader = make_reader(participant, &sm_Heartbeat_desc, "sm/hk/heartbeat");
-  dds_entity_t ev_reader = make_reader(participant, &sm_Event_desc, "sm/hk/event");
+  dds_entity_t hb_reader = telemetry_reader(participant, &sm_Heartbeat_desc, "sm/hk/heartbeat");
+  dds_entity_t ev_reader = telemetry_reader(participant, &sm_Event_desc, "sm/hk/event");
   dds_entity_t waitset = dds_create_waitset(participant);
   dds_entity_t hb_cond = dds_create_readcondition(hb_reader, DDS_ANY_STATE);
   dds_entity_t ev_cond = dds_create_readcondition(ev_reader, DDS_ANY_STATE);

@@ -149,7 +149,9 @@ void Recorder::write(std::uint16_t channel, std::uint32_t seq, const CapturedSam
 }
 
 void Recorder::write_foxglove_image(const CapturedSample& s) {
-  const auto& img = *static_cast<const sm_Image*>(s.sample);
+  const auto* decoded = static_cast<const sm_Image*>(s.sample());
+  if (!decoded) return;
+  const auto& img = *decoded;
   const std::string enc = img.encoding ? img.encoding : "";
   const bool compressed = enc == "png" || enc == "jpeg";
   const std::string raw_enc = encoding_for_ros(enc);
@@ -186,9 +188,10 @@ void Recorder::on_sample(const CapturedSample& s) {
   if (!error_.empty()) return;
   try {
     if (options_.split_per_episode && s.topic->name == topics::kEpisodeStatus) {
-      const char* id = static_cast<const sm_EpisodeStatus*>(s.sample)->episode_id;
+      const auto* status = static_cast<const sm_EpisodeStatus*>(s.sample());
+      const char* id = status ? status->episode_id : nullptr;
       const std::string episode = id ? id : "";
-      if (episode != episode_) {
+      if (!episode.empty() && episode != episode_) {
         episode_ = episode;
         rotate(episode_);
       }
@@ -196,7 +199,7 @@ void Recorder::on_sample(const CapturedSample& s) {
       rotate(episode_);
     }
     write(channel_for(s.topic_index), ++channels_.sequence[s.topic_index], s, s.cdr, s.cdr_size);
-    if (options_.foxglove_images && s.topic->kind == TopicKind::Sensor && s.topic->name == topics::kImage) write_foxglove_image(s);
+    if (options_.foxglove_images && s.topic->name == topics::kImage) write_foxglove_image(s);
   } catch (const std::exception& e) {
     error_ = e.what();
   }

@@ -10,25 +10,13 @@
 #include <thread>
 #include <vector>
 
+#include "dds_entities.hpp"
 #include "spacemind/mcap/mcap.hpp"
 #include "topic_table.hpp"
 
 namespace sm::ground {
 
 namespace {
-
-dds_entity_t make_writer(dds_entity_t participant, const GroundTopic& t) {
-  dds_entity_t topic = dds_create_topic(participant, t.descriptor, t.name.c_str(), nullptr, nullptr);
-  if (topic < 0) throw std::runtime_error("cannot create topic " + t.name + ": " + dds_strretcode(-topic));
-  dds_qos_t* qos = dds_create_qos();
-  dds_qset_reliability(qos, t.qos.reliable ? DDS_RELIABILITY_RELIABLE : DDS_RELIABILITY_BEST_EFFORT, DDS_SECS(1));
-  dds_qset_durability(qos, t.qos.transient_local ? DDS_DURABILITY_TRANSIENT_LOCAL : DDS_DURABILITY_VOLATILE);
-  dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, t.qos.depth);
-  dds_entity_t w = dds_create_writer(participant, topic, qos, nullptr);
-  dds_delete_qos(qos);
-  if (w < 0) throw std::runtime_error("cannot create a writer on " + t.name + ": " + dds_strretcode(-w));
-  return w;
-}
 
 // Checks the recorded CDR against the type (bounds, lengths) before decoding it: a damaged
 // recording is skipped, never read past its end.
@@ -67,7 +55,7 @@ ReplayStats replay(const ReplayOptions& options, const std::atomic<bool>& stop) 
   // every writer first, so that discovery runs once for all of them
   std::map<std::string, dds_entity_t> writers;
   std::vector<dds_entity_t> all;
-  for (const GroundTopic& t : ground_topics()) all.push_back(writers[t.name] = make_writer(participant, t));
+  for (const GroundTopic& t : ground_topics()) all.push_back(writers[t.name] = make_writer(participant, t.descriptor, t.name, t.qos));
   ReplayStats stats;
   if (options.wait_readers_s > 0) {
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(options.wait_readers_s);
