@@ -32,4 +32,4 @@ add_subdirectory(evolution)
 
 # Every library that registers component types; programs hosting components link these with
 # "$<LINK_LIBRARY:WHOLE_ARCHIVE,${SM_COMPONENT_LIBS}>" so the registrations are kept.
-set(SM_COMPONENT_LIBS "sm_components,sm_gateway,sm_control,sm_perception,sm_knowledge,sm_tools_component,sm_skill_gateway,sm_memory,sm_referee,sm_agent,sm_evolution_component" CACHE INTERNAL "")
+set(SM_COMPONENT_LIBS "sm_components,sm_gateway,sm_gateway_ros2,sm_control,sm_perception,sm_knowledge,sm_tools_component,sm_skill_gateway,sm_memory,sm_referee,sm_agent,sm_evolution_component" CACHE INTERNAL "")

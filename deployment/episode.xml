@@ -12,6 +12,7 @@
   <arg name="condition" default="C1" doc="initial condition C1-C3"/>
   <arg name="stress" default="none" doc="stress presets, comma-separated (E1, E3N, E4L, ...), or none"/>
   <arg name="anomaly" default="none" doc="an anomaly variant of the target (wing_missing, antenna_broken, tumbling; see config/sim/satellites.json), or none"/>
+  <arg name="mesh_dir" default="" doc="the simulator flies DIR/&lt;satellite&gt;.fbx (the NASA meshes) where it exists, else the procedural model; empty: procedural"/>
   <arg name="dynamics" default="kinematic" doc="kinematic (delta-v in m) or cw (Clohessy-Wiltshire, delta-v in m/s)"/>
   <arg name="tool_profile" default="hybrid_nav" doc="tool profile"/>
   <arg name="model" default="standin" doc="model alias in config/models.json"/>
@@ -36,6 +37,16 @@
   <arg name="learned_workspace" default="" doc="self-evolution: the learned-skill workspace the agent applies and the evolution component writes (empty: evolution off)"/>
   <arg name="completion" default="capture_stamp" doc="motion completion: capture_stamp (a backend that captures after each command), or timed (a streaming robot that never acknowledges: flavour agv, the lab)"/>
   <arg name="degrees_of_freedom" default="6" doc="6, or 3 for a planar robot (flavour agv): dz, dpitch and droll are refused with a reason"/>
+  <arg name="max_translation" default="3.0" doc="control: the largest translation per step, m"/>
+  <arg name="keep_out" default="1.0" doc="control: the closest the camera's path may come to a LiDAR return, m"/>
+  <arg name="redis_host" default="${redis.host}" doc="the backend's Redis (default: the redis-server started here)"/>
+  <arg name="redis_port" default="${redis.port}" doc="its port"/>
+  <arg name="redis_password" default="" doc="its password (AUTH), empty for none"/>
+  <arg name="key_prefix" default="" doc="prefix of the latest_* keys (the lab's sensor bridge uses agv_test:)"/>
+  <arg name="approval" default="none" doc="operator in the loop: each (every motion), translations, or none"/>
+  <arg name="approval_timeout" default="120" doc="longest wait for the operator's decision on a motion, s (then a safe hold)"/>
+  <arg name="tool_timeout" default="30" doc="longest wait for a tool's result, s (with approval: more than approval_timeout)"/>
+  <arg name="verdict" default="truth" doc="who judges: truth (the referee, from hidden truth) or operator (no truth: an operator's verdict ends the episode)"/>
   <arg name="auto_start" default="true" doc="false: the agent waits for a begin_episode command (warm episodes: the campaign runner keeps the deployment up)"/>
 
   <defaults>
@@ -54,11 +65,14 @@
   <service name="vlm" type="exec"
            command="${spacemind.bin}/sm-vlm-standin --port ${port} --faults ${arg.standin_faults} --latency-s ${arg.standin_latency}"/>
   <service name="sim" type="exec" ready="none" scene-reset="true"
-           command="${spacemind.bin}/sm-sim --redis-port ${redis.port} --satellite ${arg.satellite} --flavour ${arg.flavour} --seed ${arg.seed} --task ${arg.task} --condition ${arg.condition} --stress ${arg.stress} --anomaly ${arg.anomaly} --dynamics ${arg.dynamics} --outage-after ${arg.sensor_outage_after} --truth-log ${arg.episode_dir}/sim-truth.jsonl --capture-on-start"/>
+           command="${spacemind.bin}/sm-sim --redis-port ${redis.port} --satellite ${arg.satellite} --flavour ${arg.flavour} --seed ${arg.seed} --task ${arg.task} --condition ${arg.condition} --stress ${arg.stress} --anomaly ${arg.anomaly} --mesh-dir ${arg.mesh_dir} --dynamics ${arg.dynamics} --outage-after ${arg.sensor_outage_after} --truth-log ${arg.episode_dir}/sim-truth.jsonl --capture-on-start"/>
 
   <process name="io" restart="on-failure" max-restarts="3">
     <component name="gateway_redis" type="gateway.Redis">
-      <param name="redis_port" value="${redis.port}"/>
+      <param name="redis_host" value="${arg.redis_host}"/>
+      <param name="redis_port" value="${arg.redis_port}"/>
+      <param name="redis_password" value="${arg.redis_password}"/>
+      <param name="key_prefix" value="${arg.key_prefix}"/>
     </component>
   </process>
 
@@ -67,18 +81,22 @@
       <param name="hfov_deg" value="50"/>
     </component>
     <component name="control" type="control.Control">
-      <param name="max_translation_m" value="3.0"/>
+      <param name="max_translation_m" value="${arg.max_translation}"/>
       <param name="max_rotation_deg" value="30"/>
-      <param name="keep_out_m" value="1.0"/>
+      <param name="keep_out_m" value="${arg.keep_out}"/>
       <param name="delta_v_budget" value="${arg.delta_v_budget}"/>
       <param name="dynamics" value="${arg.dynamics}"/>
       <param name="completion" value="${arg.completion}"/>
       <param name="degrees_of_freedom" value="${arg.degrees_of_freedom}"/>
+      <param name="approval" value="${arg.approval}"/>
+      <param name="approval_timeout_s" value="${arg.approval_timeout}"/>
     </component>
     <component name="knowledge" type="knowledge.Knowledge">
       <param name="enabled" value="${arg.knowledge}"/>
     </component>
-    <component name="tools" type="tools.Tools"/>
+    <component name="tools" type="tools.Tools">
+      <param name="call_timeout_s" value="${arg.tool_timeout}"/>
+    </component>
   </process>
 
   <process name="agent">
@@ -97,6 +115,7 @@
       <param name="route" value="${arg.routing}"/>
       <param name="auto_start" value="${arg.auto_start}"/>
       <param name="learned_workspace" value="${arg.learned_workspace}"/>
+      <param name="tool_timeout_s" value="${arg.tool_timeout}"/>
     </component>
   </process>
 
@@ -104,6 +123,7 @@
     <component name="referee" type="referee.Referee">
       <param name="judge" value="${arg.judge}"/>
       <param name="anomaly" value="${arg.anomaly}"/>
+      <param name="verdict" value="${arg.verdict}"/>
     </component>
   </process>
 

@@ -3,7 +3,8 @@
 #   ground: idlc (C99) into gen/cyclone/smtypes_c/        -> target sm_types_cyclone
 # Both generators write <Name>.h, so their outputs live in separate folders.
 # fastddsgen runs without -typeobject: type objects break Cyclone discovery silently.
-set(SM_IDL_FILES Common Sensors Commands Agent Housekeeping)
+# Ros2: ROS 2 message types under their own module-qualified names (gateway_ros2).
+set(SM_IDL_FILES Common Sensors Commands Agent Housekeeping Ros2)
 
 find_program(FASTDDSGEN fastddsgen REQUIRED)
 find_program(IDLC idlc REQUIRED)

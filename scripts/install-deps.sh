@@ -13,6 +13,8 @@ PACKAGES=(
   libtinyxml2-dev nlohmann-json3-dev libhiredis-dev libcurl4-openssl-dev
   # simulator: ray casting, maths, PNG
   libembree-dev libeigen3-dev libpng-dev zlib1g-dev libdeflate-dev
+  # simulator: the NASA FBX meshes (sm-sim --mesh-dir)
+  libassimp-dev
   # tools: sandboxed script runtime for execute_code
   liblua5.4-dev
   # perception: image statistics, crop, zoom, PNG

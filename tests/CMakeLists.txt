@@ -22,12 +22,24 @@ add_executable(sm_sim_tests test_sim.cpp test_codec.cpp)
 target_link_libraries(sm_sim_tests PRIVATE sm_sim sm_codec sm_referee_logic sm_test_support PNG::PNG ZLIB::ZLIB GTest::gtest_main)
 target_compile_definitions(sm_sim_tests PRIVATE SM_TEST_OUTPUT_DIR="${CMAKE_BINARY_DIR}/test-output")
 gtest_discover_tests(sm_sim_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
+# Real meshes: the NASA FBX models of ../shared (skipped without it), the mapping rules, bad files.
+add_executable(sm_sim_mesh_tests test_sim_mesh.cpp)
+target_link_libraries(sm_sim_mesh_tests PRIVATE sm_sim sm_codec sm_test_support GTest::gtest_main)
+target_compile_definitions(sm_sim_mesh_tests PRIVATE SM_TEST_OUTPUT_DIR="${CMAKE_BINARY_DIR}/test-output")
+gtest_discover_tests(sm_sim_mesh_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 
 # Redis contract (sm-sim + real redis-server) and gateway_redis (real Redis + real DDS).
 add_executable(sm_redis_tests test_redis_contract.cpp test_contract_payloads.cpp)
 target_link_libraries(sm_redis_tests PRIVATE sm_test_support sm_redis sm_redis_contract sm_codec sm_sim GTest::gtest_main)
 add_dependencies(sm_redis_tests sm-sim)
 gtest_discover_tests(sm_redis_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
+
+# gateway_ros2 (Fast DDS) against a ROS 2 robot of ours on Cyclone DDS (idlc types of idl/Ros2.idl,
+# ROS 2's topic and type names): frames, scans, Twist legs, the e-stop; and its plain logic.
+add_executable(sm_gateway_ros2_tests test_gateway_ros2.cpp)
+target_link_libraries(sm_gateway_ros2_tests PRIVATE sm_test_support sm_core sm_codec sm_gateway_ros2_logic sm_control_logic
+  "$<LINK_LIBRARY:WHOLE_ARCHIVE,sm_gateway_ros2>" sm_types_cyclone CycloneDDS::ddsc opencv_core opencv_imgcodecs GTest::gtest_main)
+gtest_discover_tests(sm_gateway_ros2_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 
 # Control's safety limits and delta-v ledger (plain classes, no DDS).
 add_executable(sm_control_tests test_safety_limits.cpp)
@@ -100,6 +112,13 @@ target_link_libraries(sm_episode_tests PRIVATE sm_test_support sm_core nlohmann_
 add_dependencies(sm_episode_tests spacemind sm-sim sm-vlm-standin)
 target_compile_definitions(sm_episode_tests PRIVATE SM_STANDIN_EXE="$<TARGET_FILE:sm-vlm-standin>")
 gtest_discover_tests(sm_episode_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 200)
+
+# Lab sessions on the AGV emulator with a scripted operator, and the UE5 deployment against an
+# external backend (both through `spacemind run`, heavy).
+add_executable(sm_lab_session_tests test_lab_session.cpp)
+target_link_libraries(sm_lab_session_tests PRIVATE sm_test_support sm_core nlohmann_json::nlohmann_json GTest::gtest_main)
+add_dependencies(sm_lab_session_tests spacemind sm-sim sm-vlm-standin)
+gtest_discover_tests(sm_lab_session_tests DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 260)
 
 # The architecture's layers (shared/design/ARCHITECTURE.md): include rules, no Embree in the flight
 # binary; and the checker itself finds each kind of violation in a seeded tree.

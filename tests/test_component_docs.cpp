@@ -26,7 +26,7 @@ std::optional<std::string> readme_block(const std::string& text, const std::stri
 
 std::map<std::string, std::string> readmes() {
   std::map<std::string, std::string> out;
-  for (const char* dir : {"components", "gateway_redis"})
+  for (const char* dir : {"components", "gateway_redis", "gateway_ros2"})
     for (const auto& e : fs::recursive_directory_iterator(fs::path(sm::test::source_dir()) / dir))
       if (e.path().filename() == "README.md") {
         std::ifstream in(e.path());

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <condition_variable>
+#include <thread>
 
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
@@ -241,3 +243,162 @@ TEST_F(ControlTest, ToolsListDescribesFramesAndUnits) {
 }
 
 }  // namespace
+
+// The operator in the loop: approval=each holds a motion until approve_motion or deny_motion;
+// the e-stop interrupts the motion under way, cancels a waiting one and refuses new ones until reset.
+class ControlOperatorTest : public ControlTest {
+ protected:
+  void SetUp() override {
+    ControlTest::SetUp();
+    approvals_ = reader<sm::MotionApproval>(sm::topics::kMotionApproval, sm::bus::QosPreset::Record, [this](const sm::MotionApproval& a) {
+      std::lock_guard<std::mutex> l(op_mu_);
+      approvals_seen_.push_back(a);
+      op_cv_.notify_all();
+    });
+    stops_ = reader<sm::MotionStop>(sm::topics::kMotionStop, sm::bus::QosPreset::State, [this](const sm::MotionStop& s) {
+      std::lock_guard<std::mutex> l(op_mu_);
+      stops_seen_.push_back(s);
+      op_cv_.notify_all();
+    });
+    commands_client_ = std::make_unique<sm::bus::Client<sm::Command, sm::CommandAck>>(*world_, sm::topics::kCommandService);
+    ASSERT_TRUE(commands_client_->wait_for_service(10s));
+    ASSERT_TRUE(approvals_->wait_for_match(1, 10s));
+    ASSERT_TRUE(stops_->wait_for_match(1, 10s));
+  }
+  void TearDown() override {
+    for (auto& t : calls_) t.join();
+    ControlTest::TearDown();
+  }
+  sm::CommandAck command(const std::string& name, const json& args) {
+    sm::Command c;
+    c.target("control");
+    c.name(name);
+    c.args_json(args.dump());
+    auto ack = commands_client_->call(c, 10s);
+    EXPECT_TRUE(ack.has_value()) << name;
+    return ack ? *ack : sm::CommandAck{};
+  }
+  // A tool call on a thread of its own (it blocks until the operator decides); its result lands in *out.
+  void call_async(const std::string& tool, json args, json* out) {
+    calls_.emplace_back([this, tool, args, out] { *out = call(tool, args); });
+  }
+  std::optional<sm::MotionApproval> wait_approval(const std::string& state) {
+    std::unique_lock<std::mutex> l(op_mu_);
+    std::optional<sm::MotionApproval> got;
+    op_cv_.wait_for(l, 10s, [&] {
+      for (const auto& a : approvals_seen_)
+        if (a.state() == state) got = a;
+      return got.has_value();
+    });
+    return got;
+  }
+  std::optional<sm::MotionStop> wait_stop(bool engaged) {
+    std::unique_lock<std::mutex> l(op_mu_);
+    std::optional<sm::MotionStop> got;
+    op_cv_.wait_for(l, 10s, [&] {
+      for (const auto& s : stops_seen_)
+        if (s.engaged() == engaged && (engaged || s.engagements() > 0)) got = s;
+      return got.has_value();
+    });
+    return got;
+  }
+  std::mutex op_mu_;
+  std::condition_variable op_cv_;
+  std::vector<sm::MotionApproval> approvals_seen_;
+  std::vector<sm::MotionStop> stops_seen_;
+  std::unique_ptr<sm::bus::Reader<sm::MotionApproval>> approvals_;
+  std::unique_ptr<sm::bus::Reader<sm::MotionStop>> stops_;
+  std::unique_ptr<sm::bus::Client<sm::Command, sm::CommandAck>> commands_client_;
+  std::vector<std::thread> calls_;
+};
+
+TEST_F(ControlOperatorTest, AnApprovedMotionIsSentOnlyAfterTheApproval) {
+  ASSERT_EQ(command("set_param", {{"name", "approval"}, {"value", "each"}}).accepted(), true);
+  json result;
+  call_async("set_position", {{"dx", 0.5}, {"dy", 0}, {"dz", 0}}, &result);
+  auto pending = wait_approval("pending");
+  ASSERT_TRUE(pending) << "the motion was not shown as waiting";
+  EXPECT_EQ(pending->summary(), "dx +0.500 m");
+  EXPECT_TRUE(received().empty()) << "nothing reaches the backend before the approval";
+  EXPECT_FALSE(command("approve_motion", {{"command_id", pending->command_id() + 7}}).accepted()) << "another id is not the waiting motion";
+  auto ack = command("approve_motion", {{"command_id", pending->command_id()}});
+  EXPECT_TRUE(ack.accepted()) << ack.message();
+  calls_.back().join(), calls_.pop_back();
+  EXPECT_EQ(result["isError"], false) << result.dump();
+  EXPECT_NE(text(result).find("approved by world"), std::string::npos) << text(result);
+  ASSERT_EQ(received().size(), 1u);
+  EXPECT_EQ(received()[0].command_id(), pending->command_id());
+  auto decided = wait_approval("approved");
+  ASSERT_TRUE(decided);
+  EXPECT_EQ(decided->decided_by(), "world") << "the requester: the operator's participant";
+}
+
+TEST_F(ControlOperatorTest, ADeniedMotionIsNeverSentAndTheModelReadsTheReason) {
+  ASSERT_EQ(command("set_param", {{"name", "approval"}, {"value", "translations"}}).accepted(), true);
+  // a rotation needs no approval under "translations"
+  EXPECT_EQ(call("set_attitude", {{"dpitch", 0}, {"droll", 0}, {"dyaw", 5}})["isError"], false);
+  clear_received();
+  json result;
+  call_async("set_position", {{"dx", 0.5}, {"dy", 0}, {"dz", 0}}, &result);
+  auto pending = wait_approval("pending");
+  ASSERT_TRUE(pending);
+  EXPECT_FALSE(command("deny_motion", {{"command_id", pending->command_id()}}).accepted()) << "a denial needs a reason";
+  EXPECT_TRUE(command("deny_motion", {{"command_id", pending->command_id()}, {"reason", "the arm is in the way"}}).accepted());
+  calls_.back().join(), calls_.pop_back();
+  EXPECT_EQ(result["isError"], true);
+  EXPECT_NE(text(result).find("Denied by the operator: the arm is in the way"), std::string::npos) << text(result);
+  EXPECT_TRUE(received().empty());
+  EXPECT_EQ(control_->counter("denials"), 1u);
+}
+
+TEST_F(ControlOperatorTest, NoDecisionInTimeIsASafeHold) {
+  ASSERT_EQ(command("set_param", {{"name", "approval"}, {"value", "each"}}).accepted(), true);
+  ASSERT_EQ(command("set_param", {{"name", "approval_timeout_s"}, {"value", 1}}).accepted(), true);
+  auto r = call("set_position", {{"dx", 0.5}, {"dy", 0}, {"dz", 0}});
+  EXPECT_EQ(r["isError"], true);
+  EXPECT_NE(text(r).find("No operator decision"), std::string::npos) << text(r);
+  EXPECT_TRUE(received().empty());
+  EXPECT_TRUE(wait_approval("timed_out"));
+}
+
+TEST_F(ControlOperatorTest, TheEStopInterruptsTheMotionUnderWayAndRefusesMotionUntilReset) {
+  mode_ = Mode::Silent;  // the motion is under way: no frame yet
+  json moving;
+  call_async("set_position", {{"dx", 0.5}, {"dy", 0}, {"dz", 0}}, &moving);
+  for (int i = 0; i < 100 && received().empty(); ++i) std::this_thread::sleep_for(20ms);  // bounded: the command reaching the backend
+  ASSERT_EQ(received().size(), 1u);
+  const auto id = received()[0].command_id();
+  auto ack = command("estop", {{"reason", "hand on the robot"}});
+  EXPECT_TRUE(ack.accepted()) << ack.message();
+  auto stop = wait_stop(true);
+  ASSERT_TRUE(stop) << "no MotionStop engaged";
+  EXPECT_EQ(stop->cancelled_command_id(), id);
+  EXPECT_NE(stop->reason().find("hand on the robot (world)"), std::string::npos) << stop->reason();
+  calls_.back().join(), calls_.pop_back();
+  EXPECT_EQ(moving["isError"], true);
+  EXPECT_NE(text(moving).find("INTERRUPTED"), std::string::npos) << text(moving);
+  // latched: motion refused, nothing sent
+  mode_ = Mode::Capture;
+  auto refused = call("set_attitude", {{"dpitch", 0}, {"droll", 0}, {"dyaw", 5}});
+  EXPECT_EQ(refused["isError"], true);
+  EXPECT_NE(text(refused).find("emergency stop is engaged"), std::string::npos) << text(refused);
+  EXPECT_EQ(received().size(), 1u);
+  EXPECT_TRUE(command("reset_estop", json::object()).accepted());
+  ASSERT_TRUE(wait_stop(false));
+  EXPECT_EQ(call("set_attitude", {{"dpitch", 0}, {"droll", 0}, {"dyaw", 5}})["isError"], false) << "released: motion again";
+  EXPECT_EQ(received().size(), 2u);
+}
+
+TEST_F(ControlOperatorTest, TheEStopCancelsAMotionWaitingForApproval) {
+  ASSERT_EQ(command("set_param", {{"name", "approval"}, {"value", "each"}}).accepted(), true);
+  json result;
+  call_async("set_position", {{"dx", 0.5}, {"dy", 0}, {"dz", 0}}, &result);
+  ASSERT_TRUE(wait_approval("pending"));
+  EXPECT_TRUE(command("estop", json::object()).accepted());
+  calls_.back().join(), calls_.pop_back();
+  EXPECT_EQ(result["isError"], true);
+  EXPECT_NE(text(result).find("Cancelled: the operator engaged the emergency stop"), std::string::npos) << text(result);
+  EXPECT_TRUE(wait_approval("cancelled"));
+  EXPECT_TRUE(received().empty());
+  EXPECT_TRUE(command("reset_estop", json::object()).accepted());
+}

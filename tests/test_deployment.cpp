@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <set>
 
 #include "deployment.hpp"
 #include "spacemind/core/registry.hpp"
@@ -243,4 +244,98 @@ TEST(Deployment, TheEpisodeDeploymentStatesEachSharedValueOnce) {
   for (const auto& p : r.deployment->processes)
     for (const auto& c : p.components)
       if (c.type == "health.Monitor") EXPECT_FALSE(c.params.count("watch")) << "health watches the whole deployment by default";
+}
+
+// extends: the base's system, then the extending file's changes (replace by name, omit, add).
+TEST(Deployment, AFileThatExtendsAnotherReplacesOmitsAndAddsByName) {
+  sm::test::write_temp_file("ext/base.xml", R"(<deployment name="base" domain="3">
+  <arg name="rate" default="5" doc="frames per second"/>
+  <service name="redis" type="redis-server"/>
+  <service name="extra" type="exec" command="/bin/true" ready="none"/>
+  <process name="sensors">
+    <component name="camera" type="demo.FramePublisher"><param name="rate_hz" value="${arg.rate}"/></component>
+  </process>
+  <process name="gone">
+    <component name="camera2" type="demo.FramePublisher"/>
+  </process>
+</deployment>
+)");
+  const std::string child = sm::test::write_temp_file("ext/child.xml", R"(<deployment name="child" domain="4" extends="base.xml">
+  <omit service="redis"/>
+  <omit process="gone"/>
+  <arg name="rate" default="7"/>
+  <arg name="more" default="x" doc="a new one"/>
+  <process name="more">
+    <component name="camera3" type="demo.FramePublisher"/>
+  </process>
+</deployment>
+)");
+  auto r = sm::load_deployment(child, sm::Registry::instance());
+  ASSERT_TRUE(r.ok()) << r.report();
+  const auto& d = *r.deployment;
+  EXPECT_EQ(d.name, "child");
+  EXPECT_EQ(d.domain_id, 4);
+  ASSERT_EQ(d.services.size(), 1u);
+  EXPECT_EQ(d.services[0].name, "extra");
+  ASSERT_EQ(d.processes.size(), 2u);
+  EXPECT_EQ(d.processes[0].name, "sensors");
+  EXPECT_EQ(d.processes[1].name, "more");
+  ASSERT_EQ(d.args.size(), 2u);
+  EXPECT_EQ(d.args[0].value, "7") << "the extending file's default replaces the base's";
+  EXPECT_EQ(d.args[0].doc, "frames per second") << "and keeps its doc when it gives none";
+}
+
+TEST(Deployment, ExtendsErrorsNameTheFileAndLine) {
+  auto missing = load("ext2/missing.xml", R"(<deployment name="c" domain="1" extends="nowhere.xml">
+  <process name="p"><component name="cam" type="demo.FramePublisher"/></process>
+</deployment>
+)");
+  EXPECT_TRUE(has_error(missing, 1, {"missing.xml", "nowhere.xml", "cannot read"}));
+  sm::test::write_temp_file("ext3/base.xml", R"(<deployment name="b" domain="1">
+  <process name="p"><component name="cam" type="demo.FramePublisher"/></process>
+</deployment>
+)");
+  auto bad = load("ext3/child.xml", R"(<deployment name="c" domain="1" extends="base.xml">
+  <omit service="nope"/>
+</deployment>
+)");
+  EXPECT_TRUE(has_error(bad, 2, {"child.xml", "no service 'nope'"}));
+  auto omit_alone = load("ext4/plain.xml", R"(<deployment name="c" domain="1">
+  <omit process="p"/>
+  <process name="p"><component name="cam" type="demo.FramePublisher"/></process>
+</deployment>
+)");
+  EXPECT_TRUE(has_error(omit_alone, 2, {"<omit>", "only in a file that extends another"}));
+  // a loop: a extends b extends a
+  sm::test::write_temp_file("ext5/a.xml", R"(<deployment name="a" domain="1" extends="b.xml"/>)");
+  const std::string b = sm::test::write_temp_file("ext5/b.xml", R"(<deployment name="b" domain="1" extends="a.xml"/>)");
+  auto loop = sm::load_deployment(b, sm::Registry::instance());
+  EXPECT_FALSE(loop.ok());
+  EXPECT_NE(loop.report().find("more than 4 levels"), std::string::npos) << loop.report();
+}
+
+TEST(Deployment, TheExternalBackendAndLabDeploymentsStartNoSimulatorAndTakeTheRedisAddress) {
+  for (const char* f : {"ue5.xml", "threejs.xml", "lab.xml"}) {
+    auto r = sm::load_deployment(sm::test::source_dir() + "/deployment/" + f, sm::Registry::instance(),
+                                 {{"redis_host", "10.1.2.3"}, {"redis_port", "6380"}, {"redis_password", "pw"}, {"key_prefix", "agv_test:"}});
+    ASSERT_TRUE(r.ok()) << f << "\n" << r.report();
+    const auto& d = *r.deployment;
+    for (const auto& s : d.services) EXPECT_TRUE(s.name != "redis" && s.name != "sim") << f << " starts " << s.name;
+    const sm::ComponentDecl* gw = nullptr;
+    for (const auto& p : d.processes)
+      for (const auto& c : p.components)
+        if (c.type == "gateway.Redis") gw = &c;
+    ASSERT_NE(gw, nullptr) << f;
+    auto vars = sm::service_vars(d, {});
+    auto value = [&](const std::string& n) { return *sm::substitute(gw->params.at(n), vars, nullptr); };
+    EXPECT_EQ(value("redis_host"), "10.1.2.3") << f;
+    EXPECT_EQ(value("redis_port"), "6380") << f;
+    EXPECT_EQ(value("redis_password"), "pw") << f;
+    EXPECT_EQ(value("key_prefix"), "agv_test:") << f;
+  }
+  auto lab = sm::load_deployment(sm::test::source_dir() + "/deployment/lab-emulator.xml", sm::Registry::instance());
+  ASSERT_TRUE(lab.ok()) << lab.report();
+  std::set<std::string> services;
+  for (const auto& s : lab.deployment->services) services.insert(s.name);
+  EXPECT_TRUE(services.count("redis") && services.count("sim")) << "the rehearsal brings its emulator";
 }

@@ -6,7 +6,9 @@
 #include <httplib.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cstring>
+#include <thread>
 #include <filesystem>
 #include <fstream>
 #include <regex>
@@ -534,4 +536,71 @@ TEST(GroundReplay, AReplayedEpisodeGivesAConsoleTheSameFinalStepsAndVerdict) {
   console.signal(SIGINT);
   console.wait_exit(20s);
   fs::remove_all(fs::path(out).parent_path());
+}
+
+// The operator in the loop from the console: a motion control holds for approval shows as pending,
+// the console's approve_motion sends it (signed by the console), and the console's e-stop shows as
+// engaged; control is a real component in a launched deployment.
+TEST(GroundConsole, AMotionWaitingForApprovalIsShownAndTheConsoleApprovesItAndStopsTheRobot) {
+  sm::test::use_loopback_transport();
+  const int domain = sm::test::unique_domain();
+  const std::string xml = sm::test::write_temp_file("operator.xml", R"(<deployment name="operator" domain="1">
+  <process name="flight">
+    <component name="control" type="control.Control">
+      <param name="approval" value="each"/>
+      <param name="observation_timeout_s" value="1"/>
+    </component>
+  </process>
+</deployment>
+)");
+  sm::test::Subprocess flight({sm::test::spacemind_exe(), "launch", xml, "--domain", std::to_string(domain)});
+  sm::test::Subprocess console({ground_exe(), "console", "--domain", std::to_string(domain), "--port", "0"});
+  ASSERT_TRUE(console.wait_for_output("#token=", 20s)) << console.output();
+  const auto url = parse_url(console.output());
+  ASSERT_TRUE(url) << console.output();
+  httplib::Client c(url->host, url->port);
+  c.set_read_timeout(10, 0);
+  sm::bus::Participant p({domain, "operator-test", ""});
+  std::atomic<int> sent{0};
+  sm::bus::Reader<sm::PoseChange> backend(p, sm::topics::kPoseChange, sm::bus::QosPreset::Command, [&](const sm::PoseChange&) { ++sent; });
+  sm::bus::Client<sm::ToolRequest, sm::ToolReply> tools(p, sm::topics::tool_backend_service("control"));
+  ASSERT_TRUE(tools.wait_for_service(30s)) << flight.output();
+  json reply;
+  std::thread call([&] {
+    sm::ToolRequest r;
+    r.tool("set_attitude");
+    r.mcp_json(json{{"method", "tools/call"}, {"params", {{"name", "set_attitude"}, {"arguments", {{"dpitch", 0}, {"droll", 0}, {"dyaw", 10}}}}}}.dump());
+    auto rep = tools.call(r, 40s);
+    if (rep) reply = json::parse(rep->mcp_json());
+  });
+  json pending;
+  EXPECT_TRUE(wait_for([&] {
+    json s = get_json(c, "/api/state");
+    if (!s.is_object() || s["operator"]["pending"].empty()) return false;
+    pending = s["operator"]["pending"][0];
+    return true;
+  }, 20s)) << "the console never showed the motion waiting";
+  EXPECT_EQ(pending.value("summary", ""), "dyaw +10.0 deg") << pending.dump();
+  EXPECT_EQ(sent.load(), 0) << "nothing reaches the backend before the approval";
+  const httplib::Headers auth{{"Authorization", "Bearer " + url->token}};
+  auto ok = c.Post("/api/command", auth, json{{"target", "control"}, {"name", "approve_motion"}, {"args", {{"command_id", pending["command_id"]}}}}.dump(),
+                   "application/json");
+  ASSERT_TRUE(ok && ok->status == 202) << (ok ? ok->body : "no answer");
+  call.join();
+  ASSERT_TRUE(reply.is_object()) << "no tool reply";
+  EXPECT_NE(reply.dump().find("approved by sm-ground console"), std::string::npos) << reply.dump();
+  EXPECT_EQ(sent.load(), 1) << "the approved motion went to the backend";
+  EXPECT_TRUE(wait_for([&] { return get_json(c, "/api/state")["operator"]["pending"].empty(); }, 10s)) << "decided: no longer pending";
+  auto stop = c.Post("/api/command", auth, json{{"target", "control"}, {"name", "estop"}, {"args", {{"reason", "console test"}}}}.dump(), "application/json");
+  ASSERT_TRUE(stop && stop->status == 202);
+  json estop;
+  EXPECT_TRUE(wait_for([&] {
+    estop = get_json(c, "/api/state")["operator"]["estop"];
+    return estop.is_object() && estop.value("engaged", false);
+  }, 10s)) << estop.dump();
+  EXPECT_NE(estop.value("reason", "").find("console test"), std::string::npos) << estop.dump();
+  console.signal(SIGINT);
+  EXPECT_EQ(console.wait_exit(20s), 0);
+  flight.signal(SIGINT);
+  flight.wait_exit(30s);
 }

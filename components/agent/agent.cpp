@@ -62,6 +62,7 @@ class Agent : public Component {
             PortSpec::subscribes<::sm::Image>(topics::kImage, bus::QosPreset::BulkImage, "the observation (kept as it came, PNG or JPEG)"),
             PortSpec::subscribes<::sm::Lidar>(topics::kLidar, bus::QosPreset::State, "the scan of each observation"),
             PortSpec::subscribes<::sm::DeltaVLedger>(topics::kDeltaVLedger, bus::QosPreset::State, "control's ledger (the prompt's budget line)"),
+            PortSpec::subscribes<::sm::MotionStop>(topics::kMotionStop, bus::QosPreset::State, "control's e-stop: no decision while it is engaged"),
             PortSpec::calls<::sm::ToolRequest, ::sm::ToolReply>(topics::kToolService, "tools/list and tools/call through tools.Tools"),
             PortSpec::calls<::sm::MemoryRequest, ::sm::MemoryContext>(topics::kMemoryService, "the memory context before each step"),
             PortSpec::calls<::sm::RouteRequest, ::sm::SkillRoute>(topics::kRouteService, "the episode's skills"),
@@ -74,7 +75,8 @@ class Agent : public Component {
          {"episode_crashed", ::sm::Severity::SEVERITY_ERROR, "an internal error ended the episode"},
          {"capture_request_failed", ::sm::Severity::SEVERITY_WARNING, "the zero motion asking a backend for its first frame failed"},
          {"memory_timeout", ::sm::Severity::SEVERITY_WARNING, "memory did not answer; the step runs without context"},
-         {"persist_failed", ::sm::Severity::SEVERITY_ERROR, "a key frame could not be written"}},
+         {"persist_failed", ::sm::Severity::SEVERITY_ERROR, "a key frame could not be written"},
+         {"paused_for_estop", ::sm::Severity::SEVERITY_WARNING, "the operator's e-stop is engaged: the episode waits (no model call, no step) until it is released"}},
         {{"steps", "", "decision steps"}, {"model_failures", "", "steps whose model call failed"}, {"images_unusable", "", "frames neither PNG nor JPEG"}},
     };
     return i;
@@ -91,6 +93,13 @@ class Agent : public Component {
     images_ = subscribe_direct<::sm::Image>(topics::kImage, [this](const ::sm::Image& i) { on_image(i); });
     lidar_ = subscribe_direct<::sm::Lidar>(topics::kLidar, [this](const ::sm::Lidar& l) { on_lidar(l); });
     ledger_ = subscribe_direct<::sm::DeltaVLedger>(topics::kDeltaVLedger, [this](const ::sm::DeltaVLedger& l) { on_ledger(l); });
+    stop_ = subscribe_direct<::sm::MotionStop>(topics::kMotionStop, [this](const ::sm::MotionStop& m) {
+      {
+        std::lock_guard<std::mutex> lock(mu_);
+        estop_ = m.engaged();
+      }
+      cv_.notify_all();
+    });
     tools_ = client<::sm::ToolRequest, ::sm::ToolReply>(topics::kToolService);
     memory_ = client<::sm::MemoryRequest, ::sm::MemoryContext>(topics::kMemoryService);
     router_ = client<::sm::RouteRequest, ::sm::SkillRoute>(topics::kRouteService);
@@ -180,6 +189,15 @@ class Agent : public Component {
     explicit BusObservations(Agent& x) : a(x) {}
     std::optional<Observation> next(std::uint64_t after, double timeout_s) override {
       std::unique_lock<std::mutex> lock(a.mu_);
+      // the operator's e-stop: no decision (no model call, no step) until it is released; the wait
+      // for the observation starts then
+      if (a.estop_) {
+        lock.unlock();
+        a.emit_event(::sm::Severity::SEVERITY_WARNING, "paused_for_estop", "the e-stop is engaged: waiting for its release before the next step");
+        lock.lock();
+        a.cv_.wait(lock, [&] { return a.abort_ || !a.estop_; });
+        if (a.abort_) return std::nullopt;
+      }
       bool got = a.cv_.wait_for(lock, std::chrono::duration<double>(timeout_s), [&] { return a.abort_ || (a.latest_ && a.latest_->stamp > after); });
       if (!got || a.abort_) return std::nullopt;
       return a.latest_;
@@ -388,6 +406,8 @@ class Agent : public Component {
   std::optional<LidarFrame> lidar_frame_;
   std::optional<Ledger> ledger_seen_;
   std::atomic<bool> abort_{false}, running_{false};
+  bool estop_ = false;  // mu_: control's e-stop is engaged
+  std::unique_ptr<bus::Reader<::sm::MotionStop>> stop_;
   std::thread thread_;
 };
 SM_REGISTER_COMPONENT(Agent)

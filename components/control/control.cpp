@@ -69,25 +69,48 @@ class Control : public tools::ToolBackend {
             ParamSpec::Double("exec_angular_degps", 16.0, "deg/s", "timed: the robot's yaw rate").range(0.1, 720),
             ParamSpec::Double("exec_settle_s", 0.2, "s", "timed: stop and settle after each leg of a motion").range(0, 10),
             ParamSpec::Double("exec_latency_s", 0.1, "s", "timed: from sending a motion to the robot moving (say more, never less)").range(0, 10),
+            ParamSpec::String("approval", "none",
+                              "operator in the loop: each (every motion waits for approve_motion or deny_motion), translations "
+                              "(only motions that translate), none")
+                .one_of({"none", "each", "translations"}),
+            ParamSpec::Double("approval_timeout_s", 120, "s",
+                              "longest wait for the operator's decision; then the motion is not executed (safe hold). Keep it below "
+                              "the agent's tool_timeout_s")
+                .range(1, 3600),
         },
         {
             PortSpec::publishes<::sm::PoseChange>(topics::kPoseChange, bus::QosPreset::Command, "motion commands (body frame, m and rad, command id)"),
             PortSpec::publishes<::sm::Exposure>(topics::kExposure, bus::QosPreset::Command, "exposure commands (EV)"),
             PortSpec::publishes<::sm::DeltaVLedger>(topics::kDeltaVLedger, bus::QosPreset::State, "the delta-v ledger after every change (late joiners get the last)"),
+            PortSpec::publishes<::sm::MotionStop>(topics::kMotionStop, bus::QosPreset::State, "the latched e-stop: engaged at once to the gateway, which stops the backend"),
+            PortSpec::publishes<::sm::MotionApproval>(topics::kMotionApproval, bus::QosPreset::Record, "motions waiting for the operator, and each decision"),
             PortSpec::subscribes<::sm::FrameNotice>(topics::kFrameNotice, bus::QosPreset::Telemetry, "a new frame exists: completes the motion in flight"),
             PortSpec::subscribes<::sm::Lidar>(topics::kLidar, bus::QosPreset::State, "the latest scan, for the keep-out check"),
             PortSpec::subscribes<::sm::PropulsionReport>(topics::kPropulsion, bus::QosPreset::Telemetry, "cw: the backend's delta-v, what each motion cost"),
             tool_port(),
         },
-        {{"reset_budget", "{}", "resets the delta-v ledger to zero (a new episode)"}},
+        {{"reset_budget", "{}", "resets the delta-v ledger to zero (a new episode)"},
+         {"approve_motion", R"({"command_id": N})", "executes the motion waiting for approval"},
+         {"deny_motion", R"({"command_id": N, "reason": "..."})", "refuses it; the model reads the reason"},
+         {"estop", R"({"reason": "..."})", "latched emergency stop: stops the backend now, cancels the motion under way and any waiting one, refuses motion until reset"},
+         {"reset_estop", "{}", "releases the e-stop"}},
         {{"observation_timeout", ::sm::Severity::SEVERITY_WARNING, "no observation newer than a motion arrived in time"},
-         {"delta_v_unknown", ::sm::Severity::SEVERITY_WARNING, "cw: no propulsion report came with a motion's observation"}},
+         {"delta_v_unknown", ::sm::Severity::SEVERITY_WARNING, "cw: no propulsion report came with a motion's observation"},
+         {"approval_requested", ::sm::Severity::SEVERITY_INFO, "a motion waits for the operator"},
+         {"motion_denied", ::sm::Severity::SEVERITY_WARNING, "the operator denied a motion"},
+         {"approval_timeout", ::sm::Severity::SEVERITY_WARNING, "no operator decision in time: the motion was not executed (safe hold)"},
+         {"estop_engaged", ::sm::Severity::SEVERITY_ERROR, "the e-stop was engaged"},
+         {"estop_reset", ::sm::Severity::SEVERITY_INFO, "the e-stop was released"}},
         {{"motions_sent", "", "motions published"},
          {"motions_completed", "", "motions whose newer observation arrived"},
          {"motions_unobserved", "", "motions that timed out without one"},
          {"refusals", "", "commands refused by a safety limit"},
          {"stale_observations_ignored", "", "frames not newer than the motion in flight (timed: received before its modelled end)"},
          {"tool_requests", "", "MCP requests served"},
+         {"approvals", "", "motions the operator approved"},
+         {"denials", "", "motions the operator denied"},
+         {"approval_timeouts", "", "motions not decided in time"},
+         {"estops", "", "e-stop engagements"},
          {"delta_v_used", "m or m/s", "the ledger after each change", true}},
     };
     return i;
@@ -103,6 +126,9 @@ class Control : public tools::ToolBackend {
     pose_change_ = advertise<::sm::PoseChange>(topics::kPoseChange);
     exposure_ = advertise<::sm::Exposure>(topics::kExposure);
     ledger_writer_ = advertise<::sm::DeltaVLedger>(topics::kDeltaVLedger);
+    stop_writer_ = advertise<::sm::MotionStop>(topics::kMotionStop);
+    approval_writer_ = advertise<::sm::MotionApproval>(topics::kMotionApproval);
+    publish_stop(0, "control started");  // released: a late joiner learns the state
     // the arrival on this host's clock is stamped on the middleware thread, before the executor's queue
     frames_ = subscribe_direct<::sm::FrameNotice>(topics::kFrameNotice, [this](const ::sm::FrameNotice& f) {
       const auto arrived = std::chrono::steady_clock::now();
@@ -122,11 +148,25 @@ class Control : public tools::ToolBackend {
     publish_ledger();
     every(std::chrono::milliseconds(100), [this] { check_timeout(); });
   }
-  std::optional<CommandResult> on_command(const std::string& name, const nlohmann::json&) override {
+  std::optional<CommandResult> on_command(const std::string& name, const nlohmann::json& args) override {
     if (name == "reset_budget") {
       ledger_.reset();
       publish_ledger();
       return CommandResult{true, "delta-v ledger reset"};
+    }
+    if (name == "estop") return engage_estop(args.value("reason", std::string()));
+    if (name == "reset_estop") return reset_estop();
+    if (name == "approve_motion" || name == "deny_motion") {
+      if (!args.contains("command_id") || !args["command_id"].is_number_unsigned())
+        return CommandResult{false, name + " needs {\"command_id\": N} (the id of the motion waiting for approval)"};
+      const std::uint64_t id = args["command_id"].get<std::uint64_t>();
+      if (!awaiting_ || awaiting_->cmd.command_id() != id)
+        return CommandResult{false, "no motion " + std::to_string(id) + " is waiting for approval" +
+                                        (awaiting_ ? " (motion " + std::to_string(awaiting_->cmd.command_id()) + " is)" : " (none is)")};
+      if (name == "approve_motion") return approve();
+      const std::string reason = args.value("reason", std::string());
+      if (reason.empty()) return CommandResult{false, "deny_motion needs a reason (the model reads it)"};
+      return deny(reason);
     }
     return std::nullopt;
   }
@@ -134,6 +174,7 @@ class Control : public tools::ToolBackend {
   // of the last episode no longer count. Command ids keep counting, so no two episodes share one.
   void on_begin_episode(const nlohmann::json&, std::uint64_t not_before_ns) override {
     if (pending_) throw std::runtime_error("motion " + std::to_string(pending_->id) + " is still waiting for its observation");
+    if (awaiting_) throw std::runtime_error("motion " + std::to_string(awaiting_->cmd.command_id()) + " is still waiting for the operator");
     ledger_ = DeltaVLedger(params().get_string("dynamics") == "cw" ? DeltaVLedger::Unit::MetresPerSecond : DeltaVLedger::Unit::Metres,
                            params().get_double("delta_v_budget"));
     {
@@ -148,9 +189,16 @@ class Control : public tools::ToolBackend {
 
   bool call_async(const std::string& name, const json& args, Reply reply) override {
     if (name != "set_position" && name != "set_attitude") return false;
-    if (pending_) {
-      reply(ToolResult::error("Refused: command " + std::to_string(pending_->id) +
-                              " is still waiting for its observation; wait for it before sending another motion."));
+    if (estop_) {
+      count("refusals");
+      reply(ToolResult::error("Refused: the operator's emergency stop is engaged (" + estop_reason_ +
+                              "). No motion is executed until the operator resets it; nothing was sent. Hold and look at the next image."));
+      return true;
+    }
+    if (pending_ || awaiting_) {
+      reply(ToolResult::error("Refused: command " + std::to_string(pending_ ? pending_->id : awaiting_->cmd.command_id()) +
+                              (pending_ ? " is still waiting for its observation" : " is still waiting for the operator's approval") +
+                              "; wait for it before sending another motion."));
       return true;
     }
     Vec d, r;
@@ -177,15 +225,40 @@ class Control : public tools::ToolBackend {
     c.dx(d.x), c.dy(d.y), c.dz(d.z);
     const double k = M_PI / 180.0;
     c.dpitch(r.x * k), c.droll(r.y * k), c.dyaw(r.z * k);
+    if (needs_approval(parse_approval(params().get_string("approval")), d, r)) {
+      const double timeout = params().get_double("approval_timeout_s");
+      awaiting_ = Awaiting{c, d, r, std::move(reply), text,
+                           std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(timeout))};
+      publish_approval(*awaiting_, "pending", "", "");
+      emit_event(::sm::Severity::SEVERITY_INFO, "approval_requested",
+                 "motion " + std::to_string(c.command_id()) + " (" + motion_summary(d, r) + ") waits for the operator (" + fmt("%.0f", timeout) + " s)");
+      return true;
+    }
+    send(std::move(c), d, r, std::move(reply), std::move(text));
+    return true;
+  }
+
+ private:
+  // A motion that passed the safety limits and waits for the operator.
+  struct Awaiting {
+    ::sm::PoseChange cmd;
+    Vec d, r;  // m, deg
+    Reply reply;
+    std::string text;
+    std::chrono::steady_clock::time_point deadline;
+  };
+
+  // Publishes a motion that passed every check (and, where asked, the operator) and waits for its observation.
+  void send(::sm::PoseChange c, const Vec& d, const Vec& r, Reply reply, std::string text) {
     // Nobody listening (no gateway, or discovery not complete yet): say so instead of timing out.
     if (!pose_change_->wait_for_match(1, bus::Millis(2000))) {
       reply(ToolResult::error("Not sent: no backend is subscribed to motion commands (is gateway_redis running?)."));
-      return true;
+      return;
     }
     c.header().stamp_ns(bus::now_ns());
     if (!pose_change_->write(c)) {
       reply(ToolResult::error("the motion command could not be published; nothing was sent"));
-      return true;
+      return;
     }
     count("motions_sent");
     last_motion_stamp_ = c.header().stamp_ns();
@@ -204,10 +277,96 @@ class Control : public tools::ToolBackend {
       p.propulsion_before = propulsion_used_;
     }
     pending_ = std::move(p);
-    return true;
   }
 
- private:
+  void publish_approval(const Awaiting& a, const std::string& state, const std::string& by, const std::string& reason) {
+    ::sm::MotionApproval m;
+    m.command_id(a.cmd.command_id());
+    m.state(state);
+    m.summary(motion_summary(a.d, a.r));
+    m.dx(a.cmd.dx()), m.dy(a.cmd.dy()), m.dz(a.cmd.dz());
+    m.dpitch(a.cmd.dpitch()), m.droll(a.cmd.droll()), m.dyaw(a.cmd.dyaw());
+    m.timeout_s(params().get_double("approval_timeout_s"));
+    m.decided_by(by);
+    m.reason(reason);
+    approval_writer_->write(m);
+  }
+
+  std::string requester() const { return command_requester().empty() ? "an operator" : command_requester(); }
+
+  CommandResult approve() {
+    Awaiting a = std::move(*awaiting_);
+    awaiting_.reset();
+    count("approvals");
+    publish_approval(a, "approved", requester(), "");
+    const std::uint64_t id = a.cmd.command_id();
+    send(std::move(a.cmd), a.d, a.r, std::move(a.reply), a.text + " (approved by " + requester() + ")");
+    return CommandResult{true, "motion " + std::to_string(id) + " approved" + (pending_ && pending_->id == id ? " and sent" : ", but it could not be sent (see its result)")};
+  }
+
+  CommandResult deny(const std::string& reason) {
+    Awaiting a = std::move(*awaiting_);
+    awaiting_.reset();
+    count("denials");
+    publish_approval(a, "denied", requester(), reason);
+    emit_event(::sm::Severity::SEVERITY_WARNING, "motion_denied",
+               "motion " + std::to_string(a.cmd.command_id()) + " (" + motion_summary(a.d, a.r) + ") denied by " + requester() + ": " + reason);
+    ToolResult r = ToolResult::error("Denied by the operator: " + reason + ". The motion (" + motion_summary(a.d, a.r) +
+                                     ") was not executed; the robot has not moved. Choose another action.");
+    r.structured = {{"command_id", a.cmd.command_id()}, {"sent", false}, {"denied", true}, {"reason", reason}};
+    a.reply(r);
+    return CommandResult{true, "motion " + std::to_string(a.cmd.command_id()) + " denied"};
+  }
+
+  void publish_stop(std::uint64_t cancelled, const std::string& reason) {
+    ::sm::MotionStop m;
+    m.engaged(estop_);
+    m.engagements(engagements_);
+    m.cancelled_command_id(cancelled);
+    m.reason(reason);
+    stop_writer_->write(m);
+  }
+
+  CommandResult engage_estop(const std::string& why) {
+    const std::string reason = (why.empty() ? std::string("e-stop") : why) + " (" + requester() + ")";
+    const bool again = estop_;
+    estop_ = true;
+    estop_reason_ = reason;
+    ++engagements_;
+    const std::uint64_t cancelled = pending_ ? pending_->id : 0;
+    publish_stop(cancelled, reason);  // first: the gateway stops the backend now
+    count("estops");
+    if (awaiting_) {
+      Awaiting a = std::move(*awaiting_);
+      awaiting_.reset();
+      publish_approval(a, "cancelled", "control", "e-stop: " + reason);
+      ToolResult r = ToolResult::error("Cancelled: the operator engaged the emergency stop (" + reason + ") before the motion (" +
+                                       motion_summary(a.d, a.r) + ") was approved; it was not executed.");
+      r.structured = {{"command_id", a.cmd.command_id()}, {"sent", false}, {"estop", true}};
+      a.reply(r);
+    }
+    if (pending_) {
+      auto p = std::move(*pending_);
+      pending_.reset();
+      ToolResult r = ToolResult::error(p.text + " | INTERRUPTED: the operator engaged the emergency stop (" + reason +
+                                       ") while it was executing; the robot was stopped part-way, so where it is now is unknown. "
+                                       "Look at the next image before any other motion.");
+      r.structured = {{"command_id", p.id}, {"sent", true}, {"completed", false}, {"estop", true}, {"delta_v", ledger_json()}};
+      p.reply(r);
+    }
+    emit_event(::sm::Severity::SEVERITY_ERROR, "estop_engaged",
+               "e-stop engaged: " + reason + (cancelled ? ", motion " + std::to_string(cancelled) + " interrupted" : ""));
+    return CommandResult{true, again ? "e-stop already engaged (engaged again)" : "e-stop engaged" + std::string(cancelled ? ": motion " + std::to_string(cancelled) + " interrupted" : "")};
+  }
+
+  CommandResult reset_estop() {
+    if (!estop_) return CommandResult{true, "the e-stop is not engaged"};
+    estop_ = false;
+    publish_stop(0, "reset by " + requester());
+    emit_event(::sm::Severity::SEVERITY_INFO, "estop_reset", "e-stop released by " + requester());
+    return CommandResult{true, "e-stop released"};
+  }
+
   struct Pending {
     std::uint64_t id;
     std::uint64_t stamp_ns;
@@ -295,6 +454,19 @@ class Control : public tools::ToolBackend {
   }
 
   void check_timeout() {
+    if (awaiting_ && std::chrono::steady_clock::now() >= awaiting_->deadline) {
+      Awaiting a = std::move(*awaiting_);
+      awaiting_.reset();
+      count("approval_timeouts");
+      const std::string t = fmt("%.0f", params().get_double("approval_timeout_s"));
+      publish_approval(a, "timed_out", "control", "no decision within " + t + " s");
+      emit_event(::sm::Severity::SEVERITY_WARNING, "approval_timeout",
+                 "motion " + std::to_string(a.cmd.command_id()) + " not decided within " + t + " s: not executed (safe hold)");
+      ToolResult r = ToolResult::error("No operator decision on the motion (" + motion_summary(a.d, a.r) + ") within " + t +
+                                       " s: it was not executed and the robot holds where it is.");
+      r.structured = {{"command_id", a.cmd.command_id()}, {"sent", false}, {"approval_timed_out", true}};
+      a.reply(r);
+    }
     if (!pending_) return;
     const auto now = std::chrono::steady_clock::now();
     const double waited = std::chrono::duration<double>(now - pending_->sent).count();
@@ -365,6 +537,12 @@ class Control : public tools::ToolBackend {
   std::unique_ptr<bus::Writer<::sm::PoseChange>> pose_change_;
   std::unique_ptr<bus::Writer<::sm::Exposure>> exposure_;
   std::unique_ptr<bus::Writer<::sm::DeltaVLedger>> ledger_writer_;
+  std::unique_ptr<bus::Writer<::sm::MotionStop>> stop_writer_;
+  std::unique_ptr<bus::Writer<::sm::MotionApproval>> approval_writer_;
+  std::optional<Awaiting> awaiting_;
+  bool estop_ = false;
+  std::string estop_reason_;
+  std::uint32_t engagements_ = 0;
   std::unique_ptr<bus::Reader<::sm::FrameNotice>> frames_;
   std::unique_ptr<bus::Reader<::sm::Lidar>> lidar_;
   std::unique_ptr<bus::Reader<::sm::PropulsionReport>> propulsion_;

@@ -39,6 +39,11 @@ class Referee : public Component {
             ParamSpec::String("judge", "rubric", "inspection: rubric (deterministic) or llm (adds a model judge's score beside the rubric's)")
                 .one_of({"rubric", "llm"})
                 .fixed(),
+            ParamSpec::String("verdict", "truth",
+                              "truth: the referee judges from hidden truth; operator: where no truth exists (the lab), the episode "
+                              "waits for an operator_verdict command and the result is marked as the operator's")
+                .one_of({"truth", "operator"}),
+            ParamSpec::Double("operator_wait_s", 3600, "s", "verdict=operator: longest wait for the operator's verdict (then no_operator_verdict)").range(1, 86400),
         }),
         {
             PortSpec::subscribes<::sm::PoseTruth>(topics::kPoseTruth, bus::QosPreset::State, "hidden truth (only the referee reads it); reliable, the latest kept for a late reader"),
@@ -48,8 +53,10 @@ class Referee : public Component {
             PortSpec::subscribes<::sm::DeltaVLedger>(topics::kDeltaVLedger, bus::QosPreset::State, "control's delta-v ledger (the one figure)"),
             PortSpec::publishes<::sm::EpisodeResult>(topics::kEpisodeResult, bus::QosPreset::Result, "the verdict (also in summary.json)"),
         },
-        {},
+        {{"operator_verdict", R"j({"episode_id": "...", "success": true|false, "failure": "reason (when not a success)", "distance_m": 0.9, "score": 0-100, "notes": "..."})j",
+          "verdict=operator: the operator's verdict on the episode that waits for one (distance measured by hand; score for an inspection)"}},
         {{"episode_judged", ::sm::Severity::SEVERITY_INFO, "a verdict (WARNING when the episode failed)"},
+         {"awaiting_operator_verdict", ::sm::Severity::SEVERITY_WARNING, "verdict=operator: the episode ended and waits for the operator's verdict"},
          {"truth_late", ::sm::Severity::SEVERITY_WARNING, "judged without the last observation's truth"},
          {"ledger_late", ::sm::Severity::SEVERITY_WARNING, "judged without control's ledger for the last motion"},
          {"overclaim", ::sm::Severity::SEVERITY_WARNING, "the agent said it was done and the referee says it failed"},
@@ -77,10 +84,31 @@ class Referee : public Component {
     });
     every(std::chrono::milliseconds(100), [this] { check_pending(); });
   }
+  std::optional<CommandResult> on_command(const std::string& name, const nlohmann::json& a) override {
+    if (name != "operator_verdict") return std::nullopt;
+    if (awaiting_.empty()) return CommandResult{false, "no episode is waiting for an operator verdict"};
+    auto it = awaiting_.begin();
+    if (a.contains("episode_id")) {
+      if (!a["episode_id"].is_string()) return CommandResult{false, "episode_id must be a string"};
+      it = std::find_if(awaiting_.begin(), awaiting_.end(), [&](const Awaiting& w) { return w.p.status.episode_id() == a["episode_id"].get<std::string>(); });
+      if (it == awaiting_.end()) return CommandResult{false, "episode " + a["episode_id"].get<std::string>() + " is not waiting for a verdict (" + awaiting_.front().p.status.episode_id() + " is)"};
+    } else if (awaiting_.size() > 1) {
+      return CommandResult{false, "several episodes wait for a verdict: name one with episode_id"};
+    }
+    auto v = operator_verdict(a, it->f);
+    if (!v) return CommandResult{false, v.error()};
+    Awaiting w = std::move(*it);
+    awaiting_.erase(it);
+    nlohmann::json extra = {{"verdict_source", "operator"}, {"operator", command_requester()}, {"notes", a.value("notes", "")},
+                            {"referee_check", w.check}};
+    publish(w.p, w.f, *v, nullptr, extra);
+    return CommandResult{true, w.p.status.episode_id() + ": operator verdict " + (v->success ? "success" : v->failure) + " recorded"};
+  }
   // Warm episodes: the last episode's truth, scan, ledger and collision count are not this one's
   // (the scene was reset); samples stamped before not_before_ns are ignored from now on.
   void on_begin_episode(const nlohmann::json&, std::uint64_t not_before_ns) override {
     if (!pending_.empty()) throw std::runtime_error("the verdict on " + pending_.front().status.episode_id() + " is still pending");
+    if (!awaiting_.empty()) throw std::runtime_error("episode " + awaiting_.front().p.status.episode_id() + " still waits for the operator's verdict");
     not_before_ns_ = not_before_ns;
     // what came in after not_before (the reset scene's first capture, control's fresh ledger) stays
     if (latest_ && latest_->stamp_ns < not_before_ns) latest_.reset();
@@ -144,6 +172,22 @@ class Referee : public Component {
   }
 
   void check_pending() {
+    for (auto it = awaiting_.begin(); it != awaiting_.end();) {
+      if (std::chrono::steady_clock::now() < it->deadline) {
+        if (std::chrono::steady_clock::now() - it->asked > std::chrono::seconds(10)) {  // an operator who joined late hears it too
+          it->asked = std::chrono::steady_clock::now();
+          emit_event(::sm::Severity::SEVERITY_WARNING, "awaiting_operator_verdict", it->p.status.episode_id() + " still waits for the operator's verdict");
+        }
+        ++it;
+        continue;
+      }
+      Verdict v;
+      v.failure = "no_operator_verdict";
+      v.detail = "no operator verdict within " + std::to_string(static_cast<long>(params().get_double("operator_wait_s"))) + " s";
+      Awaiting w = std::move(*it);
+      it = awaiting_.erase(it);
+      publish(w.p, w.f, v, nullptr, {{"verdict_source", "none"}, {"referee_check", w.check}});
+    }
     for (auto it = pending_.begin(); it != pending_.end();) {
       const std::uint64_t need = needed_after(*it);
       const bool have = latest_ && latest_->stamp_ns >= need;
@@ -179,6 +223,38 @@ class Referee : public Component {
     std::chrono::steady_clock::time_point deadline;
   };
 
+  // An operator's verdict from the command's arguments, or why they do not make one.
+  struct VerdictOrError {
+    std::optional<Verdict> v;
+    std::string why;
+    explicit operator bool() const { return v.has_value(); }
+    const Verdict& operator*() const { return *v; }
+    const Verdict* operator->() const { return &*v; }
+    std::string error() const { return why; }
+  };
+  static VerdictOrError operator_verdict(const nlohmann::json& a, const EpisodeFacts& f) {
+    if (!a.contains("success") || !a["success"].is_boolean()) return {std::nullopt, "operator_verdict needs \"success\": true or false"};
+    Verdict v;
+    v.success = a["success"].get<bool>();
+    v.failure = a.value("failure", std::string());
+    if (!v.success && v.failure.empty()) return {std::nullopt, "a failed episode needs \"failure\": the reason (collision, out_of_band, target_lost, ...)"};
+    if (v.success) v.failure.clear();
+    if (a.contains("distance_m")) {
+      if (!a["distance_m"].is_number() || !std::isfinite(a["distance_m"].get<double>()) || a["distance_m"].get<double>() < 0)
+        return {std::nullopt, "distance_m must be a distance in metres (>= 0)"};
+      v.final_surface_distance_m = a["distance_m"].get<double>();
+      v.distance_source = "operator_measured";
+    }
+    if (a.contains("score")) {
+      if (!a["score"].is_number() || a["score"].get<double>() < 0 || a["score"].get<double>() > 100) return {std::nullopt, "score must be 0-100"};
+      v.inspection_score = a["score"].get<double>();
+    }
+    v.detail = "operator verdict" + (a.value("notes", std::string()).empty() ? std::string() : ": " + a.value("notes", std::string()));
+    v.self_reported_success = f.terminated && !reason_admits_failure(f.termination_reason);
+    v.overclaim = v.self_reported_success && !v.success;
+    return {v, ""};
+  }
+
   void judge_and_publish(const Pending& p) {
     const auto& s = p.status;
     EpisodeFacts f;
@@ -213,7 +289,24 @@ class Referee : public Component {
     Limits lim;
     lim.inspection_max_m = params().get_double("inspection_max_m");
     lim.view_half_angle_deg = params().get_double("view_half_angle_deg");
+    if (manifest_["tasks"].contains(f.task) && manifest_["tasks"][f.task].contains("distance_band_m")) {  // the task's own band (lab: ~1 m)
+      const auto& b = manifest_["tasks"][f.task]["distance_band_m"];
+      lim.band_min_m = b.at(0).get<double>(), lim.band_max_m = b.at(1).get<double>();
+    }
     Verdict v = judge(f, truth ? &*truth : nullptr, lim);
+    if (params().get_string("verdict") == "operator") {
+      // no truth to judge by: the operator's verdict is the result; what the referee can say itself
+      // (from truth, where an emulator gives some) stays beside it, marked as a check
+      nlohmann::json check = f.final_truth ? v.to_json(f) : nlohmann::json{{"note", "no truth: nothing to check the operator's verdict against"},
+                                                                          {"steps", f.steps}, {"terminated", f.terminated},
+                                                                          {"termination_reason", f.termination_reason}};
+      awaiting_.push_back({p, f, check, std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                                                           std::chrono::duration<double>(params().get_double("operator_wait_s")))});
+      emit_event(::sm::Severity::SEVERITY_WARNING, "awaiting_operator_verdict",
+                 s.episode_id() + " ended (" + (f.terminated ? "terminated: " + f.termination_reason.substr(0, 160) : f.agent_failure) +
+                     "): enter the operator's verdict (console, or spacemind operator verdict)");
+      return;
+    }
     if (v.overclaim)
       emit_event(::sm::Severity::SEVERITY_WARNING, "overclaim", s.episode_id() + ": the agent reported success (\"" +
                                                                     f.termination_reason.substr(0, 120) + "\") but the referee says " + v.failure);
@@ -255,10 +348,12 @@ class Referee : public Component {
     return {{"score", score}, {"breakdown", j->value("breakdown", nlohmann::json::object())}, {"reason", j->value("reason", "")}, {"model", cfg.alias}};
   }
 
-  void publish(const Pending& p, const EpisodeFacts& f, const Verdict& v, const nlohmann::json& llm) {
+  void publish(const Pending& p, const EpisodeFacts& f, const Verdict& v, const nlohmann::json& llm,
+               const nlohmann::json& extra = {{"verdict_source", "referee"}}) {
     const auto& s = p.status;
     nlohmann::json j = v.to_json(f);
     if (!llm.is_null()) j["llm_judge"] = llm;
+    for (auto it = extra.begin(); it != extra.end(); ++it) j[it.key()] = it.value();
     j["episode_id"] = s.episode_id();
     j["satellite"] = params().get_string("satellite");
     j["mode"] = s.mode();
@@ -313,6 +408,14 @@ class Referee : public Component {
   long max_collisions_ = 0, base_collisions_ = 0;
   std::map<std::string, Episode> episodes_;
   std::vector<Pending> pending_;
+  struct Awaiting {  // verdict=operator: judged as far as the referee can, waiting for the operator
+    Pending p;
+    EpisodeFacts f;
+    nlohmann::json check;
+    std::chrono::steady_clock::time_point deadline;
+    std::chrono::steady_clock::time_point asked = std::chrono::steady_clock::now();
+  };
+  std::vector<Awaiting> awaiting_;
   std::set<std::string> judged_;
   std::vector<std::thread> judges_;
 };

@@ -252,6 +252,7 @@ int cmd_worker(const std::string& dir_arg, const std::multimap<std::string, std:
   const std::string name = meta.value("name", "campaign");
   const std::string deployment = paths::deployment_dir() + "/" + meta.value("deployment", std::string("episode.xml"));
   const bool evolution = meta.value("evolution", false);
+  const std::string operator_script = meta.value("operator", std::string());  // lab rehearsals: a scripted operator per episode
   const bool cold = o.count("cold") > 0;
   const int attempts = std::max(1, std::atoi(opt(o, "retries", "2").c_str()) + 1);
   const std::size_t max = o.count("max-episodes") ? static_cast<std::size_t>(std::atoll(opt(o, "max-episodes").c_str())) : SIZE_MAX;
@@ -293,6 +294,17 @@ int cmd_worker(const std::string& dir_arg, const std::multimap<std::string, std:
     EpisodeOutcome r;
     // self-evolution: a group's rounds share one learned-skill workspace
     if (evolution) row->args["learned_workspace"] = (dir / "workspaces" / row->group).string();
+    // a scripted operator approves the episode's motions and enters its verdict (it measures the
+    // distance from the emulator's truth: a rehearsal; its verdicts say they are scripted)
+    pid_t op = -1;
+    if (!operator_script.empty()) {
+      SpawnOptions so;
+      so.log = row->folder + ".operator.log";
+      so.parent_death_signal = SIGTERM;
+      op = spawn({self_exe, "operator", "script", operator_script, "--domain", std::to_string(lease->domain()), "--measure-from-truth",
+                  "--duration", opt(o, "timeout", "1920")},
+                 so);
+    }
     if (cold) {
       r = run_cold(self_exe, name, *row, lease->domain(), lease->fd(), o);
     } else {
@@ -306,6 +318,7 @@ int cmd_worker(const std::string& dir_arg, const std::multimap<std::string, std:
       q.timeout_s = o.count("timeout") ? std::atof(opt(o, "timeout").c_str()) : max_wall + 120;
       r = session->run(q, g_stop);
     }
+    if (op > 0) stop_child(op, 5);  // done with its verdict by now; a stuck one goes
     json timing = {{"path", cold ? "cold" : "warm"}, {"worker", id}, {"launched", r.launched}};
     if (evolution && !cold) timing["reflected"] = r.reflected;
     if (r.launched && !cold) timing["launch_s"] = r.launch_s;

@@ -120,7 +120,11 @@ class Parser {
     }
     Deployment d;
     d.file = file_;
-    parse_root(root, d);
+    // extends="base.xml": the base's system, then this file's changes (replace by name, <omit>, add)
+    parse_with_bases(root, d, false, 0);
+    if (d.processes.empty())
+      error(root->GetLineNum(), "the deployment has no <process>",
+            "add <process name=\"main\"><component name=\"...\" type=\"...\"/></process>");
     for (const auto& [name, value] : overrides_) {
       auto it = std::find_if(d.args.begin(), d.args.end(), [&](const ArgDecl& a) { return a.name == name; });
       if (it == d.args.end()) {
@@ -203,18 +207,35 @@ class Parser {
     if (!n.empty()) env[n] = v ? v : "";
   }
 
-  void parse_root(const tinyxml2::XMLElement* root, Deployment& d) {
-    check_attributes(root, {"name", "domain", "transport"});
+  // merging: this file extends a base already parsed into d: an <arg>, <service> or <process> of an
+  // existing name replaces it (in place), <omit service|process="name"/> removes one, the rest is added.
+  void parse_root(const tinyxml2::XMLElement* root, Deployment& d, bool merging) {
+    check_attributes(root, {"name", "domain", "transport", "extends"});
     d.name = required_attr(root, "name", "<deployment name=\"demo\" domain=\"0\">");
     parse_int(root, "domain", 0, 232, &d.domain_id);
     if (const char* t = root->Attribute("transport")) d.transport = t;
     if (d.transport != "loopback" && d.transport != "tuned" && d.transport.find(".xml") == std::string::npos)
       error(root->GetLineNum(), "unknown transport '" + d.transport + "'",
             "transport=\"loopback\" (tests, one machine), \"tuned\" (all interfaces) or a Fast DDS profile .xml path");
-    std::set<std::string> process_names, service_names;
+    std::set<std::string> process_names, service_names;  // declared in this file
     for (auto* e = root->FirstChildElement(); e; e = e->NextSiblingElement()) {
       std::string tag = e->Name();
-      if (tag == "env") {
+      if (tag == "omit" && merging) {
+        check_attributes(e, {"service", "process"});
+        const char* sv = e->Attribute("service");
+        const char* pr = e->Attribute("process");
+        if (!sv == !pr) {
+          error(e->GetLineNum(), "<omit> names one service or one process", "<omit service=\"sim\"/> or <omit process=\"evolution\"/>");
+          continue;
+        }
+        const std::string what = sv ? sv : pr;
+        const std::size_t before = sv ? d.services.size() : d.processes.size();
+        if (sv) d.services.erase(std::remove_if(d.services.begin(), d.services.end(), [&](const ServiceDecl& x) { return x.name == what; }), d.services.end());
+        else d.processes.erase(std::remove_if(d.processes.begin(), d.processes.end(), [&](const ProcessDecl& x) { return x.name == what; }), d.processes.end());
+        if ((sv ? d.services.size() : d.processes.size()) == before)
+          error(e->GetLineNum(), std::string("<omit>: the base deployment has no ") + (sv ? "service" : "process") + " '" + what + "'",
+                "check the name in the extended file");
+      } else if (tag == "env") {
         parse_env(e, d.env);
       } else if (tag == "arg") {
         check_attributes(e, {"name", "default", "doc"});
@@ -225,9 +246,16 @@ class Parser {
         a.line = e->GetLineNum();
         if (!a.name.empty() && !valid_name(a.name))
           error(a.line, "argument name '" + a.name + "' must be lower case letters, digits and '_'", "name=\"episode_dir\"");
-        for (const auto& other : d.args)
-          if (other.name == a.name) error(a.line, "duplicate argument '" + a.name + "'", "give each <arg> a unique name");
-        d.args.push_back(std::move(a));
+        auto same = std::find_if(d.args.begin(), d.args.end(), [&](const ArgDecl& o) { return o.name == a.name; });
+        if (merging && same != d.args.end() && !own_args_.count(a.name)) {
+          if (!e->Attribute("doc")) a.doc = same->doc;
+          own_args_.insert(a.name);
+          *same = std::move(a);  // the extending file's default
+        } else {
+          if (same != d.args.end()) error(a.line, "duplicate argument '" + a.name + "'", "give each <arg> a unique name");
+          if (merging) own_args_.insert(a.name);
+          d.args.push_back(std::move(a));
+        }
       } else if (tag == "defaults") {
         check_attributes(e, {});
         for (auto* p = e->FirstChildElement(); p; p = p->NextSiblingElement()) {
@@ -241,29 +269,69 @@ class Parser {
           def.value = p->Attribute("value") ? p->Attribute("value") : "";
           def.line = p->GetLineNum();
           if (!p->Attribute("value")) error(def.line, "<param name=\"" + def.name + "\"> in <defaults> needs a 'value' attribute", "value=\"...\"");
-          for (const auto& other : d.defaults)
-            if (other.name == def.name) error(def.line, "default '" + def.name + "' set twice (first at line " + std::to_string(other.line) + ")");
+          auto same = std::find_if(d.defaults.begin(), d.defaults.end(), [&](const DefaultDecl& o) { return o.name == def.name; });
+          if (merging && same != d.defaults.end() && !own_defaults_.count(def.name)) {
+            own_defaults_.insert(def.name);
+            *same = std::move(def);  // the extending file's value
+            continue;
+          }
+          if (same != d.defaults.end()) error(def.line, "default '" + def.name + "' set twice (first at line " + std::to_string(same->line) + ")");
+          if (merging) own_defaults_.insert(def.name);
           if (!def.name.empty()) d.defaults.push_back(std::move(def));
         }
       } else if (tag == "service") {
         ServiceDecl s = parse_service(e);
         if (!s.name.empty() && !service_names.insert(s.name).second)
           error(e->GetLineNum(), "duplicate service name '" + s.name + "'", "give each service a unique name");
-        d.services.push_back(std::move(s));
+        auto same = std::find_if(d.services.begin(), d.services.end(), [&](const ServiceDecl& o) { return o.name == s.name; });
+        if (merging && same != d.services.end()) *same = std::move(s);
+        else d.services.push_back(std::move(s));
       } else if (tag == "process") {
         ProcessDecl p = parse_process(e);
         if (!p.name.empty() && !process_names.insert(p.name).second)
           error(e->GetLineNum(), "duplicate process name '" + p.name + "'", "give each process a unique name");
-        d.processes.push_back(std::move(p));
+        auto same = std::find_if(d.processes.begin(), d.processes.end(), [&](const ProcessDecl& o) { return o.name == p.name; });
+        if (merging && same != d.processes.end()) *same = std::move(p);
+        else d.processes.push_back(std::move(p));
       } else {
-        std::string near = closest(tag, {"arg", "env", "defaults", "service", "process"});
-        error(e->GetLineNum(), "unknown element <" + tag + "> in <deployment>",
-              near.empty() ? "allowed: <arg>, <env>, <defaults>, <service>, <process>" : "did you mean <" + near + ">?");
+        std::string near = closest(tag, {"arg", "env", "defaults", "service", "process", "omit"});
+        error(e->GetLineNum(), "unknown element <" + tag + "> in <deployment>" + (tag == "omit" ? " (only in a file that extends another)" : ""),
+              near.empty() ? "allowed: <arg>, <env>, <defaults>, <service>, <process> (and <omit> with extends=)" : "did you mean <" + near + ">?");
       }
     }
-    if (d.processes.empty())
-      error(root->GetLineNum(), "the deployment has no <process>",
-            "add <process name=\"main\"><component name=\"...\" type=\"...\"/></process>");
+  }
+
+  // A file that extends another: its base first (recursively, at most 4 deep), then the file itself.
+  void parse_with_bases(const tinyxml2::XMLElement* root, Deployment& d, bool merging, int depth) {
+    const char* base = root->Attribute("extends");
+    if (!base) {
+      parse_root(root, d, merging);
+      return;
+    }
+    const std::string child = file_;
+    const std::string base_path = resolve_relative(child, base);
+    tinyxml2::XMLDocument base_doc;
+    if (depth >= 4) {
+      error(root->GetLineNum(), "extends=\"" + std::string(base) + "\": more than 4 levels of extends (a loop?)", "extend a file that does not extend this one");
+    } else if (base_doc.LoadFile(base_path.c_str()) != tinyxml2::XML_SUCCESS || !base_doc.RootElement() ||
+               std::string(base_doc.RootElement()->Name()) != "deployment") {
+      error(root->GetLineNum(), "extends=\"" + std::string(base) + "\": cannot read a <deployment> from " + base_path +
+                                    (base_doc.ErrorStr() ? std::string(" (") + base_doc.ErrorStr() + ")" : ""),
+            "name a deployment file, relative to this one: extends=\"episode.xml\"");
+    } else {
+      file_ = base_path;
+      parse_with_bases(base_doc.RootElement(), d, merging, depth + 1);
+      file_ = child;
+    }
+    own_args_.clear();
+    own_defaults_.clear();
+    parse_root(root, d, true);
+  }
+
+  static std::string resolve_relative(const std::string& from_file, const std::string& rel) {
+    if (!rel.empty() && rel[0] == '/') return rel;
+    const auto slash = from_file.rfind('/');
+    return slash == std::string::npos ? rel : from_file.substr(0, slash + 1) + rel;
   }
 
   ServiceDecl parse_service(const tinyxml2::XMLElement* e) {
@@ -442,6 +510,7 @@ class Parser {
   const Registry& reg_;
   std::map<std::string, std::string> overrides_;
   std::vector<Diagnostic> errors_;
+  std::set<std::string> own_args_, own_defaults_;  // what the extending file declared
 };
 
 }  // namespace

@@ -26,6 +26,7 @@
 #include "run_cmd.hpp"
 #include "campaign_cmd.hpp"
 #include "skills_cmd.hpp"
+#include "operator_cmd.hpp"
 #include "spacemind/codec/buffers.hpp"
 
 #include <csignal>
@@ -49,6 +50,8 @@ int usage() {
                "                (the paper's experiments: campaigns/*.yaml into SQLite, then its tables and plots)\n"
                "  spacemind skills list|show|diff|revert|disable|audit WORKSPACE [NAME]\n"
                "                (a learned-skill workspace: versions, diffs, the audit log)\n"
+               "  spacemind operator pending|approve|deny|estop|reset|verdict|script [FILE] [--domain N]\n"
+               "                (the operator in the loop: motion approvals, the e-stop, a verdict where no truth exists)\n"
                "  spacemind prompt [--task T] [--mode standard|react|prospective] [--role main|planner|selector]\n"
                "                   [--tool-profile P] [--skills TASK_SKILL,HELPER...] [--satellite S]   (what the model sees)\n"
                "  spacemind command --domain N --target NAME|* --name CMD [--args JSON] [--timeout S]\n"
@@ -124,6 +127,15 @@ const std::map<std::string, Subcommand>& subcommands() {
       {"skills", {{O{"version", "N", "a version of the skill"}, O{"from", "N", "diff: the older version"}, O{"to", "N", "diff: the newer version"},
                    O{"reason", "TEXT", "disable: why (goes into the audit log)"}},
                   3, "list|show|diff|revert|disable|audit WORKSPACE [NAME]"}},
+      {"operator", {{O{"domain", "N", "DDS domain (SPACEMIND_DOMAIN_ID)"}, O{"name", "WHO", "the operator's name in every command"},
+                     O{"id", "N", "approve/deny: the motion (default: the one waiting)"}, O{"reason", "TEXT", "deny, estop: why"},
+                     O{"success", "", "verdict: the episode succeeded"}, O{"failure", "REASON", "verdict: it failed, and why"},
+                     O{"distance", "M", "verdict: the distance measured, m"}, O{"score", "S", "verdict: inspection score 0-100"},
+                     O{"notes", "TEXT", "verdict: notes"}, O{"episode", "ID", "verdict: the episode (default: the one waiting)"},
+                     O{"duration", "S", "script: stop after S seconds (600)"},
+                     O{"measure-from-truth", "", "script: measure the distance from the emulator's truth on the bus (rehearsal only)"},
+                     O{"band", "MIN,MAX", "script: success band, m (0.5,1.5)"}},
+                    2, "pending|approve|deny|estop|reset|verdict|script [FILE]"}},
   };
   return s;
 }
@@ -357,6 +369,7 @@ int main(int argc, char** argv) {
     if (sub == "run") return sm::cli::cmd_run(a.opts, self_exe());
     if (sub == "campaign") return sm::cli::cmd_campaign(a.positional, a.opts, self_exe());
     if (sub == "skills") return sm::cli::cmd_skills(a.positional, a.opts);
+    if (sub == "operator") return sm::cli::cmd_operator(a.positional, a.opts);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "spacemind %s: %s\n", sub.c_str(), e.what());
     return 1;

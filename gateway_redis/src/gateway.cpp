@@ -59,18 +59,22 @@ class RedisGateway : public Component {
             PortSpec::subscribes<::sm::PoseChange>(topics::kPoseChange, bus::QosPreset::Command, "-> topic.pose_change (m, rad)"),
             PortSpec::subscribes<::sm::AbsolutePose>(topics::kAbsolutePose, bus::QosPreset::Command, "-> topic.pose"),
             PortSpec::subscribes<::sm::Exposure>(topics::kExposure, bus::QosPreset::Command, "-> topic.exposure (EV)"),
+            PortSpec::subscribes<::sm::MotionStop>(topics::kMotionStop, bus::QosPreset::State, "control's e-stop -> topic.stop at once (SpaceMind's extension)"),
         },
         {},
         {{"redis_connected", ::sm::Severity::SEVERITY_INFO, "connected (again) to Redis"},
          {"redis_unreachable", ::sm::Severity::SEVERITY_WARNING, "Redis cannot be reached; retrying, the DDS side stays up"},
          {"redis_disconnected", ::sm::Severity::SEVERITY_WARNING, "the connection was lost; reconnecting"},
          {"payload_rejected", ::sm::Severity::SEVERITY_WARNING, "a payload broke the contract (the message says how); at most once a second per complaint"},
-         {"command_not_delivered", ::sm::Severity::SEVERITY_ERROR, "a motion or exposure command could not be published to Redis"}},
+         {"command_not_delivered", ::sm::Severity::SEVERITY_ERROR, "a motion or exposure command could not be published to Redis"},
+         {"stop_forwarded", ::sm::Severity::SEVERITY_WARNING, "an e-stop went to the backend (with the time it took from control)"},
+         {"stop_released", ::sm::Severity::SEVERITY_INFO, "the e-stop's release went to the backend"}},
         {{"images_published", "", ""}, {"segmentations_published", "", ""}, {"lidar_published", "", ""}, {"truth_published", "", ""},
          {"payloads_rejected", "", "payloads that broke the contract"}, {"commands_forwarded", "", "commands published to Redis"},
          {"commands_lost", "", "commands that could not be"}, {"stale_images", "", "frames older than the last one"},
          {"images_recovered", "", "frames taken from latest_image_data (bootstrap, or a lost topic.img)"},
-         {"scene_resets", "", "warm episodes: scenes the backend reset"}, {"stale_segmentations", "", ""}, {"stale_lidar", "", ""}, {"stale_truth", "", ""}},
+         {"scene_resets", "", "warm episodes: scenes the backend reset"}, {"stale_segmentations", "", ""}, {"stale_lidar", "", ""}, {"stale_truth", "", ""},
+         {"stop_forward_ms", "ms", "from control engaging the e-stop to its PUBLISH on topic.stop", true}},
     };
     return i;
   }
@@ -99,6 +103,20 @@ class RedisGateway : public Component {
     });
     exposure_ = subscribe<::sm::Exposure>(topics::kExposure, [this](const auto& c) {
       send(ct::kExposureChannel, ct::exposure_message(c.exposure_ev(), std::to_string(c.header().stamp_ns())), c.command_id());
+    });
+    // control's e-stop: on to the backend at once (control's stamp is this host's clock)
+    stop_ = subscribe<::sm::MotionStop>(topics::kMotionStop, [this](const ::sm::MotionStop& m) {
+      if (!m.engaged() && !stop_forwarded_) return;  // control's initial "released": nothing to undo
+      stop_forwarded_ = true;
+      send(ct::kStopChannel, ct::stop_message({m.engaged(), m.reason(), std::to_string(m.header().stamp_ns())}), m.cancelled_command_id());
+      const double ms = (static_cast<double>(bus::now_ns()) - static_cast<double>(m.header().stamp_ns())) / 1e6;
+      if (m.engaged()) {
+        telemetry("stop_forward_ms", ms, "ms");
+        emit_event(::sm::Severity::SEVERITY_WARNING, "stop_forwarded",
+                   "e-stop sent to the backend on " + std::string(ct::kStopChannel) + " " + fmt_ms(ms) + " after control engaged it");
+      } else {
+        emit_event(::sm::Severity::SEVERITY_INFO, "stop_released", "e-stop release sent to the backend");
+      }
     });
   }
   void on_activate() override {
@@ -376,6 +394,13 @@ class RedisGateway : public Component {
   std::unique_ptr<bus::Writer<::sm::PoseTruth>> truth_;
   std::unique_ptr<bus::Writer<::sm::PropulsionReport>> propulsion_;
   std::unique_ptr<bus::Reader<::sm::PoseChange>> pose_change_;
+  std::unique_ptr<bus::Reader<::sm::MotionStop>> stop_;
+  bool stop_forwarded_ = false;
+  static std::string fmt_ms(double ms) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.1f ms", ms);
+    return b;
+  }
   std::unique_ptr<bus::Reader<::sm::AbsolutePose>> pose_;
   std::unique_ptr<bus::Reader<::sm::Exposure>> exposure_;
 };

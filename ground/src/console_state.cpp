@@ -65,6 +65,31 @@ void ConsoleState::on_sample(const CapturedSample& s) {
   else if (t == topics::kPoseTruth) on_truth(p);
   else if (t == topics::kTelemetry) on_telemetry(p);
   else if (t == std::string(topics::kCommandService) + "/reply") on_ack(p);
+  else if (t == topics::kMotionApproval) on_approval(p);
+  else if (t == topics::kMotionStop) on_stop(p);
+}
+
+void ConsoleState::on_approval(const void* sample) {
+  const auto& m = *static_cast<const sm_MotionApproval*>(sample);
+  approvals_[m.command_id] = {{"command_id", m.command_id}, {"state", str(m.state)}, {"summary", str(m.summary)},
+                              {"timeout_s", num(m.timeout_s)}, {"decided_by", str(m.decided_by)}, {"reason", str(m.reason)},
+                              {"stamp_ns", m.header.stamp_ns}};
+  while (approvals_.size() > 16) approvals_.erase(approvals_.begin());  // the pending one is always the newest
+  publish_locked("operator", operator_json());
+}
+
+void ConsoleState::on_stop(const void* sample) {
+  const auto& m = *static_cast<const sm_MotionStop*>(sample);
+  estop_ = {{"engaged", m.engaged}, {"engagements", m.engagements}, {"reason", str(m.reason)},
+            {"cancelled_command_id", m.cancelled_command_id}, {"stamp_ns", m.header.stamp_ns}};
+  publish_locked("operator", operator_json());
+}
+
+json ConsoleState::operator_json() const {
+  json pending = json::array(), decided = json::array();
+  for (const auto& [id, a] : approvals_) (a["state"] == "pending" ? pending : decided).push_back(a);
+  return {{"pending", pending}, {"decided", decided}, {"estop", estop_.is_null() ? json(nullptr) : estop_},
+          {"awaiting_verdict", awaiting_verdict_.empty() ? json(nullptr) : json(awaiting_verdict_)}};
 }
 
 void ConsoleState::on_heartbeat(const void* sample) {
@@ -105,6 +130,14 @@ void ConsoleState::on_event(const void* sample) {
   events_.push_back(j);
   while (events_.size() > kMaxEvents) events_.pop_front();
   publish_locked("event", j);
+  const std::string id = str(e.id);
+  if (id == "awaiting_operator_verdict" || id == "episode_judged") {  // the referee waits for the operator, or no longer
+    const std::string msg = str(e.message);
+    const std::string episode = msg.substr(0, msg.find_first_of(" :"));
+    if (id == "awaiting_operator_verdict") awaiting_verdict_ = episode;
+    else if (episode == awaiting_verdict_) awaiting_verdict_.clear();
+    publish_locked("operator", operator_json());
+  }
 }
 
 // An id not seen before is a new episode and becomes the current one; a late sample of an earlier
@@ -348,7 +381,8 @@ json ConsoleState::snapshot(bool truth) const {
             {"ledger", ledger_.is_null() ? json(nullptr) : ledger_},
             {"frame", frame_json()},
             {"lidar", lidar_.is_null() ? json(nullptr) : lidar_},
-            {"commands", commands}};
+            {"commands", commands},
+            {"operator", operator_json()}};
   if (truth) j["truth"] = truth_.is_null() ? json(nullptr) : truth_;
   return j;
 }

@@ -99,6 +99,9 @@ class ConsoleState {
   void on_lidar(const void* sample);
   void on_truth(const void* sample);
   void on_ack(const void* sample);
+  void on_approval(const void* sample);
+  void on_stop(const void* sample);
+  nlohmann::json operator_json() const;
   Episode* episode_for(const std::string& episode_id);  // nullptr for an empty id
   bool is_current(const Episode* e) const;
   nlohmann::json component_json(const Component& c, std::chrono::steady_clock::time_point now) const;
@@ -116,6 +119,11 @@ class ConsoleState {
   nlohmann::json ledger_, lidar_, truth_;
   std::shared_ptr<const Frame> frame_;  // shared: served (and encoded) outside mu_
   std::map<std::uint64_t, Command> commands_;
+  // the operator in the loop: control's motions waiting for approval (and the last decisions), its
+  // e-stop, and the episode the referee waits on for an operator verdict
+  std::map<std::uint64_t, nlohmann::json> approvals_;  // command id -> the latest MotionApproval
+  nlohmann::json estop_;
+  std::string awaiting_verdict_;
   std::deque<SseEvent> sse_;
   std::uint64_t next_event_ = 1;
 };

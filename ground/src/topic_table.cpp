@@ -45,6 +45,8 @@ std::vector<GroundTopic> make_table() {
       {topics::kAbsolutePose, "sm::AbsolutePose", "Commands.idl", &sm_AbsolutePose_desc, qos_spec(QosPreset::Command), cmd},
       {topics::kExposure, "sm::Exposure", "Commands.idl", &sm_Exposure_desc, qos_spec(QosPreset::Command), cmd},
       {topics::kDeltaVLedger, "sm::DeltaVLedger", "Commands.idl", &sm_DeltaVLedger_desc, qos_spec(QosPreset::State), cmd},
+      {topics::kMotionStop, "sm::MotionStop", "Commands.idl", &sm_MotionStop_desc, qos_spec(QosPreset::State), cmd},
+      {topics::kMotionApproval, "sm::MotionApproval", "Commands.idl", &sm_MotionApproval_desc, qos_spec(QosPreset::Record), cmd},
       {topics::kStepRecord, "sm::StepRecord", "Agent.idl", &sm_StepRecord_desc, qos_spec(QosPreset::Record), rec},
       {topics::kSkillRoute, "sm::SkillRoute", "Agent.idl", &sm_SkillRoute_desc, qos_spec(QosPreset::State), rec},
       {topics::kEpisodeStatus, "sm::EpisodeStatus", "Agent.idl", &sm_EpisodeStatus_desc, qos_spec(QosPreset::State), rec},

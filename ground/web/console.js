@@ -11,7 +11,7 @@ const TOKEN_KEY = 'sm-ground-token';
 const PAGES = ['system', 'events', 'episode', 'campaign'];
 const SEVERITIES = ['DEBUG', 'INFO', 'WARNING', 'ERROR', 'FATAL'];
 const STREAM_EVENTS = ['heartbeat', 'event', 'episode', 'step', 'verdict', 'mutation', 'ledger',
-                       'frame', 'lidar', 'command', 'reset'];
+                       'frame', 'lidar', 'command', 'reset', 'operator'];
 const MAX_EVENTS = 500;
 const MAX_STEPS = 1000;
 const MAX_COMMANDS = 200;
@@ -40,6 +40,7 @@ const state = {
   syncAgain: false,
   queue: [],               // stream events received while a snapshot is being fetched
   localSeq: 0,
+  operator: null,          // motions waiting for approval, the e-stop, an episode waiting for a verdict
 };
 
 // ---------------------------------------------------------------------------------------------------
@@ -201,6 +202,7 @@ const STREAM_HANDLERS = {
   frame: data => { state.frame = data; onFrame(); },
   lidar: data => { state.lidar = data; scheduleLidarDraw(); },
   command: data => upsertCommand(data),
+  operator: data => { state.operator = data; renderOperator(); },
 };
 
 function applyStreamEvent(type, data) {
@@ -222,6 +224,8 @@ function applySnapshot(snap) {
   state.lidar = snap.lidar || null;
   scheduleLidarDraw();
   applyCommands(snap.commands || []);
+  state.operator = snap.operator || null;
+  renderOperator();
 }
 
 // ---------------------------------------------------------------------------------------------------
@@ -794,12 +798,60 @@ function commandsAllowed() {
 
 function updateCommandControls() {
   const allowed = commandsAllowed();
-  for (const id of ['#cmd-abort', '#cmd-noop', '#cmd-set-param', '#param-target', '#param-name', '#param-value']) {
+  for (const id of ['#cmd-abort', '#cmd-noop', '#cmd-set-param', '#param-target', '#param-name', '#param-value',
+                    '#cmd-estop', '#cmd-reset-estop', '#deny-reason', '#cmd-verdict']) {
     $(id).disabled = !allowed;
   }
+  renderOperator();
   $('#readonly-badge').hidden = !!state.token;
   $('#cmd-disabled-badge').hidden = !(state.ground && state.ground.commands_enabled === false);
   $('#token-input').placeholder = state.token ? 'token set (paste to replace)' : 'console token';
+}
+
+// The operator in the loop: the motion control holds for approval, the e-stop, the verdict form
+function pendingMotion() {
+  const p = state.operator && state.operator.pending;
+  return p && p.length ? p[p.length - 1] : null;
+}
+
+function renderOperator() {
+  const op = state.operator || {};
+  const m = pendingMotion();
+  setText($('#pending-motion'), m ? `motion ${m.command_id} waits for approval: ${m.summary} (up to ${fmtNum(m.timeout_s, 0)} s)`
+                                  : 'no motion waits for approval');
+  $('#pending-motion').classList.toggle('warn-text', !!m);
+  const allowed = commandsAllowed();
+  $('#cmd-approve').disabled = !allowed || !m;
+  $('#cmd-deny').disabled = !allowed || !m;
+  const e = op.estop;
+  setText($('#estop-state'), !e ? 'e-stop: no control seen' : e.engaged ? `E-STOP ENGAGED: ${e.reason}` : 'e-stop: released');
+  $('#estop-state').classList.toggle('bad', !!(e && e.engaged));
+  const form = $('#verdict-form');
+  form.hidden = !op.awaiting_verdict;
+  setText($('#verdict-episode'), op.awaiting_verdict ? `verdict for ${op.awaiting_verdict}:` : '');
+}
+
+function onVerdictSubmit(ev) {
+  ev.preventDefault();
+  const op = state.operator || {};
+  if (!op.awaiting_verdict) return;
+  const success = $('#verdict-outcome').value === 'success';
+  const args = {episode_id: op.awaiting_verdict, success};
+  if (!success) {
+    const failure = $('#verdict-failure').value.trim();
+    if (!failure) { flashInvalid('#verdict-failure'); return; }
+    args.failure = failure;
+  }
+  for (const [sel, key] of [['#verdict-distance', 'distance_m'], ['#verdict-score', 'score']]) {
+    const text = $(sel).value.trim();
+    if (!text) continue;
+    const v = Number(text);
+    if (!Number.isFinite(v) || v < 0) { flashInvalid(sel); return; }
+    args[key] = v;
+  }
+  const notes = $('#verdict-notes').value.trim();
+  if (notes) args.notes = notes;
+  sendCommand('referee', 'operator_verdict', args);
 }
 
 function parseParamValue(text) {
@@ -1020,6 +1072,20 @@ function bindControls() {
   $('#cmd-abort').addEventListener('click', () => sendCommand('agent', 'abort_episode', {}));
   $('#cmd-noop').addEventListener('click', () => sendCommand('*', 'noop', {}));
   $('#param-form').addEventListener('submit', onSetParam);
+  $('#cmd-approve').addEventListener('click', () => {
+    const m = pendingMotion();
+    if (m) sendCommand('control', 'approve_motion', {command_id: m.command_id});
+  });
+  $('#cmd-deny').addEventListener('click', () => {
+    const m = pendingMotion();
+    const reason = $('#deny-reason').value.trim();
+    if (!m) return;
+    if (!reason) { flashInvalid('#deny-reason'); return; }
+    sendCommand('control', 'deny_motion', {command_id: m.command_id, reason});
+  });
+  $('#cmd-estop').addEventListener('click', () => sendCommand('control', 'estop', {reason: 'operator e-stop (console)'}));
+  $('#cmd-reset-estop').addEventListener('click', () => sendCommand('control', 'reset_estop', {}));
+  $('#verdict-form').addEventListener('submit', onVerdictSubmit);
   $('#token-form').addEventListener('submit', ev => {
     ev.preventDefault();
     setToken($('#token-input').value);

@@ -143,9 +143,12 @@ async function checkSystemLive(checks, opts, page) {
                    cmd_abort_enabled: abortEnabled,
                    token_in_address_bar: page.url().includes(opts.token)};
   if (!badgeHidden || !abortEnabled) fail('with a token the page is still read-only', details);
-  const lab = await page.$$eval(LAB_CONTROLS.map(id => `#${id}`).join(','), nodes => nodes.map(n => ({id: n.id, disabled: n.disabled, title: n.title})));
-  if (lab.length !== LAB_CONTROLS.length || lab.some(b => !b.disabled || b.title !== 'lab sessions (issue 15)')) {
-    fail('approve/deny/estop must be disabled with the title "lab sessions (issue 15)"', {...details, lab});
+  // the operator's controls: approve/deny only while a motion waits (none does here), the e-stop always
+  const lab = await page.$$eval(LAB_CONTROLS.map(id => `#${id}`).join(','), nodes => nodes.map(n => ({id: n.id, disabled: n.disabled})));
+  const byId = Object.fromEntries(lab.map(b => [b.id, b]));
+  details.pending_motion = await page.locator('#pending-motion').textContent();
+  if (lab.length !== LAB_CONTROLS.length || !byId['cmd-approve'].disabled || !byId['cmd-deny'].disabled || byId['cmd-estop'].disabled) {
+    fail('with no motion waiting, approve/deny must be disabled and the e-stop enabled', {...details, lab});
   }
   await sleep(2500);
   const after = await componentRows(page);

@@ -86,6 +86,7 @@ std::string write_temp_file(const std::string& name, const std::string& text) {
     return std::string(b.data());
   }();
   std::string path = dir + "/" + name;
+  std::filesystem::create_directories(std::filesystem::path(path).parent_path());  // "sub/file.xml" too
   std::ofstream(path) << text;
   return path;
 }

@@ -11,6 +11,11 @@
 //             prefix, no segmentation, never an acknowledgement
 //   --clock-offset-s S: the backend's clock runs S seconds off ours (every stamp it writes), as a
 //             lab robot's may
+//   agv rehearsal: --agv-accel-mps2 / --agv-angular-accel-degps2 (acceleration limits: the wheels
+//             ramp up and down, so a short timed leg falls short), --agv-drift-pct (each leg's
+//             odometry error, 1 sigma) and --agv-heading-drift-deg-per-m (yaw creep while driving),
+//             and the e-stop input topic.stop (SpaceMind's extension): the robot brakes at once,
+//             drops every queued leg and ignores motion until released
 //
 //   sm-sim --redis-port P [--redis-host H] [--redis-db N] [--redis-password S] [--key-prefix S]
 //          [--satellite CAPSTONE] [--flavour airsim|threejs|agv] [--task T] [--condition C1]
@@ -19,6 +24,8 @@
 //   --render-threads N: threads per capture (render and the two PNG encodes; the frames are the
 //                       same for any N); default: the machine's cores, at most 4
 //   --outage-after N: fault injection, the sensors go silent after N captures (0: never)
+//   --mesh-dir DIR: the target is DIR/<satellite>.fbx where that file exists (else the procedural
+//                   model, with a warning); empty or absent: the procedural models
 #include <signal.h>
 
 #include <chrono>
@@ -31,6 +38,8 @@
 #include <fstream>
 #include <future>
 #include <map>
+#include <optional>
+#include <random>
 #include <sstream>
 #include <thread>
 
@@ -39,6 +48,7 @@
 #include "spacemind/codec/png.hpp"
 #include "spacemind/codec/buffers.hpp"
 #include "spacemind/redis/contract.hpp"
+#include "spacemind/sim/mesh_loader.hpp"
 #include "spacemind/sim/simulator.hpp"
 
 using namespace sm::sim;
@@ -66,13 +76,23 @@ struct Args {
   bool has(const std::string& k) const { return kv.count(k) > 0; }
 };
 
-// One leg of an AGV motion: moves over `duration` seconds at a constant speed, then stands still
-// for `settle` seconds (stopped).
+// One leg of an AGV motion: the wheels are commanded at full speed for `duration` seconds, then
+// stopped; the robot then stands still for `settle` seconds. With an acceleration limit the speed
+// ramps over `ramp_s` (full speed / the limit) each way, so the robot coasts into the settle time
+// and a leg shorter than the ramp falls short. `scale` is the leg's odometry error (what the wheels
+// really do per commanded unit), `heading_drift` the yaw it creeps per metre driven.
 struct Leg {
-  Vec3 d = Vec3::Zero();
-  double dyaw = 0;
+  Vec3 d = Vec3::Zero();  // the commanded translation of the leg, m
+  double dyaw = 0;        // the commanded yaw, rad
   double duration = 0;
   double settle = 0;
+  double ramp_s = 0;
+  double scale = 1;
+  double heading_drift = 0;
+  double t = 0;  // time into the leg
+  double u = 0;  // current speed, a fraction of full
+  bool moving() const { return d.norm() > 0 || dyaw != 0; }
+  bool done() const { return t >= duration && u <= 0 && t >= duration + settle - 1e-9; }
 };
 
 // The scene the options describe: the target (with its anomaly variant) and the simulator's
@@ -116,8 +136,20 @@ Scene build_scene(const Args& a) {
     for (const auto& x : models) known += (known.empty() ? "" : ", ") + x.name;
     throw std::runtime_error("unknown satellite '" + cfg.satellite + "' (known: " + known + ")");
   }
+  std::string mesh_note;  // --mesh-dir: DIR/<satellite>.fbx when there is one, else the procedural model
+  const SatelliteModel target = select_model(*m, a.get("mesh-dir"), &mesh_note);
+  if (!mesh_note.empty()) log(target.source.empty() ? "W" : "I", mesh_note);
+  m = &target;
   const std::string anomaly = a.get("anomaly", "none");
   scene.model = m->with_variant(anomaly);
+  if (a.has("mockup-diameter-m")) {  // a lab mock-up: the same shape at another size (the paper's are 1 m)
+    const double dia = std::atof(a.get("mockup-diameter-m").c_str());
+    if (!(dia > 0.05 && dia < 100)) throw std::runtime_error("--mockup-diameter-m must be between 0.05 and 100 m");
+    const float k = static_cast<float>(dia / scene.model.max_diameter_m);
+    for (auto& part : scene.model.parts)
+      for (auto& v : part.mesh.vertices) v *= k;
+    scene.model.max_diameter_m = dia;
+  }
   if (anomaly != "none" && m->variants.at(anomaly).spin_deg_s != 0) {  // a tumbling target
     cfg.spin_deg_s = m->variants.at(anomaly).spin_deg_s;
     cfg.spin_axis = m->variants.at(anomaly).spin_axis.empty() ? "tumble" : m->variants.at(anomaly).spin_axis;
@@ -139,6 +171,9 @@ class SimProcess {
     max_seconds_ = std::atof(a.get("max-seconds", "0").c_str());
     clock_offset_ns_ = static_cast<std::int64_t>(std::atof(a.get("clock-offset-s", "0").c_str()) * 1e9);
     truth_log_ = open_truth_log(a);
+    if (a.get("truth-fields", "full") != "full" && a.get("truth-fields", "full") != "contract")
+      throw std::runtime_error("--truth-fields must be full or contract");
+    rng_.seed(static_cast<std::mt19937::result_type>(std::strtoull(a.get("seed", "42").c_str(), nullptr, 10)));
     sim_ = std::make_unique<Simulator>(scene.model, std::move(scene.cfg));  // it keeps its own copy of the model
   }
 
@@ -178,7 +213,7 @@ class SimProcess {
         const double dt = 1.0 / publish_hz_;
         next_periodic += std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(dt));
         if (next_periodic < Clock::now()) next_periodic = Clock::now();
-        if (flavour_ == "agv") step_agv(dt);
+        if (flavour_ == "agv") step_agv();
         else sim_->advance(dt);
         capture = true;
       }
@@ -193,7 +228,7 @@ class SimProcess {
     if (cmd_.connected() && sub_.connected()) return true;
     std::string err;
     if (!cmd_.connect(redis_, &err) || !sub_.connect(redis_, &err) ||
-        !sub_.subscribe({ct::kPoseChangeChannel, ct::kPoseChannel, ct::kExposureChannel, ct::kSceneResetChannel}, &err)) {
+        !sub_.subscribe({ct::kPoseChangeChannel, ct::kPoseChannel, ct::kExposureChannel, ct::kSceneResetChannel, ct::kStopChannel}, &err)) {
       if (!warned_) log("W", "cannot reach Redis at " + redis_.host + ":" + std::to_string(redis_.port) + ": " + err);
       warned_ = true;
       cmd_.close();
@@ -215,11 +250,17 @@ class SimProcess {
   bool handle(const sm::redis::Message& m) {
     std::string err;
     if (m.channel == ct::kSceneResetChannel) return reset_scene(m);
+    if (m.channel == ct::kStopChannel) return on_stop(m);
     if (m.channel == ct::kPoseChangeChannel) {
       auto c = ct::parse_pose_change(m.payload, &err);
       if (!c) return reject(m, err);
       if (auto why = non_physical({c->dx, c->dy, c->dz}, kMaxTranslationM, {c->dpitch, c->droll, c->dyaw}, kMaxRotationRad)) return reject(m, *why);
       if (flavour_ == "agv") {
+        if (estopped_) {
+          log("W", "agv: e-stop engaged, motion ignored until it is released");
+          audit("pose_change_ignored_estop", {c->dx, c->dy, c->dz}, {c->dpitch, c->droll, c->dyaw});
+          return false;
+        }
         queue_agv(*c);
         return false;
       }
@@ -319,7 +360,7 @@ class SimProcess {
       sim_ = std::make_unique<Simulator>(scene.model, std::move(scene.cfg));
       args_ = a;
       legs_.clear();
-      leg_done_ = 0;
+      agv_clock_.reset();
       scene_captures_ = 0;
       outage_logged_ = false;
       cmd_.command({"DEL", key(ct::kImageKey), key(ct::kSegmentationKey), key(ct::kLidarKey), key(ct::kPoseTruthKey)}, &err);
@@ -358,22 +399,84 @@ class SimProcess {
     const double v = std::max(1e-3, std::atof(args_.get("agv-linear-mps", "0.3").c_str()));
     const double w = rad(std::max(1e-3, std::atof(args_.get("agv-angular-degps", "16").c_str())));
     const double settle = std::atof(args_.get("agv-settle-s", "0.2").c_str()), latency = std::atof(args_.get("command-latency-s", "0").c_str());
-    if (latency > 0) legs_.push_back({Vec3::Zero(), 0, 0, latency});  // the command reaching the wheels: nothing moves yet
-    if (c.dx != 0) legs_.push_back({Vec3(c.dx, 0, 0), 0, std::abs(c.dx) / v, settle});
-    if (c.dy != 0) legs_.push_back({Vec3(0, c.dy, 0), 0, std::abs(c.dy) / v, settle});
-    if (c.dyaw != 0) legs_.push_back({Vec3::Zero(), c.dyaw, std::abs(c.dyaw) / w, settle});
+    const double accel = std::atof(args_.get("agv-accel-mps2", "0").c_str());
+    const double alpha = rad(std::atof(args_.get("agv-angular-accel-degps2", "0").c_str()));
+    const double drift = std::atof(args_.get("agv-drift-pct", "0").c_str()) / 100.0;
+    const double creep = rad(std::atof(args_.get("agv-heading-drift-deg-per-m", "0").c_str()));
+    auto scale = [&] { return drift > 0 ? 1.0 + std::clamp(odometry_noise_(rng_) * drift, -3 * drift, 3 * drift) : 1.0; };
+    if (latency > 0) legs_.push_back(Leg{Vec3::Zero(), 0, 0, latency});  // the command reaching the wheels: nothing moves yet
+    if (c.dx != 0) legs_.push_back(Leg{Vec3(c.dx, 0, 0), 0, std::abs(c.dx) / v, settle, accel > 0 ? v / accel : 0, scale(), creep});
+    if (c.dy != 0) legs_.push_back(Leg{Vec3(0, c.dy, 0), 0, std::abs(c.dy) / v, settle, accel > 0 ? v / accel : 0, scale(), creep});
+    if (c.dyaw != 0) legs_.push_back(Leg{Vec3::Zero(), c.dyaw, std::abs(c.dyaw) / w, settle, alpha > 0 ? w / alpha : 0, scale(), 0});
+    audit("pose_change", {c.dx, c.dy, c.dz}, {c.dpitch, c.droll, c.dyaw});
   }
 
-  // Open-loop timed motion: the stream keeps running while the robot moves.
-  void step_agv(double dt) {
+  // topic.stop: brake now (after moving the robot up to this instant), drop every queued leg,
+  // ignore motion until released. The stop's timestamp is the sender's clock (control, this host).
+  bool on_stop(const sm::redis::Message& m) {
+    std::string err;
+    auto st = ct::parse_stop(m.payload, &err);
+    if (!st) return reject(m, err);
+    const std::uint64_t received = wall_ns();
+    if (!st->engaged) {
+      estopped_ = false;
+      log("I", "agv: e-stop released (" + st->reason + ")");
+      if (truth_log_) {
+        (*truth_log_) << nlohmann::json{{"kind", "estop_released"}, {"stamp_ns", received}}.dump() << "\n";
+        truth_log_->flush();
+      }
+      return false;
+    }
+    estopped_ = true;
+    if (flavour_ != "agv") {
+      log("W", "e-stop received (" + st->reason + "): this flavour moves at once, nothing is in motion");
+      return false;
+    }
+    step_agv();  // up to now
+    double coast_s = 0;
+    if (!legs_.empty()) {
+      Leg& leg = legs_.front();
+      leg.duration = std::min(leg.duration, leg.t);  // the wheels are told to stop now
+      leg.settle = 0;
+      coast_s = leg.u * leg.ramp_s;                    // braking at the acceleration limit
+      while (legs_.size() > 1) legs_.pop_back();
+      if (!leg.moving()) legs_.clear();               // a latency leg: nothing had started
+    }
+    const auto sent = ct::parse_stamp(st->timestamp);
+    const double after_ms = sent && *sent <= received ? (received - *sent) / 1e6 : NAN;
+    char b[200];
+    std::snprintf(b, sizeof b, "agv: e-stop (%s): received %.1f ms after it was engaged, halted %.1f ms after that", st->reason.c_str(),
+                  after_ms, coast_s * 1000);
+    log("W", b);
+    if (truth_log_) {
+      nlohmann::json j = {{"kind", "estop"}, {"stamp_ns", received}, {"received_after_ms", std::isfinite(after_ms) ? nlohmann::json(after_ms) : nlohmann::json()},
+                          {"halt_after_ms", coast_s * 1000}, {"reason", st->reason}};
+      (*truth_log_) << j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
+      truth_log_->flush();
+    }
+    return false;
+  }
+
+  // Open-loop timed motion, integrated up to now in steps of at most 1 ms: the stream keeps
+  // running while the robot moves.
+  void step_agv() {
+    const auto now = Clock::now();
+    double dt = agv_clock_ ? std::chrono::duration<double>(now - *agv_clock_).count() : 0.0;
+    agv_clock_ = now;
     while (dt > 1e-9 && !legs_.empty()) {
       Leg& leg = legs_.front();
-      const double used = std::min(dt, leg.duration + leg.settle - leg_done_);
-      const double moving = std::max(0.0, std::min(leg_done_ + used, leg.duration) - leg_done_);  // of this slice, the part in motion
-      if (moving > 0) sim_->pose_change(leg.d * (moving / leg.duration), Euler{0, 0, leg.dyaw * (moving / leg.duration)});
-      leg_done_ += used;
-      dt -= used;
-      if (leg_done_ >= leg.duration + leg.settle - 1e-9) legs_.pop_front(), leg_done_ = 0;
+      const double h = std::min(dt, 1e-3);
+      const double target = leg.t < leg.duration ? 1.0 : 0.0;
+      const double u1 = leg.ramp_s > 0 ? (target > leg.u ? std::min(target, leg.u + h / leg.ramp_s) : std::max(target, leg.u - h / leg.ramp_s)) : target;
+      const double frac = leg.duration > 0 ? 0.5 * (leg.u + u1) * h / leg.duration : 0.0;  // of the commanded leg, this slice
+      if (frac > 0 && leg.moving()) {
+        const Vec3 move = leg.d * (frac * leg.scale);
+        sim_->pose_change(move, Euler{0, 0, leg.dyaw * frac * leg.scale + leg.heading_drift * move.norm()});
+      }
+      leg.u = u1;
+      leg.t += h;
+      dt -= h;
+      if (leg.done()) legs_.pop_front();
     }
     if (dt > 0) sim_->advance(dt);
   }
@@ -406,7 +509,12 @@ class SimProcess {
       lidar.range_min = c.lidar.range_min, lidar.range_max = c.lidar.range_max;
     }
     std::string err;
-    bool ok = cmd_.command({"SET", key(ct::kPoseTruthKey), ct::pose_truth_message(c.pose_truth)}, &err).has_value();
+    auto truth = c.pose_truth;
+    if (args_.get("truth-fields", "full") == "contract") {  // as the reference's bridges write it: no SpaceMind extras
+      truth.surface_distance_m.reset(), truth.body_surface_distance_m.reset(), truth.collision.reset(), truth.collision_count.reset();
+      truth.delta_v_used_mps.reset(), truth.sim_time_s.reset(), truth.exposure_value.reset();
+    }
+    bool ok = cmd_.command({"SET", key(ct::kPoseTruthKey), ct::pose_truth_message(truth)}, &err).has_value();
     ok = ok && cmd_.command({"SET", key(ct::kLidarKey), ct::lidar_message(lidar)}, &err).has_value();
     if (ok && flavour_ != "agv") {
       auto seg_png = seg_job.get();
@@ -438,7 +546,10 @@ class SimProcess {
   bool warned_ = false, connected_once_ = false, outage_logged_ = false;
   std::uint64_t last_ts_ = 0, captures_ = 0, scene_captures_ = 0;  // captures: since start, and of this scene
   std::deque<Leg> legs_;
-  double leg_done_ = 0;
+  std::optional<Clock::time_point> agv_clock_;  // the AGV's motion is integrated up to here
+  bool estopped_ = false;                       // topic.stop engaged: motion ignored until released
+  std::mt19937 rng_;  // odometry errors, seeded by --seed
+  std::normal_distribution<double> odometry_noise_{0.0, 1.0};
 };
 
 const std::vector<sm::cli::Option>& options() {
@@ -450,6 +561,7 @@ const std::vector<sm::cli::Option>& options() {
       {"key-prefix", "TEXT", "prefix of the latest_* keys (the lab bridge uses agv_test:)"},
       {"satellite", "NAME", "target model (config/sim/satellites.json)"},
       {"satellites", "FILE", "another models file"},
+      {"mesh-dir", "DIR", "fly DIR/<satellite>.fbx (the NASA meshes, config/sim/mesh_parts.json) where it exists; empty: the procedural models"},
       {"anomaly", "NAME", "an anomaly variant of the target (wing_missing, antenna_broken, tumbling, ...), or none"},
       {"flavour", "airsim|threejs|agv", "capture semantics of the backend stood in for"},
       {"task", "TASK", "task preset (initial pose)"},
@@ -458,6 +570,8 @@ const std::vector<sm::cli::Option>& options() {
       {"seed", "N", "random seed (noise, dropouts)"},
       {"camera", "airsim|vga|WxH", "camera size"},
       {"fov", "DEG", "horizontal field of view"},
+      {"truth-fields", "full|contract", "latest_pose_truth: full (SpaceMind's extras: surface distance, contacts) or contract (the reference bridges' fields only)"},
+      {"mockup-diameter-m", "M", "scale the target to this diameter (a lab mock-up; the paper's are 1 m)"},
       {"dynamics", "kinematic|cw", "kinematic, or Clohessy-Wiltshire relative dynamics"},
       {"lidar-noise", "M", "LiDAR range noise sigma"},
       {"capture-on-start", "", "publish a capture as soon as Redis is reachable"},
@@ -470,6 +584,10 @@ const std::vector<sm::cli::Option>& options() {
       {"agv-angular-degps", "W", "agv: yaw rate [16]"},
       {"agv-settle-s", "S", "agv: stop and settle after each leg [0.2]"},
       {"command-latency-s", "S", "agv: from a command to the wheels moving [0]"},
+      {"agv-accel-mps2", "A", "agv: linear acceleration limit, m/s^2 (0: speed changes at once) [0]"},
+      {"agv-angular-accel-degps2", "A", "agv: yaw acceleration limit, deg/s^2 (0: at once) [0]"},
+      {"agv-drift-pct", "P", "agv: odometry error of each leg, percent (1 sigma; seeded by --seed) [0]"},
+      {"agv-heading-drift-deg-per-m", "D", "agv: yaw creep while driving, deg per metre [0]"},
       {"truth-log", "FILE", "append every executed command and the pose it led to (JSONL), for audits"},
   };
   return o;

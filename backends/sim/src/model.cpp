@@ -125,6 +125,19 @@ double SatelliteModel::bounding_radius() const {
   return r;
 }
 
+void fit_to_diameter(SatelliteModel& m) {
+  V3f lo = V3f::Constant(std::numeric_limits<float>::max()), hi = -lo;
+  for (const auto& p : m.parts)
+    for (const auto& v : p.mesh.vertices) lo = lo.cwiseMin(v), hi = hi.cwiseMax(v);
+  const float extent = (hi - lo).maxCoeff();
+  if (!(extent > 0) || !std::isfinite(extent))
+    throw std::runtime_error(m.name + ": the model has no finite extent to scale to " + std::to_string(m.max_diameter_m) + " m");
+  const float scale = static_cast<float>(m.max_diameter_m) / extent;
+  const V3f centre = (lo + hi) * 0.5f;
+  for (auto& p : m.parts)
+    for (auto& v : p.mesh.vertices) v = (v - centre) * scale;
+}
+
 std::string default_satellites_file() {
   return paths::config_file("sim/satellites.json");
 }
@@ -186,15 +199,7 @@ std::vector<SatelliteModel> load_satellites(const std::string& path) {
         v.spin_axis = it->value("spin_axis", "");
         m.variants[it.key()] = v;
       }
-    // Scale to the maximum diameter and centre on the bounding box.
-    V3f lo = V3f::Constant(std::numeric_limits<float>::max()), hi = -lo;
-    for (const auto& p : m.parts)
-      for (const auto& v : p.mesh.vertices) lo = lo.cwiseMin(v), hi = hi.cwiseMax(v);
-    const float extent = (hi - lo).maxCoeff();
-    const float scale = static_cast<float>(m.max_diameter_m) / extent;
-    const V3f centre = (lo + hi) * 0.5f;
-    for (auto& p : m.parts)
-      for (auto& v : p.mesh.vertices) v = (v - centre) * scale;
+    fit_to_diameter(m);
     models.push_back(std::move(m));
   }
   return models;
@@ -206,6 +211,9 @@ SatelliteModel SatelliteModel::with_variant(const std::string& variant) const {
   if (it == variants.end()) {
     std::string known;
     for (const auto& [k, _] : variants) known += (known.empty() ? "" : ", ") + k;
+    if (auto u = unavailable_variants.find(variant); u != unavailable_variants.end())
+      throw std::runtime_error(name + " from " + source + " cannot show anomaly '" + variant + "': " + u->second +
+                               " (it can show: " + (known.empty() ? "none" : known) + ")");
     throw std::runtime_error(name + " has no anomaly '" + variant + "' (known: " + (known.empty() ? "none" : known) + ")");
   }
   SatelliteModel m = *this;

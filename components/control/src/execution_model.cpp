@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <stdexcept>
 
 namespace sm::control {
 
@@ -23,6 +24,41 @@ std::optional<std::string> planar_problem(const Vec& d, const Vec& r) {
                 "and droll set to 0.",
                 d.z, r.x, r.y);
   return std::string(b);
+}
+
+Approval parse_approval(const std::string& t) {
+  if (t == "none") return Approval::None;
+  if (t == "each") return Approval::Each;
+  if (t == "translations") return Approval::Translations;
+  throw std::invalid_argument("approval must be each, translations or none, not '" + t + "'");
+}
+
+bool needs_approval(Approval a, const Vec& d, const Vec& r) {
+  const bool translates = d.x != 0 || d.y != 0 || d.z != 0;
+  const bool rotates = r.x != 0 || r.y != 0 || r.z != 0;
+  switch (a) {
+    case Approval::None: return false;
+    case Approval::Each: return translates || rotates;
+    case Approval::Translations: return translates;
+  }
+  return true;
+}
+
+std::string motion_summary(const Vec& d, const Vec& r) {
+  std::string out;
+  char b[48];
+  auto add = [&](const char* name, double v, const char* unit, const char* f) {
+    if (v == 0) return;
+    std::snprintf(b, sizeof b, f, name, v, unit);
+    out += (out.empty() ? "" : ", ") + std::string(b);
+  };
+  add("dx", d.x, "m", "%s %+.3f %s");
+  add("dy", d.y, "m", "%s %+.3f %s");
+  add("dz", d.z, "m", "%s %+.3f %s");
+  add("dpitch", r.x, "deg", "%s %+.1f %s");
+  add("droll", r.y, "deg", "%s %+.1f %s");
+  add("dyaw", r.z, "deg", "%s %+.1f %s");
+  return out.empty() ? "no motion" : out;
 }
 
 }  // namespace sm::control

@@ -30,4 +30,13 @@ double modelled_execution_s(const ExecutionModel& m, const Vec& translation_m, d
 // refused (a message the model can act on), or nullopt when it has none.
 std::optional<std::string> planar_problem(const Vec& translation_m, const Vec& rotation_deg);
 
+// Operator in the loop (control's `approval` param): which motions wait for an operator's approval.
+// each: every motion; translations: those that translate; none: no approval. A motion that moves
+// nothing never waits (the executor only stops).
+enum class Approval { None, Each, Translations };
+Approval parse_approval(const std::string& text);  // throws std::invalid_argument naming the choices
+bool needs_approval(Approval a, const Vec& translation_m, const Vec& rotation_deg);
+// The motion in words for an operator: "dx +0.100 m, dyaw +5.0 deg" ("no motion" when all zero).
+std::string motion_summary(const Vec& translation_m, const Vec& rotation_deg);
+
 }  // namespace sm::control

@@ -326,6 +326,7 @@ void Component::handle_command(const ::sm::Command& cmd, std::function<void(::sm
       if (!known && !info_.declares_command(cmd.name())) {
         result = {false, "unknown command '" + cmd.name() + "' for " + type_ + " (" + command_list() + ")"};
       } else if (!known) {
+        command_requester_ = cmd.requester();
         auto custom = on_command(cmd.name(), args);
         if (custom) result = *custom;
         else result = {false, "unknown command '" + cmd.name() + "' for " + type_ + " (" + command_list() + ")"};

@@ -278,6 +278,15 @@ json Verdict::to_json(const EpisodeFacts& f) const {
   j["termination_reason"] = f.termination_reason;
   j["final_surface_distance_m"] = std::isfinite(final_surface_distance_m) ? json(std::round(final_surface_distance_m * 1000) / 1000) : json(nullptr);
   j["distance_source"] = distance_source.empty() ? json(nullptr) : json(distance_source);
+  // what the backend's truth held: all of it, or only the Redis contract's fields (a bridge such as
+  // the reference's: no surface distance, no contact signal), said in the verdict
+  if (f.final_truth)
+    j["truth_basis"] = std::isfinite(f.final_truth->surface_distance_m) && f.collisions
+                           ? "full: the backend's surface distance and contact count"
+                           : std::string("contract-only: the backend gives ") + (std::isfinite(f.final_truth->surface_distance_m) ? "a surface distance" : "no surface distance (the scan's nearest return is used)") +
+                                 (f.collisions ? " and a contact count" : " and no contact signal (collisions unknown)");
+  else
+    j["truth_basis"] = "none: the backend gives no truth";
   if (f.final_truth) {
     const auto& p = f.final_truth->servicer;
     j["final_servicer_position_m"] = {std::round(p[0] * 1000) / 1000, std::round(p[1] * 1000) / 1000, std::round(p[2] * 1000) / 1000};

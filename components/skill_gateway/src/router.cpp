@@ -25,8 +25,9 @@ std::vector<std::string> allowed_tools_of(const Skill& skill) {
   return out;
 }
 
-const Skill* Router::candidate(const std::string& name) const {
-  if (std::find(manifest_.candidates.begin(), manifest_.candidates.end(), name) == manifest_.candidates.end()) return nullptr;
+const Skill* Router::candidate(const RouteInput& in, const std::string& name) const {
+  const auto& cands = manifest_.candidates_for(in.task_name);
+  if (std::find(cands.begin(), cands.end(), name) == cands.end()) return nullptr;
   for (const auto& s : catalogue_)
     if (s.name == name) return &s;
   return nullptr;
@@ -57,8 +58,8 @@ std::string Router::system_prompt() const {
 
 json Router::user_message(const RouteInput& in) const {
   json catalog = json::array();
-  for (const auto& name : manifest_.candidates) {
-    const Skill* s = candidate(name);
+  for (const auto& name : manifest_.candidates_for(in.task_name)) {
+    const Skill* s = candidate(in, name);
     if (!s) continue;
     catalog.push_back({{"name", s->name},
                        {"skill_kind", to_string(s->kind)},
@@ -94,7 +95,7 @@ json Router::reply_schema() const {
 }
 
 std::string Router::check_selection(const RouteInput& in, const std::string& primary, const std::vector<std::string>& helpers) const {
-  const Skill* p = candidate(primary);
+  const Skill* p = candidate(in, primary);
   if (!p) return "primary_skill '" + primary + "' is not in the catalogue";
   if (p->kind != SkillKind::Task) return "primary_skill '" + primary + "' is not a task skill";
   if (static_cast<int>(helpers.size()) > manifest_.max_helper_skills)
@@ -108,7 +109,7 @@ std::string Router::check_selection(const RouteInput& in, const std::string& pri
   if (auto why = fits(*p); !why.empty()) return why;
   for (const auto& h : helpers) {
     if (h == primary) return "helper '" + h + "' repeats the primary skill";
-    const Skill* s = candidate(h);
+    const Skill* s = candidate(in, h);
     if (!s) return "helper '" + h + "' is not in the catalogue";
     if (s->kind == SkillKind::Task) return "helper '" + h + "' is a task skill (a second task skill)";
     if (s->kind != SkillKind::Helper) return "helper '" + h + "' is not a helper skill";
@@ -122,15 +123,15 @@ RouteDecision Router::fallback(const RouteInput& in, const std::string& reason) 
   d.fallback_used = true;
   d.reason = reason;
   d.mode_skills = mode_skills(in.mode);
-  for (const auto& n : manifest_.candidates)
-    if (candidate(n)) ++d.candidate_count;
+  for (const auto& n : manifest_.candidates_for(in.task_name))
+    if (candidate(in, n)) ++d.candidate_count;
   auto t = manifest_.tasks.find(in.task_name);
   std::vector<std::string> skills;
   if (t != manifest_.tasks.end()) skills = t->second.fallback_skills;
-  else skills = {manifest_.fallback_skill};
+  else skills = {manifest_.fallback_for(in.task_name)};
   // the declared fallback must also fit the visible tools: drop helpers that do not
   std::set<std::string> visible(in.visible_tools.begin(), in.visible_tools.end());
-  d.primary = skills.empty() ? manifest_.fallback_skill : skills[0];
+  d.primary = skills.empty() ? manifest_.fallback_for(in.task_name) : skills[0];
   for (std::size_t i = 1; i < skills.size(); ++i) {
     bool ok = true;
     for (const auto& s : catalogue_)
@@ -172,8 +173,8 @@ RouteDecision Router::decide(const RouteInput& in, const std::optional<std::stri
   d.reason = j->contains("reason") && (*j)["reason"].is_string() ? (*j)["reason"].get<std::string>() : "";
   if (d.reason.find_first_not_of(" \t\n") == std::string::npos) d.reason = "router_selected_skills";
   d.mode_skills = mode_skills(in.mode);
-  for (const auto& n : manifest_.candidates)
-    if (candidate(n)) ++d.candidate_count;
+  for (const auto& n : manifest_.candidates_for(in.task_name))
+    if (candidate(in, n)) ++d.candidate_count;
   return finish(d);
 }
 

@@ -46,7 +46,7 @@ class Router {
   RouteDecision fallback(const RouteInput& in, const std::string& reason) const;
 
  private:
-  const Skill* candidate(const std::string& name) const;
+  const Skill* candidate(const RouteInput& in, const std::string& name) const;  // of the task's gateway
   std::vector<std::string> mode_skills(const std::string& mode) const;
 
   const Manifest& manifest_;

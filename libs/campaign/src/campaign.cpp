@@ -217,7 +217,7 @@ std::optional<Campaign> load(const std::string& path, const Known& known, std::s
     return std::nullopt;
   }
   static const std::set<std::string> top = {"name", "description", "layout", "deployment", "evolution", "args", "matrix",
-                                            "repetitions", "seed", "overrides", "groups"};
+                                            "repetitions", "seed", "overrides", "groups", "operator"};
   for (const auto& kv : root) {
     const std::string k = kv.first.as<std::string>();
     if (!top.count(k)) {
@@ -237,6 +237,13 @@ std::optional<Campaign> load(const std::string& path, const Known& known, std::s
   static const Known anything;
   if (c.deployment != "episode.xml") L.known_ptr = &anything;
   c.needs_evolution = root["evolution"] && root["evolution"].as<bool>(false);
+  if (root["operator"]) {  // a scripted operator's file, relative to the campaign file
+    fs::path op = L.scalar(root["operator"], "operator");
+    if (op.is_relative()) op = fs::absolute(fs::path(path).parent_path() / op);
+    std::error_code ec;
+    if (!fs::is_regular_file(op, ec)) L.error(root["operator"], "operator: no such file " + op.string());
+    c.operator_script = op.string();
+  }
   const auto base_args = L.args(root["args"], "args");
   const auto base_matrix = L.matrix(root["matrix"], "matrix");
   int reps = 1;

@@ -366,6 +366,19 @@ Report make_report(const nlohmann::json& meta, const std::vector<Row>& rows, con
                           fmt(p["inspection"][0].get<double>(), 1), std::to_string(static_cast<int>(p["inspection"][1].get<double>()))});
       }
     }
+    // who judged: in the lab an operator (a person, or a rehearsal's script), never hidden truth
+    std::size_t by_operator = 0, scripted = 0, judged = 0;
+    for (const auto& r : rows) {
+      if (!done(r)) continue;
+      ++judged;
+      if (r.verdict_source == "operator") {
+        ++by_operator;
+        if (r.summary.value("operator", std::string()).find("scripted") != std::string::npos) ++scripted;
+      }
+    }
+    t.note = "Verdicts: " + std::to_string(by_operator) + " of " + std::to_string(judged) + " entered by an operator" +
+             (scripted ? " (" + std::to_string(scripted) + " by a scripted operator on the emulator: a rehearsal, not a robot)" : "") +
+             (judged > by_operator ? "; " + std::to_string(judged - by_operator) + " by the referee or none" : "") + ".";
     rep.tables.push_back(t);
   }
 

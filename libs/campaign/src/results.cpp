@@ -49,7 +49,7 @@ struct Stmt {
 const char* kColumns =
     "key, grp, round, repetition, ord, state, attempts, infra_attempts, args, summary, steps, timing, infra_error, folder, domain, "
     "started_at, finished_at, success, failure, task, satellite, mode, condition, tool_profile, distance_m, inspection_score, "
-    "delta_v_used, steps_taken, overclaim";
+    "delta_v_used, steps_taken, overclaim, verdict_source";
 
 Row read_row(const Stmt& q) {
   Row r;
@@ -83,6 +83,7 @@ Row read_row(const Stmt& q) {
   if (!q.is_null(26)) r.delta_v_used = q.real(26);
   r.steps_taken = static_cast<int>(q.integer(27));
   r.overclaim = q.integer(28) != 0;
+  r.verdict_source = q.is_null(29) ? "referee" : q.text(29);
   return r;
 }
 
@@ -105,7 +106,14 @@ ResultsDb::ResultsDb(const std::string& path) : path_(path) {
       "attempts INTEGER NOT NULL DEFAULT 0, infra_attempts INTEGER NOT NULL DEFAULT 0, args TEXT NOT NULL, summary TEXT, steps TEXT, "
       "timing TEXT, infra_error TEXT, folder TEXT, domain INTEGER, started_at REAL, finished_at REAL, success INTEGER, failure TEXT, "
       "task TEXT, satellite TEXT, mode TEXT, condition TEXT, tool_profile TEXT, distance_m REAL, inspection_score REAL, "
-      "delta_v_used REAL, steps_taken INTEGER, overclaim INTEGER)");
+      "delta_v_used REAL, steps_taken INTEGER, overclaim INTEGER, verdict_source TEXT)");
+  // a database from before verdict sources (referee | operator | none): the column is added
+  bool has_source = false;
+  {
+    Stmt q(db_, "PRAGMA table_info(episodes)");
+    while (q.step() == SQLITE_ROW) has_source = has_source || q.text(1) == "verdict_source";
+  }
+  if (!has_source) exec("ALTER TABLE episodes ADD COLUMN verdict_source TEXT");
 }
 
 ResultsDb::~ResultsDb() { sqlite3_close(db_); }
@@ -158,7 +166,8 @@ std::string ResultsDb::register_campaign(const Campaign& c, const nlohmann::json
     }
     nlohmann::json m = {{"name", c.name}, {"file", c.file}, {"file_hash", c.file_hash}, {"layout", c.layout},
                         {"description", c.description}, {"episodes", c.episodes.size()}, {"axes", c.axes},
-                        {"deployment", c.deployment}, {"evolution", c.needs_evolution}};
+                        {"deployment", c.deployment}, {"evolution", c.needs_evolution},
+                        {"operator", c.operator_script}};
     Stmt up(db_, "INSERT OR REPLACE INTO meta (k, v) VALUES ('campaign', ?)");
     up.bind(1, m.dump());
     up.step();
@@ -200,13 +209,14 @@ void ResultsDb::finish(const std::string& key, const nlohmann::json& s, const nl
   auto str = [&](const char* k) { return s.contains(k) && s[k].is_string() ? s[k].get<std::string>() : std::string(); };
   Stmt q(db_,
          "UPDATE episodes SET state='done', summary=?, steps=?, timing=?, finished_at=?, success=?, failure=?, task=?, satellite=?, "
-         "mode=?, condition=?, tool_profile=?, distance_m=?, inspection_score=?, delta_v_used=?, steps_taken=?, overclaim=? WHERE key=?");
+         "mode=?, condition=?, tool_profile=?, distance_m=?, inspection_score=?, delta_v_used=?, steps_taken=?, overclaim=?, verdict_source=? "
+         "WHERE key=?");
   q.bind(1, s.dump()).bind(2, steps.dump()).bind(3, timing.dump()).bind(4, now_s());
   q.bind(5, static_cast<long long>(s.value("success", false) ? 1 : 0)).bind(6, str("failure"));
   q.bind(7, str("task")).bind(8, str("satellite")).bind(9, str("mode")).bind(10, str("condition")).bind(11, str("tool_profile"));
   q.bind(12, num("final_surface_distance_m")).bind(13, num("inspection_score")).bind(14, num("delta_v_used"));
   q.bind(15, static_cast<long long>(s.value("steps", 0))).bind(16, static_cast<long long>(s.value("overclaim", false) ? 1 : 0));
-  q.bind(17, key);
+  q.bind(17, s.value("verdict_source", std::string("referee"))).bind(18, key);
   if (q.step() != SQLITE_DONE) throw std::runtime_error(path_ + ": " + sqlite3_errmsg(db_));
 }
 

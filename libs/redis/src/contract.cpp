@@ -172,6 +172,24 @@ std::string pose_change_message(const PoseChange& c) {
       .dump();
 }
 
+std::string stop_message(const Stop& s) {
+  return json{{"engaged", s.engaged}, {"reason", s.reason}, {"timestamp", s.timestamp}}.dump();
+}
+
+std::optional<Stop> parse_stop(const std::string& payload, std::string* error) {
+  auto j = object(payload, error);
+  if (!j) return std::nullopt;
+  Stop s;
+  if (!j->contains("engaged") || !(*j)["engaged"].is_boolean()) {
+    if (error) *error = "a stop needs \"engaged\": true or false";
+    return std::nullopt;
+  }
+  s.engaged = (*j)["engaged"].get<bool>();
+  if (j->contains("reason") && (*j)["reason"].is_string()) s.reason = (*j)["reason"].get<std::string>();
+  if (j->contains("timestamp") && (*j)["timestamp"].is_string()) s.timestamp = (*j)["timestamp"].get<std::string>();
+  return s;
+}
+
 std::string exposure_message(double ev, const std::string& timestamp) {
   return json{{"exposure_value", ev}, {"timestamp", timestamp}}.dump();
 }

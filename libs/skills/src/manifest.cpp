@@ -1,5 +1,6 @@
 #include "spacemind/skills/manifest.hpp"
 
+#include <algorithm>
 #include <cstdlib>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -52,6 +53,13 @@ Manifest load_manifest(const std::string& path, const std::vector<Skill>& catalo
     ts.default_tool_profile = t.value("default_tool_profile", "");
     ts.user_task = t.value("user_task", "");
     ts.fallback_skills = strings(t.value("fallback_skills", json::array()));
+    ts.skill_gateway = t.value("skill_gateway", "");
+    if (t.contains("distance_band_m")) {
+      const json& b = t["distance_band_m"];
+      if (!b.is_array() || b.size() != 2 || !b[0].is_number() || !b[1].is_number() || b[0].get<double>() < 0 || b[1].get<double>() <= b[0].get<double>())
+        problems.push_back(where + ".distance_band_m: must be [min, max] in metres, min < max");
+      else ts.distance_band_min_m = b[0].get<double>(), ts.distance_band_max_m = b[1].get<double>();
+    }
     if (ts.user_task.empty()) problems.push_back(where + ": user_task is empty");
     if (ts.evaluation_profile.empty()) problems.push_back(where + ": evaluation_profile is missing");
     if (ts.fallback_skills.empty()) problems.push_back(where + ": fallback_skills needs at least the task skill");
@@ -98,12 +106,51 @@ Manifest load_manifest(const std::string& path, const std::vector<Skill>& catalo
     }
   }
   need_skill("skill_gateway.fallback_skill", m.fallback_skill);
+  const json gws = doc.value("skill_gateways", json::object());
+  for (auto it = gws.begin(); it != gws.end(); ++it) {
+    const std::string where = "skill_gateways." + it.key();
+    GatewaySpec g;
+    g.candidates = strings(it.value().value("candidate_skills", json::array()));
+    g.fallback_skill = it.value().value("fallback_skill", "");
+    if (g.candidates.empty()) problems.push_back(where + ".candidate_skills: at least one skill");
+    for (const auto& s : g.candidates) {
+      need_skill(where + ".candidate_skills", s);
+      if (on.count(s)) problems.push_back(where + ": '" + s + "' is both always on and a candidate");
+      if (skills.count(s) && skills[s]->kind != SkillKind::Task && skills[s]->kind != SkillKind::Helper)
+        problems.push_back(where + ".candidate_skills: '" + s + "' must be a task or helper skill");
+    }
+    need_skill(where + ".fallback_skill", g.fallback_skill);
+    m.gateways[it.key()] = g;
+  }
+  for (const auto& [name, t] : m.tasks) {
+    if (!t.skill_gateway.empty() && !m.gateways.count(t.skill_gateway))
+      problems.push_back("tasks." + name + ".skill_gateway: no gateway '" + t.skill_gateway + "' in skill_gateways");
+    if (t.skill_gateway.empty() || !m.gateways.count(t.skill_gateway)) continue;
+    const auto& cands = m.gateways.at(t.skill_gateway).candidates;
+    for (const auto& s : t.fallback_skills)
+      if (std::find(cands.begin(), cands.end(), s) == cands.end())
+        problems.push_back("tasks." + name + ".fallback_skills: '" + s + "' is not a candidate of the task's gateway");
+  }
   if (!problems.empty()) {
     std::string all = path + ": invalid manifest:";
     for (const auto& p : problems) all += "\n  " + p;
     throw ManifestError(all);
   }
   return m;
+}
+
+const std::vector<std::string>& Manifest::candidates_for(const std::string& task) const {
+  auto t = tasks.find(task);
+  if (t == tasks.end() || t->second.skill_gateway.empty()) return candidates;
+  auto g = gateways.find(t->second.skill_gateway);
+  return g == gateways.end() ? candidates : g->second.candidates;
+}
+
+const std::string& Manifest::fallback_for(const std::string& task) const {
+  auto t = tasks.find(task);
+  if (t == tasks.end() || t->second.skill_gateway.empty()) return fallback_skill;
+  auto g = gateways.find(t->second.skill_gateway);
+  return g == gateways.end() ? fallback_skill : g->second.fallback_skill;
 }
 
 std::vector<const Skill*> prompt_skills(const Manifest& m, const std::vector<Skill>& catalogue, const std::string& mode,

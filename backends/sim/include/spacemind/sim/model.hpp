@@ -44,13 +44,23 @@ struct SatelliteModel {
     std::string spin_axis;
   };
   std::map<std::string, Variant> variants;
+  // Where the geometry came from: "" for the procedural model, else the mesh file (mesh_loader.hpp).
+  std::string source;
+  // Variants of the procedural model this geometry cannot show (a mesh without the part a variant
+  // removes): name -> why. with_variant refuses them with that reason.
+  std::map<std::string, std::string> unavailable_variants;
   // The model with one anomaly applied (its parts removed); throws std::runtime_error naming the
-  // known variants when there is no such one. "" or "none": the model as it is.
+  // known variants when there is no such one or it is unavailable. "" or "none": the model as it is.
   SatelliteModel with_variant(const std::string& name) const;
   // Ground truth for inspection: part class name -> number of parts of that class.
   std::map<std::string, int> part_counts() const;
   double bounding_radius() const;  // of the scaled mesh, about the origin
 };
+
+// The reference's loading rule, for procedural and mesh models alike: scales the parts uniformly so
+// the largest bounding-box dimension equals max_diameter_m and centres them on the bounding-box
+// centre. Throws std::runtime_error when the parts have no finite, non-zero extent.
+void fit_to_diameter(SatelliteModel& m);
 
 // Loads every model from the data file (JSON). Throws std::runtime_error naming the file and entry.
 std::vector<SatelliteModel> load_satellites(const std::string& path);

@@ -157,6 +157,9 @@ class Component {
   virtual std::optional<CommandResult> on_command(const std::string& /*name*/, const nlohmann::json& /*args*/) {
     return std::nullopt;
   }
+  // Inside on_command: who sent the command (the Command's requester, e.g. "sm-ground console
+  // (console 127.0.0.1)" or "spacemind operator (alice)").
+  const std::string& command_requester() const { return command_requester_; }
   // After set_param changed a value. Throw to reject; the old value is restored.
   virtual void on_param_changed(const std::string& /*name*/) {}
   // A new episode on a deployment that stays up (warm episodes). The built-in begin_episode
@@ -242,6 +245,7 @@ class Component {
   Context ctx_;
   const ComponentInfo& info_;
   std::string type_;
+  std::string command_requester_;  // executor thread: the requester of the command being handled
   Logger log_;
   Executor executor_;
   std::atomic<::sm::ComponentState> state_{::sm::ComponentState::STATE_UNCONFIGURED};

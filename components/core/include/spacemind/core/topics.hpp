@@ -17,6 +17,8 @@ inline constexpr const char* kPoseChange = "sm/cmd/pose_change";
 inline constexpr const char* kAbsolutePose = "sm/cmd/pose";
 inline constexpr const char* kExposure = "sm/cmd/exposure";
 inline constexpr const char* kDeltaVLedger = "sm/control/delta_v";    // DeltaVLedger (control owns it)
+inline constexpr const char* kMotionStop = "sm/control/stop";         // MotionStop: the latched e-stop (control owns it)
+inline constexpr const char* kMotionApproval = "sm/control/approval"; // MotionApproval: motions waiting for the operator
 // agent records
 inline constexpr const char* kToolService = "sm/agent/tool";  // request/reply pair: <name>/request, <name>/reply
 // Each tool-serving component answers MCP tools/list and tools/call on kToolService + "/" + its name.

@@ -35,6 +35,7 @@ struct Campaign {
   std::string file_hash;  // of the file's bytes (provenance)
   std::string deployment = "episode.xml";
   bool needs_evolution = false;  // runs only with the evolution component
+  std::string operator_script;   // a scripted operator beside each episode (lab rehearsals), absolute path; "" for none
   std::vector<std::string> axes;  // the args the campaign varies, in matrix order
   std::vector<EpisodeSpec> episodes;
 };

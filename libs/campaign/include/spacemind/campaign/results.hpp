@@ -36,6 +36,7 @@ struct Row {
   std::optional<double> distance_m, inspection_score, delta_v_used;
   int steps_taken = 0;
   bool overclaim = false;
+  std::string verdict_source = "referee";  // referee (from truth), operator (the lab: no truth), none (no verdict in time)
 };
 
 struct Counts {

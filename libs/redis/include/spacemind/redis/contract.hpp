@@ -44,6 +44,20 @@ std::optional<AbsolutePose> parse_pose(const std::string& payload, std::string* 
 std::optional<double> parse_exposure(const std::string& payload, std::string* error);
 
 std::string pose_change_message(const PoseChange& c);
+
+// SpaceMind's extension for the lab, not in the reference's contract: the operator's emergency
+// stop, PUBLISHed on kStopChannel as {"engaged": true|false, "reason": "...", "timestamp": "<ns>"}.
+// engaged=true: the backend stops at once, drops every queued motion and ignores motion until a
+// message with engaged=false. The reference's AGV executor does not subscribe to it (it blocks while
+// it moves); a lab that flies it must add the subscription or keep a hand on the robot's own stop.
+inline constexpr const char* kStopChannel = "topic.stop";
+struct Stop {
+  bool engaged = true;
+  std::string reason;
+  std::string timestamp;  // decimal ns on the sender's clock, when the stop was engaged
+};
+std::string stop_message(const Stop& s);
+std::optional<Stop> parse_stop(const std::string& payload, std::string* error);
 std::string exposure_message(double ev, const std::string& timestamp);
 std::string pose_message(const AbsolutePose& p);
 

@@ -14,6 +14,14 @@ namespace sm::skills {
 struct TaskSpec {
   std::string name, task_family, evaluation_profile, default_tool_profile, user_task;
   std::vector<std::string> fallback_skills;  // first = task skill, rest = helpers
+  std::string skill_gateway;                 // a named gateway of skill_gateways (the lab's); empty: the main one
+  double distance_band_min_m = 0, distance_band_max_m = 0;  // the task's own distance band (lab: ~1 m); 0: the profile's
+};
+
+// A gateway of its own for a family of tasks (the lab's: its own candidates and fallback).
+struct GatewaySpec {
+  std::vector<std::string> candidates;
+  std::string fallback_skill;
 };
 
 struct Manifest {
@@ -23,6 +31,10 @@ struct Manifest {
   std::vector<std::string> always_on, candidates;
   std::string fallback_skill;
   int max_helper_skills = 2;
+  std::map<std::string, GatewaySpec> gateways;  // skill_gateways: name -> its candidates and fallback
+  // The candidates and fallback of a task's gateway (the main one for a free task or no skill_gateway).
+  const std::vector<std::string>& candidates_for(const std::string& task) const;
+  const std::string& fallback_for(const std::string& task) const;
 };
 
 class ManifestError : public std::runtime_error {
