@@ -175,7 +175,7 @@ matrix: {satellite: [Capstone, IBEX, IBEX], mode: [fast], stress: ["E1,E9"]}
   EXPECT_FALSE(cp::load(f, known(), &err));
   EXPECT_NE(err.find("unknown key 'matirx' (did you mean 'matrix'?)"), std::string::npos) << err;
   EXPECT_NE(err.find("'satelite' is not an arg of the deployment (did you mean 'satellite'?)"), std::string::npos) << err;
-  EXPECT_NE(err.find("unknown satellite 'Capstone' (known: CAPSTONE, IBEX, BioSentinel, New_Horizons, Huygens); did you mean 'CAPSTONE'?"), std::string::npos) << err;
+  EXPECT_NE(err.find("unknown satellite 'Capstone' (known: CAPSTONE, IBEX, BioSentinel, New_Horizons, Huygens, Artemis); did you mean 'CAPSTONE'?"), std::string::npos) << err;
   EXPECT_NE(err.find("lists 'IBEX' twice"), std::string::npos) << err;
   EXPECT_NE(err.find("unknown mode 'fast'"), std::string::npos) << err;
   EXPECT_NE(err.find("unknown stress preset 'E9'"), std::string::npos) << err;
@@ -595,4 +595,32 @@ TEST(CampaignRun, AnEvolutionCampaignsRoundsShareAWorkspaceAndTheReportShowsWhat
   EXPECT_EQ(audit[1][1], "2") << "one proposal per episode";
   EXPECT_EQ(audit[1][2], "1");
   EXPECT_EQ(audit[1][3], "1");
+}
+
+// A lab rehearsal as a campaign: the AGV emulator (lab-emulator.xml, warm, its scene reset between
+// targets), a scripted operator beside each episode that approves the motions and enters the
+// verdict; the database marks each verdict as the operator's, and the lab table says they were scripted.
+TEST(CampaignRun, ALabRehearsalRunsWithAScriptedOperatorAndRecordsItsVerdicts) {
+  const auto f = sm::test::write_temp_file("lab2.yaml",
+                                           "name: lab2\nlayout: lab\ndeployment: lab-emulator.xml\noperator: " + sm::test::source_dir() +
+                                               "/campaigns/operators/approve-all.json\n"
+                                               "args: {mode: standard, task: lab-rendezvous, max_wall_s: '300'}\n"
+                                               "matrix: {satellite: [CAPSTONE, Artemis]}\n");
+  const fs::path out = temp_dir("lab2");
+  sm::test::Subprocess run({sm::test::spacemind_exe(), "campaign", "run", f, "--jobs", "1", "--out", out.string()});
+  ASSERT_EQ(run.wait_exit(280s), 0) << run.output();
+  const auto rows = query(out / "results.sqlite", "SELECT key, state, success, verdict_source, summary FROM episodes ORDER BY ord");
+  ASSERT_EQ(rows.size(), 2u);
+  for (const auto& r : rows) {
+    EXPECT_EQ(r.at("state"), "done") << r.at("key");
+    EXPECT_EQ(r.at("verdict_source"), "operator") << r.at("key");
+    const json s = json::parse(r.at("summary"));
+    EXPECT_NE(s.value("operator", "").find("scripted operator"), std::string::npos) << s.dump(2);
+    EXPECT_EQ(s.value("distance_source", ""), "operator_measured") << s.dump(2);
+  }
+  sm::test::Subprocess report({sm::test::spacemind_exe(), "campaign", "report", out.string()});
+  ASSERT_EQ(report.wait_exit(60s), 0) << report.output();
+  std::ifstream md(out / "report" / "report.md");
+  const std::string text((std::istreambuf_iterator<char>(md)), {});
+  EXPECT_NE(text.find("by a scripted operator on the emulator"), std::string::npos) << text.substr(0, 3000) << report.output();
 }

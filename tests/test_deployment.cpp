@@ -333,6 +333,13 @@ TEST(Deployment, TheExternalBackendAndLabDeploymentsStartNoSimulatorAndTakeTheRe
     EXPECT_EQ(value("redis_password"), "pw") << f;
     EXPECT_EQ(value("key_prefix"), "agv_test:") << f;
   }
+  auto ros2 = sm::load_deployment(sm::test::source_dir() + "/deployment/lab-ros2.xml", sm::Registry::instance());
+  ASSERT_TRUE(ros2.ok()) << ros2.report();
+  bool redis_gateway = false, ros_gateway = false;
+  for (const auto& p : ros2.deployment->processes)
+    for (const auto& c : p.components) redis_gateway |= c.type == "gateway.Redis", ros_gateway |= c.type == "gateway.Ros2";
+  EXPECT_TRUE(ros_gateway && !redis_gateway) << "lab-ros2.xml replaces the Redis gateway";
+  EXPECT_TRUE(ros2.deployment->services.size() == 1 && ros2.deployment->services[0].name == "vlm") << "no redis-server, no simulator";
   auto lab = sm::load_deployment(sm::test::source_dir() + "/deployment/lab-emulator.xml", sm::Registry::instance());
   ASSERT_TRUE(lab.ok()) << lab.report();
   std::set<std::string> services;

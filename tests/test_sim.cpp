@@ -53,8 +53,8 @@ TEST(SimFrames, PoseChangeTranslatesInTheBodyFrameBeforeRotating) {
 TEST(SimModels, EveryModelHasTheReferenceDiameterAndPartList) {
   const std::map<std::string, double> diameters = {{"CAPSTONE", 1.425685763}, {"IBEX", 1.545680344},
                                                    {"BioSentinel", 0.867181927}, {"New_Horizons", 2.975899696},
-                                                   {"Huygens", 2.615347147}};
-  ASSERT_EQ(models().size(), 5u);
+                                                   {"Huygens", 2.615347147}, {"Artemis", 1.0}};
+  ASSERT_EQ(models().size(), 6u) << "the reference's five and the Artemis lab mock-up";
   for (const auto& [name, d] : diameters) {
     const auto& m = model(name);
     Eigen::Vector3f lo = Eigen::Vector3f::Constant(1e9), hi = -lo;

@@ -132,8 +132,16 @@ std::vector<std::string> profile_names() {
 TEST(ManifestTest, ShippedManifestValidatesAgainstOurSkillsAndProfiles) {
   auto cat = our_catalogue();
   Manifest m = load_manifest(default_manifest_file(), cat, profile_names());
-  EXPECT_EQ(m.tasks.size(), 4u);
+  EXPECT_EQ(m.tasks.size(), 7u) << "the reference's four and the three lab tasks";
   EXPECT_EQ(m.tasks.at("inspection-diagnosis").fallback_skills.front(), "task-inspection");
+  // the lab tasks route through the lab's own gateway, never the spacecraft skills
+  for (const char* t : {"lab-rendezvous", "lab-search", "lab-inspection"}) {
+    EXPECT_EQ(m.tasks.at(t).skill_gateway, "lab") << t;
+    for (const auto& s : m.candidates_for(t)) EXPECT_EQ(s.rfind("lab-", 0), 0u) << t << " may route to " << s;
+    EXPECT_EQ(m.tasks.at(t).default_tool_profile, "lab_nav_minimal") << t;
+  }
+  EXPECT_EQ(m.fallback_for("lab-search"), "lab-task-search-approach");
+  EXPECT_EQ(m.candidates_for("rendezvous-hold-front"), m.candidates) << "the others keep the main gateway";
   EXPECT_EQ(m.modes.at("prospective").at("planner"), std::vector<std::string>{"mode-prospective-planner"});
   EXPECT_EQ(m.max_helper_skills, 2);
 }

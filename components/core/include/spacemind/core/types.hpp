@@ -44,7 +44,7 @@
 // X(module path, type) -> ::module::path::type, registered as "module::path::type". ROS 2's
 // messages (idl/Ros2.idl, for gateway_ros2). Their samples have no SampleHeader: write them with
 // Writer::forward().
-#define SM_BUS_FOREIGN_TYPES(X)                \
+#define SM_BUS_FOREIGN_TYPES(X)               \
   X(sensor_msgs::msg::dds_, Image_)           \
   X(sensor_msgs::msg::dds_, CompressedImage_) \
   X(sensor_msgs::msg::dds_, LaserScan_)       \
