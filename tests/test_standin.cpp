@@ -452,3 +452,24 @@ TEST(Standin, LatencyAndABatchLimitShapeHowCallsAreServed) {
   EXPECT_EQ(bad.wait_exit(10s), 64);
   EXPECT_NE(bad.output().find("--concurrency 0-4096"), std::string::npos) << bad.output();
 }
+
+// A planar robot (the lab task says so) is centred in yaw only: the same off-centre view that makes
+// the spacecraft pitch and yaw makes the lab robot only yaw (control would refuse the pitch).
+TEST(Standin, APlanarRobotIsCentredInYawOnly) {
+  Standin s;
+  Client client(s.config());
+  auto sim = make_sim("CAPSTONE", "rendezvous-hold-front", "C1");
+  sim->pose_change(sm::sim::Vec3(0, 0, 0.8), sm::sim::Euler{0, 0, 0.12});  // the target above and left of centre
+  Frame f = frame_of(*sim, 1);
+  ChatResponse space = client.decide(decision_request("rendezvous-hold-front", "standard", f));
+  ASSERT_TRUE(space.ok) << space.error;
+  ASSERT_EQ(space.tool_calls.size(), 1u);
+  ASSERT_EQ(space.tool_calls[0].name, "set_attitude") << space.content;
+  EXPECT_NE(space.tool_calls[0].arguments["dpitch"].get<double>(), 0.0) << "the spacecraft pitches to centre it";
+  ChatResponse lab = client.decide(decision_request("lab-rendezvous", "standard", f));
+  ASSERT_TRUE(lab.ok) << lab.error;
+  ASSERT_EQ(lab.tool_calls.size(), 1u);
+  ASSERT_EQ(lab.tool_calls[0].name, "set_attitude") << lab.content;
+  EXPECT_EQ(lab.tool_calls[0].arguments["dpitch"].get<double>(), 0.0) << "the planar robot never pitches";
+  EXPECT_LT(lab.tool_calls[0].arguments["dyaw"].get<double>(), 0.0) << "it turns left towards the target";
+}

@@ -275,6 +275,8 @@ Action decide(const Prompt& p, const PilotOptions& o) {
   const bool inspect = has(lnow, "inspect");
   const bool above = has(lnow, "above") && has(lnow, "fly");
   const bool must_move = has(lnow, "must move");
+  // a planar robot (the task says so, or control refused a pitch): turn in yaw only
+  const bool planar = has(lnow, "planar") || has(p.text, "moves in the plane only");
   if (inspect) hold = 4.0;
 
   if (!v.decoded) return motion(0, 0, 0, "No readable image in this observation; holding position and waiting for a new frame.");
@@ -285,8 +287,8 @@ Action decide(const Prompt& p, const PilotOptions& o) {
     return turn(0, std::min(25.0, o.max_rotation_deg), "Target not in view; turning right to search for it.");
   }
   const double tol = 3.0;
-  if (std::fabs(v.az_deg) > tol || std::fabs(v.el_deg) > tol)
-    return turn(clamp(v.el_deg, o.max_rotation_deg), clamp(v.az_deg, o.max_rotation_deg),
+  if (std::fabs(v.az_deg) > tol || (!planar && std::fabs(v.el_deg) > tol))
+    return turn(planar ? 0.0 : clamp(v.el_deg, o.max_rotation_deg), clamp(v.az_deg, o.max_rotation_deg),
                 fmt("Target visible %s of centre (azimuth %.1f deg, elevation %.1f deg); turning to centre it.",
                     v.az_deg > 0 ? "right" : "left", v.az_deg, v.el_deg));
   if (above) {
