@@ -9,6 +9,7 @@
 // The stand-in pilot flies (rule-based, NOT a VLM): these tests check the system, not a model.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -119,7 +120,10 @@ TEST(LabSession, AScriptedOperatorApprovesDeniesStopsMidMotionAndEntersTheVerdic
   // the e-stop mid-motion: the motion under way was interrupted, the emulator stopped within the
   // latency it printed, and stood still until the release
   ASSERT_GE(interrupted, 0) << "no motion was interrupted by the e-stop\n" << why;
-  EXPECT_NE(op.output().find("e-stop latency: control engaged it"), std::string::npos) << op.output();
+  const auto latency_at = op.output().find("e-stop latency: control engaged it");
+  EXPECT_NE(latency_at, std::string::npos) << op.output();
+  if (latency_at != std::string::npos)  // the figures, for the record
+    std::printf("%s\n", op.output().substr(latency_at, op.output().find('\n', latency_at) - latency_at).c_str());
   std::uint64_t stop_ns = 0, release_ns = 0;
   double received_after_ms = -1, halt_after_ms = -1;
   for (const auto& e : read_jsonl(base / "emulator-truth.jsonl")) {
@@ -135,6 +139,7 @@ TEST(LabSession, AScriptedOperatorApprovesDeniesStopsMidMotionAndEntersTheVerdic
   EXPECT_GE(received_after_ms, 0);
   EXPECT_LT(received_after_ms, 500) << "from control engaging it to the robot: " << received_after_ms << " ms";
   EXPECT_LT(halt_after_ms, 400) << "braking at 1 m/s^2 from at most 0.3 m/s takes at most 300 ms";
+  std::printf("emulator: topic.stop received %.1f ms after control engaged the e-stop, halted %.0f ms after that\n", received_after_ms, halt_after_ms);
   // the robot's position after it halted (plus one frame's trip through Redis and the gateway)
   // until the release: it does not move
   std::vector<std::array<double, 3>> still;

@@ -3,6 +3,8 @@
 // decisions fly a simulator episode to the hold point.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <cmath>
 #include <regex>
 
@@ -215,9 +217,13 @@ TEST(Standin, RoutesEveryTaskToItsOwnTaskSkillWithoutFallback) {
   const std::map<std::string, std::string> expect = {{"rendezvous-hold-front", "task-rendezvous"},
                                                      {"search-then-approach", "task-search-approach"},
                                                      {"inspection-diagnosis", "task-inspection"},
-                                                     {"fly-around-above", "task-fly-around"}};
+                                                     {"fly-around-above", "task-fly-around"},
+                                                     {"lab-rendezvous", "lab-task-approach-front"},
+                                                     {"lab-search", "lab-task-search-approach"},
+                                                     {"lab-inspection", "lab-task-inspection"}};
   for (const auto& [task, primary] : expect) {
-    sm::skills::RouteInput in{task, sk.manifest.tasks.at(task).user_task, "standard", "hybrid_nav", sk.profiles.find("hybrid_nav")->allowed_tools};
+    const std::string profile = sk.manifest.tasks.at(task).default_tool_profile;
+    sm::skills::RouteInput in{task, sk.manifest.tasks.at(task).user_task, "standard", profile, sk.profiles.find(profile)->allowed_tools};
     ChatRequest r;
     r.call_type = "skill_route";
     r.system = router.system_prompt();
@@ -230,6 +236,12 @@ TEST(Standin, RoutesEveryTaskToItsOwnTaskSkillWithoutFallback) {
     EXPECT_FALSE(d.fallback_used) << task << ": " << d.reason;
     EXPECT_EQ(d.primary, primary) << task;
     for (const auto& h : d.helpers) EXPECT_NE(h, "compute-strategy") << "execute_code is not visible in hybrid_nav";
+    if (task.rfind("lab-", 0) == 0) {  // the lab's own gateway, and the declared skill set
+      auto declared = sk.manifest.tasks.at(task).fallback_skills;
+      auto chosen = d.selected();
+      std::sort(declared.begin(), declared.end()), std::sort(chosen.begin(), chosen.end());
+      EXPECT_EQ(chosen, declared) << task;
+    }
   }
 }
 
