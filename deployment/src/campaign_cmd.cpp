@@ -277,6 +277,18 @@ int cmd_worker(const std::string& dir_arg, const std::multimap<std::string, std:
   const auto margs = model_args(o, false);
   std::unique_ptr<WarmSession> session;
   if (!cold) session = std::make_unique<WarmSession>(self_exe, deployment, lease->domain(), lease->fd(), (logs / (id + "-deployment")).string());
+  // lab rehearsals: one scripted operator on the worker's domain for all its episodes (approvals and
+  // verdicts; it measures the distance from the emulator's truth, and its verdicts say they are
+  // scripted); one participant that stays, rather than a new one to discover for every episode
+  pid_t op = -1;
+  if (!operator_script.empty()) {
+    SpawnOptions so;
+    so.log = (logs / (id + "-operator.log")).string();
+    so.parent_death_signal = SIGTERM;
+    op = spawn({self_exe, "operator", "script", operator_script, "--domain", std::to_string(lease->domain()), "--measure-from-truth",
+                "--keep-going", "--duration", "604800"},
+               so);
+  }
   std::printf("worker %s: %s, domain %d, %s\n", id.c_str(), dir.c_str(), lease->domain(), cold ? "cold episodes" : "warm episodes");
   std::fflush(stdout);
   std::size_t ran = 0;
@@ -294,17 +306,7 @@ int cmd_worker(const std::string& dir_arg, const std::multimap<std::string, std:
     EpisodeOutcome r;
     // self-evolution: a group's rounds share one learned-skill workspace
     if (evolution) row->args["learned_workspace"] = (dir / "workspaces" / row->group).string();
-    // a scripted operator approves the episode's motions and enters its verdict (it measures the
-    // distance from the emulator's truth: a rehearsal; its verdicts say they are scripted)
-    pid_t op = -1;
-    if (!operator_script.empty()) {
-      SpawnOptions so;
-      so.log = row->folder + ".operator.log";
-      so.parent_death_signal = SIGTERM;
-      op = spawn({self_exe, "operator", "script", operator_script, "--domain", std::to_string(lease->domain()), "--measure-from-truth",
-                  "--duration", opt(o, "timeout", "1920")},
-                 so);
-    }
+
     if (cold) {
       r = run_cold(self_exe, name, *row, lease->domain(), lease->fd(), o);
     } else {
@@ -318,7 +320,6 @@ int cmd_worker(const std::string& dir_arg, const std::multimap<std::string, std:
       q.timeout_s = o.count("timeout") ? std::atof(opt(o, "timeout").c_str()) : max_wall + 120;
       r = session->run(q, g_stop);
     }
-    if (op > 0) stop_child(op, 5);  // done with its verdict by now; a stuck one goes
     json timing = {{"path", cold ? "cold" : "warm"}, {"worker", id}, {"launched", r.launched}};
     if (evolution && !cold) timing["reflected"] = r.reflected;
     if (r.launched && !cold) timing["launch_s"] = r.launch_s;
@@ -343,6 +344,7 @@ int cmd_worker(const std::string& dir_arg, const std::multimap<std::string, std:
     std::fflush(stderr);
   }
   if (session) session->shutdown();
+  if (op > 0) stop_child(op, 5);
   std::printf("worker %s: %zu episode(s), %d deployment launch(es)\n", id.c_str(), ran, session ? session->launches() : static_cast<int>(ran));
   if (rc) return rc;
   return g_stop ? 130 : 0;

@@ -133,6 +133,7 @@ const std::map<std::string, Subcommand>& subcommands() {
                      O{"distance", "M", "verdict: the distance measured, m"}, O{"score", "S", "verdict: inspection score 0-100"},
                      O{"notes", "TEXT", "verdict: notes"}, O{"episode", "ID", "verdict: the episode (default: the one waiting)"},
                      O{"duration", "S", "script: stop after S seconds (600)"},
+                     O{"keep-going", "", "script: episode after episode until stopped (a campaign's operator)"},
                      O{"measure-from-truth", "", "script: measure the distance from the emulator's truth on the bus (rehearsal only)"},
                      O{"band", "MIN,MAX", "script: success band, m (0.5,1.5)"}},
                     2, "pending|approve|deny|estop|reset|verdict|script [FILE]"}},

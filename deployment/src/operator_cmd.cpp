@@ -13,7 +13,7 @@
 // A script is JSON: {"operator": "...", "motions": [{"decide": "approve"|"deny", "reason": "...",
 // "estop_after_s": S, "reset_after_s": S}, ...], "default": "approve"|"deny"|"none", "verdict":
 // {"success": ..., "failure": ..., "distance_m": ..., "notes": ...}}. Motion i (in the order they
-// come) gets motions[i], later ones the default; estop_after_s engages the e-stop that long after
+// come) gets motions[i], later ones the default (with --keep-going, counted afresh in each episode); estop_after_s engages the e-stop that long after
 // approving (mid-motion), reset_after_s releases it that long after. The verdict is entered when the
 // referee asks for one (its awaiting_operator_verdict event); with --measure-from-truth the scripted
 // operator "measures" the distance as a person with a tape measure would, from the emulator's pose
@@ -33,6 +33,7 @@
 #include <mutex>
 #include <set>
 #include <thread>
+#include <utility>
 
 #include <nlohmann/json.hpp>
 
@@ -146,9 +147,12 @@ class Operator {
     std::lock_guard<std::mutex> lock(mu_);
     return verdict_asked_;
   }
-  std::string verdict_episode() {
+  // The episode that asked for a verdict; forgets the request (the next episode asks again).
+  std::string next_verdict() {
     std::lock_guard<std::mutex> lock(mu_);
-    return verdict_episode_;
+    verdict_asked_ = false;
+    judged_ = verdict_episode_;
+    return std::exchange(verdict_episode_, std::string());
   }
 
  private:
@@ -171,8 +175,10 @@ class Operator {
     if (e.id() != "awaiting_operator_verdict") return;
     {
       std::lock_guard<std::mutex> lock(mu_);
+      const std::string episode = e.message().substr(0, e.message().find(' '));
+      if (episode == judged_) return;  // the referee's reminder, sent before it had our verdict
       verdict_asked_ = true;
-      verdict_episode_ = e.message().substr(0, e.message().find(' '));
+      verdict_episode_ = episode;
     }
     cv_.notify_all();
   }
@@ -196,7 +202,7 @@ class Operator {
   std::uint64_t stop_stamp_ns_ = 0;
   std::optional<double> forward_ms_;
   bool verdict_asked_ = false;
-  std::string verdict_episode_;
+  std::string verdict_episode_, judged_;  // the episode asking for a verdict; the last one given one
   bus::Reader<::sm::MotionApproval> approvals_;
   bus::Reader<::sm::MotionStop> stops_;
   bus::Reader<::sm::Event> events_;
@@ -224,68 +230,77 @@ int run_script(Operator& op, const std::string& file, const std::multimap<std::s
   }
   const double duration = std::atof(opt(o, "duration", "600").c_str());
   const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(duration));
+  const bool keep_going = o.count("keep-going") > 0;  // a campaign's: one operator for episode after episode
   std::set<std::uint64_t> seen;
-  std::size_t n = 0;
-  std::deque<std::pair<Clock::time_point, std::string>> timers;  // pending estop / reset actions
   std::signal(SIGINT, [](int) { g_operator_stop = 1; });
   std::signal(SIGTERM, [](int) { g_operator_stop = 1; });
-  while (!g_operator_stop && Clock::now() < deadline && !op.verdict_asked()) {
-    // timed actions first (an e-stop mid-motion)
-    while (!timers.empty() && Clock::now() >= timers.front().first) {
-      const std::string what = timers.front().second;
-      timers.pop_front();
-      if (what == "estop") op.estop("scripted operator e-stop (mid-motion)");
-      else op.command("control", "reset_estop", json::object());
-    }
-    const auto wake = timers.empty() ? std::min(deadline, Clock::now() + std::chrono::milliseconds(200)) : std::min(deadline, timers.front().first);
-    auto m = op.next_pending(seen, wake);
-    if (!m) continue;
-    const json rule = n < motions.size() ? motions[n] : json{{"decide", fallback}};
-    ++n;
-    const std::string decide = rule.value("decide", fallback);
-    std::printf("motion %llu pending: %s -> %s\n", static_cast<unsigned long long>(m->command_id()), m->summary().c_str(), decide.c_str());
-    if (decide == "approve") {
-      op.command("control", "approve_motion", {{"command_id", m->command_id()}});
-      if (rule.contains("estop_after_s")) {
-        const auto at = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(rule["estop_after_s"].get<double>()));
-        timers.emplace_back(at, "estop");
-        if (rule.contains("reset_after_s"))
-          timers.emplace_back(at + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(rule["reset_after_s"].get<double>())), "reset");
+  int verdicts = 0, failures = 0;
+  do {
+    // one episode: its motions in the order they come get the script's rules, then its verdict
+    std::size_t n = 0;
+    std::deque<std::pair<Clock::time_point, std::string>> timers;  // pending estop / reset actions
+    while (!g_operator_stop && Clock::now() < deadline && !op.verdict_asked()) {
+      // timed actions first (an e-stop mid-motion)
+      while (!timers.empty() && Clock::now() >= timers.front().first) {
+        const std::string what = timers.front().second;
+        timers.pop_front();
+        if (what == "estop") op.estop("scripted operator e-stop (mid-motion)");
+        else op.command("control", "reset_estop", json::object());
       }
-    } else if (decide == "deny") {
-      op.command("control", "deny_motion", {{"command_id", m->command_id()}, {"reason", rule.value("reason", "denied by the scripted operator")}});
+      const auto wake = timers.empty() ? std::min(deadline, Clock::now() + std::chrono::milliseconds(200)) : std::min(deadline, timers.front().first);
+      auto m = op.next_pending(seen, wake);
+      if (!m) continue;
+      const json rule = n < motions.size() ? motions[n] : json{{"decide", fallback}};
+      ++n;
+      const std::string decide = rule.value("decide", fallback);
+      std::printf("motion %llu pending: %s -> %s\n", static_cast<unsigned long long>(m->command_id()), m->summary().c_str(), decide.c_str());
+      if (decide == "approve") {
+        op.command("control", "approve_motion", {{"command_id", m->command_id()}});
+        if (rule.contains("estop_after_s")) {
+          const auto at = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(rule["estop_after_s"].get<double>()));
+          timers.emplace_back(at, "estop");
+          if (rule.contains("reset_after_s"))
+            timers.emplace_back(at + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(rule["reset_after_s"].get<double>())), "reset");
+        }
+      } else if (decide == "deny") {
+        op.command("control", "deny_motion", {{"command_id", m->command_id()}, {"reason", rule.value("reason", "denied by the scripted operator")}});
+      }
     }
-  }
-  for (const auto& t : timers)  // a reset still owed: never leave the robot latched by a script
-    if (t.second == "reset") op.command("control", "reset_estop", json::object());
-  if (!op.verdict_asked()) {
-    std::fprintf(stderr, "spacemind operator: the referee did not ask for a verdict within %.0f s\n", duration);
-    return 1;
-  }
-  json v = s.value("verdict", json::object());
-  if (o.count("measure-from-truth")) {
-    auto d = op.measured();
-    double lo = 0.5, hi = 1.5;
-    std::sscanf(opt(o, "band", "0.5,1.5").c_str(), "%lf,%lf", &lo, &hi);
-    if (!d) {
-      v = {{"success", false}, {"failure", "not_measured"}, {"notes", "the scripted operator could not read the emulator's distance"}};
-    } else {
-      const bool ok = *d >= lo && *d <= hi;
-      v["success"] = ok;
-      v["distance_m"] = std::round(*d * 100) / 100;
-      if (!ok) v["failure"] = *d < lo ? "too_close" : "out_of_band";
-      v["notes"] = v.value("notes", std::string("")) + (v.value("notes", std::string("")).empty() ? "" : "; ") +
-                   "scripted operator: distance read from the emulator's truth, success band " + opt(o, "band", "0.5,1.5") + " m";
+    for (const auto& t : timers)  // a reset still owed: never leave the robot latched by a script
+      if (t.second == "reset") op.command("control", "reset_estop", json::object());
+    if (!op.verdict_asked()) {
+      if (!keep_going || !g_operator_stop)
+        std::fprintf(stderr, "spacemind operator: the referee did not ask for a verdict within %.0f s\n", duration);
+      break;
     }
-  }
-  if (!v.contains("success")) {
-    std::fprintf(stderr, "spacemind operator: the script gives no verdict (\"verdict\": {\"success\": ...}) and nothing was measured\n");
-    return 1;
-  }
-  const std::string episode = op.verdict_episode();
-  if (!episode.empty()) v["episode_id"] = episode;
-  auto ack = op.command("referee", "operator_verdict", v);
-  return ack && ack->accepted() ? 0 : 1;
+    json v = s.value("verdict", json::object());
+    if (o.count("measure-from-truth")) {
+      auto d = op.measured();
+      double lo = 0.5, hi = 1.5;
+      std::sscanf(opt(o, "band", "0.5,1.5").c_str(), "%lf,%lf", &lo, &hi);
+      if (!d) {
+        v = {{"success", false}, {"failure", "not_measured"}, {"notes", "the scripted operator could not read the emulator's distance"}};
+      } else {
+        const bool ok = *d >= lo && *d <= hi;
+        v["success"] = ok;
+        v["distance_m"] = std::round(*d * 100) / 100;
+        if (!ok) v["failure"] = *d < lo ? "too_close" : "out_of_band";
+        v["notes"] = v.value("notes", std::string("")) + (v.value("notes", std::string("")).empty() ? "" : "; ") +
+                     "scripted operator: distance read from the emulator's truth, success band " + opt(o, "band", "0.5,1.5") + " m";
+      }
+    }
+    if (!v.contains("success")) {
+      std::fprintf(stderr, "spacemind operator: the script gives no verdict (\"verdict\": {\"success\": ...}) and nothing was measured\n");
+      return 1;
+    }
+    const std::string episode = op.next_verdict();  // the episode asking; the next one starts afresh
+    if (!episode.empty()) v["episode_id"] = episode;
+    auto ack = op.command("referee", "operator_verdict", v);
+    ++verdicts;
+    if (!ack || !ack->accepted()) ++failures;
+  } while (keep_going && !g_operator_stop && Clock::now() < deadline);
+  if (keep_going) return failures ? 1 : 0;  // stopped by its campaign
+  return verdicts == 1 && failures == 0 ? 0 : 1;
 }
 
 }  // namespace
