@@ -13,6 +13,26 @@ endif()
 
 option(SPACEMIND_BUILD_TESTS "Build the test suite" ON)
 option(SPACEMIND_BUILD_BENCH "Build benchmark programs" ON)
+# libFuzzer targets (fuzz/): with clang, configured with -fsanitize=fuzzer-no-link,address,undefined
+# (scripts/fuzz.sh). Without it the same targets are built as replay programs for the tests.
+option(SPACEMIND_BUILD_FUZZ "Build the libFuzzer targets of fuzz/ (clang; see scripts/fuzz.sh)" OFF)
+
+# Sanitizers for every target, compile and link (CMakePresets.json: asan-ubsan, tsan;
+# scripts/sanitize.sh). The programs the tests spawn are then sanitized too. UBSan does not recover,
+# so undefined behaviour fails the test; the run-time options and suppressions are in scripts/sanitizers/.
+set(SPACEMIND_SANITIZE "" CACHE STRING "Sanitizers: empty, address,undefined or thread")
+set_property(CACHE SPACEMIND_SANITIZE PROPERTY STRINGS "" "address,undefined" "thread")
+if(SPACEMIND_SANITIZE)
+  if(NOT SPACEMIND_SANITIZE MATCHES "^(address|undefined|address,undefined|undefined,address|thread)$")
+    message(FATAL_ERROR "SPACEMIND_SANITIZE=${SPACEMIND_SANITIZE}: write address,undefined or thread (or nothing)")
+  endif()
+  set(SM_SANITIZE_FLAGS -fsanitize=${SPACEMIND_SANITIZE} -fno-omit-frame-pointer)
+  if(SPACEMIND_SANITIZE MATCHES "undefined")
+    list(APPEND SM_SANITIZE_FLAGS -fno-sanitize-recover=undefined)
+  endif()
+  add_compile_options(${SM_SANITIZE_FLAGS})
+  add_link_options(${SM_SANITIZE_FLAGS})
+endif()
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -56,6 +76,9 @@ endif()
 if(SPACEMIND_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(SPACEMIND_BUILD_TESTS OR SPACEMIND_BUILD_FUZZ)
+  add_subdirectory(fuzz)  # replay programs + Fuzz.* tests, or (SPACEMIND_BUILD_FUZZ, clang) libFuzzer programs
 endif()
 
 # Install: the programs in bin/, the home in share/spacemind/ (what the programs read at run time).

@@ -3,7 +3,7 @@
 
 # Where SpaceMind finds config/, skills/ and deployment/ at run time ($SPACEMIND_HOME, else
 # <program>/../share/spacemind).
-add_library(sm_paths STATIC paths/src/paths.cpp paths/src/atomic_file.cpp)
+add_library(sm_paths STATIC paths/src/paths.cpp paths/src/atomic_file.cpp paths/src/safe_name.cpp)
 target_include_directories(sm_paths PUBLIC paths/include)
 
 # Command-line options: declared per program, unknown ones refused with "did you mean".

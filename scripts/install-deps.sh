@@ -33,6 +33,8 @@ PACKAGES=(
   redis-server
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
+  # fuzz targets (scripts/fuzz.sh): clang with libFuzzer
+  clang libfuzzer-14-dev
   # process tools used by tests (pgrep/ps)
   procps
   # ground console browser test

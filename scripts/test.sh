@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The whole test suite: installs what is missing, builds, runs every test with ctest.
+# The whole test suite: installs what is missing, builds, runs every test with ctest, then the
+# fault matrix.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/build.sh
@@ -12,5 +13,9 @@ if command -v npm >/dev/null 2>&1; then
     npm ci --prefix "$d" --no-audit --no-fund --loglevel=error || echo "test.sh: npm ci in $d failed; its tests will be skipped"
   done
 fi
-cd build
-ctest -j2 --output-on-failure --timeout 300
+# Every test but the fault matrix's rows, which then run one by one (each kills or stops a process
+# of a whole deployment) and print their table (scripts/fault-matrix.sh).
+status=0
+(cd build && ctest -j2 --output-on-failure --timeout 300 -LE fault) || status=$?
+scripts/fault-matrix.sh build || status=$?
+exit $status

@@ -184,7 +184,8 @@ matrix: {satellite: [Capstone, IBEX, IBEX], mode: [fast], stress: ["E1,E9"]}
 
 TEST(ShippedCampaigns, HaveThePapersEpisodeCountsAndSetOnlyDeploymentArgs) {
   const std::map<std::string, std::size_t> expected = {{"smoke", 4},           {"paper-tools", 9}, {"paper-reasoning", 135},
-                                                       {"paper-evolution", 30}, {"paper-lab", 18},  {"stress", 171}};
+                                                       {"paper-evolution", 30}, {"paper-lab", 18},  {"stress", 171},
+                                                       {"paper-lab-emulator", 18}, {"soak", 200}};
   for (const auto& [name, n] : expected) {
     std::string err;
     auto c = cp::load(sm::test::source_dir() + "/campaigns/" + name + ".yaml", known(), &err);
@@ -623,4 +624,26 @@ TEST(CampaignRun, ALabRehearsalRunsWithAScriptedOperatorAndRecordsItsVerdicts) {
   std::ifstream md(out / "report" / "report.md");
   const std::string text((std::istreambuf_iterator<char>(md)), {});
   EXPECT_NE(text.find("by a scripted operator on the emulator"), std::string::npos) << text.substr(0, 3000) << report.output();
+}
+
+// Found by fuzzing (fuzz/regressions/campaign/): a node of the wrong shape made yaml-cpp throw out of
+// load (a list as a key, a scalar where a map is indexed), an axis without values was expanded
+// anyway (read past an empty list), and a file could ask for billions of episodes. Each is now a
+// refusal that says why.
+TEST(CampaignFile, RefusesMalformedShapesAndHugeExpansionsWithAReason) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"name: x\nmatrix: {[task]: [rendezvous-hold-front]}\n", "malformed campaign file"},
+      {"{a: 1}: 2\nname: x\n", "malformed campaign file"},
+      {"name: x\nmatrix: {task: [rendezvous-hold-front]}\noverrides: [1]\n", ":3: malformed campaign file"},
+      {"name: x\nmatrix: {task: [rendezvous-hold-front]}\ngroups: [7]\n", ":3: malformed campaign file"},
+      {"name: x\nmatrix: {task: [], mode: [standard]}\n", "matrix.task has no values"},
+      {"name: x\nmatrix: {task: [rendezvous-hold-front]}\ngroups: [{name: g, rounds: 2000000000}]\n",
+       "expands to 2000000001 episodes, more than 100000"},
+  };
+  for (const auto& [text, why] : cases) {
+    const auto f = sm::test::write_temp_file("malformed.yaml", text);
+    std::string err;
+    EXPECT_FALSE(cp::load(f, known(), &err)) << text;
+    EXPECT_NE(err.find(why), std::string::npos) << text << " -> " << err;
+  }
 }

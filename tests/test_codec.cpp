@@ -8,6 +8,7 @@
 #include <random>
 #include <vector>
 
+#include "spacemind/codec/base64.hpp"
 #include "spacemind/codec/png.hpp"
 
 using namespace sm::codec;
@@ -180,4 +181,20 @@ TEST(PngDecode, DamagedFilesAreRejectedWithAReason) {
   EXPECT_NE(err.find("not a PNG"), std::string::npos) << err;
   const std::uint8_t junk[4] = {1, 2, 3, 4};
   EXPECT_FALSE(decode_png(junk, 4, &err));
+}
+
+// Found by the fuzzer (fuzz/regressions/png_base64/base64-nonzero-pad-bits): "IQ5=" decoded to the
+// same two bytes as "IQ4=", the set bits below the last byte dropped without a word. A strict
+// decoder has one spelling per value, so a corrupted last character is an error.
+TEST(Base64, RejectsPaddingBitsThatAreNotZero) {
+  std::string err;
+  auto ok = sm::codec::base64_decode("U3BhY2VNaW5kIQ==", &err);
+  ASSERT_TRUE(ok) << err;
+  EXPECT_EQ(std::string(ok->begin(), ok->end()), "SpaceMind!");
+  EXPECT_TRUE(sm::codec::base64_decode("U3BhY2VNaW5kISE=", &err)) << err;
+  EXPECT_FALSE(sm::codec::base64_decode("U3BhY2VNaW5kIR==", &err)) << "one byte, bits left in the second character";
+  EXPECT_NE(err.find("offset 13 has padding bits set"), std::string::npos) << err;
+  EXPECT_FALSE(sm::codec::base64_decode("U3BhY2VNaW5kIQ5=", &err)) << "two bytes, bits left in the third character";
+  EXPECT_NE(err.find("offset 14 has padding bits set"), std::string::npos) << err;
+  EXPECT_FALSE(sm::codec::base64_decode_string("U3BhY2VNaW5kIQ5=", &err));
 }

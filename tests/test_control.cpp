@@ -134,6 +134,13 @@ TEST_F(ControlTest, NoObservationTimesOutWithAnAnswerTheModelCanUse) {
   auto r = call("set_position", {{"dx", 0.5}, {"dy", 0}, {"dz", 0}});
   EXPECT_EQ(r["isError"], true);
   EXPECT_NE(text(r).find("effect is unknown"), std::string::npos);
+  // half-way through the wait, the same command once more (a gateway may have died with it)
+  auto got = received();
+  ASSERT_EQ(got.size(), 2u);
+  EXPECT_EQ(got[1].command_id(), got[0].command_id());
+  EXPECT_EQ(got[1].header().stamp_ns(), got[0].header().stamp_ns()) << "the same sample: the gateway forwards it only once";
+  EXPECT_EQ(control_->counter("motions_resent"), 1u);
+  EXPECT_DOUBLE_EQ(r["structuredContent"]["delta_v"]["used"].get<double>(), 0.5) << "counted once";
 }
 
 TEST_F(ControlTest, EveryRefusalSendsNothingAndSaysWhy) {

@@ -283,6 +283,51 @@ TEST_F(GatewayTest, PoseChangeOnDdsIsPublishedToRedisInRadians) {
   EXPECT_DOUBLE_EQ(*ev, -2.0);
 }
 
+// Control's resend of a motion (the same command id and stamp) reaches the backend only if the
+// first copy did not: the stamp of the last command forwarded is kept in Redis, so that also a
+// restarted gateway (a fresh instance) never makes a motion twice (tests/test_faults.cpp: kill-io).
+TEST_F(GatewayTest, AResentCommandIsForwardedOnlyOnceAlsoByARestartedGateway) {
+  sm::redis::Client sub;
+  std::string err;
+  ASSERT_TRUE(sub.connect({"127.0.0.1", redis_.port()}, &err));
+  ASSERT_TRUE(sub.subscribe({ct::kPoseChangeChannel}, &err));
+  sm::bus::Writer<sm::PoseChange> w(*world_, sm::topics::kPoseChange, sm::bus::QosPreset::Command);
+  ASSERT_TRUE(w.wait_for_match(1, 10s));
+  sm::PoseChange c;
+  c.command_id(11);
+  c.dx(1.0);
+  c.header().stamp_ns(424242);
+  ASSERT_TRUE(w.write(c));
+  std::vector<sm::redis::Message> got;
+  auto deadline = std::chrono::steady_clock::now() + 5s;
+  while (got.empty() && std::chrono::steady_clock::now() < deadline) ASSERT_TRUE(sub.read_messages(&got, 100, &err));
+  ASSERT_EQ(got.size(), 1u);
+  auto key = redis_cli_.command({"GET", std::string("spacemind:gateway:last_forwarded:") + ct::kPoseChangeChannel}, &err);
+  ASSERT_TRUE(key && key->type == sm::redis::Reply::Type::String) << err;
+  EXPECT_EQ(key->str, "424242") << "kept in Redis, for a gateway that starts after this one";
+  // the resend, to this instance and (the key cleared from its memory only) as a fresh one sees it
+  ASSERT_TRUE(w.write(c));
+  for (int i = 0; i < 100 && gw_->counter("commands_duplicate") < 1; ++i) std::this_thread::sleep_for(20ms);  // counter polling, bounded
+  EXPECT_EQ(gw_->counter("commands_duplicate"), 1u);
+  gw_->stop();
+  auto fresh = sm::test::start_component(*host_, "gateway.Redis", "gateway_redis2", {{"redis_port", std::to_string(redis_.port())}});
+  ASSERT_TRUE(fresh);
+  ASSERT_TRUE(w.wait_for_match(1, 10s));
+  ASSERT_TRUE(w.write(c));
+  for (int i = 0; i < 250 && fresh->counter("commands_duplicate") < 1; ++i) std::this_thread::sleep_for(20ms);  // counter polling, bounded
+  EXPECT_EQ(fresh->counter("commands_duplicate"), 1u) << "the restarted gateway knew it from Redis";
+  c.header().stamp_ns(424243);  // the next command goes through
+  ASSERT_TRUE(w.write(c));
+  got.clear();
+  deadline = std::chrono::steady_clock::now() + 5s;
+  while (got.empty() && std::chrono::steady_clock::now() < deadline) ASSERT_TRUE(sub.read_messages(&got, 100, &err));
+  ASSERT_EQ(got.size(), 1u) << "only the new command reached the backend";
+  auto pc = ct::parse_pose_change(got[0].payload, &err);
+  ASSERT_TRUE(pc) << err;
+  EXPECT_EQ(pc->timestamp, "424243");
+  fresh->stop();
+}
+
 }  // namespace
 
 // Warm episodes fail closed: the gateway refuses an episode whose scene no backend reset (nobody

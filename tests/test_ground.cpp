@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <regex>
+#include <mutex>
 #include <set>
 
 #include <nlohmann/json.hpp>
@@ -561,8 +562,18 @@ TEST(GroundConsole, AMotionWaitingForApprovalIsShownAndTheConsoleApprovesItAndSt
   httplib::Client c(url->host, url->port);
   c.set_read_timeout(10, 0);
   sm::bus::Participant p({domain, "operator-test", ""});
-  std::atomic<int> sent{0};
-  sm::bus::Reader<sm::PoseChange> backend(p, sm::topics::kPoseChange, sm::bus::QosPreset::Command, [&](const sm::PoseChange&) { ++sent; });
+  // commands as a backend tells them apart: control may send an unobserved command once more (the
+  // same command id and stamp), which is still one motion
+  std::mutex sent_mu;
+  std::set<std::uint64_t> sent_ids;
+  sm::bus::Reader<sm::PoseChange> backend(p, sm::topics::kPoseChange, sm::bus::QosPreset::Command, [&](const sm::PoseChange& m) {
+    std::lock_guard<std::mutex> lk(sent_mu);
+    sent_ids.insert(m.command_id());
+  });
+  auto sent = [&] {
+    std::lock_guard<std::mutex> lk(sent_mu);
+    return sent_ids.size();
+  };
   sm::bus::Client<sm::ToolRequest, sm::ToolReply> tools(p, sm::topics::tool_backend_service("control"));
   ASSERT_TRUE(tools.wait_for_service(30s)) << flight.output();
   json reply;
@@ -581,7 +592,7 @@ TEST(GroundConsole, AMotionWaitingForApprovalIsShownAndTheConsoleApprovesItAndSt
     return true;
   }, 20s)) << "the console never showed the motion waiting";
   EXPECT_EQ(pending.value("summary", ""), "dyaw +10.0 deg") << pending.dump();
-  EXPECT_EQ(sent.load(), 0) << "nothing reaches the backend before the approval";
+  EXPECT_EQ(sent(), 0u) << "nothing reaches the backend before the approval";
   const httplib::Headers auth{{"Authorization", "Bearer " + url->token}};
   auto ok = c.Post("/api/command", auth, json{{"target", "control"}, {"name", "approve_motion"}, {"args", {{"command_id", pending["command_id"]}}}}.dump(),
                    "application/json");
@@ -589,7 +600,7 @@ TEST(GroundConsole, AMotionWaitingForApprovalIsShownAndTheConsoleApprovesItAndSt
   call.join();
   ASSERT_TRUE(reply.is_object()) << "no tool reply";
   EXPECT_NE(reply.dump().find("approved by sm-ground console"), std::string::npos) << reply.dump();
-  EXPECT_EQ(sent.load(), 1) << "the approved motion went to the backend";
+  EXPECT_EQ(sent(), 1u) << "the approved motion went to the backend";
   EXPECT_TRUE(wait_for([&] { return get_json(c, "/api/state")["operator"]["pending"].empty(); }, 10s)) << "decided: no longer pending";
   auto stop = c.Post("/api/command", auth, json{{"target", "control"}, {"name", "estop"}, {"args", {{"reason", "console test"}}}}.dump(), "application/json");
   ASSERT_TRUE(stop && stop->status == 202);

@@ -228,10 +228,11 @@ TEST_F(McpTest, OfficialTypeScriptClientOverStdio) {
 TEST_F(McpTest, OfficialTypeScriptClientOverStreamableHttp) {
   if (!client_installed()) GTEST_SKIP() << "npm packages missing: run `npm ci` in tests/mcp_client (scripts/test.sh does)";
   const int port = sm::test::free_loopback_port();
-  sm::test::Subprocess mcp({sm::test::spacemind_exe(), "mcp", "--domain", std::to_string(domain_), "--http", std::to_string(port)});
+  const std::string token = "ts-client-token-0123456789";  // tools/call needs one, on loopback too
+  sm::test::Subprocess mcp({sm::test::spacemind_exe(), "mcp", "--domain", std::to_string(domain_), "--http", std::to_string(port), "--token", token});
   ASSERT_TRUE(mcp.wait_for_output("MCP Streamable HTTP on", 15s)) << mcp.output();
   sm::test::Subprocess node({"/usr/bin/env", "node", client_dir() + "/client.mjs", "http",
-                             "http://127.0.0.1:" + std::to_string(port) + "/mcp"});
+                             "http://127.0.0.1:" + std::to_string(port) + "/mcp"}, {{"SPACEMIND_MCP_TOKEN", token}});
   EXPECT_EQ(node.wait_exit(90s), 0) << node.output();
   EXPECT_NE(node.output().find("ALL PASS http"), std::string::npos) << node.output();
   mcp.signal(SIGTERM);

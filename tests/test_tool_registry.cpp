@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "spacemind/tools/builtin_tools.hpp"
+#include "spacemind/tools/mcp_server.hpp"
 #include "support/test_support.hpp"
 #include "spacemind/tools/tool_registry.hpp"
 
@@ -152,3 +153,22 @@ TEST(BuiltinTools, TerminateNavigationEchoesTheReason) {
 }
 
 }  // namespace
+
+// Found by fuzzing (fuzz/regressions/mcp/deeply-nested-id): a message nesting 150000 arrays ended the
+// MCP server on a stack overflow (json values copy, print and free themselves recursively). Such a
+// message is now refused before it is parsed, with a JSON-RPC error.
+TEST(McpSessionTest, DeeplyNestedMessagesAreRefusedBeforeParsing) {
+  McpSession session([](const json&, bool*) { return json::object(); });
+  const auto nested = [](int n) { return "{\"jsonrpc\":\"2.0\",\"id\":" + std::string(n, '[') + std::string(n, ']') + ",\"method\":\"ping\"}"; };
+  auto deep = session.handle_text(nested(150000));
+  ASSERT_TRUE(deep);
+  EXPECT_EQ((*deep)["error"]["code"], -32600);
+  EXPECT_NE((*deep)["error"]["message"].get<std::string>().find("nested deeper than 64 levels"), std::string::npos) << deep->dump();
+  auto ok = session.handle_text(nested(kMaxMessageDepth - 1));  // with the message's own object: 64 levels
+  ASSERT_TRUE(ok);
+  EXPECT_TRUE(ok->contains("result")) << ok->dump().substr(0, 200);
+  auto in_string = session.handle_text("{\"jsonrpc\":\"2.0\",\"id\":\"" + std::string(1000, '[') + "\",\"method\":\"ping\"}");
+  ASSERT_TRUE(in_string);
+  EXPECT_TRUE(in_string->contains("result")) << "brackets inside strings do not nest";
+  EXPECT_EQ(session.handle_text("{\"jsonrpc\":")->at("error")["code"], -32700);
+}

@@ -558,6 +558,26 @@ TEST(JsonText, RepairsOnlyOutsideStrings) {
   EXPECT_FALSE(parse_lenient("{\"a\": "));
 }
 
+// Found by fuzzing (fuzz/regressions/tool_calls/deeply-nested-arguments): a reply whose tool-call
+// arguments nested 150000 arrays ended the agent on a stack overflow (json values copy and print
+// themselves recursively). Text nested deeper than kMaxJsonDepth is now refused unparsed.
+TEST(JsonText, RefusesJsonNestedDeeperThanTheBound) {
+  const auto nested = [](int n) { return std::string(n, '[') + std::string(n, ']'); };
+  EXPECT_TRUE(parse_lenient(nested(kMaxJsonDepth)));
+  EXPECT_FALSE(parse_lenient(nested(kMaxJsonDepth + 1)));
+  EXPECT_FALSE(parse_lenient(nested(150000)));
+  EXPECT_TRUE(parse_lenient("{\"s\": \"" + std::string(1000, '[') + "\"}")) << "brackets inside strings do not nest";
+  ToolCall call;
+  call.name = "set_position";
+  call.raw_arguments = "{\"dx\": " + nested(150000) + "}";
+  const json tools = json::parse(R"([{"type": "function", "function": {"name": "set_position", "parameters": {"type": "object"}}}])");
+  check_tool_call(call, tools);
+  EXPECT_NE(call.problem.find("are not a JSON object"), std::string::npos) << call.problem.substr(0, 200);
+  EXPECT_TRUE(call.arguments.is_null());
+  // the same text as a reply's content: nothing usable is recovered, and nothing breaks
+  for (auto& c : tool_calls_from_content("{\"name\": \"set_position\", \"arguments\": " + nested(150000) + "}")) check_tool_call(c, tools);
+}
+
 TEST(JsonText, FindsTheObjectInFencesTagsAndProse) {
   EXPECT_EQ((*extract_json_object("```json\n{\"a\": 1}\n```"))["a"], 1);
   EXPECT_EQ((*extract_json_object("Sure! {\"a\": {\"b\": \"}\"}} hope that helps"))["a"]["b"], "}");

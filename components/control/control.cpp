@@ -95,6 +95,7 @@ class Control : public tools::ToolBackend {
          {"estop", R"({"reason": "..."})", "latched emergency stop: stops the backend now, cancels the motion under way and any waiting one, refuses motion until reset"},
          {"reset_estop", "{}", "releases the e-stop"}},
         {{"observation_timeout", ::sm::Severity::SEVERITY_WARNING, "no observation newer than a motion arrived in time"},
+         {"motion_resent", ::sm::Severity::SEVERITY_WARNING, "no observation half-way through observation_timeout_s: the same command (id and stamp) sent once more; the gateway forwards it only if the backend never got it"},
          {"delta_v_unknown", ::sm::Severity::SEVERITY_WARNING, "cw: no propulsion report came with a motion's observation"},
          {"approval_requested", ::sm::Severity::SEVERITY_INFO, "a motion waits for the operator"},
          {"motion_denied", ::sm::Severity::SEVERITY_WARNING, "the operator denied a motion"},
@@ -104,6 +105,7 @@ class Control : public tools::ToolBackend {
         {{"motions_sent", "", "motions published"},
          {"motions_completed", "", "motions whose newer observation arrived"},
          {"motions_unobserved", "", "motions that timed out without one"},
+         {"motions_resent", "", "motions sent once more (a gateway restarted while the command was on its way, say)"},
          {"refusals", "", "commands refused by a safety limit"},
          {"stale_observations_ignored", "", "frames not newer than the motion in flight (timed: received before its modelled end)"},
          {"tool_requests", "", "MCP requests served"},
@@ -263,6 +265,7 @@ class Control : public tools::ToolBackend {
     count("motions_sent");
     last_motion_stamp_ = c.header().stamp_ns();
     Pending p{c.command_id(), c.header().stamp_ns(), std::chrono::steady_clock::now(), std::move(reply), text};
+    p.cmd = c;
     p.done_by = p.sent;
     if (timed()) {
       p.done_by += std::chrono::duration_cast<std::chrono::steady_clock::duration>(
@@ -376,6 +379,8 @@ class Control : public tools::ToolBackend {
     std::optional<double> propulsion_before;  // cw: the backend's figure when the motion was sent
     std::optional<std::pair<std::uint64_t, std::string>> frame;  // cw: the newer frame, waiting for its report
     std::chrono::steady_clock::time_point done_by = {};  // when the robot has stopped after it (timed: modelled; else: sent)
+    ::sm::PoseChange cmd;  // as sent: a resend is the same sample (command id and stamp)
+    bool resent = false;
   };
 
   // The latest scan, and whether it was taken after the last motion; waits briefly for one that was
@@ -471,7 +476,21 @@ class Control : public tools::ToolBackend {
     const auto now = std::chrono::steady_clock::now();
     const double waited = std::chrono::duration<double>(now - pending_->sent).count();
     // timed: the wait for a frame starts when the robot has stopped
-    if (std::chrono::duration<double>(now - pending_->done_by).count() < params().get_double("observation_timeout_s")) return;
+    const double since_done = std::chrono::duration<double>(now - pending_->done_by).count();
+    // Half-way without an observation, the command may never have reached the backend (the gateway
+    // died and was restarted while it was on its way): the same sample once more. The gateway
+    // forwards a command only once (its stamp is kept in Redis), so a motion is never made twice.
+    // Not for a streaming robot (timed completion: the lab's AGV, a ROS 2 robot): its bridge is not
+    // ours to dedupe, and a lost command there ends as unobserved, which is safe.
+    if (!timed() && !pending_->resent && !pending_->frame && since_done >= params().get_double("observation_timeout_s") / 2) {
+      pending_->resent = true;
+      if (pose_change_->write(pending_->cmd)) {
+        count("motions_resent");
+        emit_event(::sm::Severity::SEVERITY_WARNING, "motion_resent",
+                   "no observation of command " + std::to_string(pending_->id) + " after " + fmt("%.1f", since_done) + " s: sent once more");
+      }
+    }
+    if (since_done < params().get_double("observation_timeout_s")) return;
     if (pending_->frame) {  // cw: the frame came but its propulsion report did not
       emit_event(::sm::Severity::SEVERITY_WARNING, "delta_v_unknown",
                  "no propulsion report with the observation of command " + std::to_string(pending_->id) + "; its delta-v is not counted");

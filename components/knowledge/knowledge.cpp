@@ -5,6 +5,7 @@
 
 #include "spacemind/core/registry.hpp"
 #include "spacemind/paths.hpp"
+#include "spacemind/safe_name.hpp"
 #include "tool_backend.hpp"
 
 namespace sm::knowledge {
@@ -49,6 +50,9 @@ class Knowledge : public tools::ToolBackend {
 
  private:
   void load() {
+    // the satellite names a file in the knowledge folder (and set_param can change it at run time)
+    if (const std::string why = paths::name_problem("satellite", params().get_string("satellite")); !why.empty())
+      throw std::runtime_error(why);
     const std::string path = paths::or_default(params().get_string("knowledge_dir"), "config/knowledge") + "/" + params().get_string("satellite") + ".json";
     std::ifstream in(path);
     if (!in) throw std::runtime_error("no knowledge file " + path);

@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "memory.hpp"
+#include "spacemind/atomic_file.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
 #include "spacemind/vlm/endpoint.hpp"
@@ -184,15 +185,9 @@ class Memory : public Component {
               {"delta_v_used", r.delta_v_used()}, {"delta_v_unit", r.delta_v_unit()},
               {"stamp_ns", r.header().stamp_ns()}};
     std::string line = j.dump(-1, ' ', false, json::error_handler_t::replace) + "\n";
-    int fd = ::open((dir + "/steps.jsonl").c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
-    if (fd < 0) {
-      emit_event(::sm::Severity::SEVERITY_ERROR, "persist_failed", "cannot open " + dir + "/steps.jsonl");
-      return;
-    }
-    ssize_t w = ::write(fd, line.data(), line.size());
-    ::fsync(fd);
-    ::close(fd);
-    if (w != static_cast<ssize_t>(line.size())) emit_event(::sm::Severity::SEVERITY_ERROR, "persist_failed", "short write to steps.jsonl");
+    // a whole line or none: a full disk never leaves a torn record (the event names the problem)
+    std::string err;
+    if (!files::append_whole(dir + "/steps.jsonl", line, true, &err)) emit_event(::sm::Severity::SEVERITY_ERROR, "persist_failed", err);
   }
 
   // summary=llm: older steps are condensed by a model on a worker thread (never the executor); until

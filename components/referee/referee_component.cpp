@@ -14,6 +14,7 @@
 #include "spacemind/atomic_file.hpp"
 #include "spacemind/lidar/summary.hpp"
 #include "spacemind/paths.hpp"
+#include "spacemind/safe_name.hpp"
 #include "spacemind/vlm/json_text.hpp"
 #include "spacemind/vlm/endpoint.hpp"
 
@@ -280,6 +281,7 @@ class Referee : public Component {
     if (f.evaluation_profile == "inspection_diagnosis_model_score") {
       try {
         const std::string sat = params().get_string("satellite");
+        if (const std::string why = paths::name_problem("satellite", sat); !why.empty()) throw std::runtime_error(why);
         const std::string file = paths::or_default(params().get_string("annotations_dir"), "config/annotations") + "/" + sat + ".json";
         truth = inspection_truth(load_annotations(file), sat, params().get_string("anomaly"));
       } catch (const std::exception& ex) {

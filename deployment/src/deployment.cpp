@@ -126,7 +126,8 @@ class Parser {
       error(root->GetLineNum(), "the deployment has no <process>",
             "add <process name=\"main\"><component name=\"...\" type=\"...\"/></process>");
     for (const auto& [name, value] : overrides_) {
-      auto it = std::find_if(d.args.begin(), d.args.end(), [&](const ArgDecl& a) { return a.name == name; });
+      const std::string& wanted = name;  // a lambda may not capture a structured binding before C++20 (clang)
+      auto it = std::find_if(d.args.begin(), d.args.end(), [&](const ArgDecl& a) { return a.name == wanted; });
       if (it == d.args.end()) {
         std::vector<std::string> known;
         for (const auto& a : d.args) known.push_back(a.name);

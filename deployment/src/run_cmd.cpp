@@ -34,7 +34,9 @@
 #include "child_process.hpp"
 #include "launcher.hpp"
 #include "episode_follower.hpp"
+#include "spacemind/atomic_file.hpp"
 #include "spacemind/paths.hpp"
+#include "spacemind/safe_name.hpp"
 #include "spacemind/campaign/campaign.hpp"
 #include "spacemind/campaign/domain_lease.hpp"
 
@@ -171,6 +173,67 @@ bool start_through_console(const std::string& url, const std::vector<std::string
   return false;
 }
 
+namespace {
+
+struct EndedWithoutVerdict {
+  std::string failure;  // process_failed, service_failed, deployment_stopped, interrupted, no_verdict
+  std::string detail;
+};
+
+// Why the episode ended without the referee's verdict, from the launcher's own log lines.
+// The launcher's own account of a failure that ended the deployment (a service that died, a
+// required process that failed for good), from its log lines; none when there was none.
+std::optional<EndedWithoutVerdict> launcher_failure(const fs::path& out) {
+  static const std::regex service(R"(service (\S+) stopped unexpectedly \(((?:[^()]|\([^()]*\))*)\))");
+  static const std::regex process(R"(required process (\S+) failed \(((?:[^()]|\([^()]*\))*)\), ([^;]*);)");
+  std::ifstream log(out / "launch.log");
+  std::smatch m;
+  for (std::string line; std::getline(log, line);) {
+    if (std::regex_search(line, m, service))
+      return EndedWithoutVerdict{"service_failed", "service " + m[1].str() + " stopped unexpectedly (" + m[2].str() + "); the launcher stopped the deployment"};
+    if (std::regex_search(line, m, process))
+      return EndedWithoutVerdict{"process_failed", "required process " + m[1].str() + " failed (" + m[2].str() + "), " + m[3].str() +
+                                    "; the launcher stopped the deployment"};
+  }
+  return std::nullopt;
+}
+
+EndedWithoutVerdict ended_without_verdict(const fs::path& out, bool launcher_exited, bool interrupted, double timeout_s) {
+  if (interrupted) return {"interrupted", "spacemind run was interrupted before the verdict"};
+  if (!launcher_exited)
+    return {"no_verdict", "no verdict within " + fixed(timeout_s, 0) + " s (spacemind run's bound); the deployment was stopped"};
+  if (auto f = launcher_failure(out)) return *f;
+  return {"deployment_stopped", "the deployment stopped before the episode ended (see launch.log)"};
+}
+
+// summary.json from spacemind run itself (temp + fsync + rename), unless the referee wrote one.
+// With replace_aborted, a summary.json the referee wrote for an episode the shutdown aborted is
+// replaced (and kept inside, as referee_verdict): the cause is the failure, not the abort.
+void write_launcher_summary(const fs::path& out, const EndedWithoutVerdict& named, const std::string& episode_id, const std::string& task,
+                            const std::string& satellite, const std::string& mode, const std::string& condition,
+                            bool replace_aborted = false) {
+  nlohmann::json referee;
+  {
+    std::ifstream in(out / "summary.json");
+    if (in) referee = nlohmann::json::parse(in, nullptr, false);
+    if (referee.is_object() && !(replace_aborted && referee.value("failure", "") == "aborted")) return;
+  }
+  unsigned steps = 0;
+  {
+    std::ifstream st(out / "steps.jsonl");
+    for (std::string l; std::getline(st, l);) steps += l.empty() ? 0 : 1;
+  }
+  nlohmann::json j = {{"episode_id", episode_id}, {"task", task}, {"satellite", satellite}, {"mode", mode},
+                      {"condition", condition}, {"success", false}, {"failure", named.failure}, {"detail", named.detail},
+                      {"verdict_source", "launcher"}, {"steps", steps}};
+  if (referee.is_object()) j["referee_verdict"] = referee;
+  std::string err;
+  if (!files::write_atomic((out / "summary.json").string(), j.dump(2) + "\n", &err))
+    std::fprintf(stderr, "spacemind run: cannot write summary.json: %s\n", err.c_str());
+}
+
+}  // namespace
+
 int cmd_run(const std::multimap<std::string, std::string>& o, const std::string& self_exe) {
   const std::string task = opt(o, "task", "rendezvous-hold-front"), satellite = opt(o, "satellite", "CAPSTONE");
   const std::string mode = opt(o, "mode", "standard"), condition = opt(o, "condition", "C1");
@@ -189,6 +252,11 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
   std::time_t now = std::time(nullptr);
   std::strftime(stamp, sizeof stamp, "%Y%m%d-%H%M%S", std::gmtime(&now));
   const std::string episode_id = opt(o, "episode-id", task + "-" + satellite + "-" + mode + "-" + condition + "-" + stamp);
+  // the id names the episode's folder (runs/<id>/) and every record of it: one safe path component
+  if (const std::string why = paths::name_problem("episode id", episode_id); !why.empty()) {
+    std::fprintf(stderr, "spacemind run: %s\n", why.c_str());
+    return 64;
+  }
   const fs::path out = fs::absolute(opt(o, "out", "runs/" + episode_id));
   std::error_code ec;
   if (fs::exists(out, ec) && !fs::is_empty(out, ec)) {
@@ -378,9 +446,25 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
   if (!launcher_exited) stop_child(child, 30);
 
   print.flush(true);
+  // An abort that the launcher's stop caused (a service died, a required process failed for good)
+  // is that failure's outcome, not the agent's abort.
+  std::optional<EndedWithoutVerdict> stopped_by_failure;
+  if (result && !result->success && result->failure == "aborted") stopped_by_failure = launcher_failure(out);
+  if (stopped_by_failure) {
+    write_launcher_summary(out, *stopped_by_failure, episode_id, task, satellite, mode, condition, true);
+    std::printf("\nOUTCOME: FAILURE - %s (the episode was aborted when the launcher stopped the deployment)\n  %s\n",
+                stopped_by_failure->failure.c_str(), stopped_by_failure->detail.c_str());
+    std::printf("  See %s\n", (out / "launch.log").c_str());
+    return 1;
+  }
   if (!result) {
     const char* why = g_interrupted ? "interrupted" : launcher_exited ? "the deployment stopped before the episode ended" : "timed out";
-    std::printf("\nOUTCOME: no result (%s). See %s\n", why, (out / "launch.log").c_str());
+    // No verdict: the episode folder still gets a summary.json, with a named outcome (why the
+    // deployment ended) instead of the referee's verdict, so that nothing is left unexplained.
+    const EndedWithoutVerdict named = ended_without_verdict(out, launcher_exited, g_interrupted, timeout_s);
+    write_launcher_summary(out, named, episode_id, task, satellite, mode, condition);
+    std::printf("\nOUTCOME: FAILURE - %s (no verdict: %s)\n  %s\n", named.failure.c_str(), why, named.detail.c_str());
+    std::printf("  See %s\n", (out / "launch.log").c_str());
     std::ifstream log(out / "launch.log");
     int shown = 0;
     for (std::string line; std::getline(log, line) && shown < 5;)
@@ -388,6 +472,21 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
     return 1;
   }
   const auto& r = *result;
+  // The verdict came over the bus; its summary.json must be in the folder too. When the referee
+  // could not write it (a full disk, say), try once more from the verdict and say plainly why not.
+  bool summary_missing = false;
+  {
+    std::ifstream in(out / "summary.json");
+    if (!in || nlohmann::json::parse(in, nullptr, false).is_discarded()) {
+      const nlohmann::json j = {{"episode_id", episode_id}, {"task", task}, {"satellite", satellite}, {"mode", mode},
+                                {"condition", condition}, {"success", r.success}, {"failure", r.failure}, {"detail", r.detail},
+                                {"steps", r.steps}, {"verdict_source", "referee (from its verdict on the bus: the referee could not write summary.json)"}};
+      std::string err;
+      summary_missing = !files::write_atomic((out / "summary.json").string(), j.dump(2) + "\n", &err);
+      std::fprintf(stderr, "spacemind run: ERROR: the referee could not write %s%s%s\n", (out / "summary.json").c_str(),
+                   summary_missing ? ", nor could spacemind run: " : "; spacemind run wrote it from the verdict", err.c_str());
+    }
+  }
   std::printf("\nOUTCOME: %s%s%s\n", r.success ? "SUCCESS" : "FAILURE", r.success ? "" : " - ", r.failure.c_str());
   std::printf("  %s\n", r.detail.c_str());
   std::printf("  steps %u | final surface distance %s m | delta-v %s %s", r.steps, fixed(r.final_surface_distance_m, 2).c_str(),
@@ -396,6 +495,7 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
   std::printf("\n");
   if (evolving) std::fputs(mutation_line.empty() ? "  learned: no reflection arrived within 120 s of the verdict\n" : mutation_line.c_str(), stdout);
   std::printf("  episode folder: %s (summary.json, steps.jsonl, trace/, frames/, sim-truth.jsonl, launch.log)\n", out.c_str());
+  if (summary_missing) return 1;  // the verdict is known, but the episode's record is not whole
   return r.success ? 0 : 3;
 }
 

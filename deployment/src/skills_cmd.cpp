@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "spacemind/evolution/store.hpp"
+#include "spacemind/safe_name.hpp"
 
 namespace sm::cli {
 
@@ -90,6 +91,10 @@ int cmd_skills(const std::vector<std::string>& pos, const std::multimap<std::str
     return 0;
   }
   if (name.empty()) return usage();
+  if (const std::string why = paths::name_problem("skill name", name); !why.empty()) {
+    std::fprintf(stderr, "spacemind skills: %s\n", why.c_str());
+    return 64;
+  }
   const auto versions = store.versions(name);
   if (versions.empty()) {
     std::fprintf(stderr, "spacemind skills: no learned skill '%s' in %s\n", name.c_str(), ws.c_str());

@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <map>
 #include <cmath>
 #include <limits>
 #include <regex>
@@ -67,10 +68,12 @@ class RedisGateway : public Component {
          {"redis_disconnected", ::sm::Severity::SEVERITY_WARNING, "the connection was lost; reconnecting"},
          {"payload_rejected", ::sm::Severity::SEVERITY_WARNING, "a payload broke the contract (the message says how); at most once a second per complaint"},
          {"command_not_delivered", ::sm::Severity::SEVERITY_ERROR, "a motion or exposure command could not be published to Redis"},
+         {"command_duplicate", ::sm::Severity::SEVERITY_WARNING, "a command sent again (control's resend) that the backend already got: not forwarded"},
          {"stop_forwarded", ::sm::Severity::SEVERITY_WARNING, "an e-stop went to the backend (with the time it took from control)"},
          {"stop_released", ::sm::Severity::SEVERITY_INFO, "the e-stop's release went to the backend"}},
         {{"images_published", "", ""}, {"segmentations_published", "", ""}, {"lidar_published", "", ""}, {"truth_published", "", ""},
          {"payloads_rejected", "", "payloads that broke the contract"}, {"commands_forwarded", "", "commands published to Redis"},
+         {"commands_duplicate", "", "commands already forwarded (by this or an earlier instance): dropped"},
          {"commands_lost", "", "commands that could not be"}, {"stale_images", "", "frames older than the last one"},
          {"images_recovered", "", "frames taken from latest_image_data (bootstrap, or a lost topic.img)"},
          {"scene_resets", "", "warm episodes: scenes the backend reset"}, {"stale_segmentations", "", ""}, {"stale_lidar", "", ""}, {"stale_truth", "", ""},
@@ -95,14 +98,15 @@ class RedisGateway : public Component {
     propulsion_ = advertise<::sm::PropulsionReport>(topics::kPropulsion);
     pose_change_ = subscribe<::sm::PoseChange>(topics::kPoseChange, [this](const auto& c) {
       ct::PoseChange m{c.dx(), c.dy(), c.dz(), c.dpitch(), c.droll(), c.dyaw(), std::to_string(c.header().stamp_ns())};
-      send(ct::kPoseChangeChannel, ct::pose_change_message(m), c.command_id());
+      send(ct::kPoseChangeChannel, ct::pose_change_message(m), c.command_id(), m.timestamp);
     });
     pose_ = subscribe<::sm::AbsolutePose>(topics::kAbsolutePose, [this](const auto& c) {
       ct::AbsolutePose m{c.x(), c.y(), c.z(), c.pitch(), c.roll(), c.yaw(), std::to_string(c.header().stamp_ns())};
-      send(ct::kPoseChannel, ct::pose_message(m), c.command_id());
+      send(ct::kPoseChannel, ct::pose_message(m), c.command_id(), m.timestamp);
     });
     exposure_ = subscribe<::sm::Exposure>(topics::kExposure, [this](const auto& c) {
-      send(ct::kExposureChannel, ct::exposure_message(c.exposure_ev(), std::to_string(c.header().stamp_ns())), c.command_id());
+      send(ct::kExposureChannel, ct::exposure_message(c.exposure_ev(), std::to_string(c.header().stamp_ns())), c.command_id(),
+           std::to_string(c.header().stamp_ns()));
     });
     // control's e-stop: on to the backend at once (control's stamp is this host's clock)
     stop_ = subscribe<::sm::MotionStop>(topics::kMotionStop, [this](const ::sm::MotionStop& m) {
@@ -162,12 +166,31 @@ class RedisGateway : public Component {
   }
 
   // ------------------------------------------------------------------ DDS -> Redis (executor thread)
-  void send(const char* channel, const std::string& payload, std::uint64_t command_id) {
+  // once: a command's stamp (unique per command; a resend keeps it). It is forwarded only if it is
+  // not the last one forwarded on its channel, by this instance or an earlier one (the stamp is
+  // kept in Redis, set in the same script as the PUBLISH): a restarted gateway never makes a motion
+  // twice. A Redis without scripting gets a plain PUBLISH (this instance's memory still dedupes).
+  void send(const char* channel, const std::string& payload, std::uint64_t command_id, std::string once = "") {
     std::string err;
+    if (once == "0") once.clear();  // no stamp: nothing to tell a resend by
+    if (!once.empty() && last_sent_[channel] == once) return duplicate(channel, command_id);
+    static const char* kOnce =
+        "if redis.call('GET', KEYS[1]) == ARGV[2] then return -1 end "
+        "redis.call('SET', KEYS[1], ARGV[2]) return redis.call('PUBLISH', ARGV[1], ARGV[3])";
     for (int attempt = 0; attempt < 2; ++attempt) {
       if (!cmd_.connected() && !cmd_.connect(opts_, &err)) continue;
-      auto r = cmd_.command({"PUBLISH", channel, payload}, &err);
+      std::optional<redis::Reply> r;
+      if (!once.empty() && scripting_) {
+        r = cmd_.command({"EVAL", kOnce, "1", prefix_ + "spacemind:gateway:last_forwarded:" + channel, channel, once, payload}, &err);
+        if (r && r->type == redis::Reply::Type::Error) {
+          scripting_ = false;  // no scripting here: plain PUBLISH from now on
+          r = std::nullopt;
+        }
+      }
+      if (!r) r = cmd_.command({"PUBLISH", channel, payload}, &err);
       if (r && r->type != redis::Reply::Type::Error) {
+        if (!once.empty()) last_sent_[channel] = once;
+        if (r->type == redis::Reply::Type::Integer && r->integer == -1) return duplicate(channel, command_id);
         count("commands_forwarded");
         return;
       }
@@ -176,6 +199,12 @@ class RedisGateway : public Component {
     count("commands_lost");
     emit_event(::sm::Severity::SEVERITY_ERROR, "command_not_delivered",
                std::string("command ") + std::to_string(command_id) + " for " + channel + " not delivered: " + err);
+  }
+
+  void duplicate(const char* channel, std::uint64_t command_id) {
+    count("commands_duplicate");
+    emit_event(::sm::Severity::SEVERITY_WARNING, "command_duplicate",
+               "command " + std::to_string(command_id) + " for " + channel + " was already forwarded: not sent again");
   }
 
   // ------------------------------------------------------------------ Redis -> DDS (reader thread)
@@ -379,6 +408,8 @@ class RedisGateway : public Component {
   redis::Options opts_;
   std::string prefix_;
   redis::Client cmd_;  // executor thread only
+  std::map<std::string, std::string> last_sent_;  // per channel: the stamp of the last command forwarded (executor thread)
+  bool scripting_ = true;  // the Redis runs EVAL (else plain PUBLISH)
   std::uint64_t resets_ = 0;
   std::atomic<bool> running_{false};
   std::thread reader_;

@@ -95,7 +95,24 @@ struct WebServer::Impl {
     return origin == "http://127.0.0.1:" + p || origin == "http://localhost:" + p || origin == "http://" + options.bind + ":" + p;
   }
 
+  // DNS rebinding: a page of another site whose name was made to resolve to 127.0.0.1 reaches us
+  // as "same origin", with its own name in Host; the reads are open, so the Host must be ours.
+  bool own_host(const httplib::Request& req) const {
+    if (!req.has_header("Host")) return true;  // HTTP/1.0 clients; a browser always sends it
+    if (options.bind == "0.0.0.0" || options.bind == "::") return true;  // served under names we cannot know
+    const std::string host = req.get_header_value("Host"), p = ":" + std::to_string(port);
+    const std::string bind = options.bind.find(':') != std::string::npos ? "[" + options.bind + "]" : options.bind;
+    for (const std::string& h : {std::string("127.0.0.1"), std::string("localhost"), std::string("[::1]"), bind})
+      if (host == h + p || host == h) return true;
+    return false;
+  }
+
   void routes() {
+    server.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
+      if (own_host(req)) return httplib::Server::HandlerResponse::Unhandled;
+      send_json(res, 403, {{"error", "Host '" + req.get_header_value("Host") + "' is not this console"}});
+      return httplib::Server::HandlerResponse::Handled;
+    });
     server.Get(R"(/|/index\.html|/assets/.*)", [](const httplib::Request& req, httplib::Response& res) {
       const WebAsset* a = find_web_asset(req.path);
       if (!a) return send_json(res, 404, {{"error", "no such file"}});

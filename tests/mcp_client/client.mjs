@@ -1,6 +1,6 @@
 // The official TypeScript MCP client against SpaceMind's MCP server, over stdio and Streamable HTTP.
 //   node client.mjs stdio <spacemind> <domain>
-//   node client.mjs http <url>
+//   node client.mjs http <url>        (the bearer token, when the server wants one: $SPACEMIND_MCP_TOKEN)
 // Lists tools, calls image_bright, set_position and image_zoom, checks the content types, prints one
 // "PASS ..." / "FAIL ..." line per check and exits non-zero on any failure.
 import { Client } from "@modelcontextprotocol/sdk/client/index.js";
@@ -16,7 +16,9 @@ const check = (ok, what) => {
 
 const transport = mode === "stdio"
   ? new StdioClientTransport({ command: a, args: ["mcp", "--domain", b], stderr: "ignore" })
-  : new StreamableHTTPClientTransport(new URL(a));
+  : new StreamableHTTPClientTransport(new URL(a), process.env.SPACEMIND_MCP_TOKEN
+      ? { requestInit: { headers: { Authorization: `Bearer ${process.env.SPACEMIND_MCP_TOKEN}` } } }
+      : undefined);
 const client = new Client({ name: "spacemind-test-client", version: "1.0.0" });
 try {
   await client.connect(transport);

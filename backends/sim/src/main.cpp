@@ -43,6 +43,7 @@
 #include <sstream>
 #include <thread>
 
+#include "spacemind/atomic_file.hpp"
 #include "spacemind/cli.hpp"
 #include "spacemind/redis/client.hpp"
 #include "spacemind/codec/png.hpp"
@@ -61,6 +62,29 @@ volatile sig_atomic_t g_stop = 0;
 void on_signal(int) { g_stop = 1; }
 
 void log(const char* level, const std::string& text) { std::fprintf(stderr, "%s sm-sim: %s\n", level, text.c_str()); }
+
+// The --truth-log file: each flush() appends the lines written since, whole or not at all (a full
+// disk never leaves a torn line; the failure is logged once per spell).
+class TruthLog {
+ public:
+  explicit TruthLog(std::string path) : path_(std::move(path)) {}
+  TruthLog& operator<<(const std::string& s) { return pending_ += s, *this; }
+  TruthLog& operator<<(const char* s) { return pending_ += s, *this; }
+  void flush() {
+    std::string err;
+    if (!sm::files::append_whole(path_, pending_, false, &err)) {
+      if (!warned_) log("E", "truth log: " + err + " (audit lines are lost while this lasts)");
+      warned_ = true;
+    } else {
+      warned_ = false;
+    }
+    pending_.clear();
+  }
+
+ private:
+  std::string path_, pending_;
+  bool warned_ = false;
+};
 
 std::uint64_t wall_ns() {
   return static_cast<std::uint64_t>(
@@ -317,14 +341,14 @@ class SimProcess {
     truth_log_->flush();
   }
 
-  static std::unique_ptr<std::ofstream> open_truth_log(const Args& a) {
+  static std::unique_ptr<TruthLog> open_truth_log(const Args& a) {
     if (!a.has("truth-log") || a.get("truth-log").empty()) return nullptr;
     std::error_code ec;
     const auto parent = std::filesystem::path(a.get("truth-log")).parent_path();
     if (!parent.empty()) std::filesystem::create_directories(parent, ec);
-    auto log = std::make_unique<std::ofstream>(a.get("truth-log"), std::ios::app);
-    if (!*log) throw std::runtime_error("cannot open --truth-log " + a.get("truth-log"));
-    return log;
+    std::string err;
+    if (!sm::files::append_whole(a.get("truth-log"), "", false, &err)) throw std::runtime_error("cannot open --truth-log: " + err);
+    return std::make_unique<TruthLog>(a.get("truth-log"));
   }
 
   // A scene reset (contract.hpp): the same options as the command line build a new scene; what
@@ -537,7 +561,7 @@ class SimProcess {
 
   Args args_;
   std::unique_ptr<Simulator> sim_;
-  std::unique_ptr<std::ofstream> truth_log_;
+  std::unique_ptr<TruthLog> truth_log_;
   std::string prefix_, flavour_;
   sm::redis::Options redis_;
   sm::redis::Client cmd_, sub_;

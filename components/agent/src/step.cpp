@@ -110,7 +110,17 @@ json report_schema() {
           {"required", {"type", "components", "appearance", "function", "status"}}};
 }
 
-vlm::ChatResponse StepRunner::call(StepResult& r, const vlm::ChatRequest& req, bool with_tools) {
+vlm::ChatResponse StepRunner::call(StepResult& r, const vlm::ChatRequest& given, bool with_tools) {
+  // Memory, tool results and knowledge reach the user text: none of it may forge a skill block or a
+  // chat-template role token (skills::neutralise_prompt_markers). Copied only when something changes.
+  std::optional<vlm::ChatRequest> escaped;
+  for (std::size_t i = 0; i < given.text.size(); ++i) {
+    std::string t = skills::neutralise_prompt_markers(given.text[i]);
+    if (t == given.text[i]) continue;
+    if (!escaped) escaped = given;
+    escaped->text[i] = std::move(t);
+  }
+  const vlm::ChatRequest& req = escaped ? *escaped : given;
   r.prompt_bytes += req.system.size();
   for (const auto& t : req.text) r.prompt_bytes += t.size();
   const auto t0 = std::chrono::steady_clock::now();

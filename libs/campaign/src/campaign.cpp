@@ -15,12 +15,16 @@
 #include "spacemind/cli.hpp"
 #include "spacemind/codec/hash.hpp"
 #include "spacemind/paths.hpp"
+#include "spacemind/safe_name.hpp"
 
 namespace sm::campaign {
 
 namespace fs = std::filesystem;
 
 namespace {
+
+// The most episodes one campaign file may expand to (the paper's campaigns have tens to hundreds).
+constexpr int kMaxEpisodes = 100000;
 
 nlohmann::json read_json(const std::string& file) {
   std::ifstream in(file);
@@ -190,7 +194,25 @@ std::vector<std::string> shipped_names() {
   return out;
 }
 
+namespace {
+std::optional<Campaign> load_file(const std::string& path, const Known& known, std::string* error);
+}  // namespace
+
+// A node of the wrong shape where the loader expects another (a list as a map key, a scalar where a
+// map is indexed) makes yaml-cpp throw: that is a malformed file, said as such, never an exception
+// out of load.
 std::optional<Campaign> load(const std::string& path, const Known& known, std::string* error) {
+  try {
+    return load_file(path, known, error);
+  } catch (const YAML::Exception& e) {
+    if (error) *error = path + (e.mark.line >= 0 ? ":" + std::to_string(e.mark.line + 1) : std::string()) +
+                        ": malformed campaign file: " + e.msg + "\n";
+    return std::nullopt;
+  }
+}
+
+namespace {
+std::optional<Campaign> load_file(const std::string& path, const Known& known, std::string* error) {
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     std::string names;
@@ -226,6 +248,8 @@ std::optional<Campaign> load(const std::string& path, const Known& known, std::s
     }
   }
   c.name = root["name"] ? L.scalar(root["name"], "name") : fs::path(path).stem().string();
+  // the name is the results folder (runs/campaigns/<name>) and the first part of every episode id
+  if (const std::string why = paths::name_problem("campaign name", c.name); !why.empty()) L.error(root["name"] ? root["name"] : root, why);
   c.description = root["description"] ? L.scalar(root["description"], "description") : "";
   c.layout = root["layout"] ? L.scalar(root["layout"], "layout") : "none";
   static const std::vector<std::string> layouts = {"none", "tools", "reasoning", "evolution", "lab", "stress"};
@@ -282,7 +306,9 @@ std::optional<Campaign> load(const std::string& path, const Known& known, std::s
         Group G;
         G.at = g;
         G.name = g["name"] ? L.scalar(g["name"], "groups.name") : "";
-        if (G.name.empty() || safe(G.name) != G.name) L.error(g, "a group needs a name of letters, digits, '.', '_' or '-'");
+        if (G.name.empty() || safe(G.name) != G.name || !paths::is_safe_name(G.name))
+          L.error(g, "a group needs a name of letters, digits, '.', '_' or '-', starting with a letter or a digit (" +
+                         paths::name_problem("group name", G.name) + ")");
         G.args = L.args(g["args"], "groups." + G.name + ".args");
         G.matrix = L.matrix(g["matrix"], "groups." + G.name + ".matrix");
         if (G.matrix.empty()) G.matrix = base_matrix;
@@ -305,7 +331,19 @@ std::optional<Campaign> load(const std::string& path, const Known& known, std::s
   for (const auto& o : overrides)
     for (const auto& [k, v] : o.args) L.check_value(root["overrides"], k, v);
 
+  // Expand only a campaign that is valid so far (an axis without values has nothing to expand) and
+  // of a size that can be run: the count is known before a single episode is made.
+  double total = 0;
   for (const auto& g : groups) {
+    double n = static_cast<double>(std::max(1, g.rounds)) * std::max(1, reps);
+    for (const auto& axis : g.matrix) n *= static_cast<double>(axis.second.size());
+    total += n;
+  }
+  if (total > kMaxEpisodes)
+    L.error(root, "the campaign expands to " + (total < 1e15 ? std::to_string(static_cast<unsigned long long>(total)) : std::string("over 10^15")) + " episodes, more than " +
+                      std::to_string(kMaxEpisodes) + " (fewer axis values, rounds or repetitions)");
+  for (const auto& g : groups) {
+    if (!L.errors.empty()) break;
     // every combination, the first axis slowest
     std::vector<std::size_t> idx(g.matrix.size(), 0);
     const int rounds = std::max(1, g.rounds);
@@ -341,6 +379,11 @@ std::optional<Campaign> load(const std::string& path, const Known& known, std::s
           e.args["seed"] = std::to_string(e.seed);
           e.order = c.episodes.size();
           if (!keys.insert(e.key).second) L.error(g.at, "two episodes get the key '" + e.key + "' (vary an axis or name the groups apart)");
+          // the key is the episode's folder (<out>/episodes/<key>) and, after "<campaign>.", its id
+          if (std::string why = paths::name_problem("episode key", e.key); !why.empty())
+            L.error(g.at, why + " (it comes from the group's name and its matrix values)");
+          else if (why = paths::name_problem("episode id", c.name + "." + e.key); !why.empty() && paths::is_safe_name(c.name))
+            L.error(g.at, why);
           c.episodes.push_back(std::move(e));
         }
       std::size_t i = g.matrix.size();
@@ -353,7 +396,7 @@ std::optional<Campaign> load(const std::string& path, const Known& known, std::s
       if (g.matrix.empty()) more = false;
     }
   }
-  if (c.episodes.empty()) L.error(root, "the campaign has no episodes (give a matrix or groups)");
+  if (c.episodes.empty() && L.errors.empty()) L.error(root, "the campaign has no episodes (give a matrix or groups)");
   if (!L.errors.empty()) {
     if (error) {
       error->clear();
@@ -363,5 +406,6 @@ std::optional<Campaign> load(const std::string& path, const Known& known, std::s
   }
   return c;
 }
+}  // namespace
 
 }  // namespace sm::campaign

@@ -390,7 +390,11 @@ Report make_report(const nlohmann::json& meta, const std::vector<Row>& rows, con
       auto k = std::make_tuple(r.group, arg(r, "task"), arg(r, "mode"));
       if (std::find(keys.begin(), keys.end(), k) == keys.end()) keys.push_back(k);
     }
-    for (const auto& [g, task, mode] : keys) {
+    for (const auto& key : keys) {
+      // named references, not structured bindings: a lambda may not capture those before C++20 (clang)
+      const std::string& g = std::get<0>(key);
+      const std::string& task = std::get<1>(key);
+      const std::string& mode = std::get<2>(key);
       Cell c = cell(rows, [&](const Row& r) { return r.group == g && arg(r, "task") == task && arg(r, "mode") == mode; });
       std::size_t rp = 0, rn = 0;
       double rs = 0;

@@ -39,6 +39,12 @@ bool decode(std::string_view t, Out& out, std::string* error) {
       v[k] = table[c];
     }
     const std::uint32_t x = (v[0] << 18) | (v[1] << 12) | (v[2] << 6) | v[3];
+    // The bits below the last byte must be zero (RFC 4648 3.5): else two texts decode to the same
+    // bytes, and a corrupted last character goes unnoticed.
+    if ((pad == 2 && (x & 0xFFFF) != 0) || (pad == 1 && (x & 0xFF) != 0)) {
+      if (error) *error = "base64 character at offset " + std::to_string(i + 3 - pad) + " has padding bits set (not a canonical encoding)";
+      return false;
+    }
     out[o++] = static_cast<typename Out::value_type>(x >> 16);
     if (pad < 2) out[o++] = static_cast<typename Out::value_type>(x >> 8);
     if (pad < 1) out[o++] = static_cast<typename Out::value_type>(x);

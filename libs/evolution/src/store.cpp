@@ -19,6 +19,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "spacemind/atomic_file.hpp"
+#include "spacemind/safe_name.hpp"
 #include "text.hpp"
 
 namespace sm::evolution {
@@ -165,6 +166,7 @@ std::vector<std::string> LearnedStore::roots() const {
 }
 
 int LearnedStore::current_version(const std::string& name, bool* rewrite) const {
+  if (!paths::is_safe_name(name)) return 0;
   for (const bool rw : {false, true}) {
     const fs::path f = fs::path(dir_) / (rw ? "active_skills" : "learned_skills") / name / "SKILL.md";
     if (!fs::exists(f)) continue;
@@ -180,6 +182,7 @@ int LearnedStore::current_version(const std::string& name, bool* rewrite) const 
 
 std::vector<int> LearnedStore::versions(const std::string& name) const {
   std::vector<int> v;
+  if (!paths::is_safe_name(name)) return v;  // never list a folder outside history/
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(fs::path(dir_) / "history" / name, ec)) {
     const std::string f = e.path().filename().string();
@@ -190,6 +193,7 @@ std::vector<int> LearnedStore::versions(const std::string& name) const {
 }
 
 std::optional<std::string> LearnedStore::version_text(const std::string& name, int version) const {
+  if (!paths::is_safe_name(name)) return std::nullopt;
   const fs::path f = fs::path(dir_) / "history" / name / ("v" + std::to_string(version) + ".md");
   if (!fs::exists(f)) return std::nullopt;
   return read(f);
@@ -197,6 +201,11 @@ std::optional<std::string> LearnedStore::version_text(const std::string& name, i
 
 // History first, then the current file: a crash between the two leaves the previous version current.
 std::string LearnedStore::write_version(const std::string& name, bool rewrite, const std::string& text, int version, std::string* error) {
+  // the model names its skills: the name is one folder under the workspace, or nothing is written
+  if (const std::string why = paths::name_problem("learned skill name", name); !why.empty()) {
+    *error = why;
+    return "";
+  }
   try {
     skills::parse_skill(text, name + "/SKILL.md", name);  // never write what the skill loader would refuse
   } catch (const std::exception& e) {
@@ -227,7 +236,11 @@ json LearnedStore::apply(const Mutation& proposed, const GateVerdict& v, const s
                 {"verdict", {{"accepted", v.accepted}, {"code", v.code}, {"reason", v.reason}, {"similar_to", v.similar_to}, {"similarity", v.similarity}}},
                 {"base_snapshot_id", base_snapshot_}};
   const Mutation& m = v.final;
-  if (v.accepted && m.decision_type != "no_change") {
+  if (v.accepted && m.decision_type != "no_change" && !paths::is_safe_name(m.target_skill)) {
+    entry["verdict"]["accepted"] = false;
+    entry["verdict"]["code"] = "bad_name";
+    entry["verdict"]["reason"] = paths::name_problem("learned skill name", m.target_skill);
+  } else if (v.accepted && m.decision_type != "no_change") {
     entry["applied"] = m.to_json();
     bool rw = false;
     const int before = current_version(m.target_skill, &rw);
@@ -342,6 +355,10 @@ std::vector<std::pair<std::string, std::string>> LearnedStore::auto_disable(cons
 }
 
 bool LearnedStore::disable(const std::string& name, const std::string& why, std::string* error, const std::string& origin) {
+  if (const std::string bad = paths::name_problem("learned skill name", name); !bad.empty()) {
+    *error = bad;
+    return false;
+  }
   Mutation m;
   m.decision_type = "disable";
   m.target_skill = name;
@@ -365,6 +382,10 @@ bool LearnedStore::disable(const std::string& name, const std::string& why, std:
 }
 
 bool LearnedStore::revert(const std::string& name, int version, std::string* error) {
+  if (const std::string bad = paths::name_problem("learned skill name", name); !bad.empty()) {
+    *error = bad;
+    return false;
+  }
   WriteLock lock(dir_);
   auto text = version_text(name, version);
   if (!text) {

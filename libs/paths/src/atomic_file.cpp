@@ -1,6 +1,7 @@
 #include "spacemind/atomic_file.hpp"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -51,6 +52,41 @@ bool write_atomic(const std::string& path, std::string_view bytes, std::string* 
     errno = saved;
     return fail("cannot rename " + tmp + " to " + path);
   }
+  return true;
+}
+
+bool append_whole(const std::string& path, std::string_view record, bool sync, std::string* error) {
+  auto fail = [&](const std::string& what, int err) {
+    if (error) *error = what + ": " + std::strerror(err);
+    errno = err;
+    return false;
+  };
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (fd < 0) return fail("cannot open " + path, errno);
+  struct stat st {};
+  const off_t before = ::fstat(fd, &st) == 0 ? st.st_size : -1;
+  std::size_t off = 0;
+  int err = 0;
+  while (off < record.size()) {
+    const ssize_t w = ::write(fd, record.data() + off, record.size() - off);
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0) {
+      err = w < 0 ? errno : ENOSPC;
+      break;
+    }
+    off += static_cast<std::size_t>(w);
+  }
+  if (!err && sync && ::fsync(fd) != 0) err = errno;
+  if (err) {
+    // cut the partial record back off (only if nobody appended after it meanwhile)
+    if (before >= 0 && ::fstat(fd, &st) == 0 && st.st_size == before + static_cast<off_t>(off)) {
+      const int cut = ::ftruncate(fd, before);
+      (void)cut;
+    }
+    ::close(fd);
+    return fail("cannot append to " + path + (off ? " (the partial record was cut back off)" : ""), err);
+  }
+  if (::close(fd) != 0) return fail("cannot close " + path, errno);
   return true;
 }
 

@@ -200,6 +200,25 @@ std::string compact_learned(const Skill& s) {
   return out;
 }
 
+std::string neutralise_prompt_markers(std::string text) {
+  std::string out;
+  out.reserve(text.size());
+  for (std::size_t i = 0; i < text.size();) {
+    if (text[i] == '=') {
+      std::size_t j = i;
+      while (j < text.size() && text[j] == '=') ++j;
+      out.append(std::min<std::size_t>(j - i, 4), '=');
+      i = j;
+    } else if (text[i] == '<' && i + 1 < text.size() && text[i + 1] == '|') {
+      out += "< |";
+      i += 2;
+    } else {
+      out += text[i++];
+    }
+  }
+  return out;
+}
+
 std::string assemble_system_prompt(const std::vector<const Skill*>& skills) {
   std::string names;
   for (const Skill* s : skills) names += (names.empty() ? "" : ", ") + s->name;
@@ -209,14 +228,20 @@ std::string assemble_system_prompt(const std::vector<const Skill*>& skills) {
       "Activated skills: " + names + "\n";
   for (const Skill* s : skills) {
     out += "\n===== BEGIN SKILL " + s->name + " =====\n";
-    out += "Skill: " + s->name + "\nDescription: " + s->description + "\n";
-    if (!s->compatibility.empty()) out += "Compatibility: " + s->compatibility + "\n";
+    // a header field is one line: a description cannot add header lines of its own
+    auto field = [](std::string v) {
+      for (char& c : v)
+        if (c == '\n' || c == '\r') c = ' ';
+      return neutralise_prompt_markers(std::move(v));
+    };
+    out += "Skill: " + s->name + "\nDescription: " + field(s->description) + "\n";
+    if (!s->compatibility.empty()) out += "Compatibility: " + field(s->compatibility) + "\n";
     if (s->source != "base") {
-      out += "Source: " + s->source + "\n";
-      if (!s->parent_skill.empty()) out += "Parent Skill: " + s->parent_skill + "\n";
-      if (!s->trigger_condition.empty()) out += "Trigger Condition: " + s->trigger_condition + "\n";
+      out += "Source: " + field(s->source) + "\n";
+      if (!s->parent_skill.empty()) out += "Parent Skill: " + field(s->parent_skill) + "\n";
+      if (!s->trigger_condition.empty()) out += "Trigger Condition: " + field(s->trigger_condition) + "\n";
     }
-    std::string body = s->source == "base" ? s->body : compact_learned(*s);
+    std::string body = neutralise_prompt_markers(s->source == "base" ? s->body : compact_learned(*s));
     while (!body.empty() && (body.front() == '\n' || body.front() == '\r')) body.erase(body.begin());
     while (!body.empty() && (body.back() == '\n' || body.back() == '\r' || body.back() == ' ')) body.pop_back();
     out += "\n" + body + "\n";

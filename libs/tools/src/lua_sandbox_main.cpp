@@ -59,8 +59,16 @@ int main(int argc, char**) {
   // heap plus room for the program itself, no new files or processes, no core dump.
   const rlim_t cpu_s = static_cast<rlim_t>(lim.wall.count() / 1000 + 2);
   limit(RLIMIT_CPU, cpu_s, cpu_s + 1);
+#if !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
   limit(RLIMIT_AS, static_cast<rlim_t>(lim.memory_bytes) + (256u << 20), static_cast<rlim_t>(lim.memory_bytes) + (256u << 20));
   limit(RLIMIT_NOFILE, 3, 3);
+#else
+  // A sanitizer build (scripts/sanitize.sh): ASan and TSan reserve terabytes of shadow address
+  // space (the Lua allocator's own cap, memory_bytes, still holds), and the sanitizer runtime needs
+  // descriptors of its own (UBSan's vptr check probes memory through a pipe, LeakSanitizer reads
+  // /proc/self/maps at exit). The script still gets no io/os library and every other descriptor is closed.
+  limit(RLIMIT_NOFILE, 16, 16);
+#endif
   limit(RLIMIT_NPROC, 0, 0);
   limit(RLIMIT_FSIZE, 8u << 20, 8u << 20);  // stdout may be a file when run by hand
   limit(RLIMIT_CORE, 0, 0);

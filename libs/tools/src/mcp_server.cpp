@@ -1,4 +1,5 @@
 #include "spacemind/tools/mcp_server.hpp"
+#include "spacemind/tools/tool_registry.hpp"
 
 #include <httplib.h>
 
@@ -22,10 +23,24 @@ json rpc_error(const json& id, int code, const std::string& message) {
 json rpc_result(const json& id, json result) { return {{"jsonrpc", "2.0"}, {"id", id}, {"result", std::move(result)}}; }
 }  // namespace
 
-std::optional<json> McpSession::handle_text(const std::string& text) {
+std::optional<json> parse_message(const std::string& text, json* error) {
+  if (json_nested_deeper_than(text, kMaxMessageDepth)) {  // json recurses per level: refused before parsing
+    *error = rpc_error(nullptr, -32600, "invalid request: nested deeper than " + std::to_string(kMaxMessageDepth) + " levels");
+    return std::nullopt;
+  }
   json msg = json::parse(text, nullptr, false);
-  if (msg.is_discarded()) return rpc_error(nullptr, -32700, "parse error: not valid JSON");
-  return handle(msg);
+  if (msg.is_discarded()) {
+    *error = rpc_error(nullptr, -32700, "parse error: not valid JSON");
+    return std::nullopt;
+  }
+  return msg;
+}
+
+std::optional<json> McpSession::handle_text(const std::string& text) {
+  json error;
+  auto msg = parse_message(text, &error);
+  if (!msg) return error;
+  return handle(*msg);
 }
 
 std::optional<json> McpSession::handle(const json& msg) {
@@ -96,11 +111,14 @@ int serve_stdio(ToolEndpoint endpoint) {
 }
 
 namespace {
-bool local_origin(const std::string& origin) {
-  for (const char* p : {"http://localhost", "https://localhost", "http://127.0.0.1", "https://127.0.0.1", "http://[::1]", "https://[::1]"}) {
-    const std::string prefix = p;
-    if (origin == prefix || origin.rfind(prefix + ":", 0) == 0 || origin.rfind(prefix + "/", 0) == 0) return true;
-  }
+// The server's own origins: http (we serve no TLS) on our port, by the loopback names or the bind
+// address. Another local port is another site (a page served by some other local program), so it
+// is refused like any foreign origin; --allow-origin style exceptions go in allowed_origins.
+bool own_origin(const std::string& origin, const HttpOptions& o) {
+  const std::string port = ":" + std::to_string(o.port);
+  const std::string bind = o.bind.find(':') != std::string::npos ? "[" + o.bind + "]" : o.bind;
+  for (const std::string& host : {std::string("127.0.0.1"), std::string("localhost"), std::string("[::1]"), bind})
+    if (origin == "http://" + host + port) return true;
   return false;
 }
 // 128 bits from the kernel's generator: a session id is a capability, so it must not be guessable
@@ -181,7 +199,7 @@ int serve_http(ToolEndpoint endpoint, const HttpOptions& o, const std::function<
   auto admitted = [&](const httplib::Request& req, httplib::Response& res) {
     if (req.has_header("Origin")) {
       const std::string origin = req.get_header_value("Origin");
-      bool ok = local_origin(origin);
+      bool ok = own_origin(origin, o);
       for (const auto& a : o.allowed_origins) ok = ok || origin == a;
       if (!ok) return refuse(res, 403, "origin '" + origin + "' is not allowed"), false;
     }
@@ -191,13 +209,24 @@ int serve_http(ToolEndpoint endpoint, const HttpOptions& o, const std::function<
     }
     return true;
   };
+  // Commanding needs a token even on loopback (any local process can reach the port): without
+  // --token, tools/call takes one drawn here and printed once; initialize, tools/list, ping and
+  // DELETE stay open there (they read, and the official conformance suite sends no token).
+  const std::string call_token = o.bearer_token.empty() ? new_session_id() + new_session_id() : o.bearer_token;
   server.Post("/mcp", [&](const httplib::Request& req, httplib::Response& res) {
     if (!admitted(req, res)) return;
-    json msg = json::parse(req.body, nullptr, false);
-    if (msg.is_discarded()) {
+    json parse_error;
+    auto parsed = parse_message(req.body, &parse_error);
+    if (!parsed) {
       res.status = 400;
-      res.set_content(rpc_error(nullptr, -32700, "parse error: not valid JSON").dump(), "application/json");
+      res.set_content(parse_error.dump(), "application/json");
       return;
+    }
+    json msg = std::move(*parsed);
+    const bool commands = msg.is_object() && msg.contains("method") && msg["method"] == "tools/call";
+    if (commands && !tokens_equal(req.get_header_value("Authorization"), "Bearer " + call_token)) {
+      res.set_header("WWW-Authenticate", "Bearer");
+      return refuse(res, 401, "tools/call needs the bearer token (--token, SPACEMIND_MCP_TOKEN, or the one printed at start)");
     }
     const bool is_init = msg.is_object() && msg.value("method", "") == "initialize";
     std::shared_ptr<McpSession> session;
@@ -257,6 +286,7 @@ int serve_http(ToolEndpoint endpoint, const HttpOptions& o, const std::function<
     return 1;
   }
   std::fprintf(stderr, "MCP Streamable HTTP on http://%s:%d/mcp\n", o.bind.c_str(), o.port);
+  if (o.bearer_token.empty()) std::fprintf(stderr, "MCP tools/call token: %s (header Authorization: Bearer <token>)\n", call_token.c_str());
   std::thread watcher([&] {
     while (!stop()) std::this_thread::sleep_for(std::chrono::milliseconds(100));  // polls the stop flag set by a signal
     server.stop();

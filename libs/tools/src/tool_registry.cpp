@@ -216,4 +216,23 @@ std::string not_allowed_message(const std::string& tool, const ToolProfile& prof
   return "Tool '" + tool + "' is not allowed by tool profile '" + profile.name + "'. Allowed: " + allowed + ".";
 }
 
+bool json_nested_deeper_than(const std::string& text, int limit) {
+  int depth = 0;
+  bool in_string = false, escaped = false;
+  for (const char c : text) {
+    if (in_string) {
+      if (escaped) escaped = false;
+      else if (c == '\\') escaped = true;
+      else if (c == '"') in_string = false;
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > limit) return true;
+    } else if (c == ']' || c == '}') {
+      --depth;
+    }
+  }
+  return false;
+}
+
 }  // namespace sm::tools

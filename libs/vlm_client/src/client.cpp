@@ -11,6 +11,8 @@
 #include <thread>
 
 #include "spacemind/codec/base64.hpp"
+#include "spacemind/tools/tool_registry.hpp"
+#include "spacemind/vlm/json_text.hpp"
 
 namespace sm::vlm {
 
@@ -203,6 +205,10 @@ ChatResponse Client::attempt(const std::string& body, long& status, std::string&
   if (status != 200) {
     r.error = "HTTP " + std::to_string(status) + ": " + response.substr(0, 300);
     retryable = status == 408 || status == 429 || status >= 500;
+    return r;
+  }
+  if (tools::json_nested_deeper_than(response, kMaxJsonDepth)) {  // json recurses per level: refused unparsed
+    r.error = "the server's reply nests JSON deeper than " + std::to_string(kMaxJsonDepth) + " levels";
     return r;
   }
   json j = json::parse(response, nullptr, false);

@@ -1,5 +1,7 @@
 #include "spacemind/vlm/json_text.hpp"
 
+#include "spacemind/tools/tool_registry.hpp"
+
 #include <cctype>
 
 namespace sm::vlm {
@@ -57,6 +59,7 @@ std::string repair_json_text(const std::string& s) {
 }
 
 std::optional<json> parse_lenient(const std::string& text) {
+  if (tools::json_nested_deeper_than(text, kMaxJsonDepth)) return std::nullopt;  // json recurses per level
   json j = json::parse(text, nullptr, false);
   if (!j.is_discarded()) return j;
   j = json::parse(repair_json_text(text), nullptr, false);

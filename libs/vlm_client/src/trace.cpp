@@ -3,13 +3,18 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <atomic>
+#include <cstdio>
 #include <filesystem>
 
+#include "spacemind/atomic_file.hpp"
 #include "spacemind/codec/hash.hpp"
 
 namespace sm::vlm {
 
 namespace fs = std::filesystem;
+
+std::atomic<bool> g_trace_warned{false};  // one message per spell of failed appends
 
 
 TraceWriter::TraceWriter(std::string dir) : dir_(std::move(dir)) {
@@ -46,11 +51,15 @@ std::string TraceWriter::store_image(const Image& image) {
 void TraceWriter::append(const json& line) {
   std::string s = line.dump(-1, ' ', false, json::error_handler_t::replace) + "\n";
   std::lock_guard<std::mutex> lock(mu_);
-  int fd = ::open(file_.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
-  if (fd < 0) return;
-  ssize_t w = ::write(fd, s.data(), s.size());  // one write: lines never interleave or tear
-  (void)w;
-  ::close(fd);  // no fsync per line (it cost up to 40 ms): a crash can lose the tail, never earlier lines
+  // one O_APPEND write per line: lines never interleave; on a full disk the partial line is cut back
+  // off, so the file never ends torn. No fsync per line (it cost up to 40 ms): a crash can lose the
+  // tail, never earlier lines.
+  std::string err;
+  if (!files::append_whole(file_, s, false, &err)) {
+    if (!g_trace_warned.exchange(true)) std::fprintf(stderr, "trace: %s (later trace lines are lost while this lasts)\n", err.c_str());
+  } else {
+    g_trace_warned = false;
+  }
 }
 
 }  // namespace sm::vlm

@@ -46,9 +46,19 @@ class ManifestError : public std::runtime_error {
 Manifest load_manifest(const std::string& path, const std::vector<Skill>& catalogue, const std::vector<std::string>& tool_profiles);
 std::string default_manifest_file();
 
+// The prompt's structure is the skill blocks' delimiter lines ("===== BEGIN SKILL n =====" and
+// "===== END SKILL n =====") and the chat roles, which travel as separate JSON messages. Text that
+// did not come from our own code (a learned skill the model wrote, tool results, memory, knowledge)
+// goes through this before it is placed in a prompt: every run of five or more '=' becomes "====",
+// so no text can close or open a skill block, and "<|" (how Qwen's, Llama's and most chat templates
+// spell their role tokens, e.g. <|im_start|>system) becomes "< |", so it stays text when a server
+// renders the template. Escaped, not refused: the rest of the text still reaches the model.
+std::string neutralise_prompt_markers(std::string text);
+
 // The system prompt for one role: always-on, then routed task and helpers, then mode skills, then
 // learned skills; duplicates dropped, order kept; each in a delimited block. Byte-identical for the
-// same inputs (it is built once per episode so prefix caching works).
+// same inputs (it is built once per episode so prefix caching works). Every skill's text (base or
+// learned) goes through neutralise_prompt_markers: only the delimiters written here are delimiters.
 std::string assemble_system_prompt(const std::vector<const Skill*>& skills);
 // The compact prompt form of a learned skill: Intent, Trigger (or trigger_condition), Rule, Constraints.
 std::string compact_learned(const Skill& skill);

@@ -20,12 +20,20 @@ using ToolEndpoint = std::function<json(const json& request, bool* protocol_erro
 
 inline const char* const kSupportedProtocolVersions[] = {"2025-11-25", "2025-06-18", "2025-03-26"};
 
+// The deepest nesting of arrays and objects a message may have (MCP messages have a handful of
+// levels; deeper ones are refused before parsing: the json value recurses per level).
+inline constexpr int kMaxMessageDepth = 64;
+// A message's text parsed, or nullopt and *error the JSON-RPC error response (-32700 not JSON,
+// -32600 nested deeper than kMaxMessageDepth).
+std::optional<json> parse_message(const std::string& text, json* error);
+
 class McpSession {
  public:
   explicit McpSession(ToolEndpoint endpoint) : endpoint_(std::move(endpoint)) {}
   // One JSON-RPC message in, the response out (nullopt for notifications and responses).
   std::optional<json> handle(const json& message);
-  // For a raw text line or body: parse errors become a -32700 response.
+  // For a raw text line or body: parse errors become a -32700 response, nesting deeper than
+  // kMaxMessageDepth a -32600 one.
   std::optional<json> handle_text(const std::string& text);
   const std::string& protocol_version() const { return protocol_version_; }
   bool initialized() const { return !protocol_version_.empty(); }
@@ -41,8 +49,9 @@ int serve_stdio(ToolEndpoint endpoint);
 struct HttpOptions {
   std::string bind = "127.0.0.1";
   int port = 8050;
-  std::string bearer_token;                 // empty: no authentication (loopback binds only)
-  std::vector<std::string> allowed_origins; // besides localhost / 127.0.0.1 origins
+  std::string bearer_token;                 // every request needs it; empty (loopback binds only): reads are
+                                            // open and tools/call needs a token drawn at start and printed
+  std::vector<std::string> allowed_origins; // besides our own (http://127.0.0.1|localhost|[::1]|<bind>:<port>)
   int max_sessions = 64;                    // at the bound, initialize drops the least recently used
   double session_idle_s = 1800;             // a session unused this long is gone (404: initialize again)
 };

@@ -43,6 +43,11 @@ struct ToolSpec {
 // "argument 'dx' must be a number, got \"far\"". Defaults from the schema are filled into *filled.
 std::string validate_arguments(const json& schema, const json& arguments, json* filled);
 
+// Whether a JSON text nests arrays and objects deeper than limit (brackets inside strings do not
+// count). A json value copies, prints and frees itself recursively, one stack frame per level: text
+// from outside (an MCP message, a model's reply) is checked with this before it is parsed.
+bool json_nested_deeper_than(const std::string& text, int limit);
+
 class ToolRegistry {
  public:
   void add(ToolSpec spec);  // throws std::logic_error on a duplicate name

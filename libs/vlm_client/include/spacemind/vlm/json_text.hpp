@@ -18,7 +18,12 @@ using nlohmann::json;
 // unchanged when there is nothing to repair.
 std::string repair_json_text(const std::string& text);
 
-// Parses text as JSON, first as is, then repaired. nullopt when neither parses.
+// The deepest nesting of arrays and objects taken from a model (its reply, the tool-call arguments
+// in it): deeper text is refused unparsed, since a json value recurses once per level.
+inline constexpr int kMaxJsonDepth = 128;
+
+// Parses text as JSON, first as is, then repaired. nullopt when neither parses or it nests deeper
+// than kMaxJsonDepth.
 std::optional<json> parse_lenient(const std::string& text);
 
 // Candidate JSON texts in a model reply, best first: the whole reply, each ```json fenced block,

@@ -1,0 +1,3 @@
+name: many
+matrix: {satellite: [CAPSTONE, IBEX, BioSentinel, New_Horizons, Huygens]}
+repetitions: 12

@@ -1,0 +1,1 @@
+local t = {} for i = 1, 200 do t[i] = (i * 37) % 101 end table.sort(t, function(a, b) return a > b end) return t[1], t[200]

@@ -1,0 +1,2 @@
+local r = 10
+return 2 * r * math.tan(math.rad(25))

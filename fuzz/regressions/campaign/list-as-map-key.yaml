@@ -1,0 +1,2 @@
+name: x
+matrix: {[task]: [rendezvous-hold-front]}

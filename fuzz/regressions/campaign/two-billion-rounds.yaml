@@ -1,0 +1,3 @@
+name: x
+matrix: {task: [rendezvous-hold-front]}
+groups: [{name: g, rounds: 2000000000}]
