@@ -298,17 +298,30 @@ TEST_F(FaultMatrix, ModelEndpointStallsTenSeconds) {
 }
 
 // ------------------------------------------------------------------ SIGSTOP of a component process
+// The fault itself: once step 3 is recorded, the process is stopped for 10 s, then continued.
+// Returns its pid, or 0 after a failed assertion.
+pid_t stop_ten_seconds_after_step_3(FaultEpisode& e, const std::string& process) {
+  if (!e.wait_steps(3, 90s)) {
+    ADD_FAILURE() << e.why();
+    return 0;
+  }
+  const pid_t pid = e.pid_of(process);
+  if (pid <= 0 || ::kill(pid, SIGSTOP) != 0) {
+    ADD_FAILURE() << "no process " << process << " to stop\n" << e.why();
+    return 0;
+  }
+  std::this_thread::sleep_for(10s);  // stopped for the row's 10 s (the fault's length, not a wait)
+  ::kill(pid, SIGCONT);
+  return pid;
+}
+
 TEST_F(FaultMatrix, FlightStoppedTenSeconds) {
   row("sigstop-flight", "SIGSTOP flight for 10 s after step 3, then SIGCONT", "success", 160);
   // the model takes 2 s per call: by step 3, health has heard flight (it reports silent only a
   // component it has heard; flight is the last process up)
   FaultEpisode e("sigstop-flight", {"--set", "standin_latency=2"});
-  ASSERT_TRUE(e.wait_steps(3, 90s)) << e.why();
-  const pid_t pid = e.pid_of("flight");
-  ASSERT_GT(pid, 0);
-  ASSERT_EQ(::kill(pid, SIGSTOP), 0);
-  std::this_thread::sleep_for(10s);  // the fault itself: 10 s stopped
-  ::kill(pid, SIGCONT);
+  const pid_t pid = stop_ten_seconds_after_step_3(e, "flight");
+  if (pid <= 0) return;
   expect_outcome(e, 160);
   EXPECT_NE(e.log().find("silent in process flight"), std::string::npos) << "health reported it silent\n" << e.why();
   EXPECT_NE(e.pid_of("flight"), pid) << "the launcher restarted it";
@@ -317,12 +330,7 @@ TEST_F(FaultMatrix, FlightStoppedTenSeconds) {
 TEST_F(FaultMatrix, AgentStoppedTenSeconds) {
   row("sigstop-agent", "SIGSTOP agent for 10 s after step 3, then SIGCONT", "process_failed", 120);
   FaultEpisode e("sigstop-agent", {"--set", "standin_latency=2"});
-  ASSERT_TRUE(e.wait_steps(3, 90s)) << e.why();
-  const pid_t pid = e.pid_of("agent");
-  ASSERT_GT(pid, 0);
-  ASSERT_EQ(::kill(pid, SIGSTOP), 0);
-  std::this_thread::sleep_for(10s);  // the fault itself: 10 s stopped
-  ::kill(pid, SIGCONT);
+  if (stop_ten_seconds_after_step_3(e, "agent") <= 0) return;
   expect_outcome(e, 120);
   EXPECT_NE(e.log().find("silent in process agent"), std::string::npos) << "health reported it silent\n" << e.why();
 }
