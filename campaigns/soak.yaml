@@ -9,6 +9,7 @@ args:
   tool_profile: hybrid_nav
   max_steps: 30
   condition: C1
+  standin_latency: 0.3   # a model's pace, roughly: the soak lasts minutes, and is sampled throughout
 repetitions: 5
 groups:
   - name: rndz

@@ -6,8 +6,9 @@
 # Then it prints, per process, the figures at the start (after the first episodes, once warm), the
 # middle and the end, and checks:
 #   - every episode done, no infrastructure failure;
-#   - each process's resident memory flat: end <= start + max(10 %, 16 MiB) and the second half's
-#     growth (end - middle) <= max(5 %, 8 MiB);
+#   - each process's resident memory flat in the second half: end - middle <= max(5 %, 8 MiB). The
+#     first half is printed, not judged: it holds the warm-up (a server's worker threads each take a
+#     malloc arena the first time they serve a large request; caches fill);
 #   - no growth of open descriptors (end <= start + 2) and of /dev/shm (files and bytes at the end
 #     of the run <= at its start, once the deployments are up);
 #   - no process was restarted or relaunched (a warm deployment keeps its pids);
@@ -159,8 +160,8 @@ awk -F, -v n="$episodes" -v j="$jobs" '
     if (!(l in pids) || index(pids[l], " " $4 " ") == 0) pids[l] = pids[l] " " $4 " "
   }
   END {
-    printf "\n  %-22s %9s %9s %9s %8s %7s %7s %7s  %s\n", "process", "RSS start", "RSS mid", "RSS end", "growth", "fd st", "fd mid", "fd end", "verdict"
-    printf "  %-22s %9s %9s %9s %8s %7s %7s %7s\n", "", "MiB", "MiB", "MiB", "%", "", "", ""
+    printf "\n  %-22s %9s %9s %9s %8s %8s %7s %7s %7s  %s\n", "process", "RSS start", "RSS mid", "RSS end", "growth", "2nd half", "fd st", "fd mid", "fd end", "verdict"
+    printf "  %-22s %9s %9s %9s %8s %8s %7s %7s %7s\n", "", "MiB", "MiB", "MiB", "%", "%", "", "", ""
     bad = 0
     for (i = 1; i <= k; i++) {
       l = labels[i]
@@ -168,12 +169,12 @@ awk -F, -v n="$episodes" -v j="$jobs" '
       s = s_rss[l] / 1024; m = (l in m_rss ? m_rss[l] / 1024 : s); e = e_rss[l] / 1024
       g = (s > 0 ? 100 * (e - s) / s : 0)
       v = "flat"
-      if (e > s + (s * 0.10 > 16 ? s * 0.10 : 16)) v = "GROWS"
       if (e - m > (m * 0.05 > 8 ? m * 0.05 : 8)) v = "GROWS (2nd half)"
       if (e_fd[l] > s_fd[l] + 2) v = v ", FDS GROW"
       if (l in relaunched) v = v ", RELAUNCHED"
       if (v != "flat") bad = 1
-      printf "  %-22s %9.1f %9.1f %9.1f %+7.1f%% %7d %7d %7d  %s\n", l, s, m, e, g, s_fd[l], (l in m_fd ? m_fd[l] : s_fd[l]), e_fd[l], v
+      h = (m > 0 ? 100 * (e - m) / m : 0)
+      printf "  %-22s %9.1f %9.1f %9.1f %+7.1f%% %+7.1f%% %7d %7d %7d  %s\n", l, s, m, e, g, h, s_fd[l], (l in m_fd ? m_fd[l] : s_fd[l]), e_fd[l], v
     }
     exit bad
   }' "$samples" || fail=1
