@@ -294,6 +294,32 @@ TEST(LearnedStore, AWriterKilledDuringAWriteLeavesTheLastVersionLoadable) {
   fs::remove_all(ws);
 }
 
+// The kill test above reaches this only when the signal lands between creating the folder and the
+// rename: a first write that died leaves learned_skills/<name>/ holding only its temp file.
+TEST(LearnedStore, AFolderLeftByAKilledFirstWriteIsClearedWhenTheWorkspaceOpens) {
+  const fs::path ws = temp_ws("first-write");
+  { LearnedStore s(ws.string(), "rendezvous-hold-front"); }
+  fs::create_directories(ws / "learned_skills" / "busy");
+  fs::create_directories(ws / "history" / "busy");
+  { std::ofstream(ws / "learned_skills" / "busy" / "SKILL.md.tmp.4242") << "---\nname: bu"; }
+  { std::ofstream(ws / "history" / "busy" / "v1.md.tmp.4242") << "---\nna"; }
+  LearnedStore s(ws.string(), "rendezvous-hold-front");
+  std::vector<sm::skills::Skill> learned;
+  ASSERT_NO_THROW(learned = s.learned());
+  EXPECT_TRUE(learned.empty());
+  EXPECT_FALSE(fs::exists(ws / "learned_skills" / "busy"));
+  EXPECT_TRUE(s.versions("busy").empty());
+  // and the next write of that skill is version 1
+  Mutation m = create("busy", "the range is under 3 m", "Use steps of 5 cm.");
+  GateVerdict v;
+  v.accepted = true;
+  v.code = "ok";
+  v.final = m;
+  EXPECT_EQ(s.apply(m, v, "after-kill")["after_version"], 1);
+  EXPECT_EQ(s.learned().size(), 1u);
+  fs::remove_all(ws);
+}
+
 // The reference's rewrite dropped the metadata block, so the next load of a task or helper skill
 // failed manifest validation. Ours keeps the base skill's front matter.
 TEST(LearnedStore, ARewriteKeepsTheCatalogueAndTheManifestValid) {

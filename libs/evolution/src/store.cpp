@@ -102,6 +102,11 @@ void remove_temp_files(const fs::path& root) {
   std::error_code ec;
   for (auto it = fs::recursive_directory_iterator(root, ec); !ec && it != fs::recursive_directory_iterator(); it.increment(ec))
     if (it->is_regular_file(ec) && it->path().filename().string().find(".tmp.") != std::string::npos) fs::remove(it->path(), ec);
+  // a writer killed during a skill's first write leaves its folder without a SKILL.md: once the temp
+  // file is gone the folder is empty, and the skill loader would refuse the whole catalogue for it
+  for (const char* sub : {"learned_skills", "active_skills", "history"})
+    for (auto it = fs::directory_iterator(root / sub, ec); !ec && it != fs::directory_iterator(); it.increment(ec))
+      if (it->is_directory(ec) && fs::is_empty(it->path(), ec)) fs::remove(it->path(), ec);
 }
 
 }  // namespace
