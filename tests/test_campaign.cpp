@@ -639,6 +639,9 @@ TEST(CampaignFile, RefusesMalformedShapesAndHugeExpansionsWithAReason) {
       {"name: x\nmatrix: {task: [], mode: [standard]}\n", "matrix.task has no values"},
       {"name: x\nmatrix: {task: [rendezvous-hold-front]}\ngroups: [{name: g, rounds: 2000000000}]\n",
        "expands to 2000000001 episodes, more than 100000"},
+      // yaml-cpp's own depth guard (2000 levels) stops a file nested deeper than any stack should go
+      {"name: x\nmatrix: {task: " + std::string(5000, '[') + std::string(5000, ']') + "}\n", ": not YAML: "},
+      {"name: x\nmatrix:\n" + [] { std::string s; for (int i = 0; i < 3000; ++i) s += "- "; return s + "x\n"; }(), ": not YAML: "},
   };
   for (const auto& [text, why] : cases) {
     const auto f = sm::test::write_temp_file("malformed.yaml", text);

@@ -1,6 +1,9 @@
 // The component framework over a real bus: lifecycle, heartbeat, built-in commands with acks.
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <future>
+
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
 #include "support/bus_test.hpp"
@@ -244,4 +247,67 @@ TEST(ComponentCommands, AComponentsOwnCommandIsRefusedUntilItIsActive) {
   ASSERT_TRUE(later.has_value());
   EXPECT_TRUE(later->accepted()) << later->message();
   c->stop();
+}
+
+// A subscribe_direct callback runs on the middleware thread and touches the component's own state.
+// stop() must wait for one that is running and let none start after, or the component's members are
+// destroyed under it (TSan saw control's lidar callback write its scan while ~Control freed it).
+namespace sm::test {
+class SlowDirect : public Component {
+ public:
+  explicit SlowDirect(Context ctx) : Component(std::move(ctx), info()) {}
+  static const ComponentInfo& info() {
+    static const ComponentInfo i{"test.SlowDirect", "a direct lidar callback that blocks until released", {},
+                                 {PortSpec::subscribes<::sm::Lidar>(topics::kLidar, bus::QosPreset::State, "blocks")}};
+    return i;
+  }
+  std::promise<void> entered;
+  std::shared_future<void> release;
+  std::atomic<int> calls{0};
+  std::atomic<bool> finished{false};
+
+ protected:
+  void on_configure() override {
+    lidar_ = subscribe_direct<::sm::Lidar>(topics::kLidar, [this](const ::sm::Lidar&) {
+      if (calls++ == 0) entered.set_value();
+      release.wait();
+      finished = true;
+    });
+  }
+  std::unique_ptr<bus::Reader<::sm::Lidar>> lidar_;
+};
+SM_REGISTER_COMPONENT(SlowDirect)
+}  // namespace sm::test
+
+TEST(ComponentStop, WaitsForADirectCallbackThatIsRunningAndLetsNoneStartAfter) {
+  sm::test::use_loopback_transport();
+  const int domain = sm::test::unique_domain();
+  sm::bus::Participant host({domain, "host", ""}), world({domain, "world", ""});
+  const auto* entry = sm::Registry::instance().find("test.SlowDirect");
+  ASSERT_NE(entry, nullptr);
+  auto c = entry->factory(sm::Context{&host, "slow", "test", sm::Params(entry->info.params), {}});
+  auto* slow = static_cast<sm::test::SlowDirect*>(c.get());
+  std::promise<void> release_p;
+  slow->release = release_p.get_future().share();
+  c->start();
+  ASSERT_TRUE(c->configure());
+  sm::bus::Writer<sm::Lidar> lidar(world, sm::topics::kLidar, sm::bus::QosPreset::State, "world");
+  ASSERT_TRUE(lidar.wait_for_match(1, 10s));
+  // written from another thread: a local reader's callback runs inside write() (intraprocess delivery)
+  auto write = [&] { return std::async(std::launch::async, [&] { sm::Lidar l; return lidar.write(l); }); };
+  auto first = write();
+  ASSERT_EQ(slow->entered.get_future().wait_for(10s), std::future_status::ready);
+  auto stopped = std::async(std::launch::async, [&] {
+    c->stop();
+    return slow->finished.load();  // what stop() left behind when it returned
+  });
+  // with the callback still blocked, stop() has nothing to return on; give a wrong one time to
+  stopped.wait_for(300ms);
+  release_p.set_value();
+  ASSERT_EQ(stopped.wait_for(10s), std::future_status::ready);
+  EXPECT_TRUE(stopped.get()) << "stop() returned while a direct callback was still running";
+  EXPECT_TRUE(first.get());
+  EXPECT_TRUE(write().get());
+  EXPECT_EQ(slow->calls.load(), 1) << "no callback starts after stop()";
+  c.reset();
 }

@@ -83,12 +83,13 @@ TEST(Executor, ATaskThatThrowsIsReportedAndTheNextStillRuns) {
 
 // A pool runs tasks side by side, refuses past its queue bound, and survives a throwing task.
 TEST(WorkerPool, RunsSideBySideRefusesPastItsBoundAndSurvivesAThrow) {
-  sm::WorkerPool pool(2, 1);
+  // everything the tasks touch is declared before the pool, so the pool (and its workers) ends first
   std::promise<std::string> error;
-  pool.on_error([&](const std::string& what) { error.set_value(what); });
   std::promise<void> release_p;
   std::shared_future<void> release = release_p.get_future().share();
-  std::promise<void> first_p, second_p;
+  std::promise<void> first_p, second_p, after;
+  sm::WorkerPool pool(2, 1);
+  pool.on_error([&](const std::string& what) { error.set_value(what); });
   ASSERT_TRUE(pool.post([&] {
     first_p.set_value();
     release.wait();
@@ -102,7 +103,6 @@ TEST(WorkerPool, RunsSideBySideRefusesPastItsBoundAndSurvivesAThrow) {
   ASSERT_TRUE(pool.post([] { throw std::runtime_error("x"); }));  // queued (1 of 1)
   EXPECT_FALSE(pool.post([] {})) << "the queue is full";
   release_p.set_value();
-  std::promise<void> after;
   for (int i = 0; i < 100 && !pool.post([&] { after.set_value(); }); ++i) std::this_thread::yield();
   EXPECT_EQ(after.get_future().wait_for(5s), std::future_status::ready);
   auto reported = error.get_future();

@@ -231,7 +231,7 @@ TEST(Standin, RoutesEveryTaskToItsOwnTaskSkillWithoutFallback) {
     r.schema_name = "skill_route";
     r.response_schema = router.reply_schema();
     ChatResponse resp = client.chat(r);
-    ASSERT_TRUE(resp.ok) << resp.error;
+    ASSERT_TRUE(resp.ok) << resp.error << "\nthe stand-in said:\n" << s.output();
     auto d = router.decide(in, resp.content);
     EXPECT_FALSE(d.fallback_used) << task << ": " << d.reason;
     EXPECT_EQ(d.primary, primary) << task;
@@ -445,7 +445,7 @@ TEST(Standin, LatencyAndABatchLimitShapeHowCallsAreServed) {
   const ChatRequest req = decision_request("rendezvous-hold-front", "standard", f);
   Standin s({"--latency-s", "0.4", "--concurrency", "2"});
   std::vector<double> done_s(6, 0);
-  std::vector<bool> ok(6, false);
+  std::vector<char> ok(6, 0);  // not vector<bool>: its bits share a word, and six threads write them
   const auto t0 = std::chrono::steady_clock::now();
   std::vector<std::thread> calls;
   for (int i = 0; i < 6; ++i)

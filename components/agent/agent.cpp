@@ -390,9 +390,6 @@ class Agent : public Component {
   std::vector<skills::Skill> catalogue_;
   tools::ToolProfiles profiles_;
   skills::Manifest manifest_;
-  std::unique_ptr<bus::Reader<::sm::Image>> images_;
-  std::unique_ptr<bus::Reader<::sm::Lidar>> lidar_;
-  std::unique_ptr<bus::Reader<::sm::DeltaVLedger>> ledger_;
   std::unique_ptr<bus::Client<::sm::ToolRequest, ::sm::ToolReply>> tools_;
   std::unique_ptr<bus::Client<::sm::MemoryRequest, ::sm::MemoryContext>> memory_;
   std::unique_ptr<bus::Client<::sm::RouteRequest, ::sm::SkillRoute>> router_;
@@ -407,6 +404,10 @@ class Agent : public Component {
   std::optional<Ledger> ledger_seen_;
   std::atomic<bool> abort_{false}, running_{false};
   bool estop_ = false;  // mu_: control's e-stop is engaged
+  // the readers after the state their middleware-thread callbacks touch, so they are destroyed first
+  std::unique_ptr<bus::Reader<::sm::Image>> images_;
+  std::unique_ptr<bus::Reader<::sm::Lidar>> lidar_;
+  std::unique_ptr<bus::Reader<::sm::DeltaVLedger>> ledger_;
   std::unique_ptr<bus::Reader<::sm::MotionStop>> stop_;
   std::thread thread_;
 };

@@ -562,9 +562,6 @@ class Control : public tools::ToolBackend {
   bool estop_ = false;
   std::string estop_reason_;
   std::uint32_t engagements_ = 0;
-  std::unique_ptr<bus::Reader<::sm::FrameNotice>> frames_;
-  std::unique_ptr<bus::Reader<::sm::Lidar>> lidar_;
-  std::unique_ptr<bus::Reader<::sm::PropulsionReport>> propulsion_;
   std::optional<Pending> pending_;
   std::mutex scan_mu_;
   std::condition_variable scan_cv_;
@@ -575,6 +572,11 @@ class Control : public tools::ToolBackend {
   std::optional<double> propulsion_used_;
   std::uint64_t propulsion_stamp_ = 0;
   std::uint64_t next_id_ = 0;
+  // last, so destroyed first: the lidar callback runs on the middleware thread and writes scan_xyz_
+  // under scan_mu_ (TSan saw it write the vector while ~Control freed it)
+  std::unique_ptr<bus::Reader<::sm::FrameNotice>> frames_;
+  std::unique_ptr<bus::Reader<::sm::Lidar>> lidar_;
+  std::unique_ptr<bus::Reader<::sm::PropulsionReport>> propulsion_;
 };
 SM_REGISTER_COMPONENT(Control)
 

@@ -98,6 +98,7 @@ void Component::start() {
 void Component::stop() {
   if (stopped_) return;
   stopped_ = true;
+  direct_gate_->close();  // no middleware-thread callback runs after this
   executor_.stop();
   command_server_.reset();
   heartbeat_writer_.reset();

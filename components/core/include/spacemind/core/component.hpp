@@ -6,6 +6,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <functional>
 #include <map>
 #include <memory>
@@ -209,7 +210,11 @@ class Component {
   template <class T>
   std::unique_ptr<bus::Reader<T>> subscribe_direct(const std::string& topic, std::function<void(const T&)> on_sample) {
     const PortSpec& p = declared(PortKind::Subscribes, topic, bus::detail::type_ops<T>().type_name);
-    return std::make_unique<bus::Reader<T>>(participant(), topic, p.qos, std::move(on_sample));
+    return std::make_unique<bus::Reader<T>>(participant(), topic, p.qos,
+                                            [gate = direct_gate_, cb = std::move(on_sample)](const T& s) {
+                                              DirectGate::Pass pass(*gate);
+                                              if (pass) cb(s);
+                                            });
   }
   template <class Req, class Rep>
   std::unique_ptr<bus::Server<Req, Rep>> serve(const std::string& service, typename bus::Server<Req, Rep>::Handler handler) {
@@ -262,6 +267,42 @@ class Component {
   std::unique_ptr<bus::Writer<::sm::TelemetryPoint>> telemetry_writer_;
   std::unique_ptr<bus::Server<::sm::Command, ::sm::CommandAck>> command_server_;
   bool stopped_ = false;
+  // subscribe_direct's callbacks run on the middleware thread and touch the derived component's
+  // state. stop() closes the gate and waits for the ones running, so after it returns none runs and
+  // the component can be destroyed, whatever order its members are declared in. Shared: a reader that
+  // outlives the component still finds the gate closed. (A direct callback must not call stop().)
+  struct DirectGate {
+    std::mutex mu;
+    std::condition_variable cv;
+    int running = 0;
+    bool closed = false;
+    void close() {
+      std::unique_lock<std::mutex> l(mu);
+      closed = true;
+      cv.wait(l, [this] { return running == 0; });
+    }
+    class Pass {  // one callback's passage: open while the gate was open when it arrived
+     public:
+      explicit Pass(DirectGate& g) : g_(g) {
+        std::lock_guard<std::mutex> l(g_.mu);
+        open_ = !g_.closed;
+        if (open_) ++g_.running;
+      }
+      ~Pass() {
+        if (!open_) return;
+        std::lock_guard<std::mutex> l(g_.mu);
+        if (--g_.running == 0) g_.cv.notify_all();
+      }
+      explicit operator bool() const { return open_; }
+      Pass(const Pass&) = delete;
+      Pass& operator=(const Pass&) = delete;
+
+     private:
+      DirectGate& g_;
+      bool open_ = false;
+    };
+  };
+  std::shared_ptr<DirectGate> direct_gate_ = std::make_shared<DirectGate>();
 };
 
 }  // namespace sm
