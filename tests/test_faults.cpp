@@ -129,6 +129,9 @@ class FaultEpisode {
     if (s) summary_ = json::parse(s, nullptr, false);
     return rc_;
   }
+  // Whether the episode had its verdict already (the referee's event, or any summary.json).
+  bool judged() const { return fs::exists(dir_ / "summary.json") || log().find("episode_judged") != std::string::npos; }
+  std::size_t steps() const { return complete_lines(dir_ / "steps.jsonl"); }
   const json& summary() const { return summary_; }
   int rc() const { return rc_; }
   bool summary_ok() const { return summary_.is_object() && summary_.contains("success"); }
@@ -182,6 +185,8 @@ class FaultMatrix : public ::testing::Test {
     EXPECT_EQ(e.outcome(), expected_) << e.summary().dump(2) << "\n" << e.why();
     if (expected_ == "success") {
       EXPECT_EQ(e.rc(), 0) << e.why();
+      EXPECT_GT(e.steps(), steps_at_fault_) << "a recovered episode flies on after the fault (" << steps_at_fault_
+                                            << " step(s) at the fault)\n" << e.why();
     } else {
       EXPECT_NE(e.rc(), 0) << e.why();
       EXPECT_FALSE(e.summary().value("detail", "").empty()) << "a named outcome says what happened";
@@ -199,11 +204,12 @@ class FaultMatrix : public ::testing::Test {
   void kill_row(const std::string& name, const std::string& target, const std::string& expected, double bound_s,
                 std::vector<std::string> args = {}) {
     row(name, "kill -9 " + target + " after step 2", expected, bound_s);
-    FaultEpisode e(name, args);
+    FaultEpisode e(name, paced(std::move(args)));
     ASSERT_TRUE(e.wait_steps(2, 90s)) << e.why();
     const pid_t pid = e.pid_of(target);
     ASSERT_GT(pid, 0) << "no pid for " << target << " in launch.log\n" << e.why();
     ASSERT_EQ(::kill(pid, SIGKILL), 0) << std::strerror(errno);
+    fault_landed(e);
     expect_outcome(e, bound_s);
   }
 
@@ -234,12 +240,26 @@ class FaultMatrix : public ::testing::Test {
     EXPECT_NE(e.log().find("motion_resent"), std::string::npos) << "control sent the lost command again\n" << e.why();
   }
 
+  // Called right after the fault is injected: it must land while the episode is still flying, or
+  // the row tests nothing (an unpaced stand-in ends a short episode within a second of step 2).
+  void fault_landed(const FaultEpisode& e) {
+    steps_at_fault_ = e.steps();
+    ASSERT_FALSE(e.judged()) << "the episode was judged before the fault landed: the row would test nothing\n" << e.why();
+  }
+
+  // The model takes 1 s a call: the episode's remaining decisions (about 4 after step 2) outlast
+  // the fault's injection by seconds, also on a fast machine.
+  static std::vector<std::string> paced(std::vector<std::string> args) {
+    args.insert(args.end(), {"--set", "standin_latency=1"});
+    return args;
+  }
   std::vector<std::string> split() const {
     return {"--deployment", sm::test::source_dir() + "/tests/data/faults/episode-split.xml"};
   }
 
   std::string row_, fault_, expected_, observed_;
   double bound_s_ = 0;
+  std::size_t steps_at_fault_ = 0;
   Clock::time_point t0_ = Clock::now();
 };
 
@@ -261,7 +281,7 @@ TEST_F(FaultMatrix, KillRedis) { kill_row("kill-redis", "redis", "service_failed
 // --------------------------------------------------------------------------- Redis restarted
 TEST_F(FaultMatrix, RedisRestartedOnTheSamePort) {
   row("redis-restart", "kill -9 redis-server, start a new one on its port at once", "service_failed", 120);
-  FaultEpisode e("redis-restart", {});
+  FaultEpisode e("redis-restart", paced({}));
   ASSERT_TRUE(e.wait_steps(2, 90s)) << e.why();
   std::smatch m;
   const std::string l = e.log();
@@ -270,6 +290,7 @@ TEST_F(FaultMatrix, RedisRestartedOnTheSamePort) {
   const pid_t pid = e.pid_of("redis");
   ASSERT_GT(pid, 0);
   ASSERT_EQ(::kill(pid, SIGKILL), 0);
+  fault_landed(e);
   std::unique_ptr<sm::test::Subprocess> again;
   for (int i = 0; i < 50; ++i) {  // the port is free once the old instance is gone
     if (!alive(pid)) break;
@@ -286,11 +307,12 @@ TEST_F(FaultMatrix, RedisRestartedOnTheSamePort) {
 // ------------------------------------------------------------------------- the model stalling
 TEST_F(FaultMatrix, ModelEndpointStallsTenSeconds) {
   row("vlm-stall", "SIGSTOP the model server for 10 s after step 2 (client timeout 30 s)", "success", 160);
-  FaultEpisode e("vlm-stall", {});
+  FaultEpisode e("vlm-stall", paced({}));
   ASSERT_TRUE(e.wait_steps(2, 90s)) << e.why();
   const pid_t pid = e.pid_of("vlm");
   ASSERT_GT(pid, 0);
   ASSERT_EQ(::kill(pid, SIGSTOP), 0);
+  fault_landed(e);
   std::this_thread::sleep_for(10s);  // the fault itself: a 10 s stall
   ::kill(pid, SIGCONT);
   expect_outcome(e, 160);
@@ -308,6 +330,11 @@ pid_t stop_ten_seconds_after_step_3(FaultEpisode& e, const std::string& process)
   const pid_t pid = e.pid_of(process);
   if (pid <= 0 || ::kill(pid, SIGSTOP) != 0) {
     ADD_FAILURE() << "no process " << process << " to stop\n" << e.why();
+    return 0;
+  }
+  if (e.judged()) {
+    ::kill(pid, SIGCONT);
+    ADD_FAILURE() << "the episode was judged before the stop landed: the row would test nothing\n" << e.why();
     return 0;
   }
   std::this_thread::sleep_for(10s);  // stopped for the row's 10 s (the fault's length, not a wait)
