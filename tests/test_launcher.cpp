@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <filesystem>
 #include <regex>
 #include <set>
 
@@ -281,4 +282,66 @@ TEST(Programs, EveryProgramRefusesAMisspeltOptionWithDidYouMean) {
     EXPECT_NE(p.output().find("did you mean " + suggestion), std::string::npos) << line << "\n" << p.output();
     EXPECT_NE(p.output().find("usage"), std::string::npos) << line << "\n" << p.output();
   }
+}
+
+// ------------------------------------------------------------------ tools that come and go
+// Fast DDS 2.9's shared-memory listener spins forever on a message whose sender's segment is gone
+// (it reads a message before popping it; fixed upstream after 2.9). Short-lived tools (`spacemind
+// command`, the console's commands) send their discovery announcements and exit: where discovery
+// ran over shared memory, a slower listener then went deaf to discovery for good, and the next
+// tools found "no component answers commands" (1 to 9 in 160 concurrent commands before the fix).
+// The loopback profile keeps discovery on UDP 127.0.0.1; shared memory carries the user data.
+
+// Shared-memory ports of this domain that a participant opened: {metatraffic, user data}.
+static std::pair<int, int> shm_ports_of_domain(int domain) {
+  const int base = 7400 + 250 * domain;
+  int meta = 0, user = 0;
+  for (const auto& e : std::filesystem::directory_iterator("/dev/shm")) {
+    std::smatch m;
+    const std::string name = e.path().filename().string();
+    if (!std::regex_match(name, m, std::regex("fastrtps_port(\\d+)"))) continue;
+    const int port = std::stoi(m[1]);
+    if (port < base || port >= base + 250) continue;
+    ((port - base) % 2 == 0 ? meta : user) += 1;  // the well-known ports: metatraffic even, user data odd
+  }
+  return {meta, user};
+}
+
+TEST(ToolParticipants, DiscoveryNeverGoesThroughSharedMemoryButUserDataDoes) {
+  sm::test::use_loopback_transport();
+  const int domain = sm::test::unique_domain();
+  ASSERT_EQ(shm_ports_of_domain(domain), std::make_pair(0, 0)) << "a fresh domain";
+  sm::bus::Participant p({domain, "probe", ""});  // a tool's participant: the middleware picks its id
+  const auto [meta, user] = shm_ports_of_domain(domain);
+  EXPECT_EQ(meta, 0) << "a shared-memory discovery port was opened";
+  EXPECT_GE(user, 1) << "user data still goes through shared memory";
+}
+
+TEST(ToolParticipants, ConcurrentCommandsAreAllAnswered) {
+  sm::test::use_loopback_transport();
+  const int domain = sm::test::unique_domain();
+  const std::string file = sm::test::write_temp_file(
+      "tools-come-and-go.xml",
+      "<deployment name=\"k\" domain=\"1\">\n  <process name=\"p\">\n"
+      "    <component name=\"knowledge\" type=\"knowledge.Knowledge\"/>\n  </process>\n</deployment>\n");
+  sm::test::Subprocess launch({sm::test::spacemind_exe(), "launch", file, "--domain", std::to_string(domain)});
+  ASSERT_TRUE(launch.wait_for_output("p: process up", 60s)) << launch.output();
+  int answered = 0, asked = 0;
+  std::string failures;
+  for (int round = 0; round < 10; ++round) {  // 8 tools at a time, each exiting as the next start
+    std::vector<std::unique_ptr<sm::test::Subprocess>> cmds;
+    for (int i = 0; i < 8; ++i) {
+      cmds.push_back(std::make_unique<sm::test::Subprocess>(std::vector<std::string>{
+          sm::test::spacemind_exe(), "command", "--domain", std::to_string(domain), "--target", "knowledge", "--name", "set_param",
+          "--args", R"({"name":"satellite","value":"IBEX"})", "--timeout", "15"}));
+    }
+    for (auto& c : cmds) {
+      ++asked;
+      if (c->wait_exit(40s) == 0 && c->output().find("ACCEPTED") != std::string::npos) ++answered;
+      else if (failures.size() < 4000) failures += c->output().substr(0, 400) + "\n";
+    }
+  }
+  EXPECT_EQ(answered, asked) << failures;
+  launch.signal(SIGINT);
+  EXPECT_EQ(launch.wait_exit(30s), 0) << launch.output();
 }

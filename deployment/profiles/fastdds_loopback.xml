@@ -33,6 +33,16 @@
             <leaseDuration><sec>20</sec></leaseDuration>
             <leaseAnnouncement><sec>0</sec><nanosec>500000000</nanosec></leaseAnnouncement>
           </discovery_config>
+          <!-- Discovery over UDP on 127.0.0.1 only, never over shared memory (port 0: the
+               well-known port of the participant id). Fast DDS 2.9's shared-memory listener
+               spins forever on a message whose sender's segment is gone (it reads the message
+               before it pops it; fixed upstream after 2.9): a tool that exits right after its
+               last announcement into the domain's shared discovery port left every slower
+               listener of the domain deaf to discovery for good. Shared memory still carries
+               the user data. -->
+          <metatrafficUnicastLocatorList>
+            <locator><udpv4><address>127.0.0.1</address><port>0</port></udpv4></locator>
+          </metatrafficUnicastLocatorList>
           <initialPeersList>
             <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
           </initialPeersList>

@@ -232,7 +232,9 @@ int cmd_command(const Args& a) {
   sm::bus::Client<sm::Command, sm::CommandAck> client(p, sm::topics::kCommandService);
   auto timeout = sm::bus::Millis(static_cast<long>(timeout_s * 1000));
   if (!client.wait_for_service(timeout)) {
-    std::fprintf(stderr, "no component answers commands on domain %d\n", domain);
+    const auto [req, rep] = client.matched();
+    std::fprintf(stderr, "no component answers commands on domain %d (within %.1f s: %zu server(s) matched the request writer, %zu the reply reader)\n",
+                 domain, timeout_s, req, rep);
     return 1;
   }
   sm::Command c;

@@ -114,6 +114,12 @@ Participant::Participant(const ParticipantOptions& options) : impl_(std::make_un
     auto consumer = std::make_unique<fdds::StdoutErrConsumer>();
     consumer->stderr_threshold(fdds::Log::Kind::Info);
     fdds::Log::RegisterConsumer(std::move(consumer));
+    // SPACEMIND_DDS_VERBOSITY=warning|info shows the middleware's own warnings (default: errors only).
+    if (const char* v = std::getenv("SPACEMIND_DDS_VERBOSITY")) {
+      const std::string level = v;
+      if (level == "warning") fdds::Log::SetVerbosity(fdds::Log::Kind::Warning);
+      else if (level == "info") fdds::Log::SetVerbosity(fdds::Log::Kind::Info);
+    }
   });
   impl_->domain_id = options.domain_id;
   impl_->name = options.name;

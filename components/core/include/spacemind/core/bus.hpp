@@ -196,6 +196,8 @@ class Client {
     auto left = std::chrono::duration_cast<Millis>(deadline - std::chrono::steady_clock::now());
     return replies_.wait_for_match(1, left.count() > 0 ? left : Millis(0));
   }
+  // For a diagnosis when wait_for_service fails: servers matched by the request writer, by the reply reader.
+  std::pair<std::size_t, std::size_t> matched() const { return {requests_.matched(), replies_.matched()}; }
 
   // Sends the request (its correlation_id and requester are set here) and waits for the reply.
   // nullopt on timeout, or when the request could not be written.
