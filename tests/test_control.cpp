@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <condition_variable>
+#include <deque>
 #include <thread>
 
 #include "spacemind/core/registry.hpp"
@@ -26,6 +27,7 @@ class ControlTest : public sm::test::BusTest {
     commands_ = reader<sm::PoseChange>(sm::topics::kPoseChange, sm::bus::QosPreset::Command,
                                                                  [this](const sm::PoseChange& c) { on_command(c); });
     exposures_ = reader<sm::Exposure>(sm::topics::kExposure, sm::bus::QosPreset::Command);
+    capturer_ = std::thread([this] { capture_loop(); });
     control_ = sm::test::start_component(*host_, "control.Control", "control",
                                          {{"max_translation_m", "3"}, {"max_rotation_deg", "30"}, {"keep_out_m", "1"},
                                           {"delta_v_budget", "5"}, {"observation_timeout_s", "1"}});
@@ -37,9 +39,11 @@ class ControlTest : public sm::test::BusTest {
     ASSERT_TRUE(lidar_->wait_for_match(1, 10s));
     publish_scan(sm::bus::now_ns());  // the world before the first motion
   }
+  ~ControlTest() override { stop_captures(); }
   void TearDown() override {
     client_.reset();
-    control_->stop();
+    stop_captures();
+    if (control_) control_->stop();
   }
   // The fake backend: captures after each command unless told not to (or to send a stale frame).
   void on_command(const sm::PoseChange& c) {
@@ -48,11 +52,37 @@ class ControlTest : public sm::test::BusTest {
       received_.push_back(c);
     }
     if (mode_ == Mode::Silent) return;
-    sm::FrameNotice f;  // what gateway_redis publishes beside each frame
-    f.name("frame.png");
-    f.header().stamp_ns(mode_ == Mode::Stale ? c.header().stamp_ns() - 1000 : sm::bus::now_ns());
-    publish_scan(f.header().stamp_ns());  // the capture's scan, as the gateway polls it
-    frames_->write(f);
+    const std::uint64_t stamp = mode_ == Mode::Stale ? c.header().stamp_ns() - 1000 : sm::bus::now_ns();
+    // The capture is published from the backend's own thread, as a real gateway does: writing
+    // from inside this callback (which, in one process, runs inside control's write) nests one
+    // writer's locks in another's, a lock-order cycle inside Fast DDS that TSan reports.
+    std::lock_guard<std::mutex> l(capture_mu_);
+    captures_.push_back(stamp);
+    capture_cv_.notify_one();
+  }
+  void capture_loop() {
+    std::unique_lock<std::mutex> l(capture_mu_);
+    for (;;) {
+      capture_cv_.wait(l, [&] { return stop_captures_ || !captures_.empty(); });
+      if (stop_captures_) return;
+      const std::uint64_t stamp = captures_.front();
+      captures_.pop_front();
+      l.unlock();
+      sm::FrameNotice f;  // what gateway_redis publishes beside each frame
+      f.name("frame.png");
+      f.header().stamp_ns(stamp);
+      publish_scan(stamp);  // the capture's scan, as the gateway polls it
+      frames_->write(f);
+      l.lock();
+    }
+  }
+  void stop_captures() {
+    {
+      std::lock_guard<std::mutex> l(capture_mu_);
+      stop_captures_ = true;
+      capture_cv_.notify_one();
+    }
+    if (capturer_.joinable()) capturer_.join();
   }
   // The scan of a capture: by default one return 20 m ahead (nothing near).
   void publish_scan(std::uint64_t stamp) {
@@ -102,6 +132,11 @@ class ControlTest : public sm::test::BusTest {
   std::unique_ptr<sm::bus::Reader<sm::Exposure>> exposures_;
   std::unique_ptr<sm::Component> control_;
   std::unique_ptr<sm::bus::Client<sm::ToolRequest, sm::ToolReply>> client_;
+  std::mutex capture_mu_;
+  std::condition_variable capture_cv_;
+  std::deque<std::uint64_t> captures_;
+  bool stop_captures_ = false;
+  std::thread capturer_;  // joined by TearDown (or the destructor) before the rest goes
 };
 
 TEST_F(ControlTest, MotionCompletesOnANewerObservationWithDegreesSentAsRadians) {
