@@ -144,6 +144,10 @@ TEST_F(ComponentTest, BeginEpisodeSetsTheParamsAllOrNoneAndAFixedOneRefusesIt) {
 }
 
 TEST_F(ComponentTest, ResetCountersZeroesCommandAndComponentCounters) {
+  // one frame per 10 s from here: no frame lands between the reset and the check (at 20 Hz one
+  // did, under ThreadSanitizer)
+  auto slow = send("camera", "set_param", R"({"name": "rate_hz", "value": 0.1})");
+  ASSERT_TRUE(slow.has_value() && slow->accepted());
   ASSERT_TRUE(send("camera", "noop"));
   ASSERT_TRUE(send("camera", "bogus"));
   auto ack = send("camera", "reset_counters");
