@@ -43,6 +43,7 @@
   <arg name="redis_port" default="${redis.port}" doc="its port"/>
   <arg name="redis_password" default="" doc="its password (AUTH), empty for none"/>
   <arg name="key_prefix" default="" doc="prefix of the latest_* keys (the lab's sensor bridge uses agv_test:)"/>
+  <arg name="lidar_frame" default="body" doc="the frame the backend writes latest_lidar_data in: body (x forward, y right, z down: sm-sim, AirSim, Three.js) or rep103 (ROS: y left, z up: the lab robot's LaserScan bridge); gateway_redis converts it to the body frame"/>
   <arg name="approval" default="none" doc="operator in the loop: each (every motion), translations, or none"/>
   <arg name="approval_timeout" default="120" doc="longest wait for the operator's decision on a motion, s (then a safe hold)"/>
   <arg name="tool_timeout" default="30" doc="longest wait for a tool's result, s (with approval: more than approval_timeout)"/>
@@ -65,7 +66,7 @@
   <service name="vlm" type="exec"
            command="${spacemind.bin}/sm-vlm-standin --port ${port} --faults ${arg.standin_faults} --latency-s ${arg.standin_latency}"/>
   <service name="sim" type="exec" ready="none" scene-reset="true"
-           command="${spacemind.bin}/sm-sim --redis-port ${redis.port} --satellite ${arg.satellite} --flavour ${arg.flavour} --seed ${arg.seed} --task ${arg.task} --condition ${arg.condition} --stress ${arg.stress} --anomaly ${arg.anomaly} --mesh-dir ${arg.mesh_dir} --dynamics ${arg.dynamics} --outage-after ${arg.sensor_outage_after} --truth-log ${arg.episode_dir}/sim-truth.jsonl --capture-on-start"/>
+           command="${spacemind.bin}/sm-sim --redis-port ${redis.port} --satellite ${arg.satellite} --flavour ${arg.flavour} --lidar-frame ${arg.lidar_frame} --seed ${arg.seed} --task ${arg.task} --condition ${arg.condition} --stress ${arg.stress} --anomaly ${arg.anomaly} --mesh-dir ${arg.mesh_dir} --dynamics ${arg.dynamics} --outage-after ${arg.sensor_outage_after} --truth-log ${arg.episode_dir}/sim-truth.jsonl --capture-on-start"/>
 
   <process name="io" restart="on-failure" max-restarts="3">
     <component name="gateway_redis" type="gateway.Redis">
@@ -73,6 +74,7 @@
       <param name="redis_port" value="${arg.redis_port}"/>
       <param name="redis_password" value="${arg.redis_password}"/>
       <param name="key_prefix" value="${arg.key_prefix}"/>
+      <param name="lidar_frame" value="${arg.lidar_frame}"/>
     </component>
   </process>
 

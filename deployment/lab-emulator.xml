@@ -7,7 +7,7 @@
 <deployment name="lab-emulator" domain="50" extends="lab.xml">
   <service name="redis" type="redis-server"/>
   <service name="sim" type="exec" ready="none" scene-reset="true"
-           command="${spacemind.bin}/sm-sim --redis-port ${redis.port} --satellite ${arg.satellite} --flavour agv --seed ${arg.seed} --task ${arg.task} --condition ${arg.condition} --fov 86 --mockup-diameter-m 1.0 --clock-offset-s ${arg.clock_offset} --command-latency-s 0.05 --agv-accel-mps2 ${arg.agv_accel} --agv-angular-accel-degps2 60 --agv-drift-pct ${arg.agv_drift_pct} --outage-after ${arg.sensor_outage_after} --truth-log ${arg.episode_dir}/sim-truth.jsonl"/>
+           command="${spacemind.bin}/sm-sim --redis-port ${redis.port} --satellite ${arg.satellite} --flavour agv --lidar-frame ${arg.lidar_frame} --seed ${arg.seed} --task ${arg.task} --condition ${arg.condition} --fov 86 --mockup-diameter-m 1.0 --clock-offset-s ${arg.clock_offset} --command-latency-s 0.05 --agv-accel-mps2 ${arg.agv_accel} --agv-angular-accel-degps2 60 --agv-drift-pct ${arg.agv_drift_pct} --outage-after ${arg.sensor_outage_after} --truth-log ${arg.episode_dir}/sim-truth.jsonl"/>
   <arg name="redis_host" default="${redis.host}"/>
   <arg name="redis_port" default="${redis.port}"/>
   <arg name="clock_offset" default="0" doc="the emulated robot's clock offset, s"/>

@@ -9,7 +9,8 @@
        (exec_* params of control: 0.3 m/s, 16 deg/s, 0.2 s settle), on this host's clock;
      - the operator approves each motion (spacemind operator, or the ground console) and holds the
        e-stop (control -> topic.stop; the robot's executor must subscribe to it);
-     - no truth: the episode ends with the operator's verdict (verdict=operator).
+     - no truth: the episode ends with the operator's verdict (verdict=operator);
+     - the LaserScan in REP-103 (lidar_frame=rep103): y to the left, mirrored into the body frame.
        spacemind run --deployment deployment/lab.xml --console --set redis_host=192.168.1.20 -->
 <deployment name="lab" domain="49" extends="episode.xml">
   <omit service="redis"/>
@@ -17,6 +18,7 @@
   <arg name="redis_host" default="127.0.0.1" doc="the lab bridge's Redis host"/>
   <arg name="redis_port" default="6379" doc="the lab bridge's Redis port"/>
   <arg name="key_prefix" default="" doc="the sensor bridge's key prefix (its default is agv_test:; the paper's runs: empty)"/>
+  <arg name="lidar_frame" default="rep103" doc="the sensor bridge writes the LaserScan in ROS's REP-103 frame (y left); gateway_redis turns it into the body frame that control's keep-out checks"/>
   <arg name="task" default="lab-rendezvous" doc="lab-rendezvous, lab-search or lab-inspection"/>
   <arg name="satellite" default="CAPSTONE" doc="the mock-up: CAPSTONE or Artemis (recorded; the operator judges)"/>
   <arg name="tool_profile" default="lab_nav_minimal" doc="tool profile (lab_nav_minimal, lab_nav_with_code)"/>

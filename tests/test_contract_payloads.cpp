@@ -82,6 +82,30 @@ TEST(ContractLidar, RoundTripsPointsToTheMillimetreAndTheLaserScanFields) {
   EXPECT_FALSE(bare->has_scan_fields);
 }
 
+// The lab bridge's LaserScan is in ROS's REP-103 frame (y left, z up); the body frame has y right
+// and z down. A return 0.5 m to the left is y = +0.5 in REP-103 and y = -0.5 in the body frame, and
+// the scan's angles (counter-clockwise about z up) become angles to the right.
+TEST(ContractLidar, Rep103ScansAreMirroredIntoTheBodyFrameAndBack) {
+  ct::LidarMessage rep;
+  rep.stamp_ns = 5;
+  rep.xyz = {1.0f, 0.5f, 0.0f, 2.0f, -0.25f, 0.1f};
+  rep.has_scan_fields = true;
+  rep.angle_min = -1.5f, rep.angle_max = 0.75f, rep.angle_increment = 0.01f;
+  const auto body = ct::lidar_in_frame(rep, ct::LidarFrame::Rep103, ct::LidarFrame::Body);
+  EXPECT_EQ(body.xyz, (std::vector<float>{1.0f, -0.5f, 0.0f, 2.0f, 0.25f, -0.1f}));
+  EXPECT_FLOAT_EQ(body.angle_min, -0.75f);
+  EXPECT_FLOAT_EQ(body.angle_max, 1.5f);
+  EXPECT_FLOAT_EQ(body.angle_increment, 0.01f);
+  EXPECT_EQ(ct::lidar_message(body).find("-0.0"), std::string::npos) << "a planar scan's z stays 0: " << ct::lidar_message(body);
+  const auto back = ct::lidar_in_frame(body, ct::LidarFrame::Body, ct::LidarFrame::Rep103);
+  EXPECT_EQ(back.xyz, rep.xyz);
+  EXPECT_EQ(ct::lidar_in_frame(rep, ct::LidarFrame::Body, ct::LidarFrame::Body).xyz, rep.xyz) << "same frame: unchanged";
+  EXPECT_EQ(ct::parse_lidar_frame("rep103"), ct::LidarFrame::Rep103);
+  EXPECT_EQ(ct::parse_lidar_frame("body"), ct::LidarFrame::Body);
+  EXPECT_FALSE(ct::parse_lidar_frame("REP103"));
+  EXPECT_STREQ(ct::lidar_frame_name(ct::LidarFrame::Rep103), "rep103");
+}
+
 TEST(ContractLidar, BadPointListsAreRejected) {
   std::string err;
   EXPECT_EQ(rejection(ct::parse_lidar_message(R"({"timestamp":"7","points":[1,2]})", &err), err), "field 'points' has 2 numbers, not a multiple of 3");

@@ -1,7 +1,9 @@
 // Deployment XML validation: every error names file and line and says what to write instead.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
+#include <map>
 #include <set>
 
 #include "deployment.hpp"
@@ -345,4 +347,33 @@ TEST(Deployment, TheExternalBackendAndLabDeploymentsStartNoSimulatorAndTakeTheRe
   std::set<std::string> services;
   for (const auto& s : lab.deployment->services) services.insert(s.name);
   EXPECT_TRUE(services.count("redis") && services.count("sim")) << "the rehearsal brings its emulator";
+}
+
+// The frame of latest_lidar_data is stated once per deployment and reaches both ends: the lab's
+// bridge (and its emulator) write REP-103, the simulators the body frame. A gateway told the wrong
+// frame hands control's keep-out the mirror image of the room.
+TEST(Deployment, EachDeploymentStatesItsBackendsLidarFrameToTheGatewayAndTheSimulator) {
+  const std::map<std::string, std::string> expected = {
+      {"episode.xml", "body"}, {"ue5.xml", "body"}, {"threejs.xml", "body"}, {"lab.xml", "rep103"}, {"lab-emulator.xml", "rep103"}};
+  for (const auto& [f, frame] : expected) {
+    auto r = sm::load_deployment(sm::test::source_dir() + "/deployment/" + f, sm::Registry::instance());
+    ASSERT_TRUE(r.ok()) << f << "\n" << r.report();
+    const auto& d = *r.deployment;
+    auto vars = sm::service_vars(d, {});
+    bool seen = false;
+    for (const auto& p : d.processes)
+      for (const auto& c : p.components)
+        if (c.type == "gateway.Redis") {
+          seen = true;
+          ASSERT_TRUE(c.params.count("lidar_frame")) << f;
+          EXPECT_EQ(*sm::substitute(c.params.at("lidar_frame"), vars, nullptr), frame) << f;
+        }
+    EXPECT_TRUE(seen) << f;
+    for (const auto& s : d.services)
+      if (s.name == "sim") {
+        auto at = std::find(s.command.begin(), s.command.end(), "--lidar-frame");
+        ASSERT_TRUE(at != s.command.end() && at + 1 != s.command.end()) << f << ": the simulator is told its frame";
+        EXPECT_EQ(*sm::substitute(*(at + 1), vars, nullptr), frame) << f;
+      }
+  }
 }

@@ -12,6 +12,8 @@
 #include <nlohmann/json.hpp>
 
 #include "spacemind/core/topics.hpp"
+#include "spacemind/redis/client.hpp"
+#include "spacemind/redis/contract.hpp"
 #include "support/bus_test.hpp"
 #include "support/components.hpp"
 #include "support/test_support.hpp"
@@ -28,17 +30,23 @@ struct Where {
 class LabRobot : public sm::test::BusTest {
  protected:
   // A lab session's pieces: the emulated robot with its clock offset, the gateway, and control.
-  void start(double clock_offset_s, const std::string& completion) {
+  // The emulator writes its LaserScan in REP-103 like the lab's bridge; the gateway is told so as
+  // lab.xml tells it (lidar_frame).
+  void start(double clock_offset_s, const std::string& completion, std::vector<std::string> sim_extra = {},
+             const std::string& lidar_frame = "rep103") {
     truth_ = std::make_unique<sm::bus::Reader<sm::PoseTruth>>(*world_, sm::topics::kPoseTruth, sm::bus::QosPreset::State,
                                                               std::function<void(const sm::PoseTruth&)>([this](const sm::PoseTruth& t) {
                                                                 std::lock_guard<std::mutex> l(mu_);
                                                                 const auto& p = t.servicer_position();
                                                                 poses_[t.header().stamp_ns()] = {p.x(), p.y(), p.z()};
                                                               }));
-    sim_ = std::make_unique<sm::test::Subprocess>(std::vector<std::string>{
+    std::vector<std::string> sim_argv{
         sm::test::sim_exe(), "--redis-port", std::to_string(redis_.port()), "--flavour", "agv", "--camera", "320x240", "--publish-hz", "10",
-        "--clock-offset-s", std::to_string(clock_offset_s), "--command-latency-s", "0.3", "--render-threads", "1"});
-    gw_ = sm::test::start_component(*host_, "gateway.Redis", "gateway_redis", {{"redis_port", std::to_string(redis_.port())}, {"poll_hz", "100"}});
+        "--clock-offset-s", std::to_string(clock_offset_s), "--command-latency-s", "0.3", "--render-threads", "1"};
+    for (auto& a : sim_extra) sim_argv.push_back(std::move(a));
+    sim_ = std::make_unique<sm::test::Subprocess>(sim_argv);
+    gw_ = sm::test::start_component(*host_, "gateway.Redis", "gateway_redis",
+                                    {{"redis_port", std::to_string(redis_.port())}, {"poll_hz", "100"}, {"lidar_frame", lidar_frame}});
     control_ = sm::test::start_component(*host_, "control.Control", "control",
                                          {{"completion", completion}, {"degrees_of_freedom", "3"}, {"exec_latency_s", "0.5"},
                                           {"max_translation_m", "1"}, {"keep_out_m", "0.5"}, {"observation_timeout_s", "5"}});
@@ -153,4 +161,42 @@ TEST_F(LabRobot, APlanarRobotRefusesMotionOutOfThePlaneAndSaysWhatToSend) {
   EXPECT_EQ(control_->counter("motions_sent"), 0u) << "nothing was sent";
   auto yaw = call("set_attitude", {{"dpitch", 0}, {"droll", 0}, {"dyaw", 8}});
   EXPECT_EQ(yaw["isError"], false) << yaw.dump();
+}
+
+// The lab's bridge writes its LaserScan in ROS's REP-103 frame (y to the left), and so does the
+// emulator. The mock-up stands 1.2 m to the robot's right. Turned into the body frame by the gateway
+// (lidar_frame=rep103, as lab.xml states), the keep-out refuses the move to the right, into the
+// mock-up, and allows the one to the left. Passed on unchanged (the fault this test was written
+// for), the keep-out checked the mirror image of the room: it allowed the move into the mock-up and
+// refused the one away from it.
+TEST_F(LabRobot, TheKeepOutSeesAMockUpOnTheRightOfAnRep103ScanOnTheRight) {
+  // the camera (1 m ahead of the body) beside the target's centre, 1.2 m to its left
+  ASSERT_NO_FATAL_FAILURE(start(0.0, "timed", {"--mockup-diameter-m", "1.0", "--start-pose", "-1,-1.2,0,0"}));
+  // what the bridge wrote: the returns to the right of the robot lie at y < 0 in REP-103
+  sm::redis::Client cli;
+  std::string err;
+  sm::redis::Options where;
+  where.port = redis_.port();
+  ASSERT_TRUE(cli.connect(where, &err)) << err;
+  auto raw = cli.command({"GET", sm::contract::kLidarKey}, &err);
+  ASSERT_TRUE(raw && raw->type == sm::redis::Reply::Type::String) << err;
+  auto scan = sm::contract::parse_lidar_message(raw->str, &err);
+  ASSERT_TRUE(scan && scan->xyz.size() >= 3) << err << raw->str;
+  int left = 0, right = 0;
+  for (std::size_t i = 0; i + 2 < scan->xyz.size(); i += 3) (scan->xyz[i + 1] > 0 ? left : right)++;
+  EXPECT_GT(right, 0);
+  EXPECT_EQ(left, 0) << "REP-103: the mock-up on the robot's right has y < 0";
+
+  json into;
+  for (int i = 0; i < 50; ++i) {  // until control holds a scan (bounded): without one it refuses any long move
+    into = call("set_position", {{"dx", 0}, {"dy", 0.8}, {"dz", 0}});
+    if (into.dump().find("no fresh LiDAR scan") == std::string::npos) break;
+    std::this_thread::sleep_for(100ms);
+  }
+  EXPECT_EQ(into["isError"], true) << "a move to the right, into the mock-up: " << into.dump();
+  EXPECT_NE(into.dump().find("would bring the camera inside the 0.50 m keep-out"), std::string::npos) << into.dump();
+  EXPECT_EQ(control_->counter("motions_sent"), 0u) << "nothing was sent";
+  auto away = call("set_position", {{"dx", 0}, {"dy", -0.8}, {"dz", 0}});
+  EXPECT_EQ(away["isError"], false) << "a move to the left, away from the mock-up: " << away.dump();
+  EXPECT_EQ(control_->counter("motions_sent"), 1u);
 }

@@ -8,7 +8,8 @@
 //                 sm::Exposure -> topic.exposure
 // Samples keep the backend's timestamp; a sample is published only when its timestamp is newer than
 // the last one of its kind (never a stale frame as new). Malformed payloads are rejected with an
-// event saying what was wrong. A lost Redis is reconnected without touching the DDS side.
+// event saying what was wrong. LiDAR points leave in the body frame whatever frame the backend
+// writes (lidar_frame: the lab bridge's LaserScan is REP-103, y left). A lost Redis is reconnected without touching the DDS side.
 #include <unistd.h>
 
 #include <atomic>
@@ -45,6 +46,11 @@ class RedisGateway : public Component {
             ParamSpec::Int("redis_db", 0, "", "Redis database").range(0, 15).fixed(),
             ParamSpec::String("redis_password", "", "Redis password (AUTH), empty for none").fixed(),
             ParamSpec::String("key_prefix", "", "prefix of the latest_* keys (the lab bridge uses agv_test:)").fixed(),
+            ParamSpec::String("lidar_frame", "body",
+                              "the frame the backend writes latest_lidar_data in: body (x forward, y right, z down: sm-sim, AirSim, "
+                              "Three.js) or rep103 (ROS: x forward, y left, z up: the lab robot's LaserScan bridge); converted to body")
+                .one_of({"body", "rep103"})
+                .fixed(),
             ParamSpec::Double("max_payload_mib", 64, "MiB", "larger payloads are rejected").range(0.01, 1024),
             ParamSpec::Double("poll_hz", 10, "Hz", "how often the latest_* keys are checked between images").range(0.5, 100),
             ParamSpec::Bool("publish_truth", true, "publish latest_pose_truth on the referee topic"),
@@ -90,6 +96,7 @@ class RedisGateway : public Component {
     opts_.password = params().get_string("redis_password");
     opts_.timeout_s = 1.0;
     prefix_ = params().get_string("key_prefix");
+    lidar_frame_ = *ct::parse_lidar_frame(params().get_string("lidar_frame"));  // one_of: always one of the two
     image_ = advertise<::sm::Image>(topics::kImage);
     frame_ = advertise<::sm::FrameNotice>(topics::kFrameNotice);
     seg_ = advertise<::sm::Segmentation>(topics::kSegmentation);
@@ -359,6 +366,7 @@ class RedisGateway : public Component {
   void on_lidar_payload(const std::string& payload) {
     auto m = parsed(payload, prefix_ + ct::kLidarKey, ct::parse_lidar_message);
     if (!m || !fresh(last_lidar_, m->stamp_ns, "lidar")) return;
+    *m = ct::lidar_in_frame(std::move(*m), lidar_frame_, ct::LidarFrame::Body);
     ::sm::Lidar l;
     l.header().stamp_ns(m->stamp_ns);
     l.xyz(std::move(m->xyz));
@@ -413,6 +421,7 @@ class RedisGateway : public Component {
   std::uint64_t resets_ = 0;
   std::atomic<bool> running_{false};
   std::thread reader_;
+  ct::LidarFrame lidar_frame_ = ct::LidarFrame::Body;  // the backend's (lidar_frame)
   std::atomic<std::uint64_t> last_image_{0}, last_seg_{0}, last_lidar_{0}, last_truth_{0};
   std::string last_raw_[3];  // reader thread: last polled segmentation, lidar and truth payloads
   std::string last_image_head_;  // reader thread: the head of latest_image_data at the last poll

@@ -8,7 +8,8 @@
 //   agv     - continuous camera stream (--publish-hz, default 10), 3-DoF open-loop timed motion (dx,
 //             then dy, then dyaw, at --agv-linear-mps 0.3 and --agv-angular-degps 16, --agv-settle-s
 //             0.2 after each leg, starting --command-latency-s after the command), optional key
-//             prefix, no segmentation, never an acknowledgement
+//             prefix, no segmentation, never an acknowledgement, and the LaserScan in REP-103 (y
+//             left) as the lab robot's bridge writes it (--lidar-frame body|rep103 overrides)
 //   --clock-offset-s S: the backend's clock runs S seconds off ours (every stamp it writes), as a
 //             lab robot's may
 //   agv rehearsal: --agv-accel-mps2 / --agv-angular-accel-degps2 (acceleration limits: the wheels
@@ -153,6 +154,16 @@ Scene build_scene(const Args& a) {
   for (std::string s; std::getline(in, s, ',');)
     if (!s.empty() && s != "none") stress.push_back(s);  // "none": no stress (deployments pass it as a default)
   apply_preset(cfg, a.get("task", "rendezvous-hold-front"), a.get("condition", "C1"), stress);
+  if (a.has("start-pose")) {  // the servicer placed by hand instead of the task's preset (tests, lab rehearsals)
+    double x = 0, y = 0, z = 0, yaw_deg = 0;
+    char tail = 0;
+    const std::string v = a.get("start-pose");
+    if (std::sscanf(v.c_str(), "%lf,%lf,%lf,%lf%c", &x, &y, &z, &yaw_deg, &tail) != 4 || !std::isfinite(x) || !std::isfinite(y) ||
+        !std::isfinite(z) || !std::isfinite(yaw_deg) || std::abs(x) > 1e5 || std::abs(y) > 1e5 || std::abs(z) > 1e5)
+      throw std::runtime_error("--start-pose must be X,Y,Z,YAW_DEG (world frame, m and degrees), got '" + v + "'");
+    cfg.initial.position = Vec3(x, y, z);
+    cfg.initial.orientation = quat_from_euler(Euler{0, 0, yaw_deg * M_PI / 180.0});
+  }
   auto models = load_satellites(a.get("satellites", default_satellites_file()));
   const SatelliteModel* m = find_model(models, cfg.satellite);
   if (!m) {
@@ -192,6 +203,11 @@ class SimProcess {
     redis_.password = a.get("redis-password");
     flavour_ = scene.cfg.flavour;
     publish_hz_ = std::atof(a.get("publish-hz", flavour_ == "agv" ? "10" : "2").c_str());
+    // the frame latest_lidar_data is written in: the lab robot's bridge writes REP-103 (y left)
+    const std::string frame = a.get("lidar-frame", flavour_ == "agv" ? "rep103" : "body");
+    const auto parsed_frame = ct::parse_lidar_frame(frame);
+    if (!parsed_frame) throw std::runtime_error("--lidar-frame must be body or rep103, got '" + frame + "'");
+    lidar_frame_ = *parsed_frame;
     max_seconds_ = std::atof(a.get("max-seconds", "0").c_str());
     clock_offset_ns_ = static_cast<std::int64_t>(std::atof(a.get("clock-offset-s", "0").c_str()) * 1e9);
     truth_log_ = open_truth_log(a);
@@ -532,6 +548,7 @@ class SimProcess {
       lidar.angle_min = c.lidar.angle_min, lidar.angle_max = c.lidar.angle_max, lidar.angle_increment = c.lidar.angle_increment;
       lidar.range_min = c.lidar.range_min, lidar.range_max = c.lidar.range_max;
     }
+    lidar = ct::lidar_in_frame(std::move(lidar), ct::LidarFrame::Body, lidar_frame_);
     std::string err;
     auto truth = c.pose_truth;
     if (args_.get("truth-fields", "full") == "contract") {  // as the reference's bridges write it: no SpaceMind extras
@@ -563,6 +580,7 @@ class SimProcess {
   std::unique_ptr<Simulator> sim_;
   std::unique_ptr<TruthLog> truth_log_;
   std::string prefix_, flavour_;
+  ct::LidarFrame lidar_frame_ = ct::LidarFrame::Body;  // what latest_lidar_data is written in (--lidar-frame)
   sm::redis::Options redis_;
   sm::redis::Client cmd_, sub_;
   double publish_hz_ = 2, max_seconds_ = 0;
@@ -590,10 +608,12 @@ const std::vector<sm::cli::Option>& options() {
       {"flavour", "airsim|threejs|agv", "capture semantics of the backend stood in for"},
       {"task", "TASK", "task preset (initial pose)"},
       {"condition", "C1|C2|C3", "initial condition"},
+      {"start-pose", "X,Y,Z,YAW_DEG", "place the servicer here (world frame: x forward, y right, z down; the target at the origin) instead of the task's initial condition"},
       {"stress", "E1,E3N,...", "stress presets, or none"},
       {"seed", "N", "random seed (noise, dropouts)"},
       {"camera", "airsim|vga|WxH", "camera size"},
       {"fov", "DEG", "horizontal field of view"},
+      {"lidar-frame", "body|rep103", "the frame of latest_lidar_data: body (y right, z down) or rep103 (ROS: y left, z up; the lab bridge's LaserScan); default rep103 for agv, else body"},
       {"truth-fields", "full|contract", "latest_pose_truth: full (SpaceMind's extras: surface distance, contacts) or contract (the reference bridges' fields only)"},
       {"mockup-diameter-m", "M", "scale the target to this diameter (a lab mock-up; the paper's are 1 m)"},
       {"dynamics", "kinematic|cw", "kinematic, or Clohessy-Wiltshire relative dynamics"},

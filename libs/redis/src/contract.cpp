@@ -313,6 +313,28 @@ std::optional<LidarMessage> parse_lidar_message(const std::string& payload, std:
   return m;
 }
 
+std::optional<LidarFrame> parse_lidar_frame(const std::string& name) {
+  if (name == "body") return LidarFrame::Body;
+  if (name == "rep103") return LidarFrame::Rep103;
+  return std::nullopt;
+}
+
+const char* lidar_frame_name(LidarFrame f) { return f == LidarFrame::Body ? "body" : "rep103"; }
+
+LidarMessage lidar_in_frame(LidarMessage m, LidarFrame from, LidarFrame to) {
+  if (from == to) return m;
+  for (std::size_t i = 0; i + 2 < m.xyz.size(); i += 3) {
+    m.xyz[i + 1] = 0.0f - m.xyz[i + 1];  // 0 - v, not -v: a planar scan's z = 0 stays 0, not -0
+    m.xyz[i + 2] = 0.0f - m.xyz[i + 2];
+  }
+  if (m.has_scan_fields) {
+    const float lo = m.angle_min;
+    m.angle_min = 0.0f - m.angle_max;
+    m.angle_max = 0.0f - lo;
+  }
+  return m;
+}
+
 double PoseTruth::range() const {
   if (distance) return *distance;
   const Vec3& r = relative_position;

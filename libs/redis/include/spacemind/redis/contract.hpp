@@ -88,6 +88,19 @@ struct LidarMessage {
 std::string lidar_message(const LidarMessage& m);  // coordinates rounded to the millimetre
 std::optional<LidarMessage> parse_lidar_message(const std::string& payload, std::string* error);
 
+// The frame a backend writes latest_lidar_data in: a contract option per backend, stated in the
+// deployment (gateway_redis's lidar_frame). Body: SpaceMind's camera/body frame, x forward, y right,
+// z down (sm-sim's airsim and threejs flavours, AirSim's SensorLocalFrame, the Three.js bridge).
+// Rep103: ROS's base frame, x forward, y left, z up (the lab robot's LaserScan bridge, and sm-sim's
+// agv flavour, which writes what that bridge writes). Everything past gateway_redis is in Body.
+enum class LidarFrame { Body, Rep103 };
+// "body" or "rep103"; nullopt for anything else.
+std::optional<LidarFrame> parse_lidar_frame(const std::string& name);
+const char* lidar_frame_name(LidarFrame f);
+// m re-expressed from one frame in the other. Body <-> REP-103 is a half turn about x: y and z change
+// sign, and so does an angle about z (a scan's [angle_min, angle_max] becomes [-angle_max, -angle_min]).
+LidarMessage lidar_in_frame(LidarMessage m, LidarFrame from, LidarFrame to);
+
 // latest_pose_truth: hidden truth, for the referee only. relative_position and
 // service_spacecraft_pose.position are required (the reference backends all give them); the rest is
 // optional, and SpaceMind's own backends add the geometry the reference could not give.
