@@ -32,6 +32,10 @@ target_link_libraries(sm_redis_contract PUBLIC nlohmann_json::nlohmann_json PRIV
 add_library(sm_lidar STATIC lidar/src/summary.cpp)
 target_include_directories(sm_lidar PUBLIC lidar/include)
 
+# The lab robot's motion plan (legs, speeds, modelled duration): control, gateway_ros2, the AGV emulator.
+add_library(sm_motion STATIC motion/src/legs.cpp)
+target_include_directories(sm_motion PUBLIC motion/include)
+
 # Tools as the model sees them: registry, schema checks, profiles, the execute_code sandbox, MCP
 # request handling; and the MCP server (stdio and Streamable HTTP).
 pkg_check_modules(LUA REQUIRED IMPORTED_TARGET lua5.4)
@@ -71,7 +75,7 @@ target_link_libraries(sm_skills PUBLIC nlohmann_json::nlohmann_json PRIVATE sm_p
 find_package(SQLite3 REQUIRED)
 add_library(sm_campaign STATIC campaign/src/campaign.cpp campaign/src/results.cpp campaign/src/report.cpp campaign/src/domain_lease.cpp)
 target_include_directories(sm_campaign PUBLIC campaign/include)
-target_link_libraries(sm_campaign PUBLIC nlohmann_json::nlohmann_json PRIVATE SQLite::SQLite3 yaml-cpp sm_paths sm_cli sm_codec)
+target_link_libraries(sm_campaign PUBLIC nlohmann_json::nlohmann_json PRIVATE SQLite::SQLite3 yaml-cpp sm_paths sm_cli sm_codec sm_skills)
 
 # Skill self-evolution, the pure logic: the mutation schema, the quality gate and its text
 # measures, and the learned-skill store (versioned files, the audit log, retrieval, outcomes).

@@ -1,5 +1,6 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
+pkg_check_modules(HTTPLIB_T REQUIRED IMPORTED_TARGET cpp-httplib)
 
 # Every test carries one ctest label (ctest -L unit|component|system), chosen per executable:
 #   unit       plain logic in the test process: no bus, no Redis, no HTTP, no child programs;
@@ -9,9 +10,10 @@ include(GoogleTest)
 # scripts/sanitize.sh runs unit and component under the sanitizers.
 
 # Unit and component tests: run in parallel.
-add_executable(sm_tests test_core_units.cpp test_component_docs.cpp test_deployment.cpp test_component.cpp test_bus.cpp test_gateway.cpp test_control.cpp test_perception_component.cpp test_tools_component.cpp test_follower.cpp test_evolution_component.cpp test_lab_completion.cpp)
+add_executable(sm_tests test_core_units.cpp test_component_docs.cpp test_deployment.cpp test_component.cpp test_bus.cpp test_gateway.cpp test_control.cpp test_perception_component.cpp test_tools_component.cpp test_follower.cpp test_evolution_component.cpp test_lab_completion.cpp test_memory_component.cpp)
 target_link_libraries(sm_tests PRIVATE sm_test_support sm_ground_follow sm_deployment sm_redis sm_redis_contract sm_codec sm_sim "$<LINK_LIBRARY:WHOLE_ARCHIVE,${SM_COMPONENT_LIBS}>"
-  GTest::gtest_main)
+  PkgConfig::HTTPLIB_T GTest::gtest_main)
+target_include_directories(sm_tests PRIVATE support)
 add_dependencies(sm_tests sm-bus-echo sm-vlm-standin sm-sim)
 target_compile_definitions(sm_tests PRIVATE SM_STANDIN_EXE="$<TARGET_FILE:sm-vlm-standin>")
 gtest_discover_tests(sm_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS component TIMEOUT 120)
@@ -52,7 +54,7 @@ target_link_libraries(sm_gateway_ros2_tests PRIVATE sm_test_support sm_core sm_c
 gtest_discover_tests(sm_gateway_ros2_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS component TIMEOUT 120)
 
 # Control's safety limits and delta-v ledger (plain classes, no DDS).
-add_executable(sm_control_tests test_safety_limits.cpp)
+add_executable(sm_control_tests test_safety_limits.cpp test_motion_lifecycle.cpp)
 target_link_libraries(sm_control_tests PRIVATE sm_control_logic GTest::gtest_main)
 gtest_discover_tests(sm_control_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS unit TIMEOUT 60)
 
@@ -65,7 +67,6 @@ target_link_libraries(sm_perception_tests PRIVATE sm_perception_tools sm_sim sm_
 gtest_discover_tests(sm_perception_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS unit TIMEOUT 120)
 
 # MCP server end to end (deployment/tools.xml + spacemind mcp over stdio and HTTP).
-pkg_check_modules(HTTPLIB_T REQUIRED IMPORTED_TARGET cpp-httplib)
 add_executable(sm_mcp_tests test_mcp.cpp)
 target_link_libraries(sm_mcp_tests PRIVATE sm_test_support sm_mcp_server sm_sim sm_codec nlohmann_json::nlohmann_json PkgConfig::HTTPLIB_T GTest::gtest_main)
 add_dependencies(sm_mcp_tests spacemind sm-sim)

@@ -340,9 +340,9 @@ TEST(Ros2Legs, TheAdaptersDefaultsAreControlsExecutionModel) {
   sm::Params p(entry->info.params);
   ASSERT_TRUE(p.load({}).empty());
   const sm::control::ExecutionModel model;
-  EXPECT_DOUBLE_EQ(p.get_double("linear_mps"), model.linear_mps);
-  EXPECT_DOUBLE_EQ(p.get_double("angular_degps"), model.angular_degps);
-  EXPECT_DOUBLE_EQ(p.get_double("settle_s"), model.settle_s);
+  EXPECT_DOUBLE_EQ(p.get_double("linear_mps"), model.speeds.linear_mps);
+  EXPECT_DOUBLE_EQ(p.get_double("angular_degps"), model.speeds.angular_degps);
+  EXPECT_DOUBLE_EQ(p.get_double("settle_s"), model.speeds.settle_s);
   EXPECT_DOUBLE_EQ(p.get_double("cmd_rate_hz"), 20.0);
 }
 

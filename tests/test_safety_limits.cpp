@@ -139,11 +139,38 @@ TEST(DeltaVLedger, OrbitalCostIsOnlyKnownAfterTheMotionAndTheSpentBudgetRefusesM
 // The lab executor's time: latency, then forward, lateral and yaw legs at their speeds, each with its
 // settle; a motion with no planar part still waits for the stop.
 TEST(ExecutionModel, EachPlanarLegTakesItsDistanceOverItsSpeedPlusASettle) {
-  const sm::control::ExecutionModel m{0.3, 16, 0.2, 0.1};
+  const sm::control::ExecutionModel m{{0.3, 16, 0.2}, 0.1};
   EXPECT_NEAR(sm::control::modelled_execution_s(m, {0.6, 0, 0}, 0), 0.1 + 2.0 + 0.2, 1e-12);
   EXPECT_NEAR(sm::control::modelled_execution_s(m, {-0.3, 0.15, 0}, -8), 0.1 + 1.0 + 0.2 + 0.5 + 0.2 + 0.5 + 0.2, 1e-12);
   EXPECT_NEAR(sm::control::modelled_execution_s(m, {0, 0, 0}, 0), 0.1 + 0.2, 1e-12);
   EXPECT_NEAR(sm::control::modelled_execution_s(m, {0, 0, 0.5}, 0), 0.1 + 0.2, 1e-12) << "dz is not a leg of a planar robot";
+}
+
+// The one leg plan (libs/motion) that control models, gateway_ros2 streams and the AGV emulator
+// executes: dx, then dy, then dyaw, each |amount| / speed, with body-frame signs kept; no leg for a
+// zero component.
+TEST(MotionPlan, LegsComeInExecutionOrderWithTheirSignsAndDurations) {
+  namespace motion = sm::motion;
+  const motion::Speeds s;  // the executor's defaults
+  EXPECT_DOUBLE_EQ(s.linear_mps, 0.3);
+  EXPECT_DOUBLE_EQ(s.angular_degps, 16);
+  EXPECT_DOUBLE_EQ(s.settle_s, 0.2);
+  const auto legs = motion::plan(0.15, -0.06, 8 * M_PI / 180, s);
+  ASSERT_EQ(legs.size(), 3u);
+  EXPECT_EQ(legs[0].axis, motion::Axis::X);
+  EXPECT_DOUBLE_EQ(legs[0].amount, 0.15);
+  EXPECT_NEAR(legs[0].duration_s, 0.5, 1e-12);
+  EXPECT_EQ(legs[1].axis, motion::Axis::Y);
+  EXPECT_EQ(legs[1].direction(), -1.0) << "to the left";
+  EXPECT_NEAR(legs[1].duration_s, 0.2, 1e-12);
+  EXPECT_STREQ(motion::axis_name(legs[2].axis), "dyaw");
+  EXPECT_NEAR(legs[2].duration_s, 0.5, 1e-12);
+  EXPECT_TRUE(motion::plan(0, 0, 0, s).empty());
+  EXPECT_NEAR(motion::modelled_duration_s(legs, s, 0.1), 0.1 + 0.5 + 0.2 + 0.2 + 0.2 + 0.5 + 0.2, 1e-12);
+  EXPECT_NEAR(motion::modelled_duration_s({}, s, 0.1), 0.1 + 0.2, 1e-12) << "no leg: the executor still stops";
+  const auto yaw_only = motion::plan(0, 0, -M_PI / 2, {0.3, 45, 0});
+  ASSERT_EQ(yaw_only.size(), 1u);
+  EXPECT_NEAR(yaw_only[0].duration_s, 2.0, 1e-12);
 }
 
 TEST(ExecutionModel, OnlyMotionOutOfThePlaneIsAPlanarProblem) {

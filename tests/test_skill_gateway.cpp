@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <condition_variable>
+#include <map>
 
 #include "spacemind/skills/manifest.hpp"
 #include "router.hpp"
@@ -40,6 +41,27 @@ World& world() {
   static World w;
   return w;
 }
+
+// The skill gateway on a bus of its own (a domain per test), calling a scripted endpoint over real
+// HTTP, and the agent's side of the route service.
+struct GatewayOnABus {
+  explicit GatewayOnABus(std::map<std::string, std::string> params) {
+    sm::test::use_loopback_transport();
+    const int domain = sm::test::unique_domain();
+    host = std::make_unique<sm::bus::Participant>(sm::bus::ParticipantOptions{domain, "flight", ""});
+    agent = std::make_unique<sm::bus::Participant>(sm::bus::ParticipantOptions{domain, "agent", ""});
+    params["base_url"] = server.base_url();
+    gw = sm::test::start_component(*host, "skill_gateway.Gateway", "skill_gateway", params, "flight");
+    client = std::make_unique<sm::bus::Client<sm::RouteRequest, sm::SkillRoute>>(*agent, sm::topics::kRouteService);
+  }
+  ~GatewayOnABus() {
+    if (gw) gw->stop();
+  }
+  sm::test::ScriptedModel server;
+  std::unique_ptr<sm::bus::Participant> host, agent;
+  std::unique_ptr<sm::Component> gw;
+  std::unique_ptr<sm::bus::Client<sm::RouteRequest, sm::SkillRoute>> client;
+};
 
 }  // namespace
 
@@ -161,14 +183,10 @@ struct Scenario {
 
 TEST(SkillGatewayComponent, EveryScriptedReplyEndsInItsRouteAndARecord) {
   using sm::test::completion;
-  sm::test::use_loopback_transport();
-  const int domain = sm::test::unique_domain();
-  sm::test::ScriptedModel server;
-  sm::bus::Participant host({domain, "flight", ""});
-  sm::bus::Participant agent({domain, "agent", ""});
-  auto gw = sm::test::start_component(host, "skill_gateway.Gateway", "skill_gateway",
-                                      {{"base_url", server.base_url()}, {"model_timeout_s", "0.5"}, {"model_attempts", "1"}}, "flight");
-  ASSERT_TRUE(gw);
+  GatewayOnABus rig({{"model_timeout_s", "0.5"}, {"model_attempts", "1"}});
+  ASSERT_TRUE(rig.gw);
+  auto& server = rig.server;
+  auto& agent = *rig.agent;
   std::mutex mu;
   std::condition_variable cv;
   std::vector<sm::SkillRoute> records;
@@ -177,7 +195,7 @@ TEST(SkillGatewayComponent, EveryScriptedReplyEndsInItsRouteAndARecord) {
     records.push_back(r);
     cv.notify_all();
   });
-  sm::bus::Client<sm::RouteRequest, sm::SkillRoute> client(agent, sm::topics::kRouteService);
+  auto& client = *rig.client;
   ASSERT_TRUE(client.wait_for_service(10s));
   ASSERT_TRUE(reader.wait_for_match(1, 10s));
 
@@ -249,7 +267,6 @@ TEST(SkillGatewayComponent, EveryScriptedReplyEndsInItsRouteAndARecord) {
   ASSERT_TRUE(rep.has_value());
   EXPECT_NE(rep->error().find("unknown task 'dock-with-iss'"), std::string::npos);
   EXPECT_EQ(server.requests(), before);
-  gw->stop();
 }
 
 // A routing model that does not answer is bounded by route_call_timeout_s, retries included, and
@@ -257,19 +274,11 @@ TEST(SkillGatewayComponent, EveryScriptedReplyEndsInItsRouteAndARecord) {
 // episode behind it, for attempts x timeout).
 TEST(SkillGatewayComponent, AModelThatDoesNotAnswerGetsTheDeclaredSkillsWithinTheBound) {
   using sm::test::completion;
-  sm::test::use_loopback_transport();
-  const int domain = sm::test::unique_domain();
-  sm::test::ScriptedModel server;
-  sm::bus::Participant host({domain, "flight", ""});
-  sm::bus::Participant agent({domain, "agent", ""});
-  auto gw = sm::test::start_component(host, "skill_gateway.Gateway", "skill_gateway",
-                                      {{"base_url", server.base_url()}, {"model_timeout_s", "30"}, {"model_attempts", "4"},
-                                       {"route_call_timeout_s", "1.5"}},
-                                      "flight");
-  ASSERT_TRUE(gw);
-  sm::bus::Client<sm::RouteRequest, sm::SkillRoute> client(agent, sm::topics::kRouteService);
+  GatewayOnABus rig({{"model_timeout_s", "30"}, {"model_attempts", "4"}, {"route_call_timeout_s", "1.5"}});
+  ASSERT_TRUE(rig.gw);
+  auto& client = *rig.client;
   ASSERT_TRUE(client.wait_for_service(10s));
-  server.push({200, completion(R"({"primary_skill":"task-rendezvous","helper_skills":[],"reason":"late"})"), {}, 6.0});
+  rig.server.push({200, completion(R"({"primary_skill":"task-rendezvous","helper_skills":[],"reason":"late"})"), {}, 6.0});
   sm::RouteRequest req;
   req.episode_id("ep-stalled");
   req.task("rendezvous-hold-front");
@@ -282,4 +291,40 @@ TEST(SkillGatewayComponent, AModelThatDoesNotAnswerGetsTheDeclaredSkillsWithinTh
   EXPECT_EQ(rep->task_skill(), "task-rendezvous");
   EXPECT_NE(rep->reason().find("no answer within route_call_timeout_s"), std::string::npos) << rep->reason();
   EXPECT_LT(took, 4.0) << "bounded by route_call_timeout_s, not by the model's 30 s timeout";
+}
+
+// A warm episode that changes the served model (model_id) routes with the new id: the gateway
+// rebuilds its client for every param of the one endpoint set. It listed five of them by hand and
+// missed model_id, so the routing calls of later episodes still named the first episode's model.
+TEST(SkillGatewayComponent, AWarmEpisodeThatChangesModelIdRoutesWithTheNewModel) {
+  using sm::test::completion;
+  GatewayOnABus rig({{"model_id", "served-a"}, {"model_attempts", "1"}});
+  ASSERT_TRUE(rig.gw);
+  auto& client = *rig.client;
+  auto& server = rig.server;
+  sm::bus::Client<sm::Command, sm::CommandAck> commands(*rig.agent, sm::topics::kCommandService);
+  ASSERT_TRUE(client.wait_for_service(10s));
+  ASSERT_TRUE(commands.wait_for_service(10s));
+  const std::string reply = R"({"primary_skill":"task-rendezvous","helper_skills":[],"reason":"hold"})";
+  auto route = [&](const std::string& episode) {
+    server.push({200, completion(reply), {}, 0});
+    const std::size_t before = server.requests();
+    sm::RouteRequest req;
+    req.episode_id(episode);
+    req.task("rendezvous-hold-front");
+    req.mode("standard");
+    auto rep = client.call(req, 15s);
+    EXPECT_TRUE(rep.has_value());
+    EXPECT_EQ(server.requests(), before + 1);
+    return server.requests() > before ? server.request(before).value("model", std::string()) : std::string();
+  };
+  EXPECT_EQ(route("ep-1"), "served-a");
+  sm::Command begin;
+  begin.target("skill_gateway");
+  begin.name("begin_episode");
+  begin.args_json(R"({"params": {"model_id": "served-b"}, "episode_id": "ep-2"})");
+  auto ack = commands.call(begin, 10s);
+  ASSERT_TRUE(ack.has_value());
+  ASSERT_TRUE(ack->accepted()) << ack->message();
+  EXPECT_EQ(route("ep-2"), "served-b") << "the second episode's routing call names its model";
 }

@@ -14,6 +14,7 @@
 #include "spacemind/core/topics.hpp"
 #include "spacemind/evolution/store.hpp"
 #include "spacemind/paths.hpp"
+#include "spacemind/skills/modes.hpp"
 #include "spacemind/vlm/endpoint.hpp"
 
 namespace sm::agent {
@@ -34,7 +35,7 @@ class Agent : public Component {
         vlm::with_endpoint_params({
             ParamSpec::String("task", "rendezvous-hold-front", "manifest task"),
             ParamSpec::String("user_task", "", "free-task text (used when task is empty)"),
-            ParamSpec::String("mode", "standard", "standard | react | prospective").one_of({"standard", "react", "prospective"}),
+            ParamSpec::String("mode", "standard", "standard | react | prospective").one_of(skills::reasoning_modes()),
             ParamSpec::String("satellite", "CAPSTONE", "target name (recorded)"),
             ParamSpec::String("condition", "C1", "initial condition (recorded)"),
             ParamSpec::String("episode_id", "", "empty: <task>-<satellite>-<mode>-<condition>-<time>"),

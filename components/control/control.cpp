@@ -4,13 +4,17 @@
 // motion reports completion only when an observation newer than the command has arrived (a small
 // FrameNotice, not the frame itself; no stale frames, no fixed sleeps): stamped after it, or, for a
 // streaming robot that never acknowledges (completion=timed), received after its modelled end. Every motion reply, the
-// DeltaVLedger topic and the delta_v_used telemetry point carry the same ledger.
+// DeltaVLedger topic and the delta_v_used telemetry point carry the same ledger. The motion's
+// lifecycle (approval, send, observe, resend, timeout, e-stop) is a plain state machine
+// (src/motion_lifecycle.hpp); this file is its wiring: params in, DDS samples and events out.
 #include <cmath>
 #include <condition_variable>
-#include <mutex>
 #include <cstdio>
+#include <mutex>
+#include <variant>
 
 #include "execution_model.hpp"
+#include "motion_lifecycle.hpp"
 #include "safety_limits.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
@@ -38,7 +42,7 @@ json numbers_schema(const std::vector<std::pair<const char*, const char*>>& args
 }
 }  // namespace
 
-class Control : public tools::ToolBackend {
+class Control : public tools::ToolBackend, private MotionEffects {
  public:
   explicit Control(Context ctx) : ToolBackend(std::move(ctx), info()) {}
   static const ComponentInfo& info() {
@@ -65,9 +69,9 @@ class Control : public tools::ToolBackend {
                 .one_of({"capture_stamp", "timed"}),
             ParamSpec::String("degrees_of_freedom", "6", "6, or 3 for a planar robot (dx, dy, dyaw; dz, dpitch, droll refused with a reason)")
                 .one_of({"6", "3"}),
-            ParamSpec::Double("exec_linear_mps", 0.3, "m/s", "timed: the robot's forward and lateral speed").range(0.01, 20),
-            ParamSpec::Double("exec_angular_degps", 16.0, "deg/s", "timed: the robot's yaw rate").range(0.1, 720),
-            ParamSpec::Double("exec_settle_s", 0.2, "s", "timed: stop and settle after each leg of a motion").range(0, 10),
+            ParamSpec::Double("exec_linear_mps", motion::kLinearMps, "m/s", "timed: the robot's forward and lateral speed").range(0.01, 20),
+            ParamSpec::Double("exec_angular_degps", motion::kAngularDegps, "deg/s", "timed: the robot's yaw rate").range(0.1, 720),
+            ParamSpec::Double("exec_settle_s", motion::kSettleS, "s", "timed: stop and settle after each leg of a motion").range(0, 10),
             ParamSpec::Double("exec_latency_s", 0.1, "s", "timed: from sending a motion to the robot moving (say more, never less)").range(0, 10),
             ParamSpec::String("approval", "none",
                               "operator in the loop: each (every motion waits for approve_motion or deny_motion), translations "
@@ -123,18 +127,17 @@ class Control : public tools::ToolBackend {
     const Limits limits{params().get_double("max_translation_m"), params().get_double("max_rotation_deg"), params().get_double("keep_out_m"),
                         params().get_double("exposure_min_ev"), params().get_double("exposure_max_ev"), params().get_double("blind_step_m")};
     limits_ = std::make_unique<SafetyLimits>(limits);
-    ledger_ = DeltaVLedger(params().get_string("dynamics") == "cw" ? DeltaVLedger::Unit::MetresPerSecond : DeltaVLedger::Unit::Metres,
-                           params().get_double("delta_v_budget"));
+    motion_ = std::make_unique<MotionLifecycle>(lifecycle_config(), fresh_ledger(), static_cast<MotionEffects&>(*this));
     pose_change_ = advertise<::sm::PoseChange>(topics::kPoseChange);
     exposure_ = advertise<::sm::Exposure>(topics::kExposure);
     ledger_writer_ = advertise<::sm::DeltaVLedger>(topics::kDeltaVLedger);
     stop_writer_ = advertise<::sm::MotionStop>(topics::kMotionStop);
     approval_writer_ = advertise<::sm::MotionApproval>(topics::kMotionApproval);
-    publish_stop(0, "control started");  // released: a late joiner learns the state
+    stop(false, 0, 0, "control started");  // released: a late joiner learns the state
     // the arrival on this host's clock is stamped on the middleware thread, before the executor's queue
     frames_ = subscribe_direct<::sm::FrameNotice>(topics::kFrameNotice, [this](const ::sm::FrameNotice& f) {
       const auto arrived = std::chrono::steady_clock::now();
-      post([this, f, arrived] { on_frame(f, arrived); });
+      post([this, f, arrived] { motion_->frame(f.header().stamp_ns(), f.name(), arrived); });
     });
     // on the middleware thread: a translation waiting on the executor for the newest scan must see it arrive
     lidar_ = subscribe_direct<::sm::Lidar>(topics::kLidar, [this](const ::sm::Lidar& l) {
@@ -144,244 +147,157 @@ class Control : public tools::ToolBackend {
       scan_stamp_ = l.header().stamp_ns();
       scan_cv_.notify_all();
     });
-    propulsion_ = subscribe<::sm::PropulsionReport>(topics::kPropulsion, [this](const ::sm::PropulsionReport& r) { on_propulsion(r); });
+    propulsion_ = subscribe<::sm::PropulsionReport>(topics::kPropulsion, [this](const ::sm::PropulsionReport& r) {
+      motion_->propulsion(r.header().stamp_ns(), r.delta_v_used_mps());
+    });
     declare_tools();
     serve_tools();
-    publish_ledger();
-    every(std::chrono::milliseconds(100), [this] { check_timeout(); });
+    ledger(motion_->ledger());
+    every(std::chrono::milliseconds(100), [this] { motion_->tick(Clock::now()); });
+  }
+  void on_param_changed(const std::string&) override {
+    if (motion_) motion_->set_config(lifecycle_config());
   }
   std::optional<CommandResult> on_command(const std::string& name, const nlohmann::json& args) override {
     if (name == "reset_budget") {
-      ledger_.reset();
-      publish_ledger();
+      motion_->reset_ledger();
       return CommandResult{true, "delta-v ledger reset"};
     }
-    if (name == "estop") return engage_estop(args.value("reason", std::string()));
-    if (name == "reset_estop") return reset_estop();
+    if (name == "estop") {
+      const std::string why = args.value("reason", std::string());
+      return result(motion_->engage_estop((why.empty() ? std::string("e-stop") : why) + " (" + requester() + ")"));
+    }
+    if (name == "reset_estop") return result(motion_->reset_estop(requester()));
     if (name == "approve_motion" || name == "deny_motion") {
       if (!args.contains("command_id") || !args["command_id"].is_number_unsigned())
         return CommandResult{false, name + " needs {\"command_id\": N} (the id of the motion waiting for approval)"};
       const std::uint64_t id = args["command_id"].get<std::uint64_t>();
-      if (!awaiting_ || awaiting_->cmd.command_id() != id)
-        return CommandResult{false, "no motion " + std::to_string(id) + " is waiting for approval" +
-                                        (awaiting_ ? " (motion " + std::to_string(awaiting_->cmd.command_id()) + " is)" : " (none is)")};
-      if (name == "approve_motion") return approve();
-      const std::string reason = args.value("reason", std::string());
-      if (reason.empty()) return CommandResult{false, "deny_motion needs a reason (the model reads it)"};
-      return deny(reason);
+      if (name == "approve_motion") return result(motion_->approve(id, requester(), Clock::now()));
+      return result(motion_->deny(id, requester(), args.value("reason", std::string())));
     }
     return std::nullopt;
   }
   // Warm episodes: a fresh ledger (the episode's dynamics and budget); scans and propulsion reports
   // of the last episode no longer count. Command ids keep counting, so no two episodes share one.
   void on_begin_episode(const nlohmann::json&, std::uint64_t not_before_ns) override {
-    if (pending_) throw std::runtime_error("motion " + std::to_string(pending_->id) + " is still waiting for its observation");
-    if (awaiting_) throw std::runtime_error("motion " + std::to_string(awaiting_->cmd.command_id()) + " is still waiting for the operator");
-    ledger_ = DeltaVLedger(params().get_string("dynamics") == "cw" ? DeltaVLedger::Unit::MetresPerSecond : DeltaVLedger::Unit::Metres,
-                           params().get_double("delta_v_budget"));
-    {
-      std::lock_guard<std::mutex> lock(scan_mu_);
-      if (scan_stamp_ < not_before_ns) scan_xyz_.clear(), scan_stamp_ = 0;
-      last_motion_stamp_ = not_before_ns;  // a translation needs a scan of the new scene
-      not_before_ns_ = not_before_ns;
-    }
-    if (propulsion_stamp_ < not_before_ns) propulsion_used_.reset(), propulsion_stamp_ = not_before_ns;
-    publish_ledger();
+    motion_->begin_episode(fresh_ledger(), not_before_ns);  // throws while a motion is in flight or waiting
+    std::lock_guard<std::mutex> lock(scan_mu_);
+    if (scan_stamp_ < not_before_ns) scan_xyz_.clear(), scan_stamp_ = 0;
+    last_motion_stamp_ = not_before_ns;  // a translation needs a scan of the new scene
+    not_before_ns_ = not_before_ns;
   }
 
   bool call_async(const std::string& name, const json& args, Reply reply) override {
     if (name != "set_position" && name != "set_attitude") return false;
-    if (estop_) {
-      count("refusals");
-      reply(ToolResult::error("Refused: the operator's emergency stop is engaged (" + estop_reason_ +
-                              "). No motion is executed until the operator resets it; nothing was sent. Hold and look at the next image."));
+    if (auto why = motion_->refusal()) {
+      reply(ToolResult::error(*why));
       return true;
     }
-    if (pending_ || awaiting_) {
-      reply(ToolResult::error("Refused: command " + std::to_string(pending_ ? pending_->id : awaiting_->cmd.command_id()) +
-                              (pending_ ? " is still waiting for its observation" : " is still waiting for the operator's approval") +
-                              "; wait for it before sending another motion."));
-      return true;
-    }
-    Vec d, r;
-    std::string text;
+    Motion m;
     std::optional<std::string> why;
-    if (name == "set_position") d = {args["dx"].get<double>(), args["dy"].get<double>(), args["dz"].get<double>()};
-    else r = {args["dpitch"].get<double>(), args["droll"].get<double>(), args["dyaw"].get<double>()};
-    if (params().get_string("degrees_of_freedom") == "3") why = planar_problem(d, r);
+    if (name == "set_position") m.d = {args["dx"].get<double>(), args["dy"].get<double>(), args["dz"].get<double>()};
+    else m.r = {args["dpitch"].get<double>(), args["droll"].get<double>(), args["dyaw"].get<double>()};
+    if (params().get_string("degrees_of_freedom") == "3") why = planar_problem(m.d, m.r);
     if (!why && name == "set_position") {
       const Scan scan = fresh_scan();
-      why = limits_->check_translation(d, &scan, ledger_);
-      text = fmt("Position change sent: dx=%.3fm, dy=%.3fm, dz=%.3fm", d.x, d.y, d.z);
+      why = limits_->check_translation(m.d, &scan, motion_->ledger());
+      m.text = fmt("Position change sent: dx=%.3fm, dy=%.3fm, dz=%.3fm", m.d.x, m.d.y, m.d.z);
     } else if (!why) {
-      why = limits_->check_rotation(r);
-      text = fmt("Attitude change sent: dpitch=%.3f°, droll=%.3f°, dyaw=%.3f°", r.x, r.y, r.z);
+      why = limits_->check_rotation(m.r);
+      m.text = fmt("Attitude change sent: dpitch=%.3f°, droll=%.3f°, dyaw=%.3f°", m.r.x, m.r.y, m.r.z);
     }
     if (why) {
       count("refusals");
       reply(ToolResult::error(*why));
       return true;
     }
-    ::sm::PoseChange c;
-    c.command_id(++next_id_);
-    c.dx(d.x), c.dy(d.y), c.dz(d.z);
-    const double k = M_PI / 180.0;
-    c.dpitch(r.x * k), c.droll(r.y * k), c.dyaw(r.z * k);
-    if (needs_approval(parse_approval(params().get_string("approval")), d, r)) {
-      const double timeout = params().get_double("approval_timeout_s");
-      awaiting_ = Awaiting{c, d, r, std::move(reply), text,
-                           std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(timeout))};
-      publish_approval(*awaiting_, "pending", "", "");
-      emit_event(::sm::Severity::SEVERITY_INFO, "approval_requested",
-                 "motion " + std::to_string(c.command_id()) + " (" + motion_summary(d, r) + ") waits for the operator (" + fmt("%.0f", timeout) + " s)");
-      return true;
-    }
-    send(std::move(c), d, r, std::move(reply), std::move(text));
+    m.id = ++next_id_;
+    motion_->request(std::move(m), std::move(reply), Clock::now());
     return true;
   }
 
  private:
-  // A motion that passed the safety limits and waits for the operator.
-  struct Awaiting {
-    ::sm::PoseChange cmd;
-    Vec d, r;  // m, deg
-    Reply reply;
-    std::string text;
-    std::chrono::steady_clock::time_point deadline;
-  };
+  static CommandResult result(const Outcome& o) { return CommandResult{o.ok, o.message}; }
+  std::string requester() const { return command_requester().empty() ? "an operator" : command_requester(); }
 
-  // Publishes a motion that passed every check (and, where asked, the operator) and waits for its observation.
-  void send(::sm::PoseChange c, const Vec& d, const Vec& r, Reply reply, std::string text) {
-    // Nobody listening (no gateway, or discovery not complete yet): say so instead of timing out.
-    if (!pose_change_->wait_for_match(1, bus::Millis(2000))) {
-      reply(ToolResult::error("Not sent: no backend is subscribed to motion commands (is gateway_redis running?)."));
-      return;
-    }
-    c.header().stamp_ns(bus::now_ns());
-    if (!pose_change_->write(c)) {
-      reply(ToolResult::error("the motion command could not be published; nothing was sent"));
-      return;
-    }
-    count("motions_sent");
-    last_motion_stamp_ = c.header().stamp_ns();
-    Pending p{c.command_id(), c.header().stamp_ns(), std::chrono::steady_clock::now(), std::move(reply), text};
-    p.cmd = c;
-    p.done_by = p.sent;
-    if (timed()) {
-      p.done_by += std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-          std::chrono::duration<double>(modelled_execution_s(execution_model(), d, r.z)));
-    }
-    // The motion went out: a kinematic ledger counts it now (observed or not); an orbital one when
-    // the backend reports what it spent.
-    if (auto cost = ledger_.predicted_cost(d)) {
-      ledger_.record(p.id, *cost, p.stamp_ns);
-      publish_ledger();
-    } else {
-      p.propulsion_before = propulsion_used_;
-    }
-    pending_ = std::move(p);
+  DeltaVLedger fresh_ledger() const {
+    return DeltaVLedger(params().get_string("dynamics") == "cw" ? DeltaVLedger::Unit::MetresPerSecond : DeltaVLedger::Unit::Metres,
+                        params().get_double("delta_v_budget"));
+  }
+  LifecycleConfig lifecycle_config() const {
+    LifecycleConfig c;
+    c.timed = params().get_string("completion") == "timed";
+    c.model = {{params().get_double("exec_linear_mps"), params().get_double("exec_angular_degps"), params().get_double("exec_settle_s")},
+               params().get_double("exec_latency_s")};
+    c.approval = parse_approval(params().get_string("approval"));
+    c.approval_timeout_s = params().get_double("approval_timeout_s");
+    c.observation_timeout_s = params().get_double("observation_timeout_s");
+    return c;
   }
 
-  void publish_approval(const Awaiting& a, const std::string& state, const std::string& by, const std::string& reason) {
+  // ---------------------------------------------------------------- MotionEffects (on the executor)
+  ::sm::PoseChange sample(const Motion& m) const {
+    ::sm::PoseChange c;
+    c.command_id(m.id);
+    c.dx(m.d.x), c.dy(m.d.y), c.dz(m.d.z);
+    const double k = M_PI / 180.0;
+    c.dpitch(m.r.x * k), c.droll(m.r.y * k), c.dyaw(m.r.z * k);
+    return c;
+  }
+  std::variant<std::uint64_t, std::string> publish(const Motion& m) override {
+    // Nobody listening (no gateway, or discovery not complete yet): say so instead of timing out.
+    if (!pose_change_->wait_for_match(1, bus::Millis(2000))) return std::string("Not sent: no backend is subscribed to motion commands (is gateway_redis running?).");
+    ::sm::PoseChange c = sample(m);
+    c.header().stamp_ns(bus::now_ns());
+    if (!pose_change_->write(c)) return std::string("the motion command could not be published; nothing was sent");
+    {
+      std::lock_guard<std::mutex> lock(scan_mu_);
+      last_motion_stamp_ = c.header().stamp_ns();
+    }
+    last_sent_ = c;
+    return c.header().stamp_ns();
+  }
+  bool republish(const Motion& m) override {  // the same sample: command id and stamp
+    return last_sent_ && last_sent_->command_id() == m.id && pose_change_->write(*last_sent_);
+  }
+  void approval(const Motion& a, const std::string& state, const std::string& by, const std::string& reason) override {
+    const ::sm::PoseChange c = sample(a);
     ::sm::MotionApproval m;
-    m.command_id(a.cmd.command_id());
+    m.command_id(a.id);
     m.state(state);
     m.summary(motion_summary(a.d, a.r));
-    m.dx(a.cmd.dx()), m.dy(a.cmd.dy()), m.dz(a.cmd.dz());
-    m.dpitch(a.cmd.dpitch()), m.droll(a.cmd.droll()), m.dyaw(a.cmd.dyaw());
+    m.dx(c.dx()), m.dy(c.dy()), m.dz(c.dz());
+    m.dpitch(c.dpitch()), m.droll(c.droll()), m.dyaw(c.dyaw());
     m.timeout_s(params().get_double("approval_timeout_s"));
     m.decided_by(by);
     m.reason(reason);
     approval_writer_->write(m);
   }
-
-  std::string requester() const { return command_requester().empty() ? "an operator" : command_requester(); }
-
-  CommandResult approve() {
-    Awaiting a = std::move(*awaiting_);
-    awaiting_.reset();
-    count("approvals");
-    publish_approval(a, "approved", requester(), "");
-    const std::uint64_t id = a.cmd.command_id();
-    send(std::move(a.cmd), a.d, a.r, std::move(a.reply), a.text + " (approved by " + requester() + ")");
-    return CommandResult{true, "motion " + std::to_string(id) + " approved" + (pending_ && pending_->id == id ? " and sent" : ", but it could not be sent (see its result)")};
-  }
-
-  CommandResult deny(const std::string& reason) {
-    Awaiting a = std::move(*awaiting_);
-    awaiting_.reset();
-    count("denials");
-    publish_approval(a, "denied", requester(), reason);
-    emit_event(::sm::Severity::SEVERITY_WARNING, "motion_denied",
-               "motion " + std::to_string(a.cmd.command_id()) + " (" + motion_summary(a.d, a.r) + ") denied by " + requester() + ": " + reason);
-    ToolResult r = ToolResult::error("Denied by the operator: " + reason + ". The motion (" + motion_summary(a.d, a.r) +
-                                     ") was not executed; the robot has not moved. Choose another action.");
-    r.structured = {{"command_id", a.cmd.command_id()}, {"sent", false}, {"denied", true}, {"reason", reason}};
-    a.reply(r);
-    return CommandResult{true, "motion " + std::to_string(a.cmd.command_id()) + " denied"};
-  }
-
-  void publish_stop(std::uint64_t cancelled, const std::string& reason) {
+  void stop(bool engaged, std::uint32_t engagements, std::uint64_t cancelled, const std::string& reason) override {
     ::sm::MotionStop m;
-    m.engaged(estop_);
-    m.engagements(engagements_);
+    m.engaged(engaged);
+    m.engagements(engagements);
     m.cancelled_command_id(cancelled);
     m.reason(reason);
     stop_writer_->write(m);
   }
-
-  CommandResult engage_estop(const std::string& why) {
-    const std::string reason = (why.empty() ? std::string("e-stop") : why) + " (" + requester() + ")";
-    const bool again = estop_;
-    estop_ = true;
-    estop_reason_ = reason;
-    ++engagements_;
-    const std::uint64_t cancelled = pending_ ? pending_->id : 0;
-    publish_stop(cancelled, reason);  // first: the gateway stops the backend now
-    count("estops");
-    if (awaiting_) {
-      Awaiting a = std::move(*awaiting_);
-      awaiting_.reset();
-      publish_approval(a, "cancelled", "control", "e-stop: " + reason);
-      ToolResult r = ToolResult::error("Cancelled: the operator engaged the emergency stop (" + reason + ") before the motion (" +
-                                       motion_summary(a.d, a.r) + ") was approved; it was not executed.");
-      r.structured = {{"command_id", a.cmd.command_id()}, {"sent", false}, {"estop", true}};
-      a.reply(r);
-    }
-    if (pending_) {
-      auto p = std::move(*pending_);
-      pending_.reset();
-      ToolResult r = ToolResult::error(p.text + " | INTERRUPTED: the operator engaged the emergency stop (" + reason +
-                                       ") while it was executing; the robot was stopped part-way, so where it is now is unknown. "
-                                       "Look at the next image before any other motion.");
-      r.structured = {{"command_id", p.id}, {"sent", true}, {"completed", false}, {"estop", true}, {"delta_v", ledger_json()}};
-      p.reply(r);
-    }
-    emit_event(::sm::Severity::SEVERITY_ERROR, "estop_engaged",
-               "e-stop engaged: " + reason + (cancelled ? ", motion " + std::to_string(cancelled) + " interrupted" : ""));
-    return CommandResult{true, again ? "e-stop already engaged (engaged again)" : "e-stop engaged" + std::string(cancelled ? ": motion " + std::to_string(cancelled) + " interrupted" : "")};
+  void ledger(const DeltaVLedger& l) override {
+    ::sm::DeltaVLedger m;
+    m.unit(l.unit_name());
+    m.used(l.used());
+    m.budget(l.budget());
+    m.motions(l.motions());
+    m.last_command_id(l.last_command_id());
+    m.last_command_stamp_ns(l.last_command_stamp_ns());
+    m.last_step(l.last_step());
+    ledger_writer_->write(m);
+    telemetry("delta_v_used", l.used(), l.unit_name());
   }
-
-  CommandResult reset_estop() {
-    if (!estop_) return CommandResult{true, "the e-stop is not engaged"};
-    estop_ = false;
-    publish_stop(0, "reset by " + requester());
-    emit_event(::sm::Severity::SEVERITY_INFO, "estop_reset", "e-stop released by " + requester());
-    return CommandResult{true, "e-stop released"};
+  void event(Level level, const std::string& name, const std::string& text) override {
+    emit_event(level == Level::Error ? ::sm::Severity::SEVERITY_ERROR : level == Level::Warning ? ::sm::Severity::SEVERITY_WARNING : ::sm::Severity::SEVERITY_INFO,
+               name, text);
   }
-
-  struct Pending {
-    std::uint64_t id;
-    std::uint64_t stamp_ns;
-    std::chrono::steady_clock::time_point sent;
-    Reply reply;
-    std::string text;
-    std::optional<double> propulsion_before;  // cw: the backend's figure when the motion was sent
-    std::optional<std::pair<std::uint64_t, std::string>> frame;  // cw: the newer frame, waiting for its report
-    std::chrono::steady_clock::time_point done_by = {};  // when the robot has stopped after it (timed: modelled; else: sent)
-    ::sm::PoseChange cmd;  // as sent: a resend is the same sample (command id and stamp)
-    bool resent = false;
-  };
+  void count(const std::string& counter) override { Component::count(counter); }
 
   // The latest scan, and whether it was taken after the last motion; waits briefly for one that was
   // (the scan of the newest frame can trail its FrameNotice).
@@ -389,124 +305,6 @@ class Control : public tools::ToolBackend {
     std::unique_lock<std::mutex> lock(scan_mu_);
     scan_cv_.wait_for(lock, std::chrono::duration<double>(params().get_double("scan_wait_s")), [&] { return scan_stamp_ > last_motion_stamp_; });
     return Scan{scan_xyz_, scan_stamp_ > last_motion_stamp_};
-  }
-
-  json ledger_json() const {
-    return {{"used", ledger_.used()}, {"unit", ledger_.unit_name()}, {"budget", ledger_.budget()}, {"motions", ledger_.motions()},
-            {"last_command_id", ledger_.last_command_id()}, {"last_step", ledger_.last_step()}};
-  }
-  void publish_ledger() {
-    ::sm::DeltaVLedger l;
-    l.unit(ledger_.unit_name());
-    l.used(ledger_.used());
-    l.budget(ledger_.budget());
-    l.motions(ledger_.motions());
-    l.last_command_id(ledger_.last_command_id());
-    l.last_command_stamp_ns(ledger_.last_command_stamp_ns());
-    l.last_step(ledger_.last_step());
-    ledger_writer_->write(l);
-    telemetry("delta_v_used", ledger_.used(), ledger_.unit_name());
-  }
-
-  bool timed() const { return params().get_string("completion") == "timed"; }
-  ExecutionModel execution_model() const {
-    return {params().get_double("exec_linear_mps"), params().get_double("exec_angular_degps"), params().get_double("exec_settle_s"),
-            params().get_double("exec_latency_s")};
-  }
-
-  // Whether a frame can be the motion's observation. capture_stamp: stamped after the command (the
-  // backend's clock is ours). timed: received after the modelled end of the motion; the robot's
-  // stamp is not compared with anything of ours.
-  bool observes(const ::sm::FrameNotice& f, std::chrono::steady_clock::time_point arrived) const {
-    if (timed()) return arrived >= pending_->done_by;
-    return f.header().stamp_ns() > pending_->stamp_ns;
-  }
-
-  void on_frame(const ::sm::FrameNotice& f, std::chrono::steady_clock::time_point arrived) {
-    if (!pending_ || !observes(f, arrived)) {
-      if (pending_) count("stale_observations_ignored");
-      return;
-    }
-    if (ledger_.unit() == DeltaVLedger::Unit::MetresPerSecond && !pending_->frame) {
-      // the backend's delta-v comes with the same capture; complete when it is in
-      pending_->frame = std::make_pair(f.header().stamp_ns(), f.name());
-      if (propulsion_stamp_ >= f.header().stamp_ns()) complete();
-      return;
-    }
-    if (!pending_->frame) pending_->frame = std::make_pair(f.header().stamp_ns(), f.name());
-    complete();
-  }
-
-  void on_propulsion(const ::sm::PropulsionReport& r) {
-    if (r.header().stamp_ns() < propulsion_stamp_) return;
-    propulsion_stamp_ = r.header().stamp_ns();
-    propulsion_used_ = r.delta_v_used_mps();
-    if (pending_ && pending_->frame && propulsion_stamp_ >= pending_->frame->first) complete();
-  }
-
-  // The motion in flight has its newer observation (and, cw, its propulsion report).
-  void complete() {
-    auto p = std::move(*pending_);
-    pending_.reset();
-    if (ledger_.unit() == DeltaVLedger::Unit::MetresPerSecond) {
-      const double before = p.propulsion_before.value_or(0.0);
-      ledger_.record(p.id, std::max(0.0, propulsion_used_.value_or(before) - before), p.stamp_ns);
-      publish_ledger();
-    }
-    count("motions_completed");
-    p.reply(ToolResult::text(p.text + " | observation received (frame " + p.frame->second + ")",
-                             {{"command_id", p.id}, {"observation_stamp_ns", p.frame->first}, {"completed", true}, {"delta_v", ledger_json()}}));
-  }
-
-  void check_timeout() {
-    if (awaiting_ && std::chrono::steady_clock::now() >= awaiting_->deadline) {
-      Awaiting a = std::move(*awaiting_);
-      awaiting_.reset();
-      count("approval_timeouts");
-      const std::string t = fmt("%.0f", params().get_double("approval_timeout_s"));
-      publish_approval(a, "timed_out", "control", "no decision within " + t + " s");
-      emit_event(::sm::Severity::SEVERITY_WARNING, "approval_timeout",
-                 "motion " + std::to_string(a.cmd.command_id()) + " not decided within " + t + " s: not executed (safe hold)");
-      ToolResult r = ToolResult::error("No operator decision on the motion (" + motion_summary(a.d, a.r) + ") within " + t +
-                                       " s: it was not executed and the robot holds where it is.");
-      r.structured = {{"command_id", a.cmd.command_id()}, {"sent", false}, {"approval_timed_out", true}};
-      a.reply(r);
-    }
-    if (!pending_) return;
-    const auto now = std::chrono::steady_clock::now();
-    const double waited = std::chrono::duration<double>(now - pending_->sent).count();
-    // timed: the wait for a frame starts when the robot has stopped
-    const double since_done = std::chrono::duration<double>(now - pending_->done_by).count();
-    // Half-way without an observation, the command may never have reached the backend (the gateway
-    // died and was restarted while it was on its way): the same sample once more. The gateway
-    // forwards a command only once (its stamp is kept in Redis), so a motion is never made twice.
-    // Not for a streaming robot (timed completion: the lab's AGV, a ROS 2 robot): its bridge is not
-    // ours to dedupe, and a lost command there ends as unobserved, which is safe.
-    if (!timed() && !pending_->resent && !pending_->frame && since_done >= params().get_double("observation_timeout_s") / 2) {
-      pending_->resent = true;
-      if (pose_change_->write(pending_->cmd)) {
-        count("motions_resent");
-        emit_event(::sm::Severity::SEVERITY_WARNING, "motion_resent",
-                   "no observation of command " + std::to_string(pending_->id) + " after " + fmt("%.1f", since_done) + " s: sent once more");
-      }
-    }
-    if (since_done < params().get_double("observation_timeout_s")) return;
-    if (pending_->frame) {  // cw: the frame came but its propulsion report did not
-      emit_event(::sm::Severity::SEVERITY_WARNING, "delta_v_unknown",
-                 "no propulsion report with the observation of command " + std::to_string(pending_->id) + "; its delta-v is not counted");
-      pending_->propulsion_before = propulsion_used_;  // counts nothing
-      complete();
-      return;
-    }
-    auto p = std::move(*pending_);
-    pending_.reset();
-    count("motions_unobserved");
-    emit_event(::sm::Severity::SEVERITY_WARNING, "observation_timeout",
-               "no observation newer than command " + std::to_string(p.id) + " after " + fmt("%.1f", waited) + " s");
-    ToolResult r = ToolResult::error(p.text + " | but no observation newer than the command arrived within " + fmt("%.1f", waited) +
-                                     " s: its effect is unknown; hold and check the next image.");
-    r.structured = {{"command_id", p.id}, {"sent", true}, {"completed", false}, {"delta_v", ledger_json()}};
-    p.reply(r);
   }
 
   void declare_tools() {
@@ -552,25 +350,19 @@ class Control : public tools::ToolBackend {
   }
 
   std::unique_ptr<SafetyLimits> limits_;
-  DeltaVLedger ledger_;
   std::unique_ptr<bus::Writer<::sm::PoseChange>> pose_change_;
   std::unique_ptr<bus::Writer<::sm::Exposure>> exposure_;
   std::unique_ptr<bus::Writer<::sm::DeltaVLedger>> ledger_writer_;
   std::unique_ptr<bus::Writer<::sm::MotionStop>> stop_writer_;
   std::unique_ptr<bus::Writer<::sm::MotionApproval>> approval_writer_;
-  std::optional<Awaiting> awaiting_;
-  bool estop_ = false;
-  std::string estop_reason_;
-  std::uint32_t engagements_ = 0;
-  std::optional<Pending> pending_;
+  std::optional<::sm::PoseChange> last_sent_;  // the motion in flight as published: a resend is this sample
+  std::unique_ptr<MotionLifecycle> motion_;    // after the writers its effects use, before the readers that feed it
   std::mutex scan_mu_;
   std::condition_variable scan_cv_;
   std::vector<float> scan_xyz_;
   std::uint64_t scan_stamp_ = 0;
   std::uint64_t last_motion_stamp_ = 0;
   std::uint64_t not_before_ns_ = 0;  // scan_mu_: warm episodes, older scans are the last episode's
-  std::optional<double> propulsion_used_;
-  std::uint64_t propulsion_stamp_ = 0;
   std::uint64_t next_id_ = 0;
   // last, so destroyed first: the lidar callback runs on the middleware thread and writes scan_xyz_
   // under scan_mu_ (TSan saw it write the vector while ~Control freed it)

@@ -6,14 +6,11 @@
 // episode's outcome, disables a learned skill whose episodes do worse, and publishes a
 // MutationRecord for every proposal and every disable, with the gate's verdict. The logic is
 // libs/evolution's; this is wiring.
-#include <condition_variable>
-#include <deque>
 #include <map>
 #include <mutex>
 #include <set>
 #include <filesystem>
 #include <cmath>
-#include <thread>
 
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
@@ -34,12 +31,7 @@ class Evolution : public Component {
  public:
   explicit Evolution(Context ctx) : Component(std::move(ctx), info()) {}
   ~Evolution() override {
-    {
-      std::lock_guard<std::mutex> l(mu_);
-      stopping_ = true;
-    }
-    cv_.notify_all();
-    if (worker_.joinable()) worker_.join();
+    if (worker_) worker_->stop();  // a reflection in progress finishes; queued ones are dropped
   }
 
   static const ComponentInfo& info() {
@@ -93,7 +85,8 @@ class Evolution : public Component {
       if (j.is_object()) episodes_[s.episode_id()].start = j;
     });
     results_ = subscribe<::sm::EpisodeResult>(topics::kEpisodeResult, [this](const ::sm::EpisodeResult& r) { on_verdict(r); });
-    worker_ = std::thread([this] { work(); });
+    worker_ = std::make_unique<WorkerPool>(1, kMaxQueuedReflections);
+    worker_->on_error([this](const std::string& e) { emit_event(::sm::Severity::SEVERITY_WARNING, "reflection_failed", e); });
   }
   void on_begin_episode(const json& args, std::uint64_t) override {
     const std::string id = args.value("episode_id", std::string());
@@ -156,30 +149,19 @@ class Evolution : public Component {
     // hidden truth and stay out of what a rule could be written from
     if (r.success()) j.digest["success_pattern"] = "succeeded in " + std::to_string(r.steps()) + " steps; last tool " + last;
     else j.digest["failure_pattern"] = r.failure() + " after " + std::to_string(r.steps()) + " steps; last effective tool " + last;
-    {
-      std::lock_guard<std::mutex> l(mu_);
-      jobs_.push_back(std::move(j));
-    }
-    cv_.notify_all();
-  }
-
-  // Reflection, gate and store off the executor: a model call takes seconds.
-  void work() {
-    for (;;) {
-      Job j;
-      {
-        std::unique_lock<std::mutex> l(mu_);
-        cv_.wait(l, [&] { return stopping_ || !jobs_.empty(); });
-        if (stopping_) return;
-        j = std::move(jobs_.front());
-        jobs_.pop_front();
-      }
+    // Reflection, gate and store off the executor: a model call takes seconds.
+    const std::string id = j.episode_id;
+    auto job = std::make_shared<Job>(std::move(j));
+    const bool queued = worker_->post([this, job] {
       try {
-        reflect(j);
+        reflect(*job);
       } catch (const std::exception& e) {
-        emit_event(::sm::Severity::SEVERITY_WARNING, "reflection_failed", j.episode_id + ": " + e.what());
+        emit_event(::sm::Severity::SEVERITY_WARNING, "reflection_failed", job->episode_id + ": " + e.what());
       }
-    }
+    });
+    if (!queued)
+      emit_event(::sm::Severity::SEVERITY_WARNING, "reflection_failed",
+                 id + ": " + std::to_string(kMaxQueuedReflections) + " reflections already wait; this episode is not reflected on");
   }
 
   void reflect(const Job& j) {
@@ -277,11 +259,8 @@ class Evolution : public Component {
   std::unique_ptr<bus::Reader<::sm::EpisodeResult>> results_;
   std::map<std::string, Episode> episodes_;  // executor thread
   std::set<std::string> done_;
-  std::mutex mu_;
-  std::condition_variable cv_;
-  std::deque<Job> jobs_;
-  bool stopping_ = false;
-  std::thread worker_;
+  static constexpr std::size_t kMaxQueuedReflections = 64;
+  std::unique_ptr<WorkerPool> worker_;  // one thread: reflections run in episode order
 };
 SM_REGISTER_COMPONENT(Evolution)
 

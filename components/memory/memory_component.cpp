@@ -5,12 +5,11 @@
 #include <unistd.h>
 
 #include <cmath>
-#include <condition_variable>
-#include <deque>
+#include <memory>
 #include <filesystem>
 #include <map>
 #include <set>
-#include <thread>
+#include <mutex>
 
 #include <nlohmann/json.hpp>
 
@@ -60,18 +59,21 @@ class Memory : public Component {
     if (mode != "rule" && mode != "llm") throw std::runtime_error("summary must be rule or llm");
     if (mode == "llm") {
       client_ = vlm::endpoint_client(params());
-      worker_ = std::thread([this] { summarize_loop(); });
+      worker_ = std::make_unique<WorkerPool>(1, kMaxQueuedSummaries);
     }
+  }
+  // A warm episode (or set_param) that changes the endpoint gets a new client; a summary already
+  // asked for finishes on the old one.
+  void on_param_changed(const std::string& name) override {
+    if (!vlm::is_endpoint_param(name) || params().get_string("summary") != "llm") return;
+    std::shared_ptr<vlm::Client> fresh = vlm::endpoint_client(params());
+    std::lock_guard<std::mutex> lock(client_mu_);
+    client_ = std::move(fresh);
   }
 
  public:
   ~Memory() override {
-    {
-      std::lock_guard<std::mutex> lock(work_mu_);
-      stopping_ = true;
-      work_cv_.notify_all();
-    }
-    if (worker_.joinable()) worker_.join();
+    if (worker_) worker_->stop();  // a summary call in progress finishes; queued ones are dropped
   }
 
  public:
@@ -153,7 +155,7 @@ class Memory : public Component {
     c.complete(complete);
     if (params().get_bool("enabled")) {
       std::string text = m.render();
-      if (client_ && m.summarized_count() > 0) {
+      if (params().get_string("summary") == "llm" && m.summarized_count() > 0) {
         auto it = llm_summaries_.find(w.req.episode_id());
         if (it != llm_summaries_.end()) text = m.render(it->second.second, it->second.first);
         request_summary(w.req.episode_id(), m);
@@ -199,53 +201,46 @@ class Memory : public Component {
     auto it = requested_.find(episode);
     if (it != requested_.end() && n < it->second + 4) return;
     requested_[episode] = n;
-    std::lock_guard<std::mutex> lock(work_mu_);
-    work_.push_back({{episode, n}, m.summarize(n)});
-    work_cv_.notify_one();
+    // a full queue: this request is skipped, and the next one (4 steps on) covers its steps
+    if (!worker_->post([this, key = std::make_pair(episode, n), older = m.summarize(n)] { summarize(key, older); })) requested_.erase(episode);
   }
-  void summarize_loop() {
-    for (;;) {
-      std::pair<std::pair<std::string, std::size_t>, std::string> job;
-      {
-        std::unique_lock<std::mutex> lock(work_mu_);
-        work_cv_.wait(lock, [&] { return stopping_ || !work_.empty(); });
-        if (stopping_) return;
-        job = work_.front();
-        work_.pop_front();
-      }
-      vlm::ChatRequest r;
-      r.call_type = "memory_summary";
-      r.system = "You condense the older steps of a spacecraft navigation episode into a short memory for the pilot. "
-                 "Keep every number that matters (distances, net motions, angles), the refusals and what they taught. "
-                 "At most five short lines. Plain text, no preamble.";
-      r.text = {"Older steps, as recorded:\n" + job.second};
-      r.metadata = {{"episode_id", job.first.first}, {"summarized_steps", job.first.second}};
-      vlm::ChatResponse resp = client_->chat(r);
-      if (!resp.ok || resp.content.find_first_not_of(" \n") == std::string::npos) {
-        post([this, e = resp.error] {
-          count("llm_summary_failures");
-          emit_event(::sm::Severity::SEVERITY_WARNING, "llm_summary_failed", "keeping the rule-based summary: " + e);
-        });
-        continue;
-      }
-      std::string text = "Summary of steps 1-" + std::to_string(job.first.second) + " (model):\n" + resp.content;
-      if (text.back() != '\n') text += '\n';
-      post([this, key = job.first, text] {
-        auto& slot = llm_summaries_[key.first];
-        if (key.second >= slot.first) slot = {key.second, text};
-        count("llm_summaries");
-      });
+  // On the worker: one model call; its answer (or failure) goes back to the executor.
+  void summarize(const std::pair<std::string, std::size_t>& key, const std::string& older) {
+    std::shared_ptr<vlm::Client> client;
+    {
+      std::lock_guard<std::mutex> lock(client_mu_);
+      client = client_;
     }
+    vlm::ChatRequest r;
+    r.call_type = "memory_summary";
+    r.system = "You condense the older steps of a spacecraft navigation episode into a short memory for the pilot. "
+               "Keep every number that matters (distances, net motions, angles), the refusals and what they taught. "
+               "At most five short lines. Plain text, no preamble.";
+    r.text = {"Older steps, as recorded:\n" + older};
+    r.metadata = {{"episode_id", key.first}, {"summarized_steps", key.second}};
+    vlm::ChatResponse resp = client->chat(r);
+    if (!resp.ok || resp.content.find_first_not_of(" \n") == std::string::npos) {
+      post([this, e = resp.error] {
+        count("llm_summary_failures");
+        emit_event(::sm::Severity::SEVERITY_WARNING, "llm_summary_failed", "keeping the rule-based summary: " + e);
+      });
+      return;
+    }
+    std::string text = "Summary of steps 1-" + std::to_string(key.second) + " (model):\n" + resp.content;
+    if (text.back() != '\n') text += '\n';
+    post([this, key, text] {
+      auto& slot = llm_summaries_[key.first];
+      if (key.second >= slot.first) slot = {key.second, text};
+      count("llm_summaries");
+    });
   }
 
-  std::unique_ptr<vlm::Client> client_;
+  std::shared_ptr<vlm::Client> client_;  // summary=llm; under client_mu_ (the worker takes a copy per call)
   std::map<std::string, std::pair<std::size_t, std::string>> llm_summaries_;  // episode -> (steps covered, text)
   std::map<std::string, std::size_t> requested_;                               // episode -> steps in the last request
-  std::mutex work_mu_;
-  std::condition_variable work_cv_;
-  std::deque<std::pair<std::pair<std::string, std::size_t>, std::string>> work_;
-  bool stopping_ = false;
-  std::thread worker_;
+  std::mutex client_mu_;
+  static constexpr std::size_t kMaxQueuedSummaries = 16;
+  std::unique_ptr<WorkerPool> worker_;  // summary=llm: one thread for the model calls
   std::map<std::string, EpisodeMemory> episodes_;
   std::string current_;  // warm episodes: the episode begun last (empty: any)
   std::vector<Waiting> waiting_;

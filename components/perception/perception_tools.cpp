@@ -70,14 +70,7 @@ std::optional<cv::Mat> zoom(const cv::Mat& rgb, double scale, std::string* error
   return out;
 }
 
-std::string lidar_text(const lidar::Summary& s) {
-  if (!s.nearest_m) return "LiDAR: No point cloud. Target may be out of FOV.";
-  char buf[320];
-  std::snprintf(buf, sizeof buf,
-                "LiDAR: %zu points | nearest surface distance=%.3fm | center x=%.3f, y=%.3f, z=%.3fm | min x=%.3fm | max x=%.3fm",
-                s.points, *s.nearest_m, s.centre.x, s.centre.y, s.centre.z, s.min.x, s.max.x);
-  return buf;
-}
+std::string lidar_text(const lidar::Summary& s) { return lidar::text(s, lidar::TextForm::Tool); }
 
 TargetEstimate estimate_target(const cv::Mat& src, bool is_segmentation, double hfov_deg) {
   TargetEstimate t;

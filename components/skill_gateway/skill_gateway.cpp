@@ -3,10 +3,9 @@
 // against the manifest's rules and the visible tools, falls back to the task's declared skills on
 // anything else, replies with a SkillRoute and publishes the same record for ground and recorder.
 #include <chrono>
-#include <condition_variable>
 #include <cstdio>
-#include <deque>
-#include <thread>
+#include <memory>
+#include <mutex>
 
 #include "spacemind/skills/manifest.hpp"
 #include "router.hpp"
@@ -23,7 +22,9 @@ using nlohmann::json;
 class Gateway : public Component {
  public:
   explicit Gateway(Context ctx) : Component(std::move(ctx), info()) {}
-  ~Gateway() override { stop_worker(); }
+  ~Gateway() override {
+    if (worker_) worker_->stop();  // a routing call in progress finishes; queued ones are dropped
+  }
 
   static const ComponentInfo& info() {
     static const ComponentInfo i{
@@ -51,17 +52,21 @@ class Gateway : public Component {
     manifest_ = load_manifest(paths::or_default(params().get_string("manifest"), "config/manifest.json"), catalogue_, profiles_.names());
     router_ = std::make_unique<Router>(manifest_, catalogue_);
     make_client();
+    worker_ = std::make_unique<WorkerPool>(1, kMaxQueuedRoutes);
     records_ = advertise<::sm::SkillRoute>(topics::kSkillRoute);
     server_ = serve<::sm::RouteRequest, ::sm::SkillRoute>(
         topics::kRouteService, [this](const ::sm::RouteRequest& req, std::function<void(::sm::SkillRoute)> reply) {
-          std::lock_guard<std::mutex> lock(mu_);
-          queue_.emplace_back(req, std::move(reply));
-          cv_.notify_one();
+          // model calls run on the worker, not the executor: a slow model must not stop heartbeats
+          auto answer = std::make_shared<std::function<void(::sm::SkillRoute)>>(std::move(reply));
+          if (worker_->post([this, req, answer] { work(req, *answer); })) return;
+          ::sm::SkillRoute busy;
+          busy.episode_id(req.episode_id());
+          busy.error(std::to_string(kMaxQueuedRoutes) + " routing requests already wait: ask again");
+          (*answer)(busy);
         });
-    worker_ = std::thread([this] { work(); });
   }
   void on_param_changed(const std::string& name) override {
-    if (name == "model" || name == "base_url" || name == "model_timeout_s" || name == "model_attempts" || name == "trace_dir") make_client();
+    if (vlm::is_endpoint_param(name)) make_client();
   }
 
  private:
@@ -71,32 +76,15 @@ class Gateway : public Component {
     client_ = client;
   }
 
-  void stop_worker() {
+  void work(const ::sm::RouteRequest& req, const std::function<void(::sm::SkillRoute)>& reply) {
+    std::shared_ptr<vlm::Client> client;
     {
       std::lock_guard<std::mutex> lock(mu_);
-      stopping_ = true;
-      cv_.notify_all();
+      client = client_;
     }
-    if (worker_.joinable()) worker_.join();
-  }
-
-  // Model calls run here, not on the executor: a slow model must not stop heartbeats.
-  void work() {
-    for (;;) {
-      std::pair<::sm::RouteRequest, std::function<void(::sm::SkillRoute)>> item;
-      std::shared_ptr<vlm::Client> client;
-      {
-        std::unique_lock<std::mutex> lock(mu_);
-        cv_.wait(lock, [&] { return stopping_ || !queue_.empty(); });
-        if (stopping_) return;
-        item = std::move(queue_.front());
-        queue_.pop_front();
-        client = client_;
-      }
-      ::sm::SkillRoute rec = route(item.first, *client);
-      item.second(rec);
-      records_->write(rec);
-    }
+    ::sm::SkillRoute rec = route(req, *client);
+    reply(rec);
+    records_->write(rec);
   }
 
   ::sm::SkillRoute route(const ::sm::RouteRequest& req, vlm::Client& client) {
@@ -183,13 +171,11 @@ class Gateway : public Component {
   Manifest manifest_;
   std::unique_ptr<Router> router_;
   std::unique_ptr<bus::Writer<::sm::SkillRoute>> records_;
-  std::unique_ptr<bus::Server<::sm::RouteRequest, ::sm::SkillRoute>> server_;
   std::mutex mu_;
-  std::condition_variable cv_;
-  std::deque<std::pair<::sm::RouteRequest, std::function<void(::sm::SkillRoute)>>> queue_;
-  std::shared_ptr<vlm::Client> client_;
-  bool stopping_ = false;
-  std::thread worker_;
+  std::shared_ptr<vlm::Client> client_;  // under mu_: set_param replaces it while a call uses the old one
+  static constexpr std::size_t kMaxQueuedRoutes = 64;
+  std::unique_ptr<WorkerPool> worker_;  // after what its tasks use, before the server that posts to it
+  std::unique_ptr<bus::Server<::sm::RouteRequest, ::sm::SkillRoute>> server_;
 };
 SM_REGISTER_COMPONENT(Gateway)
 

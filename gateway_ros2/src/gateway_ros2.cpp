@@ -60,9 +60,9 @@ class Ros2Gateway : public Component {
                 .fixed(),
             ParamSpec::String("image_encoding", "png", "png: every frame as a PNG (as gateway.Redis publishes; the agent takes PNG or JPEG); raw: pixels (rgb8, bgr8, mono8)")
                 .one_of({"png", "raw"}),
-            ParamSpec::Double("linear_mps", 0.3, "m/s", "forward and lateral speed of a leg (control's exec_linear_mps)").range(0.01, 20),
-            ParamSpec::Double("angular_degps", 16.0, "deg/s", "yaw rate of a leg (control's exec_angular_degps)").range(0.1, 720),
-            ParamSpec::Double("settle_s", 0.2, "s", "after each leg's zero Twist, before the next (control's exec_settle_s)").range(0, 10),
+            ParamSpec::Double("linear_mps", motion::kLinearMps, "m/s", "forward and lateral speed of a leg (control's exec_linear_mps)").range(0.01, 20),
+            ParamSpec::Double("angular_degps", motion::kAngularDegps, "deg/s", "yaw rate of a leg (control's exec_angular_degps)").range(0.1, 720),
+            ParamSpec::Double("settle_s", motion::kSettleS, "s", "after each leg's zero Twist, before the next (control's exec_settle_s)").range(0, 10),
             ParamSpec::Double("cmd_rate_hz", 20.0, "Hz", "how often a leg's Twist is sent (base drivers stop when it stops coming)").range(1, 200),
             ParamSpec::Int("max_queued_motions", 4, "", "motions that may wait behind the running one; more are refused").range(1, 64).fixed(),
         },
@@ -316,7 +316,8 @@ class Ros2Gateway : public Component {
     }
     ros::LegExecutor::Motion m;
     m.id = c.command_id();
-    m.legs = ros::plan_legs(c.dx(), c.dy(), c.dyaw(), {params().get_double("linear_mps"), params().get_double("angular_degps")});
+    m.legs = ros::plan_legs(c.dx(), c.dy(), c.dyaw(),
+                            {params().get_double("linear_mps"), params().get_double("angular_degps"), params().get_double("settle_s")});
     m.rate_hz = params().get_double("cmd_rate_hz");
     m.settle_s = params().get_double("settle_s");
     switch (executor_->enqueue(std::move(m))) {

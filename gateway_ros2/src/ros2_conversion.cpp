@@ -140,14 +140,17 @@ ScanPoints scan_to_points(float angle_min, float angle_max, float angle_incremen
   return s;
 }
 
-std::vector<Leg> plan_legs(double dx_m, double dy_m, double dyaw_rad, const Speeds& speeds) {
+std::vector<Leg> plan_legs(double dx_m, double dy_m, double dyaw_rad, const motion::Speeds& speeds) {
   std::vector<Leg> legs;
-  auto sign = [](double v) { return v > 0 ? 1.0 : -1.0; };
-  if (dx_m != 0) legs.push_back({"dx", {sign(dx_m) * speeds.linear_mps, 0, 0}, std::abs(dx_m) / speeds.linear_mps});
-  if (dy_m != 0) legs.push_back({"dy", {0, -sign(dy_m) * speeds.linear_mps, 0}, std::abs(dy_m) / speeds.linear_mps});
-  if (dyaw_rad != 0) {
-    const double degps = speeds.angular_degps, deg = std::abs(dyaw_rad) * 180.0 / kPi;
-    legs.push_back({"dyaw", {0, 0, -sign(dyaw_rad) * degps * kPi / 180.0}, deg / degps});
+  for (const auto& l : motion::plan(dx_m, dy_m, dyaw_rad, speeds)) {
+    const double v = speeds.linear_mps, w = speeds.angular_degps * kPi / 180.0;
+    Velocity vel;
+    switch (l.axis) {
+      case motion::Axis::X: vel.vx = l.direction() * v; break;
+      case motion::Axis::Y: vel.vy = -l.direction() * v; break;  // right is ROS's -y
+      case motion::Axis::Yaw: vel.wz = -l.direction() * w; break;  // turning right is ROS's -z
+    }
+    legs.push_back({motion::axis_name(l.axis), vel, l.duration_s});
   }
   return legs;
 }

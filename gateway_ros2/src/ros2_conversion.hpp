@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "spacemind/motion/legs.hpp"
+
 namespace sm::gateway_ros2 {
 
 // A ROS 2 topic name ("/scan", "camera/image_raw": the root namespace) as DDS carries it: "rt/scan".
@@ -65,15 +67,10 @@ struct Leg {
   double duration_s = 0;
 };
 
-// The lab executor's speeds (the same defaults as control's execution model, so the two agree).
-struct Speeds {
-  double linear_mps = 0.3;
-  double angular_degps = 16;
-};
-
-// A PoseChange (our body frame: m, rad; dyaw > 0 turns right) as legs in order: dx forward at
-// linear_mps, then dy (> 0 right: ROS -y), then dyaw (> 0 right: ROS -z) at angular_degps, each
-// for |d| / speed; a zero component has no leg, so a zero motion has none (a stop only).
-std::vector<Leg> plan_legs(double dx_m, double dy_m, double dyaw_rad, const Speeds& speeds);
+// A PoseChange (our body frame: m, rad; dyaw > 0 turns right) as the legs of motion::plan (the one
+// plan control models and the AGV emulator executes), each as its REP-103 velocity: dx forward at
+// linear_mps, dy (> 0 right: ROS -y), dyaw (> 0 right: ROS -z) at angular_degps; a zero motion has
+// no leg (a stop only).
+std::vector<Leg> plan_legs(double dx_m, double dy_m, double dyaw_rad, const motion::Speeds& speeds);
 
 }  // namespace sm::gateway_ros2

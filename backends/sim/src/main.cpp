@@ -49,11 +49,13 @@
 #include "spacemind/redis/client.hpp"
 #include "spacemind/codec/png.hpp"
 #include "spacemind/codec/buffers.hpp"
+#include "spacemind/motion/legs.hpp"
 #include "spacemind/redis/contract.hpp"
 #include "spacemind/sim/mesh_loader.hpp"
 #include "spacemind/sim/simulator.hpp"
 
 using namespace sm::sim;
+namespace motion = sm::motion;
 namespace codec = sm::codec;
 namespace ct = sm::contract;
 using Clock = std::chrono::steady_clock;
@@ -436,18 +438,24 @@ class SimProcess {
 
   void queue_agv(const ct::PoseChange& c) {
     if (c.dz != 0 || c.dpitch != 0 || c.droll != 0) log("W", "agv: ignoring dz/dpitch/droll (3-DoF robot)");
-    const double v = std::max(1e-3, std::atof(args_.get("agv-linear-mps", "0.3").c_str()));
-    const double w = rad(std::max(1e-3, std::atof(args_.get("agv-angular-degps", "16").c_str())));
-    const double settle = std::atof(args_.get("agv-settle-s", "0.2").c_str()), latency = std::atof(args_.get("command-latency-s", "0").c_str());
+    auto number = [&](const char* key, double fallback) { return args_.has(key) ? std::atof(args_.get(key).c_str()) : fallback; };
+    motion::Speeds speeds{std::max(1e-3, number("agv-linear-mps", motion::kLinearMps)), std::max(1e-3, number("agv-angular-degps", motion::kAngularDegps)),
+                          number("agv-settle-s", motion::kSettleS)};
+    const double v = speeds.linear_mps, w = rad(speeds.angular_degps), settle = speeds.settle_s;
+    const double latency = number("command-latency-s", 0);
     const double accel = std::atof(args_.get("agv-accel-mps2", "0").c_str());
     const double alpha = rad(std::atof(args_.get("agv-angular-accel-degps2", "0").c_str()));
     const double drift = std::atof(args_.get("agv-drift-pct", "0").c_str()) / 100.0;
     const double creep = rad(std::atof(args_.get("agv-heading-drift-deg-per-m", "0").c_str()));
     auto scale = [&] { return drift > 0 ? 1.0 + std::clamp(odometry_noise_(rng_) * drift, -3 * drift, 3 * drift) : 1.0; };
     if (latency > 0) legs_.push_back(Leg{Vec3::Zero(), 0, 0, latency});  // the command reaching the wheels: nothing moves yet
-    if (c.dx != 0) legs_.push_back(Leg{Vec3(c.dx, 0, 0), 0, std::abs(c.dx) / v, settle, accel > 0 ? v / accel : 0, scale(), creep});
-    if (c.dy != 0) legs_.push_back(Leg{Vec3(0, c.dy, 0), 0, std::abs(c.dy) / v, settle, accel > 0 ? v / accel : 0, scale(), creep});
-    if (c.dyaw != 0) legs_.push_back(Leg{Vec3::Zero(), c.dyaw, std::abs(c.dyaw) / w, settle, alpha > 0 ? w / alpha : 0, scale(), 0});
+    for (const auto& l : motion::plan(c.dx, c.dy, c.dyaw, speeds)) {  // the plan control models and gateway_ros2 streams
+      switch (l.axis) {
+        case motion::Axis::X: legs_.push_back(Leg{Vec3(l.amount, 0, 0), 0, l.duration_s, settle, accel > 0 ? v / accel : 0, scale(), creep}); break;
+        case motion::Axis::Y: legs_.push_back(Leg{Vec3(0, l.amount, 0), 0, l.duration_s, settle, accel > 0 ? v / accel : 0, scale(), creep}); break;
+        case motion::Axis::Yaw: legs_.push_back(Leg{Vec3::Zero(), l.amount, l.duration_s, settle, alpha > 0 ? w / alpha : 0, scale(), 0}); break;
+      }
+    }
     audit("pose_change", {c.dx, c.dy, c.dz}, {c.dpitch, c.droll, c.dyaw});
   }
 

@@ -18,13 +18,7 @@ json openai_tools(const json& mcp_tools) {
 }
 
 std::string lidar_block(const std::optional<lidar::Summary>& s) {
-  if (!s || !s->nearest_m) return "[Sensor] LiDAR: No point cloud. Target may be out of FOV or range.";
-  char buf[512];
-  std::snprintf(buf, sizeof buf,
-                "[Sensor] LiDAR: %zu points | nearest surface distance=%.3fm | center x=%.3f, y=%.3f, z=%.3fm | "
-                "min x=%.3f, y=%.3f, z=%.3fm | max x=%.3f, y=%.3f, z=%.3fm",
-                s->points, *s->nearest_m, s->centre.x, s->centre.y, s->centre.z, s->min.x, s->min.y, s->min.z, s->max.x, s->max.y, s->max.z);
-  return buf;
+  return lidar::text(s ? *s : lidar::Summary{}, lidar::TextForm::Passive);
 }
 
 std::string task_text(const StepContext& c) {

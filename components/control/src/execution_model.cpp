@@ -7,12 +7,7 @@
 namespace sm::control {
 
 double modelled_execution_s(const ExecutionModel& m, const Vec& d, double dyaw_deg) {
-  double t = m.latency_s;
-  int legs = 0;
-  if (d.x != 0) t += std::abs(d.x) / m.linear_mps, ++legs;
-  if (d.y != 0) t += std::abs(d.y) / m.linear_mps, ++legs;
-  if (dyaw_deg != 0) t += std::abs(dyaw_deg) / m.angular_degps, ++legs;
-  return t + m.settle_s * (legs == 0 ? 1 : legs);
+  return motion::modelled_duration_s(motion::plan(d.x, d.y, dyaw_deg * M_PI / 180.0, m.speeds), m.speeds, m.latency_s);
 }
 
 std::optional<std::string> planar_problem(const Vec& d, const Vec& r) {

@@ -9,21 +9,19 @@
 #include <string>
 
 #include "safety_limits.hpp"
+#include "spacemind/motion/legs.hpp"
 
 namespace sm::control {
 
-// The lab robot's executor (reference: forward, then lateral, then yaw, each at a fixed speed,
-// stopped and settled after each leg).
+// The lab robot's executor: its leg plan (libs/motion: forward, then lateral, then yaw, each at a
+// fixed speed, stopped and settled after each leg) and the latency before it starts.
 struct ExecutionModel {
-  double linear_mps = 0.3;     // forward and lateral speed
-  double angular_degps = 16;   // yaw rate
-  double settle_s = 0.2;       // stop and settle after each leg
-  double latency_s = 0.1;      // command to first movement (transport, the executor's loop)
+  motion::Speeds speeds;   // control's exec_linear_mps, exec_angular_degps, exec_settle_s
+  double latency_s = 0.1;  // command to first movement (transport, the executor's loop)
 };
 
-// Seconds from sending a motion until the robot has stopped after it: the latency, then one leg per
-// non-zero component of (dx, dy, dyaw) at its speed, each with its settle time. A motion with no
-// planar component takes the latency and one settle (the executor stops).
+// Seconds from sending a motion until the robot has stopped after it: motion::modelled_duration_s of
+// the plan of (dx, dy, dyaw); dz is no leg of a planar robot.
 double modelled_execution_s(const ExecutionModel& m, const Vec& translation_m, double dyaw_deg);
 
 // A planar robot moves in x, y and yaw only: the reason a motion with dz, dpitch or droll is

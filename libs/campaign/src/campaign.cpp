@@ -16,6 +16,7 @@
 #include "spacemind/codec/hash.hpp"
 #include "spacemind/paths.hpp"
 #include "spacemind/safe_name.hpp"
+#include "spacemind/skills/modes.hpp"
 
 namespace sm::campaign {
 
@@ -175,7 +176,7 @@ Known Known::shipped() {
   k.stress = keys_of(sc.value("stress", nlohmann::json()));
   auto tp = read_json(paths::config_file("tool_profiles.json"));
   k.tool_profiles = keys_of(tp.contains("profiles") ? tp["profiles"] : tp);
-  k.modes = {"standard", "react", "prospective"};
+  k.modes = skills::reasoning_modes();
   return k;
 }
 

@@ -5,6 +5,8 @@
 #include <set>
 #include <sstream>
 
+#include "spacemind/skills/modes.hpp"
+
 namespace sm::campaign {
 
 namespace {
@@ -18,7 +20,7 @@ std::string fmt(double v, int dp) {
 std::string pct(std::size_t k, std::size_t n) { return n == 0 ? "-" : fmt(100.0 * k / n, 0) + "%"; }
 std::string frac(std::size_t k, std::size_t n) { return n == 0 ? "-" : std::to_string(k) + "/" + std::to_string(n); }
 
-const std::vector<std::string> kModes = {"standard", "react", "prospective"};
+const std::vector<std::string>& kModes = skills::reasoning_modes();
 const std::vector<std::string> kConds = {"C1", "C2", "C3"};
 const char* kRndz = "rendezvous-hold-front";
 const char* kSearch = "search-then-approach";

@@ -1,6 +1,7 @@
 #include "spacemind/lidar/summary.hpp"
 
 #include <cmath>
+#include <cstdio>
 
 namespace sm::lidar {
 
@@ -27,6 +28,21 @@ Summary summarize(const float* xyz, std::size_t floats) {
   s.min = Point{lo[0], lo[1], lo[2]};
   s.max = Point{hi[0], hi[1], hi[2]};
   return s;
+}
+
+std::string text(const Summary& s, TextForm form) {
+  const bool tool = form == TextForm::Tool;
+  if (!s.nearest_m)
+    return tool ? "LiDAR: No point cloud. Target may be out of FOV." : "[Sensor] LiDAR: No point cloud. Target may be out of FOV or range.";
+  char head[160], bounds[200];
+  std::snprintf(head, sizeof head, "%sLiDAR: %zu points | nearest surface distance=%.3fm | center x=%.3f, y=%.3f, z=%.3fm | ",
+                tool ? "" : "[Sensor] ", s.points, *s.nearest_m, s.centre.x, s.centre.y, s.centre.z);
+  if (tool)
+    std::snprintf(bounds, sizeof bounds, "min x=%.3fm | max x=%.3fm", s.min.x, s.max.x);
+  else
+    std::snprintf(bounds, sizeof bounds, "min x=%.3f, y=%.3f, z=%.3fm | max x=%.3f, y=%.3f, z=%.3fm", s.min.x, s.min.y, s.min.z, s.max.x,
+                  s.max.y, s.max.z);
+  return std::string(head) + bounds;
 }
 
 }  // namespace sm::lidar

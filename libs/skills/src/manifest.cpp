@@ -7,6 +7,7 @@
 #include <set>
 
 #include "spacemind/paths.hpp"
+#include "spacemind/skills/modes.hpp"
 
 namespace sm::skills {
 
@@ -71,6 +72,13 @@ Manifest load_manifest(const std::string& path, const std::vector<Skill>& catalo
   }
   if (m.tasks.empty()) problems.push_back("tasks: no task declared");
   for (auto it = modes.begin(); it != modes.end(); ++it) {
+    const auto& known = reasoning_modes();
+    if (std::find(known.begin(), known.end(), it.key()) == known.end()) {
+      std::string names;
+      for (const auto& k : known) names += (names.empty() ? "" : ", ") + k;
+      problems.push_back("modes." + it.key() + ": no such reasoning mode (the agent has " + names + ")");
+      continue;
+    }
     if (!it.value().is_object()) {
       problems.push_back("modes." + it.key() + ": must map roles to skill lists");
       continue;

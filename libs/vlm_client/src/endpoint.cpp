@@ -16,6 +16,13 @@ std::vector<ParamSpec> endpoint_params() {
   };
 }
 
+bool is_endpoint_param(const std::string& name) {
+  static const std::vector<ParamSpec> all = endpoint_params();
+  for (const auto& s : all)
+    if (s.name == name) return true;
+  return false;
+}
+
 ModelConfig endpoint_config(const Params& p) {
   ModelConfig cfg = load_model_config(paths::or_default(p.get_string("models_file"), "config/models.json"), p.get_string("model"));
   if (!p.get_string("base_url").empty()) cfg.base_url = p.get_string("base_url");

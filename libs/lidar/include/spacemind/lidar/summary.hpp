@@ -5,6 +5,7 @@
 
 #include <cstddef>
 #include <optional>
+#include <string>
 #include <vector>
 
 namespace sm::lidar {
@@ -24,5 +25,14 @@ struct Summary {
 
 Summary summarize(const float* xyz, std::size_t floats);
 inline Summary summarize(const std::vector<float>& xyz) { return summarize(xyz.data(), xyz.size()); }
+
+// The one text of a summary, in the two forms the reference gives the model (3 decimals):
+//   Tool:    lidar_info's answer, "LiDAR: N points | nearest surface distance=D.DDDm | center x=..,
+//            y=.., z=..m | min x=..m | max x=..m" ("LiDAR: No point cloud. Target may be out of FOV."
+//            without returns);
+//   Passive: the prompt's sensor block, "[Sensor] LiDAR: ..." with min and max as x, y, z
+//            ("[Sensor] LiDAR: No point cloud. Target may be out of FOV or range." without).
+enum class TextForm { Tool, Passive };
+std::string text(const Summary& s, TextForm form);
 
 }  // namespace sm::lidar

@@ -10,6 +10,7 @@
 #pragma once
 
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "spacemind/core/params.hpp"
@@ -18,6 +19,9 @@
 namespace sm::vlm {
 
 std::vector<ParamSpec> endpoint_params();
+// Whether a param is one of endpoint_params(): a component that keeps a client rebuilds it when one
+// of these changes (set_param, or a warm episode's begin_episode), so that none is forgotten.
+bool is_endpoint_param(const std::string& name);
 // ConfigError when the file or the alias is wrong.
 ModelConfig endpoint_config(const Params& params);
 // A client (with its trace when trace_dir is set) for the params' endpoint.
