@@ -1,6 +1,8 @@
-# components/core: typed params (plain, no DDS), the bus, the component framework, the container.
-add_library(sm_params STATIC core/src/params.cpp)
-target_include_directories(sm_params PUBLIC core/include)
+# components/core: the bus, the component framework, the container (typed params: libs/params).
+# sm_bus_names: the topic names and the QoS presets, vendor-free headers the ground side (Cyclone)
+# reads too, without the rest of core.
+add_library(sm_bus_names INTERFACE)
+target_include_directories(sm_bus_names INTERFACE core/interface/include)
 add_library(sm_core STATIC
   core/src/bus_fast.cpp
   core/src/types_fast.cpp
@@ -12,7 +14,7 @@ add_library(sm_core STATIC
   core/src/registry.cpp
   core/src/shm.cpp)
 target_include_directories(sm_core PUBLIC core/include)
-target_link_libraries(sm_core PUBLIC sm_params sm_types_fast nlohmann_json::nlohmann_json Threads::Threads)
+target_link_libraries(sm_core PUBLIC sm_params sm_bus_names sm_types_fast nlohmann_json::nlohmann_json Threads::Threads)
 
 # Every component type, registered by name. Link with $<LINK_LIBRARY:WHOLE_ARCHIVE,sm_components>.
 add_library(sm_components STATIC

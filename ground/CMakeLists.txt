@@ -1,8 +1,8 @@
 # Ground segment: Cyclone DDS (C API) programs and libraries using the idlc-generated types.
 # What every ground program shares: readers and writers with explicit QoS, the IDL enums' names.
 add_library(sm_ground_dds STATIC src/dds_entities.cpp src/enum_names.cpp)
-target_include_directories(sm_ground_dds PUBLIC src ${CMAKE_SOURCE_DIR}/components/core/include)
-target_link_libraries(sm_ground_dds PRIVATE sm_types_cyclone)
+target_include_directories(sm_ground_dds PUBLIC src)
+target_link_libraries(sm_ground_dds PUBLIC sm_bus_names PRIVATE sm_types_cyclone)
 
 add_executable(sm-ground-listen src/listener.cpp)
 target_link_libraries(sm-ground-listen PRIVATE sm_ground_dds sm_types_cyclone sm_cli)
@@ -10,8 +10,8 @@ set_target_properties(sm-ground-listen PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMA
 
 # The episode follower of `spacemind run`: a ground observer of one episode.
 add_library(sm_ground_follow STATIC src/episode_follower.cpp)
-target_include_directories(sm_ground_follow PUBLIC src PRIVATE ${CMAKE_SOURCE_DIR}/components/core/include)
-target_link_libraries(sm_ground_follow PRIVATE sm_ground_dds sm_types_cyclone)
+target_include_directories(sm_ground_follow PUBLIC src)
+target_link_libraries(sm_ground_follow PRIVATE sm_ground_dds sm_bus_names sm_types_cyclone)
 
 # The IDL texts a recording embeds as its schemas (regenerated when an IDL file changes).
 foreach(n Common Sensors Commands Agent Housekeeping)
@@ -23,8 +23,8 @@ configure_file(src/idl_schema.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/idl_schema.cpp 
 # sm-ground: the console (web, commanding), the flight recorder (MCAP) and replay, on Cyclone DDS.
 add_library(sm_ground STATIC src/topic_table.cpp src/capture.cpp src/recorder.cpp src/console_state.cpp src/commander.cpp
   src/web_server.cpp src/replay.cpp ${CMAKE_CURRENT_BINARY_DIR}/idl_schema.cpp)
-target_include_directories(sm_ground PUBLIC src ${CMAKE_SOURCE_DIR}/components/core/include)
-target_link_libraries(sm_ground PUBLIC sm_mcap nlohmann_json::nlohmann_json PRIVATE sm_ground_dds sm_types_cyclone sm_ground_web sm_codec sm_campaign
+target_include_directories(sm_ground PUBLIC src)
+target_link_libraries(sm_ground PUBLIC sm_mcap sm_bus_names nlohmann_json::nlohmann_json PRIVATE sm_ground_dds sm_types_cyclone sm_ground_web sm_codec sm_campaign
   PkgConfig::HTTPLIB Threads::Threads)
 add_executable(sm-ground src/main.cpp)
 target_link_libraries(sm-ground PRIVATE sm_ground sm_cli)

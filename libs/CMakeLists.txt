@@ -1,6 +1,16 @@
 # Libraries: plain code with no ports and no DDS, used by components, adapters and programs.
 # Each has its headers under include/spacemind/<name>/ and one CMake target.
 
+# Typed parameters (specs with type, default, range, unit, doc; values checked on load): what every
+# component, and every library that builds from a component's params, declares. Plain data: the
+# bottom of the libraries, which components/core builds on.
+add_library(sm_params STATIC params/src/params.cpp)
+target_include_directories(sm_params PUBLIC params/include)
+
+# The machine-wide DDS domain allocator (one lock file per domain id): run, campaigns, tests.
+add_library(sm_domain STATIC domain/src/domain_lease.cpp)
+target_include_directories(sm_domain PUBLIC domain/include)
+
 # Where SpaceMind finds config/, skills/ and deployment/ at run time ($SPACEMIND_HOME, else
 # <program>/../share/spacemind).
 add_library(sm_paths STATIC paths/src/paths.cpp paths/src/atomic_file.cpp paths/src/safe_name.cpp)
@@ -73,7 +83,7 @@ target_link_libraries(sm_skills PUBLIC nlohmann_json::nlohmann_json PRIVATE sm_p
 # Campaigns: campaign files (the experiment matrix), the results database (SQLite), reports, and
 # the machine-wide DDS domain allocator.
 find_package(SQLite3 REQUIRED)
-add_library(sm_campaign STATIC campaign/src/campaign.cpp campaign/src/results.cpp campaign/src/report.cpp campaign/src/domain_lease.cpp)
+add_library(sm_campaign STATIC campaign/src/campaign.cpp campaign/src/results.cpp campaign/src/report.cpp)
 target_include_directories(sm_campaign PUBLIC campaign/include)
 target_link_libraries(sm_campaign PUBLIC nlohmann_json::nlohmann_json PRIVATE SQLite::SQLite3 yaml-cpp sm_paths sm_cli sm_codec sm_skills)
 

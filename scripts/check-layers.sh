@@ -4,12 +4,14 @@
 #   scripts/check-layers.sh [--root DIR] [--binary build/bin/spacemind]
 # Rules:
 #   1. nothing outside backends/ (and tests/, bench/) includes from backends/;
-#   2. libs/ are not components: from components/ they use only the pure params header;
+#   2. libs/ are not components: they include nothing of components/ or the IDL types (typed
+#      params are a library, libs/params, which components/core builds on);
 #   3. vendor DDS headers only in the bus backend (components/core/src/*_fast.cpp) and on the
 #      ground side (ground/src/, the Cyclone benchmark);
-#   4. a component folder includes its own headers, the core, the libraries and the ToolBackend
-#      base, never another component's private headers;
-#   5. components/core includes nothing above it;
+#   4. a component folder includes its own headers and public headers (spacemind/...: the core,
+#      the libraries, the ToolBackend base), never another component's private headers;
+#   5. components/core includes only itself and libs/params, the plain library below it (typed
+#      params: what a component declares); nothing above it;
 #   6. the flight binary does not link the simulator's ray caster (Embree).
 set -uo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -46,7 +48,6 @@ done > "$tmp"
 # 2. libraries
 includes libs | while IFS=: read -r f l h; do
   case "$h" in
-    spacemind/core/params.hpp) ;;
     spacemind/core/*|"<smtypes"*) echo "$f:$l: a library includes $h: libraries have no ports and no DDS (rule 2)" ;;
     "<"*|spacemind/*) ;;
     *) [ -e "$(dirname "$f")/$h" ] || echo "$f:$l: a library includes $h, which is not a library header (rule 2)" ;;
@@ -67,7 +68,7 @@ for c in components/*/; do
   [ "$c" = components/core ] && continue
   includes "$c" | while IFS=: read -r f l h; do
     case "$h" in
-      "<"*|spacemind/*|tool_backend.hpp) ;;
+      "<"*|spacemind/*) ;;
       *) [ -n "$(find "$c" -name "$(basename "$h")" -print -quit)" ] || echo "$f:$l: includes $h, private to another folder (rule 4)" ;;
     esac
   done
@@ -76,6 +77,7 @@ done >> "$tmp"
 includes components/core | while IFS=: read -r f l h; do
   case "$h" in
     spacemind/core/*|"<"*) ;;
+    spacemind/params/*) ;;  # typed params: the one library below the core
     *) echo "$f:$l: components/core includes $h, above it (rule 5)" ;;
   esac
 done >> "$tmp"

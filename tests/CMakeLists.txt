@@ -151,7 +151,7 @@ set_tests_properties(Layers.TheCheckerReportsEachKindOfViolation PROPERTIES LABE
 # Campaigns: files, the results database, the domain allocator, and whole campaigns (heavy).
 find_package(SQLite3 REQUIRED)
 add_executable(sm_campaign_tests test_campaign.cpp)
-target_link_libraries(sm_campaign_tests PRIVATE sm_test_support sm_campaign SQLite::SQLite3 nlohmann_json::nlohmann_json GTest::gtest_main)
+target_link_libraries(sm_campaign_tests PRIVATE sm_test_support sm_campaign sm_domain SQLite::SQLite3 nlohmann_json::nlohmann_json GTest::gtest_main)
 target_compile_definitions(sm_campaign_tests PRIVATE SM_STANDIN_EXE="$<TARGET_FILE:sm-vlm-standin>")
 add_dependencies(sm_campaign_tests spacemind sm-sim sm-vlm-standin)
 gtest_discover_tests(sm_campaign_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS system TIMEOUT 300)

@@ -15,7 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "spacemind/campaign/campaign.hpp"
-#include "spacemind/campaign/domain_lease.hpp"
+#include "spacemind/domain/domain_lease.hpp"
 #include "spacemind/campaign/results.hpp"
 #include "support/test_support.hpp"
 
@@ -206,13 +206,13 @@ TEST(ShippedCampaigns, HaveThePapersEpisodeCountsAndSetOnlyDeploymentArgs) {
 TEST(DomainLease, NoTwoHoldersShareADomainAndADeadHoldersDomainIsFreed) {
   const std::string dir = temp_dir("locks").string();
   ::setenv("SPACEMIND_LOCK_DIR", dir.c_str(), 1);
-  auto a = cp::DomainLease::acquire(100, 102);
+  auto a = sm::domain::DomainLease::acquire(100, 102);
   ASSERT_TRUE(a);
   int p[2];
   ASSERT_EQ(::pipe(p), 0);
   pid_t child = ::fork();
   if (child == 0) {
-    auto b = cp::DomainLease::acquire(100, 102);
+    auto b = sm::domain::DomainLease::acquire(100, 102);
     const int d = b ? b->domain() : -1;
     (void)!::write(p[1], &d, sizeof d);
     ::pause();  // holds it until killed
@@ -222,15 +222,15 @@ TEST(DomainLease, NoTwoHoldersShareADomainAndADeadHoldersDomainIsFreed) {
   ASSERT_EQ(::read(p[0], &theirs, sizeof theirs), static_cast<ssize_t>(sizeof theirs));
   EXPECT_EQ(a->domain(), 100);
   EXPECT_EQ(theirs, 101);
-  auto c = cp::DomainLease::acquire(100, 102);
+  auto c = sm::domain::DomainLease::acquire(100, 102);
   ASSERT_TRUE(c);
   EXPECT_EQ(c->domain(), 102);
-  EXPECT_FALSE(cp::DomainLease::acquire(100, 102)) << "all three are held";
-  EXPECT_FALSE(cp::DomainLease::wait_free(101, 0.2)) << "held by a live process";
+  EXPECT_FALSE(sm::domain::DomainLease::acquire(100, 102)) << "all three are held";
+  EXPECT_FALSE(sm::domain::DomainLease::wait_free(101, 0.2)) << "held by a live process";
   ::kill(child, SIGKILL);
   ::waitpid(child, nullptr, 0);
-  EXPECT_TRUE(cp::DomainLease::wait_free(101, 5));
-  auto d = cp::DomainLease::acquire(100, 102);
+  EXPECT_TRUE(sm::domain::DomainLease::wait_free(101, 5));
+  auto d = sm::domain::DomainLease::acquire(100, 102);
   ASSERT_TRUE(d);
   EXPECT_EQ(d->domain(), 101) << "a killed holder's domain is free again";
   ::unsetenv("SPACEMIND_LOCK_DIR");

@@ -5,7 +5,7 @@
 
 #include "health_monitor.hpp"
 #include "spacemind/core/executor.hpp"
-#include "spacemind/core/params.hpp"
+#include "spacemind/params/params.hpp"
 #include "support/test_support.hpp"
 
 using namespace std::chrono_literals;

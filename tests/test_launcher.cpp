@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <regex>
 #include <set>
+#include <sstream>
 
 #include "spacemind/core/bus.hpp"
 #include "spacemind/core/shm.hpp"
@@ -106,8 +107,15 @@ TEST_F(LauncherTest, SigintStopsCleanlyToo) {
 TEST_F(LauncherTest, InvalidDeploymentStartsNothingAndExitsTwo) {
   auto bad = sm::test::write_temp_file("bad.xml", "<deployment name=\"x\" domain=\"1\">\n  <process name=\"p\">\n"
                                                   "    <component name=\"c\" type=\"no.Such\"/>\n  </process>\n</deployment>\n");
-  auto l = launch(bad);
+  const std::string status = sm::test::temp_dir() + "/invalid-status.json";
+  auto l = launch(bad, {"--status", status});
   EXPECT_EQ(l->wait_exit(20s), 2);
+  // the machine-readable account says the same, for run and the campaign
+  auto st = sm::test::read_json_file(status);
+  EXPECT_EQ(st.value("schema", ""), "spacemind.launch_status/1");
+  EXPECT_EQ(st.value("state", ""), "stopped");
+  EXPECT_EQ(st["ended_by"].value("kind", ""), "invalid") << st.dump();
+  EXPECT_TRUE(st["children"].empty());
   EXPECT_NE(l->output().find("bad.xml:3: error: unknown component type 'no.Such'"), std::string::npos) << l->output();
   EXPECT_NE(l->output().find("nothing was started"), std::string::npos);
   EXPECT_EQ(l->output().find("started process"), std::string::npos);
@@ -213,14 +221,34 @@ TEST_F(HealthRestartTest, HungProcessIsReportedSilentAndTheLauncherRestartsIt) {
 TEST_F(LauncherTest, RequiredProcessFailingWithoutRestartStopsEverythingNonZero) {
   sm::bus::Participant bus({domain_, "observer", ""});
   sm::bus::Reader<sm::Heartbeat> hb(bus, sm::topics::kHeartbeat, sm::bus::QosPreset::Telemetry);
-  auto l = launch(data("required_never.xml"));
+  const std::string status = sm::test::temp_dir() + "/required-status.json";
+  auto l = launch(data("required_never.xml"), {"--status", status});
   auto cam = await_heartbeat(hb, "camera", 30s, [](const auto&) { return true; });
   ASSERT_TRUE(cam) << l->output();
   const auto pids = started_pids(l->output());
+  auto running = sm::test::read_json_file(status);
+  EXPECT_EQ(running.value("state", ""), "running") << running.dump();
   ASSERT_EQ(::kill(static_cast<pid_t>(cam->pid()), SIGKILL), 0);
   EXPECT_EQ(l->wait_exit(30s), 1) << l->output();
   EXPECT_NE(l->output().find("required process sensors failed (killed by signal 9"), std::string::npos) << l->output();
   for (pid_t p : pids) EXPECT_FALSE(alive(p));
+  // what spacemind run reads instead of the log text: who ended the deployment, and how
+  auto st = sm::test::read_json_file(status);
+  EXPECT_EQ(st.value("state", ""), "stopped");
+  ASSERT_TRUE(st["ended_by"].is_object()) << st.dump();
+  EXPECT_EQ(st["ended_by"].value("kind", ""), "process_failed");
+  EXPECT_EQ(st["ended_by"].value("name", ""), "sensors");
+  EXPECT_EQ(st["ended_by"].value("detail", ""), "killed by signal 9 (Killed)");
+  EXPECT_EQ(st["ended_by"].value("why", ""), "restart policy is never");
+  bool seen = false;
+  for (const auto& c : st["children"])
+    if (c.value("name", "") == "sensors") {
+      seen = true;
+      EXPECT_EQ(c.value("state", ""), "failed");
+      EXPECT_EQ(c.value("exits", 0), 1);
+      EXPECT_EQ(c.value("pid", 0L), static_cast<long>(cam->pid()));
+    }
+  EXPECT_TRUE(seen) << st.dump();
 }
 
 TEST_F(LauncherTest, SimDeploymentDeliversSimulatorFramesThroughTheGatewayToDds) {
@@ -251,6 +279,37 @@ TEST_F(LauncherTest, CycloneGroundListenerReceivesFastDdsHeartbeats) {
 }
 
 }  // namespace
+
+// Every program the build makes (each file of build/bin, so a new one is covered when it is added)
+// and every subcommand of spacemind (as `spacemind help` lists them) answers --help with its usage
+// on stdout and exit 0, and starts nothing.
+TEST(Programs, EveryProgramAndSubcommandAnswersHelpWithExitZero) {
+  const std::string bin = sm::test::binary_dir() + "/bin/";
+  std::vector<std::vector<std::string>> calls;
+  for (const auto& e : std::filesystem::directory_iterator(bin))
+    if (e.is_regular_file() && ::access(e.path().c_str(), X_OK) == 0) calls.push_back({e.path().string(), "--help"});
+  ASSERT_GE(calls.size(), 10u) << "the programs in " << bin;
+  sm::test::Subprocess help({bin + "spacemind", "help"});
+  ASSERT_EQ(help.wait_exit(20s), 0) << help.output();
+  std::istringstream lines(help.output());
+  std::size_t subcommands = 0;
+  for (std::string line; std::getline(lines, line);)
+    if (line.rfind("  ", 0) == 0 && line.size() > 2 && line[2] != ' ') {
+      const std::string sub = line.substr(2, line.find(' ', 2) - 2);
+      calls.push_back({bin + "spacemind", sub, "--help"});
+      calls.push_back({bin + "spacemind", "help", sub});
+      ++subcommands;
+    }
+  EXPECT_GE(subcommands, 11u) << help.output();
+  calls.push_back({bin + "sm-ground", "help"});
+  for (const auto& argv : calls) {
+    std::string line;
+    for (const auto& a : argv) line += a + " ";
+    sm::test::Subprocess p(argv);
+    EXPECT_EQ(p.wait_exit(20s), 0) << line << "\n" << p.output();
+    EXPECT_NE(p.output().find("usage"), std::string::npos) << line << "\n" << p.output();
+  }
+}
 
 // Every program and subcommand refuses a misspelt option, with the usage and "did you mean", and
 // starts nothing (`spacemind run --satelite IBEX` used to fly CAPSTONE).

@@ -18,7 +18,7 @@
 #include "safety_limits.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
-#include "tool_backend.hpp"
+#include "spacemind/tool_backend.hpp"
 
 namespace sm::control {
 

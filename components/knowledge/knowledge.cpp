@@ -6,7 +6,7 @@
 #include "spacemind/core/registry.hpp"
 #include "spacemind/paths.hpp"
 #include "spacemind/safe_name.hpp"
-#include "tool_backend.hpp"
+#include "spacemind/tool_backend.hpp"
 
 namespace sm::knowledge {
 

@@ -8,7 +8,7 @@
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
 #include "spacemind/paths.hpp"
-#include "tool_backend.hpp"
+#include "spacemind/tool_backend.hpp"
 
 namespace sm::perception {
 

@@ -37,9 +37,10 @@
 #include "deployment.hpp"
 #include "spacemind/atomic_file.hpp"
 #include "spacemind/campaign/campaign.hpp"
-#include "spacemind/campaign/domain_lease.hpp"
+#include "spacemind/domain/domain_lease.hpp"
 #include "spacemind/campaign/report.hpp"
 #include "spacemind/campaign/results.hpp"
+#include "spacemind/exit_codes.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/paths.hpp"
 #include "spacemind/evolution/store.hpp"
@@ -164,14 +165,20 @@ std::string hms(double s) {
   return b;
 }
 
-std::string last_outcome_line(const std::string& log) {
-  std::ifstream in(log);
-  std::string last, outcome;
-  for (std::string line; std::getline(in, line);) {
-    if (line.rfind("OUTCOME", 0) == 0) outcome = line;
-    if (!line.empty()) last = line;
+// What to tell a person about an episode that did not finish: its summary.json's named failure
+// when it has one (run writes one for every episode that started), else the last line its log
+// holds, quoted as it is (never interpreted: the exit code says what kind of end it was).
+std::string episode_why(const std::string& folder, const std::string& log) {
+  if (std::ifstream s(folder + "/summary.json"); s) {
+    const json j = json::parse(s, nullptr, false);
+    if (j.is_object() && !j.value("failure", "").empty())
+      return j.value("failure", "") + (j.value("detail", "").empty() ? "" : ": " + j.value("detail", ""));
   }
-  return outcome.empty() ? last : outcome;
+  std::ifstream in(log);
+  std::string last;
+  for (std::string line; std::getline(in, line);)
+    if (!line.empty()) last = line;
+  return last;
 }
 
 // An episode ended with a summary: the model's outcome (success or not) goes into the database.
@@ -232,11 +239,11 @@ EpisodeOutcome run_cold(const std::string& self_exe, const std::string& campaign
   out.ended_s = now_s();
   const int rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
   if (signalled) out.kind = EpisodeOutcome::Kind::Interrupted;
-  else if (rc == 0 || rc == 3) out.kind = EpisodeOutcome::Kind::Finished;
-  else if (rc == 64 || rc == 2) out.kind = EpisodeOutcome::Kind::Refused, out.why = last_outcome_line(r.folder + ".log");
+  else if (sm::exit_code::judged(rc)) out.kind = EpisodeOutcome::Kind::Finished;
+  else if (sm::exit_code::refused(rc)) out.kind = EpisodeOutcome::Kind::Refused, out.why = episode_why(r.folder, r.folder + ".log");
   else
     out.why = (WIFSIGNALED(st) ? "killed by signal " + std::to_string(WTERMSIG(st)) : "exit " + std::to_string(rc)) + ": " +
-              last_outcome_line(r.folder + ".log");
+              episode_why(r.folder, r.folder + ".log");
   return out;
 }
 
@@ -245,7 +252,7 @@ int cmd_worker(const std::string& dir_arg, const std::multimap<std::string, std:
   std::error_code ec;
   if (!fs::exists(dir / "results.sqlite", ec)) {
     std::fprintf(stderr, "spacemind campaign worker: no results.sqlite in %s (a campaign runner registers it)\n", dir.c_str());
-    return 64;
+    return sm::exit_code::kUsage;
   }
   ResultsDb db((dir / "results.sqlite").string());
   const json meta = db.meta().value("campaign", json::object());
@@ -264,12 +271,12 @@ int cmd_worker(const std::string& dir_arg, const std::multimap<std::string, std:
   ::sigaction(SIGINT, &sa, nullptr);
   ::sigaction(SIGTERM, &sa, nullptr);
 
-  std::optional<campaign::DomainLease> lease;
-  for (int i = 0; i < 600 && !g_stop && !(lease = campaign::DomainLease::acquire()); ++i)
+  std::optional<domain::DomainLease> lease;
+  for (int i = 0; i < 600 && !g_stop && !(lease = domain::DomainLease::acquire()); ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(100));  // another campaign holds them all: bounded wait
   if (!lease) {
     std::fprintf(stderr, "spacemind campaign worker: no free DDS domain id (20-229 are all held)\n");
-    return 75;
+    return sm::exit_code::kTempFail;
   }
   const fs::path episodes = dir / "episodes", logs = dir / "workers";
   fs::create_directories(episodes, ec);
@@ -347,7 +354,7 @@ int cmd_worker(const std::string& dir_arg, const std::multimap<std::string, std:
   if (op > 0) stop_child(op, 5);
   std::printf("worker %s: %zu episode(s), %d deployment launch(es)\n", id.c_str(), ran, session ? session->launches() : static_cast<int>(ran));
   if (rc) return rc;
-  return g_stop ? 130 : 0;
+  return g_stop ? sm::exit_code::kInterrupted : sm::exit_code::kOk;
 }
 
 // ------------------------------------------------------------------------------------- the runner
@@ -415,10 +422,10 @@ int finish_line(const Campaign& c, ResultsDb& db, const Progress& pr, bool stopp
   std::printf("campaign %s: %zu/%zu done, %zu succeeded, %zu infrastructure failure(s), %zu pending; %s wall, %.1f episodes/min\n",
               c.name.c_str(), k.done, k.total, k.successes, k.infra_failed, k.pending, hms(el).c_str(),
               pr.finished_here && el > 0 ? 60.0 * pr.finished_here / el : 0.0);
-  if (config_error) return 64;
+  if (config_error) return sm::exit_code::kUsage;
   if (stopped) {
     std::printf("campaign: stopped; `spacemind campaign run %s --resume` continues\n", c.file.c_str());
-    return 130;
+    return sm::exit_code::kInterrupted;
   }
   return k.infra_failed || (k.pending && !limited) ? 2 : 0;
 }
@@ -476,14 +483,14 @@ int run_local(const std::string& self_exe, const Campaign& c, const Out& out, Re
         continue;
       }
       const int rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-      if (rc == 64) {
+      if (rc == sm::exit_code::kUsage) {
         config_error = true;
         std::fprintf(stderr, "campaign: an episode was refused (%s); stopping - fix the campaign file\n",
-                     last_outcome_line((out.dir / "workers" / ("local-" + std::to_string(it->second + 1) + ".log")).string()).c_str());
+                     episode_why("", (out.dir / "workers" / ("local-" + std::to_string(it->second + 1) + ".log")).string()).c_str());
         if (!stopping)
           for (const auto& [pid, i] : workers) ::kill(pid, SIGINT);
         stopping = true;
-      } else if (rc != 0 && rc != 130 && !stopping) {
+      } else if (rc != sm::exit_code::kOk && rc != sm::exit_code::kInterrupted && !stopping) {
         std::fprintf(stderr, "campaign: worker local-%d ended with %s (see %s)\n", it->second + 1,
                      WIFSIGNALED(st) ? ("signal " + std::to_string(WTERMSIG(st))).c_str() : ("exit " + std::to_string(rc)).c_str(),
                      (out.dir / "workers").c_str());
@@ -517,7 +524,7 @@ int run_slurm(const std::string& self_exe, const Campaign& c, const Out& out, Re
   for (const std::string& p : {self_exe, out.dir.string()})
     if (p.find('\'') != std::string::npos) {
       std::fprintf(stderr, "spacemind campaign: a path with a quote cannot go into a batch script: %s\n", p.c_str());
-      return 64;
+      return sm::exit_code::kUsage;
     }
   if (capture_stdout({"sbatch", "--version"}).empty()) {
     std::fprintf(stderr, "spacemind campaign: --executor slurm needs sbatch and squeue (Slurm's client commands) on PATH\n");
@@ -588,7 +595,7 @@ int cmd_run(const std::string& target, const std::multimap<std::string, std::str
   auto c = campaign::load(file, known, &err);
   if (!c) {
     std::fprintf(stderr, "spacemind campaign: %s", err.c_str());
-    return 64;
+    return sm::exit_code::kUsage;
   }
   const std::string deployment = paths::deployment_dir() + "/" + c->deployment;
   std::error_code ec;
@@ -603,14 +610,14 @@ int cmd_run(const std::string& target, const std::multimap<std::string, std::str
       c = campaign::load(file, known, &err);
       if (!c) {
         std::fprintf(stderr, "spacemind campaign: %s", err.c_str());
-        return 64;
+        return sm::exit_code::kUsage;
       }
     }
   }
   const std::string executor = opt(o, "executor", "local");
   if (executor != "local" && executor != "slurm") {
     std::fprintf(stderr, "spacemind campaign: unknown executor '%s' (local or slurm)\n", executor.c_str());
-    return 64;
+    return sm::exit_code::kUsage;
   }
   const Out out = out_of(*c, o);
   fs::create_directories(out.episodes, ec);
@@ -647,7 +654,7 @@ int cmd_run(const std::string& target, const std::multimap<std::string, std::str
   const bool attached = executor == "slurm" && slurm_job_alive(slurm_job);
   for (const auto& r : attached ? std::vector<Row>{} : db.running()) {
     // its processes may still be shutting down (they hold the episode's domain until they are gone)
-    if (r.domain >= 0 && !campaign::DomainLease::wait_free(r.domain, 60)) {
+    if (r.domain >= 0 && !domain::DomainLease::wait_free(r.domain, 60)) {
       std::fprintf(stderr, "spacemind campaign: %s is still running (its domain %d is held); try again when it has stopped\n", r.key.c_str(), r.domain);
       return 1;
     }
@@ -808,7 +815,7 @@ int cmd_campaign(const std::vector<std::string>& pos, const std::multimap<std::s
                  "       spacemind campaign worker DIR [--cold] [--max-episodes N] [--worker ID] (what each job runs)\n"
                  "       spacemind campaign status NAME|DIR [--out DIR]\n"
                  "       spacemind campaign report NAME|DIR [--out DIR]\n");
-    return 64;
+    return sm::exit_code::kUsage;
   }
   if (action == "run") return cmd_run(pos[1], o, self_exe);
   if (action == "worker") return cmd_worker(pos[1], o, self_exe);

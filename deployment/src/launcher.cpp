@@ -19,11 +19,13 @@
 #include <mutex>
 
 #include "deployment.hpp"
+#include "launch_status.hpp"
 #include "spacemind/core/bus.hpp"
 #include "spacemind/core/logger.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/shm.hpp"
 #include "spacemind/core/topics.hpp"
+#include "spacemind/exit_codes.hpp"
 #include "spacemind/paths.hpp"
 
 extern char** environ;
@@ -127,26 +129,32 @@ class Launcher {
 
   int run() {
     auto loaded = load_deployment(opt_.deployment_file, Registry::instance(), opt_.args);
+    status_.launcher_pid = static_cast<long>(::getpid());
+    status_.deployment = std::filesystem::path(opt_.deployment_file).stem().string();
     if (!loaded.ok()) {
       std::fputs(loaded.report().c_str(), stderr);
       std::fprintf(stderr, "%s: %zu error(s); nothing was started\n", opt_.deployment_file.c_str(), loaded.errors.size());
-      return 2;
+      end({"invalid", "", std::to_string(loaded.errors.size()) + " error(s) in " + opt_.deployment_file, ""}, "stopped");
+      return exit_code::kInvalid;
     }
     d_ = *loaded.deployment;
+    status_.deployment = d_.name;
     if (opt_.domain_override) d_.domain_id = *opt_.domain_override;
     if (opt_.transport_override) d_.transport = *opt_.transport_override;
     std::string err;
     auto transport = resolve_transport(d_.transport, &err);
     if (!transport) {
       log_.error(err);
-      return 2;
+      end({"invalid", "", err, ""}, "stopped");
+      return exit_code::kInvalid;
     }
     transport_ = *transport;
     install_signals();
     run_dir_ = make_run_dir();
 
     int rc = 0;
-    if (!start_services()) rc = 1;
+    publish_status();
+    if (!start_services()) rc = 1, end({"start_failed", start_failure_.first, start_failure_.second, ""});
     if (rc == 0) {
       try {
         participant_ = std::make_unique<bus::Participant>(
@@ -156,6 +164,7 @@ class Launcher {
       } catch (const std::exception& e) {
         log_.error(std::string("cannot join the bus: ") + e.what());
         rc = 1;
+        end({"start_failed", "", std::string("cannot join the bus: ") + e.what(), ""});
       }
     }
     if (rc == 0) {
@@ -163,6 +172,8 @@ class Launcher {
       for (auto& c : processes_) spawn(c);
       log_.info("deployment '" + d_.name + "' up: " + std::to_string(processes_.size()) + " process(es), " +
                 std::to_string(services_.size()) + " service(s), domain " + std::to_string(d_.domain_id));
+      status_.state = "running";
+      publish_status();
       rc = supervise();
     }
     shutdown();
@@ -257,6 +268,8 @@ class Launcher {
     c.pid = pid;
     c.started_at = Clock::now();
     c.restart_pending = false;
+    child_status(c).pid = pid, child_status(c).state = "running";
+    publish_status();
     log_.info("started " + std::string(c.service ? "service " : "process ") + c.name + " (pid " + std::to_string(pid) + "): " + c.argv[0]);
     return true;
   }
@@ -283,6 +296,7 @@ class Launcher {
       int port = s.auto_port ? free_loopback_port() : s.port;
       if (port <= 0) {
         log_.error("no free loopback port for service " + s.name);
+        start_failure_ = {s.name, "no free loopback port"};
         return false;
       }
       ports_[s.name] = port;
@@ -294,6 +308,7 @@ class Launcher {
         std::string prog = find_program("redis-server");
         if (prog.empty()) {
           log_.error("redis-server not found on PATH (scripts/install-deps.sh installs it)");
+          start_failure_ = {s.name, "redis-server not found on PATH"};
           return false;
         }
         c.argv = {prog, "--bind", "127.0.0.1", "--port", std::to_string(port), "--save", "", "--appendonly", "no",
@@ -306,6 +321,7 @@ class Launcher {
           auto t = substitute(w, vars, &unknown);
           if (!t) {
             log_.error("service " + s.name + ": unknown variable '" + unknown + "' in command");
+            start_failure_ = {s.name, "unknown variable '" + unknown + "' in its command"};
             return false;
           }
           c.argv.push_back(*t);
@@ -313,6 +329,7 @@ class Launcher {
         std::string prog = find_program(c.argv[0]);
         if (prog.empty()) {
           log_.error("service " + s.name + ": program '" + c.argv[0] + "' not found");
+          start_failure_ = {s.name, "program '" + c.argv[0] + "' not found"};
           return false;
         }
         c.argv[0] = prog;
@@ -320,7 +337,10 @@ class Launcher {
       c.env = base_env({});
       services_.push_back(std::move(c));
       Child& started = services_.back();
-      if (!spawn(started)) return false;
+      if (!spawn(started)) {
+        start_failure_ = {s.name, "could not be started"};
+        return false;
+      }
       if (!wait_ready(started, port)) return false;
       log_.info("service " + s.name + " ready on 127.0.0.1:" + std::to_string(port));
     }
@@ -338,11 +358,14 @@ class Launcher {
         c.pid = -1;
         pump_output(0);
         log_.error("service " + c.name + " exited during start-up (" + describe_status(status) + ")");
+        exited(c, status, "failed");
+        start_failure_ = {c.name, "exited during start-up (" + describe_status(status) + ")"};
         return false;
       }
       if (probe_port(port, redis)) return true;
     }
     log_.error("service " + c.name + " not ready on port " + std::to_string(port) + " after 15 s");
+    start_failure_ = {c.name, "not ready on port " + std::to_string(port) + " after 15 s"};
     return false;
   }
 
@@ -434,9 +457,14 @@ class Launcher {
       Child* c = find_by_pid(pid);
       if (!c) continue;
       c->pid = -1;
-      if (stopping_) continue;
+      if (stopping_) {
+        exited(*c, status, "stopped");
+        continue;
+      }
       if (c->service) {
         log_.error("service " + c->name + " stopped unexpectedly (" + describe_status(status) + "); stopping the deployment");
+        exited(*c, status, "failed");
+        end({"service_failed", c->name, describe_status(status), ""});
         *rc = 1;
         must_stop = true;
         continue;
@@ -444,6 +472,7 @@ class Launcher {
       bool failed = !(WIFEXITED(status) && WEXITSTATUS(status) == 0);
       if (!failed) {
         log_.info("process " + c->name + " exited cleanly");
+        exited(*c, status, "exited");
         c->finished = true;
         continue;
       }
@@ -454,13 +483,18 @@ class Launcher {
         c->restart_at = Clock::now() + std::chrono::milliseconds(300);
         log_.warn("process " + c->name + " failed (" + describe_status(status) + "); restarting (" +
                   std::to_string(c->restarts) + "/" + std::to_string(p.max_restarts) + ")");
+        exited(*c, status, "restarting");
+        child_status(*c).restarts = c->restarts;
+        publish_status();
         continue;
       }
       c->finished = true;
       std::string why = p.restart == RestartPolicy::Never ? "restart policy is never" : "restart limit reached";
+      exited(*c, status, "failed");
       if (p.required) {
         log_.error("required process " + c->name + " failed (" + describe_status(status) + "), " + why +
                    "; stopping the deployment");
+        end({"process_failed", c->name, describe_status(status), why});
         *rc = 1;
         must_stop = true;
       } else {
@@ -495,6 +529,7 @@ class Launcher {
       pump_output(100);
       if (stop_signal_) {
         log_.info(std::string("received ") + (stop_signal_ == SIGINT ? "SIGINT" : "SIGTERM") + "; stopping");
+        this->end({"signal", "", stop_signal_ == SIGINT ? "SIGINT" : "SIGTERM", ""});
         return rc;
       }
       if (reap(&rc)) return rc;  // waitpid(WNOHANG) every tick: SIGCHLD only wakes the loop
@@ -510,10 +545,12 @@ class Launcher {
       for (auto& c : processes_) all_done = all_done && c.finished;
       if (all_done) {
         log_.info("all processes have exited");
+        this->end({"all_exited", "", "", ""});
         return rc;
       }
       if (Clock::now() >= end) {
         log_.info("duration elapsed; stopping");
+        this->end({"duration", "", "", ""});
         return rc;
       }
     }
@@ -543,6 +580,8 @@ class Launcher {
 
   void shutdown() {
     stopping_ = true;
+    status_.state = "stopping";
+    publish_status();
     terminate(processes_, "process");
     events_.reset();
     participant_.reset();
@@ -554,7 +593,42 @@ class Launcher {
       std::error_code ec;
       std::filesystem::remove_all(run_dir_, ec);
     }
+    status_.state = "stopped";
+    publish_status();
     log_.info("stopped");
+  }
+
+  // ---------------------------------------------------------------- the status file (launch_status.hpp)
+  LaunchChildStatus& child_status(const Child& c) {
+    const std::string kind = c.service ? "service" : "process";
+    for (auto& s : status_.children)
+      if (s.name == c.name && s.kind == kind) return s;
+    LaunchChildStatus s;
+    s.name = c.name, s.kind = kind, s.state = "starting";
+    s.required = c.service || (c.decl && c.decl->required);
+    status_.children.push_back(s);
+    return status_.children.back();
+  }
+  void exited(const Child& c, int status, const char* state) {
+    auto& s = child_status(c);
+    ++s.exits;
+    s.last_exit = describe_status(status);
+    s.state = state;
+    publish_status();
+  }
+  // The first end is the one that counts (a signal during a failure's shutdown does not replace it).
+  void end(LaunchEnd e, const char* state = nullptr) {
+    if (!status_.ended_by) status_.ended_by = std::move(e);
+    if (state) status_.state = state;
+    publish_status();
+  }
+  void publish_status() {
+    if (opt_.status_file.empty()) return;
+    std::string err;
+    if (!write_launch_status(opt_.status_file, status_, &err) && !status_warned_) {
+      log_.warn("cannot write the status file: " + err);
+      status_warned_ = true;
+    }
   }
 
   LaunchOptions opt_;
@@ -577,6 +651,9 @@ class Launcher {
   int next_participant_slot_ = 0;
   int stop_signal_ = 0;
   bool stopping_ = false;
+  LaunchStatus status_;
+  bool status_warned_ = false;
+  std::pair<std::string, std::string> start_failure_;  // the service that did not start, and why
 };
 
 }  // namespace

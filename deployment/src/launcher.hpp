@@ -16,9 +16,11 @@ struct LaunchOptions {
   double duration_s = 0;  // > 0: stop cleanly after this long
   std::string self_exe;   // the spacemind binary, run as "spacemind container ..." for each process
   std::map<std::string, std::string> args;  // <arg> values (--arg NAME=VALUE)
+  std::string status_file;  // non-empty: the machine-readable status (launch_status.hpp), kept up to date
 };
 
-// Exit code: 0 clean stop, 1 a required process or a service failed, 2 invalid deployment.
+// Exit code (spacemind/exit_codes.hpp): kOk clean stop, kFailed a required process or a service
+// failed (or one did not start), kInvalid an invalid deployment (nothing was started).
 int launch(const LaunchOptions& options);
 
 // Transport resolution shared by launcher and tools: Fast DDS profile file and CYCLONEDDS_URI value.

@@ -1,9 +1,6 @@
-// spacemind: the one command-line entry point.
-//   spacemind launch FILE.xml [--domain N] [--transport loopback|tuned|FILE] [--duration S]
-//   spacemind validate FILE.xml
-//   spacemind components
-//   spacemind command --domain N --target NAME --name CMD [--args JSON] [--timeout S]
-//   spacemind container --deployment FILE --process NAME [--domain N] [--profile FILE] [--var K=V]...
+// spacemind: the one command-line entry point. Its subcommands are the table in subcommands():
+// each declares its options once, and the usage, `spacemind help [SUBCOMMAND]`, `spacemind
+// SUBCOMMAND --help` (exit 0) and the "did you mean" refusal are made from it.
 #include <unistd.h>
 
 #include <climits>
@@ -15,6 +12,7 @@
 
 #include "deployment.hpp"
 #include "launcher.hpp"
+#include "spacemind/exit_codes.hpp"
 #include "spacemind/cli.hpp"
 #include "spacemind/core/bus.hpp"
 #include "spacemind/core/container.hpp"
@@ -33,32 +31,7 @@
 
 namespace {
 
-int usage() {
-  std::fprintf(stderr,
-               "usage:\n"
-               "  spacemind launch FILE.xml [--domain N] [--transport loopback|tuned|PROFILE.xml] [--duration S] [--arg NAME=VALUE]...\n"
-               "  spacemind validate FILE.xml\n"
-               "  spacemind components [--markdown TYPE]   (--markdown: the tables a component README embeds)\n"
-               "  spacemind mcp [--domain N] [--http PORT [--bind 127.0.0.1] [--token T] [--max-sessions N] [--session-idle-s S]]\n"
-               "                [--timeout S]   (stdio by default; a bind other than loopback needs a token)\n"
-               "  spacemind run [--task T] [--satellite S] [--mode standard|react|prospective] [--condition C1|C2|C3]\n"
-               "                [--stress E1,...] [--tool-profile P] [--model ALIAS] [--vlm-url URL] [--out DIR]\n"
-               "                [--max-steps N] [--max-wall-s S] [--delta-v-budget M] [--model-id NAME] [--anomaly NAME]\n"
-               "                [--set ARG=VALUE]... [--domain N] [--timeout S]\n"
-               "                (one closed-loop episode; --set passes any <arg> of deployment/episode.xml)\n"
-               "  spacemind campaign list | run NAME|FILE [--jobs N] [--executor local|slurm] [--cold] [--resume] [--out DIR] | status NAME | report NAME\n"
-               "                (the paper's experiments: campaigns/*.yaml into SQLite, then its tables and plots)\n"
-               "  spacemind skills list|show|diff|revert|disable|audit WORKSPACE [NAME]\n"
-               "                (a learned-skill workspace: versions, diffs, the audit log)\n"
-               "  spacemind operator pending|approve|deny|estop|reset|verdict|script [FILE] [--domain N]\n"
-               "                (the operator in the loop: motion approvals, the e-stop, a verdict where no truth exists)\n"
-               "  spacemind prompt [--task T] [--mode standard|react|prospective] [--role main|planner|selector]\n"
-               "                   [--tool-profile P] [--skills TASK_SKILL,HELPER...] [--satellite S]   (what the model sees)\n"
-               "  spacemind command --domain N --target NAME|* --name CMD [--args JSON] [--timeout S]\n"
-               "  spacemind container --deployment FILE --process NAME [--domain N] [--profile FILE] [--participant-id N]\n"
-               "                      [--var K=V]...\n");
-  return 64;
-}
+int usage(FILE* to = stderr);
 
 std::string self_exe() {
   char buf[PATH_MAX];
@@ -82,28 +55,30 @@ struct Subcommand {
   std::vector<sm::cli::Option> options;
   std::size_t positional = 0;
   std::string positional_name;
+  std::string summary;  // one line for `spacemind help`
 };
 const std::map<std::string, Subcommand>& subcommands() {
   using O = sm::cli::Option;
   static const std::map<std::string, Subcommand> s = {
       {"launch", {{O{"domain", "N", "DDS domain 0-232 (overrides the file's)"}, O{"transport", "loopback|tuned|FILE", "transport profile"},
-                   O{"duration", "S", "stop cleanly after S seconds"}, O{"arg", "NAME=VALUE", "a deployment <arg>", true}},
-                  1, "FILE.xml"}},
-      {"validate", {{O{"arg", "NAME=VALUE", "a deployment <arg>", true}}, 1, "FILE.xml"}},
-      {"components", {{O{"markdown", "TYPE", "the tables a component README embeds"}}}},
+                   O{"duration", "S", "stop cleanly after S seconds"}, O{"arg", "NAME=VALUE", "a deployment <arg>", true},
+                   O{"status", "FILE", "keep a machine-readable status of every process and service in FILE (JSON, rewritten atomically)"}},
+                  1, "FILE.xml", "start a deployment: its services and processes, supervised, until SIGINT/SIGTERM"}},
+      {"validate", {{O{"arg", "NAME=VALUE", "a deployment <arg>", true}}, 1, "FILE.xml", "check a deployment file; each error names file:line and what to write instead"}},
+      {"components", {{O{"markdown", "TYPE", "the tables a component README embeds"}}, 0, "", "the component types; --markdown TYPE: the tables its README embeds"}},
       {"command", {{O{"domain", "N", "DDS domain"}, O{"target", "NAME|*", "component"}, O{"name", "CMD", "command"},
-                    O{"args", "JSON", "arguments"}, O{"timeout", "S", "longest wait for the acknowledgement"}}}},
+                    O{"args", "JSON", "arguments"}, O{"timeout", "S", "longest wait for the acknowledgement"}}, 0, "", "send a command to a component (or *) and print its acknowledgement"}},
       {"container", {{O{"deployment", "FILE", "deployment file"}, O{"process", "NAME", "the process to host"}, O{"domain", "N", "DDS domain"},
                       O{"profile", "FILE", "Fast DDS profile"}, O{"participant-id", "N", "RTPS participant id"},
-                      O{"var", "K=V", "a substitution variable", true}}}},
+                      O{"var", "K=V", "a substitution variable", true}}, 0, "", "host one process of a deployment (the launcher runs this)"}},
       {"mcp", {{O{"domain", "N", "DDS domain"}, O{"http", "PORT", "serve Streamable HTTP instead of stdio"},
                 O{"bind", "ADDRESS", "HTTP bind address (127.0.0.1; any other needs --token)"}, O{"token", "T", "bearer token"},
                 O{"timeout", "S", "longest wait for a tool"}, O{"max-sessions", "N", "HTTP sessions kept at once (64)"},
-                O{"session-idle-s", "S", "an HTTP session unused this long expires (1800)"}}}},
+                O{"session-idle-s", "S", "an HTTP session unused this long expires (1800)"}}, 0, "", "the tools over MCP for an external host: stdio, or Streamable HTTP"}},
       {"prompt", {{O{"task", "T", "manifest task"}, O{"mode", "M", "standard, react or prospective"}, O{"role", "R", "main, planner or selector"},
                    O{"tool-profile", "P", "tool profile"}, O{"skills", "TASK,HELPER...", "skills instead of the declared ones"},
                    O{"satellite", "S", "target"}, O{"domain", "N", "private DDS domain for the tool layer"},
-                   O{"skills-dirs", "DIRS", "skill roots"}, O{"manifest", "FILE", "manifest"}}}},
+                   O{"skills-dirs", "DIRS", "skill roots"}, O{"manifest", "FILE", "manifest"}}, 0, "", "exactly what the model will see for a task and mode"}},
       {"run", {{O{"task", "T", "manifest task"}, O{"satellite", "S", "target"}, O{"mode", "M", "standard, react or prospective"},
                 O{"condition", "C", "C1, C2 or C3"}, O{"stress", "E1,...", "stress presets"}, O{"anomaly", "NAME", "an anomaly variant of the target"},
                 O{"tool-profile", "P", "tool profile"}, O{"model", "ALIAS", "model alias in config/models.json"},
@@ -113,7 +88,7 @@ const std::map<std::string, Subcommand>& subcommands() {
                 O{"delta-v-budget", "B", "delta-v budget"}, O{"set", "ARG=VALUE", "any <arg> of the deployment", true},
                 O{"domain", "N", "DDS domain"}, O{"timeout", "S", "longest wait for the verdict"}, O{"deployment", "FILE", "another deployment"},
                 O{"console", "", "also start the ground console (sm-ground) with its recorder; prints its URL"},
-                O{"console-port", "P", "the console's port (0: any free one)"}}}},
+                O{"console-port", "P", "the console's port (0: any free one)"}}, 0, "", "fly one closed-loop episode and print its steps and the referee's outcome"}},
       {"campaign", {{O{"jobs", "N", "episodes at once (1)"}, O{"executor", "local|slurm", "where episodes run: this machine, or a Slurm job array"},
                      O{"cold", "", "a deployment per episode (default: warm, one deployment per job runs episode after episode)"},
                      O{"batch", "N", "slurm: episodes per array task (default: the pending ones over --jobs; 1 with --cold)"},
@@ -123,10 +98,10 @@ const std::map<std::string, Subcommand>& subcommands() {
                      O{"retries", "N", "infrastructure failures retried per episode (2)"}, O{"model", "ALIAS", "model alias"},
                      O{"vlm-url", "URL", "an OpenAI-compatible endpoint every episode shares"}, O{"model-id", "NAME", "the model that endpoint serves"},
                      O{"limit", "N", "start at most N episodes this time"}, O{"timeout", "S", "each episode's longest wait for its verdict"}},
-                    2, "list | run NAME|FILE | status NAME|DIR | report NAME|DIR | worker DIR"}},
+                    2, "list | run NAME|FILE | status NAME|DIR | report NAME|DIR | worker DIR", "the paper's experiments: run a campaign into SQLite, its status and its report"}},
       {"skills", {{O{"version", "N", "a version of the skill"}, O{"from", "N", "diff: the older version"}, O{"to", "N", "diff: the newer version"},
                    O{"reason", "TEXT", "disable: why (goes into the audit log)"}},
-                  3, "list|show|diff|revert|disable|audit WORKSPACE [NAME]"}},
+                  3, "list|show|diff|revert|disable|audit WORKSPACE [NAME]", "a learned-skill workspace: versions, diffs, revert, disable, the audit log"}},
       {"operator", {{O{"domain", "N", "DDS domain (SPACEMIND_DOMAIN_ID)"}, O{"name", "WHO", "the operator's name in every command"},
                      O{"id", "N", "approve/deny: the motion (default: the one waiting)"}, O{"reason", "TEXT", "deny, estop: why"},
                      O{"success", "", "verdict: the episode succeeded"}, O{"failure", "REASON", "verdict: it failed, and why"},
@@ -136,9 +111,26 @@ const std::map<std::string, Subcommand>& subcommands() {
                      O{"keep-going", "", "script: episode after episode until stopped (a campaign's operator)"},
                      O{"measure-from-truth", "", "script: measure the distance from the emulator's truth on the bus (rehearsal only)"},
                      O{"band", "MIN,MAX", "script: success band, m (0.5,1.5)"}},
-                    2, "pending|approve|deny|estop|reset|verdict|script [FILE]"}},
+                    2, "pending|approve|deny|estop|reset|verdict|script [FILE]", "the operator in the loop: motion approvals, the e-stop, a verdict where no truth exists"}},
   };
   return s;
+}
+
+// The overview, from the table: one line per subcommand.
+int usage(FILE* to) {
+  std::fprintf(to, "usage: spacemind SUBCOMMAND [options]   (spacemind SUBCOMMAND --help, or spacemind help SUBCOMMAND: its options)\n");
+  for (const auto& [name, sub] : subcommands()) {
+    std::string left = "  " + name;
+    left.resize(14, ' ');
+    std::fprintf(to, "%s%s\n", left.c_str(), sub.summary.c_str());
+  }
+  return to == stdout ? sm::exit_code::kOk : sm::exit_code::kUsage;
+}
+
+int sub_usage(const std::string& name, FILE* to) {
+  const auto& sub = subcommands().at(name);
+  std::fprintf(to, "spacemind %s: %s\n%s", name.c_str(), sub.summary.c_str(), sm::cli::usage("spacemind " + name, sub.options, sub.positional_name).c_str());
+  return to == stdout ? sm::exit_code::kOk : sm::exit_code::kUsage;
 }
 
 bool to_int(const std::string& s, int* out) {
@@ -174,20 +166,21 @@ int cmd_launch(const Args& a) {
     int d;
     if (!to_int(a.get("domain"), &d) || d < 0 || d > 232) {
       std::fprintf(stderr, "--domain must be an integer from 0 to 232\n");
-      return 64;
+      return sm::exit_code::kUsage;
     }
     o.domain_override = d;
   }
   if (a.opts.count("transport")) o.transport_override = a.get("transport");
   if (a.opts.count("duration")) o.duration_s = std::atof(a.get("duration").c_str());
-  if (!deployment_args(a, &o.args)) return 64;
+  o.status_file = a.get("status");
+  if (!deployment_args(a, &o.args)) return sm::exit_code::kUsage;
   return sm::launch(o);
 }
 
 int cmd_validate(const Args& a) {
   if (a.positional.size() != 1) return usage();
   std::map<std::string, std::string> args;
-  if (!deployment_args(a, &args)) return 64;
+  if (!deployment_args(a, &args)) return sm::exit_code::kUsage;
   auto r = sm::load_deployment(a.positional[0], sm::Registry::instance(), args);
   if (!r.ok()) {
     std::fputs(r.report().c_str(), stderr);
@@ -265,7 +258,7 @@ int cmd_mcp(const Args& a) {
     o.session_idle_s = std::atof(a.get("session-idle-s", "1800").c_str());
     if (const std::string why = sm::tools::check_http_options(o); !why.empty()) {
       std::fprintf(stderr, "spacemind mcp: %s\n", why.c_str());
-      return 64;
+      return sm::exit_code::kUsage;
     }
   }
   sm::bus::Participant p({domain, "mcp-server", ""});
@@ -346,20 +339,24 @@ int main(int argc, char** argv) {
   // each step does not pay fresh page faults (~10 ms per 3 MiB frame in a VM).
   sm::codec::keep_large_buffers_in_heap();
   std::string sub = argv[1];
+  if (sub == "--help" || sub == "help") {
+    if (argc >= 3 && subcommands().count(argv[2])) return sub_usage(argv[2], stdout);
+    return usage(stdout);
+  }
   auto it = subcommands().find(sub);
   if (it == subcommands().end()) {
     std::vector<std::string> names;
     for (const auto& [n, _] : subcommands()) names.push_back(n);
     const std::string near = sm::cli::closest(sub, names);
-    if (sub != "--help" && sub != "help") std::fprintf(stderr, "spacemind: unknown subcommand '%s'%s\n", sub.c_str(), near.empty() ? "" : (" (did you mean '" + near + "'?)").c_str());
+    std::fprintf(stderr, "spacemind: unknown subcommand '%s'%s\n", sub.c_str(), near.empty() ? "" : (" (did you mean '" + near + "'?)").c_str());
     return usage();
   }
   auto parsed = sm::cli::parse(argc, argv, 2, it->second.options, it->second.positional);
   if (!parsed.error.empty()) {
-    std::fprintf(stderr, "spacemind %s: %s\n%s", sub.c_str(), parsed.error.c_str(),
-                 sm::cli::usage("spacemind " + sub, it->second.options, it->second.positional_name).c_str());
-    return 64;
+    std::fprintf(stderr, "spacemind %s: %s\n", sub.c_str(), parsed.error.c_str());
+    return sub_usage(sub, stderr);
   }
+  if (parsed.help) return sub_usage(sub, stdout);
   Args a{parsed.positional, parsed.options};
   try {
     if (sub == "launch") return cmd_launch(a);

@@ -37,6 +37,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "spacemind/exit_codes.hpp"
 #include "spacemind/core/bus.hpp"
 #include "spacemind/core/topics.hpp"
 
@@ -308,7 +309,7 @@ int run_script(Operator& op, const std::string& file, const std::multimap<std::s
 int cmd_operator(const std::vector<std::string>& positional, const std::multimap<std::string, std::string>& o) {
   if (positional.empty()) {
     std::fprintf(stderr, "usage: spacemind operator pending|approve|deny|estop|reset|verdict|script [FILE] [--domain N] ...\n");
-    return 64;
+    return sm::exit_code::kUsage;
   }
   const std::string action = positional[0];
   const char* env_domain = std::getenv("SPACEMIND_DOMAIN_ID");
@@ -344,7 +345,7 @@ int cmd_operator(const std::vector<std::string>& positional, const std::multimap
     if (action == "deny") {
       if (opt(o, "reason").empty()) {
         std::fprintf(stderr, "spacemind operator deny: --reason TEXT is required (the model reads it)\n");
-        return 64;
+        return sm::exit_code::kUsage;
       }
       args["reason"] = opt(o, "reason");
     }
@@ -359,7 +360,7 @@ int cmd_operator(const std::vector<std::string>& positional, const std::multimap
   if (action == "verdict") {
     if (o.count("success") == o.count("failure")) {
       std::fprintf(stderr, "spacemind operator verdict: give --success or --failure REASON\n");
-      return 64;
+      return sm::exit_code::kUsage;
     }
     json v = {{"success", o.count("success") > 0}};
     if (o.count("failure")) v["failure"] = opt(o, "failure");
@@ -373,12 +374,12 @@ int cmd_operator(const std::vector<std::string>& positional, const std::multimap
   if (action == "script") {
     if (positional.size() != 2) {
       std::fprintf(stderr, "usage: spacemind operator script FILE [--domain N] [--duration S] [--measure-from-truth --band MIN,MAX]\n");
-      return 64;
+      return sm::exit_code::kUsage;
     }
     return run_script(op, positional[1], o);
   }
   std::fprintf(stderr, "spacemind operator: unknown action '%s' (pending, approve, deny, estop, reset, verdict, script)\n", action.c_str());
-  return 64;
+  return sm::exit_code::kUsage;
 }
 
 }  // namespace sm::cli

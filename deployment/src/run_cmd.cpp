@@ -3,7 +3,8 @@
 // referee) as a child `spacemind launch`, follows the episode as a ground observer (Cyclone DDS,
 // ground/src/episode_follower.hpp), prints
 // one line per step and the referee's outcome, then stops the deployment cleanly. The launcher's
-// own log goes to <episode folder>/launch.log.
+// own log goes to <episode folder>/launch.log, its machine-readable status (why the deployment
+// ended, each process's exits and restarts) to launch-status.json, which is what run reads.
 #include "run_cmd.hpp"
 
 #include <signal.h>
@@ -32,13 +33,15 @@
 #include <regex>
 
 #include "child_process.hpp"
+#include "launch_status.hpp"
 #include "launcher.hpp"
 #include "episode_follower.hpp"
 #include "spacemind/atomic_file.hpp"
+#include "spacemind/exit_codes.hpp"
 #include "spacemind/paths.hpp"
 #include "spacemind/safe_name.hpp"
 #include "spacemind/campaign/campaign.hpp"
-#include "spacemind/campaign/domain_lease.hpp"
+#include "spacemind/domain/domain_lease.hpp"
 
 namespace sm::cli {
 
@@ -180,22 +183,16 @@ struct EndedWithoutVerdict {
   std::string detail;
 };
 
-// Why the episode ended without the referee's verdict, from the launcher's own log lines.
 // The launcher's own account of a failure that ended the deployment (a service that died, a
-// required process that failed for good), from its log lines; none when there was none.
+// required process that failed for good, one that did not start), from its status file
+// (launch_status.hpp); none when it did not end by a failure.
 std::optional<EndedWithoutVerdict> launcher_failure(const fs::path& out) {
-  static const std::regex service(R"(service (\S+) stopped unexpectedly \(((?:[^()]|\([^()]*\))*)\))");
-  static const std::regex process(R"(required process (\S+) failed \(((?:[^()]|\([^()]*\))*)\), ([^;]*);)");
-  std::ifstream log(out / "launch.log");
-  std::smatch m;
-  for (std::string line; std::getline(log, line);) {
-    if (std::regex_search(line, m, service))
-      return EndedWithoutVerdict{"service_failed", "service " + m[1].str() + " stopped unexpectedly (" + m[2].str() + "); the launcher stopped the deployment"};
-    if (std::regex_search(line, m, process))
-      return EndedWithoutVerdict{"process_failed", "required process " + m[1].str() + " failed (" + m[2].str() + "), " + m[3].str() +
-                                    "; the launcher stopped the deployment"};
-  }
-  return std::nullopt;
+  auto status = read_launch_status((out / "launch-status.json").string(), nullptr);
+  if (!status || !status->ended_by) return std::nullopt;
+  auto text = launch_failure_text(*status);
+  if (!text) return std::nullopt;
+  const std::string& kind = status->ended_by->kind;
+  return EndedWithoutVerdict{kind == "service_failed" || kind == "process_failed" ? kind : "deployment_stopped", *text};
 }
 
 EndedWithoutVerdict ended_without_verdict(const fs::path& out, bool launcher_exited, bool interrupted, double timeout_s) {
@@ -246,7 +243,7 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
         std::fprintf(stderr, "spacemind run: %s\n", why.c_str());
         ok = false;
       }
-    if (!ok) return 64;
+    if (!ok) return sm::exit_code::kUsage;
   }
   char stamp[32];
   std::time_t now = std::time(nullptr);
@@ -255,7 +252,7 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
   // the id names the episode's folder (runs/<id>/) and every record of it: one safe path component
   if (const std::string why = paths::name_problem("episode id", episode_id); !why.empty()) {
     std::fprintf(stderr, "spacemind run: %s\n", why.c_str());
-    return 64;
+    return sm::exit_code::kUsage;
   }
   const fs::path out = fs::absolute(opt(o, "out", "runs/" + episode_id));
   std::error_code ec;
@@ -270,9 +267,9 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
   }
   // a domain of its own: the machine-wide allocator's lease, inherited by the deployment it launches
   // (no two episodes on one machine share a domain, whoever started them)
-  std::optional<campaign::DomainLease> lease;
+  std::optional<domain::DomainLease> lease;
   if (!o.count("domain")) {
-    lease = campaign::DomainLease::acquire();
+    lease = domain::DomainLease::acquire();
     if (!lease) {
       std::fprintf(stderr, "spacemind run: no free DDS domain id (20-229 are all held); give --domain\n");
       return 1;
@@ -283,7 +280,7 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
   const double timeout_s = std::atof(opt(o, "timeout", std::to_string(std::atof(opt(o, "max-wall-s", "1800").c_str()) + 120)).c_str());
   const std::string deployment = opt(o, "deployment", paths::deployment_dir() + "/episode.xml");
 
-  std::vector<std::string> argv = {self_exe, "launch", deployment, "--domain", std::to_string(domain)};
+  std::vector<std::string> argv = {self_exe, "launch", deployment, "--domain", std::to_string(domain), "--status", (out / "launch-status.json").string()};
   auto arg = [&](const std::string& name, const std::string& value) {
     argv.push_back("--arg");
     argv.push_back(name + "=" + value);
@@ -496,7 +493,7 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
   if (evolving) std::fputs(mutation_line.empty() ? "  learned: no reflection arrived within 120 s of the verdict\n" : mutation_line.c_str(), stdout);
   std::printf("  episode folder: %s (summary.json, steps.jsonl, trace/, frames/, sim-truth.jsonl, launch.log)\n", out.c_str());
   if (summary_missing) return 1;  // the verdict is known, but the episode's record is not whole
-  return r.success ? 0 : 3;
+  return r.success ? sm::exit_code::kOk : sm::exit_code::kEpisodeFailed;
 }
 
 }  // namespace sm::cli

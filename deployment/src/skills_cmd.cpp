@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "spacemind/exit_codes.hpp"
 #include "spacemind/evolution/store.hpp"
 #include "spacemind/safe_name.hpp"
 
@@ -58,7 +59,7 @@ int cmd_skills(const std::vector<std::string>& pos, const std::multimap<std::str
                  "       spacemind skills revert WORKSPACE NAME --version N\n"
                  "       spacemind skills disable WORKSPACE NAME [--reason TEXT]\n"
                  "       spacemind skills audit WORKSPACE\n");
-    return 64;
+    return sm::exit_code::kUsage;
   };
   if (pos.size() < 2) return usage();
   const fs::path ws = pos[1];
@@ -93,7 +94,7 @@ int cmd_skills(const std::vector<std::string>& pos, const std::multimap<std::str
   if (name.empty()) return usage();
   if (const std::string why = paths::name_problem("skill name", name); !why.empty()) {
     std::fprintf(stderr, "spacemind skills: %s\n", why.c_str());
-    return 64;
+    return sm::exit_code::kUsage;
   }
   const auto versions = store.versions(name);
   if (versions.empty()) {

@@ -19,6 +19,7 @@
 
 #include "child_process.hpp"
 #include "deployment.hpp"
+#include "launch_status.hpp"
 #include "launcher.hpp"
 #include "spacemind/core/bus.hpp"
 #include "spacemind/core/registry.hpp"
@@ -172,6 +173,15 @@ struct WarmSession::Impl {
   std::unique_ptr<bus::Reader<::sm::MutationRecord>> mutations;
   int launches = 0;
 
+  std::string launch_log() const { return log + "-" + std::to_string(launches) + ".log"; }
+  std::string status_file() const { return log + "-" + std::to_string(launches) + ".status.json"; }
+  // Why the deployment stopped, from the launcher's status file; the log to read otherwise.
+  std::string why_stopped() const {
+    if (auto st = read_launch_status(status_file(), nullptr))
+      if (auto text = launch_failure_text(*st)) return *text + " (see " + launch_log() + ")";
+    return "see " + launch_log();
+  }
+
   bool alive() {
     if (child <= 0) return false;
     int st = 0;
@@ -204,10 +214,11 @@ struct WarmSession::Impl {
   // Launches the deployment with these args; returns "" when every component answers.
   std::string launch(const std::map<std::string, std::string>& args, const Resolved& r, const std::atomic<bool>& stop) {
     shutdown();
-    std::vector<std::string> argv = {self_exe, "launch", file, "--domain", std::to_string(domain)};
+    ++launches;  // one log and one status file per launch
+    std::vector<std::string> argv = {self_exe, "launch", file, "--domain", std::to_string(domain), "--status", status_file()};
     for (const auto& [k, v] : args) argv.push_back("--arg"), argv.push_back(k + "=" + v);
     SpawnOptions so;
-    so.log = log + "-" + std::to_string(++launches) + ".log";  // one log per launch
+    so.log = launch_log();
     so.own_process_group = true;       // a terminal's Ctrl-C reaches the worker, which stops it
     so.parent_death_signal = SIGTERM;  // a worker killed with -9 takes its deployment with it
     so.keep_fd = lease_fd;             // the domain stays taken while the deployment lives
@@ -221,7 +232,7 @@ struct WarmSession::Impl {
     for (const auto& [name, type] : r.components) {
       for (;;) {
         if (stop) return "interrupted";
-        if (!alive()) return "the deployment stopped while starting (see " + so.log + ")";
+        if (!alive()) return "the deployment stopped while starting (" + why_stopped() + ")";
         if (std::chrono::steady_clock::now() > deadline) return name + " did not answer within 90 s of the launch (see " + so.log + ")";
         if (auto ack = command(name, "noop", json::object(), 1.0); ack && ack->accepted()) break;
       }
@@ -328,7 +339,7 @@ EpisodeOutcome WarmSession::run(const EpisodeRequest& req, const std::atomic<boo
       if (r->episode_id() == req.episode_id) verdict = *r;
       continue;
     }
-    if (!s.alive()) return s.shutdown(), fail(EpisodeOutcome::Kind::InfraFailure, "the deployment stopped during the episode (see " + s.log + "-" + std::to_string(s.launches) + ".log)");
+    if (!s.alive()) return s.shutdown(), fail(EpisodeOutcome::Kind::InfraFailure, "the deployment stopped during the episode (" + s.why_stopped() + ")");
     const auto now = std::chrono::steady_clock::now();
     if ((stop || now > deadline) && !aborted) {
       for (const auto& [name, type] : next.components)

@@ -54,6 +54,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "sm-ground-listen: %s\n%s", parsed.error.c_str(), sm::cli::usage("sm-ground-listen", options).c_str());
     return 64;
   }
+  if (parsed.help) return std::fputs(sm::cli::usage("sm-ground-listen", options).c_str(), stdout), 0;
   if (parsed.has("domain")) domain = std::atoi(parsed.get("domain").c_str());
   want = std::atol(parsed.get("count", "0").c_str());
   timeout_s = std::atof(parsed.get("timeout", "0").c_str());

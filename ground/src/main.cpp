@@ -219,6 +219,7 @@ int main(int argc, char** argv) {
     return 64;
   }
   const std::string cmd = argv[1];
+  if (cmd == "--help" || cmd == "help") return std::fputs(usage.c_str(), stdout), 0;
   try {
     if (cmd == "console") return console_main(argc - 1, argv + 1);
     if (cmd == "record") return record_main(argc - 1, argv + 1);

@@ -36,6 +36,11 @@ int main(int argc, char** argv) {
   sm::bus::QosPreset qos = sm::bus::QosPreset::Command;
   std::string mode = "echo";
   int keep_all_depth = 0;  // > 0: override the preset with reliable keep-all of this depth (benchmarks)
+  if (argc == 2 && std::string(argv[1]) == "--help") {
+    std::puts("usage: sm-bus-echo --domain N [--prefix TOPIC] [--profile FILE] [--mode echo|sink] [--qos PRESET] [--keep-all DEPTH]\n"
+              "  a test helper: echoes samples back across a transport (tests and benchmarks)");
+    return 0;
+  }
   for (int i = 1; i + 1 < argc; i += 2) {
     std::string k = argv[i], v = argv[i + 1];
     if (k == "--domain") domain = std::atoi(v.c_str());

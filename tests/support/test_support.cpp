@@ -1,6 +1,6 @@
 #include "test_support.hpp"
 
-#include "spacemind/campaign/domain_lease.hpp"
+#include "spacemind/domain/domain_lease.hpp"
 
 #include <arpa/inet.h>
 #include <fcntl.h>
@@ -25,7 +25,7 @@ namespace sm::test {
 int unique_domain() {
   // the allocator every deployment on this machine uses (held until this process exits)
   static auto lease = [] {
-    auto l = sm::campaign::DomainLease::acquire();
+    auto l = sm::domain::DomainLease::acquire();
     if (!l) throw std::runtime_error("no free DDS domain id");
     return std::move(*l);
   }();
@@ -77,15 +77,30 @@ void use_loopback_transport() {
   ::setenv("CYCLONEDDS_URI", ("file://" + profiles_dir() + "/cyclonedds_loopback.xml").c_str(), 1);
 }
 
-std::string write_temp_file(const std::string& name, const std::string& text) {
-  static std::string dir = [] {
+std::string temp_dir() {
+  static const std::string dir = [] {
     std::string tmpl = (std::filesystem::temp_directory_path() / "spacemind-test-XXXXXX").string();
     std::vector<char> b(tmpl.begin(), tmpl.end());
     b.push_back('\0');
     if (!mkdtemp(b.data())) throw std::runtime_error("mkdtemp failed");
     return std::string(b.data());
   }();
-  std::string path = dir + "/" + name;
+  return dir;
+}
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+nlohmann::json read_json_file(const std::string& path) {
+  const std::string text = read_file(path);
+  auto j = nlohmann::json::parse(text, nullptr, false);
+  return j.is_discarded() ? nlohmann::json() : j;
+}
+
+std::string write_temp_file(const std::string& name, const std::string& text) {
+  std::string path = temp_dir() + "/" + name;
   std::filesystem::create_directories(std::filesystem::path(path).parent_path());  // "sub/file.xml" too
   std::ofstream(path) << text;
   return path;

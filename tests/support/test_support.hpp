@@ -15,6 +15,8 @@
 #include <thread>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 namespace sm::test {
 
 // A DDS domain id no other running test process holds (flock on /tmp/spacemind-test-domain-<id>).
@@ -31,8 +33,14 @@ std::string bus_echo_exe();
 std::string binary_dir();  // the build folder
 std::string cmake_exe();   // the cmake that configured it
 
-// Writes text to a fresh file in a per-test temp dir; returns its path.
+// The test process's own temp folder (made once, under the system's temp folder).
+std::string temp_dir();
+// Writes text to a fresh file in that folder; returns its path.
 std::string write_temp_file(const std::string& name, const std::string& text);
+// A whole file ("" when it cannot be read).
+std::string read_file(const std::string& path);
+// A JSON file as a value (null when it cannot be read or is not JSON).
+nlohmann::json read_json_file(const std::string& path);
 
 class Subprocess;
 

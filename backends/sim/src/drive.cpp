@@ -21,10 +21,10 @@
 namespace ct = sm::contract;
 
 namespace {
-int usage() {
-  std::fprintf(stderr, "usage: sm-sim-drive --redis-port P [--redis-host H] [--out DIR] "
+int usage(FILE* to = stderr) {
+  std::fprintf(to, "usage: sm-sim-drive --redis-port P [--redis-host H] [--out DIR] "
                        "{move DX DY DZ | turn DPITCH DROLL DYAW | expose EV | snapshot}...\n");
-  return 64;
+  return to == stderr ? 64 : 0;
 }
 std::string now_ns() {
   return std::to_string(std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count());
@@ -60,6 +60,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "sm-sim-drive: %s\n", parsed.error.c_str());
     return usage();
   }
+  if (parsed.help) return usage(stdout);
   if (parsed.has("redis-port")) o.port = std::atoi(parsed.get("redis-port").c_str());
   o.host = parsed.get("redis-host", o.host);
   out = parsed.get("out", out);

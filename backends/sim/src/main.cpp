@@ -653,6 +653,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "sm-sim: %s\n%s", parsed.error.c_str(), sm::cli::usage("sm-sim", options()).c_str());
     return 64;
   }
+  if (parsed.help) return std::fputs(sm::cli::usage("sm-sim", options()).c_str(), stdout), 0;
   Args a;
   for (const auto& [k, v] : parsed.options) a.kv[k] = v;
   signal(SIGINT, on_signal);

@@ -51,13 +51,12 @@ const std::vector<sm::cli::Option>& options() {
       {"latency-s", "S", "a served model's time per call: each answer takes at least S seconds [0]"},
       {"concurrency", "N", "calls served at once, like a server's batch; the rest wait their turn (0: no limit) [0]"},
       {"faults", "SPEC", "the same in one word: none | server_error=1,rate_limit=0.2,seed=3,..."},
-      {"help", "", "this text"},
   };
   return o;
 }
 
-void usage() {
-  std::fprintf(stderr, "sm-vlm-standin: the SpaceMind stand-in pilot behind an OpenAI-compatible API (for tests and demos; not a VLM)\n%s",
+void usage(FILE* to = stderr) {
+  std::fprintf(to, "sm-vlm-standin: the SpaceMind stand-in pilot behind an OpenAI-compatible API (for tests and demos; not a VLM)\n%s",
                sm::cli::usage("sm-vlm-standin", options()).c_str());
 }
 
@@ -77,7 +76,7 @@ int main(int argc, char** argv) {
     usage();
     return 64;
   }
-  if (parsed.has("help")) return usage(), 0;
+  if (parsed.help) return usage(stdout), 0;
   std::string a;  // the option being read, for the error message
   try {
     auto num = [&](const char* name, double fallback) {

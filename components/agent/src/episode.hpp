@@ -14,7 +14,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "spacemind/core/types.hpp"
+#include <smtypes/Agent.h>     // the IDL types it fills (data classes only, no DDS)
+#include <smtypes/Common.h>
+#include <smtypes/Housekeeping.h>
 #include "spacemind/lidar/summary.hpp"
 #include "spacemind/skills/manifest.hpp"
 #include "spacemind/tools/tool_registry.hpp"

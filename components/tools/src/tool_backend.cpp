@@ -1,4 +1,4 @@
-#include "tool_backend.hpp"
+#include "spacemind/tool_backend.hpp"
 
 #include "spacemind/core/topics.hpp"
 #include "spacemind/tools/tool_service.hpp"

@@ -45,6 +45,10 @@ Parsed parse(int argc, char** argv, int first, const std::vector<Option>& option
   for (const auto& o : options) names.push_back(o.name);
   for (int i = first; i < argc; ++i) {
     const std::string a = argv[i];
+    if (a == "--help") {
+      p.help = true;
+      continue;
+    }
     if (a.rfind("--", 0) != 0) {
       if (p.positional.size() >= max_positional) {
         p.error = "unexpected argument '" + a + "'";
@@ -87,10 +91,8 @@ Parsed parse(int argc, char** argv, int first, const std::vector<Option>& option
 
 Parsed parse_or_exit(int argc, char** argv, const std::string& program, const std::vector<Option>& options,
                      std::size_t max_positional, const std::string& positional) {
-  std::vector<Option> with_help = options;
-  with_help.push_back({"help", "", "this text"});
-  Parsed p = parse(argc, argv, 1, with_help, max_positional);
-  if (p.error.empty() && p.has("help")) {
+  Parsed p = parse(argc, argv, 1, options, max_positional);
+  if (p.help) {
     std::fputs(usage(program, options, positional).c_str(), stdout);
     std::exit(0);
   }
@@ -110,7 +112,7 @@ std::string usage(const std::string& program, const std::vector<Option>& options
     left.resize(std::max<std::size_t>(left.size() + 2, 30), ' ');
     help += left + o.help + "\n";
   }
-  return line + "\n" + help;
+  return line + " [--help]\n" + help;
 }
 
 }  // namespace sm::cli

@@ -29,9 +29,11 @@ void limit(int resource, rlim_t soft, rlim_t hard) {
 
 }  // namespace
 
-int main(int argc, char**) {
+int main(int argc, char** argv) {
+  const char* usage = "usage: sm-lua-sandbox < request.json  (started by execute_code; not meant to be run by hand)\n";
+  if (argc == 2 && std::string(argv[1]) == "--help") return std::fputs(usage, stdout), 0;
   if (argc != 1 || isatty(STDIN_FILENO)) {
-    std::fprintf(stderr, "usage: sm-lua-sandbox < request.json  (started by execute_code; not meant to be run by hand)\n");
+    std::fputs(usage, stderr);
     return 64;
   }
   prctl(PR_SET_PDEATHSIG, SIGKILL);

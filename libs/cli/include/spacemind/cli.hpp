@@ -20,11 +20,13 @@ struct Parsed {
   std::multimap<std::string, std::string> options;  // flags have the value "1"
   std::vector<std::string> positional;
   std::string error;                                // non-empty: what was wrong (the caller prints it with the usage)
+  bool help = false;                                // --help was given (always accepted): print the usage on stdout, exit 0
   bool has(const std::string& name) const { return options.count(name) > 0; }
   std::string get(const std::string& name, const std::string& fallback = "") const;
 };
 
 // argv[first..argc) against the declared options; positional arguments only up to max_positional.
+// --help is always accepted (Parsed::help).
 Parsed parse(int argc, char** argv, int first, const std::vector<Option>& options, std::size_t max_positional = 0);
 // For programs whose options are all they take: parse, and on an error print it with the usage on
 // stderr and exit 64; --help (always accepted) prints the usage and exits 0.

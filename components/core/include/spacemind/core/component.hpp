@@ -21,7 +21,7 @@
 #include "spacemind/core/bus.hpp"
 #include "spacemind/core/executor.hpp"
 #include "spacemind/core/logger.hpp"
-#include "spacemind/core/params.hpp"
+#include "spacemind/params/params.hpp"
 
 namespace sm {
 

@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "spacemind/core/params.hpp"
+#include "spacemind/params/params.hpp"
 #include "spacemind/vlm/client.hpp"
 
 namespace sm::vlm {

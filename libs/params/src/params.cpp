@@ -1,4 +1,4 @@
-#include "spacemind/core/params.hpp"
+#include "spacemind/params/params.hpp"
 
 #include <cerrno>
 #include <cmath>

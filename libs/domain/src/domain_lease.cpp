@@ -1,4 +1,4 @@
-#include "spacemind/campaign/domain_lease.hpp"
+#include "spacemind/domain/domain_lease.hpp"
 
 #include <fcntl.h>
 #include <sys/file.h>
@@ -8,7 +8,7 @@
 #include <cstdlib>
 #include <thread>
 
-namespace sm::campaign {
+namespace sm::domain {
 
 std::string DomainLease::lock_dir() {
   const char* d = std::getenv("SPACEMIND_LOCK_DIR");
@@ -53,4 +53,4 @@ DomainLease::~DomainLease() {
   if (fd_ >= 0) ::close(fd_);
 }
 
-}  // namespace sm::campaign
+}  // namespace sm::domain

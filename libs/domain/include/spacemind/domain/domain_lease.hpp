@@ -8,7 +8,7 @@
 #include <optional>
 #include <string>
 
-namespace sm::campaign {
+namespace sm::domain {
 
 class DomainLease {
  public:
@@ -32,4 +32,4 @@ class DomainLease {
   int domain_ = -1, fd_ = -1;
 };
 
-}  // namespace sm::campaign
+}  // namespace sm::domain
