@@ -377,3 +377,26 @@ TEST(Deployment, EachDeploymentStatesItsBackendsLidarFrameToTheGatewayAndTheSimu
       }
   }
 }
+
+// The programs that drive a deployment find its components by role (ComponentInfo::roles), never by
+// instance name: every episode deployment has one component that starts episodes, one that judges,
+// one that commands motion, and a backend bridge; the simulated ones a component that resets the
+// scene (warm episodes). lab-ros2.xml has no gateway_redis: run --console waited for one by name.
+TEST(Deployment, EveryEpisodeDeploymentHasTheRolesTheProgramsDriveItBy) {
+  const auto& reg = sm::Registry::instance();
+  for (const char* f : {"episode.xml", "ue5.xml", "threejs.xml", "lab.xml", "lab-emulator.xml", "lab-ros2.xml"}) {
+    auto r = sm::load_deployment(sm::test::source_dir() + "/deployment/" + f, reg);
+    ASSERT_TRUE(r.ok()) << f << "\n" << r.report();
+    std::map<std::string, int> held;
+    for (const auto& p : r.deployment->processes)
+      for (const auto& c : p.components)
+        for (const auto& role : reg.find(c.type)->info.roles) ++held[role];
+    EXPECT_EQ(held[sm::roles::kStartsEpisodes], 1) << f;
+    EXPECT_EQ(held[sm::roles::kJudges], 1) << f;
+    EXPECT_EQ(held[sm::roles::kCommandsMotion], 1) << f;
+    EXPECT_EQ(held[sm::roles::kHoldsMemory], 1) << f;
+    EXPECT_EQ(held[sm::roles::kServesTools], 1) << f;
+    EXPECT_GE(held[sm::roles::kBackendBridge], 1) << f;
+    EXPECT_EQ(held[sm::roles::kResetsScene], std::string(f) == "lab-ros2.xml" ? 0 : 1) << f;
+  }
+}

@@ -379,3 +379,24 @@ TEST(Episode, LearnedSkillsAreInEveryPromptOfTheEpisodeAndRecorded) {
   plain.run();
   EXPECT_EQ(plain.model.requests[0].system.find("close-steps"), std::string::npos);
 }
+
+// Every task whose evaluation profile is the inspection one ends with the structured report, the
+// lab's inspection too: the agent asked for the report only when the task was named
+// inspection-diagnosis, so a lab-inspection episode ended without one.
+TEST(Episode, AnInspectionEndsWithTheReportWhateverTheTaskIsCalled) {
+  for (const char* task : {"inspection-diagnosis", "lab-inspection"}) {
+    SCOPED_TRACE(task);
+    Episode e;
+    e.cfg.task = task;
+    sm::vlm::ChatResponse report;
+    report.ok = true;
+    report.content = R"({"type":"small satellite","components":"two solar wings","appearance":"gold foil","function":"science","status":"intact"})";
+    e.model.script = {tool_call("terminate_navigation", {{"reason", "A small satellite with two solar wings; it looks intact."}}), report};
+    auto s = e.run();
+    EXPECT_EQ(s.state(), sm::EPISODE_SUCCEEDED);
+    const json summary = e.sink.summary();
+    ASSERT_TRUE(summary.contains("report")) << summary.dump();
+    EXPECT_EQ(summary["report"].value("components", ""), "two solar wings") << summary.dump();
+    EXPECT_EQ(e.model.requests.back().call_type, "inspection_report");
+  }
+}

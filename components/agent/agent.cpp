@@ -79,6 +79,7 @@ class Agent : public Component {
          {"persist_failed", ::sm::Severity::SEVERITY_ERROR, "a key frame could not be written"},
          {"paused_for_estop", ::sm::Severity::SEVERITY_WARNING, "the operator's e-stop is engaged: the episode waits (no model call, no step) until it is released"}},
         {{"steps", "", "decision steps"}, {"model_failures", "", "steps whose model call failed"}, {"images_unusable", "", "frames neither PNG nor JPEG"}},
+        {roles::kStartsEpisodes},
     };
     return i;
   }

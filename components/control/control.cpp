@@ -118,6 +118,7 @@ class Control : public tools::ToolBackend, private MotionEffects {
          {"approval_timeouts", "", "motions not decided in time"},
          {"estops", "", "e-stop engagements"},
          {"delta_v_used", "m or m/s", "the ledger after each change", true}},
+        {roles::kCommandsMotion},
     };
     return i;
   }

@@ -43,7 +43,8 @@ class Memory : public Component {
                                   {"persist_failed", ::sm::Severity::SEVERITY_ERROR, "steps.jsonl could not be written"},
                                   {"llm_summary_failed", ::sm::Severity::SEVERITY_WARNING, "summary=llm: the model call failed; the rule summary stands"}},
                                  {{"steps_recorded", "", ""}, {"duplicate_steps_ignored", "", ""}, {"contexts_served", "", ""},
-                                  {"incomplete_contexts", "", ""}, {"other_episode_steps_ignored", "", "warm episodes: records of an earlier episode"}, {"llm_summaries", "", ""}, {"llm_summary_failures", "", ""}}};
+                                  {"incomplete_contexts", "", ""}, {"other_episode_steps_ignored", "", "warm episodes: records of an earlier episode"}, {"llm_summaries", "", ""}, {"llm_summary_failures", "", ""}},
+                                 {roles::kHoldsMemory}};
     return i;
   }
 

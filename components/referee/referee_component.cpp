@@ -63,7 +63,8 @@ class Referee : public Component {
          {"overclaim", ::sm::Severity::SEVERITY_WARNING, "the agent said it was done and the referee says it failed"},
          {"no_inspection_truth", ::sm::Severity::SEVERITY_ERROR, "the inspection truth could not be read"},
          {"persist_failed", ::sm::Severity::SEVERITY_ERROR, "summary.json could not be written"}},
-        {{"truth_samples", "", ""}, {"successes", "", ""}, {"failures", "", ""}}};
+        {{"truth_samples", "", ""}, {"successes", "", ""}, {"failures", "", ""}},
+        {roles::kJudges}};
     return i;
   }
 

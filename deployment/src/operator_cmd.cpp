@@ -39,6 +39,7 @@
 
 #include "spacemind/exit_codes.hpp"
 #include "spacemind/core/bus.hpp"
+#include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
 
 namespace sm::cli {
@@ -67,7 +68,12 @@ class Operator {
         approvals_(participant_, topics::kMotionApproval, bus::QosPreset::Record, [this](const ::sm::MotionApproval& m) { on_approval(m); }),
         stops_(participant_, topics::kMotionStop, bus::QosPreset::State, [this](const ::sm::MotionStop& m) { on_stop(m); }),
         events_(participant_, topics::kEvent, bus::QosPreset::Telemetry, [this](const ::sm::Event& e) { on_event(e); }),
-        telemetry_(participant_, topics::kTelemetry, bus::QosPreset::Telemetry, [this](const ::sm::TelemetryPoint& t) { on_point(t); }) {
+        telemetry_(participant_, topics::kTelemetry, bus::QosPreset::Telemetry, [this](const ::sm::TelemetryPoint& t) { on_point(t); }),
+        heartbeats_(participant_, topics::kHeartbeat, bus::QosPreset::Telemetry, [this](const ::sm::Heartbeat& h) {
+          std::lock_guard<std::mutex> lock(mu_);
+          types_[h.header().source()] = h.component_type();
+          cv_.notify_all();
+        }) {
     if (measure)  // the rehearsal's tape measure: the emulator's truth (a lab bridge publishes none)
       truth_ = std::make_unique<bus::Reader<::sm::PoseTruth>>(participant_, topics::kPoseTruth, bus::QosPreset::State,
                                                               [this](const ::sm::PoseTruth& t) {
@@ -78,6 +84,27 @@ class Operator {
   std::optional<double> measured() {
     std::lock_guard<std::mutex> lock(mu_);
     return measured_;
+  }
+
+  // The component that holds a role (ComponentInfo::roles: commands_motion, judges), as the
+  // deployment's heartbeats name it; waits up to a few heartbeats. Empty (and says so) when none.
+  std::string find(const char* role, double timeout_s = 5) {
+    std::unique_lock<std::mutex> lock(mu_);
+    std::string name;
+    cv_.wait_for(lock, std::chrono::duration<double>(timeout_s), [&] {
+      for (const auto& [n, type] : types_)
+        if (Registry::instance().has_role(type, role)) return name = n, true;
+      return false;
+    });
+    if (name.empty()) std::fprintf(stderr, "spacemind operator: no component with the role %s answers on this domain\n", role);
+    return name;
+  }
+
+  // Sends to the component that holds a role; nullopt when none does or no ack came in time.
+  std::optional<::sm::CommandAck> command_role(const char* role, const std::string& name, const json& args, double timeout_s = 10) {
+    const std::string target = find(role);
+    if (target.empty()) return std::nullopt;
+    return command(target, name, args, timeout_s);
   }
 
   // Sends one command; prints and returns the ack (nullopt: none in time).
@@ -117,7 +144,7 @@ class Operator {
       forward_ms_.reset();
     }
     const std::uint64_t asked = bus::now_ns();
-    auto ack = command("control", "estop", {{"reason", reason.empty() ? "operator e-stop" : reason}});
+    auto ack = command_role(roles::kCommandsMotion, "estop", {{"reason", reason.empty() ? "operator e-stop" : reason}});
     if (!ack || !ack->accepted()) return false;
     std::unique_lock<std::mutex> lock(mu_);
     cv_.wait_for(lock, std::chrono::seconds(3), [&] { return engagements_ > engagements_before && forward_ms_; });
@@ -208,6 +235,8 @@ class Operator {
   bus::Reader<::sm::MotionStop> stops_;
   bus::Reader<::sm::Event> events_;
   bus::Reader<::sm::TelemetryPoint> telemetry_;
+  std::map<std::string, std::string> types_;  // component -> type, from the heartbeats
+  bus::Reader<::sm::Heartbeat> heartbeats_;
   std::unique_ptr<bus::Reader<::sm::PoseTruth>> truth_;
   std::optional<double> measured_;
 };
@@ -246,7 +275,7 @@ int run_script(Operator& op, const std::string& file, const std::multimap<std::s
         const std::string what = timers.front().second;
         timers.pop_front();
         if (what == "estop") op.estop("scripted operator e-stop (mid-motion)");
-        else op.command("control", "reset_estop", json::object());
+        else op.command_role(roles::kCommandsMotion, "reset_estop", json::object());
       }
       const auto wake = timers.empty() ? std::min(deadline, Clock::now() + std::chrono::milliseconds(200)) : std::min(deadline, timers.front().first);
       auto m = op.next_pending(seen, wake);
@@ -256,7 +285,7 @@ int run_script(Operator& op, const std::string& file, const std::multimap<std::s
       const std::string decide = rule.value("decide", fallback);
       std::printf("motion %llu pending: %s -> %s\n", static_cast<unsigned long long>(m->command_id()), m->summary().c_str(), decide.c_str());
       if (decide == "approve") {
-        op.command("control", "approve_motion", {{"command_id", m->command_id()}});
+        op.command_role(roles::kCommandsMotion, "approve_motion", {{"command_id", m->command_id()}});
         if (rule.contains("estop_after_s")) {
           const auto at = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(rule["estop_after_s"].get<double>()));
           timers.emplace_back(at, "estop");
@@ -264,11 +293,11 @@ int run_script(Operator& op, const std::string& file, const std::multimap<std::s
             timers.emplace_back(at + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(rule["reset_after_s"].get<double>())), "reset");
         }
       } else if (decide == "deny") {
-        op.command("control", "deny_motion", {{"command_id", m->command_id()}, {"reason", rule.value("reason", "denied by the scripted operator")}});
+        op.command_role(roles::kCommandsMotion, "deny_motion", {{"command_id", m->command_id()}, {"reason", rule.value("reason", "denied by the scripted operator")}});
       }
     }
     for (const auto& t : timers)  // a reset still owed: never leave the robot latched by a script
-      if (t.second == "reset") op.command("control", "reset_estop", json::object());
+      if (t.second == "reset") op.command_role(roles::kCommandsMotion, "reset_estop", json::object());
     if (!op.verdict_asked()) {
       if (!keep_going || !g_operator_stop)
         std::fprintf(stderr, "spacemind operator: the referee did not ask for a verdict within %.0f s\n", duration);
@@ -296,7 +325,7 @@ int run_script(Operator& op, const std::string& file, const std::multimap<std::s
     }
     const std::string episode = op.next_verdict();  // the episode asking; the next one starts afresh
     if (!episode.empty()) v["episode_id"] = episode;
-    auto ack = op.command("referee", "operator_verdict", v);
+    auto ack = op.command_role(roles::kJudges, "operator_verdict", v);
     ++verdicts;
     if (!ack || !ack->accepted()) ++failures;
   } while (keep_going && !g_operator_stop && Clock::now() < deadline);
@@ -349,12 +378,12 @@ int cmd_operator(const std::vector<std::string>& positional, const std::multimap
       }
       args["reason"] = opt(o, "reason");
     }
-    auto ack = op.command("control", action == "approve" ? "approve_motion" : "deny_motion", args);
+    auto ack = op.command_role(roles::kCommandsMotion, action == "approve" ? "approve_motion" : "deny_motion", args);
     return ack && ack->accepted() ? 0 : 1;
   }
   if (action == "estop") return op.estop(opt(o, "reason")) ? 0 : 1;
   if (action == "reset") {
-    auto ack = op.command("control", "reset_estop", json::object());
+    auto ack = op.command_role(roles::kCommandsMotion, "reset_estop", json::object());
     return ack && ack->accepted() ? 0 : 1;
   }
   if (action == "verdict") {
@@ -368,7 +397,7 @@ int cmd_operator(const std::vector<std::string>& positional, const std::multimap
     if (o.count("score")) v["score"] = std::atof(opt(o, "score").c_str());
     if (o.count("notes")) v["notes"] = opt(o, "notes");
     if (o.count("episode")) v["episode_id"] = opt(o, "episode");
-    auto ack = op.command("referee", "operator_verdict", v);
+    auto ack = op.command_role(roles::kJudges, "operator_verdict", v);
     return ack && ack->accepted() ? 0 : 1;
   }
   if (action == "script") {

@@ -33,6 +33,7 @@
 #include <regex>
 
 #include "child_process.hpp"
+#include "deployment.hpp"
 #include "launch_status.hpp"
 #include "launcher.hpp"
 #include "episode_follower.hpp"
@@ -41,6 +42,7 @@
 #include "spacemind/paths.hpp"
 #include "spacemind/safe_name.hpp"
 #include "spacemind/campaign/campaign.hpp"
+#include "spacemind/core/registry.hpp"
 #include "spacemind/domain/domain_lease.hpp"
 
 namespace sm::cli {
@@ -122,7 +124,8 @@ pid_t start_console(const std::string& self_exe, int domain, const fs::path& out
 // components that fly it, so that its recording holds the episode from the start (discovery of a
 // deployment's participants can take seconds on a loaded machine, and a short episode is over by
 // then). The start is a command through the console, as an operator would send it.
-bool start_through_console(const std::string& url, const std::vector<std::string>& components, double timeout_s, std::string* why) {
+bool start_through_console(const std::string& url, const std::vector<std::string>& components, const std::string& starter, double timeout_s,
+                           std::string* why) {
   std::smatch m;
   if (!std::regex_search(url, m, std::regex(R"(http://([0-9.]+):(\d+)/#token=([0-9A-Za-z]+))"))) {
     *why = "cannot read the console's URL '" + url + "'";
@@ -149,7 +152,7 @@ bool start_through_console(const std::string& url, const std::vector<std::string
     return false;
   }
   // the start, until the agent acknowledges it (a command can reach a reader that matched late)
-  const std::string body = nlohmann::json{{"target", "agent"}, {"name", "start_episode"}, {"args", nlohmann::json::object()}}.dump();
+  const std::string body = nlohmann::json{{"target", starter}, {"name", "start_episode"}, {"args", nlohmann::json::object()}}.dump();
   std::string last = "no answer";
   for (int attempt = 0; attempt < 10 && !g_interrupted; ++attempt) {
     auto r = c.Post("/api/command", httplib::Headers{{"Authorization", "Bearer " + m[3].str()}}, body, "application/json");
@@ -177,6 +180,28 @@ bool start_through_console(const std::string& url, const std::vector<std::string
 }
 
 namespace {
+
+// The components an episode of this deployment needs up before it starts, and the one that starts
+// it: found by their roles (ComponentInfo::roles), not by instance name.
+struct EpisodeComponents {
+  std::vector<std::string> needed;
+  std::string starter;
+};
+EpisodeComponents episode_components(const std::string& file) {
+  EpisodeComponents out;
+  auto loaded = load_deployment(file, Registry::instance());
+  if (!loaded.ok()) return out;
+  const auto& reg = Registry::instance();
+  for (const auto& p : loaded.deployment->processes)
+    for (const auto& c : p.components) {
+      bool needed = false;
+      for (const char* role : {roles::kStartsEpisodes, roles::kBackendBridge, roles::kJudges, roles::kHoldsMemory, roles::kServesTools})
+        needed = needed || reg.has_role(c.type, role);
+      if (needed) out.needed.push_back(c.name);
+      if (out.starter.empty() && reg.has_role(c.type, roles::kStartsEpisodes)) out.starter = c.name;
+    }
+  return out;
+}
 
 struct EndedWithoutVerdict {
   std::string failure;  // process_failed, service_failed, deployment_stopped, interrupted, no_verdict
@@ -410,7 +435,9 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
 
   if (console > 0) {
     std::string why;
-    if (!start_through_console(console_url, {"agent", "gateway_redis", "referee", "memory", "tools"}, 60, &why)) {
+    const auto flying = episode_components(deployment);
+    if (flying.starter.empty()) why = "the deployment " + deployment + " has no component that starts episodes (role starts_episodes)";
+    if (!why.empty() || !start_through_console(console_url, flying.needed, flying.starter, 60, &why)) {
       std::fprintf(stderr, "spacemind run: %s; stopping\n", why.c_str());
       stop_child(child, 30);
       return 1;

@@ -35,8 +35,9 @@ namespace {
 
 double now_s() { return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count(); }
 
-constexpr const char* kGatewayType = "gateway.Redis";  // the Redis contract's adapter: it asks the backend for a scene reset
-constexpr const char* kAgentType = "agent.Agent";      // its begin starts the episode
+// The components a warm episode treats apart, by their declared roles (ComponentInfo::roles).
+bool resets_scene(const std::string& type) { return Registry::instance().has_role(type, roles::kResetsScene); }
+bool starts_episodes(const std::string& type) { return Registry::instance().has_role(type, roles::kStartsEpisodes); }
 
 // A deployment as the running system sees it: each component's params and each service's command,
 // with the args substituted. A value that differs between two port assignments depends on a
@@ -301,11 +302,11 @@ EpisodeOutcome WarmSession::run(const EpisodeRequest& req, const std::atomic<boo
     std::vector<std::pair<std::string, json>> begins;
     std::string scene_by;  // the first gateway
     for (const auto& [name, type] : next.components)
-      if (type == kGatewayType && p.scene && scene_by.empty()) scene_by = name, begins.push_back({name, {{"scene", *p.scene}}});
+      if (resets_scene(type) && p.scene && scene_by.empty()) scene_by = name, begins.push_back({name, {{"scene", *p.scene}}});
     for (const auto& [name, type] : next.components)
-      if (type != kAgentType && name != scene_by) begins.push_back({name, json::object()});
+      if (!starts_episodes(type) && name != scene_by) begins.push_back({name, json::object()});
     for (const auto& [name, type] : next.components)
-      if (type == kAgentType) begins.push_back({name, {{"start", true}}});
+      if (starts_episodes(type)) begins.push_back({name, {{"start", true}}});
     for (auto& [name, a] : begins) {
       a["not_before_ns"] = not_before;
       a["episode_id"] = req.episode_id;
@@ -343,7 +344,7 @@ EpisodeOutcome WarmSession::run(const EpisodeRequest& req, const std::atomic<boo
     const auto now = std::chrono::steady_clock::now();
     if ((stop || now > deadline) && !aborted) {
       for (const auto& [name, type] : next.components)
-        if (type == kAgentType) s.command(name, "abort_episode", json::object(), 5.0);
+        if (starts_episodes(type)) s.command(name, "abort_episode", json::object(), 5.0);
       aborted = true;
       abort_by = now + std::chrono::seconds(15);
     }

@@ -84,6 +84,7 @@ class RedisGateway : public Component {
          {"images_recovered", "", "frames taken from latest_image_data (bootstrap, or a lost topic.img)"},
          {"scene_resets", "", "warm episodes: scenes the backend reset"}, {"stale_segmentations", "", ""}, {"stale_lidar", "", ""}, {"stale_truth", "", ""},
          {"stop_forward_ms", "ms", "from control engaging the e-stop to its PUBLISH on topic.stop", true}},
+        {roles::kBackendBridge, roles::kResetsScene},
     };
     return i;
   }

@@ -102,6 +102,7 @@ class Ros2Gateway : public Component {
          {"twists_lost", "", "Twists the middleware refused"},
          {"stops", "", "e-stop engagements acted on"},
          {"stop_latency_ms", "ms", "from receiving an engaged MotionStop to its zero Twist written", true}},
+        {roles::kBackendBridge},
     };
     return i;
   }

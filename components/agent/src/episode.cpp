@@ -315,7 +315,8 @@ namespace {
       io_.sink.key_frame(static_cast<unsigned>(step), obs);
       summary["terminated"] = true;
       summary["termination_reason"] = r.action->arguments.value("reason", "");
-      if (task == "inspection-diagnosis") summary["report"] = inspection_report(prompts, si, summary["termination_reason"]);
+      // an inspection (the task's evaluation profile, lab-inspection too) ends with the structured report
+      if (spec && spec->evaluation_profile == skills::kInspectionProfile) summary["report"] = inspection_report(prompts, si, summary["termination_reason"]);
       summary["prompt_bytes_mean"] = mean_prompt(step_);
       return finish(::sm::EPISODE_SUCCEEDED, "", "terminated by the agent", summary);
     }

@@ -1,5 +1,6 @@
 #include "spacemind/core/component.hpp"
 
+#include <algorithm>
 #include <unistd.h>
 
 #include <future>
@@ -61,6 +62,8 @@ bool ComponentInfo::declares_command(const std::string& n) const {
     if (c.name == n) return true;
   return false;
 }
+
+bool ComponentInfo::has_role(const std::string& role) const { return std::find(roles.begin(), roles.end(), role) != roles.end(); }
 
 Component::Component(Context context, const ComponentInfo& info)
     : ctx_(std::move(context)), info_(info), type_(info.type), log_(ctx_.name), started_(std::chrono::steady_clock::now()) {}

@@ -59,6 +59,11 @@ std::string component_markdown(const ComponentInfo& info) {
   std::ostringstream o;
   o << docs_begin_marker(info.type) << "\n";
   o << "**`" << info.type << "`** — " << cell(info.description) << "\n\n";
+  if (!info.roles.empty()) {  // how run, the warm session and the operator find it
+    o << "Roles:";
+    for (std::size_t k = 0; k < info.roles.size(); ++k) o << (k ? ", " : " ") << code(info.roles[k]);
+    o << "\n\n";
+  }
 
   o << "#### Ports\n";
   if (info.ports.empty()) {

@@ -44,6 +44,7 @@ class ToolsComponent : public Component {
         {},
         {{"tool_calls", "", "tools/call requests"}, {"calls_refused_by_profile", "", "calls outside the active profile"},
          {"calls_timed_out", "", "calls a backend did not answer in time"}, {"calls_refused_busy", "", "calls refused with every worker busy and the queue full"}},
+        {roles::kServesTools},
     };
     return i;
   }

@@ -96,6 +96,18 @@ struct TelemetrySpec {
 };
 
 // What the registry knows about a component type without creating one.
+// What a component is to the programs that drive a deployment (run, the warm session, the
+// operator, the console): they find components by role, never by instance name or type.
+namespace roles {
+inline constexpr const char* kStartsEpisodes = "starts_episodes";  // begin_episode {"start": true} / start_episode / abort_episode fly the episode
+inline constexpr const char* kResetsScene = "resets_scene";        // begin_episode {"scene": [...]} resets the backend's scene (warm episodes)
+inline constexpr const char* kBackendBridge = "backend_bridge";    // brings the backend's sensors onto the bus (an episode needs it)
+inline constexpr const char* kJudges = "judges";                   // the verdict; operator_verdict goes to it
+inline constexpr const char* kHoldsMemory = "holds_memory";        // the episode's memory (an episode needs it)
+inline constexpr const char* kServesTools = "serves_tools";        // the tool endpoint the agent calls (an episode needs it)
+inline constexpr const char* kCommandsMotion = "commands_motion";  // motion approval and the e-stop (approve_motion, estop, ...)
+}  // namespace roles
+
 struct ComponentInfo {
   std::string type;         // "health.Monitor"
   std::string description;  // one line
@@ -104,10 +116,12 @@ struct ComponentInfo {
   std::vector<CommandSpec> commands;
   std::vector<EventSpec> events;
   std::vector<TelemetrySpec> telemetry;
+  std::vector<std::string> roles;  // roles:: names
 
   const PortSpec* port(PortKind kind, const std::string& topic, const std::string& instance) const;
   bool declares_event(const std::string& id) const;
   bool declares_command(const std::string& name) const;
+  bool has_role(const std::string& role) const;
 };
 
 struct Context {

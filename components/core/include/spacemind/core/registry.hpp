@@ -24,6 +24,11 @@ class Registry {
   void add(ComponentInfo info, Factory factory);
   const Entry* find(const std::string& type) const;
   std::vector<std::string> types() const;
+  // Whether a registered type declares the role (ComponentInfo::roles); false for an unknown type.
+  bool has_role(const std::string& type, const std::string& role) const {
+    const Entry* e = find(type);
+    return e && e->info.has_role(role);
+  }
 
  private:
   std::map<std::string, Entry> entries_;

@@ -11,6 +11,10 @@
 
 namespace sm::skills {
 
+// The evaluation profile of an inspection: the episode ends with a structured report, scored by
+// the referee (reference-spec: the model-judge profile).
+inline constexpr const char* kInspectionProfile = "inspection_diagnosis_model_score";
+
 struct TaskSpec {
   std::string name, task_family, evaluation_profile, default_tool_profile, user_task;
   std::vector<std::string> fallback_skills;  // first = task skill, rest = helpers
