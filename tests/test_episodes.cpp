@@ -273,6 +273,24 @@ TEST(Episodes, UnknownTaskSatelliteModeOrConditionIsRefusedBeforeAnythingStarts)
   }
 }
 
+// The deployment owns the defaults: run reads what the user did not set from the file's <arg>
+// defaults (it passed its own copies, so `run --deployment deployment/lab.xml` without --task flew
+// rendezvous-hold-front). A deployment whose default task is unknown is refused by name.
+TEST(Episodes, RunTakesWhatTheUserDidNotSetFromTheDeploymentsDefaults) {
+  const std::string file = sm::test::write_temp_file("own-defaults/odd.xml",
+                                                     "<deployment name=\"odd\" domain=\"46\" extends=\"" + sm::test::source_dir() +
+                                                         "/deployment/episode.xml\">\n  <arg name=\"task\" default=\"dock-with-iss\"/>\n</deployment>\n");
+  const fs::path dir = fs::path(file).parent_path() / "episode";
+  sm::test::Subprocess p({sm::test::spacemind_exe(), "run", "--deployment", file, "--out", dir.string()});
+  EXPECT_EQ(p.wait_exit(20s), 64) << p.output();
+  EXPECT_NE(p.output().find("unknown task 'dock-with-iss'"), std::string::npos) << p.output();
+  EXPECT_FALSE(fs::exists(dir)) << "nothing was started or written";
+  sm::test::Subprocess bad({sm::test::spacemind_exe(), "run", "--deployment", sm::test::write_temp_file("own-defaults/broken.xml", "<deployment"),
+                            "--out", dir.string()});
+  EXPECT_EQ(bad.wait_exit(20s), 2) << bad.output();
+  EXPECT_NE(bad.output().find("nothing was started"), std::string::npos) << bad.output();
+}
+
 // One owner per fact: control's delta-v ledger. The same executed moves give the same figure in
 // control's motion replies, its telemetry point, every StepRecord (steps.jsonl) and summary.json,
 // for kinematic dynamics (m, Euclidean per translation) and for Clohessy-Wiltshire (m/s, what the

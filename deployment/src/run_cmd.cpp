@@ -257,8 +257,22 @@ void write_launcher_summary(const fs::path& out, const EndedWithoutVerdict& name
 }  // namespace
 
 int cmd_run(const std::multimap<std::string, std::string>& o, const std::string& self_exe) {
-  const std::string task = opt(o, "task", "rendezvous-hold-front"), satellite = opt(o, "satellite", "CAPSTONE");
-  const std::string mode = opt(o, "mode", "standard"), condition = opt(o, "condition", "C1");
+  // The deployment owns the defaults: run passes on only what the user set, and reads the rest
+  // (for its own lines and the episode's name) from the file's <arg> defaults.
+  const std::string deployment = opt(o, "deployment", paths::deployment_dir() + "/episode.xml");
+  std::map<std::string, std::string> defaults;
+  {
+    auto loaded = load_deployment(deployment, Registry::instance());
+    if (!loaded.ok()) {
+      std::fputs(loaded.report().c_str(), stderr);
+      std::fprintf(stderr, "spacemind run: %s is not a deployment it can launch; nothing was started\n", deployment.c_str());
+      return sm::exit_code::kInvalid;
+    }
+    for (const auto& a : loaded.deployment->args) defaults[a.name] = a.value;
+  }
+  auto value = [&](const char* option, const char* arg) { return o.count(option) ? opt(o, option, "") : defaults[arg]; };
+  const std::string task = value("task", "task"), satellite = value("satellite", "satellite");
+  const std::string mode = value("mode", "mode"), condition = value("condition", "condition");
   // clear errors before anything starts
   {
     const auto known = campaign::Known::shipped();
@@ -302,18 +316,15 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
   }
   const int domain = lease ? lease->domain() : std::atoi(opt(o, "domain", "0").c_str());
   // the follower's own bound: past the episode's wall-clock limit, with time for the verdict
-  const double timeout_s = std::atof(opt(o, "timeout", std::to_string(std::atof(opt(o, "max-wall-s", "1800").c_str()) + 120)).c_str());
-  const std::string deployment = opt(o, "deployment", paths::deployment_dir() + "/episode.xml");
+  const double timeout_s = std::atof(opt(o, "timeout", std::to_string(std::atof(value("max-wall-s", "max_wall_s").c_str()) + 120)).c_str());
 
   std::vector<std::string> argv = {self_exe, "launch", deployment, "--domain", std::to_string(domain), "--status", (out / "launch-status.json").string()};
   auto arg = [&](const std::string& name, const std::string& value) {
     argv.push_back("--arg");
     argv.push_back(name + "=" + value);
   };
-  arg("task", task);
-  arg("satellite", satellite);
-  arg("mode", mode);
-  arg("condition", condition);
+  for (const char* name : {"task", "satellite", "mode", "condition"})
+    if (o.count(name)) arg(name, opt(o, name, ""));
   arg("episode_id", episode_id);
   arg("episode_dir", out.string());
   if (o.count("stress")) arg("stress", opt(o, "stress", "none"));
@@ -518,7 +529,7 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
   if (std::isfinite(r.inspection_score)) std::printf(" | inspection score %s / 100", fixed(r.inspection_score, 1).c_str());
   std::printf("\n");
   if (evolving) std::fputs(mutation_line.empty() ? "  learned: no reflection arrived within 120 s of the verdict\n" : mutation_line.c_str(), stdout);
-  std::printf("  episode folder: %s (summary.json, steps.jsonl, trace/, frames/, sim-truth.jsonl, launch.log)\n", out.c_str());
+  std::printf("  episode folder: %s (summary.json, steps.jsonl, trace/, frames/, sim-truth.jsonl, launch.log, launch-status.json)\n", out.c_str());
   if (summary_missing) return 1;  // the verdict is known, but the episode's record is not whole
   return r.success ? sm::exit_code::kOk : sm::exit_code::kEpisodeFailed;
 }
