@@ -256,77 +256,87 @@ void write_launcher_summary(const fs::path& out, const EndedWithoutVerdict& name
 
 }  // namespace
 
-int cmd_run(const std::multimap<std::string, std::string>& o, const std::string& self_exe) {
+namespace {
+
+// What one run is: the deployment, the episode's identity and folder, its domain and bounds, and the
+// launcher's command line (only what the user set: the deployment owns the defaults).
+struct RunPlan {
+  std::string deployment, task, satellite, mode, condition, episode_id;
+  fs::path out;
+  std::optional<domain::DomainLease> lease;
+  int domain = 0;
+  double timeout_s = 0;
+  bool evolving = false;  // self-evolution on: the reflection follows the verdict
+  std::vector<std::string> argv;
+};
+
+// Refuses what can be refused before anything starts (exit code), else fills the plan.
+std::optional<int> plan_run(const std::multimap<std::string, std::string>& o, const std::string& self_exe, RunPlan& p) {
   // The deployment owns the defaults: run passes on only what the user set, and reads the rest
   // (for its own lines and the episode's name) from the file's <arg> defaults.
-  const std::string deployment = opt(o, "deployment", paths::deployment_dir() + "/episode.xml");
+  p.deployment = opt(o, "deployment", paths::deployment_dir() + "/episode.xml");
   std::map<std::string, std::string> defaults;
   {
-    auto loaded = load_deployment(deployment, Registry::instance());
+    auto loaded = load_deployment(p.deployment, Registry::instance());
     if (!loaded.ok()) {
       std::fputs(loaded.report().c_str(), stderr);
-      std::fprintf(stderr, "spacemind run: %s is not a deployment it can launch; nothing was started\n", deployment.c_str());
+      std::fprintf(stderr, "spacemind run: %s is not a deployment it can launch; nothing was started\n", p.deployment.c_str());
       return sm::exit_code::kInvalid;
     }
     for (const auto& a : loaded.deployment->args) defaults[a.name] = a.value;
   }
   auto value = [&](const char* option, const char* arg) { return o.count(option) ? opt(o, option, "") : defaults[arg]; };
-  const std::string task = value("task", "task"), satellite = value("satellite", "satellite");
-  const std::string mode = value("mode", "mode"), condition = value("condition", "condition");
-  // clear errors before anything starts
-  {
-    const auto known = campaign::Known::shipped();
-    bool ok = true;
-    for (const auto& [arg, value] : {std::pair{"task", task}, {"satellite", satellite}, {"mode", mode}, {"condition", condition}})
-      if (const std::string why = known.problem(arg, value); !why.empty()) {
-        std::fprintf(stderr, "spacemind run: %s\n", why.c_str());
-        ok = false;
-      }
-    if (!ok) return sm::exit_code::kUsage;
-  }
+  p.task = value("task", "task"), p.satellite = value("satellite", "satellite");
+  p.mode = value("mode", "mode"), p.condition = value("condition", "condition");
+  const auto known = campaign::Known::shipped();
+  bool ok = true;
+  for (const auto& [arg, v] : {std::pair{"task", p.task}, {"satellite", p.satellite}, {"mode", p.mode}, {"condition", p.condition}})
+    if (const std::string why = known.problem(arg, v); !why.empty()) {
+      std::fprintf(stderr, "spacemind run: %s\n", why.c_str());
+      ok = false;
+    }
+  if (!ok) return sm::exit_code::kUsage;
   char stamp[32];
   std::time_t now = std::time(nullptr);
   std::strftime(stamp, sizeof stamp, "%Y%m%d-%H%M%S", std::gmtime(&now));
-  const std::string episode_id = opt(o, "episode-id", task + "-" + satellite + "-" + mode + "-" + condition + "-" + stamp);
+  p.episode_id = opt(o, "episode-id", p.task + "-" + p.satellite + "-" + p.mode + "-" + p.condition + "-" + stamp);
   // the id names the episode's folder (runs/<id>/) and every record of it: one safe path component
-  if (const std::string why = paths::name_problem("episode id", episode_id); !why.empty()) {
+  if (const std::string why = paths::name_problem("episode id", p.episode_id); !why.empty()) {
     std::fprintf(stderr, "spacemind run: %s\n", why.c_str());
     return sm::exit_code::kUsage;
   }
-  const fs::path out = fs::absolute(opt(o, "out", "runs/" + episode_id));
+  p.out = fs::absolute(opt(o, "out", "runs/" + p.episode_id));
   std::error_code ec;
-  if (fs::exists(out, ec) && !fs::is_empty(out, ec)) {
-    std::fprintf(stderr, "spacemind run: %s exists and is not empty; an episode folder holds one episode (choose another --out)\n", out.c_str());
-    return 1;
+  if (fs::exists(p.out, ec) && !fs::is_empty(p.out, ec)) {
+    std::fprintf(stderr, "spacemind run: %s exists and is not empty; an episode folder holds one episode (choose another --out)\n", p.out.c_str());
+    return sm::exit_code::kFailed;
   }
-  fs::create_directories(out, ec);
+  fs::create_directories(p.out, ec);
   if (ec) {
-    std::fprintf(stderr, "spacemind run: cannot create %s: %s\n", out.c_str(), ec.message().c_str());
-    return 1;
+    std::fprintf(stderr, "spacemind run: cannot create %s: %s\n", p.out.c_str(), ec.message().c_str());
+    return sm::exit_code::kFailed;
   }
   // a domain of its own: the machine-wide allocator's lease, inherited by the deployment it launches
   // (no two episodes on one machine share a domain, whoever started them)
-  std::optional<domain::DomainLease> lease;
   if (!o.count("domain")) {
-    lease = domain::DomainLease::acquire();
-    if (!lease) {
+    p.lease = domain::DomainLease::acquire();
+    if (!p.lease) {
       std::fprintf(stderr, "spacemind run: no free DDS domain id (20-229 are all held); give --domain\n");
-      return 1;
+      return sm::exit_code::kFailed;
     }
   }
-  const int domain = lease ? lease->domain() : std::atoi(opt(o, "domain", "0").c_str());
+  p.domain = p.lease ? p.lease->domain() : std::atoi(opt(o, "domain", "0").c_str());
   // the follower's own bound: past the episode's wall-clock limit, with time for the verdict
-  const double timeout_s = std::atof(opt(o, "timeout", std::to_string(std::atof(value("max-wall-s", "max_wall_s").c_str()) + 120)).c_str());
-
-  std::vector<std::string> argv = {self_exe, "launch", deployment, "--domain", std::to_string(domain), "--status", (out / "launch-status.json").string()};
-  auto arg = [&](const std::string& name, const std::string& value) {
-    argv.push_back("--arg");
-    argv.push_back(name + "=" + value);
+  p.timeout_s = std::atof(opt(o, "timeout", std::to_string(std::atof(value("max-wall-s", "max_wall_s").c_str()) + 120)).c_str());
+  p.argv = {self_exe, "launch", p.deployment, "--domain", std::to_string(p.domain), "--status", (p.out / "launch-status.json").string()};
+  auto arg = [&](const std::string& name, const std::string& v) {
+    p.argv.push_back("--arg");
+    p.argv.push_back(name + "=" + v);
   };
   for (const char* name : {"task", "satellite", "mode", "condition"})
     if (o.count(name)) arg(name, opt(o, name, ""));
-  arg("episode_id", episode_id);
-  arg("episode_dir", out.string());
+  arg("episode_id", p.episode_id);
+  arg("episode_dir", p.out.string());
   if (o.count("stress")) arg("stress", opt(o, "stress", "none"));
   if (o.count("anomaly")) arg("anomaly", opt(o, "anomaly", "none"));
   if (o.count("tool-profile")) arg("tool_profile", opt(o, "tool-profile", ""));
@@ -337,184 +347,153 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
   if (o.count("console")) arg("auto_start", "false");  // started through the console once it sees the deployment
   auto sets = o.equal_range("set");  // any other deployment argument: --set NAME=VALUE
   for (auto it = sets.first; it != sets.second; ++it) {
-    argv.push_back("--arg");
-    argv.push_back(it->second);
+    p.argv.push_back("--arg");
+    p.argv.push_back(it->second);
+    if (it->second.rfind("learned_workspace=", 0) == 0 && it->second.size() > 18) p.evolving = true;
   }
+  return std::nullopt;
+}
 
-  // the observer joins the same loopback domain
-  std::string err;
-  auto files = resolve_transport("loopback", &err);
-  if (!files) {
-    std::fprintf(stderr, "spacemind run: %s\n", err.c_str());
-    return 1;
-  }
-  ::setenv("FASTRTPS_DEFAULT_PROFILES_FILE", files->fastdds_profile.c_str(), 1);
-  ::setenv("CYCLONEDDS_URI", files->cyclonedds_uri.c_str(), 1);
-
-  std::printf("SpaceMind episode %s\n  task %s | satellite %s | mode %s | condition %s | domain %d\n  folder %s\n", episode_id.c_str(),
-              task.c_str(), satellite.c_str(), mode.c_str(), condition.c_str(), domain, out.c_str());
-  std::fflush(stdout);
-
-  std::optional<ground::FollowedVerdict> result;
-  std::unique_ptr<ground::EpisodeFollower> follower;
+// The episode as a ground observer sees it: the skills line first, then each step once, in order,
+// however the samples arrive (a late discovery delivers the history at once), and the reflection.
+struct Watch {
+  bool started = false;
+  unsigned next = 1;
+  std::map<unsigned, std::string> pending;
+  std::set<unsigned> seen;
   bool mutation_seen = false;
   std::string mutation_line;
-  // self-evolution on: the reflection follows the verdict, and the deployment stays up until it is in
-  bool evolving = false;
-  for (auto it = sets.first; it != sets.second; ++it)
-    if (it->second.rfind("learned_workspace=", 0) == 0 && it->second.size() > 18) evolving = true;
-  struct Printer {
-    bool started = false;
-    unsigned next = 1;
-    std::map<unsigned, std::string> pending;
-    std::set<unsigned> seen;
-    void flush(bool all = false) {  // in step order; with all, also after a gap
-      for (auto it = pending.begin(); it != pending.end() && (all || it->first <= next);) {
-        if (it->first >= next) std::fputs(it->second.c_str(), stdout), next = it->first + 1;
-        it = pending.erase(it);
-      }
-      std::fflush(stdout);
+  std::unique_ptr<ground::EpisodeFollower> follower;
+
+  void flush(bool all = false) {  // in step order; with all, also after a gap
+    for (auto it = pending.begin(); it != pending.end() && (all || it->first <= next);) {
+      if (it->first >= next) std::fputs(it->second.c_str(), stdout), next = it->first + 1;
+      it = pending.erase(it);
     }
-  } print;
-  try {
-    ground::EpisodeFollower::Callbacks cb;
-    // The skills line first, then each step once, in order, however the samples arrive (a late
-    // discovery delivers the history at once).
-    cb.on_start = [&](const std::string& summary_json) {
-      if (print.started) return;
-      auto j = nlohmann::json::parse(summary_json, nullptr, false);
-      if (j.is_discarded() || !j.contains("route")) return;
-      std::string helpers;
-      for (const auto& h : j["route"].value("helper_skills", nlohmann::json::array())) helpers += " " + h.get<std::string>();
-      std::printf("  skills: %s +%s (%s%s) | tool profile %s | model %s\n", j["route"].value("task_skill", "").c_str(), helpers.c_str(),
-                  j["route"].value("fallback_used", false) ? "fallback: " : "", j["route"].value("reason", "").c_str(),
-                  j.value("tool_profile", "").c_str(),
-                  (j.value("model", "") + (j.value("model_id", "").empty() ? "" : " (" + j.value("model_id", "") + ")")).c_str());
-      print.started = true;
-      print.flush();
-    };
-    cb.on_step = [&](const ground::FollowedStep& r) {
-      std::string line = "step " + std::to_string(r.step) + "  " + (r.tool.empty() ? std::string("(no action)") : r.tool) + " " +
-                         (r.tool.empty() ? "" : r.arguments_json);
-      if (line.size() > 150) line = line.substr(0, 147) + "...";
-      char buf[400];
-      std::snprintf(buf, sizeof buf, "  %-72s range %s m%s\n", line.c_str(), fixed(r.range_m, 2).c_str(),
-                    r.tool_ok || r.tool.empty() ? "" : "  [refused/failed]");
-      print.pending.emplace(r.step, buf);
-      print.seen.insert(r.step);
-      if (print.started) print.flush();
-    };
-    cb.on_mutation = [&](const ground::FollowedMutation& m) {
-      if (mutation_seen) return;
-      mutation_seen = true;
-      mutation_line = "  learned: " + m.action + (m.skill.empty() ? "" : " " + m.skill + " v" + std::to_string(m.version)) + " - " +
-                      (m.applied ? "applied" : m.action == "no_change" ? "nothing to learn" : "rejected by the gate") + " (" + m.gate_result +
-                      (m.reason.empty() ? "" : ": " + m.reason.substr(0, 160)) + ")\n";
-    };
-    follower = std::make_unique<ground::EpisodeFollower>(domain, episode_id, cb);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "spacemind run: the ground follower cannot start: %s\n", e.what());
-    return 1;
+    std::fflush(stdout);
   }
-
-  // the ground console (and its recorder) first, so that it sees the episode from its first sample
-  pid_t console = -1;
-  std::string console_url;
-  if (o.count("console")) {
-    console = start_console(self_exe, domain, out, opt(o, "console-port", "0"), &console_url);
-    if (console < 0) return 1;
+  void on_start(const std::string& summary_json) {
+    if (started) return;
+    auto j = nlohmann::json::parse(summary_json, nullptr, false);
+    if (j.is_discarded() || !j.contains("route")) return;
+    std::string helpers;
+    for (const auto& h : j["route"].value("helper_skills", nlohmann::json::array())) helpers += " " + h.get<std::string>();
+    std::printf("  skills: %s +%s (%s%s) | tool profile %s | model %s\n", j["route"].value("task_skill", "").c_str(), helpers.c_str(),
+                j["route"].value("fallback_used", false) ? "fallback: " : "", j["route"].value("reason", "").c_str(),
+                j.value("tool_profile", "").c_str(),
+                (j.value("model", "") + (j.value("model_id", "").empty() ? "" : " (" + j.value("model_id", "") + ")")).c_str());
+    started = true;
+    flush();
   }
-  struct ConsoleStopper {
-    pid_t pid;
-    ~ConsoleStopper() {
-      if (pid > 0) stop_child(pid, 10);
-    }
-  } console_stopper{console};
-
-  SpawnOptions so;
-  so.log = (out / "launch.log").string();
-  so.keep_fd = lease ? lease->fd() : -1;  // the deployment holds the domain while it lives
-  pid_t child = spawn(argv, so);
-  if (child < 0) {
-    std::perror("fork");
-    return 1;
+  void on_step(const ground::FollowedStep& r) {
+    std::string line = "step " + std::to_string(r.step) + "  " + (r.tool.empty() ? std::string("(no action)") : r.tool) + " " +
+                       (r.tool.empty() ? "" : r.arguments_json);
+    if (line.size() > 150) line = line.substr(0, 147) + "...";
+    char buf[400];
+    std::snprintf(buf, sizeof buf, "  %-72s range %s m%s\n", line.c_str(), fixed(r.range_m, 2).c_str(),
+                  r.tool_ok || r.tool.empty() ? "" : "  [refused/failed]");
+    pending.emplace(r.step, buf);
+    seen.insert(r.step);
+    if (started) flush();
   }
-  struct sigaction sa {};
-  sa.sa_handler = [](int) { g_interrupted = true; };
-  ::sigaction(SIGINT, &sa, nullptr);
-  ::sigaction(SIGTERM, &sa, nullptr);
-
-  if (console > 0) {
-    std::string why;
-    const auto flying = episode_components(deployment);
-    if (flying.starter.empty()) why = "the deployment " + deployment + " has no component that starts episodes (role starts_episodes)";
-    if (!why.empty() || !start_through_console(console_url, flying.needed, flying.starter, 60, &why)) {
-      std::fprintf(stderr, "spacemind run: %s; stopping\n", why.c_str());
-      stop_child(child, 30);
-      return 1;
+  void on_mutation(const ground::FollowedMutation& m) {
+    if (mutation_seen) return;
+    mutation_seen = true;
+    mutation_line = "  learned: " + m.action + (m.skill.empty() ? "" : " " + m.skill + " v" + std::to_string(m.version)) + " - " +
+                    (m.applied ? "applied" : m.action == "no_change" ? "nothing to learn" : "rejected by the gate") + " (" + m.gate_result +
+                    (m.reason.empty() ? "" : ": " + m.reason.substr(0, 160)) + ")\n";
+  }
+  // false (and says why) when the follower cannot start
+  bool follow(int domain, const std::string& episode_id) {
+    try {
+      ground::EpisodeFollower::Callbacks cb;
+      cb.on_start = [this](const std::string& j) { on_start(j); };
+      cb.on_step = [this](const ground::FollowedStep& r) { on_step(r); };
+      cb.on_mutation = [this](const ground::FollowedMutation& m) { on_mutation(m); };
+      follower = std::make_unique<ground::EpisodeFollower>(domain, episode_id, cb);
+      return true;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "spacemind run: the ground follower cannot start: %s\n", e.what());
+      return false;
     }
   }
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  int launcher_status = 0;
+};
+
+struct Ending {
+  std::optional<ground::FollowedVerdict> verdict;
   bool launcher_exited = false;
+};
+
+// Follows the episode until its verdict (with the records and, when evolving, the reflection that
+// trail it), the launcher's exit, an interrupt or the bound; the deployment is then stopped.
+Ending wait_for_verdict(const RunPlan& p, Watch& w, pid_t child) {
+  Ending e;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(p.timeout_s);
+  int launcher_status = 0;
   while (!g_interrupted && std::chrono::steady_clock::now() < deadline) {
-    result = follower->poll(std::chrono::milliseconds(200));
-    if (result) {
+    e.verdict = w.follower->poll(std::chrono::milliseconds(200));
+    if (e.verdict) {
       // The verdict can overtake the records on a cold start (the follower discovered the referee
       // before the agent): the deployment still holds them (transient local), so take them before
       // stopping it, within a bound.
       const auto records_by = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-      while ((!print.started || print.seen.size() < result->steps) && std::chrono::steady_clock::now() < records_by && !g_interrupted)
-        follower->poll(std::chrono::milliseconds(100));
+      while ((!w.started || w.seen.size() < e.verdict->steps) && std::chrono::steady_clock::now() < records_by && !g_interrupted)
+        w.follower->poll(std::chrono::milliseconds(100));
       const auto reflected_by = std::chrono::steady_clock::now() + std::chrono::seconds(120);
-      while (evolving && !mutation_seen && std::chrono::steady_clock::now() < reflected_by && !g_interrupted)
-        follower->poll(std::chrono::milliseconds(100));
+      while (p.evolving && !w.mutation_seen && std::chrono::steady_clock::now() < reflected_by && !g_interrupted)
+        w.follower->poll(std::chrono::milliseconds(100));
       break;
     }
     if (::waitpid(child, &launcher_status, WNOHANG) == child) {
-      launcher_exited = true;
-      result = follower->poll(std::chrono::milliseconds(0));  // a verdict that came with the exit
+      e.launcher_exited = true;
+      e.verdict = w.follower->poll(std::chrono::milliseconds(0));  // a verdict that came with the exit
       break;
     }
   }
   // launcher_exited stays "it stopped by itself": a timeout's message must not say otherwise
-  if (!launcher_exited) stop_child(child, 30);
+  if (!e.launcher_exited) stop_child(child, 30);
+  w.flush(true);
+  return e;
+}
 
-  print.flush(true);
+// The outcome, printed, with the episode's summary.json made whole: the launcher's failure when it
+// ended the episode, a named outcome when no verdict came, the referee's verdict otherwise.
+int report_outcome(const RunPlan& p, const Watch& w, const Ending& e) {
+  const fs::path& out = p.out;
   // An abort that the launcher's stop caused (a service died, a required process failed for good)
   // is that failure's outcome, not the agent's abort.
   std::optional<EndedWithoutVerdict> stopped_by_failure;
-  if (result && !result->success && result->failure == "aborted") stopped_by_failure = launcher_failure(out);
+  if (e.verdict && !e.verdict->success && e.verdict->failure == "aborted") stopped_by_failure = launcher_failure(out);
   if (stopped_by_failure) {
-    write_launcher_summary(out, *stopped_by_failure, episode_id, task, satellite, mode, condition, true);
+    write_launcher_summary(out, *stopped_by_failure, p.episode_id, p.task, p.satellite, p.mode, p.condition, true);
     std::printf("\nOUTCOME: FAILURE - %s (the episode was aborted when the launcher stopped the deployment)\n  %s\n",
                 stopped_by_failure->failure.c_str(), stopped_by_failure->detail.c_str());
     std::printf("  See %s\n", (out / "launch.log").c_str());
-    return 1;
+    return sm::exit_code::kFailed;
   }
-  if (!result) {
-    const char* why = g_interrupted ? "interrupted" : launcher_exited ? "the deployment stopped before the episode ended" : "timed out";
+  if (!e.verdict) {
+    const char* why = g_interrupted ? "interrupted" : e.launcher_exited ? "the deployment stopped before the episode ended" : "timed out";
     // No verdict: the episode folder still gets a summary.json, with a named outcome (why the
     // deployment ended) instead of the referee's verdict, so that nothing is left unexplained.
-    const EndedWithoutVerdict named = ended_without_verdict(out, launcher_exited, g_interrupted, timeout_s);
-    write_launcher_summary(out, named, episode_id, task, satellite, mode, condition);
+    const EndedWithoutVerdict named = ended_without_verdict(out, e.launcher_exited, g_interrupted, p.timeout_s);
+    write_launcher_summary(out, named, p.episode_id, p.task, p.satellite, p.mode, p.condition);
     std::printf("\nOUTCOME: FAILURE - %s (no verdict: %s)\n  %s\n", named.failure.c_str(), why, named.detail.c_str());
     std::printf("  See %s\n", (out / "launch.log").c_str());
     std::ifstream log(out / "launch.log");
     int shown = 0;
     for (std::string line; std::getline(log, line) && shown < 5;)
       if (line.find(" E ") != std::string::npos || line.rfind("E ", 0) == 0) std::printf("  %s\n", line.c_str()), ++shown;
-    return 1;
+    return sm::exit_code::kFailed;
   }
-  const auto& r = *result;
+  const auto& r = *e.verdict;
   // The verdict came over the bus; its summary.json must be in the folder too. When the referee
   // could not write it (a full disk, say), try once more from the verdict and say plainly why not.
   bool summary_missing = false;
   {
     std::ifstream in(out / "summary.json");
     if (!in || nlohmann::json::parse(in, nullptr, false).is_discarded()) {
-      const nlohmann::json j = {{"episode_id", episode_id}, {"task", task}, {"satellite", satellite}, {"mode", mode},
-                                {"condition", condition}, {"success", r.success}, {"failure", r.failure}, {"detail", r.detail},
+      const nlohmann::json j = {{"episode_id", p.episode_id}, {"task", p.task}, {"satellite", p.satellite}, {"mode", p.mode},
+                                {"condition", p.condition}, {"success", r.success}, {"failure", r.failure}, {"detail", r.detail},
                                 {"steps", r.steps}, {"verdict_source", "referee (from its verdict on the bus: the referee could not write summary.json)"}};
       std::string err;
       summary_missing = !files::write_atomic((out / "summary.json").string(), j.dump(2) + "\n", &err);
@@ -528,10 +507,70 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
               fixed(r.delta_v_used, 2).c_str(), r.delta_v_unit.c_str());
   if (std::isfinite(r.inspection_score)) std::printf(" | inspection score %s / 100", fixed(r.inspection_score, 1).c_str());
   std::printf("\n");
-  if (evolving) std::fputs(mutation_line.empty() ? "  learned: no reflection arrived within 120 s of the verdict\n" : mutation_line.c_str(), stdout);
+  if (p.evolving) std::fputs(w.mutation_line.empty() ? "  learned: no reflection arrived within 120 s of the verdict\n" : w.mutation_line.c_str(), stdout);
   std::printf("  episode folder: %s (summary.json, steps.jsonl, trace/, frames/, sim-truth.jsonl, launch.log, launch-status.json)\n", out.c_str());
-  if (summary_missing) return 1;  // the verdict is known, but the episode's record is not whole
+  if (summary_missing) return sm::exit_code::kFailed;  // the verdict is known, but the episode's record is not whole
   return r.success ? sm::exit_code::kOk : sm::exit_code::kEpisodeFailed;
+}
+
+}  // namespace
+
+int cmd_run(const std::multimap<std::string, std::string>& o, const std::string& self_exe) {
+  RunPlan p;
+  if (auto refused = plan_run(o, self_exe, p)) return *refused;
+  // the observer joins the same loopback domain
+  std::string err;
+  auto files = resolve_transport("loopback", &err);
+  if (!files) {
+    std::fprintf(stderr, "spacemind run: %s\n", err.c_str());
+    return sm::exit_code::kFailed;
+  }
+  ::setenv("FASTRTPS_DEFAULT_PROFILES_FILE", files->fastdds_profile.c_str(), 1);
+  ::setenv("CYCLONEDDS_URI", files->cyclonedds_uri.c_str(), 1);
+  std::printf("SpaceMind episode %s\n  task %s | satellite %s | mode %s | condition %s | domain %d\n  folder %s\n", p.episode_id.c_str(),
+              p.task.c_str(), p.satellite.c_str(), p.mode.c_str(), p.condition.c_str(), p.domain, p.out.c_str());
+  std::fflush(stdout);
+  Watch watch;
+  if (!watch.follow(p.domain, p.episode_id)) return sm::exit_code::kFailed;
+
+  // the ground console (and its recorder) first, so that it sees the episode from its first sample
+  pid_t console = -1;
+  std::string console_url;
+  if (o.count("console")) {
+    console = start_console(self_exe, p.domain, p.out, opt(o, "console-port", "0"), &console_url);
+    if (console < 0) return sm::exit_code::kFailed;
+  }
+  struct ConsoleStopper {
+    pid_t pid;
+    ~ConsoleStopper() {
+      if (pid > 0) stop_child(pid, 10);
+    }
+  } console_stopper{console};
+
+  SpawnOptions so;
+  so.log = (p.out / "launch.log").string();
+  so.keep_fd = p.lease ? p.lease->fd() : -1;  // the deployment holds the domain while it lives
+  pid_t child = spawn(p.argv, so);
+  if (child < 0) {
+    std::perror("fork");
+    return sm::exit_code::kFailed;
+  }
+  struct sigaction sa {};
+  sa.sa_handler = [](int) { g_interrupted = true; };
+  ::sigaction(SIGINT, &sa, nullptr);
+  ::sigaction(SIGTERM, &sa, nullptr);
+  if (console > 0) {
+    std::string why;
+    const auto flying = episode_components(p.deployment);
+    if (flying.starter.empty()) why = "the deployment " + p.deployment + " has no component that starts episodes (role starts_episodes)";
+    if (!why.empty() || !start_through_console(console_url, flying.needed, flying.starter, 60, &why)) {
+      std::fprintf(stderr, "spacemind run: %s; stopping\n", why.c_str());
+      stop_child(child, 30);
+      return sm::exit_code::kFailed;
+    }
+  }
+  const Ending ending = wait_for_verdict(p, watch, child);
+  return report_outcome(p, watch, ending);
 }
 
 }  // namespace sm::cli

@@ -161,6 +161,53 @@ class EpisodeRunner {
   ::sm::EpisodeStatus run(const std::atomic<bool>& abort);
 
  private:
+  // What the start established, for the steps.
+  struct Setup {
+    Observation first;
+    const skills::TaskSpec* spec = nullptr;  // nullptr: a free task
+    std::string profile_name, user_task;
+    const tools::ToolProfile* profile = nullptr;
+    json mcp_tools = json::array();
+    std::vector<std::string> visible;
+    Route route;
+    ModePrompts prompts;
+    json start;  // the starting status's summary: route, profile, model, prompt hash, learned skills
+  };
+  // What the step loop carries from step to step.
+  struct Loop {
+    Observation obs;
+    bool have_obs = true, fresh = false;  // have_obs: the observation stands (nothing moved)
+    std::uint64_t after = 0;               // the next observation must be newer than this
+    std::optional<lidar::Summary> lidar;   // of the step's observation
+    int sensing_run = 0, idle_run = 0;
+    std::string last_sensing_tool;
+    std::size_t prompt_bytes_total = 0;
+    std::chrono::steady_clock::time_point t_prev_ready;
+    double prev_model_s = 0, prev_tool_s = 0, prev_client_s = 0;
+    struct {
+      double overhead_s = 0, tool_s = 0, client_s = 0, observe_s = 0, capture_s = 0;
+    } timing;  // this step's overhead figures (StepRecord)
+    json summary;
+    std::size_t mean_prompt(unsigned steps) const { return prompt_bytes_total / static_cast<std::size_t>(std::max(1u, steps)); }
+  };
+  // The phases of run(); each returns the episode's end when it ends there.
+  std::optional<::sm::EpisodeStatus> wait_for_services();
+  std::optional<::sm::EpisodeStatus> first_observation(const std::atomic<bool>& abort, Setup& setup);
+  std::optional<::sm::EpisodeStatus> visible_tools(Setup& setup);
+  std::optional<::sm::EpisodeStatus> route_and_prompts(Setup& setup);
+  void announce(Setup& setup);
+  ::sm::EpisodeStatus steps(const std::atomic<bool>& abort, Setup& setup);
+  std::optional<::sm::EpisodeStatus> observe(const std::atomic<bool>& abort, Loop& loop);
+  StepInput step_input(const Setup& setup, Loop& loop, unsigned step);
+  ::sm::StepRecord record(const Setup& setup, const Loop& loop, const StepResult& r, unsigned step) const;
+  std::optional<::sm::EpisodeStatus> act(const Setup& setup, Loop& loop, const StepResult& r, const StepInput& si);
+  // The bounds, from the start t0_.
+  double startup_left() const;
+  bool over_time() const;
+  double wall_left() const;
+  ::sm::EpisodeStatus wall_exceeded(json summary);
+  ::sm::EpisodeStatus aborted(const std::string& detail, json summary);
+
   ::sm::EpisodeStatus finish(::sm::EpisodeState state, const std::string& failure, const std::string& detail, json summary);
   ::sm::EpisodeStatus make_status(::sm::EpisodeState state, unsigned step, const std::string& failure, const json& summary) const;
   json inspection_report(const ModePrompts& prompts, const StepInput& si, const std::string& reason);
@@ -173,6 +220,7 @@ class EpisodeRunner {
   unsigned step_ = 0;
   std::uint64_t last_obs_stamp_ = 0;
   std::optional<Ledger> ledger_;
+  std::chrono::steady_clock::time_point t0_;  // the episode's start
 };
 
 }  // namespace sm::agent
