@@ -21,8 +21,11 @@
 #include "spacemind/codec/png.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
+#include "spacemind/redis/client.hpp"
+#include "spacemind/redis/contract.hpp"
 #include "support/bus_test.hpp"
 #include "support/components.hpp"
+#include "support/test_support.hpp"
 
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
@@ -675,4 +678,148 @@ TEST_F(Ros2GatewayTest, AStopEngagedBeforeTheAdapterStartedHoldsFromItsStart) {
       if (!x.zero()) return true;
     return false;
   }, 300ms));
+}
+
+// ---------------------------------------------------------------- lab.RedisExecutor
+
+namespace {
+
+namespace ct = sm::contract;
+
+// lab.RedisExecutor, the lab PC's executor of ours: the Redis contract's motion topics in (a real
+// redis-server), timed cmd_vel Twists out to the robot (the Cyclone base driver above). The
+// reference's executor ignores topic.stop, so the console's e-stop did not stop a robot driven
+// through Redis; this one must.
+class LabExecutorTest : public sm::test::BusTest {
+ protected:
+  void SetUp() override {
+    BusTest::SetUp();
+    robot_ = std::make_unique<Ros2Robot>(domain_, false);
+    events_ = reader<sm::Event>(sm::topics::kEvent, sm::bus::QosPreset::Telemetry);
+    exec_ = sm::test::start_component(*host_, "lab.RedisExecutor", "lab_executor", {{"redis_port", std::to_string(redis_.port())}});
+    ASSERT_TRUE(exec_);
+    sm::redis::Options where;
+    where.port = redis_.port();
+    std::string err;
+    ASSERT_TRUE(cli_.connect(where, &err)) << err;
+    ASSERT_TRUE(events_->wait_for_match(1, 10s));
+    ASSERT_TRUE(subscribed()) << "the executor never subscribed to topic.stop";
+    // Twists reach the robot: a tiny motion, repeated until one arrives (before discovery has
+    // completed a Twist may be lost); then every handshake motion is waited for
+    bool twist = false;
+    for (int i = 0; i < 40 && !twist; ++i) {
+      pose(0.003, 0, 0);
+      twist = robot_->wait_twists([](const auto& t) { return !t.empty(); }, 300ms);
+    }
+    ASSERT_TRUE(twist) << "no Twist reached the robot";
+    ASSERT_TRUE(eventually([&] { return exec_->counter("motions_completed") == exec_->counter("motions_received"); }, 10s));
+    mark_ = robot_->twist_count();
+  }
+  void TearDown() override {
+    if (exec_) exec_->stop();
+    exec_.reset();
+    robot_.reset();
+  }
+  bool subscribed() {
+    for (int i = 0; i < 100; ++i) {
+      std::string err;
+      auto r = cli_.command({"PUBSUB", "NUMSUB", ct::kStopChannel}, &err);
+      if (r && r->elements.size() == 2 && r->elements[1].integer > 0) return true;
+      std::this_thread::sleep_for(50ms);  // polling the server's subscriber count, bounded
+    }
+    return false;
+  }
+  void publish(const char* channel, const std::string& payload) {
+    std::string err;
+    ASSERT_TRUE(cli_.command({"PUBLISH", channel, payload}, &err)) << err;
+  }
+  void pose(double dx, double dy, double dyaw_rad) {
+    ct::PoseChange c;
+    c.dx = dx, c.dy = dy, c.dyaw = dyaw_rad;
+    c.timestamp = std::to_string(++stamp_);
+    publish(ct::kPoseChangeChannel, ct::pose_change_message(c));
+  }
+  void estop(bool engaged) {
+    publish(ct::kStopChannel, ct::stop_message({engaged, engaged ? "operator e-stop" : "operator reset", std::to_string(sm::bus::now_ns())}));
+  }
+  bool eventually(const std::function<bool()>& pred, std::chrono::milliseconds timeout) {
+    const auto until = Clock::now() + timeout;
+    while (Clock::now() < until) {
+      if (pred()) return true;
+      std::this_thread::sleep_for(20ms);  // polling a counter, bounded
+    }
+    return pred();
+  }
+  std::optional<sm::Event> await_event(const std::string& id, const std::string& text, std::chrono::milliseconds timeout) {
+    const auto deadline = Clock::now() + timeout;
+    for (auto now = Clock::now(); now < deadline; now = Clock::now()) {
+      auto e = events_->take_wait(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - now));
+      if (e && e->id() == id && e->message().find(text) != std::string::npos) return e;
+    }
+    return std::nullopt;
+  }
+
+  sm::test::RedisServer redis_;
+  sm::redis::Client cli_;
+  std::unique_ptr<Ros2Robot> robot_;
+  std::unique_ptr<sm::bus::Reader<sm::Event>> events_;
+  std::unique_ptr<sm::Component> exec_;
+  std::size_t mark_ = 0;
+  std::uint64_t stamp_ = 0;
+};
+
+}  // namespace
+
+TEST_F(LabExecutorTest, RedisMotionBecomesTimedTwistLegsAndTopicStopStopsTheRobotAtOnce) {
+  pose(0.6, 0, 0);     // 2 s forward at 0.3 m/s
+  pose(0, 0, 0.1745);  // a 10 degree turn queued behind it: cancelled too
+  ASSERT_TRUE(robot_->wait_twists([&](const auto& t) { return runs(t, mark_).size() >= 1 && runs(t, mark_)[0].count >= 3; }, 5s));
+  const auto first = runs(robot_->twists(), mark_)[0];
+  EXPECT_DOUBLE_EQ(first.vx, 0.3) << "dx forward at libs/motion's speed, REP-103 +x";
+  const auto stopped_at = Clock::now();
+  estop(true);
+  std::size_t zero_at = 0;
+  ASSERT_TRUE(robot_->wait_twists([&](const auto& t) {
+    for (std::size_t i = mark_; i < t.size(); ++i)
+      if (t[i].zero() && t[i].at >= stopped_at) return zero_at = i, true;
+    return false;
+  }, 2s)) << "no zero Twist after topic.stop";
+  const double latency_ms = seconds(robot_->twists()[zero_at].at - stopped_at) * 1000;
+  std::printf("lab executor e-stop: PUBLISH topic.stop -> zero Twist received by the robot: %.2f ms\n", latency_ms);
+  RecordProperty("stop_to_zero_twist_ms", std::to_string(latency_ms));
+  EXPECT_LT(latency_ms, 1000.0) << "the stop cuts the 2 s leg";
+  EXPECT_TRUE(await_event("estop_engaged", "2 motion(s) cancelled", 5s)) << "the running and the queued motion are both cancelled";
+  EXPECT_FALSE(robot_->wait_twists([&](const auto& t) {
+    for (std::size_t i = zero_at; i < t.size(); ++i)
+      if (!t[i].zero()) return true;
+    return false;
+  }, 2500ms)) << "a non-zero Twist after the stop";
+  // while engaged: refused, and no motion
+  const auto before = robot_->twist_count();
+  pose(0.3, 0, 0);
+  EXPECT_TRUE(await_event("motion_refused", "the e-stop is engaged", 5s));
+  EXPECT_FALSE(robot_->wait_twists([&](const auto& t) { return t.size() > before; }, 500ms)) << "a refused motion moved the robot";
+  // released: motion again
+  estop(false);
+  ASSERT_TRUE(await_event("estop_released", "operator reset", 5s));
+  pose(0.03, 0, 0);
+  EXPECT_TRUE(robot_->wait_twists([&](const auto& t) {
+    for (std::size_t i = before; i < t.size(); ++i)
+      if (t[i].vx > 0) return true;
+    return false;
+  }, 5s)) << "no motion after the release";
+}
+
+// A stop message that cannot be read is a stop: the executor fails closed.
+TEST_F(LabExecutorTest, AStopMessageThatCannotBeReadEngagesTheStop) {
+  publish(ct::kStopChannel, "{not json");
+  EXPECT_TRUE(await_event("estop_engaged", "topic.stop could not be read", 5s));
+  const auto before = robot_->twist_count();
+  pose(0.3, 0, 0);
+  EXPECT_TRUE(await_event("motion_refused", "the e-stop is engaged", 5s));
+  EXPECT_FALSE(robot_->wait_twists([&](const auto& t) {
+    for (std::size_t i = before; i < t.size(); ++i)
+      if (!t[i].zero()) return true;
+    return false;
+  }, 500ms));
 }

@@ -1,0 +1,185 @@
+// lab.RedisExecutor: a robot-side motion executor of ours, for a lab PC whose robot is driven
+// through the Redis contract rather than by gateway.Ros2. It takes topic.pose_change (the
+// reference's motion topic) and topic.stop (SpaceMind's e-stop, which the reference's executor
+// ignores) from the robot's Redis and drives the robot over ROS 2's cmd_vel on the DDS wire:
+// dx, then dy, then dyaw as timed Twist legs (libs/motion's plan, the leg executor gateway.Ros2
+// uses), each stopped and settled, one motion at a time. topic.stop engaged: a zero Twist at once,
+// the running and every queued motion cancelled, motion refused until released. A stop message
+// that cannot be read engages the stop (it fails closed). Runs on the lab PC (deployment/lab-pc.xml).
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <thread>
+
+#include "leg_executor.hpp"
+#include "ros2_conversion.hpp"
+#include "spacemind/core/registry.hpp"
+#include "spacemind/redis/client.hpp"
+#include "spacemind/redis/contract.hpp"
+
+namespace sm::gateway {
+
+namespace {
+namespace ros = ::sm::gateway_ros2;
+namespace ct = ::sm::contract;
+using RosTwist = ::geometry_msgs::msg::dds_::Twist_;
+// ROS 2's default profile, as a base driver's cmd_vel subscription has it: reliable, volatile, keep last 10.
+constexpr bus::QosSpec kCmdVelQos{true, false, 10};
+}  // namespace
+
+class RedisExecutor : public Component {
+ public:
+  explicit RedisExecutor(Context ctx) : Component(std::move(ctx), info()) {}
+  ~RedisExecutor() override {
+    stop_listener();
+    stop();
+  }
+
+  static const ComponentInfo& info() {
+    static const ComponentInfo i{
+        "lab.RedisExecutor",
+        "The lab robot's executor: Redis topic.pose_change and topic.stop in, timed cmd_vel Twists out (for a robot without gateway.Ros2)",
+        {
+            ParamSpec::String("redis_host", "127.0.0.1", "the robot's Redis host").fixed(),
+            ParamSpec::Int("redis_port", 6379, "", "its port").range(1, 65535).fixed(),
+            ParamSpec::String("redis_password", "", "its password (AUTH), empty for none").fixed(),
+            ParamSpec::String("cmd_vel_topic", "/cmd_vel", "the ROS 2 topic the robot takes geometry_msgs/Twist on").fixed(),
+            ParamSpec::Double("linear_mps", motion::kLinearMps, "m/s", "forward and lateral speed of a leg (control's exec_linear_mps)").range(0.01, 20).fixed(),
+            ParamSpec::Double("angular_degps", motion::kAngularDegps, "deg/s", "yaw rate of a leg (control's exec_angular_degps)").range(0.1, 720).fixed(),
+            ParamSpec::Double("settle_s", motion::kSettleS, "s", "after each leg's zero Twist (control's exec_settle_s)").range(0, 10).fixed(),
+            ParamSpec::Double("cmd_rate_hz", 20.0, "Hz", "how often a leg's Twist is sent (base drivers stop when it stops coming)").range(1, 200).fixed(),
+            ParamSpec::Int("max_queued_motions", 4, "", "motions that may wait behind the running one; more are refused").range(1, 64).fixed(),
+        },
+        {
+            PortSpec::publishes<RosTwist>("rt/cmd_vel", kCmdVelQos, "each leg's velocity at cmd_rate_hz, then a zero Twist (REP-103: +x forward, +y left, +z yaw left)"),
+        },
+        {},
+        {{"motion_refused", ::sm::Severity::SEVERITY_WARNING, "a motion not executed: unreadable, the e-stop engaged, or the queue full"},
+         {"non_planar_ignored", ::sm::Severity::SEVERITY_WARNING, "dz, dpitch or droll of a motion ignored (the robot is planar)"},
+         {"estop_engaged", ::sm::Severity::SEVERITY_WARNING, "topic.stop engaged: zero Twist sent, motions cancelled"},
+         {"estop_released", ::sm::Severity::SEVERITY_INFO, "topic.stop released"},
+         {"redis_lost", ::sm::Severity::SEVERITY_ERROR, "the robot's Redis cannot be reached: no motion can come (reconnecting)"}},
+        {{"motions_received", "", ""}, {"motions_refused", "", ""}, {"motions_completed", "", ""}, {"motions_cancelled", "", ""},
+         {"twists_sent", "", ""}, {"twists_lost", "", ""}, {"stops", "", "e-stop engagements acted on"},
+         {"stop_latency_ms", "ms", "from receiving an engaged topic.stop to its zero Twist written", true}},
+    };
+    return i;
+  }
+
+ protected:
+  void on_configure() override {
+    redis_.host = params().get_string("redis_host");
+    redis_.port = static_cast<int>(params().get_int("redis_port"));
+    redis_.password = params().get_string("redis_password");
+    speeds_ = {params().get_double("linear_mps"), params().get_double("angular_degps"), params().get_double("settle_s")};
+    rate_hz_ = params().get_double("cmd_rate_hz");
+    std::string err;
+    auto topic = ros::dds_topic_name(params().get_string("cmd_vel_topic"), &err);
+    if (!topic) throw std::runtime_error("cmd_vel_topic: " + err);
+    twist_ = std::make_unique<bus::Writer<RosTwist>>(participant(), *topic, kCmdVelQos);
+    executor_ = std::make_unique<ros::LegExecutor>([this](const ros::Velocity& v) { send_twist(v); },
+                                                   [this](std::uint64_t, bool completed) { count(completed ? "motions_completed" : "motions_cancelled"); },
+                                                   static_cast<std::size_t>(params().get_int("max_queued_motions")));
+  }
+  void on_activate() override {
+    running_ = true;
+    listener_ = std::thread([this] { listen(); });
+  }
+  void on_deactivate() override {
+    stop_listener();
+    if (executor_) executor_->cancel();  // a robot left moving is the one thing not to do
+  }
+
+ private:
+  void stop_listener() {
+    running_ = false;
+    if (listener_.joinable()) listener_.join();
+  }
+
+  // The listener thread: subscribes, reads, reconnects; every read is bounded so a stop is seen.
+  void listen() {
+    bool lost_said = false;
+    while (running_) {
+      redis::Client sub;
+      std::string err;
+      if (!sub.connect(redis_, &err) || !sub.subscribe({ct::kPoseChangeChannel, ct::kStopChannel}, &err)) {
+        if (!lost_said) emit_event(::sm::Severity::SEVERITY_ERROR, "redis_lost", err), lost_said = true;
+        for (int i = 0; i < 10 && running_; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));  // reconnect back-off, bounded
+        continue;
+      }
+      lost_said = false;
+      while (running_) {
+        std::vector<redis::Message> msgs;
+        if (!sub.read_messages(&msgs, 100, &err)) break;
+        for (const auto& m : msgs) on_message(m);
+      }
+    }
+  }
+
+  void on_message(const redis::Message& m) {
+    std::string err;
+    if (m.channel == ct::kStopChannel) {
+      auto st = ct::parse_stop(m.payload, &err);
+      if (!st) return engage("topic.stop could not be read (" + err + "): engaged, as a stop must");
+      if (st->engaged) return engage(st->reason);
+      if (executor_->engaged()) {
+        executor_->release();
+        emit_event(::sm::Severity::SEVERITY_INFO, "estop_released", "e-stop released: " + st->reason);
+      }
+      return;
+    }
+    count("motions_received");
+    auto c = ct::parse_pose_change(m.payload, &err);
+    if (!c) return refuse("?", err);
+    const std::string id = c->timestamp.empty() ? "?" : c->timestamp;
+    if (c->dz != 0 || c->dpitch != 0 || c->droll != 0)
+      emit_event(::sm::Severity::SEVERITY_WARNING, "non_planar_ignored",
+                 "motion " + id + ": dz, dpitch and droll ignored (the robot moves in x, y and yaw only)");
+    ros::LegExecutor::Motion motion;
+    motion.id = ++motions_;
+    motion.legs = ros::plan_legs(c->dx, c->dy, c->dyaw, speeds_);
+    motion.rate_hz = rate_hz_;
+    motion.settle_s = speeds_.settle_s;
+    switch (executor_->enqueue(std::move(motion))) {
+      case ros::LegExecutor::Queued::Yes: return;
+      case ros::LegExecutor::Queued::Engaged: return refuse(id, "the e-stop is engaged (waiting for its release)");
+      case ros::LegExecutor::Queued::Full: return refuse(id, "max_queued_motions motions already wait");
+    }
+  }
+
+  void engage(const std::string& reason) {
+    const auto received = std::chrono::steady_clock::now();
+    const std::size_t cancelled = executor_->stop_now();  // returns once the zero Twist is written
+    const double latency_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - received).count();
+    count("stops");
+    telemetry("stop_latency_ms", latency_ms, "ms");
+    char b[120];
+    std::snprintf(b, sizeof b, "zero Twist %.3f ms after the stop arrived; %zu motion(s) cancelled: ", latency_ms, cancelled);
+    emit_event(::sm::Severity::SEVERITY_WARNING, "estop_engaged", b + reason);
+  }
+
+  void refuse(const std::string& id, const std::string& why) {
+    count("motions_refused");
+    emit_event(::sm::Severity::SEVERITY_WARNING, "motion_refused", "motion " + id + " not executed: " + why);
+  }
+
+  // Called by the leg executor with its lock held (never two at once).
+  void send_twist(const ros::Velocity& v) {
+    RosTwist t;
+    t.linear().x(v.vx), t.linear().y(v.vy), t.angular().z(v.wz);
+    count(twist_->forward(t) ? "twists_sent" : "twists_lost");  // a ROS message: no header of ours
+  }
+
+  redis::Options redis_;
+  motion::Speeds speeds_;
+  double rate_hz_ = 20;
+  std::uint64_t motions_ = 0;  // listener thread
+  std::unique_ptr<bus::Writer<RosTwist>> twist_;
+  std::unique_ptr<ros::LegExecutor> executor_;  // after twist_ (its sink)
+  std::atomic<bool> running_{false};
+  std::thread listener_;  // last: it uses everything above
+};
+SM_REGISTER_COMPONENT(RedisExecutor)
+
+}  // namespace sm::gateway
