@@ -50,7 +50,7 @@ gtest_discover_tests(sm_redis_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS compo
 # ROS 2's topic and type names): frames, scans, Twist legs, the e-stop; and its plain logic.
 add_executable(sm_gateway_ros2_tests test_gateway_ros2.cpp)
 target_link_libraries(sm_gateway_ros2_tests PRIVATE sm_test_support sm_core sm_codec sm_redis sm_redis_contract sm_gateway_ros2_logic sm_control_logic
-  "$<LINK_LIBRARY:WHOLE_ARCHIVE,sm_gateway_ros2>" sm_types_cyclone CycloneDDS::ddsc opencv_core opencv_imgcodecs GTest::gtest_main)
+  "$<LINK_LIBRARY:WHOLE_ARCHIVE,sm_gateway_ros2,sm_gateway,sm_control>" sm_types_cyclone CycloneDDS::ddsc opencv_core opencv_imgcodecs GTest::gtest_main)
 gtest_discover_tests(sm_gateway_ros2_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS component TIMEOUT 120)
 
 # Control's safety limits and delta-v ledger (plain classes, no DDS).

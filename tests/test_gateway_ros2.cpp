@@ -823,3 +823,45 @@ TEST_F(LabExecutorTest, AStopMessageThatCannotBeReadEngagesTheStop) {
     return false;
   }, 500ms));
 }
+
+// The operator's e-stop end to end, through the lab PC's executor: control's estop command ->
+// MotionStop -> gateway_redis -> topic.stop on the robot's Redis -> lab.RedisExecutor -> a zero
+// Twist at the robot, and every motion refused until the operator resets it.
+TEST_F(LabExecutorTest, TheOperatorsEStopReachesTheRobotThroughTheGatewayAndTheExecutor) {
+  auto gateway = sm::test::start_component(*host_, "gateway.Redis", "gateway_redis", {{"redis_port", std::to_string(redis_.port())}});
+  auto control = sm::test::start_component(*host_, "control.Control", "control");
+  ASSERT_TRUE(gateway && control);
+  sm::bus::Client<sm::Command, sm::CommandAck> commands(*world_, sm::topics::kCommandService);
+  ASSERT_TRUE(commands.wait_for_service(10s));
+  auto command = [&](const std::string& name) {
+    sm::Command c;
+    c.target("control");
+    c.name(name);
+    c.args_json(R"({"reason": "hand on the robot"})");
+    return commands.call(c, 10s);
+  };
+  pose(0.6, 0, 0);  // 2 s forward, as gateway_redis forwards a motion of control's
+  ASSERT_TRUE(robot_->wait_twists([&](const auto& t) { return runs(t, mark_).size() >= 1 && runs(t, mark_)[0].count >= 3; }, 5s));
+  const auto stopped_at = Clock::now();
+  auto ack = command("estop");
+  ASSERT_TRUE(ack && ack->accepted()) << (ack ? ack->message() : "no ack");
+  std::size_t zero_at = 0;
+  ASSERT_TRUE(robot_->wait_twists([&](const auto& t) {
+    for (std::size_t i = mark_; i < t.size(); ++i)
+      if (t[i].zero() && t[i].at >= stopped_at) return zero_at = i, true;
+    return false;
+  }, 5s)) << "the operator's e-stop did not reach the robot";
+  std::printf("operator e-stop -> control -> gateway_redis -> topic.stop -> executor -> zero Twist: %.2f ms\n",
+              seconds(robot_->twists()[zero_at].at - stopped_at) * 1000);
+  EXPECT_TRUE(await_event("estop_engaged", "hand on the robot", 5s)) << "the executor names the operator's reason";
+  EXPECT_FALSE(robot_->wait_twists([&](const auto& t) {
+    for (std::size_t i = zero_at; i < t.size(); ++i)
+      if (!t[i].zero()) return true;
+    return false;
+  }, 2500ms)) << "a non-zero Twist after the stop";
+  const auto ack2 = command("reset_estop");
+  ASSERT_TRUE(ack2 && ack2->accepted());
+  EXPECT_TRUE(await_event("estop_released", "", 5s)) << "the release reaches the executor too";
+  control->stop();
+  gateway->stop();
+}
