@@ -188,6 +188,48 @@ std::vector<TwistRun> runs(const std::vector<Ros2Robot::Twist>& t, std::size_t f
 }
 double seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
 
+// The first event with this id whose message holds text, within the timeout.
+std::optional<sm::Event> await_event(sm::bus::Reader<sm::Event>& events, const std::string& id, const std::string& text,
+                                     std::chrono::milliseconds timeout) {
+  const auto deadline = Clock::now() + timeout;
+  for (auto now = Clock::now(); now < deadline; now = Clock::now()) {
+    auto e = events.take_wait(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - now));
+    if (e && e->id() == id && e->message().find(text) != std::string::npos) return e;
+  }
+  return std::nullopt;
+}
+
+// The index of the first zero Twist received at or after `since`, from index `from` on; nullopt when
+// none came within the timeout.
+std::optional<std::size_t> zero_twist_after(Ros2Robot& robot, std::size_t from, Clock::time_point since, std::chrono::milliseconds timeout) {
+  std::optional<std::size_t> at;
+  robot.wait_twists([&](const auto& t) {
+    for (std::size_t i = from; i < t.size(); ++i)
+      if (t[i].zero() && t[i].at >= since) return at = i, true;
+    return false;
+  }, timeout);
+  return at;
+}
+
+// Whether a non-zero Twist arrives at index `from` or later within the timeout.
+bool moves_after(Ros2Robot& robot, std::size_t from, std::chrono::milliseconds timeout) {
+  return robot.wait_twists([&](const auto& t) {
+    for (std::size_t i = from; i < t.size(); ++i)
+      if (!t[i].zero()) return true;
+    return false;
+  }, timeout);
+}
+
+// For a component's counters, which notify nobody: polled until pred holds, within the timeout.
+bool eventually(Ros2Robot& robot, const std::function<bool()>& pred, std::chrono::milliseconds timeout) {
+  const auto deadline = Clock::now() + timeout;
+  while (!pred()) {
+    if (Clock::now() >= deadline) return false;
+    robot.wait_twists([](const auto&) { return false; }, 10ms);  // the poll's pace
+  }
+  return true;
+}
+
 class Ros2GatewayTest : public sm::test::BusTest {
  protected:
   void start(std::map<std::string, std::string> params = {}) {
@@ -229,15 +271,7 @@ class Ros2GatewayTest : public sm::test::BusTest {
         << "the handshake's motions did not finish";
     mark_ = robot_->twist_count();
   }
-  // For the adapter's counters, which notify nobody: polled until pred holds, within the timeout.
-  bool eventually(const std::function<bool()>& pred, std::chrono::milliseconds timeout) {
-    const auto deadline = Clock::now() + timeout;
-    while (!pred()) {
-      if (Clock::now() >= deadline) return false;
-      robot_->wait_twists([](const auto&) { return false; }, 10ms);  // the poll's pace
-    }
-    return true;
-  }
+  bool eventually(const std::function<bool()>& pred, std::chrono::milliseconds timeout) { return ::eventually(*robot_, pred, timeout); }
   // Frames and scans: repeated (each with a new stamp, below the tests' own) until one arrived.
   void handshake_frames(bool raw = true) {
     bool image = false, scan = false;
@@ -279,12 +313,7 @@ class Ros2GatewayTest : public sm::test::BusTest {
     return std::nullopt;
   }
   std::optional<sm::Event> await_event(const std::string& id, const std::string& text, std::chrono::milliseconds timeout) {
-    const auto deadline = Clock::now() + timeout;
-    for (auto now = Clock::now(); now < deadline; now = Clock::now()) {
-      auto e = events_->take_wait(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - now));
-      if (e && e->id() == id && e->message().find(text) != std::string::npos) return e;
-    }
-    return std::nullopt;
+    return ::await_event(*events_, id, text, timeout);
   }
 
   std::unique_ptr<Ros2Robot> robot_;
@@ -609,12 +638,9 @@ TEST_F(Ros2GatewayTest, AnEngagedStopSendsAZeroTwistAtOnceAndRefusesMotionUntilR
   ASSERT_TRUE(robot_->wait_twists([&](const auto& t) { return runs(t, mark_).size() >= 1 && runs(t, mark_)[0].count >= 3; }, 5s));
   const auto stopped_at = Clock::now();
   estop(true);
-  std::size_t zero_at = 0;
-  ASSERT_TRUE(robot_->wait_twists([&](const auto& t) {
-    for (std::size_t i = mark_; i < t.size(); ++i)
-      if (t[i].zero() && t[i].at >= stopped_at) return zero_at = i, true;
-    return false;
-  }, 2s)) << "no zero Twist after the stop";
+  const auto zero = zero_twist_after(*robot_, mark_, stopped_at, 2s);
+  ASSERT_TRUE(zero) << "no zero Twist after the stop";
+  const std::size_t zero_at = *zero;
   const double latency_ms = seconds(robot_->twists()[zero_at].at - stopped_at) * 1000;
   std::printf("e-stop: MotionStop written -> zero Twist received by the robot: %.2f ms\n", latency_ms);
   RecordProperty("stop_to_zero_twist_ms", std::to_string(latency_ms));
@@ -623,11 +649,7 @@ TEST_F(Ros2GatewayTest, AnEngagedStopSendsAZeroTwistAtOnceAndRefusesMotionUntilR
   ASSERT_TRUE(engaged) << "the running and the queued motion are both cancelled";
   std::printf("e-stop: adapter's own figure: %s\n", engaged->message().c_str());
   // Nothing non-zero follows for the rest of the leg that was cut (and the turn that was queued).
-  EXPECT_FALSE(robot_->wait_twists([&](const auto& t) {
-    for (std::size_t i = zero_at; i < t.size(); ++i)
-      if (!t[i].zero()) return true;
-    return false;
-  }, 2500ms)) << "a non-zero Twist after the stop";
+  EXPECT_FALSE(moves_after(*robot_, zero_at, 2500ms)) << "a non-zero Twist after the stop";
   EXPECT_EQ(gw_->counter("stops"), 1u);
   EXPECT_EQ(gw_->counter("motions_cancelled"), 2u);
   bool latency_point = false;
@@ -742,21 +764,9 @@ class LabExecutorTest : public sm::test::BusTest {
   void estop(bool engaged) {
     publish(ct::kStopChannel, ct::stop_message({engaged, engaged ? "operator e-stop" : "operator reset", std::to_string(sm::bus::now_ns())}));
   }
-  bool eventually(const std::function<bool()>& pred, std::chrono::milliseconds timeout) {
-    const auto until = Clock::now() + timeout;
-    while (Clock::now() < until) {
-      if (pred()) return true;
-      std::this_thread::sleep_for(20ms);  // polling a counter, bounded
-    }
-    return pred();
-  }
+  bool eventually(const std::function<bool()>& pred, std::chrono::milliseconds timeout) { return ::eventually(*robot_, pred, timeout); }
   std::optional<sm::Event> await_event(const std::string& id, const std::string& text, std::chrono::milliseconds timeout) {
-    const auto deadline = Clock::now() + timeout;
-    for (auto now = Clock::now(); now < deadline; now = Clock::now()) {
-      auto e = events_->take_wait(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - now));
-      if (e && e->id() == id && e->message().find(text) != std::string::npos) return e;
-    }
-    return std::nullopt;
+    return ::await_event(*events_, id, text, timeout);
   }
 
   sm::test::RedisServer redis_;
@@ -778,22 +788,15 @@ TEST_F(LabExecutorTest, RedisMotionBecomesTimedTwistLegsAndTopicStopStopsTheRobo
   EXPECT_DOUBLE_EQ(first.vx, 0.3) << "dx forward at libs/motion's speed, REP-103 +x";
   const auto stopped_at = Clock::now();
   estop(true);
-  std::size_t zero_at = 0;
-  ASSERT_TRUE(robot_->wait_twists([&](const auto& t) {
-    for (std::size_t i = mark_; i < t.size(); ++i)
-      if (t[i].zero() && t[i].at >= stopped_at) return zero_at = i, true;
-    return false;
-  }, 2s)) << "no zero Twist after topic.stop";
+  const auto zero = zero_twist_after(*robot_, mark_, stopped_at, 2s);
+  ASSERT_TRUE(zero) << "no zero Twist after topic.stop";
+  const std::size_t zero_at = *zero;
   const double latency_ms = seconds(robot_->twists()[zero_at].at - stopped_at) * 1000;
   std::printf("lab executor e-stop: PUBLISH topic.stop -> zero Twist received by the robot: %.2f ms\n", latency_ms);
   RecordProperty("stop_to_zero_twist_ms", std::to_string(latency_ms));
   EXPECT_LT(latency_ms, 1000.0) << "the stop cuts the 2 s leg";
   EXPECT_TRUE(await_event("estop_engaged", "2 motion(s) cancelled", 5s)) << "the running and the queued motion are both cancelled";
-  EXPECT_FALSE(robot_->wait_twists([&](const auto& t) {
-    for (std::size_t i = zero_at; i < t.size(); ++i)
-      if (!t[i].zero()) return true;
-    return false;
-  }, 2500ms)) << "a non-zero Twist after the stop";
+  EXPECT_FALSE(moves_after(*robot_, zero_at, 2500ms)) << "a non-zero Twist after the stop";
   // while engaged: refused, and no motion
   const auto before = robot_->twist_count();
   pose(0.3, 0, 0);
@@ -817,11 +820,7 @@ TEST_F(LabExecutorTest, AStopMessageThatCannotBeReadEngagesTheStop) {
   const auto before = robot_->twist_count();
   pose(0.3, 0, 0);
   EXPECT_TRUE(await_event("motion_refused", "the e-stop is engaged", 5s));
-  EXPECT_FALSE(robot_->wait_twists([&](const auto& t) {
-    for (std::size_t i = before; i < t.size(); ++i)
-      if (!t[i].zero()) return true;
-    return false;
-  }, 500ms));
+  EXPECT_FALSE(moves_after(*robot_, before, 500ms));
 }
 
 // The operator's e-stop end to end, through the lab PC's executor: control's estop command ->
@@ -845,20 +844,13 @@ TEST_F(LabExecutorTest, TheOperatorsEStopReachesTheRobotThroughTheGatewayAndTheE
   const auto stopped_at = Clock::now();
   auto ack = command("estop");
   ASSERT_TRUE(ack && ack->accepted()) << (ack ? ack->message() : "no ack");
-  std::size_t zero_at = 0;
-  ASSERT_TRUE(robot_->wait_twists([&](const auto& t) {
-    for (std::size_t i = mark_; i < t.size(); ++i)
-      if (t[i].zero() && t[i].at >= stopped_at) return zero_at = i, true;
-    return false;
-  }, 5s)) << "the operator's e-stop did not reach the robot";
+  const auto zero = zero_twist_after(*robot_, mark_, stopped_at, 5s);
+  ASSERT_TRUE(zero) << "the operator's e-stop did not reach the robot";
+  const std::size_t zero_at = *zero;
   std::printf("operator e-stop -> control -> gateway_redis -> topic.stop -> executor -> zero Twist: %.2f ms\n",
               seconds(robot_->twists()[zero_at].at - stopped_at) * 1000);
   EXPECT_TRUE(await_event("estop_engaged", "hand on the robot", 5s)) << "the executor names the operator's reason";
-  EXPECT_FALSE(robot_->wait_twists([&](const auto& t) {
-    for (std::size_t i = zero_at; i < t.size(); ++i)
-      if (!t[i].zero()) return true;
-    return false;
-  }, 2500ms)) << "a non-zero Twist after the stop";
+  EXPECT_FALSE(moves_after(*robot_, zero_at, 2500ms)) << "a non-zero Twist after the stop";
   const auto ack2 = command("reset_estop");
   ASSERT_TRUE(ack2 && ack2->accepted());
   EXPECT_TRUE(await_event("estop_released", "", 5s)) << "the release reaches the executor too";
