@@ -3,13 +3,14 @@
 // prompt size per step (median, max).
 #include <algorithm>
 #include <cstdio>
-#include <fstream>
+#include <filesystem>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "spacemind/cli.hpp"
+#include "spacemind/record/episode_record.hpp"
 
 static double pct(std::vector<double> v, double p) {
   if (v.empty()) return 0;
@@ -22,15 +23,14 @@ int main(int argc, char** argv) {
   int files = 0;
   const auto a = sm::cli::parse_or_exit(argc, argv, "episode_stats", {}, 100000, "STEPS.JSONL...");
   for (const auto& file : a.positional) {
-    std::ifstream in(file);
-    if (!in) {
+    if (!std::filesystem::exists(file)) {
       std::fprintf(stderr, "episode_stats: cannot read %s\n", file.c_str());
       continue;
     }
     ++files;
-    for (std::string l; std::getline(in, l);) {
-      auto j = nlohmann::json::parse(l, nullptr, false);
-      if (j.is_discarded()) continue;
+    // a steps.jsonl, or an episode folder
+    const auto path = std::filesystem::is_directory(file) ? std::filesystem::path(file) / sm::record::kStepsFile : std::filesystem::path(file);
+    for (nlohmann::json& j : sm::record::read_jsonl(path).steps) {
       if (j["overhead_s"].is_number()) {
         const double o = j["overhead_s"].get<double>() * 1000;
         overhead_ms.push_back(o);

@@ -24,7 +24,7 @@ configure_file(src/idl_schema.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/idl_schema.cpp 
 add_library(sm_ground STATIC src/topic_table.cpp src/capture.cpp src/recorder.cpp src/console_state.cpp src/commander.cpp
   src/web_server.cpp src/replay.cpp ${CMAKE_CURRENT_BINARY_DIR}/idl_schema.cpp)
 target_include_directories(sm_ground PUBLIC src)
-target_link_libraries(sm_ground PUBLIC sm_mcap sm_bus_names nlohmann_json::nlohmann_json PRIVATE sm_ground_dds sm_types_cyclone sm_ground_web sm_codec sm_campaign
+target_link_libraries(sm_ground PUBLIC sm_mcap sm_bus_names nlohmann_json::nlohmann_json PRIVATE sm_ground_dds sm_types_cyclone sm_ground_web sm_codec sm_campaign sm_record
   PkgConfig::HTTPLIB Threads::Threads)
 add_executable(sm-ground src/main.cpp)
 target_link_libraries(sm-ground PRIVATE sm_ground sm_cli)

@@ -16,9 +16,16 @@ target_include_directories(sm_domain PUBLIC domain/include)
 add_library(sm_paths STATIC paths/src/paths.cpp paths/src/atomic_file.cpp paths/src/safe_name.cpp)
 target_include_directories(sm_paths PUBLIC paths/include)
 
+# The episode record: the episode folder's files (summary.json, steps.jsonl, trace, sim-truth,
+# frames), with the one writer and the one reader of each.
+add_library(sm_record STATIC record/src/episode_record.cpp)
+target_include_directories(sm_record PUBLIC record/include)
+target_link_libraries(sm_record PUBLIC nlohmann_json::nlohmann_json PRIVATE sm_paths)
+
 # Command-line options: declared per program, unknown ones refused with "did you mean".
 add_library(sm_cli STATIC cli/src/cli.cpp)
 target_include_directories(sm_cli PUBLIC cli/include)
+target_link_libraries(sm_cli PUBLIC sm_params)
 
 # The one image codec: PNG encode/decode (own fast deflate and libdeflate inflate, libpng and zlib
 # for the rest) and base64.
@@ -71,7 +78,7 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 add_library(sm_vlm_client STATIC vlm_client/src/config.cpp vlm_client/src/client.cpp vlm_client/src/tool_calls.cpp
   vlm_client/src/trace.cpp vlm_client/src/json_text.cpp vlm_client/src/image.cpp vlm_client/src/endpoint.cpp)
 target_include_directories(sm_vlm_client PUBLIC vlm_client/include PRIVATE ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(sm_vlm_client PUBLIC nlohmann_json::nlohmann_json sm_params PRIVATE sm_tools sm_paths sm_codec CURL::libcurl ${OpenCV_LIBS})
+target_link_libraries(sm_vlm_client PUBLIC nlohmann_json::nlohmann_json sm_params PRIVATE sm_tools sm_paths sm_codec sm_record CURL::libcurl ${OpenCV_LIBS})
 set_source_files_properties(vlm_client/src/image.cpp PROPERTIES COMPILE_OPTIONS -O3)  # the resize loops vectorise
 
 # Skills: SKILL.md files, catalogues, the manifest and system-prompt assembly.

@@ -184,3 +184,8 @@ target_link_libraries(sm_security_tests PRIVATE sm_test_support sm_paths sm_camp
 add_dependencies(sm_security_tests spacemind sm-ground sm-argv-json)
 target_compile_definitions(sm_security_tests PRIVATE SM_ARGV_JSON_EXE="$<TARGET_FILE:sm-argv-json>")
 gtest_discover_tests(sm_security_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS system TIMEOUT 180)
+
+# The episode record (libs/record): summary schema and versions, the .jsonl readers, frames.
+add_executable(sm_record_tests test_episode_record.cpp)
+target_link_libraries(sm_record_tests PRIVATE sm_record sm_test_support GTest::gtest_main)
+gtest_discover_tests(sm_record_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS unit TIMEOUT 60)

@@ -9,7 +9,7 @@
 #include <thread>
 
 #include "episode.hpp"
-#include "spacemind/atomic_file.hpp"
+#include "spacemind/record/episode_record.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
 #include "spacemind/evolution/store.hpp"
@@ -299,10 +299,8 @@ class Agent : public Component {
     void key_frame(unsigned step, const Observation& o) override {
       const std::string dir = a.params().get_string("episode_dir");
       if (dir.empty()) return;
-      char name[32];
-      std::snprintf(name, sizeof name, "step_%03u.%s", step, o.image.mime == "image/png" ? "png" : "jpg");
       std::string err;
-      if (!files::write_atomic(dir + "/frames/" + name, o.image.bytes, &err)) a.emit_event(::sm::Severity::SEVERITY_ERROR, "persist_failed", err);
+      if (!record::write_frame(dir, record::frame_name(step, o.image.mime), o.image.bytes, &err)) a.emit_event(::sm::Severity::SEVERITY_ERROR, "persist_failed", err);
     }
     void count(const std::string& counter) override { a.count(counter); }
   };

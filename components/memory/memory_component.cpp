@@ -14,7 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "memory.hpp"
-#include "spacemind/atomic_file.hpp"
+#include "spacemind/record/episode_record.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
 #include "spacemind/vlm/endpoint.hpp"
@@ -187,10 +187,9 @@ class Memory : public Component {
               {"overhead_capture_s", finite(r.overhead_capture_s())},
               {"delta_v_used", r.delta_v_used()}, {"delta_v_unit", r.delta_v_unit()},
               {"stamp_ns", r.header().stamp_ns()}};
-    std::string line = j.dump(-1, ' ', false, json::error_handler_t::replace) + "\n";
     // a whole line or none: a full disk never leaves a torn record (the event names the problem)
     std::string err;
-    if (!files::append_whole(dir + "/steps.jsonl", line, true, &err)) emit_event(::sm::Severity::SEVERITY_ERROR, "persist_failed", err);
+    if (!record::append_step(dir, j, true, &err)) emit_event(::sm::Severity::SEVERITY_ERROR, "persist_failed", err);
   }
 
   // summary=llm: older steps are condensed by a model on a worker thread (never the executor); until

@@ -11,7 +11,7 @@
 #include "referee.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
-#include "spacemind/atomic_file.hpp"
+#include "spacemind/record/episode_record.hpp"
 #include "spacemind/lidar/summary.hpp"
 #include "spacemind/paths.hpp"
 #include "spacemind/safe_name.hpp"
@@ -379,8 +379,13 @@ class Referee : public Component {
     r.delta_v_used(f.delta_v_used);
     r.delta_v_unit(f.delta_v_unit);
     r.inspection_score(v.inspection_score);
+    // the one schema (libs/record) for the file and for the bus: the verdict is the summary
+    std::string schema_err;
+    auto summary = record::summary_from_json(j, &schema_err);
+    if (summary) j = record::to_json(*summary);
+    else emit_event(::sm::Severity::SEVERITY_ERROR, "persist_failed", "the verdict does not match the summary schema: " + schema_err);
     r.result_json(j.dump());
-    write_summary(j);  // first: whoever sees the verdict on the bus finds summary.json
+    if (summary) write_summary(*summary);  // first: whoever sees the verdict on the bus finds summary.json
     results_->write(r);
     judged_.insert(s.episode_id());
     count(v.success ? "successes" : "failures");
@@ -388,11 +393,11 @@ class Referee : public Component {
                s.episode_id() + ": " + (v.success ? "success" : v.failure) + " (" + v.detail + ")");
   }
 
-  void write_summary(const nlohmann::json& j) {
+  void write_summary(const record::Summary& summary) {
     const std::string dir = params().get_string("episode_dir");
     if (dir.empty()) return;
     std::string err;
-    if (!files::write_atomic(dir + "/summary.json", j.dump(2) + "\n", &err))
+    if (!record::write_summary(dir, summary, &err))
       emit_event(::sm::Severity::SEVERITY_ERROR, "persist_failed", err);
   }
 

@@ -43,6 +43,7 @@
 #include "spacemind/exit_codes.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/paths.hpp"
+#include "spacemind/record/episode_record.hpp"
 #include "spacemind/evolution/store.hpp"
 #include "run_cmd.hpp"
 #include "warm_session.hpp"
@@ -115,46 +116,6 @@ std::optional<std::pair<fs::path, std::unique_ptr<ResultsDb>>> open_results(cons
   return std::make_pair(f, std::make_unique<ResultsDb>(f.string()));
 }
 
-struct StepStats {
-  json stats = json::object();
-  std::optional<double> first_stamp_s, first_model_s, last_stamp_s;
-};
-StepStats step_stats(const fs::path& steps_file) {
-  StepStats s;
-  std::ifstream in(steps_file);
-  std::map<std::string, int> tools;
-  int n = 0, refused = 0;
-  double model_sum = 0, prompt_sum = 0;
-  std::vector<double> model;
-  for (std::string line; std::getline(in, line);) {
-    auto j = json::parse(line, nullptr, false);
-    if (j.is_discarded() || !j.is_object()) continue;
-    ++n;
-    const std::string tool = j.value("tool", "");
-    ++tools[tool.empty() ? "(no action)" : tool];
-    if (!tool.empty() && !j.value("tool_ok", true)) ++refused;
-    if (j.contains("model_latency_s") && j["model_latency_s"].is_number()) {
-      model.push_back(j["model_latency_s"].get<double>());
-      model_sum += model.back();
-    }
-    if (j.contains("prompt_bytes") && j["prompt_bytes"].is_number()) prompt_sum += j["prompt_bytes"].get<double>();
-    if (j.contains("stamp_ns") && j["stamp_ns"].is_number()) {
-      const double t = j["stamp_ns"].get<double>() / 1e9;
-      if (!s.first_stamp_s) {
-        s.first_stamp_s = t;
-        if (!model.empty()) s.first_model_s = model.back();
-      }
-      s.last_stamp_s = t;
-    }
-  }
-  std::sort(model.begin(), model.end());
-  s.stats = {{"records", n}, {"tools", tools}, {"refused_or_failed", refused},
-             {"model_latency_mean_s", n && !model.empty() ? json(model_sum / model.size()) : json(nullptr)},
-             {"model_latency_median_s", model.empty() ? json(nullptr) : json(model[model.size() / 2])},
-             {"prompt_bytes_mean", n ? json(prompt_sum / n) : json(nullptr)}};
-  return s;
-}
-
 std::atomic<bool> g_stop{false};
 
 std::string hms(double s) {
@@ -169,11 +130,8 @@ std::string hms(double s) {
 // when it has one (run writes one for every episode that started), else the last line its log
 // holds, quoted as it is (never interpreted: the exit code says what kind of end it was).
 std::string episode_why(const std::string& folder, const std::string& log) {
-  if (std::ifstream s(folder + "/summary.json"); s) {
-    const json j = json::parse(s, nullptr, false);
-    if (j.is_object() && !j.value("failure", "").empty())
-      return j.value("failure", "") + (j.value("detail", "").empty() ? "" : ": " + j.value("detail", ""));
-  }
+  if (const auto s = record::read_summary(folder).summary; s && !s->failure.empty())
+    return s->failure + (s->detail.empty() ? "" : ": " + s->detail);
   std::ifstream in(log);
   std::string last;
   for (std::string line; std::getline(in, line);)
@@ -184,17 +142,22 @@ std::string episode_why(const std::string& folder, const std::string& log) {
 // An episode ended with a summary: the model's outcome (success or not) goes into the database.
 // timing: what the runner measured (wall_s from begun_s; set-up to the first step, the first model
 // call taken out; teardown after the last step), with the path's own figures added.
-bool import_finished(ResultsDb& db, const Row& r, double begun_s, double ended_s, json timing = json::object()) {
+// False and *why (no summary.json, or one that does not match the schema) when there is none to import.
+bool import_finished(ResultsDb& db, const Row& r, double begun_s, double ended_s, json timing = json::object(), std::string* why = nullptr) {
   const fs::path dir = r.folder;
-  json summary = read_json_file(dir / "summary.json");
-  if (!summary.is_object() || !summary.contains("success")) return false;
-  StepStats st = step_stats(dir / "steps.jsonl");
+  const record::SummaryRead read = record::read_summary(dir);
+  const auto& summary = read.summary;
+  if (!summary) {
+    if (why) *why = read.present ? "the episode's summary.json cannot be read: " + read.error : "the episode ended without a summary.json";
+    return false;
+  }
+  const record::StepStats st = record::step_stats(dir);
   if (begun_s > 0) {
     timing["wall_s"] = ended_s - begun_s;
     if (st.first_stamp_s) timing["setup_s"] = *st.first_stamp_s - begun_s - st.first_model_s.value_or(0.0);
     if (st.last_stamp_s) timing["teardown_s"] = ended_s - *st.last_stamp_s;
   }
-  db.finish(r.key, summary, st.stats, timing);
+  db.finish(r.key, record::to_json(*summary), st.stats, timing);
   return true;
 }
 
@@ -332,7 +295,7 @@ int cmd_worker(const std::string& dir_arg, const std::multimap<std::string, std:
     if (r.launched && !cold) timing["launch_s"] = r.launch_s;
     switch (r.kind) {
       case EpisodeOutcome::Kind::Finished:
-        if (!import_finished(db, *row, r.begun_s, r.ended_s, timing)) db.infra_failure(row->key, "the episode ended without a summary.json", attempts);
+        if (std::string why; !import_finished(db, *row, r.begun_s, r.ended_s, timing, &why)) db.infra_failure(row->key, why, attempts);
         break;
       case EpisodeOutcome::Kind::Refused:
         db.release(row->key);

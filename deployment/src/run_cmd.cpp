@@ -40,6 +40,7 @@
 #include "spacemind/atomic_file.hpp"
 #include "spacemind/exit_codes.hpp"
 #include "spacemind/paths.hpp"
+#include "spacemind/record/episode_record.hpp"
 #include "spacemind/safe_name.hpp"
 #include "spacemind/campaign/campaign.hpp"
 #include "spacemind/core/registry.hpp"
@@ -212,7 +213,7 @@ struct EndedWithoutVerdict {
 // required process that failed for good, one that did not start), from its status file
 // (launch_status.hpp); none when it did not end by a failure.
 std::optional<EndedWithoutVerdict> launcher_failure(const fs::path& out) {
-  auto status = read_launch_status((out / "launch-status.json").string(), nullptr);
+  auto status = read_launch_status(record::EpisodeFolder{out}.launch_status().string(), nullptr);
   if (!status || !status->ended_by) return std::nullopt;
   auto text = launch_failure_text(*status);
   if (!text) return std::nullopt;
@@ -234,24 +235,14 @@ EndedWithoutVerdict ended_without_verdict(const fs::path& out, bool launcher_exi
 void write_launcher_summary(const fs::path& out, const EndedWithoutVerdict& named, const std::string& episode_id, const std::string& task,
                             const std::string& satellite, const std::string& mode, const std::string& condition,
                             bool replace_aborted = false) {
-  nlohmann::json referee;
-  {
-    std::ifstream in(out / "summary.json");
-    if (in) referee = nlohmann::json::parse(in, nullptr, false);
-    if (referee.is_object() && !(replace_aborted && referee.value("failure", "") == "aborted")) return;
-  }
-  unsigned steps = 0;
-  {
-    std::ifstream st(out / "steps.jsonl");
-    for (std::string l; std::getline(st, l);) steps += l.empty() ? 0 : 1;
-  }
-  nlohmann::json j = {{"episode_id", episode_id}, {"task", task}, {"satellite", satellite}, {"mode", mode},
-                      {"condition", condition}, {"success", false}, {"failure", named.failure}, {"detail", named.detail},
-                      {"verdict_source", "launcher"}, {"steps", steps}};
-  if (referee.is_object()) j["referee_verdict"] = referee;
+  const record::SummaryRead referee = record::read_summary(out);
+  if (referee.summary && !(replace_aborted && referee.summary->failure == "aborted")) return;
+  record::Summary s{episode_id, task, satellite, mode, condition, false, named.failure, named.detail,
+                    static_cast<unsigned>(record::count_steps(out)), std::string(record::verdict_source::kLauncher)};
+  if (referee.summary) s.fields["referee_verdict"] = record::to_json(*referee.summary);
+  else if (referee.present) s.fields["unreadable_summary"] = referee.error;  // kept as a fact, replaced by the named outcome
   std::string err;
-  if (!files::write_atomic((out / "summary.json").string(), j.dump(2) + "\n", &err))
-    std::fprintf(stderr, "spacemind run: cannot write summary.json: %s\n", err.c_str());
+  if (!record::write_summary(out, s, &err)) std::fprintf(stderr, "spacemind run: cannot write summary.json: %s\n", err.c_str());
 }
 
 }  // namespace
@@ -328,7 +319,7 @@ std::optional<int> plan_run(const std::multimap<std::string, std::string>& o, co
   p.domain = p.lease ? p.lease->domain() : std::atoi(opt(o, "domain", "0").c_str());
   // the follower's own bound: past the episode's wall-clock limit, with time for the verdict
   p.timeout_s = std::atof(opt(o, "timeout", std::to_string(std::atof(value("max-wall-s", "max_wall_s").c_str()) + 120)).c_str());
-  p.argv = {self_exe, "launch", p.deployment, "--domain", std::to_string(p.domain), "--status", (p.out / "launch-status.json").string()};
+  p.argv = {self_exe, "launch", p.deployment, "--domain", std::to_string(p.domain), "--status", record::EpisodeFolder{p.out}.launch_status().string()};
   auto arg = [&](const std::string& name, const std::string& v) {
     p.argv.push_back("--arg");
     p.argv.push_back(name + "=" + v);
@@ -468,7 +459,7 @@ int report_outcome(const RunPlan& p, const Watch& w, const Ending& e) {
     write_launcher_summary(out, *stopped_by_failure, p.episode_id, p.task, p.satellite, p.mode, p.condition, true);
     std::printf("\nOUTCOME: FAILURE - %s (the episode was aborted when the launcher stopped the deployment)\n  %s\n",
                 stopped_by_failure->failure.c_str(), stopped_by_failure->detail.c_str());
-    std::printf("  See %s\n", (out / "launch.log").c_str());
+    std::printf("  See %s\n", record::EpisodeFolder{out}.launch_log().c_str());
     return sm::exit_code::kFailed;
   }
   if (!e.verdict) {
@@ -478,8 +469,8 @@ int report_outcome(const RunPlan& p, const Watch& w, const Ending& e) {
     const EndedWithoutVerdict named = ended_without_verdict(out, e.launcher_exited, g_interrupted, p.timeout_s);
     write_launcher_summary(out, named, p.episode_id, p.task, p.satellite, p.mode, p.condition);
     std::printf("\nOUTCOME: FAILURE - %s (no verdict: %s)\n  %s\n", named.failure.c_str(), why, named.detail.c_str());
-    std::printf("  See %s\n", (out / "launch.log").c_str());
-    std::ifstream log(out / "launch.log");
+    std::printf("  See %s\n", record::EpisodeFolder{out}.launch_log().c_str());
+    std::ifstream log(record::EpisodeFolder{out}.launch_log());
     int shown = 0;
     for (std::string line; std::getline(log, line) && shown < 5;)
       if (line.find(" E ") != std::string::npos || line.rfind("E ", 0) == 0) std::printf("  %s\n", line.c_str()), ++shown;
@@ -489,17 +480,13 @@ int report_outcome(const RunPlan& p, const Watch& w, const Ending& e) {
   // The verdict came over the bus; its summary.json must be in the folder too. When the referee
   // could not write it (a full disk, say), try once more from the verdict and say plainly why not.
   bool summary_missing = false;
-  {
-    std::ifstream in(out / "summary.json");
-    if (!in || nlohmann::json::parse(in, nullptr, false).is_discarded()) {
-      const nlohmann::json j = {{"episode_id", p.episode_id}, {"task", p.task}, {"satellite", p.satellite}, {"mode", p.mode},
-                                {"condition", p.condition}, {"success", r.success}, {"failure", r.failure}, {"detail", r.detail},
-                                {"steps", r.steps}, {"verdict_source", "referee (from its verdict on the bus: the referee could not write summary.json)"}};
-      std::string err;
-      summary_missing = !files::write_atomic((out / "summary.json").string(), j.dump(2) + "\n", &err);
-      std::fprintf(stderr, "spacemind run: ERROR: the referee could not write %s%s%s\n", (out / "summary.json").c_str(),
-                   summary_missing ? ", nor could spacemind run: " : "; spacemind run wrote it from the verdict", err.c_str());
-    }
+  if (!record::read_summary(out).summary) {
+    record::Summary s{p.episode_id, p.task, p.satellite, p.mode, p.condition, r.success, r.failure, r.detail, r.steps,
+                      std::string(record::verdict_source::kRefereeFromBus)};
+    std::string err;
+    summary_missing = !record::write_summary(out, s, &err);
+    std::fprintf(stderr, "spacemind run: ERROR: the referee could not write %s%s%s\n", record::EpisodeFolder{out}.summary().c_str(),
+                 summary_missing ? ", nor could spacemind run: " : "; spacemind run wrote it from the verdict", err.c_str());
   }
   std::printf("\nOUTCOME: %s%s%s\n", r.success ? "SUCCESS" : "FAILURE", r.success ? "" : " - ", r.failure.c_str());
   std::printf("  %s\n", r.detail.c_str());
@@ -548,7 +535,7 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
   } console_stopper{console};
 
   SpawnOptions so;
-  so.log = (p.out / "launch.log").string();
+  so.log = record::EpisodeFolder{p.out}.launch_log().string();
   so.keep_fd = p.lease ? p.lease->fd() : -1;  // the deployment holds the domain while it lives
   pid_t child = spawn(p.argv, so);
   if (child < 0) {

@@ -25,6 +25,7 @@
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
 #include "spacemind/core/types.hpp"
+#include "spacemind/record/episode_record.hpp"
 
 namespace sm::cli {
 
@@ -131,23 +132,15 @@ Plan plan(const Resolved& cur, const Resolved& next) {
   return p;
 }
 
-std::size_t count_lines(const fs::path& f) {
-  std::ifstream in(f);
-  std::size_t n = 0;
-  for (std::string line; std::getline(in, line);)
-    if (!line.empty()) ++n;
-  return n;
-}
-
-// Waits (inotify on its folder, bounded) until the file has at least n lines.
-bool wait_for_lines(const fs::path& file, std::size_t n, double timeout_s) {
-  if (n == 0 || count_lines(file) >= n) return true;
+// Waits (inotify on the folder, bounded) until the episode record has at least n steps.
+bool wait_for_steps(const fs::path& folder, std::size_t n, double timeout_s) {
+  if (n == 0 || record::count_steps(folder) >= n) return true;
   const int fd = ::inotify_init1(IN_CLOEXEC | IN_NONBLOCK);
   if (fd < 0) return false;
-  ::inotify_add_watch(fd, file.parent_path().c_str(), IN_MODIFY | IN_CLOSE_WRITE | IN_CREATE | IN_MOVED_TO);
+  ::inotify_add_watch(fd, folder.c_str(), IN_MODIFY | IN_CLOSE_WRITE | IN_CREATE | IN_MOVED_TO);
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
   bool ok = false;
-  while (!(ok = count_lines(file) >= n)) {
+  while (!(ok = record::count_steps(folder) >= n)) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now()).count();
     if (left <= 0) break;
     pollfd p{fd, POLLIN, 0};
@@ -358,9 +351,10 @@ EpisodeOutcome WarmSession::run(const EpisodeRequest& req, const std::atomic<boo
   // the runner's bound, not the episode's own limit (max_wall_s): not the model's failure
   if (aborted) return fail(EpisodeOutcome::Kind::InfraFailure, "no verdict within " + std::to_string(static_cast<int>(req.timeout_s)) + " s; aborted");
   // summary.json is written before the verdict goes out; memory's steps.jsonl may trail it
-  if (!fs::exists(fs::path(req.folder) / "summary.json"))
-    return s.shutdown(), fail(EpisodeOutcome::Kind::InfraFailure, "the referee's verdict came without summary.json in " + req.folder);
-  if (!wait_for_lines(fs::path(req.folder) / "steps.jsonl", verdict->steps(), 5.0))
+  if (const record::SummaryRead sr = record::read_summary(req.folder); !sr.summary)
+    return s.shutdown(), fail(EpisodeOutcome::Kind::InfraFailure, sr.present ? "the referee's summary.json in " + req.folder + " cannot be read: " + sr.error
+                                                                              : "the referee's verdict came without summary.json in " + req.folder);
+  if (!wait_for_steps(req.folder, verdict->steps(), 5.0))
     return s.shutdown(), fail(EpisodeOutcome::Kind::InfraFailure, "steps.jsonl did not get the episode's " + std::to_string(verdict->steps()) + " records");
   out.kind = EpisodeOutcome::Kind::Finished;
   out.ended_s = now_s();  // the episode's end; the reflection below is not its time

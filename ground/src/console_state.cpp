@@ -5,6 +5,7 @@
 #include "enum_names.hpp"
 #include "spacemind/codec/png.hpp"
 #include "spacemind/core/topics.hpp"
+#include "spacemind/record/episode_record.hpp"
 
 extern "C" {
 #include <smtypes_c/Agent.h>
@@ -218,6 +219,9 @@ void ConsoleState::on_result(const void* sample) {
                        {"inspection_score", num(r.inspection_score)},
                        {"delta_v_used", num(r.delta_v_used)},
                        {"delta_v_unit", str(r.delta_v_unit)}};
+  // the whole verdict, as the episode record's summary (libs/record: the same schema as summary.json)
+  if (const auto summary = record::summary_from_json(json::parse(str(r.result_json), nullptr, false), nullptr))
+    e->verdict["summary"] = record::to_json(*summary);
   json j = e->verdict;
   j["episode_id"] = str(r.episode_id);
   if (is_current(e)) publish_locked("verdict", j);

@@ -45,6 +45,7 @@
 #include <thread>
 
 #include "spacemind/atomic_file.hpp"
+#include "spacemind/record/episode_record.hpp"
 #include "spacemind/cli.hpp"
 #include "spacemind/redis/client.hpp"
 #include "spacemind/codec/png.hpp"
@@ -66,26 +67,23 @@ void on_signal(int) { g_stop = 1; }
 
 void log(const char* level, const std::string& text) { std::fprintf(stderr, "%s sm-sim: %s\n", level, text.c_str()); }
 
-// The --truth-log file: each flush() appends the lines written since, whole or not at all (a full
-// disk never leaves a torn line; the failure is logged once per spell).
+// The --truth-log file (the episode record's sim-truth.jsonl): each line appended whole or not at
+// all (a full disk never leaves a torn line; the failure is logged once per spell).
 class TruthLog {
  public:
   explicit TruthLog(std::string path) : path_(std::move(path)) {}
-  TruthLog& operator<<(const std::string& s) { return pending_ += s, *this; }
-  TruthLog& operator<<(const char* s) { return pending_ += s, *this; }
-  void flush() {
+  void write(const nlohmann::json& line) {
     std::string err;
-    if (!sm::files::append_whole(path_, pending_, false, &err)) {
+    if (!sm::record::append_line(path_, line, false, &err)) {
       if (!warned_) log("E", "truth log: " + err + " (audit lines are lost while this lasts)");
       warned_ = true;
     } else {
       warned_ = false;
     }
-    pending_.clear();
   }
 
  private:
-  std::string path_, pending_;
+  std::string path_;
   bool warned_ = false;
 };
 
@@ -355,8 +353,7 @@ class SimProcess {
                      {"position", {p.position.x(), p.position.y(), p.position.z()}},
                      {"attitude_rpy_rad", {e.pitch, e.roll, e.yaw}},
                      {"collisions", sim_->collisions()}};
-    (*truth_log_) << j.dump() << "\n";
-    truth_log_->flush();
+    truth_log_->write(j);
   }
 
   static std::unique_ptr<TruthLog> open_truth_log(const Args& a) {
@@ -427,8 +424,7 @@ class SimProcess {
     if (truth_log_) {  // refusals too: an audit shows what reached the backend, not only what it ran
       nlohmann::json j{{"kind", "refused"}, {"wall_ns", wall_ns()}, {"channel", m.channel}, {"why", why},
                        {"payload", m.payload.substr(0, 200)}};
-      (*truth_log_) << j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
-      truth_log_->flush();
+      truth_log_->write(j);
     }
     return false;
   }
@@ -470,8 +466,7 @@ class SimProcess {
       estopped_ = false;
       log("I", "agv: e-stop released (" + st->reason + ")");
       if (truth_log_) {
-        (*truth_log_) << nlohmann::json{{"kind", "estop_released"}, {"stamp_ns", received}}.dump() << "\n";
-        truth_log_->flush();
+        truth_log_->write(nlohmann::json{{"kind", "estop_released"}, {"stamp_ns", received}});
       }
       return false;
     }
@@ -499,8 +494,7 @@ class SimProcess {
     if (truth_log_) {
       nlohmann::json j = {{"kind", "estop"}, {"stamp_ns", received}, {"received_after_ms", std::isfinite(after_ms) ? nlohmann::json(after_ms) : nlohmann::json()},
                           {"halt_after_ms", coast_s * 1000}, {"reason", st->reason}};
-      (*truth_log_) << j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
-      truth_log_->flush();
+      truth_log_->write(j);
     }
     return false;
   }

@@ -9,6 +9,7 @@
 
 #include "spacemind/atomic_file.hpp"
 #include "spacemind/codec/hash.hpp"
+#include "spacemind/record/episode_record.hpp"
 
 namespace sm::vlm {
 
@@ -19,7 +20,7 @@ std::atomic<bool> g_trace_warned{false};  // one message per spell of failed app
 
 TraceWriter::TraceWriter(std::string dir) : dir_(std::move(dir)) {
   fs::create_directories(fs::path(dir_) / "images");
-  file_ = (fs::path(dir_) / "trace.jsonl").string();
+  file_ = (fs::path(dir_) / record::kTraceFile).string();
 }
 
 std::string TraceWriter::store_image(const Image& image) {
@@ -49,13 +50,12 @@ std::string TraceWriter::store_image(const Image& image) {
 }
 
 void TraceWriter::append(const json& line) {
-  std::string s = line.dump(-1, ' ', false, json::error_handler_t::replace) + "\n";
   std::lock_guard<std::mutex> lock(mu_);
   // one O_APPEND write per line: lines never interleave; on a full disk the partial line is cut back
   // off, so the file never ends torn. No fsync per line (it cost up to 40 ms): a crash can lose the
   // tail, never earlier lines.
   std::string err;
-  if (!files::append_whole(file_, s, false, &err)) {
+  if (!record::append_line(file_, line, false, &err)) {
     if (!g_trace_warned.exchange(true)) std::fprintf(stderr, "trace: %s (later trace lines are lost while this lasts)\n", err.c_str());
   } else {
     g_trace_warned = false;
