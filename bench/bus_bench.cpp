@@ -112,10 +112,10 @@ int main(int argc, char** argv) {
   c.profile = sm::test::profiles_dir() + "/fastdds_loopback.xml";
   const auto a = sm::cli::parse_or_exit(argc, argv, "bus_bench",
                                         {{"profile", "FILE", "Fast DDS profile [loopback]"}, {"label", "TEXT", "names the figures"},
-                                         {"seconds", "S", "each throughput run"}});
+                                         sm::cli::Option::Number("seconds", "S", "each throughput run", 0.1, 3600, std::nullopt, "s")});
   c.profile = a.get("profile", c.profile);
   c.label = a.get("label", c.label);
-  if (a.has("seconds")) c.seconds = std::atof(a.get("seconds").c_str());
+  if (a.has("seconds")) c.seconds = a.number("seconds");
   c.domain = sm::test::unique_domain();
   ::setenv("FASTRTPS_DEFAULT_PROFILES_FILE", c.profile.c_str(), 1);
   sm::bus::Participant p({c.domain, "bench", c.profile});

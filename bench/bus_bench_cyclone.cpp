@@ -227,13 +227,13 @@ int main(int argc, char** argv) {
   double seconds = 5;
   const auto a = sm::cli::parse_or_exit(argc, argv, "bus_bench_cyclone",
                                         {{"role", "pong|sink", "serve the other side of a run (else: run the figures)"},
-                                         {"domain", "N", "DDS domain"}, {"prefix", "TOPIC", "topic prefix"},
-                                         {"label", "TEXT", "names the figures"}, {"seconds", "S", "each throughput run"}});
+                                         sm::cli::Option::Int("domain", "N", "DDS domain", 0, 232), {"prefix", "TOPIC", "topic prefix"},
+                                         {"label", "TEXT", "names the figures"}, sm::cli::Option::Number("seconds", "S", "each throughput run", 0.1, 3600, std::nullopt, "s")});
   role = a.get("role", role);
-  if (a.has("domain")) domain = std::atoi(a.get("domain").c_str());
+  if (a.has("domain")) domain = static_cast<int>(a.integer("domain"));
   prefix = a.get("prefix", prefix);
   label = a.get("label", label);
-  if (a.has("seconds")) seconds = std::atof(a.get("seconds").c_str());
+  if (a.has("seconds")) seconds = a.number("seconds");
   signal(SIGTERM, on_signal);
   signal(SIGINT, on_signal);
   if (role == "pong") return run_pong(domain, prefix);

@@ -61,14 +61,14 @@ void scan(const std::string& file, const std::function<void(const std::string&, 
 }  // namespace
 
 int main(int argc, char** argv) {
-  static const std::vector<sm::cli::Option> options = {{"seconds", "S", "how long the stream runs [60]"},
-                                                      {"rate-hz", "HZ", "camera rate [10]"},
-                                                      {"size", "N", "frame width and height, pixels [1024]"},
-                                                      {"compression", "C", "the recorder's chunk compression [zstd]"}};
+  static const std::vector<sm::cli::Option> options = {sm::cli::Option::Number("seconds", "S", "how long the stream runs", 1, 86400, 60, "s"),
+                                                      sm::cli::Option::Number("rate-hz", "HZ", "camera rate", 0.1, 1000, 10, "Hz"),
+                                                      sm::cli::Option::Int("size", "N", "frame width and height, pixels", 16, 8192, 1024),
+                                                      sm::cli::Option::Choice("compression", {"zstd", "lz4", "none"}, "the recorder's chunk compression", "zstd")};
   const auto p = sm::cli::parse_or_exit(argc, argv, "ground_recorder_bench", options);
-  const double seconds = std::atof(p.get("seconds", "60").c_str());
-  const double rate = std::atof(p.get("rate-hz", "10").c_str());
-  const int size = std::atoi(p.get("size", "1024").c_str());
+  const double seconds = p.number("seconds", 60);
+  const double rate = p.number("rate-hz", 10);
+  const int size = static_cast<int>(p.integer("size", 1024));
   sm::test::use_loopback_transport();
   const int domain = sm::test::unique_domain();
   char tmpl[] = "/tmp/sm-recorder-bench-XXXXXX";

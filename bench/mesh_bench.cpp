@@ -60,12 +60,12 @@ std::size_t triangles(const SatelliteModel& m) {
 int main(int argc, char** argv) {
   sm::codec::keep_large_buffers_in_heap();  // as sm-sim does
   const auto a = sm::cli::parse_or_exit(argc, argv, "mesh_bench",
-                                        {{"frames", "N", "frames per figure [60]"},
-                                         {"threads", "N", "render threads, as sm-sim --render-threads [1]"},
+                                        {sm::cli::Option::Int("frames", "N", "frames per figure", 1, 100000, 60),
+                                         sm::cli::Option::Int("threads", "N", "render threads, as sm-sim --render-threads", 1, 64, 1),
                                          {"camera", "airsim|vga", "camera [airsim: 1024x1024]"},
                                          {"mesh-dir", "DIR", "folder of <satellite>.fbx [" SM_DEFAULT_MESH_DIR "]"}});
-  const int frames = std::max(1, std::atoi(a.get("frames", "60").c_str()));
-  const int threads = std::max(1, std::atoi(a.get("threads", "1").c_str()));
+  const int frames = static_cast<int>(a.integer("frames", 60));
+  const int threads = static_cast<int>(a.integer("threads", 1));
   const CameraModel cam = a.get("camera", "airsim") == "vga" ? CameraModel::vga() : CameraModel::airsim();
   const std::string dir = std::filesystem::path(a.get("mesh-dir", SM_DEFAULT_MESH_DIR)).lexically_normal().string();
   try {

@@ -25,8 +25,8 @@ static void report(const char* what, std::vector<double> ms) {
 
 int main(int argc, char** argv) {
   sm::codec::keep_large_buffers_in_heap();  // as spacemind does
-  const auto a = sm::cli::parse_or_exit(argc, argv, "prompt_bench", {}, 1, "[ROUNDS (50)]");
-  const int n = a.positional.empty() ? 50 : std::atoi(a.positional[0].c_str());
+  const auto a = sm::cli::parse_or_exit(argc, argv, "prompt_bench", {sm::cli::Option::Int("rounds", "N", "prompts built", 1, 1000000, 50)});
+  const int n = static_cast<int>(a.integer("rounds", 50));
   auto models = sm::sim::load_satellites(sm::sim::default_satellites_file());
   sm::sim::SimConfig cfg;
   cfg.initial.position = sm::sim::Vec3(-4, 0, 0);

@@ -105,9 +105,9 @@ void gateway_latency(int frames) {
 int main(int argc, char** argv) {
   sm::codec::keep_large_buffers_in_heap();  // as sm-sim does
   int frames = 60;
-  const auto a = sm::cli::parse_or_exit(argc, argv, "sim_bench", {{"frames", "N", "frames per figure [60]"}, {"threads", "N", "render threads"}});
-  if (a.has("frames")) frames = std::atoi(a.get("frames").c_str());
-  if (a.has("threads")) g_threads = std::max(1, std::atoi(a.get("threads").c_str()));
+  const auto a = sm::cli::parse_or_exit(argc, argv, "sim_bench", {sm::cli::Option::Int("frames", "N", "frames per figure", 1, 100000, 60), sm::cli::Option::Int("threads", "N", "render threads", 1, 64)});
+  frames = static_cast<int>(a.integer("frames", 60));
+  if (a.has("threads")) g_threads = static_cast<int>(a.integer("threads"));
   auto models = load_satellites(default_satellites_file());
   for (const char* name : {"CAPSTONE", "New_Horizons"}) {
     const SatelliteModel& m = *find_model(models, name);

@@ -18,8 +18,8 @@ using nlohmann::json;
 
 int main(int argc, char** argv) {
   int calls = 50;
-  const auto a = sm::cli::parse_or_exit(argc, argv, "tools_bench", {{"calls", "N", "calls per tool [50]"}});
-  if (a.has("calls")) calls = std::atoi(a.get("calls").c_str());
+  const auto a = sm::cli::parse_or_exit(argc, argv, "tools_bench", {sm::cli::Option::Int("calls", "N", "calls per tool", 1, 1000000, 50)});
+  calls = static_cast<int>(a.integer("calls", 50));
   sm::codec::keep_large_buffers_in_heap();
   sm::test::use_loopback_transport();
   const int domain = sm::test::unique_domain();

@@ -40,7 +40,7 @@ includes() {
 }
 
 # 1. backends/ is a program layer: nobody below includes from it
-for d in components gateway_redis gateway_ros2 deployment ground libs; do
+for d in components gateway_redis gateway_ros2 cli ground libs; do
   includes "$d" | while IFS=: read -r f l h; do
     case "$h" in spacemind/sim/*|*backends/*|pilot.hpp|"<spacemind/sim/"*) echo "$f:$l: includes $h from backends/ (rule 1)" ;; esac
   done
@@ -54,7 +54,7 @@ includes libs | while IFS=: read -r f l h; do
   esac
 done >> "$tmp"
 # 3. vendor DDS headers
-for d in components gateway_redis gateway_ros2 deployment libs ground backends; do
+for d in components gateway_redis gateway_ros2 cli libs ground backends; do
   includes "$d" | while IFS=: read -r f l h; do
     case "$h" in
       "<fastdds/"*|"<fastrtps/"*|"<fastcdr/"*|"<dds/"*|*PubSubTypes.h*)

@@ -185,7 +185,8 @@ add_dependencies(sm_security_tests spacemind sm-ground sm-argv-json)
 target_compile_definitions(sm_security_tests PRIVATE SM_ARGV_JSON_EXE="$<TARGET_FILE:sm-argv-json>")
 gtest_discover_tests(sm_security_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS system TIMEOUT 180)
 
-# The episode record (libs/record): summary schema and versions, the .jsonl readers, frames.
-add_executable(sm_record_tests test_episode_record.cpp)
-target_link_libraries(sm_record_tests PRIVATE sm_record sm_test_support GTest::gtest_main)
-gtest_discover_tests(sm_record_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS unit TIMEOUT 60)
+# Libraries' plain logic: the episode record (libs/record: summary schema and versions, the .jsonl
+# readers, frames) and the command-line options (libs/cli: typed options, usage).
+add_executable(sm_lib_tests test_episode_record.cpp test_cli_options.cpp)
+target_link_libraries(sm_lib_tests PRIVATE sm_record sm_cli sm_test_support GTest::gtest_main)
+gtest_discover_tests(sm_lib_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS unit TIMEOUT 60)

@@ -462,7 +462,7 @@ TEST(Standin, LatencyAndABatchLimitShapeHowCallsAreServed) {
   EXPECT_GE(done_s[4], 1.2) << "the fifth waited for two batches";
   sm::test::Subprocess bad({SM_STANDIN_EXE, "--port", "0", "--concurrency", "-1"});
   EXPECT_EQ(bad.wait_exit(10s), 64);
-  EXPECT_NE(bad.output().find("--concurrency 0-4096"), std::string::npos) << bad.output();
+  EXPECT_NE(bad.output().find("--concurrency expects an integer between 0 and 4096"), std::string::npos) << bad.output();
 }
 
 // A planar robot (the lab task says so) is centred in yaw only: the same off-centre view that makes

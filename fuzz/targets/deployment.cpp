@@ -1,4 +1,4 @@
-// The deployment XML loader and ${...} substitution (deployment/src/deployment.cpp). Each input is
+// The deployment XML loader and ${...} substitution (cli/src/launch/deployment.cpp). Each input is
 // written as a deployment file into a private folder that also holds copies of the shipped
 // deployment files, so extends="episode.xml" finds its base; a name outside that folder is not
 // tried (extends resolves against the file's folder: an input naming another folder, /dev/stdin

@@ -40,14 +40,12 @@ dds_entity_t telemetry_reader(dds_entity_t participant, const dds_topic_descript
 }  // namespace
 
 int main(int argc, char** argv) {
-  int domain = 0;
-  if (const char* env = std::getenv("SPACEMIND_DOMAIN_ID")) domain = std::atoi(env);
   long want = 0;
   double timeout_s = 0;
   std::string source;
-  static const std::vector<sm::cli::Option> options = {{"domain", "N", "DDS domain [$SPACEMIND_DOMAIN_ID or 0]"},
-                                                      {"count", "N", "exit 0 after N heartbeats (from --source when given)"},
-                                                      {"timeout", "S", "exit 1 if that has not happened after S seconds (0: run until a signal)"},
+  static const std::vector<sm::cli::Option> options = {sm::cli::Option::Int("domain", "N", "DDS domain (else $SPACEMIND_DOMAIN_ID, else 0)", 0, 232),
+                                                      sm::cli::Option::Int("count", "N", "exit 0 after N heartbeats (from --source when given)", 0, 1e12, 0),
+                                                      sm::cli::Option::Number("timeout", "S", "exit 1 if that has not happened after S seconds (0: run until a signal)", 0, 1e8, 0, "s"),
                                                       {"source", "NAME", "count only this component's heartbeats"}};
   const auto parsed = sm::cli::parse(argc, argv, 1, options);
   if (!parsed.error.empty()) {
@@ -55,9 +53,15 @@ int main(int argc, char** argv) {
     return 64;
   }
   if (parsed.help) return std::fputs(sm::cli::usage("sm-ground-listen", options).c_str(), stdout), 0;
-  if (parsed.has("domain")) domain = std::atoi(parsed.get("domain").c_str());
-  want = std::atol(parsed.get("count", "0").c_str());
-  timeout_s = std::atof(parsed.get("timeout", "0").c_str());
+  int domain = 0;
+  try {
+    domain = static_cast<int>(parsed.has("domain") ? parsed.integer("domain") : sm::cli::env_integer("SPACEMIND_DOMAIN_ID", 0, 232, 0));
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "sm-ground-listen: %s\n", e.what());
+    return 64;
+  }
+  want = static_cast<long>(parsed.integer("count", 0));
+  timeout_s = parsed.number("timeout", 0);
   source = parsed.get("source", "");
   signal(SIGINT, on_signal);
   signal(SIGTERM, on_signal);

@@ -36,10 +36,10 @@ void on_signal(int) { g_stop = true; }
 
 using sm::cli::Option;
 
-const std::vector<Option> kCommon = {{"domain", "N", "DDS domain [$SPACEMIND_DOMAIN_ID or 0]"}};
-const std::vector<Option> kRecord = {{"split-mib", "N", "start a new file when one reaches N MiB (0: never) [0]"},
+const std::vector<Option> kCommon = {Option::Int("domain", "N", "DDS domain (else $SPACEMIND_DOMAIN_ID, else 0)", 0, 232)};
+const std::vector<Option> kRecord = {Option::Number("split-mib", "N", "start a new file when one reaches N MiB (0: never)", 0, 1e7, 0, "MiB"),
                                      {"split-episode", "", "start a new file for each episode"},
-                                     {"compression", "C", "zstd, lz4 or none [zstd]"},
+                                     Option::Choice("compression", {"zstd", "lz4", "none"}, "chunk compression", "zstd"),
                                      {"no-foxglove-images", "", "camera frames only as sm::Image (no ROS 2 image copy)"}};
 
 std::vector<Option> join(std::initializer_list<std::vector<Option>> parts) {
@@ -49,8 +49,7 @@ std::vector<Option> join(std::initializer_list<std::vector<Option>> parts) {
 }
 
 int domain_of(const sm::cli::Parsed& p) {
-  const char* env = std::getenv("SPACEMIND_DOMAIN_ID");
-  return std::atoi(p.get("domain", env ? env : "0").c_str());
+  return static_cast<int>(p.has("domain") ? p.integer("domain") : sm::cli::env_integer("SPACEMIND_DOMAIN_ID", 0, 232, 0));
 }
 
 std::string random_token() {
@@ -64,7 +63,7 @@ std::string random_token() {
 sm::ground::RecorderOptions recorder_options(const sm::cli::Parsed& p, const std::string& dir) {
   sm::ground::RecorderOptions o;
   o.dir = dir;
-  o.split_bytes = static_cast<std::uint64_t>(std::atof(p.get("split-mib", "0").c_str()) * 1024 * 1024);
+  o.split_bytes = static_cast<std::uint64_t>(p.number("split-mib", 0) * 1024 * 1024);
   o.split_per_episode = p.has("split-episode");
   o.foxglove_images = !p.has("no-foxglove-images");
   const std::string c = p.get("compression", "zstd");
@@ -94,7 +93,7 @@ void run_until_stopped(double duration_s, sm::ground::Recorder* recorder, sm::gr
 
 int console_main(int argc, char** argv) {
   const auto options = join({kCommon,
-                             {{"port", "P", "HTTP port on the bind address (0: any free one) [8765]"},
+                             {Option::Int("port", "P", "HTTP port on the bind address (0: any free one)", 0, 65535, 8765),
                               {"bind", "ADDR", "listen address [127.0.0.1]"},
                               {"token", "T", "command token [$SPACEMIND_GROUND_TOKEN, else a random one]"},
                               {"record", "DIR", "also record everything into MCAP files in DIR"},
@@ -120,7 +119,7 @@ int console_main(int argc, char** argv) {
   sm::ground::Commander commander(capture.participant(), state, co.requester);
   sm::ground::WebOptions wo;
   wo.bind = p.get("bind", "127.0.0.1");
-  wo.port = std::atoi(p.get("port", "8765").c_str());
+  wo.port = static_cast<int>(p.integer("port", 8765));
   wo.token = token;
   wo.campaign_dir = p.get("campaign", "");
   sm::ground::WebServer web(wo, state, &commander);
@@ -149,7 +148,7 @@ int console_main(int argc, char** argv) {
 }
 
 int record_main(int argc, char** argv) {
-  const auto options = join({kCommon, {{"duration", "S", "stop after S seconds (0: at a signal) [0]"}}, kRecord});
+  const auto options = join({kCommon, {Option::Number("duration", "S", "stop after S seconds (0: at a signal)", 0, 1e8, 0, "s")}, kRecord});
   const auto p = sm::cli::parse_or_exit(argc, argv, "sm-ground record", options, 1, "DIR");
   if (p.positional.empty()) {
     std::fprintf(stderr, "sm-ground record: which folder? (sm-ground record DIR)\n");
@@ -163,7 +162,7 @@ int record_main(int argc, char** argv) {
   capture.start();
   std::printf("sm-ground: recording domain %d into %s\n", domain, p.positional[0].c_str());
   std::fflush(stdout);
-  run_until_stopped(std::atof(p.get("duration", "0").c_str()), &recorder, nullptr);
+  run_until_stopped(p.number("duration", 0), &recorder, nullptr);
   capture.stop();
   recorder.close();
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -179,9 +178,9 @@ int record_main(int argc, char** argv) {
 
 int replay_main(int argc, char** argv) {
   const auto options = join({kCommon,
-                             {{"rate", "X", "speed: 2 is twice as fast, 0 as fast as possible [1]"},
-                              {"wait-readers", "S", "first wait up to S s for a reader on every topic (a console) [0]"},
-                              {"linger", "S", "afterwards keep the recording's last state on the bus for late subscribers [2]"}}});
+                             {Option::Number("rate", "X", "speed: 2 is twice as fast, 0 as fast as possible", 0, 1000, 1),
+                              Option::Number("wait-readers", "S", "first wait up to S s for a reader on every topic (a console)", 0, 3600, 0, "s"),
+                              Option::Number("linger", "S", "afterwards keep the recording's last state on the bus for late subscribers", 0, 3600, 2, "s")}});
   const auto p = sm::cli::parse_or_exit(argc, argv, "sm-ground replay", options, 1, "FILE");
   if (p.positional.empty()) {
     std::fprintf(stderr, "sm-ground replay: which recording? (sm-ground replay FILE)\n");
@@ -190,9 +189,9 @@ int replay_main(int argc, char** argv) {
   sm::ground::ReplayOptions o;
   o.file = p.positional[0];
   o.domain = domain_of(p);
-  o.rate = std::atof(p.get("rate", "1").c_str());
-  o.wait_readers_s = std::atof(p.get("wait-readers", "0").c_str());
-  o.linger_s = std::atof(p.get("linger", "2").c_str());
+  o.rate = p.number("rate", 1);
+  o.wait_readers_s = p.number("wait-readers", 0);
+  o.linger_s = p.number("linger", 2);
   const auto st = sm::ground::replay(o, g_stop);
   std::printf("sm-ground: replayed %llu messages onto domain %d (%llu skipped, %llu malformed)%s%s\n",
               static_cast<unsigned long long>(st.published), o.domain, static_cast<unsigned long long>(st.skipped),

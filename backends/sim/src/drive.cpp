@@ -53,7 +53,7 @@ int main(int argc, char** argv) {
   int i = 1;
   while (i < argc && std::string(argv[i]).rfind("--", 0) == 0) i += std::string(argv[i]).find('=') == std::string::npos ? 2 : 1;
   i = std::min(i, argc);
-  static const std::vector<sm::cli::Option> options = {{"redis-port", "P", "Redis port"}, {"redis-host", "H", "Redis host [127.0.0.1]"},
+  static const std::vector<sm::cli::Option> options = {sm::cli::Option::Int("redis-port", "P", "Redis port", 1, 65535), {"redis-host", "H", "Redis host [127.0.0.1]"},
                                                       {"out", "DIR", "where snapshots go [.]"}};
   const auto parsed = sm::cli::parse(i, argv, 1, options);
   if (!parsed.error.empty()) {
@@ -61,7 +61,7 @@ int main(int argc, char** argv) {
     return usage();
   }
   if (parsed.help) return usage(stdout);
-  if (parsed.has("redis-port")) o.port = std::atoi(parsed.get("redis-port").c_str());
+  if (parsed.has("redis-port")) o.port = static_cast<int>(parsed.integer("redis-port"));
   o.host = parsed.get("redis-host", o.host);
   out = parsed.get("out", out);
   if (i >= argc) return usage();

@@ -18,15 +18,8 @@
 //             and the e-stop input topic.stop (SpaceMind's extension): the robot brakes at once,
 //             drops every queued leg and ignores motion until released
 //
-//   sm-sim --redis-port P [--redis-host H] [--redis-db N] [--redis-password S] [--key-prefix S]
-//          [--satellite CAPSTONE] [--flavour airsim|threejs|agv] [--task T] [--condition C1]
-//          [--stress E1,E3N] [--seed N] [--camera airsim|vga|WxH] [--fov DEG] [--dynamics kinematic|cw]
-//          [--lidar-noise M] [--capture-on-start] [--max-seconds S] [--outage-after N] [--render-threads N]
-//   --render-threads N: threads per capture (render and the two PNG encodes; the frames are the
-//                       same for any N); default: the machine's cores, at most 4
-//   --outage-after N: fault injection, the sensors go silent after N captures (0: never)
-//   --mesh-dir DIR: the target is DIR/<satellite>.fbx where that file exists (else the procedural
-//                   model, with a warning); empty or absent: the procedural models
+//
+// Its options are declared once, typed, in options() below: `sm-sim --help` lists them.
 #include <signal.h>
 
 #include <chrono>
@@ -92,13 +85,32 @@ std::uint64_t wall_ns() {
       std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count());
 }
 
+// The options as parsed (typed ones checked against options()): kept whole, because a scene reset
+// builds the next scene from a new set and keeps some of the old.
 struct Args {
   std::map<std::string, std::string> kv;
+  std::map<std::string, sm::ParamValue> typed;
+  explicit Args(const sm::cli::Parsed& p = {}) : typed(p.typed) {
+    for (const auto& [k, v] : p.options) kv[k] = v;
+  }
   std::string get(const std::string& k, const std::string& d = "") const {
     auto it = kv.find(k);
     return it == kv.end() ? d : it->second;
   }
   bool has(const std::string& k) const { return kv.count(k) > 0; }
+  double number(const std::string& k, double fallback) const {  // a typed option's value, or its default
+    auto it = typed.find(k);
+    if (it == typed.end()) return fallback;
+    if (const auto* d = std::get_if<double>(&it->second)) return *d;
+    if (const auto* i = std::get_if<std::int64_t>(&it->second)) return static_cast<double>(*i);
+    return fallback;
+  }
+  void keep(const Args& old, const std::string& k) {  // k as the old set has it (or absent)
+    if (old.has(k)) kv[k] = old.get(k);
+    else kv.erase(k);
+    if (auto it = old.typed.find(k); it != old.typed.end()) typed[k] = it->second;
+    else typed.erase(k);
+  }
 };
 
 // One leg of an AGV motion: the wheels are commanded at full speed for `duration` seconds, then
@@ -142,13 +154,12 @@ Scene build_scene(const Args& a) {
       throw std::runtime_error("--camera must be airsim, vga or WIDTHxHEIGHT");
     cfg.camera = CameraModel{w, h, 50.0};
   }
-  if (a.has("fov")) cfg.camera.hfov_deg = std::atof(a.get("fov").c_str());
+  if (a.has("fov")) cfg.camera.hfov_deg = a.number("fov", cfg.camera.hfov_deg);
   cfg.dynamics = a.get("dynamics", "kinematic");
-  cfg.seed = std::strtoull(a.get("seed", "42").c_str(), nullptr, 10);
-  cfg.lidar.noise_sigma_m = std::atof(a.get("lidar-noise", "0.01").c_str());
+  cfg.seed = static_cast<std::uint64_t>(a.number("seed", 42));
+  cfg.lidar.noise_sigma_m = a.number("lidar-noise", 0.01);
   const int cores = static_cast<int>(std::max(1u, std::min(4u, std::thread::hardware_concurrency())));
-  cfg.render_threads = std::atoi(a.get("render-threads", std::to_string(cores)).c_str());
-  if (cfg.render_threads < 1 || cfg.render_threads > 64) throw std::runtime_error("--render-threads must be 1-64");
+  cfg.render_threads = static_cast<int>(a.number("render-threads", cores));
   std::vector<std::string> stress;
   std::istringstream in(a.get("stress"));
   for (std::string s; std::getline(in, s, ',');)
@@ -178,8 +189,7 @@ Scene build_scene(const Args& a) {
   const std::string anomaly = a.get("anomaly", "none");
   scene.model = m->with_variant(anomaly);
   if (a.has("mockup-diameter-m")) {  // a lab mock-up: the same shape at another size (the paper's are 1 m)
-    const double dia = std::atof(a.get("mockup-diameter-m").c_str());
-    if (!(dia > 0.05 && dia < 100)) throw std::runtime_error("--mockup-diameter-m must be between 0.05 and 100 m");
+    const double dia = a.number("mockup-diameter-m", 1.0);  // 0.05 to 100 m, checked when parsed
     const float k = static_cast<float>(dia / scene.model.max_diameter_m);
     for (auto& part : scene.model.parts)
       for (auto& v : part.mesh.vertices) v *= k;
@@ -198,22 +208,22 @@ class SimProcess {
  public:
   SimProcess(const Args& a, Scene scene) : args_(a), prefix_(a.get("key-prefix")) {
     redis_.host = a.get("redis-host", "127.0.0.1");
-    redis_.port = std::atoi(a.get("redis-port", "6379").c_str());
-    redis_.db = std::atoi(a.get("redis-db", "0").c_str());
+    redis_.port = static_cast<int>(a.number("redis-port", 6379));
+    redis_.db = static_cast<int>(a.number("redis-db", 0));
     redis_.password = a.get("redis-password");
     flavour_ = scene.cfg.flavour;
-    publish_hz_ = std::atof(a.get("publish-hz", flavour_ == "agv" ? "10" : "2").c_str());
+    publish_hz_ = a.number("publish-hz", flavour_ == "agv" ? 10 : 2);
     // the frame latest_lidar_data is written in: the lab robot's bridge writes REP-103 (y left)
     const std::string frame = a.get("lidar-frame", flavour_ == "agv" ? "rep103" : "body");
     const auto parsed_frame = ct::parse_lidar_frame(frame);
     if (!parsed_frame) throw std::runtime_error("--lidar-frame must be body or rep103, got '" + frame + "'");
     lidar_frame_ = *parsed_frame;
-    max_seconds_ = std::atof(a.get("max-seconds", "0").c_str());
-    clock_offset_ns_ = static_cast<std::int64_t>(std::atof(a.get("clock-offset-s", "0").c_str()) * 1e9);
+    max_seconds_ = a.number("max-seconds", 0);
+    clock_offset_ns_ = static_cast<std::int64_t>(a.number("clock-offset-s", 0) * 1e9);
     truth_log_ = open_truth_log(a);
     if (a.get("truth-fields", "full") != "full" && a.get("truth-fields", "full") != "contract")
       throw std::runtime_error("--truth-fields must be full or contract");
-    rng_.seed(static_cast<std::mt19937::result_type>(std::strtoull(a.get("seed", "42").c_str(), nullptr, 10)));
+    rng_.seed(static_cast<std::mt19937::result_type>(a.number("seed", 42)));
     sim_ = std::make_unique<Simulator>(scene.model, std::move(scene.cfg));  // it keeps its own copy of the model
   }
 
@@ -382,17 +392,14 @@ class SimProcess {
       for (auto& w : words) argv.push_back(w.data());
       auto parsed = sm::cli::parse(static_cast<int>(argv.size()), argv.data(), 1, options());
       if (!parsed.error.empty()) throw std::runtime_error(parsed.error);
-      Args a;
-      for (const auto& [k, v] : parsed.options) a.kv[k] = v;
+      Args a(parsed);
       // the connection the reset came over is the process's, whatever the options say; what the
       // process was started with besides cannot change
       static const char* const kConnection[] = {"redis-host", "redis-port", "redis-db", "redis-password"};
       static const char* const kStartOnly[] = {"flavour", "camera", "key-prefix", "render-threads", "publish-hz", "max-seconds", "clock-offset-s"};
       for (const char* o : kStartOnly)
         if (a.get(o) != args_.get(o)) throw std::runtime_error(std::string("--") + o + " cannot change in a scene reset (restart the backend)");
-      for (const char* o : kConnection)
-        if (args_.has(o)) a.kv[o] = args_.get(o);
-        else a.kv.erase(o);
+      for (const char* o : kConnection) a.keep(args_, o);
       Scene scene = build_scene(a);
       auto log_file = open_truth_log(a);  // both throw before anything changed
       truth_log_ = std::move(log_file);
@@ -434,15 +441,15 @@ class SimProcess {
 
   void queue_agv(const ct::PoseChange& c) {
     if (c.dz != 0 || c.dpitch != 0 || c.droll != 0) log("W", "agv: ignoring dz/dpitch/droll (3-DoF robot)");
-    auto number = [&](const char* key, double fallback) { return args_.has(key) ? std::atof(args_.get(key).c_str()) : fallback; };
+    auto number = [&](const char* key, double fallback) { return args_.number(key, fallback); };
     motion::Speeds speeds{std::max(1e-3, number("agv-linear-mps", motion::kLinearMps)), std::max(1e-3, number("agv-angular-degps", motion::kAngularDegps)),
                           number("agv-settle-s", motion::kSettleS)};
     const double v = speeds.linear_mps, w = rad(speeds.angular_degps), settle = speeds.settle_s;
     const double latency = number("command-latency-s", 0);
-    const double accel = std::atof(args_.get("agv-accel-mps2", "0").c_str());
-    const double alpha = rad(std::atof(args_.get("agv-angular-accel-degps2", "0").c_str()));
-    const double drift = std::atof(args_.get("agv-drift-pct", "0").c_str()) / 100.0;
-    const double creep = rad(std::atof(args_.get("agv-heading-drift-deg-per-m", "0").c_str()));
+    const double accel = number("agv-accel-mps2", 0);
+    const double alpha = rad(number("agv-angular-accel-degps2", 0));
+    const double drift = number("agv-drift-pct", 0) / 100.0;
+    const double creep = rad(number("agv-heading-drift-deg-per-m", 0));
     auto scale = [&] { return drift > 0 ? 1.0 + std::clamp(odometry_noise_(rng_) * drift, -3 * drift, 3 * drift) : 1.0; };
     if (latency > 0) legs_.push_back(Leg{Vec3::Zero(), 0, 0, latency});  // the command reaching the wheels: nothing moves yet
     for (const auto& l : motion::plan(c.dx, c.dy, c.dyaw, speeds)) {  // the plan control models and gateway_ros2 streams
@@ -524,7 +531,7 @@ class SimProcess {
   }
 
   void publish_capture() {
-    const long outage = std::atol(args_.get("outage-after", "0").c_str());
+    const long outage = static_cast<long>(args_.number("outage-after", 0));
     if (outage > 0 && static_cast<long>(scene_captures_) >= outage) {
       if (!outage_logged_) log("W", "sensor outage injected: no captures after " + std::to_string(outage)), outage_logged_ = true;
       return;
@@ -597,10 +604,11 @@ class SimProcess {
 };
 
 const std::vector<sm::cli::Option>& options() {
+  using O = sm::cli::Option;
   static const std::vector<sm::cli::Option> o = {
-      {"redis-port", "PORT", "Redis port (default 6379)"},
+      O::Int("redis-port", "PORT", "Redis port", 1, 65535, 6379),
       {"redis-host", "HOST", "Redis host (default 127.0.0.1)"},
-      {"redis-db", "N", "Redis database"},
+      O::Int("redis-db", "N", "Redis database", 0, 15, 0),
       {"redis-password", "TEXT", "Redis AUTH password"},
       {"key-prefix", "TEXT", "prefix of the latest_* keys (the lab bridge uses agv_test:)"},
       {"satellite", "NAME", "target model (config/sim/satellites.json)"},
@@ -612,28 +620,28 @@ const std::vector<sm::cli::Option>& options() {
       {"condition", "C1|C2|C3", "initial condition"},
       {"start-pose", "X,Y,Z,YAW_DEG", "place the servicer here (world frame: x forward, y right, z down; the target at the origin) instead of the task's initial condition"},
       {"stress", "E1,E3N,...", "stress presets, or none"},
-      {"seed", "N", "random seed (noise, dropouts)"},
+      O::Int("seed", "N", "random seed (noise, dropouts)", 0, 4294967295.0, 42),
       {"camera", "airsim|vga|WxH", "camera size"},
-      {"fov", "DEG", "horizontal field of view"},
+      O::Number("fov", "DEG", "horizontal field of view", 1, 179, std::nullopt, "deg"),
       {"lidar-frame", "body|rep103", "the frame of latest_lidar_data: body (y right, z down) or rep103 (ROS: y left, z up; the lab bridge's LaserScan); default rep103 for agv, else body"},
       {"truth-fields", "full|contract", "latest_pose_truth: full (SpaceMind's extras: surface distance, contacts) or contract (the reference bridges' fields only)"},
-      {"mockup-diameter-m", "M", "scale the target to this diameter (a lab mock-up; the paper's are 1 m)"},
+      O::Number("mockup-diameter-m", "M", "scale the target to this diameter (a lab mock-up; the paper's are 1 m)", 0.05, 100, std::nullopt, "m"),
       {"dynamics", "kinematic|cw", "kinematic, or Clohessy-Wiltshire relative dynamics"},
-      {"lidar-noise", "M", "LiDAR range noise sigma"},
+      O::Number("lidar-noise", "M", "LiDAR range noise sigma", 0, 10, 0.01, "m"),
       {"capture-on-start", "", "publish a capture as soon as Redis is reachable"},
-      {"max-seconds", "S", "stop after S seconds (0: run until SIGINT/SIGTERM)"},
-      {"outage-after", "N", "fault injection: the sensors go silent after N captures (0: never)"},
-      {"render-threads", "N", "threads per capture (the frames do not depend on it)"},
-      {"publish-hz", "HZ", "periodic captures for threejs/agv"},
-      {"clock-offset-s", "S", "the backend's clock runs S s off this host's (every stamp it writes)"},
-      {"agv-linear-mps", "V", "agv: forward and lateral speed [0.3]"},
-      {"agv-angular-degps", "W", "agv: yaw rate [16]"},
-      {"agv-settle-s", "S", "agv: stop and settle after each leg [0.2]"},
-      {"command-latency-s", "S", "agv: from a command to the wheels moving [0]"},
-      {"agv-accel-mps2", "A", "agv: linear acceleration limit, m/s^2 (0: speed changes at once) [0]"},
-      {"agv-angular-accel-degps2", "A", "agv: yaw acceleration limit, deg/s^2 (0: at once) [0]"},
-      {"agv-drift-pct", "P", "agv: odometry error of each leg, percent (1 sigma; seeded by --seed) [0]"},
-      {"agv-heading-drift-deg-per-m", "D", "agv: yaw creep while driving, deg per metre [0]"},
+      O::Number("max-seconds", "S", "stop after S seconds (0: run until SIGINT/SIGTERM)", 0, 1e8, 0, "s"),
+      O::Int("outage-after", "N", "fault injection: the sensors go silent after N captures (0: never)", 0, 1e9, 0),
+      O::Int("render-threads", "N", "threads per capture (the frames do not depend on it; default: the cores, at most 4)", 1, 64),
+      O::Number("publish-hz", "HZ", "periodic captures for threejs/agv (default 2, agv 10)", 0.01, 1000, std::nullopt, "Hz"),
+      O::Number("clock-offset-s", "S", "the backend's clock runs S s off this host's (every stamp it writes)", -1e6, 1e6, 0, "s"),
+      O::Number("agv-linear-mps", "V", "agv: forward and lateral speed", 0.001, 10, sm::motion::kLinearMps, "m/s"),
+      O::Number("agv-angular-degps", "W", "agv: yaw rate", 0.001, 720, sm::motion::kAngularDegps, "deg/s"),
+      O::Number("agv-settle-s", "S", "agv: stop and settle after each leg", 0, 60, sm::motion::kSettleS, "s"),
+      O::Number("command-latency-s", "S", "agv: from a command to the wheels moving", 0, 60, 0, "s"),
+      O::Number("agv-accel-mps2", "A", "agv: linear acceleration limit (0: speed changes at once)", 0, 100, 0, "m/s^2"),
+      O::Number("agv-angular-accel-degps2", "A", "agv: yaw acceleration limit (0: at once)", 0, 10000, 0, "deg/s^2"),
+      O::Number("agv-drift-pct", "P", "agv: odometry error of each leg (1 sigma; seeded by --seed)", 0, 100, 0, "%"),
+      O::Number("agv-heading-drift-deg-per-m", "D", "agv: yaw creep while driving", -90, 90, 0, "deg/m"),
       {"truth-log", "FILE", "append every executed command and the pose it led to (JSONL), for audits"},
   };
   return o;
@@ -648,8 +656,7 @@ int main(int argc, char** argv) {
     return 64;
   }
   if (parsed.help) return std::fputs(sm::cli::usage("sm-sim", options()).c_str(), stdout), 0;
-  Args a;
-  for (const auto& [k, v] : parsed.options) a.kv[k] = v;
+  Args a(parsed);
   signal(SIGINT, on_signal);
   signal(SIGTERM, on_signal);
   signal(SIGPIPE, SIG_IGN);

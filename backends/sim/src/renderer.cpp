@@ -94,133 +94,159 @@ bool Renderer::occluded(const Vec3& o, const Vec3& d, float tfar) const {
   return r.tfar < 0;  // Embree sets tfar = -inf on occlusion
 }
 
-void Renderer::render(const Pose& servicer, double exposure_ev, Image8* rgb, Image8* seg) const {
-  const int W = camera_.width, H = camera_.height;
-  for (Image8* img : {rgb, seg}) {
-    if (!img) continue;
-    img->width = W;
-    img->height = H;
-    img->channels = 3;
-    img->pixels.assign(static_cast<std::size_t>(W) * H * 3, 0);
-  }
-  const Quat to_target = target_q_.conjugate();
-  const Vec3 cam_w = camera_position(servicer);
-  const Mat3 cam_R = (to_target * servicer.orientation).toRotationMatrix();  // camera axes in the target frame
-  const Vec3 cam_t = to_target * cam_w;
-  const Vec3 sun_t = to_target * light_.to_sun;
-  const double f = camera_.focal_px(), cx = W / 2.0, cy = H / 2.0;
-  const double gain = light_.exposure_gain * std::pow(2.0, exposure_ev);
-  // Display gamma through a table: linear sensor value in [0, 1] (clipped like a sensor) -> 8 bit.
-  static const std::vector<std::uint8_t> kGamma = [] {
-    std::vector<std::uint8_t> t(4097);
-    for (int i = 0; i <= 4096; ++i) t[i] = static_cast<std::uint8_t>(std::lround(std::pow(i / 4096.0, 1.0 / 2.2) * 255.0));
-    return t;
-  }();
+namespace {
 
-  // Only pixels inside the projection of the target's bounding sphere can see it.
-  int u0 = 0, u1 = W, v0 = 0, v1 = H;
-  const double R = model_.bounding_radius() * 1.01 + 1e-3;
-  const Vec3 c_cam = servicer.orientation.conjugate() * (Vec3::Zero() - cam_w);  // target centre, camera frame
+// Display gamma through a table: linear sensor value in [0, 1] (clipped like a sensor) -> 8 bit.
+const std::vector<std::uint8_t>& gamma_table() {
+  static const std::vector<std::uint8_t> t = [] {
+    std::vector<std::uint8_t> g(4097);
+    for (int i = 0; i <= 4096; ++i) g[i] = static_cast<std::uint8_t>(std::lround(std::pow(i / 4096.0, 1.0 / 2.2) * 255.0));
+    return g;
+  }();
+  return t;
+}
+
+// What every tile of one frame needs: the camera in the target frame, the sun, the gain, the
+// pixel window that can see the target, and the images written.
+struct Frame {
+  int W = 0, H = 0;
+  int u0 = 0, u1 = 0, v0 = 0, v1 = 0;  // pixels inside the projection of the target's bounding sphere
+  Eigen::Matrix3f R;                   // camera axes in the target frame
+  Eigen::Vector3f cam, sun;            // camera position and direction to the sun, target frame
+  float cx = 0, cy = 0, inv_f = 0;
+  double gain = 1;
+  Image8* rgb = nullptr;
+  Image8* seg = nullptr;
+};
+
+// Only pixels inside the projection of the target's bounding sphere can see it.
+void visible_window(const Vec3& c_cam, double R, double f, Frame& fr) {
+  fr.u0 = 0, fr.u1 = fr.W, fr.v0 = 0, fr.v1 = fr.H;
   if (c_cam.x() - R > 0.05) {
     double umin = 1e18, umax = -1e18, vmin = 1e18, vmax = -1e18;
     for (int k = 0; k < 8; ++k) {
       Vec3 p = c_cam + Vec3((k & 1) ? R : -R, (k & 2) ? R : -R, (k & 4) ? R : -R);
-      double u = cx + f * p.y() / p.x(), v = cy + f * p.z() / p.x();
+      double u = fr.cx + f * p.y() / p.x(), v = fr.cy + f * p.z() / p.x();
       umin = std::min(umin, u), umax = std::max(umax, u), vmin = std::min(vmin, v), vmax = std::max(vmax, v);
     }
-    u0 = std::clamp(static_cast<int>(std::floor(umin)), 0, W);
-    u1 = std::clamp(static_cast<int>(std::ceil(umax)) + 1, 0, W);
-    v0 = std::clamp(static_cast<int>(std::floor(vmin)), 0, H);
-    v1 = std::clamp(static_cast<int>(std::ceil(vmax)) + 1, 0, H);
+    fr.u0 = std::clamp(static_cast<int>(std::floor(umin)), 0, fr.W);
+    fr.u1 = std::clamp(static_cast<int>(std::ceil(umax)) + 1, 0, fr.W);
+    fr.v0 = std::clamp(static_cast<int>(std::floor(vmin)), 0, fr.H);
+    fr.v1 = std::clamp(static_cast<int>(std::ceil(vmax)) + 1, 0, fr.H);
   } else if (c_cam.x() + R < 0) {
-    u1 = u0, v1 = v0;  // target entirely behind the camera
+    fr.u1 = fr.u0, fr.v1 = fr.v0;  // target entirely behind the camera
   }
-  // 4x4 pixel tiles as 16-ray packets (coherent primary rays), then one shadow packet per tile.
+}
+
+// One 4x4 tile at (tu, tv): a 16-ray packet of primary rays (coherent), one shadow packet for the
+// lit hits, then the pixels.
+void trace_tile(RTCScene scene, RTCIntersectContext& ctx, const SatelliteModel& model, const Lighting& light, const Frame& fr, int tu, int tv) {
   const float inf = std::numeric_limits<float>::infinity();
-  const Eigen::Matrix3f Rf = cam_R.cast<float>();
-  const float cxf = static_cast<float>(cx), cyf = static_cast<float>(cy), inv_f = static_cast<float>(1.0 / f);
-  const Eigen::Vector3f sun_f = sun_t.cast<float>(), cam_f = cam_t.cast<float>();
-  // One band: every `stride`-th row of tiles from `first`. Bands write disjoint rows; Embree
+  alignas(64) RTCRayHit16 rh;
+  alignas(64) int valid[16];
+  Eigen::Vector3f dirs[16];
+  for (int k = 0; k < 16; ++k) {
+    const int u = tu + (k & 3), v = tv + (k >> 2);
+    valid[k] = (u < fr.u1 && v < fr.v1) ? -1 : 0;
+    dirs[k] = (fr.R * Eigen::Vector3f(1.0f, (u + 0.5f - fr.cx) * fr.inv_f, (v + 0.5f - fr.cy) * fr.inv_f)).normalized();
+    rh.ray.org_x[k] = fr.cam.x();
+    rh.ray.org_y[k] = fr.cam.y();
+    rh.ray.org_z[k] = fr.cam.z();
+    rh.ray.dir_x[k] = dirs[k].x();
+    rh.ray.dir_y[k] = dirs[k].y();
+    rh.ray.dir_z[k] = dirs[k].z();
+    rh.ray.tnear[k] = 0.0f;
+    rh.ray.tfar[k] = inf;
+    rh.ray.mask[k] = 0xffffffffu;
+    rh.ray.flags[k] = 0;
+    rh.ray.time[k] = 0.0f;
+    rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+  }
+  rtcIntersect16(valid, scene, &ctx, &rh);
+  alignas(64) RTCRay16 sh;
+  alignas(64) int shadow_valid[16];
+  float ndl[16];
+  for (int k = 0; k < 16; ++k) {
+    shadow_valid[k] = 0;
+    ndl[k] = 0;
+    if (!valid[k] || rh.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) continue;
+    Eigen::Vector3f n(rh.hit.Ng_x[k], rh.hit.Ng_y[k], rh.hit.Ng_z[k]);
+    n.normalize();
+    if (n.dot(dirs[k]) > 0) n = -n;  // two-sided
+    ndl[k] = n.dot(fr.sun);
+    if (!fr.rgb || ndl[k] <= 0) continue;
+    const Eigen::Vector3f p = fr.cam + dirs[k] * rh.ray.tfar[k] + n * 1e-4f;
+    shadow_valid[k] = -1;
+    sh.org_x[k] = p.x();
+    sh.org_y[k] = p.y();
+    sh.org_z[k] = p.z();
+    sh.dir_x[k] = fr.sun.x();
+    sh.dir_y[k] = fr.sun.y();
+    sh.dir_z[k] = fr.sun.z();
+    sh.tnear[k] = 0.0f;
+    sh.tfar[k] = 1e3f;
+    sh.mask[k] = 0xffffffffu;
+    sh.flags[k] = 0;
+    sh.time[k] = 0.0f;
+  }
+  if (fr.rgb) {
+    RTCIntersectContext sctx;
+    rtcInitIntersectContext(&sctx);
+    rtcOccluded16(shadow_valid, scene, &sctx, &sh);
+  }
+  const auto& gamma = gamma_table();
+  for (int k = 0; k < 16; ++k) {
+    if (!valid[k] || rh.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) continue;
+    const int u = tu + (k & 3), v = tv + (k >> 2);
+    const std::size_t px = (static_cast<std::size_t>(v) * fr.W + u) * 3;
+    const Part& part = model.parts[rh.hit.geomID[k]];
+    if (fr.seg) {
+      const auto& c = model.classes[part.part_class].seg;
+      fr.seg->pixels[px] = c[0], fr.seg->pixels[px + 1] = c[1], fr.seg->pixels[px + 2] = c[2];
+    }
+    if (!fr.rgb) continue;
+    double lit = light.ambient;
+    if (shadow_valid[k] && sh.tfar[k] >= 0) lit += light.sun * ndl[k];  // tfar = -inf when occluded
+    for (int c = 0; c < 3; ++c) {
+      const double linear = std::clamp(fr.gain * part.albedo[c] * lit, 0.0, 1.0);
+      fr.rgb->pixels[px + c] = gamma[static_cast<std::size_t>(linear * 4096.0 + 0.5)];
+    }
+  }
+}
+
+}  // namespace
+
+void Renderer::render(const Pose& servicer, double exposure_ev, Image8* rgb, Image8* seg) const {
+  Frame fr;
+  fr.W = camera_.width, fr.H = camera_.height;
+  for (Image8* img : {rgb, seg}) {
+    if (!img) continue;
+    img->width = fr.W;
+    img->height = fr.H;
+    img->channels = 3;
+    img->pixels.assign(static_cast<std::size_t>(fr.W) * fr.H * 3, 0);
+  }
+  fr.rgb = rgb, fr.seg = seg;
+  const Quat to_target = target_q_.conjugate();
+  const Vec3 cam_w = camera_position(servicer);
+  fr.R = (to_target * servicer.orientation).toRotationMatrix().cast<float>();
+  fr.cam = (to_target * cam_w).cast<float>();
+  fr.sun = (to_target * light_.to_sun).cast<float>();
+  const double f = camera_.focal_px();
+  fr.cx = static_cast<float>(fr.W / 2.0), fr.cy = static_cast<float>(fr.H / 2.0), fr.inv_f = static_cast<float>(1.0 / f);
+  fr.gain = light_.exposure_gain * std::pow(2.0, exposure_ev);
+  const Vec3 c_cam = servicer.orientation.conjugate() * (Vec3::Zero() - cam_w);  // target centre, camera frame
+  visible_window(c_cam, model_.bounding_radius() * 1.01 + 1e-3, f, fr);
+  // One band: every `stride`-th row of 4x4 tiles from `first`. Bands write disjoint rows; Embree
   // queries on a committed scene are thread-safe.
   auto band = [&](int first, int stride) {
     RTCIntersectContext ctx;  // per thread: Embree may write to it during traversal
     rtcInitIntersectContext(&ctx);
     ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-    for (int tv = v0 + 4 * first; tv < v1; tv += 4 * stride) {
-      for (int tu = u0; tu < u1; tu += 4) {
-        alignas(64) RTCRayHit16 rh;
-        alignas(64) int valid[16];
-        Eigen::Vector3f dirs[16];
-        for (int k = 0; k < 16; ++k) {
-          const int u = tu + (k & 3), v = tv + (k >> 2);
-          valid[k] = (u < u1 && v < v1) ? -1 : 0;
-          dirs[k] = (Rf * Eigen::Vector3f(1.0f, (u + 0.5f - cxf) * inv_f, (v + 0.5f - cyf) * inv_f)).normalized();
-          rh.ray.org_x[k] = static_cast<float>(cam_t.x());
-          rh.ray.org_y[k] = static_cast<float>(cam_t.y());
-          rh.ray.org_z[k] = static_cast<float>(cam_t.z());
-          rh.ray.dir_x[k] = static_cast<float>(dirs[k].x());
-          rh.ray.dir_y[k] = static_cast<float>(dirs[k].y());
-          rh.ray.dir_z[k] = static_cast<float>(dirs[k].z());
-          rh.ray.tnear[k] = 0.0f;
-          rh.ray.tfar[k] = inf;
-          rh.ray.mask[k] = 0xffffffffu;
-          rh.ray.flags[k] = 0;
-          rh.ray.time[k] = 0.0f;
-          rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
-        }
-        rtcIntersect16(valid, rt_->scene, &ctx, &rh);
-        alignas(64) RTCRay16 sh;
-        alignas(64) int shadow_valid[16];
-        float ndl[16];
-        for (int k = 0; k < 16; ++k) {
-          shadow_valid[k] = 0;
-          ndl[k] = 0;
-          if (!valid[k] || rh.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) continue;
-          Eigen::Vector3f n(rh.hit.Ng_x[k], rh.hit.Ng_y[k], rh.hit.Ng_z[k]);
-          n.normalize();
-          if (n.dot(dirs[k]) > 0) n = -n;  // two-sided
-          ndl[k] = n.dot(sun_f);
-          if (!rgb || ndl[k] <= 0) continue;
-          const Eigen::Vector3f p = cam_f + dirs[k] * rh.ray.tfar[k] + n * 1e-4f;
-          shadow_valid[k] = -1;
-          sh.org_x[k] = static_cast<float>(p.x());
-          sh.org_y[k] = static_cast<float>(p.y());
-          sh.org_z[k] = static_cast<float>(p.z());
-          sh.dir_x[k] = static_cast<float>(sun_t.x());
-          sh.dir_y[k] = static_cast<float>(sun_t.y());
-          sh.dir_z[k] = static_cast<float>(sun_t.z());
-          sh.tnear[k] = 0.0f;
-          sh.tfar[k] = 1e3f;
-          sh.mask[k] = 0xffffffffu;
-          sh.flags[k] = 0;
-          sh.time[k] = 0.0f;
-        }
-        if (rgb) {
-          RTCIntersectContext sctx;
-          rtcInitIntersectContext(&sctx);
-          rtcOccluded16(shadow_valid, rt_->scene, &sctx, &sh);
-        }
-        for (int k = 0; k < 16; ++k) {
-          if (!valid[k] || rh.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) continue;
-          const int u = tu + (k & 3), v = tv + (k >> 2);
-          const std::size_t px = (static_cast<std::size_t>(v) * W + u) * 3;
-          const Part& part = model_.parts[rh.hit.geomID[k]];
-          if (seg) {
-            const auto& c = model_.classes[part.part_class].seg;
-            seg->pixels[px] = c[0], seg->pixels[px + 1] = c[1], seg->pixels[px + 2] = c[2];
-          }
-          if (!rgb) continue;
-          double lit = light_.ambient;
-          if (shadow_valid[k] && sh.tfar[k] >= 0) lit += light_.sun * ndl[k];  // tfar = -inf when occluded
-          for (int c = 0; c < 3; ++c) {
-            const double linear = std::clamp(gain * part.albedo[c] * lit, 0.0, 1.0);
-            rgb->pixels[px + c] = kGamma[static_cast<std::size_t>(linear * 4096.0 + 0.5)];
-          }
-        }
-      }
-    }
+    for (int tv = fr.v0 + 4 * first; tv < fr.v1; tv += 4 * stride)
+      for (int tu = fr.u0; tu < fr.u1; tu += 4) trace_tile(rt_->scene, ctx, model_, light_, fr, tu, tv);
   };
-  const int tile_rows = (v1 - v0 + 3) / 4, n = std::min(threads_, std::max(1, tile_rows / 8));
+  const int tile_rows = (fr.v1 - fr.v0 + 3) / 4, n = std::min(threads_, std::max(1, tile_rows / 8));
   std::vector<std::thread> helpers;
   for (int t = 1; t < n; ++t) helpers.emplace_back(band, t, n);
   band(0, n);

@@ -7,8 +7,11 @@
 #include <chrono>
 #include <condition_variable>
 #include <csignal>
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <fstream>
 #include <iostream>
 #include <mutex>
@@ -33,24 +36,25 @@ struct Faults {
 };
 
 const std::vector<sm::cli::Option>& options() {
+  using O = sm::cli::Option;
   static const std::vector<sm::cli::Option> o = {
-      {"port", "P", "listen port (0: any free port; printed) [8765]"},
-      {"bind", "ADDR", "loopback address [127.0.0.1]"},
-      {"port-file", "F", "write the bound port to F"},
-      {"hfov-deg", "D", "camera horizontal field of view [50]"},
-      {"max-translation-m", "M", "step limit it keeps to [3]"},
-      {"max-rotation-deg", "D", "step limit it keeps to [30]"},
-      {"malformed-rate", "R", "fault rate in [0,1]: broken JSON (tool arguments or JSON replies)"},
-      {"content-tool-call-rate", "R", "fault rate: tool call written into the content as <tool_call>{...}</tool_call>"},
-      {"wrong-tool-rate", "R", "fault rate: a tool that was not offered"},
-      {"timeout-rate", "R", "fault rate: answer only after --timeout-s"},
-      {"timeout-s", "S", "the slow answer's delay [60]"},
-      {"rate-limit-rate", "R", "fault rate: HTTP 429 with Retry-After: 1"},
-      {"server-error-rate", "R", "fault rate: HTTP 503"},
-      {"seed", "N", "fault draws per request from this seed [1]"},
-      {"latency-s", "S", "a served model's time per call: each answer takes at least S seconds [0]"},
-      {"concurrency", "N", "calls served at once, like a server's batch; the rest wait their turn (0: no limit) [0]"},
-      {"faults", "SPEC", "the same in one word: none | server_error=1,rate_limit=0.2,seed=3,..."},
+      O::Int("port", "P", "listen port (0: any free port; printed)", 0, 65535, 8765),
+      O::Text("bind", "ADDR", "loopback address [127.0.0.1]"),
+      O::Text("port-file", "F", "write the bound port to F"),
+      O::Number("hfov-deg", "D", "camera horizontal field of view", 1, 179, 50, "deg"),
+      O::Number("max-translation-m", "M", "step limit it keeps to", 0.01, 1000, 3, "m"),
+      O::Number("max-rotation-deg", "D", "step limit it keeps to", 0.1, 360, 30, "deg"),
+      O::Number("malformed-rate", "R", "fault rate: broken JSON (tool arguments or JSON replies)", 0, 1, 0),
+      O::Number("content-tool-call-rate", "R", "fault rate: tool call written into the content as <tool_call>{...}</tool_call>", 0, 1, 0),
+      O::Number("wrong-tool-rate", "R", "fault rate: a tool that was not offered", 0, 1, 0),
+      O::Number("timeout-rate", "R", "fault rate: answer only after --timeout-s", 0, 1, 0),
+      O::Number("timeout-s", "S", "the slow answer's delay", 0, 3600, 60, "s"),
+      O::Number("rate-limit-rate", "R", "fault rate: HTTP 429 with Retry-After: 1", 0, 1, 0),
+      O::Number("server-error-rate", "R", "fault rate: HTTP 503", 0, 1, 0),
+      O::Int("seed", "N", "fault draws per request from this seed", 0, 9.0e15, 1),
+      O::Number("latency-s", "S", "a served model's time per call: each answer takes at least S seconds", 0, 600, 0, "s"),
+      O::Int("concurrency", "N", "calls served at once, like a server's batch; the rest wait their turn (0: no limit)", 0, 4096, 0),
+      O::Text("faults", "SPEC", "the same in one word: none | server_error=1,rate_limit=0.2,seed=3,..."),
   };
   return o;
 }
@@ -60,164 +64,179 @@ void usage(FILE* to = stderr) {
                sm::cli::usage("sm-vlm-standin", options()).c_str());
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  sm::codec::keep_large_buffers_in_heap();  // a decoded frame per call: no fresh page faults each time
+// What the command line asks for.
+struct Config {
   std::string bind = "127.0.0.1", port_file;
+  int port = 8765;
   double latency_s = 0;
   int concurrency = 0;
-  int port = 8765;
-  Faults f;
-  sm::standin::PilotOptions opt;
+  Faults faults;
+  sm::standin::PilotOptions pilot;
+};
+
+// --faults: one word for deployments, none | name=value,... (malformed, content_tool_call,
+// wrong_tool, timeout, timeout_s, rate_limit, server_error, seed). Throws naming the bad entry.
+void read_fault_spec(const std::string& spec, Faults& f) {
+  if (spec == "none" || spec.empty()) return;
+  static const std::vector<std::string> keys = {"malformed", "content_tool_call", "wrong_tool", "timeout", "timeout_s", "rate_limit", "server_error", "seed"};
+  std::stringstream ss(spec);
+  for (std::string kv; std::getline(ss, kv, ',');) {
+    auto eq = kv.find('=');
+    if (eq == std::string::npos) throw std::invalid_argument("'" + kv + "' is not name=value");
+    const std::string k = kv.substr(0, eq);
+    const double v = sm::cli::number_or(kv.substr(eq + 1), std::nan(""));
+    if (!std::isfinite(v) || v < 0) throw std::invalid_argument("'" + kv + "' needs a number >= 0");
+    if (k != "timeout_s" && k != "seed" && v > 1) throw std::invalid_argument("'" + kv + "': a rate is in [0,1]");
+    if (k == "malformed") f.malformed = v;
+    else if (k == "content_tool_call") f.content_tool_call = v;
+    else if (k == "wrong_tool") f.wrong_tool = v;
+    else if (k == "timeout") f.timeout = v;
+    else if (k == "timeout_s") f.timeout_s = v;
+    else if (k == "rate_limit") f.rate_limit = v;
+    else if (k == "server_error") f.server_error = v;
+    else if (k == "seed") f.seed = static_cast<unsigned long long>(v);
+    else {
+      const std::string near = sm::cli::closest(k, keys);
+      throw std::invalid_argument("unknown fault '" + k + "'" + (near.empty() ? "" : " (did you mean " + near + "?)"));
+    }
+  }
+}
+
+// The options (typed: ranges checked when parsed, defaults the declared ones); exits 0 on --help
+// and 64 on a bad option, 2 on a bind address off loopback.
+Config read_config(int argc, char** argv) {
   const auto parsed = sm::cli::parse(argc, argv, 1, options());
-  if (!parsed.error.empty()) {
-    std::fprintf(stderr, "sm-vlm-standin: %s\n", parsed.error.c_str());
-    usage();
-    return 64;
-  }
-  if (parsed.help) return usage(stdout), 0;
-  std::string a;  // the option being read, for the error message
+  if (parsed.help) usage(stdout), std::exit(0);
+  if (!parsed.error.empty()) std::fprintf(stderr, "sm-vlm-standin: %s\n", parsed.error.c_str()), usage(), std::exit(64);
+  Config c;
+  Faults& f = c.faults;
+  c.port = static_cast<int>(parsed.integer("port", c.port));
+  c.bind = parsed.get("bind", c.bind);
+  c.port_file = parsed.get("port-file", "");
+  c.pilot.hfov_deg = parsed.number("hfov-deg", c.pilot.hfov_deg);
+  c.pilot.max_translation_m = parsed.number("max-translation-m", c.pilot.max_translation_m);
+  c.pilot.max_rotation_deg = parsed.number("max-rotation-deg", c.pilot.max_rotation_deg);
+  f.malformed = parsed.number("malformed-rate", f.malformed);
+  f.content_tool_call = parsed.number("content-tool-call-rate", f.content_tool_call);
+  f.wrong_tool = parsed.number("wrong-tool-rate", f.wrong_tool);
+  f.timeout = parsed.number("timeout-rate", f.timeout);
+  f.timeout_s = parsed.number("timeout-s", f.timeout_s);
+  f.rate_limit = parsed.number("rate-limit-rate", f.rate_limit);
+  f.server_error = parsed.number("server-error-rate", f.server_error);
+  f.seed = static_cast<unsigned long long>(parsed.integer("seed", static_cast<std::int64_t>(f.seed)));
+  c.latency_s = parsed.number("latency-s", 0);
+  c.concurrency = static_cast<int>(parsed.integer("concurrency", 0));
   try {
-    auto num = [&](const char* name, double fallback) {
-      a = std::string("--") + name;
-      return parsed.has(name) ? std::stod(parsed.get(name)) : fallback;
-    };
-    auto rate = [&](const char* name, double& dst) {
-      dst = num(name, dst);
-      if (!(dst >= 0 && dst <= 1)) throw std::invalid_argument("a rate is in [0,1]");
-    };
-    port = static_cast<int>(num("port", port));
-    bind = parsed.get("bind", bind);
-    port_file = parsed.get("port-file", "");
-    opt.hfov_deg = num("hfov-deg", opt.hfov_deg);
-    opt.max_translation_m = num("max-translation-m", opt.max_translation_m);
-    opt.max_rotation_deg = num("max-rotation-deg", opt.max_rotation_deg);
-    rate("malformed-rate", f.malformed);
-    rate("content-tool-call-rate", f.content_tool_call);
-    rate("wrong-tool-rate", f.wrong_tool);
-    rate("timeout-rate", f.timeout);
-    f.timeout_s = num("timeout-s", f.timeout_s);
-    latency_s = num("latency-s", 0);
-    concurrency = static_cast<int>(num("concurrency", 0));
-    if (latency_s < 0 || latency_s > 600 || concurrency < 0 || concurrency > 4096) {
-      std::fprintf(stderr, "sm-vlm-standin: --latency-s must be 0-600 and --concurrency 0-4096\n");
-      return 64;
-    }
-    rate("rate-limit-rate", f.rate_limit);
-    rate("server-error-rate", f.server_error);
-    f.seed = static_cast<unsigned long long>(num("seed", static_cast<double>(f.seed)));
-    // one word for deployments: none | name=rate,... (malformed, content_tool_call, wrong_tool,
-    // timeout, timeout_s, rate_limit, server_error, seed)
-    a = "--faults";
-    const std::string spec = parsed.get("faults", "none");
-    if (spec != "none" && !spec.empty()) {
-      static const std::vector<std::string> keys = {"malformed", "content_tool_call", "wrong_tool", "timeout",
-                                                    "timeout_s", "rate_limit", "server_error", "seed"};
-      std::stringstream ss(spec);
-      for (std::string kv; std::getline(ss, kv, ',');) {
-        auto eq = kv.find('=');
-        if (eq == std::string::npos) throw std::invalid_argument("'" + kv + "' is not name=value");
-        const std::string k = kv.substr(0, eq);
-        const double v = std::stod(kv.substr(eq + 1));
-        if (k == "malformed") f.malformed = v;
-        else if (k == "content_tool_call") f.content_tool_call = v;
-        else if (k == "wrong_tool") f.wrong_tool = v;
-        else if (k == "timeout") f.timeout = v;
-        else if (k == "timeout_s") f.timeout_s = v;
-        else if (k == "rate_limit") f.rate_limit = v;
-        else if (k == "server_error") f.server_error = v;
-        else if (k == "seed") f.seed = static_cast<unsigned long long>(v);
-        else {
-          const std::string near = sm::cli::closest(k, keys);
-          throw std::invalid_argument("unknown fault '" + k + "'" + (near.empty() ? "" : " (did you mean " + near + "?)"));
-        }
-      }
-    }
+    read_fault_spec(parsed.get("faults", "none"), f);
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "sm-vlm-standin: bad value for %s: %s\n", a.c_str(), e.what());
+    std::fprintf(stderr, "sm-vlm-standin: bad value for --faults: %s\n", e.what());
     usage();
-    return 64;
+    std::exit(64);
   }
-  if (bind.rfind("127.", 0) != 0 && bind != "localhost") {
-    std::fprintf(stderr, "sm-vlm-standin: refusing to bind %s: loopback only\n", bind.c_str());
-    return 2;
+  if (c.bind.rfind("127.", 0) != 0 && c.bind != "localhost") {
+    std::fprintf(stderr, "sm-vlm-standin: refusing to bind %s: loopback only\n", c.bind.c_str());
+    std::exit(2);
   }
+  return c;
+}
 
-  std::mt19937_64 rng(f.seed);
-  std::mutex rng_mu;
-  auto draw = [&](double r) {
-    if (r <= 0) return false;
-    std::lock_guard<std::mutex> lock(rng_mu);
-    return std::uniform_real_distribution<double>(0, 1)(rng) < r;
-  };
-  std::atomic<unsigned long long> served{0};
-  // a served model's batch: at most `concurrency` calls in service, each for at least latency_s
-  std::mutex slots_mu;
-  std::condition_variable slots_cv;
-  int in_service = 0;
+void say(const char* fmt, unsigned long long n, const std::string& what) {
+  std::printf(fmt, n, what.c_str());
+  std::fflush(stdout);
+}
 
-  httplib::Server server;
-  g_server = &server;
-  server.new_task_queue = [] { return new httplib::ThreadPool(64); };  // callers beyond the batch wait in a queue, not at accept
-  server.set_payload_max_length(64 << 20);
-  server.Get("/v1/models", [](const httplib::Request&, httplib::Response& res) {
-    nlohmann::json j = {{"object", "list"},
-                        {"data", {{{"id", "spacemind-standin-pilot"}, {"object", "model"}, {"owned_by", "spacemind-standin (rule-based stand-in, not a VLM)"}}}}};
-    res.set_content(j.dump(), "application/json");
-  });
-  server.Post("/v1/chat/completions", [&](const httplib::Request& req, httplib::Response& res) {
-    const unsigned long long n = ++served;
-    struct Slot {
-      std::mutex& mu;
-      std::condition_variable& cv;
-      int& used;
-      bool held = false;
-      ~Slot() {
-        if (!held) return;
-        { std::lock_guard<std::mutex> l(mu); --used; }
-        cv.notify_one();
-      }
-    } slot{slots_mu, slots_cv, in_service};
-    const auto service_until = [&] {
-      if (concurrency > 0) {
-        std::unique_lock<std::mutex> l(slots_mu);
-        slots_cv.wait(l, [&] { return in_service < concurrency || g_stop; });
-        ++in_service;
-        slot.held = true;
-      }
-      return std::chrono::steady_clock::now() +
-             std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(latency_s));
-    }();
+// The chat endpoint: the pilot's answer, with the configured faults drawn from the seed, served
+// like a model behind a batch (at most --concurrency calls at once, each at least --latency-s).
+class Service {
+ public:
+  explicit Service(const Config& c) : c_(c), rng_(c.faults.seed) {}
+
+  void chat(const httplib::Request& req, httplib::Response& res) {
+    const unsigned long long n = ++served_;
+    Slot slot{*this};
+    const auto service_until = slot.take();
     nlohmann::json body = nlohmann::json::parse(req.body, nullptr, false);
     if (body.is_discarded() || !body.is_object() || !body.contains("messages")) {
       res.status = 400;
       res.set_content(R"j({"error":{"message":"the body must be a JSON object with messages","type":"invalid_request_error"}})j", "application/json");
       return;
     }
+    if (http_fault(n, res)) return;
+    sm::standin::CallType type;
+    nlohmann::json msg = sm::standin::answer(body, c_.pilot, &type);
+    const std::string fault = reply_faults(msg);
+    const nlohmann::json reply = completion(n, body, msg, req.body.size());
+    // the modelled service time (a served model's, not synchronisation); the slot is freed after it
+    while (!g_stop && std::chrono::steady_clock::now() < service_until)
+      std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(service_until - std::chrono::steady_clock::now(),
+                                                                                std::chrono::milliseconds(50)));
+    res.set_content(reply.dump(), "application/json");
+    const std::string what = msg.contains("tool_calls") ? msg["tool_calls"][0]["function"]["name"].get<std::string>() : "text";
+    std::printf("[standin] #%llu call=%s answer=%s%s%s\n", n, sm::standin::to_string(type), what.c_str(), fault.empty() ? "" : " fault=", fault.c_str());
+    std::fflush(stdout);
+  }
+
+ private:
+  // A place in the batch, held for the call's service time (none when the concurrency is unlimited).
+  struct Slot {
+    Service& s;
+    bool held = false;
+    std::chrono::steady_clock::time_point take() {
+      if (s.c_.concurrency > 0) {
+        std::unique_lock<std::mutex> l(s.slots_mu_);
+        s.slots_cv_.wait(l, [&] { return s.in_service_ < s.c_.concurrency || g_stop; });
+        ++s.in_service_;
+        held = true;
+      }
+      return std::chrono::steady_clock::now() +
+             std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(s.c_.latency_s));
+    }
+    ~Slot() {
+      if (!held) return;
+      {
+        std::lock_guard<std::mutex> l(s.slots_mu_);
+        --s.in_service_;
+      }
+      s.slots_cv_.notify_one();
+    }
+  };
+
+  bool draw(double r) {
+    if (r <= 0) return false;
+    std::lock_guard<std::mutex> lock(rng_mu_);
+    return std::uniform_real_distribution<double>(0, 1)(rng_) < r;
+  }
+
+  // 429, 503 (answered here: true) or a slow answer (then the call goes on).
+  bool http_fault(unsigned long long n, httplib::Response& res) {
+    const Faults& f = c_.faults;
     if (draw(f.rate_limit)) {
       res.status = 429;
       res.set_header("Retry-After", "1");
       res.set_content(R"j({"error":{"message":"rate limit (stand-in fault)","type":"rate_limit"}})j", "application/json");
-      std::printf("[standin] #%llu fault=429\n", n);
-      std::fflush(stdout);
-      return;
+      say("[standin] #%llu fault=%s\n", n, "429");
+      return true;
     }
     if (draw(f.server_error)) {
       res.status = 503;
       res.set_content(R"j({"error":{"message":"unavailable (stand-in fault)"}})j", "application/json");
-      std::printf("[standin] #%llu fault=503\n", n);
-      std::fflush(stdout);
-      return;
+      say("[standin] #%llu fault=%s\n", n, "503");
+      return true;
     }
     if (draw(f.timeout)) {
-      std::printf("[standin] #%llu fault=timeout (%.1f s)\n", n, f.timeout_s);
-      std::fflush(stdout);
+      char secs[32];
+      std::snprintf(secs, sizeof secs, "%.1f", f.timeout_s);
+      say("[standin] #%llu fault=timeout (%s s)\n", n, secs);
       auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(f.timeout_s);
       while (!g_stop && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
-    sm::standin::CallType type;
-    nlohmann::json msg = sm::standin::answer(body, opt, &type);
+    return false;
+  }
+
+  // The faults in the answer itself (a tool not offered, broken JSON, the call in the content);
+  // returns their names.
+  std::string reply_faults(nlohmann::json& msg) {
+    const Faults& f = c_.faults;
     std::string fault;
     const bool has_call = msg.contains("tool_calls");
     if (has_call && draw(f.wrong_tool)) {
@@ -237,38 +256,59 @@ int main(int argc, char** argv) {
       msg.erase("tool_calls");
       fault += fault.empty() ? "content_tool_call" : "+content_tool_call";
     }
-    const std::size_t prompt_chars = req.body.size();
-    nlohmann::json reply = {{"id", "standin-" + std::to_string(n)},
-                            {"object", "chat.completion"},
-                            {"created", static_cast<long long>(std::time(nullptr))},
-                            {"model", body.value("model", "spacemind-standin-pilot")},
-                            {"system_fingerprint", "spacemind-standin"},
-                            {"choices", {{{"index", 0}, {"message", msg}, {"finish_reason", msg.contains("tool_calls") ? "tool_calls" : "stop"}}}},
-                            {"usage", {{"prompt_tokens", prompt_chars / 4}, {"completion_tokens", msg.dump().size() / 4}, {"total_tokens", prompt_chars / 4 + msg.dump().size() / 4}}}};
-    // the modelled service time (a served model's, not synchronisation); the slot is freed after it
-    while (!g_stop && std::chrono::steady_clock::now() < service_until)
-      std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(service_until - std::chrono::steady_clock::now(),
-                                                                                std::chrono::milliseconds(50)));
-    res.set_content(reply.dump(), "application/json");
-    std::string what = msg.contains("tool_calls") ? msg["tool_calls"][0]["function"]["name"].get<std::string>() : "text";
-    std::printf("[standin] #%llu call=%s answer=%s%s%s\n", n, sm::standin::to_string(type), what.c_str(), fault.empty() ? "" : " fault=", fault.c_str());
-    std::fflush(stdout);
-  });
+    return fault;
+  }
 
+  static nlohmann::json completion(unsigned long long n, const nlohmann::json& body, const nlohmann::json& msg, std::size_t prompt_chars) {
+    return {{"id", "standin-" + std::to_string(n)},
+            {"object", "chat.completion"},
+            {"created", static_cast<long long>(std::time(nullptr))},
+            {"model", body.value("model", "spacemind-standin-pilot")},
+            {"system_fingerprint", "spacemind-standin"},
+            {"choices", {{{"index", 0}, {"message", msg}, {"finish_reason", msg.contains("tool_calls") ? "tool_calls" : "stop"}}}},
+            {"usage", {{"prompt_tokens", prompt_chars / 4}, {"completion_tokens", msg.dump().size() / 4}, {"total_tokens", prompt_chars / 4 + msg.dump().size() / 4}}}};
+  }
+
+  const Config& c_;
+  std::mt19937_64 rng_;
+  std::mutex rng_mu_;
+  std::atomic<unsigned long long> served_{0};
+  std::mutex slots_mu_;
+  std::condition_variable slots_cv_;
+  int in_service_ = 0;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  sm::codec::keep_large_buffers_in_heap();  // a decoded frame per call: no fresh page faults each time
+  const Config c = read_config(argc, argv);
+  Service service(c);
+  httplib::Server server;
+  g_server = &server;
+  server.new_task_queue = [] { return new httplib::ThreadPool(64); };  // callers beyond the batch wait in a queue, not at accept
+  server.set_payload_max_length(64 << 20);
+  server.Get("/v1/models", [](const httplib::Request&, httplib::Response& res) {
+    nlohmann::json j = {{"object", "list"},
+                        {"data", {{{"id", "spacemind-standin-pilot"}, {"object", "model"}, {"owned_by", "spacemind-standin (rule-based stand-in, not a VLM)"}}}}};
+    res.set_content(j.dump(), "application/json");
+  });
+  server.Post("/v1/chat/completions", [&](const httplib::Request& req, httplib::Response& res) { service.chat(req, res); });
   std::signal(SIGINT, [](int) { g_stop = true; if (g_server) g_server->stop(); });
   std::signal(SIGTERM, [](int) { g_stop = true; if (g_server) g_server->stop(); });
-  if (port == 0) port = server.bind_to_any_port(bind);
-  else if (!server.bind_to_port(bind, port)) port = -1;
+  int port = c.port;
+  if (port == 0) port = server.bind_to_any_port(c.bind);
+  else if (!server.bind_to_port(c.bind, port)) port = -1;
   if (port <= 0) {
-    std::fprintf(stderr, "sm-vlm-standin: cannot listen on %s\n", bind.c_str());
+    std::fprintf(stderr, "sm-vlm-standin: cannot listen on %s\n", c.bind.c_str());
     return 1;
   }
-  if (!port_file.empty()) {
-    std::string tmp = port_file + ".tmp";
+  if (!c.port_file.empty()) {
+    std::string tmp = c.port_file + ".tmp";
     { std::ofstream(tmp) << port << "\n"; }
-    std::rename(tmp.c_str(), port_file.c_str());
+    std::rename(tmp.c_str(), c.port_file.c_str());
   }
-  std::printf("sm-vlm-standin: stand-in pilot (not a VLM) listening on http://%s:%d/v1\n", bind.c_str(), port);
+  std::printf("sm-vlm-standin: stand-in pilot (not a VLM) listening on http://%s:%d/v1\n", c.bind.c_str(), port);
   std::fflush(stdout);
   server.listen_after_bind();
   return 0;

@@ -196,24 +196,20 @@ std::vector<std::string> shipped_names() {
 }
 
 namespace {
-std::optional<Campaign> load_file(const std::string& path, const Known& known, std::string* error);
-}  // namespace
 
-// A node of the wrong shape where the loader expects another (a list as a map key, a scalar where a
-// map is indexed) makes yaml-cpp throw: that is a malformed file, said as such, never an exception
-// out of load.
-std::optional<Campaign> load(const std::string& path, const Known& known, std::string* error) {
-  try {
-    return load_file(path, known, error);
-  } catch (const YAML::Exception& e) {
-    if (error) *error = path + (e.mark.line >= 0 ? ":" + std::to_string(e.mark.line + 1) : std::string()) +
-                        ": malformed campaign file: " + e.msg + "\n";
-    return std::nullopt;
-  }
-}
+struct Override {
+  std::map<std::string, std::string> match, args;
+};
+struct Group {
+  std::string name;
+  std::map<std::string, std::string> args;
+  std::vector<std::pair<std::string, std::vector<std::string>>> matrix;
+  int rounds = 0;
+  YAML::Node at;
+};
 
-namespace {
-std::optional<Campaign> load_file(const std::string& path, const Known& known, std::string* error) {
+// The file as YAML: nullopt and *error when it cannot be read or is not YAML.
+std::optional<YAML::Node> read_yaml(const std::string& path, std::string* text, std::string* error) {
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     std::string names;
@@ -223,22 +219,17 @@ std::optional<Campaign> load_file(const std::string& path, const Known& known, s
   }
   std::stringstream buf;
   buf << in.rdbuf();
-  const std::string text = buf.str();
-  YAML::Node root;
+  *text = buf.str();
   try {
-    root = YAML::Load(text);
+    return YAML::Load(*text);
   } catch (const YAML::Exception& e) {
     if (error) *error = path + ":" + std::to_string(e.mark.line + 1) + ": not YAML: " + e.msg;
     return std::nullopt;
   }
-  Loader L{&known, path, {}};
-  Campaign c;
-  c.file = path;
-  c.file_hash = codec::fnv1a_hex(text);
-  if (!root.IsMap()) {
-    if (error) *error = path + ": a campaign file is a YAML map (name, args, matrix, ...)";
-    return std::nullopt;
-  }
+}
+
+// The campaign's own keys: name, description, layout, deployment, evolution, operator.
+void read_header(Loader& L, const YAML::Node& root, const std::string& path, Campaign& c) {
   static const std::set<std::string> top = {"name", "description", "layout", "deployment", "evolution", "args", "matrix",
                                             "repetitions", "seed", "overrides", "groups", "operator"};
   for (const auto& kv : root) {
@@ -269,6 +260,124 @@ std::optional<Campaign> load_file(const std::string& path, const Known& known, s
     if (!fs::is_regular_file(op, ec)) L.error(root["operator"], "operator: no such file " + op.string());
     c.operator_script = op.string();
   }
+}
+
+std::vector<Override> read_overrides(Loader& L, const YAML::Node& root) {
+  std::vector<Override> overrides;
+  if (root["overrides"]) {
+    if (!root["overrides"].IsSequence()) L.error(root["overrides"], "overrides is a list of {match, args}");
+    else
+      for (YAML::Node o : root["overrides"]) overrides.push_back({L.args(o["match"], "overrides.match"), L.args(o["args"], "overrides.args")});
+  }
+  return overrides;
+}
+
+// The groups: "main" (the top-level matrix) and each of groups:, with its args, matrix and rounds.
+std::vector<Group> read_groups(Loader& L, const YAML::Node& root, const std::vector<std::pair<std::string, std::vector<std::string>>>& base_matrix) {
+  std::vector<Group> groups;
+  if (!base_matrix.empty() || !root["groups"]) groups.push_back({"main", {}, base_matrix, 0, root});
+  if (!root["groups"]) return groups;
+  if (!root["groups"].IsSequence()) {
+    L.error(root["groups"], "groups is a list of {name, args, matrix, rounds}");
+    return groups;
+  }
+  for (YAML::Node g : root["groups"]) {
+    Group G;
+    G.at = g;
+    G.name = g["name"] ? L.scalar(g["name"], "groups.name") : "";
+    if (G.name.empty() || safe(G.name) != G.name || !paths::is_safe_name(G.name))
+      L.error(g, "a group needs a name of letters, digits, '.', '_' or '-', starting with a letter or a digit (" +
+                     paths::name_problem("group name", G.name) + ")");
+    G.args = L.args(g["args"], "groups." + G.name + ".args");
+    G.matrix = L.matrix(g["matrix"], "groups." + G.name + ".matrix");
+    if (G.matrix.empty()) G.matrix = base_matrix;
+    G.rounds = g["rounds"] ? g["rounds"].as<int>(0) : 0;
+    for (const auto& other : groups)
+      if (other.name == G.name) L.error(g, "two groups are named '" + G.name + "'");
+    groups.push_back(std::move(G));
+  }
+  return groups;
+}
+
+// The args of one combination of a group's matrix (idx: each axis's value), with the overrides
+// that match applied and an E2 delta-v budget resolved; *key the episode key's stem.
+std::map<std::string, std::string> combination(Loader& L, const Group& g, const std::vector<std::size_t>& idx, const std::map<std::string, std::string>& base_args,
+                                               const std::vector<Override>& overrides, std::string* key) {
+  std::map<std::string, std::string> a = base_args;
+  for (const auto& [k, v] : g.args) a[k] = v;
+  *key = g.name == "main" ? "" : g.name;
+  for (std::size_t i = 0; i < g.matrix.size(); ++i) {
+    a[g.matrix[i].first] = g.matrix[i].second[idx[i]];
+    *key += (key->empty() ? "" : "-") + safe(g.matrix[i].second[idx[i]]);
+  }
+  for (const auto& o : overrides) {
+    bool all = true;
+    for (const auto& [k, v] : o.match) all = all && a.count(k) && a[k] == v;
+    if (all)
+      for (const auto& [k, v] : o.args) a[k] = v;
+  }
+  if (a.count("delta_v_budget") && a["delta_v_budget"] == "e2") {
+    auto b = L.e2_budget(a);
+    if (!b) L.error(g.at, "delta_v_budget e2 needs a known task and condition start pose");
+    a["delta_v_budget"] = b.value_or("0");
+  }
+  return a;
+}
+
+// Every episode of a group: every combination of its matrix (the first axis slowest), each round
+// and repetition, with its key and seed.
+void expand(Loader& L, const Group& g, const std::map<std::string, std::string>& base_args, const std::vector<Override>& overrides, int reps,
+            std::uint64_t base_seed, std::set<std::string>& keys, Campaign& c) {
+  std::vector<std::size_t> idx(g.matrix.size(), 0);
+  const int rounds = std::max(1, g.rounds);
+  for (bool more = true; more;) {
+    std::string key;
+    const auto a = combination(L, g, idx, base_args, overrides, &key);
+    for (int r = 1; r <= rounds; ++r)
+      for (int rep = 1; rep <= reps; ++rep) {
+        EpisodeSpec e;
+        e.group = g.name;
+        e.round = g.rounds > 0 ? r : 0;
+        e.repetition = rep;
+        e.key = (key.empty() ? "episode" : key) + (g.rounds > 0 ? "-round" + std::to_string(r) : "") + (reps > 1 ? "-rep" + std::to_string(rep) : "");
+        e.args = a;
+        // the seed is the campaign's and the episode's: the same key always gets the same seed
+        e.seed = codec::fnv1a(std::to_string(base_seed) + "/" + e.key) >> 32;  // 32 bits: any backend takes it
+        e.args["seed"] = std::to_string(e.seed);
+        e.order = c.episodes.size();
+        if (!keys.insert(e.key).second) L.error(g.at, "two episodes get the key '" + e.key + "' (vary an axis or name the groups apart)");
+        // the key is the episode's folder (<out>/episodes/<key>) and, after "<campaign>.", its id
+        if (std::string why = paths::name_problem("episode key", e.key); !why.empty())
+          L.error(g.at, why + " (it comes from the group's name and its matrix values)");
+        else if (why = paths::name_problem("episode id", c.name + "." + e.key); !why.empty() && paths::is_safe_name(c.name))
+          L.error(g.at, why);
+        c.episodes.push_back(std::move(e));
+      }
+    std::size_t i = g.matrix.size();
+    while (i > 0) {
+      --i;
+      if (++idx[i] < g.matrix[i].second.size()) break;
+      idx[i] = 0;
+      if (i == 0) more = false;
+    }
+    if (g.matrix.empty()) more = false;
+  }
+}
+
+std::optional<Campaign> load_file(const std::string& path, const Known& known, std::string* error) {
+  std::string text;
+  const auto parsed = read_yaml(path, &text, error);
+  if (!parsed) return std::nullopt;
+  const YAML::Node& root = *parsed;
+  Loader L{&known, path, {}};
+  Campaign c;
+  c.file = path;
+  c.file_hash = codec::fnv1a_hex(text);
+  if (!root.IsMap()) {
+    if (error) *error = path + ": a campaign file is a YAML map (name, args, matrix, ...)";
+    return std::nullopt;
+  }
+  read_header(L, root, path, c);
   const auto base_args = L.args(root["args"], "args");
   const auto base_matrix = L.matrix(root["matrix"], "matrix");
   int reps = 1;
@@ -280,45 +389,8 @@ std::optional<Campaign> load_file(const std::string& path, const Known& known, s
     L.error(root["repetitions"] ? root["repetitions"] : root["seed"], "repetitions and seed are whole numbers");
   }
   if (reps < 1 || reps > 1000) L.error(root["repetitions"], "repetitions must be 1-1000");
-
-  struct Override {
-    std::map<std::string, std::string> match, args;
-  };
-  std::vector<Override> overrides;
-  if (root["overrides"]) {
-    if (!root["overrides"].IsSequence()) L.error(root["overrides"], "overrides is a list of {match, args}");
-    else
-      for (YAML::Node o : root["overrides"]) overrides.push_back({L.args(o["match"], "overrides.match"), L.args(o["args"], "overrides.args")});
-  }
-
-  struct Group {
-    std::string name;
-    std::map<std::string, std::string> args;
-    std::vector<std::pair<std::string, std::vector<std::string>>> matrix;
-    int rounds = 0;
-    YAML::Node at;
-  };
-  std::vector<Group> groups;
-  if (!base_matrix.empty() || !root["groups"]) groups.push_back({"main", {}, base_matrix, 0, root});
-  if (root["groups"]) {
-    if (!root["groups"].IsSequence()) L.error(root["groups"], "groups is a list of {name, args, matrix, rounds}");
-    else
-      for (YAML::Node g : root["groups"]) {
-        Group G;
-        G.at = g;
-        G.name = g["name"] ? L.scalar(g["name"], "groups.name") : "";
-        if (G.name.empty() || safe(G.name) != G.name || !paths::is_safe_name(G.name))
-          L.error(g, "a group needs a name of letters, digits, '.', '_' or '-', starting with a letter or a digit (" +
-                         paths::name_problem("group name", G.name) + ")");
-        G.args = L.args(g["args"], "groups." + G.name + ".args");
-        G.matrix = L.matrix(g["matrix"], "groups." + G.name + ".matrix");
-        if (G.matrix.empty()) G.matrix = base_matrix;
-        G.rounds = g["rounds"] ? g["rounds"].as<int>(0) : 0;
-        for (const auto& other : groups)
-          if (other.name == G.name) L.error(g, "two groups are named '" + G.name + "'");
-        groups.push_back(std::move(G));
-      }
-  }
+  const std::vector<Override> overrides = read_overrides(L, root);
+  const std::vector<Group> groups = read_groups(L, root, base_matrix);
 
   std::set<std::string> axes_seen, keys;
   for (const auto& g : groups) {
@@ -343,60 +415,8 @@ std::optional<Campaign> load_file(const std::string& path, const Known& known, s
   if (total > kMaxEpisodes)
     L.error(root, "the campaign expands to " + (total < 1e15 ? std::to_string(static_cast<unsigned long long>(total)) : std::string("over 10^15")) + " episodes, more than " +
                       std::to_string(kMaxEpisodes) + " (fewer axis values, rounds or repetitions)");
-  for (const auto& g : groups) {
-    if (!L.errors.empty()) break;
-    // every combination, the first axis slowest
-    std::vector<std::size_t> idx(g.matrix.size(), 0);
-    const int rounds = std::max(1, g.rounds);
-    for (bool more = true; more;) {
-      std::map<std::string, std::string> a = base_args;
-      for (const auto& [k, v] : g.args) a[k] = v;
-      std::string key = g.name == "main" ? "" : g.name;
-      for (std::size_t i = 0; i < g.matrix.size(); ++i) {
-        a[g.matrix[i].first] = g.matrix[i].second[idx[i]];
-        key += (key.empty() ? "" : "-") + safe(g.matrix[i].second[idx[i]]);
-      }
-      for (const auto& o : overrides) {
-        bool all = true;
-        for (const auto& [k, v] : o.match) all = all && a.count(k) && a[k] == v;
-        if (all)
-          for (const auto& [k, v] : o.args) a[k] = v;
-      }
-      if (a.count("delta_v_budget") && a["delta_v_budget"] == "e2") {
-        auto b = L.e2_budget(a);
-        if (!b) L.error(g.at, "delta_v_budget e2 needs a known task and condition start pose");
-        a["delta_v_budget"] = b.value_or("0");
-      }
-      for (int r = 1; r <= rounds; ++r)
-        for (int rep = 1; rep <= reps; ++rep) {
-          EpisodeSpec e;
-          e.group = g.name;
-          e.round = g.rounds > 0 ? r : 0;
-          e.repetition = rep;
-          e.key = (key.empty() ? "episode" : key) + (g.rounds > 0 ? "-round" + std::to_string(r) : "") + (reps > 1 ? "-rep" + std::to_string(rep) : "");
-          e.args = a;
-          // the seed is the campaign's and the episode's: the same key always gets the same seed
-          e.seed = codec::fnv1a(std::to_string(base_seed) + "/" + e.key) >> 32;  // 32 bits: any backend takes it
-          e.args["seed"] = std::to_string(e.seed);
-          e.order = c.episodes.size();
-          if (!keys.insert(e.key).second) L.error(g.at, "two episodes get the key '" + e.key + "' (vary an axis or name the groups apart)");
-          // the key is the episode's folder (<out>/episodes/<key>) and, after "<campaign>.", its id
-          if (std::string why = paths::name_problem("episode key", e.key); !why.empty())
-            L.error(g.at, why + " (it comes from the group's name and its matrix values)");
-          else if (why = paths::name_problem("episode id", c.name + "." + e.key); !why.empty() && paths::is_safe_name(c.name))
-            L.error(g.at, why);
-          c.episodes.push_back(std::move(e));
-        }
-      std::size_t i = g.matrix.size();
-      while (i > 0) {
-        --i;
-        if (++idx[i] < g.matrix[i].second.size()) break;
-        idx[i] = 0;
-        if (i == 0) more = false;
-      }
-      if (g.matrix.empty()) more = false;
-    }
-  }
+  for (const auto& g : groups)
+    if (L.errors.empty()) expand(L, g, base_args, overrides, reps, base_seed, keys, c);
   if (c.episodes.empty() && L.errors.empty()) L.error(root, "the campaign has no episodes (give a matrix or groups)");
   if (!L.errors.empty()) {
     if (error) {
@@ -408,5 +428,18 @@ std::optional<Campaign> load_file(const std::string& path, const Known& known, s
   return c;
 }
 }  // namespace
+
+// A node of the wrong shape where the loader expects another (a list as a map key, a scalar where a
+// map is indexed) makes yaml-cpp throw: that is a malformed file, said as such, never an exception
+// out of load.
+std::optional<Campaign> load(const std::string& path, const Known& known, std::string* error) {
+  try {
+    return load_file(path, known, error);
+  } catch (const YAML::Exception& e) {
+    if (error) *error = path + (e.mark.line >= 0 ? ":" + std::to_string(e.mark.line + 1) : std::string()) +
+                        ": malformed campaign file: " + e.msg + "\n";
+    return std::nullopt;
+  }
+}
 
 }  // namespace sm::campaign

@@ -1,8 +1,10 @@
 #include "spacemind/cli.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <stdexcept>
 
 namespace sm::cli {
 
@@ -20,6 +22,26 @@ std::size_t edit_distance(const std::string& a, const std::string& b) {
   return prev[b.size()];
 }
 
+// " (integer 0 to 232, default 0)", from a typed option's spec
+std::string typed_note(const Option& o) {
+  if (!o.spec) return "";
+  const ParamSpec& sp = *o.spec;
+  std::string note;
+  auto num = [](double v) {
+    char b[32];
+    if (v == std::floor(v) && std::fabs(v) < 1e15) std::snprintf(b, sizeof b, "%.0f", v);
+    else std::snprintf(b, sizeof b, "%g", v);
+    return std::string(b);
+  };
+  if (sp.type == ParamType::Int || sp.type == ParamType::Double) {
+    note = sp.type == ParamType::Int ? "integer" : "number";
+    if (sp.min && sp.max) note += " " + num(*sp.min) + " to " + num(*sp.max);
+    if (!sp.unit.empty()) note += " " + sp.unit;
+  }
+  if (sp.default_text && !sp.default_text->empty()) note += (note.empty() ? "" : ", ") + std::string("default ") + *sp.default_text;
+  return note.empty() ? "" : " (" + note + ")";
+}
+
 }  // namespace
 
 std::string closest(const std::string& word, const std::vector<std::string>& candidates) {
@@ -32,6 +54,60 @@ std::string closest(const std::string& word, const std::vector<std::string>& can
     if (d < best_d) best_d = d, best = c;
   }
   return best_d <= std::max<std::size_t>(2, word.size() / 3) ? best : std::string();
+}
+
+Option Option::Int(std::string name, std::string value, std::string help, double lo, double hi, std::optional<std::int64_t> def, std::string unit) {
+  Option o{name, std::move(value), std::move(help)};
+  o.spec = ParamSpec::Int(std::move(name), def.value_or(0), std::move(unit), o.help).range(lo, hi);
+  if (!def) o.spec->default_text.reset();
+  return o;
+}
+
+Option Option::Number(std::string name, std::string value, std::string help, double lo, double hi, std::optional<double> def, std::string unit) {
+  Option o{name, std::move(value), std::move(help)};
+  o.spec = ParamSpec::Double(std::move(name), def.value_or(0), std::move(unit), o.help).range(lo, hi);
+  if (!def) o.spec->default_text.reset();
+  return o;
+}
+
+Option Option::Choice(std::string name, std::vector<std::string> choices, std::string help, std::optional<std::string> def) {
+  std::string value;
+  for (const auto& c : choices) value += (value.empty() ? "" : "|") + c;
+  Option o{name, value, std::move(help)};
+  o.spec = ParamSpec::String(std::move(name), def.value_or(""), o.help).one_of(std::move(choices));
+  if (!def) o.spec->default_text.reset();
+  return o;
+}
+
+std::int64_t Parsed::integer(const std::string& name, std::int64_t fallback) const {
+  auto it = typed.find(name);
+  if (it == typed.end()) return fallback;
+  if (const auto* i = std::get_if<std::int64_t>(&it->second)) return *i;
+  if (const auto* d = std::get_if<double>(&it->second)) return static_cast<std::int64_t>(*d);
+  return fallback;
+}
+
+double Parsed::number(const std::string& name, double fallback) const {
+  auto it = typed.find(name);
+  if (it == typed.end()) return fallback;
+  if (const auto* d = std::get_if<double>(&it->second)) return *d;
+  if (const auto* i = std::get_if<std::int64_t>(&it->second)) return static_cast<double>(*i);
+  return fallback;
+}
+
+std::int64_t env_integer(const char* name, double lo, double hi, std::int64_t fallback) {
+  const char* v = std::getenv(name);
+  if (!v || !*v) return fallback;
+  std::string why;
+  const auto parsed = parse_param(ParamSpec::Int(name, fallback, "", "").range(lo, hi), v, &why);
+  if (!parsed) throw std::invalid_argument(std::string("$") + name + " " + why);
+  return std::get<std::int64_t>(*parsed);
+}
+
+double number_or(const std::string& text, double fallback) {
+  char* end = nullptr;
+  const double v = std::strtod(text.c_str(), &end);
+  return !text.empty() && end && *end == '\0' ? v : fallback;
 }
 
 std::string Parsed::get(const std::string& name, const std::string& fallback) const {
@@ -84,8 +160,20 @@ Parsed parse(int argc, char** argv, int first, const std::vector<Option>& option
       p.error = "option --" + name + " given twice";
       return p;
     }
+    if (it->spec) {
+      std::string why;
+      const auto v = parse_param(*it->spec, value, &why);
+      if (!v) {
+        p.error = "option --" + name + " " + why;
+        return p;
+      }
+      p.typed[name] = *v;
+    }
     p.options.emplace(name, value);
   }
+  for (const auto& o : options)  // the declared defaults of typed options not given
+    if (o.spec && o.spec->default_text && !p.typed.count(o.name))
+      if (auto v = parse_param(*o.spec, *o.spec->default_text, nullptr)) p.typed[o.name] = *v;
   return p;
 }
 
@@ -110,7 +198,7 @@ std::string usage(const std::string& program, const std::vector<Option>& options
     line += " [--" + o.name + (o.value.empty() ? "" : " " + o.value) + "]" + (o.repeatable ? "..." : "");
     std::string left = "  --" + o.name + (o.value.empty() ? "" : " " + o.value);
     left.resize(std::max<std::size_t>(left.size() + 2, 30), ' ');
-    help += left + o.help + "\n";
+    help += left + o.help + typed_note(o) + "\n";
   }
   return line + " [--help]\n" + help;
 }

@@ -13,6 +13,8 @@
 #include <memory>
 #include <mutex>
 #include <random>
+#include <thread>
+#include <tuple>
 
 namespace sm::tools {
 
@@ -163,57 +165,94 @@ std::string check_http_options(const HttpOptions& o) {
   return "";
 }
 
-int serve_http(ToolEndpoint endpoint, const HttpOptions& o, const std::function<bool()>& stop) {
-  if (const std::string why = check_http_options(o); !why.empty()) {
-    std::fprintf(stderr, "MCP HTTP refused: %s\n", why.c_str());
-    return 64;
+namespace {
+
+// The HTTP sessions: bounded in number (the least recently used goes first) and expiring when idle;
+// a request holds its session by shared_ptr, so a DELETE or an eviction never frees one in use.
+class SessionTable {
+ public:
+  using Clock = std::chrono::steady_clock;
+  SessionTable(std::size_t max_sessions, double idle_s)
+      : max_(max_sessions), idle_(std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(idle_s))) {}
+
+  // A new session (for initialize), making room first.
+  std::pair<std::string, std::shared_ptr<McpSession>> open(const ToolEndpoint& endpoint) {
+    std::lock_guard<std::mutex> l(mu_);
+    const auto now = Clock::now();
+    for (auto it = sessions_.begin(); it != sessions_.end();) it = now - it->second.last_used > idle_ ? sessions_.erase(it) : std::next(it);
+    while (sessions_.size() >= max_) {
+      auto oldest = sessions_.begin();
+      for (auto it = sessions_.begin(); it != sessions_.end(); ++it)
+        if (it->second.last_used < oldest->second.last_used) oldest = it;
+      sessions_.erase(oldest);
+    }
+    const std::string sid = new_session_id();
+    auto session = std::make_shared<McpSession>(endpoint);
+    sessions_[sid] = Entry{session, now};
+    return {sid, session};
   }
-  httplib::Server server;
-  server.set_payload_max_length(16u << 20);  // a tools/call body is small; a MiB image never comes this way
-  server.set_read_timeout(30, 0);
-  // Sessions: bounded in number (the least recently used goes first) and expiring when idle; a
-  // request holds its session by shared_ptr, so a DELETE or an eviction never frees one in use.
-  using SteadyClock = std::chrono::steady_clock;
+  // The session, touched; null when unknown or expired (an expired one is dropped).
+  std::shared_ptr<McpSession> find(const std::string& sid) {
+    std::lock_guard<std::mutex> l(mu_);
+    const auto now = Clock::now();
+    auto it = sessions_.find(sid);
+    if (it == sessions_.end()) return nullptr;
+    if (now - it->second.last_used > idle_) return sessions_.erase(it), nullptr;
+    it->second.last_used = now;
+    return it->second.session;
+  }
+  bool erase(const std::string& sid) {
+    std::lock_guard<std::mutex> l(mu_);
+    return sessions_.erase(sid) > 0;
+  }
+
+ private:
   struct Entry {
     std::shared_ptr<McpSession> session;
-    SteadyClock::time_point last_used;
+    Clock::time_point last_used;
   };
-  std::mutex mu;
-  std::map<std::string, Entry> sessions;
-  const auto idle_limit = std::chrono::duration_cast<SteadyClock::duration>(std::chrono::duration<double>(o.session_idle_s));
-  auto expire = [&](SteadyClock::time_point now) {  // under mu
-    for (auto it = sessions.begin(); it != sessions.end();)
-      it = now - it->second.last_used > idle_limit ? sessions.erase(it) : std::next(it);
-    while (sessions.size() >= static_cast<std::size_t>(o.max_sessions)) {
-      auto oldest = sessions.begin();
-      for (auto it = sessions.begin(); it != sessions.end(); ++it)
-        if (it->second.last_used < oldest->second.last_used) oldest = it;
-      sessions.erase(oldest);
-    }
-  };
-  auto refuse = [](httplib::Response& res, int status, const std::string& message) {
-    res.status = status;
-    res.set_content(rpc_error(nullptr, -32600, message).dump(), "application/json");
-  };
-  // Checks shared by every method: Origin (DNS rebinding), bearer token.
-  auto admitted = [&](const httplib::Request& req, httplib::Response& res) {
+  const std::size_t max_;
+  const Clock::duration idle_;
+  std::mutex mu_;
+  std::map<std::string, Entry> sessions_;
+};
+
+void refuse(httplib::Response& res, int status, const std::string& message) {
+  res.status = status;
+  res.set_content(rpc_error(nullptr, -32600, message).dump(), "application/json");
+}
+
+// The /mcp endpoint: the checks every method shares, and POST (JSON-RPC in a session).
+class HttpFront {
+ public:
+  HttpFront(ToolEndpoint endpoint, const HttpOptions& o)
+      : endpoint_(std::move(endpoint)),
+        o_(o),
+        sessions_(static_cast<std::size_t>(o.max_sessions), o.session_idle_s),
+        // Commanding needs a token even on loopback (any local process can reach the port): without
+        // --token, tools/call takes one drawn here and printed once; initialize, tools/list, ping and
+        // DELETE stay open there (they read, and the official conformance suite sends no token).
+        call_token_(o.bearer_token.empty() ? new_session_id() + new_session_id() : o.bearer_token) {}
+
+  const std::string& call_token() const { return call_token_; }
+  SessionTable& sessions() { return sessions_; }
+
+  // Origin (DNS rebinding) and the bearer token.
+  bool admitted(const httplib::Request& req, httplib::Response& res) const {
     if (req.has_header("Origin")) {
       const std::string origin = req.get_header_value("Origin");
-      bool ok = own_origin(origin, o);
-      for (const auto& a : o.allowed_origins) ok = ok || origin == a;
+      bool ok = own_origin(origin, o_);
+      for (const auto& a : o_.allowed_origins) ok = ok || origin == a;
       if (!ok) return refuse(res, 403, "origin '" + origin + "' is not allowed"), false;
     }
-    if (!o.bearer_token.empty() && !tokens_equal(req.get_header_value("Authorization"), "Bearer " + o.bearer_token)) {
+    if (!o_.bearer_token.empty() && !tokens_equal(req.get_header_value("Authorization"), "Bearer " + o_.bearer_token)) {
       res.set_header("WWW-Authenticate", "Bearer");
       return refuse(res, 401, "missing or wrong bearer token"), false;
     }
     return true;
-  };
-  // Commanding needs a token even on loopback (any local process can reach the port): without
-  // --token, tools/call takes one drawn here and printed once; initialize, tools/list, ping and
-  // DELETE stay open there (they read, and the official conformance suite sends no token).
-  const std::string call_token = o.bearer_token.empty() ? new_session_id() + new_session_id() : o.bearer_token;
-  server.Post("/mcp", [&](const httplib::Request& req, httplib::Response& res) {
+  }
+
+  void post(const httplib::Request& req, httplib::Response& res) {
     if (!admitted(req, res)) return;
     json parse_error;
     auto parsed = parse_message(req.body, &parse_error);
@@ -224,39 +263,26 @@ int serve_http(ToolEndpoint endpoint, const HttpOptions& o, const std::function<
     }
     json msg = std::move(*parsed);
     const bool commands = msg.is_object() && msg.contains("method") && msg["method"] == "tools/call";
-    if (commands && !tokens_equal(req.get_header_value("Authorization"), "Bearer " + call_token)) {
+    if (commands && !tokens_equal(req.get_header_value("Authorization"), "Bearer " + call_token_)) {
       res.set_header("WWW-Authenticate", "Bearer");
       return refuse(res, 401, "tools/call needs the bearer token (--token, SPACEMIND_MCP_TOKEN, or the one printed at start)");
     }
     const bool is_init = msg.is_object() && msg.value("method", "") == "initialize";
     std::shared_ptr<McpSession> session;
     std::string sid;
-    {
-      std::lock_guard<std::mutex> l(mu);
-      const auto now = SteadyClock::now();
-      if (is_init) {
-        expire(now);
-        sid = new_session_id();
-        session = std::make_shared<McpSession>(endpoint);
-        sessions[sid] = Entry{session, now};
-      } else {
-        sid = req.get_header_value("Mcp-Session-Id");
-        if (sid.empty()) return refuse(res, 400, "missing Mcp-Session-Id header (initialize first)");
-        auto it = sessions.find(sid);
-        if (it != sessions.end() && now - it->second.last_used > idle_limit) {
-          sessions.erase(it);
-          it = sessions.end();
-        }
-        if (it == sessions.end()) return refuse(res, 404, "unknown or expired session");
-        it->second.last_used = now;
-        session = it->second.session;
+    if (is_init) {
+      std::tie(sid, session) = sessions_.open(endpoint_);
+    } else {
+      sid = req.get_header_value("Mcp-Session-Id");
+      if (sid.empty()) return refuse(res, 400, "missing Mcp-Session-Id header (initialize first)");
+      session = sessions_.find(sid);
+      if (!session) return refuse(res, 404, "unknown or expired session");
+      if (req.has_header("MCP-Protocol-Version")) {
+        const std::string v = req.get_header_value("MCP-Protocol-Version");
+        bool known = false;
+        for (const char* s : kSupportedProtocolVersions) known = known || v == s;
+        if (!known) return refuse(res, 400, "unsupported MCP-Protocol-Version " + v);
       }
-    }
-    if (!is_init && req.has_header("MCP-Protocol-Version")) {
-      const std::string v = req.get_header_value("MCP-Protocol-Version");
-      bool known = false;
-      for (const char* s : kSupportedProtocolVersions) known = known || v == s;
-      if (!known) return refuse(res, 400, "unsupported MCP-Protocol-Version " + v);
     }
     std::optional<json> reply;
     try {
@@ -270,23 +296,42 @@ int serve_http(ToolEndpoint endpoint, const HttpOptions& o, const std::function<
       return;
     }
     res.set_content(reply->dump(), "application/json");
-  });
+  }
+
+ private:
+  ToolEndpoint endpoint_;
+  const HttpOptions& o_;
+  SessionTable sessions_;
+  const std::string call_token_;
+};
+
+}  // namespace
+
+int serve_http(ToolEndpoint endpoint, const HttpOptions& o, const std::function<bool()>& stop) {
+  if (const std::string why = check_http_options(o); !why.empty()) {
+    std::fprintf(stderr, "MCP HTTP refused: %s\n", why.c_str());
+    return 64;
+  }
+  httplib::Server server;
+  server.set_payload_max_length(16u << 20);  // a tools/call body is small; a MiB image never comes this way
+  server.set_read_timeout(30, 0);
+  HttpFront front(std::move(endpoint), o);
+  server.Post("/mcp", [&](const httplib::Request& req, httplib::Response& res) { front.post(req, res); });
   server.Get("/mcp", [&](const httplib::Request& req, httplib::Response& res) {
-    if (!admitted(req, res)) return;
+    if (!front.admitted(req, res)) return;
     res.status = 405;  // no server-initiated stream: this server sends no requests or notifications
     res.set_header("Allow", "POST, DELETE");
   });
   server.Delete("/mcp", [&](const httplib::Request& req, httplib::Response& res) {
-    if (!admitted(req, res)) return;
-    std::lock_guard<std::mutex> l(mu);
-    res.status = sessions.erase(req.get_header_value("Mcp-Session-Id")) ? 204 : 404;
+    if (!front.admitted(req, res)) return;
+    res.status = front.sessions().erase(req.get_header_value("Mcp-Session-Id")) ? 204 : 404;
   });
   if (!server.bind_to_port(o.bind.c_str(), o.port)) {
     std::fprintf(stderr, "cannot listen on %s:%d\n", o.bind.c_str(), o.port);
     return 1;
   }
   std::fprintf(stderr, "MCP Streamable HTTP on http://%s:%d/mcp\n", o.bind.c_str(), o.port);
-  if (o.bearer_token.empty()) std::fprintf(stderr, "MCP tools/call token: %s (header Authorization: Bearer <token>)\n", call_token.c_str());
+  if (o.bearer_token.empty()) std::fprintf(stderr, "MCP tools/call token: %s (header Authorization: Bearer <token>)\n", front.call_token().c_str());
   std::thread watcher([&] {
     while (!stop()) std::this_thread::sleep_for(std::chrono::milliseconds(100));  // polls the stop flag set by a signal
     server.stop();

@@ -9,7 +9,7 @@
 //   DIR/sim-truth.jsonl     the embedded simulator's executed and refused commands, with poses
 //   DIR/frames/             the camera frames the agent was given, one file per step
 //   DIR/launch.log          the launcher's log (for people; no program parses it)
-//   DIR/launch-status.json  the launcher's machine-readable status (deployment/src/launch_status.hpp)
+//   DIR/launch-status.json  the launcher's machine-readable status (cli/src/launch/launch_status.hpp)
 //
 // Writes are whole or nothing: summary.json is written temp + fsync + rename; a .jsonl line is
 // appended whole or cut back (sm::files::append_whole). Readers skip nothing silently: a line that

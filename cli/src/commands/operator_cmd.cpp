@@ -37,6 +37,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "commands.hpp"
 #include "spacemind/exit_codes.hpp"
 #include "spacemind/core/bus.hpp"
 #include "spacemind/core/registry.hpp"
@@ -50,11 +51,6 @@ using json = nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
 volatile std::sig_atomic_t g_operator_stop = 0;
-
-std::string opt(const std::multimap<std::string, std::string>& o, const std::string& k, const std::string& d = "") {
-  auto it = o.find(k);
-  return it == o.end() ? d : it->second;
-}
 
 double ms_between(std::uint64_t a_ns, std::uint64_t b_ns) { return (static_cast<double>(b_ns) - static_cast<double>(a_ns)) / 1e6; }
 
@@ -241,7 +237,7 @@ class Operator {
   std::optional<double> measured_;
 };
 
-int run_script(Operator& op, const std::string& file, const std::multimap<std::string, std::string>& o) {
+int run_script(Operator& op, const std::string& file, const Parsed& o) {
   std::ifstream in(file);
   if (!in) {
     std::fprintf(stderr, "spacemind operator: cannot open the script %s\n", file.c_str());
@@ -258,9 +254,9 @@ int run_script(Operator& op, const std::string& file, const std::multimap<std::s
     std::fprintf(stderr, "spacemind operator: %s: default must be approve, deny or none\n", file.c_str());
     return 2;
   }
-  const double duration = std::atof(opt(o, "duration", "600").c_str());
+  const double duration = o.number("duration", 600);
   const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(duration));
-  const bool keep_going = o.count("keep-going") > 0;  // a campaign's: one operator for episode after episode
+  const bool keep_going = o.has("keep-going");  // a campaign's: one operator for episode after episode
   std::set<std::uint64_t> seen;
   std::signal(SIGINT, [](int) { g_operator_stop = 1; });
   std::signal(SIGTERM, [](int) { g_operator_stop = 1; });
@@ -304,10 +300,10 @@ int run_script(Operator& op, const std::string& file, const std::multimap<std::s
       break;
     }
     json v = s.value("verdict", json::object());
-    if (o.count("measure-from-truth")) {
+    if (o.has("measure-from-truth")) {
       auto d = op.measured();
       double lo = 0.5, hi = 1.5;
-      std::sscanf(opt(o, "band", "0.5,1.5").c_str(), "%lf,%lf", &lo, &hi);
+      std::sscanf(o.get("band", "0.5,1.5").c_str(), "%lf,%lf", &lo, &hi);
       if (!d) {
         v = {{"success", false}, {"failure", "not_measured"}, {"notes", "the scripted operator could not read the emulator's distance"}};
       } else {
@@ -316,7 +312,7 @@ int run_script(Operator& op, const std::string& file, const std::multimap<std::s
         v["distance_m"] = std::round(*d * 100) / 100;
         if (!ok) v["failure"] = *d < lo ? "too_close" : "out_of_band";
         v["notes"] = v.value("notes", std::string("")) + (v.value("notes", std::string("")).empty() ? "" : "; ") +
-                     "scripted operator: distance read from the emulator's truth, success band " + opt(o, "band", "0.5,1.5") + " m";
+                     "scripted operator: distance read from the emulator's truth, success band " + o.get("band", "0.5,1.5") + " m";
       }
     }
     if (!v.contains("success")) {
@@ -335,24 +331,20 @@ int run_script(Operator& op, const std::string& file, const std::multimap<std::s
 
 }  // namespace
 
-int cmd_operator(const std::vector<std::string>& positional, const std::multimap<std::string, std::string>& o) {
-  if (positional.empty()) {
-    std::fprintf(stderr, "usage: spacemind operator pending|approve|deny|estop|reset|verdict|script [FILE] [--domain N] ...\n");
-    return sm::exit_code::kUsage;
-  }
+int cmd_operator(const std::vector<std::string>& positional, const Parsed& o) {
+  if (positional.empty()) return usage_error("operator", "say what to do");
   const std::string action = positional[0];
-  const char* env_domain = std::getenv("SPACEMIND_DOMAIN_ID");
-  const int domain = std::atoi(opt(o, "domain", env_domain ? env_domain : "0").c_str());
+  const int domain = static_cast<int>(o.has("domain") ? o.integer("domain") : env_integer("SPACEMIND_DOMAIN_ID", 0, 232, 0));
   const char* user = std::getenv("USER");
-  std::string who = opt(o, "name", user ? user : "operator");
-  if (action == "script" && !o.count("name") && positional.size() == 2) {  // the script names its operator
+  std::string who = o.get("name", user ? user : "operator");
+  if (action == "script" && !o.has("name") && positional.size() == 2) {  // the script names its operator
     std::ifstream in(positional[1]);
     json s = in ? json::parse(in, nullptr, false) : json();
     if (s.is_object() && s.contains("operator") && s["operator"].is_string()) who = s["operator"].get<std::string>();
   }
-  Operator op(domain, who, o.count("measure-from-truth") > 0);
+  Operator op(domain, who, o.has("measure-from-truth"));
   auto id_or_pending = [&]() -> std::optional<std::uint64_t> {
-    if (o.count("id")) return std::strtoull(opt(o, "id").c_str(), nullptr, 10);
+    if (o.has("id")) return static_cast<std::uint64_t>(o.integer("id"));
     auto p = op.pending(std::chrono::seconds(2));
     if (p.empty()) {
       std::fprintf(stderr, "spacemind operator: no motion is waiting for approval\n");
@@ -372,39 +364,36 @@ int cmd_operator(const std::vector<std::string>& positional, const std::multimap
     if (!id) return 1;
     json args = {{"command_id", *id}};
     if (action == "deny") {
-      if (opt(o, "reason").empty()) {
+      if (o.get("reason").empty()) {
         std::fprintf(stderr, "spacemind operator deny: --reason TEXT is required (the model reads it)\n");
         return sm::exit_code::kUsage;
       }
-      args["reason"] = opt(o, "reason");
+      args["reason"] = o.get("reason");
     }
     auto ack = op.command_role(roles::kCommandsMotion, action == "approve" ? "approve_motion" : "deny_motion", args);
     return ack && ack->accepted() ? 0 : 1;
   }
-  if (action == "estop") return op.estop(opt(o, "reason")) ? 0 : 1;
+  if (action == "estop") return op.estop(o.get("reason")) ? 0 : 1;
   if (action == "reset") {
     auto ack = op.command_role(roles::kCommandsMotion, "reset_estop", json::object());
     return ack && ack->accepted() ? 0 : 1;
   }
   if (action == "verdict") {
-    if (o.count("success") == o.count("failure")) {
+    if (o.has("success") == o.has("failure")) {
       std::fprintf(stderr, "spacemind operator verdict: give --success or --failure REASON\n");
       return sm::exit_code::kUsage;
     }
-    json v = {{"success", o.count("success") > 0}};
-    if (o.count("failure")) v["failure"] = opt(o, "failure");
-    if (o.count("distance")) v["distance_m"] = std::atof(opt(o, "distance").c_str());
-    if (o.count("score")) v["score"] = std::atof(opt(o, "score").c_str());
-    if (o.count("notes")) v["notes"] = opt(o, "notes");
-    if (o.count("episode")) v["episode_id"] = opt(o, "episode");
+    json v = {{"success", o.has("success")}};
+    if (o.has("failure")) v["failure"] = o.get("failure");
+    if (o.has("distance")) v["distance_m"] = o.number("distance");
+    if (o.has("score")) v["score"] = o.number("score");
+    if (o.has("notes")) v["notes"] = o.get("notes");
+    if (o.has("episode")) v["episode_id"] = o.get("episode");
     auto ack = op.command_role(roles::kJudges, "operator_verdict", v);
     return ack && ack->accepted() ? 0 : 1;
   }
   if (action == "script") {
-    if (positional.size() != 2) {
-      std::fprintf(stderr, "usage: spacemind operator script FILE [--domain N] [--duration S] [--measure-from-truth --band MIN,MAX]\n");
-      return sm::exit_code::kUsage;
-    }
+    if (positional.size() != 2) return usage_error("operator", "script needs its FILE");
     return run_script(op, positional[1], o);
   }
   std::fprintf(stderr, "spacemind operator: unknown action '%s' (pending, approve, deny, estop, reset, verdict, script)\n", action.c_str());

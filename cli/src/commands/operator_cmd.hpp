@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "spacemind/cli.hpp"
+
 namespace sm::cli {
-int cmd_operator(const std::vector<std::string>& positional, const std::multimap<std::string, std::string>& options);
+int cmd_operator(const std::vector<std::string>& positional, const Parsed& options);
 }

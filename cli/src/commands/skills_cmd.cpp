@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "commands.hpp"
 #include "spacemind/exit_codes.hpp"
 #include "spacemind/evolution/store.hpp"
 #include "spacemind/safe_name.hpp"
@@ -20,11 +21,6 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
-
-std::string opt(const std::multimap<std::string, std::string>& o, const std::string& k, const std::string& def = "") {
-  auto it = o.find(k);
-  return it == o.end() ? def : it->second;
-}
 
 std::vector<std::string> lines(const std::string& s) {
   std::vector<std::string> out;
@@ -49,19 +45,9 @@ void print_diff(const std::string& a, const std::string& b) {
 
 }  // namespace
 
-int cmd_skills(const std::vector<std::string>& pos, const std::multimap<std::string, std::string>& o) {
+int cmd_skills(const std::vector<std::string>& pos, const Parsed& o) {
   const std::string action = pos.empty() ? "" : pos[0];
-  auto usage = [] {
-    std::fprintf(stderr,
-                 "usage: spacemind skills list WORKSPACE\n"
-                 "       spacemind skills show WORKSPACE NAME [--version N]\n"
-                 "       spacemind skills diff WORKSPACE NAME [--from N] [--to M]   (default: the last two versions)\n"
-                 "       spacemind skills revert WORKSPACE NAME --version N\n"
-                 "       spacemind skills disable WORKSPACE NAME [--reason TEXT]\n"
-                 "       spacemind skills audit WORKSPACE\n");
-    return sm::exit_code::kUsage;
-  };
-  if (pos.size() < 2) return usage();
+  if (pos.size() < 2) return usage_error("skills", "give an action and a WORKSPACE");
   const fs::path ws = pos[1];
   if (!fs::exists(ws / "workspace.json")) {
     std::fprintf(stderr, "spacemind skills: %s is not a learned-skill workspace (no workspace.json)\n", ws.c_str());
@@ -91,7 +77,7 @@ int cmd_skills(const std::vector<std::string>& pos, const std::multimap<std::str
     for (const auto& a : store.audit()) std::printf("%s\n", a.dump().c_str());
     return 0;
   }
-  if (name.empty()) return usage();
+  if (name.empty()) return usage_error("skills", action + " needs the skill's NAME");
   if (const std::string why = paths::name_problem("skill name", name); !why.empty()) {
     std::fprintf(stderr, "spacemind skills: %s\n", why.c_str());
     return sm::exit_code::kUsage;
@@ -102,7 +88,7 @@ int cmd_skills(const std::vector<std::string>& pos, const std::multimap<std::str
     return 1;
   }
   if (action == "show") {
-    const int v = o.count("version") ? std::atoi(opt(o, "version").c_str()) : versions.back();
+    const int v = o.has("version") ? static_cast<int>(o.integer("version")) : versions.back();
     auto text = store.version_text(name, v);
     if (!text) {
       std::fprintf(stderr, "spacemind skills: '%s' has no version %d\n", name.c_str(), v);
@@ -112,8 +98,8 @@ int cmd_skills(const std::vector<std::string>& pos, const std::multimap<std::str
     return 0;
   }
   if (action == "diff") {
-    const int to = o.count("to") ? std::atoi(opt(o, "to").c_str()) : versions.back();
-    const int from = o.count("from") ? std::atoi(opt(o, "from").c_str()) : (versions.size() > 1 ? versions[versions.size() - 2] : to);
+    const int to = o.has("to") ? static_cast<int>(o.integer("to")) : versions.back();
+    const int from = o.has("from") ? static_cast<int>(o.integer("from")) : (versions.size() > 1 ? versions[versions.size() - 2] : to);
     auto a = store.version_text(name, from), b = store.version_text(name, to);
     if (!a || !b) {
       std::fprintf(stderr, "spacemind skills: '%s' has no version %d\n", name.c_str(), !a ? from : to);
@@ -124,23 +110,23 @@ int cmd_skills(const std::vector<std::string>& pos, const std::multimap<std::str
     return 0;
   }
   if (action == "revert") {
-    if (!o.count("version")) return usage();
-    if (!store.revert(name, std::atoi(opt(o, "version").c_str()), &err)) {
+    if (!o.has("version")) return usage_error("skills", "revert needs --version N");
+    if (!store.revert(name, static_cast<int>(o.integer("version")), &err)) {
       std::fprintf(stderr, "spacemind skills: %s\n", err.c_str());
       return 1;
     }
-    std::printf("%s: version %s restored as version %d\n", name.c_str(), opt(o, "version").c_str(), store.versions(name).back());
+    std::printf("%s: version %s restored as version %d\n", name.c_str(), o.get("version").c_str(), store.versions(name).back());
     return 0;
   }
   if (action == "disable") {
-    if (!store.disable(name, "operator: " + opt(o, "reason", "disabled by hand"), &err)) {
+    if (!store.disable(name, "operator: " + o.get("reason", "disabled by hand"), &err)) {
       std::fprintf(stderr, "spacemind skills: %s\n", err.c_str());
       return 1;
     }
     std::printf("%s: disabled (version %d)\n", name.c_str(), store.versions(name).back());
     return 0;
   }
-  return usage();
+  return usage_error("skills", "no action '" + action + "'");
 }
 
 }  // namespace sm::cli

@@ -54,11 +54,6 @@ namespace {
 
 std::atomic<bool> g_interrupted{false};
 
-std::string opt(const std::multimap<std::string, std::string>& o, const std::string& k, const std::string& def) {
-  auto it = o.find(k);
-  return it == o.end() ? def : it->second;
-}
-
 std::string fixed(double v, int dp) {
   if (!std::isfinite(v)) return "n/a";
   char b[32];
@@ -68,11 +63,11 @@ std::string fixed(double v, int dp) {
 
 }  // namespace
 
-std::map<std::string, std::string> model_args(const std::multimap<std::string, std::string>& o, bool say) {
+std::map<std::string, std::string> model_args(const Parsed& o, bool say) {
   std::map<std::string, std::string> out;
-  if (o.count("model")) {
+  if (o.has("model")) {
     // with an endpoint of one's own, a name that is no alias is the model that endpoint serves
-    const std::string m = opt(o, "model", "");
+    const std::string m = o.get("model", "");
     std::vector<std::string> aliases;
     {
       std::ifstream in(paths::config_file("models.json"));
@@ -80,7 +75,7 @@ std::map<std::string, std::string> model_args(const std::multimap<std::string, s
       if (!j.is_discarded() && j.contains("models") && j["models"].is_object())
         for (auto it = j["models"].begin(); it != j["models"].end(); ++it) aliases.push_back(it.key());
     }
-    if (o.count("vlm-url") && std::find(aliases.begin(), aliases.end(), m) == aliases.end() && !o.count("model-id")) {
+    if (o.has("vlm-url") && std::find(aliases.begin(), aliases.end(), m) == aliases.end() && !o.has("model-id")) {
       if (say) std::printf("  model %s is not an alias in config/models.json: sent as the served model id (entry openai-compatible)\n", m.c_str());
       out["model"] = "openai-compatible";
       out["model_id"] = m;
@@ -88,8 +83,8 @@ std::map<std::string, std::string> model_args(const std::multimap<std::string, s
       out["model"] = m;
     }
   }
-  if (o.count("vlm-url")) out["vlm_url"] = opt(o, "vlm-url", "");
-  if (o.count("model-id")) out["model_id"] = opt(o, "model-id", "");
+  if (o.has("vlm-url")) out["vlm_url"] = o.get("vlm-url", "");
+  if (o.has("model-id")) out["model_id"] = o.get("model-id", "");
   return out;
 }
 
@@ -262,10 +257,10 @@ struct RunPlan {
 };
 
 // Refuses what can be refused before anything starts (exit code), else fills the plan.
-std::optional<int> plan_run(const std::multimap<std::string, std::string>& o, const std::string& self_exe, RunPlan& p) {
+std::optional<int> plan_run(const Parsed& o, const std::string& self_exe, RunPlan& p) {
   // The deployment owns the defaults: run passes on only what the user set, and reads the rest
   // (for its own lines and the episode's name) from the file's <arg> defaults.
-  p.deployment = opt(o, "deployment", paths::deployment_dir() + "/episode.xml");
+  p.deployment = o.get("deployment", paths::deployment_dir() + "/episode.xml");
   std::map<std::string, std::string> defaults;
   {
     auto loaded = load_deployment(p.deployment, Registry::instance());
@@ -276,7 +271,7 @@ std::optional<int> plan_run(const std::multimap<std::string, std::string>& o, co
     }
     for (const auto& a : loaded.deployment->args) defaults[a.name] = a.value;
   }
-  auto value = [&](const char* option, const char* arg) { return o.count(option) ? opt(o, option, "") : defaults[arg]; };
+  auto value = [&](const char* option, const char* arg) { return o.has(option) ? o.get(option, "") : defaults[arg]; };
   p.task = value("task", "task"), p.satellite = value("satellite", "satellite");
   p.mode = value("mode", "mode"), p.condition = value("condition", "condition");
   const auto known = campaign::Known::shipped();
@@ -290,13 +285,13 @@ std::optional<int> plan_run(const std::multimap<std::string, std::string>& o, co
   char stamp[32];
   std::time_t now = std::time(nullptr);
   std::strftime(stamp, sizeof stamp, "%Y%m%d-%H%M%S", std::gmtime(&now));
-  p.episode_id = opt(o, "episode-id", p.task + "-" + p.satellite + "-" + p.mode + "-" + p.condition + "-" + stamp);
+  p.episode_id = o.get("episode-id", p.task + "-" + p.satellite + "-" + p.mode + "-" + p.condition + "-" + stamp);
   // the id names the episode's folder (runs/<id>/) and every record of it: one safe path component
   if (const std::string why = paths::name_problem("episode id", p.episode_id); !why.empty()) {
     std::fprintf(stderr, "spacemind run: %s\n", why.c_str());
     return sm::exit_code::kUsage;
   }
-  p.out = fs::absolute(opt(o, "out", "runs/" + p.episode_id));
+  p.out = fs::absolute(o.get("out", "runs/" + p.episode_id));
   std::error_code ec;
   if (fs::exists(p.out, ec) && !fs::is_empty(p.out, ec)) {
     std::fprintf(stderr, "spacemind run: %s exists and is not empty; an episode folder holds one episode (choose another --out)\n", p.out.c_str());
@@ -309,34 +304,35 @@ std::optional<int> plan_run(const std::multimap<std::string, std::string>& o, co
   }
   // a domain of its own: the machine-wide allocator's lease, inherited by the deployment it launches
   // (no two episodes on one machine share a domain, whoever started them)
-  if (!o.count("domain")) {
+  if (!o.has("domain")) {
     p.lease = domain::DomainLease::acquire();
     if (!p.lease) {
       std::fprintf(stderr, "spacemind run: no free DDS domain id (20-229 are all held); give --domain\n");
       return sm::exit_code::kFailed;
     }
   }
-  p.domain = p.lease ? p.lease->domain() : std::atoi(opt(o, "domain", "0").c_str());
+  p.domain = p.lease ? p.lease->domain() : static_cast<int>(o.integer("domain", 0));
   // the follower's own bound: past the episode's wall-clock limit, with time for the verdict
-  p.timeout_s = std::atof(opt(o, "timeout", std::to_string(std::atof(value("max-wall-s", "max_wall_s").c_str()) + 120)).c_str());
+  // the verdict's longest wait: --timeout, else the episode's own wall-clock limit and two minutes
+  p.timeout_s = o.has("timeout") ? o.number("timeout") : number_or(value("max-wall-s", "max_wall_s"), 1800) + 120;
   p.argv = {self_exe, "launch", p.deployment, "--domain", std::to_string(p.domain), "--status", record::EpisodeFolder{p.out}.launch_status().string()};
   auto arg = [&](const std::string& name, const std::string& v) {
     p.argv.push_back("--arg");
     p.argv.push_back(name + "=" + v);
   };
   for (const char* name : {"task", "satellite", "mode", "condition"})
-    if (o.count(name)) arg(name, opt(o, name, ""));
+    if (o.has(name)) arg(name, o.get(name, ""));
   arg("episode_id", p.episode_id);
   arg("episode_dir", p.out.string());
-  if (o.count("stress")) arg("stress", opt(o, "stress", "none"));
-  if (o.count("anomaly")) arg("anomaly", opt(o, "anomaly", "none"));
-  if (o.count("tool-profile")) arg("tool_profile", opt(o, "tool-profile", ""));
+  if (o.has("stress")) arg("stress", o.get("stress", "none"));
+  if (o.has("anomaly")) arg("anomaly", o.get("anomaly", "none"));
+  if (o.has("tool-profile")) arg("tool_profile", o.get("tool-profile", ""));
   for (const auto& [k, v] : model_args(o, true)) arg(k, v);
-  if (o.count("max-steps")) arg("max_steps", opt(o, "max-steps", "50"));
-  if (o.count("max-wall-s")) arg("max_wall_s", opt(o, "max-wall-s", "1800"));
-  if (o.count("delta-v-budget")) arg("delta_v_budget", opt(o, "delta-v-budget", "0"));
-  if (o.count("console")) arg("auto_start", "false");  // started through the console once it sees the deployment
-  auto sets = o.equal_range("set");  // any other deployment argument: --set NAME=VALUE
+  if (o.has("max-steps")) arg("max_steps", o.get("max-steps", "50"));
+  if (o.has("max-wall-s")) arg("max_wall_s", o.get("max-wall-s", "1800"));
+  if (o.has("delta-v-budget")) arg("delta_v_budget", o.get("delta-v-budget", "0"));
+  if (o.has("console")) arg("auto_start", "false");  // started through the console once it sees the deployment
+  auto sets = o.options.equal_range("set");  // any other deployment argument: --set NAME=VALUE
   for (auto it = sets.first; it != sets.second; ++it) {
     p.argv.push_back("--arg");
     p.argv.push_back(it->second);
@@ -502,7 +498,7 @@ int report_outcome(const RunPlan& p, const Watch& w, const Ending& e) {
 
 }  // namespace
 
-int cmd_run(const std::multimap<std::string, std::string>& o, const std::string& self_exe) {
+int cmd_run(const Parsed& o, const std::string& self_exe) {
   RunPlan p;
   if (auto refused = plan_run(o, self_exe, p)) return *refused;
   // the observer joins the same loopback domain
@@ -523,8 +519,8 @@ int cmd_run(const std::multimap<std::string, std::string>& o, const std::string&
   // the ground console (and its recorder) first, so that it sees the episode from its first sample
   pid_t console = -1;
   std::string console_url;
-  if (o.count("console")) {
-    console = start_console(self_exe, p.domain, p.out, opt(o, "console-port", "0"), &console_url);
+  if (o.has("console")) {
+    console = start_console(self_exe, p.domain, p.out, o.get("console-port", "0"), &console_url);
     if (console < 0) return sm::exit_code::kFailed;
   }
   struct ConsoleStopper {

@@ -4,6 +4,8 @@
 #include <map>
 #include <string>
 
+#include "spacemind/cli.hpp"
+
 namespace sm::cli {
-int cmd_prompt(const std::multimap<std::string, std::string>& opts);
+int cmd_prompt(const Parsed& opts);
 }

@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "spacemind/cli.hpp"
+
 namespace sm::cli {
-int cmd_skills(const std::vector<std::string>& positional, const std::multimap<std::string, std::string>& options);
+int cmd_skills(const std::vector<std::string>& positional, const Parsed& options);
 }

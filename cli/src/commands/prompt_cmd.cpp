@@ -23,11 +23,6 @@ namespace sm::cli {
 
 namespace {
 
-std::string opt(const std::multimap<std::string, std::string>& o, const std::string& k, const std::string& def) {
-  auto it = o.find(k);
-  return it == o.end() ? def : it->second;
-}
-
 std::vector<std::string> split(const std::string& s, char sep) {
   std::vector<std::string> out;
   std::size_t pos = 0;
@@ -42,14 +37,14 @@ std::vector<std::string> split(const std::string& s, char sep) {
 
 }  // namespace
 
-int cmd_prompt(const std::multimap<std::string, std::string>& o) {
-  const std::string task = opt(o, "task", "rendezvous-hold-front");
-  const std::string mode = opt(o, "mode", "standard");
-  const std::string role = opt(o, "role", mode == "prospective" ? "planner" : "main");
+int cmd_prompt(const Parsed& o) {
+  const std::string task = o.get("task", "rendezvous-hold-front");
+  const std::string mode = o.get("mode", "standard");
+  const std::string role = o.get("role", mode == "prospective" ? "planner" : "main");
   try {
-    auto catalogue = skills::load_catalogue(split(opt(o, "skills-dirs", paths::skills_dir()), ':'));
+    auto catalogue = skills::load_catalogue(split(o.get("skills-dirs", paths::skills_dir()), ':'));
     auto profiles = tools::ToolProfiles::load(tools::default_tool_profiles_file(), {});
-    auto manifest = skills::load_manifest(opt(o, "manifest", skills::default_manifest_file()), catalogue, profiles.names());
+    auto manifest = skills::load_manifest(o.get("manifest", skills::default_manifest_file()), catalogue, profiles.names());
     auto t = manifest.tasks.find(task);
     if (t == manifest.tasks.end()) {
       std::string names;
@@ -62,7 +57,7 @@ int cmd_prompt(const std::multimap<std::string, std::string>& o) {
                    mode.c_str(), role.c_str());
       return 2;
     }
-    const std::string profile_name = opt(o, "tool-profile", t->second.default_tool_profile);
+    const std::string profile_name = o.get("tool-profile", t->second.default_tool_profile);
     const tools::ToolProfile* profile = profiles.find(profile_name);
     if (!profile) {
       std::fprintf(stderr, "spacemind prompt: unknown tool profile '%s'\n", profile_name.c_str());
@@ -73,8 +68,8 @@ int cmd_prompt(const std::multimap<std::string, std::string>& o) {
     skills::RouteInput in{task, t->second.user_task, mode, profile_name, profile->allowed_tools};
     skills::RouteDecision route;
     std::string route_note;
-    if (o.count("skills")) {
-      auto chosen = split(opt(o, "skills", ""), ',');
+    if (o.has("skills")) {
+      auto chosen = split(o.get("skills", ""), ',');
       std::vector<std::string> helpers(chosen.size() > 1 ? chosen.begin() + 1 : chosen.end(), chosen.end());
       std::string why = chosen.empty() ? "no skills given" : router.check_selection(in, chosen[0], helpers);
       if (!why.empty()) {
@@ -92,7 +87,7 @@ int cmd_prompt(const std::multimap<std::string, std::string>& o) {
     // host the tool layer privately and ask it, as the agent does
     if (!std::getenv("FASTRTPS_DEFAULT_PROFILES_FILE"))
       ::setenv("FASTRTPS_DEFAULT_PROFILES_FILE", (paths::profiles_dir() + "/fastdds_loopback.xml").c_str(), 1);
-    int domain = std::atoi(opt(o, "domain", std::to_string(150 + ::getpid() % 80)).c_str());
+    const int domain = static_cast<int>(o.integer("domain", 150 + ::getpid() % 80));
     bus::Participant participant({domain, "spacemind-prompt", ""});
     std::vector<std::unique_ptr<Component>> hosted;
     auto host = [&](const std::string& type, const std::string& name, const std::map<std::string, std::string>& params) {
@@ -108,7 +103,7 @@ int cmd_prompt(const std::multimap<std::string, std::string>& o) {
     };
     host("perception.Perception", "perception", {});
     host("control.Control", "control", {});
-    host("knowledge.Knowledge", "knowledge", {{"satellite", opt(o, "satellite", "CAPSTONE")}});
+    host("knowledge.Knowledge", "knowledge", {{"satellite", o.get("satellite", "CAPSTONE")}});
     host("tools.Tools", "tools", {{"tool_profile", profile_name}});
     bus::Client<::sm::ToolRequest, ::sm::ToolReply> client(participant, topics::kToolService);
     nlohmann::json mcp_tools = nlohmann::json::array();

@@ -1,0 +1,95 @@
+// The campaign runner's parts, shared by its files (private to the spacemind program):
+//   campaign_cmd.cpp    `spacemind campaign list|run|status|report|worker`: loading and preparing a run
+//   worker.cpp          the worker: claims episodes from the database and runs them, warm or cold
+//   local_executor.cpp  --executor local: --jobs workers on this machine
+//   slurm_executor.cpp  --executor slurm: the workers as a Slurm job array
+//   progress.cpp        the progress lines and the closing line, from the database
+//   report_cmd.cpp      `status` and `report`
+//   common.cpp          what they share: the output folder, provenance, importing a finished episode
+#pragma once
+
+#include <atomic>
+#include <cstddef>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <optional>
+#include <set>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "spacemind/campaign/campaign.hpp"
+#include "spacemind/campaign/results.hpp"
+#include "spacemind/cli.hpp"
+
+namespace sm::cli::campaign_run {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using campaign::Campaign;
+using campaign::ResultsDb;
+using campaign::Row;
+
+// SIGINT/SIGTERM seen: the runner and the worker stop cleanly (the episode in flight is released).
+extern std::atomic<bool> g_stop;
+
+double now_s();
+std::string hms(double seconds);  // "h:mm:ss", "-" when not finite
+json read_json_file(const fs::path& f);  // null when unreadable
+// The source tree this home comes from (the build tree links config/ to it); an installed home is its own.
+fs::path source_root();
+// What produced the numbers: commit, dirty tree, model, endpoint, start time.
+json provenance(const Parsed& o);
+
+struct Out {
+  fs::path dir, db, episodes;
+};
+Out out_of(const Campaign& c, const Parsed& o);
+// The results of a campaign: a DIR holding results.sqlite, or a campaign NAME|FILE whose default
+// --out holds them (--out wins). Says why on stderr when there are none.
+std::optional<std::pair<fs::path, std::unique_ptr<ResultsDb>>> open_results(const std::string& what, const Parsed& o);
+
+// What to tell a person about an episode that did not finish: its summary's named failure when it
+// has one (run writes one for every episode that started), else the last line its log holds,
+// quoted as it is (never interpreted: the exit code says what kind of end it was).
+std::string episode_why(const std::string& folder, const std::string& log);
+// An episode ended with a summary: the model's outcome (success or not) goes into the database.
+// timing: what the runner measured (wall_s from begun_s; set-up to the first step, the first model
+// call taken out; teardown after the last step), with the path's own figures added. False and
+// *why (no summary.json, or one that does not match the schema) when there is none to import.
+bool import_finished(ResultsDb& db, const Row& r, double begun_s, double ended_s, json timing = json::object(), std::string* why = nullptr);
+// The options a runner passes on to its workers.
+std::vector<std::string> worker_options(const Parsed& o);
+
+// `spacemind campaign worker DIR` (worker.cpp).
+int cmd_worker(const std::string& dir, const Parsed& o, const std::string& self_exe);
+
+// Progress from the database, whoever runs the episodes (progress.cpp): one line per episode that
+// ended since t0 (and per infrastructure failure), with done/total, the running success rate and an ETA.
+struct Progress {
+  double t0 = now_s();
+  std::size_t finished_here = 0, position = 0;  // position: episodes ended, as of the line being printed
+  std::set<std::string> ended;                  // counted in position
+  std::map<std::string, int> infra;             // infrastructure attempts already reported
+
+  // What had ended before this runner started is counted, not reported.
+  explicit Progress(ResultsDb& db);
+  void update(ResultsDb& db);
+  void line(ResultsDb& db, const Row& r, const std::string& what);
+};
+// The closing line, and the runner's exit code.
+int finish_line(const Campaign& c, ResultsDb& db, const Progress& pr, bool stopped, bool config_error, bool limited);
+
+// The executors (local_executor.cpp, slurm_executor.cpp).
+int run_local(const std::string& self_exe, const Campaign& c, const Out& out, ResultsDb& db, const Parsed& o);
+bool slurm_job_alive(const std::string& job);
+int run_slurm(const std::string& self_exe, const Campaign& c, const Out& out, ResultsDb& db, const Parsed& o);
+
+// `status` and `report` (report_cmd.cpp).
+int cmd_status(const std::string& target, const Parsed& o);
+int cmd_report(const std::string& target, const Parsed& o);
+
+}  // namespace sm::cli::campaign_run
