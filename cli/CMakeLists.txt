@@ -7,13 +7,14 @@
 #                         the deployment's own (launch, validate, container, components, command);
 #                         the warm session that campaigns run episodes in
 #   src/campaign/         `spacemind campaign`, by job (campaign_run.hpp lists the files)
-add_library(sm_deployment STATIC src/launch/deployment.cpp src/launch/launcher.cpp src/launch/launch_status.cpp src/launch/child_process.cpp)
+add_library(sm_deployment STATIC src/launch/deployment.cpp src/launch/deployment_vars.cpp src/launch/launcher.cpp src/launch/launch_start.cpp src/launch/launch_watch.cpp
+  src/launch/launch_status.cpp src/launch/child_process.cpp)
 target_include_directories(sm_deployment PUBLIC src/launch)
 target_link_libraries(sm_deployment PUBLIC sm_core sm_cli PkgConfig::TINYXML2 PRIVATE sm_paths)
 
 add_executable(spacemind src/main.cpp
   src/commands/deployment_cmds.cpp src/commands/mcp_cmd.cpp src/commands/prompt_cmd.cpp src/commands/run_cmd.cpp
-  src/commands/skills_cmd.cpp src/commands/operator_cmd.cpp src/commands/warm_session.cpp
+  src/commands/skills_cmd.cpp src/commands/operator_cmd.cpp src/commands/warm_session.cpp src/commands/console_link.cpp
   src/campaign/campaign_cmd.cpp src/campaign/common.cpp src/campaign/worker.cpp src/campaign/local_executor.cpp
   src/campaign/slurm_executor.cpp src/campaign/progress.cpp src/campaign/report_cmd.cpp)
 target_include_directories(spacemind PRIVATE src src/commands src/campaign)

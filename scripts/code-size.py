@@ -12,7 +12,7 @@ import os
 import re
 import sys
 
-PRODUCT_DIRS = ["backends", "components", "cli", "gateway_redis", "gateway_ros2", "ground", "libs", "idl"]
+PRODUCT_DIRS = ["backends", "components", "cli", "deployment", "gateway_redis", "gateway_ros2", "ground", "libs", "idl"]
 CONTROL = {"if", "for", "while", "switch", "catch", "return", "sizeof", "decltype", "alignof", "static_assert", "defined"}
 
 

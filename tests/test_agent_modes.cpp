@@ -52,14 +52,7 @@ struct Fixture {
     prompts.selector = {"SELECTOR SYSTEM", {"mode-prospective-selector"}, json::array()};
     client.sleeper = [](double) {};
   }
-  sm::vlm::ModelConfig config() {
-    sm::vlm::ModelConfig c;
-    c.base_url = server.base_url();
-    c.model = "scripted";
-    c.max_attempts = 1;
-    c.timeout_s = 5;
-    return c;
-  }
+  sm::vlm::ModelConfig config() { return sm::test::scripted_config(server); }
   StepInput input(const std::string& mode) {
     StepInput in;
     in.mode = mode;

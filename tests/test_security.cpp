@@ -362,14 +362,7 @@ struct ScriptedStep {
                                                          {{"name", "set_position"}, {"description", "m"}, {"inputSchema", move}}}))};
     client.sleeper = [](double) {};
   }
-  sm::vlm::ModelConfig config() {
-    sm::vlm::ModelConfig c;
-    c.base_url = server.base_url();
-    c.model = "scripted";
-    c.max_attempts = 1;
-    c.timeout_s = 5;
-    return c;
-  }
+  sm::vlm::ModelConfig config() { return sm::test::scripted_config(server); }
   sm::agent::StepResult run(const std::string& mode, const std::string& memory) {
     sm::agent::StepInput in;
     in.mode = mode;

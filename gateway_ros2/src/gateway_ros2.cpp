@@ -16,6 +16,7 @@
 
 #include "leg_executor.hpp"
 #include "ros2_conversion.hpp"
+#include "ros2_qos.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
 
@@ -28,11 +29,8 @@ using RosLaserScan = ::sensor_msgs::msg::dds_::LaserScan_;
 using RosTwist = ::geometry_msgs::msg::dds_::Twist_;
 
 namespace {
-// ROS 2's sensor-data profile (rmw_qos_profile_sensor_data): best effort, volatile, keep last 5. A
-// best-effort reader also matches a robot that publishes reliable (ROS 2's default profile).
-constexpr bus::QosSpec kRosSensorQos{false, false, 5};
-// ROS 2's default profile, as a base driver's cmd_vel subscription has it: reliable, volatile, keep last 10.
-constexpr bus::QosSpec kRosCommandQos{true, false, 10};
+using gateway_ros2::kRosCommandQos;
+using gateway_ros2::kRosSensorQos;
 }  // namespace
 
 class Ros2Gateway : public Component {

@@ -14,6 +14,7 @@
 
 #include "leg_executor.hpp"
 #include "ros2_conversion.hpp"
+#include "ros2_qos.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/redis/client.hpp"
 #include "spacemind/redis/contract.hpp"
@@ -24,8 +25,7 @@ namespace {
 namespace ros = ::sm::gateway_ros2;
 namespace ct = ::sm::contract;
 using RosTwist = ::geometry_msgs::msg::dds_::Twist_;
-// ROS 2's default profile, as a base driver's cmd_vel subscription has it: reliable, volatile, keep last 10.
-constexpr bus::QosSpec kCmdVelQos{true, false, 10};
+using ros::kRosCommandQos;
 }  // namespace
 
 class RedisExecutor : public Component {
@@ -52,7 +52,7 @@ class RedisExecutor : public Component {
             ParamSpec::Int("max_queued_motions", 4, "", "motions that may wait behind the running one; more are refused").range(1, 64).fixed(),
         },
         {
-            PortSpec::publishes<RosTwist>("rt/cmd_vel", kCmdVelQos, "each leg's velocity at cmd_rate_hz, then a zero Twist (REP-103: +x forward, +y left, +z yaw left)"),
+            PortSpec::publishes<RosTwist>("rt/cmd_vel", kRosCommandQos, "each leg's velocity at cmd_rate_hz, then a zero Twist (REP-103: +x forward, +y left, +z yaw left)"),
         },
         {},
         {{"motion_refused", ::sm::Severity::SEVERITY_WARNING, "a motion not executed: unreadable, the e-stop engaged, or the queue full"},
@@ -77,7 +77,7 @@ class RedisExecutor : public Component {
     std::string err;
     auto topic = ros::dds_topic_name(params().get_string("cmd_vel_topic"), &err);
     if (!topic) throw std::runtime_error("cmd_vel_topic: " + err);
-    twist_ = std::make_unique<bus::Writer<RosTwist>>(participant(), *topic, kCmdVelQos);
+    twist_ = std::make_unique<bus::Writer<RosTwist>>(participant(), *topic, kRosCommandQos);
     executor_ = std::make_unique<ros::LegExecutor>([this](const ros::Velocity& v) { send_twist(v); },
                                                    [this](std::uint64_t, bool completed) { count(completed ? "motions_completed" : "motions_cancelled"); },
                                                    static_cast<std::size_t>(params().get_int("max_queued_motions")));

@@ -15,6 +15,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "spacemind/vlm/config.hpp"
+
 namespace sm::test {
 
 struct ScriptedReply {
@@ -104,5 +106,16 @@ class ScriptedModel {
   std::vector<nlohmann::json> bodies_;
   std::vector<std::string> auth_;
 };
+
+// A model config for a scripted server: one attempt, 5 s (the tests of what a caller does with each
+// reply, not of the client's retries).
+inline sm::vlm::ModelConfig scripted_config(const ScriptedModel& server) {
+  sm::vlm::ModelConfig c;
+  c.base_url = server.base_url();
+  c.model = "scripted";
+  c.max_attempts = 1;
+  c.timeout_s = 5;
+  return c;
+}
 
 }  // namespace sm::test

@@ -3,6 +3,7 @@
 // VLM. Fault options make it misbehave on purpose, at given rates, from a seed.
 #include <httplib.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -32,8 +33,29 @@ httplib::Server* g_server = nullptr;
 struct Faults {
   double malformed = 0, content_tool_call = 0, wrong_tool = 0, timeout = 0, rate_limit = 0, server_error = 0;
   double timeout_s = 60;
-  unsigned long long seed = 1;
+  double seed = 1;  // a whole number (the options say so); kept as a number like the others
 };
+
+// Each fault knob once: its option, its key in --faults, its field, its range and doc.
+struct FaultKnob {
+  const char* option;
+  const char* key;
+  double Faults::*field;
+  double max;
+  const char* doc;
+};
+const std::vector<FaultKnob>& fault_knobs() {
+  static const std::vector<FaultKnob> k = {
+      {"malformed-rate", "malformed", &Faults::malformed, 1, "fault rate: broken JSON (tool arguments or JSON replies)"},
+      {"content-tool-call-rate", "content_tool_call", &Faults::content_tool_call, 1, "fault rate: tool call written into the content as <tool_call>{...}</tool_call>"},
+      {"wrong-tool-rate", "wrong_tool", &Faults::wrong_tool, 1, "fault rate: a tool that was not offered"},
+      {"timeout-rate", "timeout", &Faults::timeout, 1, "fault rate: answer only after --timeout-s"},
+      {"timeout-s", "timeout_s", &Faults::timeout_s, 3600, "the slow answer's delay, s"},
+      {"rate-limit-rate", "rate_limit", &Faults::rate_limit, 1, "fault rate: HTTP 429 with Retry-After: 1"},
+      {"server-error-rate", "server_error", &Faults::server_error, 1, "fault rate: HTTP 503"},
+  };
+  return k;
+}
 
 const std::vector<sm::cli::Option>& options() {
   using O = sm::cli::Option;
@@ -44,19 +66,17 @@ const std::vector<sm::cli::Option>& options() {
       O::Number("hfov-deg", "D", "camera horizontal field of view", 1, 179, 50, "deg"),
       O::Number("max-translation-m", "M", "step limit it keeps to", 0.01, 1000, 3, "m"),
       O::Number("max-rotation-deg", "D", "step limit it keeps to", 0.1, 360, 30, "deg"),
-      O::Number("malformed-rate", "R", "fault rate: broken JSON (tool arguments or JSON replies)", 0, 1, 0),
-      O::Number("content-tool-call-rate", "R", "fault rate: tool call written into the content as <tool_call>{...}</tool_call>", 0, 1, 0),
-      O::Number("wrong-tool-rate", "R", "fault rate: a tool that was not offered", 0, 1, 0),
-      O::Number("timeout-rate", "R", "fault rate: answer only after --timeout-s", 0, 1, 0),
-      O::Number("timeout-s", "S", "the slow answer's delay", 0, 3600, 60, "s"),
-      O::Number("rate-limit-rate", "R", "fault rate: HTTP 429 with Retry-After: 1", 0, 1, 0),
-      O::Number("server-error-rate", "R", "fault rate: HTTP 503", 0, 1, 0),
       O::Int("seed", "N", "fault draws per request from this seed", 0, 9.0e15, 1),
       O::Number("latency-s", "S", "a served model's time per call: each answer takes at least S seconds", 0, 600, 0, "s"),
       O::Int("concurrency", "N", "calls served at once, like a server's batch; the rest wait their turn (0: no limit)", 0, 4096, 0),
       O::Text("faults", "SPEC", "the same in one word: none | server_error=1,rate_limit=0.2,seed=3,..."),
   };
-  return o;
+  static const std::vector<sm::cli::Option> all = [] {
+    std::vector<sm::cli::Option> v = o;
+    for (const auto& k : fault_knobs()) v.push_back(O::Number(k.option, k.max == 1 ? "R" : "S", k.doc, 0, k.max, Faults{}.*k.field));
+    return v;
+  }();
+  return all;
 }
 
 void usage(FILE* to = stderr) {
@@ -78,27 +98,26 @@ struct Config {
 // wrong_tool, timeout, timeout_s, rate_limit, server_error, seed). Throws naming the bad entry.
 void read_fault_spec(const std::string& spec, Faults& f) {
   if (spec == "none" || spec.empty()) return;
-  static const std::vector<std::string> keys = {"malformed", "content_tool_call", "wrong_tool", "timeout", "timeout_s", "rate_limit", "server_error", "seed"};
+  std::vector<std::string> keys = {"seed"};
+  for (const auto& k : fault_knobs()) keys.push_back(k.key);
   std::stringstream ss(spec);
   for (std::string kv; std::getline(ss, kv, ',');) {
     auto eq = kv.find('=');
     if (eq == std::string::npos) throw std::invalid_argument("'" + kv + "' is not name=value");
-    const std::string k = kv.substr(0, eq);
+    const std::string key = kv.substr(0, eq);
     const double v = sm::cli::number_or(kv.substr(eq + 1), std::nan(""));
     if (!std::isfinite(v) || v < 0) throw std::invalid_argument("'" + kv + "' needs a number >= 0");
-    if (k != "timeout_s" && k != "seed" && v > 1) throw std::invalid_argument("'" + kv + "': a rate is in [0,1]");
-    if (k == "malformed") f.malformed = v;
-    else if (k == "content_tool_call") f.content_tool_call = v;
-    else if (k == "wrong_tool") f.wrong_tool = v;
-    else if (k == "timeout") f.timeout = v;
-    else if (k == "timeout_s") f.timeout_s = v;
-    else if (k == "rate_limit") f.rate_limit = v;
-    else if (k == "server_error") f.server_error = v;
-    else if (k == "seed") f.seed = static_cast<unsigned long long>(v);
-    else {
-      const std::string near = sm::cli::closest(k, keys);
-      throw std::invalid_argument("unknown fault '" + k + "'" + (near.empty() ? "" : " (did you mean " + near + "?)"));
+    if (key == "seed") {
+      f.seed = std::floor(v);
+      continue;
     }
+    const auto k = std::find_if(fault_knobs().begin(), fault_knobs().end(), [&](const FaultKnob& x) { return key == x.key; });
+    if (k == fault_knobs().end()) {
+      const std::string near = sm::cli::closest(key, keys);
+      throw std::invalid_argument("unknown fault '" + key + "'" + (near.empty() ? "" : " (did you mean " + near + "?)"));
+    }
+    if (v > k->max) throw std::invalid_argument("'" + kv + "': " + (k->max == 1 ? std::string("a rate is in [0,1]") : "at most " + std::to_string(static_cast<int>(k->max))));
+    f.*k->field = v;
   }
 }
 
@@ -116,14 +135,8 @@ Config read_config(int argc, char** argv) {
   c.pilot.hfov_deg = parsed.number("hfov-deg", c.pilot.hfov_deg);
   c.pilot.max_translation_m = parsed.number("max-translation-m", c.pilot.max_translation_m);
   c.pilot.max_rotation_deg = parsed.number("max-rotation-deg", c.pilot.max_rotation_deg);
-  f.malformed = parsed.number("malformed-rate", f.malformed);
-  f.content_tool_call = parsed.number("content-tool-call-rate", f.content_tool_call);
-  f.wrong_tool = parsed.number("wrong-tool-rate", f.wrong_tool);
-  f.timeout = parsed.number("timeout-rate", f.timeout);
-  f.timeout_s = parsed.number("timeout-s", f.timeout_s);
-  f.rate_limit = parsed.number("rate-limit-rate", f.rate_limit);
-  f.server_error = parsed.number("server-error-rate", f.server_error);
-  f.seed = static_cast<unsigned long long>(parsed.integer("seed", static_cast<std::int64_t>(f.seed)));
+  for (const auto& k : fault_knobs()) f.*k.field = parsed.number(k.option, f.*k.field);
+  f.seed = static_cast<double>(parsed.integer("seed", static_cast<std::int64_t>(f.seed)));
   c.latency_s = parsed.number("latency-s", 0);
   c.concurrency = static_cast<int>(parsed.integer("concurrency", 0));
   try {
@@ -149,7 +162,7 @@ void say(const char* fmt, unsigned long long n, const std::string& what) {
 // like a model behind a batch (at most --concurrency calls at once, each at least --latency-s).
 class Service {
  public:
-  explicit Service(const Config& c) : c_(c), rng_(c.faults.seed) {}
+  explicit Service(const Config& c) : c_(c), rng_(static_cast<std::uint64_t>(c.faults.seed)) {}
 
   void chat(const httplib::Request& req, httplib::Response& res) {
     const unsigned long long n = ++served_;

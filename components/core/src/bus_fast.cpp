@@ -174,14 +174,11 @@ struct WriterCore::Impl : fdds::DataWriterListener {
   }
 };
 
-WriterCore::WriterCore(Participant& participant, const std::string& topic, const TypeOps& ops, const QosSpec& spec)
-    : impl_(std::make_unique<Impl>()) {
-  impl_->p = &participant.impl();
-  impl_->topic_name = topic;
-  fdds::Topic* t = impl_->p->acquire_topic(topic, ops);
-  fdds::DataWriterQos qos = fdds::DATAWRITER_QOS_DEFAULT;
+// What a writer's and a reader's QoS share, from the spec: reliability, durability, history and
+// its preallocated limits, no data sharing. Always set explicitly: the vendors' defaults differ.
+template <class Qos>
+void apply_common_qos(Qos& qos, const QosSpec& spec) {
   qos.reliability().kind = spec.reliable ? fdds::RELIABLE_RELIABILITY_QOS : fdds::BEST_EFFORT_RELIABILITY_QOS;
-  qos.reliability().max_blocking_time = to_duration(Millis(200));
   qos.durability().kind = spec.transient_local ? fdds::TRANSIENT_LOCAL_DURABILITY_QOS : fdds::VOLATILE_DURABILITY_QOS;
   qos.history().kind = spec.keep_all ? fdds::KEEP_ALL_HISTORY_QOS : fdds::KEEP_LAST_HISTORY_QOS;
   qos.history().depth = spec.depth;
@@ -189,11 +186,21 @@ WriterCore::WriterCore(Participant& participant, const std::string& topic, const
   qos.resource_limits().max_samples_per_instance = spec.depth;
   qos.resource_limits().max_samples = spec.depth;
   qos.resource_limits().allocated_samples = spec.depth;
+  qos.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
+  qos.data_sharing().off();
+}
+
+WriterCore::WriterCore(Participant& participant, const std::string& topic, const TypeOps& ops, const QosSpec& spec)
+    : impl_(std::make_unique<Impl>()) {
+  impl_->p = &participant.impl();
+  impl_->topic_name = topic;
+  fdds::Topic* t = impl_->p->acquire_topic(topic, ops);
+  fdds::DataWriterQos qos = fdds::DATAWRITER_QOS_DEFAULT;
+  apply_common_qos(qos, spec);
+  qos.reliability().max_blocking_time = to_duration(Millis(200));
   qos.publish_mode().kind = fdds::SYNCHRONOUS_PUBLISH_MODE;
   // Faster repair of lost fragments than the 3 s default.
   qos.reliable_writer_qos().times.heartbeatPeriod = to_duration(Millis(100));
-  qos.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
-  qos.data_sharing().off();
   impl_->writer = impl_->p->publisher->create_datawriter(t, qos, impl_.get(), fdds::StatusMask::publication_matched());
   if (!impl_->writer) {
     impl_->p->release_topic(topic);
@@ -243,16 +250,7 @@ ReaderCore::ReaderCore(Participant& participant, const std::string& topic, const
   impl_->on_sample = std::move(on_sample);
   fdds::Topic* t = impl_->p->acquire_topic(topic, ops);
   fdds::DataReaderQos qos = fdds::DATAREADER_QOS_DEFAULT;
-  qos.reliability().kind = spec.reliable ? fdds::RELIABLE_RELIABILITY_QOS : fdds::BEST_EFFORT_RELIABILITY_QOS;
-  qos.durability().kind = spec.transient_local ? fdds::TRANSIENT_LOCAL_DURABILITY_QOS : fdds::VOLATILE_DURABILITY_QOS;
-  qos.history().kind = spec.keep_all ? fdds::KEEP_ALL_HISTORY_QOS : fdds::KEEP_LAST_HISTORY_QOS;
-  qos.history().depth = spec.depth;
-  qos.resource_limits().max_instances = 1;
-  qos.resource_limits().max_samples_per_instance = spec.depth;
-  qos.resource_limits().max_samples = spec.depth;
-  qos.resource_limits().allocated_samples = spec.depth;
-  qos.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
-  qos.data_sharing().off();
+  apply_common_qos(qos, spec);
   fdds::StatusMask mask = fdds::StatusMask::subscription_matched();
   if (impl_->on_sample) {
     impl_->scratch = ops.new_sample();

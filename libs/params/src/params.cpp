@@ -32,46 +32,32 @@ std::string to_text(const ParamValue& value) {
   return std::visit(V{}, value);
 }
 
-ParamSpec ParamSpec::Bool(std::string name, bool def, std::string description) {
-  ParamSpec s;
-  s.name = std::move(name);
-  s.type = ParamType::Bool;
-  s.default_text = def ? "true" : "false";
-  s.description = std::move(description);
-  return s;
-}
-ParamSpec ParamSpec::Int(std::string name, std::int64_t def, std::string unit, std::string description) {
-  ParamSpec s;
-  s.name = std::move(name);
-  s.type = ParamType::Int;
-  s.default_text = std::to_string(def);
-  s.unit = std::move(unit);
-  s.description = std::move(description);
-  return s;
-}
-ParamSpec ParamSpec::Double(std::string name, double def, std::string unit, std::string description) {
-  ParamSpec s;
-  s.name = std::move(name);
-  s.type = ParamType::Double;
-  s.default_text = to_text(ParamValue(def));
-  s.unit = std::move(unit);
-  s.description = std::move(description);
-  return s;
-}
-ParamSpec ParamSpec::String(std::string name, std::string def, std::string description) {
-  ParamSpec s;
-  s.name = std::move(name);
-  s.type = ParamType::String;
-  s.default_text = std::move(def);
-  s.description = std::move(description);
-  return s;
-}
 ParamSpec ParamSpec::Required(std::string name, ParamType type, std::string unit, std::string description) {
   ParamSpec s;
   s.name = std::move(name);
   s.type = type;
   s.unit = std::move(unit);
   s.description = std::move(description);
+  return s;
+}
+ParamSpec ParamSpec::Bool(std::string name, bool def, std::string description) {
+  ParamSpec s = Required(std::move(name), ParamType::Bool, "", std::move(description));
+  s.default_text = def ? "true" : "false";
+  return s;
+}
+ParamSpec ParamSpec::Int(std::string name, std::int64_t def, std::string unit, std::string description) {
+  ParamSpec s = Required(std::move(name), ParamType::Int, std::move(unit), std::move(description));
+  s.default_text = std::to_string(def);
+  return s;
+}
+ParamSpec ParamSpec::Double(std::string name, double def, std::string unit, std::string description) {
+  ParamSpec s = Required(std::move(name), ParamType::Double, std::move(unit), std::move(description));
+  s.default_text = to_text(ParamValue(def));
+  return s;
+}
+ParamSpec ParamSpec::String(std::string name, std::string def, std::string description) {
+  ParamSpec s = Required(std::move(name), ParamType::String, "", std::move(description));
+  s.default_text = std::move(def);
   return s;
 }
 

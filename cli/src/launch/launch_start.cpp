@@ -1,0 +1,217 @@
+// The launcher: starting services (ports, readiness) and processes (argv, environment, participant ids).
+#include "launcher_impl.hpp"
+
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cstring>
+#include <deque>
+#include <filesystem>
+#include <mutex>
+
+#include "deployment.hpp"
+#include "launch_status.hpp"
+#include "spacemind/core/bus.hpp"
+#include "spacemind/core/logger.hpp"
+#include "spacemind/core/registry.hpp"
+#include "spacemind/core/shm.hpp"
+#include "spacemind/core/topics.hpp"
+#include "spacemind/exit_codes.hpp"
+#include "spacemind/paths.hpp"
+
+extern char** environ;
+
+namespace sm::launch_impl {
+
+std::vector<std::string> Launcher::base_env(const std::map<std::string, std::string>& extra) {
+  std::map<std::string, std::string> env;
+  for (char** e = environ; *e; ++e) {
+    std::string kv = *e;
+    auto eq = kv.find('=');
+    if (eq != std::string::npos) env[kv.substr(0, eq)] = kv.substr(eq + 1);
+  }
+  for (const auto& kv : d_.env) env[kv.first] = kv.second;
+  for (const auto& kv : extra) env[kv.first] = kv.second;
+  env["FASTRTPS_DEFAULT_PROFILES_FILE"] = transport_.fastdds_profile;
+  env["CYCLONEDDS_URI"] = transport_.cyclonedds_uri;
+  env["SPACEMIND_DOMAIN_ID"] = std::to_string(d_.domain_id);
+  std::vector<std::string> out;
+  for (const auto& kv : env) out.push_back(kv.first + "=" + kv.second);
+  return out;
+}
+
+bool Launcher::spawn(Child& c) {
+  int fds[2];
+  if (::pipe2(fds, O_CLOEXEC) != 0) return false;
+  std::vector<std::string> args = c.argv;
+  if (!c.service) {
+    // A fresh RTPS participant id per process start (see bus::ParticipantOptions::participant_id).
+    args.push_back("--participant-id");
+    args.push_back(std::to_string(kFirstProcessParticipantId + next_participant_slot_));
+    next_participant_slot_ = (next_participant_slot_ + 1) % kProcessParticipantSlots;
+  }
+  std::vector<char*> argv, envp;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  for (auto& e : c.env) envp.push_back(e.data());
+  envp.push_back(nullptr);
+  pid_t launcher_pid = ::getpid();
+  pid_t pid = ::fork();
+  if (pid < 0) {
+    ::close(fds[0]);
+    ::close(fds[1]);
+    log_.error("fork failed for " + c.name + ": " + std::strerror(errno));
+    return false;
+  }
+  if (pid == 0) {
+    ::setpgid(0, 0);
+    ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+    if (::getppid() != launcher_pid) ::_exit(127);
+    sigset_t none;
+    sigemptyset(&none);
+    sigprocmask(SIG_SETMASK, &none, nullptr);
+    signal(SIGPIPE, SIG_DFL);
+    ::dup2(fds[1], STDOUT_FILENO);
+    ::dup2(fds[1], STDERR_FILENO);
+    int devnull = ::open("/dev/null", O_RDONLY);
+    if (devnull >= 0) ::dup2(devnull, STDIN_FILENO);
+    ::execve(argv[0], argv.data(), envp.data());
+    const char msg[] = "exec failed\n";
+    ssize_t ignored = ::write(STDERR_FILENO, msg, sizeof msg - 1);
+    (void)ignored;
+    ::_exit(127);
+  }
+  ::setpgid(pid, pid);
+  ::close(fds[1]);
+  ::fcntl(fds[0], F_SETFL, O_NONBLOCK);
+  outputs_.push_back(Output{"[" + c.name + "] ", fds[0], {}});
+  c.pid = pid;
+  c.started_at = Clock::now();
+  c.restart_pending = false;
+  child_status(c).pid = pid, child_status(c).state = "running";
+  publish_status();
+  log_.info("started " + std::string(c.service ? "service " : "process ") + c.name + " (pid " + std::to_string(pid) + "): " + c.argv[0]);
+  return true;
+}
+
+std::string Launcher::find_program(const std::string& prog) {
+  if (prog.find('/') != std::string::npos) return prog;
+  const char* path = std::getenv("PATH");
+  std::string p = path ? path : "/usr/local/bin:/usr/bin:/bin:/usr/sbin:/sbin";
+  std::size_t i = 0;
+  while (i <= p.size()) {
+    auto j = p.find(':', i);
+    if (j == std::string::npos) j = p.size();
+    std::string cand = p.substr(i, j - i) + "/" + prog;
+    if (::access(cand.c_str(), X_OK) == 0) return cand;
+    i = j + 1;
+  }
+  return {};
+}
+
+bool Launcher::start_services() {
+  for (const auto& s : d_.services) {
+    int port = s.auto_port ? free_loopback_port() : s.port;
+    if (port <= 0) {
+      log_.error("no free loopback port for service " + s.name);
+      start_failure_ = {s.name, "no free loopback port"};
+      return false;
+    }
+    ports_[s.name] = port;
+    Child c;
+    c.name = s.name;
+    c.service = true;
+    c.sdecl = &s;
+    if (s.type == "redis-server") {
+      std::string prog = find_program("redis-server");
+      if (prog.empty()) {
+        log_.error("redis-server not found on PATH (scripts/install-deps.sh installs it)");
+        start_failure_ = {s.name, "redis-server not found on PATH"};
+        return false;
+      }
+      c.argv = {prog, "--bind", "127.0.0.1", "--port", std::to_string(port), "--save", "", "--appendonly", "no",
+                "--daemonize", "no", "--protected-mode", "yes", "--dir", run_dir_.empty() ? "/tmp" : run_dir_};
+    } else {
+      std::map<std::string, std::string> vars = service_vars(d_, ports_, bin_dir());
+      vars["port"] = std::to_string(port);
+      for (const auto& w : s.command) {
+        std::string unknown;
+        auto t = substitute(w, vars, &unknown);
+        if (!t) {
+          log_.error("service " + s.name + ": unknown variable '" + unknown + "' in command");
+          start_failure_ = {s.name, "unknown variable '" + unknown + "' in its command"};
+          return false;
+        }
+        c.argv.push_back(*t);
+      }
+      std::string prog = find_program(c.argv[0]);
+      if (prog.empty()) {
+        log_.error("service " + s.name + ": program '" + c.argv[0] + "' not found");
+        start_failure_ = {s.name, "program '" + c.argv[0] + "' not found"};
+        return false;
+      }
+      c.argv[0] = prog;
+    }
+    c.env = base_env({});
+    services_.push_back(std::move(c));
+    Child& started = services_.back();
+    if (!spawn(started)) {
+      start_failure_ = {s.name, "could not be started"};
+      return false;
+    }
+    if (!wait_ready(started, port)) return false;
+    log_.info("service " + s.name + " ready on 127.0.0.1:" + std::to_string(port));
+  }
+  return true;
+}
+
+bool Launcher::wait_ready(Child& c, int port) {
+  if (c.sdecl->type == "exec" && c.sdecl->ready == "none") return true;
+  bool redis = c.sdecl->type == "redis-server";
+  auto deadline = Clock::now() + std::chrono::seconds(15);
+  while (Clock::now() < deadline) {
+    pump_output(50);
+    int status = 0;
+    if (::waitpid(c.pid, &status, WNOHANG) == c.pid) {
+      c.pid = -1;
+      pump_output(0);
+      log_.error("service " + c.name + " exited during start-up (" + describe_status(status) + ")");
+      exited(c, status, "failed");
+      start_failure_ = {c.name, "exited during start-up (" + describe_status(status) + ")"};
+      return false;
+    }
+    if (probe_port(port, redis)) return true;
+  }
+  log_.error("service " + c.name + " not ready on port " + std::to_string(port) + " after 15 s");
+  start_failure_ = {c.name, "not ready on port " + std::to_string(port) + " after 15 s"};
+  return false;
+}
+
+void Launcher::prepare_processes() {
+  auto vars = service_vars(d_, ports_, bin_dir());
+  for (const auto& p : d_.processes) {
+    Child c;
+    c.name = p.name;
+    c.decl = &p;
+    c.argv = {opt_.self_exe, "container", "--deployment", opt_.deployment_file, "--process", p.name, "--domain",
+              std::to_string(d_.domain_id), "--profile", transport_.fastdds_profile};
+    for (const auto& kv : vars) {
+      c.argv.push_back("--var");
+      c.argv.push_back(kv.first + "=" + kv.second);
+    }
+    c.env = base_env(p.env);
+    processes_.push_back(std::move(c));
+  }
+}
+
+}  // namespace sm::launch_impl
