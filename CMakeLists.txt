@@ -60,6 +60,9 @@ foreach(d config skills deployment campaigns)
   file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/${d} ${SM_BUILD_HOME}/${d} SYMBOLIC)
 endforeach()
 
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(SpaceMindComponents)
+
 add_subdirectory(idl)
 add_subdirectory(libs)
 add_subdirectory(components)

@@ -19,5 +19,6 @@ add_executable(spacemind src/main.cpp
   src/campaign/slurm_executor.cpp src/campaign/progress.cpp src/campaign/report_cmd.cpp)
 target_include_directories(spacemind PRIVATE src src/commands src/campaign)
 target_link_libraries(spacemind PRIVATE sm_deployment sm_cli sm_mcp_server sm_agent_logic sm_skill_router sm_paths sm_codec sm_ground_follow
-  sm_campaign sm_domain sm_evolution sm_record sm_skills PkgConfig::HTTPLIB "$<LINK_LIBRARY:WHOLE_ARCHIVE,${SM_COMPONENT_LIBS}>")
+  sm_campaign sm_domain sm_evolution sm_record sm_skills PkgConfig::HTTPLIB)
+sm_link_components(spacemind)
 set_target_properties(spacemind PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

@@ -22,6 +22,7 @@ add_library(sm_components STATIC
   demo/demo_components.cpp)
 target_include_directories(sm_components PUBLIC health)
 target_link_libraries(sm_components PUBLIC sm_core sm_redis sm_lidar)
+sm_register_components(sm_components)
 add_subdirectory(tools)
 add_subdirectory(perception)
 add_subdirectory(control)
@@ -31,7 +32,5 @@ add_subdirectory(memory)
 add_subdirectory(referee)
 add_subdirectory(agent)
 add_subdirectory(evolution)
-
-# Every library that registers component types; programs hosting components link these with
-# "$<LINK_LIBRARY:WHOLE_ARCHIVE,${SM_COMPONENT_LIBS}>" so the registrations are kept.
-set(SM_COMPONENT_LIBS "sm_components,sm_gateway,sm_gateway_ros2,sm_control,sm_perception,sm_knowledge,sm_tools_component,sm_skill_gateway,sm_memory,sm_referee,sm_agent,sm_evolution_component" CACHE INTERNAL "")
+# Every library that registers component types (sm_component, sm_register_components) is kept in
+# one list; programs hosting components link them all with sm_link_components(<target>).

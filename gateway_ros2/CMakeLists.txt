@@ -6,3 +6,4 @@ target_include_directories(sm_gateway_ros2_logic PUBLIC src PRIVATE ${OpenCV_INC
 target_link_libraries(sm_gateway_ros2_logic PRIVATE sm_codec opencv_core opencv_imgproc opencv_imgcodecs PUBLIC sm_motion Threads::Threads)
 add_library(sm_gateway_ros2 STATIC src/gateway_ros2.cpp src/lab_executor.cpp)
 target_link_libraries(sm_gateway_ros2 PUBLIC sm_core sm_gateway_ros2_logic PRIVATE sm_redis sm_redis_contract)
+sm_register_components(sm_gateway_ros2)

@@ -10,7 +10,7 @@ set_target_properties(sm-ground-listen PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMA
 
 # The episode follower of `spacemind run`: a ground observer of one episode.
 add_library(sm_ground_follow STATIC src/episode_follower.cpp)
-target_include_directories(sm_ground_follow PUBLIC src)
+target_include_directories(sm_ground_follow PUBLIC include PRIVATE src)
 target_link_libraries(sm_ground_follow PRIVATE sm_ground_dds sm_bus_names sm_types_cyclone)
 
 # The IDL texts a recording embeds as its schemas (regenerated when an IDL file changes).

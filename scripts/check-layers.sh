@@ -12,7 +12,10 @@
 #      the libraries, the ToolBackend base), never another component's private headers;
 #   5. components/core includes only itself and libs/params, the plain library below it (typed
 #      params: what a component declares); nothing above it;
-#   6. the flight binary does not link the simulator's ray caster (Embree).
+#   6. the flight binary does not link the simulator's ray caster (Embree);
+#   7. a component's src/ is private: outside components/ (the programs, the adapters, the ground),
+#      a quoted include is the folder's own header or a public one (spacemind/...), never another
+#      folder's (tests may look inside, on purpose: sm_white_box in tests/CMakeLists.txt).
 set -uo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 binary=""
@@ -62,16 +65,21 @@ for d in components gateway_redis gateway_ros2 cli libs ground backends; do
     esac
   done
 done >> "$tmp"
+# A quoted include that is neither public (spacemind/...) nor the folder's own: another folder's
+# private header. foreign_includes DIR RULE TEXT
+foreign_includes() {
+  includes "$1" | while IFS=: read -r f l h; do
+    case "$h" in
+      "<"*|spacemind/*) ;;
+      *) [ -n "$(find "$1" -name "$(basename "$h")" -print -quit)" ] || echo "$f:$l: includes $h, $3 (rule $2)" ;;
+    esac
+  done
+}
 # 4. component folders
 for c in components/*/; do
   c=${c%/}
   [ "$c" = components/core ] && continue
-  includes "$c" | while IFS=: read -r f l h; do
-    case "$h" in
-      "<"*|spacemind/*) ;;
-      *) [ -n "$(find "$c" -name "$(basename "$h")" -print -quit)" ] || echo "$f:$l: includes $h, private to another folder (rule 4)" ;;
-    esac
-  done
+  foreign_includes "$c" 4 "private to another folder"
 done >> "$tmp"
 # 5. core at the bottom
 includes components/core | while IFS=: read -r f l h; do
@@ -80,6 +88,10 @@ includes components/core | while IFS=: read -r f l h; do
     spacemind/params/*) ;;  # typed params: the one library below the core
     *) echo "$f:$l: components/core includes $h, above it (rule 5)" ;;
   esac
+done >> "$tmp"
+# 7. private headers stay private outside components/ too
+for d in cli ground gateway_redis gateway_ros2 backends/sim backends/vlm_standin; do
+  [ -d "$d" ] && foreign_includes "$d" 7 "a private header of another folder"
 done >> "$tmp"
 while read -r line; do fail "$line"; done < "$tmp"
 # 6. no Embree in the flight binary

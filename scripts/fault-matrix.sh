@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The fault matrix (issue 16 item 3): runs tests/test_faults.cpp (sm_fault_tests) row by row from a
+# The fault matrix (issue 16 item 3): runs tests/system/test_faults.cpp (sm_fault_tests) row by row from a
 # build folder and prints the table: row | fault | expected outcome (stated in the test) | observed
 # | time s | pass/FAIL. Exit 0 when every row passed (or was skipped with its reason), else 1.
 #

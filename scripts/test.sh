@@ -4,8 +4,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/build.sh
-# The official MCP client used by tests/test_mcp.cpp and the official MCAP readers used by
-# tests/test_mcap.cpp, and playwright-core driving the ground console in chromium (tests/ground_browser)
+# The official MCP client used by tests/programs/test_mcp.cpp and the official MCAP readers used by
+# tests/libs/test_mcap.cpp, and playwright-core driving the ground console in chromium (tests/ground_browser)
 # (versions pinned by package-lock.json).
 # Without the registry those tests skip with a message saying so; nothing else depends on them.
 if command -v npm >/dev/null 2>&1; then

@@ -1,192 +1,136 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 pkg_check_modules(HTTPLIB_T REQUIRED IMPORTED_TARGET cpp-httplib)
+find_package(PNG REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(SQLite3 REQUIRED)
 
-# Every test carries one ctest label (ctest -L unit|component|system), chosen per executable:
+# The tests, grouped by the layer of what they test (tests/README.md). Each executable is one
+# sm_test_suite (cmake/SpaceMindComponents.cmake) and carries one ctest label, chosen by what it needs:
 #   unit       plain logic in the test process: no bus, no Redis, no HTTP, no child programs;
 #   component  a real bus, Redis, HTTP or child programs (sm-sim, sm-vlm-standin, spacemind prompt,
 #              sm-lua-sandbox, node), but not a whole deployment;
-#   system     whole deployments, episodes, campaigns, the launcher, the browser.
+#   system     whole deployments, episodes, campaigns, the launcher, the browser;
+#   fault      the fault matrix (scripts/fault-matrix.sh).
 # scripts/sanitize.sh runs unit and component under the sanitizers.
+set(STANDIN "SM_STANDIN_EXE=\"$<TARGET_FILE:sm-vlm-standin>\"")
+set(OUTPUT_DIR "SM_TEST_OUTPUT_DIR=\"${CMAKE_BINARY_DIR}/test-output\"")
 
-# Unit and component tests: run in parallel.
-add_executable(sm_tests test_core_units.cpp test_component_docs.cpp test_deployment.cpp test_component.cpp test_bus.cpp test_gateway.cpp test_control.cpp test_perception_component.cpp test_tools_component.cpp test_follower.cpp test_evolution_component.cpp test_lab_completion.cpp test_memory_component.cpp)
-target_link_libraries(sm_tests PRIVATE sm_test_support sm_ground_follow sm_deployment sm_redis sm_redis_contract sm_codec sm_sim "$<LINK_LIBRARY:WHOLE_ARCHIVE,${SM_COMPONENT_LIBS}>"
-  PkgConfig::HTTPLIB_T GTest::gtest_main)
-target_include_directories(sm_tests PRIVATE support)
-add_dependencies(sm_tests sm-bus-echo sm-vlm-standin sm-sim)
-target_compile_definitions(sm_tests PRIVATE SM_STANDIN_EXE="$<TARGET_FILE:sm-vlm-standin>")
-gtest_discover_tests(sm_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS component TIMEOUT 120)
+# ---------------------------------------------------------------- libraries (libs/)
+# the episode record (summary schema and versions, the .jsonl readers, frames); typed options
+sm_test_suite(sm_lib_tests LABEL unit TIMEOUT 60
+  SOURCES libs/test_episode_record.cpp libs/test_cli_options.cpp LINKS sm_record sm_cli)
+sm_test_suite(sm_skills_tests LABEL unit TIMEOUT 60 SOURCES libs/test_skills.cpp LINKS sm_skills sm_tools)
+# the tool registry and the Lua sandbox (its own process, killed at its limits)
+sm_test_suite(sm_tools_tests LABEL component TIMEOUT 120
+  SOURCES libs/test_lua_sandbox.cpp libs/test_tool_registry.cpp LINKS sm_tools sm_mcp_server)
+# the model client against misbehaving local HTTP servers; the image fit
+sm_test_suite(sm_vlm_tests LABEL component TIMEOUT 120
+  SOURCES libs/test_vlm_client.cpp libs/test_image_fit.cpp
+  LINKS sm_vlm_client sm_codec PkgConfig::HTTPLIB_T Threads::Threads ${OpenCV_LIBS})
+target_include_directories(sm_vlm_tests PRIVATE ${OpenCV_INCLUDE_DIRS})
+# the learned-skill store, the gate, the mutation schema
+sm_test_suite(sm_evolution_tests LABEL component TIMEOUT 120
+  SOURCES libs/test_evolution.cpp LINKS sm_evolution sm_skills sm_tools DEPENDS spacemind)
+# MCAP writer and reader, a killed writer's file, and the official MCAP readers (tests/ground_js)
+sm_test_suite(sm_mcap_tests LABEL component TIMEOUT 120
+  SOURCES libs/test_mcap.cpp LINKS sm_mcap nlohmann_json::nlohmann_json DEFINES "SM_SOURCE_DIR=\"${CMAKE_SOURCE_DIR}\"")
 
-# System tests: whole deployments; serial, because they compare /dev/shm before and after and time health.
-add_executable(sm_system_tests test_launcher.cpp)
-target_link_libraries(sm_system_tests PRIVATE sm_test_support sm_core GTest::gtest_main)
-add_dependencies(sm_system_tests spacemind sm-ground-listen sm-sim sm-sim-drive sm-vlm-standin)
+# ---------------------------------------------------------------- core, components and adapters
+# over a real bus, Redis and HTTP, in parallel
+sm_test_suite(sm_tests LABEL component TIMEOUT 120
+  SOURCES core/test_core_units.cpp core/test_component_docs.cpp core/test_component.cpp core/test_bus.cpp
+          components/test_control.cpp components/test_perception_component.cpp components/test_tools_component.cpp
+          components/test_evolution_component.cpp components/test_lab_completion.cpp components/test_memory_component.cpp
+          adapters/test_gateway.cpp adapters/test_follower.cpp programs/test_deployment.cpp
+  LINKS sm_ground_follow sm_deployment sm_redis sm_redis_contract sm_codec sm_sim PkgConfig::HTTPLIB_T
+  DEPENDS sm-bus-echo sm-vlm-standin sm-sim DEFINES ${STANDIN})
+sm_link_components(sm_tests)
+# the components' plain logic, synchronously
+sm_test_suite(sm_control_tests LABEL unit TIMEOUT 60
+  SOURCES components/test_safety_limits.cpp components/test_motion_lifecycle.cpp LINKS sm_control_logic WHITE_BOX control)
+sm_test_suite(sm_agent_tests LABEL unit TIMEOUT 120
+  SOURCES components/test_agent_modes.cpp components/test_episode.cpp
+  LINKS sm_agent_logic sm_paths PkgConfig::HTTPLIB_T Threads::Threads WHITE_BOX agent)
+sm_test_suite(sm_memory_referee_tests LABEL unit TIMEOUT 60
+  SOURCES components/test_memory_referee.cpp LINKS sm_memory_logic sm_referee_logic WHITE_BOX memory referee)
+sm_test_suite(sm_perception_tests LABEL unit TIMEOUT 120 SOURCES components/test_perception_tools.cpp LINKS sm_perception_tools sm_sim sm_codec)
+# the skill gateway: routing rules and the component over a real bus and real HTTP
+sm_test_suite(sm_gateway_tests LABEL component TIMEOUT 120
+  SOURCES components/test_skill_gateway.cpp
+  LINKS sm_skills sm_skill_router "$<LINK_LIBRARY:WHOLE_ARCHIVE,sm_skill_gateway>" PkgConfig::HTTPLIB_T)
+# the Redis contract (sm-sim + real redis-server)
+sm_test_suite(sm_redis_tests LABEL component TIMEOUT 120
+  SOURCES adapters/test_redis_contract.cpp libs/test_contract_payloads.cpp LINKS sm_redis sm_redis_contract sm_codec sm_sim DEPENDS sm-sim)
+# gateway_ros2 (Fast DDS) against a ROS 2 robot of ours on Cyclone DDS (idlc types of idl/Ros2.idl,
+# ROS 2's topic and type names): frames, scans, Twist legs, the e-stop; and its plain logic
+sm_test_suite(sm_gateway_ros2_tests LABEL component TIMEOUT 120
+  SOURCES adapters/test_gateway_ros2.cpp
+  LINKS sm_core sm_codec sm_redis sm_redis_contract sm_gateway_ros2_logic sm_control_logic
+        "$<LINK_LIBRARY:WHOLE_ARCHIVE,sm_gateway_ros2,sm_gateway,sm_control>" sm_types_cyclone CycloneDDS::ddsc opencv_core opencv_imgcodecs
+  WHITE_BOX control)
+
+# ---------------------------------------------------------------- programs
+# the launcher and whole deployments; serial: they compare /dev/shm before and after and time health
+sm_test_suite(sm_system_tests LABEL system TIMEOUT 180 SERIAL
+  SOURCES programs/test_launcher.cpp LINKS sm_core DEPENDS spacemind sm-ground-listen sm-sim sm-sim-drive sm-vlm-standin)
 if(SPACEMIND_BUILD_BENCH)
   add_dependencies(sm_system_tests tools_bench sim_bench)  # Programs.EveryProgramRefuses... runs them too
 endif()
-gtest_discover_tests(sm_system_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS system TIMEOUT 180 RUN_SERIAL TRUE)
+# the simulator's world and sensors (no Redis), the codec; real meshes (NASA FBX of ../shared)
+sm_test_suite(sm_sim_tests LABEL unit TIMEOUT 120
+  SOURCES programs/test_sim.cpp libs/test_codec.cpp LINKS sm_sim sm_codec sm_referee_logic PNG::PNG ZLIB::ZLIB WHITE_BOX referee DEFINES ${OUTPUT_DIR})
+sm_test_suite(sm_sim_mesh_tests LABEL unit TIMEOUT 120 SOURCES programs/test_sim_mesh.cpp LINKS sm_sim sm_codec DEFINES ${OUTPUT_DIR})
+# the MCP server end to end (deployment/tools.xml + spacemind mcp over stdio and HTTP)
+sm_test_suite(sm_mcp_tests LABEL system TIMEOUT 180 SERIAL
+  SOURCES programs/test_mcp.cpp LINKS sm_mcp_server sm_sim sm_codec nlohmann_json::nlohmann_json PkgConfig::HTTPLIB_T
+  DEPENDS spacemind sm-sim DEFINES ${OUTPUT_DIR})
+# the stand-in model server over real HTTP, and a simulator rendezvous flown by its decisions
+sm_test_suite(sm_standin_tests LABEL component TIMEOUT 180
+  SOURCES programs/test_standin.cpp
+  LINKS sm_standin sm_vlm_client sm_skills sm_skill_router sm_agent_logic sm_sim sm_codec PkgConfig::HTTPLIB_T
+  DEPENDS sm-vlm-standin DEFINES ${STANDIN})
+# `spacemind prompt` as a person runs it
+sm_test_suite(sm_prompt_tests LABEL component TIMEOUT 120 SOURCES programs/test_prompt_cli.cpp DEPENDS spacemind)
 
-# Simulator world and sensors (no Redis): parallel.
-find_package(PNG REQUIRED)
-find_package(ZLIB REQUIRED)
-add_executable(sm_sim_tests test_sim.cpp test_codec.cpp)
-target_link_libraries(sm_sim_tests PRIVATE sm_sim sm_codec sm_referee_logic sm_test_support PNG::PNG ZLIB::ZLIB GTest::gtest_main)
-target_compile_definitions(sm_sim_tests PRIVATE SM_TEST_OUTPUT_DIR="${CMAKE_BINARY_DIR}/test-output")
-gtest_discover_tests(sm_sim_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS unit TIMEOUT 120)
-# Real meshes: the NASA FBX models of ../shared (skipped without it), the mapping rules, bad files.
-add_executable(sm_sim_mesh_tests test_sim_mesh.cpp)
-target_link_libraries(sm_sim_mesh_tests PRIVATE sm_sim sm_codec sm_test_support GTest::gtest_main)
-target_compile_definitions(sm_sim_mesh_tests PRIVATE SM_TEST_OUTPUT_DIR="${CMAKE_BINARY_DIR}/test-output")
-gtest_discover_tests(sm_sim_mesh_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS unit TIMEOUT 120)
-
-# Redis contract (sm-sim + real redis-server) and gateway_redis (real Redis + real DDS).
-add_executable(sm_redis_tests test_redis_contract.cpp test_contract_payloads.cpp)
-target_link_libraries(sm_redis_tests PRIVATE sm_test_support sm_redis sm_redis_contract sm_codec sm_sim GTest::gtest_main)
-add_dependencies(sm_redis_tests sm-sim)
-gtest_discover_tests(sm_redis_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS component TIMEOUT 120)
-
-# gateway_ros2 (Fast DDS) against a ROS 2 robot of ours on Cyclone DDS (idlc types of idl/Ros2.idl,
-# ROS 2's topic and type names): frames, scans, Twist legs, the e-stop; and its plain logic.
-add_executable(sm_gateway_ros2_tests test_gateway_ros2.cpp)
-target_link_libraries(sm_gateway_ros2_tests PRIVATE sm_test_support sm_core sm_codec sm_redis sm_redis_contract sm_gateway_ros2_logic sm_control_logic
-  "$<LINK_LIBRARY:WHOLE_ARCHIVE,sm_gateway_ros2,sm_gateway,sm_control>" sm_types_cyclone CycloneDDS::ddsc opencv_core opencv_imgcodecs GTest::gtest_main)
-gtest_discover_tests(sm_gateway_ros2_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS component TIMEOUT 120)
-
-# Control's safety limits and delta-v ledger (plain classes, no DDS).
-add_executable(sm_control_tests test_safety_limits.cpp test_motion_lifecycle.cpp)
-target_link_libraries(sm_control_tests PRIVATE sm_control_logic GTest::gtest_main)
-gtest_discover_tests(sm_control_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS unit TIMEOUT 60)
-
-# Tools layer units (no DDS).
-add_executable(sm_tools_tests test_lua_sandbox.cpp test_tool_registry.cpp)
-target_link_libraries(sm_tools_tests PRIVATE sm_tools sm_mcp_server sm_test_support GTest::gtest_main)
-gtest_discover_tests(sm_tools_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS component TIMEOUT 120)
-add_executable(sm_perception_tests test_perception_tools.cpp)
-target_link_libraries(sm_perception_tests PRIVATE sm_perception_tools sm_sim sm_codec GTest::gtest_main)
-gtest_discover_tests(sm_perception_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS unit TIMEOUT 120)
-
-# MCP server end to end (deployment/tools.xml + spacemind mcp over stdio and HTTP).
-add_executable(sm_mcp_tests test_mcp.cpp)
-target_link_libraries(sm_mcp_tests PRIVATE sm_test_support sm_mcp_server sm_sim sm_codec nlohmann_json::nlohmann_json PkgConfig::HTTPLIB_T GTest::gtest_main)
-add_dependencies(sm_mcp_tests spacemind sm-sim)
-target_compile_definitions(sm_mcp_tests PRIVATE SM_TEST_OUTPUT_DIR="${CMAKE_BINARY_DIR}/test-output")
-gtest_discover_tests(sm_mcp_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS system TIMEOUT 180 RUN_SERIAL TRUE)
-
-add_executable(sm_skills_tests test_skills.cpp)
-target_link_libraries(sm_skills_tests PRIVATE sm_skills sm_tools sm_test_support GTest::gtest_main)
-gtest_discover_tests(sm_skills_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS unit TIMEOUT 60)
-
-# VLM client against misbehaving local HTTP servers.
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
-add_executable(sm_vlm_tests test_vlm_client.cpp test_image_fit.cpp)
-target_include_directories(sm_vlm_tests PRIVATE support ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(sm_vlm_tests PRIVATE sm_vlm_client sm_codec sm_test_support PkgConfig::HTTPLIB_T Threads::Threads ${OpenCV_LIBS} GTest::gtest_main)
-gtest_discover_tests(sm_vlm_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS component TIMEOUT 120)
-
-# Skill gateway: routing rules and the component over a real bus and real HTTP.
-add_executable(sm_gateway_tests test_skill_gateway.cpp)
-target_include_directories(sm_gateway_tests PRIVATE support)
-target_link_libraries(sm_gateway_tests PRIVATE sm_test_support sm_skills sm_skill_router "$<LINK_LIBRARY:WHOLE_ARCHIVE,sm_skill_gateway>"
-  PkgConfig::HTTPLIB_T GTest::gtest_main)
-gtest_discover_tests(sm_gateway_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS component TIMEOUT 120)
-
-# The stand-in model server over real HTTP, and a simulator rendezvous flown by its decisions.
-add_executable(sm_standin_tests test_standin.cpp)
-target_include_directories(sm_standin_tests PRIVATE support)
-target_link_libraries(sm_standin_tests PRIVATE sm_test_support sm_standin sm_vlm_client sm_skills sm_skill_router sm_agent_logic sm_sim sm_codec PkgConfig::HTTPLIB_T GTest::gtest_main)
-add_dependencies(sm_standin_tests sm-vlm-standin)
-target_compile_definitions(sm_standin_tests PRIVATE SM_STANDIN_EXE="$<TARGET_FILE:sm-vlm-standin>")
-gtest_discover_tests(sm_standin_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS component TIMEOUT 180)
-
-# `spacemind prompt` as a person runs it.
-add_executable(sm_prompt_tests test_prompt_cli.cpp)
-target_include_directories(sm_prompt_tests PRIVATE support)
-target_link_libraries(sm_prompt_tests PRIVATE sm_test_support GTest::gtest_main)
-add_dependencies(sm_prompt_tests spacemind)
-gtest_discover_tests(sm_prompt_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS component TIMEOUT 120)
-
-# The reasoning modes' flows with scripted model replies (no simulator, no bus).
-add_executable(sm_agent_tests test_agent_modes.cpp test_episode.cpp)
-target_include_directories(sm_agent_tests PRIVATE support)
-target_link_libraries(sm_agent_tests PRIVATE sm_agent_logic sm_paths sm_test_support PkgConfig::HTTPLIB_T Threads::Threads GTest::gtest_main)
-gtest_discover_tests(sm_agent_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS unit TIMEOUT 120)
-
-# Memory rendering and the referee (plain logic).
-add_executable(sm_memory_referee_tests test_memory_referee.cpp)
-target_link_libraries(sm_memory_referee_tests PRIVATE sm_memory_logic sm_referee_logic sm_test_support GTest::gtest_main)
-gtest_discover_tests(sm_memory_referee_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS unit TIMEOUT 60)
-
-# Whole episodes with `spacemind run` (each on its own domain; heavy, so long timeouts).
-add_executable(sm_episode_tests test_episodes.cpp test_install.cpp)
-target_link_libraries(sm_episode_tests PRIVATE sm_test_support sm_core nlohmann_json::nlohmann_json PkgConfig::HTTPLIB_T GTest::gtest_main)
-add_dependencies(sm_episode_tests spacemind sm-sim sm-vlm-standin)
-target_compile_definitions(sm_episode_tests PRIVATE SM_STANDIN_EXE="$<TARGET_FILE:sm-vlm-standin>")
-gtest_discover_tests(sm_episode_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS system TIMEOUT 200)
-
-# The fault matrix (issue 16 item 3): kill -9 / SIGSTOP / a full disk mid-episode, one row each;
+# ---------------------------------------------------------------- whole systems
+# whole episodes with `spacemind run` (each on its own domain; heavy, so long timeouts); the installed tree
+sm_test_suite(sm_episode_tests LABEL system TIMEOUT 200
+  SOURCES system/test_episodes.cpp programs/test_install.cpp LINKS sm_core nlohmann_json::nlohmann_json PkgConfig::HTTPLIB_T
+  DEPENDS spacemind sm-sim sm-vlm-standin DEFINES ${STANDIN})
+# the fault matrix (issue 16 item 3): kill -9 / SIGSTOP / a full disk mid-episode, one row each;
 # scripts/fault-matrix.sh prints the table. Heavy and disruptive (tmpfs mounts, SIGSTOP): serial.
-add_executable(sm_fault_tests test_faults.cpp)
-target_link_libraries(sm_fault_tests PRIVATE sm_test_support nlohmann_json::nlohmann_json GTest::gtest_main)
-add_dependencies(sm_fault_tests spacemind sm-sim sm-vlm-standin)
-gtest_discover_tests(sm_fault_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS fault TIMEOUT 240 RUN_SERIAL TRUE)
+sm_test_suite(sm_fault_tests LABEL fault TIMEOUT 240 SERIAL
+  SOURCES system/test_faults.cpp LINKS nlohmann_json::nlohmann_json DEPENDS spacemind sm-sim sm-vlm-standin)
+# lab sessions on the AGV emulator with a scripted operator, and the UE5 deployment against an
+# external backend (both through `spacemind run`, heavy)
+sm_test_suite(sm_lab_session_tests LABEL system TIMEOUT 260
+  SOURCES system/test_lab_session.cpp LINKS sm_core nlohmann_json::nlohmann_json DEPENDS spacemind sm-sim sm-vlm-standin)
+# campaigns: files, the results database, the domain allocator, and whole campaigns (heavy)
+sm_test_suite(sm_campaign_tests LABEL system TIMEOUT 300
+  SOURCES system/test_campaign.cpp LINKS sm_campaign sm_domain SQLite::SQLite3 nlohmann_json::nlohmann_json
+  DEPENDS spacemind sm-sim sm-vlm-standin DEFINES ${STANDIN})
+# the ground segment: sm-ground's recorder (official MCAP readers), console commanding, replay, and
+# the console in headless Chromium during a live episode (tests/ground_js, tests/ground_browser)
+sm_test_suite(sm_ground_tests LABEL system TIMEOUT 240
+  SOURCES system/test_ground.cpp LINKS sm_core sm_mcap sm_campaign nlohmann_json::nlohmann_json PkgConfig::HTTPLIB_T
+  DEPENDS sm-ground spacemind sm-sim sm-vlm-standin)
+# security (issue 16 item 4): exec services get no shell, names cannot leave their folders, prompt
+# markers cannot be forged, the HTTP servers refuse foreign origins and tokenless commands
+add_executable(sm-argv-json support/argv_json.cpp)
+sm_test_suite(sm_security_tests LABEL system TIMEOUT 180
+  SOURCES system/test_security.cpp
+  LINKS sm_paths sm_campaign sm_evolution sm_skills sm_agent_logic sm_memory_logic nlohmann_json::nlohmann_json PkgConfig::HTTPLIB_T Threads::Threads
+  DEPENDS spacemind sm-ground sm-argv-json WHITE_BOX agent memory DEFINES "SM_ARGV_JSON_EXE=\"$<TARGET_FILE:sm-argv-json>\"")
 
-# Lab sessions on the AGV emulator with a scripted operator, and the UE5 deployment against an
-# external backend (both through `spacemind run`, heavy).
-add_executable(sm_lab_session_tests test_lab_session.cpp)
-target_link_libraries(sm_lab_session_tests PRIVATE sm_test_support sm_core nlohmann_json::nlohmann_json GTest::gtest_main)
-add_dependencies(sm_lab_session_tests spacemind sm-sim sm-vlm-standin)
-gtest_discover_tests(sm_lab_session_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS system TIMEOUT 260)
-
-# The architecture's layers (shared/design/ARCHITECTURE.md): include rules, no Embree in the flight
-# binary; and the checker itself finds each kind of violation in a seeded tree.
+# ---------------------------------------------------------------- the architecture's layers
+# shared/design/ARCHITECTURE.md: include rules, no Embree in the flight binary; and the checker
+# itself finds each kind of violation in a seeded tree
 add_test(NAME Layers.TheSourceTreeKeepsTheArchitecturesLayers
          COMMAND ${CMAKE_SOURCE_DIR}/scripts/check-layers.sh --root ${CMAKE_SOURCE_DIR} --binary $<TARGET_FILE:spacemind>)
 set_tests_properties(Layers.TheSourceTreeKeepsTheArchitecturesLayers PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION "layers: all rules hold")
 add_test(NAME Layers.TheCheckerReportsEachKindOfViolation
          COMMAND ${CMAKE_SOURCE_DIR}/scripts/check-layers.sh --root ${CMAKE_SOURCE_DIR}/tests/data/layers-violation)
 set_tests_properties(Layers.TheCheckerReportsEachKindOfViolation PROPERTIES LABELS unit
-  PASS_REGULAR_EXPRESSION "rule 1.*rule 2.*rule 3.*rule 4.*rule 5.*layers: 5 violation")
-
-# Campaigns: files, the results database, the domain allocator, and whole campaigns (heavy).
-find_package(SQLite3 REQUIRED)
-add_executable(sm_campaign_tests test_campaign.cpp)
-target_link_libraries(sm_campaign_tests PRIVATE sm_test_support sm_campaign sm_domain SQLite::SQLite3 nlohmann_json::nlohmann_json GTest::gtest_main)
-target_compile_definitions(sm_campaign_tests PRIVATE SM_STANDIN_EXE="$<TARGET_FILE:sm-vlm-standin>")
-add_dependencies(sm_campaign_tests spacemind sm-sim sm-vlm-standin)
-gtest_discover_tests(sm_campaign_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS system TIMEOUT 300)
-
-add_executable(sm_evolution_tests test_evolution.cpp)
-add_dependencies(sm_evolution_tests spacemind)
-target_link_libraries(sm_evolution_tests PRIVATE sm_evolution sm_skills sm_tools sm_test_support GTest::gtest_main)
-gtest_discover_tests(sm_evolution_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS component TIMEOUT 120)
-
-# MCAP writer and reader, a killed writer's file, and the official MCAP readers (tests/ground_js).
-add_executable(sm_mcap_tests test_mcap.cpp)
-target_link_libraries(sm_mcap_tests PRIVATE sm_mcap sm_test_support nlohmann_json::nlohmann_json GTest::gtest_main)
-target_compile_definitions(sm_mcap_tests PRIVATE SM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-gtest_discover_tests(sm_mcap_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS component TIMEOUT 120)
-
-# The ground segment: sm-ground's recorder (official MCAP readers), console commanding, replay, and
-# the console in headless Chromium during a live episode (tests/ground_js, tests/ground_browser).
-add_executable(sm_ground_tests test_ground.cpp)
-target_link_libraries(sm_ground_tests PRIVATE sm_test_support sm_core sm_mcap sm_campaign nlohmann_json::nlohmann_json PkgConfig::HTTPLIB_T GTest::gtest_main)
-add_dependencies(sm_ground_tests sm-ground spacemind sm-sim sm-vlm-standin)
-gtest_discover_tests(sm_ground_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS system TIMEOUT 240)
-
-# Security checks (issue 16 item 4): exec services get no shell, names cannot leave their folders,
-# prompt markers cannot be forged, the HTTP servers refuse foreign origins and tokenless commands.
-add_executable(sm-argv-json support/argv_json.cpp)
-add_executable(sm_security_tests test_security.cpp)
-target_include_directories(sm_security_tests PRIVATE support)
-target_link_libraries(sm_security_tests PRIVATE sm_test_support sm_paths sm_campaign sm_evolution sm_skills sm_agent_logic sm_memory_logic
-  nlohmann_json::nlohmann_json PkgConfig::HTTPLIB_T Threads::Threads GTest::gtest_main)
-add_dependencies(sm_security_tests spacemind sm-ground sm-argv-json)
-target_compile_definitions(sm_security_tests PRIVATE SM_ARGV_JSON_EXE="$<TARGET_FILE:sm-argv-json>")
-gtest_discover_tests(sm_security_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS system TIMEOUT 180)
-
-# Libraries' plain logic: the episode record (libs/record: summary schema and versions, the .jsonl
-# readers, frames) and the command-line options (libs/cli: typed options, usage).
-add_executable(sm_lib_tests test_episode_record.cpp test_cli_options.cpp)
-target_link_libraries(sm_lib_tests PRIVATE sm_record sm_cli sm_test_support GTest::gtest_main)
-gtest_discover_tests(sm_lib_tests DISCOVERY_TIMEOUT 30 PROPERTIES LABELS unit TIMEOUT 60)
+  PASS_REGULAR_EXPRESSION "rule 1.*rule 2.*rule 3.*rule 4.*rule 5.*rule 7.*layers: 6 violation")

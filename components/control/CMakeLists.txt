@@ -1,7 +1,7 @@
-# Control: the safety limits and the delta-v ledger as plain classes (sm_control_logic), and the
-# component (sm_control, WHOLE_ARCHIVE).
-add_library(sm_control_logic STATIC src/safety_limits.cpp src/execution_model.cpp src/motion_lifecycle.cpp)
-target_include_directories(sm_control_logic PUBLIC src)
-target_link_libraries(sm_control_logic PUBLIC sm_lidar sm_motion sm_tools)
-add_library(sm_control STATIC control.cpp)
-target_link_libraries(sm_control PUBLIC sm_tool_backend sm_control_logic sm_lidar)
+# Control: the safety limits, the execution model and the motion lifecycle as plain classes
+# (private to the folder and its tests), and the component.
+sm_component(NAME control
+  LOGIC src/safety_limits.cpp src/execution_model.cpp src/motion_lifecycle.cpp
+  LOGIC_LINKS PUBLIC sm_lidar sm_motion sm_tools
+  COMPONENT control.cpp
+  LINKS PUBLIC sm_tool_backend sm_lidar)

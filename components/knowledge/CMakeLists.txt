@@ -1,2 +1,4 @@
-add_library(sm_knowledge STATIC knowledge.cpp)
-target_link_libraries(sm_knowledge PUBLIC sm_tool_backend PRIVATE sm_paths)
+# knowledge.Knowledge: the mission knowledge tool.
+sm_component(NAME knowledge
+  COMPONENT knowledge.cpp
+  LINKS PUBLIC sm_tool_backend PRIVATE sm_paths)

@@ -1,6 +1,6 @@
-# Episode memory: plain logic (sm_memory_logic) and the component (sm_memory, WHOLE_ARCHIVE).
-add_library(sm_memory_logic STATIC src/memory.cpp)
-target_include_directories(sm_memory_logic PUBLIC src)
-target_link_libraries(sm_memory_logic PUBLIC nlohmann_json::nlohmann_json)
-add_library(sm_memory STATIC memory_component.cpp)
-target_link_libraries(sm_memory PUBLIC sm_core sm_memory_logic sm_vlm_client PRIVATE sm_paths sm_record)
+# Episode memory: plain logic (private to the folder and its tests) and the component.
+sm_component(NAME memory
+  LOGIC src/memory.cpp
+  LOGIC_LINKS PUBLIC nlohmann_json::nlohmann_json
+  COMPONENT memory_component.cpp
+  LINKS PUBLIC sm_core sm_vlm_client PRIVATE sm_paths sm_record)

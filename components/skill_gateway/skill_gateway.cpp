@@ -8,7 +8,7 @@
 #include <mutex>
 
 #include "spacemind/skills/manifest.hpp"
-#include "router.hpp"
+#include "spacemind/skill_gateway/router.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
 #include "spacemind/tools/tool_registry.hpp"

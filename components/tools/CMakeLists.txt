@@ -3,5 +3,7 @@
 add_library(sm_tool_backend STATIC src/tool_backend.cpp)
 target_include_directories(sm_tool_backend PUBLIC include)
 target_link_libraries(sm_tool_backend PUBLIC sm_core sm_tools)
-add_library(sm_tools_component STATIC src/tools_component.cpp)
-target_link_libraries(sm_tools_component PUBLIC sm_core sm_tools)
+sm_component(NAME tools
+  COMPONENT src/tools_component.cpp
+  TARGET sm_tools_component
+  LINKS PUBLIC sm_core sm_tools)

@@ -1,4 +1,4 @@
-#include "episode_follower.hpp"
+#include "spacemind/ground/episode_follower.hpp"
 
 #include <dds/dds.h>
 

@@ -5,7 +5,7 @@ server:
   # The suite calls demo tools (test_simple_text, test_image_content, test_audio_content,
   # test_embedded_resource, test_multiple_content_types, test_tool_with_logging,
   # test_error_handling, test_tool_with_progress, test_sampling, test_elicitation, ...) that a
-  # spacecraft's tool server does not have; our tools are covered by tests/test_mcp.cpp and the
+  # spacecraft's tool server does not have; our tools are covered by tests/programs/test_mcp.cpp and the
   # official TypeScript client instead.
   - tools-call-simple-text
   - tools-call-image

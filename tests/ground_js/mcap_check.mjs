@@ -1,5 +1,5 @@
 // Reads an MCAP file with the official MCAP readers and decoders and prints what they see, so that
-// tests/test_mcap.cpp can hold SpaceMind's writer to them.
+// tests/libs/test_mcap.cpp can hold SpaceMind's writer to them.
 //
 //   node mcap_check.mjs FILE [--truncated]
 //

@@ -15,5 +15,5 @@ target_compile_definitions(sm_test_support PRIVATE
   SM_TEST_GROUND_LISTEN_EXE="$<TARGET_FILE:sm-ground-listen>"
   SM_TEST_BUS_ECHO_EXE="$<TARGET_FILE:sm-bus-echo>"
   SM_TEST_SIM_EXE="$<TARGET_FILE:sm-sim>")
-target_link_libraries(sm_test_support PUBLIC Threads::Threads nlohmann_json::nlohmann_json PRIVATE sm_domain)
+target_link_libraries(sm_test_support PUBLIC Threads::Threads nlohmann_json::nlohmann_json PRIVATE sm_domain sm_record)
 

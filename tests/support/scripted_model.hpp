@@ -107,6 +107,19 @@ class ScriptedModel {
   std::vector<std::string> auth_;
 };
 
+// A tool's argument schema: an object of these properties, all required; closed: nothing else allowed.
+inline nlohmann::json object_schema(const nlohmann::json& properties, bool closed = true) {
+  std::vector<std::string> required;
+  for (auto it = properties.begin(); it != properties.end(); ++it) required.push_back(it.key());
+  nlohmann::json o = {{"type", "object"}, {"properties", properties}, {"required", required}};
+  if (closed) o["additionalProperties"] = false;
+  return o;
+}
+// A tool as an OpenAI-compatible request lists it.
+inline nlohmann::json openai_tool(const std::string& name, const std::string& description, const nlohmann::json& parameters) {
+  return {{"type", "function"}, {"function", {{"name", name}, {"description", description}, {"parameters", parameters}}}};
+}
+
 // A model config for a scripted server: one attempt, 5 s (the tests of what a caller does with each
 // reply, not of the client's retries).
 inline sm::vlm::ModelConfig scripted_config(const ScriptedModel& server) {

@@ -1,5 +1,9 @@
 #include "test_support.hpp"
 
+#include <atomic>
+
+#include "spacemind/record/episode_record.hpp"
+
 #include "spacemind/domain/domain_lease.hpp"
 
 #include <arpa/inet.h>
@@ -231,6 +235,31 @@ int Subprocess::wait_exit(std::chrono::milliseconds timeout) {
   if (WIFEXITED(status_)) return WEXITSTATUS(status_);
   if (WIFSIGNALED(status_)) return 128 + WTERMSIG(status_);
   return -1;
+}
+
+FlownEpisode run_episode(const std::vector<std::string>& args, std::chrono::seconds limit, int domain) {
+  static std::atomic<int> n{0};
+  FlownEpisode e;
+  e.dir = std::filesystem::path(write_temp_file("episodes/.keep", "")).parent_path() / ("ep" + std::to_string(++n));
+  if (domain < 0) domain = unique_domain();
+  std::vector<std::string> argv = {spacemind_exe(), "run", "--domain", std::to_string(domain), "--out", e.dir.string()};
+  argv.insert(argv.end(), args.begin(), args.end());
+  Subprocess p(argv);
+  e.rc = p.wait_exit(limit);
+  e.out = p.output();
+  if (e.rc == -1) {
+    p.signal(SIGINT);
+    p.wait_exit(std::chrono::seconds(40));
+  }
+  e.summary = read_json_file(sm::record::EpisodeFolder{e.dir}.summary().string());
+  e.steps = sm::record::read_steps(e.dir).steps;
+  return e;
+}
+
+std::string FlownEpisode::why() const {
+  std::string tail = read_file(sm::record::EpisodeFolder{dir}.launch_log().string());
+  if (tail.size() > 4000) tail = tail.substr(tail.size() - 4000);
+  return out + "\n--- launch.log (tail) ---\n" + tail;
 }
 
 }  // namespace sm::test

@@ -6,6 +6,7 @@
 #include <sys/types.h>
 
 #include <chrono>
+#include <filesystem>
 #include <functional>
 #include <condition_variable>
 #include <map>
@@ -93,5 +94,18 @@ class Subprocess {
   bool eof_ = false;
   std::thread reader_;
 };
+
+// One episode under `spacemind run` in a fresh folder of the test's temp folder, read back through
+// the episode record (libs/record): "run an episode -> its folder". A run that has not ended within
+// limit is interrupted (SIGINT) and its rc is -1.
+struct FlownEpisode {
+  int rc = -1;
+  std::string out;                   // what spacemind run printed
+  std::filesystem::path dir;         // the episode folder
+  nlohmann::json summary;            // summary.json as written (null when there is none)
+  std::vector<nlohmann::json> steps;  // steps.jsonl, in order
+  std::string why() const;           // the output and launch.log's tail, for a failing assertion
+};
+FlownEpisode run_episode(const std::vector<std::string>& args, std::chrono::seconds limit = std::chrono::seconds(120), int domain = -1);
 
 }  // namespace sm::test

@@ -12,8 +12,8 @@
 #include <vector>
 
 #include "spacemind/skills/manifest.hpp"
-#include "prompt.hpp"
-#include "router.hpp"
+#include "spacemind/agent/prompt.hpp"
+#include "spacemind/skill_gateway/router.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
 #include "spacemind/paths.hpp"

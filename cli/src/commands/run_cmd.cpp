@@ -36,7 +36,7 @@
 #include "deployment.hpp"
 #include "launch_status.hpp"
 #include "launcher.hpp"
-#include "episode_follower.hpp"
+#include "spacemind/ground/episode_follower.hpp"
 #include "spacemind/atomic_file.hpp"
 #include "spacemind/exit_codes.hpp"
 #include "spacemind/paths.hpp"

@@ -1,4 +1,4 @@
-#include "prompt.hpp"
+#include "spacemind/agent/prompt.hpp"
 
 #include <cmath>
 #include <cstdio>

@@ -10,7 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "prompt.hpp"
+#include "spacemind/agent/prompt.hpp"
 #include "spacemind/vlm/client.hpp"
 
 namespace sm::agent {

@@ -1,4 +1,4 @@
-#include "router.hpp"
+#include "spacemind/skill_gateway/router.hpp"
 
 #include <algorithm>
 #include <set>

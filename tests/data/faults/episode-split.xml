@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- The episode deployment with memory and the skill gateway hosted in processes of their own
-     (episode.xml keeps them in process `agent`), so that the fault matrix (tests/test_faults.cpp)
+     (episode.xml keeps them in process `agent`), so that the fault matrix (tests/system/test_faults.cpp)
      can kill just one of them. Memory keeps the agent process's policy (never, required): it holds
      the model's step history, which a fresh instance would not have. The skill gateway is stateless
      once the episode is routed: restarted on failure, like io and flight. -->

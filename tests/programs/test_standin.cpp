@@ -10,8 +10,8 @@
 
 #include "spacemind/vlm/json_text.hpp"
 #include "spacemind/skills/manifest.hpp"
-#include "prompt.hpp"
-#include "router.hpp"
+#include "spacemind/agent/prompt.hpp"
+#include "spacemind/skill_gateway/router.hpp"
 #include "spacemind/codec/png.hpp"
 #include "spacemind/sim/model.hpp"
 #include "spacemind/sim/simulator.hpp"

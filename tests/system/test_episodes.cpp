@@ -27,41 +27,10 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct Episode {
-  int rc = -1;
-  std::string out;
-  fs::path dir;
-  json summary;
-  std::vector<json> steps;
-};
-
-Episode run(const std::vector<std::string>& args, std::chrono::seconds limit = 120s, int domain = -1) {
-  static int n = 0;
-  Episode e;
-  e.dir = fs::path(sm::test::write_temp_file("episodes/.keep", "")).parent_path() / ("ep" + std::to_string(++n));
-  if (domain < 0) domain = sm::test::unique_domain();
-  std::vector<std::string> argv = {sm::test::spacemind_exe(), "run", "--domain", std::to_string(domain), "--out", e.dir.string()};
-  argv.insert(argv.end(), args.begin(), args.end());
-  sm::test::Subprocess p(argv);
-  e.rc = p.wait_exit(limit);
-  e.out = p.output();
-  if (e.rc == -1) {
-    p.signal(SIGINT);
-    p.wait_exit(40s);
-  }
-  std::ifstream s(e.dir / "summary.json");
-  if (s) e.summary = json::parse(s, nullptr, false);
-  std::ifstream st(e.dir / "steps.jsonl");
-  for (std::string l; std::getline(st, l);) e.steps.push_back(json::parse(l, nullptr, false));
-  return e;
-}
-
-std::string why(const Episode& e) {
-  std::ifstream log(e.dir / "launch.log");
-  std::string tail((std::istreambuf_iterator<char>(log)), {});
-  if (tail.size() > 4000) tail = tail.substr(tail.size() - 4000);
-  return e.out + "\n--- launch.log (tail) ---\n" + tail;
-}
+// "run an episode -> its folder" is the suite's one helper (tests/support).
+using Episode = sm::test::FlownEpisode;
+Episode run(const std::vector<std::string>& args, std::chrono::seconds limit = 120s, int domain = -1) { return sm::test::run_episode(args, limit, domain); }
+std::string why(const Episode& e) { return e.why(); }
 
 }  // namespace
 

@@ -285,7 +285,7 @@ TEST_F(GatewayTest, PoseChangeOnDdsIsPublishedToRedisInRadians) {
 
 // Control's resend of a motion (the same command id and stamp) reaches the backend only if the
 // first copy did not: the stamp of the last command forwarded is kept in Redis, so that also a
-// restarted gateway (a fresh instance) never makes a motion twice (tests/test_faults.cpp: kill-io).
+// restarted gateway (a fresh instance) never makes a motion twice (tests/system/test_faults.cpp: kill-io).
 TEST_F(GatewayTest, AResentCommandIsForwardedOnlyOnceAlsoByARestartedGateway) {
   sm::redis::Client sub;
   std::string err;

@@ -14,16 +14,14 @@ using namespace sm::agent;
 namespace {
 
 json tools() {
-  json num = {{"type", "number"}};
-  auto obj = [](json props, std::vector<std::string> req) {
-    return json{{"type", "object"}, {"properties", props}, {"required", req}, {"additionalProperties", false}};
-  };
+  const json num = {{"type", "number"}};
+  using sm::test::object_schema;
   return openai_tools(json::array({
-      {{"name", "set_position"}, {"description", "move"}, {"inputSchema", obj({{"dx", num}, {"dy", num}, {"dz", num}}, {"dx", "dy", "dz"})}},
-      {{"name", "set_attitude"}, {"description", "turn"}, {"inputSchema", obj({{"dpitch", num}, {"droll", num}, {"dyaw", num}}, {"dpitch", "droll", "dyaw"})}},
-      {{"name", "terminate_navigation"}, {"description", "stop"}, {"inputSchema", obj({{"reason", {{"type", "string"}}}}, {"reason"})}},
-      {{"name", "image_bright"}, {"description", "brightness"}, {"inputSchema", obj(json::object(), {})}},
-      {{"name", "part_segmentation"}, {"description", "parts"}, {"inputSchema", obj(json::object(), {})}},
+      {{"name", "set_position"}, {"description", "move"}, {"inputSchema", object_schema({{"dx", num}, {"dy", num}, {"dz", num}})}},
+      {{"name", "set_attitude"}, {"description", "turn"}, {"inputSchema", object_schema({{"dpitch", num}, {"droll", num}, {"dyaw", num}})}},
+      {{"name", "terminate_navigation"}, {"description", "stop"}, {"inputSchema", object_schema({{"reason", {{"type", "string"}}}})}},
+      {{"name", "image_bright"}, {"description", "brightness"}, {"inputSchema", object_schema(json::object())}},
+      {{"name", "part_segmentation"}, {"description", "parts"}, {"inputSchema", object_schema(json::object())}},
   }));
 }
 

@@ -25,14 +25,9 @@ using namespace sm::vlm;
 namespace {
 
 json nav_tools() {
-  json num = {{"type", "number"}};
-  return json::array(
-      {{{"type", "function"},
-        {"function", {{"name", "set_position"}, {"description", "move"},
-                      {"parameters", {{"type", "object"}, {"properties", {{"dx", num}, {"dy", num}, {"dz", num}}}, {"required", {"dx", "dy", "dz"}}, {"additionalProperties", false}}}}}},
-       {{"type", "function"},
-        {"function", {{"name", "terminate_navigation"}, {"description", "stop"},
-                      {"parameters", {{"type", "object"}, {"properties", {{"reason", {{"type", "string"}}}}}, {"required", {"reason"}}}}}}}});
+  const json num = {{"type", "number"}};
+  return json::array({sm::test::openai_tool("set_position", "move", sm::test::object_schema({{"dx", num}, {"dy", num}, {"dz", num}})),
+                      sm::test::openai_tool("terminate_navigation", "stop", sm::test::object_schema({{"reason", {{"type", "string"}}}}, false))});
 }
 
 ModelConfig config_for(const std::string& base_url) {

@@ -7,7 +7,7 @@
 #include <map>
 
 #include "spacemind/skills/manifest.hpp"
-#include "router.hpp"
+#include "spacemind/skill_gateway/router.hpp"
 #include "scripted_model.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"

@@ -4,7 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "episode_follower.hpp"
+#include "spacemind/ground/episode_follower.hpp"
 #include "spacemind/core/bus.hpp"
 #include "spacemind/core/topics.hpp"
 #include "support/bus_test.hpp"

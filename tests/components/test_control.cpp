@@ -156,14 +156,6 @@ TEST_F(ControlTest, MotionCompletesOnANewerObservationWithDegreesSentAsRadians) 
   EXPECT_GT(got[1].command_id(), got[0].command_id());
 }
 
-TEST_F(ControlTest, StaleObservationDoesNotCompleteAMotion) {
-  mode_ = Mode::Stale;
-  auto r = call("set_position", {{"dx", 0.5}, {"dy", 0}, {"dz", 0}});
-  EXPECT_EQ(r["isError"], true) << "a frame older than the command is not its observation";
-  EXPECT_NE(text(r).find("no observation newer than the command"), std::string::npos) << text(r);
-  EXPECT_GE(control_->counter("stale_observations_ignored"), 1u);
-}
-
 TEST_F(ControlTest, NoObservationTimesOutWithAnAnswerTheModelCanUse) {
   mode_ = Mode::Silent;
   auto r = call("set_position", {{"dx", 0.5}, {"dy", 0}, {"dz", 0}});
@@ -286,8 +278,11 @@ TEST_F(ControlTest, ToolsListDescribesFramesAndUnits) {
 
 }  // namespace
 
-// The operator in the loop: approval=each holds a motion until approve_motion or deny_motion;
-// the e-stop interrupts the motion under way, cancels a waiting one and refuses new ones until reset.
+// The operator in the loop, as wiring: the commands (approve_motion, deny_motion, estop,
+// reset_estop) reach control's motion lifecycle, and its decisions reach the MotionApproval and
+// MotionStop topics and the model's reply. Every path of the lifecycle itself (timeouts, the
+// e-stop mid-motion or while waiting, resends, a new episode) is tested synchronously, event in
+// and outputs out, in test_motion_lifecycle.cpp.
 class ControlOperatorTest : public ControlTest {
  protected:
   void SetUp() override {
@@ -324,12 +319,13 @@ class ControlOperatorTest : public ControlTest {
   void call_async(const std::string& tool, json args, json* out) {
     calls_.emplace_back([this, tool, args, out] { *out = call(tool, args); });
   }
-  std::optional<sm::MotionApproval> wait_approval(const std::string& state) {
+  // The latest approval record in this state (of a motion other than other_than), within 10 s.
+  std::optional<sm::MotionApproval> wait_approval(const std::string& state, std::uint64_t other_than = 0) {
     std::unique_lock<std::mutex> l(op_mu_);
     std::optional<sm::MotionApproval> got;
     op_cv_.wait_for(l, 10s, [&] {
       for (const auto& a : approvals_seen_)
-        if (a.state() == state) got = a;
+        if (a.state() == state && (other_than == 0 || a.command_id() != other_than)) got = a;
       return got.has_value();
     });
     return got;
@@ -354,7 +350,7 @@ class ControlOperatorTest : public ControlTest {
   std::vector<std::thread> calls_;
 };
 
-TEST_F(ControlOperatorTest, AnApprovedMotionIsSentOnlyAfterTheApproval) {
+TEST_F(ControlOperatorTest, ApproveAndDenyCommandsReachTheWaitingMotionAndItsTopic) {
   ASSERT_EQ(command("set_param", {{"name", "approval"}, {"value", "each"}}).accepted(), true);
   json result;
   call_async("set_position", {{"dx", 0.5}, {"dy", 0}, {"dz", 0}}, &result);
@@ -373,19 +369,13 @@ TEST_F(ControlOperatorTest, AnApprovedMotionIsSentOnlyAfterTheApproval) {
   auto decided = wait_approval("approved");
   ASSERT_TRUE(decided);
   EXPECT_EQ(decided->decided_by(), "world") << "the requester: the operator's participant";
-}
 
-TEST_F(ControlOperatorTest, ADeniedMotionIsNeverSentAndTheModelReadsTheReason) {
-  ASSERT_EQ(command("set_param", {{"name", "approval"}, {"value", "translations"}}).accepted(), true);
-  // a rotation needs no approval under "translations"
-  EXPECT_EQ(call("set_attitude", {{"dpitch", 0}, {"droll", 0}, {"dyaw", 5}})["isError"], false);
   clear_received();
-  json result;
   call_async("set_position", {{"dx", 0.5}, {"dy", 0}, {"dz", 0}}, &result);
-  auto pending = wait_approval("pending");
-  ASSERT_TRUE(pending);
-  EXPECT_FALSE(command("deny_motion", {{"command_id", pending->command_id()}}).accepted()) << "a denial needs a reason";
-  EXPECT_TRUE(command("deny_motion", {{"command_id", pending->command_id()}, {"reason", "the arm is in the way"}}).accepted());
+  const auto second = wait_approval("pending", pending->command_id());
+  ASSERT_TRUE(second) << "the second motion was not shown as waiting";
+  EXPECT_FALSE(command("deny_motion", {{"command_id", second->command_id()}}).accepted()) << "a denial needs a reason";
+  EXPECT_TRUE(command("deny_motion", {{"command_id", second->command_id()}, {"reason", "the arm is in the way"}}).accepted());
   calls_.back().join(), calls_.pop_back();
   EXPECT_EQ(result["isError"], true);
   EXPECT_NE(text(result).find("Denied by the operator: the arm is in the way"), std::string::npos) << text(result);
@@ -393,54 +383,18 @@ TEST_F(ControlOperatorTest, ADeniedMotionIsNeverSentAndTheModelReadsTheReason) {
   EXPECT_EQ(control_->counter("denials"), 1u);
 }
 
-TEST_F(ControlOperatorTest, NoDecisionInTimeIsASafeHold) {
-  ASSERT_EQ(command("set_param", {{"name", "approval"}, {"value", "each"}}).accepted(), true);
-  ASSERT_EQ(command("set_param", {{"name", "approval_timeout_s"}, {"value", 1}}).accepted(), true);
-  auto r = call("set_position", {{"dx", 0.5}, {"dy", 0}, {"dz", 0}});
-  EXPECT_EQ(r["isError"], true);
-  EXPECT_NE(text(r).find("No operator decision"), std::string::npos) << text(r);
-  EXPECT_TRUE(received().empty());
-  EXPECT_TRUE(wait_approval("timed_out"));
-}
-
-TEST_F(ControlOperatorTest, TheEStopInterruptsTheMotionUnderWayAndRefusesMotionUntilReset) {
-  mode_ = Mode::Silent;  // the motion is under way: no frame yet
-  json moving;
-  call_async("set_position", {{"dx", 0.5}, {"dy", 0}, {"dz", 0}}, &moving);
-  for (int i = 0; i < 100 && received().empty(); ++i) std::this_thread::sleep_for(20ms);  // bounded: the command reaching the backend
-  ASSERT_EQ(received().size(), 1u);
-  const auto id = received()[0].command_id();
+TEST_F(ControlOperatorTest, TheEstopCommandPublishesTheStopRefusesMotionAndResetReleasesIt) {
   auto ack = command("estop", {{"reason", "hand on the robot"}});
   EXPECT_TRUE(ack.accepted()) << ack.message();
   auto stop = wait_stop(true);
   ASSERT_TRUE(stop) << "no MotionStop engaged";
-  EXPECT_EQ(stop->cancelled_command_id(), id);
   EXPECT_NE(stop->reason().find("hand on the robot (world)"), std::string::npos) << stop->reason();
-  calls_.back().join(), calls_.pop_back();
-  EXPECT_EQ(moving["isError"], true);
-  EXPECT_NE(text(moving).find("INTERRUPTED"), std::string::npos) << text(moving);
-  // latched: motion refused, nothing sent
-  mode_ = Mode::Capture;
   auto refused = call("set_attitude", {{"dpitch", 0}, {"droll", 0}, {"dyaw", 5}});
   EXPECT_EQ(refused["isError"], true);
   EXPECT_NE(text(refused).find("emergency stop is engaged"), std::string::npos) << text(refused);
-  EXPECT_EQ(received().size(), 1u);
+  EXPECT_TRUE(received().empty());
   EXPECT_TRUE(command("reset_estop", json::object()).accepted());
   ASSERT_TRUE(wait_stop(false));
   EXPECT_EQ(call("set_attitude", {{"dpitch", 0}, {"droll", 0}, {"dyaw", 5}})["isError"], false) << "released: motion again";
-  EXPECT_EQ(received().size(), 2u);
-}
-
-TEST_F(ControlOperatorTest, TheEStopCancelsAMotionWaitingForApproval) {
-  ASSERT_EQ(command("set_param", {{"name", "approval"}, {"value", "each"}}).accepted(), true);
-  json result;
-  call_async("set_position", {{"dx", 0.5}, {"dy", 0}, {"dz", 0}}, &result);
-  ASSERT_TRUE(wait_approval("pending"));
-  EXPECT_TRUE(command("estop", json::object()).accepted());
-  calls_.back().join(), calls_.pop_back();
-  EXPECT_EQ(result["isError"], true);
-  EXPECT_NE(text(result).find("Cancelled: the operator engaged the emergency stop"), std::string::npos) << text(result);
-  EXPECT_TRUE(wait_approval("cancelled"));
-  EXPECT_TRUE(received().empty());
-  EXPECT_TRUE(command("reset_estop", json::object()).accepted());
+  EXPECT_EQ(received().size(), 1u);
 }
