@@ -21,7 +21,7 @@ endforeach()
 configure_file(src/idl_schema.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/idl_schema.cpp @ONLY)
 
 # sm-ground: the console (web, commanding), the flight recorder (MCAP) and replay, on Cyclone DDS.
-add_library(sm_ground STATIC src/topic_table.cpp src/capture.cpp src/recorder.cpp src/console_state.cpp src/commander.cpp
+add_library(sm_ground STATIC src/topic_table.cpp src/capture.cpp src/recorder.cpp src/console_state.cpp src/console_views.cpp src/commander.cpp
   src/web_server.cpp src/replay.cpp ${CMAKE_CURRENT_BINARY_DIR}/idl_schema.cpp)
 target_include_directories(sm_ground PUBLIC src)
 target_link_libraries(sm_ground PUBLIC sm_mcap sm_bus_names nlohmann_json::nlohmann_json PRIVATE sm_ground_dds sm_types_cyclone sm_ground_web sm_codec sm_campaign sm_record

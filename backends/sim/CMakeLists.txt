@@ -8,7 +8,7 @@ target_include_directories(sm_sim PUBLIC include)
 target_link_libraries(sm_sim PUBLIC sm_redis_contract Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE sm_paths embree assimp::assimp Threads::Threads)
 target_compile_options(sm_sim PRIVATE -O3)  # the per-pixel loops vectorize at -O3
 
-add_executable(sm-sim src/main.cpp src/scene.cpp)
+add_executable(sm-sim src/main.cpp src/agv_drive.cpp src/scene.cpp)
 target_link_libraries(sm-sim PRIVATE sm_sim sm_redis sm_redis_contract sm_codec sm_cli sm_paths sm_motion sm_record)
 set_target_properties(sm-sim PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "campaign_cmd.hpp"
@@ -53,10 +54,10 @@ struct Subcommand {
 
 Option domain_option(const std::string& help) { return Option::Int("domain", "N", help, 0, 232); }
 
-// What each subcommand takes; anything else is refused (with "did you mean").
-const std::map<std::string, Subcommand>& subcommands() {
+// Deployments and their processes: launch, check, inspect, command, host, serve the tools.
+std::vector<std::pair<std::string, Subcommand>> deployment_subcommands() {
   using O = Option;
-  static const std::map<std::string, Subcommand> s = {
+  return {
       {"launch",
        {{domain_option("DDS domain (overrides the file's)"), O::Text("transport", "loopback|tuned|FILE", "transport profile"),
          O::Number("duration", "S", "stop cleanly after S seconds", 0, 1e7, std::nullopt, "s"), O{"arg", "NAME=VALUE", "a deployment <arg>", true},
@@ -82,7 +83,13 @@ const std::map<std::string, Subcommand>& subcommands() {
          O::Text("bind", "ADDRESS", "HTTP bind address (127.0.0.1; any other needs --token)"), O::Text("token", "T", "bearer token"),
          O::Number("timeout", "S", "longest wait for a tool", 0.1, 3600, 60, "s"), O::Int("max-sessions", "N", "HTTP sessions kept at once", 1, 100000, 64),
          O::Number("session-idle-s", "S", "an HTTP session unused this long expires", 1, 1e7, 1800, "s")},
-        0, "", "the tools over MCP for an external host: stdio, or Streamable HTTP", sm::cli::cmd_mcp}},
+        0, "", "the tools over MCP for an external host: stdio, or Streamable HTTP", sm::cli::cmd_mcp}}};
+}
+
+// Episodes and campaigns: what the model sees, one episode, many.
+std::vector<std::pair<std::string, Subcommand>> episode_subcommands() {
+  using O = Option;
+  return {
       {"prompt",
        {{O::Text("task", "T", "manifest task"), O::Text("mode", "M", "reasoning mode: standard, react or prospective"),
          O::Choice("role", {"main", "planner", "selector"}, "the model call"), O::Text("tool-profile", "P", "tool profile"),
@@ -122,7 +129,13 @@ const std::map<std::string, Subcommand>& subcommands() {
          {"run NAME|FILE", {"jobs", "executor", "cold", "batch", "resume", "out", "retries", "model", "vlm-url", "model-id", "limit", "timeout"}, ""},
          {"worker DIR", {"cold", "max-episodes", "worker", "retries", "model", "vlm-url", "model-id", "timeout"}, "what each job runs"},
          {"status NAME|DIR", {"out"}, ""},
-         {"report NAME|DIR", {"out"}, ""}}}},
+         {"report NAME|DIR", {"out"}, ""}}}}};
+}
+
+// The skill workspace and the operator at the console.
+std::vector<std::pair<std::string, Subcommand>> skill_and_operator_subcommands() {
+  using O = Option;
+  return {
       {"skills",
        {{O::Int("version", "N", "a version of the skill", 1, 1000000), O::Int("from", "N", "diff: the older version", 1, 1000000),
          O::Int("to", "N", "diff: the newer version", 1, 1000000), O::Text("reason", "TEXT", "disable: why (goes into the audit log)")},
@@ -152,8 +165,17 @@ const std::map<std::string, Subcommand>& subcommands() {
          {"estop", {"reason", "name"}, "stop all motion now"},
          {"reset", {"name"}, "release the e-stop"},
          {"verdict", {"success", "failure", "distance", "score", "notes", "episode", "name"}, ""},
-         {"script FILE", {"duration", "keep-going", "measure-from-truth", "band", "name"}, "a scripted operator (rehearsals)"}}}},
-  };
+         {"script FILE", {"duration", "keep-going", "measure-from-truth", "band", "name"}, "a scripted operator (rehearsals)"}}}}};
+}
+
+// What each subcommand takes; anything else is refused (with "did you mean").
+const std::map<std::string, Subcommand>& subcommands() {
+  static const std::map<std::string, Subcommand> s = [] {
+    std::map<std::string, Subcommand> all;
+    for (auto group : {deployment_subcommands, episode_subcommands, skill_and_operator_subcommands})
+      for (auto& [name, sub] : group()) all.emplace(name, std::move(sub));
+    return all;
+  }();
   return s;
 }
 

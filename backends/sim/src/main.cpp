@@ -25,7 +25,6 @@
 #include <cstdlib>
 #include <array>
 #include <cmath>
-#include <deque>
 #include <filesystem>
 #include <future>
 #include <optional>
@@ -41,6 +40,7 @@
 #include "spacemind/motion/legs.hpp"
 #include "spacemind/redis/contract.hpp"
 #include "spacemind/sim/simulator.hpp"
+#include "agv_drive.hpp"
 #include "scene.hpp"
 
 using namespace sm::sim;
@@ -55,28 +55,10 @@ volatile sig_atomic_t g_stop = 0;
 void on_signal(int) { g_stop = 1; }
 
 
-// One leg of an AGV motion: the wheels are commanded at full speed for `duration` seconds, then
-// stopped; the robot then stands still for `settle` seconds. With an acceleration limit the speed
-// ramps over `ramp_s` (full speed / the limit) each way, so the robot coasts into the settle time
-// and a leg shorter than the ramp falls short. `scale` is the leg's odometry error (what the wheels
-// really do per commanded unit), `heading_drift` the yaw it creeps per metre driven.
-struct Leg {
-  Vec3 d = Vec3::Zero();  // the commanded translation of the leg, m
-  double dyaw = 0;        // the commanded yaw, rad
-  double duration = 0;
-  double settle = 0;
-  double ramp_s = 0;
-  double scale = 1;
-  double heading_drift = 0;
-  double t = 0;  // time into the leg
-  double u = 0;  // current speed, a fraction of full
-  bool moving() const { return d.norm() > 0 || dyaw != 0; }
-  bool done() const { return t >= duration && u <= 0 && t >= duration + settle - 1e-9; }
-};
-
 class SimProcess {
  public:
-  SimProcess(const Args& a, Scene scene) : args_(a), prefix_(a.get("key-prefix")) {
+  SimProcess(const Args& a, Scene scene)
+      : args_(a), prefix_(a.get("key-prefix")), agv_(static_cast<std::mt19937::result_type>(a.number("seed", 42))) {
     redis_.host = a.get("redis-host", "127.0.0.1");
     redis_.port = static_cast<int>(a.number("redis-port", 6379));
     redis_.db = static_cast<int>(a.number("redis-db", 0));
@@ -93,7 +75,6 @@ class SimProcess {
     truth_log_ = open_truth_log(a);
     if (a.get("truth-fields", "full") != "full" && a.get("truth-fields", "full") != "contract")
       throw std::runtime_error("--truth-fields must be full or contract");
-    rng_.seed(static_cast<std::mt19937::result_type>(a.number("seed", 42)));
     sim_ = std::make_unique<Simulator>(scene.model, std::move(scene.cfg));  // it keeps its own copy of the model
   }
 
@@ -275,8 +256,7 @@ class SimProcess {
       truth_log_ = std::move(log_file);
       sim_ = std::make_unique<Simulator>(scene.model, std::move(scene.cfg));
       args_ = a;
-      legs_.clear();
-      agv_clock_.reset();
+      agv_.reset();
       scene_captures_ = 0;
       outage_logged_ = false;
       cmd_.command({"DEL", key(ct::kImageKey), key(ct::kSegmentationKey), key(ct::kLidarKey), key(ct::kPoseTruthKey)}, &err);
@@ -312,23 +292,15 @@ class SimProcess {
   void queue_agv(const ct::PoseChange& c) {
     if (c.dz != 0 || c.dpitch != 0 || c.droll != 0) log("W", "agv: ignoring dz/dpitch/droll (3-DoF robot)");
     auto number = [&](const char* key, double fallback) { return args_.number(key, fallback); };
-    motion::Speeds speeds{std::max(1e-3, number("agv-linear-mps", motion::kLinearMps)), std::max(1e-3, number("agv-angular-degps", motion::kAngularDegps)),
-                          number("agv-settle-s", motion::kSettleS)};
-    const double v = speeds.linear_mps, w = rad(speeds.angular_degps), settle = speeds.settle_s;
-    const double latency = number("command-latency-s", 0);
-    const double accel = number("agv-accel-mps2", 0);
-    const double alpha = rad(number("agv-angular-accel-degps2", 0));
-    const double drift = number("agv-drift-pct", 0) / 100.0;
-    const double creep = rad(number("agv-heading-drift-deg-per-m", 0));
-    auto scale = [&] { return drift > 0 ? 1.0 + std::clamp(odometry_noise_(rng_) * drift, -3 * drift, 3 * drift) : 1.0; };
-    if (latency > 0) legs_.push_back(Leg{Vec3::Zero(), 0, 0, latency});  // the command reaching the wheels: nothing moves yet
-    for (const auto& l : motion::plan(c.dx, c.dy, c.dyaw, speeds)) {  // the plan control models and gateway_ros2 streams
-      switch (l.axis) {
-        case motion::Axis::X: legs_.push_back(Leg{Vec3(l.amount, 0, 0), 0, l.duration_s, settle, accel > 0 ? v / accel : 0, scale(), creep}); break;
-        case motion::Axis::Y: legs_.push_back(Leg{Vec3(0, l.amount, 0), 0, l.duration_s, settle, accel > 0 ? v / accel : 0, scale(), creep}); break;
-        case motion::Axis::Yaw: legs_.push_back(Leg{Vec3::Zero(), l.amount, l.duration_s, settle, alpha > 0 ? w / alpha : 0, scale(), 0}); break;
-      }
-    }
+    AgvParams p;
+    p.speeds = {number("agv-linear-mps", motion::kLinearMps), number("agv-angular-degps", motion::kAngularDegps),
+                number("agv-settle-s", motion::kSettleS)};
+    p.latency_s = number("command-latency-s", 0);
+    p.accel_mps2 = number("agv-accel-mps2", 0);
+    p.angular_accel_degps2 = number("agv-angular-accel-degps2", 0);
+    p.drift = number("agv-drift-pct", 0) / 100.0;
+    p.heading_drift_deg_per_m = number("agv-heading-drift-deg-per-m", 0);
+    agv_.queue(c.dx, c.dy, c.dyaw, p);
     audit("pose_change", {c.dx, c.dy, c.dz}, {c.dpitch, c.droll, c.dyaw});
   }
 
@@ -353,15 +325,7 @@ class SimProcess {
       return false;
     }
     step_agv();  // up to now
-    double coast_s = 0;
-    if (!legs_.empty()) {
-      Leg& leg = legs_.front();
-      leg.duration = std::min(leg.duration, leg.t);  // the wheels are told to stop now
-      leg.settle = 0;
-      coast_s = leg.u * leg.ramp_s;                    // braking at the acceleration limit
-      while (legs_.size() > 1) legs_.pop_back();
-      if (!leg.moving()) legs_.clear();               // a latency leg: nothing had started
-    }
+    const double coast_s = agv_.brake();
     const auto sent = ct::parse_stamp(st->timestamp);
     const double after_ms = sent && *sent <= received ? (received - *sent) / 1e6 : NAN;
     char b[200];
@@ -376,29 +340,8 @@ class SimProcess {
     return false;
   }
 
-  // Open-loop timed motion, integrated up to now in steps of at most 1 ms: the stream keeps
-  // running while the robot moves.
-  void step_agv() {
-    const auto now = Clock::now();
-    double dt = agv_clock_ ? std::chrono::duration<double>(now - *agv_clock_).count() : 0.0;
-    agv_clock_ = now;
-    while (dt > 1e-9 && !legs_.empty()) {
-      Leg& leg = legs_.front();
-      const double h = std::min(dt, 1e-3);
-      const double target = leg.t < leg.duration ? 1.0 : 0.0;
-      const double u1 = leg.ramp_s > 0 ? (target > leg.u ? std::min(target, leg.u + h / leg.ramp_s) : std::max(target, leg.u - h / leg.ramp_s)) : target;
-      const double frac = leg.duration > 0 ? 0.5 * (leg.u + u1) * h / leg.duration : 0.0;  // of the commanded leg, this slice
-      if (frac > 0 && leg.moving()) {
-        const Vec3 move = leg.d * (frac * leg.scale);
-        sim_->pose_change(move, Euler{0, 0, leg.dyaw * frac * leg.scale + leg.heading_drift * move.norm()});
-      }
-      leg.u = u1;
-      leg.t += h;
-      dt -= h;
-      if (leg.done()) legs_.pop_front();
-    }
-    if (dt > 0) sim_->advance(dt);
-  }
+  // Open-loop timed motion, integrated up to now (agv_drive.hpp).
+  void step_agv() { agv_.advance(Clock::now(), *sim_); }
 
   void publish_capture() {
     const long outage = static_cast<long>(args_.number("outage-after", 0));
@@ -466,11 +409,8 @@ class SimProcess {
   std::int64_t clock_offset_ns_ = 0;
   bool warned_ = false, connected_once_ = false, outage_logged_ = false;
   std::uint64_t last_ts_ = 0, captures_ = 0, scene_captures_ = 0;  // captures: since start, and of this scene
-  std::deque<Leg> legs_;
-  std::optional<Clock::time_point> agv_clock_;  // the AGV's motion is integrated up to here
+  AgvDrive agv_;
   bool estopped_ = false;                       // topic.stop engaged: motion ignored until released
-  std::mt19937 rng_;  // odometry errors, seeded by --seed
-  std::normal_distribution<double> odometry_noise_{0.0, 1.0};
 };
 
 }  // namespace

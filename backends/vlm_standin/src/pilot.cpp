@@ -265,6 +265,60 @@ CallType classify(const Prompt& p) {
   return CallType::Text;
 }
 
+// No LiDAR text: the distance judged by the target's apparent size (decide()'s last resort).
+static Action by_apparent_size(const Prompt& p, const View& v, bool inspect, double hold, const PilotOptions& o) {
+  // The base policy's documented weakness: it stops
+  // when the target spans 60% of the image width, which for a large target (Huygens) is still out
+  // of the hold band. It fixes that only by reading a learned rule in its prompt that says how much
+  // of the image width the target must fill ("... fills at least N% of the image width").
+  double goal_width = inspect ? 0.45 : 0.6;
+  static const std::regex learned_width(R"(fills at least ([0-9]{2})% of the image width)");
+  std::smatch lw;
+  if (!inspect && std::regex_search(p.system, lw, learned_width)) goal_width = std::stod(lw[1]) / 100.0;
+  // A step table in the skills ("Step table (...): under 35% -> 0.20 m; 35-45% -> 0.10 m; ...; over
+  // 50% -> stop."), as the lab's navigation policy gives one: its steps and its stop width win.
+  std::vector<std::pair<double, double>> table;  // upper width bound (fraction), step (m)
+  std::smatch st;
+  static const std::regex table_re(R"(Step table[^:\n]*:([^\n]*))");
+  if (std::regex_search(p.system, st, table_re)) {
+    const std::string row = st[1].str();
+    static const std::regex under(R"(under ([0-9]+)% -> ([0-9.]+) m)"), band(R"(([0-9]+)-([0-9]+)% -> ([0-9.]+) m)"), over(R"(over ([0-9]+)% -> stop)");
+    std::smatch m;
+    if (std::regex_search(row, m, under)) table.push_back({std::stod(m[1]) / 100, std::stod(m[2])});
+    for (auto it = std::sregex_iterator(row.begin(), row.end(), band); it != std::sregex_iterator(); ++it)
+      table.push_back({std::stod((*it)[2]) / 100, std::stod((*it)[3])});
+    if (std::regex_search(row, m, over) && !inspect) goal_width = std::stod(m[1]) / 100;
+    std::sort(table.begin(), table.end());
+  }
+  if (v.width_frac >= goal_width || (v.touches_edge && v.area_frac > 0.3)) {
+    if (inspect) return terminate(inspection_report(p, v));
+    return terminate(fmt("Target fills %.0f%% of the image width and is centred: holding about %.1f m in front of it.", v.width_frac * 100, hold));
+  }
+  double dx = v.width_frac < 0.15 ? 2.0 : v.width_frac < 0.35 ? 1.0 : 0.4;
+  for (const auto& [upto, step] : table)
+    if (v.width_frac < upto) {
+      dx = step;
+      break;
+    }
+  if (!table.empty() && v.width_frac >= table.back().first) dx = table.back().second;
+  // The operator denied the last motion (the memory's newest step says so): half the step, and say why.
+  std::string newest;
+  if (auto recent = p.text.rfind("Recent steps:"); recent != std::string::npos) {
+    std::istringstream in(p.text.substr(recent + 13));
+    for (std::string line; std::getline(in, line);) {
+      if (line.empty() && newest.empty()) continue;  // the newline after the heading
+      if (line.empty() || line.rfind("Step ", 0) != 0) break;
+      newest = line;
+    }
+  }
+  if (has(newest, "set_position") && has(newest, "Denied by the operator")) {
+    dx = r2(std::max(0.01, dx / 2));
+    return motion(std::min(dx, o.max_translation_m), 0, 0,
+                  fmt("The operator denied my last move; the target spans %.0f%% of the image width, so I try a smaller step of %.2f m.", v.width_frac * 100, dx));
+  }
+  return motion(std::min(dx, o.max_translation_m), 0, 0, fmt("No range reading; the target spans %.0f%% of the image width, approaching %.2f m.", v.width_frac * 100, dx));
+}
+
 Action decide(const Prompt& p, const PilotOptions& o) {
   std::set<std::string> tools(p.tools.begin(), p.tools.end());
   const bool any_tools = !tools.empty();  // planner calls list no tools; assume the navigation set
@@ -327,56 +381,7 @@ Action decide(const Prompt& p, const PilotOptions& o) {
     if (std::fabs(dx) < 0.1) dx = err > 0 ? 0.1 : -0.1;
     return motion(dx, 0, 0, fmt("Target centred, nearest surface %.2f m, goal %.1f m; moving %s %.2f m.", *range, hold, dx > 0 ? "forward" : "back", std::fabs(dx)));
   }
-  // No LiDAR text: judge distance by apparent size. The base policy's documented weakness: it stops
-  // when the target spans 60% of the image width, which for a large target (Huygens) is still out
-  // of the hold band. It fixes that only by reading a learned rule in its prompt that says how much
-  // of the image width the target must fill ("... fills at least N% of the image width").
-  double goal_width = inspect ? 0.45 : 0.6;
-  static const std::regex learned_width(R"(fills at least ([0-9]{2})% of the image width)");
-  std::smatch lw;
-  if (!inspect && std::regex_search(p.system, lw, learned_width)) goal_width = std::stod(lw[1]) / 100.0;
-  // A step table in the skills ("Step table (...): under 35% -> 0.20 m; 35-45% -> 0.10 m; ...; over
-  // 50% -> stop."), as the lab's navigation policy gives one: its steps and its stop width win.
-  std::vector<std::pair<double, double>> table;  // upper width bound (fraction), step (m)
-  std::smatch st;
-  static const std::regex table_re(R"(Step table[^:\n]*:([^\n]*))");
-  if (std::regex_search(p.system, st, table_re)) {
-    const std::string row = st[1].str();
-    static const std::regex under(R"(under ([0-9]+)% -> ([0-9.]+) m)"), band(R"(([0-9]+)-([0-9]+)% -> ([0-9.]+) m)"), over(R"(over ([0-9]+)% -> stop)");
-    std::smatch m;
-    if (std::regex_search(row, m, under)) table.push_back({std::stod(m[1]) / 100, std::stod(m[2])});
-    for (auto it = std::sregex_iterator(row.begin(), row.end(), band); it != std::sregex_iterator(); ++it)
-      table.push_back({std::stod((*it)[2]) / 100, std::stod((*it)[3])});
-    if (std::regex_search(row, m, over) && !inspect) goal_width = std::stod(m[1]) / 100;
-    std::sort(table.begin(), table.end());
-  }
-  if (v.width_frac >= goal_width || (v.touches_edge && v.area_frac > 0.3)) {
-    if (inspect) return terminate(inspection_report(p, v));
-    return terminate(fmt("Target fills %.0f%% of the image width and is centred: holding about %.1f m in front of it.", v.width_frac * 100, hold));
-  }
-  double dx = v.width_frac < 0.15 ? 2.0 : v.width_frac < 0.35 ? 1.0 : 0.4;
-  for (const auto& [upto, step] : table)
-    if (v.width_frac < upto) {
-      dx = step;
-      break;
-    }
-  if (!table.empty() && v.width_frac >= table.back().first) dx = table.back().second;
-  // The operator denied the last motion (the memory's newest step says so): half the step, and say why.
-  std::string newest;
-  if (auto recent = p.text.rfind("Recent steps:"); recent != std::string::npos) {
-    std::istringstream in(p.text.substr(recent + 13));
-    for (std::string line; std::getline(in, line);) {
-      if (line.empty() && newest.empty()) continue;  // the newline after the heading
-      if (line.empty() || line.rfind("Step ", 0) != 0) break;
-      newest = line;
-    }
-  }
-  if (has(newest, "set_position") && has(newest, "Denied by the operator")) {
-    dx = r2(std::max(0.01, dx / 2));
-    return motion(std::min(dx, o.max_translation_m), 0, 0,
-                  fmt("The operator denied my last move; the target spans %.0f%% of the image width, so I try a smaller step of %.2f m.", v.width_frac * 100, dx));
-  }
-  return motion(std::min(dx, o.max_translation_m), 0, 0, fmt("No range reading; the target spans %.0f%% of the image width, approaching %.2f m.", v.width_frac * 100, dx));
+  return by_apparent_size(p, v, inspect, hold, o);
 }
 
 }  // namespace sm::standin

@@ -243,6 +243,20 @@ StepResult StepRunner::react(const StepInput& in) {
   return r;
 }
 
+// The prospective plan's three candidates, or why the plan is not usable.
+static std::optional<json> plan_candidates(const std::string& content, std::string* problem) {
+  auto j = vlm::extract_json_object(content);
+  if (!j) return *problem = "the plan is not JSON", std::nullopt;
+  if (!j->contains("candidates") || !(*j)["candidates"].is_array()) return *problem = "the plan has no candidates list", std::nullopt;
+  if ((*j)["candidates"].size() != 3)
+    return *problem = "the plan has " + std::to_string((*j)["candidates"].size()) + " candidates, not 3", std::nullopt;
+  for (const auto& c : (*j)["candidates"])
+    if (!c.is_object() || !c.contains("action") || !c["action"].is_string() || !c.contains("predicted_outcome") || !c.contains("risk") ||
+        !c["risk"].is_string())
+      return *problem = "a candidate lacks action, predicted_outcome or risk", std::nullopt;
+  return (*j)["candidates"];
+}
+
 StepResult StepRunner::prospective(const StepInput& in) {
   StepResult r;
   const json& tools = in.prompts->main.tools;  // what the actions may be: the visible tools
@@ -278,17 +292,7 @@ StepResult StepRunner::prospective(const StepInput& in) {
   std::optional<json> candidates;
   std::string plan_problem;
   if (p.ok) {
-    auto j = vlm::extract_json_object(p.content);
-    if (!j) plan_problem = "the plan is not JSON";
-    else if (!j->contains("candidates") || !(*j)["candidates"].is_array()) plan_problem = "the plan has no candidates list";
-    else if ((*j)["candidates"].size() != 3) plan_problem = "the plan has " + std::to_string((*j)["candidates"].size()) + " candidates, not 3";
-    else {
-      for (const auto& c : (*j)["candidates"])
-        if (!c.is_object() || !c.contains("action") || !c["action"].is_string() || !c.contains("predicted_outcome") ||
-            !c.contains("risk") || !c["risk"].is_string())
-          plan_problem = "a candidate lacks action, predicted_outcome or risk";
-      if (plan_problem.empty()) candidates = (*j)["candidates"];
-    }
+    candidates = plan_candidates(p.content, &plan_problem);
     auto pj = vlm::extract_json_object(p.content);
     r.analysis = "Plan: " + (pj && pj->contains("reasoning") && (*pj)["reasoning"].is_string() ? collapse((*pj)["reasoning"].get<std::string>(), 600)
                                                                                                   : collapse(p.content, 600));

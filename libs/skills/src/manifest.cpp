@@ -25,25 +25,26 @@ std::vector<std::string> strings(const json& j) {
       if (e.is_string()) out.push_back(e.get<std::string>());
   return out;
 }
-}  // namespace
 
-Manifest load_manifest(const std::string& path, const std::vector<Skill>& catalogue, const std::vector<std::string>& tool_profiles) {
-  std::ifstream in(path);
-  if (!in) throw ManifestError(path + ": cannot open the manifest");
-  json doc = json::parse(in, nullptr, false);
-  if (doc.is_discarded() || !doc.is_object()) throw ManifestError(path + ": not a JSON object");
+// What the checks of a manifest share: the catalogue, the tool profiles, the problems found so far.
+struct Checks {
   std::map<std::string, const Skill*> skills;
-  for (const auto& s : catalogue) skills[s.name] = &s;
-  const std::set<std::string> profiles(tool_profiles.begin(), tool_profiles.end());
+  std::set<std::string> profiles;
   std::vector<std::string> problems;
-  auto need_skill = [&](const std::string& where, const std::string& name) {
+  void need_skill(const std::string& where, const std::string& name) {
     if (!skills.count(name)) problems.push_back(where + ": skill '" + name + "' is not in the catalogue");
-  };
-  auto need_profile = [&](const std::string& where, const std::string& name) {
+  }
+  void need_profile(const std::string& where, const std::string& name) {
     if (!profiles.empty() && !profiles.count(name)) problems.push_back(where + ": tool profile '" + name + "' does not exist");
-  };
-  Manifest m;
-  const json tasks = doc.value("tasks", json::object()), modes = doc.value("modes", json::object());
+  }
+};
+
+// The manifest's tasks, each checked against the catalogue and the tool profiles.
+void read_tasks(const json& tasks, Checks& c, Manifest& m) {
+  auto& skills = c.skills;
+  auto& problems = c.problems;
+  auto need_skill = [&](const std::string& where, const std::string& name) { c.need_skill(where, name); };
+  auto need_profile = [&](const std::string& where, const std::string& name) { c.need_profile(where, name); };
   for (auto it = tasks.begin(); it != tasks.end(); ++it) {
     const std::string where = "tasks." + it.key();
     const json& t = it.value();
@@ -70,6 +71,24 @@ Manifest load_manifest(const std::string& path, const std::vector<Skill>& catalo
     need_profile(where + ".default_tool_profile", ts.default_tool_profile);
     m.tasks[ts.name] = ts;
   }
+}
+}  // namespace
+
+Manifest load_manifest(const std::string& path, const std::vector<Skill>& catalogue, const std::vector<std::string>& tool_profiles) {
+  std::ifstream in(path);
+  if (!in) throw ManifestError(path + ": cannot open the manifest");
+  json doc = json::parse(in, nullptr, false);
+  if (doc.is_discarded() || !doc.is_object()) throw ManifestError(path + ": not a JSON object");
+  Checks c;
+  for (const auto& s : catalogue) c.skills[s.name] = &s;
+  c.profiles = std::set<std::string>(tool_profiles.begin(), tool_profiles.end());
+  auto& skills = c.skills;
+  auto& problems = c.problems;
+  auto need_skill = [&](const std::string& where, const std::string& name) { c.need_skill(where, name); };
+  auto need_profile = [&](const std::string& where, const std::string& name) { c.need_profile(where, name); };
+  Manifest m;
+  const json tasks = doc.value("tasks", json::object()), modes = doc.value("modes", json::object());
+  read_tasks(tasks, c, m);
   if (m.tasks.empty()) problems.push_back("tasks: no task declared");
   for (auto it = modes.begin(); it != modes.end(); ++it) {
     const auto& known = reasoning_modes();
