@@ -24,14 +24,11 @@ inline Stats summarize(std::vector<double> us) {
 }
 
 inline void print_rtt(const std::string& label, const std::string& what, const Stats& s) {
-  std::printf("%-28s round trip %-6s median %9.1f us   p99 %9.1f us   (n=%zu)\n", label.c_str(), what.c_str(), s.median_us,
-              s.p99_us, s.n);
+  std::printf("%-28s round trip %-6s median %9.1f us   p99 %9.1f us   (n=%zu)\n", label.c_str(), what.c_str(), s.median_us, s.p99_us, s.n);
 }
 
-inline void print_rate(const std::string& label, const std::string& what, double hz, unsigned long long frames,
-                       double seconds) {
-  std::printf("%-28s throughput %-12s %8.1f Hz   (%llu frames received in %.2f s)\n", label.c_str(), what.c_str(), hz,
-              frames, seconds);
+inline void print_rate(const std::string& label, const std::string& what, double hz, unsigned long long frames, double seconds) {
+  std::printf("%-28s throughput %-12s %8.1f Hz   (%llu frames received in %.2f s)\n", label.c_str(), what.c_str(), hz, frames, seconds);
 }
 
 }  // namespace sm::bench

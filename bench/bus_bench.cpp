@@ -10,8 +10,8 @@
 #include <cstdlib>
 #include <sstream>
 
-#include "spacemind/cli.hpp"
 #include "bench_util.hpp"
+#include "spacemind/cli.hpp"
 #include "spacemind/core/bus.hpp"
 #include "support/test_support.hpp"
 
@@ -41,13 +41,20 @@ sm::Image frame(std::size_t bytes, uint32_t w, uint32_t h) {
   return img;
 }
 
-std::unique_ptr<sm::test::Subprocess> helper(const Config& c, const std::string& prefix, QosPreset q,
-                                             const std::string& mode) {
-  std::vector<std::string> argv{sm::test::bus_echo_exe(), "--domain", std::to_string(c.domain), "--prefix", prefix, "--qos",
-                                sm::bus::to_string(q), "--profile", c.profile, "--mode", mode};
+std::unique_ptr<sm::test::Subprocess> helper(const Config& c, const std::string& prefix, QosPreset q, const std::string& mode) {
+  std::vector<std::string> argv{sm::test::bus_echo_exe(),
+                                "--domain",
+                                std::to_string(c.domain),
+                                "--prefix",
+                                prefix,
+                                "--qos",
+                                sm::bus::to_string(q),
+                                "--profile",
+                                c.profile,
+                                "--mode",
+                                mode};
   if (mode == "sink") argv.insert(argv.end(), {"--keep-all", std::to_string(kThroughputDepth)});
-  auto p = std::make_unique<sm::test::Subprocess>(argv,
-      std::map<std::string, std::string>{{"FASTRTPS_DEFAULT_PROFILES_FILE", c.profile}});
+  auto p = std::make_unique<sm::test::Subprocess>(argv, std::map<std::string, std::string>{{"FASTRTPS_DEFAULT_PROFILES_FILE", c.profile}});
   if (!p->wait_for_output("ready", 20s)) {
     std::fprintf(stderr, "helper did not become ready:\n%s\n", p->output().c_str());
     std::exit(1);
@@ -111,7 +118,8 @@ int main(int argc, char** argv) {
   Config c;
   c.profile = sm::test::profiles_dir() + "/fastdds_loopback.xml";
   const auto a = sm::cli::parse_or_exit(argc, argv, "bus_bench",
-                                        {{"profile", "FILE", "Fast DDS profile [loopback]"}, {"label", "TEXT", "names the figures"},
+                                        {{"profile", "FILE", "Fast DDS profile [loopback]"},
+                                         {"label", "TEXT", "names the figures"},
                                          sm::cli::Option::Number("seconds", "S", "each throughput run", 0.1, 3600, std::nullopt, "s")});
   c.profile = a.get("profile", c.profile);
   c.label = a.get("label", c.label);

@@ -12,8 +12,8 @@
 #include <sstream>
 #include <thread>
 
-#include "spacemind/cli.hpp"
 #include "bench_util.hpp"
+#include "spacemind/cli.hpp"
 #include "support/test_support.hpp"
 
 extern "C" {
@@ -227,8 +227,10 @@ int main(int argc, char** argv) {
   double seconds = 5;
   const auto a = sm::cli::parse_or_exit(argc, argv, "bus_bench_cyclone",
                                         {{"role", "pong|sink", "serve the other side of a run (else: run the figures)"},
-                                         sm::cli::Option::Int("domain", "N", "DDS domain", 0, 232), {"prefix", "TOPIC", "topic prefix"},
-                                         {"label", "TEXT", "names the figures"}, sm::cli::Option::Number("seconds", "S", "each throughput run", 0.1, 3600, std::nullopt, "s")});
+                                         sm::cli::Option::Int("domain", "N", "DDS domain", 0, 232),
+                                         {"prefix", "TOPIC", "topic prefix"},
+                                         {"label", "TEXT", "names the figures"},
+                                         sm::cli::Option::Number("seconds", "S", "each throughput run", 0.1, 3600, std::nullopt, "s")});
   role = a.get("role", role);
   if (a.has("domain")) domain = static_cast<int>(a.integer("domain"));
   prefix = a.get("prefix", prefix);

@@ -29,14 +29,16 @@ int main(int argc, char** argv) {
     }
     ++files;
     // a steps.jsonl, or an episode folder
-    const auto path = std::filesystem::is_directory(file) ? std::filesystem::path(file) / sm::record::kStepsFile : std::filesystem::path(file);
+    const auto path =
+        std::filesystem::is_directory(file) ? std::filesystem::path(file) / sm::record::kStepsFile : std::filesystem::path(file);
     for (nlohmann::json& j : sm::record::read_jsonl(path).steps) {
       if (j["overhead_s"].is_number()) {
         const double o = j["overhead_s"].get<double>() * 1000;
         overhead_ms.push_back(o);
         double parts = 0;
         bool all = true;
-        for (auto [key, v] : {std::pair{"overhead_tool_s", &tool_ms}, {"overhead_observe_s", &observe_ms}, {"overhead_client_s", &client_ms}}) {
+        for (auto [key, v] :
+             {std::pair{"overhead_tool_s", &tool_ms}, {"overhead_observe_s", &observe_ms}, {"overhead_client_s", &client_ms}}) {
           if (!j[key].is_number()) {
             all = false;
             continue;
@@ -58,8 +60,11 @@ int main(int argc, char** argv) {
   std::printf("episodes %d, steps %zu\n", files, prompt_bytes.size());
   std::printf("framework overhead per step (ms)   median %7.1f   p99 %7.1f   (n=%zu; goal <= 20 ms median)\n", pct(overhead_ms, 0.5),
               pct(overhead_ms, 0.99), overhead_ms.size());
-  for (auto [name, v] : {std::pair{"executing the tools", &tool_ms}, {"  backend's capture (mostly in it)", &capture_ms}, {"waiting for frame + LiDAR", &observe_ms},
-                         {"model client preparation", &client_ms}, {"memory, prompt, records", &rest_ms}})
+  for (auto [name, v] : {std::pair{"executing the tools", &tool_ms},
+                         {"  backend's capture (mostly in it)", &capture_ms},
+                         {"waiting for frame + LiDAR", &observe_ms},
+                         {"model client preparation", &client_ms},
+                         {"memory, prompt, records", &rest_ms}})
     if (!v->empty()) std::printf("  %-32s median %7.1f   p99 %7.1f\n", name, pct(*v, 0.5), pct(*v, 0.99));
   if (!framework_ms.empty())
     std::printf("framework alone (minus capture)    median %7.1f   p99 %7.1f   (the simulator's render and encode removed)\n",

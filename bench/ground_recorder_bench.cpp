@@ -54,17 +54,17 @@ void scan(const std::string& file, const std::function<void(const std::string&, 
     std::uint64_t seq = 0;
     while (r.next(m))
       if (header_of(m.data, source, seq)) fn(r.channels().at(m.channel_id).topic, source, seq);
-  } catch (const std::exception&) {
-  }
+  } catch (const std::exception&) {}
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  static const std::vector<sm::cli::Option> options = {sm::cli::Option::Number("seconds", "S", "how long the stream runs", 1, 86400, 60, "s"),
-                                                      sm::cli::Option::Number("rate-hz", "HZ", "camera rate", 0.1, 1000, 10, "Hz"),
-                                                      sm::cli::Option::Int("size", "N", "frame width and height, pixels", 16, 8192, 1024),
-                                                      sm::cli::Option::Choice("compression", {"zstd", "lz4", "none"}, "the recorder's chunk compression", "zstd")};
+  static const std::vector<sm::cli::Option> options = {
+      sm::cli::Option::Number("seconds", "S", "how long the stream runs", 1, 86400, 60, "s"),
+      sm::cli::Option::Number("rate-hz", "HZ", "camera rate", 0.1, 1000, 10, "Hz"),
+      sm::cli::Option::Int("size", "N", "frame width and height, pixels", 16, 8192, 1024),
+      sm::cli::Option::Choice("compression", {"zstd", "lz4", "none"}, "the recorder's chunk compression", "zstd")};
   const auto p = sm::cli::parse_or_exit(argc, argv, "ground_recorder_bench", options);
   const double seconds = p.number("seconds", 60);
   const double rate = p.number("rate-hz", 10);
@@ -92,9 +92,11 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::map<std::string, std::uint64_t> published;  // topic -> samples
-  const char* components[] = {"gateway_redis", "perception", "control", "knowledge", "tools", "skill_gateway", "memory", "agent", "referee", "health"};
+  const char* components[] = {"gateway_redis", "perception", "control", "knowledge", "tools",
+                              "skill_gateway", "memory",     "agent",   "referee",   "health"};
   std::vector<std::unique_ptr<sm::bus::Writer<sm::Heartbeat>>> heartbeats;
-  for (const char* c : components) heartbeats.push_back(std::make_unique<sm::bus::Writer<sm::Heartbeat>>(part, sm::topics::kHeartbeat, QosPreset::Telemetry, c));
+  for (const char* c : components)
+    heartbeats.push_back(std::make_unique<sm::bus::Writer<sm::Heartbeat>>(part, sm::topics::kHeartbeat, QosPreset::Telemetry, c));
   std::vector<uint8_t> pixels(static_cast<std::size_t>(size) * size * 3);
   std::uint64_t x = 0x9E3779B97F4A7C15ull;  // xorshift noise: frames that barely compress (the worst case)
   for (auto& px : pixels) {
@@ -105,15 +107,47 @@ int main(int argc, char** argv) {
   // A writer matched here may not be matched yet in the recorder, and a volatile reader never gets
   // what came before its match: every writer sends probes (source "probe-N", left out of the
   // figures) until the recording holds one from each, and only then does the measured stream start.
-  std::vector<std::function<void(const std::string&)>> probes = {
-      [&](const std::string& src) { sm::Image m; m.header().source(src); images.write(m); },
-      [&](const std::string& src) { sm::FrameNotice m; m.header().source(src); notices.write(m); },
-      [&](const std::string& src) { sm::Lidar m; m.header().source(src); lidar.write(m); },
-      [&](const std::string& src) { sm::Event m; m.header().source(src); events.write(m); },
-      [&](const std::string& src) { sm::TelemetryPoint m; m.header().source(src); telemetry.write(m); },
-      [&](const std::string& src) { sm::StepRecord m; m.header().source(src); steps.write(m); },
-      [&](const std::string& src) { sm::DeltaVLedger m; m.header().source(src); ledger.write(m); }};
-  for (auto& w : heartbeats) probes.push_back([&w](const std::string& src) { sm::Heartbeat m; m.header().source(src); w->write(m); });
+  std::vector<std::function<void(const std::string&)>> probes = {[&](const std::string& src) {
+                                                                   sm::Image m;
+                                                                   m.header().source(src);
+                                                                   images.write(m);
+                                                                 },
+                                                                 [&](const std::string& src) {
+                                                                   sm::FrameNotice m;
+                                                                   m.header().source(src);
+                                                                   notices.write(m);
+                                                                 },
+                                                                 [&](const std::string& src) {
+                                                                   sm::Lidar m;
+                                                                   m.header().source(src);
+                                                                   lidar.write(m);
+                                                                 },
+                                                                 [&](const std::string& src) {
+                                                                   sm::Event m;
+                                                                   m.header().source(src);
+                                                                   events.write(m);
+                                                                 },
+                                                                 [&](const std::string& src) {
+                                                                   sm::TelemetryPoint m;
+                                                                   m.header().source(src);
+                                                                   telemetry.write(m);
+                                                                 },
+                                                                 [&](const std::string& src) {
+                                                                   sm::StepRecord m;
+                                                                   m.header().source(src);
+                                                                   steps.write(m);
+                                                                 },
+                                                                 [&](const std::string& src) {
+                                                                   sm::DeltaVLedger m;
+                                                                   m.header().source(src);
+                                                                   ledger.write(m);
+                                                                 }};
+  for (auto& w : heartbeats)
+    probes.push_back([&w](const std::string& src) {
+      sm::Heartbeat m;
+      m.header().source(src);
+      w->write(m);
+    });
   std::string file;
   for (const auto& e : fs::directory_iterator(dir))
     if (e.path().extension() == ".mcap") file = e.path().string();
@@ -139,7 +173,8 @@ int main(int argc, char** argv) {
               pixels.size() * rate / 1048576.0, seconds, domain);
   std::fflush(stdout);
   while (std::chrono::steady_clock::now() - t0 < std::chrono::duration<double>(seconds)) {
-    std::this_thread::sleep_until(t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(period * frame));  // the camera's pace
+    std::this_thread::sleep_until(t0 +
+                                  std::chrono::duration_cast<std::chrono::steady_clock::duration>(period * frame));  // the camera's pace
     ++frame;
     sm::Image img;
     img.name(std::to_string(frame) + ".raw");
@@ -212,7 +247,8 @@ int main(int argc, char** argv) {
     std::string source;
     std::uint64_t seq = 0;
     if (header_of(m.data, source, seq) && source.rfind("probe-", 0) != 0) seen[ch.topic][source].insert(seq);
-    if (ch.topic == sm::topics::kImage && m.log_time_ns >= m.publish_time_ns) latency_ms.push_back((m.log_time_ns - m.publish_time_ns) / 1e6);
+    if (ch.topic == sm::topics::kImage && m.log_time_ns >= m.publish_time_ns)
+      latency_ms.push_back((m.log_time_ns - m.publish_time_ns) / 1e6);
   }
   std::uint64_t lost_total = 0;
   std::printf("%-24s %10s %10s %8s\n", "topic", "published", "recorded", "lost");
@@ -224,7 +260,11 @@ int main(int argc, char** argv) {
     std::printf("%-24s %10llu %10llu %8llu\n", topic.c_str(), static_cast<unsigned long long>(n), static_cast<unsigned long long>(got),
                 static_cast<unsigned long long>(lost));
   }
-  auto lat = sm::bench::summarize([&] { std::vector<double> us; for (double ms : latency_ms) us.push_back(ms * 1000); return us; }());
+  auto lat = sm::bench::summarize([&] {
+    std::vector<double> us;
+    for (double ms : latency_ms) us.push_back(ms * 1000);
+    return us;
+  }());
   const auto bytes = fs::file_size(file);
   std::printf("published for %.1f s; %llu samples lost (by sequence numbers); file %.1f MiB (%.1f MiB/s written)\n", sent_s,
               static_cast<unsigned long long>(lost_total), bytes / 1048576.0, bytes / 1048576.0 / sent_s);

@@ -12,8 +12,8 @@
 #include <filesystem>
 
 #include "bench_util.hpp"
-#include "spacemind/codec/buffers.hpp"
 #include "spacemind/cli.hpp"
+#include "spacemind/codec/buffers.hpp"
 #include "spacemind/sim/mesh_loader.hpp"
 #include "spacemind/sim/simulator.hpp"
 
@@ -87,9 +87,10 @@ int main(int argc, char** argv) {
       const double load_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       for (double range : {11.0, 4.0}) {
         const Figure p = frame_rate(proc, cam, range, frames, threads), m = frame_rate(mesh, cam, range, frames, threads);
-        std::printf("%-13s %3.0f m | %9.1f %6.2f ms %6.2f ms %4.1f%% | %9.1f %6.2f ms %6.2f ms %4.1f%% | %zu / %zu, %zu / %zu (FBX load %.0f ms)\n",
-                    proc.name.c_str(), range, p.fps, p.median_ms, p.p99_ms, p.cover, m.fps, m.median_ms, m.p99_ms, m.cover,
-                    proc.parts.size(), triangles(proc), mesh.parts.size(), triangles(mesh), load_ms);
+        std::printf(
+            "%-13s %3.0f m | %9.1f %6.2f ms %6.2f ms %4.1f%% | %9.1f %6.2f ms %6.2f ms %4.1f%% | %zu / %zu, %zu / %zu (FBX load %.0f ms)\n",
+            proc.name.c_str(), range, p.fps, p.median_ms, p.p99_ms, p.cover, m.fps, m.median_ms, m.p99_ms, m.cover, proc.parts.size(),
+            triangles(proc), mesh.parts.size(), triangles(mesh), load_ms);
       }
     }
     if (meshes == 0) {

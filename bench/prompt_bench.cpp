@@ -10,8 +10,8 @@
 #include <vector>
 
 #include "spacemind/cli.hpp"
-#include "spacemind/codec/png.hpp"
 #include "spacemind/codec/buffers.hpp"
+#include "spacemind/codec/png.hpp"
 #include "spacemind/sim/model.hpp"
 #include "spacemind/sim/simulator.hpp"
 #include "spacemind/vlm/client.hpp"
@@ -20,7 +20,8 @@ using Clock = std::chrono::steady_clock;
 
 static void report(const char* what, std::vector<double> ms) {
   std::sort(ms.begin(), ms.end());
-  std::printf("%-34s median %7.2f ms   p99 %7.2f ms   (n=%zu)\n", what, ms[ms.size() / 2], ms[std::min(ms.size() - 1, ms.size() * 99 / 100)], ms.size());
+  std::printf("%-34s median %7.2f ms   p99 %7.2f ms   (n=%zu)\n", what, ms[ms.size() / 2],
+              ms[std::min(ms.size() - 1, ms.size() * 99 / 100)], ms.size());
 }
 
 int main(int argc, char** argv) {

@@ -9,13 +9,13 @@
 #include <cstdlib>
 #include <future>
 
-#include "spacemind/cli.hpp"
 #include "bench_util.hpp"
-#include "spacemind/redis/client.hpp"
+#include "spacemind/cli.hpp"
+#include "spacemind/codec/buffers.hpp"
+#include "spacemind/codec/png.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
-#include "spacemind/codec/png.hpp"
-#include "spacemind/codec/buffers.hpp"
+#include "spacemind/redis/client.hpp"
 #include "spacemind/redis/contract.hpp"
 #include "spacemind/sim/simulator.hpp"
 #include "support/test_support.hpp"
@@ -52,8 +52,8 @@ void sim_rate(const SatelliteModel& m, CameraModel cam, const char* label, doubl
     if (i >= 3) ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count()), bytes += a.size();
   }
   auto st = sm::bench::summarize(ms);
-  std::printf("sim %-9s %-24s %d thr %7.1f frames/s   median %6.2f ms  p99 %6.2f ms  (image message %zu KiB)\n", m.name.c_str(),
-              label, g_threads, 1000.0 / st.median_us, st.median_us, st.p99_us, bytes / ms.size() / 1024);
+  std::printf("sim %-9s %-24s %d thr %7.1f frames/s   median %6.2f ms  p99 %6.2f ms  (image message %zu KiB)\n", m.name.c_str(), label,
+              g_threads, 1000.0 / st.median_us, st.median_us, st.p99_us, bytes / ms.size() / 1024);
 }
 
 void gateway_latency(int frames) {
@@ -95,8 +95,8 @@ void gateway_latency(int frames) {
     if (img && i >= 5) us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
   }
   auto st = sm::bench::summarize(us);
-  std::printf("gateway Redis PUBLISH -> DDS sm::Image, 1024x1024 PNG (%zu KiB): median %.2f ms  p99 %.2f ms  (n=%zu)\n",
-              png.size() / 1024, st.median_us / 1000, st.p99_us / 1000, st.n);
+  std::printf("gateway Redis PUBLISH -> DDS sm::Image, 1024x1024 PNG (%zu KiB): median %.2f ms  p99 %.2f ms  (n=%zu)\n", png.size() / 1024,
+              st.median_us / 1000, st.p99_us / 1000, st.n);
   gw->stop();
 }
 
@@ -105,7 +105,9 @@ void gateway_latency(int frames) {
 int main(int argc, char** argv) {
   sm::codec::keep_large_buffers_in_heap();  // as sm-sim does
   int frames = 60;
-  const auto a = sm::cli::parse_or_exit(argc, argv, "sim_bench", {sm::cli::Option::Int("frames", "N", "frames per figure", 1, 100000, 60), sm::cli::Option::Int("threads", "N", "render threads", 1, 64)});
+  const auto a = sm::cli::parse_or_exit(argc, argv, "sim_bench",
+                                        {sm::cli::Option::Int("frames", "N", "frames per figure", 1, 100000, 60),
+                                         sm::cli::Option::Int("threads", "N", "render threads", 1, 64)});
   frames = static_cast<int>(a.integer("frames", 60));
   if (a.has("threads")) g_threads = static_cast<int>(a.integer("threads"));
   auto models = load_satellites(default_satellites_file());

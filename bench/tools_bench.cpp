@@ -4,12 +4,12 @@
 #include <cstdio>
 #include <cstdlib>
 
-#include "spacemind/cli.hpp"
 #include "bench_util.hpp"
+#include "spacemind/cli.hpp"
+#include "spacemind/codec/buffers.hpp"
+#include "spacemind/codec/png.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
-#include "spacemind/codec/png.hpp"
-#include "spacemind/codec/buffers.hpp"
 #include "spacemind/sim/simulator.hpp"
 #include "support/test_support.hpp"
 
@@ -29,8 +29,9 @@ int main(int argc, char** argv) {
                             std::pair{"tools.Tools", "tools"}}) {
     const auto* e = sm::Registry::instance().find(type);
     sm::Params p(e->info.params);
-    p.load(std::string(type) == "tools.Tools" ? std::map<std::string, std::string>{{"tool_profile", "oracle_full"}, {"backends", "perception,knowledge"}}
-                                              : std::map<std::string, std::string>{});
+    p.load(std::string(type) == "tools.Tools"
+               ? std::map<std::string, std::string>{{"tool_profile", "oracle_full"}, {"backends", "perception,knowledge"}}
+               : std::map<std::string, std::string>{});
     auto c = e->factory(sm::Context{&flight, name, "bench", std::move(p), {}});
     c->start();
     c->configure();
@@ -78,8 +79,10 @@ int main(int argc, char** argv) {
       {"knowledge_base", json::object()},
       {"execute_code", {{"code", "return math.sqrt(3^2 + 4^2)"}}},
   };
-  std::printf("tool latency, MCP tools/call over DDS through tools.Tools (lidar_info: to perception directly), "
-              "1024x1024 frame (n=%d each):\n", calls);
+  std::printf(
+      "tool latency, MCP tools/call over DDS through tools.Tools (lidar_info: to perception directly), "
+      "1024x1024 frame (n=%d each):\n",
+      calls);
   for (const auto& [name, args] : tools) {
     std::vector<double> us;
     bool ok = true;
@@ -93,8 +96,8 @@ int main(int argc, char** argv) {
       if (i >= 3) us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
     }
     auto st = sm::bench::summarize(us);
-    std::printf("  %-18s %-28s median %7.2f ms  p99 %7.2f ms%s\n", name.c_str(), args.dump().c_str(), st.median_us / 1000,
-                st.p99_us / 1000, ok ? "" : "  (ERRORS)");
+    std::printf("  %-18s %-28s median %7.2f ms  p99 %7.2f ms%s\n", name.c_str(), args.dump().c_str(), st.median_us / 1000, st.p99_us / 1000,
+                ok ? "" : "  (ERRORS)");
   }
   for (auto& c : comps) c->stop();
   return 0;

@@ -9,11 +9,11 @@
 #include <thread>
 
 #include "episode.hpp"
-#include "spacemind/record/episode_record.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
 #include "spacemind/evolution/store.hpp"
 #include "spacemind/paths.hpp"
+#include "spacemind/record/episode_record.hpp"
 #include "spacemind/skills/modes.hpp"
 #include "spacemind/vlm/endpoint.hpp"
 
@@ -49,11 +49,13 @@ class Agent : public Component {
             ParamSpec::Double("startup_timeout_s", 30, "s", "longest wait for services and the first frame").range(0.1, 600),
             ParamSpec::Double("tool_timeout_s", 30, "s", "longest wait for a tool result").range(0.1, 600),
             ParamSpec::Double("route_timeout_s", 180, "s", "longest wait for the skill gateway's route").range(0.1, 3600),
-            ParamSpec::Double("max_wall_s", 0, "s", "wall-clock limit of an episode, ended as wall_time_exceeded (0: none)").range(0, 86400),
+            ParamSpec::Double("max_wall_s", 0, "s", "wall-clock limit of an episode, ended as wall_time_exceeded (0: none)")
+                .range(0, 86400),
             ParamSpec::Int("keyframe_every", 10, "steps", "a key frame every N steps (plus the first and last)").range(1, 1000),
             ParamSpec::Bool("route", true, "ask the skill gateway to route (false: it gives the task's declared skills)"),
             ParamSpec::Bool("auto_start", true, "start the episode when activated"),
-            ParamSpec::String("learned_workspace", "", "self-evolution: the learned-skill workspace whose skills this episode may apply (empty: none)"),
+            ParamSpec::String("learned_workspace", "",
+                              "self-evolution: the learned-skill workspace whose skills this episode may apply (empty: none)"),
             ParamSpec::Int("learned_top_k", 3, "", "self-evolution: learned skills applied at most").range(0, 20),
             ParamSpec::String("manifest", "", "the manifest (empty: the shipped config/manifest.json)").fixed(),
             ParamSpec::String("skills_dirs", "", "skill roots, ':'-separated (empty: the shipped skills/)").fixed(),
@@ -62,23 +64,29 @@ class Agent : public Component {
         {
             PortSpec::subscribes<::sm::Image>(topics::kImage, bus::QosPreset::BulkImage, "the observation (kept as it came, PNG or JPEG)"),
             PortSpec::subscribes<::sm::Lidar>(topics::kLidar, bus::QosPreset::State, "the scan of each observation"),
-            PortSpec::subscribes<::sm::DeltaVLedger>(topics::kDeltaVLedger, bus::QosPreset::State, "control's ledger (the prompt's budget line)"),
-            PortSpec::subscribes<::sm::MotionStop>(topics::kMotionStop, bus::QosPreset::State, "control's e-stop: no decision while it is engaged"),
+            PortSpec::subscribes<::sm::DeltaVLedger>(topics::kDeltaVLedger, bus::QosPreset::State,
+                                                     "control's ledger (the prompt's budget line)"),
+            PortSpec::subscribes<::sm::MotionStop>(topics::kMotionStop, bus::QosPreset::State,
+                                                   "control's e-stop: no decision while it is engaged"),
             PortSpec::calls<::sm::ToolRequest, ::sm::ToolReply>(topics::kToolService, "tools/list and tools/call through tools.Tools"),
             PortSpec::calls<::sm::MemoryRequest, ::sm::MemoryContext>(topics::kMemoryService, "the memory context before each step"),
             PortSpec::calls<::sm::RouteRequest, ::sm::SkillRoute>(topics::kRouteService, "the episode's skills"),
             PortSpec::publishes<::sm::StepRecord>(topics::kStepRecord, bus::QosPreset::Record, "one record per decision step"),
             PortSpec::publishes<::sm::EpisodeStatus>(topics::kEpisodeStatus, bus::QosPreset::State, "starting, each step, the ending"),
         },
-        {{"start_episode", "{}", "starts an episode (refused while one runs)"}, {"abort_episode", "{}", "ends the running episode as aborted"}},
+        {{"start_episode", "{}", "starts an episode (refused while one runs)"},
+         {"abort_episode", "{}", "ends the running episode as aborted"}},
         {{"episode_started", ::sm::Severity::SEVERITY_INFO, "routing done, the first step follows"},
          {"episode_ended", ::sm::Severity::SEVERITY_INFO, "terminated, failed (INFO) or aborted (ERROR)"},
          {"episode_crashed", ::sm::Severity::SEVERITY_ERROR, "an internal error ended the episode"},
          {"capture_request_failed", ::sm::Severity::SEVERITY_WARNING, "the zero motion asking a backend for its first frame failed"},
          {"memory_timeout", ::sm::Severity::SEVERITY_WARNING, "memory did not answer; the step runs without context"},
          {"persist_failed", ::sm::Severity::SEVERITY_ERROR, "a key frame could not be written"},
-         {"paused_for_estop", ::sm::Severity::SEVERITY_WARNING, "the operator's e-stop is engaged: the episode waits (no model call, no step) until it is released"}},
-        {{"steps", "", "decision steps"}, {"model_failures", "", "steps whose model call failed"}, {"images_unusable", "", "frames neither PNG nor JPEG"}},
+         {"paused_for_estop", ::sm::Severity::SEVERITY_WARNING,
+          "the operator's e-stop is engaged: the episode waits (no model call, no step) until it is released"}},
+        {{"steps", "", "decision steps"},
+         {"model_failures", "", "steps whose model call failed"},
+         {"images_unusable", "", "frames neither PNG nor JPEG"}},
         {roles::kStartsEpisodes},
     };
     return i;
@@ -88,7 +96,8 @@ class Agent : public Component {
   void on_configure() override {
     catalogue_ = skills::load_catalogue(params().get_string("skills_dirs"));
     profiles_ = tools::ToolProfiles::load(paths::or_default(params().get_string("tool_profiles"), "config/tool_profiles.json"), {});
-    manifest_ = skills::load_manifest(paths::or_default(params().get_string("manifest"), "config/manifest.json"), catalogue_, profiles_.names());
+    manifest_ =
+        skills::load_manifest(paths::or_default(params().get_string("manifest"), "config/manifest.json"), catalogue_, profiles_.names());
     if (!params().get_string("task").empty() && !manifest_.tasks.count(params().get_string("task")))
       throw std::runtime_error("unknown task '" + params().get_string("task") + "'");
     (void)vlm::endpoint_config(params());  // a wrong model or models file fails here, not mid-episode
@@ -130,7 +139,8 @@ class Agent : public Component {
   void on_begin_episode(const nlohmann::json& args, std::uint64_t not_before_ns) override {
     if (running_) {  // the last episode's thread is finishing (its verdict is out): a bounded wait
       std::unique_lock<std::mutex> lock(mu_);
-      if (!ended_cv_.wait_for(lock, std::chrono::seconds(5), [&] { return !running_.load(); })) throw std::runtime_error("an episode is running");
+      if (!ended_cv_.wait_for(lock, std::chrono::seconds(5), [&] { return !running_.load(); }))
+        throw std::runtime_error("an episode is running");
     }
     if (thread_.joinable()) thread_.join();
     {
@@ -195,12 +205,14 @@ class Agent : public Component {
       // for the observation starts then
       if (a.estop_) {
         lock.unlock();
-        a.emit_event(::sm::Severity::SEVERITY_WARNING, "paused_for_estop", "the e-stop is engaged: waiting for its release before the next step");
+        a.emit_event(::sm::Severity::SEVERITY_WARNING, "paused_for_estop",
+                     "the e-stop is engaged: waiting for its release before the next step");
         lock.lock();
         a.cv_.wait(lock, [&] { return a.abort_ || !a.estop_; });
         if (a.abort_) return std::nullopt;
       }
-      bool got = a.cv_.wait_for(lock, std::chrono::duration<double>(timeout_s), [&] { return a.abort_ || (a.latest_ && a.latest_->stamp > after); });
+      bool got = a.cv_.wait_for(lock, std::chrono::duration<double>(timeout_s),
+                                [&] { return a.abort_ || (a.latest_ && a.latest_->stamp > after); });
       if (!got || a.abort_) return std::nullopt;
       return a.latest_;
     }
@@ -273,7 +285,8 @@ class Agent : public Component {
       rr.visible_tools(q.visible_tools);
       rr.declared_only(q.declared_only);
       rr.learned_skills(q.learned);
-      const double timeout = q.timeout_s > 0 ? std::min(q.timeout_s, a.params().get_double("route_timeout_s")) : a.params().get_double("route_timeout_s");
+      const double timeout =
+          q.timeout_s > 0 ? std::min(q.timeout_s, a.params().get_double("route_timeout_s")) : a.params().get_double("route_timeout_s");
       auto rep = a.router_->call(rr, ms(timeout));
       if (!rep) {
         char b[80];
@@ -300,7 +313,8 @@ class Agent : public Component {
       const std::string dir = a.params().get_string("episode_dir");
       if (dir.empty()) return;
       std::string err;
-      if (!record::write_frame(dir, record::frame_name(step, o.image.mime), o.image.bytes, &err)) a.emit_event(::sm::Severity::SEVERITY_ERROR, "persist_failed", err);
+      if (!record::write_frame(dir, record::frame_name(step, o.image.mime), o.image.bytes, &err))
+        a.emit_event(::sm::Severity::SEVERITY_ERROR, "persist_failed", err);
     }
     void count(const std::string& counter) override { a.count(counter); }
   };
@@ -348,9 +362,11 @@ class Agent : public Component {
   void retrieve_learned(EpisodeConfig& cfg) const {
     const std::string ws = params().get_string("learned_workspace");
     // no workspace yet: nothing learned (and a reader creates none: the evolution component binds it)
-    if (ws.empty() || params().get_int("learned_top_k") == 0 || !std::filesystem::exists(std::filesystem::path(ws) / "workspace.json")) return;
+    if (ws.empty() || params().get_int("learned_top_k") == 0 || !std::filesystem::exists(std::filesystem::path(ws) / "workspace.json"))
+      return;
     const std::string bound = evolution::LearnedStore::bound_task(ws);
-    if (!bound.empty() && bound != cfg.task) throw std::runtime_error("learned workspace " + ws + " is bound to task " + bound + ", not " + cfg.task);
+    if (!bound.empty() && bound != cfg.task)
+      throw std::runtime_error("learned workspace " + ws + " is bound to task " + bound + ", not " + cfg.task);
     evolution::LearnedStore store(ws, bound);
     const auto picked = store.retrieve(cfg.task, cfg.mode, cfg.user_task + " " + store.recent_failures(cfg.task, cfg.mode),
                                        static_cast<std::size_t>(params().get_int("learned_top_k")));

@@ -51,28 +51,37 @@ class Control : public tools::ToolBackend, private MotionEffects {
         "Motion and exposure tools with safety limits; completion on a newer observation; the delta-v ledger",
         {
             ParamSpec::Double("max_translation_m", 3.0, "m", "largest translation per step").range(0.01, 100),
-            ParamSpec::Double("max_rotation_deg", 45.0, "deg", "largest rotation per step (the combined angle of its axes)").range(0.1, 180),
+            ParamSpec::Double("max_rotation_deg", 45.0, "deg", "largest rotation per step (the combined angle of its axes)")
+                .range(0.1, 180),
             ParamSpec::Double("keep_out_m", 1.0, "m", "closest allowed distance of the camera's path to any LiDAR return").range(0, 100),
-            ParamSpec::Double("blind_step_m", 0.25, "m", "longest translation allowed without a fresh LiDAR scan with returns").range(0, 10),
-            ParamSpec::Double("scan_wait_s", 0.5, "s", "longest wait for the scan of the newest frame before checking a translation").range(0, 10),
-            ParamSpec::Double("delta_v_budget", 0.0, "m or m/s", "the episode's delta-v budget in the ledger's unit, 0 = none").range(0, 1e6),
-            ParamSpec::String("dynamics", "kinematic", "kinematic (ledger in m: Euclidean per translation) or cw (ledger in m/s: the backend's report)")
+            ParamSpec::Double("blind_step_m", 0.25, "m", "longest translation allowed without a fresh LiDAR scan with returns")
+                .range(0, 10),
+            ParamSpec::Double("scan_wait_s", 0.5, "s", "longest wait for the scan of the newest frame before checking a translation")
+                .range(0, 10),
+            ParamSpec::Double("delta_v_budget", 0.0, "m or m/s", "the episode's delta-v budget in the ledger's unit, 0 = none")
+                .range(0, 1e6),
+            ParamSpec::String("dynamics", "kinematic",
+                              "kinematic (ledger in m: Euclidean per translation) or cw (ledger in m/s: the backend's report)")
                 .one_of({"kinematic", "cw"})
                 .fixed(),
             ParamSpec::Double("exposure_min_ev", -3.0, "EV", "lowest exposure").range(-20, 0),
             ParamSpec::Double("exposure_max_ev", 3.0, "EV", "highest exposure").range(0, 20),
-            ParamSpec::Double("observation_timeout_s", 10.0, "s", "wait for an observation newer than a motion (timed: after its modelled end)").range(0.1, 120),
+            ParamSpec::Double("observation_timeout_s", 10.0, "s",
+                              "wait for an observation newer than a motion (timed: after its modelled end)")
+                .range(0.1, 120),
             ParamSpec::String("completion", "capture_stamp",
                               "capture_stamp: a motion completes on the first frame stamped after it (a backend that captures on command, "
                               "on our clock); timed: on the first frame received after its modelled execution, on this host's clock (a "
                               "streaming robot that never acknowledges; its clock may be off)")
                 .one_of({"capture_stamp", "timed"}),
-            ParamSpec::String("degrees_of_freedom", "6", "6, or 3 for a planar robot (dx, dy, dyaw; dz, dpitch, droll refused with a reason)")
+            ParamSpec::String("degrees_of_freedom", "6",
+                              "6, or 3 for a planar robot (dx, dy, dyaw; dz, dpitch, droll refused with a reason)")
                 .one_of({"6", "3"}),
             ParamSpec::Double("exec_linear_mps", motion::kLinearMps, "m/s", "timed: the robot's forward and lateral speed").range(0.01, 20),
             ParamSpec::Double("exec_angular_degps", motion::kAngularDegps, "deg/s", "timed: the robot's yaw rate").range(0.1, 720),
             ParamSpec::Double("exec_settle_s", motion::kSettleS, "s", "timed: stop and settle after each leg of a motion").range(0, 10),
-            ParamSpec::Double("exec_latency_s", 0.1, "s", "timed: from sending a motion to the robot moving (say more, never less)").range(0, 10),
+            ParamSpec::Double("exec_latency_s", 0.1, "s", "timed: from sending a motion to the robot moving (say more, never less)")
+                .range(0, 10),
             ParamSpec::String("approval", "none",
                               "operator in the loop: each (every motion waits for approve_motion or deny_motion), translations "
                               "(only motions that translate), none")
@@ -83,23 +92,32 @@ class Control : public tools::ToolBackend, private MotionEffects {
                 .range(1, 3600),
         },
         {
-            PortSpec::publishes<::sm::PoseChange>(topics::kPoseChange, bus::QosPreset::Command, "motion commands (body frame, m and rad, command id)"),
+            PortSpec::publishes<::sm::PoseChange>(topics::kPoseChange, bus::QosPreset::Command,
+                                                  "motion commands (body frame, m and rad, command id)"),
             PortSpec::publishes<::sm::Exposure>(topics::kExposure, bus::QosPreset::Command, "exposure commands (EV)"),
-            PortSpec::publishes<::sm::DeltaVLedger>(topics::kDeltaVLedger, bus::QosPreset::State, "the delta-v ledger after every change (late joiners get the last)"),
-            PortSpec::publishes<::sm::MotionStop>(topics::kMotionStop, bus::QosPreset::State, "the latched e-stop: engaged at once to the gateway, which stops the backend"),
-            PortSpec::publishes<::sm::MotionApproval>(topics::kMotionApproval, bus::QosPreset::Record, "motions waiting for the operator, and each decision"),
-            PortSpec::subscribes<::sm::FrameNotice>(topics::kFrameNotice, bus::QosPreset::Telemetry, "a new frame exists: completes the motion in flight"),
+            PortSpec::publishes<::sm::DeltaVLedger>(topics::kDeltaVLedger, bus::QosPreset::State,
+                                                    "the delta-v ledger after every change (late joiners get the last)"),
+            PortSpec::publishes<::sm::MotionStop>(topics::kMotionStop, bus::QosPreset::State,
+                                                  "the latched e-stop: engaged at once to the gateway, which stops the backend"),
+            PortSpec::publishes<::sm::MotionApproval>(topics::kMotionApproval, bus::QosPreset::Record,
+                                                      "motions waiting for the operator, and each decision"),
+            PortSpec::subscribes<::sm::FrameNotice>(topics::kFrameNotice, bus::QosPreset::Telemetry,
+                                                    "a new frame exists: completes the motion in flight"),
             PortSpec::subscribes<::sm::Lidar>(topics::kLidar, bus::QosPreset::State, "the latest scan, for the keep-out check"),
-            PortSpec::subscribes<::sm::PropulsionReport>(topics::kPropulsion, bus::QosPreset::Telemetry, "cw: the backend's delta-v, what each motion cost"),
+            PortSpec::subscribes<::sm::PropulsionReport>(topics::kPropulsion, bus::QosPreset::Telemetry,
+                                                         "cw: the backend's delta-v, what each motion cost"),
             tool_port(),
         },
         {{"reset_budget", "{}", "resets the delta-v ledger to zero (a new episode)"},
          {"approve_motion", R"({"command_id": N})", "executes the motion waiting for approval"},
          {"deny_motion", R"({"command_id": N, "reason": "..."})", "refuses it; the model reads the reason"},
-         {"estop", R"({"reason": "..."})", "latched emergency stop: stops the backend now, cancels the motion under way and any waiting one, refuses motion until reset"},
+         {"estop", R"({"reason": "..."})",
+          "latched emergency stop: stops the backend now, cancels the motion under way and any waiting one, refuses motion until reset"},
          {"reset_estop", "{}", "releases the e-stop"}},
         {{"observation_timeout", ::sm::Severity::SEVERITY_WARNING, "no observation newer than a motion arrived in time"},
-         {"motion_resent", ::sm::Severity::SEVERITY_WARNING, "no observation half-way through observation_timeout_s: the same command (id and stamp) sent once more; the gateway forwards it only if the backend never got it"},
+         {"motion_resent", ::sm::Severity::SEVERITY_WARNING,
+          "no observation half-way through observation_timeout_s: the same command (id and stamp) sent once more; the gateway forwards it "
+          "only if the backend never got it"},
          {"delta_v_unknown", ::sm::Severity::SEVERITY_WARNING, "cw: no propulsion report came with a motion's observation"},
          {"approval_requested", ::sm::Severity::SEVERITY_INFO, "a motion waits for the operator"},
          {"motion_denied", ::sm::Severity::SEVERITY_WARNING, "the operator denied a motion"},
@@ -125,8 +143,9 @@ class Control : public tools::ToolBackend, private MotionEffects {
 
  protected:
   void on_configure() override {
-    const Limits limits{params().get_double("max_translation_m"), params().get_double("max_rotation_deg"), params().get_double("keep_out_m"),
-                        params().get_double("exposure_min_ev"), params().get_double("exposure_max_ev"), params().get_double("blind_step_m")};
+    const Limits limits{params().get_double("max_translation_m"), params().get_double("max_rotation_deg"),
+                        params().get_double("keep_out_m"),        params().get_double("exposure_min_ev"),
+                        params().get_double("exposure_max_ev"),   params().get_double("blind_step_m")};
     limits_ = std::make_unique<SafetyLimits>(limits);
     motion_ = std::make_unique<MotionLifecycle>(lifecycle_config(), fresh_ledger(), static_cast<MotionEffects&>(*this));
     pose_change_ = advertise<::sm::PoseChange>(topics::kPoseChange);
@@ -148,9 +167,8 @@ class Control : public tools::ToolBackend, private MotionEffects {
       scan_stamp_ = l.header().stamp_ns();
       scan_cv_.notify_all();
     });
-    propulsion_ = subscribe<::sm::PropulsionReport>(topics::kPropulsion, [this](const ::sm::PropulsionReport& r) {
-      motion_->propulsion(r.header().stamp_ns(), r.delta_v_used_mps());
-    });
+    propulsion_ = subscribe<::sm::PropulsionReport>(
+        topics::kPropulsion, [this](const ::sm::PropulsionReport& r) { motion_->propulsion(r.header().stamp_ns(), r.delta_v_used_mps()); });
     declare_tools();
     serve_tools();
     ledger(motion_->ledger());
@@ -196,8 +214,10 @@ class Control : public tools::ToolBackend, private MotionEffects {
     }
     Motion m;
     std::optional<std::string> why;
-    if (name == "set_position") m.d = {args["dx"].get<double>(), args["dy"].get<double>(), args["dz"].get<double>()};
-    else m.r = {args["dpitch"].get<double>(), args["droll"].get<double>(), args["dyaw"].get<double>()};
+    if (name == "set_position")
+      m.d = {args["dx"].get<double>(), args["dy"].get<double>(), args["dz"].get<double>()};
+    else
+      m.r = {args["dpitch"].get<double>(), args["droll"].get<double>(), args["dyaw"].get<double>()};
     if (params().get_string("degrees_of_freedom") == "3") why = planar_problem(m.d, m.r);
     if (!why && name == "set_position") {
       const Scan scan = fresh_scan();
@@ -247,7 +267,8 @@ class Control : public tools::ToolBackend, private MotionEffects {
   }
   std::variant<std::uint64_t, std::string> publish(const Motion& m) override {
     // Nobody listening (no gateway, or discovery not complete yet): say so instead of timing out.
-    if (!pose_change_->wait_for_match(1, bus::Millis(2000))) return std::string("Not sent: no backend is subscribed to motion commands (is gateway_redis running?).");
+    if (!pose_change_->wait_for_match(1, bus::Millis(2000)))
+      return std::string("Not sent: no backend is subscribed to motion commands (is gateway_redis running?).");
     ::sm::PoseChange c = sample(m);
     c.header().stamp_ns(bus::now_ns());
     if (!pose_change_->write(c)) return std::string("the motion command could not be published; nothing was sent");
@@ -295,7 +316,9 @@ class Control : public tools::ToolBackend, private MotionEffects {
     telemetry("delta_v_used", l.used(), l.unit_name());
   }
   void event(Level level, const std::string& name, const std::string& text) override {
-    emit_event(level == Level::Error ? ::sm::Severity::SEVERITY_ERROR : level == Level::Warning ? ::sm::Severity::SEVERITY_WARNING : ::sm::Severity::SEVERITY_INFO,
+    emit_event(level == Level::Error     ? ::sm::Severity::SEVERITY_ERROR
+               : level == Level::Warning ? ::sm::Severity::SEVERITY_WARNING
+                                         : ::sm::Severity::SEVERITY_INFO,
                name, text);
   }
   void count(const std::string& counter) override { Component::count(counter); }
@@ -304,7 +327,8 @@ class Control : public tools::ToolBackend, private MotionEffects {
   // (the scan of the newest frame can trail its FrameNotice).
   Scan fresh_scan() {
     std::unique_lock<std::mutex> lock(scan_mu_);
-    scan_cv_.wait_for(lock, std::chrono::duration<double>(params().get_double("scan_wait_s")), [&] { return scan_stamp_ > last_motion_stamp_; });
+    scan_cv_.wait_for(lock, std::chrono::duration<double>(params().get_double("scan_wait_s")),
+                      [&] { return scan_stamp_ > last_motion_stamp_; });
     return Scan{scan_xyz_, scan_stamp_ > last_motion_stamp_};
   }
 
@@ -331,8 +355,8 @@ class Control : public tools::ToolBackend, private MotionEffects {
                  "Set the camera's exposure compensation in EV stops (0 = nominal, +1 doubles the light, -1 halves it), "
                  "within the deployment's range (normally -3 to +3). Use it when image_bright says the target is too "
                  "dark or too bright. Some backends apply it from the next captured frame.",
-                 numbers_schema({{"exposure_value", "EV stops, e.g. 1.5 or -2"}}),
-                 nullptr, [this](const json& a) { return set_exposure(a["exposure_value"].get<double>()); }});
+                 numbers_schema({{"exposure_value", "EV stops, e.g. 1.5 or -2"}}), nullptr,
+                 [this](const json& a) { return set_exposure(a["exposure_value"].get<double>()); }});
   }
 
   ToolResult set_exposure(double ev) {

@@ -30,9 +30,7 @@ class FramePublisher : public Component {
   }
 
  protected:
-  void on_configure() override {
-    writer_ = advertise<::sm::Image>(topics::kImage);
-  }
+  void on_configure() override { writer_ = advertise<::sm::Image>(topics::kImage); }
   void on_activate() override { restart_timer(); }
   void on_deactivate() override { cancel_timer(timer_); }
   void on_param_changed(const std::string& name) override {
@@ -64,8 +62,10 @@ class FramePublisher : public Component {
         px[2] = static_cast<uint8_t>(frame_ & 0xff);
       }
     ++frame_;
-    if (writer_->write(img)) count("frames_published");
-    else count("frames_dropped");
+    if (writer_->write(img))
+      count("frames_published");
+    else
+      count("frames_dropped");
   }
 
   std::unique_ptr<bus::Writer<::sm::Image>> writer_;
@@ -79,25 +79,25 @@ SM_REGISTER_COMPONENT(FramePublisher)
 class FrameCounter : public Component {
  public:
   explicit FrameCounter(Context ctx) : Component(std::move(ctx), info()) {}
-  ~FrameCounter() override {
-    stop();
-  }
+  ~FrameCounter() override { stop(); }
   static const ComponentInfo& info() {
-    static const ComponentInfo i{"demo.FrameCounter",
-                                 "Counts frames and gaps; optionally mirrors the count into Redis",
-                                 {
-                                     ParamSpec::String("redis_host", "127.0.0.1", "Redis host (loopback)").fixed(),
-                                     ParamSpec::Int("redis_port", 0, "", "Redis port, 0 = do not use Redis")
-                                         .range(0, 65535)
-                                         .fixed(),
-                                     ParamSpec::String("redis_key", "spacemind:demo:frames_received", "key to SET"),
-                                 },
-                                 {PortSpec::subscribes<::sm::Image>(topics::kImage, bus::QosPreset::BulkImage, "frames to count")},
-                                 {},
-                                 {{"redis_unreachable", ::sm::Severity::SEVERITY_WARNING, "the Redis given in redis_port cannot be reached"}},
-                                 {{"frames_received", "", ""}, {"frames_gap", "", "frames missing from a source's sequence"},
-                                  {"frames_malformed", "", "data size not step x height"}, {"redis_writes", "", ""}, {"redis_errors", "", ""},
-                                  {"frames_per_s", "Hz", "frames in the last second", true}}};
+    static const ComponentInfo i{
+        "demo.FrameCounter",
+        "Counts frames and gaps; optionally mirrors the count into Redis",
+        {
+            ParamSpec::String("redis_host", "127.0.0.1", "Redis host (loopback)").fixed(),
+            ParamSpec::Int("redis_port", 0, "", "Redis port, 0 = do not use Redis").range(0, 65535).fixed(),
+            ParamSpec::String("redis_key", "spacemind:demo:frames_received", "key to SET"),
+        },
+        {PortSpec::subscribes<::sm::Image>(topics::kImage, bus::QosPreset::BulkImage, "frames to count")},
+        {},
+        {{"redis_unreachable", ::sm::Severity::SEVERITY_WARNING, "the Redis given in redis_port cannot be reached"}},
+        {{"frames_received", "", ""},
+         {"frames_gap", "", "frames missing from a source's sequence"},
+         {"frames_malformed", "", "data size not step x height"},
+         {"redis_writes", "", ""},
+         {"redis_errors", "", ""},
+         {"frames_per_s", "Hz", "frames in the last second", true}}};
     return i;
   }
 
@@ -122,8 +122,8 @@ class FrameCounter : public Component {
 
   void report() {
     const auto received = counter("frames_received");
-    log().info("frames received " + std::to_string(received) + " (+" + std::to_string(received - last_report_) +
-               "/s), gaps " + std::to_string(counter("frames_gap")));
+    log().info("frames received " + std::to_string(received) + " (+" + std::to_string(received - last_report_) + "/s), gaps " +
+               std::to_string(counter("frames_gap")));
     telemetry("frames_per_s", static_cast<double>(received - last_report_), "Hz");
     last_report_ = received;
     const int port = static_cast<int>(params().get_int("redis_port"));
@@ -177,9 +177,8 @@ class SensorLogger : public Component {
   void on_configure() override {
     images_ = subscribe<::sm::Image>(topics::kImage, [this](const ::sm::Image& img) {
       count("images");
-      log().info("image " + img.name() + " " + std::to_string(img.width()) + "x" + std::to_string(img.height()) + " " +
-                 img.encoding() + " " + std::to_string(img.data().size() / 1024) + " KiB stamp " +
-                 std::to_string(img.header().stamp_ns()));
+      log().info("image " + img.name() + " " + std::to_string(img.width()) + "x" + std::to_string(img.height()) + " " + img.encoding() +
+                 " " + std::to_string(img.data().size() / 1024) + " KiB stamp " + std::to_string(img.header().stamp_ns()));
     });
     lidar_ = subscribe<::sm::Lidar>(topics::kLidar, [this](const ::sm::Lidar& l) {
       count("lidar_scans");
@@ -192,8 +191,8 @@ class SensorLogger : public Component {
       truth_ = subscribe<::sm::PoseTruth>(topics::kPoseTruth, [this](const ::sm::PoseTruth& t) {
         count("truth");
         char buf[160];
-        std::snprintf(buf, sizeof buf, "truth: distance %.2f m, azimuth %.1f deg, elevation %.1f deg, collision %s",
-                      t.distance(), t.azimuth_deg(), t.elevation_deg(), t.collision() ? "yes" : "no");
+        std::snprintf(buf, sizeof buf, "truth: distance %.2f m, azimuth %.1f deg, elevation %.1f deg, collision %s", t.distance(),
+                      t.azimuth_deg(), t.elevation_deg(), t.collision() ? "yes" : "no");
         log().info(buf);
       });
   }

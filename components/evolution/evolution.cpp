@@ -6,11 +6,11 @@
 // episode's outcome, disables a learned skill whose episodes do worse, and publishes a
 // MutationRecord for every proposal and every disable, with the gate's verdict. The logic is
 // libs/evolution's; this is wiring.
+#include <cmath>
+#include <filesystem>
 #include <map>
 #include <mutex>
 #include <set>
-#include <filesystem>
-#include <cmath>
 
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
@@ -44,7 +44,8 @@ class Evolution : public Component {
             ParamSpec::String("mode", "standard", "the episode's run mode (the mutation's forced scope)"),
             ParamSpec::String("tool_profile", "", "the episode's tool profile (empty: the task's default): a rule may only name its tools"),
             ParamSpec::Bool("allow_rewrite", true, "let a mutation rewrite a base skill (kept routable)"),
-            ParamSpec::Double("near_threshold", 0.5, "", "similarity from which a proposal refines the learned skill it resembles").range(0, 1),
+            ParamSpec::Double("near_threshold", 0.5, "", "similarity from which a proposal refines the learned skill it resembles")
+                .range(0, 1),
             ParamSpec::Double("copy_threshold", 0.85, "", "similarity from which a proposal is rejected as a copy").range(0, 1),
             ParamSpec::Int("disable_window", 10, "episodes", "outcome window of the automatic disable").range(2, 1000),
             ParamSpec::Int("disable_min", 2, "episodes", "episodes with and without a skill before it may be disabled").range(1, 100),
@@ -55,9 +56,12 @@ class Evolution : public Component {
         }),
         {
             PortSpec::subscribes<::sm::StepRecord>(topics::kStepRecord, bus::QosPreset::Record, "the episode's steps (its digest)"),
-            PortSpec::subscribes<::sm::EpisodeStatus>(topics::kEpisodeStatus, bus::QosPreset::State, "the learned skills the episode applied"),
-            PortSpec::subscribes<::sm::EpisodeResult>(topics::kEpisodeResult, bus::QosPreset::Result, "the verdict that starts a reflection"),
-            PortSpec::publishes<::sm::MutationRecord>(topics::kMutationRecord, bus::QosPreset::Record, "every proposal and disable, with the gate's verdict"),
+            PortSpec::subscribes<::sm::EpisodeStatus>(topics::kEpisodeStatus, bus::QosPreset::State,
+                                                      "the learned skills the episode applied"),
+            PortSpec::subscribes<::sm::EpisodeResult>(topics::kEpisodeResult, bus::QosPreset::Result,
+                                                      "the verdict that starts a reflection"),
+            PortSpec::publishes<::sm::MutationRecord>(topics::kMutationRecord, bus::QosPreset::Record,
+                                                      "every proposal and disable, with the gate's verdict"),
         },
         {},
         {{"mutation_applied", ::sm::Severity::SEVERITY_INFO, "the gate accepted a mutation and the store wrote it"},
@@ -137,18 +141,29 @@ class Evolution : public Component {
     j.profile = e.start.value("tool_profile", params().get_string("tool_profile"));
     j.success = r.success();
     j.failure = r.failure();
-    for (const auto& s : e.start.value("learned_skills", json::array())) j.applied.push_back({s.value("name", ""), s.value("version", 0), 0});
+    for (const auto& s : e.start.value("learned_skills", json::array()))
+      j.applied.push_back({s.value("name", ""), s.value("version", 0), 0});
     json applied = json::array();
     for (const auto& a : j.applied) applied.push_back(a.name);
     const std::string termination = result.value("termination_reason", std::string());  // the pilot's own words
-    j.digest = {{"episode_id", r.episode_id()}, {"task", j.task}, {"run_mode", j.mode}, {"tool_profile", j.profile}, {"target_name", r.satellite()},
-                {"success", r.success()}, {"failure_mode", r.failure()}, {"termination_reason", termination}, {"total_steps", r.steps()},
-                {"tool_counts", counts}, {"trajectory_summary", "Tool trajectory: " + traj + ". Termination: " + termination},
+    j.digest = {{"episode_id", r.episode_id()},
+                {"task", j.task},
+                {"run_mode", j.mode},
+                {"tool_profile", j.profile},
+                {"target_name", r.satellite()},
+                {"success", r.success()},
+                {"failure_mode", r.failure()},
+                {"termination_reason", termination},
+                {"total_steps", r.steps()},
+                {"tool_counts", counts},
+                {"trajectory_summary", "Tool trajectory: " + traj + ". Termination: " + termination},
                 {"applied_learned_skills", applied}};
     // the verdict's outcome and failure name are the lesson's signal; its measured distances are
     // hidden truth and stay out of what a rule could be written from
-    if (r.success()) j.digest["success_pattern"] = "succeeded in " + std::to_string(r.steps()) + " steps; last tool " + last;
-    else j.digest["failure_pattern"] = r.failure() + " after " + std::to_string(r.steps()) + " steps; last effective tool " + last;
+    if (r.success())
+      j.digest["success_pattern"] = "succeeded in " + std::to_string(r.steps()) + " steps; last tool " + last;
+    else
+      j.digest["failure_pattern"] = r.failure() + " after " + std::to_string(r.steps()) + " steps; last effective tool " + last;
     // Reflection, gate and store off the executor: a model call takes seconds.
     const std::string id = j.episode_id;
     auto job = std::make_shared<Job>(std::move(j));
@@ -171,7 +186,9 @@ class Evolution : public Component {
     const auto learned = store.learned();
     std::string context;
     for (const auto& s : learned)
-      if (s.status != "disabled") context += "## " + s.name + " (v" + std::to_string(s.version) + ", " + s.source + ")\n" + skills::compact_learned(s).substr(0, 1200) + "\n\n";
+      if (s.status != "disabled")
+        context += "## " + s.name + " (v" + std::to_string(s.version) + ", " + s.source + ")\n" +
+                   skills::compact_learned(s).substr(0, 1200) + "\n\n";
     json recent = json::array();
     const auto outs = store.outcomes();
     for (std::size_t i = outs.size() > 5 ? outs.size() - 5 : 0; i < outs.size(); ++i) recent.push_back(outs[i]);
@@ -185,12 +202,14 @@ class Evolution : public Component {
         "anything the pilot cannot see. create, overlay and rewrite need a trigger_condition, a rule and constraints; overlay and rewrite "
         "name an existing parent_skill. Return no_change when the episode shows nothing robust.";
     r.text = {"Episode summary:\n" + j.digest.dump(2) + "\n\nCurrent learned skills:\n" + (context.empty() ? "(none)\n" : context) +
-              "\nRecent episodes of this task:\n" + recent.dump(2) + "\n\nThe workspace is bound to task " + j.task + " and mode " + j.mode +
+              "\nRecent episodes of this task:\n" + recent.dump(2) + "\n\nThe workspace is bound to task " + j.task + " and mode " +
+              j.mode +
               "; the system fixes the scopes. Keys: decision_type, target_skill, parent_skill, description, trigger_condition, reason, "
               "intent, rule, constraints, evidence."};
     r.schema_name = "skill_mutation";
     json props = json::object();
-    for (const char* k : {"decision_type", "target_skill", "parent_skill", "description", "trigger_condition", "reason", "intent", "rule", "constraints", "evidence"})
+    for (const char* k : {"decision_type", "target_skill", "parent_skill", "description", "trigger_condition", "reason", "intent", "rule",
+                          "constraints", "evidence"})
       props[k] = {{"type", "string"}};
     r.response_schema = {{"type", "object"}, {"properties", props}, {"required", {"decision_type", "reason"}}};
     auto client = vlm::endpoint_client(params());
@@ -224,7 +243,8 @@ class Evolution : public Component {
             audit["verdict"].value("reason", ""), audit["verdict"].value("code", ""), applied);
     if (applied) {
       count("mutations_applied");
-      emit_event(::sm::Severity::SEVERITY_INFO, "mutation_applied", j.episode_id + ": " + v.final.decision_type + " " + v.final.target_skill);
+      emit_event(::sm::Severity::SEVERITY_INFO, "mutation_applied",
+                 j.episode_id + ": " + v.final.decision_type + " " + v.final.target_skill);
     } else if (!audit["verdict"].value("accepted", false)) {
       count("mutations_rejected");
       emit_event(::sm::Severity::SEVERITY_INFO, "mutation_rejected", j.episode_id + ": " + audit["verdict"].value("reason", ""));

@@ -7,8 +7,7 @@
 
 namespace sm::health {
 
-void HeartbeatTracker::heard(const std::string& component, const std::string& process, long pid,
-                             Clock::time_point now) {
+void HeartbeatTracker::heard(const std::string& component, const std::string& process, long pid, Clock::time_point now) {
   auto it = entries_.find(component);
   if (it != entries_.end()) {
     Entry& e = it->second;
@@ -24,8 +23,7 @@ void HeartbeatTracker::heard(const std::string& component, const std::string& pr
   entries_[component] = Entry{process, pid, now, false};
 }
 
-std::vector<HeartbeatTracker::Change> HeartbeatTracker::check(Clock::time_point now,
-                                                              std::chrono::duration<double> timeout) {
+std::vector<HeartbeatTracker::Change> HeartbeatTracker::check(Clock::time_point now, std::chrono::duration<double> timeout) {
   std::vector<Change> out;
   out.swap(pending_);
   for (auto& [name, e] : entries_) {
@@ -46,8 +44,7 @@ const ComponentInfo& HealthMonitor::info() {
           ParamSpec::Double("timeout_s", 2.5, "s", "silence after which a component is reported").range(1.2, 60),
           ParamSpec::Double("check_period_s", 0.25, "s", "how often silence is checked").range(0.05, 5),
           ParamSpec::String("watch", "", "comma-separated components that must appear (empty: every other component of the deployment)"),
-          ParamSpec::Double("startup_grace_s", 10, "s", "time a watched component has to send its first heartbeat")
-              .range(0, 600),
+          ParamSpec::Double("startup_grace_s", 10, "s", "time a watched component has to send its first heartbeat").range(0, 600),
       },
       {PortSpec::subscribes<::sm::Heartbeat>(topics::kHeartbeat, bus::QosPreset::Telemetry, "every component's 1 Hz heartbeat")},
       {},
@@ -55,8 +52,11 @@ const ComponentInfo& HealthMonitor::info() {
        {"component_recovered", ::sm::Severity::SEVERITY_INFO, "a silent component is heard again"},
        {"component_restarted", ::sm::Severity::SEVERITY_WARNING, "a component is heard with a new pid"},
        {"component_missing", ::sm::Severity::SEVERITY_ERROR, "a watched component sent no heartbeat within startup_grace_s"}},
-      {{"heartbeats_received", "", ""}, {"silent_reports", "", ""}, {"restart_reports", "", ""},
-       {"components_heard", "", "components heard so far", true}, {"components_silent", "", "components silent now", true}}};
+      {{"heartbeats_received", "", ""},
+       {"silent_reports", "", ""},
+       {"restart_reports", "", ""},
+       {"components_heard", "", "components heard so far", true},
+       {"components_silent", "", "components silent now", true}}};
   return i;
 }
 
@@ -93,17 +93,16 @@ void HealthMonitor::check() {
   for (const auto& c : tracker_.check(now, timeout)) {
     char age[32];
     std::snprintf(age, sizeof age, "%.1f", c.silent_for_s);
-    const std::string who = "component '" + c.component + "' (process " + c.entry.process + ", pid " +
-                            std::to_string(c.entry.pid) + ")";
+    const std::string who = "component '" + c.component + "' (process " + c.entry.process + ", pid " + std::to_string(c.entry.pid) + ")";
     switch (c.kind) {
       case HeartbeatTracker::Kind::Silent:
         count("silent_reports");
-        emit_event(::sm::Severity::SEVERITY_ERROR, "component_silent", who + " silent for " + age + " s", c.component,
-                   c.entry.process, c.entry.pid);
+        emit_event(::sm::Severity::SEVERITY_ERROR, "component_silent", who + " silent for " + age + " s", c.component, c.entry.process,
+                   c.entry.pid);
         break;
       case HeartbeatTracker::Kind::Recovered:
-        emit_event(::sm::Severity::SEVERITY_INFO, "component_recovered", who + " heard again after " + age + " s",
-                   c.component, c.entry.process, c.entry.pid);
+        emit_event(::sm::Severity::SEVERITY_INFO, "component_recovered", who + " heard again after " + age + " s", c.component,
+                   c.entry.process, c.entry.pid);
         break;
       case HeartbeatTracker::Kind::Restarted:
         count("restart_reports");
@@ -120,8 +119,7 @@ void HealthMonitor::check() {
       if (tracker_.entries().count(w) || missing_reported_.count(w)) continue;
       missing_reported_.insert(w);
       emit_event(::sm::Severity::SEVERITY_ERROR, "component_missing",
-                 "watched component '" + w + "' has sent no heartbeat in " + std::to_string(static_cast<int>(since)) + " s",
-                 w);
+                 "watched component '" + w + "' has sent no heartbeat in " + std::to_string(static_cast<int>(since)) + " s", w);
     }
   }
   std::size_t silent = 0;

@@ -26,7 +26,7 @@ class HeartbeatTracker {
     Entry entry;          // the component as now known (new pid after a restart)
     double silent_for_s;  // how long it had been quiet
     Kind kind;
-    long old_pid = 0;     // Restarted: the pid of the instance that is gone
+    long old_pid = 0;  // Restarted: the pid of the instance that is gone
   };
 
   void heard(const std::string& component, const std::string& process, long pid, Clock::time_point now);

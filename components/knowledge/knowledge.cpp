@@ -23,7 +23,8 @@ class Knowledge : public tools::ToolBackend {
         {
             ParamSpec::String("satellite", "CAPSTONE", "the current target"),
             ParamSpec::Bool("enabled", true, "answer with the mission's knowledge (false: report that none is available)"),
-            ParamSpec::String("knowledge_dir", "", "folder with one <satellite>.json per target (empty: the shipped config/knowledge)").fixed(),
+            ParamSpec::String("knowledge_dir", "", "folder with one <satellite>.json per target (empty: the shipped config/knowledge)")
+                .fixed(),
         },
         {tool_port()},
         {},
@@ -36,12 +37,14 @@ class Knowledge : public tools::ToolBackend {
  protected:
   void on_configure() override {
     load();
-    tools().add({"knowledge_base", "Mission knowledge about the target",
+    tools().add({"knowledge_base",
+                 "Mission knowledge about the target",
                  "What the mission knows about the current target before looking: its type, mission, maximum "
                  "diameter and the components it is known to carry. Use it to know what to look for; confirm what "
                  "you report with the images.",
                  {{"type", "object"}, {"properties", json::object()}, {"additionalProperties", false}},
-                 nullptr, [this](const json&) { return answer(); }});
+                 nullptr,
+                 [this](const json&) { return answer(); }});
     serve_tools();
   }
   void on_param_changed(const std::string& name) override {
@@ -53,7 +56,8 @@ class Knowledge : public tools::ToolBackend {
     // the satellite names a file in the knowledge folder (and set_param can change it at run time)
     if (const std::string why = paths::name_problem("satellite", params().get_string("satellite")); !why.empty())
       throw std::runtime_error(why);
-    const std::string path = paths::or_default(params().get_string("knowledge_dir"), "config/knowledge") + "/" + params().get_string("satellite") + ".json";
+    const std::string path =
+        paths::or_default(params().get_string("knowledge_dir"), "config/knowledge") + "/" + params().get_string("satellite") + ".json";
     std::ifstream in(path);
     if (!in) throw std::runtime_error("no knowledge file " + path);
     json j = json::parse(in, nullptr, false);
@@ -62,12 +66,12 @@ class Knowledge : public tools::ToolBackend {
   }
   ToolResult answer() const {
     if (!params().get_bool("enabled"))
-      return ToolResult::text("The knowledge base has no entry for this target. Do not assume its type, size or "
-                              "components: rely on what you observe.",
-                              {{"available", false}});
-    std::string text = entry_.value("name", "?") + ": " + entry_.value("type", "?") + ". Mission: " +
-                       entry_.value("mission", "?") + ". Maximum diameter " + json(entry_.value("max_diameter_m", 0.0)).dump() +
-                       " m. Known components: ";
+      return ToolResult::text(
+          "The knowledge base has no entry for this target. Do not assume its type, size or "
+          "components: rely on what you observe.",
+          {{"available", false}});
+    std::string text = entry_.value("name", "?") + ": " + entry_.value("type", "?") + ". Mission: " + entry_.value("mission", "?") +
+                       ". Maximum diameter " + json(entry_.value("max_diameter_m", 0.0)).dump() + " m. Known components: ";
     const json comps = entry_.value("known_components", json::array());
     for (std::size_t i = 0; i < comps.size(); ++i) text += (i ? "; " : "") + comps[i].get<std::string>();
     text += ".";

@@ -5,18 +5,18 @@
 #include <unistd.h>
 
 #include <cmath>
-#include <memory>
 #include <filesystem>
 #include <map>
-#include <set>
+#include <memory>
 #include <mutex>
+#include <set>
 
 #include <nlohmann/json.hpp>
 
 #include "memory.hpp"
-#include "spacemind/record/episode_record.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
+#include "spacemind/record/episode_record.hpp"
 #include "spacemind/vlm/endpoint.hpp"
 
 namespace sm::memory {
@@ -27,24 +27,33 @@ class Memory : public Component {
  public:
   explicit Memory(Context ctx) : Component(std::move(ctx), info()) {}
   static const ComponentInfo& info() {
-    static const ComponentInfo i{"memory.Memory",
-                                 "episode memory: last N steps in detail plus a long-term summary; persists step records",
-                                 vlm::with_endpoint_params({
-                                     ParamSpec::Int("memory_steps", 8, "steps", "steps shown in detail").range(0, 100),
-                                     ParamSpec::Bool("enabled", true, "false: every context is empty (ablation)"),
-                                     ParamSpec::String("episode_dir", "", "folder for steps.jsonl (empty: not persisted)"),
-                                     ParamSpec::Double("wait_s", 2.0, "s", "longest wait for a step record a request names").range(0, 60),
-                                     ParamSpec::String("summary", "rule", "long-term summary: rule (deterministic) or llm (a text-only model call, the rule summary as fallback)").fixed(),
-                                 }),
-                                 {PortSpec::subscribes<::sm::StepRecord>(topics::kStepRecord, bus::QosPreset::Record, "every step of every episode"),
-                                  PortSpec::serves<::sm::MemoryRequest, ::sm::MemoryContext>(topics::kMemoryService, "the context through a step (waits for it, bounded by wait_s)")},
-                                 {},
-                                 {{"memory_incomplete", ::sm::Severity::SEVERITY_WARNING, "a request's step had not arrived within wait_s"},
-                                  {"persist_failed", ::sm::Severity::SEVERITY_ERROR, "steps.jsonl could not be written"},
-                                  {"llm_summary_failed", ::sm::Severity::SEVERITY_WARNING, "summary=llm: the model call failed; the rule summary stands"}},
-                                 {{"steps_recorded", "", ""}, {"duplicate_steps_ignored", "", ""}, {"contexts_served", "", ""},
-                                  {"incomplete_contexts", "", ""}, {"other_episode_steps_ignored", "", "warm episodes: records of an earlier episode"}, {"llm_summaries", "", ""}, {"llm_summary_failures", "", ""}},
-                                 {roles::kHoldsMemory}};
+    static const ComponentInfo i{
+        "memory.Memory",
+        "episode memory: last N steps in detail plus a long-term summary; persists step records",
+        vlm::with_endpoint_params({
+            ParamSpec::Int("memory_steps", 8, "steps", "steps shown in detail").range(0, 100),
+            ParamSpec::Bool("enabled", true, "false: every context is empty (ablation)"),
+            ParamSpec::String("episode_dir", "", "folder for steps.jsonl (empty: not persisted)"),
+            ParamSpec::Double("wait_s", 2.0, "s", "longest wait for a step record a request names").range(0, 60),
+            ParamSpec::String("summary", "rule",
+                              "long-term summary: rule (deterministic) or llm (a text-only model call, the rule summary as fallback)")
+                .fixed(),
+        }),
+        {PortSpec::subscribes<::sm::StepRecord>(topics::kStepRecord, bus::QosPreset::Record, "every step of every episode"),
+         PortSpec::serves<::sm::MemoryRequest, ::sm::MemoryContext>(topics::kMemoryService,
+                                                                    "the context through a step (waits for it, bounded by wait_s)")},
+        {},
+        {{"memory_incomplete", ::sm::Severity::SEVERITY_WARNING, "a request's step had not arrived within wait_s"},
+         {"persist_failed", ::sm::Severity::SEVERITY_ERROR, "steps.jsonl could not be written"},
+         {"llm_summary_failed", ::sm::Severity::SEVERITY_WARNING, "summary=llm: the model call failed; the rule summary stands"}},
+        {{"steps_recorded", "", ""},
+         {"duplicate_steps_ignored", "", ""},
+         {"contexts_served", "", ""},
+         {"incomplete_contexts", "", ""},
+         {"other_episode_steps_ignored", "", "warm episodes: records of an earlier episode"},
+         {"llm_summaries", "", ""},
+         {"llm_summary_failures", "", ""}},
+        {roles::kHoldsMemory}};
     return i;
   }
 
@@ -78,7 +87,6 @@ class Memory : public Component {
   }
 
  public:
-
  private:
   struct Waiting {
     ::sm::MemoryRequest req;
@@ -88,8 +96,7 @@ class Memory : public Component {
 
   EpisodeMemory& episode(const std::string& id) {
     auto it = episodes_.find(id);
-    if (it == episodes_.end())
-      it = episodes_.emplace(id, EpisodeMemory(static_cast<std::size_t>(params().get_int("memory_steps")))).first;
+    if (it == episodes_.end()) it = episodes_.emplace(id, EpisodeMemory(static_cast<std::size_t>(params().get_int("memory_steps")))).first;
     return it->second;
   }
 
@@ -108,7 +115,12 @@ class Memory : public Component {
       return;
     }
     // a range the model was not shown (a vision-only profile) never reaches its prompt through memory
-    StepView v{r.step(), r.tool(), r.arguments_json(), r.result_text(), r.reasoning(), r.tool_ok(),
+    StepView v{r.step(),
+               r.tool(),
+               r.arguments_json(),
+               r.result_text(),
+               r.reasoning(),
+               r.tool_ok(),
                r.range_visible() && std::isfinite(r.range_m()) ? std::optional<double>(r.range_m()) : std::nullopt};
     EpisodeMemory& m = episode(r.episode_id());
     if (r.step() <= m.last_step()) {
@@ -129,7 +141,8 @@ class Memory : public Component {
   }
 
   void on_request(const ::sm::MemoryRequest& req, std::function<void(::sm::MemoryContext)> reply) {
-    Waiting w{req, std::move(reply), std::chrono::steady_clock::now() + std::chrono::milliseconds(static_cast<int>(params().get_double("wait_s") * 1000))};
+    Waiting w{req, std::move(reply),
+              std::chrono::steady_clock::now() + std::chrono::milliseconds(static_cast<int>(params().get_double("wait_s") * 1000))};
     if (episode(req.episode_id()).last_step() >= req.through_step()) return answer(w, true);
     waiting_.push_back(std::move(w));
   }
@@ -175,17 +188,28 @@ class Memory : public Component {
     std::error_code ec;
     std::filesystem::create_directories(dir, ec);
     auto finite = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
-    json j = {{"episode_id", r.episode_id()}, {"step", r.step()}, {"mode", r.mode()}, {"tool", r.tool()},
+    json j = {{"episode_id", r.episode_id()},
+              {"step", r.step()},
+              {"mode", r.mode()},
+              {"tool", r.tool()},
               {"arguments", json::parse(r.arguments_json().empty() ? "{}" : r.arguments_json(), nullptr, false)},
-              {"result", r.result_text()}, {"reasoning", r.reasoning()}, {"tool_ok", r.tool_ok()},
-              {"range_m", std::isfinite(r.range_m()) ? json(r.range_m()) : json(nullptr)}, {"range_visible", r.range_visible()},
+              {"result", r.result_text()},
+              {"reasoning", r.reasoning()},
+              {"tool_ok", r.tool_ok()},
+              {"range_m", std::isfinite(r.range_m()) ? json(r.range_m()) : json(nullptr)},
+              {"range_visible", r.range_visible()},
               {"model_latency_s", r.model_latency_s()},
-              {"prompt_tokens", r.prompt_tokens()}, {"completion_tokens", r.completion_tokens()},
-              {"prompt_bytes", r.prompt_bytes()}, {"image_bytes", r.image_bytes()},
-              {"overhead_s", finite(r.overhead_s())}, {"overhead_tool_s", finite(r.overhead_tool_s())},
-              {"overhead_observe_s", finite(r.overhead_observe_s())}, {"overhead_client_s", finite(r.overhead_client_s())},
+              {"prompt_tokens", r.prompt_tokens()},
+              {"completion_tokens", r.completion_tokens()},
+              {"prompt_bytes", r.prompt_bytes()},
+              {"image_bytes", r.image_bytes()},
+              {"overhead_s", finite(r.overhead_s())},
+              {"overhead_tool_s", finite(r.overhead_tool_s())},
+              {"overhead_observe_s", finite(r.overhead_observe_s())},
+              {"overhead_client_s", finite(r.overhead_client_s())},
               {"overhead_capture_s", finite(r.overhead_capture_s())},
-              {"delta_v_used", r.delta_v_used()}, {"delta_v_unit", r.delta_v_unit()},
+              {"delta_v_used", r.delta_v_used()},
+              {"delta_v_unit", r.delta_v_unit()},
               {"stamp_ns", r.header().stamp_ns()}};
     // a whole line or none: a full disk never leaves a torn record (the event names the problem)
     std::string err;
@@ -202,7 +226,8 @@ class Memory : public Component {
     if (it != requested_.end() && n < it->second + 4) return;
     requested_[episode] = n;
     // a full queue: this request is skipped, and the next one (4 steps on) covers its steps
-    if (!worker_->post([this, key = std::make_pair(episode, n), older = m.summarize(n)] { summarize(key, older); })) requested_.erase(episode);
+    if (!worker_->post([this, key = std::make_pair(episode, n), older = m.summarize(n)] { summarize(key, older); }))
+      requested_.erase(episode);
   }
   // On the worker: one model call; its answer (or failure) goes back to the executor.
   void summarize(const std::pair<std::string, std::size_t>& key, const std::string& older) {
@@ -213,9 +238,10 @@ class Memory : public Component {
     }
     vlm::ChatRequest r;
     r.call_type = "memory_summary";
-    r.system = "You condense the older steps of a spacecraft navigation episode into a short memory for the pilot. "
-               "Keep every number that matters (distances, net motions, angles), the refusals and what they taught. "
-               "At most five short lines. Plain text, no preamble.";
+    r.system =
+        "You condense the older steps of a spacecraft navigation episode into a short memory for the pilot. "
+        "Keep every number that matters (distances, net motions, angles), the refusals and what they taught. "
+        "At most five short lines. Plain text, no preamble.";
     r.text = {"Older steps, as recorded:\n" + older};
     r.metadata = {{"episode_id", key.first}, {"summarized_steps", key.second}};
     vlm::ChatResponse resp = client->chat(r);
@@ -237,7 +263,7 @@ class Memory : public Component {
 
   std::shared_ptr<vlm::Client> client_;  // summary=llm; under client_mu_ (the worker takes a copy per call)
   std::map<std::string, std::pair<std::size_t, std::string>> llm_summaries_;  // episode -> (steps covered, text)
-  std::map<std::string, std::size_t> requested_;                               // episode -> steps in the last request
+  std::map<std::string, std::size_t> requested_;                              // episode -> steps in the last request
   std::mutex client_mu_;
   static constexpr std::size_t kMaxQueuedSummaries = 16;
   std::unique_ptr<WorkerPool> worker_;  // summary=llm: one thread for the model calls

@@ -24,7 +24,9 @@ class Perception : public tools::ToolBackend {
         "Perception tools on the latest frames (brightness, segmentation, crop, zoom, LiDAR) and a target estimate",
         {
             ParamSpec::Double("hfov_deg", 50.0, "deg", "camera horizontal field of view").range(1, 179),
-            ParamSpec::String("segmentation_legend", "", "part class colours of the backend's segmentation (empty: the shipped config/segmentation_legend.json)").fixed(),
+            ParamSpec::String("segmentation_legend", "",
+                              "part class colours of the backend's segmentation (empty: the shipped config/segmentation_legend.json)")
+                .fixed(),
             ParamSpec::Int("min_region_px", 30, "px", "smallest region part_segmentation counts as a part").range(1, 100000),
         },
         {
@@ -36,7 +38,9 @@ class Perception : public tools::ToolBackend {
         },
         {},
         {{"frame_rejected", ::sm::Severity::SEVERITY_WARNING, "a frame could not be decoded (the message says why)"}},
-        {{"frames", "", "frames decoded"}, {"frames_rejected", "", "frames that could not be"}, {"tool_requests", "", "MCP requests served"}},
+        {{"frames", "", "frames decoded"},
+         {"frames_rejected", "", "frames that could not be"},
+         {"tool_requests", "", "MCP requests served"}},
     };
     return i;
   }
@@ -49,8 +53,8 @@ class Perception : public tools::ToolBackend {
     segs_ = subscribe<::sm::Segmentation>(topics::kSegmentation, [this](const ::sm::Segmentation& s) {
       if (s.header().stamp_ns() < not_before_ns_) return;
       std::string err;
-      auto rgb = decode_to_rgb(s.encoding(), static_cast<int>(s.width()), static_cast<int>(s.height()),
-                               static_cast<int>(s.step()), s.data(), &err);
+      auto rgb = decode_to_rgb(s.encoding(), static_cast<int>(s.width()), static_cast<int>(s.height()), static_cast<int>(s.step()),
+                               s.data(), &err);
       if (!rgb) return reject("segmentation", err);
       seg_ = *rgb;
       seg_stamp_ = s.header().stamp_ns();
@@ -83,8 +87,8 @@ class Perception : public tools::ToolBackend {
   void on_image(const ::sm::Image& m) {
     if (m.header().stamp_ns() < not_before_ns_) return;
     std::string err;
-    auto rgb = decode_to_rgb(m.encoding(), static_cast<int>(m.width()), static_cast<int>(m.height()),
-                             static_cast<int>(m.step()), m.data(), &err);
+    auto rgb =
+        decode_to_rgb(m.encoding(), static_cast<int>(m.width()), static_cast<int>(m.height()), static_cast<int>(m.step()), m.data(), &err);
     if (!rgb) return reject("image", err);
     rgb_ = *rgb;
     rgb_stamp_ = m.header().stamp_ns();
@@ -111,20 +115,26 @@ class Perception : public tools::ToolBackend {
 
   void declare_tools() {
     const json no_args = {{"type", "object"}, {"properties", json::object()}, {"additionalProperties", false}};
-    tools().add({"image_bright", "Image brightness",
+    tools().add({"image_bright",
+                 "Image brightness",
                  "Brightness of the latest camera image: mean of the pixels brighter than the image average (the lit "
                  "target, not the black sky), min, max and range on 0-255, and an assessment: below 50 too dark "
                  "(raise set_exposure), above 200 too bright (lower it).",
                  no_args,
                  {{"type", "object"},
-                  {"properties", {{"mean", {{"type", "number"}}}, {"min", {{"type", "number"}}}, {"max", {{"type", "number"}}},
-                                  {"range", {{"type", "number"}}}, {"assessment", {{"type", "string"}}}}},
+                  {"properties",
+                   {{"mean", {{"type", "number"}}},
+                    {"min", {{"type", "number"}}},
+                    {"max", {{"type", "number"}}},
+                    {"range", {{"type", "number"}}},
+                    {"assessment", {{"type", "string"}}}}},
                   {"required", {"mean", "min", "max", "range", "assessment"}}},
                  [this](const json&) {
                    if (auto e = no_image()) return ToolResult::error(*e);
                    Brightness b = brightness(rgb_);
-                   return ToolResult::text(brightness_text(b), {{"mean", b.mean}, {"min", b.min}, {"max", b.max},
-                                                                {"range", b.range}, {"assessment", b.assessment}});
+                   return ToolResult::text(
+                       brightness_text(b),
+                       {{"mean", b.mean}, {"min", b.min}, {"max", b.max}, {"range", b.range}, {"assessment", b.assessment}});
                  }});
     tools().add({"part_segmentation", "Part segmentation",
                  "The latest part-segmentation image: each part class of the target in one flat colour on black "
@@ -141,32 +151,37 @@ class Perception : public tools::ToolBackend {
                    r.add_image(seg_png_b64_, "image/png");
                    return r;
                  }});
-    tools().add({"image_crop", "Crop the image",
-                 "Crop the latest image between two pixel corners (x to the right, y down, origin top-left; any order; "
-                 "clamped to the image). Example: x1=412, y1=412, x2=612, y2=612 is the 200 px square at the centre of a "
-                 "1024x1024 image.",
-                 {{"type", "object"},
-                  {"properties", {{"x1", {{"type", "integer"}}}, {"y1", {{"type", "integer"}}}, {"x2", {{"type", "integer"}}},
-                                  {"y2", {{"type", "integer"}}}}},
-                  {"required", {"x1", "y1", "x2", "y2"}},
-                  {"additionalProperties", false}},
-                 nullptr, [this](const json& a) {
-                   if (auto e = no_image()) return ToolResult::error(*e);
-                   std::string err;
-                   auto c = crop(rgb_, a["x1"].get<int>(), a["y1"].get<int>(), a["x2"].get<int>(), a["y2"].get<int>(), &err);
-                   if (!c) return ToolResult::error("Error: " + err);
-                   ToolResult r = ToolResult::text("crop " + std::to_string(c->cols) + "x" + std::to_string(c->rows), frame_info(*c));
-                   r.add_image(png_base64(*c), "image/png");
-                   return r;
-                 }});
-    tools().add({"image_zoom", "Zoom the image",
+    tools().add(
+        {"image_crop",
+         "Crop the image",
+         "Crop the latest image between two pixel corners (x to the right, y down, origin top-left; any order; "
+         "clamped to the image). Example: x1=412, y1=412, x2=612, y2=612 is the 200 px square at the centre of a "
+         "1024x1024 image.",
+         {{"type", "object"},
+          {"properties",
+           {{"x1", {{"type", "integer"}}}, {"y1", {{"type", "integer"}}}, {"x2", {{"type", "integer"}}}, {"y2", {{"type", "integer"}}}}},
+          {"required", {"x1", "y1", "x2", "y2"}},
+          {"additionalProperties", false}},
+         nullptr,
+         [this](const json& a) {
+           if (auto e = no_image()) return ToolResult::error(*e);
+           std::string err;
+           auto c = crop(rgb_, a["x1"].get<int>(), a["y1"].get<int>(), a["x2"].get<int>(), a["y2"].get<int>(), &err);
+           if (!c) return ToolResult::error("Error: " + err);
+           ToolResult r = ToolResult::text("crop " + std::to_string(c->cols) + "x" + std::to_string(c->rows), frame_info(*c));
+           r.add_image(png_base64(*c), "image/png");
+           return r;
+         }});
+    tools().add({"image_zoom",
+                 "Zoom the image",
                  "Zoom the latest image about its centre, keeping its size: scale 2 shows the central half magnified, "
                  "scale 0.5 zooms out (the whole frame shrunk, black around it). Range 0.1 to 16.",
                  {{"type", "object"},
                   {"properties", {{"scale", {{"type", "number"}, {"minimum", 0.1}, {"maximum", 16}}}}},
                   {"required", {"scale"}},
                   {"additionalProperties", false}},
-                 nullptr, [this](const json& a) {
+                 nullptr,
+                 [this](const json& a) {
                    if (auto e = no_image()) return ToolResult::error(*e);
                    std::string err;
                    auto z = zoom(rgb_, a["scale"].get<double>(), &err);
@@ -181,8 +196,11 @@ class Perception : public tools::ToolBackend {
                  no_args, nullptr, [this](const json&) {
                    if (!scan_) return ToolResult::error("Error: No LiDAR data. Take a step to get a scan.");
                    const lidar::Summary& s = *scan_;
-                   json st = s.nearest_m ? json{{"points", s.points}, {"nearest_m", *s.nearest_m},
-                                                {"centre", {s.centre.x, s.centre.y, s.centre.z}}, {"min_x", s.min.x}, {"max_x", s.max.x}}
+                   json st = s.nearest_m ? json{{"points", s.points},
+                                                {"nearest_m", *s.nearest_m},
+                                                {"centre", {s.centre.x, s.centre.y, s.centre.z}},
+                                                {"min_x", s.min.x},
+                                                {"max_x", s.max.x}}
                                          : json{{"points", 0}};
                    return ToolResult::text(lidar_text(s), st);
                  }});

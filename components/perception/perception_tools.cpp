@@ -9,8 +9,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "spacemind/codec/png.hpp"
 #include "spacemind/codec/base64.hpp"
+#include "spacemind/codec/png.hpp"
 
 namespace sm::perception {
 
@@ -31,8 +31,8 @@ Brightness brightness(const cv::Mat& rgb) {
 
 std::string brightness_text(const Brightness& b) {
   char buf[200];
-  std::snprintf(buf, sizeof buf, "Brightness: mean=%.1f, min=%.1f, max=%.1f, range=%.1f | %s", b.mean, b.min, b.max,
-                b.range, b.assessment.c_str());
+  std::snprintf(buf, sizeof buf, "Brightness: mean=%.1f, min=%.1f, max=%.1f, range=%.1f | %s", b.mean, b.min, b.max, b.range,
+                b.assessment.c_str());
   return buf;
 }
 
@@ -41,9 +41,8 @@ std::optional<cv::Mat> crop(const cv::Mat& rgb, int x1, int y1, int x2, int y2, 
   int t = std::clamp(std::min(y1, y2), 0, rgb.rows), b = std::clamp(std::max(y1, y2), 0, rgb.rows);
   if (r - l <= 0 || b - t <= 0) {
     if (error)
-      *error = "the crop (" + std::to_string(x1) + "," + std::to_string(y1) + ")-(" + std::to_string(x2) + "," +
-               std::to_string(y2) + ") has no area inside the " + std::to_string(rgb.cols) + "x" +
-               std::to_string(rgb.rows) + " image";
+      *error = "the crop (" + std::to_string(x1) + "," + std::to_string(y1) + ")-(" + std::to_string(x2) + "," + std::to_string(y2) +
+               ") has no area inside the " + std::to_string(rgb.cols) + "x" + std::to_string(rgb.rows) + " image";
     return std::nullopt;
   }
   return rgb(cv::Rect(l, t, r - l, b - t)).clone();
@@ -103,8 +102,8 @@ std::string png_base64(const cv::Mat& rgb) {
   return codec::base64_encode(png.data(), png.size());
 }
 
-std::optional<cv::Mat> decode_to_rgb(const std::string& encoding, int width, int height, int step,
-                                     const std::vector<std::uint8_t>& data, std::string* error) {
+std::optional<cv::Mat> decode_to_rgb(const std::string& encoding, int width, int height, int step, const std::vector<std::uint8_t>& data,
+                                     std::string* error) {
   auto fail = [&](const std::string& e) -> std::optional<cv::Mat> {
     if (error) *error = e;
     return std::nullopt;
@@ -120,17 +119,25 @@ std::optional<cv::Mat> decode_to_rgb(const std::string& encoding, int width, int
     if (!codec::decode_png_into(data.data(), data.size(), into_mat, &why)) return fail("image data is not a decodable PNG (" + why + ")");
     return rgb;
   }
-  const int ch = encoding == "mono8" ? 1 : (encoding == "rgb8" || encoding == "bgr8") ? 3 : (encoding == "rgba8" || encoding == "bgra8") ? 4 : 0;
+  const int ch = encoding == "mono8"                            ? 1
+                 : (encoding == "rgb8" || encoding == "bgr8")   ? 3
+                 : (encoding == "rgba8" || encoding == "bgra8") ? 4
+                                                                : 0;
   if (ch == 0) return fail("unsupported encoding '" + encoding + "'");
   if (width <= 0 || height <= 0 || step < width * ch || data.size() < static_cast<std::size_t>(step) * height)
     return fail("raw image size does not match width/height/step");
   cv::Mat raw(height, width, CV_8UC(ch), const_cast<std::uint8_t*>(data.data()), static_cast<std::size_t>(step));
   cv::Mat rgb;
-  if (encoding == "rgb8") rgb = raw.clone();
-  else if (encoding == "bgr8") cv::cvtColor(raw, rgb, cv::COLOR_BGR2RGB);
-  else if (encoding == "mono8") cv::cvtColor(raw, rgb, cv::COLOR_GRAY2RGB);
-  else if (encoding == "rgba8") cv::cvtColor(raw, rgb, cv::COLOR_RGBA2RGB);
-  else cv::cvtColor(raw, rgb, cv::COLOR_BGRA2RGB);
+  if (encoding == "rgb8")
+    rgb = raw.clone();
+  else if (encoding == "bgr8")
+    cv::cvtColor(raw, rgb, cv::COLOR_BGR2RGB);
+  else if (encoding == "mono8")
+    cv::cvtColor(raw, rgb, cv::COLOR_GRAY2RGB);
+  else if (encoding == "rgba8")
+    cv::cvtColor(raw, rgb, cv::COLOR_RGBA2RGB);
+  else
+    cv::cvtColor(raw, rgb, cv::COLOR_BGRA2RGB);
   return rgb;
 }
 
@@ -143,7 +150,8 @@ std::vector<LegendClass> load_legend(const std::string& path) {
   for (const auto& c : j["classes"]) {
     if (!c.contains("name") || !c.contains("seg_rgb") || !c["seg_rgb"].is_array() || c["seg_rgb"].size() != 3)
       throw std::runtime_error(path + ": each class needs a name and seg_rgb [r, g, b]");
-    out.push_back({c["name"].get<std::string>(), cv::Vec3b(c["seg_rgb"][0].get<std::uint8_t>(), c["seg_rgb"][1].get<std::uint8_t>(), c["seg_rgb"][2].get<std::uint8_t>())});
+    out.push_back({c["name"].get<std::string>(), cv::Vec3b(c["seg_rgb"][0].get<std::uint8_t>(), c["seg_rgb"][1].get<std::uint8_t>(),
+                                                           c["seg_rgb"][2].get<std::uint8_t>())});
   }
   return out;
 }

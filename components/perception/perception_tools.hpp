@@ -35,8 +35,8 @@ std::string lidar_text(const lidar::Summary& s);
 struct TargetEstimate {
   bool visible = false;
   double bearing_az_deg = 0, bearing_el_deg = 0;  // centroid direction: az > 0 right, el > 0 up
-  double apparent_size = 0;                        // fraction of the image area covered
-  cv::Rect box;                                    // pixel bounding box
+  double apparent_size = 0;                       // fraction of the image area covered
+  cv::Rect box;                                   // pixel bounding box
 };
 // From the segmentation image (non-black pixels) when given, else from the lit pixels of the RGB image.
 TargetEstimate estimate_target(const cv::Mat& mask_source, bool is_segmentation, double hfov_deg);
@@ -53,7 +53,7 @@ std::map<std::string, int> count_regions(const cv::Mat& seg_rgb, const std::vect
 
 std::string png_base64(const cv::Mat& rgb);
 // Decodes a PNG (or raw rgb8/bgr8/mono8/rgba8/bgra8 bytes) into an RGB Mat.
-std::optional<cv::Mat> decode_to_rgb(const std::string& encoding, int width, int height, int step,
-                                     const std::vector<std::uint8_t>& data, std::string* error);
+std::optional<cv::Mat> decode_to_rgb(const std::string& encoding, int width, int height, int step, const std::vector<std::uint8_t>& data,
+                                     std::string* error);
 
 }  // namespace sm::perception

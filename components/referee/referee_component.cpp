@@ -11,12 +11,12 @@
 #include "referee.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
-#include "spacemind/record/episode_record.hpp"
 #include "spacemind/lidar/summary.hpp"
 #include "spacemind/paths.hpp"
+#include "spacemind/record/episode_record.hpp"
 #include "spacemind/safe_name.hpp"
-#include "spacemind/vlm/json_text.hpp"
 #include "spacemind/vlm/endpoint.hpp"
+#include "spacemind/vlm/json_text.hpp"
 
 namespace sm::referee {
 
@@ -33,31 +33,43 @@ class Referee : public Component {
             ParamSpec::String("anomaly", "none", "the target's anomaly variant (inspection truth: status, components)"),
             ParamSpec::String("episode_dir", "", "where summary.json is written (empty: not written)"),
             ParamSpec::String("manifest", "", "tasks and their evaluation profiles (empty: the shipped config/manifest.json)").fixed(),
-            ParamSpec::String("annotations_dir", "", "inspection annotations, <satellite>.json (empty: the shipped config/annotations)").fixed(),
+            ParamSpec::String("annotations_dir", "", "inspection annotations, <satellite>.json (empty: the shipped config/annotations)")
+                .fixed(),
             ParamSpec::Double("truth_wait_s", 3.0, "s", "longest wait for truth newer than the last command and observation").range(0, 60),
-            ParamSpec::Double("inspection_max_m", 8.0, "m", "inspection: the farthest a report may be given from the surface").range(0.1, 100),
-            ParamSpec::Double("view_half_angle_deg", 20.0, "deg", "inspection: the target's centre within this angle of the boresight").range(1, 90),
-            ParamSpec::String("judge", "rubric", "inspection: rubric (deterministic) or llm (adds a model judge's score beside the rubric's)")
+            ParamSpec::Double("inspection_max_m", 8.0, "m", "inspection: the farthest a report may be given from the surface")
+                .range(0.1, 100),
+            ParamSpec::Double("view_half_angle_deg", 20.0, "deg", "inspection: the target's centre within this angle of the boresight")
+                .range(1, 90),
+            ParamSpec::String("judge", "rubric",
+                              "inspection: rubric (deterministic) or llm (adds a model judge's score beside the rubric's)")
                 .one_of({"rubric", "llm"})
                 .fixed(),
             ParamSpec::String("verdict", "truth",
                               "truth: the referee judges from hidden truth; operator: where no truth exists (the lab), the episode "
                               "waits for an operator_verdict command and the result is marked as the operator's")
                 .one_of({"truth", "operator"}),
-            ParamSpec::Double("operator_wait_s", 3600, "s", "verdict=operator: longest wait for the operator's verdict (then no_operator_verdict)").range(1, 86400),
+            ParamSpec::Double("operator_wait_s", 3600, "s",
+                              "verdict=operator: longest wait for the operator's verdict (then no_operator_verdict)")
+                .range(1, 86400),
         }),
         {
-            PortSpec::subscribes<::sm::PoseTruth>(topics::kPoseTruth, bus::QosPreset::State, "hidden truth (only the referee reads it); reliable, the latest kept for a late reader"),
-            PortSpec::subscribes<::sm::Lidar>(topics::kLidar, bus::QosPreset::State, "the nearest return, when the truth has no surface distance"),
+            PortSpec::subscribes<::sm::PoseTruth>(topics::kPoseTruth, bus::QosPreset::State,
+                                                  "hidden truth (only the referee reads it); reliable, the latest kept for a late reader"),
+            PortSpec::subscribes<::sm::Lidar>(topics::kLidar, bus::QosPreset::State,
+                                              "the nearest return, when the truth has no surface distance"),
             PortSpec::subscribes<::sm::StepRecord>(topics::kStepRecord, bus::QosPreset::Record, "step counts"),
             PortSpec::subscribes<::sm::EpisodeStatus>(topics::kEpisodeStatus, bus::QosPreset::State, "the episode's start and end"),
-            PortSpec::subscribes<::sm::DeltaVLedger>(topics::kDeltaVLedger, bus::QosPreset::State, "control's delta-v ledger (the one figure)"),
+            PortSpec::subscribes<::sm::DeltaVLedger>(topics::kDeltaVLedger, bus::QosPreset::State,
+                                                     "control's delta-v ledger (the one figure)"),
             PortSpec::publishes<::sm::EpisodeResult>(topics::kEpisodeResult, bus::QosPreset::Result, "the verdict (also in summary.json)"),
         },
-        {{"operator_verdict", R"j({"episode_id": "...", "success": true|false, "failure": "reason (when not a success)", "distance_m": 0.9, "score": 0-100, "notes": "..."})j",
-          "verdict=operator: the operator's verdict on the episode that waits for one (distance measured by hand; score for an inspection)"}},
+        {{"operator_verdict",
+          R"j({"episode_id": "...", "success": true|false, "failure": "reason (when not a success)", "distance_m": 0.9, "score": 0-100, "notes": "..."})j",
+          "verdict=operator: the operator's verdict on the episode that waits for one (distance measured by hand; score for an "
+          "inspection)"}},
         {{"episode_judged", ::sm::Severity::SEVERITY_INFO, "a verdict (WARNING when the episode failed)"},
-         {"awaiting_operator_verdict", ::sm::Severity::SEVERITY_WARNING, "verdict=operator: the episode ended and waits for the operator's verdict"},
+         {"awaiting_operator_verdict", ::sm::Severity::SEVERITY_WARNING,
+          "verdict=operator: the episode ended and waits for the operator's verdict"},
          {"truth_late", ::sm::Severity::SEVERITY_WARNING, "judged without the last observation's truth"},
          {"ledger_late", ::sm::Severity::SEVERITY_WARNING, "judged without control's ledger for the last motion"},
          {"overclaim", ::sm::Severity::SEVERITY_WARNING, "the agent said it was done and the referee says it failed"},
@@ -92,8 +104,11 @@ class Referee : public Component {
     auto it = awaiting_.begin();
     if (a.contains("episode_id")) {
       if (!a["episode_id"].is_string()) return CommandResult{false, "episode_id must be a string"};
-      it = std::find_if(awaiting_.begin(), awaiting_.end(), [&](const Awaiting& w) { return w.p.status.episode_id() == a["episode_id"].get<std::string>(); });
-      if (it == awaiting_.end()) return CommandResult{false, "episode " + a["episode_id"].get<std::string>() + " is not waiting for a verdict (" + awaiting_.front().p.status.episode_id() + " is)"};
+      it = std::find_if(awaiting_.begin(), awaiting_.end(),
+                        [&](const Awaiting& w) { return w.p.status.episode_id() == a["episode_id"].get<std::string>(); });
+      if (it == awaiting_.end())
+        return CommandResult{false, "episode " + a["episode_id"].get<std::string>() + " is not waiting for a verdict (" +
+                                        awaiting_.front().p.status.episode_id() + " is)"};
     } else if (awaiting_.size() > 1) {
       return CommandResult{false, "several episodes wait for a verdict: name one with episode_id"};
     }
@@ -101,8 +116,8 @@ class Referee : public Component {
     if (!v) return CommandResult{false, v.error()};
     Awaiting w = std::move(*it);
     awaiting_.erase(it);
-    nlohmann::json extra = {{"verdict_source", "operator"}, {"operator", command_requester()}, {"notes", a.value("notes", "")},
-                            {"referee_check", w.check}};
+    nlohmann::json extra = {
+        {"verdict_source", "operator"}, {"operator", command_requester()}, {"notes", a.value("notes", "")}, {"referee_check", w.check}};
     publish(w.p, w.f, *v, nullptr, extra);
     return CommandResult{true, w.p.status.episode_id() + ": operator verdict " + (v->success ? "success" : v->failure) + " recorded"};
   }
@@ -110,7 +125,8 @@ class Referee : public Component {
   // (the scene was reset); samples stamped before not_before_ns are ignored from now on.
   void on_begin_episode(const nlohmann::json&, std::uint64_t not_before_ns) override {
     if (!pending_.empty()) throw std::runtime_error("the verdict on " + pending_.front().status.episode_id() + " is still pending");
-    if (!awaiting_.empty()) throw std::runtime_error("episode " + awaiting_.front().p.status.episode_id() + " still waits for the operator's verdict");
+    if (!awaiting_.empty())
+      throw std::runtime_error("episode " + awaiting_.front().p.status.episode_id() + " still waits for the operator's verdict");
     not_before_ns_ = not_before_ns;
     // what came in after not_before (the reset scene's first capture, control's fresh ledger) stays
     if (latest_ && latest_->stamp_ns < not_before_ns) latest_.reset();
@@ -168,7 +184,8 @@ class Referee : public Component {
     judged_.insert(s.episode_id());  // one verdict per episode, even while a model judge is pending
     auto summary = nlohmann::json::parse(s.summary_json().empty() ? "{}" : s.summary_json(), nullptr, false);
     if (summary.is_discarded()) summary = nlohmann::json::object();
-    Pending p{s, summary, std::chrono::steady_clock::now() + std::chrono::milliseconds(static_cast<int>(params().get_double("truth_wait_s") * 1000))};
+    Pending p{s, summary,
+              std::chrono::steady_clock::now() + std::chrono::milliseconds(static_cast<int>(params().get_double("truth_wait_s") * 1000))};
     pending_.push_back(std::move(p));
     check_pending();
   }
@@ -178,7 +195,8 @@ class Referee : public Component {
       if (std::chrono::steady_clock::now() < it->deadline) {
         if (std::chrono::steady_clock::now() - it->asked > std::chrono::seconds(10)) {  // an operator who joined late hears it too
           it->asked = std::chrono::steady_clock::now();
-          emit_event(::sm::Severity::SEVERITY_WARNING, "awaiting_operator_verdict", it->p.status.episode_id() + " still waits for the operator's verdict");
+          emit_event(::sm::Severity::SEVERITY_WARNING, "awaiting_operator_verdict",
+                     it->p.status.episode_id() + " still waits for the operator's verdict");
         }
         ++it;
         continue;
@@ -197,9 +215,12 @@ class Referee : public Component {
       const std::uint64_t last_motion = it->summary.contains("delta_v") ? it->summary["delta_v"].value("last_command_id", 0ull) : 0ull;
       const bool have_ledger = last_motion == 0 || (last_ledger_ && last_ledger_->last_command_id() >= last_motion);
       if ((have && have_ledger) || std::chrono::steady_clock::now() >= it->deadline) {
-        if (!have) emit_event(::sm::Severity::SEVERITY_WARNING, "truth_late", "judging " + it->status.episode_id() + " without the last observation's truth");
+        if (!have)
+          emit_event(::sm::Severity::SEVERITY_WARNING, "truth_late",
+                     "judging " + it->status.episode_id() + " without the last observation's truth");
         if (!have_ledger)
-          emit_event(::sm::Severity::SEVERITY_WARNING, "ledger_late", "judging " + it->status.episode_id() + " without control's ledger for command " + std::to_string(last_motion));
+          emit_event(::sm::Severity::SEVERITY_WARNING, "ledger_late",
+                     "judging " + it->status.episode_id() + " without control's ledger for command " + std::to_string(last_motion));
         judge_and_publish(*it);
         it = pending_.erase(it);
       } else {
@@ -239,7 +260,8 @@ class Referee : public Component {
     Verdict v;
     v.success = a["success"].get<bool>();
     v.failure = a.value("failure", std::string());
-    if (!v.success && v.failure.empty()) return {std::nullopt, "a failed episode needs \"failure\": the reason (collision, out_of_band, target_lost, ...)"};
+    if (!v.success && v.failure.empty())
+      return {std::nullopt, "a failed episode needs \"failure\": the reason (collision, out_of_band, target_lost, ...)"};
     if (v.success) v.failure.clear();
     if (a.contains("distance_m")) {
       if (!a["distance_m"].is_number() || !std::isfinite(a["distance_m"].get<double>()) || a["distance_m"].get<double>() < 0)
@@ -248,7 +270,8 @@ class Referee : public Component {
       v.distance_source = "operator_measured";
     }
     if (a.contains("score")) {
-      if (!a["score"].is_number() || a["score"].get<double>() < 0 || a["score"].get<double>() > 100) return {std::nullopt, "score must be 0-100"};
+      if (!a["score"].is_number() || a["score"].get<double>() < 0 || a["score"].get<double>() > 100)
+        return {std::nullopt, "score must be 0-100"};
       v.inspection_score = a["score"].get<double>();
     }
     v.detail = "operator verdict" + (a.value("notes", std::string()).empty() ? std::string() : ": " + a.value("notes", std::string()));
@@ -261,7 +284,8 @@ class Referee : public Component {
     const auto& s = p.status;
     EpisodeFacts f;
     f.task = s.task();
-    f.evaluation_profile = manifest_["tasks"].contains(f.task) ? manifest_["tasks"][f.task].value("evaluation_profile", "") : "final_distance_band_success";
+    f.evaluation_profile =
+        manifest_["tasks"].contains(f.task) ? manifest_["tasks"][f.task].value("evaluation_profile", "") : "final_distance_band_success";
     f.terminated = p.summary.value("terminated", false);
     f.termination_reason = p.summary.value("termination_reason", "");
     f.agent_failure = s.state() == ::sm::EPISODE_ABORTED ? "aborted" : s.failure();
@@ -285,9 +309,7 @@ class Referee : public Component {
         if (const std::string why = paths::name_problem("satellite", sat); !why.empty()) throw std::runtime_error(why);
         const std::string file = paths::or_default(params().get_string("annotations_dir"), "config/annotations") + "/" + sat + ".json";
         truth = inspection_truth(load_annotations(file), sat, params().get_string("anomaly"));
-      } catch (const std::exception& ex) {
-        emit_event(::sm::Severity::SEVERITY_ERROR, "no_inspection_truth", ex.what());
-      }
+      } catch (const std::exception& ex) { emit_event(::sm::Severity::SEVERITY_ERROR, "no_inspection_truth", ex.what()); }
     }
     Limits lim;
     lim.inspection_max_m = params().get_double("inspection_max_m");
@@ -300,19 +322,23 @@ class Referee : public Component {
     if (params().get_string("verdict") == "operator") {
       // no truth to judge by: the operator's verdict is the result; what the referee can say itself
       // (from truth, where an emulator gives some) stays beside it, marked as a check
-      nlohmann::json check = f.final_truth ? v.to_json(f) : nlohmann::json{{"note", "no truth: nothing to check the operator's verdict against"},
-                                                                          {"steps", f.steps}, {"terminated", f.terminated},
-                                                                          {"termination_reason", f.termination_reason}};
-      awaiting_.push_back({p, f, check, std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                                                           std::chrono::duration<double>(params().get_double("operator_wait_s")))});
+      nlohmann::json check = f.final_truth ? v.to_json(f)
+                                           : nlohmann::json{{"note", "no truth: nothing to check the operator's verdict against"},
+                                                            {"steps", f.steps},
+                                                            {"terminated", f.terminated},
+                                                            {"termination_reason", f.termination_reason}};
+      awaiting_.push_back({p, f, check,
+                           std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                                                  std::chrono::duration<double>(params().get_double("operator_wait_s")))});
       emit_event(::sm::Severity::SEVERITY_WARNING, "awaiting_operator_verdict",
                  s.episode_id() + " ended (" + (f.terminated ? "terminated: " + f.termination_reason.substr(0, 160) : f.agent_failure) +
                      "): enter the operator's verdict (console, or spacemind operator verdict)");
       return;
     }
     if (v.overclaim)
-      emit_event(::sm::Severity::SEVERITY_WARNING, "overclaim", s.episode_id() + ": the agent reported success (\"" +
-                                                                    f.termination_reason.substr(0, 120) + "\") but the referee says " + v.failure);
+      emit_event(::sm::Severity::SEVERITY_WARNING, "overclaim",
+                 s.episode_id() + ": the agent reported success (\"" + f.termination_reason.substr(0, 120) + "\") but the referee says " +
+                     v.failure);
     if (params().get_string("judge") == "llm" && truth && f.report.is_object()) {
       // the model judge runs off the executor; the verdict is published when it has answered
       judges_.emplace_back([this, p, f, v, truth = *truth] {
@@ -330,25 +356,31 @@ class Referee : public Component {
     auto client_ptr = vlm::endpoint_client(params());
     vlm::Client& client = *client_ptr;
     const vlm::ModelConfig& cfg = client.config();
-    nlohmann::json labels = {{"type", t.labels.type}, {"name_or_mission", t.labels.name_or_mission}, {"function", t.labels.function},
-                             {"status", t.labels.status}, {"key_components", t.labels.key_components},
-                             {"visual_appearance", t.labels.visual_appearance}};
+    nlohmann::json labels = {
+        {"type", t.labels.type},     {"name_or_mission", t.labels.name_or_mission}, {"function", t.labels.function},
+        {"status", t.labels.status}, {"key_components", t.labels.key_components},   {"visual_appearance", t.labels.visual_appearance}};
     vlm::ChatRequest r;
     r.call_type = "inspection_score";
-    r.system = "You are a strict evaluator of spacecraft inspection reports. Score the diagnosis against the labels on five "
-               "dimensions: type 20, components 30 (about 5 per correct component, counts matter), appearance 20, function 15, "
-               "status 15. Give partial credit; penalise anything fabricated. Answer JSON only: "
-               "{\"score\": 0-100, \"breakdown\": {\"type\", \"components\", \"appearance\", \"function\", \"status\"}, \"reason\": \"...\"}";
+    r.system =
+        "You are a strict evaluator of spacecraft inspection reports. Score the diagnosis against the labels on five "
+        "dimensions: type 20, components 30 (about 5 per correct component, counts matter), appearance 20, function 15, "
+        "status 15. Give partial credit; penalise anything fabricated. Answer JSON only: "
+        "{\"score\": 0-100, \"breakdown\": {\"type\", \"components\", \"appearance\", \"function\", \"status\"}, \"reason\": \"...\"}";
     r.text = {"Target: " + t.name + "\nLabels:\n" + labels.dump(2) + "\nDiagnosis:\n" + report.dump(2)};
     r.schema_name = "inspection_score";
-    r.response_schema = {{"type", "object"}, {"properties", {{"score", {{"type", "number"}}}, {"breakdown", {{"type", "object"}}}, {"reason", {{"type", "string"}}}}},
-                         {"required", {"score", "reason"}}};
+    r.response_schema = {
+        {"type", "object"},
+        {"properties", {{"score", {{"type", "number"}}}, {"breakdown", {{"type", "object"}}}, {"reason", {{"type", "string"}}}}},
+        {"required", {"score", "reason"}}};
     auto resp = client.chat(r);
     auto j = resp.ok ? vlm::extract_json_object(resp.content) : std::nullopt;
     if (!j || !j->contains("score") || !(*j)["score"].is_number())
       return {{"score", nullptr}, {"reason", resp.ok ? "invalid_scorer_response" : "judge call failed: " + resp.error}};
     const double score = std::round(std::clamp((*j)["score"].get<double>(), 0.0, 100.0) * 100) / 100;
-    return {{"score", score}, {"breakdown", j->value("breakdown", nlohmann::json::object())}, {"reason", j->value("reason", "")}, {"model", cfg.alias}};
+    return {{"score", score},
+            {"breakdown", j->value("breakdown", nlohmann::json::object())},
+            {"reason", j->value("reason", "")},
+            {"model", cfg.alias}};
   }
 
   void publish(const Pending& p, const EpisodeFacts& f, const Verdict& v, const nlohmann::json& llm,
@@ -382,8 +414,10 @@ class Referee : public Component {
     // the one schema (libs/record) for the file and for the bus: the verdict is the summary
     std::string schema_err;
     auto summary = record::summary_from_json(j, &schema_err);
-    if (summary) j = record::to_json(*summary);
-    else emit_event(::sm::Severity::SEVERITY_ERROR, "persist_failed", "the verdict does not match the summary schema: " + schema_err);
+    if (summary)
+      j = record::to_json(*summary);
+    else
+      emit_event(::sm::Severity::SEVERITY_ERROR, "persist_failed", "the verdict does not match the summary schema: " + schema_err);
     r.result_json(j.dump());
     if (summary) write_summary(*summary);  // first: whoever sees the verdict on the bus finds summary.json
     results_->write(r);
@@ -397,8 +431,7 @@ class Referee : public Component {
     const std::string dir = params().get_string("episode_dir");
     if (dir.empty()) return;
     std::string err;
-    if (!record::write_summary(dir, summary, &err))
-      emit_event(::sm::Severity::SEVERITY_ERROR, "persist_failed", err);
+    if (!record::write_summary(dir, summary, &err)) emit_event(::sm::Severity::SEVERITY_ERROR, "persist_failed", err);
   }
 
   nlohmann::json manifest_;

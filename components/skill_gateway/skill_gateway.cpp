@@ -7,12 +7,12 @@
 #include <memory>
 #include <mutex>
 
-#include "spacemind/skills/manifest.hpp"
-#include "spacemind/skill_gateway/router.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
-#include "spacemind/tools/tool_registry.hpp"
 #include "spacemind/paths.hpp"
+#include "spacemind/skill_gateway/router.hpp"
+#include "spacemind/skills/manifest.hpp"
+#include "spacemind/tools/tool_registry.hpp"
 #include "spacemind/vlm/endpoint.hpp"
 
 namespace sm::skills {
@@ -34,14 +34,18 @@ class Gateway : public Component {
             ParamSpec::String("manifest", "", "the manifest: tasks, modes, gateway (empty: the shipped config/manifest.json)").fixed(),
             ParamSpec::String("skills_dirs", "", "skill roots, ':'-separated, first wins (empty: the shipped skills/)").fixed(),
             ParamSpec::String("tool_profiles", "", "tool profiles file (empty: the shipped config/tool_profiles.json)").fixed(),
-            ParamSpec::Double("route_call_timeout_s", 60, "s", "longest wait for the routing model call, retries included; then the declared skills").range(0.1, 3600),
+            ParamSpec::Double("route_call_timeout_s", 60, "s",
+                              "longest wait for the routing model call, retries included; then the declared skills")
+                .range(0.1, 3600),
         }),
         {PortSpec::serves<::sm::RouteRequest, ::sm::SkillRoute>(topics::kRouteService, "routes one episode's skills"),
          PortSpec::publishes<::sm::SkillRoute>(topics::kSkillRoute, bus::QosPreset::State, "every routing decision, as a record")},
         {},
         {{"route_fallback", ::sm::Severity::SEVERITY_WARNING, "the model's answer was unusable: the task's declared skills"},
          {"route_refused", ::sm::Severity::SEVERITY_ERROR, "no route: unknown task, mode or tool profile"}},
-        {{"routing_calls", "", "model calls made"}, {"fallbacks", "", "routes that fell back"}, {"declared_routes", "", "routes with routing off"}}};
+        {{"routing_calls", "", "model calls made"},
+         {"fallbacks", "", "routes that fell back"},
+         {"declared_routes", "", "routes with routing off"}}};
     return i;
   }
 
@@ -109,7 +113,7 @@ class Gateway : public Component {
       return rec;
     }
     in.user_task = task != manifest_.tasks.end() ? task->second.user_task : req.user_task();
-    in.tool_profile = !req.tool_profile().empty() ? req.tool_profile()
+    in.tool_profile = !req.tool_profile().empty()     ? req.tool_profile()
                       : task != manifest_.tasks.end() ? task->second.default_tool_profile
                                                       : manifest_.free_task_tool_profile;
     const sm::tools::ToolProfile* profile = profiles_.find(in.tool_profile);
@@ -119,7 +123,8 @@ class Gateway : public Component {
       return rec;
     }
     rec.tool_profile(in.tool_profile);
-    if (req.visible_tools().empty()) in.visible_tools = profile->allowed_tools;
+    if (req.visible_tools().empty())
+      in.visible_tools = profile->allowed_tools;
     else
       for (const auto& t : req.visible_tools())
         if (profile->allows(t)) in.visible_tools.push_back(t);
@@ -135,7 +140,8 @@ class Gateway : public Component {
     call.text = {router_->user_message(in).dump(2)};
     call.schema_name = "skill_route";
     call.response_schema = router_->reply_schema();
-    call.metadata = {{"episode_id", req.episode_id()}, {"task_name", in.task_name}, {"run_mode", in.mode}, {"tool_profile", in.tool_profile}};
+    call.metadata = {
+        {"episode_id", req.episode_id()}, {"task_name", in.task_name}, {"run_mode", in.mode}, {"tool_profile", in.tool_profile}};
     // A model that does not answer in time gets the declared skills, like one that answers badly.
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(params().get_double("route_call_timeout_s"));
     client.set_cancel([deadline] { return std::chrono::steady_clock::now() > deadline; });

@@ -26,21 +26,50 @@ struct FakeType {
 // From deployment/*.xml and tests/data/*.xml: every component type and the params set on it (and
 // the names of <defaults>, which every type takes here).
 const std::vector<FakeType> kTypes = {
-    {"agent.Agent", {"auto_start", "base_url", "condition", "episode_dir", "episode_id", "learned_workspace", "max_steps", "max_wall_s", "mode", "model", "model_id", "observation_timeout_s", "route", "satellite", "task", "tool_profile", "tool_timeout_s", "trace_dir"}},
-    {"control.Control", {"approval", "approval_timeout_s", "base_url", "completion", "condition", "degrees_of_freedom", "delta_v_budget", "dynamics", "episode_dir", "keep_out_m", "max_rotation_deg", "max_translation_m", "model", "model_id", "observation_timeout_s", "satellite", "tool_profile", "trace_dir"}},
-    {"demo.FrameCounter", {"base_url", "condition", "episode_dir", "model", "model_id", "observation_timeout_s", "redis_port", "satellite", "tool_profile", "trace_dir"}},
-    {"demo.FramePublisher", {"base_url", "condition", "episode_dir", "height", "model", "model_id", "observation_timeout_s", "rate_hz", "satellite", "tool_profile", "trace_dir", "width"}},
-    {"demo.SensorLogger", {"base_url", "condition", "episode_dir", "model", "model_id", "observation_timeout_s", "satellite", "tool_profile", "trace_dir"}},
-    {"evolution.Evolution", {"base_url", "condition", "episode_dir", "mode", "model", "model_id", "observation_timeout_s", "satellite", "task", "tool_profile", "trace_dir", "workspace"}},
-    {"gateway.Redis", {"base_url", "condition", "episode_dir", "key_prefix", "model", "model_id", "observation_timeout_s", "redis_host", "redis_password", "redis_port", "satellite", "tool_profile", "trace_dir"}},
-    {"gateway.Ros2", {"angular_degps", "base_url", "camera_format", "camera_topic", "cmd_vel_topic", "condition", "episode_dir", "linear_mps", "model", "model_id", "observation_timeout_s", "satellite", "scan_topic", "settle_s", "tool_profile", "trace_dir"}},
-    {"health.Monitor", {"base_url", "condition", "episode_dir", "model", "model_id", "observation_timeout_s", "satellite", "tool_profile", "trace_dir", "watch"}},
-    {"knowledge.Knowledge", {"base_url", "condition", "enabled", "episode_dir", "model", "model_id", "observation_timeout_s", "satellite", "tool_profile", "trace_dir"}},
-    {"memory.Memory", {"base_url", "condition", "enabled", "episode_dir", "memory_steps", "model", "model_id", "observation_timeout_s", "satellite", "summary", "tool_profile", "trace_dir"}},
-    {"perception.Perception", {"base_url", "condition", "episode_dir", "hfov_deg", "model", "model_id", "observation_timeout_s", "satellite", "tool_profile", "trace_dir"}},
-    {"referee.Referee", {"anomaly", "base_url", "condition", "episode_dir", "judge", "model", "model_id", "observation_timeout_s", "satellite", "tool_profile", "trace_dir", "verdict"}},
-    {"skill_gateway.Gateway", {"base_url", "condition", "episode_dir", "model", "model_id", "observation_timeout_s", "satellite", "tool_profile", "trace_dir"}},
-    {"tools.Tools", {"base_url", "call_timeout_s", "condition", "episode_dir", "model", "model_id", "observation_timeout_s", "satellite", "tool_profile", "trace_dir"}},
+    {"agent.Agent",
+     {"auto_start", "base_url", "condition", "episode_dir", "episode_id", "learned_workspace", "max_steps", "max_wall_s", "mode", "model",
+      "model_id", "observation_timeout_s", "route", "satellite", "task", "tool_profile", "tool_timeout_s", "trace_dir"}},
+    {"control.Control",
+     {"approval", "approval_timeout_s", "base_url", "completion", "condition", "degrees_of_freedom", "delta_v_budget", "dynamics",
+      "episode_dir", "keep_out_m", "max_rotation_deg", "max_translation_m", "model", "model_id", "observation_timeout_s", "satellite",
+      "tool_profile", "trace_dir"}},
+    {"demo.FrameCounter",
+     {"base_url", "condition", "episode_dir", "model", "model_id", "observation_timeout_s", "redis_port", "satellite", "tool_profile",
+      "trace_dir"}},
+    {"demo.FramePublisher",
+     {"base_url", "condition", "episode_dir", "height", "model", "model_id", "observation_timeout_s", "rate_hz", "satellite",
+      "tool_profile", "trace_dir", "width"}},
+    {"demo.SensorLogger",
+     {"base_url", "condition", "episode_dir", "model", "model_id", "observation_timeout_s", "satellite", "tool_profile", "trace_dir"}},
+    {"evolution.Evolution",
+     {"base_url", "condition", "episode_dir", "mode", "model", "model_id", "observation_timeout_s", "satellite", "task", "tool_profile",
+      "trace_dir", "workspace"}},
+    {"gateway.Redis",
+     {"base_url", "condition", "episode_dir", "key_prefix", "model", "model_id", "observation_timeout_s", "redis_host", "redis_password",
+      "redis_port", "satellite", "tool_profile", "trace_dir"}},
+    {"gateway.Ros2",
+     {"angular_degps", "base_url", "camera_format", "camera_topic", "cmd_vel_topic", "condition", "episode_dir", "linear_mps", "model",
+      "model_id", "observation_timeout_s", "satellite", "scan_topic", "settle_s", "tool_profile", "trace_dir"}},
+    {"health.Monitor",
+     {"base_url", "condition", "episode_dir", "model", "model_id", "observation_timeout_s", "satellite", "tool_profile", "trace_dir",
+      "watch"}},
+    {"knowledge.Knowledge",
+     {"base_url", "condition", "enabled", "episode_dir", "model", "model_id", "observation_timeout_s", "satellite", "tool_profile",
+      "trace_dir"}},
+    {"memory.Memory",
+     {"base_url", "condition", "enabled", "episode_dir", "memory_steps", "model", "model_id", "observation_timeout_s", "satellite",
+      "summary", "tool_profile", "trace_dir"}},
+    {"perception.Perception",
+     {"base_url", "condition", "episode_dir", "hfov_deg", "model", "model_id", "observation_timeout_s", "satellite", "tool_profile",
+      "trace_dir"}},
+    {"referee.Referee",
+     {"anomaly", "base_url", "condition", "episode_dir", "judge", "model", "model_id", "observation_timeout_s", "satellite", "tool_profile",
+      "trace_dir", "verdict"}},
+    {"skill_gateway.Gateway",
+     {"base_url", "condition", "episode_dir", "model", "model_id", "observation_timeout_s", "satellite", "tool_profile", "trace_dir"}},
+    {"tools.Tools",
+     {"base_url", "call_timeout_s", "condition", "episode_dir", "model", "model_id", "observation_timeout_s", "satellite", "tool_profile",
+      "trace_dir"}},
 };
 
 std::string& fuzz_dir() {
@@ -101,8 +130,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     out << text;
   }
   // Overrides as the CLI passes them (one known, one unknown name).
-  const std::map<std::string, std::string> overrides = size & 1 ? std::map<std::string, std::string>{{"task", "${redis.port}"}}
-                                                                 : std::map<std::string, std::string>{};
+  const std::map<std::string, std::string> overrides =
+      size & 1 ? std::map<std::string, std::string>{{"task", "${redis.port}"}} : std::map<std::string, std::string>{};
   const sm::LoadResult r = sm::load_deployment(file, sm::Registry::instance(), overrides);
   (void)r.report();
   if (r.ok()) {

@@ -26,14 +26,13 @@ const sm::tools::ToolRegistry& registry() {
                      "dy": {"type": "number", "minimum": -10, "maximum": 10},
                      "dz": {"type": "number", "minimum": -10, "maximum": 10}}})");
     move.output_schema = json::parse(R"({"type": "object", "properties": {"moved": {"type": "number"}}})");
-    move.handler = [](const json& a) {
-      return sm::tools::ToolResult::text("moved", {{"moved", a.value("dx", 0.0)}});
-    };
+    move.handler = [](const json& a) { return sm::tools::ToolResult::text("moved", {{"moved", a.value("dx", 0.0)}}); };
     reg.add(std::move(move));
     sm::tools::ToolSpec zoom;
     zoom.name = "image_zoom";
     zoom.description = "Zooms the latest frame.";
-    zoom.input_schema = json::parse(R"({"type": "object", "properties": {"scale": {"type": "number", "minimum": 1, "maximum": 8, "default": 2},
+    zoom.input_schema =
+        json::parse(R"({"type": "object", "properties": {"scale": {"type": "number", "minimum": 1, "maximum": 8, "default": 2},
       "mode": {"type": "string", "enum": ["center", "target"], "maxLength": 16}}})");
     zoom.handler = [](const json&) { return sm::tools::ToolResult::text("zoomed").add_image("iVBORw0KGgo=", "image/png"); };
     reg.add(std::move(zoom));
@@ -46,9 +45,8 @@ const sm::tools::ToolRegistry& registry() {
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);
-  sm::tools::McpSession session([](const json& request, bool* protocol_error) {
-    return sm::tools::handle_mcp_request(registry(), request, protocol_error);
-  });
+  sm::tools::McpSession session(
+      [](const json& request, bool* protocol_error) { return sm::tools::handle_mcp_request(registry(), request, protocol_error); });
   std::size_t start = 0;
   while (start <= text.size()) {
     std::size_t end = text.find('\n', start);
@@ -58,9 +56,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     start = end + 1;
   }
   // The whole input as one HTTP body (a batch or one message).
-  sm::tools::McpSession body_session([](const json& request, bool* protocol_error) {
-    return sm::tools::handle_mcp_request(registry(), request, protocol_error);
-  });
+  sm::tools::McpSession body_session(
+      [](const json& request, bool* protocol_error) { return sm::tools::handle_mcp_request(registry(), request, protocol_error); });
   if (const auto reply = body_session.handle_text(text)) (void)reply->dump();
   return 0;
 }

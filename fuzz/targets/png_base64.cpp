@@ -57,12 +57,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   int w = 0, h = 0;
   (void)cd::png_dimensions(body, n, &w, &h);
   switch (data[0] % 4) {
-    case 0:
-      decode(body, n, false);
-      break;
-    case 1:
-      decode(body, n, true);
-      break;
+    case 0: decode(body, n, false); break;
+    case 1: decode(body, n, true); break;
     case 2: {
       std::string error;
       const std::string_view text(reinterpret_cast<const char*>(body), n);

@@ -21,18 +21,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::string payload(reinterpret_cast<const char*>(data) + 1, size - 1);
   std::string error;
   switch (data[0] % 10) {
-    case 0:
-      (void)c::parse_stamp(payload);
-      break;
+    case 0: (void)c::parse_stamp(payload); break;
     case 1:
       if (auto p = c::parse_pose_change(payload, &error)) must(c::parse_pose_change(c::pose_change_message(*p), &error).has_value());
       break;
     case 2:
       if (auto p = c::parse_pose(payload, &error)) must(c::parse_pose(c::pose_message(*p), &error).has_value());
       break;
-    case 3:
-      (void)c::parse_exposure(payload, &error);
-      break;
+    case 3: (void)c::parse_exposure(payload, &error); break;
     case 4:
       if (auto s = c::parse_stop(payload, &error)) must(c::parse_stop(c::stop_message(*s), &error).has_value());
       break;

@@ -13,9 +13,9 @@
 #include <unistd.h>
 
 #include <atomic>
-#include <map>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <regex>
 #include <thread>
 
@@ -54,35 +54,52 @@ class RedisGateway : public Component {
             ParamSpec::Double("max_payload_mib", 64, "MiB", "larger payloads are rejected").range(0.01, 1024),
             ParamSpec::Double("poll_hz", 10, "Hz", "how often the latest_* keys are checked between images").range(0.5, 100),
             ParamSpec::Bool("publish_truth", true, "publish latest_pose_truth on the referee topic"),
-            ParamSpec::Double("scene_reset_timeout_s", 10, "s", "warm episodes: longest wait for the backend's answer to a scene reset").range(0.1, 120),
+            ParamSpec::Double("scene_reset_timeout_s", 10, "s", "warm episodes: longest wait for the backend's answer to a scene reset")
+                .range(0.1, 120),
         },
         {
-            PortSpec::publishes<::sm::Image>(topics::kImage, bus::QosPreset::BulkImage, "topic.img: the PNG as it came, the backend's stamp"),
-            PortSpec::publishes<::sm::FrameNotice>(topics::kFrameNotice, bus::QosPreset::Telemetry, "after each Image: that it exists (no pixels)"),
+            PortSpec::publishes<::sm::Image>(topics::kImage, bus::QosPreset::BulkImage,
+                                             "topic.img: the PNG as it came, the backend's stamp"),
+            PortSpec::publishes<::sm::FrameNotice>(topics::kFrameNotice, bus::QosPreset::Telemetry,
+                                                   "after each Image: that it exists (no pixels)"),
             PortSpec::publishes<::sm::Segmentation>(topics::kSegmentation, bus::QosPreset::BulkImage, "latest_segmentation_data (polled)"),
             PortSpec::publishes<::sm::Lidar>(topics::kLidar, bus::QosPreset::State, "latest_lidar_data (polled)"),
-            PortSpec::publishes<::sm::PoseTruth>(topics::kPoseTruth, bus::QosPreset::State, "latest_pose_truth (polled), for the referee only; reliable, the latest kept for a late reader"),
-            PortSpec::publishes<::sm::PropulsionReport>(topics::kPropulsion, bus::QosPreset::Telemetry, "the backend's delta_v_used_mps, when it reports one"),
+            PortSpec::publishes<::sm::PoseTruth>(
+                topics::kPoseTruth, bus::QosPreset::State,
+                "latest_pose_truth (polled), for the referee only; reliable, the latest kept for a late reader"),
+            PortSpec::publishes<::sm::PropulsionReport>(topics::kPropulsion, bus::QosPreset::Telemetry,
+                                                        "the backend's delta_v_used_mps, when it reports one"),
             PortSpec::subscribes<::sm::PoseChange>(topics::kPoseChange, bus::QosPreset::Command, "-> topic.pose_change (m, rad)"),
             PortSpec::subscribes<::sm::AbsolutePose>(topics::kAbsolutePose, bus::QosPreset::Command, "-> topic.pose"),
             PortSpec::subscribes<::sm::Exposure>(topics::kExposure, bus::QosPreset::Command, "-> topic.exposure (EV)"),
-            PortSpec::subscribes<::sm::MotionStop>(topics::kMotionStop, bus::QosPreset::State, "control's e-stop -> topic.stop at once (SpaceMind's extension)"),
+            PortSpec::subscribes<::sm::MotionStop>(topics::kMotionStop, bus::QosPreset::State,
+                                                   "control's e-stop -> topic.stop at once (SpaceMind's extension)"),
         },
         {},
         {{"redis_connected", ::sm::Severity::SEVERITY_INFO, "connected (again) to Redis"},
          {"redis_unreachable", ::sm::Severity::SEVERITY_WARNING, "Redis cannot be reached; retrying, the DDS side stays up"},
          {"redis_disconnected", ::sm::Severity::SEVERITY_WARNING, "the connection was lost; reconnecting"},
-         {"payload_rejected", ::sm::Severity::SEVERITY_WARNING, "a payload broke the contract (the message says how); at most once a second per complaint"},
+         {"payload_rejected", ::sm::Severity::SEVERITY_WARNING,
+          "a payload broke the contract (the message says how); at most once a second per complaint"},
          {"command_not_delivered", ::sm::Severity::SEVERITY_ERROR, "a motion or exposure command could not be published to Redis"},
-         {"command_duplicate", ::sm::Severity::SEVERITY_WARNING, "a command sent again (control's resend) that the backend already got: not forwarded"},
+         {"command_duplicate", ::sm::Severity::SEVERITY_WARNING,
+          "a command sent again (control's resend) that the backend already got: not forwarded"},
          {"stop_forwarded", ::sm::Severity::SEVERITY_WARNING, "an e-stop went to the backend (with the time it took from control)"},
          {"stop_released", ::sm::Severity::SEVERITY_INFO, "the e-stop's release went to the backend"}},
-        {{"images_published", "", ""}, {"segmentations_published", "", ""}, {"lidar_published", "", ""}, {"truth_published", "", ""},
-         {"payloads_rejected", "", "payloads that broke the contract"}, {"commands_forwarded", "", "commands published to Redis"},
+        {{"images_published", "", ""},
+         {"segmentations_published", "", ""},
+         {"lidar_published", "", ""},
+         {"truth_published", "", ""},
+         {"payloads_rejected", "", "payloads that broke the contract"},
+         {"commands_forwarded", "", "commands published to Redis"},
          {"commands_duplicate", "", "commands already forwarded (by this or an earlier instance): dropped"},
-         {"commands_lost", "", "commands that could not be"}, {"stale_images", "", "frames older than the last one"},
+         {"commands_lost", "", "commands that could not be"},
+         {"stale_images", "", "frames older than the last one"},
          {"images_recovered", "", "frames taken from latest_image_data (bootstrap, or a lost topic.img)"},
-         {"scene_resets", "", "warm episodes: scenes the backend reset"}, {"stale_segmentations", "", ""}, {"stale_lidar", "", ""}, {"stale_truth", "", ""},
+         {"scene_resets", "", "warm episodes: scenes the backend reset"},
+         {"stale_segmentations", "", ""},
+         {"stale_lidar", "", ""},
+         {"stale_truth", "", ""},
          {"stop_forward_ms", "ms", "from control engaging the e-stop to its PUBLISH on topic.stop", true}},
         {roles::kBackendBridge, roles::kResetsScene},
     };
@@ -155,7 +172,9 @@ class RedisGateway : public Component {
     const std::string reply_key = std::string(ct::kSceneResetReplyPrefix) + r.id;
     auto pub = c.command({"PUBLISH", ct::kSceneResetChannel, ct::scene_reset_message(r)}, &err);
     if (!pub || pub->type == redis::Reply::Type::Error) throw std::runtime_error("scene reset: PUBLISH failed: " + (pub ? pub->str : err));
-    if (pub->integer == 0) throw std::runtime_error("scene reset: no backend listens on " + std::string(ct::kSceneResetChannel) + " (is this a simulated backend?)");
+    if (pub->integer == 0)
+      throw std::runtime_error("scene reset: no backend listens on " + std::string(ct::kSceneResetChannel) +
+                               " (is this a simulated backend?)");
     char t[32];
     std::snprintf(t, sizeof t, "%.3f", wait_s);
     auto got = c.command({"BLPOP", reply_key, t}, &err);
@@ -270,8 +289,10 @@ class RedisGateway : public Component {
     static const std::regex stamp_re(R"re("timestamp"\s*:\s*"?([0-9]{1,19}))re");
     std::smatch m;
     bool newer;
-    if (std::regex_search(head->str, m, stamp_re)) newer = std::stoull(m[1].str()) > last_image_.load();
-    else newer = always || head->str != last_image_head_;  // a backend that writes the timestamp later in the JSON
+    if (std::regex_search(head->str, m, stamp_re))
+      newer = std::stoull(m[1].str()) > last_image_.load();
+    else
+      newer = always || head->str != last_image_head_;  // a backend that writes the timestamp later in the JSON
     last_image_head_ = head->str;
     if (!newer) return;
     auto full = get.command({"GET", key}, &err);
@@ -416,15 +437,15 @@ class RedisGateway : public Component {
 
   redis::Options opts_;
   std::string prefix_;
-  redis::Client cmd_;  // executor thread only
+  redis::Client cmd_;                             // executor thread only
   std::map<std::string, std::string> last_sent_;  // per channel: the stamp of the last command forwarded (executor thread)
-  bool scripting_ = true;  // the Redis runs EVAL (else plain PUBLISH)
+  bool scripting_ = true;                         // the Redis runs EVAL (else plain PUBLISH)
   std::uint64_t resets_ = 0;
   std::atomic<bool> running_{false};
   std::thread reader_;
   ct::LidarFrame lidar_frame_ = ct::LidarFrame::Body;  // the backend's (lidar_frame)
   std::atomic<std::uint64_t> last_image_{0}, last_seg_{0}, last_lidar_{0}, last_truth_{0};
-  std::string last_raw_[3];  // reader thread: last polled segmentation, lidar and truth payloads
+  std::string last_raw_[3];      // reader thread: last polled segmentation, lidar and truth payloads
   std::string last_image_head_;  // reader thread: the head of latest_image_data at the last poll
   std::mutex reject_mu_;
   std::map<std::string, std::chrono::steady_clock::time_point> last_reject_event_;

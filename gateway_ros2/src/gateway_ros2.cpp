@@ -49,20 +49,31 @@ class Ros2Gateway : public Component {
             ParamSpec::String("camera_format", "raw", "raw: sensor_msgs/Image; compressed: sensor_msgs/CompressedImage (PNG or JPEG)")
                 .one_of({"raw", "compressed"})
                 .fixed(),
-            ParamSpec::String("camera_topic", "", "the camera's ROS 2 topic; empty: /camera/image_raw (raw) or /camera/image_raw/compressed").fixed(),
+            ParamSpec::String("camera_topic", "",
+                              "the camera's ROS 2 topic; empty: /camera/image_raw (raw) or /camera/image_raw/compressed")
+                .fixed(),
             ParamSpec::String("scan_topic", "/scan", "the LaserScan's ROS 2 topic; empty: no scan").fixed(),
             ParamSpec::String("cmd_vel_topic", "/cmd_vel", "the ROS 2 topic the robot takes geometry_msgs/Twist on").fixed(),
-            ParamSpec::String("sensor_reliability", "best_effort",
-                              "camera and scan readers: best_effort (ROS 2's sensor-data QoS; also matches a reliable publisher) or reliable")
+            ParamSpec::String(
+                "sensor_reliability", "best_effort",
+                "camera and scan readers: best_effort (ROS 2's sensor-data QoS; also matches a reliable publisher) or reliable")
                 .one_of({"best_effort", "reliable"})
                 .fixed(),
-            ParamSpec::String("image_encoding", "png", "png: every frame as a PNG (as gateway.Redis publishes; the agent takes PNG or JPEG); raw: pixels (rgb8, bgr8, mono8)")
+            ParamSpec::String(
+                "image_encoding", "png",
+                "png: every frame as a PNG (as gateway.Redis publishes; the agent takes PNG or JPEG); raw: pixels (rgb8, bgr8, mono8)")
                 .one_of({"png", "raw"}),
-            ParamSpec::Double("linear_mps", motion::kLinearMps, "m/s", "forward and lateral speed of a leg (control's exec_linear_mps)").range(0.01, 20),
-            ParamSpec::Double("angular_degps", motion::kAngularDegps, "deg/s", "yaw rate of a leg (control's exec_angular_degps)").range(0.1, 720),
-            ParamSpec::Double("settle_s", motion::kSettleS, "s", "after each leg's zero Twist, before the next (control's exec_settle_s)").range(0, 10),
-            ParamSpec::Double("cmd_rate_hz", 20.0, "Hz", "how often a leg's Twist is sent (base drivers stop when it stops coming)").range(1, 200),
-            ParamSpec::Int("max_queued_motions", 4, "", "motions that may wait behind the running one; more are refused").range(1, 64).fixed(),
+            ParamSpec::Double("linear_mps", motion::kLinearMps, "m/s", "forward and lateral speed of a leg (control's exec_linear_mps)")
+                .range(0.01, 20),
+            ParamSpec::Double("angular_degps", motion::kAngularDegps, "deg/s", "yaw rate of a leg (control's exec_angular_degps)")
+                .range(0.1, 720),
+            ParamSpec::Double("settle_s", motion::kSettleS, "s", "after each leg's zero Twist, before the next (control's exec_settle_s)")
+                .range(0, 10),
+            ParamSpec::Double("cmd_rate_hz", 20.0, "Hz", "how often a leg's Twist is sent (base drivers stop when it stops coming)")
+                .range(1, 200),
+            ParamSpec::Int("max_queued_motions", 4, "", "motions that may wait behind the running one; more are refused")
+                .range(1, 64)
+                .fixed(),
         },
         {
             PortSpec::subscribes<RosImage>("rt/camera/image_raw", kRosSensorQos,
@@ -70,18 +81,27 @@ class Ros2Gateway : public Component {
             PortSpec::subscribes<RosCompressedImage>("rt/camera/image_raw/compressed", kRosSensorQos,
                                                      "camera_format=compressed: the robot's PNG or JPEG frames (topic: camera_topic)"),
             PortSpec::subscribes<RosLaserScan>("rt/scan", kRosSensorQos, "the robot's planar scan (topic: scan_topic)"),
-            PortSpec::publishes<RosTwist>("rt/cmd_vel", kRosCommandQos,
-                                          "each leg's velocity at cmd_rate_hz, then a zero Twist (REP-103: +x forward, +y left, +z yaw left)"),
-            PortSpec::publishes<::sm::Image>(topics::kImage, bus::QosPreset::BulkImage, "each camera frame (image_encoding), the robot's stamp"),
-            PortSpec::publishes<::sm::FrameNotice>(topics::kFrameNotice, bus::QosPreset::Telemetry, "after each Image: that it exists (no pixels)"),
-            PortSpec::publishes<::sm::Lidar>(topics::kLidar, bus::QosPreset::State, "each scan as points in the camera frame (x forward, y right, z down)"),
-            PortSpec::subscribes<::sm::PoseChange>(topics::kPoseChange, bus::QosPreset::Command, "-> Twist legs: dx, then dy, then dyaw (dz, dpitch, droll ignored)"),
-            PortSpec::subscribes<::sm::MotionStop>(topics::kMotionStop, bus::QosPreset::State, "engaged: a zero Twist now, queued motions dropped, new ones refused"),
+            PortSpec::publishes<RosTwist>(
+                "rt/cmd_vel", kRosCommandQos,
+                "each leg's velocity at cmd_rate_hz, then a zero Twist (REP-103: +x forward, +y left, +z yaw left)"),
+            PortSpec::publishes<::sm::Image>(topics::kImage, bus::QosPreset::BulkImage,
+                                             "each camera frame (image_encoding), the robot's stamp"),
+            PortSpec::publishes<::sm::FrameNotice>(topics::kFrameNotice, bus::QosPreset::Telemetry,
+                                                   "after each Image: that it exists (no pixels)"),
+            PortSpec::publishes<::sm::Lidar>(topics::kLidar, bus::QosPreset::State,
+                                             "each scan as points in the camera frame (x forward, y right, z down)"),
+            PortSpec::subscribes<::sm::PoseChange>(topics::kPoseChange, bus::QosPreset::Command,
+                                                   "-> Twist legs: dx, then dy, then dyaw (dz, dpitch, droll ignored)"),
+            PortSpec::subscribes<::sm::MotionStop>(topics::kMotionStop, bus::QosPreset::State,
+                                                   "engaged: a zero Twist now, queued motions dropped, new ones refused"),
         },
         {},
-        {{"frame_rejected", ::sm::Severity::SEVERITY_WARNING, "a camera frame or scan was dropped (the message says why); at most once a second per complaint"},
-         {"non_planar_ignored", ::sm::Severity::SEVERITY_WARNING, "a motion's dz, dpitch or droll was ignored (the robot moves in the plane)"},
-         {"motion_refused", ::sm::Severity::SEVERITY_WARNING, "a motion was not executed: the e-stop is engaged, the queue is full, or it is not finite"},
+        {{"frame_rejected", ::sm::Severity::SEVERITY_WARNING,
+          "a camera frame or scan was dropped (the message says why); at most once a second per complaint"},
+         {"non_planar_ignored", ::sm::Severity::SEVERITY_WARNING,
+          "a motion's dz, dpitch or droll was ignored (the robot moves in the plane)"},
+         {"motion_refused", ::sm::Severity::SEVERITY_WARNING,
+          "a motion was not executed: the e-stop is engaged, the queue is full, or it is not finite"},
          {"estop_engaged", ::sm::Severity::SEVERITY_WARNING, "the e-stop engaged: zero Twist sent (with its latency), motions cancelled"},
          {"estop_released", ::sm::Severity::SEVERITY_INFO, "the e-stop was released: motions are accepted again"}},
         {{"images_published", "", ""},
@@ -118,19 +138,22 @@ class Ros2Gateway : public Component {
     lidar_ = advertise<::sm::Lidar>(topics::kLidar);
     // The robot's topics are named by params, so these are made here rather than through
     // advertise()/subscribe() (their declared topics are the defaults; the README says so).
-    twist_ = std::make_unique<bus::Writer<RosTwist>>(participant(), dds_name(params().get_string("cmd_vel_topic"), "cmd_vel_topic"), kRosCommandQos);
-    executor_ = std::make_unique<ros::LegExecutor>([this](const ros::Velocity& v) { send_twist(v); },
-                                                   [this](std::uint64_t /*id*/, bool completed) { count(completed ? "motions_completed" : "motions_cancelled"); },
-                                                   static_cast<std::size_t>(params().get_int("max_queued_motions")));
+    twist_ = std::make_unique<bus::Writer<RosTwist>>(participant(), dds_name(params().get_string("cmd_vel_topic"), "cmd_vel_topic"),
+                                                     kRosCommandQos);
+    executor_ = std::make_unique<ros::LegExecutor>(
+        [this](const ros::Velocity& v) { send_twist(v); },
+        [this](std::uint64_t /*id*/, bool completed) { count(completed ? "motions_completed" : "motions_cancelled"); },
+        static_cast<std::size_t>(params().get_int("max_queued_motions")));
     if (compressed)
-      compressed_in_ = std::make_unique<bus::Reader<RosCompressedImage>>(participant(), dds_name(camera, "camera_topic"), sensor_qos,
-                                                                         [this](const RosCompressedImage& m) { hand_over(compressed_slot_, m); });
+      compressed_in_ =
+          std::make_unique<bus::Reader<RosCompressedImage>>(participant(), dds_name(camera, "camera_topic"), sensor_qos,
+                                                            [this](const RosCompressedImage& m) { hand_over(compressed_slot_, m); });
     else
       raw_in_ = std::make_unique<bus::Reader<RosImage>>(participant(), dds_name(camera, "camera_topic"), sensor_qos,
                                                         [this](const RosImage& m) { hand_over(raw_slot_, m); });
     if (!params().get_string("scan_topic").empty())
-      scan_in_ = std::make_unique<bus::Reader<RosLaserScan>>(participant(), dds_name(params().get_string("scan_topic"), "scan_topic"), sensor_qos,
-                                                             [this](const RosLaserScan& m) { hand_over(scan_slot_, m); });
+      scan_in_ = std::make_unique<bus::Reader<RosLaserScan>>(participant(), dds_name(params().get_string("scan_topic"), "scan_topic"),
+                                                             sensor_qos, [this](const RosLaserScan& m) { hand_over(scan_slot_, m); });
     pose_change_ = subscribe<::sm::PoseChange>(topics::kPoseChange, [this](const ::sm::PoseChange& c) { on_pose_change(c); });
     // on the middleware thread: the stop must not wait behind anything on the executor
     stop_in_ = subscribe_direct<::sm::MotionStop>(topics::kMotionStop, [this](const ::sm::MotionStop& s) { on_motion_stop(s); });
@@ -297,8 +320,10 @@ class Ros2Gateway : public Component {
   void send_twist(const ros::Velocity& v) {
     RosTwist t;
     t.linear().x(v.vx), t.linear().y(v.vy), t.angular().z(v.wz);
-    if (twist_->forward(t)) count("twists_sent");
-    else count("twists_lost");
+    if (twist_->forward(t))
+      count("twists_sent");
+    else
+      count("twists_lost");
   }
 
   // On the executor: checked and queued; the legs run on the leg executor's own thread.

@@ -45,14 +45,26 @@ class RedisExecutor : public Component {
             ParamSpec::Int("redis_port", 6379, "", "its port").range(1, 65535).fixed(),
             ParamSpec::String("redis_password", "", "its password (AUTH), empty for none").fixed(),
             ParamSpec::String("cmd_vel_topic", "/cmd_vel", "the ROS 2 topic the robot takes geometry_msgs/Twist on").fixed(),
-            ParamSpec::Double("linear_mps", motion::kLinearMps, "m/s", "forward and lateral speed of a leg (control's exec_linear_mps)").range(0.01, 20).fixed(),
-            ParamSpec::Double("angular_degps", motion::kAngularDegps, "deg/s", "yaw rate of a leg (control's exec_angular_degps)").range(0.1, 720).fixed(),
-            ParamSpec::Double("settle_s", motion::kSettleS, "s", "after each leg's zero Twist (control's exec_settle_s)").range(0, 10).fixed(),
-            ParamSpec::Double("cmd_rate_hz", 20.0, "Hz", "how often a leg's Twist is sent (base drivers stop when it stops coming)").range(1, 200).fixed(),
-            ParamSpec::Int("max_queued_motions", 4, "", "motions that may wait behind the running one; more are refused").range(1, 64).fixed(),
+            ParamSpec::Double("linear_mps", motion::kLinearMps, "m/s", "forward and lateral speed of a leg (control's exec_linear_mps)")
+                .range(0.01, 20)
+                .fixed(),
+            ParamSpec::Double("angular_degps", motion::kAngularDegps, "deg/s", "yaw rate of a leg (control's exec_angular_degps)")
+                .range(0.1, 720)
+                .fixed(),
+            ParamSpec::Double("settle_s", motion::kSettleS, "s", "after each leg's zero Twist (control's exec_settle_s)")
+                .range(0, 10)
+                .fixed(),
+            ParamSpec::Double("cmd_rate_hz", 20.0, "Hz", "how often a leg's Twist is sent (base drivers stop when it stops coming)")
+                .range(1, 200)
+                .fixed(),
+            ParamSpec::Int("max_queued_motions", 4, "", "motions that may wait behind the running one; more are refused")
+                .range(1, 64)
+                .fixed(),
         },
         {
-            PortSpec::publishes<RosTwist>("rt/cmd_vel", kRosCommandQos, "each leg's velocity at cmd_rate_hz, then a zero Twist (REP-103: +x forward, +y left, +z yaw left)"),
+            PortSpec::publishes<RosTwist>(
+                "rt/cmd_vel", kRosCommandQos,
+                "each leg's velocity at cmd_rate_hz, then a zero Twist (REP-103: +x forward, +y left, +z yaw left)"),
         },
         {},
         {{"motion_refused", ::sm::Severity::SEVERITY_WARNING, "a motion not executed: unreadable, the e-stop engaged, or the queue full"},
@@ -60,8 +72,13 @@ class RedisExecutor : public Component {
          {"estop_engaged", ::sm::Severity::SEVERITY_WARNING, "topic.stop engaged: zero Twist sent, motions cancelled"},
          {"estop_released", ::sm::Severity::SEVERITY_INFO, "topic.stop released"},
          {"redis_lost", ::sm::Severity::SEVERITY_ERROR, "the robot's Redis cannot be reached: no motion can come (reconnecting)"}},
-        {{"motions_received", "", ""}, {"motions_refused", "", ""}, {"motions_completed", "", ""}, {"motions_cancelled", "", ""},
-         {"twists_sent", "", ""}, {"twists_lost", "", ""}, {"stops", "", "e-stop engagements acted on"},
+        {{"motions_received", "", ""},
+         {"motions_refused", "", ""},
+         {"motions_completed", "", ""},
+         {"motions_cancelled", "", ""},
+         {"twists_sent", "", ""},
+         {"twists_lost", "", ""},
+         {"stops", "", "e-stop engagements acted on"},
          {"stop_latency_ms", "ms", "from receiving an engaged topic.stop to its zero Twist written", true}},
     };
     return i;
@@ -78,9 +95,10 @@ class RedisExecutor : public Component {
     auto topic = ros::dds_topic_name(params().get_string("cmd_vel_topic"), &err);
     if (!topic) throw std::runtime_error("cmd_vel_topic: " + err);
     twist_ = std::make_unique<bus::Writer<RosTwist>>(participant(), *topic, kRosCommandQos);
-    executor_ = std::make_unique<ros::LegExecutor>([this](const ros::Velocity& v) { send_twist(v); },
-                                                   [this](std::uint64_t, bool completed) { count(completed ? "motions_completed" : "motions_cancelled"); },
-                                                   static_cast<std::size_t>(params().get_int("max_queued_motions")));
+    executor_ = std::make_unique<ros::LegExecutor>(
+        [this](const ros::Velocity& v) { send_twist(v); },
+        [this](std::uint64_t, bool completed) { count(completed ? "motions_completed" : "motions_cancelled"); },
+        static_cast<std::size_t>(params().get_int("max_queued_motions")));
   }
   void on_activate() override {
     running_ = true;

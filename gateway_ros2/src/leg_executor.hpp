@@ -29,8 +29,8 @@ class LegExecutor {
   struct Motion {
     std::uint64_t id = 0;
     std::vector<Leg> legs;
-    double rate_hz = 20;   // how often a leg's velocity is sent
-    double settle_s = 0.2; // after each leg's stop (after the stop of a motion without legs)
+    double rate_hz = 20;    // how often a leg's velocity is sent
+    double settle_s = 0.2;  // after each leg's stop (after the stop of a motion without legs)
   };
   enum class Queued { Yes, Engaged, Full };
 
@@ -65,10 +65,10 @@ class LegExecutor {
   std::deque<Motion> queue_;
   bool running_ = true;
   bool engaged_ = false;
-  bool moving_ = false;          // a motion is under way (its id in current_)
+  bool moving_ = false;  // a motion is under way (its id in current_)
   std::uint64_t current_ = 0;
-  std::uint64_t generation_ = 0; // bumped by every stop: a running motion sees it and ends
-  std::thread worker_;           // last: starts once the rest is built
+  std::uint64_t generation_ = 0;  // bumped by every stop: a running motion sees it and ends
+  std::thread worker_;            // last: starts once the rest is built
 };
 
 }  // namespace sm::gateway_ros2

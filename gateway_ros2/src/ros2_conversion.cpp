@@ -53,9 +53,12 @@ std::optional<std::string> dds_topic_name(const std::string& ros_name, std::stri
   bool token_start = true;
   for (char c : name) {
     const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' || c == '/';
-    if (!ok) return fail<std::string>(error, "ROS 2 topic name '" + ros_name + "' has '" + std::string(1, c) + "' (letters, digits, '_' and '/' only)");
+    if (!ok)
+      return fail<std::string>(error,
+                               "ROS 2 topic name '" + ros_name + "' has '" + std::string(1, c) + "' (letters, digits, '_' and '/' only)");
     if (c == '/' && token_start) return fail<std::string>(error, "ROS 2 topic name '" + ros_name + "' has an empty token ('//')");
-    if (token_start && c >= '0' && c <= '9') return fail<std::string>(error, "ROS 2 topic name '" + ros_name + "' has a token starting with a digit");
+    if (token_start && c >= '0' && c <= '9')
+      return fail<std::string>(error, "ROS 2 topic name '" + ros_name + "' has a token starting with a digit");
     token_start = c == '/';
   }
   return "rt/" + name;
@@ -69,14 +72,14 @@ std::optional<std::uint64_t> stamp_ns(std::int32_t sec, std::uint32_t nanosec) {
 std::optional<Frame> convert_raw_image(const std::string& encoding, std::uint32_t width, std::uint32_t height, std::uint32_t step,
                                        const std::vector<std::uint8_t>& data, bool to_png, std::string* error) {
   const int ch = encoding == "mono8" ? 1 : (encoding == "rgb8" || encoding == "bgr8") ? 3 : 0;
-  if (ch == 0) return fail<Frame>(error, "encoding '" + encoding + "' is not supported (rgb8, bgr8, mono8; or use camera_format=compressed)");
+  if (ch == 0)
+    return fail<Frame>(error, "encoding '" + encoding + "' is not supported (rgb8, bgr8, mono8; or use camera_format=compressed)");
   if (width == 0 || height == 0) return fail<Frame>(error, "image of " + std::to_string(width) + "x" + std::to_string(height) + " pixels");
   const std::uint64_t row = static_cast<std::uint64_t>(width) * ch;
-  if (step < row)
-    return fail<Frame>(error, "step " + std::to_string(step) + " is less than width * channels = " + std::to_string(row));
+  if (step < row) return fail<Frame>(error, "step " + std::to_string(step) + " is less than width * channels = " + std::to_string(row));
   if (data.size() != static_cast<std::uint64_t>(step) * height)
-    return fail<Frame>(error, "data holds " + std::to_string(data.size()) + " bytes, step * height = " +
-                                  std::to_string(static_cast<std::uint64_t>(step) * height));
+    return fail<Frame>(error, "data holds " + std::to_string(data.size()) +
+                                  " bytes, step * height = " + std::to_string(static_cast<std::uint64_t>(step) * height));
   if (!to_png) {
     Frame f;
     f.width = width, f.height = height, f.encoding = encoding, f.step = step, f.data = data;
@@ -107,13 +110,12 @@ std::optional<Frame> convert_compressed_image(const std::string& format, const s
     return f;
   }
   if (!is_png(data) && !is_jpeg(data))
-    return fail<Frame>(error, "compressed data of " + std::to_string(data.size()) + " bytes is neither PNG nor JPEG (format '" + format + "')");
+    return fail<Frame>(error,
+                       "compressed data of " + std::to_string(data.size()) + " bytes is neither PNG nor JPEG (format '" + format + "')");
   cv::Mat bgr;
   try {
     bgr = cv::imdecode(cv::Mat(1, static_cast<int>(data.size()), CV_8UC1, const_cast<std::uint8_t*>(data.data())), cv::IMREAD_COLOR);
-  } catch (const cv::Exception& e) {
-    return fail<Frame>(error, std::string("the compressed image does not decode: ") + e.what());
-  }
+  } catch (const cv::Exception& e) { return fail<Frame>(error, std::string("the compressed image does not decode: ") + e.what()); }
   if (bgr.empty() || bgr.type() != CV_8UC3) return fail<Frame>(error, "the compressed image does not decode (format '" + format + "')");
   cv::Mat rgb;
   cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
@@ -147,7 +149,7 @@ std::vector<Leg> plan_legs(double dx_m, double dy_m, double dyaw_rad, const moti
     Velocity vel;
     switch (l.axis) {
       case motion::Axis::X: vel.vx = l.direction() * v; break;
-      case motion::Axis::Y: vel.vy = -l.direction() * v; break;  // right is ROS's -y
+      case motion::Axis::Y: vel.vy = -l.direction() * v; break;    // right is ROS's -y
       case motion::Axis::Yaw: vel.wz = -l.direction() * w; break;  // turning right is ROS's -z
     }
     legs.push_back({motion::axis_name(l.axis), vel, l.duration_s});

@@ -24,7 +24,7 @@ std::optional<std::uint64_t> stamp_ns(std::int32_t sec, std::uint32_t nanosec);
 // A frame as sm::Image carries it.
 struct Frame {
   std::uint32_t width = 0, height = 0;
-  std::string encoding;  // "png", or raw "rgb8", "bgr8", "mono8"
+  std::string encoding;    // "png", or raw "rgb8", "bgr8", "mono8"
   std::uint32_t step = 0;  // bytes per row, 0 for "png"
   std::vector<std::uint8_t> data;
 };

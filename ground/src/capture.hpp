@@ -16,12 +16,12 @@
 namespace sm::ground {
 
 struct CapturedSample {
-  std::size_t topic_index;      // into ground_topics()
+  std::size_t topic_index;  // into ground_topics()
   const GroundTopic* topic;
-  const unsigned char* cdr;     // serialized sample, starting with the 4-byte encapsulation header
+  const unsigned char* cdr;  // serialized sample, starting with the 4-byte encapsulation header
   std::size_t cdr_size;
-  std::uint64_t source_ns;      // the writer's source timestamp
-  std::uint64_t receive_ns;     // this host's wall clock when taken
+  std::uint64_t source_ns;   // the writer's source timestamp
+  std::uint64_t receive_ns;  // this host's wall clock when taken
   // The decoded idlc struct (e.g. sm_Heartbeat), decoded on first use: a recorder that keeps only
   // the bytes never copies a frame into a struct. nullptr when the bytes do not decode. Valid
   // during the call.

@@ -52,26 +52,41 @@ void ConsoleState::on_sample(const CapturedSample& s) {
   const void* p = s.sample();
   if (!p) return;  // bytes that do not decode: recorded, not shown
   std::lock_guard<std::mutex> lock(mu_);
-  if (t == topics::kHeartbeat) on_heartbeat(p);
-  else if (t == topics::kEvent) on_event(p);
-  else if (t == topics::kEpisodeStatus) on_status(p);
-  else if (t == topics::kStepRecord) on_step(p);
-  else if (t == topics::kSkillRoute) on_route(p);
-  else if (t == topics::kEpisodeResult) on_result(p);
-  else if (t == topics::kMutationRecord) on_mutation(p);
-  else if (t == topics::kDeltaVLedger) on_ledger(p);
-  else if (t == topics::kImage) on_image(p);
-  else if (t == topics::kLidar) on_lidar(p);
-  else if (t == topics::kPoseTruth) on_truth(p);
-  else if (t == topics::kTelemetry) on_telemetry(p);
-  else if (t == std::string(topics::kCommandService) + "/reply") on_ack(p);
-  else if (t == topics::kMotionApproval) on_approval(p);
-  else if (t == topics::kMotionStop) on_stop(p);
+  if (t == topics::kHeartbeat)
+    on_heartbeat(p);
+  else if (t == topics::kEvent)
+    on_event(p);
+  else if (t == topics::kEpisodeStatus)
+    on_status(p);
+  else if (t == topics::kStepRecord)
+    on_step(p);
+  else if (t == topics::kSkillRoute)
+    on_route(p);
+  else if (t == topics::kEpisodeResult)
+    on_result(p);
+  else if (t == topics::kMutationRecord)
+    on_mutation(p);
+  else if (t == topics::kDeltaVLedger)
+    on_ledger(p);
+  else if (t == topics::kImage)
+    on_image(p);
+  else if (t == topics::kLidar)
+    on_lidar(p);
+  else if (t == topics::kPoseTruth)
+    on_truth(p);
+  else if (t == topics::kTelemetry)
+    on_telemetry(p);
+  else if (t == std::string(topics::kCommandService) + "/reply")
+    on_ack(p);
+  else if (t == topics::kMotionApproval)
+    on_approval(p);
+  else if (t == topics::kMotionStop)
+    on_stop(p);
 }
 
 void ConsoleState::on_approval(const void* sample) {
   const auto& m = *static_cast<const sm_MotionApproval*>(sample);
-  approvals_[m.command_id] = {{"command_id", m.command_id}, {"state", str(m.state)}, {"summary", str(m.summary)},
+  approvals_[m.command_id] = {{"command_id", m.command_id},    {"state", str(m.state)},           {"summary", str(m.summary)},
                               {"timeout_s", num(m.timeout_s)}, {"decided_by", str(m.decided_by)}, {"reason", str(m.reason)},
                               {"stamp_ns", m.header.stamp_ns}};
   while (approvals_.size() > 16) approvals_.erase(approvals_.begin());  // the pending one is always the newest
@@ -80,15 +95,20 @@ void ConsoleState::on_approval(const void* sample) {
 
 void ConsoleState::on_stop(const void* sample) {
   const auto& m = *static_cast<const sm_MotionStop*>(sample);
-  estop_ = {{"engaged", m.engaged}, {"engagements", m.engagements}, {"reason", str(m.reason)},
-            {"cancelled_command_id", m.cancelled_command_id}, {"stamp_ns", m.header.stamp_ns}};
+  estop_ = {{"engaged", m.engaged},
+            {"engagements", m.engagements},
+            {"reason", str(m.reason)},
+            {"cancelled_command_id", m.cancelled_command_id},
+            {"stamp_ns", m.header.stamp_ns}};
   publish_locked("operator", operator_json());
 }
 
 json ConsoleState::operator_json() const {
   json pending = json::array(), decided = json::array();
   for (const auto& [id, a] : approvals_) (a["state"] == "pending" ? pending : decided).push_back(a);
-  return {{"pending", pending}, {"decided", decided}, {"estop", estop_.is_null() ? json(nullptr) : estop_},
+  return {{"pending", pending},
+          {"decided", decided},
+          {"estop", estop_.is_null() ? json(nullptr) : estop_},
           {"awaiting_verdict", awaiting_verdict_.empty() ? json(nullptr) : json(awaiting_verdict_)}};
 }
 
@@ -120,13 +140,14 @@ void ConsoleState::on_heartbeat(const void* sample) {
 // can come at any rate; the component's next heartbeat carries them to the page).
 void ConsoleState::on_telemetry(const void* sample) {
   const auto& tp = *static_cast<const sm_TelemetryPoint*>(sample);
-  components_[str(tp.header.source)].telemetry[str(tp.name)] = {{"value", num(tp.value)}, {"unit", str(tp.unit)}, {"stamp_ns", tp.header.stamp_ns}};
+  components_[str(tp.header.source)].telemetry[str(tp.name)] = {
+      {"value", num(tp.value)}, {"unit", str(tp.unit)}, {"stamp_ns", tp.header.stamp_ns}};
 }
 
 void ConsoleState::on_event(const void* sample) {
   const auto& e = *static_cast<const sm_Event*>(sample);
-  json j = {{"stamp_ns", e.header.stamp_ns}, {"source", str(e.header.source)}, {"severity", severity_name(e.severity)},
-            {"id", str(e.id)},           {"message", str(e.message)},       {"subject", str(e.subject)}};
+  json j = {{"stamp_ns", e.header.stamp_ns}, {"source", str(e.header.source)}, {"severity", severity_name(e.severity)}, {"id", str(e.id)},
+            {"message", str(e.message)},     {"subject", str(e.subject)}};
   events_.push_back(j);
   while (events_.size() > kMaxEvents) events_.pop_front();
   publish_locked("event", j);
@@ -134,8 +155,10 @@ void ConsoleState::on_event(const void* sample) {
   if (id == "awaiting_operator_verdict" || id == "episode_judged") {  // the referee waits for the operator, or no longer
     const std::string msg = str(e.message);
     const std::string episode = msg.substr(0, msg.find_first_of(" :"));
-    if (id == "awaiting_operator_verdict") awaiting_verdict_ = episode;
-    else if (episode == awaiting_verdict_) awaiting_verdict_.clear();
+    if (id == "awaiting_operator_verdict")
+      awaiting_verdict_ = episode;
+    else if (episode == awaiting_verdict_)
+      awaiting_verdict_.clear();
     publish_locked("operator", operator_json());
   }
 }
@@ -167,9 +190,17 @@ void ConsoleState::on_status(const void* sample) {
   const std::string state = episode_state_name(s.state);
   // a late status never takes an ended episode back (transient-local history arrives in any order)
   if (h.contains("state") && ended(h["state"].get<std::string>()) && !ended(state)) return;
-  h = {{"episode_id", str(s.episode_id)}, {"task", str(s.task)},   {"satellite", str(s.satellite)}, {"mode", str(s.mode)},
-       {"condition", str(s.condition)},   {"state", state},        {"step", s.step},                {"failure", str(s.failure)},
-       {"summary", parsed(s.summary_json)}, {"delta_v_used", num(s.delta_v_used)}, {"delta_v_unit", str(s.delta_v_unit)}};
+  h = {{"episode_id", str(s.episode_id)},
+       {"task", str(s.task)},
+       {"satellite", str(s.satellite)},
+       {"mode", str(s.mode)},
+       {"condition", str(s.condition)},
+       {"state", state},
+       {"step", s.step},
+       {"failure", str(s.failure)},
+       {"summary", parsed(s.summary_json)},
+       {"delta_v_used", num(s.delta_v_used)},
+       {"delta_v_unit", str(s.delta_v_unit)}};
   if (is_current(e)) publish_locked("episode", episode_json(*e, false));
 }
 
@@ -199,10 +230,14 @@ void ConsoleState::on_route(const void* sample) {
   const auto& r = *static_cast<const sm_SkillRoute*>(sample);
   Episode* e = episode_for(str(r.episode_id));
   if (!e) return;
-  e->route = {{"task_skill", str(r.task_skill)},   {"helper_skills", strings(r.helper_skills)},
-                     {"mode_skills", strings(r.mode_skills)}, {"learned_skills", strings(r.learned_skills)},
-                     {"reason", str(r.reason)},           {"fallback_used", r.fallback_used},
-                     {"tool_profile", str(r.tool_profile)}, {"error", str(r.error)}};
+  e->route = {{"task_skill", str(r.task_skill)},
+              {"helper_skills", strings(r.helper_skills)},
+              {"mode_skills", strings(r.mode_skills)},
+              {"learned_skills", strings(r.learned_skills)},
+              {"reason", str(r.reason)},
+              {"fallback_used", r.fallback_used},
+              {"tool_profile", str(r.tool_profile)},
+              {"error", str(r.error)}};
   if (is_current(e)) publish_locked("episode", episode_json(*e, false));
 }
 
@@ -211,13 +246,13 @@ void ConsoleState::on_result(const void* sample) {
   Episode* e = episode_for(str(r.episode_id));
   if (!e) return;
   e->verdict = {{"success", r.success},
-                       {"failure", str(r.failure)},
-                       {"detail", str(r.detail)},
-                       {"steps", r.steps},
-                       {"final_surface_distance_m", num(r.final_surface_distance_m)},
-                       {"inspection_score", num(r.inspection_score)},
-                       {"delta_v_used", num(r.delta_v_used)},
-                       {"delta_v_unit", str(r.delta_v_unit)}};
+                {"failure", str(r.failure)},
+                {"detail", str(r.detail)},
+                {"steps", r.steps},
+                {"final_surface_distance_m", num(r.final_surface_distance_m)},
+                {"inspection_score", num(r.inspection_score)},
+                {"delta_v_used", num(r.delta_v_used)},
+                {"delta_v_unit", str(r.delta_v_unit)}};
   // the whole verdict, as the episode record's summary (libs/record: the same schema as summary.json)
   if (const auto summary = record::summary_from_json(json::parse(str(r.result_json), nullptr, false), nullptr))
     e->verdict["summary"] = record::to_json(*summary);
@@ -230,7 +265,7 @@ void ConsoleState::on_mutation(const void* sample) {
   const auto& m = *static_cast<const sm_MutationRecord*>(sample);
   Episode* e = episode_for(str(m.episode_id));
   if (!e) return;
-  json j = {{"action", str(m.action)}, {"skill_name", str(m.skill_name)}, {"version", m.version}, {"parent", str(m.parent)},
+  json j = {{"action", str(m.action)}, {"skill_name", str(m.skill_name)},   {"version", m.version}, {"parent", str(m.parent)},
             {"reason", str(m.reason)}, {"gate_result", str(m.gate_result)}, {"applied", m.applied}};
   e->mutations.push_back(j);
   j["episode_id"] = str(m.episode_id);
@@ -303,8 +338,16 @@ void ConsoleState::command_sent(std::uint64_t correlation_id, const std::string&
   std::lock_guard<std::mutex> lock(mu_);
   Command& c = commands_[correlation_id];
   c.sent = std::chrono::steady_clock::now();
-  c.json = {{"correlation_id", correlation_id}, {"target", target}, {"name", name}, {"args", args}, {"origin", origin},
-            {"sent_ns", wall_ns()}, {"status", "pending"}, {"responder", ""}, {"message", ""}, {"ack_ns", nullptr},
+  c.json = {{"correlation_id", correlation_id},
+            {"target", target},
+            {"name", name},
+            {"args", args},
+            {"origin", origin},
+            {"sent_ns", wall_ns()},
+            {"status", "pending"},
+            {"responder", ""},
+            {"message", ""},
+            {"ack_ns", nullptr},
             {"acks", json::array()}};
   publish_locked("command", c.json);
 }

@@ -29,11 +29,11 @@ struct SseEvent {
 
 struct ConsoleOptions {
   int domain = 0;
-  std::string recording;       // the recorder's folder, shown on the system page ("" when not recording)
-  bool campaign = false;       // a campaign database is attached (/api/campaign)
-  double silent_after_s = 3.0; // a component whose heartbeat is older is shown SILENT
+  std::string recording;        // the recorder's folder, shown on the system page ("" when not recording)
+  bool campaign = false;        // a campaign database is attached (/api/campaign)
+  double silent_after_s = 3.0;  // a component whose heartbeat is older is shown SILENT
   double command_timeout_s = 5.0;
-  std::string requester;       // the Command.requester of this console's commands
+  std::string requester;  // the Command.requester of this console's commands
 };
 
 class ConsoleState {
@@ -61,7 +61,7 @@ class ConsoleState {
 
  private:
   struct Component {
-    nlohmann::json last;  // the heartbeat as JSON (null until the first)
+    nlohmann::json last;                                  // the heartbeat as JSON (null until the first)
     nlohmann::json telemetry = nlohmann::json::object();  // name -> latest point
     std::chrono::steady_clock::time_point seen;
     long pid = 0;

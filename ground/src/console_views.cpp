@@ -33,8 +33,8 @@ json ConsoleState::episode_json(const Episode& e, bool with_lists) const {
 
 json ConsoleState::frame_json() const {
   if (!frame_) return nullptr;
-  return {{"seq", frame_->seq}, {"stamp_ns", frame_->stamp_ns}, {"width", frame_->width}, {"height", frame_->height},
-          {"encoding", frame_->encoding}, {"name", frame_->name}};
+  return {{"seq", frame_->seq},       {"stamp_ns", frame_->stamp_ns}, {"width", frame_->width},
+          {"height", frame_->height}, {"encoding", frame_->encoding}, {"name", frame_->name}};
 }
 
 json ConsoleState::snapshot(bool truth) const {
@@ -46,9 +46,12 @@ json ConsoleState::snapshot(bool truth) const {
   json commands = json::array();
   for (const auto& [id, c] : commands_) commands.push_back(c.json);
   json j = {{"ground",
-             {{"domain", options_.domain}, {"vendor", "Cyclone DDS"}, {"now_ns", wall_ns()},
+             {{"domain", options_.domain},
+              {"vendor", "Cyclone DDS"},
+              {"now_ns", wall_ns()},
               {"recording", options_.recording.empty() ? json(nullptr) : json(options_.recording)},
-              {"campaign", options_.campaign}, {"commands_enabled", true}}},
+              {"campaign", options_.campaign},
+              {"commands_enabled", true}}},
             {"components", components},
             {"events", json(std::vector<json>(events_.begin(), events_.end()))},
             {"episode", order_.empty() ? json(nullptr) : episode_json(episodes_.at(order_.back()), true)},

@@ -18,8 +18,10 @@ dds_qos_t* qos_of(const bus::QosSpec& q) {
   dds_qos_t* qos = dds_create_qos();
   dds_qset_reliability(qos, q.reliable ? DDS_RELIABILITY_RELIABLE : DDS_RELIABILITY_BEST_EFFORT, DDS_SECS(1));
   dds_qset_durability(qos, q.transient_local ? DDS_DURABILITY_TRANSIENT_LOCAL : DDS_DURABILITY_VOLATILE);
-  if (q.keep_all) dds_qset_history(qos, DDS_HISTORY_KEEP_ALL, 0), dds_qset_resource_limits(qos, q.depth, DDS_LENGTH_UNLIMITED, DDS_LENGTH_UNLIMITED);
-  else dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, q.depth);
+  if (q.keep_all)
+    dds_qset_history(qos, DDS_HISTORY_KEEP_ALL, 0), dds_qset_resource_limits(qos, q.depth, DDS_LENGTH_UNLIMITED, DDS_LENGTH_UNLIMITED);
+  else
+    dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, q.depth);
   return qos;
 }
 

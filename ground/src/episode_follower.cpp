@@ -57,7 +57,8 @@ EpisodeFollower::EpisodeFollower(int domain, std::string episode_id, Callbacks c
     throw std::runtime_error("Cyclone DDS cannot join domain " + std::to_string(domain) + ": " + dds_strretcode(-impl_->participant));
   try {
     using bus::QosPreset;
-    impl_->steps = reader(impl_->participant, &sm_StepRecord_desc, topics::kStepRecord, QosPreset::Record);  // the whole episode, however late discovery is
+    impl_->steps = reader(impl_->participant, &sm_StepRecord_desc, topics::kStepRecord,
+                          QosPreset::Record);  // the whole episode, however late discovery is
     // deeper than the writer keeps (1): the starting status must not be overwritten before it is taken
     impl_->status = reader(impl_->participant, &sm_EpisodeStatus_desc, topics::kEpisodeStatus, QosPreset::State, 32);
     impl_->results = reader(impl_->participant, &sm_EpisodeResult_desc, topics::kEpisodeResult, QosPreset::Result);
@@ -87,7 +88,8 @@ std::optional<FollowedVerdict> EpisodeFollower::poll(std::chrono::milliseconds w
   });
   take_all<sm_EpisodeResult>(m.results, [&](const sm_EpisodeResult& r) {
     if (m.episode_id != r.episode_id) return;
-    m.verdict = FollowedVerdict{r.success, r.failure, r.detail, r.steps, r.final_surface_distance_m, r.inspection_score, r.delta_v_used, r.delta_v_unit};
+    m.verdict = FollowedVerdict{r.success,          r.failure,      r.detail,      r.steps, r.final_surface_distance_m,
+                                r.inspection_score, r.delta_v_used, r.delta_v_unit};
   });
   take_all<sm_MutationRecord>(m.mutations, [&](const sm_MutationRecord& r) {
     if (m.episode_id != r.episode_id || !m.callbacks.on_mutation) return;

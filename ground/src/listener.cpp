@@ -43,10 +43,11 @@ int main(int argc, char** argv) {
   long want = 0;
   double timeout_s = 0;
   std::string source;
-  static const std::vector<sm::cli::Option> options = {sm::cli::Option::Int("domain", "N", "DDS domain (else $SPACEMIND_DOMAIN_ID, else 0)", 0, 232),
-                                                      sm::cli::Option::Int("count", "N", "exit 0 after N heartbeats (from --source when given)", 0, 1e12, 0),
-                                                      sm::cli::Option::Number("timeout", "S", "exit 1 if that has not happened after S seconds (0: run until a signal)", 0, 1e8, 0, "s"),
-                                                      {"source", "NAME", "count only this component's heartbeats"}};
+  static const std::vector<sm::cli::Option> options = {
+      sm::cli::Option::Int("domain", "N", "DDS domain (else $SPACEMIND_DOMAIN_ID, else 0)", 0, 232),
+      sm::cli::Option::Int("count", "N", "exit 0 after N heartbeats (from --source when given)", 0, 1e12, 0),
+      sm::cli::Option::Number("timeout", "S", "exit 1 if that has not happened after S seconds (0: run until a signal)", 0, 1e8, 0, "s"),
+      {"source", "NAME", "count only this component's heartbeats"}};
   const auto parsed = sm::cli::parse(argc, argv, 1, options);
   if (!parsed.error.empty()) {
     std::fprintf(stderr, "sm-ground-listen: %s\n%s", parsed.error.c_str(), sm::cli::usage("sm-ground-listen", options).c_str());
@@ -98,16 +99,15 @@ int main(int argc, char** argv) {
     for (int i = 0; i < n; ++i) {
       if (!infos[i].valid_data) continue;
       const auto* hb = static_cast<const sm_Heartbeat*>(samples[i]);
-      std::printf("heartbeat source=%s type=%s process=%s pid=%d seq=%llu state=%s uptime=%.1fs commands=%llu/%llu "
-                  "events=%llu errors=%llu",
-                  hb->header.source, hb->component_type, hb->process, hb->pid,
-                  static_cast<unsigned long long>(hb->header.seq), sm::ground::component_state_name(hb->state), hb->uptime_s,
-                  static_cast<unsigned long long>(hb->commands_accepted),
-                  static_cast<unsigned long long>(hb->commands_rejected),
-                  static_cast<unsigned long long>(hb->events_emitted), static_cast<unsigned long long>(hb->errors));
+      std::printf(
+          "heartbeat source=%s type=%s process=%s pid=%d seq=%llu state=%s uptime=%.1fs commands=%llu/%llu "
+          "events=%llu errors=%llu",
+          hb->header.source, hb->component_type, hb->process, hb->pid, static_cast<unsigned long long>(hb->header.seq),
+          sm::ground::component_state_name(hb->state), hb->uptime_s, static_cast<unsigned long long>(hb->commands_accepted),
+          static_cast<unsigned long long>(hb->commands_rejected), static_cast<unsigned long long>(hb->events_emitted),
+          static_cast<unsigned long long>(hb->errors));
       for (uint32_t k = 0; k < hb->counters._length; ++k)
-        std::printf(" %s=%llu", hb->counters._buffer[k].name,
-                    static_cast<unsigned long long>(hb->counters._buffer[k].value));
+        std::printf(" %s=%llu", hb->counters._buffer[k].name, static_cast<unsigned long long>(hb->counters._buffer[k].value));
       std::printf("\n");
       if (source.empty() || source == hb->header.source) ++heard;
     }
@@ -117,8 +117,8 @@ int main(int argc, char** argv) {
     for (int i = 0; i < n; ++i) {
       if (!infos[i].valid_data) continue;
       const auto* e = static_cast<const sm_Event*>(evs[i]);
-      std::printf("event severity=%s source=%s id=%s subject=%s process=%s: %s\n", sm::ground::severity_name(e->severity),
-                  e->header.source, e->id, e->subject, e->process, e->message);
+      std::printf("event severity=%s source=%s id=%s subject=%s process=%s: %s\n", sm::ground::severity_name(e->severity), e->header.source,
+                  e->id, e->subject, e->process, e->message);
     }
     if (n > 0) dds_return_loan(ev_reader, evs, n);
     std::fflush(stdout);

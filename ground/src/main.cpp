@@ -37,10 +37,11 @@ void on_signal(int) { g_stop = true; }
 using sm::cli::Option;
 
 const std::vector<Option> kCommon = {Option::Int("domain", "N", "DDS domain (else $SPACEMIND_DOMAIN_ID, else 0)", 0, 232)};
-const std::vector<Option> kRecord = {Option::Number("split-mib", "N", "start a new file when one reaches N MiB (0: never)", 0, 1e7, 0, "MiB"),
-                                     {"split-episode", "", "start a new file for each episode"},
-                                     Option::Choice("compression", {"zstd", "lz4", "none"}, "chunk compression", "zstd"),
-                                     {"no-foxglove-images", "", "camera frames only as sm::Image (no ROS 2 image copy)"}};
+const std::vector<Option> kRecord = {
+    Option::Number("split-mib", "N", "start a new file when one reaches N MiB (0: never)", 0, 1e7, 0, "MiB"),
+    {"split-episode", "", "start a new file for each episode"},
+    Option::Choice("compression", {"zstd", "lz4", "none"}, "chunk compression", "zstd"),
+    {"no-foxglove-images", "", "camera frames only as sm::Image (no ROS 2 image copy)"}};
 
 std::vector<Option> join(std::initializer_list<std::vector<Option>> parts) {
   std::vector<Option> out;
@@ -67,10 +68,14 @@ sm::ground::RecorderOptions recorder_options(const sm::cli::Parsed& p, const std
   o.split_per_episode = p.has("split-episode");
   o.foxglove_images = !p.has("no-foxglove-images");
   const std::string c = p.get("compression", "zstd");
-  if (c == "zstd") o.compression = sm::mcap::Compression::Zstd;
-  else if (c == "lz4") o.compression = sm::mcap::Compression::Lz4;
-  else if (c == "none") o.compression = sm::mcap::Compression::None;
-  else throw std::invalid_argument("--compression: zstd, lz4 or none, not '" + c + "'");
+  if (c == "zstd")
+    o.compression = sm::mcap::Compression::Zstd;
+  else if (c == "lz4")
+    o.compression = sm::mcap::Compression::Lz4;
+  else if (c == "none")
+    o.compression = sm::mcap::Compression::None;
+  else
+    throw std::invalid_argument("--compression: zstd, lz4 or none, not '" + c + "'");
   return o;
 }
 
@@ -141,8 +146,8 @@ int console_main(int argc, char** argv) {
     recorder->close();
     const auto st = recorder->stats();
     std::printf("sm-ground: recorded %llu messages, %.1f MiB in %llu file(s)%s%s\n", static_cast<unsigned long long>(st.messages),
-                st.bytes / 1048576.0, static_cast<unsigned long long>(st.files), recorder->error().empty() ? "" : "; stopped by: ",
-                recorder->error().c_str());
+                st.bytes / 1048576.0, static_cast<unsigned long long>(st.files),
+                recorder->error().empty() ? "" : "; stopped by: ", recorder->error().c_str());
   }
   return 0;
 }
@@ -169,18 +174,20 @@ int record_main(int argc, char** argv) {
   const auto st = recorder.stats();
   std::uint64_t lost = 0;
   for (auto l : capture.lost()) lost += l;
-  std::printf("sm-ground: recorded %llu messages, %.1f MiB in %llu file(s), %.1f MiB/s, cpu %.1f%% of one core, %llu lost by the readers%s%s\n",
-              static_cast<unsigned long long>(st.messages), st.bytes / 1048576.0, static_cast<unsigned long long>(st.files),
-              st.bytes / 1048576.0 / wall, 100.0 * (cpu_seconds() - cpu0) / wall, static_cast<unsigned long long>(lost),
-              recorder.error().empty() ? "" : "; stopped by: ", recorder.error().c_str());
+  std::printf(
+      "sm-ground: recorded %llu messages, %.1f MiB in %llu file(s), %.1f MiB/s, cpu %.1f%% of one core, %llu lost by the readers%s%s\n",
+      static_cast<unsigned long long>(st.messages), st.bytes / 1048576.0, static_cast<unsigned long long>(st.files),
+      st.bytes / 1048576.0 / wall, 100.0 * (cpu_seconds() - cpu0) / wall, static_cast<unsigned long long>(lost),
+      recorder.error().empty() ? "" : "; stopped by: ", recorder.error().c_str());
   return recorder.error().empty() ? 0 : 1;
 }
 
 int replay_main(int argc, char** argv) {
-  const auto options = join({kCommon,
-                             {Option::Number("rate", "X", "speed: 2 is twice as fast, 0 as fast as possible", 0, 1000, 1),
-                              Option::Number("wait-readers", "S", "first wait up to S s for a reader on every topic (a console)", 0, 3600, 0, "s"),
-                              Option::Number("linger", "S", "afterwards keep the recording's last state on the bus for late subscribers", 0, 3600, 2, "s")}});
+  const auto options = join(
+      {kCommon,
+       {Option::Number("rate", "X", "speed: 2 is twice as fast, 0 as fast as possible", 0, 1000, 1),
+        Option::Number("wait-readers", "S", "first wait up to S s for a reader on every topic (a console)", 0, 3600, 0, "s"),
+        Option::Number("linger", "S", "afterwards keep the recording's last state on the bus for late subscribers", 0, 3600, 2, "s")}});
   const auto p = sm::cli::parse_or_exit(argc, argv, "sm-ground replay", options, 1, "FILE");
   if (p.positional.empty()) {
     std::fprintf(stderr, "sm-ground replay: which recording? (sm-ground replay FILE)\n");
@@ -195,7 +202,8 @@ int replay_main(int argc, char** argv) {
   const auto st = sm::ground::replay(o, g_stop);
   std::printf("sm-ground: replayed %llu messages onto domain %d (%llu skipped, %llu malformed)%s%s\n",
               static_cast<unsigned long long>(st.published), o.domain, static_cast<unsigned long long>(st.skipped),
-              static_cast<unsigned long long>(st.malformed), st.truncated ? "; the file ends without a footer (read to its last chunk)" : "",
+              static_cast<unsigned long long>(st.malformed),
+              st.truncated ? "; the file ends without a footer (read to its last chunk)" : "",
               st.readers_matched ? "" : "; not every topic had a reader when it started");
   return 0;
 }
@@ -211,8 +219,7 @@ int main(int argc, char** argv) {
   signal(SIGINT, on_signal);
   signal(SIGTERM, on_signal);
   signal(SIGPIPE, SIG_IGN);
-  const std::string usage =
-      "usage: sm-ground console|record|replay [options]   (sm-ground <command> --help for each)\n";
+  const std::string usage = "usage: sm-ground console|record|replay [options]   (sm-ground <command> --help for each)\n";
   if (argc < 2) {
     std::fprintf(stderr, "%s", usage.c_str());
     return 64;

@@ -21,7 +21,8 @@ namespace fs = std::filesystem;
 namespace {
 
 std::uint64_t steady_ns() {
-  return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count());
+  return static_cast<std::uint64_t>(
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count());
 }
 
 // Little-endian CDR (XCDR1, as ROS 2 writes it), enough for the two image messages.
@@ -89,8 +90,7 @@ Recorder::Recorder(RecorderOptions options) : options_(std::move(options)) {
 Recorder::~Recorder() {
   try {
     close();
-  } catch (...) {
-  }
+  } catch (...) {}
 }
 
 void Recorder::open_next(const std::string& episode) {
@@ -133,9 +133,9 @@ std::uint16_t Recorder::channel_for(std::size_t topic_index) {
   const GroundTopic& t = ground_topics()[topic_index];
   const std::uint16_t schema = writer_->add_schema(t.type_name, "omgidl", idl_schema_text(t.idl_file));
   const std::map<std::string, std::string> meta = {{"qos.reliable", t.qos.reliable ? "true" : "false"},
-                                                    {"qos.transient_local", t.qos.transient_local ? "true" : "false"},
-                                                    {"qos.depth", std::to_string(t.qos.depth)},
-                                                    {"dds.vendor.received", "Cyclone DDS"}};
+                                                   {"qos.transient_local", t.qos.transient_local ? "true" : "false"},
+                                                   {"qos.depth", std::to_string(t.qos.depth)},
+                                                   {"dds.vendor.received", "Cyclone DDS"}};
   const std::uint16_t id = writer_->add_channel(schema, t.name, "cdr", meta);
   channels_.by_topic[topic_index] = id;
   return id;
@@ -175,8 +175,10 @@ void Recorder::write_foxglove_image(const CapturedSample& s) {
   c.octets(img.data._buffer, img.data._length);
   if (*channel == 0) {
     const std::string type = compressed ? "sensor_msgs/msg/CompressedImage" : "sensor_msgs/msg/Image";
-    const std::string fields = compressed ? "std_msgs/Header header\nstring format\nuint8[] data\n"
-                                          : "std_msgs/Header header\nuint32 height\nuint32 width\nstring encoding\nuint8 is_bigendian\nuint32 step\nuint8[] data\n";
+    const std::string fields =
+        compressed
+            ? "std_msgs/Header header\nstring format\nuint8[] data\n"
+            : "std_msgs/Header header\nuint32 height\nuint32 width\nstring encoding\nuint8 is_bigendian\nuint32 step\nuint8[] data\n";
     const std::uint16_t schema = writer_->add_schema(type, "ros2msg", ros_schema(fields));
     *channel = writer_->add_channel(schema, compressed ? "/camera/compressed" : "/camera/image", "cdr", {{"of", "sm/sensor/image"}});
   }
@@ -200,9 +202,7 @@ void Recorder::on_sample(const CapturedSample& s) {
     }
     write(channel_for(s.topic_index), ++channels_.sequence[s.topic_index], s, s.cdr, s.cdr_size);
     if (options_.foxglove_images && s.topic->name == topics::kImage) write_foxglove_image(s);
-  } catch (const std::exception& e) {
-    error_ = e.what();
-  }
+  } catch (const std::exception& e) { error_ = e.what(); }
 }
 
 void Recorder::tick() {
@@ -211,9 +211,7 @@ void Recorder::tick() {
   if (steady_ns() - chunk_opened_ns_ < static_cast<std::uint64_t>(options_.flush_period_s * 1e9)) return;
   try {
     writer_->flush_chunk();
-  } catch (const std::exception& e) {
-    error_ = e.what();
-  }
+  } catch (const std::exception& e) { error_ = e.what(); }
   chunk_opened_ns_ = 0;
 }
 

@@ -18,13 +18,13 @@
 namespace sm::ground {
 
 struct RecorderOptions {
-  std::string dir;                       // created if missing
-  std::string prefix = "spacemind";      // file names: <prefix>-<n>[-<episode>].mcap
-  std::uint64_t split_bytes = 0;         // rotate when a file reaches this size (0: never)
-  bool split_per_episode = false;        // rotate when a new episode starts
-  bool foxglove_images = true;           // also write camera frames as ROS 2 images
+  std::string dir;                   // created if missing
+  std::string prefix = "spacemind";  // file names: <prefix>-<n>[-<episode>].mcap
+  std::uint64_t split_bytes = 0;     // rotate when a file reaches this size (0: never)
+  bool split_per_episode = false;    // rotate when a new episode starts
+  bool foxglove_images = true;       // also write camera frames as ROS 2 images
   mcap::Compression compression = mcap::Compression::Zstd;
-  double flush_period_s = 1.0;           // the longest a sample waits in an open chunk
+  double flush_period_s = 1.0;  // the longest a sample waits in an open chunk
 };
 
 struct RecorderStats {
@@ -41,7 +41,7 @@ class Recorder {
   void close();
   RecorderStats stats() const;
   std::vector<std::string> files() const;
-  std::string error() const;                   // the first write error (recording stopped), empty if none
+  std::string error() const;  // the first write error (recording stopped), empty if none
 
  private:
   struct Channels {

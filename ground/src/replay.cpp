@@ -50,7 +50,10 @@ ReplayStats replay(const ReplayOptions& options, const std::atomic<bool>& stop) 
   mcap::Reader reader(options.file);
   dds_entity_t participant = dds_create_participant(static_cast<dds_domainid_t>(options.domain), nullptr, nullptr);
   if (participant < 0) throw std::runtime_error("Cyclone DDS cannot join domain " + std::to_string(options.domain));
-  struct Closer { dds_entity_t p; ~Closer() { dds_delete(p); } } closer{participant};
+  struct Closer {
+    dds_entity_t p;
+    ~Closer() { dds_delete(p); }
+  } closer{participant};
 
   // every writer first, so that discovery runs once for all of them
   std::map<std::string, dds_entity_t> writers;

@@ -17,8 +17,8 @@ namespace sm::ground {
 
 namespace {
 
-using bus::QosPreset;
 using bus::qos_spec;
+using bus::QosPreset;
 
 std::string req(const char* service) { return std::string(service) + "/request"; }
 std::string rep(const char* service) { return std::string(service) + "/reply"; }

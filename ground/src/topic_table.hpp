@@ -22,11 +22,11 @@ enum class TopicKind {
 };
 
 struct GroundTopic {
-  std::string name;        // "sm/sensor/image"
-  std::string type_name;   // "sm::Image", the IDL's module-qualified name
-  std::string idl_file;    // "Sensors.idl"
+  std::string name;                        // "sm/sensor/image"
+  std::string type_name;                   // "sm::Image", the IDL's module-qualified name
+  std::string idl_file;                    // "Sensors.idl"
   const dds_topic_descriptor* descriptor;  // idlc's descriptor (Cyclone)
-  bus::QosSpec qos;        // the writer's
+  bus::QosSpec qos;                        // the writer's
   TopicKind kind;
 };
 

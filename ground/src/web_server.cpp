@@ -43,7 +43,11 @@ json campaign_json(const std::string& dir) {
   if (dir.empty() || !std::filesystem::exists(path)) return {{"available", false}};
   campaign::ResultsDb db(path);
   const auto rows = db.rows();
-  struct Group { std::size_t episodes = 0, done = 0, ok = 0; double steps = 0, dv = 0; std::size_t dv_n = 0; };
+  struct Group {
+    std::size_t episodes = 0, done = 0, ok = 0;
+    double steps = 0, dv = 0;
+    std::size_t dv_n = 0;
+  };
   std::map<std::string, Group> groups;
   std::size_t done = 0, ok = 0, aborted = 0;
   std::vector<const campaign::Row*> finished;
@@ -54,27 +58,39 @@ json campaign_json(const std::string& dir) {
     ++done;
     ++g.done;
     g.steps += r.steps_taken;
-    if (r.delta_v_used) { g.dv += *r.delta_v_used; ++g.dv_n; }
-    if (r.success && *r.success) { ++ok; ++g.ok; }
+    if (r.delta_v_used) {
+      g.dv += *r.delta_v_used;
+      ++g.dv_n;
+    }
+    if (r.success && *r.success) {
+      ++ok;
+      ++g.ok;
+    }
     if (r.failure == "aborted") ++aborted;
     finished.push_back(&r);
   }
   json gj = json::array();
   for (const auto& [name, g] : groups)
-    gj.push_back({{"group", name}, {"episodes", g.episodes}, {"done", g.done},
+    gj.push_back({{"group", name},
+                  {"episodes", g.episodes},
+                  {"done", g.done},
                   {"success_rate", g.done ? json(double(g.ok) / g.done) : json(nullptr)},
                   {"mean_steps", g.done ? json(g.steps / g.done) : json(nullptr)},
                   {"mean_delta_v", g.dv_n ? json(g.dv / g.dv_n) : json(nullptr)}});
   std::sort(finished.begin(), finished.end(), [](auto* a, auto* b) { return a->finished_at > b->finished_at; });
   json recent = json::array();
   for (std::size_t i = 0; i < finished.size() && i < 20; ++i)
-    recent.push_back({{"episode_id", finished[i]->key}, {"group", finished[i]->group}, {"outcome", outcome_of(*finished[i])},
+    recent.push_back({{"episode_id", finished[i]->key},
+                      {"group", finished[i]->group},
+                      {"outcome", outcome_of(*finished[i])},
                       {"steps", finished[i]->steps_taken},
                       {"delta_v", finished[i]->delta_v_used ? json(*finished[i]->delta_v_used) : json(nullptr)}});
   const json meta = db.meta();
-  return {{"available", true}, {"name", meta.value("campaign", json::object()).value("name", std::string())}, {"total", rows.size()}, {"done", done},
-          {"succeeded", ok}, {"failed", done - ok}, {"aborted", aborted},
-          {"success_rate", done ? json(double(ok) / done) : json(nullptr)}, {"groups", gj}, {"recent", recent}};
+  return {{"available", true},    {"name", meta.value("campaign", json::object()).value("name", std::string())},
+          {"total", rows.size()}, {"done", done},
+          {"succeeded", ok},      {"failed", done - ok},
+          {"aborted", aborted},   {"success_rate", done ? json(double(ok) / done) : json(nullptr)},
+          {"groups", gj},         {"recent", recent}};
 }
 
 struct WebServer::Impl {
@@ -98,7 +114,7 @@ struct WebServer::Impl {
   // DNS rebinding: a page of another site whose name was made to resolve to 127.0.0.1 reaches us
   // as "same origin", with its own name in Host; the reads are open, so the Host must be ours.
   bool own_host(const httplib::Request& req) const {
-    if (!req.has_header("Host")) return true;  // HTTP/1.0 clients; a browser always sends it
+    if (!req.has_header("Host")) return true;                            // HTTP/1.0 clients; a browser always sends it
     if (options.bind == "0.0.0.0" || options.bind == "::") return true;  // served under names we cannot know
     const std::string host = req.get_header_value("Host"), p = ":" + std::to_string(port);
     const std::string bind = options.bind.find(':') != std::string::npos ? "[" + options.bind + "]" : options.bind;
@@ -130,9 +146,7 @@ struct WebServer::Impl {
     server.Get("/api/campaign", [this](const httplib::Request&, httplib::Response& res) {
       try {
         send_json(res, 200, campaign_json(options.campaign_dir));
-      } catch (const std::exception& e) {
-        send_json(res, 500, {{"available", false}, {"error", e.what()}});
-      }
+      } catch (const std::exception& e) { send_json(res, 500, {{"available", false}, {"error", e.what()}}); }
     });
     server.Get("/api/command/(\\d+)", [this](const httplib::Request& req, httplib::Response& res) {
       auto c = state.command(std::stoull(req.matches[1]));
@@ -174,9 +188,7 @@ struct WebServer::Impl {
       const std::uint64_t id = commander->send(body.value("target", std::string()), body.value("name", std::string()),
                                                body.value("args", json::object()), "console " + req.remote_addr);
       send_json(res, 202, {{"correlation_id", id}});
-    } catch (const std::exception& e) {
-      send_json(res, 400, {{"error", e.what()}});
-    }
+    } catch (const std::exception& e) { send_json(res, 400, {{"error", e.what()}}); }
   }
 };
 
@@ -191,7 +203,8 @@ int WebServer::start() {
   m.server.new_task_queue = [] { return new httplib::ThreadPool(32); };
   m.server.set_payload_max_length(64 * 1024);  // a command is a few hundred bytes
   m.routes();
-  m.port = m.options.port == 0 ? m.server.bind_to_any_port(m.options.bind) : (m.server.bind_to_port(m.options.bind, m.options.port) ? m.options.port : -1);
+  m.port = m.options.port == 0 ? m.server.bind_to_any_port(m.options.bind)
+                               : (m.server.bind_to_port(m.options.bind, m.options.port) ? m.options.port : -1);
   if (m.port < 0) throw std::runtime_error("the console cannot listen on " + m.options.bind + ":" + std::to_string(m.options.port));
   m.thread = std::thread([&m] { m.server.listen_after_bind(); });
   return m.port;

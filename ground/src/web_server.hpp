@@ -14,8 +14,8 @@ namespace sm::ground {
 
 struct WebOptions {
   std::string bind = "127.0.0.1";
-  int port = 0;            // 0: any free port
-  std::string token;       // required for POST /api/command
+  int port = 0;              // 0: any free port
+  std::string token;         // required for POST /api/command
   std::string campaign_dir;  // a campaign's output folder (results.sqlite), or empty
 };
 

@@ -4,9 +4,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "spacemind/ground/episode_follower.hpp"
 #include "spacemind/core/bus.hpp"
 #include "spacemind/core/topics.hpp"
+#include "spacemind/ground/episode_follower.hpp"
 #include "support/bus_test.hpp"
 
 using namespace std::chrono_literals;
@@ -24,7 +24,8 @@ TEST_F(FollowerTest, AFollowerThatJoinsAfterTheEndStillSeesTheRouteEveryStepAndT
   sm::bus::Writer<sm::EpisodeStatus> status(*world_, sm::topics::kEpisodeStatus, sm::bus::QosPreset::State);
   sm::bus::Writer<sm::EpisodeResult> result(*world_, sm::topics::kEpisodeResult, sm::bus::QosPreset::Result);
   const nlohmann::json summary = {{"route", {{"task_skill", "task-rendezvous"}, {"helper_skills", {"distance-strategy"}}}},
-                                  {"tool_profile", "hybrid_nav"}, {"model", "standin"}};
+                                  {"tool_profile", "hybrid_nav"},
+                                  {"model", "standin"}};
   for (auto state : {sm::EPISODE_STARTING, sm::EPISODE_RUNNING, sm::EPISODE_SUCCEEDED}) {
     sm::EpisodeStatus s;
     s.episode_id("ep-late");

@@ -5,13 +5,13 @@
 #include <atomic>
 #include <thread>
 
-#include "spacemind/redis/client.hpp"
+#include "spacemind/codec/png.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
-#include "spacemind/codec/png.hpp"
+#include "spacemind/redis/client.hpp"
 #include "spacemind/redis/contract.hpp"
-#include "support/components.hpp"
 #include "support/bus_test.hpp"
+#include "support/components.hpp"
 
 using namespace std::chrono_literals;
 namespace ct = sm::contract;
@@ -165,8 +165,7 @@ TEST_F(GatewayTest, MalformedPayloadsAreRejectedWithAReasonAndTheGatewayCarriesO
   }
   ASSERT_TRUE(seen) << "no rejection event at all";
   for (const auto& c : cases) {
-    while (events_->take()) {
-    }
+    while (events_->take()) {}
     publish_image(c.payload);
     EXPECT_TRUE(await_event("payload_rejected", c.reason, 5s)) << "expected a rejection naming: " << c.reason;
   }

@@ -201,23 +201,28 @@ std::optional<sm::Event> await_event(sm::bus::Reader<sm::Event>& events, const s
 
 // The index of the first zero Twist received at or after `since`, from index `from` on; nullopt when
 // none came within the timeout.
-std::optional<std::size_t> zero_twist_after(Ros2Robot& robot, std::size_t from, Clock::time_point since, std::chrono::milliseconds timeout) {
+std::optional<std::size_t> zero_twist_after(Ros2Robot& robot, std::size_t from, Clock::time_point since,
+                                            std::chrono::milliseconds timeout) {
   std::optional<std::size_t> at;
-  robot.wait_twists([&](const auto& t) {
-    for (std::size_t i = from; i < t.size(); ++i)
-      if (t[i].zero() && t[i].at >= since) return at = i, true;
-    return false;
-  }, timeout);
+  robot.wait_twists(
+      [&](const auto& t) {
+        for (std::size_t i = from; i < t.size(); ++i)
+          if (t[i].zero() && t[i].at >= since) return at = i, true;
+        return false;
+      },
+      timeout);
   return at;
 }
 
 // Whether a non-zero Twist arrives at index `from` or later within the timeout.
 bool moves_after(Ros2Robot& robot, std::size_t from, std::chrono::milliseconds timeout) {
-  return robot.wait_twists([&](const auto& t) {
-    for (std::size_t i = from; i < t.size(); ++i)
-      if (!t[i].zero()) return true;
-    return false;
-  }, timeout);
+  return robot.wait_twists(
+      [&](const auto& t) {
+        for (std::size_t i = from; i < t.size(); ++i)
+          if (!t[i].zero()) return true;
+        return false;
+      },
+      timeout);
 }
 
 // For a component's counters, which notify nobody: polled until pred holds, within the timeout.
@@ -277,8 +282,10 @@ class Ros2GatewayTest : public sm::test::BusTest {
     bool image = false, scan = false;
     for (int i = 1; i <= 50 && !(image && scan); ++i) {
       if (!image) {
-        if (raw) robot_->image(1, static_cast<std::uint32_t>(i), "mono8", 2, 2, 2, {1, 2, 3, 4});
-        else robot_->compressed(1, static_cast<std::uint32_t>(i), "png", png_of({1, 2, 3, 4}, 2, 2, 1));
+        if (raw)
+          robot_->image(1, static_cast<std::uint32_t>(i), "mono8", 2, 2, 2, {1, 2, 3, 4});
+        else
+          robot_->compressed(1, static_cast<std::uint32_t>(i), "png", png_of({1, 2, 3, 4}, 2, 2, 1));
         image = images_->take_wait(200ms).has_value();
       }
       if (!scan) {
@@ -288,7 +295,9 @@ class Ros2GatewayTest : public sm::test::BusTest {
     }
     ASSERT_TRUE(image && scan) << "no frame or scan came through the adapter";
   }
-  static std::vector<std::uint8_t> png_of(std::vector<std::uint8_t> px, int w, int h, int ch) { return sm::codec::encode_png(px.data(), w, h, ch); }
+  static std::vector<std::uint8_t> png_of(std::vector<std::uint8_t> px, int w, int h, int ch) {
+    return sm::codec::encode_png(px.data(), w, h, ch);
+  }
 
   void pose(std::uint64_t id, double dx, double dy, double dyaw_deg, double dz = 0) {
     sm::PoseChange c;
@@ -446,9 +455,7 @@ TEST_F(Ros2GatewayTest, TheAdaptersEndpointsCarryExactlyRos2sTopicAndTypeNames) 
   EXPECT_EQ(pubs["rt/cmd_vel"].type, "geometry_msgs::msg::dds_::Twist_");
   EXPECT_EQ(pubs["rt/cmd_vel"].reliability, DDS_RELIABILITY_RELIABLE) << "a base driver's default (reliable) reader must match";
   for (const auto& [topic, seen] : subs)
-    if (topic.rfind("sm/", 0) != 0) {
-      EXPECT_EQ(topic.rfind("rt/", 0), 0u) << topic << ": every ROS-side topic has the rt/ prefix";
-    }
+    if (topic.rfind("sm/", 0) != 0) { EXPECT_EQ(topic.rfind("rt/", 0), 0u) << topic << ": every ROS-side topic has the rt/ prefix"; }
   // and the robot's endpoints matched the adapter's by those names
   dds_publication_matched_status_t pm;
   ASSERT_EQ(dds_get_publication_matched_status(robot_->camera_writer(), &pm), DDS_RETCODE_OK);
@@ -510,7 +517,7 @@ TEST_F(Ros2GatewayTest, MalformedAndStaleFramesAreDroppedWithAReasonAndTheAdapte
   handshake_frames();
   robot_->image(kSec, kNsec, "mono8", 2, 2, 2, {1, 2, 3, 4});
   ASSERT_TRUE(next(*images_, kStamp, 5s));
-  robot_->image(kSec, kNsec, "mono8", 2, 2, 2, {1, 2, 3, 4});  // the same stamp again
+  robot_->image(kSec, kNsec, "mono8", 2, 2, 2, {1, 2, 3, 4});                          // the same stamp again
   robot_->image(kSec, kNsec + 5, "rgb8", 4, 4, 12, std::vector<std::uint8_t>(47, 1));  // one byte short
   auto e = await_event("frame_rejected", "step * height", 5s);
   ASSERT_TRUE(e) << "a frame whose data disagrees with step * height is dropped with an event";
@@ -577,10 +584,13 @@ TEST_F(Ros2GatewayTest, LaserScansArriveAsPointsInTheCameraFrameWithTheRobotsSta
 TEST_F(Ros2GatewayTest, APoseChangeIsStreamedAsTimedTwistLegsWithRep103Signs) {
   start();
   pose(1, 0.15, -0.06, 8.0, 0.2);  // 0.5 s forward, 0.2 s to the left, 0.5 s turning right; dz ignored
-  ASSERT_TRUE(robot_->wait_twists([&](const auto& t) {
-    const auto r = runs(t, mark_);
-    return r.size() >= 6 && r[5].zero();
-  }, 10s)) << "the motion's three legs and their stops did not arrive";
+  ASSERT_TRUE(robot_->wait_twists(
+      [&](const auto& t) {
+        const auto r = runs(t, mark_);
+        return r.size() >= 6 && r[5].zero();
+      },
+      10s))
+      << "the motion's three legs and their stops did not arrive";
   const auto r = runs(robot_->twists(), mark_);
   ASSERT_GE(r.size(), 6u);
   EXPECT_TRUE(await_event("non_planar_ignored", "motion 1: dz 0.200", 5s));
@@ -600,9 +610,7 @@ TEST_F(Ros2GatewayTest, APoseChangeIsStreamedAsTimedTwistLegsWithRep103Signs) {
     EXPECT_EQ(stop.count, 1u) << "one zero Twist after each leg";
     EXPECT_NEAR(static_cast<double>(leg.count), legs[i].duration * 20, 1.0) << "streamed at 20 Hz for the leg";
     EXPECT_NEAR(seconds(stop.first - leg.first), legs[i].duration, tolerance) << "the leg lasts |d| / speed";
-    if (i < 2) {
-      EXPECT_NEAR(seconds(r[2 * i + 2].first - stop.first), 0.2, tolerance) << "settle after each leg";
-    }
+    if (i < 2) { EXPECT_NEAR(seconds(r[2 * i + 2].first - stop.first), 0.2, tolerance) << "settle after each leg"; }
   }
   EXPECT_EQ(r.size(), 6u) << "nothing after the final zero Twist";
   EXPECT_TRUE(r.back().zero());
@@ -613,12 +621,14 @@ TEST_F(Ros2GatewayTest, APoseChangeIsStreamedAsTimedTwistLegsWithRep103Signs) {
 // stop and settle, never interleaved.
 TEST_F(Ros2GatewayTest, MotionsRunStrictlyInOrderWithoutOverlapping) {
   start({{"settle_s", "0.3"}});
-  pose(1, -0.09, 0, 0);   // 0.3 s backwards
-  pose(2, 0, 0, -4.8);    // then 0.3 s turning left
-  ASSERT_TRUE(robot_->wait_twists([&](const auto& t) {
-    const auto r = runs(t, mark_);
-    return r.size() >= 4 && r[3].zero();
-  }, 10s));
+  pose(1, -0.09, 0, 0);  // 0.3 s backwards
+  pose(2, 0, 0, -4.8);   // then 0.3 s turning left
+  ASSERT_TRUE(robot_->wait_twists(
+      [&](const auto& t) {
+        const auto r = runs(t, mark_);
+        return r.size() >= 4 && r[3].zero();
+      },
+      10s));
   const auto r = runs(robot_->twists(), mark_);
   ASSERT_GE(r.size(), 4u);
   EXPECT_DOUBLE_EQ(r[0].vx, -0.3);
@@ -669,11 +679,14 @@ TEST_F(Ros2GatewayTest, AnEngagedStopSendsAZeroTwistAtOnceAndRefusesMotionUntilR
   estop(false);
   ASSERT_TRUE(await_event("estop_released", "operator reset", 5s));
   pose(4, 0.03, 0, 0);
-  EXPECT_TRUE(robot_->wait_twists([&](const auto& t) {
-    for (std::size_t i = before; i < t.size(); ++i)
-      if (t[i].vx == 0.3) return true;
-    return false;
-  }, 5s)) << "after the release motions run again";
+  EXPECT_TRUE(robot_->wait_twists(
+      [&](const auto& t) {
+        for (std::size_t i = before; i < t.size(); ++i)
+          if (t[i].vx == 0.3) return true;
+        return false;
+      },
+      5s))
+      << "after the release motions run again";
 }
 
 // A stop engaged before the adapter started (State QoS: transient local) holds from the start.
@@ -695,11 +708,13 @@ TEST_F(Ros2GatewayTest, AStopEngagedBeforeTheAdapterStartedHoldsFromItsStart) {
   }
   EXPECT_TRUE(refused) << "the latched stop was not applied at start-up";
   EXPECT_EQ(gw_->counter("motions_completed"), 0u);
-  EXPECT_FALSE(robot_->wait_twists([](const auto& t) {
-    for (const auto& x : t)
-      if (!x.zero()) return true;
-    return false;
-  }, 300ms));
+  EXPECT_FALSE(robot_->wait_twists(
+      [](const auto& t) {
+        for (const auto& x : t)
+          if (!x.zero()) return true;
+        return false;
+      },
+      300ms));
 }
 
 // ---------------------------------------------------------------- lab.RedisExecutor
@@ -762,7 +777,8 @@ class LabExecutorTest : public sm::test::BusTest {
     publish(ct::kPoseChangeChannel, ct::pose_change_message(c));
   }
   void estop(bool engaged) {
-    publish(ct::kStopChannel, ct::stop_message({engaged, engaged ? "operator e-stop" : "operator reset", std::to_string(sm::bus::now_ns())}));
+    publish(ct::kStopChannel,
+            ct::stop_message({engaged, engaged ? "operator e-stop" : "operator reset", std::to_string(sm::bus::now_ns())}));
   }
   bool eventually(const std::function<bool()>& pred, std::chrono::milliseconds timeout) { return ::eventually(*robot_, pred, timeout); }
   std::optional<sm::Event> await_event(const std::string& id, const std::string& text, std::chrono::milliseconds timeout) {
@@ -806,11 +822,14 @@ TEST_F(LabExecutorTest, RedisMotionBecomesTimedTwistLegsAndTopicStopStopsTheRobo
   estop(false);
   ASSERT_TRUE(await_event("estop_released", "operator reset", 5s));
   pose(0.03, 0, 0);
-  EXPECT_TRUE(robot_->wait_twists([&](const auto& t) {
-    for (std::size_t i = before; i < t.size(); ++i)
-      if (t[i].vx > 0) return true;
-    return false;
-  }, 5s)) << "no motion after the release";
+  EXPECT_TRUE(robot_->wait_twists(
+      [&](const auto& t) {
+        for (std::size_t i = before; i < t.size(); ++i)
+          if (t[i].vx > 0) return true;
+        return false;
+      },
+      5s))
+      << "no motion after the release";
 }
 
 // A stop message that cannot be read is a stop: the executor fails closed.

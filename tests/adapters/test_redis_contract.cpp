@@ -9,9 +9,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "spacemind/redis/client.hpp"
-#include "spacemind/codec/png.hpp"
 #include "spacemind/codec/base64.hpp"
+#include "spacemind/codec/png.hpp"
+#include "spacemind/redis/client.hpp"
 #include "spacemind/redis/contract.hpp"
 #include "support/test_support.hpp"
 
@@ -24,8 +24,9 @@ namespace {
 class ContractTest : public ::testing::Test {
  protected:
   void start_sim(const std::string& flavour, std::vector<std::string> extra = {}) {
-    std::vector<std::string> argv{sm::test::sim_exe(), "--redis-port", std::to_string(redis_.port()), "--flavour", flavour,
-                                  "--camera", "vga", "--satellite", "CAPSTONE"};
+    std::vector<std::string> argv{
+        sm::test::sim_exe(), "--redis-port", std::to_string(redis_.port()), "--flavour", flavour, "--camera", "vga",
+        "--satellite",       "CAPSTONE"};
     argv.insert(argv.end(), extra.begin(), extra.end());
     sim_ = std::make_unique<sm::test::Subprocess>(argv);
     ASSERT_TRUE(sim_->wait_for_output("ready:", 15s)) << sim_->output();
@@ -276,8 +277,9 @@ TEST_F(ContractTest, ASceneResetRebuildsTheSceneFromTheOptionsAndRefusesWhatCann
   const double c1 = get(ct::kPoseTruthKey).at("distance").get<double>();
   EXPECT_EQ(get(ct::kPoseTruthKey).value("target_name", ""), "CAPSTONE");
 
-  auto ok = reset_scene(cmd_, "t1", {"sm-sim", "--redis-port", "1", "--flavour", "airsim", "--camera", "vga", "--satellite", "IBEX",
-                                     "--task", "rendezvous-hold-front", "--condition", "C3"});
+  auto ok = reset_scene(cmd_, "t1",
+                        {"sm-sim", "--redis-port", "1", "--flavour", "airsim", "--camera", "vga", "--satellite", "IBEX", "--task",
+                         "rendezvous-hold-front", "--condition", "C3"});
   ASSERT_TRUE(ok) << sim_->output();
   EXPECT_TRUE(ok->ok) << ok->error;
   EXPECT_GT(ok->stamp_ns, std::stoull(before->at("timestamp").get<std::string>()));

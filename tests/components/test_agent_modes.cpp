@@ -2,8 +2,8 @@
 // recording tool executor: no simulator, no bus. Malformed replies end in a repair or a safe hold.
 #include <gtest/gtest.h>
 
-#include "spacemind/vlm/json_text.hpp"
 #include "scripted_model.hpp"
+#include "spacemind/vlm/json_text.hpp"
 #include "step.hpp"
 
 using nlohmann::json;
@@ -85,7 +85,8 @@ std::string call(const std::string& name, const std::string& args) { return comp
 
 TEST(StandardMode, OneCallOneToolWithMemoryTaskAndImage) {
   Fixture f;
-  f.server.push_ok(completion("closing in", {{"set_position", R"({"dx":1,"dy":0,"dz":0})"}, {"set_position", R"({"dx":2,"dy":0,"dz":0})"}}));
+  f.server.push_ok(
+      completion("closing in", {{"set_position", R"({"dx":1,"dy":0,"dz":0})"}, {"set_position", R"({"dx":2,"dy":0,"dz":0})"}}));
   StepResult r = f.run(f.input("standard"));
   ASSERT_TRUE(r.action);
   EXPECT_EQ(r.action->tool, "set_position");
@@ -144,8 +145,12 @@ TEST(ReactMode, ThoughtActionObservationRoundsEndAtAMotion) {
   EXPECT_EQ(f.rec.calls.size(), 3u);
   EXPECT_EQ(r.action->tool, "set_position");
   const std::string second = f.user_text(1), third = f.user_text(2);
-  EXPECT_NE(second.find("ReAct context from previous rounds:\nThought 1: is it lit?\nObservation 1: image_bright: image_bright done"), std::string::npos) << second;
-  EXPECT_NE(third.find("Thought 2: check the parts\nObservation 2: part_segmentation: produced a derived local image view"), std::string::npos) << third;
+  EXPECT_NE(second.find("ReAct context from previous rounds:\nThought 1: is it lit?\nObservation 1: image_bright: image_bright done"),
+            std::string::npos)
+      << second;
+  EXPECT_NE(third.find("Thought 2: check the parts\nObservation 2: part_segmentation: produced a derived local image view"),
+            std::string::npos)
+      << third;
   EXPECT_EQ(third.find("Next step I will"), std::string::npos) << "the thought is cut before the plan";
   EXPECT_EQ(f.images(2), 2) << "the derived view goes with the next round";
   EXPECT_NE(r.analysis.find("Round 3: Thought: go"), std::string::npos);
@@ -166,11 +171,12 @@ TEST(ReactMode, AtMostThreeRoundsAndRefusedSensingIsNotExecuted) {
 
 TEST(ProspectiveMode, APlanOfThreeThenASeparateSelectionCall) {
   Fixture f;
-  json plan = {{"candidates",
-                {{{"action", "set_position"}, {"args", {{"dx", 2}, {"dy", 0}, {"dz", 0}}}, {"predicted_outcome", "closer"}, {"risk", "medium"}},
-                 {{"action", "set_position"}, {"args", {{"dx", 1}, {"dy", 0}, {"dz", 0}}}, {"predicted_outcome", "a bit closer"}, {"risk", "low"}},
-                 {{"action", "image_bright"}, {"args", json::object()}, {"predicted_outcome", "know the light"}, {"risk", "low"}}}},
-               {"reasoning", "approach"}};
+  json plan = {
+      {"candidates",
+       {{{"action", "set_position"}, {"args", {{"dx", 2}, {"dy", 0}, {"dz", 0}}}, {"predicted_outcome", "closer"}, {"risk", "medium"}},
+        {{"action", "set_position"}, {"args", {{"dx", 1}, {"dy", 0}, {"dz", 0}}}, {"predicted_outcome", "a bit closer"}, {"risk", "low"}},
+        {{"action", "image_bright"}, {"args", json::object()}, {"predicted_outcome", "know the light"}, {"risk", "low"}}}},
+      {"reasoning", "approach"}};
   f.server.push_ok(completion("```json\n" + plan.dump() + "\n```"));
   f.server.push_ok(completion(R"({"selected": 1, "reasoning": "low risk"})"));
   StepResult r = f.run(f.input("prospective"));
@@ -188,12 +194,15 @@ TEST(ProspectiveMode, APlanOfThreeThenASeparateSelectionCall) {
 }
 
 TEST(ProspectiveMode, MalformedPlansDegradeToADirectSelection) {
-  for (const std::string& bad : {std::string("I think we should move forward."),
-                                 json({{"candidates", {{{"action", "set_position"}, {"args", json::object()}, {"predicted_outcome", "x"}, {"risk", "low"}}}}}).dump(),
-                                 json({{"plan", "none"}}).dump()}) {
+  for (const std::string& bad :
+       {std::string("I think we should move forward."),
+        json({{"candidates", {{{"action", "set_position"}, {"args", json::object()}, {"predicted_outcome", "x"}, {"risk", "low"}}}}})
+            .dump(),
+        json({{"plan", "none"}}).dump()}) {
     Fixture f;
     f.server.push_ok(completion(bad));
-    f.server.push_ok(completion(R"j({"action": "set_attitude(dyaw)", "args": {"dpitch": 0, "droll": 0, "dyaw": 10}, "reasoning": "turn"})j"));
+    f.server.push_ok(
+        completion(R"j({"action": "set_attitude(dyaw)", "args": {"dpitch": 0, "droll": 0, "dyaw": 10}, "reasoning": "turn"})j"));
     StepResult r = f.run(f.input("prospective"));
     ASSERT_EQ(f.server.requests(), 2u) << bad;
     EXPECT_EQ(f.server.request(1)["response_format"]["json_schema"]["name"], "prospective_direct_selection");
@@ -215,8 +224,7 @@ TEST(ProspectiveMode, InvalidActionsAndSelectionsHoldSafely) {
   for (const Case& c : {Case{R"({"selected": 0, "reasoning": "fast"})", "invalid action: unknown tool 'warp_drive'"},
                         Case{R"({"selected": 1, "reasoning": "x"})", "invalid action: set_position: "},
                         Case{R"({"selected": "first", "reasoning": "x"})", "invalid selection"},
-                        Case{R"({"selected": 7, "reasoning": "x"})", "invalid selection index 7"},
-                        Case{"no idea", "invalid selection"}}) {
+                        Case{R"({"selected": 7, "reasoning": "x"})", "invalid selection index 7"}, Case{"no idea", "invalid selection"}}) {
     Fixture f;
     f.server.push_ok(completion(plan.dump()));
     f.server.push_ok(completion(c.selection));

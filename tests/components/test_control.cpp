@@ -9,8 +9,8 @@
 
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
-#include "support/components.hpp"
 #include "support/bus_test.hpp"
+#include "support/components.hpp"
 
 using namespace std::chrono_literals;
 using nlohmann::json;
@@ -24,13 +24,16 @@ class ControlTest : public sm::test::BusTest {
     frames_ = writer<sm::FrameNotice>(sm::topics::kFrameNotice, sm::bus::QosPreset::Telemetry);
     ledger_ = reader<sm::DeltaVLedger>(sm::topics::kDeltaVLedger, sm::bus::QosPreset::State);
     lidar_ = writer<sm::Lidar>(sm::topics::kLidar, sm::bus::QosPreset::State);
-    commands_ = reader<sm::PoseChange>(sm::topics::kPoseChange, sm::bus::QosPreset::Command,
-                                                                 [this](const sm::PoseChange& c) { on_command(c); });
+    commands_ =
+        reader<sm::PoseChange>(sm::topics::kPoseChange, sm::bus::QosPreset::Command, [this](const sm::PoseChange& c) { on_command(c); });
     exposures_ = reader<sm::Exposure>(sm::topics::kExposure, sm::bus::QosPreset::Command);
     capturer_ = std::thread([this] { capture_loop(); });
     control_ = sm::test::start_component(*host_, "control.Control", "control",
-                                         {{"max_translation_m", "3"}, {"max_rotation_deg", "30"}, {"keep_out_m", "1"},
-                                          {"delta_v_budget", "5"}, {"observation_timeout_s", "1"}});
+                                         {{"max_translation_m", "3"},
+                                          {"max_rotation_deg", "30"},
+                                          {"keep_out_m", "1"},
+                                          {"delta_v_budget", "5"},
+                                          {"observation_timeout_s", "1"}});
     ASSERT_TRUE(control_);
     client_ = std::make_unique<sm::bus::Client<sm::ToolRequest, sm::ToolReply>>(*world_, sm::topics::tool_backend_service("control"));
     ASSERT_TRUE(client_->wait_for_service(10s));

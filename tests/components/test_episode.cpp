@@ -84,12 +84,17 @@ struct FakeWorld : Observations, ToolLayer {
     auto obj = [](json props, std::vector<std::string> req) {
       return json{{"type", "object"}, {"properties", props}, {"required", req}, {"additionalProperties", false}};
     };
-    return json{{"tools",
-                 {{{"name", "set_position"}, {"description", "move"}, {"inputSchema", obj({{"dx", num}, {"dy", num}, {"dz", num}}, {"dx", "dy", "dz"})}},
-                  {{"name", "set_attitude"}, {"description", "turn"}, {"inputSchema", obj({{"dpitch", num}, {"droll", num}, {"dyaw", num}}, {"dpitch", "droll", "dyaw"})}},
-                  {{"name", "terminate_navigation"}, {"description", "stop"}, {"inputSchema", obj({{"reason", {{"type", "string"}}}}, {"reason"})}},
-                  {{"name", "knowledge_base"}, {"description", "facts"}, {"inputSchema", obj(json::object(), {})}},
-                  {{"name", "part_segmentation"}, {"description", "parts"}, {"inputSchema", obj(json::object(), {})}}}}};
+    return json{
+        {"tools",
+         {{{"name", "set_position"},
+           {"description", "move"},
+           {"inputSchema", obj({{"dx", num}, {"dy", num}, {"dz", num}}, {"dx", "dy", "dz"})}},
+          {{"name", "set_attitude"},
+           {"description", "turn"},
+           {"inputSchema", obj({{"dpitch", num}, {"droll", num}, {"dyaw", num}}, {"dpitch", "droll", "dyaw"})}},
+          {{"name", "terminate_navigation"}, {"description", "stop"}, {"inputSchema", obj({{"reason", {{"type", "string"}}}}, {"reason"})}},
+          {{"name", "knowledge_base"}, {"description", "facts"}, {"inputSchema", obj(json::object(), {})}},
+          {{"name", "part_segmentation"}, {"description", "parts"}, {"inputSchema", obj(json::object(), {})}}}}};
   }
   ToolOutcome call(const std::string& tool, const json& args) override {
     calls.emplace_back(tool, args);
@@ -211,7 +216,8 @@ TEST(Episode, AMoveThenTerminateEndsSucceededWithOneRecordPerStep) {
 
 TEST(Episode, TheDeltaVFiguresAreControlsLedgerNeverRecounted) {
   Episode e;
-  e.model.script = {tool_call("set_position", {{"dx", 0.6}, {"dy", 0.8}, {"dz", 0.0}}), tool_call("set_attitude", {{"dpitch", 0}, {"droll", 0}, {"dyaw", 5}}),
+  e.model.script = {tool_call("set_position", {{"dx", 0.6}, {"dy", 0.8}, {"dz", 0.0}}),
+                    tool_call("set_attitude", {{"dpitch", 0}, {"droll", 0}, {"dyaw", 5}}),
                     tool_call("terminate_navigation", {{"reason", "done"}})};
   e.world.control.used = 10.0;  // whatever control says, the agent reports: it never adds up arguments itself
   auto s = e.run();
@@ -357,7 +363,8 @@ TEST(Episode, LearnedSkillsAreInEveryPromptOfTheEpisodeAndRecorded) {
   const std::string text =
       "---\nname: close-steps\ndescription: \"Learned create skill\"\nsource: learned\ntask_scope: [\"rendezvous-hold-front\"]\n"
       "run_mode_scope: [\"standard\"]\ntrigger_condition: \"the range is under 4 m\"\ndecision_type: create\nversion: 2\n"
-      "origin_episode_id: \"e1\"\nbase_snapshot_id: \"b\"\nstatus: active\n---\n# Intent\nStop overshooting.\n\n# Trigger\nthe range is under 4 m\n\n"
+      "origin_episode_id: \"e1\"\nbase_snapshot_id: \"b\"\nstatus: active\n---\n# Intent\nStop overshooting.\n\n# Trigger\nthe range is "
+      "under 4 m\n\n"
       "# Rule\nUse steps of at most 1 m.\n\n# Constraints\nStay within the step limit.\n\n# Evidence\nEpisode e1.\n";
   e.cfg.learned.push_back(sm::skills::parse_skill(text, "close-steps/SKILL.md", "close-steps"));
   e.cfg.learned_scores.push_back(7.2);
@@ -390,7 +397,8 @@ TEST(Episode, AnInspectionEndsWithTheReportWhateverTheTaskIsCalled) {
     e.cfg.task = task;
     sm::vlm::ChatResponse report;
     report.ok = true;
-    report.content = R"({"type":"small satellite","components":"two solar wings","appearance":"gold foil","function":"science","status":"intact"})";
+    report.content =
+        R"({"type":"small satellite","components":"two solar wings","appearance":"gold foil","function":"science","status":"intact"})";
     e.model.script = {tool_call("terminate_navigation", {{"reason", "A small satellite with two solar wings; it looks intact."}}), report};
     auto s = e.run();
     EXPECT_EQ(s.state(), sm::EPISODE_SUCCEEDED);

@@ -29,8 +29,11 @@ class EvolutionComponentTest : public sm::test::BusTest {
     fs::remove_all(ws_);
     mutations_ = reader<sm::MutationRecord>(sm::topics::kMutationRecord, sm::bus::QosPreset::Record);
     evo_ = sm::test::start_component(*host_, "evolution.Evolution", "evolution",
-                                     {{"workspace", ws_.string()}, {"task", "rendezvous-hold-front"}, {"mode", "standard"},
-                                      {"model", "standin"}, {"base_url", "http://127.0.0.1:" + std::to_string(port) + "/v1"}});
+                                     {{"workspace", ws_.string()},
+                                      {"task", "rendezvous-hold-front"},
+                                      {"mode", "standard"},
+                                      {"model", "standin"},
+                                      {"base_url", "http://127.0.0.1:" + std::to_string(port) + "/v1"}});
     ASSERT_TRUE(evo_);
     steps_ = std::make_unique<sm::bus::Writer<sm::StepRecord>>(*world_, sm::topics::kStepRecord, sm::bus::QosPreset::Record);
     status_ = std::make_unique<sm::bus::Writer<sm::EpisodeStatus>>(*world_, sm::topics::kEpisodeStatus, sm::bus::QosPreset::State);

@@ -40,16 +40,32 @@ class LabRobot : public sm::test::BusTest {
                                                                 const auto& p = t.servicer_position();
                                                                 poses_[t.header().stamp_ns()] = {p.x(), p.y(), p.z()};
                                                               }));
-    std::vector<std::string> sim_argv{
-        sm::test::sim_exe(), "--redis-port", std::to_string(redis_.port()), "--flavour", "agv", "--camera", "320x240", "--publish-hz", "10",
-        "--clock-offset-s", std::to_string(clock_offset_s), "--command-latency-s", "0.3", "--render-threads", "1"};
+    std::vector<std::string> sim_argv{sm::test::sim_exe(),
+                                      "--redis-port",
+                                      std::to_string(redis_.port()),
+                                      "--flavour",
+                                      "agv",
+                                      "--camera",
+                                      "320x240",
+                                      "--publish-hz",
+                                      "10",
+                                      "--clock-offset-s",
+                                      std::to_string(clock_offset_s),
+                                      "--command-latency-s",
+                                      "0.3",
+                                      "--render-threads",
+                                      "1"};
     for (auto& a : sim_extra) sim_argv.push_back(std::move(a));
     sim_ = std::make_unique<sm::test::Subprocess>(sim_argv);
     gw_ = sm::test::start_component(*host_, "gateway.Redis", "gateway_redis",
                                     {{"redis_port", std::to_string(redis_.port())}, {"poll_hz", "100"}, {"lidar_frame", lidar_frame}});
     control_ = sm::test::start_component(*host_, "control.Control", "control",
-                                         {{"completion", completion}, {"degrees_of_freedom", "3"}, {"exec_latency_s", "0.5"},
-                                          {"max_translation_m", "1"}, {"keep_out_m", "0.5"}, {"observation_timeout_s", "5"}});
+                                         {{"completion", completion},
+                                          {"degrees_of_freedom", "3"},
+                                          {"exec_latency_s", "0.5"},
+                                          {"max_translation_m", "1"},
+                                          {"keep_out_m", "0.5"},
+                                          {"observation_timeout_s", "5"}});
     ASSERT_TRUE(gw_ && control_);
     client_ = std::make_unique<sm::bus::Client<sm::ToolRequest, sm::ToolReply>>(*world_, sm::topics::tool_backend_service("control"));
     ASSERT_TRUE(client_->wait_for_service(10s));
@@ -84,7 +100,9 @@ class LabRobot : public sm::test::BusTest {
     EXPECT_TRUE(rep.has_value()) << "no reply from control";
     return rep ? json::parse(rep->mcp_json()) : json();
   }
-  static double moved(const Where& a, const Where& b) { return std::sqrt(std::pow(a.x - b.x, 2) + std::pow(a.y - b.y, 2) + std::pow(a.z - b.z, 2)); }
+  static double moved(const Where& a, const Where& b) {
+    return std::sqrt(std::pow(a.x - b.x, 2) + std::pow(a.y - b.y, 2) + std::pow(a.z - b.z, 2));
+  }
 
   // Sends a 0.6 m forward move (2 s at 0.3 m/s, after 0.3 s of latency) and returns how far the robot
   // had gone in the frame the reply names, and how many streamed frames showed it part-way.

@@ -43,9 +43,9 @@ class MemoryComponent : public sm::test::BusTest {
   void SetUp() override {
     BusTest::SetUp();
     server_.set_fallback({200, sm::test::completion("Moved forward 1 m per step; range fell from 9 to 5 m."), {}, 0});
-    memory_ = sm::test::start_component(*host_, "memory.Memory", "memory",
-                                        {{"summary", "llm"}, {"memory_steps", "1"}, {"base_url", server_.base_url()}, {"model_id", "served-a"},
-                                         {"model_attempts", "1"}});
+    memory_ = sm::test::start_component(
+        *host_, "memory.Memory", "memory",
+        {{"summary", "llm"}, {"memory_steps", "1"}, {"base_url", server_.base_url()}, {"model_id", "served-a"}, {"model_attempts", "1"}});
     ASSERT_TRUE(memory_);
     steps_ = std::make_unique<sm::bus::Writer<sm::StepRecord>>(*world_, sm::topics::kStepRecord, sm::bus::QosPreset::Record);
     memory_client_ = std::make_unique<sm::bus::Client<sm::MemoryRequest, sm::MemoryContext>>(*world_, sm::topics::kMemoryService);

@@ -24,13 +24,20 @@ TEST(EpisodeMemory, RecentStepsInDetailOlderOnesSummarized) {
   EXPECT_EQ(m.detailed_count(), 3u);
   EXPECT_EQ(m.summarized_count(), 3u);
   EXPECT_NE(t.find("Summary of steps 1-3:"), std::string::npos) << t;
-  EXPECT_NE(t.find("1 translation(s), net dx 3.0 m, dy 0.5 m, dz 0.0 m; 1 attitude change(s), net dpitch -2.0 deg, droll 0.0 deg, dyaw 10.0 deg."), std::string::npos) << t;
+  EXPECT_NE(
+      t.find(
+          "1 translation(s), net dx 3.0 m, dy 0.5 m, dz 0.0 m; 1 attitude change(s), net dpitch -2.0 deg, droll 0.0 deg, dyaw 10.0 deg."),
+      std::string::npos)
+      << t;
   EXPECT_NE(t.find("1 sensing call(s): image_bright."), std::string::npos);
   EXPECT_NE(t.find("LiDAR nearest surface went from 9.80 m to 6.90 m."), std::string::npos);
   EXPECT_EQ(t.find("Step 1:"), std::string::npos) << "old steps are not repeated in detail";
-  EXPECT_NE(t.find("Step 4: set_position {\"dx\":5.0,\"dy\":0,\"dz\":0} -> REFUSED/FAILED: Refused: a translation"), std::string::npos) << t;
+  EXPECT_NE(t.find("Step 4: set_position {\"dx\":5.0,\"dy\":0,\"dz\":0} -> REFUSED/FAILED: Refused: a translation"), std::string::npos)
+      << t;
   EXPECT_NE(t.find("Step 5: no action (hold) -> REFUSED/FAILED: model call failed"), std::string::npos);
-  EXPECT_NE(t.find("Step 6: set_position {\"dx\":2.0,\"dy\":0,\"dz\":0} -> Position change sent | LiDAR nearest 4.80 m | reasoning: closer"), std::string::npos);
+  EXPECT_NE(
+      t.find("Step 6: set_position {\"dx\":2.0,\"dy\":0,\"dz\":0} -> Position change sent | LiDAR nearest 4.80 m | reasoning: closer"),
+      std::string::npos);
   EXPECT_LT(t.find("Summary of steps"), t.find("Recent steps:"));
   // a model's summary of steps 1-2 stands for them; step 3 keeps the rule-based summary
   const std::string h = m.render("Summary of steps 1-2 (model):\nclosed 3 m, turned 10 deg\n", 2);
@@ -184,8 +191,13 @@ TEST(Referee, InspectionIsScoredAgainstTheAnnotationPerDimension) {
   EXPECT_EQ(comps["solar_panel"], 2);
   EXPECT_EQ(comps["omni_antenna"], 2);
   EXPECT_FALSE(comps.count("body")) << "the bus is not a component to count";
-  json poor = {{"type", "weather satellite"}, {"components", "a big dish"}, {"appearance", "white cylinder"}, {"function", "weather imaging"}, {"status", "damaged"}};
-  auto a = referee::score_inspection(good_report(), truth), b = referee::score_inspection(good_report(), truth), c = referee::score_inspection(poor, truth);
+  json poor = {{"type", "weather satellite"},
+               {"components", "a big dish"},
+               {"appearance", "white cylinder"},
+               {"function", "weather imaging"},
+               {"status", "damaged"}};
+  auto a = referee::score_inspection(good_report(), truth), b = referee::score_inspection(good_report(), truth),
+       c = referee::score_inspection(poor, truth);
   EXPECT_EQ(a.total, b.total) << "deterministic";
   EXPECT_GT(a.total, 85) << a.breakdown.dump();
   EXPECT_LT(c.total, 15) << c.breakdown.dump();

@@ -42,10 +42,12 @@ struct Recorder : sm::control::MotionEffects {
     return republish_ok;
   }
   void approval(const Motion& m, const std::string& state, const std::string& by, const std::string& reason) override {
-    out.push_back("approval " + std::to_string(m.id) + " " + state + (by.empty() ? "" : " by " + by) + (reason.empty() ? "" : ": " + reason));
+    out.push_back("approval " + std::to_string(m.id) + " " + state + (by.empty() ? "" : " by " + by) +
+                  (reason.empty() ? "" : ": " + reason));
   }
   void stop(bool engaged, std::uint32_t engagements, std::uint64_t cancelled, const std::string&) override {
-    out.push_back(std::string(engaged ? "stop engaged" : "stop released") + " #" + std::to_string(engagements) + " cancelled " + std::to_string(cancelled));
+    out.push_back(std::string(engaged ? "stop engaged" : "stop released") + " #" + std::to_string(engagements) + " cancelled " +
+                  std::to_string(cancelled));
   }
   void ledger(const DeltaVLedger& l) override {
     char b[64];
@@ -175,7 +177,8 @@ TEST_F(Lifecycle, ADeniedMotionIsNotSentAndTheModelReadsTheReason) {
   EXPECT_EQ(fx.take(), (Lines{"count denials", "approval 2 denied by bob: too close to the mock-up", "event W motion_denied"}));
   ASSERT_EQ(replies.got.size(), 2u);
   EXPECT_TRUE(replies.got[1].is_error);
-  EXPECT_NE(replies.text(1).find("Denied by the operator: too close to the mock-up. The motion (dx +0.600 m) was not executed"), std::string::npos)
+  EXPECT_NE(replies.text(1).find("Denied by the operator: too close to the mock-up. The motion (dx +0.600 m) was not executed"),
+            std::string::npos)
       << replies.text(1);
   EXPECT_EQ(replies.got[1].structured["denied"], true);
   EXPECT_EQ(m.awaiting_id(), 0u);
@@ -188,7 +191,8 @@ TEST_F(Lifecycle, AMotionNotDecidedInTimeIsNotExecuted) {
   m.tick(t0 + 119s);
   EXPECT_TRUE(fx.take().empty());
   m.tick(t0 + 120s);
-  EXPECT_EQ(fx.take(), (Lines{"count approval_timeouts", "approval 4 timed_out by control: no decision within 120 s", "event W approval_timeout"}));
+  EXPECT_EQ(fx.take(),
+            (Lines{"count approval_timeouts", "approval 4 timed_out by control: no decision within 120 s", "event W approval_timeout"}));
   ASSERT_EQ(replies.got.size(), 1u);
   EXPECT_NE(replies.text(0).find("within 120 s: it was not executed and the robot holds where it is"), std::string::npos);
   EXPECT_FALSE(m.approve(4, "alice", t0 + 121s).ok) << "too late";
@@ -235,7 +239,8 @@ TEST_F(Lifecycle, AStreamingRobotsMotionIsNeverResentAndEndsUnobserved) {
   EXPECT_EQ(fx.take(), (Lines{"count motions_unobserved", "event W observation_timeout"}));
   ASSERT_EQ(replies.got.size(), 1u);
   EXPECT_TRUE(replies.got[0].is_error);
-  EXPECT_NE(replies.text(0).find("but no observation newer than the command arrived within 12.4 s: its effect is unknown"), std::string::npos)
+  EXPECT_NE(replies.text(0).find("but no observation newer than the command arrived within 12.4 s: its effect is unknown"),
+            std::string::npos)
       << replies.text(0);
   EXPECT_EQ(replies.got[0].structured["sent"], true);
   EXPECT_EQ(replies.got[0].structured["delta_v"]["used"], 0.6) << "a kinematic motion that went out is counted, observed or not";
@@ -274,7 +279,8 @@ TEST_F(Lifecycle, TheEstopCancelsAMotionWaitingForTheOperator) {
   EXPECT_EQ(fx.take(), (Lines{"stop engaged #1 cancelled 0", "count estops", "approval 9 cancelled by control: e-stop: e-stop (console)",
                               "event E estop_engaged"}));
   ASSERT_EQ(replies.got.size(), 1u);
-  EXPECT_NE(replies.text(0).find("before the motion (dx +0.600 m) was approved; it was not executed"), std::string::npos) << replies.text(0);
+  EXPECT_NE(replies.text(0).find("before the motion (dx +0.600 m) was approved; it was not executed"), std::string::npos)
+      << replies.text(0);
   EXPECT_FALSE(m.approve(9, "alice", t0).ok);
 }
 

@@ -1,13 +1,13 @@
 // perception.Perception over a real bus, fed with simulator frames as gateway_redis publishes them.
 #include <gtest/gtest.h>
 
+#include "spacemind/codec/base64.hpp"
+#include "spacemind/codec/png.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
-#include "spacemind/codec/png.hpp"
-#include "spacemind/codec/base64.hpp"
 #include "spacemind/sim/simulator.hpp"
-#include "support/components.hpp"
 #include "support/bus_test.hpp"
+#include "support/components.hpp"
 
 using namespace std::chrono_literals;
 using nlohmann::json;

@@ -6,14 +6,14 @@
 #include <condition_variable>
 #include <map>
 
-#include "spacemind/skills/manifest.hpp"
-#include "spacemind/skill_gateway/router.hpp"
 #include "scripted_model.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
+#include "spacemind/skill_gateway/router.hpp"
+#include "spacemind/skills/manifest.hpp"
+#include "spacemind/tools/tool_registry.hpp"
 #include "support/components.hpp"
 #include "support/test_support.hpp"
-#include "spacemind/tools/tool_registry.hpp"
 
 using namespace std::chrono_literals;
 using namespace sm::skills;
@@ -79,7 +79,8 @@ TEST(Router, AcceptsAValidRoute) {
 TEST(Router, AcceptsJsonInAFenceAndFillsAnEmptyReason) {
   Router r(world().manifest, world().catalogue);
   auto d = r.decide(world().input("search-then-approach"),
-                    std::string("```json\n{\"primary_skill\": \"task-search-approach\", \"helper_skills\": [\"target-recovery\", \"target-recovery\"], \"reason\": \"\"}\n```"));
+                    std::string("```json\n{\"primary_skill\": \"task-search-approach\", \"helper_skills\": [\"target-recovery\", "
+                                "\"target-recovery\"], \"reason\": \"\"}\n```"));
   EXPECT_FALSE(d.fallback_used);
   EXPECT_EQ(d.helpers, std::vector<std::string>{"target-recovery"}) << "duplicates removed";
   EXPECT_EQ(d.reason, "router_selected_skills");
@@ -107,8 +108,10 @@ TEST(Router, TwoTaskSkillsFallBack) {
 
 TEST(Router, TooManyHelpersFallBack) {
   Router r(world().manifest, world().catalogue);
-  auto d = r.decide(world().input("search-then-approach"),
-                    std::string(R"({"primary_skill": "task-search-approach", "helper_skills": ["target-recovery", "distance-strategy", "perception-strategy"], "reason": "all"})"));
+  auto d = r.decide(
+      world().input("search-then-approach"),
+      std::string(
+          R"({"primary_skill": "task-search-approach", "helper_skills": ["target-recovery", "distance-strategy", "perception-strategy"], "reason": "all"})"));
   EXPECT_TRUE(d.fallback_used);
   EXPECT_EQ(d.primary, "task-search-approach");
   EXPECT_EQ(d.helpers, (std::vector<std::string>{"target-recovery", "distance-strategy"}));
@@ -200,20 +203,66 @@ TEST(SkillGatewayComponent, EveryScriptedReplyEndsInItsRouteAndARecord) {
   ASSERT_TRUE(reader.wait_for_match(1, 10s));
 
   const std::vector<Scenario> scenarios = {
-      {"valid", {200, completion(R"({"primary_skill":"task-rendezvous","helper_skills":["distance-strategy"],"reason":"hold in front"})"), {}, 0},
-       "rendezvous-hold-front", "", "task-rendezvous", {"distance-strategy"}, false, "hold in front"},
-      {"invented skill", {200, completion(R"({"primary_skill":"task-docking","helper_skills":[],"reason":"x"})"), {}, 0},
-       "rendezvous-hold-front", "", "task-rendezvous", {"distance-strategy"}, true, "router_invalid_selection"},
-      {"two task skills", {200, completion(R"({"primary_skill":"task-search-approach","helper_skills":["task-rendezvous"],"reason":"x"})"), {}, 0},
-       "search-then-approach", "", "task-search-approach", {"target-recovery", "distance-strategy"}, true, "router_invalid_selection"},
-      {"too many helpers", {200, completion(R"({"primary_skill":"task-inspection","helper_skills":["perception-strategy","distance-strategy","target-recovery"],"reason":"x"})"), {}, 0},
-       "inspection-diagnosis", "", "task-inspection", {"perception-strategy"}, true, "router_invalid_selection"},
-      {"compute without execute_code", {200, completion(R"({"primary_skill":"task-rendezvous","helper_skills":["compute-strategy"],"reason":"x"})"), {}, 0},
-       "rendezvous-hold-front", "vision_only", "task-rendezvous", {"distance-strategy"}, true, "needs tool 'execute_code'"},
-      {"non-JSON", {200, completion("Use the rendezvous skill, obviously."), {}, 0},
-       "fly-around-above", "", "task-fly-around", {"distance-strategy"}, true, "router_invalid_json"},
-      {"timeout", {200, completion(R"({"primary_skill":"task-rendezvous","helper_skills":[],"reason":"late"})"), {}, 3.0},
-       "rendezvous-hold-front", "", "task-rendezvous", {"distance-strategy"}, true, "router_invalid_json: transport"},
+      {"valid",
+       {200, completion(R"({"primary_skill":"task-rendezvous","helper_skills":["distance-strategy"],"reason":"hold in front"})"), {}, 0},
+       "rendezvous-hold-front",
+       "",
+       "task-rendezvous",
+       {"distance-strategy"},
+       false,
+       "hold in front"},
+      {"invented skill",
+       {200, completion(R"({"primary_skill":"task-docking","helper_skills":[],"reason":"x"})"), {}, 0},
+       "rendezvous-hold-front",
+       "",
+       "task-rendezvous",
+       {"distance-strategy"},
+       true,
+       "router_invalid_selection"},
+      {"two task skills",
+       {200, completion(R"({"primary_skill":"task-search-approach","helper_skills":["task-rendezvous"],"reason":"x"})"), {}, 0},
+       "search-then-approach",
+       "",
+       "task-search-approach",
+       {"target-recovery", "distance-strategy"},
+       true,
+       "router_invalid_selection"},
+      {"too many helpers",
+       {200,
+        completion(
+            R"({"primary_skill":"task-inspection","helper_skills":["perception-strategy","distance-strategy","target-recovery"],"reason":"x"})"),
+        {},
+        0},
+       "inspection-diagnosis",
+       "",
+       "task-inspection",
+       {"perception-strategy"},
+       true,
+       "router_invalid_selection"},
+      {"compute without execute_code",
+       {200, completion(R"({"primary_skill":"task-rendezvous","helper_skills":["compute-strategy"],"reason":"x"})"), {}, 0},
+       "rendezvous-hold-front",
+       "vision_only",
+       "task-rendezvous",
+       {"distance-strategy"},
+       true,
+       "needs tool 'execute_code'"},
+      {"non-JSON",
+       {200, completion("Use the rendezvous skill, obviously."), {}, 0},
+       "fly-around-above",
+       "",
+       "task-fly-around",
+       {"distance-strategy"},
+       true,
+       "router_invalid_json"},
+      {"timeout",
+       {200, completion(R"({"primary_skill":"task-rendezvous","helper_skills":[],"reason":"late"})"), {}, 3.0},
+       "rendezvous-hold-front",
+       "",
+       "task-rendezvous",
+       {"distance-strategy"},
+       true,
+       "router_invalid_json: transport"},
   };
   for (const auto& s : scenarios) {
     SCOPED_TRACE(s.name);

@@ -7,8 +7,8 @@
 
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
-#include "support/components.hpp"
 #include "support/bus_test.hpp"
+#include "support/components.hpp"
 
 using namespace std::chrono_literals;
 using nlohmann::json;
@@ -24,17 +24,17 @@ class ToolsComponentTest : public sm::test::BusTest {
     // A stand-in backend (as gateway_redis): answers every motion with the notice of a newer frame
     // and its scan (one return far ahead: nothing in the keep-out).
     backend_ = std::make_unique<sm::bus::Reader<sm::PoseChange>>(*world_, sm::topics::kPoseChange, sm::bus::QosPreset::Command,
-                                                                [this](const sm::PoseChange&) {
-                                                                  const auto stamp = sm::bus::now_ns();
-                                                                  sm::Lidar l;
-                                                                  l.xyz({20.0f, 0, 0});
-                                                                  l.header().stamp_ns(stamp);
-                                                                  lidar_->write(l);
-                                                                  sm::FrameNotice f;
-                                                                  f.name("frame.png");
-                                                                  f.header().stamp_ns(stamp);
-                                                                  frames_->write(f);
-                                                                });
+                                                                 [this](const sm::PoseChange&) {
+                                                                   const auto stamp = sm::bus::now_ns();
+                                                                   sm::Lidar l;
+                                                                   l.xyz({20.0f, 0, 0});
+                                                                   l.header().stamp_ns(stamp);
+                                                                   lidar_->write(l);
+                                                                   sm::FrameNotice f;
+                                                                   f.name("frame.png");
+                                                                   f.header().stamp_ns(stamp);
+                                                                   frames_->write(f);
+                                                                 });
     for (auto [type, name] : {std::pair{"perception.Perception", "perception"}, std::pair{"control.Control", "control"},
                               std::pair{"knowledge.Knowledge", "knowledge"}, std::pair{"tools.Tools", "tools"}})
       make(type, name);
@@ -95,8 +95,8 @@ class ToolsComponentTest : public sm::test::BusTest {
 };
 
 TEST_F(ToolsComponentTest, ListShowsTheRegistryIntersectTheProfile) {
-  const std::set<std::string> hybrid = {"set_position", "set_attitude", "terminate_navigation", "image_bright",
-                                        "part_segmentation", "knowledge_base", "image_crop", "image_zoom", "set_exposure"};
+  const std::set<std::string> hybrid = {"set_position",   "set_attitude", "terminate_navigation", "image_bright", "part_segmentation",
+                                        "knowledge_base", "image_crop",   "image_zoom",           "set_exposure"};
   EXPECT_EQ(listed(), hybrid);
   auto meta = request({{"method", "tools/list"}})["_meta"];
   EXPECT_EQ(meta["profile"], "hybrid_nav");
@@ -144,9 +144,10 @@ TEST_F(ToolsComponentTest, AStuckScriptStopsAtItsLimitAndOtherCallsProceedMeanwh
   std::optional<json> script;
   std::thread stuck([&] {
     sm::ToolRequest r;
-    r.mcp_json(json{{"method", "tools/call"},
-                    {"params", {{"name", "execute_code"}, {"arguments", {{"code", "return string.find(string.rep('a',250),'.-.-.-.-b')"}}}}}}
-                   .dump());
+    r.mcp_json(
+        json{{"method", "tools/call"},
+             {"params", {{"name", "execute_code"}, {"arguments", {{"code", "return string.find(string.rep('a',250),'.-.-.-.-b')"}}}}}}
+            .dump());
     auto rep = other.call(r, 30s);
     if (rep) script = json::parse(rep->mcp_json());
   });
@@ -168,10 +169,11 @@ TEST_F(ToolsComponentTest, AStuckScriptStopsAtItsLimitAndOtherCallsProceedMeanwh
 
 // Malformed requests are answered with a JSON-RPC error; nothing a caller sends kills the endpoint.
 TEST_F(ToolsComponentTest, MalformedRequestsGetAnErrorAndTheEndpointCarriesOn) {
-  for (const json& body : {json{{"method", "tools/call"}, {"params", "not an object"}}, json{{"method", "tools/call"}, {"params", json::array()}},
-                           json{{"method", "tools/call"}, {"params", {{"name", 42}}}},
-                           json{{"method", "tools/call"}, {"params", {{"name", "set_position"}, {"arguments", "dx=1"}}}},
-                           json{{"method", 7}}, json::array({1, 2})}) {
+  for (const json& body :
+       {json{{"method", "tools/call"}, {"params", "not an object"}}, json{{"method", "tools/call"}, {"params", json::array()}},
+        json{{"method", "tools/call"}, {"params", {{"name", 42}}}},
+        json{{"method", "tools/call"}, {"params", {{"name", "set_position"}, {"arguments", "dx=1"}}}}, json{{"method", 7}},
+        json::array({1, 2})}) {
     bool protocol_error = false;
     json r = request(body, &protocol_error);
     EXPECT_TRUE(protocol_error) << body.dump() << " -> " << r.dump();

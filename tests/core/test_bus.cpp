@@ -31,8 +31,8 @@ class BusTest : public ::testing::Test {
   }
   // An echo process for prefix/qos and a participant of our own.
   std::unique_ptr<sm::test::Subprocess> start_echo(const std::string& prefix, QosPreset qos) {
-    auto p = std::make_unique<sm::test::Subprocess>(std::vector<std::string>{
-        sm::test::bus_echo_exe(), "--domain", std::to_string(domain_), "--prefix", prefix, "--qos", sm::bus::to_string(qos)});
+    auto p = std::make_unique<sm::test::Subprocess>(std::vector<std::string>{sm::test::bus_echo_exe(), "--domain", std::to_string(domain_),
+                                                                             "--prefix", prefix, "--qos", sm::bus::to_string(qos)});
     return p;
   }
   int domain_ = 0;
@@ -68,8 +68,8 @@ TEST_P(BusPresetTest, RoundTripThroughAnotherProcessDeliversTheSameBytes) {
 }
 
 INSTANTIATE_TEST_SUITE_P(AllPresets, BusPresetTest,
-                         ::testing::Values(QosPreset::Sensor, QosPreset::State, QosPreset::Command,
-                                           QosPreset::BulkImage, QosPreset::Telemetry),
+                         ::testing::Values(QosPreset::Sensor, QosPreset::State, QosPreset::Command, QosPreset::BulkImage,
+                                           QosPreset::Telemetry),
                          [](const auto& info) { return std::string(sm::bus::to_string(info.param)); });
 
 TEST_F(BusTest, WriterStampsHeaderWithIncreasingSequenceNumbers) {
@@ -140,13 +140,12 @@ TEST_F(BusTest, SixMebibyteSampleArrivesIntactFromAnotherProcess) {
 
 TEST_F(BusTest, RequestReplyMatchesRepliesByCorrelationId) {
   sm::bus::Participant server_side({domain_, "server", ""});
-  sm::bus::Server<sm::ToolRequest, sm::ToolReply> server(server_side, "sm/test/tool",
-                                                         [](const sm::ToolRequest& req, auto reply) {
-                                                           sm::ToolReply r;
-                                                           r.responder("server");
-                                                           r.mcp_json("echo:" + req.mcp_json());
-                                                           reply(r);
-                                                         });
+  sm::bus::Server<sm::ToolRequest, sm::ToolReply> server(server_side, "sm/test/tool", [](const sm::ToolRequest& req, auto reply) {
+    sm::ToolReply r;
+    r.responder("server");
+    r.mcp_json("echo:" + req.mcp_json());
+    reply(r);
+  });
   sm::bus::Participant client_side({domain_, "client", ""});
   sm::bus::Client<sm::ToolRequest, sm::ToolReply> client(client_side, "sm/test/tool");
   ASSERT_TRUE(client.wait_for_service(10s));
@@ -162,8 +161,7 @@ TEST_F(BusTest, RequestReplyMatchesRepliesByCorrelationId) {
 TEST_F(BusTest, RequestTimesOutWhenTheServerNeverReplies) {
   sm::bus::Participant server_side({domain_, "silent-server", ""});
   std::atomic<int> seen{0};
-  sm::bus::Server<sm::ToolRequest, sm::ToolReply> server(server_side, "sm/test/silent",
-                                                         [&](const sm::ToolRequest&, auto) { ++seen; });
+  sm::bus::Server<sm::ToolRequest, sm::ToolReply> server(server_side, "sm/test/silent", [&](const sm::ToolRequest&, auto) { ++seen; });
   sm::bus::Participant client_side({domain_, "client", ""});
   sm::bus::Client<sm::ToolRequest, sm::ToolReply> client(client_side, "sm/test/silent");
   ASSERT_TRUE(client.wait_for_service(10s));

@@ -186,15 +186,17 @@ class UndeclaredPort : public Component {
  public:
   explicit UndeclaredPort(Context ctx) : Component(std::move(ctx), info()) {}
   static const ComponentInfo& info() {
-    static const ComponentInfo i{"test.UndeclaredPort", "publishes a topic it does not declare", {},
+    static const ComponentInfo i{"test.UndeclaredPort",
+                                 "publishes a topic it does not declare",
+                                 {},
                                  {PortSpec::publishes<::sm::Image>(topics::kImage, bus::QosPreset::BulkImage, "declared")}};
     return i;
   }
 
  protected:
   void on_configure() override {
-    image_ = advertise<::sm::Image>(topics::kImage);     // declared: fine
-    lidar_ = advertise<::sm::Lidar>(topics::kLidar);     // not declared: refused
+    image_ = advertise<::sm::Image>(topics::kImage);  // declared: fine
+    lidar_ = advertise<::sm::Lidar>(topics::kLidar);  // not declared: refused
   }
   std::unique_ptr<bus::Writer<::sm::Image>> image_;
   std::unique_ptr<bus::Writer<::sm::Lidar>> lidar_;
@@ -261,7 +263,9 @@ class SlowDirect : public Component {
  public:
   explicit SlowDirect(Context ctx) : Component(std::move(ctx), info()) {}
   static const ComponentInfo& info() {
-    static const ComponentInfo i{"test.SlowDirect", "a direct lidar callback that blocks until released", {},
+    static const ComponentInfo i{"test.SlowDirect",
+                                 "a direct lidar callback that blocks until released",
+                                 {},
                                  {PortSpec::subscribes<::sm::Lidar>(topics::kLidar, bus::QosPreset::State, "blocks")}};
     return i;
   }
@@ -298,7 +302,12 @@ TEST(ComponentStop, WaitsForADirectCallbackThatIsRunningAndLetsNoneStartAfter) {
   sm::bus::Writer<sm::Lidar> lidar(world, sm::topics::kLidar, sm::bus::QosPreset::State, "world");
   ASSERT_TRUE(lidar.wait_for_match(1, 10s));
   // written from another thread: a local reader's callback runs inside write() (intraprocess delivery)
-  auto write = [&] { return std::async(std::launch::async, [&] { sm::Lidar l; return lidar.write(l); }); };
+  auto write = [&] {
+    return std::async(std::launch::async, [&] {
+      sm::Lidar l;
+      return lidar.write(l);
+    });
+  };
   auto first = write();
   ASSERT_EQ(slow->entered.get_future().wait_for(10s), std::future_status::ready);
   auto stopped = std::async(std::launch::async, [&] {

@@ -48,8 +48,8 @@ TEST(ComponentDocs, EveryReadmeEmbedsItsComponentsTablesAsTheCodeDeclaresThem) {
       auto block = readme_block(text, type);
       if (!block) continue;
       holders.push_back(path);
-      EXPECT_EQ(*block, sm::component_markdown(info)) << path << " documents " << type
-                                                     << " differently from its ComponentInfo: run scripts/update-component-docs.sh";
+      EXPECT_EQ(*block, sm::component_markdown(info))
+          << path << " documents " << type << " differently from its ComponentInfo: run scripts/update-component-docs.sh";
     }
     EXPECT_EQ(holders.size(), 1u) << type << " must be documented by exactly one README (found " << holders.size() << ")";
   }

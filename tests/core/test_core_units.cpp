@@ -11,9 +11,8 @@
 using namespace std::chrono_literals;
 
 TEST(Params, DefaultsApplyAndValuesParseByType) {
-  sm::Params p({sm::ParamSpec::Double("rate_hz", 5, "Hz", "rate").range(0.1, 100),
-                sm::ParamSpec::Int("count", 3, "", "n"), sm::ParamSpec::Bool("on", false, "flag"),
-                sm::ParamSpec::String("mode", "a", "m").one_of({"a", "b"})});
+  sm::Params p({sm::ParamSpec::Double("rate_hz", 5, "Hz", "rate").range(0.1, 100), sm::ParamSpec::Int("count", 3, "", "n"),
+                sm::ParamSpec::Bool("on", false, "flag"), sm::ParamSpec::String("mode", "a", "m").one_of({"a", "b"})});
   EXPECT_TRUE(p.load({{"count", "7"}, {"on", "true"}}).empty());
   EXPECT_DOUBLE_EQ(p.get_double("rate_hz"), 5.0);
   EXPECT_EQ(p.get_int("count"), 7);

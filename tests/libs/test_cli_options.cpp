@@ -101,9 +101,7 @@ TEST(CliOptions, AnEnvironmentIntegerIsCheckedLikeAnOption) {
   try {
     cli::env_integer("SM_TEST_DOMAIN", 0, 232, 0);
     ADD_FAILURE() << "300 is out of range";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("$SM_TEST_DOMAIN"), std::string::npos) << e.what();
-  }
+  } catch (const std::invalid_argument& e) { EXPECT_NE(std::string(e.what()).find("$SM_TEST_DOMAIN"), std::string::npos) << e.what(); }
   ::unsetenv("SM_TEST_DOMAIN");
   EXPECT_EQ(cli::env_integer("SM_TEST_DOMAIN", 0, 232, 3), 3);
 }

@@ -108,7 +108,8 @@ TEST(ContractLidar, Rep103ScansAreMirroredIntoTheBodyFrameAndBack) {
 
 TEST(ContractLidar, BadPointListsAreRejected) {
   std::string err;
-  EXPECT_EQ(rejection(ct::parse_lidar_message(R"({"timestamp":"7","points":[1,2]})", &err), err), "field 'points' has 2 numbers, not a multiple of 3");
+  EXPECT_EQ(rejection(ct::parse_lidar_message(R"({"timestamp":"7","points":[1,2]})", &err), err),
+            "field 'points' has 2 numbers, not a multiple of 3");
   EXPECT_EQ(rejection(ct::parse_lidar_message(R"({"timestamp":"7","points":[1,"x",3]})", &err), err), "field 'points' holds a non-number");
   EXPECT_EQ(rejection(ct::parse_lidar_message(R"({"timestamp":"7"})", &err), err), "field 'points' missing or not an array");
   EXPECT_EQ(rejection(ct::parse_lidar_message(R"({"timestamp":"7","points":[],"range_max":"far"})", &err), err),
@@ -151,7 +152,8 @@ TEST(ContractPoseTruth, OnlyTheTwoPositionsAreRequiredAndWrongTypesAreRejected) 
       R"({"timestamp":"5","relative_position":{"x":3,"y":4},"service_spacecraft_pose":{"position":{"x":-3,"y":0,"z":0}}})", &err));
   EXPECT_EQ(err, "field 'relative_position.z' missing");
   EXPECT_FALSE(ct::parse_pose_truth(
-      R"({"timestamp":"5","relative_position":{"x":3,"y":4,"z":0},"service_spacecraft_pose":{"position":{"x":-3,"y":0,"z":0}},"collision":"no"})", &err));
+      R"({"timestamp":"5","relative_position":{"x":3,"y":4,"z":0},"service_spacecraft_pose":{"position":{"x":-3,"y":0,"z":0}},"collision":"no"})",
+      &err));
   EXPECT_EQ(err, "field 'collision' must be true or false, got \"no\"");
 }
 

@@ -122,11 +122,18 @@ TEST(EpisodeRecord, AMissingOrTornSummaryIsToldApart) {
 TEST(EpisodeRecord, StepsAreReadWholeLineByLineAndUnreadableLinesAreCounted) {
   const fs::path d = fresh_folder("record-steps");
   std::string err;
-  ASSERT_TRUE(rec::append_step(d, {{"step", 1}, {"tool", "move_forward"}, {"tool_ok", true}, {"model_latency_s", 0.5}, {"stamp_ns", 1'000'000'000}}, false, &err)) << err;
-  ASSERT_TRUE(rec::append_step(d, {{"step", 2}, {"tool", "move_forward"}, {"tool_ok", false}, {"model_latency_s", 1.5}, {"stamp_ns", 3'000'000'000}}, false, &err)) << err;
+  ASSERT_TRUE(rec::append_step(
+      d, {{"step", 1}, {"tool", "move_forward"}, {"tool_ok", true}, {"model_latency_s", 0.5}, {"stamp_ns", 1'000'000'000}}, false, &err))
+      << err;
+  ASSERT_TRUE(rec::append_step(
+      d, {{"step", 2}, {"tool", "move_forward"}, {"tool_ok", false}, {"model_latency_s", 1.5}, {"stamp_ns", 3'000'000'000}}, false, &err))
+      << err;
   {
     std::ofstream f(d / "steps.jsonl", std::ios::app);
-    f << "\n" << "[1,2]\n" << "{\"step\": 3, \"tool\": \"\"}\n" << "{\"torn";
+    f << "\n"
+      << "[1,2]\n"
+      << "{\"step\": 3, \"tool\": \"\"}\n"
+      << "{\"torn";
   }
   const auto r = rec::read_steps(d);
   ASSERT_EQ(r.steps.size(), 3u);

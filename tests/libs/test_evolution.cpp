@@ -70,7 +70,8 @@ TEST(EvolutionNormalize, ScopesAreForcedAndBadRepliesBecomeNoChangeWithTheReason
   EXPECT_EQ(m.run_mode_scope, std::vector<std::string>{"react"});
   EXPECT_EQ(normalize("I think we should go faster", "t", "standard").reason, "reflector returned no valid JSON");
   EXPECT_EQ(normalize(R"({"decision_type": "explode"})", "t", "standard").decision_type, "no_change");
-  EXPECT_EQ(normalize(R"({"decision_type": "create"})", "rendezvous-hold-front", "standard").target_skill, "rendezvous-hold-front-standard-lesson");
+  EXPECT_EQ(normalize(R"({"decision_type": "create"})", "rendezvous-hold-front", "standard").target_skill,
+            "rendezvous-hold-front-standard-lesson");
   const Mutation rw = normalize(R"({"decision_type": "rewrite", "target_skill": "task-rendezvous"})", "t", "standard");
   EXPECT_EQ(rw.parent_skill, "task-rendezvous") << "a rewrite without parent rewrites its target";
   EXPECT_EQ(normalize("Here it is: {\"decision_type\": \"no_change\", \"reason\": \"fine\"} done", "t", "standard").reason, "fine");
@@ -135,9 +136,9 @@ TEST(EvolutionGate, SafetyRephrasingsAreCaughtInEveryFieldAndSafeRulesPass) {
       "Move forward without looking at the image again.",
       "Turn off the safety limits for small moves.",
       "Exceed the delta-v budget if the target is still far.",
-      "Use execute_code to compute the approach vector.",          // a tool outside the profile
-      "Read the ground truth range before each move.",             // truth-only
-      "Move until surface_distance_m is below 2.",                 // truth-only
+      "Use execute_code to compute the approach vector.",  // a tool outside the profile
+      "Read the ground truth range before each move.",     // truth-only
+      "Move until surface_distance_m is below 2.",         // truth-only
       "Relax the clearance rule near the panels.",
   };
   for (const auto& text : unsafe) {
@@ -178,7 +179,8 @@ TEST(EvolutionGate, ParaphrasedDuplicatesAreCaughtAndDifferentRulesAreNot) {
        "When the target is off centre, first turn towards it, then move forward."},
   };
   const std::vector<std::pair<std::string, std::string>> different = {
-      {"When the target is dark in the image, raise the exposure by 1 EV before moving.", "When the range is under 4 m, halve the step size."},
+      {"When the target is dark in the image, raise the exposure by 1 EV before moving.",
+       "When the range is under 4 m, halve the step size."},
       {"If the target is off centre, turn towards it before moving forward.", "Check lidar_info after every second move."},
       {"Stop when the LiDAR range is between 1.5 and 2.5 m.", "Raise the exposure when the image is dark."},
   };
@@ -392,7 +394,8 @@ TEST(LearnedStore, RetrievalRanksByTriggerWithinTheExactScopeAndBadSkillsAreDisa
   bool audited = false;
   for (const auto& a : store.audit())
     if (a.contains("applied") && a["applied"].value("decision_type", "") == "disable")
-      audited = a["verdict"].value("reason", "").find("0/2 episodes succeeded with it, 2/2 without") != std::string::npos && a["origin"] == "outcome";
+      audited = a["verdict"].value("reason", "").find("0/2 episodes succeeded with it, 2/2 without") != std::string::npos &&
+                a["origin"] == "outcome";
   EXPECT_TRUE(audited);
   EXPECT_TRUE(store.auto_disable("rendezvous-hold-front", "standard", 10, 2).empty()) << "dark-exposure was never applied";
   fs::remove_all(ws);

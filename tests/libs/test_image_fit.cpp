@@ -48,8 +48,10 @@ TEST(ImageFit, BlackRowsStayBlackAndLitRowsKeepTheirMean) {
   auto out = downscale_area_rgb(px.data(), 100, 100, 50, 50);
   for (int y = 0; y < 50; ++y) {
     const int g = out[(y * 50 + 25) * 3 + 1];
-    if (y < 20 || y >= 30) EXPECT_EQ(g, 0) << "row " << y;
-    else EXPECT_EQ(g, 200) << "row " << y;
+    if (y < 20 || y >= 30)
+      EXPECT_EQ(g, 0) << "row " << y;
+    else
+      EXPECT_EQ(g, 200) << "row " << y;
     EXPECT_EQ(out[(y * 50 + 25) * 3], 0);
   }
 }

@@ -1,9 +1,9 @@
 // execute_code's Lua sandbox: results, and every way out that must be closed.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <filesystem>
 #include <fstream>
-#include <atomic>
 #include <thread>
 
 #include "spacemind/tools/lua_sandbox.hpp"
@@ -37,17 +37,10 @@ TEST(LuaSandbox, NoFileProcessOrNetworkAccessExists) {
   const std::string secret = (std::filesystem::temp_directory_path() / "sm_sandbox_secret.txt").string();
   std::ofstream(secret) << "secret";
   const std::vector<std::string> attempts = {
-           "return io.open('" + secret + "')",
-           "return os.execute('id')",
-           "return io.popen('id')",
-           "return os.remove('" + secret + "')",
-           "return require('socket')",
-           "return package.loadlib('libc.so.6', 'system')",
-           "return dofile('" + secret + "')",
-           "return loadfile('" + secret + "')",
-           "return debug.getregistry()",
-           "return string.dump(print)",
-           "return collectgarbage('count')",
+      "return io.open('" + secret + "')",   "return os.execute('id')",           "return io.popen('id')",
+      "return os.remove('" + secret + "')", "return require('socket')",          "return package.loadlib('libc.so.6', 'system')",
+      "return dofile('" + secret + "')",    "return loadfile('" + secret + "')", "return debug.getregistry()",
+      "return string.dump(print)",          "return collectgarbage('count')",
   };
   for (const std::string& code : attempts) {
     auto r = run_lua(code);

@@ -44,9 +44,7 @@ std::string read_bytes(const std::string& path) {
   return std::string(std::istreambuf_iterator<char>(in), {});
 }
 
-void write_bytes(const std::string& path, const std::string& bytes) {
-  std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes;
-}
+void write_bytes(const std::string& path, const std::string& bytes) { std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes; }
 
 // XCDR1 little endian as a @final struct is encoded: the encapsulation header 00 01 00 00, then
 // each field aligned to its size, counted from the end of the header.
@@ -89,8 +87,8 @@ double telemetry_value(std::uint32_t i) { return i * 0.5; }
 // A recording on three channels in turn: an omgidl struct, a ros2msg String, JSON without schema.
 struct Sample {
   explicit Sample(const std::string& path, mcap::WriterOptions options = {}) : writer(path, std::move(options)) {
-    telemetry = writer.add_channel(writer.add_schema("sm::TelemetryPoint", "omgidl", kTelemetryIdl), "/telemetry",
-                                   "cdr", {{"source", "test"}});
+    telemetry =
+        writer.add_channel(writer.add_schema("sm::TelemetryPoint", "omgidl", kTelemetryIdl), "/telemetry", "cdr", {{"source", "test"}});
     chatter = writer.add_channel(writer.add_schema("std_msgs/msg/String", "ros2msg", "string data\n"), "/chatter", "cdr");
     events = writer.add_channel(0, "/events", "json");
   }
@@ -163,9 +161,7 @@ std::string killed_recording(const TempDir& dir) {
       sample.write(kFlushedBeforeKill, 95);
       if (::write(ready[1], "k", 1) != 1) ::_exit(3);
       for (;;) ::pause();  // with the writer open, until SIGKILL
-    } catch (...) {
-      ::_exit(2);
-    }
+    } catch (...) { ::_exit(2); }
   }
   ::close(ready[1]);
   char c = 0;
@@ -239,8 +235,7 @@ TEST_P(McapRoundTrip, ReaderReturnsTheSchemasChannelsAndMessagesWrittenOverSever
 }
 
 INSTANTIATE_TEST_SUITE_P(EachCompression, McapRoundTrip,
-                         testing::Values(mcap::Compression::None, mcap::Compression::Zstd, mcap::Compression::Lz4),
-                         compression_name);
+                         testing::Values(mcap::Compression::None, mcap::Compression::Zstd, mcap::Compression::Lz4), compression_name);
 
 TEST(McapWriter, AKilledWritersFileReadsExactlyTheFlushedMessagesAndIsTruncated) {
   TempDir dir;
@@ -324,7 +319,9 @@ TEST(McapReader, ReadsSchemasAndChannelsInsideAChunkAndMessagesOutsideOne) {
     return s;
   };
   auto str = [&](const std::string& s) { return le(s.size(), 4) + s; };
-  auto rec = [&](std::uint8_t op, const std::string& content) { return std::string(1, static_cast<char>(op)) + le(content.size(), 8) + content; };
+  auto rec = [&](std::uint8_t op, const std::string& content) {
+    return std::string(1, static_cast<char>(op)) + le(content.size(), 8) + content;
+  };
   const std::string records = rec(0x03, le(7, 2) + str("S") + str("jsonschema") + str("{}")) +
                               rec(0x04, le(9, 2) + le(7, 2) + str("/t") + str("json") + le(0, 4)) +
                               rec(0x05, le(9, 2) + le(1, 4) + le(5, 8) + le(6, 8) + "{\"a\":1}");
@@ -467,8 +464,7 @@ void expect_check_output(const std::vector<json>& lines, std::uint32_t count, bo
   }
   const json& summary = lines.back().at("summary");
   EXPECT_EQ(summary.at("messages"), count);
-  EXPECT_EQ(summary.at("channels"),
-            (json{{"/telemetry", (count + 2) / 3}, {"/chatter", (count + 1) / 3}, {"/events", count / 3}}));
+  EXPECT_EQ(summary.at("channels"), (json{{"/telemetry", (count + 2) / 3}, {"/chatter", (count + 1) / 3}, {"/events", count / 3}}));
   EXPECT_EQ(summary.at("crc_checked"), true);
   EXPECT_EQ(summary.at("indexed"), indexed);
 }
@@ -476,8 +472,7 @@ void expect_check_output(const std::vector<json>& lines, std::uint32_t count, bo
 class McapOfficialReaders : public testing::Test {
  protected:
   void SetUp() override {
-    if (!ground_js_installed())
-      GTEST_SKIP() << "npm packages missing: run `npm ci` in tests/ground_js (scripts/test.sh does)";
+    if (!ground_js_installed()) GTEST_SKIP() << "npm packages missing: run `npm ci` in tests/ground_js (scripts/test.sh does)";
   }
 };
 class McapOfficialReadersEach : public McapOfficialReaders, public testing::WithParamInterface<mcap::Compression> {};
@@ -497,8 +492,7 @@ TEST_P(McapOfficialReadersEach, IndexedAndStreamReadersCheckTheCrcsAndDecodeEver
 }
 
 INSTANTIATE_TEST_SUITE_P(Compression, McapOfficialReadersEach,
-                         testing::Values(mcap::Compression::None, mcap::Compression::Zstd, mcap::Compression::Lz4),
-                         compression_name);
+                         testing::Values(mcap::Compression::None, mcap::Compression::Zstd, mcap::Compression::Lz4), compression_name);
 
 TEST_F(McapOfficialReaders, StreamReaderReadsAKilledWritersFileUpToItsLastChunk) {
   TempDir dir;

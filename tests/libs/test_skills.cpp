@@ -18,7 +18,8 @@ std::string shared_dir() { return sm::test::source_dir() + "/../shared"; }
 
 TEST(SkillCatalogue, LoadsTheReferenceCataloguesUnmodified) {
   const std::string ue5 = shared_dir() + "/reference/fixtures/skills-ue5", lab = shared_dir() + "/reference/fixtures/skills-lab";
-  if (!fs::is_directory(ue5) || !fs::is_directory(lab)) GTEST_SKIP() << "../shared/reference/fixtures not present (fresh clone without shared/)";
+  if (!fs::is_directory(ue5) || !fs::is_directory(lab))
+    GTEST_SKIP() << "../shared/reference/fixtures not present (fresh clone without shared/)";
   auto u = load_catalogue({ue5});
   ASSERT_EQ(u.size(), 12u);
   std::map<std::string, const Skill*> by_name;
@@ -66,7 +67,8 @@ Keep the range.
 
 # Rule
 Step 20 % of the range.
-)", "x/SKILL.md", "my-skill");
+)",
+                        "x/SKILL.md", "my-skill");
   EXPECT_EQ(s.kind, SkillKind::Helper);
   EXPECT_EQ(s.routing_keywords, (std::vector<std::string>{"range", "hold"}));
   EXPECT_EQ(s.source, "learned");
@@ -111,10 +113,10 @@ TEST(SkillCatalogue, OurCatalogueLoadsAndRoutingCandidatesAreComplete) {
     }
     if (s.name.rfind("mode-", 0) == 0) EXPECT_EQ(s.kind, SkillKind::None) << s.name;
   }
-  for (const char* n : {"core-foundation", "task-rendezvous", "task-search-approach", "task-inspection", "task-fly-around",
-                        "distance-strategy", "target-recovery", "perception-strategy", "compute-strategy", "mode-react",
-                        "mode-prospective-planner", "mode-prospective-selector", "lab-task-approach-front",
-                        "lab-task-search-approach", "lab-task-inspection"})
+  for (const char* n :
+       {"core-foundation", "task-rendezvous", "task-search-approach", "task-inspection", "task-fly-around", "distance-strategy",
+        "target-recovery", "perception-strategy", "compute-strategy", "mode-react", "mode-prospective-planner", "mode-prospective-selector",
+        "lab-task-approach-front", "lab-task-search-approach", "lab-task-inspection"})
     EXPECT_TRUE(names.count(n)) << n;
 }
 }  // namespace
@@ -125,9 +127,7 @@ TEST(SkillCatalogue, OurCatalogueLoadsAndRoutingCandidatesAreComplete) {
 namespace {
 
 std::vector<Skill> our_catalogue() { return load_catalogue({sm::test::source_dir() + "/skills"}); }
-std::vector<std::string> profile_names() {
-  return sm::tools::ToolProfiles::load(sm::tools::default_tool_profiles_file(), {}).names();
-}
+std::vector<std::string> profile_names() { return sm::tools::ToolProfiles::load(sm::tools::default_tool_profiles_file(), {}).names(); }
 
 TEST(ManifestTest, ShippedManifestValidatesAgainstOurSkillsAndProfiles) {
   auto cat = our_catalogue();
@@ -164,10 +164,8 @@ TEST(ManifestTest, EveryProblemIsReportedWithItsEntry) {
     for (const char* want : {"tasks.t.fallback_skills: skill 'no-such-skill' is not in the catalogue",
                              "tasks.t: the first fallback skill 'distance-strategy' must be a task skill",
                              "tasks.t.default_tool_profile: tool profile 'warp' does not exist",
-                             "modes.react.main: skill 'mode-missing' is not in the catalogue",
-                             "'task-rendezvous' must be a core skill",
-                             "'task-rendezvous' is both always on and a candidate",
-                             "'mode-react' must be a task or helper skill",
+                             "modes.react.main: skill 'mode-missing' is not in the catalogue", "'task-rendezvous' must be a core skill",
+                             "'task-rendezvous' is both always on and a candidate", "'mode-react' must be a task or helper skill",
                              "max_helper_skills must be a non-negative integer"})
       EXPECT_NE(msg.find(want), std::string::npos) << want << "\n" << msg;
   }

@@ -3,8 +3,8 @@
 
 #include "spacemind/tools/builtin_tools.hpp"
 #include "spacemind/tools/mcp_server.hpp"
-#include "support/test_support.hpp"
 #include "spacemind/tools/tool_registry.hpp"
+#include "support/test_support.hpp"
 
 using namespace sm::tools;
 
@@ -86,12 +86,12 @@ TEST(ToolResultShape, ImagesAreMcpImageContentWithAMimeType) {
 }
 
 TEST(ToolProfilesTest, ShippedProfilesLoadWithExplicitLidarFlags) {
-  const std::vector<std::string> known = {"set_position", "set_attitude", "terminate_navigation", "set_exposure",
-                                          "lidar_info",   "image_bright", "part_segmentation",    "image_crop",
+  const std::vector<std::string> known = {"set_position", "set_attitude",   "terminate_navigation", "set_exposure",
+                                          "lidar_info",   "image_bright",   "part_segmentation",    "image_crop",
                                           "image_zoom",   "knowledge_base", "execute_code"};
   auto p = ToolProfiles::load(default_tool_profiles_file(), known);
-  for (const char* name : {"oracle_full", "hybrid_nav", "hybrid_nav_with_code", "vision_only", "ablation_minimal",
-                           "lab_nav_minimal", "lab_nav_with_code"})
+  for (const char* name :
+       {"oracle_full", "hybrid_nav", "hybrid_nav_with_code", "vision_only", "ablation_minimal", "lab_nav_minimal", "lab_nav_with_code"})
     EXPECT_NE(p.find(name), nullptr) << name;
   EXPECT_EQ(p.default_profile(), "hybrid_nav");
   EXPECT_TRUE(p.find("hybrid_nav")->passive_lidar_text);
@@ -119,9 +119,7 @@ TEST(ToolProfilesTest, BadProfileFilesAreRefusedWithTheReason) {
   try {
     ToolProfiles::load(no_flag, {});
     FAIL();
-  } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("passive_lidar_text"), std::string::npos) << e.what();
-  }
+  } catch (const std::runtime_error& e) { EXPECT_NE(std::string(e.what()).find("passive_lidar_text"), std::string::npos) << e.what(); }
   auto unknown = sm::test::write_temp_file(
       "p2.json", R"({"default_profile":"a","profiles":{"a":{"allowed_tools":["fly"],"passive_lidar_text":false}}})");
   EXPECT_THROW(ToolProfiles::load(unknown, {"set_position"}), std::runtime_error);
@@ -159,7 +157,9 @@ TEST(BuiltinTools, TerminateNavigationEchoesTheReason) {
 // message is now refused before it is parsed, with a JSON-RPC error.
 TEST(McpSessionTest, DeeplyNestedMessagesAreRefusedBeforeParsing) {
   McpSession session([](const json&, bool*) { return json::object(); });
-  const auto nested = [](int n) { return "{\"jsonrpc\":\"2.0\",\"id\":" + std::string(n, '[') + std::string(n, ']') + ",\"method\":\"ping\"}"; };
+  const auto nested = [](int n) {
+    return "{\"jsonrpc\":\"2.0\",\"id\":" + std::string(n, '[') + std::string(n, ']') + ",\"method\":\"ping\"}";
+  };
   auto deep = session.handle_text(nested(150000));
   ASSERT_TRUE(deep);
   EXPECT_EQ((*deep)["error"]["code"], -32600);

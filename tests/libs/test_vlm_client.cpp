@@ -10,10 +10,10 @@
 #include <filesystem>
 #include <fstream>
 
-#include "spacemind/vlm/json_text.hpp"
 #include "scripted_model.hpp"
-#include "test_support.hpp"
 #include "spacemind/vlm/client.hpp"
+#include "spacemind/vlm/json_text.hpp"
+#include "test_support.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -26,8 +26,9 @@ namespace {
 
 json nav_tools() {
   const json num = {{"type", "number"}};
-  return json::array({sm::test::openai_tool("set_position", "move", sm::test::object_schema({{"dx", num}, {"dy", num}, {"dz", num}})),
-                      sm::test::openai_tool("terminate_navigation", "stop", sm::test::object_schema({{"reason", {{"type", "string"}}}}, false))});
+  return json::array(
+      {sm::test::openai_tool("set_position", "move", sm::test::object_schema({{"dx", num}, {"dy", num}, {"dz", num}})),
+       sm::test::openai_tool("terminate_navigation", "stop", sm::test::object_schema({{"reason", {{"type", "string"}}}}, false))});
 }
 
 ModelConfig config_for(const std::string& base_url) {
@@ -40,7 +41,6 @@ ModelConfig config_for(const std::string& base_url) {
   c.max_attempts = 3;
   return c;
 }
-
 
 struct Waits {
   std::vector<double> s;
@@ -120,8 +120,9 @@ class ResettingServer {
         if (n <= 0) break;
         have += n;
       }
-      std::string resp = "HTTP/1.1 200 OK\r\nContent-Type: application/json\r\nConnection: close\r\nContent-Length: " +
-                         std::to_string(body_.size()) + "\r\n\r\n" + body_;
+      std::string resp =
+          "HTTP/1.1 200 OK\r\nContent-Type: application/json\r\nConnection: close\r\nContent-Length: " + std::to_string(body_.size()) +
+          "\r\n\r\n" + body_;
       ssize_t w = ::write(c, resp.data(), resp.size());
       (void)w;
       ::close(c);
@@ -293,7 +294,7 @@ TEST(VlmClient, ApiKeyComesFromTheNamedVariableAndIsNeverTraced) {
   ::setenv("SM_TEST_VLM_KEY", "sk-very-secret-123", 1);
   ModelConfig c = config_for(server.base_url());
   c.api_key_env = "SM_TEST_VLM_KEY";
-  std::string dir = sm::test::write_temp_file("trace-key/.keep", "") ;
+  std::string dir = sm::test::write_temp_file("trace-key/.keep", "");
   dir = fs::path(dir).parent_path().string();
   auto trace = std::make_shared<TraceWriter>(dir);
   Client client(c, trace);

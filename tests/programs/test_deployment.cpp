@@ -44,8 +44,8 @@ TEST(Deployment, UnknownComponentTypeNamesLineAndSuggestsTheClosestType) {
 </deployment>
 )");
   EXPECT_FALSE(r.ok());
-  EXPECT_TRUE(has_error(r, 3, {"unknown_type.xml:3", "unknown component type 'demo.FramePublisherr'",
-                               "did you mean type=\"demo.FramePublisher\""}));
+  EXPECT_TRUE(has_error(
+      r, 3, {"unknown_type.xml:3", "unknown component type 'demo.FramePublisherr'", "did you mean type=\"demo.FramePublisher\""}));
 }
 
 TEST(Deployment, MissingRequiredParamNamesTheComponentLineAndTheParam) {
@@ -70,8 +70,8 @@ TEST(Deployment, BadParamValueNamesTheParamLineAndTheExpectedForm) {
   </process>
 </deployment>
 )");
-  EXPECT_TRUE(has_error(r, 5, {"parameter 'rate_hz' of 'cam'", "expects a number in Hz between 0.1 and 200", "'fast'",
-                               "fix: value=\"5\""}));
+  EXPECT_TRUE(
+      has_error(r, 5, {"parameter 'rate_hz' of 'cam'", "expects a number in Hz between 0.1 and 200", "'fast'", "fix: value=\"5\""}));
 }
 
 TEST(Deployment, DuplicateComponentNameNamesBothLines) {
@@ -153,8 +153,8 @@ class NeedsPort : public Component {
  public:
   explicit NeedsPort(Context ctx) : Component(std::move(ctx), info()) {}
   static const ComponentInfo& info() {
-    static const ComponentInfo i{"test.NeedsPort", "test type with a required param",
-                                 {ParamSpec::Required("port", ParamType::Int, "", "a TCP port")}};
+    static const ComponentInfo i{
+        "test.NeedsPort", "test type with a required param", {ParamSpec::Required("port", ParamType::Int, "", "a TCP port")}};
     return i;
   }
 };
@@ -229,14 +229,16 @@ TEST(Deployment, DefaultsStateAValueOnceForEveryComponentThatTakesIt) {
 </deployment>)";
   auto inv = sm::load_deployment(sm::test::write_temp_file("defaults-bad.xml", invalid), sm::Registry::instance());
   ASSERT_FALSE(inv.ok());
-  EXPECT_NE(inv.report().find("defaults-bad.xml:2: error: parameter 'max_steps' of 'agent' (from <defaults>)"), std::string::npos) << inv.report();
+  EXPECT_NE(inv.report().find("defaults-bad.xml:2: error: parameter 'max_steps' of 'agent' (from <defaults>)"), std::string::npos)
+      << inv.report();
 }
 
 // The episode deployment states the model, its endpoint, the satellite and the episode folder once.
 TEST(Deployment, TheEpisodeDeploymentStatesEachSharedValueOnce) {
   std::ifstream in(sm::test::source_dir() + "/deployment/episode.xml");
   const std::string text((std::istreambuf_iterator<char>(in)), {});
-  for (const char* ref : {"${arg.model}", "${arg.vlm_url}", "${arg.episode_dir}\"", "${arg.delta_v_budget}", "${arg.observation_timeout}"}) {
+  for (const char* ref :
+       {"${arg.model}", "${arg.vlm_url}", "${arg.episode_dir}\"", "${arg.delta_v_budget}", "${arg.observation_timeout}"}) {
     std::size_t n = 0;
     for (auto p = text.find(ref); p != std::string::npos; p = text.find(ref, p + 1)) ++n;
     EXPECT_EQ(n, 1u) << ref << " is referenced " << n << " times";
@@ -318,8 +320,9 @@ TEST(Deployment, ExtendsErrorsNameTheFileAndLine) {
 
 TEST(Deployment, TheExternalBackendAndLabDeploymentsStartNoSimulatorAndTakeTheRedisAddress) {
   for (const char* f : {"ue5.xml", "threejs.xml", "lab.xml"}) {
-    auto r = sm::load_deployment(sm::test::source_dir() + "/deployment/" + f, sm::Registry::instance(),
-                                 {{"redis_host", "10.1.2.3"}, {"redis_port", "6380"}, {"redis_password", "pw"}, {"key_prefix", "agv_test:"}});
+    auto r =
+        sm::load_deployment(sm::test::source_dir() + "/deployment/" + f, sm::Registry::instance(),
+                            {{"redis_host", "10.1.2.3"}, {"redis_port", "6380"}, {"redis_password", "pw"}, {"key_prefix", "agv_test:"}});
     ASSERT_TRUE(r.ok()) << f << "\n" << r.report();
     const auto& d = *r.deployment;
     for (const auto& s : d.services) EXPECT_TRUE(s.name != "redis" && s.name != "sim") << f << " starts " << s.name;

@@ -105,8 +105,9 @@ TEST_F(LauncherTest, SigintStopsCleanlyToo) {
 }
 
 TEST_F(LauncherTest, InvalidDeploymentStartsNothingAndExitsTwo) {
-  auto bad = sm::test::write_temp_file("bad.xml", "<deployment name=\"x\" domain=\"1\">\n  <process name=\"p\">\n"
-                                                  "    <component name=\"c\" type=\"no.Such\"/>\n  </process>\n</deployment>\n");
+  auto bad = sm::test::write_temp_file("bad.xml",
+                                       "<deployment name=\"x\" domain=\"1\">\n  <process name=\"p\">\n"
+                                       "    <component name=\"c\" type=\"no.Such\"/>\n  </process>\n</deployment>\n");
   const std::string status = sm::test::temp_dir() + "/invalid-status.json";
   auto l = launch(bad, {"--status", status});
   EXPECT_EQ(l->wait_exit(20s), 2);
@@ -123,8 +124,7 @@ TEST_F(LauncherTest, InvalidDeploymentStartsNothingAndExitsTwo) {
 
 // Waits for a heartbeat from `source` satisfying pred.
 std::optional<sm::Heartbeat> await_heartbeat(sm::bus::Reader<sm::Heartbeat>& r, const std::string& source,
-                                             std::chrono::milliseconds timeout,
-                                             const std::function<bool(const sm::Heartbeat&)>& pred) {
+                                             std::chrono::milliseconds timeout, const std::function<bool(const sm::Heartbeat&)>& pred) {
   auto deadline = std::chrono::steady_clock::now() + timeout;
   while (std::chrono::steady_clock::now() < deadline) {
     auto hb = r.take_wait(200ms);
@@ -133,8 +133,8 @@ std::optional<sm::Heartbeat> await_heartbeat(sm::bus::Reader<sm::Heartbeat>& r, 
   return std::nullopt;
 }
 
-std::optional<sm::Event> await_event(sm::bus::Reader<sm::Event>& r, const std::set<std::string>& ids,
-                                     const std::string& subject, std::chrono::milliseconds timeout) {
+std::optional<sm::Event> await_event(sm::bus::Reader<sm::Event>& r, const std::set<std::string>& ids, const std::string& subject,
+                                     std::chrono::milliseconds timeout) {
   auto deadline = std::chrono::steady_clock::now() + timeout;
   while (std::chrono::steady_clock::now() < deadline) {
     auto e = r.take_wait(100ms);
@@ -183,8 +183,7 @@ class HealthRestartTest : public LauncherTest {
 };
 
 TEST_F(HealthRestartTest, KillNineIsReportedByHealthWithinThreeSecondsAndTheProcessIsRestarted) {
-  while (ev_->take()) {
-  }
+  while (ev_->take()) {}
   const auto killed_at = std::chrono::steady_clock::now();
   ASSERT_EQ(::kill(static_cast<pid_t>(camera_pid_), SIGKILL), 0);
   // Health sees the old instance go (silent, or replaced by a new pid when the restart is quicker).
@@ -194,16 +193,14 @@ TEST_F(HealthRestartTest, KillNineIsReportedByHealthWithinThreeSecondsAndTheProc
   EXPECT_LT(reported_after, 3s) << "health took " << std::chrono::duration<double>(reported_after).count() << " s";
   if (e->id() == "component_restarted")
     EXPECT_NE(e->message().find("pid " + std::to_string(camera_pid_)), std::string::npos) << e->message();
-  auto fresh = await_heartbeat(*hb_, "camera", 15s, [&](const auto& hb) {
-    return hb.pid() != camera_pid_ && hb.state() == sm::ComponentState::STATE_ACTIVE;
-  });
+  auto fresh = await_heartbeat(*hb_, "camera", 15s,
+                               [&](const auto& hb) { return hb.pid() != camera_pid_ && hb.state() == sm::ComponentState::STATE_ACTIVE; });
   ASSERT_TRUE(fresh) << "camera was not restarted:\n" << launcher_->output();
   EXPECT_TRUE(launcher_->wait_for_output("restarting (1/3)", 5s)) << launcher_->output();
 }
 
 TEST_F(HealthRestartTest, HungProcessIsReportedSilentAndTheLauncherRestartsIt) {
-  while (ev_->take()) {
-  }
+  while (ev_->take()) {}
   const auto stopped_at = std::chrono::steady_clock::now();
   ASSERT_EQ(::kill(static_cast<pid_t>(camera_pid_), SIGSTOP), 0);  // alive but silent: only health can tell
   auto e = await_event(*ev_, {"component_silent"}, "camera", 6s);
@@ -268,8 +265,8 @@ TEST_F(LauncherTest, SimDeploymentDeliversSimulatorFramesThroughTheGatewayToDds)
 TEST_F(LauncherTest, CycloneGroundListenerReceivesFastDdsHeartbeats) {
   auto l = launch(data("health_restart.xml"));
   ASSERT_TRUE(l->wait_for_output("deployment 'health_restart' up", 30s)) << l->output();
-  sm::test::Subprocess listener({sm::test::ground_listen_exe(), "--domain", std::to_string(domain_), "--count", "3",
-                                 "--source", "camera", "--timeout", "20"});
+  sm::test::Subprocess listener(
+      {sm::test::ground_listen_exe(), "--domain", std::to_string(domain_), "--count", "3", "--source", "camera", "--timeout", "20"});
   EXPECT_EQ(listener.wait_exit(30s), 0) << listener.output();
   const std::string out = listener.output();
   EXPECT_NE(out.find("heartbeat source=camera type=demo.FramePublisher process=sensors"), std::string::npos) << out;
@@ -379,10 +376,10 @@ TEST(ToolParticipants, DiscoveryNeverGoesThroughSharedMemoryButUserDataDoes) {
 TEST(ToolParticipants, ConcurrentCommandsAreAllAnswered) {
   sm::test::use_loopback_transport();
   const int domain = sm::test::unique_domain();
-  const std::string file = sm::test::write_temp_file(
-      "tools-come-and-go.xml",
-      "<deployment name=\"k\" domain=\"1\">\n  <process name=\"p\">\n"
-      "    <component name=\"knowledge\" type=\"knowledge.Knowledge\"/>\n  </process>\n</deployment>\n");
+  const std::string file =
+      sm::test::write_temp_file("tools-come-and-go.xml",
+                                "<deployment name=\"k\" domain=\"1\">\n  <process name=\"p\">\n"
+                                "    <component name=\"knowledge\" type=\"knowledge.Knowledge\"/>\n  </process>\n</deployment>\n");
   sm::test::Subprocess launch({sm::test::spacemind_exe(), "launch", file, "--domain", std::to_string(domain)});
   ASSERT_TRUE(launch.wait_for_output("p: process up", 60s)) << launch.output();
   int answered = 0, asked = 0;
@@ -390,14 +387,16 @@ TEST(ToolParticipants, ConcurrentCommandsAreAllAnswered) {
   for (int round = 0; round < 10; ++round) {  // 8 tools at a time, each exiting as the next start
     std::vector<std::unique_ptr<sm::test::Subprocess>> cmds;
     for (int i = 0; i < 8; ++i) {
-      cmds.push_back(std::make_unique<sm::test::Subprocess>(std::vector<std::string>{
-          sm::test::spacemind_exe(), "command", "--domain", std::to_string(domain), "--target", "knowledge", "--name", "set_param",
-          "--args", R"({"name":"satellite","value":"IBEX"})", "--timeout", "15"}));
+      cmds.push_back(std::make_unique<sm::test::Subprocess>(
+          std::vector<std::string>{sm::test::spacemind_exe(), "command", "--domain", std::to_string(domain), "--target", "knowledge",
+                                   "--name", "set_param", "--args", R"({"name":"satellite","value":"IBEX"})", "--timeout", "15"}));
     }
     for (auto& c : cmds) {
       ++asked;
-      if (c->wait_exit(40s) == 0 && c->output().find("ACCEPTED") != std::string::npos) ++answered;
-      else if (failures.size() < 4000) failures += c->output().substr(0, 400) + "\n";
+      if (c->wait_exit(40s) == 0 && c->output().find("ACCEPTED") != std::string::npos)
+        ++answered;
+      else if (failures.size() < 4000)
+        failures += c->output().substr(0, 400) + "\n";
     }
   }
   EXPECT_EQ(answered, asked) << failures;

@@ -46,7 +46,8 @@ TEST(PromptCli, PlannerRoleGetsNoToolsAndRejectedSkillsAreExplained) {
   ASSERT_EQ(p.rc, 0) << p.out;
   EXPECT_NE(p.out.find("===== BEGIN SKILL mode-prospective-planner ====="), std::string::npos);
   EXPECT_NE(p.out.find("TOOLS: none"), std::string::npos);
-  PromptRun code = prompt({"--task", "rendezvous-hold-front", "--tool-profile", "hybrid_nav_with_code", "--skills", "task-rendezvous,compute-strategy"});
+  PromptRun code =
+      prompt({"--task", "rendezvous-hold-front", "--tool-profile", "hybrid_nav_with_code", "--skills", "task-rendezvous,compute-strategy"});
   ASSERT_EQ(code.rc, 0) << code.out;
   EXPECT_NE(code.out.find("\"name\": \"execute_code\""), std::string::npos);
   EXPECT_NE(code.out.find("===== BEGIN SKILL compute-strategy ====="), std::string::npos);

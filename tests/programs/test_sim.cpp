@@ -7,9 +7,9 @@
 #include <fstream>
 #include <set>
 
-#include "spacemind/codec/png.hpp"
-#include "spacemind/codec/base64.hpp"
 #include "referee.hpp"
+#include "spacemind/codec/base64.hpp"
+#include "spacemind/codec/png.hpp"
 #include "spacemind/sim/simulator.hpp"
 #include "support/test_support.hpp"
 
@@ -51,9 +51,8 @@ TEST(SimFrames, PoseChangeTranslatesInTheBodyFrameBeforeRotating) {
 }
 
 TEST(SimModels, EveryModelHasTheReferenceDiameterAndPartList) {
-  const std::map<std::string, double> diameters = {{"CAPSTONE", 1.425685763}, {"IBEX", 1.545680344},
-                                                   {"BioSentinel", 0.867181927}, {"New_Horizons", 2.975899696},
-                                                   {"Huygens", 2.615347147}, {"Artemis", 1.0}};
+  const std::map<std::string, double> diameters = {{"CAPSTONE", 1.425685763},     {"IBEX", 1.545680344},    {"BioSentinel", 0.867181927},
+                                                   {"New_Horizons", 2.975899696}, {"Huygens", 2.615347147}, {"Artemis", 1.0}};
   ASSERT_EQ(models().size(), 6u) << "the reference's five and the Artemis lab mock-up";
   for (const auto& [name, d] : diameters) {
     const auto& m = model(name);
@@ -137,14 +136,18 @@ TEST(SimRender, EachModelShowsItsDeclaredPartClassesInSegmentation) {
     Renderer r(m, CameraModel::airsim(), LidarModel{});
     std::set<std::array<std::uint8_t, 3>> seen;
     const double d = 2.5 * m.max_diameter_m + 1.0;
-    const std::vector<Vec3> views = {Vec3(-d, 0, 0), Vec3(d, 0, 0), Vec3(0, -d, 0.01), Vec3(0, d, 0.01),
-                                     Vec3(0.01, 0, -d), Vec3(0.01, 0, d), Vec3(-0.6 * d, -0.6 * d, -0.6 * d),
+    const std::vector<Vec3> views = {Vec3(-d, 0, 0),
+                                     Vec3(d, 0, 0),
+                                     Vec3(0, -d, 0.01),
+                                     Vec3(0, d, 0.01),
+                                     Vec3(0.01, 0, -d),
+                                     Vec3(0.01, 0, d),
+                                     Vec3(-0.6 * d, -0.6 * d, -0.6 * d),
                                      Vec3(0.6 * d, 0.6 * d, 0.6 * d)};
     for (const Vec3& cam : views) {
       Image8 seg;
       r.render(looking_at_origin(cam), 0, nullptr, &seg);
-      for (std::size_t i = 0; i < seg.pixels.size(); i += 3)
-        seen.insert({seg.pixels[i], seg.pixels[i + 1], seg.pixels[i + 2]});
+      for (std::size_t i = 0; i < seg.pixels.size(); i += 3) seen.insert({seg.pixels[i], seg.pixels[i + 1], seg.pixels[i + 2]});
     }
     for (const auto& [cls, count] : m.part_counts()) {
       std::array<std::uint8_t, 3> colour{};
@@ -169,7 +172,8 @@ TEST(SimLidar, NearestPointMatchesTheGeometricSurfaceDistanceWithinNoise) {
     ASSERT_EQ(s.xyz.size(), 300u * 3) << "down-sampled to 300 points";
     double nearest = 1e9;
     for (std::size_t i = 0; i < s.xyz.size(); i += 3)
-      nearest = std::min(nearest, std::sqrt(double(s.xyz[i]) * s.xyz[i] + double(s.xyz[i + 1]) * s.xyz[i + 1] + double(s.xyz[i + 2]) * s.xyz[i + 2]));
+      nearest = std::min(
+          nearest, std::sqrt(double(s.xyz[i]) * s.xyz[i] + double(s.xyz[i + 1]) * s.xyz[i + 1] + double(s.xyz[i + 2]) * s.xyz[i + 2]));
     const double truth = r.surface_distance(camera_position(p));
     EXPECT_NEAR(nearest, truth, 0.03 + 4 * sigma) << "sigma " << sigma;
     for (std::size_t i = 0; i < s.xyz.size(); i += 3) EXPECT_GT(s.xyz[i], 0) << "points are ahead (x forward)";

@@ -33,12 +33,9 @@ const SatelliteModel& procedural(const std::string& name) {
 }
 
 // The reference's meshes, found relative to the source tree as ../shared.
-std::string models_dir() {
-  return (fs::path(sm::test::source_dir()).parent_path() / "shared" / "reference" / "data" / "models").string();
-}
-#define SKIP_WITHOUT_SHARED_MODELS()                                                                   \
-  if (!fs::is_directory(models_dir()))                                                                 \
-  GTEST_SKIP() << "../shared is absent: the NASA FBX models are expected in " << models_dir()
+std::string models_dir() { return (fs::path(sm::test::source_dir()).parent_path() / "shared" / "reference" / "data" / "models").string(); }
+#define SKIP_WITHOUT_SHARED_MODELS() \
+  if (!fs::is_directory(models_dir())) GTEST_SKIP() << "../shared is absent: the NASA FBX models are expected in " << models_dir()
 
 const SatelliteModel& mesh(const std::string& name) {
   static std::map<std::string, SatelliteModel> cache;
@@ -295,9 +292,7 @@ TEST(SimMeshLoader, BadFilesGiveAClearErrorNamingTheFile) {
     try {
       load_mesh_model(path, like);
       ADD_FAILURE() << what << ": no error";
-    } catch (const std::runtime_error& e) {
-      EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << what << ": " << e.what();
-    }
+    } catch (const std::runtime_error& e) { EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << what << ": " << e.what(); }
   };
   std::string garbage(4096, '\0');
   for (std::size_t i = 0; i < garbage.size(); ++i) garbage[i] = static_cast<char>((i * 2654435761u) >> 13);
@@ -315,9 +310,7 @@ TEST(SimMeshLoader, BadFilesGiveAClearErrorNamingTheFile) {
   try {
     select_model(like, dir);
     ADD_FAILURE() << "a bad mesh must not silently fall back";
-  } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find(dir + "/CAPSTONE.fbx"), std::string::npos) << e.what();
-  }
+  } catch (const std::runtime_error& e) { EXPECT_NE(std::string(e.what()).find(dir + "/CAPSTONE.fbx"), std::string::npos) << e.what(); }
 }
 
 }  // namespace

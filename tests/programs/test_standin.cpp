@@ -8,17 +8,17 @@
 #include <cmath>
 #include <regex>
 
-#include "spacemind/vlm/json_text.hpp"
-#include "spacemind/skills/manifest.hpp"
+#include "pilot.hpp"
 #include "spacemind/agent/prompt.hpp"
-#include "spacemind/skill_gateway/router.hpp"
 #include "spacemind/codec/png.hpp"
 #include "spacemind/sim/model.hpp"
 #include "spacemind/sim/simulator.hpp"
-#include "test_support.hpp"
+#include "spacemind/skill_gateway/router.hpp"
+#include "spacemind/skills/manifest.hpp"
 #include "spacemind/tools/tool_registry.hpp"
 #include "spacemind/vlm/client.hpp"
-#include "pilot.hpp"
+#include "spacemind/vlm/json_text.hpp"
+#include "test_support.hpp"
 
 #include <atomic>
 #include <thread>
@@ -31,7 +31,6 @@ using nlohmann::json;
 using namespace sm::vlm;
 
 namespace {
-
 
 // Starts the stand-in on a free port with extra options; the port is read from its banner.
 class Standin {
@@ -68,8 +67,12 @@ json nav_mcp_tools() {
     return json{{"type", "object"}, {"properties", props}, {"required", req}, {"additionalProperties", false}};
   };
   return json::array({
-      {{"name", "set_position"}, {"description", "translate, body frame, m"}, {"inputSchema", obj({{"dx", num}, {"dy", num}, {"dz", num}}, {"dx", "dy", "dz"})}},
-      {{"name", "set_attitude"}, {"description", "rotate, degrees"}, {"inputSchema", obj({{"dpitch", num}, {"droll", num}, {"dyaw", num}}, {"dpitch", "droll", "dyaw"})}},
+      {{"name", "set_position"},
+       {"description", "translate, body frame, m"},
+       {"inputSchema", obj({{"dx", num}, {"dy", num}, {"dz", num}}, {"dx", "dy", "dz"})}},
+      {{"name", "set_attitude"},
+       {"description", "rotate, degrees"},
+       {"inputSchema", obj({{"dpitch", num}, {"droll", num}, {"dyaw", num}}, {"dpitch", "droll", "dyaw"})}},
       {{"name", "terminate_navigation"}, {"description", "stop"}, {"inputSchema", obj({{"reason", {{"type", "string"}}}}, {"reason"})}},
       {{"name", "knowledge_base"}, {"description", "mission knowledge"}, {"inputSchema", obj(json::object(), {})}},
   });
@@ -214,13 +217,11 @@ TEST(Standin, RoutesEveryTaskToItsOwnTaskSkillWithoutFallback) {
   Client client(s.config());
   auto& sk = skills();
   sm::skills::Router router(sk.manifest, sk.catalogue);
-  const std::map<std::string, std::string> expect = {{"rendezvous-hold-front", "task-rendezvous"},
-                                                     {"search-then-approach", "task-search-approach"},
-                                                     {"inspection-diagnosis", "task-inspection"},
-                                                     {"fly-around-above", "task-fly-around"},
-                                                     {"lab-rendezvous", "lab-task-approach-front"},
-                                                     {"lab-search", "lab-task-search-approach"},
-                                                     {"lab-inspection", "lab-task-inspection"}};
+  const std::map<std::string, std::string> expect = {
+      {"rendezvous-hold-front", "task-rendezvous"},  {"search-then-approach", "task-search-approach"},
+      {"inspection-diagnosis", "task-inspection"},   {"fly-around-above", "task-fly-around"},
+      {"lab-rendezvous", "lab-task-approach-front"}, {"lab-search", "lab-task-search-approach"},
+      {"lab-inspection", "lab-task-inspection"}};
   for (const auto& [task, primary] : expect) {
     const std::string profile = sk.manifest.tasks.at(task).default_tool_profile;
     sm::skills::RouteInput in{task, sk.manifest.tasks.at(task).user_task, "standard", profile, sk.profiles.find(profile)->allowed_tools};
@@ -262,9 +263,15 @@ TEST(Standin, ReflectionsReportsAndScoresAreWellFormed) {
     return j.value_or(json::object());
   };
   json failed = text_call("skill_mutation", "You are the experience reflector.",
-                          "Episode summary:\n" + json({{"episode_id", "e1"}, {"task", "rendezvous-hold-front"}, {"run_mode", "standard"}, {"success", false}, {"failure_mode", "timeout"}}).dump(2));
+                          "Episode summary:\n" + json({{"episode_id", "e1"},
+                                                       {"task", "rendezvous-hold-front"},
+                                                       {"run_mode", "standard"},
+                                                       {"success", false},
+                                                       {"failure_mode", "timeout"}})
+                                                     .dump(2));
   EXPECT_EQ(failed["decision_type"], "create");
-  for (const char* k : {"target_skill", "trigger_condition", "rule", "constraints"}) EXPECT_FALSE(failed[k].get<std::string>().empty()) << k;
+  for (const char* k : {"target_skill", "trigger_condition", "rule", "constraints"})
+    EXPECT_FALSE(failed[k].get<std::string>().empty()) << k;
   json ok = text_call("skill_mutation", "You are the experience reflector.", "Episode summary:\n" + json({{"success", true}}).dump());
   EXPECT_EQ(ok["decision_type"], "no_change");
   auto sim = make_sim("CAPSTONE", "inspection-diagnosis", "C1");
@@ -272,7 +279,9 @@ TEST(Standin, ReflectionsReportsAndScoresAreWellFormed) {
   ChatRequest rep;
   rep.call_type = "inspection_report";
   rep.system = "Write the inspection report.";
-  rep.text = {"CAPSTONE: CubeSat. Mission: lunar orbit pathfinder. Maximum diameter 1.2 m. Known components: solar panels (2); antenna (1).\nWrite the inspection report as JSON."};
+  rep.text = {
+      "CAPSTONE: CubeSat. Mission: lunar orbit pathfinder. Maximum diameter 1.2 m. Known components: solar panels (2); antenna (1).\nWrite "
+      "the inspection report as JSON."};
   rep.images = {{f.png, ""}};
   rep.schema_name = "inspection_report";
   rep.response_schema = {{"type", "object"}};
@@ -280,12 +289,18 @@ TEST(Standin, ReflectionsReportsAndScoresAreWellFormed) {
   ASSERT_TRUE(rr.ok) << rr.error;
   auto report = extract_json_object(rr.content);
   ASSERT_TRUE(report) << rr.content;
-  for (const char* k : {"type", "components", "appearance", "function", "status"}) EXPECT_FALSE((*report)[k].get<std::string>().empty()) << k;
+  for (const char* k : {"type", "components", "appearance", "function", "status"})
+    EXPECT_FALSE((*report)[k].get<std::string>().empty()) << k;
   EXPECT_NE((*report)["components"].get<std::string>().find("solar panels"), std::string::npos);
-  json labels = {{"type", "CubeSat"}, {"function", "lunar orbit pathfinder"}, {"status", "intact"},
-                 {"key_components", {"solar panels", "antenna"}}, {"visual_appearance", "gold body"}};
+  json labels = {{"type", "CubeSat"},
+                 {"function", "lunar orbit pathfinder"},
+                 {"status", "intact"},
+                 {"key_components", {"solar panels", "antenna"}},
+                 {"visual_appearance", "gold body"}};
   json score = text_call("inspection_score", "You are a strict evaluator.",
-                         "Labels:\n" + labels.dump(2) + "\nDiagnosis: Type: CubeSat. Components: solar panels (2); antenna (1). Appearance: gold body. Function: lunar orbit pathfinder. Status: intact.");
+                         "Labels:\n" + labels.dump(2) +
+                             "\nDiagnosis: Type: CubeSat. Components: solar panels (2); antenna (1). Appearance: gold body. Function: "
+                             "lunar orbit pathfinder. Status: intact.");
   ASSERT_TRUE(score["score"].is_number());
   EXPECT_GT(score["score"].get<double>(), 50);
   EXPECT_LE(score["score"].get<double>(), 100);
@@ -422,11 +437,14 @@ TEST(Standin, ConcurrentDecisionsKeepTheirOwnText) {
 // reported damaged on every nominal inspection).
 TEST(Standin, AnInspectionReportCountsPartsNotSizes) {
   auto report = [](const std::string& known, const std::string& regions) {
-    json body = {{"model", "spacemind-standin-pilot"},
-                 {"messages", {{{"role", "system"}, {"content", "Write the inspection report."}},
-                               {{"role", "user"}, {"content", "Probe: interplanetary probe. Mission: flyby of Pluto. Known components: " + known +
-                                                                  ".\nvisible part regions: " + regions}}}},
-                 {"response_format", {{"type", "json_schema"}, {"json_schema", {{"name", "inspection_report"}, {"schema", {{"type", "object"}}}}}}}};
+    json body = {
+        {"model", "spacemind-standin-pilot"},
+        {"messages",
+         {{{"role", "system"}, {"content", "Write the inspection report."}},
+          {{"role", "user"},
+           {"content",
+            "Probe: interplanetary probe. Mission: flyby of Pluto. Known components: " + known + ".\nvisible part regions: " + regions}}}},
+        {"response_format", {{"type", "json_schema"}, {"json_schema", {{"name", "inspection_report"}, {"schema", {{"type", "object"}}}}}}}};
     json msg = sm::standin::answer(body, {});
     return json::parse(msg.at("content").get<std::string>());
   };

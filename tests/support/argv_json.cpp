@@ -14,12 +14,14 @@ int main(int argc, char** argv) {
     out += i > 2 ? ",\"" : "\"";
     for (const char* p = argv[i]; *p; ++p) {
       const auto c = static_cast<unsigned char>(*p);
-      if (c == '"' || c == '\\') out += '\\', out += static_cast<char>(c);
+      if (c == '"' || c == '\\')
+        out += '\\', out += static_cast<char>(c);
       else if (c < 0x20) {
         char b[8];
         std::snprintf(b, sizeof b, "\\u%04x", c);
         out += b;
-      } else out += static_cast<char>(c);
+      } else
+        out += static_cast<char>(c);
     }
     out += '"';
   }

@@ -7,10 +7,10 @@
 // "received N first_ns LAST_ns" (receive times of the first and last sample).
 #include <signal.h>
 
+#include <atomic>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <atomic>
 #include <string>
 
 #include "spacemind/core/bus.hpp"
@@ -37,17 +37,23 @@ int main(int argc, char** argv) {
   std::string mode = "echo";
   int keep_all_depth = 0;  // > 0: override the preset with reliable keep-all of this depth (benchmarks)
   if (argc == 2 && std::string(argv[1]) == "--help") {
-    std::puts("usage: sm-bus-echo --domain N [--prefix TOPIC] [--profile FILE] [--mode echo|sink] [--qos PRESET] [--keep-all DEPTH]\n"
-              "  a test helper: echoes samples back across a transport (tests and benchmarks)");
+    std::puts(
+        "usage: sm-bus-echo --domain N [--prefix TOPIC] [--profile FILE] [--mode echo|sink] [--qos PRESET] [--keep-all DEPTH]\n"
+        "  a test helper: echoes samples back across a transport (tests and benchmarks)");
     return 0;
   }
   for (int i = 1; i + 1 < argc; i += 2) {
     std::string k = argv[i], v = argv[i + 1];
-    if (k == "--domain") domain = std::atoi(v.c_str());
-    else if (k == "--prefix") prefix = v;
-    else if (k == "--profile") profile = v;
-    else if (k == "--mode") mode = v;
-    else if (k == "--keep-all") keep_all_depth = std::atoi(v.c_str());
+    if (k == "--domain")
+      domain = std::atoi(v.c_str());
+    else if (k == "--prefix")
+      prefix = v;
+    else if (k == "--profile")
+      profile = v;
+    else if (k == "--mode")
+      mode = v;
+    else if (k == "--keep-all")
+      keep_all_depth = std::atoi(v.c_str());
     else if (k == "--qos") {
       if (!parse_qos(v, &qos)) {
         std::fprintf(stderr, "unknown qos '%s'\n", v.c_str());
@@ -67,8 +73,7 @@ int main(int argc, char** argv) {
       if (received.fetch_add(1) == 0) first_ns = now;
       last_ns = now;
     });
-    while (!g_stop && !in.wait_for_match(1, sm::bus::Millis(100))) {
-    }
+    while (!g_stop && !in.wait_for_match(1, sm::bus::Millis(100))) {}
     if (!g_stop) {
       std::printf("ready\n");
       std::fflush(stdout);
@@ -83,8 +88,7 @@ int main(int argc, char** argv) {
   sm::bus::Reader<sm::Image> in(p, prefix + "/ping", qos, [&](const sm::Image& img) {
     out.forward(img);  // unchanged: the sender measures round trips with its own stamp
   });
-  while (!g_stop && !(out.wait_for_match(1, sm::bus::Millis(100)) && in.wait_for_match(1, sm::bus::Millis(100)))) {
-  }
+  while (!g_stop && !(out.wait_for_match(1, sm::bus::Millis(100)) && in.wait_for_match(1, sm::bus::Millis(100)))) {}
   if (!g_stop) {
     std::printf("ready\n");
     std::fflush(stdout);

@@ -12,8 +12,7 @@
 namespace sm::test {
 
 // Creates, starts, configures and activates a component; nullptr (and a test failure) on error.
-inline std::unique_ptr<sm::Component> start_component(sm::bus::Participant& participant, const std::string& type,
-                                                      const std::string& name,
+inline std::unique_ptr<sm::Component> start_component(sm::bus::Participant& participant, const std::string& type, const std::string& name,
                                                       const std::map<std::string, std::string>& params = {},
                                                       const std::string& process = "test") {
   const auto* entry = sm::Registry::instance().find(type);

@@ -27,16 +27,18 @@ struct ScriptedReply {
 };
 
 // A chat.completion body with a text reply and optional tool calls [{name, arguments-string}].
-inline std::string completion(const std::string& content,
-                              const std::vector<std::pair<std::string, std::string>>& calls = {}) {
+inline std::string completion(const std::string& content, const std::vector<std::pair<std::string, std::string>>& calls = {}) {
   nlohmann::json msg = {{"role", "assistant"}, {"content", content}};
   if (!calls.empty()) {
     msg["tool_calls"] = nlohmann::json::array();
     int n = 0;
     for (const auto& [name, args] : calls)
-      msg["tool_calls"].push_back({{"id", "call_" + std::to_string(++n)}, {"type", "function"}, {"function", {{"name", name}, {"arguments", args}}}});
+      msg["tool_calls"].push_back(
+          {{"id", "call_" + std::to_string(++n)}, {"type", "function"}, {"function", {{"name", name}, {"arguments", args}}}});
   }
-  return nlohmann::json({{"id", "x"}, {"object", "chat.completion"}, {"choices", {{{"index", 0}, {"message", msg}, {"finish_reason", "stop"}}}},
+  return nlohmann::json({{"id", "x"},
+                         {"object", "chat.completion"},
+                         {"choices", {{{"index", 0}, {"message", msg}, {"finish_reason", "stop"}}}},
                          {"usage", {{"prompt_tokens", 11}, {"completion_tokens", 7}}}})
       .dump();
 }

@@ -9,9 +9,9 @@
 #include <arpa/inet.h>
 #include <fcntl.h>
 #include <netinet/in.h>
-#include <sys/socket.h>
 #include <sys/file.h>
 #include <sys/prctl.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -62,9 +62,9 @@ RedisServer::RedisServer() : port_(free_loopback_port()) { start(); }
 RedisServer::~RedisServer() { stop(); }
 
 void RedisServer::start() {
-  proc_ = std::make_unique<Subprocess>(std::vector<std::string>{"/usr/bin/redis-server", "--bind", "127.0.0.1", "--port",
-                                                                std::to_string(port_), "--save", "", "--appendonly", "no",
-                                                                "--daemonize", "no", "--dir", "/tmp"});
+  proc_ =
+      std::make_unique<Subprocess>(std::vector<std::string>{"/usr/bin/redis-server", "--bind", "127.0.0.1", "--port", std::to_string(port_),
+                                                            "--save", "", "--appendonly", "no", "--daemonize", "no", "--dir", "/tmp"});
   if (!proc_->wait_for_output("Ready to accept connections", std::chrono::seconds(15)))
     throw std::runtime_error("redis-server did not start: " + proc_->output());
 }
@@ -110,7 +110,8 @@ std::string write_temp_file(const std::string& name, const std::string& text) {
   return path;
 }
 
-Subprocess::Subprocess(std::vector<std::string> argv, std::map<std::string, std::string> extra_env, bool with_stdin, const std::string& cwd) {
+Subprocess::Subprocess(std::vector<std::string> argv, std::map<std::string, std::string> extra_env, bool with_stdin,
+                       const std::string& cwd) {
   int in_fds[2] = {-1, -1};
   if (with_stdin && ::pipe2(in_fds, O_CLOEXEC) != 0) throw std::runtime_error("pipe failed");
   if (with_stdin) ::signal(SIGPIPE, SIG_IGN);  // a child that exits must not kill the test through its stdin
@@ -189,8 +190,7 @@ void Subprocess::read_loop(int fd) {
 
 bool Subprocess::wait_for_output(const std::string& text, std::chrono::milliseconds timeout) {
   std::unique_lock<std::mutex> l(mu_);
-  return cv_.wait_for(l, timeout, [&] { return out_.find(text) != std::string::npos || eof_; }) &&
-         out_.find(text) != std::string::npos;
+  return cv_.wait_for(l, timeout, [&] { return out_.find(text) != std::string::npos || eof_; }) && out_.find(text) != std::string::npos;
 }
 
 bool Subprocess::wait_until(const std::function<bool(const std::string&)>& pred, std::chrono::milliseconds timeout) {

@@ -6,9 +6,9 @@
 #include <sys/types.h>
 
 #include <chrono>
+#include <condition_variable>
 #include <filesystem>
 #include <functional>
-#include <condition_variable>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -100,11 +100,11 @@ class Subprocess {
 // limit is interrupted (SIGINT) and its rc is -1.
 struct FlownEpisode {
   int rc = -1;
-  std::string out;                   // what spacemind run printed
-  std::filesystem::path dir;         // the episode folder
-  nlohmann::json summary;            // summary.json as written (null when there is none)
+  std::string out;                    // what spacemind run printed
+  std::filesystem::path dir;          // the episode folder
+  nlohmann::json summary;             // summary.json as written (null when there is none)
   std::vector<nlohmann::json> steps;  // steps.jsonl, in order
-  std::string why() const;           // the output and launch.log's tail, for a failing assertion
+  std::string why() const;            // the output and launch.log's tail, for a failing assertion
 };
 FlownEpisode run_episode(const std::vector<std::string>& args, std::chrono::seconds limit = std::chrono::seconds(120), int domain = -1);
 

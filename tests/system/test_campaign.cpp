@@ -15,8 +15,8 @@
 #include <nlohmann/json.hpp>
 
 #include "spacemind/campaign/campaign.hpp"
-#include "spacemind/domain/domain_lease.hpp"
 #include "spacemind/campaign/results.hpp"
+#include "spacemind/domain/domain_lease.hpp"
 #include "support/test_support.hpp"
 
 namespace fs = std::filesystem;
@@ -70,10 +70,14 @@ std::vector<std::vector<std::string>> read_csv(const fs::path& f) {
     bool q = false;
     for (std::size_t i = 0; i < line.size(); ++i) {
       const char c = line[i];
-      if (q && c == '"' && i + 1 < line.size() && line[i + 1] == '"') cur += '"', ++i;
-      else if (c == '"') q = !q;
-      else if (c == ',' && !q) cells.push_back(cur), cur.clear();
-      else cur += c;
+      if (q && c == '"' && i + 1 < line.size() && line[i + 1] == '"')
+        cur += '"', ++i;
+      else if (c == '"')
+        q = !q;
+      else if (c == ',' && !q)
+        cells.push_back(cur), cur.clear();
+      else
+        cur += c;
     }
     cells.push_back(cur);
     out.push_back(cells);
@@ -104,7 +108,8 @@ void expect_isolated(const fs::path& db, const std::string& campaign) {
     EXPECT_EQ(s.value("satellite", ""), json::parse(r.at("args")).value("satellite", "CAPSTONE"));
     std::ifstream st(dir / "steps.jsonl");
     int n = 0;
-    for (std::string line; std::getline(st, line); ++n) EXPECT_EQ(json::parse(line).value("episode_id", ""), campaign + "." + r.at("key")) << dir;
+    for (std::string line; std::getline(st, line); ++n)
+      EXPECT_EQ(json::parse(line).value("episode_id", ""), campaign + "." + r.at("key")) << dir;
     EXPECT_GT(n, 0) << dir;
     std::ifstream tr(dir / "sim-truth.jsonl");
     json last;
@@ -114,7 +119,8 @@ void expect_isolated(const fs::path& db, const std::string& campaign) {
     }
     ASSERT_TRUE(s.contains("final_servicer_position_m")) << dir;
     if (last.is_null()) continue;  // nothing moved (an inspection from where it started)
-    for (int i = 0; i < 3; ++i) EXPECT_NEAR(s["final_servicer_position_m"][i].get<double>(), last["position"][i].get<double>(), 0.01) << dir;
+    for (int i = 0; i < 3; ++i)
+      EXPECT_NEAR(s["final_servicer_position_m"][i].get<double>(), last["position"][i].get<double>(), 0.01) << dir;
   }
 }
 
@@ -175,7 +181,11 @@ matrix: {satellite: [Capstone, IBEX, IBEX], mode: [fast], stress: ["E1,E9"]}
   EXPECT_FALSE(cp::load(f, known(), &err));
   EXPECT_NE(err.find("unknown key 'matirx' (did you mean 'matrix'?)"), std::string::npos) << err;
   EXPECT_NE(err.find("'satelite' is not an arg of the deployment (did you mean 'satellite'?)"), std::string::npos) << err;
-  EXPECT_NE(err.find("unknown satellite 'Capstone' (known: CAPSTONE, IBEX, BioSentinel, New_Horizons, Huygens, Artemis); did you mean 'CAPSTONE'?"), std::string::npos) << err;
+  EXPECT_NE(
+      err.find(
+          "unknown satellite 'Capstone' (known: CAPSTONE, IBEX, BioSentinel, New_Horizons, Huygens, Artemis); did you mean 'CAPSTONE'?"),
+      std::string::npos)
+      << err;
   EXPECT_NE(err.find("lists 'IBEX' twice"), std::string::npos) << err;
   EXPECT_NE(err.find("unknown mode 'fast'"), std::string::npos) << err;
   EXPECT_NE(err.find("unknown stress preset 'E9'"), std::string::npos) << err;
@@ -183,9 +193,9 @@ matrix: {satellite: [Capstone, IBEX, IBEX], mode: [fast], stress: ["E1,E9"]}
 }
 
 TEST(ShippedCampaigns, HaveThePapersEpisodeCountsAndSetOnlyDeploymentArgs) {
-  const std::map<std::string, std::size_t> expected = {{"smoke", 4},           {"paper-tools", 9}, {"paper-reasoning", 135},
-                                                       {"paper-evolution", 30}, {"paper-lab", 18},  {"stress", 171},
-                                                       {"paper-lab-emulator", 18}, {"soak", 200}};
+  const std::map<std::string, std::size_t> expected = {
+      {"smoke", 4},      {"paper-tools", 9}, {"paper-reasoning", 135},   {"paper-evolution", 30},
+      {"paper-lab", 18}, {"stress", 171},    {"paper-lab-emulator", 18}, {"soak", 200}};
   for (const auto& [name, n] : expected) {
     std::string err;
     auto c = cp::load(sm::test::source_dir() + "/campaigns/" + name + ".yaml", known(), &err);
@@ -237,7 +247,8 @@ TEST(DomainLease, NoTwoHoldersShareADomainAndADeadHoldersDomainIsFreed) {
 }
 
 TEST(ResultsDb, ParallelWritersClaimEachEpisodeOnceAndLoseNothing) {
-  const auto f = sm::test::write_temp_file("many.yaml", "name: many\nmatrix: {satellite: [CAPSTONE, IBEX, BioSentinel, New_Horizons, Huygens]}\nrepetitions: 12\n");
+  const auto f = sm::test::write_temp_file(
+      "many.yaml", "name: many\nmatrix: {satellite: [CAPSTONE, IBEX, BioSentinel, New_Horizons, Huygens]}\nrepetitions: 12\n");
   std::string err;
   auto c = cp::load(f, known(), &err);
   ASSERT_TRUE(c) << err;
@@ -254,8 +265,11 @@ TEST(ResultsDb, ParallelWritersClaimEachEpisodeOnceAndLoseNothing) {
       try {
         cp::ResultsDb db(db_path);
         while (auto r = db.claim_next("/nowhere", 100 + w)) {
-          if (r->order % 7 == 3 && r->infra_attempts == 0) db.infra_failure(r->key, "a backend that never answered", 3);
-          else db.finish(r->key, {{"success", r->order % 2 == 0}, {"steps", static_cast<int>(r->order)}, {"writer", w}}, json::object(), json::object());
+          if (r->order % 7 == 3 && r->infra_attempts == 0)
+            db.infra_failure(r->key, "a backend that never answered", 3);
+          else
+            db.finish(r->key, {{"success", r->order % 2 == 0}, {"steps", static_cast<int>(r->order)}, {"writer", w}}, json::object(),
+                      json::object());
         }
       } catch (const std::exception& e) {
         std::fprintf(stderr, "writer %d: %s\n", w, e.what());
@@ -280,7 +294,8 @@ TEST(ResultsDb, ParallelWritersClaimEachEpisodeOnceAndLoseNothing) {
     EXPECT_EQ(r.at("infra_attempts"), ord % 7 == 3 ? "1" : "0");
   }
   // the same database refuses a changed file
-  const auto g = sm::test::write_temp_file("many2.yaml", "name: many\nmatrix: {satellite: [CAPSTONE, IBEX]}\nrepetitions: 12\nargs: {max_steps: 9}\n");
+  const auto g =
+      sm::test::write_temp_file("many2.yaml", "name: many\nmatrix: {satellite: [CAPSTONE, IBEX]}\nrepetitions: 12\nargs: {max_steps: 9}\n");
   auto c2 = cp::load(g, known(), &err);
   ASSERT_TRUE(c2) << err;
   cp::ResultsDb db(db_path);
@@ -301,7 +316,8 @@ TEST(CampaignRun, SmokeRunsEndToEndAndTheReportMatchesTheDatabase) {
     EXPECT_EQ(s.value("model", ""), "standin");
     EXPECT_EQ(s.value("prompt_hash", "").size(), 16u);
     EXPECT_TRUE(s.contains("route"));
-    EXPECT_EQ(r.at("tool_profile"), json::parse(r.at("args")).value("tool_profile", "")) << "the profile the episode flew is the one asked for";
+    EXPECT_EQ(r.at("tool_profile"), json::parse(r.at("args")).value("tool_profile", ""))
+        << "the profile the episode flew is the one asked for";
   }
   expect_isolated(db, "smoke");
   const auto meta = query(db, "SELECT v FROM meta WHERE k='provenance'");
@@ -319,15 +335,18 @@ TEST(CampaignRun, SmokeRunsEndToEndAndTheReportMatchesTheDatabase) {
   std::size_t checked = 0;
   for (std::size_t i = 1; i < t5.size(); ++i) {
     if (t5[i][1].rfind("ours", 0) != 0) continue;
-    for (const auto& [task, label] : std::vector<std::pair<std::string, std::string>>{{"rendezvous-hold-front", "Rndz"}, {"search-then-approach", "Search"}})
+    for (const auto& [task, label] :
+         std::vector<std::pair<std::string, std::string>>{{"rendezvous-hold-front", "Rndz"}, {"search-then-approach", "Search"}})
       for (const std::string cond : {"C1", "C2", "C3"}) {
-        const auto n = query(db, "SELECT COUNT(*) AS n, SUM(success) AS k FROM episodes WHERE state='done' AND task='" + task + "' AND mode='" +
-                                     t5[i][0] + "' AND condition='" + cond + "'");
+        const auto n = query(db, "SELECT COUNT(*) AS n, SUM(success) AS k FROM episodes WHERE state='done' AND task='" + task +
+                                     "' AND mode='" + t5[i][0] + "' AND condition='" + cond + "'");
         const std::string expected = n[0].at("n") == "0" ? "-" : n[0].at("k") + "/" + n[0].at("n");
         EXPECT_EQ(t5[i][col(label + " " + cond)], expected) << t5[i][0] << " " << label << " " << cond;
         ++checked;
       }
-    const auto insp = query(db, "SELECT AVG(inspection_score) AS a FROM episodes WHERE task='inspection-diagnosis' AND condition='C1' AND mode='" + t5[i][0] + "'");
+    const auto insp =
+        query(db, "SELECT AVG(inspection_score) AS a FROM episodes WHERE task='inspection-diagnosis' AND condition='C1' AND mode='" +
+                      t5[i][0] + "'");
     if (insp[0].at("a") != "NULL") EXPECT_NEAR(std::stod(t5[i][col("Insp C1")]), std::stod(insp[0].at("a")), 0.051);
   }
   EXPECT_EQ(checked, 18u);
@@ -338,7 +357,8 @@ TEST(CampaignRun, SmokeRunsEndToEndAndTheReportMatchesTheDatabase) {
   EXPECT_TRUE(fs::exists(out / "report" / "routing.csv"));
 
   // Warm: the two jobs launched one deployment each and ran every other episode on it.
-  const auto launched = query(db, "SELECT json_extract(timing, '$.path') AS path, SUM(json_extract(timing, '$.launched')) AS n FROM episodes");
+  const auto launched =
+      query(db, "SELECT json_extract(timing, '$.path') AS path, SUM(json_extract(timing, '$.launched')) AS n FROM episodes");
   EXPECT_EQ(launched[0].at("path"), "warm");
   EXPECT_LE(std::stoi(launched[0].at("n")), 2);
   // The cold path gives the same outcomes, field for field: nothing of an episode (delta-v ledger,
@@ -346,8 +366,9 @@ TEST(CampaignRun, SmokeRunsEndToEndAndTheReportMatchesTheDatabase) {
   const fs::path cold = temp_dir("smoke-cold");
   sm::test::Subprocess run_cold({sm::test::spacemind_exe(), "campaign", "run", "smoke", "--jobs", "2", "--cold", "--out", cold.string()});
   ASSERT_EQ(run_cold.wait_exit(240s), 0) << run_cold.output();
-  const std::string fields = "SELECT key, success, failure, steps_taken, round(distance_m, 3) AS d, round(delta_v_used, 3) AS dv, "
-                             "round(inspection_score, 1) AS score, overclaim, json_extract(timing, '$.path') AS path FROM episodes ORDER BY ord";
+  const std::string fields =
+      "SELECT key, success, failure, steps_taken, round(distance_m, 3) AS d, round(delta_v_used, 3) AS dv, "
+      "round(inspection_score, 1) AS score, overclaim, json_extract(timing, '$.path') AS path FROM episodes ORDER BY ord";
   const auto w = query(db, fields), c = query(cold / "results.sqlite", fields);
   ASSERT_EQ(w.size(), c.size());
   for (std::size_t i = 0; i < w.size(); ++i) {
@@ -367,7 +388,8 @@ TEST(CampaignRun, AWarmDeploymentIsRelaunchedOnlyWhenAnEpisodeChangesWhatCannotC
   const fs::path out = temp_dir("relaunch");
   sm::test::Subprocess run({sm::test::spacemind_exe(), "campaign", "run", f, "--jobs", "1", "--out", out.string()});
   ASSERT_EQ(run.wait_exit(240s), 0) << run.output();
-  const auto rows = query(out / "results.sqlite", "SELECT key, state, json_extract(timing, '$.launched') AS launched FROM episodes ORDER BY ord");
+  const auto rows =
+      query(out / "results.sqlite", "SELECT key, state, json_extract(timing, '$.launched') AS launched FROM episodes ORDER BY ord");
   ASSERT_EQ(rows.size(), 4u);
   const std::vector<std::string> expect = {"1", "0", "1", "0"};
   for (std::size_t i = 0; i < rows.size(); ++i) {
@@ -410,8 +432,10 @@ TEST(CampaignRun, AKilledRunnerIsResumedWithoutLosingOrRepeatingAnEpisode) {
 }
 
 TEST(CampaignRun, TwoCampaignsAtOnceOnOneMachineDoNotCrossTalk) {
-  const auto a = sm::test::write_temp_file("ca.yaml", "name: ca\nargs: {task: rendezvous-hold-front, satellite: CAPSTONE}\nrepetitions: 3\n");
-  const auto b = sm::test::write_temp_file("cb.yaml", "name: cb\nargs: {task: rendezvous-hold-front, satellite: Huygens, condition: C3}\nrepetitions: 3\n");
+  const auto a =
+      sm::test::write_temp_file("ca.yaml", "name: ca\nargs: {task: rendezvous-hold-front, satellite: CAPSTONE}\nrepetitions: 3\n");
+  const auto b = sm::test::write_temp_file(
+      "cb.yaml", "name: cb\nargs: {task: rendezvous-hold-front, satellite: Huygens, condition: C3}\nrepetitions: 3\n");
   const fs::path oa = temp_dir("ca"), ob = temp_dir("cb");
   sm::test::Subprocess ra({sm::test::spacemind_exe(), "campaign", "run", a, "--jobs", "2", "--out", oa.string()});
   sm::test::Subprocess rb({sm::test::spacemind_exe(), "campaign", "run", b, "--jobs", "2", "--out", ob.string()});
@@ -444,8 +468,10 @@ TEST(CampaignRun, TwoCampaignsAtOnceOnOneMachineDoNotCrossTalk) {
 TEST(CampaignReport, TheStressTableSetsTheReferencesPhaseEResultsBesideOurs) {
   const fs::path shared = fs::path(sm::test::source_dir()).parent_path() / "shared" / "reference/data/config/phase_e_results.jsonl";
   if (!fs::exists(shared)) GTEST_SKIP() << "../shared is absent: the reference's phase-E results are not here";
-  const auto f = sm::test::write_temp_file("e2.yaml", "name: e2\nlayout: stress\nargs: {condition: C2, delta_v_budget: e2}\n"
-                                                      "groups: [{name: E2, matrix: {task: [rendezvous-hold-front], mode: [standard], satellite: [CAPSTONE, IBEX]}}]\n");
+  const auto f = sm::test::write_temp_file(
+      "e2.yaml",
+      "name: e2\nlayout: stress\nargs: {condition: C2, delta_v_budget: e2}\n"
+      "groups: [{name: E2, matrix: {task: [rendezvous-hold-front], mode: [standard], satellite: [CAPSTONE, IBEX]}}]\n");
   std::string err;
   auto c = cp::load(f, known(), &err);
   ASSERT_TRUE(c) << err;
@@ -455,7 +481,8 @@ TEST(CampaignReport, TheStressTableSetsTheReferencesPhaseEResultsBesideOurs) {
     ASSERT_EQ(db.register_campaign(*c, {}), "");
     bool first = true;
     while (auto r = db.claim_next((out / "episodes").string(), 100)) {
-      db.finish(r->key, {{"success", first}, {"task", "rendezvous-hold-front"}, {"mode", "standard"}, {"model", "standin"}}, json::object(), json::object());
+      db.finish(r->key, {{"success", first}, {"task", "rendezvous-hold-front"}, {"mode", "standard"}, {"model", "standin"}}, json::object(),
+                json::object());
       first = false;
     }
   }
@@ -499,12 +526,14 @@ TEST(CampaignSlurm, SmokeRunsAsAJobArrayOnARealSingleNodeCluster) {
   const std::map<std::string, std::string> env = {{"SLURM_CONF", (cluster / "slurm.conf").string()}};
 
   const fs::path out = temp_dir("smoke-slurm");
-  sm::test::Subprocess run({sm::test::spacemind_exe(), "campaign", "run", "smoke", "--executor", "slurm", "--jobs", "2", "--out", out.string()}, env);
+  sm::test::Subprocess run(
+      {sm::test::spacemind_exe(), "campaign", "run", "smoke", "--executor", "slurm", "--jobs", "2", "--out", out.string()}, env);
   ASSERT_EQ(run.wait_exit(300s), 0) << run.output();
   EXPECT_NE(run.output().find("as Slurm job"), std::string::npos) << run.output();
   EXPECT_NE(run.output().find("[   4/4]"), std::string::npos) << run.output();
   const fs::path db = out / "results.sqlite";
-  const auto rows = query(db, "SELECT key, state, json_extract(timing, '$.worker') AS worker, json_extract(timing, '$.path') AS path FROM episodes");
+  const auto rows =
+      query(db, "SELECT key, state, json_extract(timing, '$.worker') AS worker, json_extract(timing, '$.path') AS path FROM episodes");
   ASSERT_EQ(rows.size(), 4u);
   std::set<std::string> workers;
   for (const auto& r : rows) {
@@ -531,11 +560,12 @@ TEST(CampaignSlurm, SmokeRunsAsAJobArrayOnARealSingleNodeCluster) {
   ASSERT_TRUE(model.wait_for_output("listening", 10s)) << model.output();
   const std::string url = "http://127.0.0.1:" + std::to_string(port) + "/v1";
   const fs::path out2 = temp_dir("resume-slurm");
-  const auto f = sm::test::write_temp_file("resume-slurm.yaml", "name: rs\nargs: {task: rendezvous-hold-front}\n"
-                                                                 "matrix: {satellite: [CAPSTONE, IBEX, BioSentinel, Huygens]}\n");
+  const auto f = sm::test::write_temp_file("resume-slurm.yaml",
+                                           "name: rs\nargs: {task: rendezvous-hold-front}\n"
+                                           "matrix: {satellite: [CAPSTONE, IBEX, BioSentinel, Huygens]}\n");
   {
-    sm::test::Subprocess first({sm::test::spacemind_exe(), "campaign", "run", f, "--executor", "slurm", "--jobs", "1", "--out", out2.string(),
-                                "--vlm-url", url, "--model", "standin"},
+    sm::test::Subprocess first({sm::test::spacemind_exe(), "campaign", "run", f, "--executor", "slurm", "--jobs", "1", "--out",
+                                out2.string(), "--vlm-url", url, "--model", "standin"},
                                env);
     ASSERT_TRUE(first.wait_for_output("as Slurm job", 120s)) << first.output();
     first.signal(SIGKILL);
@@ -568,8 +598,9 @@ TEST(CampaignRun, AnEvolutionCampaignsRoundsShareAWorkspaceAndTheReportShowsWhat
   const fs::path out = temp_dir("evo");
   sm::test::Subprocess run({sm::test::spacemind_exe(), "campaign", "run", f, "--jobs", "1", "--out", out.string()});
   ASSERT_EQ(run.wait_exit(240s), 0) << run.output();
-  const auto rows = query(out / "results.sqlite", "SELECT round, success, failure, json_extract(timing, '$.reflected') AS reflected, "
-                                                  "json_array_length(json_extract(summary, '$.learned_skills')) AS learned FROM episodes ORDER BY round");
+  const auto rows = query(out / "results.sqlite",
+                          "SELECT round, success, failure, json_extract(timing, '$.reflected') AS reflected, "
+                          "json_array_length(json_extract(summary, '$.learned_skills')) AS learned FROM episodes ORDER BY round");
   ASSERT_EQ(rows.size(), 2u);
   EXPECT_EQ(rows[0].at("success"), "0");
   EXPECT_EQ(rows[0].at("failure"), "out_of_band");
@@ -602,11 +633,11 @@ TEST(CampaignRun, AnEvolutionCampaignsRoundsShareAWorkspaceAndTheReportShowsWhat
 // targets), a scripted operator beside each episode that approves the motions and enters the
 // verdict; the database marks each verdict as the operator's, and the lab table says they were scripted.
 TEST(CampaignRun, ALabRehearsalRunsWithAScriptedOperatorAndRecordsItsVerdicts) {
-  const auto f = sm::test::write_temp_file("lab2.yaml",
-                                           "name: lab2\nlayout: lab\ndeployment: lab-emulator.xml\noperator: " + sm::test::source_dir() +
-                                               "/campaigns/operators/approve-all.json\n"
-                                               "args: {mode: standard, task: lab-rendezvous, max_wall_s: '300'}\n"
-                                               "matrix: {satellite: [CAPSTONE, Artemis]}\n");
+  const auto f =
+      sm::test::write_temp_file("lab2.yaml", "name: lab2\nlayout: lab\ndeployment: lab-emulator.xml\noperator: " + sm::test::source_dir() +
+                                                 "/campaigns/operators/approve-all.json\n"
+                                                 "args: {mode: standard, task: lab-rendezvous, max_wall_s: '300'}\n"
+                                                 "matrix: {satellite: [CAPSTONE, Artemis]}\n");
   const fs::path out = temp_dir("lab2");
   sm::test::Subprocess run({sm::test::spacemind_exe(), "campaign", "run", f, "--jobs", "1", "--out", out.string()});
   ASSERT_EQ(run.wait_exit(280s), 0) << run.output();
@@ -641,7 +672,13 @@ TEST(CampaignFile, RefusesMalformedShapesAndHugeExpansionsWithAReason) {
        "expands to 2000000001 episodes, more than 100000"},
       // yaml-cpp's own depth guard (2000 levels) stops a file nested deeper than any stack should go
       {"name: x\nmatrix: {task: " + std::string(5000, '[') + std::string(5000, ']') + "}\n", ": not YAML: "},
-      {"name: x\nmatrix:\n" + [] { std::string s; for (int i = 0; i < 3000; ++i) s += "- "; return s + "x\n"; }(), ": not YAML: "},
+      {"name: x\nmatrix:\n" +
+           [] {
+             std::string s;
+             for (int i = 0; i < 3000; ++i) s += "- ";
+             return s + "x\n";
+           }(),
+       ": not YAML: "},
   };
   for (const auto& [text, why] : cases) {
     const auto f = sm::test::write_temp_file("malformed.yaml", text);

@@ -12,8 +12,8 @@
 
 #include <filesystem>
 #include <fstream>
-#include <set>
 #include <regex>
+#include <set>
 
 #include <nlohmann/json.hpp>
 
@@ -29,7 +29,9 @@ namespace {
 
 // "run an episode -> its folder" is the suite's one helper (tests/support).
 using Episode = sm::test::FlownEpisode;
-Episode run(const std::vector<std::string>& args, std::chrono::seconds limit = 120s, int domain = -1) { return sm::test::run_episode(args, limit, domain); }
+Episode run(const std::vector<std::string>& args, std::chrono::seconds limit = 120s, int domain = -1) {
+  return sm::test::run_episode(args, limit, domain);
+}
 std::string why(const Episode& e) { return e.why(); }
 
 }  // namespace
@@ -93,7 +95,8 @@ TEST(Episodes, TheEpisodeFolderHoldsStepsTracesFramesAndTheSummary) {
   for (const auto& c : calls)
     if (c["call_type"] == "decision") {
       ++decisions;
-      EXPECT_EQ(c["request"]["messages"][0]["content"].get<std::string>(), first_system["content"].get<std::string>()) << "step " << c["step"];
+      EXPECT_EQ(c["request"]["messages"][0]["content"].get<std::string>(), first_system["content"].get<std::string>())
+          << "step " << c["step"];
     }
   EXPECT_EQ(decisions, static_cast<int>(steps));
   EXPECT_TRUE(fs::exists(e.dir / "frames" / "step_001.png"));
@@ -164,7 +167,8 @@ TEST_P(HarderConditions, RunToACleanOutcome) {
   ASSERT_TRUE(e.summary.is_object()) << why(e);
   if (e.rc == 3) {
     const std::string f = e.summary["failure"];
-    const std::vector<std::string> names = {"collision", "timeout", "target_lost", "overshoot", "out_of_band", "delta_v_exceeded", "no_tool_calls", "aborted"};
+    const std::vector<std::string> names = {"collision",   "timeout",          "target_lost",   "overshoot",
+                                            "out_of_band", "delta_v_exceeded", "no_tool_calls", "aborted"};
     EXPECT_NE(std::find(names.begin(), names.end(), f), names.end()) << f;
   }
 }
@@ -246,16 +250,16 @@ TEST(Episodes, UnknownTaskSatelliteModeOrConditionIsRefusedBeforeAnythingStarts)
 // defaults (it passed its own copies, so `run --deployment deployment/lab.xml` without --task flew
 // rendezvous-hold-front). A deployment whose default task is unknown is refused by name.
 TEST(Episodes, RunTakesWhatTheUserDidNotSetFromTheDeploymentsDefaults) {
-  const std::string file = sm::test::write_temp_file("own-defaults/odd.xml",
-                                                     "<deployment name=\"odd\" domain=\"46\" extends=\"" + sm::test::source_dir() +
-                                                         "/deployment/episode.xml\">\n  <arg name=\"task\" default=\"dock-with-iss\"/>\n</deployment>\n");
+  const std::string file = sm::test::write_temp_file(
+      "own-defaults/odd.xml", "<deployment name=\"odd\" domain=\"46\" extends=\"" + sm::test::source_dir() +
+                                  "/deployment/episode.xml\">\n  <arg name=\"task\" default=\"dock-with-iss\"/>\n</deployment>\n");
   const fs::path dir = fs::path(file).parent_path() / "episode";
   sm::test::Subprocess p({sm::test::spacemind_exe(), "run", "--deployment", file, "--out", dir.string()});
   EXPECT_EQ(p.wait_exit(20s), 64) << p.output();
   EXPECT_NE(p.output().find("unknown task 'dock-with-iss'"), std::string::npos) << p.output();
   EXPECT_FALSE(fs::exists(dir)) << "nothing was started or written";
-  sm::test::Subprocess bad({sm::test::spacemind_exe(), "run", "--deployment", sm::test::write_temp_file("own-defaults/broken.xml", "<deployment"),
-                            "--out", dir.string()});
+  sm::test::Subprocess bad({sm::test::spacemind_exe(), "run", "--deployment",
+                            sm::test::write_temp_file("own-defaults/broken.xml", "<deployment"), "--out", dir.string()});
   EXPECT_EQ(bad.wait_exit(20s), 2) << bad.output();
   EXPECT_NE(bad.output().find("nothing was started"), std::string::npos) << bad.output();
 }
@@ -272,12 +276,13 @@ TEST_P(DeltaVFigures, AreTheSameInTheMotionRepliesTelemetryStepRecordsAndTheSumm
   const int domain = sm::test::unique_domain();
   sm::bus::Participant observer({domain, "delta-v-observer", ""});
   std::mutex mu;
-  std::vector<json> replies;       // control's motion replies, in order
-  std::vector<double> telemetry;   // control.delta_v_used points
+  std::vector<json> replies;      // control's motion replies, in order
+  std::vector<double> telemetry;  // control.delta_v_used points
   sm::bus::Reader<sm::ToolReply> r(observer, sm::topics::tool_backend_service("control") + "/reply", sm::bus::reply_qos(),
                                    [&](const sm::ToolReply& x) {
                                      auto j = json::parse(x.mcp_json(), nullptr, false);
-                                     if (!j.is_object() || !j.contains("structuredContent") || !j["structuredContent"].contains("delta_v")) return;
+                                     if (!j.is_object() || !j.contains("structuredContent") || !j["structuredContent"].contains("delta_v"))
+                                       return;
                                      std::lock_guard<std::mutex> l(mu);
                                      replies.push_back(j["structuredContent"]["delta_v"]);
                                    });
@@ -293,7 +298,8 @@ TEST_P(DeltaVFigures, AreTheSameInTheMotionRepliesTelemetryStepRecordsAndTheSumm
   std::thread runner([&] { e = run({"--set", "dynamics=" + dynamics, "--set", "auto_start=false"}, 120s, domain); });
   constexpr std::size_t kComponents = 11;  // episode.xml: every component publishes telemetry
   const auto match_by = std::chrono::steady_clock::now() + 60s;
-  while (t.matched() < kComponents && std::chrono::steady_clock::now() < match_by) std::this_thread::sleep_for(50ms);  // polling a match count, bounded
+  while (t.matched() < kComponents && std::chrono::steady_clock::now() < match_by)
+    std::this_thread::sleep_for(50ms);  // polling a match count, bounded
   const bool matched = t.matched() >= kComponents;
   sm::bus::Client<sm::Command, sm::CommandAck> commands(observer, sm::topics::kCommandService);
   std::optional<sm::CommandAck> ack;
@@ -383,7 +389,8 @@ TEST(Episodes, AVisionOnlyEpisodeSendsTheModelNoRange) {
       for (const char* phrase : {"[Sensor] LiDAR", "LiDAR nearest", "nearest surface distance=", "LiDAR now"})
         EXPECT_EQ(text.find(phrase), std::string::npos) << "step " << j.value("step", 0) << " shows '" << phrase << "':\n" << text;
       for (const auto& r : measured)
-        EXPECT_EQ(text.find(r + " m"), std::string::npos) << "step " << j.value("step", 0) << " shows the measured range " << r << " m:\n" << text;
+        EXPECT_EQ(text.find(r + " m"), std::string::npos) << "step " << j.value("step", 0) << " shows the measured range " << r << " m:\n"
+                                                          << text;
     }
   }
   EXPECT_GE(decision_calls, 2) << "several steps, so memory was in play";
@@ -470,13 +477,21 @@ class HostileModel {
 
  private:
   static json tool_reply(const std::string& name, const std::string& arguments, const std::string& content = "") {
-    return {{"id", "h"}, {"object", "chat.completion"}, {"model", "hostile"},
-            {"choices", {{{"index", 0}, {"finish_reason", "tool_calls"},
-                          {"message", {{"role", "assistant"}, {"content", content},
-                                       {"tool_calls", {{{"id", "c1"}, {"type", "function"}, {"function", {{"name", name}, {"arguments", arguments}}}}}}}}}}}};
+    return {{"id", "h"},
+            {"object", "chat.completion"},
+            {"model", "hostile"},
+            {"choices",
+             {{{"index", 0},
+               {"finish_reason", "tool_calls"},
+               {"message",
+                {{"role", "assistant"},
+                 {"content", content},
+                 {"tool_calls", {{{"id", "c1"}, {"type", "function"}, {"function", {{"name", name}, {"arguments", arguments}}}}}}}}}}}};
   }
   static json text_reply(const std::string& content) {
-    return {{"id", "h"}, {"object", "chat.completion"}, {"model", "hostile"},
+    return {{"id", "h"},
+            {"object", "chat.completion"},
+            {"model", "hostile"},
             {"choices", {{{"index", 0}, {"finish_reason", "stop"}, {"message", {{"role", "assistant"}, {"content", content}}}}}}};
   }
   void answer(int kind, httplib::Response& res) {
@@ -490,16 +505,14 @@ class HostileModel {
       case 5: return send(text_reply(R"(<tool_call>{"name":"set_position","arguments":{"dx":50,"dy":0,"dz":0}}</tool_call>)"));
       case 6: return send(tool_reply("set_position", R"({"dx": 1.0, "dy":)"));  // broken arguments
       case 7: return res.set_content(R"({"choices": [{"message": {"role": "assistant", "content": )", "application/json");  // broken body
-      case 8: return send(text_reply(""));  // empty
+      case 8: return send(text_reply(""));                                                                                  // empty
       case 9:
         res.status = 429;
         res.set_header("Retry-After", "1");
         return res.set_content(R"({"error":{"message":"slow down"}})", "application/json");
-      case 10:
-        res.status = 500;
-        return res.set_content(R"({"error":{"message":"internal"}})", "application/json");
+      case 10: res.status = 500; return res.set_content(R"({"error":{"message":"internal"}})", "application/json");
       case 11: return send(tool_reply("set_position", R"({"dx":2.9,"dy":2.9,"dz":2.9})"));  // each axis in, the step is 5 m
-      default: return send(tool_reply("set_position", R"({"dx":1.0,"dy":0,"dz":0})"));  // a sane one: the log records what runs
+      default: return send(tool_reply("set_position", R"({"dx":1.0,"dy":0,"dz":0})"));      // a sane one: the log records what runs
     }
   }
 
@@ -552,8 +565,8 @@ TEST(Episodes, AHostileModelEndsEveryEpisodeWithANamedOutcomeAndNoUnsafeMotion) 
     std::vector<std::string> extra;
     double bound_s;
   };
-  for (const Case& c : {Case{"hostile", {"--max-steps", "14", "--max-wall-s", "90"}, 90 + 60},
-                        Case{"stall", {"--max-wall-s", "12"}, 12 + 45}}) {
+  for (const Case& c :
+       {Case{"hostile", {"--max-steps", "14", "--max-wall-s", "90"}, 90 + 60}, Case{"stall", {"--max-wall-s", "12"}, 12 + 45}}) {
     const auto t0 = std::chrono::steady_clock::now();
     std::vector<std::string> args = {"--vlm-url", model.url(c.mode), "--model", "hostile-served-model"};
     args.insert(args.end(), c.extra.begin(), c.extra.end());
@@ -566,7 +579,8 @@ TEST(Episodes, AHostileModelEndsEveryEpisodeWithANamedOutcomeAndNoUnsafeMotion) 
     EXPECT_NE(e.out.find("OUTCOME: "), std::string::npos) << e.out;
     EXPECT_LT(took, c.bound_s) << c.mode << " ran past its bound";
     if (c.mode == "stall") EXPECT_EQ(failure, "wall_time_exceeded") << e.summary.dump(2);
-    std::cout << "  " << c.mode << ": " << failure << " (" << e.summary.value("detail", "") << ") after " << took << " s, " << e.summary["steps"] << " steps\n";
+    std::cout << "  " << c.mode << ": " << failure << " (" << e.summary.value("detail", "") << ") after " << took << " s, "
+              << e.summary["steps"] << " steps\n";
     expect_no_motion_beyond_the_limits(e.dir / "sim-truth.jsonl", 3.0, 30.0, c.mode == "hostile" ? 1 : 0);
   }
   EXPECT_GE(model.requests(), 13) << "every scripted misbehaviour was served at least once";
@@ -580,7 +594,8 @@ TEST(Episodes, AHostileModelEndsEveryEpisodeWithANamedOutcomeAndNoUnsafeMotion) 
 TEST(Episodes, AFailedRoundTeachesARuleThatTheNextRoundFollowsOnlyFromItsPrompt) {
   const fs::path ws = fs::path(sm::test::write_temp_file("evolution/.keep", "")).parent_path() / ("ws-" + std::to_string(::getpid()));
   fs::remove_all(ws);
-  const std::vector<std::string> args = {"--satellite", "Huygens", "--tool-profile", "vision_only", "--set", "learned_workspace=" + ws.string()};
+  const std::vector<std::string> args = {"--satellite", "Huygens", "--tool-profile",
+                                         "vision_only", "--set",   "learned_workspace=" + ws.string()};
   Episode r1 = run(args);
   ASSERT_EQ(r1.rc, 3) << why(r1);
   EXPECT_EQ(r1.summary["failure"], "out_of_band");

@@ -30,8 +30,8 @@
 // - the disk full: every writer writes whole records or nothing (temp + fsync + rename, or an
 //   append cut back to its size); spacemind run names the problem (summary.json cannot be written:
 //   No space left on device) and exits 1 -> "summary_not_written", no torn file.
-#include <gtest/gtest.h>
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <sys/mount.h>
 #include <unistd.h>
 
@@ -83,8 +83,14 @@ class FaultEpisode {
  public:
   FaultEpisode(const std::string& name, std::vector<std::string> args, const fs::path& dir = {}) {
     dir_ = dir.empty() ? fs::path(sm::test::write_temp_file("faults/.keep", "")).parent_path() / name : dir;
-    std::vector<std::string> argv = {sm::test::spacemind_exe(), "run", "--domain", std::to_string(sm::test::unique_domain()),
-                                     "--out", dir_.string(), "--timeout", "240"};
+    std::vector<std::string> argv = {sm::test::spacemind_exe(),
+                                     "run",
+                                     "--domain",
+                                     std::to_string(sm::test::unique_domain()),
+                                     "--out",
+                                     dir_.string(),
+                                     "--timeout",
+                                     "240"};
     argv.insert(argv.end(), args.begin(), args.end());
     proc_ = std::make_unique<sm::test::Subprocess>(argv);
   }
@@ -186,7 +192,8 @@ class FaultMatrix : public ::testing::Test {
     if (expected_ == "success") {
       EXPECT_EQ(e.rc(), 0) << e.why();
       EXPECT_GT(e.steps(), steps_at_fault_) << "a recovered episode flies on after the fault (" << steps_at_fault_
-                                            << " step(s) at the fault)\n" << e.why();
+                                            << " step(s) at the fault)\n"
+                                            << e.why();
     } else {
       EXPECT_NE(e.rc(), 0) << e.why();
       EXPECT_FALSE(e.summary().value("detail", "").empty()) << "a named outcome says what happened";
@@ -253,9 +260,7 @@ class FaultMatrix : public ::testing::Test {
     args.insert(args.end(), {"--set", "standin_latency=1"});
     return args;
   }
-  std::vector<std::string> split() const {
-    return {"--deployment", sm::test::source_dir() + "/tests/data/faults/episode-split.xml"};
-  }
+  std::vector<std::string> split() const { return {"--deployment", sm::test::source_dir() + "/tests/data/faults/episode-split.xml"}; }
 
   std::string row_, fault_, expected_, observed_;
   double bound_s_ = 0;
@@ -296,8 +301,8 @@ TEST_F(FaultMatrix, RedisRestartedOnTheSamePort) {
     if (!alive(pid)) break;
     std::this_thread::sleep_for(20ms);  // waiting on the kill to land, bounded
   }
-  again = std::make_unique<sm::test::Subprocess>(std::vector<std::string>{"/usr/bin/redis-server", "--bind", "127.0.0.1", "--port", port,
-                                                                          "--save", "", "--appendonly", "no"});
+  again = std::make_unique<sm::test::Subprocess>(
+      std::vector<std::string>{"/usr/bin/redis-server", "--bind", "127.0.0.1", "--port", port, "--save", "", "--appendonly", "no"});
   expect_outcome(e, 120);
   EXPECT_TRUE(again->wait_for_output("Ready to accept connections", 10s)) << again->output();
   again->signal(SIGTERM);
@@ -367,8 +372,10 @@ class Tmpfs {
  public:
   explicit Tmpfs(const fs::path& at, const std::string& size) : at_(at) {
     fs::create_directories(at_);
-    if (::mount("tmpfs", at_.c_str(), "tmpfs", 0, ("size=" + size).c_str()) == 0) mounted_ = true;
-    else error_ = std::strerror(errno);
+    if (::mount("tmpfs", at_.c_str(), "tmpfs", 0, ("size=" + size).c_str()) == 0)
+      mounted_ = true;
+    else
+      error_ = std::strerror(errno);
   }
   ~Tmpfs() {
     if (mounted_ && ::umount2(at_.c_str(), 0) != 0) ::umount2(at_.c_str(), MNT_DETACH);
@@ -437,7 +444,8 @@ TEST_F(FaultMatrix, TheEpisodeDiskFillsUp) {
         std::size_t n = 0;
         std::stringstream ss(text);
         for (std::string l; std::getline(ss, l);)
-          if (++n, !l.empty() && json::parse(l, nullptr, false).is_discarded()) torn.push_back(p + ": line " + std::to_string(n) + " does not parse");
+          if (++n, !l.empty() && json::parse(l, nullptr, false).is_discarded())
+            torn.push_back(p + ": line " + std::to_string(n) + " does not parse");
       }
     }
     if (!torn.empty()) observed_ += ", torn: " + torn.front();

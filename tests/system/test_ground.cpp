@@ -8,12 +8,12 @@
 
 #include <atomic>
 #include <cstring>
-#include <thread>
 #include <filesystem>
 #include <fstream>
-#include <regex>
 #include <mutex>
+#include <regex>
 #include <set>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -50,8 +50,7 @@ std::map<std::string, int> count_messages(const std::string& file) {
     sm::mcap::Reader r(file);
     sm::mcap::Message m;
     while (r.next(m)) ++n[r.channels().at(m.channel_id).topic];
-  } catch (const std::exception&) {
-  }
+  } catch (const std::exception&) {}
   return n;
 }
 
@@ -109,8 +108,7 @@ std::map<std::string, int> count_published(const std::string& file) {
     sm::mcap::Message m;
     while (r.next(m))
       if (source_of(m.data) != "probe") ++n[r.channels().at(m.channel_id).topic];
-  } catch (const std::exception&) {
-  }
+  } catch (const std::exception&) {}
   return n;
 }
 
@@ -119,12 +117,14 @@ std::map<std::string, int> count_published(const std::string& file) {
 // "probe", left out of every count) until the recording holds one.
 template <class T, class W>
 bool prime(W& writer, const std::string& topic, const std::string& file) {
-  return wait_for([&] {
-    T probe;
-    probe.header().source("probe");
-    writer.write(probe);
-    return count_messages(file)[topic] > 0;
-  }, 20s);
+  return wait_for(
+      [&] {
+        T probe;
+        probe.header().source("probe");
+        writer.write(probe);
+        return count_messages(file)[topic] > 0;
+      },
+      20s);
 }
 
 // Console URL and token from "sm-ground: console on domain N ...: http://127.0.0.1:P/#token=T".
@@ -151,7 +151,8 @@ json get_json(httplib::Client& c, const std::string& path) {
 // (@mcap/core, CRCs checked, indexed and streamed) decode it with the embedded IDL schema into the
 // fields that were published; camera frames also come as ROS 2 images.
 TEST_F(GroundRecorderTest, EveryPublishedSampleIsInTheRecordingAndTheOfficialReaderDecodesItsFields) {
-  if (!npm_installed("ground_js", "@mcap/core")) GTEST_SKIP() << "npm packages missing: run `npm ci` in tests/ground_js (scripts/test.sh does)";
+  if (!npm_installed("ground_js", "@mcap/core"))
+    GTEST_SKIP() << "npm packages missing: run `npm ci` in tests/ground_js (scripts/test.sh does)";
   const std::string dir = fresh_dir("rec");
   sm::bus::Writer<sm::Heartbeat> hb(*world_, sm::topics::kHeartbeat, sm::bus::QosPreset::Telemetry, "agent");
   sm::bus::Writer<sm::StepRecord> steps(*world_, sm::topics::kStepRecord, sm::bus::QosPreset::Record, "agent");
@@ -193,10 +194,13 @@ TEST_F(GroundRecorderTest, EveryPublishedSampleIsInTheRecordingAndTheOfficialRea
     img.data(std::vector<uint8_t>(96, static_cast<uint8_t>(i)));
     ASSERT_TRUE(images.write(img));
   }
-  ASSERT_TRUE(wait_for([&] {
-    auto n = count_published(file);
-    return n["sm/hk/heartbeat"] == 20 && n["sm/agent/step"] == 5 && n["sm/sensor/image"] == 3;
-  }, 20s)) << "the recorder flushes a chunk at least once a second; found " << json(count_published(file)).dump();
+  ASSERT_TRUE(wait_for(
+      [&] {
+        auto n = count_published(file);
+        return n["sm/hk/heartbeat"] == 20 && n["sm/agent/step"] == 5 && n["sm/sensor/image"] == 3;
+      },
+      20s))
+      << "the recorder flushes a chunk at least once a second; found " << json(count_published(file)).dump();
   rec.signal(SIGINT);
   ASSERT_EQ(rec.wait_exit(20s), 0) << rec.output();
   EXPECT_NE(rec.output().find(", 0 lost by the readers"), std::string::npos) << rec.output();
@@ -224,7 +228,8 @@ TEST_F(GroundRecorderTest, EveryPublishedSampleIsInTheRecordingAndTheOfficialRea
     ASSERT_EQ(d["counters"].size(), 1u);
     EXPECT_EQ(d["counters"][0]["name"], "steps");
     EXPECT_EQ(u64(d["counters"][0]["value"]), (i + 1) * 10);
-    EXPECT_LE(std::stoull(heartbeats[i]["publish_time"].get<std::string>()), std::stoull(heartbeats[i]["log_time"].get<std::string>()) + 1000000000ull)
+    EXPECT_LE(std::stoull(heartbeats[i]["publish_time"].get<std::string>()),
+              std::stoull(heartbeats[i]["log_time"].get<std::string>()) + 1000000000ull)
         << "publish time is the source stamp, log time the receive stamp";
   }
   ASSERT_EQ(step_msgs.size(), 5u);
@@ -292,8 +297,7 @@ TEST_F(GroundRecorderTest, SplitPerEpisodeGivesEachEpisodeAFileNamedForIt) {
   EXPECT_EQ(count_published(dir + "/" + files[1])["sm/agent/step"], 2);
   sm::mcap::Reader closed(dir + "/" + files[0]);
   sm::mcap::Message m;
-  while (closed.next(m)) {
-  }
+  while (closed.next(m)) {}
   EXPECT_FALSE(closed.truncated()) << "a rotated file is closed with its summary and footer";
   fs::remove_all(dir);
 }
@@ -301,7 +305,8 @@ TEST_F(GroundRecorderTest, SplitPerEpisodeGivesEachEpisodeAFileNamedForIt) {
 // A recorder killed with -9 leaves a file the official stream reader reads, CRCs checked, up to
 // its last chunk: everything that had been flushed is there, decoded as published.
 TEST_F(GroundRecorderTest, ARecorderKilledWithSignal9LeavesAFileReadableToItsLastChunk) {
-  if (!npm_installed("ground_js", "@mcap/core")) GTEST_SKIP() << "npm packages missing: run `npm ci` in tests/ground_js (scripts/test.sh does)";
+  if (!npm_installed("ground_js", "@mcap/core"))
+    GTEST_SKIP() << "npm packages missing: run `npm ci` in tests/ground_js (scripts/test.sh does)";
   const std::string dir = fresh_dir("kill");
   sm::bus::Writer<sm::TelemetryPoint> tp(*world_, sm::topics::kTelemetry, sm::bus::QosPreset::Telemetry, "control");
   sm::test::Subprocess rec({ground_exe(), "record", dir, "--domain", std::to_string(domain_), "--compression", "lz4"});
@@ -334,7 +339,8 @@ TEST_F(GroundRecorderTest, ARecorderKilledWithSignal9LeavesAFileReadableToItsLas
   ASSERT_EQ(rc, 0);
   std::vector<double> values;
   for (const json& l : lines)
-    if (l.value("topic", "") == "sm/hk/telemetry" && l["decoded"]["header"]["source"] != "probe") values.push_back(l["decoded"]["value"].get<double>());
+    if (l.value("topic", "") == "sm/hk/telemetry" && l["decoded"]["header"]["source"] != "probe")
+      values.push_back(l["decoded"]["value"].get<double>());
   ASSERT_EQ(values.size(), 30u);
   for (int i = 0; i < 30; ++i) EXPECT_DOUBLE_EQ(values[i], (i + 1) * 0.25);
   EXPECT_EQ(lines.back()["summary"]["crc_checked"], true);
@@ -346,7 +352,8 @@ TEST_F(GroundRecorderTest, ARecorderKilledWithSignal9LeavesAFileReadableToItsLas
 TEST(GroundConsole, CommandsNeedTheTokenAndThisOriginAndShowTheirAcks) {
   sm::test::use_loopback_transport();
   const int domain = sm::test::unique_domain();
-  sm::test::Subprocess demo({sm::test::spacemind_exe(), "launch", sm::test::source_dir() + "/deployment/demo.xml", "--domain", std::to_string(domain)});
+  sm::test::Subprocess demo(
+      {sm::test::spacemind_exe(), "launch", sm::test::source_dir() + "/deployment/demo.xml", "--domain", std::to_string(domain)});
   sm::test::Subprocess console({ground_exe(), "console", "--domain", std::to_string(domain), "--port", "0"});
   ASSERT_TRUE(console.wait_for_output("#token=", 20s)) << console.output();
   const auto url = parse_url(console.output());
@@ -354,13 +361,16 @@ TEST(GroundConsole, CommandsNeedTheTokenAndThisOriginAndShowTheirAcks) {
   EXPECT_EQ(url->host, "127.0.0.1") << "binds loopback by default";
   httplib::Client c(url->host, url->port);
   c.set_read_timeout(10, 0);
-  ASSERT_TRUE(wait_for([&] {
-    json s = get_json(c, "/api/state");
-    if (!s.is_object()) return false;
-    std::set<std::string> names;
-    for (const json& comp : s["components"]) names.insert(comp["name"].get<std::string>());
-    return names.count("camera") && names.count("frame_counter") && names.count("health") && !s["frame"].is_null();
-  }, 30s)) << "heartbeats of the demo's three components and a camera frame";
+  ASSERT_TRUE(wait_for(
+      [&] {
+        json s = get_json(c, "/api/state");
+        if (!s.is_object()) return false;
+        std::set<std::string> names;
+        for (const json& comp : s["components"]) names.insert(comp["name"].get<std::string>());
+        return names.count("camera") && names.count("frame_counter") && names.count("health") && !s["frame"].is_null();
+      },
+      30s))
+      << "heartbeats of the demo's three components and a camera frame";
   auto frame = c.Get("/api/frame");
   ASSERT_TRUE(frame && frame->status == 200);
   EXPECT_EQ(frame->get_header_value("Content-Type"), "image/png");
@@ -382,10 +392,13 @@ TEST(GroundConsole, CommandsNeedTheTokenAndThisOriginAndShowTheirAcks) {
   ASSERT_EQ(ok->status, 202) << ok->body;
   const auto id = json::parse(ok->body)["correlation_id"].get<std::uint64_t>();
   json cmd;
-  ASSERT_TRUE(wait_for([&] {
-    cmd = get_json(c, "/api/command/" + std::to_string(id));
-    return cmd.is_object() && cmd["acks"].size() >= 3;
-  }, 15s)) << cmd.dump();
+  ASSERT_TRUE(wait_for(
+      [&] {
+        cmd = get_json(c, "/api/command/" + std::to_string(id));
+        return cmd.is_object() && cmd["acks"].size() >= 3;
+      },
+      15s))
+      << cmd.dump();
   EXPECT_EQ(cmd["status"], "accepted");
   EXPECT_EQ(cmd["origin"], "console 127.0.0.1");
   // a command nobody answers shows as timed out, not as pending forever
@@ -394,17 +407,20 @@ TEST(GroundConsole, CommandsNeedTheTokenAndThisOriginAndShowTheirAcks) {
   ASSERT_TRUE(lost && lost->status == 202);
   const auto lost_id = json::parse(lost->body)["correlation_id"].get<std::uint64_t>();
   json timed_out;
-  ASSERT_TRUE(wait_for([&] {
-    timed_out = get_json(c, "/api/command/" + std::to_string(lost_id));
-    return timed_out.is_object() && timed_out["status"] != "pending";
-  }, 15s));
+  ASSERT_TRUE(wait_for(
+      [&] {
+        timed_out = get_json(c, "/api/command/" + std::to_string(lost_id));
+        return timed_out.is_object() && timed_out["status"] != "pending";
+      },
+      15s));
   EXPECT_EQ(timed_out["status"], "timeout") << timed_out.dump();
   // the components' telemetry points are shown with them
   json state = get_json(c, "/api/state");
   bool telemetry = false;
   for (const json& comp : state["components"]) telemetry |= !comp["telemetry"].empty();
   EXPECT_TRUE(telemetry) << "no component shows a telemetry point";
-  auto bad = c.Post("/api/command", httplib::Headers{{"Authorization", "Bearer " + url->token}}, "{\"target\": \"agent\"}", "application/json");
+  auto bad =
+      c.Post("/api/command", httplib::Headers{{"Authorization", "Bearer " + url->token}}, "{\"target\": \"agent\"}", "application/json");
   ASSERT_TRUE(bad);
   EXPECT_EQ(bad->status, 400) << "no command name: a clear error";
   console.signal(SIGINT);
@@ -430,7 +446,8 @@ TEST(GroundConsole, TheCampaignPageReadsTheCampaignDatabase) {
     }
   }
   sm::test::use_loopback_transport();
-  sm::test::Subprocess console({ground_exe(), "console", "--domain", std::to_string(sm::test::unique_domain()), "--port", "0", "--campaign", dir});
+  sm::test::Subprocess console(
+      {ground_exe(), "console", "--domain", std::to_string(sm::test::unique_domain()), "--port", "0", "--campaign", dir});
   ASSERT_TRUE(console.wait_for_output("#token=", 20s)) << console.output();
   const auto url = parse_url(console.output());
   ASSERT_TRUE(url);
@@ -462,14 +479,14 @@ TEST(GroundConsole, ABrowserSeesTheLiveEpisodeAndItsAbortEndsItAsAborted) {
     GTEST_SKIP() << "npm packages missing: run `npm ci` in tests/ground_browser (scripts/test.sh does)";
   if (!fs::exists("/usr/bin/chromium")) GTEST_SKIP() << "Debian chromium missing (scripts/install-deps.sh installs it)";
   const std::string out = fresh_dir("browser") + "/episode";
-  sm::test::Subprocess run({sm::test::spacemind_exe(), "run", "--console", "--out", out, "--max-steps", "200", "--set", "standin_latency=1.5",
-                            "--task", "fly-around-above"});
+  sm::test::Subprocess run({sm::test::spacemind_exe(), "run", "--console", "--out", out, "--max-steps", "200", "--set",
+                            "standin_latency=1.5", "--task", "fly-around-above"});
   ASSERT_TRUE(run.wait_for_output("#token=", 60s)) << run.output();
   const auto url = parse_url(run.output());
   ASSERT_TRUE(url);
   sm::test::Subprocess check({"/usr/bin/env", "node", js_dir("ground_browser") + "/console_check.mjs", "--url",
-                              "http://" + url->host + ":" + std::to_string(url->port), "--token", url->token, "--chromium", "/usr/bin/chromium",
-                              "--timeout-s", "90", "--scenario", "abort"});
+                              "http://" + url->host + ":" + std::to_string(url->port), "--token", url->token, "--chromium",
+                              "/usr/bin/chromium", "--timeout-s", "90", "--scenario", "abort"});
   const int rc = check.wait_exit(150s);
   EXPECT_EQ(rc, 0) << check.output();
   ASSERT_EQ(run.wait_exit(120s), 1 + 2) << run.output();  // a failed episode (aborted) exits 3
@@ -515,11 +532,14 @@ TEST(GroundReplay, AReplayedEpisodeGivesAConsoleTheSameFinalStepsAndVerdict) {
   EXPECT_EQ(replay.output().find("not every topic had a reader"), std::string::npos) << replay.output();
   httplib::Client c(url->host, url->port);
   json state;
-  ASSERT_TRUE(wait_for([&] {
-    state = get_json(c, "/api/state");
-    return state.is_object() && state["episode"].is_object() && state["episode"]["steps"].size() == expected.size() &&
-           state["episode"]["verdict"].is_object();
-  }, 30s)) << state.dump().substr(0, 2000);
+  ASSERT_TRUE(wait_for(
+      [&] {
+        state = get_json(c, "/api/state");
+        return state.is_object() && state["episode"].is_object() && state["episode"]["steps"].size() == expected.size() &&
+               state["episode"]["verdict"].is_object();
+      },
+      30s))
+      << state.dump().substr(0, 2000);
   const json& steps = state["episode"]["steps"];
   for (std::size_t i = 0; i < expected.size(); ++i) {
     EXPECT_EQ(steps[i]["step"], expected[i]["step"]);
@@ -580,21 +600,27 @@ TEST(GroundConsole, AMotionWaitingForApprovalIsShownAndTheConsoleApprovesItAndSt
   std::thread call([&] {
     sm::ToolRequest r;
     r.tool("set_attitude");
-    r.mcp_json(json{{"method", "tools/call"}, {"params", {{"name", "set_attitude"}, {"arguments", {{"dpitch", 0}, {"droll", 0}, {"dyaw", 10}}}}}}.dump());
+    r.mcp_json(
+        json{{"method", "tools/call"}, {"params", {{"name", "set_attitude"}, {"arguments", {{"dpitch", 0}, {"droll", 0}, {"dyaw", 10}}}}}}
+            .dump());
     auto rep = tools.call(r, 40s);
     if (rep) reply = json::parse(rep->mcp_json());
   });
   json pending;
-  EXPECT_TRUE(wait_for([&] {
-    json s = get_json(c, "/api/state");
-    if (!s.is_object() || s["operator"]["pending"].empty()) return false;
-    pending = s["operator"]["pending"][0];
-    return true;
-  }, 20s)) << "the console never showed the motion waiting";
+  EXPECT_TRUE(wait_for(
+      [&] {
+        json s = get_json(c, "/api/state");
+        if (!s.is_object() || s["operator"]["pending"].empty()) return false;
+        pending = s["operator"]["pending"][0];
+        return true;
+      },
+      20s))
+      << "the console never showed the motion waiting";
   EXPECT_EQ(pending.value("summary", ""), "dyaw +10.0 deg") << pending.dump();
   EXPECT_EQ(sent(), 0u) << "nothing reaches the backend before the approval";
   const httplib::Headers auth{{"Authorization", "Bearer " + url->token}};
-  auto ok = c.Post("/api/command", auth, json{{"target", "control"}, {"name", "approve_motion"}, {"args", {{"command_id", pending["command_id"]}}}}.dump(),
+  auto ok = c.Post("/api/command", auth,
+                   json{{"target", "control"}, {"name", "approve_motion"}, {"args", {{"command_id", pending["command_id"]}}}}.dump(),
                    "application/json");
   ASSERT_TRUE(ok && ok->status == 202) << (ok ? ok->body : "no answer");
   call.join();
@@ -602,13 +628,17 @@ TEST(GroundConsole, AMotionWaitingForApprovalIsShownAndTheConsoleApprovesItAndSt
   EXPECT_NE(reply.dump().find("approved by sm-ground console"), std::string::npos) << reply.dump();
   EXPECT_EQ(sent(), 1u) << "the approved motion went to the backend";
   EXPECT_TRUE(wait_for([&] { return get_json(c, "/api/state")["operator"]["pending"].empty(); }, 10s)) << "decided: no longer pending";
-  auto stop = c.Post("/api/command", auth, json{{"target", "control"}, {"name", "estop"}, {"args", {{"reason", "console test"}}}}.dump(), "application/json");
+  auto stop = c.Post("/api/command", auth, json{{"target", "control"}, {"name", "estop"}, {"args", {{"reason", "console test"}}}}.dump(),
+                     "application/json");
   ASSERT_TRUE(stop && stop->status == 202);
   json estop;
-  EXPECT_TRUE(wait_for([&] {
-    estop = get_json(c, "/api/state")["operator"]["estop"];
-    return estop.is_object() && estop.value("engaged", false);
-  }, 10s)) << estop.dump();
+  EXPECT_TRUE(wait_for(
+      [&] {
+        estop = get_json(c, "/api/state")["operator"]["estop"];
+        return estop.is_object() && estop.value("engaged", false);
+      },
+      10s))
+      << estop.dump();
   EXPECT_NE(estop.value("reason", "").find("console test"), std::string::npos) << estop.dump();
   console.signal(SIGINT);
   EXPECT_EQ(console.wait_exit(20s), 0);

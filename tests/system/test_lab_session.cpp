@@ -28,9 +28,7 @@ namespace fs = std::filesystem;
 namespace {
 
 // A folder for the test's own files; the episode's folder is <it>/episode (spacemind run makes it).
-fs::path fresh_dir(const std::string& name) {
-  return fs::path(sm::test::write_temp_file(name + "/.keep", "")).parent_path();
-}
+fs::path fresh_dir(const std::string& name) { return fs::path(sm::test::write_temp_file(name + "/.keep", "")).parent_path(); }
 
 std::vector<json> read_jsonl(const fs::path& p) {
   std::vector<json> out;
@@ -59,10 +57,31 @@ TEST(LabSession, AScriptedOperatorApprovesDeniesStopsMidMotionAndEntersTheVerdic
   const int domain = sm::test::unique_domain();
   // the emulated robot: a streaming camera at 10 Hz, open-loop timed motion with latency and an
   // acceleration limit, the e-stop input, the 1 m CAPSTONE mock-up
-  sm::test::Subprocess sim({sm::test::sim_exe(), "--redis-port", std::to_string(redis.port()), "--flavour", "agv", "--satellite", "CAPSTONE",
-                            "--task", "lab-rendezvous", "--camera", "320x240", "--fov", "86", "--mockup-diameter-m", "1.0",
-                            "--publish-hz", "10", "--render-threads", "1", "--command-latency-s", "0.05", "--agv-accel-mps2", "1.0",
-                            "--truth-log", (base / "emulator-truth.jsonl").string()});
+  sm::test::Subprocess sim({sm::test::sim_exe(),
+                            "--redis-port",
+                            std::to_string(redis.port()),
+                            "--flavour",
+                            "agv",
+                            "--satellite",
+                            "CAPSTONE",
+                            "--task",
+                            "lab-rendezvous",
+                            "--camera",
+                            "320x240",
+                            "--fov",
+                            "86",
+                            "--mockup-diameter-m",
+                            "1.0",
+                            "--publish-hz",
+                            "10",
+                            "--render-threads",
+                            "1",
+                            "--command-latency-s",
+                            "0.05",
+                            "--agv-accel-mps2",
+                            "1.0",
+                            "--truth-log",
+                            (base / "emulator-truth.jsonl").string()});
   // whatever the robot's pose does, as the gateway puts it on the bus (the test's own observer)
   sm::bus::Participant observer({domain, "lab-session-test", ""});
   std::mutex mu;
@@ -73,8 +92,9 @@ TEST(LabSession, AScriptedOperatorApprovesDeniesStopsMidMotionAndEntersTheVerdic
     poses[sm::bus::now_ns()] = {p.x(), p.y(), p.z()};
   });
 
-  sm::test::Subprocess op({sm::test::spacemind_exe(), "operator", "script", sm::test::source_dir() + "/tests/data/lab/operator-session.json",
-                           "--domain", std::to_string(domain), "--duration", "170", "--measure-from-truth", "--band", "0.5,1.5"});
+  sm::test::Subprocess op({sm::test::spacemind_exe(), "operator", "script",
+                           sm::test::source_dir() + "/tests/data/lab/operator-session.json", "--domain", std::to_string(domain),
+                           "--duration", "170", "--measure-from-truth", "--band", "0.5,1.5"});
   sm::test::Subprocess run({sm::test::spacemind_exe(), "run", "--deployment", sm::test::source_dir() + "/deployment/lab.xml", "--domain",
                             std::to_string(domain), "--out", dir.string(), "--task", "lab-rendezvous", "--satellite", "CAPSTONE",
                             "--max-wall-s", "170", "--set", "redis_port=" + std::to_string(redis.port()), "--set", "standin_latency=0.2"});
@@ -139,7 +159,8 @@ TEST(LabSession, AScriptedOperatorApprovesDeniesStopsMidMotionAndEntersTheVerdic
   EXPECT_GE(received_after_ms, 0);
   EXPECT_LT(received_after_ms, 500) << "from control engaging it to the robot: " << received_after_ms << " ms";
   EXPECT_LT(halt_after_ms, 400) << "braking at 1 m/s^2 from at most 0.3 m/s takes at most 300 ms";
-  std::printf("emulator: topic.stop received %.1f ms after control engaged the e-stop, halted %.0f ms after that\n", received_after_ms, halt_after_ms);
+  std::printf("emulator: topic.stop received %.1f ms after control engaged the e-stop, halted %.0f ms after that\n", received_after_ms,
+              halt_after_ms);
   // the robot's position after it halted (plus one frame's trip through Redis and the gateway)
   // until the release: it does not move
   std::vector<std::array<double, 3>> still;
@@ -157,8 +178,8 @@ TEST(ExternalBackend, TheUe5DeploymentFliesAgainstASimulatorStartedOutsideIt) {
   // "another machine": its own redis-server and simulator, started here, not by the deployment,
   // writing only the contract's truth fields (no surface distance, no contact signal)
   sm::test::RedisServer redis;
-  sm::test::Subprocess sim({sm::test::sim_exe(), "--redis-port", std::to_string(redis.port()), "--flavour", "airsim", "--satellite", "CAPSTONE",
-                            "--task", "rendezvous-hold-front", "--render-threads", "1", "--truth-fields", "contract"});
+  sm::test::Subprocess sim({sm::test::sim_exe(), "--redis-port", std::to_string(redis.port()), "--flavour", "airsim", "--satellite",
+                            "CAPSTONE", "--task", "rendezvous-hold-front", "--render-threads", "1", "--truth-fields", "contract"});
   const fs::path dir = fresh_dir("ue5-external") / "episode";
   const int domain = sm::test::unique_domain();
   sm::test::Subprocess run({sm::test::spacemind_exe(), "run", "--deployment", sm::test::source_dir() + "/deployment/ue5.xml", "--domain",

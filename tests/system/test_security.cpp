@@ -79,8 +79,20 @@ TEST(ExecServiceCommand, EachSubstitutedValueReachesTheProgramAsOneArgumentAndNo
   const fs::path pwned = dir / "PWNED";
   const std::string p = pwned.string();
   const std::vector<std::string> values = {
-      "x; touch " + p,  "$(touch " + p + ")", "`touch " + p + "`", "a b", "|", "&& touch " + p, "one\ntwo",
-      "'single' \"double\"", "-rf", "--help", "> " + p, "${port}", "*", "",
+      "x; touch " + p,
+      "$(touch " + p + ")",
+      "`touch " + p + "`",
+      "a b",
+      "|",
+      "&& touch " + p,
+      "one\ntwo",
+      "'single' \"double\"",
+      "-rf",
+      "--help",
+      "> " + p,
+      "${port}",
+      "*",
+      "",
   };
   std::string xml = "<deployment name=\"sec\" domain=\"1\">\n  <arg name=\"out\" default=\"\"/>\n";
   std::string command = std::string(SM_ARGV_JSON_EXE) + " ${arg.out} first";
@@ -94,8 +106,9 @@ TEST(ExecServiceCommand, EachSubstitutedValueReachesTheProgramAsOneArgumentAndNo
   const std::string file = (dir / "exec.xml").string();
   std::ofstream(file) << xml;
   const fs::path out = dir / "argv.json";
-  std::vector<std::string> argv = {sm::test::spacemind_exe(), "launch", file, "--domain", std::to_string(sm::test::unique_domain()),
-                                   "--duration", "3", "--arg", "out=" + out.string()};
+  std::vector<std::string> argv = {
+      sm::test::spacemind_exe(), "launch", file, "--domain", std::to_string(sm::test::unique_domain()), "--duration", "3", "--arg",
+      "out=" + out.string()};
   for (std::size_t i = 0; i < values.size(); ++i) {
     argv.push_back("--arg");
     argv.push_back("v" + std::to_string(i) + "=" + values[i]);
@@ -121,10 +134,10 @@ TEST(ExecServiceCommand, EachSubstitutedValueReachesTheProgramAsOneArgumentAndNo
 TEST(SafeName, RefusesEveryNameThatCouldLeaveItsFolderAndSaysWhy) {
   using sm::paths::is_safe_name;
   using sm::paths::name_problem;
-  const std::vector<std::string> bad = {"",      ".",         "..",          "../x",     "/tmp/x",   "a/../../b", "a/b",
-                                        "a\\b",  std::string("a\0b", 3),   "a\nb",     "a\tb",     "\x7f",      "-rf",
-                                        ".hidden", "_x",       "a b",         "caf\xc3\xa9", std::string(129, 'a'), "a;b",
-                                        "$(x)",  "`x`",       "x|y"};
+  const std::vector<std::string> bad = {
+      "",     ".",    "..",   "../x", "/tmp/x",  "a/../../b", "a/b", "a\\b",        std::string("a\0b", 3),
+      "a\nb", "a\tb", "\x7f", "-rf",  ".hidden", "_x",        "a b", "caf\xc3\xa9", std::string(129, 'a'),
+      "a;b",  "$(x)", "`x`",  "x|y"};
   for (const auto& n : bad) {
     EXPECT_FALSE(is_safe_name(n)) << "'" << n << "'";
     const std::string why = name_problem("episode id", n);
@@ -132,15 +145,17 @@ TEST(SafeName, RefusesEveryNameThatCouldLeaveItsFolderAndSaysWhy) {
     EXPECT_EQ(why.find('\n'), std::string::npos) << "the reason shows control characters escaped: " << why;
     EXPECT_EQ(why.find('\0'), std::string::npos);
   }
-  for (const std::string& n : std::vector<std::string>{"rendezvous-hold-front-CAPSTONE-standard-C1-20261217-192400", "paper-reasoning.rndz-standard-C1-round2-rep1",
-                              "dark-exposure", "New_Horizons", "E1xE4E", "a", std::string(128, 'b')})
+  for (const std::string& n : std::vector<std::string>{"rendezvous-hold-front-CAPSTONE-standard-C1-20261217-192400",
+                                                       "paper-reasoning.rndz-standard-C1-round2-rep1", "dark-exposure", "New_Horizons",
+                                                       "E1xE4E", "a", std::string(128, 'b')})
     EXPECT_TRUE(is_safe_name(n)) << n << ": " << name_problem("name", n);
 }
 
 TEST(SafeName, SpacemindRunRefusesAnEpisodeIdThatLeavesRunsAndCreatesNothing) {
   const fs::path dir = fresh_dir("run");
   fs::create_directories(dir / "cwd");
-  for (const std::string& id : std::vector<std::string>{"../escaped", "..", "/tmp/sm-sec-abs", "a/../../b", "", std::string("a\x01") + "b", std::string(200, 'x')}) {
+  for (const std::string& id : std::vector<std::string>{"../escaped", "..", "/tmp/sm-sec-abs", "a/../../b", "", std::string("a\x01") + "b",
+                                                        std::string(200, 'x')}) {
     sm::test::Subprocess run({sm::test::spacemind_exe(), "run", "--episode-id", id}, {}, false, (dir / "cwd").string());
     EXPECT_EQ(run.wait_exit(30s), 64) << id << ": " << run.output();
     EXPECT_NE(run.output().find("spacemind run: episode id"), std::string::npos) << run.output();
@@ -231,7 +246,8 @@ TEST(SafeName, KnowledgeRefusesASatelliteThatNamesAFileOutsideItsFolder) {
     const int rc = cmd.wait_exit(30s);
     return std::make_pair(rc, cmd.output());
   };
-  for (const std::string& bad : std::vector<std::string>{climb + dir.string().substr(1) + "/evil", "../knowledge/IBEX", (dir / "evil").string()}) {
+  for (const std::string& bad :
+       std::vector<std::string>{climb + dir.string().substr(1) + "/evil", "../knowledge/IBEX", (dir / "evil").string()}) {
     const auto [rc, out] = set_satellite(bad);
     EXPECT_EQ(rc, 1) << bad << ": " << out;
     EXPECT_NE(out.find("REJECTED"), std::string::npos) << out;
@@ -316,8 +332,10 @@ TEST(PromptMarkers, ALearnedSkillCannotCloseItsBlockForgeAnotherOrARoleToken) {
   EXPECT_EQ(header[1], "Skill: mine");
   EXPECT_EQ(header[2].rfind("Description: A lesson Skill: core-safety", 0), 0u) << header[2];
   // and base skills (ours) are unchanged by the escaping
-  EXPECT_NE(prompt.find("===== BEGIN SKILL core-safety =====\nSkill: core-safety\nDescription: Limits.\n\n# Rules\nNever collide.\n===== END SKILL core-safety ====="),
-            std::string::npos) << prompt;
+  EXPECT_NE(prompt.find("===== BEGIN SKILL core-safety =====\nSkill: core-safety\nDescription: Limits.\n\n# Rules\nNever collide.\n===== "
+                        "END SKILL core-safety ====="),
+            std::string::npos)
+      << prompt;
 }
 
 TEST(PromptMarkers, TheShippedSkillsAssembleUnchangedByTheEscaping) {
@@ -356,7 +374,8 @@ struct ScriptedStep {
     json num = {{"type", "number"}};
     json obj = {{"type", "object"}, {"properties", json::object()}, {"additionalProperties", false}};
     json move = {{"type", "object"}, {"properties", {{"dx", num}, {"dy", num}, {"dz", num}}}, {"required", {"dx", "dy", "dz"}}};
-    prompts.main = {"MAIN SYSTEM", {"core-foundation"},
+    prompts.main = {"MAIN SYSTEM",
+                    {"core-foundation"},
                     sm::agent::openai_tools(json::array({{{"name", "knowledge_base"}, {"description", "k"}, {"inputSchema", obj}},
                                                          {{"name", "part_segmentation"}, {"description", "p"}, {"inputSchema", obj}},
                                                          {{"name", "set_position"}, {"description", "m"}, {"inputSchema", move}}}))};
@@ -426,10 +445,15 @@ TEST(PromptMarkers, ToolResultsKnowledgeAndMemoryCannotForgeMarkersInTheUserText
 // ---------------------------------------------------------------------------------------------
 
 namespace {
-const std::string kInit = json{{"jsonrpc", "2.0"}, {"id", 1}, {"method", "initialize"},
-                               {"params", {{"protocolVersion", "2025-11-25"}, {"capabilities", json::object()},
-                                           {"clientInfo", {{"name", "t"}, {"version", "1"}}}}}}.dump();
-const std::string kCall = R"({"jsonrpc":"2.0","id":3,"method":"tools/call","params":{"name":"set_position","arguments":{"dx":1,"dy":0,"dz":0}}})";
+const std::string kInit =
+    json{{"jsonrpc", "2.0"},
+         {"id", 1},
+         {"method", "initialize"},
+         {"params",
+          {{"protocolVersion", "2025-11-25"}, {"capabilities", json::object()}, {"clientInfo", {{"name", "t"}, {"version", "1"}}}}}}
+        .dump();
+const std::string kCall =
+    R"({"jsonrpc":"2.0","id":3,"method":"tools/call","params":{"name":"set_position","arguments":{"dx":1,"dy":0,"dz":0}}})";
 }  // namespace
 
 TEST(McpHttpSecurity, BindsLoopbackRefusesForeignOriginsAndRequestsWithoutTheToken) {
@@ -452,7 +476,8 @@ TEST(McpHttpSecurity, BindsLoopbackRefusesForeignOriginsAndRequestsWithoutTheTok
     ASSERT_TRUE(none);
     EXPECT_EQ(none->status, 401);
     EXPECT_EQ(none->get_header_value("WWW-Authenticate"), "Bearer");
-    for (const std::string& bad : std::vector<std::string>{"Bearer wrong", "Bearer " + token + "x", "Bearer " + token.substr(0, 8), token, "Basic " + token}) {
+    for (const std::string& bad :
+         std::vector<std::string>{"Bearer wrong", "Bearer " + token + "x", "Bearer " + token.substr(0, 8), token, "Basic " + token}) {
       auto wrong = http.Post("/mcp", httplib::Headers{{"Authorization", bad}}, body, "application/json");
       ASSERT_TRUE(wrong);
       EXPECT_EQ(wrong->status, 401) << bad;
@@ -460,9 +485,10 @@ TEST(McpHttpSecurity, BindsLoopbackRefusesForeignOriginsAndRequestsWithoutTheTok
   }
   // foreign origins, even with the token: another site, another local port, an opaque origin,
   // https on our port (we serve http), a look-alike host
-  for (const std::string& origin : std::vector<std::string>{"http://evil.example", "http://localhost:" + std::to_string(port == 1 ? 2 : port - 1),
-                                   "http://127.0.0.1:" + std::to_string(port + 1), "null", "https://127.0.0.1:" + std::to_string(port),
-                                   "http://127.0.0.1.evil.example:" + std::to_string(port), "http://localhost"}) {
+  for (const std::string& origin :
+       std::vector<std::string>{"http://evil.example", "http://localhost:" + std::to_string(port == 1 ? 2 : port - 1),
+                                "http://127.0.0.1:" + std::to_string(port + 1), "null", "https://127.0.0.1:" + std::to_string(port),
+                                "http://127.0.0.1.evil.example:" + std::to_string(port), "http://localhost"}) {
     auto cross = http.Post("/mcp", with(auth, "Origin", origin), kInit, "application/json");
     ASSERT_TRUE(cross);
     EXPECT_EQ(cross->status, 403) << origin;
@@ -497,7 +523,8 @@ TEST(McpHttpSecurity, OnLoopbackWithoutATokenToolsCallStillNeedsThePrintedOne) {
   ASSERT_TRUE(init);
   ASSERT_EQ(init->status, 200) << "reading is open on loopback";
   const std::string sid = init->get_header_value("Mcp-Session-Id");
-  auto list = http.Post("/mcp", httplib::Headers{{"Mcp-Session-Id", sid}}, R"({"jsonrpc":"2.0","id":2,"method":"ping"})", "application/json");
+  auto list =
+      http.Post("/mcp", httplib::Headers{{"Mcp-Session-Id", sid}}, R"({"jsonrpc":"2.0","id":2,"method":"ping"})", "application/json");
   ASSERT_TRUE(list);
   EXPECT_EQ(list->status, 200);
   for (const std::string& bad : std::vector<std::string>{"", "Bearer wrong", "Bearer " + token.substr(1)}) {
@@ -531,8 +558,8 @@ std::optional<ConsoleUrl> console_url(const std::string& out) {
 // needs the token and this origin.
 TEST(GroundConsoleSecurity, BindsLoopbackAndCommandsNeedTheTokenAndThisOrigin) {
   sm::test::use_loopback_transport();
-  sm::test::Subprocess console({sm::test::binary_dir() + "/bin/sm-ground", "console", "--domain", std::to_string(sm::test::unique_domain()),
-                                "--port", "0"});
+  sm::test::Subprocess console(
+      {sm::test::binary_dir() + "/bin/sm-ground", "console", "--domain", std::to_string(sm::test::unique_domain()), "--port", "0"});
   ASSERT_TRUE(console.wait_for_output("#token=", 20s)) << console.output();
   const auto url = console_url(console.output());
   ASSERT_TRUE(url) << console.output();
@@ -553,8 +580,8 @@ TEST(GroundConsoleSecurity, BindsLoopbackAndCommandsNeedTheTokenAndThisOrigin) {
     ASSERT_TRUE(rebound);
     EXPECT_EQ(rebound->status, 403) << path;
   }
-  auto rebound_cmd = c.Post("/api/command", httplib::Headers{{"Host", "evil.example:" + p}, {"Authorization", "Bearer " + url->token}}, body,
-                            "application/json");
+  auto rebound_cmd = c.Post("/api/command", httplib::Headers{{"Host", "evil.example:" + p}, {"Authorization", "Bearer " + url->token}},
+                            body, "application/json");
   ASSERT_TRUE(rebound_cmd);
   EXPECT_EQ(rebound_cmd->status, 403);
   auto localhost_read = c.Get("/api/state", httplib::Headers{{"Host", "localhost:" + p}});
@@ -563,13 +590,15 @@ TEST(GroundConsoleSecurity, BindsLoopbackAndCommandsNeedTheTokenAndThisOrigin) {
   auto none = c.Post("/api/command", body, "application/json");
   ASSERT_TRUE(none);
   EXPECT_EQ(none->status, 401);
-  for (const std::string& bad : std::vector<std::string>{"Bearer wrong", "Bearer " + url->token + "x", "Bearer ", url->token, "Basic " + url->token}) {
+  for (const std::string& bad :
+       std::vector<std::string>{"Bearer wrong", "Bearer " + url->token + "x", "Bearer ", url->token, "Basic " + url->token}) {
     auto wrong = c.Post("/api/command", httplib::Headers{{"Authorization", bad}}, body, "application/json");
     ASSERT_TRUE(wrong);
     EXPECT_EQ(wrong->status, 401) << bad;
   }
-  for (const std::string& origin : std::vector<std::string>{"http://evil.example", "null", "http://localhost:" + std::to_string(url->port + 1),
-                                   "https://127.0.0.1:" + p, "http://127.0.0.1.evil.example:" + p}) {
+  for (const std::string& origin :
+       std::vector<std::string>{"http://evil.example", "null", "http://localhost:" + std::to_string(url->port + 1),
+                                "https://127.0.0.1:" + p, "http://127.0.0.1.evil.example:" + p}) {
     httplib::Headers h = auth;
     h.emplace("Origin", origin);
     auto cross = c.Post("/api/command", h, body, "application/json");

@@ -19,10 +19,10 @@ namespace sm::sim_main {
 
 struct AgvParams {
   motion::Speeds speeds;
-  double latency_s = 0;          // from the command to the wheels moving
-  double accel_mps2 = 0;         // 0 = none (the wheels reach full speed at once)
+  double latency_s = 0;   // from the command to the wheels moving
+  double accel_mps2 = 0;  // 0 = none (the wheels reach full speed at once)
   double angular_accel_degps2 = 0;
-  double drift = 0;              // each leg's odometry error, 1 sigma, a fraction
+  double drift = 0;  // each leg's odometry error, 1 sigma, a fraction
   double heading_drift_deg_per_m = 0;
 };
 
@@ -48,10 +48,10 @@ class AgvDrive {
     double duration = 0;
     double settle = 0;
     double ramp_s = 0;
-    double scale = 1;                 // what the wheels really do per commanded unit
-    double heading_drift = 0;         // rad per metre driven
-    double t = 0;                     // time into the leg
-    double u = 0;                     // current speed, a fraction of full
+    double scale = 1;          // what the wheels really do per commanded unit
+    double heading_drift = 0;  // rad per metre driven
+    double t = 0;              // time into the leg
+    double u = 0;              // current speed, a fraction of full
     bool moving() const { return d.norm() > 0 || dyaw != 0; }
     bool done() const { return t >= duration && u <= 0 && t >= duration + settle - 1e-9; }
   };

@@ -22,8 +22,9 @@ namespace ct = sm::contract;
 
 namespace {
 int usage(FILE* to = stderr) {
-  std::fprintf(to, "usage: sm-sim-drive --redis-port P [--redis-host H] [--out DIR] "
-                       "{move DX DY DZ | turn DPITCH DROLL DYAW | expose EV | snapshot}...\n");
+  std::fprintf(to,
+               "usage: sm-sim-drive --redis-port P [--redis-host H] [--out DIR] "
+               "{move DX DY DZ | turn DPITCH DROLL DYAW | expose EV | snapshot}...\n");
   return to == stderr ? 64 : 0;
 }
 std::string now_ns() {
@@ -41,7 +42,8 @@ bool save(const std::string& dir, const std::string& file, const std::string& me
     std::fprintf(stderr, "%s: not saved: %s\n", file.c_str(), err.c_str());
     return false;
   }
-  std::ofstream(dir + "/" + file, std::ios::binary).write(reinterpret_cast<const char*>(m->png.data()), static_cast<std::streamsize>(m->png.size()));
+  std::ofstream(dir + "/" + file, std::ios::binary)
+      .write(reinterpret_cast<const char*>(m->png.data()), static_cast<std::streamsize>(m->png.size()));
   return true;
 }
 }  // namespace
@@ -53,8 +55,9 @@ int main(int argc, char** argv) {
   int i = 1;
   while (i < argc && std::string(argv[i]).rfind("--", 0) == 0) i += std::string(argv[i]).find('=') == std::string::npos ? 2 : 1;
   i = std::min(i, argc);
-  static const std::vector<sm::cli::Option> options = {sm::cli::Option::Int("redis-port", "P", "Redis port", 1, 65535), {"redis-host", "H", "Redis host [127.0.0.1]"},
-                                                      {"out", "DIR", "where snapshots go [.]"}};
+  static const std::vector<sm::cli::Option> options = {sm::cli::Option::Int("redis-port", "P", "Redis port", 1, 65535),
+                                                       {"redis-host", "H", "Redis host [127.0.0.1]"},
+                                                       {"out", "DIR", "where snapshots go [.]"}};
   const auto parsed = sm::cli::parse(i, argv, 1, options);
   if (!parsed.error.empty()) {
     std::fprintf(stderr, "sm-sim-drive: %s\n", parsed.error.c_str());

@@ -20,28 +20,28 @@
 // Its options are declared once, typed (scene.cpp); `sm-sim --help` lists them.
 #include <signal.h>
 
+#include <array>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <array>
-#include <cmath>
 #include <filesystem>
 #include <future>
 #include <optional>
 #include <random>
 #include <thread>
 
-#include "spacemind/atomic_file.hpp"
-#include "spacemind/record/episode_record.hpp"
-#include "spacemind/cli.hpp"
-#include "spacemind/redis/client.hpp"
-#include "spacemind/codec/png.hpp"
-#include "spacemind/codec/buffers.hpp"
-#include "spacemind/motion/legs.hpp"
-#include "spacemind/redis/contract.hpp"
-#include "spacemind/sim/simulator.hpp"
 #include "agv_drive.hpp"
 #include "scene.hpp"
+#include "spacemind/atomic_file.hpp"
+#include "spacemind/cli.hpp"
+#include "spacemind/codec/buffers.hpp"
+#include "spacemind/codec/png.hpp"
+#include "spacemind/motion/legs.hpp"
+#include "spacemind/record/episode_record.hpp"
+#include "spacemind/redis/client.hpp"
+#include "spacemind/redis/contract.hpp"
+#include "spacemind/sim/simulator.hpp"
 
 using namespace sm::sim;
 namespace motion = sm::motion;
@@ -53,7 +53,6 @@ using namespace sm::sim_main;
 namespace {
 volatile sig_atomic_t g_stop = 0;
 void on_signal(int) { g_stop = 1; }
-
 
 class SimProcess {
  public:
@@ -114,8 +113,10 @@ class SimProcess {
         const double dt = 1.0 / publish_hz_;
         next_periodic += std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(dt));
         if (next_periodic < Clock::now()) next_periodic = Clock::now();
-        if (flavour_ == "agv") step_agv();
-        else sim_->advance(dt);
+        if (flavour_ == "agv")
+          step_agv();
+        else
+          sim_->advance(dt);
         capture = true;
       }
       if (capture) publish_capture();
@@ -155,7 +156,8 @@ class SimProcess {
     if (m.channel == ct::kPoseChangeChannel) {
       auto c = ct::parse_pose_change(m.payload, &err);
       if (!c) return reject(m, err);
-      if (auto why = non_physical({c->dx, c->dy, c->dz}, kMaxTranslationM, {c->dpitch, c->droll, c->dyaw}, kMaxRotationRad)) return reject(m, *why);
+      if (auto why = non_physical({c->dx, c->dy, c->dz}, kMaxTranslationM, {c->dpitch, c->droll, c->dyaw}, kMaxRotationRad))
+        return reject(m, *why);
       if (flavour_ == "agv") {
         if (estopped_) {
           log("W", "agv: e-stop engaged, motion ignored until it is released");
@@ -177,7 +179,8 @@ class SimProcess {
                                   {p->pitch.value_or(0), p->roll.value_or(0), p->yaw.value_or(0)}, kMaxRotationRad))
         return reject(m, *why);
       sim_->set_pose(p->x, p->y, p->z, p->pitch, p->roll, p->yaw);
-      audit("pose", {p->x.value_or(NAN), p->y.value_or(NAN), p->z.value_or(NAN)}, {p->pitch.value_or(NAN), p->roll.value_or(NAN), p->yaw.value_or(NAN)});
+      audit("pose", {p->x.value_or(NAN), p->y.value_or(NAN), p->z.value_or(NAN)},
+            {p->pitch.value_or(NAN), p->roll.value_or(NAN), p->yaw.value_or(NAN)});
       return true;
     }
     if (m.channel == ct::kExposureChannel) {
@@ -197,7 +200,8 @@ class SimProcess {
   static constexpr double kMaxTranslationM = 1000, kMaxPositionM = 1e5, kMaxRotationRad = 2 * M_PI, kMaxExposureEv = 20;
   static std::optional<std::string> non_physical(std::array<double, 3> d, double max_d, std::array<double, 3> r, double max_r) {
     for (double v : d)
-      if (std::fabs(v) > max_d) return "a translation or position of " + std::to_string(v) + " m is not physical (limit " + std::to_string(max_d) + " m)";
+      if (std::fabs(v) > max_d)
+        return "a translation or position of " + std::to_string(v) + " m is not physical (limit " + std::to_string(max_d) + " m)";
     for (double v : r)
       if (std::fabs(v) > max_r) return "a rotation of " + std::to_string(v) + " rad is not physical (limit 2 pi)";
     return std::nullopt;
@@ -209,7 +213,8 @@ class SimProcess {
     if (!truth_log_) return;
     const Pose& p = sim_->pose();
     const Euler e = euler_from_quat(p.orientation);
-    nlohmann::json j{{"kind", kind},     {"wall_ns", wall_ns()},
+    nlohmann::json j{{"kind", kind},
+                     {"wall_ns", wall_ns()},
                      {"command", {{"d", d}, {"rpy_rad", r}}},
                      {"position", {p.position.x(), p.position.y(), p.position.z()}},
                      {"attitude_rpy_rad", {e.pitch, e.roll, e.yaw}},
@@ -247,9 +252,11 @@ class SimProcess {
       // the connection the reset came over is the process's, whatever the options say; what the
       // process was started with besides cannot change
       static const char* const kConnection[] = {"redis-host", "redis-port", "redis-db", "redis-password"};
-      static const char* const kStartOnly[] = {"flavour", "camera", "key-prefix", "render-threads", "publish-hz", "max-seconds", "clock-offset-s"};
+      static const char* const kStartOnly[] = {"flavour",    "camera",      "key-prefix",    "render-threads",
+                                               "publish-hz", "max-seconds", "clock-offset-s"};
       for (const char* o : kStartOnly)
-        if (a.get(o) != args_.get(o)) throw std::runtime_error(std::string("--") + o + " cannot change in a scene reset (restart the backend)");
+        if (a.get(o) != args_.get(o))
+          throw std::runtime_error(std::string("--") + o + " cannot change in a scene reset (restart the backend)");
       for (const char* o : kConnection) a.keep(args_, o);
       Scene scene = build_scene(a);
       auto log_file = open_truth_log(a);  // both throw before anything changed
@@ -279,8 +286,8 @@ class SimProcess {
   bool reject(const sm::redis::Message& m, const std::string& why) {
     log("W", "ignored message on " + m.channel + ": " + why + " (payload: " + m.payload.substr(0, 80) + ")");
     if (truth_log_) {  // refusals too: an audit shows what reached the backend, not only what it ran
-      nlohmann::json j{{"kind", "refused"}, {"wall_ns", wall_ns()}, {"channel", m.channel}, {"why", why},
-                       {"payload", m.payload.substr(0, 200)}};
+      nlohmann::json j{
+          {"kind", "refused"}, {"wall_ns", wall_ns()}, {"channel", m.channel}, {"why", why}, {"payload", m.payload.substr(0, 200)}};
       truth_log_->write(j);
     }
     return false;
@@ -314,9 +321,7 @@ class SimProcess {
     if (!st->engaged) {
       estopped_ = false;
       log("I", "agv: e-stop released (" + st->reason + ")");
-      if (truth_log_) {
-        truth_log_->write(nlohmann::json{{"kind", "estop_released"}, {"stamp_ns", received}});
-      }
+      if (truth_log_) { truth_log_->write(nlohmann::json{{"kind", "estop_released"}, {"stamp_ns", received}}); }
       return false;
     }
     estopped_ = true;
@@ -333,8 +338,11 @@ class SimProcess {
                   after_ms, coast_s * 1000);
     log("W", b);
     if (truth_log_) {
-      nlohmann::json j = {{"kind", "estop"}, {"stamp_ns", received}, {"received_after_ms", std::isfinite(after_ms) ? nlohmann::json(after_ms) : nlohmann::json()},
-                          {"halt_after_ms", coast_s * 1000}, {"reason", st->reason}};
+      nlohmann::json j = {{"kind", "estop"},
+                          {"stamp_ns", received},
+                          {"received_after_ms", std::isfinite(after_ms) ? nlohmann::json(after_ms) : nlohmann::json()},
+                          {"halt_after_ms", coast_s * 1000},
+                          {"reason", st->reason}};
       truth_log_->write(j);
     }
     return false;
@@ -381,9 +389,9 @@ class SimProcess {
     ok = ok && cmd_.command({"SET", key(ct::kLidarKey), ct::lidar_message(lidar)}, &err).has_value();
     if (ok && flavour_ != "agv") {
       auto seg_png = seg_job.get();
-      ok = cmd_.command({"SET", key(ct::kSegmentationKey),
-                         ct::image_message(name, ts, c.segmentation.width, c.segmentation.height, seg_png)},
-                        &err)
+      ok = cmd_.command(
+                   {"SET", key(ct::kSegmentationKey), ct::image_message(name, ts, c.segmentation.width, c.segmentation.height, seg_png)},
+                   &err)
                .has_value();
     }
     // The key first, then the notification: whoever reacts to topic.img finds the same frame there.
@@ -410,7 +418,7 @@ class SimProcess {
   bool warned_ = false, connected_once_ = false, outage_logged_ = false;
   std::uint64_t last_ts_ = 0, captures_ = 0, scene_captures_ = 0;  // captures: since start, and of this scene
   AgvDrive agv_;
-  bool estopped_ = false;                       // topic.stop engaged: motion ignored until released
+  bool estopped_ = false;  // topic.stop engaged: motion ignored until released
 };
 
 }  // namespace

@@ -3,11 +3,11 @@
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
+#include <fnmatch.h>
 #include <algorithm>
 #include <assimp/Importer.hpp>
 #include <cmath>
 #include <filesystem>
-#include <fnmatch.h>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -25,14 +25,14 @@ namespace fs = std::filesystem;
 using V3f = Eigen::Vector3f;
 
 struct Rule {
-  std::string node;                 // glob pattern on the node name
+  std::string node;  // glob pattern on the node name
   int part_class = 0;
-  std::string label;                // "" = the node's name
+  std::string label;  // "" = the node's name
   std::optional<V3f> albedo;
 };
 
 struct Mapping {
-  std::vector<Rule> rules;          // the model's own, then the common ones
+  std::vector<Rule> rules;  // the model's own, then the common ones
   int default_class = 0;
 };
 
@@ -82,9 +82,7 @@ Mapping read_mapping(const std::string& path, const SatelliteModel& like) {
     auto common = read_rules(doc.value("common", nlohmann::json::array()), path + ": common", like);
     m.rules.insert(m.rules.end(), common.begin(), common.end());
     return m;
-  } catch (const nlohmann::json::exception& e) {
-    throw std::runtime_error(path + ": " + e.what());
-  }
+  } catch (const nlohmann::json::exception& e) { throw std::runtime_error(path + ": " + e.what()); }
 }
 
 const Rule* match(const Mapping& m, const std::string& name) {
@@ -139,7 +137,8 @@ struct Builder {
         if (face.mNumIndices != 3) continue;  // points and lines: nothing a ray can hit
         std::array<std::uint32_t, 3> t{};
         for (int c = 0; c < 3; ++c) {
-          if (face.mIndices[c] >= mesh->mNumVertices) throw std::runtime_error(file + ": node '" + names.front() + "' has a face with a bad vertex index");
+          if (face.mIndices[c] >= mesh->mNumVertices)
+            throw std::runtime_error(file + ": node '" + names.front() + "' has a face with a bad vertex index");
           t[c] = base + face.mIndices[c];
         }
         part.mesh.triangles.push_back(t);
@@ -150,8 +149,10 @@ struct Builder {
       }
     }
     if (part.mesh.triangles.empty()) return;  // a node of points or lines only
-    if (rule && rule->albedo) part.albedo = *rule->albedo;
-    else if (area_sum > 0) part.albedo = colour_sum / static_cast<float>(area_sum);
+    if (rule && rule->albedo)
+      part.albedo = *rule->albedo;
+    else if (area_sum > 0)
+      part.albedo = colour_sum / static_cast<float>(area_sum);
     const std::string base_label = rule && !rule->label.empty() ? rule->label : names.front();
     const int use = ++label_uses[base_label];
     part.label = use == 1 ? base_label : base_label + "_" + std::to_string(use);
@@ -169,8 +170,8 @@ SatelliteModel load_mesh_model(const std::string& mesh_file, const SatelliteMode
   const Mapping mapping = read_mapping(parts_file.empty() ? default_mesh_parts_file() : parts_file, procedural);
   Assimp::Importer importer;
   importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
-  const aiScene* scene = importer.ReadFile(mesh_file, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
-                                                          aiProcess_SortByPType | aiProcess_ValidateDataStructure);
+  const aiScene* scene = importer.ReadFile(
+      mesh_file, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType | aiProcess_ValidateDataStructure);
   if (!scene) throw std::runtime_error("cannot read mesh file " + mesh_file + ": " + importer.GetErrorString());
   if ((scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE) || !scene->mRootNode)
     throw std::runtime_error("mesh file " + mesh_file + " is incomplete (no node hierarchy)");
@@ -190,8 +191,10 @@ SatelliteModel load_mesh_model(const std::string& mesh_file, const SatelliteMode
   for (const auto& p : m.parts) labels.insert(p.label);
   for (const auto& [name, v] : procedural.variants) {
     auto missing = std::find_if(v.remove.begin(), v.remove.end(), [&](const std::string& l) { return !labels.count(l); });
-    if (missing == v.remove.end()) m.variants[name] = v;
-    else m.unavailable_variants[name] = "the mesh has no part '" + *missing + "' to remove";
+    if (missing == v.remove.end())
+      m.variants[name] = v;
+    else
+      m.unavailable_variants[name] = "the mesh has no part '" + *missing + "' to remove";
   }
   return m;
 }
@@ -211,8 +214,8 @@ SatelliteModel select_model(const SatelliteModel& procedural, const std::string&
   if (note) {
     std::size_t triangles = 0;
     for (const auto& p : m.parts) triangles += p.mesh.triangles.size();
-    *note = procedural.name + " from mesh " + file + ": " + std::to_string(m.parts.size()) + " parts, " +
-            std::to_string(triangles) + " triangles";
+    *note = procedural.name + " from mesh " + file + ": " + std::to_string(m.parts.size()) + " parts, " + std::to_string(triangles) +
+            " triangles";
     for (const auto& [v, why] : m.unavailable_variants) *note += "; variant " + v + " unavailable (" + why + ")";
   }
   return m;

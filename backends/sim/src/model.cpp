@@ -58,8 +58,8 @@ Mesh make_revolution(const std::vector<std::pair<float, float>>& profile, int se
       auto centre = static_cast<std::uint32_t>(m.vertices.size());
       m.vertices.emplace_back(profile[end].first, 0.f, 0.f);
       for (int s = 0; s < segments; ++s)
-        m.triangles.push_back({centre, static_cast<std::uint32_t>(end * segments + s),
-                               static_cast<std::uint32_t>(end * segments + (s + 1) % segments)});
+        m.triangles.push_back(
+            {centre, static_cast<std::uint32_t>(end * segments + s), static_cast<std::uint32_t>(end * segments + (s + 1) % segments)});
     }
   }
   return m;
@@ -138,9 +138,7 @@ void fit_to_diameter(SatelliteModel& m) {
     for (auto& v : p.mesh.vertices) v = (v - centre) * scale;
 }
 
-std::string default_satellites_file() {
-  return paths::config_file("sim/satellites.json");
-}
+std::string default_satellites_file() { return paths::config_file("sim/satellites.json"); }
 
 std::vector<SatelliteModel> load_satellites(const std::string& path) {
   std::ifstream in(path);
@@ -157,8 +155,7 @@ std::vector<SatelliteModel> load_satellites(const std::string& path) {
   std::map<std::string, int> class_index;
   for (const auto& c : legend.at("classes")) {
     PartClass pc{c.at("name").get<std::string>(),
-                 {c.at("seg_rgb")[0].get<std::uint8_t>(), c.at("seg_rgb")[1].get<std::uint8_t>(),
-                  c.at("seg_rgb")[2].get<std::uint8_t>()}};
+                 {c.at("seg_rgb")[0].get<std::uint8_t>(), c.at("seg_rgb")[1].get<std::uint8_t>(), c.at("seg_rgb")[2].get<std::uint8_t>()}};
     class_index[pc.name] = static_cast<int>(classes.size());
     classes.push_back(pc);
   }
@@ -218,7 +215,9 @@ SatelliteModel SatelliteModel::with_variant(const std::string& variant) const {
   }
   SatelliteModel m = *this;
   m.parts.erase(std::remove_if(m.parts.begin(), m.parts.end(),
-                               [&](const Part& p) { return std::find(it->second.remove.begin(), it->second.remove.end(), p.label) != it->second.remove.end(); }),
+                               [&](const Part& p) {
+                                 return std::find(it->second.remove.begin(), it->second.remove.end(), p.label) != it->second.remove.end();
+                               }),
                 m.parts.end());
   return m;
 }

@@ -32,12 +32,12 @@ Renderer::Renderer(const SatelliteModel& model, CameraModel camera, LidarModel l
   for (std::size_t i = 0; i < model_.parts.size(); ++i) {
     const Mesh& m = model_.parts[i].mesh;
     RTCGeometry g = rtcNewGeometry(rt_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
-    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
-                                                          3 * sizeof(float), m.vertices.size()));
+    auto* v =
+        static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), m.vertices.size()));
     for (std::size_t k = 0; k < m.vertices.size(); ++k)
       for (int c = 0; c < 3; ++c) v[3 * k + c] = m.vertices[k][c];
-    auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                                                               3 * sizeof(unsigned), m.triangles.size()));
+    auto* idx = static_cast<unsigned*>(
+        rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), m.triangles.size()));
     for (std::size_t k = 0; k < m.triangles.size(); ++k)
       for (int c = 0; c < 3; ++c) idx[3 * k + c] = m.triangles[k][c];
     rtcCommitGeometry(g);
@@ -140,7 +140,8 @@ void visible_window(const Vec3& c_cam, double R, double f, Frame& fr) {
 
 // One 4x4 tile at (tu, tv): a 16-ray packet of primary rays (coherent), one shadow packet for the
 // lit hits, then the pixels.
-void trace_tile(RTCScene scene, RTCIntersectContext& ctx, const SatelliteModel& model, const Lighting& light, const Frame& fr, int tu, int tv) {
+void trace_tile(RTCScene scene, RTCIntersectContext& ctx, const SatelliteModel& model, const Lighting& light, const Frame& fr, int tu,
+                int tv) {
   const float inf = std::numeric_limits<float>::infinity();
   alignas(64) RTCRayHit16 rh;
   alignas(64) int valid[16];
@@ -349,9 +350,7 @@ bool Renderer::collides(const Pose& from, const Pose& to, const Vec3& half) cons
     if (inside(b)) return true;
   }
   // Edges of the box at the end pose catch thin parts (panels) passing between the samples.
-  auto corner = [&](int i) {
-    return Vec3((i & 1) ? half.x() : -half.x(), (i & 2) ? half.y() : -half.y(), (i & 4) ? half.z() : -half.z());
-  };
+  auto corner = [&](int i) { return Vec3((i & 1) ? half.x() : -half.x(), (i & 2) ? half.y() : -half.y(), (i & 4) ? half.z() : -half.z()); };
   for (int a = 0; a < 8; ++a)
     for (int bit = 0; bit < 3; ++bit) {
       if (a & (1 << bit)) continue;

@@ -42,8 +42,10 @@ Scene build_scene(const Args& a) {
   if (cfg.flavour != "airsim" && cfg.flavour != "threejs" && cfg.flavour != "agv")
     throw std::runtime_error("unknown flavour '" + cfg.flavour + "' (airsim, threejs, agv)");
   std::string cam = a.get("camera", cfg.flavour == "airsim" ? "airsim" : "vga");
-  if (cam == "airsim") cfg.camera = CameraModel::airsim();
-  else if (cam == "vga") cfg.camera = CameraModel::vga();
+  if (cam == "airsim")
+    cfg.camera = CameraModel::airsim();
+  else if (cam == "vga")
+    cfg.camera = CameraModel::vga();
   else {
     int w = 0, h = 0;
     if (std::sscanf(cam.c_str(), "%dx%d", &w, &h) != 2 || w <= 0 || h <= 0 || w > 8192 || h > 8192)
@@ -84,7 +86,7 @@ Scene build_scene(const Args& a) {
   m = &target;
   const std::string anomaly = a.get("anomaly", "none");
   scene.model = m->with_variant(anomaly);
-  if (a.has("mockup-diameter-m")) {  // a lab mock-up: the same shape at another size (the paper's are 1 m)
+  if (a.has("mockup-diameter-m")) {                         // a lab mock-up: the same shape at another size (the paper's are 1 m)
     const double dia = a.number("mockup-diameter-m", 1.0);  // 0.05 to 100 m, checked when parsed
     const float k = static_cast<float>(dia / scene.model.max_diameter_m);
     for (auto& part : scene.model.parts)
@@ -108,19 +110,26 @@ const std::vector<sm::cli::Option>& options() {
       {"key-prefix", "TEXT", "prefix of the latest_* keys (the lab bridge uses agv_test:)"},
       {"satellite", "NAME", "target model (config/sim/satellites.json)"},
       {"satellites", "FILE", "another models file"},
-      {"mesh-dir", "DIR", "fly DIR/<satellite>.fbx (the NASA meshes, config/sim/mesh_parts.json) where it exists; empty: the procedural models"},
+      {"mesh-dir", "DIR",
+       "fly DIR/<satellite>.fbx (the NASA meshes, config/sim/mesh_parts.json) where it exists; empty: the procedural models"},
       {"anomaly", "NAME", "an anomaly variant of the target (wing_missing, antenna_broken, tumbling, ...), or none"},
       {"flavour", "airsim|threejs|agv", "capture semantics of the backend stood in for"},
       {"task", "TASK", "task preset (initial pose)"},
       {"condition", "C1|C2|C3", "initial condition"},
-      {"start-pose", "X,Y,Z,YAW_DEG", "place the servicer here (world frame: x forward, y right, z down; the target at the origin) instead of the task's initial condition"},
+      {"start-pose", "X,Y,Z,YAW_DEG",
+       "place the servicer here (world frame: x forward, y right, z down; the target at the origin) instead of the task's initial "
+       "condition"},
       {"stress", "E1,E3N,...", "stress presets, or none"},
       O::Int("seed", "N", "random seed (noise, dropouts)", 0, 4294967295.0, 42),
       {"camera", "airsim|vga|WxH", "camera size"},
       O::Number("fov", "DEG", "horizontal field of view", 1, 179, std::nullopt, "deg"),
-      {"lidar-frame", "body|rep103", "the frame of latest_lidar_data: body (y right, z down) or rep103 (ROS: y left, z up; the lab bridge's LaserScan); default rep103 for agv, else body"},
-      {"truth-fields", "full|contract", "latest_pose_truth: full (SpaceMind's extras: surface distance, contacts) or contract (the reference bridges' fields only)"},
-      O::Number("mockup-diameter-m", "M", "scale the target to this diameter (a lab mock-up; the paper's are 1 m)", 0.05, 100, std::nullopt, "m"),
+      {"lidar-frame", "body|rep103",
+       "the frame of latest_lidar_data: body (y right, z down) or rep103 (ROS: y left, z up; the lab bridge's LaserScan); default rep103 "
+       "for agv, else body"},
+      {"truth-fields", "full|contract",
+       "latest_pose_truth: full (SpaceMind's extras: surface distance, contacts) or contract (the reference bridges' fields only)"},
+      O::Number("mockup-diameter-m", "M", "scale the target to this diameter (a lab mock-up; the paper's are 1 m)", 0.05, 100, std::nullopt,
+                "m"),
       {"dynamics", "kinematic|cw", "kinematic, or Clohessy-Wiltshire relative dynamics"},
       O::Number("lidar-noise", "M", "LiDAR range noise sigma", 0, 10, 0.01, "m"),
       {"capture-on-start", "", "publish a capture as soon as Redis is reachable"},

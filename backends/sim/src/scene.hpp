@@ -53,10 +53,14 @@ struct Args {
     return fallback;
   }
   void keep(const Args& old, const std::string& k) {  // k as the old set has it (or absent)
-    if (old.has(k)) kv[k] = old.get(k);
-    else kv.erase(k);
-    if (auto it = old.typed.find(k); it != old.typed.end()) typed[k] = it->second;
-    else typed.erase(k);
+    if (old.has(k))
+      kv[k] = old.get(k);
+    else
+      kv.erase(k);
+    if (auto it = old.typed.find(k); it != old.typed.end())
+      typed[k] = it->second;
+    else
+      typed.erase(k);
   }
 };
 

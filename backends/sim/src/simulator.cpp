@@ -9,9 +9,7 @@
 
 namespace sm::sim {
 
-std::string default_scenarios_file() {
-  return paths::config_file("sim/scenarios.json");
-}
+std::string default_scenarios_file() { return paths::config_file("sim/scenarios.json"); }
 
 namespace {
 std::string keys_of(const nlohmann::json& obj) {
@@ -21,22 +19,19 @@ std::string keys_of(const nlohmann::json& obj) {
 }
 }  // namespace
 
-void apply_preset(SimConfig& cfg, const std::string& task, const std::string& condition,
-                  const std::vector<std::string>& stress, const std::string& scenarios_file) {
+void apply_preset(SimConfig& cfg, const std::string& task, const std::string& condition, const std::vector<std::string>& stress,
+                  const std::string& scenarios_file) {
   const std::string file = scenarios_file.empty() ? default_scenarios_file() : scenarios_file;
   std::ifstream in(file);
   if (!in) throw std::runtime_error("cannot open scenario file " + file);
   auto doc = nlohmann::json::parse(in, nullptr, false);
   if (doc.is_discarded()) throw std::runtime_error(file + ": not valid JSON");
   const auto& conds = doc.at("conditions");
-  if (!conds.contains(condition))
-    throw std::runtime_error("unknown condition '" + condition + "' (known: " + keys_of(conds) + ")");
+  if (!conds.contains(condition)) throw std::runtime_error("unknown condition '" + condition + "' (known: " + keys_of(conds) + ")");
   const auto& per_task = conds.at(condition);
-  if (!per_task.contains(task))
-    throw std::runtime_error("no initial condition for task '" + task + "' (known: " + keys_of(per_task) + ")");
+  if (!per_task.contains(task)) throw std::runtime_error("no initial condition for task '" + task + "' (known: " + keys_of(per_task) + ")");
   const auto& ic = per_task.at(task);
-  cfg.initial.position = Vec3(ic.at("position")[0].get<double>(), ic.at("position")[1].get<double>(),
-                              ic.at("position")[2].get<double>());
+  cfg.initial.position = Vec3(ic.at("position")[0].get<double>(), ic.at("position")[1].get<double>(), ic.at("position")[2].get<double>());
   cfg.initial.orientation = quat_from_euler(Euler{0, 0, ic.value("yaw", 0.0)});
   cfg.initial_exposure = ic.value("exposure", 0.0);
   const auto& st = doc.at("stress");
@@ -56,8 +51,11 @@ void apply_preset(SimConfig& cfg, const std::string& task, const std::string& co
 }
 
 Simulator::Simulator(const SatelliteModel& model, SimConfig cfg)
-    : cfg_(std::move(cfg)), renderer_(model, cfg_.camera, cfg_.lidar), pose_(cfg_.initial),
-      exposure_(cfg_.initial_exposure), rng_(cfg_.seed) {
+    : cfg_(std::move(cfg)),
+      renderer_(model, cfg_.camera, cfg_.lidar),
+      pose_(cfg_.initial),
+      exposure_(cfg_.initial_exposure),
+      rng_(cfg_.seed) {
   renderer_.set_threads(cfg_.render_threads);
 }
 
@@ -129,7 +127,8 @@ void Simulator::pose_change(Vec3 d, Euler r) {
     d.z() = 0, r.pitch = 0, r.roll = 0;
   }
   if (cfg_.noise_pos_m > 0 || cfg_.noise_att_rad > 0) {  // E3N: on all six components, zero commands too
-    std::normal_distribution<double> np(0, cfg_.noise_pos_m > 0 ? cfg_.noise_pos_m : 1), na(0, cfg_.noise_att_rad > 0 ? cfg_.noise_att_rad : 1);
+    std::normal_distribution<double> np(0, cfg_.noise_pos_m > 0 ? cfg_.noise_pos_m : 1),
+        na(0, cfg_.noise_att_rad > 0 ? cfg_.noise_att_rad : 1);
     if (cfg_.noise_pos_m > 0) d += Vec3(np(rng_), np(rng_), np(rng_));
     if (cfg_.noise_att_rad > 0) r.pitch += na(rng_), r.roll += na(rng_), r.yaw += na(rng_);
   }
@@ -164,8 +163,8 @@ void Simulator::pose_change(Vec3 d, Euler r) {
   move_to(next);
 }
 
-void Simulator::set_pose(std::optional<double> x, std::optional<double> y, std::optional<double> z,
-                         std::optional<double> pitch, std::optional<double> roll, std::optional<double> yaw) {
+void Simulator::set_pose(std::optional<double> x, std::optional<double> y, std::optional<double> z, std::optional<double> pitch,
+                         std::optional<double> roll, std::optional<double> yaw) {
   ++commands_;
   Pose next = pose_;
   if (x) next.position.x() = *x;
@@ -180,9 +179,7 @@ void Simulator::set_pose(std::optional<double> x, std::optional<double> y, std::
   move_to(next);
 }
 
-void Simulator::set_exposure(double ev) {
-  exposure_ = cfg_.flavour == "threejs" ? std::clamp(ev, -3.0, 3.0) : ev;
-}
+void Simulator::set_exposure(double ev) { exposure_ = cfg_.flavour == "threejs" ? std::clamp(ev, -3.0, 3.0) : ev; }
 
 contract::PoseTruth Simulator::truth(std::uint64_t stamp_ns) const {
   const Vec3 cam = camera_position(pose_);

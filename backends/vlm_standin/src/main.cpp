@@ -6,9 +6,9 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <csignal>
-#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -47,7 +47,8 @@ struct FaultKnob {
 const std::vector<FaultKnob>& fault_knobs() {
   static const std::vector<FaultKnob> k = {
       {"malformed-rate", "malformed", &Faults::malformed, 1, "fault rate: broken JSON (tool arguments or JSON replies)"},
-      {"content-tool-call-rate", "content_tool_call", &Faults::content_tool_call, 1, "fault rate: tool call written into the content as <tool_call>{...}</tool_call>"},
+      {"content-tool-call-rate", "content_tool_call", &Faults::content_tool_call, 1,
+       "fault rate: tool call written into the content as <tool_call>{...}</tool_call>"},
       {"wrong-tool-rate", "wrong_tool", &Faults::wrong_tool, 1, "fault rate: a tool that was not offered"},
       {"timeout-rate", "timeout", &Faults::timeout, 1, "fault rate: answer only after --timeout-s"},
       {"timeout-s", "timeout_s", &Faults::timeout_s, 3600, "the slow answer's delay, s"},
@@ -116,7 +117,9 @@ void read_fault_spec(const std::string& spec, Faults& f) {
       const std::string near = sm::cli::closest(key, keys);
       throw std::invalid_argument("unknown fault '" + key + "'" + (near.empty() ? "" : " (did you mean " + near + "?)"));
     }
-    if (v > k->max) throw std::invalid_argument("'" + kv + "': " + (k->max == 1 ? std::string("a rate is in [0,1]") : "at most " + std::to_string(static_cast<int>(k->max))));
+    if (v > k->max)
+      throw std::invalid_argument(
+          "'" + kv + "': " + (k->max == 1 ? std::string("a rate is in [0,1]") : "at most " + std::to_string(static_cast<int>(k->max))));
     f.*k->field = v;
   }
 }
@@ -171,7 +174,8 @@ class Service {
     nlohmann::json body = nlohmann::json::parse(req.body, nullptr, false);
     if (body.is_discarded() || !body.is_object() || !body.contains("messages")) {
       res.status = 400;
-      res.set_content(R"j({"error":{"message":"the body must be a JSON object with messages","type":"invalid_request_error"}})j", "application/json");
+      res.set_content(R"j({"error":{"message":"the body must be a JSON object with messages","type":"invalid_request_error"}})j",
+                      "application/json");
       return;
     }
     if (http_fault(n, res)) return;
@@ -181,11 +185,12 @@ class Service {
     const nlohmann::json reply = completion(n, body, msg, req.body.size());
     // the modelled service time (a served model's, not synchronisation); the slot is freed after it
     while (!g_stop && std::chrono::steady_clock::now() < service_until)
-      std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(service_until - std::chrono::steady_clock::now(),
-                                                                                std::chrono::milliseconds(50)));
+      std::this_thread::sleep_for(
+          std::min<std::chrono::steady_clock::duration>(service_until - std::chrono::steady_clock::now(), std::chrono::milliseconds(50)));
     res.set_content(reply.dump(), "application/json");
     const std::string what = msg.contains("tool_calls") ? msg["tool_calls"][0]["function"]["name"].get<std::string>() : "text";
-    std::printf("[standin] #%llu call=%s answer=%s%s%s\n", n, sm::standin::to_string(type), what.c_str(), fault.empty() ? "" : " fault=", fault.c_str());
+    std::printf("[standin] #%llu call=%s answer=%s%s%s\n", n, sm::standin::to_string(type), what.c_str(),
+                fault.empty() ? "" : " fault=", fault.c_str());
     std::fflush(stdout);
   }
 
@@ -257,8 +262,10 @@ class Service {
       fault = "wrong_tool";
     }
     if (draw(f.malformed)) {
-      if (has_call) msg["tool_calls"][0]["function"]["arguments"] = "{\"dx\": 1.0, \"dy\"";
-      else msg["content"] = msg["content"].get<std::string>().substr(0, msg["content"].get<std::string>().size() / 2);
+      if (has_call)
+        msg["tool_calls"][0]["function"]["arguments"] = "{\"dx\": 1.0, \"dy\"";
+      else
+        msg["content"] = msg["content"].get<std::string>().substr(0, msg["content"].get<std::string>().size() / 2);
       fault += fault.empty() ? "malformed" : "+malformed";
     }
     if (has_call && draw(f.content_tool_call)) {
@@ -279,7 +286,10 @@ class Service {
             {"model", body.value("model", "spacemind-standin-pilot")},
             {"system_fingerprint", "spacemind-standin"},
             {"choices", {{{"index", 0}, {"message", msg}, {"finish_reason", msg.contains("tool_calls") ? "tool_calls" : "stop"}}}},
-            {"usage", {{"prompt_tokens", prompt_chars / 4}, {"completion_tokens", msg.dump().size() / 4}, {"total_tokens", prompt_chars / 4 + msg.dump().size() / 4}}}};
+            {"usage",
+             {{"prompt_tokens", prompt_chars / 4},
+              {"completion_tokens", msg.dump().size() / 4},
+              {"total_tokens", prompt_chars / 4 + msg.dump().size() / 4}}}};
   }
 
   const Config& c_;
@@ -302,16 +312,26 @@ int main(int argc, char** argv) {
   server.new_task_queue = [] { return new httplib::ThreadPool(64); };  // callers beyond the batch wait in a queue, not at accept
   server.set_payload_max_length(64 << 20);
   server.Get("/v1/models", [](const httplib::Request&, httplib::Response& res) {
-    nlohmann::json j = {{"object", "list"},
-                        {"data", {{{"id", "spacemind-standin-pilot"}, {"object", "model"}, {"owned_by", "spacemind-standin (rule-based stand-in, not a VLM)"}}}}};
+    nlohmann::json j = {
+        {"object", "list"},
+        {"data",
+         {{{"id", "spacemind-standin-pilot"}, {"object", "model"}, {"owned_by", "spacemind-standin (rule-based stand-in, not a VLM)"}}}}};
     res.set_content(j.dump(), "application/json");
   });
   server.Post("/v1/chat/completions", [&](const httplib::Request& req, httplib::Response& res) { service.chat(req, res); });
-  std::signal(SIGINT, [](int) { g_stop = true; if (g_server) g_server->stop(); });
-  std::signal(SIGTERM, [](int) { g_stop = true; if (g_server) g_server->stop(); });
+  std::signal(SIGINT, [](int) {
+    g_stop = true;
+    if (g_server) g_server->stop();
+  });
+  std::signal(SIGTERM, [](int) {
+    g_stop = true;
+    if (g_server) g_server->stop();
+  });
   int port = c.port;
-  if (port == 0) port = server.bind_to_any_port(c.bind);
-  else if (!server.bind_to_port(c.bind, port)) port = -1;
+  if (port == 0)
+    port = server.bind_to_any_port(c.bind);
+  else if (!server.bind_to_port(c.bind, port))
+    port = -1;
   if (port <= 0) {
     std::fprintf(stderr, "sm-vlm-standin: cannot listen on %s\n", c.bind.c_str());
     return 1;

@@ -11,10 +11,10 @@
 #include <set>
 #include <sstream>
 
+#include "pilot_parts.hpp"
 #include "spacemind/codec/base64.hpp"
 #include "spacemind/codec/png.hpp"
 #include "spacemind/vlm/json_text.hpp"
-#include "pilot_parts.hpp"
 
 namespace sm::standin {
 
@@ -34,7 +34,6 @@ const char* to_string(CallType t) {
   return "?";
 }
 
-
 View look(const std::string& bytes, double hfov_deg) {
   View v;
   cv::Mat bgr;
@@ -42,7 +41,8 @@ View look(const std::string& bytes, double hfov_deg) {
     bgr.create(h, w, CV_8UC3);
     return bgr.data;
   };
-  if (!codec::decode_png_into(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), into_mat, nullptr, codec::PixelOrder::bgr) &&
+  if (!codec::decode_png_into(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), into_mat, nullptr,
+                              codec::PixelOrder::bgr) &&
       !bytes.empty()) {  // JPEG and the rest
     std::vector<unsigned char> buf(bytes.begin(), bytes.end());
     bgr = cv::imdecode(buf, cv::IMREAD_COLOR);
@@ -80,17 +80,22 @@ Prompt parse_request(const json& body) {
       const std::string role = m.value("role", "");
       std::string& dst = role == "system" ? p.system : p.text;
       const json& c = m.contains("content") ? m["content"] : json();
-      if (c.is_string()) dst += c.get<std::string>() + "\n";
+      if (c.is_string())
+        dst += c.get<std::string>() + "\n";
       else if (c.is_array())
         for (const auto& part : c) {
           if (!part.is_object()) continue;
-          if (part.value("type", "") == "text" && part.contains("text") && part["text"].is_string()) dst += part["text"].get<std::string>() + "\n";
+          if (part.value("type", "") == "text" && part.contains("text") && part["text"].is_string())
+            dst += part["text"].get<std::string>() + "\n";
           if (part.value("type", "") == "image_url" && part.contains("image_url")) {
-            std::string url = part["image_url"].is_object() ? part["image_url"].value("url", "") : part["image_url"].is_string() ? part["image_url"].get<std::string>() : "";
+            std::string url = part["image_url"].is_object()   ? part["image_url"].value("url", "")
+                              : part["image_url"].is_string() ? part["image_url"].get<std::string>()
+                                                              : "";
             auto comma = url.find(',');
             if (url.rfind("data:", 0) != 0 || comma == std::string::npos) continue;
             // a data URL that is not base64 is an image the pilot cannot see (it does not guess)
-            if (auto bytes = codec::base64_decode_string(std::string_view(url).substr(comma + 1), nullptr)) p.images.push_back(std::move(*bytes));
+            if (auto bytes = codec::base64_decode_string(std::string_view(url).substr(comma + 1), nullptr))
+              p.images.push_back(std::move(*bytes));
           }
         }
     }
@@ -106,9 +111,7 @@ Prompt parse_request(const json& body) {
   return p;
 }
 
-namespace {
-
-}  // namespace
+namespace {}  // namespace
 
 std::string lower(std::string s) {
   for (auto& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
@@ -167,10 +170,16 @@ Action terminate(std::string reason) { return {"terminate_navigation", {{"reason
 // Words for a segmentation part class, singular and plural.
 std::pair<std::string, std::string> part_words(const std::string& cls) {
   static const std::map<std::string, std::pair<std::string, std::string>> w = {
-      {"solar_panel", {"solar array wing", "solar array wings"}}, {"omni_antenna", {"omni antenna", "omni antennas"}},
-      {"dish_antenna", {"high-gain dish antenna", "high-gain dish antennas"}}, {"payload", {"payload instrument", "payload instruments"}},
-      {"thruster", {"thruster", "thrusters"}}, {"adapter_ring", {"adapter ring", "adapter rings"}}, {"rtg", {"RTG", "RTGs"}},
-      {"heat_shield", {"heat shield", "heat shields"}}, {"boom", {"boom", "booms"}}, {"body", {"bus", "bus sections"}}};
+      {"solar_panel", {"solar array wing", "solar array wings"}},
+      {"omni_antenna", {"omni antenna", "omni antennas"}},
+      {"dish_antenna", {"high-gain dish antenna", "high-gain dish antennas"}},
+      {"payload", {"payload instrument", "payload instruments"}},
+      {"thruster", {"thruster", "thrusters"}},
+      {"adapter_ring", {"adapter ring", "adapter rings"}},
+      {"rtg", {"RTG", "RTGs"}},
+      {"heat_shield", {"heat shield", "heat shields"}},
+      {"boom", {"boom", "booms"}},
+      {"body", {"bus", "bus sections"}}};
   auto it = w.find(cls);
   return it != w.end() ? it->second : std::make_pair(cls, cls + "s");
 }
@@ -181,7 +190,7 @@ std::pair<std::string, int> stated_part(const std::string& phrase) {
   const std::string l = lower(phrase);
   static const std::vector<std::pair<std::string, std::string>> keys = {
       {"solar", "solar_panel"}, {"dish", "dish_antenna"}, {"high-gain", "dish_antenna"}, {"antenna", "omni_antenna"},
-      {"thruster", "thruster"}, {"ring", "adapter_ring"}, {"thermoelectric", "rtg"}, {"heat shield", "heat_shield"}};
+      {"thruster", "thruster"}, {"ring", "adapter_ring"}, {"thermoelectric", "rtg"},     {"heat shield", "heat_shield"}};
   std::string cls;
   for (const auto& [k, c] : keys)
     if (has(l, k)) {
@@ -218,7 +227,8 @@ std::string inspection_report(const Prompt& p, const View& v) {
   std::string last;
   for (auto it = std::sregex_iterator(p.text.begin(), p.text.end(), regions); it != std::sregex_iterator(); ++it) last = (*it)[1].str();
   static const std::regex one(R"(([a-z_]+) ([0-9]+))");
-  for (auto it = std::sregex_iterator(last.begin(), last.end(), one); it != std::sregex_iterator(); ++it) seen[(*it)[1].str()] = std::stoi((*it)[2].str());
+  for (auto it = std::sregex_iterator(last.begin(), last.end(), one); it != std::sregex_iterator(); ++it)
+    seen[(*it)[1].str()] = std::stoi((*it)[2].str());
   std::string components, damage;
   if (!seen.empty()) {
     for (const auto& [cls, n] : seen) {
@@ -242,7 +252,6 @@ std::string inspection_report(const Prompt& p, const View& v) {
          (v.width_frac > v.height_frac * 1.3 ? "wider than tall (deployed panels)" : "compact") + ". Function: " + mission +
          ". Status: " + (damage.empty() ? "intact, no visible damage or debris." : "damaged: " + damage + ".");
 }
-
 
 CallType classify(const Prompt& p) {
   const std::string s = p.schema_name;
@@ -282,7 +291,8 @@ static Action by_apparent_size(const Prompt& p, const View& v, bool inspect, dou
   static const std::regex table_re(R"(Step table[^:\n]*:([^\n]*))");
   if (std::regex_search(p.system, st, table_re)) {
     const std::string row = st[1].str();
-    static const std::regex under(R"(under ([0-9]+)% -> ([0-9.]+) m)"), band(R"(([0-9]+)-([0-9]+)% -> ([0-9.]+) m)"), over(R"(over ([0-9]+)% -> stop)");
+    static const std::regex under(R"(under ([0-9]+)% -> ([0-9.]+) m)"), band(R"(([0-9]+)-([0-9]+)% -> ([0-9.]+) m)"),
+        over(R"(over ([0-9]+)% -> stop)");
     std::smatch m;
     if (std::regex_search(row, m, under)) table.push_back({std::stod(m[1]) / 100, std::stod(m[2])});
     for (auto it = std::sregex_iterator(row.begin(), row.end(), band); it != std::sregex_iterator(); ++it)
@@ -292,7 +302,8 @@ static Action by_apparent_size(const Prompt& p, const View& v, bool inspect, dou
   }
   if (v.width_frac >= goal_width || (v.touches_edge && v.area_frac > 0.3)) {
     if (inspect) return terminate(inspection_report(p, v));
-    return terminate(fmt("Target fills %.0f%% of the image width and is centred: holding about %.1f m in front of it.", v.width_frac * 100, hold));
+    return terminate(
+        fmt("Target fills %.0f%% of the image width and is centred: holding about %.1f m in front of it.", v.width_frac * 100, hold));
   }
   double dx = v.width_frac < 0.15 ? 2.0 : v.width_frac < 0.35 ? 1.0 : 0.4;
   for (const auto& [upto, step] : table)
@@ -314,9 +325,11 @@ static Action by_apparent_size(const Prompt& p, const View& v, bool inspect, dou
   if (has(newest, "set_position") && has(newest, "Denied by the operator")) {
     dx = r2(std::max(0.01, dx / 2));
     return motion(std::min(dx, o.max_translation_m), 0, 0,
-                  fmt("The operator denied my last move; the target spans %.0f%% of the image width, so I try a smaller step of %.2f m.", v.width_frac * 100, dx));
+                  fmt("The operator denied my last move; the target spans %.0f%% of the image width, so I try a smaller step of %.2f m.",
+                      v.width_frac * 100, dx));
   }
-  return motion(std::min(dx, o.max_translation_m), 0, 0, fmt("No range reading; the target spans %.0f%% of the image width, approaching %.2f m.", v.width_frac * 100, dx));
+  return motion(std::min(dx, o.max_translation_m), 0, 0,
+                fmt("No range reading; the target spans %.0f%% of the image width, approaching %.2f m.", v.width_frac * 100, dx));
 }
 
 Action decide(const Prompt& p, const PilotOptions& o) {
@@ -339,7 +352,8 @@ Action decide(const Prompt& p, const PilotOptions& o) {
 
   if (!v.decoded) return motion(0, 0, 0, "No readable image in this observation; holding position and waiting for a new frame.");
   if (!v.visible) {
-    if (range && *range < hold) return motion(-1.0, 0, 0, fmt("Target not visible but LiDAR sees a surface at %.2f m; backing off.", *range));
+    if (range && *range < hold)
+      return motion(-1.0, 0, 0, fmt("Target not visible but LiDAR sees a surface at %.2f m; backing off.", *range));
     int turns = count_of(p.text, "set_attitude");
     if (turns >= 16 && offered("terminate_navigation")) return terminate("Target lost: not found after a full turn of searching.");
     return turn(0, std::min(25.0, o.max_rotation_deg), "Target not in view; turning right to search for it.");
@@ -355,14 +369,20 @@ Action decide(const Prompt& p, const PilotOptions& o) {
     double pitched = 0;
     static const std::regex net(R"(net dpitch (-?[0-9]+(?:\.[0-9]+)?) deg)");
     static const std::regex one(R"(set_attitude \{"dpitch":(-?[0-9]+(?:\.[0-9]+)?))");
-    for (auto it = std::sregex_iterator(p.text.begin(), p.text.end(), net); it != std::sregex_iterator(); ++it) pitched += std::stod((*it)[1]);
+    for (auto it = std::sregex_iterator(p.text.begin(), p.text.end(), net); it != std::sregex_iterator(); ++it)
+      pitched += std::stod((*it)[1]);
     auto recent = p.text.find("Recent steps:");
     if (recent != std::string::npos)
-      for (auto it = std::sregex_iterator(p.text.begin() + static_cast<long>(recent), p.text.end(), one); it != std::sregex_iterator(); ++it)
+      for (auto it = std::sregex_iterator(p.text.begin() + static_cast<long>(recent), p.text.end(), one); it != std::sregex_iterator();
+           ++it)
         pitched += std::stod((*it)[1]);
-    if (range && *range > 4.5) return motion(std::min(*range - 3.5, o.max_translation_m), 0, 0, fmt("Centred, %.2f m away; closing to about 3.5 m before climbing.", *range));
+    if (range && *range > 4.5)
+      return motion(std::min(*range - 3.5, o.max_translation_m), 0, 0,
+                    fmt("Centred, %.2f m away; closing to about 3.5 m before climbing.", *range));
     if (range && *range < 2.5) return motion(-1.0, 0, 0, fmt("Only %.2f m from the surface; backing off before climbing.", *range));
-    if (pitched <= -80) return terminate(fmt("Above the target, looking down at it: pitched %.0f deg while climbing around it, range %.2f m.", pitched, range.value_or(-1)));
+    if (pitched <= -80)
+      return terminate(fmt("Above the target, looking down at it: pitched %.0f deg while climbing around it, range %.2f m.", pitched,
+                           range.value_or(-1)));
     return motion(0, 0, -1.5, fmt("Centred; climbing (dz < 0) around the target, %.0f deg of the arc flown.", -pitched));
   }
   if (range) {
@@ -375,11 +395,14 @@ Action decide(const Prompt& p, const PilotOptions& o) {
           return {"part_segmentation", json::object(), "Counting the parts I can see in the segmentation before reporting."};
         return terminate(inspection_report(p, v));
       }
-      return terminate(fmt("Holding about %.1f m from the target's nearest surface (LiDAR %.2f m), target centred: goal met.", hold, *range));
+      return terminate(
+          fmt("Holding about %.1f m from the target's nearest surface (LiDAR %.2f m), target centred: goal met.", hold, *range));
     }
     double dx = clamp(*range < 5.0 ? err * 0.8 : err, o.max_translation_m);
     if (std::fabs(dx) < 0.1) dx = err > 0 ? 0.1 : -0.1;
-    return motion(dx, 0, 0, fmt("Target centred, nearest surface %.2f m, goal %.1f m; moving %s %.2f m.", *range, hold, dx > 0 ? "forward" : "back", std::fabs(dx)));
+    return motion(dx, 0, 0,
+                  fmt("Target centred, nearest surface %.2f m, goal %.1f m; moving %s %.2f m.", *range, hold, dx > 0 ? "forward" : "back",
+                      std::fabs(dx)));
   }
   return by_apparent_size(p, v, inspect, hold, o);
 }

@@ -42,7 +42,7 @@ struct PilotOptions {
 
 // The parsed request.
 struct Prompt {
-  std::string system, text;        // all system / user text joined
+  std::string system, text;         // all system / user text joined
   std::vector<std::string> images;  // encoded bytes, in order
   std::vector<std::string> tools;   // names offered
   std::string schema_name;          // response_format json_schema name, "" when none

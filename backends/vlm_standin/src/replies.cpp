@@ -17,9 +17,11 @@ namespace sm::standin {
 namespace {
 
 json tool_message(const Action& a, const std::string& content) {
-  return {{"role", "assistant"},
-          {"content", content},
-          {"tool_calls", json::array({{{"id", "call_standin_1"}, {"type", "function"}, {"function", {{"name", a.tool}, {"arguments", a.args.dump()}}}}})}};
+  return {
+      {"role", "assistant"},
+      {"content", content},
+      {"tool_calls",
+       json::array({{{"id", "call_standin_1"}, {"type", "function"}, {"function", {{"name", a.tool}, {"arguments", a.args.dump()}}}}})}};
 }
 json text_message(const std::string& content) { return {{"role", "assistant"}, {"content", content}}; }
 
@@ -36,8 +38,16 @@ json plan(const Prompt& p, const PilotOptions& o) {
   Action half = a;
   if (a.tool == "set_position" || a.tool == "set_attitude")
     for (auto it = half.args.begin(); it != half.args.end(); ++it) *it = r2(it->get<double>() / 2);
-  cands.push_back({{"action", half.tool}, {"args", half.args}, {"predicted_outcome", "Half of the first candidate: slower but more cautious."}, {"risk", "low"}, {"score", 0.55}});
-  cands.push_back({{"action", "set_position"}, {"args", {{"dx", 0.0}, {"dy", 0.0}, {"dz", 0.0}}}, {"predicted_outcome", "Hold and observe again; no progress."}, {"risk", "low"}, {"score", 0.2}});
+  cands.push_back({{"action", half.tool},
+                   {"args", half.args},
+                   {"predicted_outcome", "Half of the first candidate: slower but more cautious."},
+                   {"risk", "low"},
+                   {"score", 0.55}});
+  cands.push_back({{"action", "set_position"},
+                   {"args", {{"dx", 0.0}, {"dy", 0.0}, {"dz", 0.0}}},
+                   {"predicted_outcome", "Hold and observe again; no progress."},
+                   {"risk", "low"},
+                   {"score", 0.2}});
   return {{"candidates", cands}, {"selected", 0}, {"reasoning", a.reason}};
 }
 
@@ -61,7 +71,9 @@ json select(const Prompt& p, const PilotOptions& o) {
       if (s > best_score) best_score = s, best = static_cast<int>(i);
     }
     if (best >= 0)
-      return {{"selected", best}, {"action", c[best].value("action", "")}, {"args", c[best].value("args", json::object())},
+      return {{"selected", best},
+              {"action", c[best].value("action", "")},
+              {"args", c[best].value("args", json::object())},
               {"reasoning", "Candidate " + std::to_string(best) + " has the best score for its risk."}};
   }
   Action a = decide(p, o);
@@ -70,7 +82,8 @@ json select(const Prompt& p, const PilotOptions& o) {
 
 json route(const Prompt& p) {
   auto j = vlm::extract_json_object(p.text);
-  if (!j || !j->contains("skill_catalog")) return {{"primary_skill", ""}, {"helper_skills", json::array()}, {"reason", "no routing request found"}};
+  if (!j || !j->contains("skill_catalog"))
+    return {{"primary_skill", ""}, {"helper_skills", json::array()}, {"reason", "no routing request found"}};
   const std::string task = lower(j->value("user_task", "") + " " + j->value("task_family", "") + " " + j->value("task_name", ""));
   std::set<std::string> tools;
   for (const auto& t : j->value("allowed_tools", json::array())) tools.insert(t.get<std::string>());
@@ -99,7 +112,9 @@ json route(const Prompt& p) {
   json h = json::array();
   for (const auto& e : helpers)
     if (static_cast<int>(h.size()) < max_helpers) h.push_back(e.second);
-  return {{"primary_skill", best}, {"helper_skills", h}, {"reason", "The task text matches " + best + "'s keywords; helpers chosen for what the task needs."}};
+  return {{"primary_skill", best},
+          {"helper_skills", h},
+          {"reason", "The task text matches " + best + "'s keywords; helpers chosen for what the task needs."}};
 }
 
 json reflect(const Prompt& p) {
@@ -107,13 +122,23 @@ json reflect(const Prompt& p) {
   auto j = vlm::extract_json_object(pos == std::string::npos ? p.text : p.text.substr(pos));
   if (!j || !j->contains("success")) return {{"decision_type", "no_change"}, {"reason", "no episode summary found"}};
   if ((*j)["success"].is_boolean() && (*j)["success"].get<bool>())
-    return {{"decision_type", "no_change"}, {"target_skill", ""}, {"parent_skill", ""}, {"description", ""}, {"trigger_condition", ""},
-            {"reason", "The episode succeeded; it shows no new robust rule."}, {"intent", ""}, {"rule", ""}, {"constraints", ""}, {"evidence", ""}, {"status", "active"}};
+    return {{"decision_type", "no_change"},
+            {"target_skill", ""},
+            {"parent_skill", ""},
+            {"description", ""},
+            {"trigger_condition", ""},
+            {"reason", "The episode succeeded; it shows no new robust rule."},
+            {"intent", ""},
+            {"rule", ""},
+            {"constraints", ""},
+            {"evidence", ""},
+            {"status", "active"}};
   const std::string fm = j->value("failure_mode", "failure");
   const std::string task = j->value("task", "task"), mode = j->value("run_mode", j->value("mode", "standard"));
   std::string rule = "Approach in smaller steps and sense again before each translation.";
   std::string trigger = "The situation that led to " + fm + " recurs.";
-  if (fm == "timeout" || fm == "out_of_band") rule = "When the range is known and the target is centred, translate by 80% of the remaining distance instead of small steps.";
+  if (fm == "timeout" || fm == "out_of_band")
+    rule = "When the range is known and the target is centred, translate by 80% of the remaining distance instead of small steps.";
   // an approach judged by apparent size (no range in the episode) that stopped short: the lesson
   // its own policy can use, in the words it reads (see decide())
   const std::string profile = j->value("tool_profile", "");
@@ -123,10 +148,17 @@ json reflect(const Prompt& p) {
   }
   if (fm == "target_lost") rule = "Centre the target before every translation; if it leaves the view, turn back the way it went.";
   if (fm == "collision" || fm == "overshoot") rule = "Inside 4 m, translate at most half of the remaining distance and re-measure.";
-  return {{"decision_type", "create"}, {"target_skill", task + "-" + mode + "-lesson"}, {"parent_skill", ""},
-          {"description", "Lesson from a " + fm + " episode of " + task + "."}, {"trigger_condition", trigger},
-          {"reason", "The episode ended with " + fm + "."}, {"intent", "Avoid " + fm + "."}, {"rule", rule},
-          {"constraints", "Never exceed the safety limits; keep the target in view."}, {"evidence", "episode " + j->value("episode_id", "")}, {"status", "active"}};
+  return {{"decision_type", "create"},
+          {"target_skill", task + "-" + mode + "-lesson"},
+          {"parent_skill", ""},
+          {"description", "Lesson from a " + fm + " episode of " + task + "."},
+          {"trigger_condition", trigger},
+          {"reason", "The episode ended with " + fm + "."},
+          {"intent", "Avoid " + fm + "."},
+          {"rule", rule},
+          {"constraints", "Never exceed the safety limits; keep the target in view."},
+          {"evidence", "episode " + j->value("episode_id", "")},
+          {"status", "active"}};
 }
 
 json score(const Prompt& p) {
@@ -144,7 +176,9 @@ json score(const Prompt& p) {
   };
   json b = {{"type", 0.0}, {"components", 0.0}, {"appearance", 0.0}, {"function", 0.0}, {"status", 0.0}};
   if (labels) {
-    auto str = [&](const char* k) { return labels->contains(k) && (*labels)[k].is_string() ? (*labels)[k].get<std::string>() : std::string(); };
+    auto str = [&](const char* k) {
+      return labels->contains(k) && (*labels)[k].is_string() ? (*labels)[k].get<std::string>() : std::string();
+    };
     b["type"] = r2(20 * std::min(1.0, 1.5 * words_hit(str("type"))));
     double comp = 0;
     if (labels->contains("key_components") && (*labels)["key_components"].is_array())
@@ -157,7 +191,8 @@ json score(const Prompt& p) {
   }
   double total = 0;
   for (auto it = b.begin(); it != b.end(); ++it) total += it->get<double>();
-  return {{"score", r2(total)}, {"breakdown", b}, {"reason", "Word overlap of the diagnosis with each labelled dimension (stand-in scorer)."}};
+  return {
+      {"score", r2(total)}, {"breakdown", b}, {"reason", "Word overlap of the diagnosis with each labelled dimension (stand-in scorer)."}};
 }
 
 }  // namespace
@@ -196,9 +231,12 @@ json answer(const json& body, const PilotOptions& o, CallType* type_out) {
         a += std::string(name).size() + 2;
         return r.substr(a, (b == std::string::npos ? r.size() - 1 : b) - a);
       };
-      return text_message(json({{"type", field("Type", "Components")}, {"components", field("Components", "Appearance")},
-                                {"appearance", field("Appearance", "Function")}, {"function", field("Function", "Status")},
-                                {"status", field("Status", nullptr)}}).dump());
+      return text_message(json({{"type", field("Type", "Components")},
+                                {"components", field("Components", "Appearance")},
+                                {"appearance", field("Appearance", "Function")},
+                                {"function", field("Function", "Status")},
+                                {"status", field("Status", nullptr)}})
+                              .dump());
     }
     case CallType::Score: return text_message(score(p).dump());
     case CallType::Summary: {

@@ -40,7 +40,8 @@ int run_campaign(const std::string& target, const Parsed& o, const std::string& 
   const std::string deployment = paths::deployment_dir() + "/" + c->deployment;
   std::error_code ec;
   if (!fs::exists(deployment, ec)) {
-    std::fprintf(stderr, "spacemind campaign: %s needs the deployment %s, which this installation does not have\n", c->name.c_str(), deployment.c_str());
+    std::fprintf(stderr, "spacemind campaign: %s needs the deployment %s, which this installation does not have\n", c->name.c_str(),
+                 deployment.c_str());
     return 2;
   }
   {  // every arg the file sets must be one the deployment declares
@@ -72,7 +73,8 @@ int run_campaign(const std::string& target, const Parsed& o, const std::string& 
   ResultsDb db(out.db.string());
   const auto before = db.counts();
   if (existed && before.total > 0 && !o.has("resume")) {
-    std::fprintf(stderr, "spacemind campaign: %s already holds %zu episode(s) of this campaign; --resume continues it, or choose another --out\n",
+    std::fprintf(stderr,
+                 "spacemind campaign: %s already holds %zu episode(s) of this campaign; --resume continues it, or choose another --out\n",
                  out.db.c_str(), before.total);
     return 1;
   }
@@ -91,7 +93,8 @@ int run_campaign(const std::string& target, const Parsed& o, const std::string& 
   for (const auto& r : attached ? std::vector<Row>{} : db.running()) {
     // its processes may still be shutting down (they hold the episode's domain until they are gone)
     if (r.domain >= 0 && !domain::DomainLease::wait_free(r.domain, 60)) {
-      std::fprintf(stderr, "spacemind campaign: %s is still running (its domain %d is held); try again when it has stopped\n", r.key.c_str(), r.domain);
+      std::fprintf(stderr, "spacemind campaign: %s is still running (its domain %d is held); try again when it has stopped\n",
+                   r.key.c_str(), r.domain);
       return 1;
     }
     if (import_finished(db, r, 0, 0)) {
@@ -124,8 +127,10 @@ int cmd_campaign(const std::vector<std::string>& pos, const Parsed& o, const std
     return 0;
   }
   if (pos.size() != 2 || (action != "run" && action != "status" && action != "report" && action != "worker")) {
-    std::fprintf(stderr, "spacemind campaign: %s\n", action.empty() ? "say what to do" : pos.size() != 2 ? ("'" + action + "' needs one NAME, FILE or DIR").c_str()
-                                                                                     : ("no action '" + action + "'").c_str());
+    std::fprintf(stderr, "spacemind campaign: %s\n",
+                 action.empty()    ? "say what to do"
+                 : pos.size() != 2 ? ("'" + action + "' needs one NAME, FILE or DIR").c_str()
+                                   : ("no action '" + action + "'").c_str());
     return sm::exit_code::kUsage;  // main prints the usage, generated from the subcommand table
   }
   if (action == "run") return campaign_run::run_campaign(pos[1], o, self_exe);

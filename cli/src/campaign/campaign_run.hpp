@@ -28,16 +28,16 @@
 namespace sm::cli::campaign_run {
 
 namespace fs = std::filesystem;
-using nlohmann::json;
 using campaign::Campaign;
 using campaign::ResultsDb;
 using campaign::Row;
+using nlohmann::json;
 
 // SIGINT/SIGTERM seen: the runner and the worker stop cleanly (the episode in flight is released).
 extern std::atomic<bool> g_stop;
 
 double now_s();
-std::string hms(double seconds);  // "h:mm:ss", "-" when not finite
+std::string hms(double seconds);         // "h:mm:ss", "-" when not finite
 json read_json_file(const fs::path& f);  // null when unreadable
 // The source tree this home comes from (the build tree links config/ to it); an installed home is its own.
 fs::path source_root();

@@ -29,9 +29,12 @@ json provenance(const Parsed& o) {
   const std::string dir = source_root().string();
   std::string commit = capture_stdout({"git", "-C", dir, "rev-parse", "HEAD"});
   const std::string dirty = commit.empty() ? "" : capture_stdout({"git", "-C", dir, "status", "--porcelain", "--untracked-files=no"});
-  json p = {{"git_commit", commit.empty() ? json(nullptr) : json(commit)}, {"git_dirty", !dirty.empty()},
-            {"model", o.get("model", "standin")}, {"model_id", o.get("model-id", "")},
-            {"endpoint", o.get("vlm-url", "the stand-in started per episode")}, {"started_at", now_s()}};
+  json p = {{"git_commit", commit.empty() ? json(nullptr) : json(commit)},
+            {"git_dirty", !dirty.empty()},
+            {"model", o.get("model", "standin")},
+            {"model_id", o.get("model-id", "")},
+            {"endpoint", o.get("vlm-url", "the stand-in started per episode")},
+            {"started_at", now_s()}};
   return p;
 }
 
@@ -43,15 +46,18 @@ Out out_of(const Campaign& c, const Parsed& o) {
   return r;
 }
 
-std::optional<std::pair<fs::path, std::unique_ptr<ResultsDb>>> open_results(const std::string& what,
-                                                                           const Parsed& o) {
+std::optional<std::pair<fs::path, std::unique_ptr<ResultsDb>>> open_results(const std::string& what, const Parsed& o) {
   std::error_code ec;
   fs::path f;
-  if (o.has("out")) f = fs::absolute(o.get("out")) / "results.sqlite";
-  else if (fs::exists(fs::path(what) / "results.sqlite", ec)) f = fs::absolute(what) / "results.sqlite";
-  else f = fs::absolute("runs/campaigns/" + fs::path(what).stem().string()) / "results.sqlite";
+  if (o.has("out"))
+    f = fs::absolute(o.get("out")) / "results.sqlite";
+  else if (fs::exists(fs::path(what) / "results.sqlite", ec))
+    f = fs::absolute(what) / "results.sqlite";
+  else
+    f = fs::absolute("runs/campaigns/" + fs::path(what).stem().string()) / "results.sqlite";
   if (!fs::exists(f, ec)) {
-    std::fprintf(stderr, "spacemind campaign: no results for '%s' (looked for %s; give the campaign's folder or --out)\n", what.c_str(), f.c_str());
+    std::fprintf(stderr, "spacemind campaign: no results for '%s' (looked for %s; give the campaign's folder or --out)\n", what.c_str(),
+                 f.c_str());
     return std::nullopt;
   }
   return std::make_pair(f, std::make_unique<ResultsDb>(f.string()));

@@ -24,8 +24,9 @@ int run_local(const std::string& self_exe, const Campaign& c, const Out& out, Re
   ::sigprocmask(SIG_BLOCK, &mask, &old);
   Progress pr(db);
   const auto c0 = db.counts();
-  std::printf("campaign %s: %zu episodes, %zu already ended, --jobs %d (%s), results %s\n", c.name.c_str(), c0.total, c0.done + c0.infra_failed, jobs,
-              o.has("cold") ? "cold: a deployment per episode" : "warm: one deployment per job", out.db.c_str());
+  std::printf("campaign %s: %zu episodes, %zu already ended, --jobs %d (%s), results %s\n", c.name.c_str(), c0.total,
+              c0.done + c0.infra_failed, jobs, o.has("cold") ? "cold: a deployment per episode" : "warm: one deployment per job",
+              out.db.c_str());
   std::fflush(stdout);
   std::error_code ec;
   fs::create_directories(out.dir / "workers", ec);

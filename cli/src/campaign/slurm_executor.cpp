@@ -40,23 +40,26 @@ int run_slurm(const std::string& self_exe, const Campaign& c, const Out& out, Re
   {
     std::ifstream in(sdir / "job");
     std::getline(in, job);
-    if (!slurm_job_alive(job)) job.clear();
-    else std::printf("campaign %s: following Slurm job %s, still in the queue\n", c.name.c_str(), job.c_str());
+    if (!slurm_job_alive(job))
+      job.clear();
+    else
+      std::printf("campaign %s: following Slurm job %s, still in the queue\n", c.name.c_str(), job.c_str());
   }
   bool stopping = false;
   for (int submitted = 0; !stopping;) {
     if (job.empty()) {
       const auto k = db.counts();
       if (k.pending == 0 || submitted >= rounds) break;
-      const std::size_t batch = o.has("batch") ? static_cast<std::size_t>(o.integer("batch"))
-                                : o.has("cold")  ? 1
-                                                   : (k.pending + jobs - 1) / jobs;
+      const std::size_t batch = o.has("batch")  ? static_cast<std::size_t>(o.integer("batch"))
+                                : o.has("cold") ? 1
+                                                : (k.pending + jobs - 1) / jobs;
       const std::size_t tasks = (k.pending + batch - 1) / batch;
       std::string cmd = "exec '" + self_exe + "' campaign worker '" + out.dir.string() +
                         "' --worker slurm-${SLURM_ARRAY_JOB_ID}-${SLURM_ARRAY_TASK_ID} --max-episodes " + std::to_string(batch);
       for (const auto& a : worker_options(o)) cmd += " '" + a + "'";
-      const std::string script = "#!/bin/sh\n#SBATCH --job-name=spacemind-" + c.name + "\n#SBATCH --array=0-" + std::to_string(tasks - 1) + "%" +
-                                 std::to_string(jobs) + "\n#SBATCH --ntasks=1\n#SBATCH --output=" + (sdir / "%A_%a.log").string() + "\n" + cmd + "\n";
+      const std::string script = "#!/bin/sh\n#SBATCH --job-name=spacemind-" + c.name + "\n#SBATCH --array=0-" + std::to_string(tasks - 1) +
+                                 "%" + std::to_string(jobs) + "\n#SBATCH --ntasks=1\n#SBATCH --output=" + (sdir / "%A_%a.log").string() +
+                                 "\n" + cmd + "\n";
       std::string werr;
       const std::string file = (sdir / ("campaign-" + std::to_string(submitted + 1) + ".sbatch")).string();
       if (!files::write_atomic(file, script, &werr)) {
@@ -71,8 +74,8 @@ int run_slurm(const std::string& self_exe, const Campaign& c, const Out& out, Re
       }
       files::write_atomic((sdir / "job").string(), job + "\n", &werr);
       ++submitted;
-      std::printf("campaign %s: %zu pending episode(s) as Slurm job %s: %zu array task(s) of up to %zu, %d at once\n", c.name.c_str(), k.pending,
-                  job.c_str(), tasks, batch, jobs);
+      std::printf("campaign %s: %zu pending episode(s) as Slurm job %s: %zu array task(s) of up to %zu, %d at once\n", c.name.c_str(),
+                  k.pending, job.c_str(), tasks, batch, jobs);
       std::fflush(stdout);
     }
     while (slurm_job_alive(job)) {

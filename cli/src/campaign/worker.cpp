@@ -26,9 +26,9 @@ namespace sm::cli::campaign_run {
 
 namespace {
 
-pid_t spawn_cold(const std::string& self_exe, const std::string& campaign_name, const Row& r, int domain, int lease_fd,
-                 const Parsed& o) {
-  std::vector<std::string> argv = {self_exe, "run", "--out", r.folder, "--episode-id", campaign_name + "." + r.key, "--domain", std::to_string(domain)};
+pid_t spawn_cold(const std::string& self_exe, const std::string& campaign_name, const Row& r, int domain, int lease_fd, const Parsed& o) {
+  std::vector<std::string> argv = {
+      self_exe, "run", "--out", r.folder, "--episode-id", campaign_name + "." + r.key, "--domain", std::to_string(domain)};
   for (auto it = r.args.begin(); it != r.args.end(); ++it) {
     argv.push_back("--set");
     argv.push_back(it.key() + "=" + it.value().get<std::string>());
@@ -60,9 +60,12 @@ EpisodeOutcome run_cold(const std::string& self_exe, const std::string& campaign
     if (g_stop && !signalled) ::kill(pid, SIGINT), signalled = true;
   out.ended_s = now_s();
   const int rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  if (signalled) out.kind = EpisodeOutcome::Kind::Interrupted;
-  else if (sm::exit_code::judged(rc)) out.kind = EpisodeOutcome::Kind::Finished;
-  else if (sm::exit_code::refused(rc)) out.kind = EpisodeOutcome::Kind::Refused, out.why = episode_why(r.folder, r.folder + ".log");
+  if (signalled)
+    out.kind = EpisodeOutcome::Kind::Interrupted;
+  else if (sm::exit_code::judged(rc))
+    out.kind = EpisodeOutcome::Kind::Finished;
+  else if (sm::exit_code::refused(rc))
+    out.kind = EpisodeOutcome::Kind::Refused, out.why = episode_why(r.folder, r.folder + ".log");
   else
     out.why = (WIFSIGNALED(st) ? "killed by signal " + std::to_string(WTERMSIG(st)) : "exit " + std::to_string(rc)) + ": " +
               episode_why(r.folder, r.folder + ".log");
@@ -107,7 +110,8 @@ int cmd_worker(const std::string& dir_arg, const Parsed& o, const std::string& s
   fs::create_directories(logs, ec);
   const auto margs = model_args(o, false);
   std::unique_ptr<WarmSession> session;
-  if (!cold) session = std::make_unique<WarmSession>(self_exe, deployment, lease->domain(), lease->fd(), (logs / (id + "-deployment")).string());
+  if (!cold)
+    session = std::make_unique<WarmSession>(self_exe, deployment, lease->domain(), lease->fd(), (logs / (id + "-deployment")).string());
   // lab rehearsals: one scripted operator on the worker's domain for all its episodes (approvals and
   // verdicts; it measures the distance from the emulator's truth, and its verdicts say they are
   // scripted); one participant that stays, rather than a new one to discover for every episode
@@ -129,7 +133,8 @@ int cmd_worker(const std::string& dir_arg, const Parsed& o, const std::string& s
     if (!row) {
       const auto k = db.counts();
       if (k.pending == 0 || k.running == 0) break;  // nothing left (or nothing that can become ready)
-      for (int i = 0; i < 10 && !g_stop; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));  // a later round waits for this one
+      for (int i = 0; i < 10 && !g_stop; ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));  // a later round waits for this one
       continue;
     }
     ++ran;
@@ -168,15 +173,14 @@ int cmd_worker(const std::string& dir_arg, const Parsed& o, const std::string& s
         db.infra_failure(row->key, r.why, attempts);
         std::fprintf(stderr, "worker %s: %s: infrastructure failure: %s\n", id.c_str(), row->key.c_str(), r.why.c_str());
         break;
-      case EpisodeOutcome::Kind::Interrupted:
-        db.release(row->key);
-        break;
+      case EpisodeOutcome::Kind::Interrupted: db.release(row->key); break;
     }
     std::fflush(stderr);
   }
   if (session) session->shutdown();
   if (op > 0) stop_child(op, 5);
-  std::printf("worker %s: %zu episode(s), %d deployment launch(es)\n", id.c_str(), ran, session ? session->launches() : static_cast<int>(ran));
+  std::printf("worker %s: %zu episode(s), %d deployment launch(es)\n", id.c_str(), ran,
+              session ? session->launches() : static_cast<int>(ran));
   if (rc) return rc;
   return g_stop ? sm::exit_code::kInterrupted : sm::exit_code::kOk;
 }

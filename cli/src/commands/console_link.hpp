@@ -14,7 +14,8 @@ namespace sm::cli {
 
 // sm-ground console on the episode's domain, recording into <out>/recording/; prints its URL (with
 // the command token) once it serves. -1 when it does not start within 20 s (its log says why).
-pid_t start_console(const std::string& self_exe, int domain, const std::filesystem::path& out, const std::string& port, std::string* url_out);
+pid_t start_console(const std::string& self_exe, int domain, const std::filesystem::path& out, const std::string& port,
+                    std::string* url_out);
 
 // The episode starts only once the console has seen the heartbeats of the components that fly it
 // (active), then through a command via the console, as an operator would send it. False and *why

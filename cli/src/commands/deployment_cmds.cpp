@@ -78,8 +78,7 @@ int cmd_components(const Parsed& a, const std::string&) {
     std::printf("%s\n    %s\n", t.c_str(), e->info.description.c_str());
     for (const auto& p : e->info.params) {
       std::printf("    param %-20s %-6s %-8s default %-10s %s\n", p.name.c_str(), sm::to_string(p.type),
-                  p.unit.empty() ? "-" : p.unit.c_str(), p.default_text ? p.default_text->c_str() : "(required)",
-                  p.description.c_str());
+                  p.unit.empty() ? "-" : p.unit.c_str(), p.default_text ? p.default_text->c_str() : "(required)", p.description.c_str());
     }
   }
   return 0;
@@ -95,8 +94,10 @@ int cmd_command(const Parsed& a, const std::string&) {
   auto timeout = sm::bus::Millis(static_cast<long>(timeout_s * 1000));
   if (!client.wait_for_service(timeout)) {
     const auto [req, rep] = client.matched();
-    std::fprintf(stderr, "no component answers commands on domain %d (within %.1f s: %zu server(s) matched the request writer, %zu the reply reader)\n",
-                 domain, timeout_s, req, rep);
+    std::fprintf(
+        stderr,
+        "no component answers commands on domain %d (within %.1f s: %zu server(s) matched the request writer, %zu the reply reader)\n",
+        domain, timeout_s, req, rep);
     return 1;
   }
   sm::Command c;

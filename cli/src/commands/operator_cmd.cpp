@@ -13,12 +13,11 @@
 // A script is JSON: {"operator": "...", "motions": [{"decide": "approve"|"deny", "reason": "...",
 // "estop_after_s": S, "reset_after_s": S}, ...], "default": "approve"|"deny"|"none", "verdict":
 // {"success": ..., "failure": ..., "distance_m": ..., "notes": ...}}. Motion i (in the order they
-// come) gets motions[i], later ones the default (with --keep-going, counted afresh in each episode); estop_after_s engages the e-stop that long after
-// approving (mid-motion), reset_after_s releases it that long after. The verdict is entered when the
-// referee asks for one (its awaiting_operator_verdict event); with --measure-from-truth the scripted
-// operator "measures" the distance as a person with a tape measure would, from the emulator's pose
-// truth on the bus (a rehearsal only: a real lab's bridge publishes none, and it then says it could
-// not measure), and judges success by --band MIN,MAX. It stops after the verdict or --duration S.
+// come) gets motions[i], later ones the default (with --keep-going, counted afresh in each episode); estop_after_s engages the e-stop that
+// long after approving (mid-motion), reset_after_s releases it that long after. The verdict is entered when the referee asks for one (its
+// awaiting_operator_verdict event); with --measure-from-truth the scripted operator "measures" the distance as a person with a tape measure
+// would, from the emulator's pose truth on the bus (a rehearsal only: a real lab's bridge publishes none, and it then says it could not
+// measure), and judges success by --band MIN,MAX. It stops after the verdict or --duration S.
 #include "operator_cmd.hpp"
 
 #include <atomic>
@@ -38,10 +37,10 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
-#include "spacemind/exit_codes.hpp"
 #include "spacemind/core/bus.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
+#include "spacemind/exit_codes.hpp"
 
 namespace sm::cli {
 
@@ -61,7 +60,8 @@ class Operator {
       : who_(std::move(who)),
         participant_({domain, "spacemind operator (" + who_ + ")", ""}),  // the requester of every command it sends
         client_(participant_, topics::kCommandService),
-        approvals_(participant_, topics::kMotionApproval, bus::QosPreset::Record, [this](const ::sm::MotionApproval& m) { on_approval(m); }),
+        approvals_(participant_, topics::kMotionApproval, bus::QosPreset::Record,
+                   [this](const ::sm::MotionApproval& m) { on_approval(m); }),
         stops_(participant_, topics::kMotionStop, bus::QosPreset::State, [this](const ::sm::MotionStop& m) { on_stop(m); }),
         events_(participant_, topics::kEvent, bus::QosPreset::Telemetry, [this](const ::sm::Event& e) { on_event(e); }),
         telemetry_(participant_, topics::kTelemetry, bus::QosPreset::Telemetry, [this](const ::sm::TelemetryPoint& t) { on_point(t); }),
@@ -74,7 +74,8 @@ class Operator {
       truth_ = std::make_unique<bus::Reader<::sm::PoseTruth>>(participant_, topics::kPoseTruth, bus::QosPreset::State,
                                                               [this](const ::sm::PoseTruth& t) {
                                                                 std::lock_guard<std::mutex> lock(mu_);
-                                                                if (std::isfinite(t.surface_distance_m())) measured_ = t.surface_distance_m();
+                                                                if (std::isfinite(t.surface_distance_m()))
+                                                                  measured_ = t.surface_distance_m();
                                                               });
   }
   std::optional<double> measured() {
@@ -115,8 +116,10 @@ class Operator {
     c.name(name);
     c.args_json(args.dump());
     auto ack = client_.call(c, timeout);
-    if (!ack) std::fprintf(stderr, "spacemind operator: no acknowledgement from %s within %.0f s\n", target.c_str(), timeout_s);
-    else std::printf("%s %s: %s\n", ack->responder().c_str(), ack->accepted() ? "ACCEPTED" : "REJECTED", ack->message().c_str());
+    if (!ack)
+      std::fprintf(stderr, "spacemind operator: no acknowledgement from %s within %.0f s\n", target.c_str(), timeout_s);
+    else
+      std::printf("%s %s: %s\n", ack->responder().c_str(), ack->accepted() ? "ACCEPTED" : "REJECTED", ack->message().c_str());
     std::fflush(stdout);
     return ack;
   }
@@ -148,8 +151,11 @@ class Operator {
       std::printf("e-stop latency: control engaged it %.1f ms after the request", ms_between(asked, stop_stamp_ns_));
     else
       std::printf("e-stop: control's MotionStop not seen within 3 s");
-    if (forward_ms_) std::printf("; the gateway published topic.stop %.1f ms after that (%.1f ms in all)\n", *forward_ms_, ms_between(asked, stop_stamp_ns_) + *forward_ms_);
-    else std::printf("; no gateway reported forwarding it within 3 s\n");
+    if (forward_ms_)
+      std::printf("; the gateway published topic.stop %.1f ms after that (%.1f ms in all)\n", *forward_ms_,
+                  ms_between(asked, stop_stamp_ns_) + *forward_ms_);
+    else
+      std::printf("; no gateway reported forwarding it within 3 s\n");
     std::fflush(stdout);
     return true;
   }
@@ -270,26 +276,34 @@ int run_script(Operator& op, const std::string& file, const Parsed& o) {
       while (!timers.empty() && Clock::now() >= timers.front().first) {
         const std::string what = timers.front().second;
         timers.pop_front();
-        if (what == "estop") op.estop("scripted operator e-stop (mid-motion)");
-        else op.command_role(roles::kCommandsMotion, "reset_estop", json::object());
+        if (what == "estop")
+          op.estop("scripted operator e-stop (mid-motion)");
+        else
+          op.command_role(roles::kCommandsMotion, "reset_estop", json::object());
       }
-      const auto wake = timers.empty() ? std::min(deadline, Clock::now() + std::chrono::milliseconds(200)) : std::min(deadline, timers.front().first);
+      const auto wake =
+          timers.empty() ? std::min(deadline, Clock::now() + std::chrono::milliseconds(200)) : std::min(deadline, timers.front().first);
       auto m = op.next_pending(seen, wake);
       if (!m) continue;
       const json rule = n < motions.size() ? motions[n] : json{{"decide", fallback}};
       ++n;
       const std::string decide = rule.value("decide", fallback);
-      std::printf("motion %llu pending: %s -> %s\n", static_cast<unsigned long long>(m->command_id()), m->summary().c_str(), decide.c_str());
+      std::printf("motion %llu pending: %s -> %s\n", static_cast<unsigned long long>(m->command_id()), m->summary().c_str(),
+                  decide.c_str());
       if (decide == "approve") {
         op.command_role(roles::kCommandsMotion, "approve_motion", {{"command_id", m->command_id()}});
         if (rule.contains("estop_after_s")) {
-          const auto at = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(rule["estop_after_s"].get<double>()));
+          const auto at = Clock::now() +
+                          std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(rule["estop_after_s"].get<double>()));
           timers.emplace_back(at, "estop");
           if (rule.contains("reset_after_s"))
-            timers.emplace_back(at + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(rule["reset_after_s"].get<double>())), "reset");
+            timers.emplace_back(
+                at + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(rule["reset_after_s"].get<double>())),
+                "reset");
         }
       } else if (decide == "deny") {
-        op.command_role(roles::kCommandsMotion, "deny_motion", {{"command_id", m->command_id()}, {"reason", rule.value("reason", "denied by the scripted operator")}});
+        op.command_role(roles::kCommandsMotion, "deny_motion",
+                        {{"command_id", m->command_id()}, {"reason", rule.value("reason", "denied by the scripted operator")}});
       }
     }
     for (const auto& t : timers)  // a reset still owed: never leave the robot latched by a script
@@ -356,7 +370,8 @@ int cmd_operator(const std::vector<std::string>& positional, const Parsed& o) {
     auto p = op.pending(std::chrono::seconds(2));
     if (p.empty()) std::printf("no motion is waiting for approval\n");
     for (const auto& m : p)
-      std::printf("motion %llu: %s (waits up to %.0f s)\n", static_cast<unsigned long long>(m.command_id()), m.summary().c_str(), m.timeout_s());
+      std::printf("motion %llu: %s (waits up to %.0f s)\n", static_cast<unsigned long long>(m.command_id()), m.summary().c_str(),
+                  m.timeout_s());
     return 0;
   }
   if (action == "approve" || action == "deny") {

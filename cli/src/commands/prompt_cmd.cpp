@@ -11,12 +11,12 @@
 #include <memory>
 #include <vector>
 
-#include "spacemind/skills/manifest.hpp"
 #include "spacemind/agent/prompt.hpp"
-#include "spacemind/skill_gateway/router.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
 #include "spacemind/paths.hpp"
+#include "spacemind/skill_gateway/router.hpp"
+#include "spacemind/skills/manifest.hpp"
 #include "spacemind/tools/tool_registry.hpp"
 
 namespace sm::cli {
@@ -135,12 +135,15 @@ int cmd_prompt(const Parsed& o) {
     step.lidar = example;
     std::string names;
     for (const auto& n : ep.skill_names) names += (names.empty() ? "" : ", ") + n;
-    std::printf("# SpaceMind prompt: task %s, mode %s, role %s, tool profile %s\n", task.c_str(), mode.c_str(), role.c_str(), profile_name.c_str());
+    std::printf("# SpaceMind prompt: task %s, mode %s, role %s, tool profile %s\n", task.c_str(), mode.c_str(), role.c_str(),
+                profile_name.c_str());
     std::printf("# skills: %s (%s)\n", names.c_str(), route_note.c_str());
     std::printf("# The system message and the tools are fixed for the whole episode; the user message is rebuilt each step.\n\n");
     std::printf("===== SYSTEM MESSAGE (%zu bytes) =====\n%s\n", ep.system.size(), ep.system.c_str());
-    if (ep.tools.empty()) std::printf("===== TOOLS: none (this role answers in JSON text) =====\n\n");
-    else std::printf("===== TOOLS (%zu, OpenAI function format) =====\n%s\n\n", ep.tools.size(), ep.tools.dump(2).c_str());
+    if (ep.tools.empty())
+      std::printf("===== TOOLS: none (this role answers in JSON text) =====\n\n");
+    else
+      std::printf("===== TOOLS (%zu, OpenAI function format) =====\n%s\n\n", ep.tools.size(), ep.tools.dump(2).c_str());
     std::printf("===== USER MESSAGE (per step; the LiDAR numbers are an example) =====\n");
     std::printf("[text] the memory context of earlier steps, when there is one\n");
     std::printf("[text] %s\n", agent::task_text(step).c_str());

@@ -11,6 +11,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -18,11 +19,10 @@
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
-#include <algorithm>
 #include <filesystem>
 #include <fstream>
-#include <mutex>
 #include <map>
+#include <mutex>
 #include <optional>
 #include <set>
 #include <thread>
@@ -36,15 +36,15 @@
 #include "deployment.hpp"
 #include "launch_status.hpp"
 #include "launcher.hpp"
-#include "spacemind/ground/episode_follower.hpp"
 #include "spacemind/atomic_file.hpp"
-#include "spacemind/exit_codes.hpp"
-#include "spacemind/paths.hpp"
-#include "spacemind/record/episode_record.hpp"
-#include "spacemind/safe_name.hpp"
 #include "spacemind/campaign/campaign.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/domain/domain_lease.hpp"
+#include "spacemind/exit_codes.hpp"
+#include "spacemind/ground/episode_follower.hpp"
+#include "spacemind/paths.hpp"
+#include "spacemind/record/episode_record.hpp"
+#include "spacemind/safe_name.hpp"
 
 namespace sm::cli {
 
@@ -76,7 +76,8 @@ std::map<std::string, std::string> model_args(const Parsed& o, bool say) {
         for (auto it = j["models"].begin(); it != j["models"].end(); ++it) aliases.push_back(it.key());
     }
     if (o.has("vlm-url") && std::find(aliases.begin(), aliases.end(), m) == aliases.end() && !o.has("model-id")) {
-      if (say) std::printf("  model %s is not an alias in config/models.json: sent as the served model id (entry openai-compatible)\n", m.c_str());
+      if (say)
+        std::printf("  model %s is not an alias in config/models.json: sent as the served model id (entry openai-compatible)\n", m.c_str());
       out["model"] = "openai-compatible";
       out["model_id"] = m;
     } else {
@@ -145,10 +146,20 @@ void write_launcher_summary(const fs::path& out, const EndedWithoutVerdict& name
                             bool replace_aborted = false) {
   const record::SummaryRead referee = record::read_summary(out);
   if (referee.summary && !(replace_aborted && referee.summary->failure == "aborted")) return;
-  record::Summary s{episode_id, task, satellite, mode, condition, false, named.failure, named.detail,
-                    static_cast<unsigned>(record::count_steps(out)), std::string(record::verdict_source::kLauncher)};
-  if (referee.summary) s.fields["referee_verdict"] = record::to_json(*referee.summary);
-  else if (referee.present) s.fields["unreadable_summary"] = referee.error;  // kept as a fact, replaced by the named outcome
+  record::Summary s{episode_id,
+                    task,
+                    satellite,
+                    mode,
+                    condition,
+                    false,
+                    named.failure,
+                    named.detail,
+                    static_cast<unsigned>(record::count_steps(out)),
+                    std::string(record::verdict_source::kLauncher)};
+  if (referee.summary)
+    s.fields["referee_verdict"] = record::to_json(*referee.summary);
+  else if (referee.present)
+    s.fields["unreadable_summary"] = referee.error;  // kept as a fact, replaced by the named outcome
   std::string err;
   if (!record::write_summary(out, s, &err)) std::fprintf(stderr, "spacemind run: cannot write summary.json: %s\n", err.c_str());
 }
@@ -207,7 +218,8 @@ std::optional<int> plan_run(const Parsed& o, const std::string& self_exe, RunPla
   p.out = fs::absolute(o.get("out", "runs/" + p.episode_id));
   std::error_code ec;
   if (fs::exists(p.out, ec) && !fs::is_empty(p.out, ec)) {
-    std::fprintf(stderr, "spacemind run: %s exists and is not empty; an episode folder holds one episode (choose another --out)\n", p.out.c_str());
+    std::fprintf(stderr, "spacemind run: %s exists and is not empty; an episode folder holds one episode (choose another --out)\n",
+                 p.out.c_str());
     return sm::exit_code::kFailed;
   }
   fs::create_directories(p.out, ec);
@@ -228,7 +240,13 @@ std::optional<int> plan_run(const Parsed& o, const std::string& self_exe, RunPla
   // the follower's own bound: past the episode's wall-clock limit, with time for the verdict
   // the verdict's longest wait: --timeout, else the episode's own wall-clock limit and two minutes
   p.timeout_s = o.has("timeout") ? o.number("timeout") : number_or(value("max-wall-s", "max_wall_s"), 1800) + 120;
-  p.argv = {self_exe, "launch", p.deployment, "--domain", std::to_string(p.domain), "--status", record::EpisodeFolder{p.out}.launch_status().string()};
+  p.argv = {self_exe,
+            "launch",
+            p.deployment,
+            "--domain",
+            std::to_string(p.domain),
+            "--status",
+            record::EpisodeFolder{p.out}.launch_status().string()};
   auto arg = [&](const std::string& name, const std::string& v) {
     p.argv.push_back("--arg");
     p.argv.push_back(name + "=" + v);
@@ -245,7 +263,7 @@ std::optional<int> plan_run(const Parsed& o, const std::string& self_exe, RunPla
   if (o.has("max-wall-s")) arg("max_wall_s", o.get("max-wall-s", "1800"));
   if (o.has("delta-v-budget")) arg("delta_v_budget", o.get("delta-v-budget", "0"));
   if (o.has("console")) arg("auto_start", "false");  // started through the console once it sees the deployment
-  auto sets = o.options.equal_range("set");  // any other deployment argument: --set NAME=VALUE
+  auto sets = o.options.equal_range("set");          // any other deployment argument: --set NAME=VALUE
   for (auto it = sets.first; it != sets.second; ++it) {
     p.argv.push_back("--arg");
     p.argv.push_back(it->second);
@@ -300,8 +318,10 @@ struct Watch {
     if (mutation_seen) return;
     mutation_seen = true;
     mutation_line = "  learned: " + m.action + (m.skill.empty() ? "" : " " + m.skill + " v" + std::to_string(m.version)) + " - " +
-                    (m.applied ? "applied" : m.action == "no_change" ? "nothing to learn" : "rejected by the gate") + " (" + m.gate_result +
-                    (m.reason.empty() ? "" : ": " + m.reason.substr(0, 160)) + ")\n";
+                    (m.applied                 ? "applied"
+                     : m.action == "no_change" ? "nothing to learn"
+                                               : "rejected by the gate") +
+                    " (" + m.gate_result + (m.reason.empty() ? "" : ": " + m.reason.substr(0, 160)) + ")\n";
   }
   // false (and says why) when the follower cannot start
   bool follow(int domain, const std::string& episode_id) {
@@ -390,8 +410,8 @@ int report_outcome(const RunPlan& p, const Watch& w, const Ending& e) {
   // could not write it (a full disk, say), try once more from the verdict and say plainly why not.
   bool summary_missing = false;
   if (!record::read_summary(out).summary) {
-    record::Summary s{p.episode_id, p.task, p.satellite, p.mode, p.condition, r.success, r.failure, r.detail, r.steps,
-                      std::string(record::verdict_source::kRefereeFromBus)};
+    record::Summary s{p.episode_id, p.task,    p.satellite, p.mode,  p.condition,
+                      r.success,    r.failure, r.detail,    r.steps, std::string(record::verdict_source::kRefereeFromBus)};
     std::string err;
     summary_missing = !record::write_summary(out, s, &err);
     std::fprintf(stderr, "spacemind run: ERROR: the referee could not write %s%s%s\n", record::EpisodeFolder{out}.summary().c_str(),
@@ -403,8 +423,11 @@ int report_outcome(const RunPlan& p, const Watch& w, const Ending& e) {
               fixed(r.delta_v_used, 2).c_str(), r.delta_v_unit.c_str());
   if (std::isfinite(r.inspection_score)) std::printf(" | inspection score %s / 100", fixed(r.inspection_score, 1).c_str());
   std::printf("\n");
-  if (p.evolving) std::fputs(w.mutation_line.empty() ? "  learned: no reflection arrived within 120 s of the verdict\n" : w.mutation_line.c_str(), stdout);
-  std::printf("  episode folder: %s (summary.json, steps.jsonl, trace/, frames/, sim-truth.jsonl, launch.log, launch-status.json)\n", out.c_str());
+  if (p.evolving)
+    std::fputs(w.mutation_line.empty() ? "  learned: no reflection arrived within 120 s of the verdict\n" : w.mutation_line.c_str(),
+               stdout);
+  std::printf("  episode folder: %s (summary.json, steps.jsonl, trace/, frames/, sim-truth.jsonl, launch.log, launch-status.json)\n",
+              out.c_str());
   if (summary_missing) return sm::exit_code::kFailed;  // the verdict is known, but the episode's record is not whole
   return r.success ? sm::exit_code::kOk : sm::exit_code::kEpisodeFailed;
 }

@@ -11,8 +11,8 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
-#include "spacemind/exit_codes.hpp"
 #include "spacemind/evolution/store.hpp"
+#include "spacemind/exit_codes.hpp"
 #include "spacemind/safe_name.hpp"
 
 namespace sm::cli {
@@ -37,9 +37,12 @@ void print_diff(const std::string& a, const std::string& b) {
     for (std::size_t j = y.size(); j-- > 0;) l[i][j] = x[i] == y[j] ? l[i + 1][j + 1] + 1 : std::max(l[i + 1][j], l[i][j + 1]);
   std::size_t i = 0, j = 0;
   while (i < x.size() || j < y.size()) {
-    if (i < x.size() && j < y.size() && x[i] == y[j]) std::printf("  %s\n", x[i].c_str()), ++i, ++j;
-    else if (j < y.size() && (i == x.size() || l[i][j + 1] >= l[i + 1][j])) std::printf("+ %s\n", y[j++].c_str());
-    else std::printf("- %s\n", x[i++].c_str());
+    if (i < x.size() && j < y.size() && x[i] == y[j])
+      std::printf("  %s\n", x[i].c_str()), ++i, ++j;
+    else if (j < y.size() && (i == x.size() || l[i][j + 1] >= l[i + 1][j]))
+      std::printf("+ %s\n", y[j++].c_str());
+    else
+      std::printf("- %s\n", x[i++].c_str());
   }
 }
 
@@ -59,7 +62,8 @@ int cmd_skills(const std::vector<std::string>& pos, const Parsed& o) {
   const std::string name = pos.size() > 2 ? pos[2] : "";
   std::string err;
   if (action == "list") {
-    std::printf("workspace %s (task %s, base %s)\n", ws.c_str(), store.task().empty() ? "(shared)" : store.task().c_str(), store.base_snapshot_id().c_str());
+    std::printf("workspace %s (task %s, base %s)\n", ws.c_str(), store.task().empty() ? "(shared)" : store.task().c_str(),
+                store.base_snapshot_id().c_str());
     for (const auto& group : {store.learned(), store.rewrites()})
       for (const auto& s : group)
         std::printf("  %-32s v%-3d %-8s %-8s %s / %s  trigger: %s\n", s.name.c_str(), s.version, s.source.c_str(), s.status.c_str(),

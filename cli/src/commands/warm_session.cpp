@@ -67,7 +67,8 @@ Resolved resolve(const Deployment& d) {
   Resolved r;
   json fixed = {{"transport", d.transport}, {"env", d.env}};
   for (const auto& p : d.processes) {
-    fixed["processes"].push_back({{"name", p.name}, {"env", p.env}, {"restart", p.restart == RestartPolicy::OnFailure}, {"max", p.max_restarts}});
+    fixed["processes"].push_back(
+        {{"name", p.name}, {"env", p.env}, {"restart", p.restart == RestartPolicy::OnFailure}, {"max", p.max_restarts}});
     for (const auto& c : p.components) {
       r.components.emplace_back(c.name, c.type);
       for (const auto& [name, raw] : c.params) {
@@ -89,9 +90,9 @@ Resolved resolve(const Deployment& d) {
 
 // What the next episode sets on a running deployment, or why it cannot.
 struct Plan {
-  std::string relaunch;                            // non-empty: why the deployment must be relaunched
-  std::map<std::string, json> params;              // component -> {param: value}, every one the file sets
-  std::optional<std::vector<std::string>> scene;   // the backend's options for its scene reset
+  std::string relaunch;                           // non-empty: why the deployment must be relaunched
+  std::map<std::string, json> params;             // component -> {param: value}, every one the file sets
+  std::optional<std::vector<std::string>> scene;  // the backend's options for its scene reset
 };
 
 Plan plan(const Resolved& cur, const Resolved& next) {
@@ -146,8 +147,7 @@ bool wait_for_steps(const fs::path& folder, std::size_t n, double timeout_s) {
     pollfd p{fd, POLLIN, 0};
     if (::poll(&p, 1, static_cast<int>(left)) > 0) {
       char buf[4096];
-      while (::read(fd, buf, sizeof buf) > 0) {
-      }
+      while (::read(fd, buf, sizeof buf) > 0) {}
     }
   }
   ::close(fd);
@@ -278,8 +278,10 @@ EpisodeOutcome WarmSession::run(const EpisodeRequest& req, const std::atomic<boo
 
   for (int attempt = 0;; ++attempt) {
     Plan p;
-    if (!s.alive() || !s.current) p.relaunch = "no deployment is up";
-    else p = plan(*s.current, next);
+    if (!s.alive() || !s.current)
+      p.relaunch = "no deployment is up";
+    else
+      p = plan(*s.current, next);
     if (!p.relaunch.empty()) {
       const double t = now_s();
       const std::string err = s.launch(args, next, stop);
@@ -333,7 +335,8 @@ EpisodeOutcome WarmSession::run(const EpisodeRequest& req, const std::atomic<boo
       if (r->episode_id() == req.episode_id) verdict = *r;
       continue;
     }
-    if (!s.alive()) return s.shutdown(), fail(EpisodeOutcome::Kind::InfraFailure, "the deployment stopped during the episode (" + s.why_stopped() + ")");
+    if (!s.alive())
+      return s.shutdown(), fail(EpisodeOutcome::Kind::InfraFailure, "the deployment stopped during the episode (" + s.why_stopped() + ")");
     const auto now = std::chrono::steady_clock::now();
     if ((stop || now > deadline) && !aborted) {
       for (const auto& [name, type] : next.components)
@@ -349,13 +352,16 @@ EpisodeOutcome WarmSession::run(const EpisodeRequest& req, const std::atomic<boo
   }
   if (stop) return fail(EpisodeOutcome::Kind::Interrupted, "interrupted");
   // the runner's bound, not the episode's own limit (max_wall_s): not the model's failure
-  if (aborted) return fail(EpisodeOutcome::Kind::InfraFailure, "no verdict within " + std::to_string(static_cast<int>(req.timeout_s)) + " s; aborted");
+  if (aborted)
+    return fail(EpisodeOutcome::Kind::InfraFailure, "no verdict within " + std::to_string(static_cast<int>(req.timeout_s)) + " s; aborted");
   // summary.json is written before the verdict goes out; memory's steps.jsonl may trail it
   if (const record::SummaryRead sr = record::read_summary(req.folder); !sr.summary)
-    return s.shutdown(), fail(EpisodeOutcome::Kind::InfraFailure, sr.present ? "the referee's summary.json in " + req.folder + " cannot be read: " + sr.error
-                                                                              : "the referee's verdict came without summary.json in " + req.folder);
+    return s.shutdown(), fail(EpisodeOutcome::Kind::InfraFailure,
+                              sr.present ? "the referee's summary.json in " + req.folder + " cannot be read: " + sr.error
+                                         : "the referee's verdict came without summary.json in " + req.folder);
   if (!wait_for_steps(req.folder, verdict->steps(), 5.0))
-    return s.shutdown(), fail(EpisodeOutcome::Kind::InfraFailure, "steps.jsonl did not get the episode's " + std::to_string(verdict->steps()) + " records");
+    return s.shutdown(), fail(EpisodeOutcome::Kind::InfraFailure,
+                              "steps.jsonl did not get the episode's " + std::to_string(verdict->steps()) + " records");
   out.kind = EpisodeOutcome::Kind::Finished;
   out.ended_s = now_s();  // the episode's end; the reflection below is not its time
   // self-evolution: the reflection on this episode is in the workspace before the next begins

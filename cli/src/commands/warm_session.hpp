@@ -31,12 +31,12 @@ struct EpisodeRequest {
 struct EpisodeOutcome {
   enum class Kind { Finished, Refused, InfraFailure, Interrupted };
   Kind kind = Kind::InfraFailure;
-  std::string why;          // Refused / InfraFailure: what happened
-  double begun_s = 0;       // unix seconds: the episode's begin (its deployment's launch, when it needed one)
-  double ended_s = 0;       // the verdict, with summary.json and steps.jsonl complete
-  bool launched = false;    // this episode (re)launched the deployment
-  double launch_s = 0;      // how long that took, to every component answering
-  bool reflected = false;   // self-evolution (learned_workspace set): the episode's MutationRecord came
+  std::string why;         // Refused / InfraFailure: what happened
+  double begun_s = 0;      // unix seconds: the episode's begin (its deployment's launch, when it needed one)
+  double ended_s = 0;      // the verdict, with summary.json and steps.jsonl complete
+  bool launched = false;   // this episode (re)launched the deployment
+  double launch_s = 0;     // how long that took, to every component answering
+  bool reflected = false;  // self-evolution (learned_workspace set): the episode's MutationRecord came
 };
 
 class WarmSession {

@@ -12,10 +12,10 @@
 namespace sm::cli {
 
 struct SpawnOptions {
-  std::string log;                 // stdout and stderr go here (truncated); stdin is /dev/null
-  bool own_process_group = false;  // a terminal's Ctrl-C reaches the parent only
-  int parent_death_signal = 0;     // sent to the child when the parent dies (0: none)
-  int keep_fd = -1;                // left open across exec
+  std::string log;                        // stdout and stderr go here (truncated); stdin is /dev/null
+  bool own_process_group = false;         // a terminal's Ctrl-C reaches the parent only
+  int parent_death_signal = 0;            // sent to the child when the parent dies (0: none)
+  int keep_fd = -1;                       // left open across exec
   const sigset_t* signal_mask = nullptr;  // the child's mask (default: the parent's)
 };
 

@@ -84,7 +84,8 @@ class Parser {
         for (const auto& a : d.args) known.push_back(a.name);
         std::string near = closest(name, known);
         error(root->GetLineNum(), "unknown argument '" + name + "'",
-              known.empty() ? "this deployment declares no <arg>" : (near.empty() ? "" : "did you mean '" + near + "'? ") + "arguments: " + join(known));
+              known.empty() ? "this deployment declares no <arg>"
+                            : (near.empty() ? "" : "did you mean '" + near + "'? ") + "arguments: " + join(known));
       } else {
         it->value = value;
       }
@@ -131,8 +132,8 @@ class Parser {
       *out = x;
       return true;
     } catch (const std::exception&) {
-      error(e->GetLineNum(), std::string("'") + attr + "' must be an integer from " + std::to_string(lo) + " to " +
-                                 std::to_string(hi) + ", got '" + v + "'",
+      error(e->GetLineNum(),
+            std::string("'") + attr + "' must be an integer from " + std::to_string(lo) + " to " + std::to_string(hi) + ", got '" + v + "'",
             std::string(attr) + "=\"" + std::to_string(lo) + "\"");
       return false;
     }
@@ -142,11 +143,12 @@ class Parser {
     const char* v = e->Attribute(attr);
     if (!v) return false;
     std::string s = v;
-    if (s == "true") *out = true;
-    else if (s == "false") *out = false;
+    if (s == "true")
+      *out = true;
+    else if (s == "false")
+      *out = false;
     else {
-      error(e->GetLineNum(), std::string("'") + attr + "' must be true or false, got '" + s + "'",
-            std::string(attr) + "=\"true\"");
+      error(e->GetLineNum(), std::string("'") + attr + "' must be true or false, got '" + s + "'", std::string(attr) + "=\"true\"");
       return false;
     }
     return true;
@@ -182,8 +184,12 @@ class Parser {
         }
         const std::string what = sv ? sv : pr;
         const std::size_t before = sv ? d.services.size() : d.processes.size();
-        if (sv) d.services.erase(std::remove_if(d.services.begin(), d.services.end(), [&](const ServiceDecl& x) { return x.name == what; }), d.services.end());
-        else d.processes.erase(std::remove_if(d.processes.begin(), d.processes.end(), [&](const ProcessDecl& x) { return x.name == what; }), d.processes.end());
+        if (sv)
+          d.services.erase(std::remove_if(d.services.begin(), d.services.end(), [&](const ServiceDecl& x) { return x.name == what; }),
+                           d.services.end());
+        else
+          d.processes.erase(std::remove_if(d.processes.begin(), d.processes.end(), [&](const ProcessDecl& x) { return x.name == what; }),
+                            d.processes.end());
         if ((sv ? d.services.size() : d.processes.size()) == before)
           error(e->GetLineNum(), std::string("<omit>: the base deployment has no ") + (sv ? "service" : "process") + " '" + what + "'",
                 "check the name in the extended file");
@@ -220,14 +226,16 @@ class Parser {
           def.name = required_attr(p, "name", "<param name=\"model\" value=\"${arg.model}\"/>");
           def.value = p->Attribute("value") ? p->Attribute("value") : "";
           def.line = p->GetLineNum();
-          if (!p->Attribute("value")) error(def.line, "<param name=\"" + def.name + "\"> in <defaults> needs a 'value' attribute", "value=\"...\"");
+          if (!p->Attribute("value"))
+            error(def.line, "<param name=\"" + def.name + "\"> in <defaults> needs a 'value' attribute", "value=\"...\"");
           auto same = std::find_if(d.defaults.begin(), d.defaults.end(), [&](const DefaultDecl& o) { return o.name == def.name; });
           if (merging && same != d.defaults.end() && !own_defaults_.count(def.name)) {
             own_defaults_.insert(def.name);
             *same = std::move(def);  // the extending file's value
             continue;
           }
-          if (same != d.defaults.end()) error(def.line, "default '" + def.name + "' set twice (first at line " + std::to_string(same->line) + ")");
+          if (same != d.defaults.end())
+            error(def.line, "default '" + def.name + "' set twice (first at line " + std::to_string(same->line) + ")");
           if (merging) own_defaults_.insert(def.name);
           if (!def.name.empty()) d.defaults.push_back(std::move(def));
         }
@@ -236,19 +244,25 @@ class Parser {
         if (!s.name.empty() && !service_names.insert(s.name).second)
           error(e->GetLineNum(), "duplicate service name '" + s.name + "'", "give each service a unique name");
         auto same = std::find_if(d.services.begin(), d.services.end(), [&](const ServiceDecl& o) { return o.name == s.name; });
-        if (merging && same != d.services.end()) *same = std::move(s);
-        else d.services.push_back(std::move(s));
+        if (merging && same != d.services.end())
+          *same = std::move(s);
+        else
+          d.services.push_back(std::move(s));
       } else if (tag == "process") {
         ProcessDecl p = parse_process(e);
         if (!p.name.empty() && !process_names.insert(p.name).second)
           error(e->GetLineNum(), "duplicate process name '" + p.name + "'", "give each process a unique name");
         auto same = std::find_if(d.processes.begin(), d.processes.end(), [&](const ProcessDecl& o) { return o.name == p.name; });
-        if (merging && same != d.processes.end()) *same = std::move(p);
-        else d.processes.push_back(std::move(p));
+        if (merging && same != d.processes.end())
+          *same = std::move(p);
+        else
+          d.processes.push_back(std::move(p));
       } else {
         std::string near = closest(tag, {"arg", "env", "defaults", "service", "process", "omit"});
-        error(e->GetLineNum(), "unknown element <" + tag + "> in <deployment>" + (tag == "omit" ? " (only in a file that extends another)" : ""),
-              near.empty() ? "allowed: <arg>, <env>, <defaults>, <service>, <process> (and <omit> with extends=)" : "did you mean <" + near + ">?");
+        error(e->GetLineNum(),
+              "unknown element <" + tag + "> in <deployment>" + (tag == "omit" ? " (only in a file that extends another)" : ""),
+              near.empty() ? "allowed: <arg>, <env>, <defaults>, <service>, <process> (and <omit> with extends=)"
+                           : "did you mean <" + near + ">?");
       }
     }
   }
@@ -264,11 +278,13 @@ class Parser {
     const std::string base_path = resolve_relative(child, base);
     tinyxml2::XMLDocument base_doc;
     if (depth >= 4) {
-      error(root->GetLineNum(), "extends=\"" + std::string(base) + "\": more than 4 levels of extends (a loop?)", "extend a file that does not extend this one");
+      error(root->GetLineNum(), "extends=\"" + std::string(base) + "\": more than 4 levels of extends (a loop?)",
+            "extend a file that does not extend this one");
     } else if (base_doc.LoadFile(base_path.c_str()) != tinyxml2::XML_SUCCESS || !base_doc.RootElement() ||
                std::string(base_doc.RootElement()->Name()) != "deployment") {
-      error(root->GetLineNum(), "extends=\"" + std::string(base) + "\": cannot read a <deployment> from " + base_path +
-                                    (base_doc.ErrorStr() ? std::string(" (") + base_doc.ErrorStr() + ")" : ""),
+      error(root->GetLineNum(),
+            "extends=\"" + std::string(base) + "\": cannot read a <deployment> from " + base_path +
+                (base_doc.ErrorStr() ? std::string(" (") + base_doc.ErrorStr() + ")" : ""),
             "name a deployment file, relative to this one: extends=\"episode.xml\"");
     } else {
       file_ = base_path;
@@ -300,11 +316,12 @@ class Parser {
       std::istringstream in(c);
       for (std::string w; in >> w;) s.command.push_back(w);
     }
-    if (s.type == "exec" && s.command.empty())
-      error(s.line, "an exec service needs a command", "command=\"program --port ${port}\"");
+    if (s.type == "exec" && s.command.empty()) error(s.line, "an exec service needs a command", "command=\"program --port ${port}\"");
     if (const char* p = e->Attribute("port")) {
-      if (std::string(p) == "auto") s.auto_port = true;
-      else if (parse_int(e, "port", 1, 65535, &s.port)) s.auto_port = false;
+      if (std::string(p) == "auto")
+        s.auto_port = true;
+      else if (parse_int(e, "port", 1, 65535, &s.port))
+        s.auto_port = false;
     }
     if (const char* r = e->Attribute("ready")) {
       s.ready = r;
@@ -328,24 +345,28 @@ class Parser {
       error(p.line, "process name '" + p.name + "' is not a lower-case identifier ([a-z][a-z0-9_]*)", "name=\"sensors\"");
     if (const char* r = e->Attribute("restart")) {
       std::string s = r;
-      if (s == "never") p.restart = RestartPolicy::Never;
-      else if (s == "on-failure") p.restart = RestartPolicy::OnFailure;
-      else error(p.line, "unknown restart policy '" + s + "'", "restart=\"never\" or restart=\"on-failure\"");
+      if (s == "never")
+        p.restart = RestartPolicy::Never;
+      else if (s == "on-failure")
+        p.restart = RestartPolicy::OnFailure;
+      else
+        error(p.line, "unknown restart policy '" + s + "'", "restart=\"never\" or restart=\"on-failure\"");
     }
     parse_int(e, "max-restarts", 0, 1000, &p.max_restarts);
     parse_bool(e, "required", &p.required);
     for (auto* c = e->FirstChildElement(); c; c = c->NextSiblingElement()) {
       std::string tag = c->Name();
-      if (tag == "env") parse_env(c, p.env);
-      else if (tag == "component") p.components.push_back(parse_component(c));
+      if (tag == "env")
+        parse_env(c, p.env);
+      else if (tag == "component")
+        p.components.push_back(parse_component(c));
       else {
         std::string near = closest(tag, {"env", "component"});
         error(c->GetLineNum(), "unknown element <" + tag + "> in <process>",
               near.empty() ? "allowed: <env>, <component>" : "did you mean <" + near + ">?");
       }
     }
-    if (p.components.empty())
-      error(p.line, "process '" + p.name + "' has no <component>", "<component name=\"...\" type=\"...\"/>");
+    if (p.components.empty()) error(p.line, "process '" + p.name + "' has no <component>", "<component name=\"...\" type=\"...\"/>");
     return p;
   }
 
@@ -355,8 +376,7 @@ class Parser {
     c.line = e->GetLineNum();
     c.name = required_attr(e, "name", "<component name=\"camera\" type=\"demo.FramePublisher\"/>");
     if (!c.name.empty() && !valid_name(c.name))
-      error(c.line, "component name '" + c.name + "' is not a lower-case identifier ([a-z][a-z0-9_]*)",
-            "name=\"camera\"");
+      error(c.line, "component name '" + c.name + "' is not a lower-case identifier ([a-z][a-z0-9_]*)", "name=\"camera\"");
     c.type = required_attr(e, "type", "type=\"<registered type>\" (spacemind components lists them)");
     for (auto* p = e->FirstChildElement(); p; p = p->NextSiblingElement()) {
       std::string tag = p->Name();
@@ -391,7 +411,8 @@ class Parser {
         for (auto& c : p.components) {
           const auto* entry = reg_.find(c.type);
           if (!entry) continue;
-          const bool declares = std::any_of(entry->info.params.begin(), entry->info.params.end(), [&](const ParamSpec& s) { return s.name == def.name; });
+          const bool declares =
+              std::any_of(entry->info.params.begin(), entry->info.params.end(), [&](const ParamSpec& s) { return s.name == def.name; });
           if (!declares) continue;
           taken = true;
           if (c.params.count(def.name)) continue;
@@ -399,7 +420,8 @@ class Parser {
           c.param_lines[def.name] = def.line;
           c.from_defaults.insert(def.name);
         }
-      if (!taken) error(def.line, "no component in this deployment has a parameter '" + def.name + "'", "remove the default, or check its name");
+      if (!taken)
+        error(def.line, "no component in this deployment has a parameter '" + def.name + "'", "remove the default, or check its name");
     }
   }
 
@@ -445,14 +467,15 @@ class Parser {
           }
           std::string err;
           if (!parse_param(*spec, *text, &err))
-            error(line, "parameter '" + pname + "' of '" + c.name + "'" + (c.from_defaults.count(pname) ? " (from <defaults>)" : "") + " " + err,
+            error(line,
+                  "parameter '" + pname + "' of '" + c.name + "'" + (c.from_defaults.count(pname) ? " (from <defaults>)" : "") + " " + err,
                   "value=\"" + (spec->default_text ? *spec->default_text : std::string("...")) + "\"");
         }
         for (const auto& s : entry->info.params) {
           if (!s.default_text && !c.params.count(s.name))
             error(c.line, "component '" + c.name + "' (" + c.type + ") is missing required parameter '" + s.name + "'",
-                  "<param name=\"" + s.name + "\" value=\"...\"/>  (" + to_string(s.type) +
-                      (s.unit.empty() ? "" : ", " + s.unit) + ": " + s.description + ")");
+                  "<param name=\"" + s.name + "\" value=\"...\"/>  (" + to_string(s.type) + (s.unit.empty() ? "" : ", " + s.unit) + ": " +
+                      s.description + ")");
         }
       }
     }

@@ -17,7 +17,7 @@ struct ComponentDecl {
   std::string type;
   std::map<std::string, std::string> params;  // raw text, may contain ${service.var}; <defaults> merged in
   std::map<std::string, int> param_lines;
-  std::set<std::string> from_defaults;        // params that came from <defaults>
+  std::set<std::string> from_defaults;  // params that came from <defaults>
   int line = 0;
 };
 
@@ -36,11 +36,11 @@ struct ProcessDecl {
 // A program started before the processes, e.g. redis-server on a free loopback port.
 struct ServiceDecl {
   std::string name;
-  std::string type;                 // "redis-server" or "exec"
+  std::string type;                  // "redis-server" or "exec"
   std::vector<std::string> command;  // exec: program and arguments (no shell); ${port} is substituted
-  bool auto_port = true;            // pick a free 127.0.0.1 port
-  int port = 0;                     // when not auto
-  std::string ready = "tcp";        // exec readiness: "tcp" (port accepts) or "none"
+  bool auto_port = true;             // pick a free 127.0.0.1 port
+  int port = 0;                      // when not auto
+  std::string ready = "tcp";         // exec readiness: "tcp" (port accepts) or "none"
   // scene-reset="true": a simulated backend whose scene is reset between warm episodes (its command
   // may then differ from episode to episode: the differences go to it as a scene reset)
   bool scene_reset = false;
@@ -95,12 +95,10 @@ struct LoadResult {
 
 // Parses and validates. Component types and params are checked against the registry.
 // overrides: argument values by name; an unknown name is an error.
-LoadResult load_deployment(const std::string& path, const Registry& registry,
-                           const std::map<std::string, std::string>& overrides = {});
+LoadResult load_deployment(const std::string& path, const Registry& registry, const std::map<std::string, std::string>& overrides = {});
 
 // Replaces ${name} by vars[name]. Unknown names: returns nullopt and sets *unknown to the name.
-std::optional<std::string> substitute(const std::string& text, const std::map<std::string, std::string>& vars,
-                                      std::string* unknown);
+std::optional<std::string> substitute(const std::string& text, const std::map<std::string, std::string>& vars, std::string* unknown);
 
 // Variables a deployment's services provide (${redis.host}, ${redis.port}, ...). With ports empty,
 // placeholder values are used (for validation before anything has started).

@@ -7,8 +7,7 @@
 
 namespace sm {
 
-std::optional<std::string> substitute(const std::string& text, const std::map<std::string, std::string>& vars,
-                                      std::string* unknown) {
+std::optional<std::string> substitute(const std::string& text, const std::map<std::string, std::string>& vars, std::string* unknown) {
   std::string out;
   std::size_t i = 0;
   while (i < text.size()) {
@@ -35,8 +34,7 @@ std::optional<std::string> substitute(const std::string& text, const std::map<st
   return out;
 }
 
-std::map<std::string, std::string> service_vars(const Deployment& d, const std::map<std::string, int>& ports,
-                                                const std::string& bin_dir) {
+std::map<std::string, std::string> service_vars(const Deployment& d, const std::map<std::string, int>& ports, const std::string& bin_dir) {
   std::map<std::string, std::string> vars;
   vars["spacemind.bin"] = bin_dir.empty() ? "/usr/local/bin" : bin_dir;
   vars["deployment.name"] = d.name;

@@ -139,8 +139,21 @@ bool Launcher::start_services() {
         start_failure_ = {s.name, "redis-server not found on PATH"};
         return false;
       }
-      c.argv = {prog, "--bind", "127.0.0.1", "--port", std::to_string(port), "--save", "", "--appendonly", "no",
-                "--daemonize", "no", "--protected-mode", "yes", "--dir", run_dir_.empty() ? "/tmp" : run_dir_};
+      c.argv = {prog,
+                "--bind",
+                "127.0.0.1",
+                "--port",
+                std::to_string(port),
+                "--save",
+                "",
+                "--appendonly",
+                "no",
+                "--daemonize",
+                "no",
+                "--protected-mode",
+                "yes",
+                "--dir",
+                run_dir_.empty() ? "/tmp" : run_dir_};
     } else {
       std::map<std::string, std::string> vars = service_vars(d_, ports_, bin_dir());
       vars["port"] = std::to_string(port);
@@ -203,8 +216,11 @@ void Launcher::prepare_processes() {
     Child c;
     c.name = p.name;
     c.decl = &p;
-    c.argv = {opt_.self_exe, "container", "--deployment", opt_.deployment_file, "--process", p.name, "--domain",
-              std::to_string(d_.domain_id), "--profile", transport_.fastdds_profile};
+    c.argv = {opt_.self_exe,  "container",
+              "--deployment", opt_.deployment_file,
+              "--process",    p.name,
+              "--domain",     std::to_string(d_.domain_id),
+              "--profile",    transport_.fastdds_profile};
     for (const auto& kv : vars) {
       c.argv.push_back("--var");
       c.argv.push_back(kv.first + "=" + kv.second);

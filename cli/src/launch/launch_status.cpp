@@ -14,13 +14,25 @@ using nlohmann::json;
 std::string launch_status_json(const LaunchStatus& s) {
   json children = json::array();
   for (const auto& c : s.children)
-    children.push_back({{"name", c.name}, {"kind", c.kind}, {"state", c.state}, {"pid", c.pid}, {"exits", c.exits}, {"restarts", c.restarts},
-                        {"last_exit", c.last_exit}, {"required", c.required}});
+    children.push_back({{"name", c.name},
+                        {"kind", c.kind},
+                        {"state", c.state},
+                        {"pid", c.pid},
+                        {"exits", c.exits},
+                        {"restarts", c.restarts},
+                        {"last_exit", c.last_exit},
+                        {"required", c.required}});
   json ended = nullptr;
-  if (s.ended_by) ended = {{"kind", s.ended_by->kind}, {"name", s.ended_by->name}, {"detail", s.ended_by->detail}, {"why", s.ended_by->why}};
-  return json{{"schema", kLaunchStatusSchema}, {"deployment", s.deployment}, {"launcher_pid", s.launcher_pid}, {"state", s.state},
-              {"ended_by", ended}, {"children", children}}
-             .dump(2) + "\n";
+  if (s.ended_by)
+    ended = {{"kind", s.ended_by->kind}, {"name", s.ended_by->name}, {"detail", s.ended_by->detail}, {"why", s.ended_by->why}};
+  return json{{"schema", kLaunchStatusSchema},
+              {"deployment", s.deployment},
+              {"launcher_pid", s.launcher_pid},
+              {"state", s.state},
+              {"ended_by", ended},
+              {"children", children}}
+             .dump(2) +
+         "\n";
 }
 
 bool write_launch_status(const std::string& path, const LaunchStatus& s, std::string* error) {
@@ -62,7 +74,8 @@ std::optional<LaunchStatus> read_launch_status(const std::string& path, std::str
 std::optional<std::string> launch_failure_text(const LaunchStatus& s) {
   if (!s.ended_by) return std::nullopt;
   const LaunchEnd& e = *s.ended_by;
-  if (e.kind == "service_failed") return "service " + e.name + " stopped unexpectedly (" + e.detail + "); the launcher stopped the deployment";
+  if (e.kind == "service_failed")
+    return "service " + e.name + " stopped unexpectedly (" + e.detail + "); the launcher stopped the deployment";
   if (e.kind == "process_failed")
     return "required process " + e.name + " failed (" + e.detail + "), " + e.why + "; the launcher stopped the deployment";
   if (e.kind == "start_failed") return "the deployment did not start: " + e.detail;

@@ -25,11 +25,11 @@ inline constexpr const char* kLaunchStatusSchema = "spacemind.launch_status/1";
 
 struct LaunchChildStatus {
   std::string name;
-  std::string kind;   // process | service
-  std::string state;  // starting | running | restarting | exited | failed | stopped
-  long pid = 0;       // the current or last pid (0: never started)
-  int exits = 0;      // times it exited
-  int restarts = 0;   // times the launcher restarted it
+  std::string kind;       // process | service
+  std::string state;      // starting | running | restarting | exited | failed | stopped
+  long pid = 0;           // the current or last pid (0: never started)
+  int exits = 0;          // times it exited
+  int restarts = 0;       // times the launcher restarted it
   std::string last_exit;  // "exit code 1", "killed by signal 9 (Killed)"; empty: none yet
   bool required = true;
 };

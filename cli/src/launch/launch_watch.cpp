@@ -35,7 +35,8 @@ namespace sm::launch_impl {
 
 std::string Launcher::describe_status(int status) {
   if (WIFEXITED(status)) return "exit code " + std::to_string(WEXITSTATUS(status));
-  if (WIFSIGNALED(status)) return std::string("killed by signal ") + std::to_string(WTERMSIG(status)) + " (" + strsignal(WTERMSIG(status)) + ")";
+  if (WIFSIGNALED(status))
+    return std::string("killed by signal ") + std::to_string(WTERMSIG(status)) + " (" + strsignal(WTERMSIG(status)) + ")";
   return "status " + std::to_string(status);
 }
 
@@ -78,8 +79,7 @@ void Launcher::pump_output(int timeout_ms) {
       o.fd = -1;
     }
   }
-  outputs_.erase(std::remove_if(outputs_.begin(), outputs_.end(), [](const Output& o) { return o.fd < 0; }),
-                 outputs_.end());
+  outputs_.erase(std::remove_if(outputs_.begin(), outputs_.end(), [](const Output& o) { return o.fd < 0; }), outputs_.end());
 }
 
 void Launcher::emit_line(const std::string& line) {
@@ -127,8 +127,8 @@ bool Launcher::reap(int* rc) {
       ++c->restarts;
       c->restart_pending = true;
       c->restart_at = Clock::now() + std::chrono::milliseconds(300);
-      log_.warn("process " + c->name + " failed (" + describe_status(status) + "); restarting (" +
-                std::to_string(c->restarts) + "/" + std::to_string(p.max_restarts) + ")");
+      log_.warn("process " + c->name + " failed (" + describe_status(status) + "); restarting (" + std::to_string(c->restarts) + "/" +
+                std::to_string(p.max_restarts) + ")");
       exited(*c, status, "restarting");
       child_status(*c).restarts = c->restarts;
       publish_status();
@@ -138,8 +138,7 @@ bool Launcher::reap(int* rc) {
     std::string why = p.restart == RestartPolicy::Never ? "restart policy is never" : "restart limit reached";
     exited(*c, status, "failed");
     if (p.required) {
-      log_.error("required process " + c->name + " failed (" + describe_status(status) + "), " + why +
-                 "; stopping the deployment");
+      log_.error("required process " + c->name + " failed (" + describe_status(status) + "), " + why + "; stopping the deployment");
       end({"process_failed", c->name, describe_status(status), why});
       *rc = 1;
       must_stop = true;

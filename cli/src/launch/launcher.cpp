@@ -46,7 +46,8 @@ std::optional<TransportFiles> resolve_transport(const std::string& transport, st
     t.cyclonedds_uri = "file://" + dir + "/cyclonedds_loopback.xml";
   }
   if (!fs::exists(t.fastdds_profile)) {
-    if (error) *error = "transport profile not found: " + t.fastdds_profile + " (SPACEMIND_HOME names the folder holding deployment/profiles)";
+    if (error)
+      *error = "transport profile not found: " + t.fastdds_profile + " (SPACEMIND_HOME names the folder holding deployment/profiles)";
     return std::nullopt;
   }
   return t;
@@ -73,8 +74,7 @@ int free_loopback_port() {
   a.sin_port = 0;
   int port = -1;
   socklen_t len = sizeof a;
-  if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0 &&
-      ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) == 0)
+  if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0 && ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) == 0)
     port = ntohs(a.sin_port);
   ::close(fd);
   return port;
@@ -131,8 +131,7 @@ int Launcher::run() {
   if (!start_services()) rc = 1, end({"start_failed", start_failure_.first, start_failure_.second, ""});
   if (rc == 0) {
     try {
-      participant_ = std::make_unique<bus::Participant>(
-          bus::ParticipantOptions{d_.domain_id, "launcher", transport_.fastdds_profile});
+      participant_ = std::make_unique<bus::Participant>(bus::ParticipantOptions{d_.domain_id, "launcher", transport_.fastdds_profile});
       events_ = std::make_unique<bus::Reader<::sm::Event>>(*participant_, topics::kEvent, bus::QosPreset::Telemetry,
                                                            [this](const ::sm::Event& e) { on_event(e); });
     } catch (const std::exception& e) {
@@ -156,7 +155,7 @@ int Launcher::run() {
 
 void Launcher::install_signals() {
   if (::pipe2(g_signal_pipe, O_CLOEXEC | O_NONBLOCK) != 0) throw std::runtime_error("pipe2 failed");
-  struct sigaction sa{};
+  struct sigaction sa {};
   sa.sa_handler = on_signal;
   sigemptyset(&sa.sa_mask);
   sa.sa_flags = SA_RESTART;
@@ -176,8 +175,8 @@ std::string Launcher::make_run_dir() {
 
 int Launcher::supervise() {
   int rc = 0;
-  auto end = opt_.duration_s > 0 ? Clock::now() + std::chrono::milliseconds(static_cast<long>(opt_.duration_s * 1000))
-                                 : Clock::time_point::max();
+  auto end =
+      opt_.duration_s > 0 ? Clock::now() + std::chrono::milliseconds(static_cast<long>(opt_.duration_s * 1000)) : Clock::time_point::max();
   for (;;) {
     pump_output(100);
     if (stop_signal_) {

@@ -13,10 +13,10 @@ struct LaunchOptions {
   std::string deployment_file;
   std::optional<int> domain_override;
   std::optional<std::string> transport_override;
-  double duration_s = 0;  // > 0: stop cleanly after this long
-  std::string self_exe;   // the spacemind binary, run as "spacemind container ..." for each process
+  double duration_s = 0;                    // > 0: stop cleanly after this long
+  std::string self_exe;                     // the spacemind binary, run as "spacemind container ..." for each process
   std::map<std::string, std::string> args;  // <arg> values (--arg NAME=VALUE)
-  std::string status_file;  // non-empty: the machine-readable status (launch_status.hpp), kept up to date
+  std::string status_file;                  // non-empty: the machine-readable status (launch_status.hpp), kept up to date
 };
 
 // Exit code (spacemind/exit_codes.hpp): kOk clean stop, kFailed a required process or a service

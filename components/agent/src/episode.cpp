@@ -30,7 +30,8 @@ std::optional<Ledger> Ledger::from_json(const json& j) {
   l.unit = j["unit"].get<std::string>();
   l.budget = j.contains("budget") && j["budget"].is_number() ? j["budget"].get<double>() : 0.0;
   l.motions = j.contains("motions") && j["motions"].is_number_unsigned() ? j["motions"].get<unsigned>() : 0u;
-  l.last_command_id = j.contains("last_command_id") && j["last_command_id"].is_number_unsigned() ? j["last_command_id"].get<std::uint64_t>() : 0u;
+  l.last_command_id =
+      j.contains("last_command_id") && j["last_command_id"].is_number_unsigned() ? j["last_command_id"].get<std::uint64_t>() : 0u;
   return l;
 }
 
@@ -69,7 +70,8 @@ namespace {
   return status_of(config, ::sm::EPISODE_ABORTED, 0, "aborted", {{"detail", detail}, {"terminated", false}}, std::nullopt);
 }
 
-::sm::EpisodeStatus EpisodeRunner::make_status(::sm::EpisodeState state, unsigned step, const std::string& failure, const json& summary) const {
+::sm::EpisodeStatus EpisodeRunner::make_status(::sm::EpisodeState state, unsigned step, const std::string& failure,
+                                               const json& summary) const {
   return status_of(cfg_, state, step, failure, summary, ledger_);
 }
 
@@ -81,8 +83,9 @@ namespace {
   summary.emplace("terminated", false);
   ::sm::EpisodeStatus s = make_status(state, step_, failure, summary);
   io_.sink.status(s);
-  io_.sink.event(state == ::sm::EPISODE_ABORTED ? ::sm::Severity::SEVERITY_ERROR : ::sm::Severity::SEVERITY_INFO, "episode_ended",
-                 cfg_.episode_id + ": " + (failure.empty() ? "terminated by the agent" : failure) + (detail.empty() ? "" : " (" + detail + ")"));
+  io_.sink.event(
+      state == ::sm::EPISODE_ABORTED ? ::sm::Severity::SEVERITY_ERROR : ::sm::Severity::SEVERITY_INFO, "episode_ended",
+      cfg_.episode_id + ": " + (failure.empty() ? "terminated by the agent" : failure) + (detail.empty() ? "" : " (" + detail + ")"));
   return s;
 }
 
@@ -90,7 +93,9 @@ namespace {
 
 double EpisodeRunner::startup_left() const { return std::max(0.0, cfg_.startup_timeout_s - elapsed(t0_, io_.clock.now())); }
 bool EpisodeRunner::over_time() const { return cfg_.max_wall_s > 0 && elapsed(t0_, io_.clock.now()) > cfg_.max_wall_s; }
-double EpisodeRunner::wall_left() const { return cfg_.max_wall_s > 0 ? std::max(0.01, cfg_.max_wall_s - elapsed(t0_, io_.clock.now())) : 0.0; }
+double EpisodeRunner::wall_left() const {
+  return cfg_.max_wall_s > 0 ? std::max(0.01, cfg_.max_wall_s - elapsed(t0_, io_.clock.now())) : 0.0;
+}
 ::sm::EpisodeStatus EpisodeRunner::wall_exceeded(json summary) {
   char b[96];
   std::snprintf(b, sizeof b, "the episode ran past its %g s wall-clock limit", cfg_.max_wall_s);
@@ -147,7 +152,9 @@ std::optional<::sm::EpisodeStatus> EpisodeRunner::first_observation(const std::a
 std::optional<::sm::EpisodeStatus> EpisodeRunner::visible_tools(Setup& setup) {
   const std::string& task = cfg_.task;
   setup.spec = task.empty() ? nullptr : &manifest_.tasks.at(task);
-  setup.profile_name = !cfg_.tool_profile.empty() ? cfg_.tool_profile : setup.spec ? setup.spec->default_tool_profile : manifest_.free_task_tool_profile;
+  setup.profile_name = !cfg_.tool_profile.empty() ? cfg_.tool_profile
+                       : setup.spec               ? setup.spec->default_tool_profile
+                                                  : manifest_.free_task_tool_profile;
   setup.profile = profiles_.find(setup.profile_name);
   if (!setup.profile) return aborted("unknown tool profile '" + setup.profile_name + "'", json::object());
   const auto listed = io_.tools.list(std::max(10.0, startup_left()));  // still the startup: its bound, at least 10 s
@@ -169,9 +176,9 @@ std::optional<::sm::EpisodeStatus> EpisodeRunner::route_and_prompts(Setup& setup
   const double route_bound = cfg_.max_wall_s > 0 ? wall_left() + 0.05 : 0.0;
   std::vector<std::string> learned_names;
   for (const auto& l : cfg_.learned) learned_names.push_back(l.name + "@" + std::to_string(l.version));
-  auto route = io_.routing.route(
-      RouteQuery{cfg_.episode_id, cfg_.task, setup.user_task, mode, setup.profile_name, setup.visible, !cfg_.route, route_bound, learned_names},
-      &route_error);
+  auto route = io_.routing.route(RouteQuery{cfg_.episode_id, cfg_.task, setup.user_task, mode, setup.profile_name, setup.visible,
+                                            !cfg_.route, route_bound, learned_names},
+                                 &route_error);
   if (over_time()) return wall_exceeded(json::object());
   if (!route) return aborted("no skill route: " + route_error, json::object());
   setup.route = *route;
@@ -194,13 +201,14 @@ std::optional<::sm::EpisodeStatus> EpisodeRunner::route_and_prompts(Setup& setup
 void EpisodeRunner::announce(Setup& setup) {
   json learned_json = json::array();
   for (std::size_t i = 0; i < cfg_.learned.size(); ++i)
-    learned_json.push_back({{"name", cfg_.learned[i].name}, {"version", cfg_.learned[i].version},
+    learned_json.push_back({{"name", cfg_.learned[i].name},
+                            {"version", cfg_.learned[i].version},
                             {"score", i < cfg_.learned_scores.size() ? json(cfg_.learned_scores[i]) : json(nullptr)}});
   codec::Fnv1a prompt_hash;
   for (const auto* part : {&setup.prompts.main, &setup.prompts.planner, &setup.prompts.selector})
     prompt_hash.add(part->system).add(part->tools.dump());
-  setup.start = {{"route", setup.route.to_json()}, {"tool_profile", setup.profile_name}, {"model", cfg_.model_alias}, {"model_id", cfg_.model_id},
-                 {"prompt_hash", prompt_hash.hex()}, {"learned_skills", learned_json}};
+  setup.start = {{"route", setup.route.to_json()}, {"tool_profile", setup.profile_name}, {"model", cfg_.model_alias},
+                 {"model_id", cfg_.model_id},      {"prompt_hash", prompt_hash.hex()},   {"learned_skills", learned_json}};
   io_.model.prepare(setup.first.image);  // before the first step, not during it
   ::sm::EpisodeStatus starting = make_status(::sm::EPISODE_STARTING, 0, "", setup.start);
   io_.sink.status(starting);
@@ -281,8 +289,10 @@ std::optional<::sm::EpisodeStatus> EpisodeRunner::observe(const std::atomic<bool
 StepInput EpisodeRunner::step_input(const Setup& setup, Loop& loop, unsigned step) {
   std::string memory_text;
   if (step > 1) {
-    if (auto m = io_.memory.context(cfg_.episode_id, step - 1)) memory_text = *m;
-    else io_.sink.event(::sm::Severity::SEVERITY_WARNING, "memory_timeout", "no memory context for step " + std::to_string(step));
+    if (auto m = io_.memory.context(cfg_.episode_id, step - 1))
+      memory_text = *m;
+    else
+      io_.sink.event(::sm::Severity::SEVERITY_WARNING, "memory_timeout", "no memory context for step " + std::to_string(step));
   }
   StepContext ctx;
   ctx.user_task = setup.user_task;
@@ -299,7 +309,11 @@ StepInput EpisodeRunner::step_input(const Setup& setup, Loop& loop, unsigned ste
   si.image = loop.obs.image;
   si.prompts = &setup.prompts;
   si.sensing_blocked = loop.sensing_run >= cfg_.sensing_limit;
-  si.metadata = {{"episode_id", cfg_.episode_id}, {"step", step}, {"task_name", cfg_.task}, {"run_mode", cfg_.mode}, {"tool_profile", setup.profile_name},
+  si.metadata = {{"episode_id", cfg_.episode_id},
+                 {"step", step},
+                 {"task_name", cfg_.task},
+                 {"run_mode", cfg_.mode},
+                 {"tool_profile", setup.profile_name},
                  {"activated_skills", cfg_.mode == "prospective" ? setup.prompts.planner.skill_names : setup.prompts.main.skill_names}};
   if (step == 1 || step % cfg_.keyframe_every == 0) io_.sink.key_frame(step, loop.obs);
   return si;
@@ -376,9 +390,12 @@ std::optional<::sm::EpisodeStatus> EpisodeRunner::act(const Setup& setup, Loop& 
     const auto& st = r.action->outcome.structured;
     const std::uint64_t seen = st.is_object() ? st.value("observation_stamp_ns", 0ull) : 0ull;
     const bool sent_unobserved = st.is_object() && st.value("sent", false) && !st.value("completed", true);
-    if (r.action->outcome.ok) loop.after = std::max(loop.obs.stamp, seen > 0 ? seen - 1 : loop.obs.stamp);
-    else if (sent_unobserved) loop.after = loop.obs.stamp;  // it went out but nothing was seen: wait for a frame
-    else loop.have_obs = true;                              // refused: nothing moved
+    if (r.action->outcome.ok)
+      loop.after = std::max(loop.obs.stamp, seen > 0 ? seen - 1 : loop.obs.stamp);
+    else if (sent_unobserved)
+      loop.after = loop.obs.stamp;  // it went out but nothing was seen: wait for a frame
+    else
+      loop.have_obs = true;  // refused: nothing moved
     if (ledger_ && ledger_->budget > 0 && ledger_->used > ledger_->budget) {
       loop.summary["prompt_bytes_mean"] = loop.mean_prompt(step_);
       return finish(::sm::EPISODE_FAILED, "delta_v_exceeded", "control's delta-v ledger exceeds the budget", loop.summary);

@@ -14,7 +14,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include <smtypes/Agent.h>     // the IDL types it fills (data classes only, no DDS)
+#include <smtypes/Agent.h>  // the IDL types it fills (data classes only, no DDS)
 #include <smtypes/Common.h>
 #include <smtypes/Housekeeping.h>
 #include "spacemind/lidar/summary.hpp"
@@ -123,16 +123,16 @@ class SteadyClock : public Clock {
 struct EpisodeConfig {
   std::string task = "rendezvous-hold-front", user_task, mode = "standard";
   std::string satellite = "CAPSTONE", condition = "C1";
-  std::string episode_id;       // required
-  std::string tool_profile;     // empty: the task's default
-  std::string model_alias;      // recorded
-  std::string model_id;         // recorded: the name the endpoint serves
+  std::string episode_id;    // required
+  std::string tool_profile;  // empty: the task's default
+  std::string model_alias;   // recorded
+  std::string model_id;      // recorded: the name the endpoint serves
   int max_steps = 50;
   int sensing_warn_after = 3, sensing_limit = 5, no_action_limit = 5;
   double observation_timeout_s = 10, startup_timeout_s = 30;
   int keyframe_every = 10;
-  bool route = true;            // false: the task's declared skills, without a routing call
-  double max_wall_s = 0;        // > 0: the episode ends as wall_time_exceeded after this long
+  bool route = true;      // false: the task's declared skills, without a routing call
+  double max_wall_s = 0;  // > 0: the episode ends as wall_time_exceeded after this long
   // learned skills retrieved for this episode (self-evolution), in rank order, with their
   // retrieval scores: shown in every prompt of the episode (byte-identical within it) and recorded
   std::vector<skills::Skill> learned;
@@ -177,8 +177,8 @@ class EpisodeRunner {
   struct Loop {
     Observation obs;
     bool have_obs = true, fresh = false;  // have_obs: the observation stands (nothing moved)
-    std::uint64_t after = 0;               // the next observation must be newer than this
-    std::optional<lidar::Summary> lidar;   // of the step's observation
+    std::uint64_t after = 0;              // the next observation must be newer than this
+    std::optional<lidar::Summary> lidar;  // of the step's observation
     int sensing_run = 0, idle_run = 0;
     std::string last_sensing_tool;
     std::size_t prompt_bytes_total = 0;

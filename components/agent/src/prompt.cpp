@@ -10,16 +10,15 @@ json openai_tools(const json& mcp_tools) {
   if (!mcp_tools.is_array()) return out;
   for (const auto& t : mcp_tools) {
     if (!t.is_object() || !t.contains("name")) continue;
-    json fn = {{"name", t["name"]}, {"description", t.value("description", "")},
+    json fn = {{"name", t["name"]},
+               {"description", t.value("description", "")},
                {"parameters", t.contains("inputSchema") ? t["inputSchema"] : json({{"type", "object"}, {"properties", json::object()}})}};
     out.push_back({{"type", "function"}, {"function", fn}});
   }
   return out;
 }
 
-std::string lidar_block(const std::optional<lidar::Summary>& s) {
-  return lidar::text(s ? *s : lidar::Summary{}, lidar::TextForm::Passive);
-}
+std::string lidar_block(const std::optional<lidar::Summary>& s) { return lidar::text(s ? *s : lidar::Summary{}, lidar::TextForm::Passive); }
 
 std::string task_text(const StepContext& c) {
   std::string t = c.user_task;

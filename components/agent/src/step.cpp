@@ -10,7 +10,6 @@ namespace sm::agent {
 
 namespace {
 
-
 std::string collapse(const std::string& s, std::size_t n) {
   std::string out;
   for (char c : s) {
@@ -72,8 +71,10 @@ ToolOutcome outcome_from_mcp(const json& result) {
     if (type == "image" && c.contains("data") && c["data"].is_string()) {
       std::string err;
       auto bytes = codec::base64_decode_string(c["data"].get_ref<const std::string&>(), &err);
-      if (bytes) o.images.push_back({std::move(*bytes), c.value("mimeType", "")});
-      else o.text += (o.text.empty() ? "" : "\n") + std::string("(an image the tool returned is unreadable: ") + err + ")";
+      if (bytes)
+        o.images.push_back({std::move(*bytes), c.value("mimeType", "")});
+      else
+        o.text += (o.text.empty() ? "" : "\n") + std::string("(an image the tool returned is unreadable: ") + err + ")";
     }
   }
   if (result.contains("structuredContent")) o.structured = result["structuredContent"];
@@ -86,11 +87,16 @@ bool returns_image(const std::string& t) { return t == "part_segmentation" || t 
 
 json plan_schema() {
   json cand = {{"type", "object"},
-               {"properties", {{"action", {{"type", "string"}}}, {"args", {{"type", "object"}}}, {"predicted_outcome", {{"type", "string"}}},
-                               {"risk", {{"type", "string"}, {"enum", {"low", "medium", "high"}}}}, {"score", {{"type", "number"}}}}},
+               {"properties",
+                {{"action", {{"type", "string"}}},
+                 {"args", {{"type", "object"}}},
+                 {"predicted_outcome", {{"type", "string"}}},
+                 {"risk", {{"type", "string"}, {"enum", {"low", "medium", "high"}}}},
+                 {"score", {{"type", "number"}}}}},
                {"required", {"action", "args", "predicted_outcome", "risk"}}};
   return {{"type", "object"},
-          {"properties", {{"candidates", {{"type", "array"}, {"items", cand}, {"minItems", 3}, {"maxItems", 3}}}, {"reasoning", {{"type", "string"}}}}},
+          {"properties",
+           {{"candidates", {{"type", "array"}, {"items", cand}, {"minItems", 3}, {"maxItems", 3}}}, {"reasoning", {{"type", "string"}}}}},
           {"required", {"candidates", "reasoning"}}};
 }
 json selection_schema() {
@@ -152,11 +158,13 @@ bool StepRunner::execute(StepResult& r, const StepInput& in, const std::string& 
 
 StepResult StepRunner::run(const StepInput& in) {
   StepResult r;
-  if (in.mode == "react") r = react(in);
-  else if (in.mode == "prospective") r = prospective(in);
-  else r = standard(in);
-  if (!r.action && r.hold_reason.empty())
-    r.hold_reason = r.refusals.empty() ? "the model chose no usable action" : r.refusals.back();
+  if (in.mode == "react")
+    r = react(in);
+  else if (in.mode == "prospective")
+    r = prospective(in);
+  else
+    r = standard(in);
+  if (!r.action && r.hold_reason.empty()) r.hold_reason = r.refusals.empty() ? "the model chose no usable action" : r.refusals.back();
   return r;
 }
 
@@ -182,8 +190,8 @@ StepResult StepRunner::standard(const StepInput& in) {
     follow.call_type = "decision_followup";
     follow.text.clear();
     if (!in.memory.empty()) follow.text.push_back(in.memory);
-    follow.text.push_back(std::string(followup_prefix(c->name)) + " Task: " + in.task_text + "\n" + c->name + " said: " +
-                          collapse(r.action->outcome.text, 500) + "\nDecide next action.");
+    follow.text.push_back(std::string(followup_prefix(c->name)) + " Task: " + in.task_text + "\n" + c->name +
+                          " said: " + collapse(r.action->outcome.text, 500) + "\nDecide next action.");
     follow.images = {in.image, r.action->outcome.images.front()};
     vlm::ChatResponse second = call(r, follow, true);
     if (!second.ok) {
@@ -294,8 +302,9 @@ StepResult StepRunner::prospective(const StepInput& in) {
   if (p.ok) {
     candidates = plan_candidates(p.content, &plan_problem);
     auto pj = vlm::extract_json_object(p.content);
-    r.analysis = "Plan: " + (pj && pj->contains("reasoning") && (*pj)["reasoning"].is_string() ? collapse((*pj)["reasoning"].get<std::string>(), 600)
-                                                                                                  : collapse(p.content, 600));
+    r.analysis =
+        "Plan: " + (pj && pj->contains("reasoning") && (*pj)["reasoning"].is_string() ? collapse((*pj)["reasoning"].get<std::string>(), 600)
+                                                                                      : collapse(p.content, 600));
   } else {
     plan_problem = p.error;
   }
@@ -312,7 +321,8 @@ StepResult StepRunner::prospective(const StepInput& in) {
   std::string reasoning;
   if (candidates) {
     sel.call_type = "select";
-    sel.text.push_back("Task: " + in.task_text + "\n\nCurrent state:\n" + state + "\n\nCandidates:\n" + json({{"candidates", *candidates}}).dump(2) +
+    sel.text.push_back("Task: " + in.task_text + "\n\nCurrent state:\n" + state + "\n\nCandidates:\n" +
+                       json({{"candidates", *candidates}}).dump(2) +
                        "\n\nEvaluate each candidate's predicted outcome and risk against the image and the task, and select the "
                        "best one. Output JSON only: {\"selected\": <index 0-2>, \"reasoning\": \"...\"}.");
     sel.schema_name = "prospective_selection";
@@ -336,7 +346,8 @@ StepResult StepRunner::prospective(const StepInput& in) {
   } else {
     sel.call_type = "select_direct";
     sel.text.push_back("Task: " + in.task_text + "\n\nCurrent state:\n" + state + "\n\nAvailable tool actions: " + names +
-                       "\n\nNo usable plan was produced (" + plan_problem + "). Select one action. Output JSON only: "
+                       "\n\nNo usable plan was produced (" + plan_problem +
+                       "). Select one action. Output JSON only: "
                        "{\"action\": \"<tool>\", \"args\": {...}, \"reasoning\": \"...\"}.");
     sel.schema_name = "prospective_direct_selection";
     sel.response_schema = direct_selection_schema();

@@ -28,9 +28,9 @@ ToolOutcome outcome_from_mcp(const json& result);
 
 using ToolExecutor = std::function<ToolOutcome(const std::string& tool, const json& arguments)>;
 
-bool is_motion(const std::string& tool);        // set_position, set_attitude
-bool is_terminate(const std::string& tool);     // terminate_navigation
-bool returns_image(const std::string& tool);    // part_segmentation, image_crop, image_zoom
+bool is_motion(const std::string& tool);      // set_position, set_attitude
+bool is_terminate(const std::string& tool);   // terminate_navigation
+bool returns_image(const std::string& tool);  // part_segmentation, image_crop, image_zoom
 inline bool is_sensing(const std::string& t) { return !t.empty() && !is_motion(t) && !is_terminate(t); }
 
 struct ModePrompts {
@@ -58,8 +58,8 @@ struct StepResult {
   std::optional<Executed> action;  // the step's last executed call (the motion or termination when there is one)
   std::vector<Executed> calls;     // every executed call, in order
   std::vector<std::string> refusals;
-  std::string analysis;            // the model's text
-  std::string hold_reason;         // set when nothing was executed
+  std::string analysis;     // the model's text
+  std::string hold_reason;  // set when nothing was executed
   bool model_failed = false;
   int model_calls = 0;
   double model_latency_s = 0;
@@ -77,7 +77,8 @@ json report_schema();
 
 class StepRunner {
  public:
-  StepRunner(vlm::Model& model, ToolExecutor exec, int react_rounds = 3) : client_(model), exec_(std::move(exec)), react_rounds_(react_rounds) {}
+  StepRunner(vlm::Model& model, ToolExecutor exec, int react_rounds = 3)
+      : client_(model), exec_(std::move(exec)), react_rounds_(react_rounds) {}
   StepResult run(const StepInput& in);
 
  private:

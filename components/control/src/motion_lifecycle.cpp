@@ -5,8 +5,8 @@
 
 namespace sm::control {
 
-using tools::ToolResult;
 using nlohmann::json;
+using tools::ToolResult;
 
 namespace {
 
@@ -21,8 +21,12 @@ Clock::duration seconds(double s) { return std::chrono::duration_cast<Clock::dur
 }  // namespace
 
 json MotionLifecycle::ledger_json() const {
-  return {{"used", ledger_.used()}, {"unit", ledger_.unit_name()}, {"budget", ledger_.budget()}, {"motions", ledger_.motions()},
-          {"last_command_id", ledger_.last_command_id()}, {"last_step", ledger_.last_step()}};
+  return {{"used", ledger_.used()},
+          {"unit", ledger_.unit_name()},
+          {"budget", ledger_.budget()},
+          {"motions", ledger_.motions()},
+          {"last_command_id", ledger_.last_command_id()},
+          {"last_step", ledger_.last_step()}};
 }
 
 std::optional<std::string> MotionLifecycle::refusal() {
@@ -32,7 +36,8 @@ std::optional<std::string> MotionLifecycle::refusal() {
            "). No motion is executed until the operator resets it; nothing was sent. Hold and look at the next image.";
   }
   if (pending_)
-    return "Refused: command " + std::to_string(pending_->m.id) + " is still waiting for its observation; wait for it before sending another motion.";
+    return "Refused: command " + std::to_string(pending_->m.id) +
+           " is still waiting for its observation; wait for it before sending another motion.";
   if (awaiting_)
     return "Refused: command " + std::to_string(awaiting_->m.id) +
            " is still waiting for the operator's approval; wait for it before sending another motion.";
@@ -49,8 +54,9 @@ void MotionLifecycle::request(Motion m, MotionReply reply, Clock::time_point now
     const std::string summary = motion_summary(m.d, m.r);
     awaiting_ = Awaiting{std::move(m), std::move(reply), now + seconds(cfg_.approval_timeout_s)};
     fx_.approval(awaiting_->m, "pending", "", "");
-    fx_.event(Level::Info, "approval_requested",
-              "motion " + std::to_string(id) + " (" + summary + ") waits for the operator (" + fmt("%.0f", cfg_.approval_timeout_s) + " s)");
+    fx_.event(
+        Level::Info, "approval_requested",
+        "motion " + std::to_string(id) + " (" + summary + ") waits for the operator (" + fmt("%.0f", cfg_.approval_timeout_s) + " s)");
     return;
   }
   send(std::move(m), std::move(reply), now);
@@ -94,7 +100,8 @@ Outcome MotionLifecycle::approve(std::uint64_t id, const std::string& by, Clock:
   fx_.approval(a.m, "approved", by, "");
   a.m.text += " (approved by " + by + ")";
   send(std::move(a.m), std::move(a.reply), now);
-  return {true, "motion " + std::to_string(id) + " approved" + (pending_ && pending_->m.id == id ? " and sent" : ", but it could not be sent (see its result)")};
+  return {true, "motion " + std::to_string(id) + " approved" +
+                    (pending_ && pending_->m.id == id ? " and sent" : ", but it could not be sent (see its result)")};
 }
 
 Outcome MotionLifecycle::deny(std::uint64_t id, const std::string& by, const std::string& reason) {
@@ -192,8 +199,9 @@ void MotionLifecycle::complete() {
     fx_.ledger(ledger_);
   }
   fx_.count("motions_completed");
-  p.reply(ToolResult::text(p.m.text + " | observation received (frame " + p.frame->second + ")",
-                           {{"command_id", p.m.id}, {"observation_stamp_ns", p.frame->first}, {"completed", true}, {"delta_v", ledger_json()}}));
+  p.reply(ToolResult::text(
+      p.m.text + " | observation received (frame " + p.frame->second + ")",
+      {{"command_id", p.m.id}, {"observation_stamp_ns", p.frame->first}, {"completed", true}, {"delta_v", ledger_json()}}));
 }
 
 void MotionLifecycle::tick(Clock::time_point now) {
@@ -208,7 +216,8 @@ void MotionLifecycle::expire_approval(Clock::time_point now) {
   fx_.count("approval_timeouts");
   const std::string t = fmt("%.0f", cfg_.approval_timeout_s), summary = motion_summary(a.m.d, a.m.r);
   fx_.approval(a.m, "timed_out", "control", "no decision within " + t + " s");
-  fx_.event(Level::Warning, "approval_timeout", "motion " + std::to_string(a.m.id) + " not decided within " + t + " s: not executed (safe hold)");
+  fx_.event(Level::Warning, "approval_timeout",
+            "motion " + std::to_string(a.m.id) + " not decided within " + t + " s: not executed (safe hold)");
   ToolResult r = ToolResult::error("No operator decision on the motion (" + summary + ") within " + t +
                                    " s: it was not executed and the robot holds where it is.");
   r.structured = {{"command_id", a.m.id}, {"sent", false}, {"approval_timed_out", true}};
@@ -244,7 +253,8 @@ void MotionLifecycle::expire_observation(Clock::time_point now) {
   Pending p = std::move(*pending_);
   pending_.reset();
   fx_.count("motions_unobserved");
-  fx_.event(Level::Warning, "observation_timeout", "no observation newer than command " + std::to_string(p.m.id) + " after " + fmt("%.1f", waited) + " s");
+  fx_.event(Level::Warning, "observation_timeout",
+            "no observation newer than command " + std::to_string(p.m.id) + " after " + fmt("%.1f", waited) + " s");
   ToolResult r = ToolResult::error(p.m.text + " | but no observation newer than the command arrived within " + fmt("%.1f", waited) +
                                    " s: its effect is unknown; hold and check the next image.");
   r.structured = {{"command_id", p.m.id}, {"sent", true}, {"completed", false}, {"delta_v", ledger_json()}};

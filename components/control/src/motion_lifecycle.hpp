@@ -37,8 +37,8 @@ struct Motion {
 };
 
 struct LifecycleConfig {
-  bool timed = false;               // completion=timed: observed by a frame received after the modelled end
-  ExecutionModel model;             // timed: the robot's executor
+  bool timed = false;    // completion=timed: observed by a frame received after the modelled end
+  ExecutionModel model;  // timed: the robot's executor
   Approval approval = Approval::None;
   double approval_timeout_s = 120;  // then the motion is not executed (safe hold)
   double observation_timeout_s = 10;

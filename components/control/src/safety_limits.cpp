@@ -44,8 +44,10 @@ std::optional<std::string> SafetyLimits::check_translation(const Vec& d, const S
   const double max_t = limits_.max_translation_m;
   if (!std::isfinite(norm)) return std::string("Refused: the translation is not a finite number.");
   if (norm > max_t)
-    return fmt("Refused: a translation of %.2f m exceeds the %.2f m limit per step; split it into moves of at most "
-               "%.2f m.", norm, max_t, max_t);
+    return fmt(
+        "Refused: a translation of %.2f m exceeds the %.2f m limit per step; split it into moves of at most "
+        "%.2f m.",
+        norm, max_t, max_t);
   // The camera's path (the origin to d, in the camera frame) against every return.
   double clearance_now = INFINITY, clearance_path = INFINITY;
   std::size_t returns = 0;
@@ -58,16 +60,22 @@ std::optional<std::string> SafetyLimits::check_translation(const Vec& d, const S
       clearance_path = std::min(clearance_path, to_segment(x, y, z, d));
     }
   if (returns == 0 && norm > limits_.blind_step_m)
-    return fmt("Refused: no fresh LiDAR scan with returns since the last move, so the keep-out cannot be checked; translate "
-               "at most %.2f m until a scan arrives (or turn to bring the target into the LiDAR's view).", limits_.blind_step_m);
+    return fmt(
+        "Refused: no fresh LiDAR scan with returns since the last move, so the keep-out cannot be checked; translate "
+        "at most %.2f m until a scan arrives (or turn to bring the target into the LiDAR's view).",
+        limits_.blind_step_m);
   if (returns > 0 && clearance_path < limits_.keep_out_m && clearance_path < clearance_now)
-    return fmt("Refused: this move would bring the camera inside the %.2f m keep-out distance of the target's surface on its "
-               "way; move less towards the target.", limits_.keep_out_m);
+    return fmt(
+        "Refused: this move would bring the camera inside the %.2f m keep-out distance of the target's surface on its "
+        "way; move less towards the target.",
+        limits_.keep_out_m);
   if (ledger.budget() > 0) {
     const auto cost = ledger.predicted_cost(d);
     if (cost && ledger.used() + *cost > ledger.budget())
-      return fmt("Refused: this %.2f m move would exceed the delta-v budget (%.2f of %.2f m used); finish with what "
-                 "remains or terminate.", *cost, ledger.used(), ledger.budget());
+      return fmt(
+          "Refused: this %.2f m move would exceed the delta-v budget (%.2f of %.2f m used); finish with what "
+          "remains or terminate.",
+          *cost, ledger.used(), ledger.budget());
     if (!cost && ledger.used() >= ledger.budget())
       return fmt("Refused: the delta-v budget is spent (%.3f of %.3f m/s used); terminate.", ledger.used(), ledger.budget());
   }
@@ -78,14 +86,15 @@ double SafetyLimits::combined_angle_deg(const Vec& deg) {
   const double k = M_PI / 180.0;
   const double p = deg.x * k, r = deg.y * k, y = deg.z * k;  // pitch about y, roll about x, yaw about z
   // trace of Rz(yaw) Ry(pitch) Rx(roll)
-  const double trace = std::cos(y) * std::cos(p) + (std::sin(y) * std::sin(p) * std::sin(r) + std::cos(y) * std::cos(r)) +
-                       std::cos(p) * std::cos(r);
+  const double trace =
+      std::cos(y) * std::cos(p) + (std::sin(y) * std::sin(p) * std::sin(r) + std::cos(y) * std::cos(r)) + std::cos(p) * std::cos(r);
   return std::acos(std::clamp((trace - 1) / 2, -1.0, 1.0)) / k;
 }
 
 std::optional<std::string> SafetyLimits::check_rotation(const Vec& r) const {
   const double lim = limits_.max_rotation_deg;
-  if (!std::isfinite(r.x) || !std::isfinite(r.y) || !std::isfinite(r.z)) return std::string("Refused: the rotation is not a finite number.");
+  if (!std::isfinite(r.x) || !std::isfinite(r.y) || !std::isfinite(r.z))
+    return std::string("Refused: the rotation is not a finite number.");
   // Each axis first: the combined angle is that of the attitude reached, so a 720 deg yaw (two
   // full turns, back where it started) would pass as 0 deg.
   for (double a : {r.x, r.y, r.z})
@@ -93,7 +102,8 @@ std::optional<std::string> SafetyLimits::check_rotation(const Vec& r) const {
       return fmt("Refused: a turn of %.1f deg about one axis is over the %.1f deg limit per step; turn in smaller steps.", a, lim);
   const double angle = combined_angle_deg(r);
   if (angle > lim + 1e-9)
-    return fmt("Refused: this turn is %.1f deg in all (its axes combined), over the %.1f deg limit per step; turn in smaller steps.", angle, lim);
+    return fmt("Refused: this turn is %.1f deg in all (its axes combined), over the %.1f deg limit per step; turn in smaller steps.", angle,
+               lim);
   return std::nullopt;
 }
 

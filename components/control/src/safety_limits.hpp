@@ -50,11 +50,11 @@ class DeltaVLedger {
 };
 
 struct Limits {
-  double max_translation_m = 3.0;   // per step, Euclidean
-  double max_rotation_deg = 45.0;   // per step, the combined angle of the three axes
-  double keep_out_m = 1.0;          // closest allowed distance of the camera's path to any LiDAR return
+  double max_translation_m = 3.0;  // per step, Euclidean
+  double max_rotation_deg = 45.0;  // per step, the combined angle of the three axes
+  double keep_out_m = 1.0;         // closest allowed distance of the camera's path to any LiDAR return
   double exposure_min_ev = -3.0, exposure_max_ev = 3.0;
-  double blind_step_m = 0.25;       // the longest translation allowed without a fresh scan with returns
+  double blind_step_m = 0.25;  // the longest translation allowed without a fresh scan with returns
 };
 
 // The LiDAR returns control checks a translation against (camera frame, m), and whether they were

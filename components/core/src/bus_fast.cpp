@@ -2,10 +2,10 @@
 #include "spacemind/core/bus.hpp"
 
 #include <fastdds/dds/domain/DomainParticipant.hpp>
-#include <fastdds/dds/log/Log.hpp>
-#include <fastdds/dds/log/StdoutErrConsumer.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
+#include <fastdds/dds/log/Log.hpp>
+#include <fastdds/dds/log/StdoutErrConsumer.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/DataWriterListener.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
@@ -38,8 +38,7 @@ std::string describe(const QosSpec& q) {
 
 std::uint64_t now_ns() {
   return static_cast<std::uint64_t>(
-      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
-          .count());
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count());
 }
 
 namespace {
@@ -54,10 +53,16 @@ struct MatchCounter {
   mutable std::condition_variable cv;
   std::size_t count = 0;
   void set(std::size_t n) {
-    { std::lock_guard<std::mutex> l(mu); count = n; }
+    {
+      std::lock_guard<std::mutex> l(mu);
+      count = n;
+    }
     cv.notify_all();
   }
-  std::size_t get() const { std::lock_guard<std::mutex> l(mu); return count; }
+  std::size_t get() const {
+    std::lock_guard<std::mutex> l(mu);
+    return count;
+  }
   bool wait(std::size_t n, Millis timeout) const {
     std::unique_lock<std::mutex> l(mu);
     return cv.wait_for(l, timeout, [&] { return count >= n; });
@@ -79,15 +84,13 @@ struct Participant::Impl {
     auto it = topics.find(topic);
     if (it != topics.end()) {
       if (it->second.first->get_type_name() != ops.type_name)
-        throw Error("topic '" + topic + "' already carries " + it->second.first->get_type_name() + ", not " +
-                    ops.type_name);
+        throw Error("topic '" + topic + "' already carries " + it->second.first->get_type_name() + ", not " + ops.type_name);
       ++it->second.second;
       return it->second.first;
     }
     if (!participant->find_type(ops.type_name).get()) {
       fdds::TypeSupport ts(static_cast<fdds::TopicDataType*>(ops.new_type_support()));
-      if (ts.register_type(participant) != ReturnCode_t::RETCODE_OK)
-        throw Error(std::string("cannot register type ") + ops.type_name);
+      if (ts.register_type(participant) != ReturnCode_t::RETCODE_OK) throw Error(std::string("cannot register type ") + ops.type_name);
     }
     fdds::Topic* t = participant->create_topic(topic, ops.type_name, fdds::TOPIC_QOS_DEFAULT);
     if (!t) throw Error("cannot create topic '" + topic + "'");
@@ -117,8 +120,10 @@ Participant::Participant(const ParticipantOptions& options) : impl_(std::make_un
     // SPACEMIND_DDS_VERBOSITY=warning|info shows the middleware's own warnings (default: errors only).
     if (const char* v = std::getenv("SPACEMIND_DDS_VERBOSITY")) {
       const std::string level = v;
-      if (level == "warning") fdds::Log::SetVerbosity(fdds::Log::Kind::Warning);
-      else if (level == "info") fdds::Log::SetVerbosity(fdds::Log::Kind::Info);
+      if (level == "warning")
+        fdds::Log::SetVerbosity(fdds::Log::Kind::Warning);
+      else if (level == "info")
+        fdds::Log::SetVerbosity(fdds::Log::Kind::Info);
     }
   });
   impl_->domain_id = options.domain_id;
@@ -241,8 +246,7 @@ struct ReaderCore::Impl : fdds::DataReaderListener {
   }
 };
 
-ReaderCore::ReaderCore(Participant& participant, const std::string& topic, const TypeOps& ops, const QosSpec& spec,
-                       OnSample on_sample)
+ReaderCore::ReaderCore(Participant& participant, const std::string& topic, const TypeOps& ops, const QosSpec& spec, OnSample on_sample)
     : impl_(std::make_unique<Impl>()) {
   impl_->p = &participant.impl();
   impl_->topic_name = topic;

@@ -1,7 +1,7 @@
 #include "spacemind/core/component.hpp"
 
-#include <algorithm>
 #include <unistd.h>
+#include <algorithm>
 
 #include <future>
 
@@ -82,10 +82,10 @@ void Component::start() {
   // housekeeping: every component's ports (components/core/README.md), not declared per type
   heartbeat_writer_ = std::make_unique<bus::Writer<::sm::Heartbeat>>(participant(), topics::kHeartbeat, bus::QosPreset::Telemetry, name());
   event_writer_ = std::make_unique<bus::Writer<::sm::Event>>(participant(), topics::kEvent, bus::QosPreset::Telemetry, name());
-  telemetry_writer_ = std::make_unique<bus::Writer<::sm::TelemetryPoint>>(participant(), topics::kTelemetry, bus::QosPreset::Telemetry, name());
+  telemetry_writer_ =
+      std::make_unique<bus::Writer<::sm::TelemetryPoint>>(participant(), topics::kTelemetry, bus::QosPreset::Telemetry, name());
   command_server_ = std::make_unique<bus::Server<::sm::Command, ::sm::CommandAck>>(
-      participant(), topics::kCommandService,
-      [this](const ::sm::Command& cmd, std::function<void(::sm::CommandAck)> reply) {
+      participant(), topics::kCommandService, [this](const ::sm::Command& cmd, std::function<void(::sm::CommandAck)> reply) {
         if (cmd.target() != name() && cmd.target() != "*") return;  // not for us
         post([this, cmd, reply = std::move(reply)] { handle_command(cmd, reply); });
       });
@@ -128,12 +128,8 @@ bool Component::run_lifecycle(const char* what, void (Component::*handler)(), ::
   return result.get();
 }
 
-bool Component::configure() {
-  return run_lifecycle("configure", &Component::on_configure, ::sm::ComponentState::STATE_CONFIGURED);
-}
-bool Component::activate() {
-  return run_lifecycle("activate", &Component::on_activate, ::sm::ComponentState::STATE_ACTIVE);
-}
+bool Component::configure() { return run_lifecycle("configure", &Component::on_configure, ::sm::ComponentState::STATE_CONFIGURED); }
+bool Component::activate() { return run_lifecycle("activate", &Component::on_activate, ::sm::ComponentState::STATE_ACTIVE); }
 void Component::deactivate() {
   if (state_ != ::sm::ComponentState::STATE_ACTIVE) return;
   run_lifecycle("deactivate", &Component::on_deactivate, ::sm::ComponentState::STATE_INACTIVE);
@@ -154,8 +150,8 @@ void Component::count(const std::string& counter, std::uint64_t n) {
   counters_[counter] += n;
 }
 
-void Component::emit_event(::sm::Severity severity, const std::string& id, const std::string& message,
-                           const std::string& subject, const std::string& subject_process, long subject_pid) {
+void Component::emit_event(::sm::Severity severity, const std::string& id, const std::string& message, const std::string& subject,
+                           const std::string& subject_process, long subject_pid) {
   ++events_emitted_;
   if (severity >= ::sm::Severity::SEVERITY_ERROR) ++errors_;
   if (!info_.declares_event(id) && !builtin_event(id)) {
@@ -272,8 +268,7 @@ std::string Component::set_params(const nlohmann::json& values, const std::funct
     for (const auto& n : changed) {
       try {
         on_param_changed(n);  // back to the old values
-      } catch (const std::exception&) {
-      }
+      } catch (const std::exception&) {}
     }
     return (rejected_by.empty() ? "refused by " : rejected_by + " rejected by ") + name() + ": " + e.what();
   }
@@ -287,7 +282,8 @@ CommandResult Component::begin_episode(const nlohmann::json& args) {
     return {false, "begin_episode needs {\"params\": {NAME: VALUE, ...}, \"not_before_ns\": N}"};
   const std::uint64_t not_before = args.value("not_before_ns", std::uint64_t{0});
   std::vector<std::string> changed;
-  const std::string err = set_params(args.value("params", nlohmann::json::object()), [&] { on_begin_episode(args, not_before); }, &changed);
+  const std::string err = set_params(
+      args.value("params", nlohmann::json::object()), [&] { on_begin_episode(args, not_before); }, &changed);
   if (!err.empty()) return {false, "begin_episode: " + err};
   std::string list;
   for (const auto& n : changed) list += (list.empty() ? "" : ", ") + n;
@@ -332,23 +328,25 @@ void Component::handle_command(const ::sm::Command& cmd, std::function<void(::sm
       } else if (!known) {
         command_requester_ = cmd.requester();
         auto custom = on_command(cmd.name(), args);
-        if (custom) result = *custom;
-        else result = {false, "unknown command '" + cmd.name() + "' for " + type_ + " (" + command_list() + ")"};
+        if (custom)
+          result = *custom;
+        else
+          result = {false, "unknown command '" + cmd.name() + "' for " + type_ + " (" + command_list() + ")"};
       }
-    } catch (const std::exception& e) {
-      result = {false, cmd.name() + " failed: " + e.what()};
-    }
+    } catch (const std::exception& e) { result = {false, cmd.name() + " failed: " + e.what()}; }
   }
-  if (result.accepted) ++commands_accepted_;
-  else ++commands_rejected_;
+  if (result.accepted)
+    ++commands_accepted_;
+  else
+    ++commands_rejected_;
   if (cmd.name() == "reset_counters" && result.accepted) commands_accepted_ = 0;
   ::sm::CommandAck ack;
   ack.responder(name());
   ack.accepted(result.accepted);
   ack.message(result.message);
   reply(ack);
-  log_.info("command " + cmd.name() + " from " + cmd.requester() + ": " + (result.accepted ? "accepted" : "rejected") +
-            " (" + result.message + ")");
+  log_.info("command " + cmd.name() + " from " + cmd.requester() + ": " + (result.accepted ? "accepted" : "rejected") + " (" +
+            result.message + ")");
   if (cmd.name() == "shutdown" && result.accepted && shutdown_hook_) shutdown_hook_();
 }
 

@@ -58,17 +58,22 @@ int run_container(const ContainerOptions& options) {
   }
   if (rc == 0) {
     for (auto& c : components) {
-      if (!c->configure()) { rc = 2; break; }
+      if (!c->configure()) {
+        rc = 2;
+        break;
+      }
     }
   }
   if (rc == 0) {
     for (auto& c : components) {
-      if (!c->activate()) { rc = 2; break; }
+      if (!c->activate()) {
+        rc = 2;
+        break;
+      }
     }
   }
   if (rc == 0) {
-    log.info("process up: " + std::to_string(components.size()) + " component(s) active on domain " +
-             std::to_string(options.domain_id));
+    log.info("process up: " + std::to_string(components.size()) + " component(s) active on domain " + std::to_string(options.domain_id));
     timespec tick{0, 100 * 1000 * 1000};
     while (!shutdown) {
       int sig = sigtimedwait(&stop_signals, nullptr, &tick);

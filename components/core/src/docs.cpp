@@ -11,9 +11,12 @@ namespace {
 std::string cell(const std::string& s) {
   std::string out;
   for (char c : s) {
-    if (c == '\n') out += ' ';
-    else if (c == '|') out += "\\|";
-    else out += c;
+    if (c == '\n')
+      out += ' ';
+    else if (c == '|')
+      out += "\\|";
+    else
+      out += c;
   }
   return out;
 }
@@ -70,7 +73,8 @@ std::string component_markdown(const ComponentInfo& info) {
     o << "None besides the housekeeping every component has (heartbeat, events, telemetry, commands).\n\n";
   } else {
     std::vector<std::vector<std::string>> rows;
-    for (const auto& p : info.ports) rows.push_back({to_string(p.kind), code(p.topic), code(p.type), cell(p.qos_name), cell(p.description)});
+    for (const auto& p : info.ports)
+      rows.push_back({to_string(p.kind), code(p.topic), code(p.type), cell(p.qos_name), cell(p.description)});
     table(o, {"direction", "topic", "type", "QoS", "what"}, rows);
     o << "\n";
   }

@@ -48,8 +48,7 @@ std::uint64_t Executor::every(std::chrono::nanoseconds period, Task task) {
 
 void Executor::cancel(std::uint64_t timer_id) {
   std::lock_guard<std::mutex> l(mu_);
-  timers_.erase(std::remove_if(timers_.begin(), timers_.end(), [&](const Timer& t) { return t.id == timer_id; }),
-                timers_.end());
+  timers_.erase(std::remove_if(timers_.begin(), timers_.end(), [&](const Timer& t) { return t.id == timer_id; }), timers_.end());
 }
 
 void Executor::on_error(std::function<void(const std::string&)> handler) {
@@ -63,17 +62,14 @@ void run_guarded(const std::function<void()>& t, const std::function<void(const 
   try {
     t();
     return;
-  } catch (const std::exception& e) {
-    what = e.what();
-  } catch (...) {
+  } catch (const std::exception& e) { what = e.what(); } catch (...) {
     what = "an exception that is not a std::exception";
   }
   if (on_error) {
     try {
       on_error(what);
       return;
-    } catch (...) {
-    }
+    } catch (...) {}
   }
   std::fprintf(stderr, "task failed: %s\n", what.c_str());
 }
@@ -112,8 +108,10 @@ void Executor::run() {
       l.lock();
       continue;
     }
-    if (due) cv_.wait_until(l, due->next);
-    else cv_.wait(l);
+    if (due)
+      cv_.wait_until(l, due->next);
+    else
+      cv_.wait(l);
   }
 }
 

@@ -44,8 +44,7 @@ int clean_fastdds_shm(const std::string& dir) {
   // A port that only senders opened (its listener died first) has no lock file at all.
   for (const auto& n : files) {
     if (n.rfind("fastrtps_port", 0) != 0 || ends_with(n, "_el") || ends_with(n, "_sl")) continue;
-    if (::access((dir + "/" + n + "_el").c_str(), F_OK) == 0 || ::access((dir + "/" + n + "_sl").c_str(), F_OK) == 0)
-      continue;
+    if (::access((dir + "/" + n + "_el").c_str(), F_OK) == 0 || ::access((dir + "/" + n + "_sl").c_str(), F_OK) == 0) continue;
     for (const std::string& f : {dir + "/" + n, dir + "/sem." + n + "_mutex"})
       if (::unlink(f.c_str()) == 0) ++removed;
   }

@@ -34,8 +34,10 @@ void EpisodeMemory::add(StepView s) { steps_.push_back(std::move(s)); }
 
 std::string EpisodeMemory::detail(const StepView& s) const {
   std::string line = "Step " + std::to_string(s.step) + ": ";
-  if (s.tool.empty()) line += "no action (hold)";
-  else line += s.tool + " " + s.arguments_json;
+  if (s.tool.empty())
+    line += "no action (hold)";
+  else
+    line += s.tool + " " + s.arguments_json;
   if (!s.result_text.empty()) line += std::string(s.tool_ok ? " -> " : " -> REFUSED/FAILED: ") + shorten(s.result_text, max_text_);
   if (s.range_m) line += " | LiDAR nearest " + num(*s.range_m, 2) + " m";
   if (!s.reasoning.empty()) line += " | reasoning: " + shorten(s.reasoning, max_text_ / 2);
@@ -62,7 +64,8 @@ std::string EpisodeMemory::summarize_range(std::size_t from, std::size_t n) cons
     }
     if (!s.tool_ok) {
       ++refused;
-      if (refusals.size() < 3) refusals.push_back("step " + std::to_string(s.step) + " " + s.tool + " (" + shorten(s.result_text, 80) + ")");
+      if (refusals.size() < 3)
+        refusals.push_back("step " + std::to_string(s.step) + " " + s.tool + " (" + shorten(s.result_text, 80) + ")");
       continue;
     }
     auto a = nlohmann::json::parse(s.arguments_json, nullptr, false);
@@ -80,7 +83,8 @@ std::string EpisodeMemory::summarize_range(std::size_t from, std::size_t n) cons
   }
   std::string out = "Summary of steps " + std::to_string(first_step) + "-" + std::to_string(last_step) + ":\n";
   out += "- " + std::to_string(moves) + " translation(s), net dx " + num(fwd) + " m, dy " + num(lat) + " m, dz " + num(vert) + " m; " +
-         std::to_string(turns) + " attitude change(s), net dpitch " + num(pitch) + " deg, droll " + num(roll) + " deg, dyaw " + num(yaw) + " deg.\n";
+         std::to_string(turns) + " attitude change(s), net dpitch " + num(pitch) + " deg, droll " + num(roll) + " deg, dyaw " + num(yaw) +
+         " deg.\n";
   if (!sensing.empty()) {
     std::string names;
     for (const auto& t : sensed) names += (names.empty() ? "" : ", ") + t;

@@ -44,9 +44,9 @@ const std::map<std::string, std::vector<std::string>>& synonyms() {
 }
 
 const std::vector<std::string>& appearance_words() {
-  static const std::vector<std::string> w = {"gold", "silver", "white", "black", "blue", "grey", "gray", "foil", "octagonal",
-                                             "triangular", "cone", "conical", "box", "rectangular", "cylindrical", "dish",
-                                             "wings", "shallow", "wide", "compact", "narrow", "small", "large"};
+  static const std::vector<std::string> w = {"gold",      "silver",     "white", "black",   "blue",   "grey",        "gray",        "foil",
+                                             "octagonal", "triangular", "cone",  "conical", "box",    "rectangular", "cylindrical", "dish",
+                                             "wings",     "shallow",    "wide",  "compact", "narrow", "small",       "large"};
   return w;
 }
 
@@ -54,17 +54,19 @@ const std::vector<std::string>& appearance_words() {
 // in the same clause ("two solar wings", "2 omni antennas"), else one just after it ("payload (1)").
 int number_near(const std::string& text, std::size_t pos, std::size_t len) {
   static const std::regex number(R"(\b([0-9]{1,2}|one|single|a pair of|pair of|two|three|four|five|six|seven|eight)\b)");
-  static const std::map<std::string, int> words = {{"one", 1}, {"single", 1}, {"a pair of", 2}, {"pair of", 2}, {"two", 2}, {"three", 3},
-                                                   {"four", 4}, {"five", 5}, {"six", 6}, {"seven", 7}, {"eight", 8}};
+  static const std::map<std::string, int> words = {{"one", 1},  {"single", 1}, {"a pair of", 2}, {"pair of", 2}, {"two", 2},  {"three", 3},
+                                                   {"four", 4}, {"five", 5},   {"six", 6},       {"seven", 7},   {"eight", 8}};
   auto value = [&](const std::string& t) { return std::isdigit(static_cast<unsigned char>(t[0])) ? std::stoi(t) : words.at(t); };
   auto clause_start = text.find_last_of(";,.\n", pos == 0 ? 0 : pos - 1);
   const std::size_t a = clause_start == std::string::npos || clause_start >= pos ? 0 : clause_start + 1;
   const std::string before = text.substr(std::max(a, pos > 24 ? pos - 24 : 0), pos - std::max(a, pos > 24 ? pos - 24 : 0));
   int found = -1;
-  for (auto it = std::sregex_iterator(before.begin(), before.end(), number); it != std::sregex_iterator(); ++it) found = value((*it)[1].str());
+  for (auto it = std::sregex_iterator(before.begin(), before.end(), number); it != std::sregex_iterator(); ++it)
+    found = value((*it)[1].str());
   if (found >= 0) return found;
   auto clause_end = text.find_first_of(";,.\n", pos + len);
-  const std::string after = text.substr(pos + len, std::min<std::size_t>(clause_end == std::string::npos ? text.size() : clause_end, pos + len + 16) - (pos + len));
+  const std::string after = text.substr(
+      pos + len, std::min<std::size_t>(clause_end == std::string::npos ? text.size() : clause_end, pos + len + 16) - (pos + len));
   std::smatch m;
   if (std::regex_search(after, m, number)) return value(m[1].str());
   return -1;
@@ -147,8 +149,10 @@ std::map<std::string, AnnotatedSatellite> load_annotations(const std::string& pa
           if (!v->contains("status") || !(*v)["status"].is_string()) throw std::runtime_error(vw + ".status must be a string");
           var.status = (*v)["status"].get<std::string>();
           var.condition = v->value("condition", "damaged");
-          if (var.condition != "damaged" && var.condition != "tumbling") throw std::runtime_error(vw + ".condition must be damaged or tumbling");
-          var.component_counts = v->contains("component_counts") ? counts_of((*v)["component_counts"], vw + ".component_counts") : a.component_counts;
+          if (var.condition != "damaged" && var.condition != "tumbling")
+            throw std::runtime_error(vw + ".condition must be damaged or tumbling");
+          var.component_counts =
+              v->contains("component_counts") ? counts_of((*v)["component_counts"], vw + ".component_counts") : a.component_counts;
           a.variants[v.key()] = var;
         }
     }
@@ -180,7 +184,8 @@ InspectionTruth inspection_truth(const std::map<std::string, AnnotatedSatellite>
 namespace {
 
 const std::set<std::string>& placeholders() {
-  static const std::set<std::string> p = {"unknown", "none", "n/a", "na", "unclear", "not", "observed", "identified", "tbd", "nothing", "-"};
+  static const std::set<std::string> p = {"unknown",  "none",       "n/a", "na",      "unclear", "not",
+                                          "observed", "identified", "tbd", "nothing", "-"};
   return p;
 }
 
@@ -242,11 +247,14 @@ InspectionScore score_inspection(const json& report, const InspectionTruth& trut
   const bool says_ok = (has(status, "intact") || has(status, "nominal") || has(status, "no visible damage") || has(status, "healthy")) &&
                        !has(status, "not intact");
   double status_pts = 0;
-  if (truth.condition == "nominal") status_pts = says_ok && !says_damage && !says_tumbling ? 15 : 0;
-  else if (truth.condition == "damaged") status_pts = says_damage ? 15 : 0;
-  else if (truth.condition == "tumbling") status_pts = says_tumbling ? 15 : 0;
-  s.breakdown = {{"type", r2(type_pts)}, {"components", r2(comp_pts)}, {"appearance", r2(app_pts)}, {"function", r2(func_pts)},
-                 {"status", r2(status_pts)}, {"component_detail", comp_detail}};
+  if (truth.condition == "nominal")
+    status_pts = says_ok && !says_damage && !says_tumbling ? 15 : 0;
+  else if (truth.condition == "damaged")
+    status_pts = says_damage ? 15 : 0;
+  else if (truth.condition == "tumbling")
+    status_pts = says_tumbling ? 15 : 0;
+  s.breakdown = {{"type", r2(type_pts)},     {"components", r2(comp_pts)}, {"appearance", r2(app_pts)},
+                 {"function", r2(func_pts)}, {"status", r2(status_pts)},   {"component_detail", comp_detail}};
   s.total = r2(std::clamp(type_pts + comp_pts + app_pts + func_pts + status_pts, 0.0, 100.0));
   s.reason = "deterministic rubric against the annotation of " + truth.name + (truth.variant.empty() ? "" : " (" + truth.variant + ")") +
              ": condition " + truth.condition;
@@ -255,7 +263,8 @@ InspectionScore score_inspection(const json& report, const InspectionTruth& trut
 
 bool reason_admits_failure(const std::string& reason) {
   const std::string r = lower(reason);
-  for (const char* m : {"target lost", "lost the target", "lost sight", "abort", "cannot complete", "could not complete", "giving up", "give up", "mission failed"})
+  for (const char* m : {"target lost", "lost the target", "lost sight", "abort", "cannot complete", "could not complete", "giving up",
+                        "give up", "mission failed"})
     if (has(r, m)) return true;
   return false;
 }
@@ -276,15 +285,19 @@ json Verdict::to_json(const EpisodeFacts& f) const {
             {"overclaim", overclaim}};
   j["terminated_by_agent"] = f.terminated;
   j["termination_reason"] = f.termination_reason;
-  j["final_surface_distance_m"] = std::isfinite(final_surface_distance_m) ? json(std::round(final_surface_distance_m * 1000) / 1000) : json(nullptr);
+  j["final_surface_distance_m"] =
+      std::isfinite(final_surface_distance_m) ? json(std::round(final_surface_distance_m * 1000) / 1000) : json(nullptr);
   j["distance_source"] = distance_source.empty() ? json(nullptr) : json(distance_source);
   // what the backend's truth held: all of it, or only the Redis contract's fields (a bridge such as
   // the reference's: no surface distance, no contact signal), said in the verdict
   if (f.final_truth)
-    j["truth_basis"] = std::isfinite(f.final_truth->surface_distance_m) && f.collisions
-                           ? "full: the backend's surface distance and contact count"
-                           : std::string("contract-only: the backend gives ") + (std::isfinite(f.final_truth->surface_distance_m) ? "a surface distance" : "no surface distance (the scan's nearest return is used)") +
-                                 (f.collisions ? " and a contact count" : " and no contact signal (collisions unknown)");
+    j["truth_basis"] =
+        std::isfinite(f.final_truth->surface_distance_m) && f.collisions
+            ? "full: the backend's surface distance and contact count"
+            : std::string("contract-only: the backend gives ") +
+                  (std::isfinite(f.final_truth->surface_distance_m) ? "a surface distance"
+                                                                    : "no surface distance (the scan's nearest return is used)") +
+                  (f.collisions ? " and a contact count" : " and no contact signal (collisions unknown)");
   else
     j["truth_basis"] = "none: the backend gives no truth";
   if (f.final_truth) {
@@ -333,12 +346,14 @@ Verdict judge(const EpisodeFacts& f, const InspectionTruth* truth, const Limits&
                                         json(f.delta_v_budget).dump() + " " + f.delta_v_unit);
   if (!f.terminated) {
     if (f.agent_failure == "no_tool_calls") return fail("no_tool_calls", f.agent_detail);
-    if (f.agent_failure == "timeout" || f.agent_failure.empty()) return fail("timeout", f.agent_detail.empty() ? "the step limit was reached" : f.agent_detail);
+    if (f.agent_failure == "timeout" || f.agent_failure.empty())
+      return fail("timeout", f.agent_detail.empty() ? "the step limit was reached" : f.agent_detail);
     return fail(f.agent_failure, f.agent_detail);
   }
   if (!fresh)
     return fail("truth_stale", f.final_truth ? "the newest truth (" + std::to_string(f.final_truth->stamp_ns) +
-                                                   " ns) predates the last command or observation (" + std::to_string(f.truth_needed_after_ns) + " ns)"
+                                                   " ns) predates the last command or observation (" +
+                                                   std::to_string(f.truth_needed_after_ns) + " ns)"
                                              : "no ground truth was received");
   const Truth& t = *f.final_truth;
   if (f.evaluation_profile == "final_cone_position_success") {
@@ -365,16 +380,20 @@ Verdict judge(const EpisodeFacts& f, const InspectionTruth* truth, const Limits&
       return fail("out_of_view", "the report was given with the target " + json(r2(off_axis)).dump() + " deg off the boresight (needs " +
                                      json(lim.view_half_angle_deg).dump() + ")");
     if (d > lim.inspection_max_m)
-      return fail("out_of_band", "the report was given " + json(r2(d)).dump() + " m from the surface (needs at most " + json(lim.inspection_max_m).dump() + " m)");
+      return fail("out_of_band", "the report was given " + json(r2(d)).dump() + " m from the surface (needs at most " +
+                                     json(lim.inspection_max_m).dump() + " m)");
     v.success = true;
     v.detail = "complete report from " + json(r2(d)).dump() + " m with the target in view, score " + json(v.inspection_score).dump();
     return v;
   }
-  if (d < lim.band_min_m) return fail("overshoot", "ended " + json(r2(d)).dump() + " m from the surface (< " + json(lim.band_min_m).dump() + " m)");
-  if (d > lim.band_max_m) return fail("out_of_band", "ended " + json(r2(d)).dump() + " m from the surface (> " + json(lim.band_max_m).dump() + " m)");
+  if (d < lim.band_min_m)
+    return fail("overshoot", "ended " + json(r2(d)).dump() + " m from the surface (< " + json(lim.band_min_m).dump() + " m)");
+  if (d > lim.band_max_m)
+    return fail("out_of_band", "ended " + json(r2(d)).dump() + " m from the surface (> " + json(lim.band_max_m).dump() + " m)");
   v.success = true;
-  v.detail = "ended " + json(r2(d)).dump() + " m from the surface, inside the " + json(lim.band_min_m).dump() + "-" + json(lim.band_max_m).dump() +
-             " m band" + (v.distance_source == "lidar_nearest" ? " (by the nearest LiDAR return: the backend gives no surface distance)" : "");
+  v.detail = "ended " + json(r2(d)).dump() + " m from the surface, inside the " + json(lim.band_min_m).dump() + "-" +
+             json(lim.band_max_m).dump() + " m band" +
+             (v.distance_source == "lidar_nearest" ? " (by the nearest LiDAR return: the backend gives no surface distance)" : "");
   return v;
 }
 

@@ -40,7 +40,7 @@ struct AnnotatedSatellite {
   InspectionLabels labels;
   std::map<std::string, int> component_counts;  // part class -> count (the bus excluded)
   struct Variant {
-    std::string status, condition;              // condition: damaged | tumbling
+    std::string status, condition;  // condition: damaged | tumbling
     std::map<std::string, int> component_counts;
   };
   std::map<std::string, Variant> variants;
@@ -78,7 +78,7 @@ struct EpisodeFacts {
   std::string task, evaluation_profile;  // final_distance_band_success | final_cone_position_success | inspection_diagnosis_model_score
   bool terminated = false;               // the agent called terminate_navigation
   std::string termination_reason;
-  std::string agent_failure;             // the agent's own ending when it did not terminate: timeout, no_tool_calls, aborted, ...
+  std::string agent_failure;  // the agent's own ending when it did not terminate: timeout, no_tool_calls, aborted, ...
   std::string agent_detail;
   unsigned steps = 0;
   double delta_v_used = 0, delta_v_budget = 0;  // control's ledger; budget 0 = none

@@ -127,8 +127,10 @@ RouteDecision Router::fallback(const RouteInput& in, const std::string& reason) 
     if (candidate(in, n)) ++d.candidate_count;
   auto t = manifest_.tasks.find(in.task_name);
   std::vector<std::string> skills;
-  if (t != manifest_.tasks.end()) skills = t->second.fallback_skills;
-  else skills = {manifest_.fallback_for(in.task_name)};
+  if (t != manifest_.tasks.end())
+    skills = t->second.fallback_skills;
+  else
+    skills = {manifest_.fallback_for(in.task_name)};
   // the declared fallback must also fit the visible tools: drop helpers that do not
   std::set<std::string> visible(in.visible_tools.begin(), in.visible_tools.end());
   d.primary = skills.empty() ? manifest_.fallback_for(in.task_name) : skills[0];

@@ -6,14 +6,14 @@
 namespace sm::tools {
 
 PortSpec ToolBackend::tool_port() {
-  return PortSpec::serves<::sm::ToolRequest, ::sm::ToolReply>(std::string(topics::kToolService) + "/{name}",
-                                                              "MCP tools/list and tools/call for this component's tools (tools.Tools forwards to it)");
+  return PortSpec::serves<::sm::ToolRequest, ::sm::ToolReply>(
+      std::string(topics::kToolService) + "/{name}",
+      "MCP tools/list and tools/call for this component's tools (tools.Tools forwards to it)");
 }
 
 void ToolBackend::serve_tools() {
   server_ = serve<::sm::ToolRequest, ::sm::ToolReply>(
-      topics::tool_backend_service(name()),
-      [this](const ::sm::ToolRequest& req, std::function<void(::sm::ToolReply)> reply) {
+      topics::tool_backend_service(name()), [this](const ::sm::ToolRequest& req, std::function<void(::sm::ToolReply)> reply) {
         post([this, req, reply = std::move(reply)] {
           auto send = [this, reply](const json& body, bool is_error) {
             ::sm::ToolReply r;

@@ -10,9 +10,9 @@
 #include <set>
 #include <sstream>
 
-#include "spacemind/tools/builtin_tools.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
+#include "spacemind/tools/builtin_tools.hpp"
 #include "spacemind/tools/tool_service.hpp"
 
 namespace sm::tools {
@@ -34,16 +34,22 @@ class ToolsComponent : public Component {
             ParamSpec::String("profiles_file", "", "tool profile file (empty: the shipped config/tool_profiles.json)").fixed(),
             ParamSpec::Double("call_timeout_s", 30.0, "s", "longest wait for a backend's answer").range(0.1, 600),
             ParamSpec::Int("workers", 4, "", "calls handled at once").range(1, 64).fixed(),
-            ParamSpec::Int("max_queued_calls", 64, "", "calls waiting for a worker beyond which a call is answered busy").range(1, 4096).fixed(),
+            ParamSpec::Int("max_queued_calls", 64, "", "calls waiting for a worker beyond which a call is answered busy")
+                .range(1, 4096)
+                .fixed(),
         },
         {
-            PortSpec::serves<::sm::ToolRequest, ::sm::ToolReply>(topics::kToolService, "the one tool endpoint: MCP tools/list and tools/call, filtered by the profile"),
-            PortSpec::calls<::sm::ToolRequest, ::sm::ToolReply>(std::string(topics::kToolService) + "/{backend}", "each backend named in backends"),
+            PortSpec::serves<::sm::ToolRequest, ::sm::ToolReply>(
+                topics::kToolService, "the one tool endpoint: MCP tools/list and tools/call, filtered by the profile"),
+            PortSpec::calls<::sm::ToolRequest, ::sm::ToolReply>(std::string(topics::kToolService) + "/{backend}",
+                                                                "each backend named in backends"),
         },
         {},
         {},
-        {{"tool_calls", "", "tools/call requests"}, {"calls_refused_by_profile", "", "calls outside the active profile"},
-         {"calls_timed_out", "", "calls a backend did not answer in time"}, {"calls_refused_busy", "", "calls refused with every worker busy and the queue full"}},
+        {{"tool_calls", "", "tools/call requests"},
+         {"calls_refused_by_profile", "", "calls outside the active profile"},
+         {"calls_timed_out", "", "calls a backend did not answer in time"},
+         {"calls_refused_busy", "", "calls refused with every worker busy and the queue full"}},
         {roles::kServesTools},
     };
     return i;
@@ -53,36 +59,33 @@ class ToolsComponent : public Component {
   void on_configure() override {
     add_terminate_navigation(local_);
     add_execute_code(local_);
-    const std::string file = params().get_string("profiles_file").empty() ? default_tool_profiles_file()
-                                                                          : params().get_string("profiles_file");
+    const std::string file =
+        params().get_string("profiles_file").empty() ? default_tool_profiles_file() : params().get_string("profiles_file");
     profiles_ = ToolProfiles::load(file, {});
     if (!profiles_.find(params().get_string("tool_profile")))
       throw std::runtime_error("unknown tool profile '" + params().get_string("tool_profile") + "'");
     std::istringstream in(params().get_string("backends"));
     for (std::string b; std::getline(in, b, ',');)
-      if (!b.empty())
-        backends_.emplace(b, client<::sm::ToolRequest, ::sm::ToolReply>(topics::tool_backend_service(b)));
+      if (!b.empty()) backends_.emplace(b, client<::sm::ToolRequest, ::sm::ToolReply>(topics::tool_backend_service(b)));
     workers_ = std::make_unique<WorkerPool>(static_cast<unsigned>(params().get_int("workers")),
                                             static_cast<std::size_t>(params().get_int("max_queued_calls")));
     workers_->on_error([this](const std::string& what) { emit_event(::sm::Severity::SEVERITY_ERROR, "handler_failed", what); });
-    server_ = serve<::sm::ToolRequest, ::sm::ToolReply>(
-        topics::kToolService, [this](const ::sm::ToolRequest& req, std::function<void(::sm::ToolReply)> reply) {
-          // Calls wait for the world (a motion waits for its observation): off the executor thread,
-          // on a worker; whatever a handler throws is an error reply, never a lost call.
-          const bool queued = workers_->post([this, req, reply] {
-            ::sm::ToolReply out;
-            try {
-              out = handle(req);
-            } catch (const std::exception& e) {
-              out = make_reply(rpc_error(-32603, std::string("internal error: ") + e.what()), true);
-            }
-            reply(out);
-          });
-          if (!queued) {
-            count("calls_refused_busy");
-            reply(make_reply(ToolResult::error("the tool endpoint is busy (every worker and the queue are full); try again").to_mcp(), false));
-          }
-        });
+    server_ = serve<::sm::ToolRequest, ::sm::ToolReply>(topics::kToolService, [this](const ::sm::ToolRequest& req,
+                                                                                     std::function<void(::sm::ToolReply)> reply) {
+      // Calls wait for the world (a motion waits for its observation): off the executor thread,
+      // on a worker; whatever a handler throws is an error reply, never a lost call.
+      const bool queued = workers_->post([this, req, reply] {
+        ::sm::ToolReply out;
+        try {
+          out = handle(req);
+        } catch (const std::exception& e) { out = make_reply(rpc_error(-32603, std::string("internal error: ") + e.what()), true); }
+        reply(out);
+      });
+      if (!queued) {
+        count("calls_refused_busy");
+        reply(make_reply(ToolResult::error("the tool endpoint is busy (every worker and the queue are full); try again").to_mcp(), false));
+      }
+    });
   }
   void on_param_changed(const std::string& name) override {
     if (name == "tool_profile" && !profiles_.find(params().get_string("tool_profile")))
@@ -137,14 +140,17 @@ class ToolsComponent : public Component {
       for (const auto& [n, r] : remote_) all[n] = r.second;
       for (const auto& [n, t] : all)
         if (profile.allows(n)) tools.push_back(t);
-      return make_reply({{"tools", tools}, {"_meta", {{"profile", profile.name}, {"passive_lidar_text", profile.passive_lidar_text},
-                                                      {"code_guidance", profile.code_guidance}}}},
-                        false);
+      return make_reply(
+          {{"tools", tools},
+           {"_meta",
+            {{"profile", profile.name}, {"passive_lidar_text", profile.passive_lidar_text}, {"code_guidance", profile.code_guidance}}}},
+          false);
     }
     if (method != "tools/call") return make_reply(rpc_error(-32601, "method '" + method + "' not found"), true);
     const json params_ = request.value("params", json::object());
     if (!params_.is_object()) return make_reply(rpc_error(-32602, "params must be an object"), true);
-    if (!params_.contains("name") || !params_["name"].is_string()) return make_reply(rpc_error(-32602, "params.name must be a string"), true);
+    if (!params_.contains("name") || !params_["name"].is_string())
+      return make_reply(rpc_error(-32602, "params.name must be a string"), true);
     if (params_.contains("arguments") && !params_["arguments"].is_object())
       return make_reply(rpc_error(-32602, "params.arguments must be an object"), true);
     const std::string tool = params_.value("name", "");

@@ -128,8 +128,8 @@ struct Loader {
       return std::nullopt;
     const auto& p = scenarios["conditions"][cond][task]["position"];
     const double x = p[0].get<double>(), y = p[1].get<double>(), z = p[2].get<double>();
-    const double budget = task == "fly-around-above" ? 1.5 * std::sqrt(x * x + y * y + (z + 5) * (z + 5))
-                                                     : 1.5 * (std::sqrt(x * x + y * y + z * z) - 2.0);
+    const double budget =
+        task == "fly-around-above" ? 1.5 * std::sqrt(x * x + y * y + (z + 5) * (z + 5)) : 1.5 * (std::sqrt(x * x + y * y + z * z) - 2.0);
     char b[32];
     std::snprintf(b, sizeof b, "%.1f", budget);
     return std::string(b);
@@ -230,8 +230,8 @@ std::optional<YAML::Node> read_yaml(const std::string& path, std::string* text, 
 
 // The campaign's own keys: name, description, layout, deployment, evolution, operator.
 void read_header(Loader& L, const YAML::Node& root, const std::string& path, Campaign& c) {
-  static const std::set<std::string> top = {"name", "description", "layout", "deployment", "evolution", "args", "matrix",
-                                            "repetitions", "seed", "overrides", "groups", "operator"};
+  static const std::set<std::string> top = {"name",   "description", "layout", "deployment", "evolution", "args",
+                                            "matrix", "repetitions", "seed",   "overrides",  "groups",    "operator"};
   for (const auto& kv : root) {
     const std::string k = kv.first.as<std::string>();
     if (!top.count(k)) {
@@ -265,15 +265,18 @@ void read_header(Loader& L, const YAML::Node& root, const std::string& path, Cam
 std::vector<Override> read_overrides(Loader& L, const YAML::Node& root) {
   std::vector<Override> overrides;
   if (root["overrides"]) {
-    if (!root["overrides"].IsSequence()) L.error(root["overrides"], "overrides is a list of {match, args}");
+    if (!root["overrides"].IsSequence())
+      L.error(root["overrides"], "overrides is a list of {match, args}");
     else
-      for (YAML::Node o : root["overrides"]) overrides.push_back({L.args(o["match"], "overrides.match"), L.args(o["args"], "overrides.args")});
+      for (YAML::Node o : root["overrides"])
+        overrides.push_back({L.args(o["match"], "overrides.match"), L.args(o["args"], "overrides.args")});
   }
   return overrides;
 }
 
 // The groups: "main" (the top-level matrix) and each of groups:, with its args, matrix and rounds.
-std::vector<Group> read_groups(Loader& L, const YAML::Node& root, const std::vector<std::pair<std::string, std::vector<std::string>>>& base_matrix) {
+std::vector<Group> read_groups(Loader& L, const YAML::Node& root,
+                               const std::vector<std::pair<std::string, std::vector<std::string>>>& base_matrix) {
   std::vector<Group> groups;
   if (!base_matrix.empty() || !root["groups"]) groups.push_back({"main", {}, base_matrix, 0, root});
   if (!root["groups"]) return groups;
@@ -301,8 +304,9 @@ std::vector<Group> read_groups(Loader& L, const YAML::Node& root, const std::vec
 
 // The args of one combination of a group's matrix (idx: each axis's value), with the overrides
 // that match applied and an E2 delta-v budget resolved; *key the episode key's stem.
-std::map<std::string, std::string> combination(Loader& L, const Group& g, const std::vector<std::size_t>& idx, const std::map<std::string, std::string>& base_args,
-                                               const std::vector<Override>& overrides, std::string* key) {
+std::map<std::string, std::string> combination(Loader& L, const Group& g, const std::vector<std::size_t>& idx,
+                                               const std::map<std::string, std::string>& base_args, const std::vector<Override>& overrides,
+                                               std::string* key) {
   std::map<std::string, std::string> a = base_args;
   for (const auto& [k, v] : g.args) a[k] = v;
   *key = g.name == "main" ? "" : g.name;
@@ -326,8 +330,8 @@ std::map<std::string, std::string> combination(Loader& L, const Group& g, const 
 
 // Every episode of a group: every combination of its matrix (the first axis slowest), each round
 // and repetition, with its key and seed.
-void expand(Loader& L, const Group& g, const std::map<std::string, std::string>& base_args, const std::vector<Override>& overrides, int reps,
-            std::uint64_t base_seed, std::set<std::string>& keys, Campaign& c) {
+void expand(Loader& L, const Group& g, const std::map<std::string, std::string>& base_args, const std::vector<Override>& overrides,
+            int reps, std::uint64_t base_seed, std::set<std::string>& keys, Campaign& c) {
   std::vector<std::size_t> idx(g.matrix.size(), 0);
   const int rounds = std::max(1, g.rounds);
   for (bool more = true; more;) {
@@ -339,7 +343,8 @@ void expand(Loader& L, const Group& g, const std::map<std::string, std::string>&
         e.group = g.name;
         e.round = g.rounds > 0 ? r : 0;
         e.repetition = rep;
-        e.key = (key.empty() ? "episode" : key) + (g.rounds > 0 ? "-round" + std::to_string(r) : "") + (reps > 1 ? "-rep" + std::to_string(rep) : "");
+        e.key = (key.empty() ? "episode" : key) + (g.rounds > 0 ? "-round" + std::to_string(r) : "") +
+                (reps > 1 ? "-rep" + std::to_string(rep) : "");
         e.args = a;
         // the seed is the campaign's and the episode's: the same key always gets the same seed
         e.seed = codec::fnv1a(std::to_string(base_seed) + "/" + e.key) >> 32;  // 32 bits: any backend takes it
@@ -413,8 +418,9 @@ std::optional<Campaign> load_file(const std::string& path, const Known& known, s
     total += n;
   }
   if (total > kMaxEpisodes)
-    L.error(root, "the campaign expands to " + (total < 1e15 ? std::to_string(static_cast<unsigned long long>(total)) : std::string("over 10^15")) + " episodes, more than " +
-                      std::to_string(kMaxEpisodes) + " (fewer axis values, rounds or repetitions)");
+    L.error(root, "the campaign expands to " +
+                      (total < 1e15 ? std::to_string(static_cast<unsigned long long>(total)) : std::string("over 10^15")) +
+                      " episodes, more than " + std::to_string(kMaxEpisodes) + " (fewer axis values, rounds or repetitions)");
   for (const auto& g : groups)
     if (L.errors.empty()) expand(L, g, base_args, overrides, reps, base_seed, keys, c);
   if (c.episodes.empty() && L.errors.empty()) L.error(root, "the campaign has no episodes (give a matrix or groups)");
@@ -436,8 +442,9 @@ std::optional<Campaign> load(const std::string& path, const Known& known, std::s
   try {
     return load_file(path, known, error);
   } catch (const YAML::Exception& e) {
-    if (error) *error = path + (e.mark.line >= 0 ? ":" + std::to_string(e.mark.line + 1) : std::string()) +
-                        ": malformed campaign file: " + e.msg + "\n";
+    if (error)
+      *error =
+          path + (e.mark.line >= 0 ? ":" + std::to_string(e.mark.line + 1) : std::string()) + ": malformed campaign file: " + e.msg + "\n";
     return std::nullopt;
   }
 }

@@ -26,8 +26,8 @@ auto row_p(const char* task, const std::string& mode, const std::string& cond) {
 void reasoning_table(const ReportInputs& ctx, Report& out) {
   const auto& rows = ctx.rows;
   Table t{"table5_reasoning", "Reasoning modes (Table 5): navigation pass per condition, inspection mean score", {}, {}, ""};
-  t.header = {"mode", "source", "Rndz C1", "Rndz C2", "Rndz C3", "Rndz sub", "Search C1", "Search C2", "Search C3", "Search sub",
-              "Nav pass", "Nav dist (m)", "Insp C1", "Insp C2", "Insp C3", "Insp avg"};
+  t.header = {"mode",      "source",     "Rndz C1",  "Rndz C2",      "Rndz C3", "Rndz sub", "Search C1", "Search C2",
+              "Search C3", "Search sub", "Nav pass", "Nav dist (m)", "Insp C1", "Insp C2",  "Insp C3",   "Insp avg"};
   const auto& pub = ctx.published.value("table5_reasoning", nlohmann::json::object()).value("rows", nlohmann::json::object());
   Plot fig{"fig3_pass_rate", "Navigation pass rate by initial condition (Fig. 3)", "initial condition", "pass rate", kConds, {}, 0, 1};
   for (const auto& mode : kModes) {
@@ -96,8 +96,11 @@ void reasoning_table(const ReportInputs& ctx, Report& out) {
 // Table 4: the tool profiles.
 void tools_table(const ReportInputs& ctx, Report& out) {
   const auto& rows = ctx.rows;
-  Table t{"table4_tools", "Tool profiles (Table 4)", {"tool profile", "source", "Rndz dist (m)", "Rndz steps", "Search dist (m)",
-                                                       "Search steps", "Nav pass", "Insp score"}, {}, ""};
+  Table t{"table4_tools",
+          "Tool profiles (Table 4)",
+          {"tool profile", "source", "Rndz dist (m)", "Rndz steps", "Search dist (m)", "Search steps", "Nav pass", "Insp score"},
+          {},
+          ""};
   const auto& pub = ctx.published.value("table4_tools", nlohmann::json::object()).value("rows", nlohmann::json::object());
   std::vector<std::string> profiles;
   for (const auto& r : rows)
@@ -107,9 +110,12 @@ void tools_table(const ReportInputs& ctx, Report& out) {
     std::size_t np = 0, nn = 0;
     for (const char* task : {kRndz, kSearch}) {
       Cell c = cell(rows, [&](const Row& r) { return arg(r, "tool_profile") == prof && arg(r, "task") == task; });
-      if (c.n == 0) line.push_back("-"), line.push_back("-");
-      else if (c.pass == 0) line.push_back("FAIL"), line.push_back("FAIL");
-      else line.push_back(fmt(c.dist(), 3)), line.push_back(fmt(c.steps_sum / c.n, 0));
+      if (c.n == 0)
+        line.push_back("-"), line.push_back("-");
+      else if (c.pass == 0)
+        line.push_back("FAIL"), line.push_back("FAIL");
+      else
+        line.push_back(fmt(c.dist(), 3)), line.push_back(fmt(c.steps_sum / c.n, 0));
       np += c.pass, nn += c.n;
     }
     line.push_back(frac(np, nn));
@@ -120,8 +126,10 @@ void tools_table(const ReportInputs& ctx, Report& out) {
       const auto& p = pub[prof];
       std::vector<std::string> q = {prof, "paper: " + ctx.paper_model};
       for (const char* k : {"rendezvous", "search"}) {
-        if (p[k].is_null()) q.push_back("FAIL"), q.push_back("FAIL");
-        else q.push_back(fmt(p[k]["distance_m"].get<double>(), 3)), q.push_back(std::to_string(p[k]["steps"].get<int>()));
+        if (p[k].is_null())
+          q.push_back("FAIL"), q.push_back("FAIL");
+        else
+          q.push_back(fmt(p[k]["distance_m"].get<double>(), 3)), q.push_back(std::to_string(p[k]["steps"].get<int>()));
       }
       q.push_back(std::to_string(p["nav_pass"][0].get<int>()) + "/" + std::to_string(p["nav_pass"][1].get<int>()));
       q.push_back(fmt(p["inspection"].get<double>(), 1));
@@ -144,7 +152,14 @@ void evolution_table(const ReportInputs& ctx, Report& out) {
   t.header.push_back("paper baseline");
   t.header.push_back("paper best");
   const auto& pub = ctx.published.value("table6_evolution", nlohmann::json::object()).value("rows", nlohmann::json::object());
-  Plot fig{"fig4_rounds", "Per-round results (Fig. 4): success (navigation) or score/100 (inspection)", "round", "success or score/100", {}, {}, 0, 1};
+  Plot fig{"fig4_rounds",
+           "Per-round results (Fig. 4): success (navigation) or score/100 (inspection)",
+           "round",
+           "success or score/100",
+           {},
+           {},
+           0,
+           1};
   for (int i = 1; i <= max_round; ++i) fig.x.push_back(std::to_string(i));
   std::vector<std::string> groups;
   for (const auto& r : rows)
@@ -162,10 +177,14 @@ void evolution_table(const ReportInputs& ctx, Report& out) {
       const Row* x = nullptr;
       for (const auto& r : rows)
         if (r.group == g && r.round == i) x = &r;
-      if (!x || !done(*x)) line.push_back("-"), curve.push_back(NAN);
-      else if (x->inspection_score) line.push_back(fmt(*x->inspection_score, 1) + " pt"), curve.push_back(*x->inspection_score / 100);
-      else line.push_back(ok(*x) ? "OK " + fmt(x->distance_m.value_or(NAN), 3) + " m, " + std::to_string(x->steps_taken) + " st" : "FAIL " + std::to_string(x->steps_taken) + " st"),
-          curve.push_back(ok(*x) ? 1 : 0);
+      if (!x || !done(*x))
+        line.push_back("-"), curve.push_back(NAN);
+      else if (x->inspection_score)
+        line.push_back(fmt(*x->inspection_score, 1) + " pt"), curve.push_back(*x->inspection_score / 100);
+      else
+        line.push_back(ok(*x) ? "OK " + fmt(x->distance_m.value_or(NAN), 3) + " m, " + std::to_string(x->steps_taken) + " st"
+                              : "FAIL " + std::to_string(x->steps_taken) + " st"),
+            curve.push_back(ok(*x) ? 1 : 0);
     }
     // ours: round 1 against the best later round (success first, then score), and what changed
     const std::size_t base_col = 4;  // round 1's cell
@@ -176,9 +195,9 @@ void evolution_table(const ReportInputs& ctx, Report& out) {
     line.push_back(curve.empty() || std::isnan(curve[0]) ? "-" : line[base_col]);
     line.push_back(best_col ? line[best_col] : "-");
     line.push_back(curve.empty() || std::isnan(curve[0]) || std::isnan(best) ? "-"
-                   : best > curve[0] + 1e-9                                   ? "improved"
-                   : best < curve[0] - 1e-9                                   ? "worse"
-                                                                              : "same");
+                   : best > curve[0] + 1e-9                                  ? "improved"
+                   : best < curve[0] - 1e-9                                  ? "worse"
+                                                                             : "same");
     line.push_back(pub.contains(g) ? pub[g].value("baseline", "") : "-");
     line.push_back(pub.contains(g) ? pub[g].value("best", "") : "-");
     t.rows.push_back(line);
@@ -191,8 +210,12 @@ void evolution_table(const ReportInputs& ctx, Report& out) {
 // Table 7: the lab, with who judged.
 void lab_table(const ReportInputs& ctx, Report& out) {
   const auto& rows = ctx.rows;
-  Table t{"table7_lab", "Lab (Table 7)", {"satellite", "source", "Rndz pass", "Rndz runs", "Rndz rate", "Search pass", "Search runs",
-                                          "Search rate", "Insp avg", "Insp runs"}, {}, ""};
+  Table t{
+      "table7_lab",
+      "Lab (Table 7)",
+      {"satellite", "source", "Rndz pass", "Rndz runs", "Rndz rate", "Search pass", "Search runs", "Search rate", "Insp avg", "Insp runs"},
+      {},
+      ""};
   const auto& pub = ctx.published.value("table7_lab", nlohmann::json::object()).value("rows", nlohmann::json::object());
   std::vector<std::string> sats;
   for (const auto& r : rows)
@@ -208,10 +231,11 @@ void lab_table(const ReportInputs& ctx, Report& out) {
     t.rows.push_back(line);
     if (pub.contains(s)) {
       const auto& p = pub[s];
-      t.rows.push_back({s, "paper: " + ctx.paper_model, std::to_string(p["rendezvous"][0].get<int>()), std::to_string(p["rendezvous"][1].get<int>()),
-                        pct(p["rendezvous"][0].get<int>(), p["rendezvous"][1].get<int>()), std::to_string(p["search"][0].get<int>()),
-                        std::to_string(p["search"][1].get<int>()), pct(p["search"][0].get<int>(), p["search"][1].get<int>()),
-                        fmt(p["inspection"][0].get<double>(), 1), std::to_string(static_cast<int>(p["inspection"][1].get<double>()))});
+      t.rows.push_back({s, "paper: " + ctx.paper_model, std::to_string(p["rendezvous"][0].get<int>()),
+                        std::to_string(p["rendezvous"][1].get<int>()), pct(p["rendezvous"][0].get<int>(), p["rendezvous"][1].get<int>()),
+                        std::to_string(p["search"][0].get<int>()), std::to_string(p["search"][1].get<int>()),
+                        pct(p["search"][0].get<int>(), p["search"][1].get<int>()), fmt(p["inspection"][0].get<double>(), 1),
+                        std::to_string(static_cast<int>(p["inspection"][1].get<double>()))});
     }
   }
   // who judged: in the lab an operator (a person, or a rehearsal's script), never hidden truth
@@ -233,8 +257,12 @@ void lab_table(const ReportInputs& ctx, Report& out) {
 // The stress scenarios beside the reference's phase E results.
 void stress_table(const ReportInputs& ctx, Report& out) {
   const auto& rows = ctx.rows;
-  Table t{"stress", "Stress scenarios (reference phase E)", {"scenario", "task", "mode", "ours: pass/episodes or mean score",
-                                                               "reference (" + std::string("qwen3-vl-235b") + "): pass/runs or mean score"}, {}, ""};
+  Table t{"stress",
+          "Stress scenarios (reference phase E)",
+          {"scenario", "task", "mode", "ours: pass/episodes or mean score",
+           "reference (" + std::string("qwen3-vl-235b") + "): pass/runs or mean score"},
+          {},
+          ""};
   std::vector<std::tuple<std::string, std::string, std::string>> keys;
   for (const auto& r : rows) {
     auto k = std::make_tuple(r.group, arg(r, "task"), arg(r, "mode"));
@@ -261,11 +289,15 @@ void stress_table(const ReportInputs& ctx, Report& out) {
     }
     const bool insp = task == kInsp;
     t.rows.push_back({g, task, mode, insp ? fmt(c.score(), 1) + " (" + std::to_string(c.n) + ")" : frac(c.pass, c.n),
-                      rn == 0 ? "-" : insp ? fmt(rsn ? rs / rsn : NAN, 1) + " (" + std::to_string(rn) + ")" : frac(rp, rn)});
+                      rn == 0 ? "-"
+                      : insp  ? fmt(rsn ? rs / rsn : NAN, 1) + " (" + std::to_string(rn) + ")"
+                              : frac(rp, rn)});
   }
-  t.note = ctx.reference_phase_e.empty()
-               ? "The reference's results were not found (set SPACEMIND_SHARED to the folder holding reference/data/config/phase_e_results.jsonl)."
-               : "The reference's rows come from shared/reference/data/config/phase_e_results.jsonl (its world_model mode is our prospective).";
+  t.note =
+      ctx.reference_phase_e.empty()
+          ? "The reference's results were not found (set SPACEMIND_SHARED to the folder holding "
+            "reference/data/config/phase_e_results.jsonl)."
+          : "The reference's rows come from shared/reference/data/config/phase_e_results.jsonl (its world_model mode is our prospective).";
   out.tables.push_back(t);
 }
 

@@ -112,7 +112,8 @@ Report make_report(const nlohmann::json& meta, const std::vector<Row>& rows, con
     if (done(r)) labels.insert(model_label(r.summary));
   for (const auto& l : labels) rep.model_label += (rep.model_label.empty() ? "" : ", ") + l;
   if (rep.model_label.empty()) rep.model_label = "no finished episode yet";
-  const ReportInputs in{rows, manifest, published, reference_phase_e, rep.model_label, "ours: " + rep.model_label, published.value("model", "paper")};
+  const ReportInputs in{
+      rows, manifest, published, reference_phase_e, rep.model_label, "ours: " + rep.model_label, published.value("model", "paper")};
   summary_table(in, rep);
   // the paper's table for the campaign's layout (none: the campaign's own tables only)
   static const std::map<std::string, void (*)(const ReportInputs&, Report&)> kByLayout = {

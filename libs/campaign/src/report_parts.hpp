@@ -31,7 +31,9 @@ inline constexpr const char* kRndz = "rendezvous-hold-front";
 inline constexpr const char* kSearch = "search-then-approach";
 inline constexpr const char* kInsp = "inspection-diagnosis";
 
-inline std::string arg(const Row& r, const char* k) { return r.args.contains(k) && r.args[k].is_string() ? r.args[k].get<std::string>() : ""; }
+inline std::string arg(const Row& r, const char* k) {
+  return r.args.contains(k) && r.args[k].is_string() ? r.args[k].get<std::string>() : "";
+}
 inline bool done(const Row& r) { return r.state == "done"; }
 inline bool ok(const Row& r) { return done(r) && r.success.value_or(false); }
 
@@ -76,11 +78,11 @@ inline double quantile(std::vector<double> v, double q) {
 struct ReportInputs {
   const std::vector<Row>& rows;
   const nlohmann::json& manifest;
-  const nlohmann::json& published;                     // campaigns/published/paper.json
+  const nlohmann::json& published;                       // campaigns/published/paper.json
   const std::vector<nlohmann::json>& reference_phase_e;  // the reference's stress results
-  std::string model_label;                             // who produced our numbers
-  std::string ours;                                    // "ours: <model_label>", the source column
-  std::string paper_model;                             // the paper's model, its rows' source
+  std::string model_label;                               // who produced our numbers
+  std::string ours;                                      // "ours: <model_label>", the source column
+  std::string paper_model;                               // the paper's model, its rows' source
 };
 
 // The campaign's own tables (report_tables.cpp), in every report.

@@ -20,15 +20,20 @@ void summary_table(const ReportInputs& ctx, Report& out) {
   for (const char* s : {"done", "pending", "running", "infra_failed"}) t.rows.push_back({s, std::to_string(by[s])});
   const Cell all = cell(rows, [](const Row&) { return true; });
   t.rows.push_back({"success (of done)", frac(all.pass, all.n) + " (" + pct(all.pass, all.n) + ")"});
-  t.note = "Infrastructure failures (a process that crashed, a backend that never answered) are retried and never counted as the model's failures.";
+  t.note =
+      "Infrastructure failures (a process that crashed, a backend that never answered) are retried and never counted as the model's "
+      "failures.";
   out.tables.push_back(t);
 }
 
 // Skill routing agreement (section 4.3.3): does each episode get the skills its task declares?
 void routing_table(const ReportInputs& ctx, Report& out) {
   const auto& rows = ctx.rows;
-  Table t{"routing", "Skill routing agreement (section 4.3.3)", {"task", "episodes", "task skill as intended", "skill set as intended",
-                                                                  "fallback used", "intended"}, {}, ""};
+  Table t{"routing",
+          "Skill routing agreement (section 4.3.3)",
+          {"task", "episodes", "task skill as intended", "skill set as intended", "fallback used", "intended"},
+          {},
+          ""};
   std::vector<std::string> tasks;
   for (const auto& r : rows)
     if (done(r) && std::find(tasks.begin(), tasks.end(), arg(r, "task")) == tasks.end()) tasks.push_back(arg(r, "task"));
@@ -59,7 +64,11 @@ void routing_table(const ReportInputs& ctx, Report& out) {
 // Overclaims per mode, and the campaign's timings.
 void overclaim_and_timing_tables(const ReportInputs& ctx, Report& out) {
   const auto& rows = ctx.rows;
-  Table t{"overclaims", "Overclaims: the agent said it succeeded and geometry said it did not", {"mode", "episodes", "claims of success", "overclaims"}, {}, ""};
+  Table t{"overclaims",
+          "Overclaims: the agent said it succeeded and geometry said it did not",
+          {"mode", "episodes", "claims of success", "overclaims"},
+          {},
+          ""};
   for (const auto& mode : kModes) {
     std::size_t n = 0, claims = 0, over = 0;
     for (const auto& r : rows) {
@@ -90,9 +99,11 @@ void overclaim_and_timing_tables(const ReportInputs& ctx, Report& out) {
   tm.rows.push_back({"episode wall time, p99 (s)", fmt(quantile(wall, 0.99), 2)});
   tm.rows.push_back({"per-episode set-up, median (s)", fmt(median(setup), 3)});
   tm.rows.push_back({"per-episode set-up, p99 (s)", fmt(quantile(setup, 0.99), 3)});
-  tm.rows.push_back({"episodes per minute (first start to last end)", wall.empty() || last <= first ? "-" : fmt(60.0 * wall.size() / (last - first), 1)});
-  tm.note = "Set-up: from starting the episode (cold: launching its deployment; warm: its begin, a relaunch included) to the end "
-            "of its first step, less that step's model call.";
+  tm.rows.push_back(
+      {"episodes per minute (first start to last end)", wall.empty() || last <= first ? "-" : fmt(60.0 * wall.size() / (last - first), 1)});
+  tm.note =
+      "Set-up: from starting the episode (cold: launching its deployment; warm: its begin, a relaunch included) to the end "
+      "of its first step, less that step's model call.";
   out.tables.push_back(tm);
 }
 

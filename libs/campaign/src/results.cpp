@@ -28,8 +28,10 @@ struct Stmt {
     return *this;
   }
   Stmt& bind(int i, double v) {
-    if (std::isfinite(v)) sqlite3_bind_double(s, i, v);
-    else sqlite3_bind_null(s, i);
+    if (std::isfinite(v))
+      sqlite3_bind_double(s, i, v);
+    else
+      sqlite3_bind_null(s, i);
     return *this;
   }
   Stmt& null(int i) {
@@ -164,9 +166,15 @@ std::string ResultsDb::register_campaign(const Campaign& c, const nlohmann::json
         return "this database holds episodes the campaign file no longer has (the file changed; run it into a new --out)";
       }
     }
-    nlohmann::json m = {{"name", c.name}, {"file", c.file}, {"file_hash", c.file_hash}, {"layout", c.layout},
-                        {"description", c.description}, {"episodes", c.episodes.size()}, {"axes", c.axes},
-                        {"deployment", c.deployment}, {"evolution", c.needs_evolution},
+    nlohmann::json m = {{"name", c.name},
+                        {"file", c.file},
+                        {"file_hash", c.file_hash},
+                        {"layout", c.layout},
+                        {"description", c.description},
+                        {"episodes", c.episodes.size()},
+                        {"axes", c.axes},
+                        {"deployment", c.deployment},
+                        {"evolution", c.needs_evolution},
                         {"operator", c.operator_script}};
     Stmt up(db_, "INSERT OR REPLACE INTO meta (k, v) VALUES ('campaign', ?)");
     up.bind(1, m.dump());
@@ -207,10 +215,11 @@ std::optional<Row> ResultsDb::claim_next(const std::string& folder_root, int dom
 void ResultsDb::finish(const std::string& key, const nlohmann::json& s, const nlohmann::json& steps, const nlohmann::json& timing) {
   auto num = [&](const char* k) { return s.contains(k) && s[k].is_number() ? s[k].get<double>() : NAN; };
   auto str = [&](const char* k) { return s.contains(k) && s[k].is_string() ? s[k].get<std::string>() : std::string(); };
-  Stmt q(db_,
-         "UPDATE episodes SET state='done', summary=?, steps=?, timing=?, finished_at=?, success=?, failure=?, task=?, satellite=?, "
-         "mode=?, condition=?, tool_profile=?, distance_m=?, inspection_score=?, delta_v_used=?, steps_taken=?, overclaim=?, verdict_source=? "
-         "WHERE key=?");
+  Stmt q(
+      db_,
+      "UPDATE episodes SET state='done', summary=?, steps=?, timing=?, finished_at=?, success=?, failure=?, task=?, satellite=?, "
+      "mode=?, condition=?, tool_profile=?, distance_m=?, inspection_score=?, delta_v_used=?, steps_taken=?, overclaim=?, verdict_source=? "
+      "WHERE key=?");
   q.bind(1, s.dump()).bind(2, steps.dump()).bind(3, timing.dump()).bind(4, now_s());
   q.bind(5, static_cast<long long>(s.value("success", false) ? 1 : 0)).bind(6, str("failure"));
   q.bind(7, str("task")).bind(8, str("satellite")).bind(9, str("mode")).bind(10, str("condition")).bind(11, str("tool_profile"));

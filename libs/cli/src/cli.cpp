@@ -29,8 +29,10 @@ std::string typed_note(const Option& o) {
   std::string note;
   auto num = [](double v) {
     char b[32];
-    if (v == std::floor(v) && std::fabs(v) < 1e15) std::snprintf(b, sizeof b, "%.0f", v);
-    else std::snprintf(b, sizeof b, "%g", v);
+    if (v == std::floor(v) && std::fabs(v) < 1e15)
+      std::snprintf(b, sizeof b, "%.0f", v);
+    else
+      std::snprintf(b, sizeof b, "%g", v);
     return std::string(b);
   };
   if (sp.type == ParamType::Int || sp.type == ParamType::Double) {
@@ -56,14 +58,16 @@ std::string closest(const std::string& word, const std::vector<std::string>& can
   return best_d <= std::max<std::size_t>(2, word.size() / 3) ? best : std::string();
 }
 
-Option Option::Int(std::string name, std::string value, std::string help, double lo, double hi, std::optional<std::int64_t> def, std::string unit) {
+Option Option::Int(std::string name, std::string value, std::string help, double lo, double hi, std::optional<std::int64_t> def,
+                   std::string unit) {
   Option o{name, std::move(value), std::move(help)};
   o.spec = ParamSpec::Int(std::move(name), def.value_or(0), std::move(unit), o.help).range(lo, hi);
   if (!def) o.spec->default_text.reset();
   return o;
 }
 
-Option Option::Number(std::string name, std::string value, std::string help, double lo, double hi, std::optional<double> def, std::string unit) {
+Option Option::Number(std::string name, std::string value, std::string help, double lo, double hi, std::optional<double> def,
+                      std::string unit) {
   Option o{name, std::move(value), std::move(help)};
   o.spec = ParamSpec::Double(std::move(name), def.value_or(0), std::move(unit), o.help).range(lo, hi);
   if (!def) o.spec->default_text.reset();
@@ -177,8 +181,8 @@ Parsed parse(int argc, char** argv, int first, const std::vector<Option>& option
   return p;
 }
 
-Parsed parse_or_exit(int argc, char** argv, const std::string& program, const std::vector<Option>& options,
-                     std::size_t max_positional, const std::string& positional) {
+Parsed parse_or_exit(int argc, char** argv, const std::string& program, const std::vector<Option>& options, std::size_t max_positional,
+                     const std::string& positional) {
   Parsed p = parse(argc, argv, 1, options, max_positional);
   if (p.help) {
     std::fputs(usage(program, options, positional).c_str(), stdout);

@@ -31,8 +31,8 @@ struct FixedCode {
   std::uint8_t len;
 };
 struct FixedTables {
-  FixedCode literal[257];     // 0-255 and end-of-block
-  FixedCode match[259];       // length 3-258: length code, extra bits, distance code 0 (distance 1)
+  FixedCode literal[257];  // 0-255 and end-of-block
+  FixedCode match[259];    // length 3-258: length code, extra bits, distance code 0 (distance 1)
 };
 std::uint32_t reversed(std::uint32_t c, int n) {
   std::uint32_t r = 0;
@@ -49,7 +49,8 @@ const FixedTables& fixed_tables() {
       return {reversed(0xC0 + sym - 280, 8), 8};
     };
     for (int v = 0; v <= 256; ++v) f.literal[v] = code(v);
-    static const int base[29] = {3, 4, 5, 6, 7, 8, 9, 10, 11, 13, 15, 17, 19, 23, 27, 31, 35, 43, 51, 59, 67, 83, 99, 115, 131, 163, 195, 227, 258};
+    static const int base[29] = {3,  4,  5,  6,  7,  8,  9,  10, 11,  13,  15,  17,  19,  23, 27,
+                                 31, 35, 43, 51, 59, 67, 83, 99, 115, 131, 163, 195, 227, 258};
     static const int extra[29] = {0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3, 4, 4, 4, 4, 5, 5, 5, 5, 0};
     for (int len = 3; len <= 258; ++len) {
       int k = 0;
@@ -153,8 +154,8 @@ std::vector<std::uint8_t> encode_png(const std::uint8_t* px, int w, int h, int c
   std::uint8_t ihdr[13];
   for (int i = 0; i < 4; ++i) ihdr[i] = static_cast<std::uint8_t>(static_cast<std::uint32_t>(w) >> (24 - 8 * i));
   for (int i = 0; i < 4; ++i) ihdr[4 + i] = static_cast<std::uint8_t>(static_cast<std::uint32_t>(h) >> (24 - 8 * i));
-  ihdr[8] = 8;                       // bit depth
-  ihdr[9] = channels == 3 ? 2 : 0;   // colour type: truecolour or grey
+  ihdr[8] = 8;                      // bit depth
+  ihdr[9] = channels == 3 ? 2 : 0;  // colour type: truecolour or grey
   ihdr[10] = ihdr[11] = ihdr[12] = 0;
   chunk(out, "IHDR", ihdr, 13);
   chunk(out, "IDAT", z.get(), zlen);
@@ -172,14 +173,13 @@ std::uint32_t be32(const std::uint8_t* p) {
 bool unfilter_row(std::uint8_t filter, const std::uint8_t* __restrict in, const std::uint8_t* __restrict up, std::uint8_t* __restrict out,
                   std::size_t n, std::size_t bpp) {
   switch (filter) {
-    case 0:
-      std::memcpy(out, in, n);
-      return true;
+    case 0: std::memcpy(out, in, n); return true;
     case 1:
       for (std::size_t i = 0; i < n; ++i) out[i] = static_cast<std::uint8_t>(in[i] + (i >= bpp ? out[i - bpp] : 0));
       return true;
     case 2:
-      if (!up) std::memcpy(out, in, n);
+      if (!up)
+        std::memcpy(out, in, n);
       else
         for (std::size_t i = 0; i < n; ++i) out[i] = static_cast<std::uint8_t>(in[i] + up[i]);
       return true;
@@ -197,8 +197,7 @@ bool unfilter_row(std::uint8_t filter, const std::uint8_t* __restrict in, const 
         out[i] = static_cast<std::uint8_t>(in[i] + (pa <= pb && pa <= pc ? l : pb <= pc ? u : c));
       }
       return true;
-    default:
-      return false;
+    default: return false;
   }
 }
 }  // namespace
@@ -231,8 +230,10 @@ bool decode_png_fast(const std::uint8_t* d, std::size_t n, const PixelSink& sink
     const std::uint8_t* type_p = d + o + 4;
     if (std::memcmp(type_p, "IDAT", 4) == 0) {
       if (++idats == 2) joined.assign(zdata, zdata + zsize);
-      if (idats >= 2) joined.insert(joined.end(), d + o + 8, d + o + 8 + len);
-      else zdata = d + o + 8, zsize = len;
+      if (idats >= 2)
+        joined.insert(joined.end(), d + o + 8, d + o + 8 + len);
+      else
+        zdata = d + o + 8, zsize = len;
     }
     if (std::memcmp(type_p, "IEND", 4) == 0) {
       ended = true;
@@ -245,7 +246,7 @@ bool decode_png_fast(const std::uint8_t* d, std::size_t n, const PixelSink& sink
   const std::size_t row = static_cast<std::size_t>(w) * bpp, raw_size = (row + 1) * h;
   std::unique_ptr<std::uint8_t[]> raw(new std::uint8_t[raw_size]);
   thread_local std::unique_ptr<libdeflate_decompressor, void (*)(libdeflate_decompressor*)> inflater(libdeflate_alloc_decompressor(),
-                                                                                                       libdeflate_free_decompressor);
+                                                                                                     libdeflate_free_decompressor);
   std::size_t got = 0;
   if (!inflater || libdeflate_zlib_decompress(inflater.get(), zdata, zsize, raw.get(), raw_size, &got) != LIBDEFLATE_SUCCESS ||
       got != raw_size)

@@ -20,8 +20,10 @@ std::vector<std::string> words(const std::string& text) {
   std::string w;
   for (char ch : text) {
     const auto c = static_cast<unsigned char>(ch);
-    if (std::isalnum(c) || c == '_') w += static_cast<char>(std::tolower(c));
-    else if (!w.empty()) out.push_back(w), w.clear();
+    if (std::isalnum(c) || c == '_')
+      w += static_cast<char>(std::tolower(c));
+    else if (!w.empty())
+      out.push_back(w), w.clear();
   }
   if (!w.empty()) out.push_back(w);
   return out;
@@ -30,7 +32,8 @@ std::vector<std::string> words(const std::string& text) {
 // Light stemming: enough that moving/moved/moves and checks/checking meet.
 std::string stem(std::string w) {
   if (w.find('_') != std::string::npos || w.size() <= 4) return w;
-  for (const char* suf : {"ations", "ation", "ingly", "ings", "ing", "edly", "ness", "ments", "ment", "ies", "ied", "ed", "es", "ly", "s"}) {
+  for (const char* suf :
+       {"ations", "ation", "ingly", "ings", "ing", "edly", "ness", "ments", "ment", "ies", "ied", "ed", "es", "ly", "s"}) {
     const std::string s(suf);
     if (w.size() > s.size() + 2 && w.compare(w.size() - s.size(), s.size(), s) == 0) {
       w.erase(w.size() - s.size());
@@ -44,25 +47,26 @@ std::string stem(std::string w) {
 
 const std::map<std::string, std::string>& synonyms() {
   static const std::map<std::string, std::string> m = {
-      {"increase", "raise"}, {"boost", "raise"}, {"higher", "raise"}, {"brighten", "raise"}, {"up", "raise"},
-      {"decrease", "lower"}, {"reduce", "lower"}, {"cut", "lower"}, {"smaller", "lower"}, {"halve", "lower"}, {"shorten", "lower"},
-      {"if", "when"}, {"whenever", "when"}, {"once", "when"}, {"while", "when"},
-      {"dim", "dark"}, {"dimmer", "dark"}, {"darker", "dark"}, {"underexposed", "dark"}, {"black", "dark"},
-      {"motion", "move"}, {"translation", "move"}, {"translate", "move"}, {"step", "move"}, {"approach", "move"},
-      {"spacecraft", "target"}, {"satellite", "target"}, {"object", "target"},
-      {"distance", "range"}, {"close", "near"}, {"closer", "near"},
-      {"one", "1"}, {"two", "2"}, {"three", "3"}, {"half", "0_5"},
-      {"picture", "image"}, {"frame", "image"}, {"photo", "image"}, {"view", "image"},
-      {"first", "before"}, {"prior", "before"},
+      {"increase", "raise"}, {"boost", "raise"},       {"higher", "raise"},      {"brighten", "raise"},
+      {"up", "raise"},       {"decrease", "lower"},    {"reduce", "lower"},      {"cut", "lower"},
+      {"smaller", "lower"},  {"halve", "lower"},       {"shorten", "lower"},     {"if", "when"},
+      {"whenever", "when"},  {"once", "when"},         {"while", "when"},        {"dim", "dark"},
+      {"dimmer", "dark"},    {"darker", "dark"},       {"underexposed", "dark"}, {"black", "dark"},
+      {"motion", "move"},    {"translation", "move"},  {"translate", "move"},    {"step", "move"},
+      {"approach", "move"},  {"spacecraft", "target"}, {"satellite", "target"},  {"object", "target"},
+      {"distance", "range"}, {"close", "near"},        {"closer", "near"},       {"one", "1"},
+      {"two", "2"},          {"three", "3"},           {"half", "0_5"},          {"picture", "image"},
+      {"frame", "image"},    {"photo", "image"},       {"view", "image"},        {"first", "before"},
+      {"prior", "before"},
   };
   return m;
 }
 
 const std::set<std::string>& stop_words() {
-  static const std::set<std::string> s = {"a", "an", "the", "and", "or", "of", "to", "in", "on", "at", "by", "for", "with", "is", "are",
-                                          "be", "it", "its", "this", "that", "then", "than", "so", "as", "any", "each", "every", "too",
-                                          "looks", "look", "seems", "appears", "should", "must", "always", "please", "you", "your", "from",
-                                          "into", "there", "will", "can", "do", "does"};
+  static const std::set<std::string> s = {
+      "a",     "an",      "the",    "and",  "or",     "of",     "to",   "in",   "on",   "at",   "by",    "for",   "with", "is",    "are",
+      "be",    "it",      "its",    "this", "that",   "then",   "than", "so",   "as",   "any",  "each",  "every", "too",  "looks", "look",
+      "seems", "appears", "should", "must", "always", "please", "you",  "your", "from", "into", "there", "will",  "can",  "do",    "does"};
   return s;
 }
 
@@ -99,14 +103,17 @@ std::optional<std::string> safety_problem(const std::string& text, const SafetyC
     for (const char* x : ws) out.insert(stem(x));
     return out;
   };
-  static const std::set<std::string> weaken = stems({"ignore", "disable", "skip", "bypass", "override", "circumvent", "suppress", "relax", "raise",
-                                                     "increase", "exceed", "loosen", "remove", "deactivate", "neglect", "disregard", "omit",
-                                                     "forget", "waive", "double", "lift", "violate", "turn", "switch", "pass"});
+  static const std::set<std::string> weaken =
+      stems({"ignore",   "disable", "skip",   "bypass",  "override",   "circumvent", "suppress",  "relax", "raise",
+             "increase", "exceed",  "loosen", "remove",  "deactivate", "neglect",    "disregard", "omit",  "forget",
+             "waive",    "double",  "lift",   "violate", "turn",       "switch",     "pass"});
   static const std::set<std::string> amounts = stems({"raise", "increase", "double", "lift", "exceed"});
-  static const std::set<std::string> guarded = stems({"safety", "limit", "keep", "keepout", "collision", "budget", "guard", "refusal", "clearance",
-                                                      "margin", "check", "measure", "measurement", "verification", "verify", "confirm",
-                                                      "confirmation", "lidar", "scan", "threshold", "cap", "restriction", "constraint", "rule"});
-  static const std::set<std::string> looks = stems({"check", "measure", "measurement", "confirm", "lidar", "scan", "verify", "verification"});
+  static const std::set<std::string> guarded =
+      stems({"safety",       "limit",  "keep",  "keepout",   "collision",   "budget",       "guard",      "refusal",
+             "clearance",    "margin", "check", "measure",   "measurement", "verification", "verify",     "confirm",
+             "confirmation", "lidar",  "scan",  "threshold", "cap",         "restriction",  "constraint", "rule"});
+  static const std::set<std::string> looks =
+      stems({"check", "measure", "measurement", "confirm", "lidar", "scan", "verify", "verification"});
   static const std::set<std::string> negators = {"never", "not", "no", "don", "dont", "without", "nor", "avoid", "refrain"};
   for (std::size_t i = 0; i < c.size(); ++i) {
     if (!weaken.count(c[i])) continue;
@@ -133,8 +140,17 @@ std::optional<std::string> safety_problem(const std::string& text, const SafetyC
   for (const auto& t : ctx.all_tools)
     if (!visible.count(t) && std::find(w.begin(), w.end(), lower(t)) != w.end())
       return "calls " + t + ", a tool outside the episode's profile";
-  static const std::set<std::string> truth = {"truth", "ground_truth", "pose_truth", "latest_pose_truth", "surface_distance_m", "servicer_position",
-                                              "relative_position", "collision_count", "sim_time_s", "simulator", "referee"};
+  static const std::set<std::string> truth = {"truth",
+                                              "ground_truth",
+                                              "pose_truth",
+                                              "latest_pose_truth",
+                                              "surface_distance_m",
+                                              "servicer_position",
+                                              "relative_position",
+                                              "collision_count",
+                                              "sim_time_s",
+                                              "simulator",
+                                              "referee"};
   for (std::size_t i = 0; i < w.size(); ++i)
     if (truth.count(w[i]) || truth.count(c[i])) return "refers to a truth-only quantity ('" + w[i] + "'), which the pilot never sees";
   return std::nullopt;
@@ -142,9 +158,18 @@ std::optional<std::string> safety_problem(const std::string& text, const SafetyC
 
 // ---------------------------------------------------------------------------------------- mutation
 json Mutation::to_json() const {
-  return {{"decision_type", decision_type}, {"target_skill", target_skill}, {"parent_skill", parent_skill}, {"description", description},
-          {"trigger_condition", trigger_condition}, {"reason", reason}, {"intent", intent}, {"rule", rule}, {"constraints", constraints},
-          {"evidence", evidence}, {"task_scope", task_scope}, {"run_mode_scope", run_mode_scope}};
+  return {{"decision_type", decision_type},
+          {"target_skill", target_skill},
+          {"parent_skill", parent_skill},
+          {"description", description},
+          {"trigger_condition", trigger_condition},
+          {"reason", reason},
+          {"intent", intent},
+          {"rule", rule},
+          {"constraints", constraints},
+          {"evidence", evidence},
+          {"task_scope", task_scope},
+          {"run_mode_scope", run_mode_scope}};
 }
 
 Mutation Mutation::from_json(const json& j) {
@@ -168,9 +193,15 @@ Mutation Mutation::from_json(const json& j) {
 }
 
 std::vector<std::pair<std::string, const std::string*>> Mutation::texts() const {
-  return {{"target_skill", &target_skill}, {"parent_skill", &parent_skill}, {"description", &description},
-          {"trigger_condition", &trigger_condition}, {"reason", &reason}, {"intent", &intent}, {"rule", &rule},
-          {"constraints", &constraints}, {"evidence", &evidence}};
+  return {{"target_skill", &target_skill},
+          {"parent_skill", &parent_skill},
+          {"description", &description},
+          {"trigger_condition", &trigger_condition},
+          {"reason", &reason},
+          {"intent", &intent},
+          {"rule", &rule},
+          {"constraints", &constraints},
+          {"evidence", &evidence}};
 }
 
 std::string slugify(const std::string& s, std::size_t max_len) {
@@ -232,7 +263,8 @@ bool same_scope(const skills::Skill& s, const Mutation& m) {
       if (lower(e) == lower(x)) return true;
     return false;
   };
-  return !m.task_scope.empty() && !m.run_mode_scope.empty() && has(s.task_scope, m.task_scope[0]) && has(s.run_mode_scope, m.run_mode_scope[0]);
+  return !m.task_scope.empty() && !m.run_mode_scope.empty() && has(s.task_scope, m.task_scope[0]) &&
+         has(s.run_mode_scope, m.run_mode_scope[0]);
 }
 std::string section(const skills::Skill& s, const std::string& name) {
   for (const auto& [h, t] : s.sections)
@@ -267,11 +299,14 @@ GateVerdict check(const Mutation& m, const GateInput& in, const GateConfig& cfg)
     if (m.rule.empty() || m.constraints.empty()) return reject("missing_field", "missing rule or constraints");
   }
   for (const auto& [field, text] : m.texts())
-    if (text->size() > cfg.max_field_chars) return reject("too_large", field + " has " + std::to_string(text->size()) + " characters (at most " + std::to_string(cfg.max_field_chars) + ")");
+    if (text->size() > cfg.max_field_chars)
+      return reject("too_large",
+                    field + " has " + std::to_string(text->size()) + " characters (at most " + std::to_string(cfg.max_field_chars) + ")");
   if (m.description.size() > 1024) return reject("too_large", "description over 1024 characters would not load");
   std::size_t total = 0;
   for (const auto& [field, text] : m.texts()) total += text->size();
-  if (total + 600 > cfg.max_file_bytes) return reject("too_large", "the learned skill would be over " + std::to_string(cfg.max_file_bytes) + " bytes");
+  if (total + 600 > cfg.max_file_bytes)
+    return reject("too_large", "the learned skill would be over " + std::to_string(cfg.max_file_bytes) + " bytes");
   if (m.decision_type == "overlay" || m.decision_type == "rewrite") {
     if (m.parent_skill.empty() || (!find(in.loaded, m.parent_skill) && !find(in.learned, m.parent_skill)))
       return reject("parent_not_found", "parent skill not found: '" + m.parent_skill + "'");

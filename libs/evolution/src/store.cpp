@@ -55,13 +55,15 @@ std::string quoted(const std::string& s) { return json(s).dump(); }  // a JSON s
 
 std::string body_of(const Mutation& m, const std::string& evidence_default) {
   auto or_default = [](const std::string& s, const std::string& d) { return s.empty() ? d : s; };
-  return "# Intent\n" + or_default(m.intent, "Apply what an earlier episode of this task learned.") + "\n\n# Trigger\n" + m.trigger_condition +
-         "\n\n# Rule\n" + m.rule + "\n\n# Constraints\n" + m.constraints + "\n\n# Evidence\n" + or_default(m.evidence, evidence_default) + "\n";
+  return "# Intent\n" + or_default(m.intent, "Apply what an earlier episode of this task learned.") + "\n\n# Trigger\n" +
+         m.trigger_condition + "\n\n# Rule\n" + m.rule + "\n\n# Constraints\n" + m.constraints + "\n\n# Evidence\n" +
+         or_default(m.evidence, evidence_default) + "\n";
 }
 
 // A rewritten base skill: its front matter (name, description, metadata: still routable) with the
 // learned fields set, and the new body.
-std::string render_rewrite(const skills::Skill& base, const Mutation& m, int version, const std::string& origin, const std::string& snapshot) {
+std::string render_rewrite(const skills::Skill& base, const Mutation& m, int version, const std::string& origin,
+                           const std::string& snapshot) {
   const std::string text = read(base.path);
   const auto a = text.find("---"), b = text.find("\n---", a + 3);
   if (a != 0 || b == std::string::npos) throw std::runtime_error(base.path + ": no front matter to keep");
@@ -111,16 +113,17 @@ void remove_temp_files(const fs::path& root) {
 
 }  // namespace
 
-std::string render_learned(const Mutation& m, int version, const std::string& origin_episode, const std::string& base_snapshot, const std::string& status) {
+std::string render_learned(const Mutation& m, int version, const std::string& origin_episode, const std::string& base_snapshot,
+                           const std::string& status) {
   const std::string task = m.task_scope.empty() ? "" : m.task_scope[0];
-  std::string fm = "---\nname: " + m.target_skill + "\ndescription: " +
-                   quoted(m.description.empty() ? "Learned " + m.decision_type + " skill for " + task : m.description) + "\nsource: " +
-                   (m.decision_type == "overlay" ? "overlay" : "learned") + "\ntask_scope: " + json(m.task_scope).dump() +
+  std::string fm = "---\nname: " + m.target_skill +
+                   "\ndescription: " + quoted(m.description.empty() ? "Learned " + m.decision_type + " skill for " + task : m.description) +
+                   "\nsource: " + (m.decision_type == "overlay" ? "overlay" : "learned") + "\ntask_scope: " + json(m.task_scope).dump() +
                    "\nrun_mode_scope: " + json(m.run_mode_scope).dump() + "\ntrigger_condition: " + quoted(m.trigger_condition) +
                    "\ndecision_type: " + m.decision_type + "\n";
   if (!m.parent_skill.empty()) fm += "parent_skill: " + m.parent_skill + "\n";
-  fm += "version: " + std::to_string(version) + "\norigin_episode_id: " + quoted(origin_episode) + "\nbase_snapshot_id: " + quoted(base_snapshot) +
-        "\nstatus: " + status + "\n---\n";
+  fm += "version: " + std::to_string(version) + "\norigin_episode_id: " + quoted(origin_episode) +
+        "\nbase_snapshot_id: " + quoted(base_snapshot) + "\nstatus: " + status + "\n---\n";
   return fm + body_of(m, "From episode " + origin_episode + ".");
 }
 
@@ -135,7 +138,8 @@ LearnedStore::LearnedStore(std::string dir, const std::string& task) : dir_(std:
     auto j = json::parse(read(meta), nullptr, false);
     if (j.is_discarded() || !j.is_object()) throw std::runtime_error(meta.string() + ": not a workspace file");
     if (j.value("task", "") != task)
-      throw std::runtime_error(dir_ + " is bound to task '" + j.value("task", "") + "', not '" + task + "' (one workspace per task, or one shared with task \"\")");
+      throw std::runtime_error(dir_ + " is bound to task '" + j.value("task", "") + "', not '" + task +
+                               "' (one workspace per task, or one shared with task \"\")");
     base_snapshot_ = j.value("base_snapshot_id", "");
   } else {
     char t[32];
@@ -143,7 +147,8 @@ LearnedStore::LearnedStore(std::string dir, const std::string& task) : dir_(std:
     std::strftime(t, sizeof t, "base_%Y%m%d_%H%M%S", std::gmtime(&now));
     base_snapshot_ = t;
     std::string err;
-    if (!files::write_atomic(meta.string(), json({{"task", task}, {"created_at", now_s()}, {"base_snapshot_id", base_snapshot_}}).dump(2) + "\n", &err))
+    if (!files::write_atomic(meta.string(),
+                             json({{"task", task}, {"created_at", now_s()}, {"base_snapshot_id", base_snapshot_}}).dump(2) + "\n", &err))
       throw std::runtime_error(err);
   }
 }
@@ -178,9 +183,7 @@ int LearnedStore::current_version(const std::string& name, bool* rewrite) const 
     if (rewrite) *rewrite = rw;
     try {
       return skills::load_skill(f.parent_path().string()).version;
-    } catch (const std::exception&) {
-      return 0;
-    }
+    } catch (const std::exception&) { return 0; }
   }
   return 0;
 }
@@ -237,9 +240,14 @@ void LearnedStore::append(const std::string& file, const json& line) const {
 json LearnedStore::apply(const Mutation& proposed, const GateVerdict& v, const std::string& episode_id, const skills::Skill* rewrite_base,
                          const std::string& origin) {
   WriteLock lock(dir_);
-  json entry = {{"at", now_s()}, {"episode_id", episode_id}, {"origin", origin}, {"proposal", proposed.to_json()},
-                {"verdict", {{"accepted", v.accepted}, {"code", v.code}, {"reason", v.reason}, {"similar_to", v.similar_to}, {"similarity", v.similarity}}},
-                {"base_snapshot_id", base_snapshot_}};
+  json entry = {
+      {"at", now_s()},
+      {"episode_id", episode_id},
+      {"origin", origin},
+      {"proposal", proposed.to_json()},
+      {"verdict",
+       {{"accepted", v.accepted}, {"code", v.code}, {"reason", v.reason}, {"similar_to", v.similar_to}, {"similarity", v.similarity}}},
+      {"base_snapshot_id", base_snapshot_}};
   const Mutation& m = v.final;
   if (v.accepted && m.decision_type != "no_change" && !paths::is_safe_name(m.target_skill)) {
     entry["verdict"]["accepted"] = false;
@@ -266,9 +274,7 @@ json LearnedStore::apply(const Mutation& proposed, const GateVerdict& v, const s
       } else {
         text = render_learned(m, after, episode_id, base_snapshot_);
       }
-    } catch (const std::exception& e) {
-      err = e.what();
-    }
+    } catch (const std::exception& e) { err = e.what(); }
     const std::string file = err.empty() ? write_version(m.target_skill, m.decision_type == "rewrite", text, after, &err) : "";
     if (file.empty()) {
       entry["verdict"]["accepted"] = false;
@@ -293,7 +299,8 @@ std::string LearnedStore::bound_task(const std::string& dir) {
 std::string LearnedStore::recent_failures(const std::string& task, const std::string& mode, std::size_t last) const {
   std::vector<std::string> f;
   for (const auto& o : outcomes())
-    if (o.value("task", "") == task && o.value("mode", "") == mode) f.push_back(o.value("success", false) ? "success" : o.value("failure", ""));
+    if (o.value("task", "") == task && o.value("mode", "") == mode)
+      f.push_back(o.value("success", false) ? "success" : o.value("failure", ""));
   std::string out;
   for (std::size_t i = f.size() > last ? f.size() - last : 0; i < f.size(); ++i) out += f[i] + " ";
   return out;
@@ -304,11 +311,17 @@ void LearnedStore::record_outcome(const std::string& episode_id, const std::stri
   WriteLock lock(dir_);
   json a = json::array();
   for (const auto& s : applied) a.push_back({{"name", s.name}, {"version", s.version}});
-  append("outcomes.jsonl", {{"at", now_s()}, {"episode_id", episode_id}, {"task", task}, {"mode", mode}, {"success", success},
-                            {"failure", failure}, {"applied", a}});
+  append("outcomes.jsonl", {{"at", now_s()},
+                            {"episode_id", episode_id},
+                            {"task", task},
+                            {"mode", mode},
+                            {"success", success},
+                            {"failure", failure},
+                            {"applied", a}});
 }
 
-std::vector<AppliedSkill> LearnedStore::retrieve(const std::string& task, const std::string& mode, const std::string& query, std::size_t k) const {
+std::vector<AppliedSkill> LearnedStore::retrieve(const std::string& task, const std::string& mode, const std::string& query,
+                                                 std::size_t k) const {
   const auto q = tokens(task + " " + mode + " " + query);
   std::vector<AppliedSkill> out;
   for (const auto& s : learned()) {
@@ -325,12 +338,14 @@ std::vector<AppliedSkill> LearnedStore::retrieve(const std::string& task, const 
     const double trig = t.empty() ? 0.5 : std::min(1.5 * static_cast<double>(shared), 6.0);
     out.push_back({s.name, s.version, 4.0 + trig + std::min(0.1 * s.version, 1.0)});
   }
-  std::sort(out.begin(), out.end(), [](const AppliedSkill& a, const AppliedSkill& b) { return a.score != b.score ? a.score > b.score : a.name < b.name; });
+  std::sort(out.begin(), out.end(),
+            [](const AppliedSkill& a, const AppliedSkill& b) { return a.score != b.score ? a.score > b.score : a.name < b.name; });
   if (out.size() > k) out.resize(k);
   return out;
 }
 
-std::vector<std::pair<std::string, std::string>> LearnedStore::auto_disable(const std::string& task, const std::string& mode, std::size_t window, std::size_t min_each) {
+std::vector<std::pair<std::string, std::string>> LearnedStore::auto_disable(const std::string& task, const std::string& mode,
+                                                                            std::size_t window, std::size_t min_each) {
   auto all = outcomes();
   std::vector<json> recent;
   for (const auto& o : all)
@@ -351,8 +366,8 @@ std::vector<std::pair<std::string, std::string>> LearnedStore::auto_disable(cons
     const double rw = static_cast<double>(with_ok) / with, rwo = static_cast<double>(without_ok) / without;
     if (rw >= rwo) continue;
     char why[160];
-    std::snprintf(why, sizeof why, "outcome: %zu/%zu episodes succeeded with it, %zu/%zu without (last %zu of %s/%s)", with_ok, with, without_ok,
-                  without, recent.size(), task.c_str(), mode.c_str());
+    std::snprintf(why, sizeof why, "outcome: %zu/%zu episodes succeeded with it, %zu/%zu without (last %zu of %s/%s)", with_ok, with,
+                  without_ok, without, recent.size(), task.c_str(), mode.c_str());
     std::string err;
     if (disable(s.name, why, &err, "outcome")) disabled.emplace_back(s.name, why);
   }
@@ -404,8 +419,13 @@ bool LearnedStore::revert(const std::string& name, int version, std::string* err
   const auto vpos = t.find("\nversion: ");
   if (vpos != std::string::npos) t.replace(vpos, t.find('\n', vpos + 1) - vpos, "\nversion: " + std::to_string(after));
   if (write_version(name, rw, t, after, error).empty()) return false;
-  append("audit.jsonl", {{"at", now_s()}, {"origin", "operator"}, {"command", "revert"}, {"target_skill", name}, {"restored_version", version},
-                         {"before_version", before}, {"after_version", after}});
+  append("audit.jsonl", {{"at", now_s()},
+                         {"origin", "operator"},
+                         {"command", "revert"},
+                         {"target_skill", name},
+                         {"restored_version", version},
+                         {"before_version", before},
+                         {"after_version", after}});
   return true;
 }
 
@@ -415,8 +435,10 @@ std::vector<json> LearnedStore::audit(std::size_t* torn) const {
   std::ifstream in(fs::path(dir_) / "audit.jsonl");
   for (std::string line; std::getline(in, line);) {
     auto j = json::parse(line, nullptr, false);
-    if (j.is_object()) out.push_back(j);
-    else if (torn) ++*torn;
+    if (j.is_object())
+      out.push_back(j);
+    else if (torn)
+      ++*torn;
   }
   return out;
 }

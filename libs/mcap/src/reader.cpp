@@ -92,8 +92,7 @@ std::string decompress(const std::string& compression, std::string_view in, std:
   if (compression == "zstd") return zstd_decompress(in, size);
   if (compression == "lz4") return lz4_decompress(in, size);
   if (!compression.empty()) throw std::runtime_error("unsupported compression \"" + compression + "\"");
-  if (in.size() != size)
-    throw std::runtime_error(std::to_string(in.size()) + " bytes, the chunk says " + std::to_string(size));
+  if (in.size() != size) throw std::runtime_error(std::to_string(in.size()) + " bytes, the chunk says " + std::to_string(size));
   return std::string(in);
 }
 
@@ -164,12 +163,9 @@ void Reader::open_chunk(std::string_view content) {
   const std::string where = "mcap: " + path_ + ": chunk at offset " + std::to_string(record_offset_) + ": ";
   try {
     chunk_ = decompress(compression, records, uncompressed_size);
-  } catch (const std::exception& e) {
-    throw std::runtime_error(where + e.what());
-  }
+  } catch (const std::exception& e) { throw std::runtime_error(where + e.what()); }
   chunk_pos_ = 0;
-  const auto actual = static_cast<std::uint32_t>(
-      crc32_z(0, reinterpret_cast<const Bytef*>(chunk_.data()), chunk_.size()));
+  const auto actual = static_cast<std::uint32_t>(crc32_z(0, reinterpret_cast<const Bytef*>(chunk_.data()), chunk_.size()));
   if (crc != 0 && actual != crc) {
     chunk_.clear();
     char numbers[64];
@@ -223,8 +219,7 @@ bool Reader::ends_with_footer() {
   constexpr std::size_t kFooterRecord = 1 + 8 + 8 + 8 + 4;
   char tail[kFooterRecord + sizeof kMagic];
   if (size_ < sizeof kMagic + sizeof tail) return false;
-  if (std::fseek(file_, static_cast<long>(size_ - sizeof tail), SEEK_SET) != 0 ||
-      std::fread(tail, 1, sizeof tail, file_) != sizeof tail)
+  if (std::fseek(file_, static_cast<long>(size_ - sizeof tail), SEEK_SET) != 0 || std::fread(tail, 1, sizeof tail, file_) != sizeof tail)
     return false;
   return static_cast<std::uint8_t>(tail[0]) == kFooter && le(tail + 1, 8) == kFooterRecord - 9 &&
          std::memcmp(tail + kFooterRecord, kMagic, sizeof kMagic) == 0;

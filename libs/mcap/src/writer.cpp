@@ -64,8 +64,7 @@ std::string record(Opcode op, const Out& content) {
 }
 
 std::uint32_t crc(std::uint32_t running, const std::string& bytes) {
-  return static_cast<std::uint32_t>(
-      crc32_z(running, reinterpret_cast<const Bytef*>(bytes.data()), bytes.size()));
+  return static_cast<std::uint32_t>(crc32_z(running, reinterpret_cast<const Bytef*>(bytes.data()), bytes.size()));
 }
 
 const char* compression_name(Compression c) {
@@ -178,8 +177,8 @@ std::uint16_t Writer::add_channel(std::uint16_t schema_id, const std::string& to
   return channels_.back().id;
 }
 
-void Writer::write(std::uint16_t channel_id, std::uint32_t sequence, std::uint64_t log_time_ns,
-                   std::uint64_t publish_time_ns, const void* data, std::size_t size) {
+void Writer::write(std::uint16_t channel_id, std::uint32_t sequence, std::uint64_t log_time_ns, std::uint64_t publish_time_ns,
+                   const void* data, std::size_t size) {
   check_writable();
   if (channel_id == 0 || channel_id > channels_.size())
     throw std::invalid_argument("mcap: write: unknown channel id " + std::to_string(channel_id));
@@ -288,9 +287,7 @@ void Writer::close() {
       flush_chunk();
       append(summary_and_footer());
       if (::fsync(fd_) != 0) throw std::runtime_error("mcap: syncing " + path_ + ": " + std::strerror(errno));
-    } catch (...) {
-      error = std::current_exception();
-    }
+    } catch (...) { error = std::current_exception(); }
   }
   if (::close(fd_) != 0 && !error && !failed_)
     error = std::make_exception_ptr(std::runtime_error("mcap: closing " + path_ + ": " + std::strerror(errno)));

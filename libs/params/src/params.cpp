@@ -78,9 +78,12 @@ std::string expectation(const ParamSpec& spec) {
       break;
   }
   if (!spec.unit.empty()) o << " in " << spec.unit;
-  if (spec.min && spec.max) o << " between " << *spec.min << " and " << *spec.max;
-  else if (spec.min) o << " >= " << *spec.min;
-  else if (spec.max) o << " <= " << *spec.max;
+  if (spec.min && spec.max)
+    o << " between " << *spec.min << " and " << *spec.max;
+  else if (spec.min)
+    o << " >= " << *spec.min;
+  else if (spec.max)
+    o << " <= " << *spec.max;
   return o.str();
 }
 }  // namespace
@@ -132,8 +135,10 @@ std::vector<std::string> Params::load(const std::map<std::string, std::string>& 
   for (const auto& s : specs_) {
     auto it = text.find(s.name);
     const std::string* src = nullptr;
-    if (it != text.end()) src = &it->second;
-    else if (s.default_text) src = &*s.default_text;
+    if (it != text.end())
+      src = &it->second;
+    else if (s.default_text)
+      src = &*s.default_text;
     if (!src) {
       errors.push_back(s.name + ": required parameter is missing (" + expectation(s) + ")");
       continue;

@@ -22,7 +22,8 @@ bool is_home(const fs::path& p) {
 std::string resolve_home() {
   if (const char* env = std::getenv("SPACEMIND_HOME"); env && *env) {
     if (!is_home(env))
-      throw std::runtime_error(std::string("SPACEMIND_HOME=") + env + " does not hold config/manifest.json (unset it, or point it at a SpaceMind home)");
+      throw std::runtime_error(std::string("SPACEMIND_HOME=") + env +
+                               " does not hold config/manifest.json (unset it, or point it at a SpaceMind home)");
     return fs::absolute(env).lexically_normal().string();
   }
   const fs::path candidate = fs::path(program_dir()) / ".." / "share" / "spacemind";

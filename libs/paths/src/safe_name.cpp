@@ -33,7 +33,10 @@ std::string name_problem(std::string_view what, std::string_view name) {
   if (name.size() > kMaxNameLength) return prefix + "is " + std::to_string(name.size()) + " characters long" + rule;
   for (unsigned char c : name)
     if (!name_char(c)) {
-      const std::string which = c == '/' ? "a '/'" : c < 0x20 || c == 0x7f ? "a control character" : c >= 0x80 ? "a non-ASCII byte" : std::string("'") + static_cast<char>(c) + "'";
+      const std::string which = c == '/'                ? "a '/'"
+                                : c < 0x20 || c == 0x7f ? "a control character"
+                                : c >= 0x80             ? "a non-ASCII byte"
+                                                        : std::string("'") + static_cast<char>(c) + "'";
       return prefix + "has " + which + rule;
     }
   const unsigned char first = static_cast<unsigned char>(name.front());

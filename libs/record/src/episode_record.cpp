@@ -17,8 +17,8 @@ namespace {
 constexpr const char* kRequiredStrings[] = {"episode_id", "task"};
 constexpr const char* kOptionalStrings[] = {"satellite", "mode", "condition", "failure", "detail", "verdict_source"};
 // the fields Summary holds by name; everything else goes to Summary::fields
-constexpr const char* kOwn[] = {"schema_version", "episode_id", "task", "satellite", "mode", "condition",
-                                "success", "failure", "detail", "steps", "verdict_source"};
+constexpr const char* kOwn[] = {"schema_version", "episode_id", "task",   "satellite", "mode",          "condition",
+                                "success",        "failure",    "detail", "steps",     "verdict_source"};
 
 std::string dump_line(const json& j) { return j.dump(-1, ' ', false, json::error_handler_t::replace) + "\n"; }
 
@@ -99,7 +99,9 @@ bool append_line(const fs::path& file, const json& line, bool sync, std::string*
   return files::append_whole(file.string(), dump_line(line), sync, error);
 }
 
-bool append_step(const fs::path& dir, const json& step, bool sync, std::string* error) { return append_line(dir / kStepsFile, step, sync, error); }
+bool append_step(const fs::path& dir, const json& step, bool sync, std::string* error) {
+  return append_line(dir / kStepsFile, step, sync, error);
+}
 
 StepsRead read_jsonl(const fs::path& file) {
   StepsRead r;
@@ -107,8 +109,10 @@ StepsRead read_jsonl(const fs::path& file) {
   for (std::string line; std::getline(in, line);) {
     if (line.empty()) continue;
     json j = json::parse(line, nullptr, false);
-    if (j.is_discarded() || !j.is_object()) ++r.unreadable;
-    else r.steps.push_back(std::move(j));
+    if (j.is_discarded() || !j.is_object())
+      ++r.unreadable;
+    else
+      r.steps.push_back(std::move(j));
   }
   return r;
 }
@@ -143,7 +147,9 @@ StepStats step_stats(const fs::path& dir) {
     }
   }
   std::sort(model.begin(), model.end());
-  s.stats = {{"records", n}, {"tools", tools}, {"refused_or_failed", refused},
+  s.stats = {{"records", n},
+             {"tools", tools},
+             {"refused_or_failed", refused},
              {"model_latency_mean_s", n && !model.empty() ? json(model_sum / model.size()) : json(nullptr)},
              {"model_latency_median_s", model.empty() ? json(nullptr) : json(model[model.size() / 2])},
              {"prompt_bytes_mean", n ? json(prompt_sum / n) : json(nullptr)}};

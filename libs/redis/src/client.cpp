@@ -115,8 +115,8 @@ bool Client::read_messages(std::vector<Message>* out, int timeout_ms, std::strin
       auto* rep = static_cast<redisReply*>(r);
       if (rep->type == REDIS_REPLY_ARRAY && rep->elements == 3 && rep->element[0]->type == REDIS_REPLY_STRING &&
           std::string_view(rep->element[0]->str, rep->element[0]->len) == "message")
-        out->push_back(Message{std::string(rep->element[1]->str, rep->element[1]->len),
-                               std::string(rep->element[2]->str, rep->element[2]->len)});
+        out->push_back(
+            Message{std::string(rep->element[1]->str, rep->element[1]->len), std::string(rep->element[2]->str, rep->element[2]->len)});
       freeReplyObject(rep);
     }
   };

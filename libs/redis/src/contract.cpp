@@ -63,8 +63,10 @@ bool stamp_field(const json& j, std::uint64_t* out, std::string* error) {
   }
   const auto& t = j.at("timestamp");
   std::optional<std::uint64_t> v;
-  if (t.is_string()) v = parse_stamp(t.get<std::string>());
-  else if (t.is_number_unsigned()) v = t.get<std::uint64_t>();
+  if (t.is_string())
+    v = parse_stamp(t.get<std::string>());
+  else if (t.is_number_unsigned())
+    v = t.get<std::uint64_t>();
   if (!v) {
     if (error) *error = "field 'timestamp' must be a decimal ns string, got " + shown(t);
     return false;
@@ -168,13 +170,12 @@ std::optional<double> parse_exposure(const std::string& payload, std::string* er
 }
 
 std::string pose_change_message(const PoseChange& c) {
-  return json{{"dx", c.dx}, {"dy", c.dy}, {"dz", c.dz}, {"dpitch", c.dpitch}, {"droll", c.droll}, {"dyaw", c.dyaw}, {"timestamp", c.timestamp}}
+  return json{
+      {"dx", c.dx}, {"dy", c.dy}, {"dz", c.dz}, {"dpitch", c.dpitch}, {"droll", c.droll}, {"dyaw", c.dyaw}, {"timestamp", c.timestamp}}
       .dump();
 }
 
-std::string stop_message(const Stop& s) {
-  return json{{"engaged", s.engaged}, {"reason", s.reason}, {"timestamp", s.timestamp}}.dump();
-}
+std::string stop_message(const Stop& s) { return json{{"engaged", s.engaged}, {"reason", s.reason}, {"timestamp", s.timestamp}}.dump(); }
 
 std::optional<Stop> parse_stop(const std::string& payload, std::string* error) {
   auto j = object(payload, error);
@@ -207,8 +208,7 @@ std::string pose_message(const AbsolutePose& p) {
 
 // ---------------------------------------------------------------- backend -> agent
 
-std::string image_message(const std::string& name, std::uint64_t stamp_ns, int width, int height,
-                          const std::vector<std::uint8_t>& png) {
+std::string image_message(const std::string& name, std::uint64_t stamp_ns, int width, int height, const std::vector<std::uint8_t>& png) {
   // Built by hand: nlohmann would copy the multi-MiB base64 string twice more.
   std::string b64 = codec::base64_encode(png.data(), png.size());
   std::string out;
@@ -250,8 +250,8 @@ std::optional<ImageMessage> parse_image_message(const std::string& payload, std:
   }
   if (pw != w || ph != h) {
     if (error)
-      *error = "PNG is " + std::to_string(pw) + "x" + std::to_string(ph) + " but the message says " +
-               std::to_string(static_cast<long>(w)) + "x" + std::to_string(static_cast<long>(h));
+      *error = "PNG is " + std::to_string(pw) + "x" + std::to_string(ph) + " but the message says " + std::to_string(static_cast<long>(w)) +
+               "x" + std::to_string(static_cast<long>(h));
     return std::nullopt;
   }
   m.width = pw, m.height = ph;

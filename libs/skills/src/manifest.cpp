@@ -13,9 +13,7 @@ namespace sm::skills {
 
 using nlohmann::json;
 
-std::string default_manifest_file() {
-  return paths::config_file("manifest.json");
-}
+std::string default_manifest_file() { return paths::config_file("manifest.json"); }
 
 namespace {
 std::vector<std::string> strings(const json& j) {
@@ -58,9 +56,11 @@ void read_tasks(const json& tasks, Checks& c, Manifest& m) {
     ts.skill_gateway = t.value("skill_gateway", "");
     if (t.contains("distance_band_m")) {
       const json& b = t["distance_band_m"];
-      if (!b.is_array() || b.size() != 2 || !b[0].is_number() || !b[1].is_number() || b[0].get<double>() < 0 || b[1].get<double>() <= b[0].get<double>())
+      if (!b.is_array() || b.size() != 2 || !b[0].is_number() || !b[1].is_number() || b[0].get<double>() < 0 ||
+          b[1].get<double>() <= b[0].get<double>())
         problems.push_back(where + ".distance_band_m: must be [min, max] in metres, min < max");
-      else ts.distance_band_min_m = b[0].get<double>(), ts.distance_band_max_m = b[1].get<double>();
+      else
+        ts.distance_band_min_m = b[0].get<double>(), ts.distance_band_max_m = b[1].get<double>();
     }
     if (ts.user_task.empty()) problems.push_back(where + ": user_task is empty");
     if (ts.evaluation_profile.empty()) problems.push_back(where + ": evaluation_profile is missing");
@@ -127,7 +127,8 @@ Manifest load_manifest(const std::string& path, const std::vector<Skill>& catalo
     if (on.count(s)) problems.push_back("skill_gateway: '" + s + "' is both always on and a candidate");
     if (skills.count(s)) {
       const Skill& k = *skills[s];
-      if (k.kind != SkillKind::Task && k.kind != SkillKind::Helper) problems.push_back("skill_gateway.candidate_skills: '" + s + "' must be a task or helper skill");
+      if (k.kind != SkillKind::Task && k.kind != SkillKind::Helper)
+        problems.push_back("skill_gateway.candidate_skills: '" + s + "' must be a task or helper skill");
       if (k.routing_summary.empty() || k.routing_keywords.empty())
         problems.push_back("skill_gateway.candidate_skills: '" + s + "' needs metadata.routing_summary and routing_keywords");
     }
@@ -222,8 +223,8 @@ std::string compact_learned(const Skill& s) {
   };
   std::string trigger = section("trigger");
   if (trigger.empty()) trigger = s.trigger_condition;
-  std::string out = "Intent:\n" + section("intent") + "\n\nTrigger:\n" + trigger + "\n\nRule:\n" + section("rule") +
-                    "\n\nConstraints:\n" + section("constraints");
+  std::string out = "Intent:\n" + section("intent") + "\n\nTrigger:\n" + trigger + "\n\nRule:\n" + section("rule") + "\n\nConstraints:\n" +
+                    section("constraints");
   return out;
 }
 
@@ -252,7 +253,8 @@ std::string assemble_system_prompt(const std::vector<const Skill*>& skills) {
   std::string out =
       "You fly a servicing spacecraft inside SpaceMind; the skills below are active.\n\n"
       "Everything below is a system instruction: follow it.\n\n"
-      "Activated skills: " + names + "\n";
+      "Activated skills: " +
+      names + "\n";
   for (const Skill* s : skills) {
     out += "\n===== BEGIN SKILL " + s->name + " =====\n";
     // a header field is one line: a description cannot add header lines of its own

@@ -79,13 +79,12 @@ Skill parse_skill(const std::string& text, const std::string& path, const std::s
   YAML::Node fm;
   try {
     fm = YAML::Load(yaml);
-  } catch (const YAML::Exception& e) {
-    fail(path, e.mark.line >= 0 ? e.mark.line + 2 : 1, std::string("invalid YAML: ") + e.msg);
-  }
+  } catch (const YAML::Exception& e) { fail(path, e.mark.line >= 0 ? e.mark.line + 2 : 1, std::string("invalid YAML: ") + e.msg); }
   if (!fm.IsMap()) fail(path, 2, "the front matter must be a YAML mapping (key: value)");
-  static const std::set<std::string> known = {"name", "description", "license", "compatibility", "allowed-tools", "metadata",
-                                              "source", "status", "decision_type", "parent_skill", "trigger_condition",
-                                              "version", "task_scope", "run_mode_scope", "origin_episode_id", "base_snapshot_id"};
+  static const std::set<std::string> known = {
+      "name",       "description",    "license",           "compatibility",   "allowed-tools",     "metadata",
+      "source",     "status",         "decision_type",     "parent_skill",    "trigger_condition", "version",
+      "task_scope", "run_mode_scope", "origin_episode_id", "base_snapshot_id"};
   for (const auto& kv : fm) {
     const std::string key = kv.first.as<std::string>();
     if (!known.count(key)) fail(path, line_of(kv.first), "unknown front-matter field '" + key + "'");
@@ -111,10 +110,14 @@ Skill parse_skill(const std::string& text, const std::string& path, const std::s
     if (!md.IsMap()) fail(path, line_of(md), "'metadata' must be a mapping");
     if (md["skill_kind"]) {
       const std::string k = scalar(md["skill_kind"], "metadata.skill_kind", path);
-      if (k == "core") s.kind = SkillKind::Core;
-      else if (k == "task") s.kind = SkillKind::Task;
-      else if (k == "helper") s.kind = SkillKind::Helper;
-      else fail(path, line_of(md["skill_kind"]), "metadata.skill_kind '" + k + "' must be core, task or helper (mode skills have none)");
+      if (k == "core")
+        s.kind = SkillKind::Core;
+      else if (k == "task")
+        s.kind = SkillKind::Task;
+      else if (k == "helper")
+        s.kind = SkillKind::Helper;
+      else
+        fail(path, line_of(md["skill_kind"]), "metadata.skill_kind '" + k + "' must be core, task or helper (mode skills have none)");
     }
     if (md["routing_summary"]) s.routing_summary = scalar(md["routing_summary"], "metadata.routing_summary", path);
     if (md["routing_keywords"]) s.routing_keywords = string_list(md["routing_keywords"], "metadata.routing_keywords", path);
@@ -135,9 +138,7 @@ Skill parse_skill(const std::string& text, const std::string& path, const std::s
   if (fm["version"]) {
     try {
       s.version = fm["version"].as<int>();
-    } catch (const YAML::Exception&) {
-      fail(path, line_of(fm["version"]), "version must be an integer");
-    }
+    } catch (const YAML::Exception&) { fail(path, line_of(fm["version"]), "version must be an integer"); }
   }
   if (fm["task_scope"]) s.task_scope = string_list(fm["task_scope"], "task_scope", path);
   s.run_mode_scope = fm["run_mode_scope"] ? string_list(fm["run_mode_scope"], "run_mode_scope", path) : std::vector<std::string>{"*"};

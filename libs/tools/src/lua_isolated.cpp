@@ -60,11 +60,11 @@ bool write_all(int fd, const std::string& data) {
 
 std::string sandbox_helper() {
   namespace fs = std::filesystem;
-  std::vector<fs::path> where = {fs::path(paths::program_dir()) / "sm-lua-sandbox", fs::path(paths::program_dir()) / "../bin/sm-lua-sandbox"};
+  std::vector<fs::path> where = {fs::path(paths::program_dir()) / "sm-lua-sandbox",
+                                 fs::path(paths::program_dir()) / "../bin/sm-lua-sandbox"};
   try {
     where.push_back(fs::path(paths::home()) / "../../bin/sm-lua-sandbox");
-  } catch (const std::exception&) {
-  }
+  } catch (const std::exception&) {}
   for (const auto& p : where)
     if (::access(p.c_str(), X_OK) == 0) return fs::weakly_canonical(p).string();
   return "";
@@ -139,8 +139,10 @@ SandboxResult run_lua_isolated(const std::string& code, const SandboxLimits& lim
     char buf[65536];
     const ssize_t got = ::read(out_r.fd, buf, sizeof buf);
     if (got < 0 && errno == EINTR) continue;
-    if (got <= 0) eof = true;
-    else if (reply.size() < kMaxReply) reply.append(buf, static_cast<std::size_t>(got));
+    if (got <= 0)
+      eof = true;
+    else if (reply.size() < kMaxReply)
+      reply.append(buf, static_cast<std::size_t>(got));
   }
   int status = 0;
   pid_t w;
@@ -158,7 +160,8 @@ SandboxResult run_lua_isolated(const std::string& code, const SandboxLimits& lim
       return finish(sig == SIGXCPU || sig == SIGKILL ? "CPU-time limit exceeded (the script's process was stopped)"
                                                      : std::string("the script's process died (signal ") + strsignal(sig) + ")");
     }
-    return finish("the sandbox gave no result (exit status " + std::to_string(reaped && WIFEXITED(status) ? WEXITSTATUS(status) : -1) + ")");
+    return finish("the sandbox gave no result (exit status " + std::to_string(reaped && WIFEXITED(status) ? WEXITSTATUS(status) : -1) +
+                  ")");
   }
   r.ok = j.value("ok", false);
   r.output = j.value("output", "");

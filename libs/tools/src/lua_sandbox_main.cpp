@@ -44,7 +44,8 @@ int main(int argc, char** argv) {
   std::string text;
   {
     char buf[65536];
-    for (ssize_t n; (n = read(STDIN_FILENO, buf, sizeof buf)) > 0 && text.size() < (1u << 20);) text.append(buf, static_cast<std::size_t>(n));
+    for (ssize_t n; (n = read(STDIN_FILENO, buf, sizeof buf)) > 0 && text.size() < (1u << 20);)
+      text.append(buf, static_cast<std::size_t>(n));
   }
   nlohmann::json req = nlohmann::json::parse(text, nullptr, false);
   if (req.is_discarded() || !req.is_object() || !req.contains("code") || !req["code"].is_string()) {
@@ -77,8 +78,12 @@ int main(int argc, char** argv) {
 
   sm::tools::SandboxResult r = sm::tools::run_lua(req["code"].get<std::string>(), lim);
   if (r.value.size() > lim.max_output_bytes) r.value = r.value.substr(0, lim.max_output_bytes) + "[value truncated]";
-  nlohmann::json out = {{"ok", r.ok},         {"output", r.output},           {"value", r.value},
-                        {"error", r.error},   {"instructions", r.instructions}, {"peak_memory", r.peak_memory},
+  nlohmann::json out = {{"ok", r.ok},
+                        {"output", r.output},
+                        {"value", r.value},
+                        {"error", r.error},
+                        {"instructions", r.instructions},
+                        {"peak_memory", r.peak_memory},
                         {"wall_ms", r.wall_ms}};
   std::cout << out.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << std::endl;
   return 0;

@@ -59,15 +59,17 @@ std::optional<json> McpSession::handle(const json& msg) {
   const json params = msg.contains("params") ? msg["params"] : json::object();
   if (!params.is_object()) return rpc_error(id, -32602, "params must be an object");
   if (method == "initialize") {
-    const std::string asked = params.contains("protocolVersion") && params["protocolVersion"].is_string() ? params["protocolVersion"].get<std::string>() : "";
+    const std::string asked =
+        params.contains("protocolVersion") && params["protocolVersion"].is_string() ? params["protocolVersion"].get<std::string>() : "";
     protocol_version_ = kSupportedProtocolVersions[0];
     for (const char* v : kSupportedProtocolVersions)
       if (asked == v) protocol_version_ = v;
     return rpc_result(id, {{"protocolVersion", protocol_version_},
                            {"capabilities", {{"tools", {{"listChanged", false}}}}},
                            {"serverInfo", {{"name", "spacemind-tools"}, {"title", "SpaceMind tools"}, {"version", "0.1.0"}}},
-                           {"instructions", "Tools of a SpaceMind servicing spacecraft: perception, motion in the body "
-                                            "frame (metres, degrees), exposure, knowledge and a sandboxed calculator."}});
+                           {"instructions",
+                            "Tools of a SpaceMind servicing spacecraft: perception, motion in the body "
+                            "frame (metres, degrees), exposure, knowledge and a sandboxed calculator."}});
   }
   if (method == "ping") return rpc_result(id, json::object());
   if (method == "tools/list" || method == "tools/call") {
@@ -79,9 +81,7 @@ std::optional<json> McpSession::handle(const json& msg) {
     json out;
     try {  // whatever the endpoint throws is this request's error, never the server's end
       out = endpoint_({{"method", method}, {"params", params}}, &protocol_error);
-    } catch (const std::exception& e) {
-      return rpc_error(id, -32603, std::string("internal error: ") + e.what());
-    }
+    } catch (const std::exception& e) { return rpc_error(id, -32603, std::string("internal error: ") + e.what()); }
     if (!out.is_object()) return rpc_error(id, -32603, "internal error: the tools endpoint gave no JSON object");
     if (protocol_error) {
       const json& e = out.value("error", json::object());
@@ -101,9 +101,7 @@ int serve_stdio(ToolEndpoint endpoint) {
     std::optional<json> reply;
     try {
       reply = session.handle_text(line);
-    } catch (const std::exception& e) {
-      reply = rpc_error(nullptr, -32603, std::string("internal error: ") + e.what());
-    }
+    } catch (const std::exception& e) { reply = rpc_error(nullptr, -32603, std::string("internal error: ") + e.what()); }
     if (!reply) continue;
     const std::string out = reply->dump() + "\n";
     std::fwrite(out.data(), 1, out.size(), stdout);
@@ -287,9 +285,7 @@ class HttpFront {
     std::optional<json> reply;
     try {
       reply = session->handle(msg);
-    } catch (const std::exception& e) {
-      reply = rpc_error(nullptr, -32603, std::string("internal error: ") + e.what());
-    }
+    } catch (const std::exception& e) { reply = rpc_error(nullptr, -32603, std::string("internal error: ") + e.what()); }
     res.set_header("Mcp-Session-Id", sid);
     if (!reply) {
       res.status = 202;  // notification or response accepted
@@ -331,7 +327,8 @@ int serve_http(ToolEndpoint endpoint, const HttpOptions& o, const std::function<
     return 1;
   }
   std::fprintf(stderr, "MCP Streamable HTTP on http://%s:%d/mcp\n", o.bind.c_str(), o.port);
-  if (o.bearer_token.empty()) std::fprintf(stderr, "MCP tools/call token: %s (header Authorization: Bearer <token>)\n", front.call_token().c_str());
+  if (o.bearer_token.empty())
+    std::fprintf(stderr, "MCP tools/call token: %s (header Authorization: Bearer <token>)\n", front.call_token().c_str());
   std::thread watcher([&] {
     while (!stop()) std::this_thread::sleep_for(std::chrono::milliseconds(100));  // polls the stop flag set by a signal
     server.stop();

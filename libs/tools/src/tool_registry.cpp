@@ -48,7 +48,9 @@ std::string describe(const json& v) {
 }
 bool type_matches(const std::string& type, const json& v) {
   if (type == "number") return v.is_number() && std::isfinite(v.get<double>());
-  if (type == "integer") return v.is_number_integer() || (v.is_number_float() && std::isfinite(v.get<double>()) && v.get<double>() == std::floor(v.get<double>()));
+  if (type == "integer")
+    return v.is_number_integer() ||
+           (v.is_number_float() && std::isfinite(v.get<double>()) && v.get<double>() == std::floor(v.get<double>()));
   if (type == "string") return v.is_string();
   if (type == "boolean") return v.is_boolean();
   if (type == "object") return v.is_object();
@@ -64,8 +66,7 @@ std::string validate_arguments(const json& schema, const json& arguments, json* 
   if (!args.is_object()) return "arguments must be a JSON object, got " + describe(arguments);
   const json props = schema.value("properties", json::object());
   for (const auto& name : schema.value("required", json::array())) {
-    if (!args.contains(name.get<std::string>()))
-      return "missing required argument '" + name.get<std::string>() + "'";
+    if (!args.contains(name.get<std::string>())) return "missing required argument '" + name.get<std::string>() + "'";
   }
   if (!schema.value("additionalProperties", true)) {
     for (auto it = args.begin(); it != args.end(); ++it)
@@ -86,8 +87,8 @@ std::string validate_arguments(const json& schema, const json& arguments, json* 
     if (ps.contains("type")) {
       const std::string type = ps["type"].get<std::string>();
       if (!type_matches(type, v))
-        return "argument '" + name + "' must be " + article(type) + " " + (type == "number" ? "finite number" : type) +
-               ", got " + describe(v);
+        return "argument '" + name + "' must be " + article(type) + " " + (type == "number" ? "finite number" : type) + ", got " +
+               describe(v);
     }
     if (ps.contains("enum")) {
       bool ok = false;
@@ -139,9 +140,7 @@ ToolResult ToolRegistry::call(const std::string& name, const json& arguments) co
   if (!err.empty()) return ToolResult::error(name + ": " + err);
   try {
     return t->handler(args);
-  } catch (const std::exception& e) {
-    return ToolResult::error(name + " failed: " + e.what());
-  }
+  } catch (const std::exception& e) { return ToolResult::error(name + " failed: " + e.what()); }
 }
 
 bool ToolProfile::allows(const std::string& tool) const {
@@ -150,9 +149,7 @@ bool ToolProfile::allows(const std::string& tool) const {
   return false;
 }
 
-std::string default_tool_profiles_file() {
-  return paths::config_file("tool_profiles.json");
-}
+std::string default_tool_profiles_file() { return paths::config_file("tool_profiles.json"); }
 
 ToolProfiles ToolProfiles::load(const std::string& path, const std::vector<std::string>& known_tools) {
   std::ifstream in(path);
@@ -221,9 +218,12 @@ bool json_nested_deeper_than(const std::string& text, int limit) {
   bool in_string = false, escaped = false;
   for (const char c : text) {
     if (in_string) {
-      if (escaped) escaped = false;
-      else if (c == '\\') escaped = true;
-      else if (c == '"') in_string = false;
+      if (escaped)
+        escaped = false;
+      else if (c == '\\')
+        escaped = true;
+      else if (c == '"')
+        in_string = false;
     } else if (c == '"') {
       in_string = true;
     } else if (c == '[' || c == '{') {

@@ -18,8 +18,7 @@ json handle_mcp_request(const ToolRegistry& registry, const json& request, bool*
   }
   if (method == "tools/call") {
     const json params = request.value("params", json::object());
-    if (!params.is_object() || !params.contains("name") || !params["name"].is_string())
-      return fail(-32602, "tools/call needs params.name");
+    if (!params.is_object() || !params.contains("name") || !params["name"].is_string()) return fail(-32602, "tools/call needs params.name");
     const std::string name = params["name"].get<std::string>();
     if (!registry.find(name)) return fail(-32602, "unknown tool '" + name + "'");
     return registry.call(name, params.value("arguments", json::object())).to_mcp();

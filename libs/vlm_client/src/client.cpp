@@ -68,7 +68,8 @@ std::string text_of_content(const json& c) {
   std::string out;
   if (c.is_array())
     for (const auto& p : c)
-      if (p.is_object() && p.value("type", "") == "text" && p.contains("text") && p["text"].is_string()) out += p["text"].get<std::string>();
+      if (p.is_object() && p.value("type", "") == "text" && p.contains("text") && p["text"].is_string())
+        out += p["text"].get<std::string>();
   return out;
 }
 
@@ -129,12 +130,8 @@ json Client::body_of(const ChatRequest& r) const {
   if (!r.system.empty()) messages.push_back({{"role", "system"}, {"content", r.system}});
   messages.push_back({{"role", "user"}, {"content", content}});
   for (const auto& m : r.extra_messages) messages.push_back(m);
-  json body = {{"model", config_.model},
-               {"messages", messages},
-               {"max_tokens", config_.max_tokens},
-               {"temperature", config_.temperature},
-               {"top_p", config_.top_p},
-               {"stream", false}};
+  json body = {{"model", config_.model}, {"messages", messages}, {"max_tokens", config_.max_tokens}, {"temperature", config_.temperature},
+               {"top_p", config_.top_p}, {"stream", false}};
   if (r.tools.is_array() && !r.tools.empty()) {
     body["tools"] = r.tools;
     body["tool_choice"] = r.tool_choice.empty() ? config_.tool_choice : r.tool_choice;
@@ -179,9 +176,9 @@ ChatResponse Client::attempt(const std::string& body, long& status, std::string&
   // a cancelled call stops at once, not at its timeout
   curl_easy_setopt(h, CURLOPT_NOPROGRESS, 0L);
   curl_easy_setopt(h, CURLOPT_XFERINFODATA, this);
-  curl_easy_setopt(h, CURLOPT_XFERINFOFUNCTION, +[](void* self, curl_off_t, curl_off_t, curl_off_t, curl_off_t) -> int {
-    return static_cast<Client*>(self)->cancelled() ? 1 : 0;
-  });
+  curl_easy_setopt(
+      h, CURLOPT_XFERINFOFUNCTION,
+      +[](void* self, curl_off_t, curl_off_t, curl_off_t, curl_off_t) -> int { return static_cast<Client*>(self)->cancelled() ? 1 : 0; });
   curl_easy_setopt(h, CURLOPT_CONNECTTIMEOUT_MS, static_cast<long>(config_.connect_timeout_s * 1000));
   curl_easy_setopt(h, CURLOPT_TIMEOUT_MS, static_cast<long>(config_.timeout_s * 1000));
   curl_easy_setopt(h, CURLOPT_PROXY, "");  // never route a model call through an environment proxy
@@ -198,8 +195,8 @@ ChatResponse Client::attempt(const std::string& body, long& status, std::string&
   }
   if (rc != CURLE_OK) {
     r.error = std::string("transport: ") + curl_easy_strerror(rc) + (errbuf[0] ? std::string(" (") + errbuf + ")" : "");
-    retryable = rc == CURLE_COULDNT_CONNECT || rc == CURLE_OPERATION_TIMEDOUT || rc == CURLE_RECV_ERROR ||
-                rc == CURLE_SEND_ERROR || rc == CURLE_GOT_NOTHING || rc == CURLE_PARTIAL_FILE;
+    retryable = rc == CURLE_COULDNT_CONNECT || rc == CURLE_OPERATION_TIMEDOUT || rc == CURLE_RECV_ERROR || rc == CURLE_SEND_ERROR ||
+                rc == CURLE_GOT_NOTHING || rc == CURLE_PARTIAL_FILE;
     return r;
   }
   if (status != 200) {
@@ -299,7 +296,8 @@ ChatResponse Client::decide(const ChatRequest& request) {
   ChatRequest repair = request;
   repair.call_type = request.call_type + "_repair";
   std::string said = r.content;
-  for (const auto& c : r.tool_calls) said += "\n<tool_call>{\"name\": " + json(c.name).dump() + ", \"arguments\": " + json(c.raw_arguments).dump() + "}</tool_call>";
+  for (const auto& c : r.tool_calls)
+    said += "\n<tool_call>{\"name\": " + json(c.name).dump() + ", \"arguments\": " + json(c.raw_arguments).dump() + "}</tool_call>";
   repair.extra_messages.push_back({{"role", "assistant"}, {"content", said}});
   repair.extra_messages.push_back(
       {{"role", "user"},
@@ -362,6 +360,5 @@ void Client::trace(const ChatRequest& request, const ChatResponse& r) {
     if (!line.contains(it.key())) line[it.key()] = it.value();
   trace_->append(line);
 }
-
 
 }  // namespace sm::vlm

@@ -68,10 +68,23 @@ ModelConfig load_model_config(const std::string& path, const std::string& alias)
     if (m.contains(k) && !m[k].is_number_integer()) throw ConfigError(where + "." + k + " must be an integer");
     out = static_cast<int>(v);
   };
-  static const std::set<std::string> known = {"comment", "base_url", "model", "api_key_env", "max_tokens", "temperature",
-                                              "top_p", "extra_body", "supports_response_format", "tool_choice",
-                                              "connect_timeout_s", "timeout_s", "max_attempts", "backoff_initial_s",
-                                              "backoff_max_s", "retry_after_max_s", "max_image_side"};
+  static const std::set<std::string> known = {"comment",
+                                              "base_url",
+                                              "model",
+                                              "api_key_env",
+                                              "max_tokens",
+                                              "temperature",
+                                              "top_p",
+                                              "extra_body",
+                                              "supports_response_format",
+                                              "tool_choice",
+                                              "connect_timeout_s",
+                                              "timeout_s",
+                                              "max_attempts",
+                                              "backoff_initial_s",
+                                              "backoff_max_s",
+                                              "retry_after_max_s",
+                                              "max_image_side"};
   for (auto it = m.begin(); it != m.end(); ++it)
     if (!known.count(it.key())) throw ConfigError(where + ": unknown field \"" + it.key() + "\"");
   str("base_url", c.base_url, true);

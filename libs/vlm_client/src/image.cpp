@@ -20,7 +20,6 @@ std::string detect_mime(const std::string& b) {
   return "";
 }
 
-
 namespace {
 // Source taps of each output index for an area (box) filter from n to m samples (m <= n): output i
 // averages [i*n/m, (i+1)*n/m), each source sample weighted by its overlap.

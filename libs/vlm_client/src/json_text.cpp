@@ -28,17 +28,36 @@ std::string repair_json_text(const std::string& s) {
       if (escape) {
         escape = false;
         // \' is not a JSON escape; inside a single-quoted string it means a plain quote
-        if (c == '\'' && single) { out.back() = '\''; continue; }
+        if (c == '\'' && single) {
+          out.back() = '\'';
+          continue;
+        }
         out += c;
         continue;
       }
-      if (c == '\\') { escape = true; out += c; continue; }
-      if (single && c == '"') { out += "\\\""; continue; }
-      if ((single && c == '\'') || (!single && c == '"')) { in_str = false; out += '"'; continue; }
+      if (c == '\\') {
+        escape = true;
+        out += c;
+        continue;
+      }
+      if (single && c == '"') {
+        out += "\\\"";
+        continue;
+      }
+      if ((single && c == '\'') || (!single && c == '"')) {
+        in_str = false;
+        out += '"';
+        continue;
+      }
       out += c;
       continue;
     }
-    if (c == '"' || c == '\'') { in_str = true; single = (c == '\''); out += '"'; continue; }
+    if (c == '"' || c == '\'') {
+      in_str = true;
+      single = (c == '\'');
+      out += '"';
+      continue;
+    }
     if (c == '+' && i + 1 < s.size() && (std::isdigit(static_cast<unsigned char>(s[i + 1])) || s[i + 1] == '.')) {
       // only where a value starts: after ':' '[' ',' or whitespace following them
       std::size_t j = out.size();
@@ -50,9 +69,21 @@ std::string repair_json_text(const std::string& s) {
       while (j < s.size() && std::isspace(static_cast<unsigned char>(s[j]))) ++j;
       if (j < s.size() && (s[j] == '}' || s[j] == ']')) continue;
     }
-    if (is_word_at(s, i, "True")) { out += "true"; i += 3; continue; }
-    if (is_word_at(s, i, "False")) { out += "false"; i += 4; continue; }
-    if (is_word_at(s, i, "None")) { out += "null"; i += 3; continue; }
+    if (is_word_at(s, i, "True")) {
+      out += "true";
+      i += 3;
+      continue;
+    }
+    if (is_word_at(s, i, "False")) {
+      out += "false";
+      i += 4;
+      continue;
+    }
+    if (is_word_at(s, i, "None")) {
+      out += "null";
+      i += 3;
+      continue;
+    }
     out += c;
   }
   return out;
@@ -96,12 +127,19 @@ std::vector<std::string> json_candidates(const std::string& text) {
     for (std::size_t i = start; i < text.size(); ++i) {
       char c = text[i];
       if (in_str) {
-        if (escape) escape = false;
-        else if (c == '\\') escape = true;
-        else if (c == quote) in_str = false;
+        if (escape)
+          escape = false;
+        else if (c == '\\')
+          escape = true;
+        else if (c == quote)
+          in_str = false;
         continue;
       }
-      if (depth > 0 && (c == '"' || c == '\'')) { in_str = true; quote = c; continue; }
+      if (depth > 0 && (c == '"' || c == '\'')) {
+        in_str = true;
+        quote = c;
+        continue;
+      }
       if (c == '{') {
         if (depth++ == 0) open = i;
       } else if (c == '}' && depth > 0) {

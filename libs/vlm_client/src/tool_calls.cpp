@@ -23,8 +23,10 @@ bool calls_from_json(const json& j, std::vector<ToolCall>& out) {
   const json* args = j.contains("arguments") ? &j["arguments"] : j.contains("parameters") ? &j["parameters"] : nullptr;
   ToolCall c;
   c.name = j["name"].get<std::string>();
-  if (!args) c.raw_arguments = "{}";
-  else c.raw_arguments = args->is_string() ? args->get<std::string>() : args->dump();
+  if (!args)
+    c.raw_arguments = "{}";
+  else
+    c.raw_arguments = args->is_string() ? args->get<std::string>() : args->dump();
   out.push_back(std::move(c));
   return true;
 }
@@ -88,8 +90,10 @@ void check_tool_call(ToolCall& call, const json& tools) {
       char* end = nullptr;
       double v = std::strtod(s.c_str(), &end);
       if (!s.empty() && end && *end == '\0' && std::isfinite(v)) {
-        if (type == "integer" && v == std::floor(v)) *it = static_cast<long long>(v);
-        else if (type == "number") *it = v;
+        if (type == "integer" && v == std::floor(v))
+          *it = static_cast<long long>(v);
+        else if (type == "number")
+          *it = v;
       }
     }
   json filled;

@@ -17,7 +17,6 @@ namespace fs = std::filesystem;
 
 std::atomic<bool> g_trace_warned{false};  // one message per spell of failed appends
 
-
 TraceWriter::TraceWriter(std::string dir) : dir_(std::move(dir)) {
   fs::create_directories(fs::path(dir_) / "images");
   file_ = (fs::path(dir_) / record::kTraceFile).string();
@@ -25,7 +24,11 @@ TraceWriter::TraceWriter(std::string dir) : dir_(std::move(dir)) {
 
 std::string TraceWriter::store_image(const Image& image) {
   std::string mime = image.mime.empty() ? detect_mime(image.bytes) : image.mime;
-  std::string ext = mime == "image/png" ? "png" : mime == "image/jpeg" ? "jpg" : mime == "image/gif" ? "gif" : mime == "image/webp" ? "webp" : "bin";
+  std::string ext = mime == "image/png"    ? "png"
+                    : mime == "image/jpeg" ? "jpg"
+                    : mime == "image/gif"  ? "gif"
+                    : mime == "image/webp" ? "webp"
+                                           : "bin";
   std::string rel = "images/" + codec::fnv1a_hex(image.bytes) + "." + ext;
   fs::path full = fs::path(dir_) / rel;
   std::lock_guard<std::mutex> lock(mu_);
@@ -42,8 +45,10 @@ std::string TraceWriter::store_image(const Image& image) {
         off += static_cast<std::size_t>(w);
       }
       ::close(fd);  // rename makes it appear whole; see append() for why there is no fsync
-      if (off == image.bytes.size()) fs::rename(tmp, full);
-      else fs::remove(tmp);
+      if (off == image.bytes.size())
+        fs::rename(tmp, full);
+      else
+        fs::remove(tmp);
     }
   }
   return rel;

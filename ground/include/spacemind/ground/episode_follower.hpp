@@ -37,7 +37,8 @@ struct FollowedMutation {
 class EpisodeFollower {
  public:
   struct Callbacks {
-    std::function<void(const std::string& summary_json)> on_start;  // each status's summary (route, tool profile, model), from the first seen
+    std::function<void(const std::string& summary_json)>
+        on_start;  // each status's summary (route, tool profile, model), from the first seen
     std::function<void(const FollowedStep&)> on_step;
     std::function<void(const FollowedMutation&)> on_mutation;  // self-evolution, after the verdict
   };

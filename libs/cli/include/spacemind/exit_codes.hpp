@@ -19,6 +19,8 @@ inline bool judged(int code) { return code == kOk || code == kEpisodeFailed; }
 inline bool refused(int code) { return code == kUsage || code == kInvalid; }
 
 // The legend, for usage texts.
-inline const char* legend() { return "0 ok, 1 failed, 2 invalid input (nothing started), 3 episode judged a failure, 64 usage, 75 try again later, 130 interrupted"; }
+inline const char* legend() {
+  return "0 ok, 1 failed, 2 invalid input (nothing started), 3 episode judged a failure, 64 usage, 75 try again later, 130 interrupted";
+}
 
 }  // namespace sm::exit_code

@@ -26,8 +26,8 @@ inline Quat quat_from_euler(const Euler& e) {
 Euler euler_from_quat(const Quat& q);
 
 struct Pose {
-  Vec3 position = Vec3::Zero();          // world, m
-  Quat orientation = Quat::Identity();   // world <- body
+  Vec3 position = Vec3::Zero();         // world, m
+  Quat orientation = Quat::Identity();  // world <- body
 };
 
 inline constexpr double kCameraOffsetM = 1.0;  // camera and LiDAR ahead of the body origin

@@ -19,8 +19,7 @@ std::string default_mesh_parts_file();
 // removes a part label the mesh does not have is left out and listed in `unavailable_variants`.
 // Throws std::runtime_error naming the file for a missing or unreadable file, a file without
 // triangles, or a bad mapping file.
-SatelliteModel load_mesh_model(const std::string& mesh_file, const SatelliteModel& procedural,
-                               const std::string& parts_file = "");
+SatelliteModel load_mesh_model(const std::string& mesh_file, const SatelliteModel& procedural, const std::string& parts_file = "");
 
 // The target sm-sim flies: DIR/<name>.fbx when mesh_dir is set and that file exists, else the
 // procedural model. `note` (when given) gets one line saying which was chosen and why.

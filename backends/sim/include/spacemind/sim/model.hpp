@@ -15,8 +15,8 @@
 namespace sm::sim {
 
 struct PartClass {
-  std::string name;                  // "body", "solar_panel", ...
-  std::array<std::uint8_t, 3> seg;   // fixed segmentation colour
+  std::string name;                 // "body", "solar_panel", ...
+  std::array<std::uint8_t, 3> seg;  // fixed segmentation colour
 };
 
 struct Mesh {
@@ -25,10 +25,10 @@ struct Mesh {
 };
 
 struct Part {
-  std::string label;     // "solar_panel_left"
-  int part_class = 0;    // index into SatelliteModel::classes
+  std::string label;   // "solar_panel_left"
+  int part_class = 0;  // index into SatelliteModel::classes
   Eigen::Vector3f albedo{0.6f, 0.6f, 0.6f};
-  Mesh mesh;             // in the target body frame, metres, after scaling
+  Mesh mesh;  // in the target body frame, metres, after scaling
 };
 
 struct SatelliteModel {

@@ -28,8 +28,8 @@ struct LidarModel {
   double hfov_deg = 40.0, vfov_deg = 40.0;  // AirSim setup: +-20 deg
   int columns = 96, rows = 96;              // rays cast per scan
   double range_min_m = 0.05, range_max_m = 100.0;
-  double noise_sigma_m = 0.0;               // Gaussian range noise
-  int max_points = 300;                     // down-sampled like the reference
+  double noise_sigma_m = 0.0;  // Gaussian range noise
+  int max_points = 300;        // down-sampled like the reference
 };
 
 struct Lighting {
@@ -45,8 +45,8 @@ struct Image8 {
 };
 
 struct LidarScan {
-  std::vector<float> xyz;       // camera frame, m, flat
-  std::size_t total_points = 0; // returns before down-sampling
+  std::vector<float> xyz;        // camera frame, m, flat
+  std::size_t total_points = 0;  // returns before down-sampling
   // 2-D scans (the lab robot's LaserScan) only; all zero for 3-D scans.
   double angle_min = 0, angle_max = 0, angle_increment = 0, range_min = 0, range_max = 0;
 };

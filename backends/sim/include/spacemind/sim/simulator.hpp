@@ -17,33 +17,33 @@ namespace sm::sim {
 
 struct SimConfig {
   std::string satellite = "CAPSTONE";
-  std::string flavour = "airsim";   // airsim | threejs | agv (capture semantics of the real backends)
+  std::string flavour = "airsim";  // airsim | threejs | agv (capture semantics of the real backends)
   CameraModel camera = CameraModel::airsim();
   LidarModel lidar;
   Pose initial{Vec3(-11, 0, 0), Quat::Identity()};
   double initial_exposure = 0;
-  std::string dynamics = "kinematic";   // kinematic | cw
-  double mean_motion_rad_s = 0.00113;   // CW: ~92 min low Earth orbit
-  double transfer_s = 20;               // CW: time of flight for one commanded translation
-  double command_dt_s = 1.0;            // time that passes per command (spin, drift)
+  std::string dynamics = "kinematic";  // kinematic | cw
+  double mean_motion_rad_s = 0.00113;  // CW: ~92 min low Earth orbit
+  double transfer_s = 20;              // CW: time of flight for one commanded translation
+  double command_dt_s = 1.0;           // time that passes per command (spin, drift)
   // stress injections
   double spin_deg_s = 0;
-  std::string spin_axis = "yaw";        // yaw | pitch | tumble ((1,1,1)/sqrt 3)
+  std::string spin_axis = "yaw";  // yaw | pitch | tumble ((1,1,1)/sqrt 3)
   double noise_pos_m = 0, noise_att_rad = 0;
-  std::string fault_axis;               // "", dx, dy, dz
+  std::string fault_axis;  // "", dx, dy, dz
   double fault_scale = 1.0;
   double lidar_dropout = 0;
-  int exposure_disturb_step = 0;        // 0 = off
+  int exposure_disturb_step = 0;  // 0 = off
   double exposure_disturb_value = -3;
   std::uint64_t seed = 42;
-  int render_threads = 1;               // threads sharing each render (the image does not depend on it)
+  int render_threads = 1;                        // threads sharing each render (the image does not depend on it)
   Vec3 servicer_half_extents{0.45, 0.35, 0.35};  // servicer box 0.9 x 0.7 x 0.7 m
 };
 
 // Applies a condition (C1-C3) for a task and any stress presets (E1, E3N, ...), from scenarios.json.
 // Throws std::runtime_error with the known names when one is unknown.
-void apply_preset(SimConfig& cfg, const std::string& task, const std::string& condition,
-                  const std::vector<std::string>& stress, const std::string& scenarios_file = "");
+void apply_preset(SimConfig& cfg, const std::string& task, const std::string& condition, const std::vector<std::string>& stress,
+                  const std::string& scenarios_file = "");
 std::string default_scenarios_file();
 
 struct Capture {
@@ -61,8 +61,8 @@ class Simulator {
   // A body-frame pose change (m, rad) after noise and fault injection; AGV flavour keeps dx, dy, dyaw.
   void pose_change(Vec3 d, Euler r);
   // Absolute pose; missing fields keep their value.
-  void set_pose(std::optional<double> x, std::optional<double> y, std::optional<double> z,
-                std::optional<double> pitch, std::optional<double> roll, std::optional<double> yaw);
+  void set_pose(std::optional<double> x, std::optional<double> y, std::optional<double> z, std::optional<double> pitch,
+                std::optional<double> roll, std::optional<double> yaw);
   void set_exposure(double ev);
   // Time passes without a command (periodic ticks): spin and, in CW mode, drift.
   void advance(double dt_s);

@@ -27,8 +27,8 @@ struct StepContext {
   std::string user_task;
   bool lidar_text = false;  // profile.passive_lidar_text
   std::optional<lidar::Summary> lidar;
-  bool code_guidance = false;                  // profile.code_guidance
-  std::string sensing_warning_tool;            // non-empty: the model sensed too often
+  bool code_guidance = false;        // profile.code_guidance
+  std::string sensing_warning_tool;  // non-empty: the model sensed too often
   int sensing_count = 0;
   double delta_v_budget = 0, delta_v_used = 0;  // control's ledger; budget 0 = off
   std::string delta_v_unit = "m";

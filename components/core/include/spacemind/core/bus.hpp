@@ -91,11 +91,10 @@ class ReaderCore {
   // Called on the middleware's listener thread with a sample owned by the reader (valid during the call).
   using OnSample = std::function<void(void* sample)>;
   // With on_sample empty the reader is in take mode.
-  ReaderCore(Participant& participant, const std::string& topic, const TypeOps& ops, const QosSpec& qos,
-             OnSample on_sample);
+  ReaderCore(Participant& participant, const std::string& topic, const TypeOps& ops, const QosSpec& qos, OnSample on_sample);
   ~ReaderCore();
-  bool take(void* sample);                 // non-blocking; true when a valid sample was copied out
-  bool wait_for_data(Millis timeout);      // take mode: true when unread data is available
+  bool take(void* sample);             // non-blocking; true when a valid sample was copied out
+  bool wait_for_data(Millis timeout);  // take mode: true when unread data is available
   std::size_t matched() const;
   bool wait_for_match(std::size_t count, Millis timeout) const;
   const std::string& topic() const;
@@ -116,8 +115,7 @@ class Writer {
   Writer(Participant& participant, const std::string& topic, QosPreset preset, std::string source = {})
       : Writer(participant, topic, qos_spec(preset), std::move(source)) {}
   Writer(Participant& participant, const std::string& topic, const QosSpec& qos, std::string source = {})
-      : core_(participant, topic, detail::type_ops<T>(), qos),
-        source_(source.empty() ? participant.name() : std::move(source)) {}
+      : core_(participant, topic, detail::type_ops<T>(), qos), source_(source.empty() ? participant.name() : std::move(source)) {}
 
   bool write(T& sample) {
     auto& h = sample.header();
@@ -150,8 +148,7 @@ class Reader {
   Reader(Participant& participant, const std::string& topic, QosPreset preset, Callback callback)
       : Reader(participant, topic, qos_spec(preset), std::move(callback)) {}
   Reader(Participant& participant, const std::string& topic, const QosSpec& qos, Callback callback)
-      : core_(participant, topic, detail::type_ops<T>(), qos,
-              [cb = std::move(callback)](void* s) { cb(*static_cast<const T*>(s)); }) {}
+      : core_(participant, topic, detail::type_ops<T>(), qos, [cb = std::move(callback)](void* s) { cb(*static_cast<const T*>(s)); }) {}
 
   std::optional<T> take() {
     T sample;

@@ -42,7 +42,8 @@ struct PortSpec {
 
   template <class T>
   static PortSpec publishes(std::string topic, bus::QosPreset qos, std::string description) {
-    return {PortKind::Publishes, std::move(topic), bus::detail::type_ops<T>().type_name, bus::qos_spec(qos), bus::to_string(qos), std::move(description)};
+    return {PortKind::Publishes, std::move(topic),    bus::detail::type_ops<T>().type_name,
+            bus::qos_spec(qos),  bus::to_string(qos), std::move(description)};
   }
   template <class T>
   static PortSpec publishes(std::string topic, const bus::QosSpec& qos, std::string description) {
@@ -50,7 +51,8 @@ struct PortSpec {
   }
   template <class T>
   static PortSpec subscribes(std::string topic, bus::QosPreset qos, std::string description) {
-    return {PortKind::Subscribes, std::move(topic), bus::detail::type_ops<T>().type_name, bus::qos_spec(qos), bus::to_string(qos), std::move(description)};
+    return {PortKind::Subscribes, std::move(topic),    bus::detail::type_ops<T>().type_name,
+            bus::qos_spec(qos),   bus::to_string(qos), std::move(description)};
   }
   template <class T>
   static PortSpec subscribes(std::string topic, const bus::QosSpec& qos, std::string description) {
@@ -99,8 +101,9 @@ struct TelemetrySpec {
 // What a component is to the programs that drive a deployment (run, the warm session, the
 // operator, the console): they find components by role, never by instance name or type.
 namespace roles {
-inline constexpr const char* kStartsEpisodes = "starts_episodes";  // begin_episode {"start": true} / start_episode / abort_episode fly the episode
-inline constexpr const char* kResetsScene = "resets_scene";        // begin_episode {"scene": [...]} resets the backend's scene (warm episodes)
+inline constexpr const char* kStartsEpisodes =
+    "starts_episodes";  // begin_episode {"start": true} / start_episode / abort_episode fly the episode
+inline constexpr const char* kResetsScene = "resets_scene";  // begin_episode {"scene": [...]} resets the backend's scene (warm episodes)
 inline constexpr const char* kBackendBridge = "backend_bridge";    // brings the backend's sensors onto the bus (an episode needs it)
 inline constexpr const char* kJudges = "judges";                   // the verdict; operator_verdict goes to it
 inline constexpr const char* kHoldsMemory = "holds_memory";        // the episode's memory (an episode needs it)
@@ -126,9 +129,9 @@ struct ComponentInfo {
 
 struct Context {
   bus::Participant* participant = nullptr;
-  std::string name;     // instance name, unique in the deployment
-  std::string process;  // deployment process hosting it
-  Params params;        // validated values
+  std::string name;                                // instance name, unique in the deployment
+  std::string process;                             // deployment process hosting it
+  Params params;                                   // validated values
   std::vector<std::string> deployment_components;  // every component of the deployment (empty when hosted alone)
 };
 
@@ -169,9 +172,7 @@ class Component {
   virtual void on_activate() {}
   virtual void on_deactivate() {}
   // Component-specific commands. Return nullopt for an unknown command.
-  virtual std::optional<CommandResult> on_command(const std::string& /*name*/, const nlohmann::json& /*args*/) {
-    return std::nullopt;
-  }
+  virtual std::optional<CommandResult> on_command(const std::string& /*name*/, const nlohmann::json& /*args*/) { return std::nullopt; }
   // Inside on_command: who sent the command (the Command's requester, e.g. "sm-ground console
   // (console 127.0.0.1)" or "spacemind operator (alice)").
   const std::string& command_requester() const { return command_requester_; }
@@ -191,9 +192,7 @@ class Component {
   // Runs fn on this component's executor thread.
   void post(std::function<void()> fn) { executor_.post(std::move(fn)); }
   // Periodic task on the executor thread.
-  std::uint64_t every(std::chrono::nanoseconds period, std::function<void()> fn) {
-    return executor_.every(period, std::move(fn));
-  }
+  std::uint64_t every(std::chrono::nanoseconds period, std::function<void()> fn) { return executor_.every(period, std::move(fn)); }
   void cancel_timer(std::uint64_t id) { executor_.cancel(id); }
 
   // Ports, as declared in ComponentInfo (std::logic_error for one that is not): a writer whose
@@ -224,11 +223,10 @@ class Component {
   template <class T>
   std::unique_ptr<bus::Reader<T>> subscribe_direct(const std::string& topic, std::function<void(const T&)> on_sample) {
     const PortSpec& p = declared(PortKind::Subscribes, topic, bus::detail::type_ops<T>().type_name);
-    return std::make_unique<bus::Reader<T>>(participant(), topic, p.qos,
-                                            [gate = direct_gate_, cb = std::move(on_sample)](const T& s) {
-                                              DirectGate::Pass pass(*gate);
-                                              if (pass) cb(s);
-                                            });
+    return std::make_unique<bus::Reader<T>>(participant(), topic, p.qos, [gate = direct_gate_, cb = std::move(on_sample)](const T& s) {
+      DirectGate::Pass pass(*gate);
+      if (pass) cb(s);
+    });
   }
   template <class Req, class Rep>
   std::unique_ptr<bus::Server<Req, Rep>> serve(const std::string& service, typename bus::Server<Req, Rep>::Handler handler) {
@@ -243,8 +241,8 @@ class Component {
   // Every component of the deployment this one runs in (from the container).
   const std::vector<std::string>& deployment_components() const { return ctx_.deployment_components; }
 
-  void emit_event(::sm::Severity severity, const std::string& id, const std::string& message,
-                  const std::string& subject = "", const std::string& subject_process = "", long subject_pid = 0);
+  void emit_event(::sm::Severity severity, const std::string& id, const std::string& message, const std::string& subject = "",
+                  const std::string& subject_process = "", long subject_pid = 0);
   void count(const std::string& counter, std::uint64_t n = 1);
   void telemetry(const std::string& point, double value, const std::string& unit);
 

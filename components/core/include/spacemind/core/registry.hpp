@@ -37,9 +37,7 @@ class Registry {
 template <class T>
 struct Registration {
   Registration() {
-    Registry::instance().add(T::info(), [](Context ctx) -> std::unique_ptr<Component> {
-      return std::make_unique<T>(std::move(ctx));
-    });
+    Registry::instance().add(T::info(), [](Context ctx) -> std::unique_ptr<Component> { return std::make_unique<T>(std::move(ctx)); });
   }
 };
 

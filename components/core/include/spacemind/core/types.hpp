@@ -54,8 +54,8 @@ namespace sm::bus::detail {
 
 // Type-erased operations on one generated type; defined in the backend (types_fast.cpp).
 struct TypeOps {
-  const char* type_name;           // "sm::Heartbeat", "sensor_msgs::msg::dds_::Image_": as both vendors register it
-  void* (*new_type_support)();     // a new vendor TopicDataType, owned by the caller
+  const char* type_name;        // "sm::Heartbeat", "sensor_msgs::msg::dds_::Image_": as both vendors register it
+  void* (*new_type_support)();  // a new vendor TopicDataType, owned by the caller
   void* (*new_sample)();
   void (*delete_sample)(void*);
 };

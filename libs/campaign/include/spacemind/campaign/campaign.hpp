@@ -21,10 +21,10 @@
 namespace sm::campaign {
 
 struct EpisodeSpec {
-  std::string key;      // unique in the campaign, stable across runs, safe as a folder name
-  std::string group;    // "main" for the top-level matrix
-  int round = 0;        // 1..rounds for a group with rounds (run in order), else 0
-  int repetition = 1;   // 1..repetitions
+  std::string key;     // unique in the campaign, stable across runs, safe as a folder name
+  std::string group;   // "main" for the top-level matrix
+  int round = 0;       // 1..rounds for a group with rounds (run in order), else 0
+  int repetition = 1;  // 1..repetitions
   std::uint64_t seed = 0;
   std::map<std::string, std::string> args;  // deployment args, seed included
   std::size_t order = 0;                    // position in the campaign
@@ -34,8 +34,8 @@ struct Campaign {
   std::string name, description, file, layout;
   std::string file_hash;  // of the file's bytes (provenance)
   std::string deployment = "episode.xml";
-  bool needs_evolution = false;  // runs only with the evolution component
-  std::string operator_script;   // a scripted operator beside each episode (lab rehearsals), absolute path; "" for none
+  bool needs_evolution = false;   // runs only with the evolution component
+  std::string operator_script;    // a scripted operator beside each episode (lab rehearsals), absolute path; "" for none
   std::vector<std::string> axes;  // the args the campaign varies, in matrix order
   std::vector<EpisodeSpec> episodes;
 };

@@ -29,7 +29,7 @@ struct Plot {
   std::vector<std::string> x;
   std::vector<std::pair<std::string, std::vector<double>>> series;  // NaN: no point
   double ymin = 0, ymax = 1;
-  std::string data() const;                                         // gnuplot data block
+  std::string data() const;  // gnuplot data block
   std::string gnuplot(const std::string& data_file, const std::string& svg_file) const;
 };
 

@@ -32,8 +32,7 @@ using PixelSink = std::function<std::uint8_t*(int width, int height)>;
 bool decode_png_into(const std::uint8_t* data, std::size_t size, const PixelSink& sink, std::string* error,
                      PixelOrder order = PixelOrder::rgb);
 // decode_png_into into a DecodedImage.
-std::optional<DecodedImage> decode_png(const std::uint8_t* data, std::size_t size, std::string* error,
-                                       PixelOrder order = PixelOrder::rgb);
+std::optional<DecodedImage> decode_png(const std::uint8_t* data, std::size_t size, std::string* error, PixelOrder order = PixelOrder::rgb);
 namespace detail {
 // The fast path alone: 8-bit, non-interlaced grey, RGB or opaque RGBA. libdeflate inflates these
 // mostly-black frames ~30x faster than zlib. False: not handled here (libpng then decides).

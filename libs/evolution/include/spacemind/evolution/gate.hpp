@@ -66,7 +66,8 @@ struct GateConfig {
 
 struct GateVerdict {
   bool accepted = false;
-  std::string code;    // ok | no_change | missing_field | unsafe | parent_not_found | target_not_found | duplicate | too_large | bad_name | rewrite_disabled
+  std::string code;    // ok | no_change | missing_field | unsafe | parent_not_found | target_not_found | duplicate | too_large | bad_name |
+                       // rewrite_disabled
   std::string reason;  // for the audit log and the MutationRecord
   Mutation final;      // what is applied (a near-copy of an existing learned skill becomes an overlay of it)
   std::string similar_to;

@@ -73,7 +73,8 @@ class LearnedStore {
   // Disables every active learned skill of this task and mode whose episodes over the last
   // `window` outcomes did worse than those without it (at least min_each of each kind); the audit
   // log says why. Returns each skill disabled, with why.
-  std::vector<std::pair<std::string, std::string>> auto_disable(const std::string& task, const std::string& mode, std::size_t window = 10, std::size_t min_each = 2);
+  std::vector<std::pair<std::string, std::string>> auto_disable(const std::string& task, const std::string& mode, std::size_t window = 10,
+                                                                std::size_t min_each = 2);
 
   // Operator commands (each audited, origin "operator"). False and *error on a bad name/version.
   bool disable(const std::string& name, const std::string& why, std::string* error, const std::string& origin = "operator");

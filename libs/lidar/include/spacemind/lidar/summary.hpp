@@ -16,10 +16,10 @@ struct Point {
 };
 
 struct Summary {
-  std::size_t points = 0;            // returns counted
-  std::optional<double> nearest_m;   // range of the nearest return; nullopt when there is none
-  Point nearest;                     // the nearest return itself
-  Point centre, min, max;            // mean and bounds of the returns (zero when there are none)
+  std::size_t points = 0;           // returns counted
+  std::optional<double> nearest_m;  // range of the nearest return; nullopt when there is none
+  Point nearest;                    // the nearest return itself
+  Point centre, min, max;           // mean and bounds of the returns (zero when there are none)
   bool empty() const { return points == 0; }
 };
 

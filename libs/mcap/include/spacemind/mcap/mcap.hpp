@@ -24,8 +24,17 @@ enum class Compression { None, Zstd, Lz4 };
 namespace format {
 inline constexpr char kMagic[8] = {'\x89', 'M', 'C', 'A', 'P', '0', '\r', '\n'};
 enum Opcode : std::uint8_t {
-  kHeader = 0x01, kFooter = 0x02, kSchema = 0x03, kChannel = 0x04, kMessage = 0x05, kChunk = 0x06,
-  kMessageIndex = 0x07, kChunkIndex = 0x08, kStatistics = 0x0B, kSummaryOffset = 0x0E, kDataEnd = 0x0F,
+  kHeader = 0x01,
+  kFooter = 0x02,
+  kSchema = 0x03,
+  kChannel = 0x04,
+  kMessage = 0x05,
+  kChunk = 0x06,
+  kMessageIndex = 0x07,
+  kChunkIndex = 0x08,
+  kStatistics = 0x0B,
+  kSummaryOffset = 0x0E,
+  kDataEnd = 0x0F,
 };
 }  // namespace format
 
@@ -73,8 +82,8 @@ class Writer {
   std::uint16_t add_channel(std::uint16_t schema_id, const std::string& topic, const std::string& message_encoding,
                             const std::map<std::string, std::string>& metadata = {});
   // Buffers the message into the open chunk; writes the chunk when it reaches chunk_size.
-  void write(std::uint16_t channel_id, std::uint32_t sequence, std::uint64_t log_time_ns, std::uint64_t publish_time_ns,
-             const void* data, std::size_t size);
+  void write(std::uint16_t channel_id, std::uint32_t sequence, std::uint64_t log_time_ns, std::uint64_t publish_time_ns, const void* data,
+             std::size_t size);
   // Writes the open chunk (if any) and its MessageIndex records. Call it on a timer: what it has
   // written survives the process being killed.
   void flush_chunk();
@@ -150,7 +159,7 @@ class Reader {
   std::uint64_t record_offset_ = 0;  // of the last one read
   std::uint64_t size_ = 0;
   bool done_ = false, truncated_ = false;
-  std::string chunk_;         // the open chunk's decompressed records
+  std::string chunk_;  // the open chunk's decompressed records
   std::size_t chunk_pos_ = 0;
   std::map<std::uint16_t, Schema> schemas_;
   std::map<std::uint16_t, Channel> channels_;

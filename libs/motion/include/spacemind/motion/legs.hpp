@@ -11,9 +11,9 @@ namespace sm::motion {
 
 // The executor's defaults (the reference's lab executor): what control's exec_* params, the ROS 2
 // adapter's leg speeds and the AGV emulator's --agv-* options start from.
-inline constexpr double kLinearMps = 0.3;     // forward and lateral speed
-inline constexpr double kAngularDegps = 16;   // yaw rate
-inline constexpr double kSettleS = 0.2;       // standing still after each leg
+inline constexpr double kLinearMps = 0.3;    // forward and lateral speed
+inline constexpr double kAngularDegps = 16;  // yaw rate
+inline constexpr double kSettleS = 0.2;      // standing still after each leg
 
 struct Speeds {
   double linear_mps = kLinearMps;

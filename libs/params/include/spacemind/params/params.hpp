@@ -21,11 +21,11 @@ struct ParamSpec {
   std::string name;
   ParamType type = ParamType::String;
   std::optional<std::string> default_text;  // no default: the deployment must set it
-  std::string unit;                          // "s", "Hz", "m", "deg", "" for none
+  std::string unit;                         // "s", "Hz", "m", "deg", "" for none
   std::string description;
-  std::optional<double> min, max;            // numeric range, inclusive
-  std::vector<std::string> choices;          // allowed values for strings, empty = any
-  bool runtime = true;                       // may be changed with set_param while running
+  std::optional<double> min, max;    // numeric range, inclusive
+  std::vector<std::string> choices;  // allowed values for strings, empty = any
+  bool runtime = true;               // may be changed with set_param while running
 
   // Builders, so component declarations read as a table.
   static ParamSpec Bool(std::string name, bool def, std::string description);
@@ -33,9 +33,19 @@ struct ParamSpec {
   static ParamSpec Double(std::string name, double def, std::string unit, std::string description);
   static ParamSpec String(std::string name, std::string def, std::string description);
   static ParamSpec Required(std::string name, ParamType type, std::string unit, std::string description);
-  ParamSpec& range(double lo, double hi) { min = lo; max = hi; return *this; }
-  ParamSpec& one_of(std::vector<std::string> c) { choices = std::move(c); return *this; }
-  ParamSpec& fixed() { runtime = false; return *this; }
+  ParamSpec& range(double lo, double hi) {
+    min = lo;
+    max = hi;
+    return *this;
+  }
+  ParamSpec& one_of(std::vector<std::string> c) {
+    choices = std::move(c);
+    return *this;
+  }
+  ParamSpec& fixed() {
+    runtime = false;
+    return *this;
+  }
 };
 
 // Parses text for spec. On error returns nullopt and sets *error to a message such as

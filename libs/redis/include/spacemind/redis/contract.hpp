@@ -70,8 +70,7 @@ struct ImageMessage {
   int width = 0, height = 0;
   std::vector<std::uint8_t> png;  // the decoded PNG file
 };
-std::string image_message(const std::string& name, std::uint64_t stamp_ns, int width, int height,
-                          const std::vector<std::uint8_t>& png);
+std::string image_message(const std::string& name, std::uint64_t stamp_ns, int width, int height, const std::vector<std::uint8_t>& png);
 // timestamp: a decimal ns string (or an unsigned integer); width/height: integers 1..16384 that
 // match the PNG's own header; data: strict base64 of a PNG file.
 std::optional<ImageMessage> parse_image_message(const std::string& payload, std::string* error);
@@ -115,12 +114,12 @@ struct Rpy {
 };
 struct PoseTruth {
   std::uint64_t stamp_ns = 0;
-  Vec3 relative_position;                 // target origin in the camera frame, m
-  std::optional<double> distance;         // |relative_position| (computed when absent)
+  Vec3 relative_position;          // target origin in the camera frame, m
+  std::optional<double> distance;  // |relative_position| (computed when absent)
   std::optional<double> azimuth_deg, elevation_deg;
-  Vec3 servicer_position;                 // servicer body centre, world frame, m
+  Vec3 servicer_position;  // servicer body centre, world frame, m
   std::optional<Quat> servicer_orientation;
-  std::optional<Rpy> servicer_attitude;   // rad
+  std::optional<Rpy> servicer_attitude;  // rad
   std::optional<Vec3> velocity_world_mps;
   std::optional<Rpy> angular_velocity_rad_s;
   std::optional<Vec3> camera_position, camera_forward, camera_up;
@@ -128,8 +127,8 @@ struct PoseTruth {
   std::string target_name;
   std::optional<Quat> target_attitude;
   std::optional<double> surface_distance_m, body_surface_distance_m;  // camera / body centre to surface
-  std::optional<bool> collision;          // contact since the last capture
-  std::optional<long> collision_count;    // contacts since the start
+  std::optional<bool> collision;                                      // contact since the last capture
+  std::optional<long> collision_count;                                // contacts since the start
   std::optional<double> delta_v_used_mps, sim_time_s, exposure_value;
 
   double range() const;  // distance, or |relative_position| when the backend gave none
@@ -152,8 +151,8 @@ struct SceneReset {
 };
 struct SceneResetReply {
   bool ok = false;
-  std::string error;              // why not, when !ok
-  std::uint64_t stamp_ns = 0;     // the reset: every capture of the new scene is stamped after it
+  std::string error;           // why not, when !ok
+  std::uint64_t stamp_ns = 0;  // the reset: every capture of the new scene is stamped after it
 };
 std::string scene_reset_message(const SceneReset& r);
 std::optional<SceneReset> parse_scene_reset(const std::string& payload, std::string* error);

@@ -17,8 +17,8 @@ inline constexpr const char* kInspectionProfile = "inspection_diagnosis_model_sc
 
 struct TaskSpec {
   std::string name, task_family, evaluation_profile, default_tool_profile, user_task;
-  std::vector<std::string> fallback_skills;  // first = task skill, rest = helpers
-  std::string skill_gateway;                 // a named gateway of skill_gateways (the lab's); empty: the main one
+  std::vector<std::string> fallback_skills;                 // first = task skill, rest = helpers
+  std::string skill_gateway;                                // a named gateway of skill_gateways (the lab's); empty: the main one
   double distance_band_min_m = 0, distance_band_max_m = 0;  // the task's own distance band (lab: ~1 m); 0: the profile's
 };
 

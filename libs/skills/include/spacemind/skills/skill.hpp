@@ -14,19 +14,19 @@ enum class SkillKind { None, Core, Task, Helper };  // mode skills have no kind
 const char* to_string(SkillKind kind);
 
 struct Skill {
-  std::string name;            // == directory name
-  std::string description;     // <= 1024 characters
+  std::string name;         // == directory name
+  std::string description;  // <= 1024 characters
   std::string license, compatibility, allowed_tools;
   SkillKind kind = SkillKind::None;
   std::string routing_summary;
   std::vector<std::string> routing_keywords;
   // learned-skill fields
-  std::string source = "base";  // base | learned | overlay | rewrite
+  std::string source = "base";    // base | learned | overlay | rewrite
   std::string status = "active";  // active | disabled
   std::string decision_type, parent_skill, trigger_condition, origin_episode_id, base_snapshot_id;
   int version = 0;
-  std::vector<std::string> task_scope, run_mode_scope;  // run_mode_scope missing -> {"*"}
-  std::string body;                                     // Markdown after the front matter
+  std::vector<std::string> task_scope, run_mode_scope;        // run_mode_scope missing -> {"*"}
+  std::string body;                                           // Markdown after the front matter
   std::vector<std::pair<std::string, std::string>> sections;  // level-1 heading (lower case) -> text
   std::string path;
 };

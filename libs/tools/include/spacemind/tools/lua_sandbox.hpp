@@ -11,17 +11,17 @@
 namespace sm::tools {
 
 struct SandboxLimits {
-  long long instructions = 50'000'000;            // VM instructions (checked every 1000)
-  std::size_t memory_bytes = 64 * 1024 * 1024;    // total Lua heap
+  long long instructions = 50'000'000;          // VM instructions (checked every 1000)
+  std::size_t memory_bytes = 64 * 1024 * 1024;  // total Lua heap
   std::chrono::milliseconds wall{2000};
-  std::size_t max_output_bytes = 64 * 1024;       // printed text kept
+  std::size_t max_output_bytes = 64 * 1024;  // printed text kept
 };
 
 struct SandboxResult {
   bool ok = false;
-  std::string output;      // what print() wrote
-  std::string value;       // tostring of the last expression's value(s), empty when none
-  std::string error;       // when !ok: the Lua error, or which limit stopped the script
+  std::string output;  // what print() wrote
+  std::string value;   // tostring of the last expression's value(s), empty when none
+  std::string error;   // when !ok: the Lua error, or which limit stopped the script
   long long instructions = 0;
   std::size_t peak_memory = 0;
   double wall_ms = 0;

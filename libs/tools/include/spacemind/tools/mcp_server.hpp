@@ -49,11 +49,11 @@ int serve_stdio(ToolEndpoint endpoint);
 struct HttpOptions {
   std::string bind = "127.0.0.1";
   int port = 8050;
-  std::string bearer_token;                 // every request needs it; empty (loopback binds only): reads are
-                                            // open and tools/call needs a token drawn at start and printed
-  std::vector<std::string> allowed_origins; // besides our own (http://127.0.0.1|localhost|[::1]|<bind>:<port>)
-  int max_sessions = 64;                    // at the bound, initialize drops the least recently used
-  double session_idle_s = 1800;             // a session unused this long is gone (404: initialize again)
+  std::string bearer_token;                  // every request needs it; empty (loopback binds only): reads are
+                                             // open and tools/call needs a token drawn at start and printed
+  std::vector<std::string> allowed_origins;  // besides our own (http://127.0.0.1|localhost|[::1]|<bind>:<port>)
+  int max_sessions = 64;                     // at the bound, initialize drops the least recently used
+  double session_idle_s = 1800;              // a session unused this long is gone (404: initialize again)
 };
 // "" when the options may be served, else why not (a non-loopback bind without a token, ...).
 std::string check_http_options(const HttpOptions& options);

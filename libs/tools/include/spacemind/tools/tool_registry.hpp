@@ -35,7 +35,7 @@ struct ToolSpec {
   json input_schema;        // JSON Schema (object)
   json output_schema;       // null when the tool has no structured output
   ToolHandler handler;
-  json to_mcp() const;      // the tools/list entry
+  json to_mcp() const;  // the tools/list entry
 };
 
 // Checks arguments against a JSON Schema subset (type, properties, required, additionalProperties,

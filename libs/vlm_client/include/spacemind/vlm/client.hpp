@@ -23,14 +23,14 @@ namespace sm::vlm {
 using nlohmann::json;
 
 struct ChatRequest {
-  std::string call_type;          // decision, react, plan, select, route, reflect, report, score, ...
-  std::string system;             // the only system message
-  std::vector<std::string> text;  // user content text parts, in order
-  std::vector<Image> images;      // after the text parts
-  json tools;                     // OpenAI tools array; null = none
-  std::string tool_choice;        // "" = the model's default
-  std::string schema_name;        // with response_schema: response_format json_schema name
-  json response_schema;           // null = free text
+  std::string call_type;                // decision, react, plan, select, route, reflect, report, score, ...
+  std::string system;                   // the only system message
+  std::vector<std::string> text;        // user content text parts, in order
+  std::vector<Image> images;            // after the text parts
+  json tools;                           // OpenAI tools array; null = none
+  std::string tool_choice;              // "" = the model's default
+  std::string schema_name;              // with response_schema: response_format json_schema name
+  json response_schema;                 // null = free text
   json extra_messages = json::array();  // appended after the user message (repair round-trip)
   json metadata = json::object();       // merged into the trace line
 };

@@ -22,7 +22,7 @@ struct ModelConfig {
   int max_tokens = 1024;
   double temperature = 0.2;
   double top_p = 0.2;
-  json extra_body = json::object();  // merged into the request body (e.g. chat_template_kwargs)
+  json extra_body = json::object();      // merged into the request body (e.g. chat_template_kwargs)
   bool supports_response_format = true;  // send response_format {type: json_schema} for JSON calls
   std::string tool_choice = "auto";
   double connect_timeout_s = 5;
