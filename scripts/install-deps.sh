@@ -35,6 +35,8 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   # fuzz targets (scripts/fuzz.sh): clang with libFuzzer
   clang libfuzzer-14-dev
+  # the formatter (.clang-format; scripts/check-format.sh, run by ctest as Format.*)
+  clang-format-14
   # process tools used by tests (pgrep/ps)
   procps
   # ground console browser test

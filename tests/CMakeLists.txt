@@ -134,3 +134,10 @@ add_test(NAME Layers.TheCheckerReportsEachKindOfViolation
          COMMAND ${CMAKE_SOURCE_DIR}/scripts/check-layers.sh --root ${CMAKE_SOURCE_DIR}/tests/data/layers-violation)
 set_tests_properties(Layers.TheCheckerReportsEachKindOfViolation PROPERTIES LABELS unit
   PASS_REGULAR_EXPRESSION "rule 1.*rule 2.*rule 3.*rule 4.*rule 5.*rule 7.*layers: 6 violation")
+
+# ---------------------------------------------------------------- formatting (.clang-format)
+add_test(NAME Format.EveryCppFileIsAsClangFormatFormatsIt COMMAND ${CMAKE_SOURCE_DIR}/scripts/check-format.sh --root ${CMAKE_SOURCE_DIR})
+set_tests_properties(Format.EveryCppFileIsAsClangFormatFormatsIt PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION "format: all [0-9]+ C\\+\\+ files formatted")
+add_test(NAME Format.TheCheckerNamesAnUnformattedFile COMMAND ${CMAKE_SOURCE_DIR}/scripts/check-format.sh --root ${CMAKE_SOURCE_DIR}/tests/data/format-violation)
+set_tests_properties(Format.TheCheckerNamesAnUnformattedFile PROPERTIES LABELS unit
+  PASS_REGULAR_EXPRESSION "format: unformatted.cpp is not formatted.*format: 1 file\\(s\\) of 2 not formatted")
