@@ -2,7 +2,10 @@
 // request/reply with timeouts.
 #include <gtest/gtest.h>
 
+#include <condition_variable>
+#include <mutex>
 #include <numeric>
+#include <thread>
 
 #include "spacemind/core/bus.hpp"
 #include "support/test_support.hpp"
@@ -179,6 +182,85 @@ TEST_F(BusTest, RequestWithoutAnyServerTimesOut) {
   sm::bus::Client<sm::ToolRequest, sm::ToolReply> client(client_side, "sm/test/nobody");
   EXPECT_FALSE(client.wait_for_service(200ms));
   EXPECT_FALSE(client.call(sm::ToolRequest{}, 200ms).has_value());
+}
+
+// Discovery is not symmetric: the client's writer may match a server's reader before that reader
+// matches the writer, and a volatile request written then is lost. Here the first copy is written
+// before any server exists (a spy on the request topic sees it); the client's repeat reaches the
+// server that starts after it, and the call is answered once. Without the repeat it timed out.
+TEST_F(BusTest, ARequestLostBeforeTheServerMatchedIsSentAgainAndAnsweredOnce) {
+  sm::bus::Participant client_side({domain_, "early-client", ""});
+  sm::bus::Client<sm::ToolRequest, sm::ToolReply> client(client_side, "sm/test/late");
+  std::mutex mu;
+  std::condition_variable cv;
+  std::vector<std::uint64_t> copies;  // the correlation id of each copy the spy saw
+  sm::bus::Participant spy_side({domain_, "spy", ""});
+  sm::bus::Reader<sm::ToolRequest> spy(spy_side, "sm/test/late/request", sm::bus::request_qos(), [&](const sm::ToolRequest& r) {
+    std::lock_guard<std::mutex> lock(mu);
+    copies.push_back(r.correlation_id());
+    cv.notify_all();
+  });
+  ASSERT_TRUE(spy.wait_for_match(1, 10s));
+  std::atomic<int> handled{0};
+  std::unique_ptr<sm::bus::Participant> server_side;
+  std::unique_ptr<sm::bus::Server<sm::ToolRequest, sm::ToolReply>> server;
+  std::thread late([&] {  // the server starts only once the first copy is out
+    std::unique_lock<std::mutex> lock(mu);
+    if (!cv.wait_for(lock, 10s, [&] { return !copies.empty(); })) return;
+    lock.unlock();
+    server_side = std::make_unique<sm::bus::Participant>(sm::bus::ParticipantOptions{domain_, "late-server", ""});
+    server = std::make_unique<sm::bus::Server<sm::ToolRequest, sm::ToolReply>>(*server_side, "sm/test/late",
+                                                                               [&](const sm::ToolRequest& req, auto reply) {
+                                                                                 ++handled;
+                                                                                 sm::ToolReply r;
+                                                                                 r.mcp_json("late:" + req.mcp_json());
+                                                                                 reply(r);
+                                                                               });
+  });
+  sm::ToolRequest req;
+  req.mcp_json("ping");
+  auto rep = client.call(req, 20s);
+  late.join();
+  ASSERT_TRUE(rep.has_value()) << "the request written before the server existed was never answered";
+  EXPECT_EQ(rep->mcp_json(), "late:ping");
+  EXPECT_EQ(handled.load(), 1) << "the repeats were handled as new requests";
+  std::lock_guard<std::mutex> lock(mu);
+  ASSERT_GE(copies.size(), 2u) << "the client did not send the request again";
+  for (auto id : copies) EXPECT_EQ(id, copies.front()) << "a repeat must keep the correlation id";
+}
+
+// The server handles a (requester, correlation id) once: repeats of an answered request get the same
+// reply again and never reach the handler a second time.
+TEST_F(BusTest, AServerHandlesARepeatedRequestOnceAndAnswersEveryCopy) {
+  sm::bus::Participant server_side({domain_, "server", ""});
+  std::atomic<int> handled{0};
+  sm::bus::Server<sm::ToolRequest, sm::ToolReply> server(server_side, "sm/test/once", [&](const sm::ToolRequest&, auto reply) {
+    sm::ToolReply r;
+    r.mcp_json("call " + std::to_string(++handled));
+    reply(r);
+  });
+  sm::bus::Participant raw_side({domain_, "raw", ""});
+  sm::bus::Writer<sm::ToolRequest> requests(raw_side, "sm/test/once/request", sm::bus::request_qos());
+  std::mutex mu;
+  std::condition_variable cv;
+  std::vector<std::string> replies;
+  sm::bus::Reader<sm::ToolReply> reply_reader(raw_side, "sm/test/once/reply", sm::bus::reply_qos(), [&](const sm::ToolReply& r) {
+    std::lock_guard<std::mutex> lock(mu);
+    if (r.correlation_id() == 77) replies.push_back(r.mcp_json());
+    cv.notify_all();
+  });
+  ASSERT_TRUE(requests.wait_for_match(1, 10s));
+  ASSERT_TRUE(reply_reader.wait_for_match(1, 10s));
+  for (int i = 0; i < 3; ++i) {
+    sm::ToolRequest req;
+    req.correlation_id(77);
+    req.requester("raw");
+    ASSERT_TRUE(requests.write(req));
+  }
+  std::unique_lock<std::mutex> lock(mu);
+  EXPECT_TRUE(cv.wait_for(lock, 10s, [&] { return replies.size() >= 3; })) << replies.size() << " replies";
+  EXPECT_EQ(handled.load(), 1);
+  for (const auto& r : replies) EXPECT_EQ(r, "call 1");
 }
 
 TEST_F(BusTest, TopicWithTwoTypesIsRefused) {

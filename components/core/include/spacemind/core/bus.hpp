@@ -8,10 +8,12 @@
 // Lifetimes: a Participant must outlive every Writer, Reader, Client and Server made from it.
 #pragma once
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
+#include <deque>
 #include <functional>
 #include <memory>
 #include <mutex>
@@ -174,6 +176,12 @@ class Reader {
 // Request/reply over a pair of topics "<service>/request" and "<service>/reply". Req and Rep have
 // correlation_id(); Req also has requester(). Their QoS (qos.hpp): replies are kept transient-local so a
 // reply written before discovery completed still reaches the client; the client filters by correlation id.
+// Requests are volatile (never replayed to a late server), so a request written while the server's
+// reader has not yet matched the client's writer (discovery is not symmetric: the client may see the
+// server first) would be lost: the client sends the same request again, same correlation id, after
+// 250 ms, 500 ms, 1 s, 2 s, then every 4 s until its timeout, and the server handles each
+// (requester, correlation id) once: a repeat of one it is still handling is dropped, a repeat of one it
+// answered gets the same reply again. At most once, answered once the request gets through.
 
 template <class Req, class Rep>
 class Client {
@@ -207,7 +215,17 @@ class Client {
     lock.unlock();
     bool written = requests_.write(request);
     lock.lock();
-    if (written) cv_.wait_for(lock, timeout, [&] { return pending_[id].has_value(); });
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    Millis gap(250);
+    while (written && !pending_[id].has_value()) {
+      const auto resend_at = std::min(deadline, std::chrono::steady_clock::now() + gap);
+      if (cv_.wait_until(lock, resend_at, [&] { return pending_[id].has_value(); })) break;
+      if (resend_at >= deadline) break;
+      lock.unlock();
+      requests_.write(request);  // the same id: the server answers it once (a lost first copy, or a repeat)
+      lock.lock();
+      gap = std::min(gap * 2, Millis(4000));
+    }
     auto result = std::move(pending_[id]);
     pending_.erase(id);
     return result;
@@ -246,17 +264,34 @@ class Server {
   std::size_t matched_clients() const { return replies_.matched(); }
 
  private:
+  // A request seen before (the client sends again until it hears the reply): not handled twice.
   void on_request(const Req& request) {
     const auto id = request.correlation_id();
-    handler_(request, [this, id](Rep reply) {
+    const std::string key = request.requester() + "#" + std::to_string(id);
+    {
+      std::lock_guard<std::mutex> lock(write_mu_);
+      auto seen = seen_.find(key);
+      if (seen != seen_.end()) {
+        if (seen->second) replies_.write(*seen->second);  // answered: the same reply again
+        return;                                           // still being handled
+      }
+      seen_.emplace(key, std::nullopt);
+      order_.push_back(key);
+      while (order_.size() > kRemembered) seen_.erase(order_.front()), order_.pop_front();
+    }
+    handler_(request, [this, id, key](Rep reply) {
       reply.correlation_id(id);
       std::lock_guard<std::mutex> lock(write_mu_);
+      if (auto it = seen_.find(key); it != seen_.end()) it->second = reply;
       replies_.write(reply);
     });
   }
 
+  static constexpr std::size_t kRemembered = 1024;  // requests remembered for repeats, newest kept
   Writer<Rep> replies_;
   std::mutex write_mu_;
+  std::unordered_map<std::string, std::optional<Rep>> seen_;  // (requester, id): its reply once answered
+  std::deque<std::string> order_;
   Handler handler_;
   Reader<Req> requests_;  // last: no callback can arrive before the rest is built
 };
