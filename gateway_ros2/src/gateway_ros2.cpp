@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "leg_executor.hpp"
+#include "leg_params.hpp"
 #include "ros2_conversion.hpp"
 #include "ros2_qos.hpp"
 #include "spacemind/core/registry.hpp"
@@ -45,36 +46,26 @@ class Ros2Gateway : public Component {
     static const ComponentInfo i{
         "gateway.Ros2",
         "Bridges DDS and a ROS 2 robot directly: camera and LaserScan in, timed cmd_vel Twists out, e-stop",
-        {
-            ParamSpec::String("camera_format", "raw", "raw: sensor_msgs/Image; compressed: sensor_msgs/CompressedImage (PNG or JPEG)")
-                .one_of({"raw", "compressed"})
-                .fixed(),
-            ParamSpec::String("camera_topic", "",
-                              "the camera's ROS 2 topic; empty: /camera/image_raw (raw) or /camera/image_raw/compressed")
-                .fixed(),
-            ParamSpec::String("scan_topic", "/scan", "the LaserScan's ROS 2 topic; empty: no scan").fixed(),
-            ParamSpec::String("cmd_vel_topic", "/cmd_vel", "the ROS 2 topic the robot takes geometry_msgs/Twist on").fixed(),
-            ParamSpec::String(
-                "sensor_reliability", "best_effort",
-                "camera and scan readers: best_effort (ROS 2's sensor-data QoS; also matches a reliable publisher) or reliable")
-                .one_of({"best_effort", "reliable"})
-                .fixed(),
-            ParamSpec::String(
-                "image_encoding", "png",
-                "png: every frame as a PNG (as gateway.Redis publishes; the agent takes PNG or JPEG); raw: pixels (rgb8, bgr8, mono8)")
-                .one_of({"png", "raw"}),
-            ParamSpec::Double("linear_mps", motion::kLinearMps, "m/s", "forward and lateral speed of a leg (control's exec_linear_mps)")
-                .range(0.01, 20),
-            ParamSpec::Double("angular_degps", motion::kAngularDegps, "deg/s", "yaw rate of a leg (control's exec_angular_degps)")
-                .range(0.1, 720),
-            ParamSpec::Double("settle_s", motion::kSettleS, "s", "after each leg's zero Twist, before the next (control's exec_settle_s)")
-                .range(0, 10),
-            ParamSpec::Double("cmd_rate_hz", 20.0, "Hz", "how often a leg's Twist is sent (base drivers stop when it stops coming)")
-                .range(1, 200),
-            ParamSpec::Int("max_queued_motions", 4, "", "motions that may wait behind the running one; more are refused")
-                .range(1, 64)
-                .fixed(),
-        },
+        ros::with_leg_params(
+            {
+                ParamSpec::String("camera_format", "raw", "raw: sensor_msgs/Image; compressed: sensor_msgs/CompressedImage (PNG or JPEG)")
+                    .one_of({"raw", "compressed"})
+                    .fixed(),
+                ParamSpec::String("camera_topic", "",
+                                  "the camera's ROS 2 topic; empty: /camera/image_raw (raw) or /camera/image_raw/compressed")
+                    .fixed(),
+                ParamSpec::String("scan_topic", "/scan", "the LaserScan's ROS 2 topic; empty: no scan").fixed(),
+                ParamSpec::String(
+                    "sensor_reliability", "best_effort",
+                    "camera and scan readers: best_effort (ROS 2's sensor-data QoS; also matches a reliable publisher) or reliable")
+                    .one_of({"best_effort", "reliable"})
+                    .fixed(),
+                ParamSpec::String(
+                    "image_encoding", "png",
+                    "png: every frame as a PNG (as gateway.Redis publishes; the agent takes PNG or JPEG); raw: pixels (rgb8, bgr8, mono8)")
+                    .one_of({"png", "raw"}),
+            },
+            false),
         {
             PortSpec::subscribes<RosImage>("rt/camera/image_raw", kRosSensorQos,
                                            "camera_format=raw: the robot's camera (topic: camera_topic; reliability: sensor_reliability)"),

@@ -104,13 +104,7 @@ TEST_F(McpTest, StreamableHttpHasSessionsOriginCheckAndBearerToken) {
   httplib::Client http("127.0.0.1", port);
   http.set_read_timeout(30, 0);
   const httplib::Headers auth = {{"Authorization", "Bearer s3cret"}, {"Accept", "application/json, text/event-stream"}};
-  const std::string init =
-      json{{"jsonrpc", "2.0"},
-           {"id", 1},
-           {"method", "initialize"},
-           {"params",
-            {{"protocolVersion", "2025-11-25"}, {"capabilities", json::object()}, {"clientInfo", {{"name", "t"}, {"version", "1"}}}}}}
-          .dump();
+  const std::string init = sm::test::mcp_initialize_body();
   auto noauth = http.Post("/mcp", init, "application/json");
   ASSERT_TRUE(noauth);
   EXPECT_EQ(noauth->status, 401);
@@ -191,13 +185,7 @@ TEST_F(McpTest, HttpNeedsATokenOffLoopbackAndBoundsAndExpiresSessions) {
                             "--max-sessions", "2", "--session-idle-s", "1.5"});
   ASSERT_TRUE(mcp.wait_for_output("MCP Streamable HTTP on", 15s)) << mcp.output();
   httplib::Client http("127.0.0.1", port);
-  const std::string init =
-      json{{"jsonrpc", "2.0"},
-           {"id", 1},
-           {"method", "initialize"},
-           {"params",
-            {{"protocolVersion", "2025-11-25"}, {"capabilities", json::object()}, {"clientInfo", {{"name", "t"}, {"version", "1"}}}}}}
-          .dump();
+  const std::string init = sm::test::mcp_initialize_body();
   auto open = [&] {
     auto r = http.Post("/mcp", init, "application/json");
     return r && r->status == 200 ? r->get_header_value("Mcp-Session-Id") : std::string();

@@ -21,6 +21,7 @@
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
+#include <thread>
 
 extern char** environ;
 
@@ -56,6 +57,25 @@ int free_loopback_port() {
     port = ntohs(a.sin_port);
   ::close(fd);
   return port;
+}
+
+std::string mcp_initialize_body() {
+  return nlohmann::json{
+      {"jsonrpc", "2.0"},
+      {"id", 1},
+      {"method", "initialize"},
+      {"params",
+       {{"protocolVersion", "2025-11-25"}, {"capabilities", nlohmann::json::object()}, {"clientInfo", {{"name", "t"}, {"version", "1"}}}}}}
+      .dump();
+}
+
+bool wait_for_file(const std::string& path, std::chrono::milliseconds timeout) {
+  const auto until = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < until) {
+    if (std::filesystem::exists(path)) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return std::filesystem::exists(path);
 }
 
 RedisServer::RedisServer() : port_(free_loopback_port()) { start(); }

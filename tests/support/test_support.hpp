@@ -60,7 +60,11 @@ class RedisServer {
 };
 
 int free_loopback_port();
+// Whether the file appears within the timeout (checked every 50 ms: another process writes it).
+bool wait_for_file(const std::string& path, std::chrono::milliseconds timeout);
 std::string sim_exe();
+// An MCP initialize request (JSON-RPC id 1, protocol 2025-11-25, client "t" 1), as a body to POST.
+std::string mcp_initialize_body();
 
 class Subprocess {
  public:

@@ -58,14 +58,7 @@ std::vector<std::string> lines_of(const std::string& s) {
   return out;
 }
 
-bool wait_for_file(const fs::path& p, std::chrono::milliseconds timeout) {
-  const auto until = std::chrono::steady_clock::now() + timeout;
-  while (std::chrono::steady_clock::now() < until) {
-    if (fs::exists(p)) return true;
-    std::this_thread::sleep_for(50ms);
-  }
-  return fs::exists(p);
-}
+using sm::test::wait_for_file;
 
 }  // namespace
 
@@ -445,13 +438,7 @@ TEST(PromptMarkers, ToolResultsKnowledgeAndMemoryCannotForgeMarkersInTheUserText
 // ---------------------------------------------------------------------------------------------
 
 namespace {
-const std::string kInit =
-    json{{"jsonrpc", "2.0"},
-         {"id", 1},
-         {"method", "initialize"},
-         {"params",
-          {{"protocolVersion", "2025-11-25"}, {"capabilities", json::object()}, {"clientInfo", {{"name", "t"}, {"version", "1"}}}}}}
-        .dump();
+const std::string kInit = sm::test::mcp_initialize_body();
 const std::string kCall =
     R"({"jsonrpc":"2.0","id":3,"method":"tools/call","params":{"name":"set_position","arguments":{"dx":1,"dy":0,"dz":0}}})";
 }  // namespace

@@ -410,18 +410,14 @@ std::optional<::sm::EpisodeStatus> EpisodeRunner::act(const Setup& setup, Loop& 
 
 // The structured five-field inspection report, asked once after termination.
 json EpisodeRunner::inspection_report(const ModePrompts& prompts, const StepInput& si, const std::string& reason) {
-  vlm::ChatRequest r;
-  r.call_type = "inspection_report";
-  r.system = prompts.main.system.empty() ? prompts.planner.system : prompts.main.system;
-  if (!si.memory.empty()) r.text.push_back(si.memory);
-  r.text.push_back("You ended the inspection with: " + reason +
-                   "\n\nWrite the inspection report as JSON with five string fields: type (what kind of spacecraft), components "
-                   "(each component you saw, with counts), appearance (colours, shape, surfaces), function (its mission), status "
-                   "(intact or damaged, and what you saw). Report only what you observed or were told by the knowledge base.");
-  r.images = {si.image};
+  vlm::ChatRequest r =
+      si.request("inspection_report", prompts.main.system.empty() ? prompts.planner.system : prompts.main.system,
+                 "You ended the inspection with: " + reason +
+                     "\n\nWrite the inspection report as JSON with five string fields: type (what kind of spacecraft), components "
+                     "(each component you saw, with counts), appearance (colours, shape, surfaces), function (its mission), status "
+                     "(intact or damaged, and what you saw). Report only what you observed or were told by the knowledge base.");
   r.schema_name = "inspection_report";
   r.response_schema = report_schema();
-  r.metadata = si.metadata;
   auto resp = io_.model.chat(r);
   auto j = resp.ok ? vlm::extract_json_object(resp.content) : std::nullopt;
   json report = json::object();

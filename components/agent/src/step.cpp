@@ -170,14 +170,8 @@ StepResult StepRunner::run(const StepInput& in) {
 
 StepResult StepRunner::standard(const StepInput& in) {
   StepResult r;
-  vlm::ChatRequest req;
-  req.call_type = "decision";
-  req.system = in.prompts->main.system;
-  if (!in.memory.empty()) req.text.push_back(in.memory);
-  req.text.push_back(in.task_text);
-  req.images = {in.image};
+  vlm::ChatRequest req = in.request("decision", in.prompts->main.system, in.task_text);
   req.tools = in.prompts->main.tools;
-  req.metadata = in.metadata;
   vlm::ChatResponse resp = call(r, req, true);
   if (!resp.ok) return r;
   r.analysis = resp.content;
@@ -211,10 +205,6 @@ StepResult StepRunner::react(const StepInput& in) {
   std::optional<vlm::Image> derived;
   std::string derived_tool;
   for (int round = 1; round <= react_rounds_; ++round) {
-    vlm::ChatRequest req;
-    req.call_type = "react";
-    req.system = in.prompts->main.system;
-    if (!in.memory.empty()) req.text.push_back(in.memory);
     std::string text = in.task_text;
     if (round > 1) {
       text += "\n\nReAct context from previous rounds:\n";
@@ -222,11 +212,9 @@ StepResult StepRunner::react(const StepInput& in) {
       text += "Choose the single best next action.";
     }
     if (derived) text = std::string(followup_prefix(derived_tool)) + " " + text;
-    req.text.push_back(text);
-    req.images = {in.image};
+    vlm::ChatRequest req = in.request("react", in.prompts->main.system, text);
     if (derived) req.images.push_back(*derived);
     req.tools = in.prompts->main.tools;
-    req.metadata = in.metadata;
     req.metadata["react_round"] = round;
     vlm::ChatResponse resp = call(r, req, true);
     if (!resp.ok) {
@@ -285,17 +273,12 @@ StepResult StepRunner::prospective(const StepInput& in) {
     return c;
   };
 
-  vlm::ChatRequest plan;
-  plan.call_type = "plan";
-  plan.system = in.prompts->planner.system;
-  if (!in.memory.empty()) plan.text.push_back(in.memory);
-  plan.text.push_back("Task: " + in.task_text + "\n\nCurrent state:\n" + state + "\n\nAvailable tool actions: " + names +
-                      "\n\nPropose exactly three candidate actions (action = a tool name, args = its arguments), predict the "
-                      "outcome of each and rate its risk (low, medium, high). Output JSON only.");
-  plan.images = {in.image};
+  vlm::ChatRequest plan = in.request("plan", in.prompts->planner.system,
+                                     "Task: " + in.task_text + "\n\nCurrent state:\n" + state + "\n\nAvailable tool actions: " + names +
+                                         "\n\nPropose exactly three candidate actions (action = a tool name, args = its arguments), "
+                                         "predict the outcome of each and rate its risk (low, medium, high). Output JSON only.");
   plan.schema_name = "prospective_plan";
   plan.response_schema = plan_schema();
-  plan.metadata = in.metadata;
   vlm::ChatResponse p = call(r, plan, false);
   std::optional<json> candidates;
   std::string plan_problem;

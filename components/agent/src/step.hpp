@@ -46,6 +46,19 @@ struct StepInput {
   const ModePrompts* prompts = nullptr;
   bool sensing_blocked = false;  // the consecutive-sensing limit is reached: sensing calls are refused
   json metadata = json::object();
+
+  // A model call of this step: its type and system prompt, the memory (when there is one) as the
+  // first text, then `text`, the step's image and metadata.
+  vlm::ChatRequest request(const std::string& call_type, const std::string& system, std::string text) const {
+    vlm::ChatRequest r;
+    r.call_type = call_type;
+    r.system = system;
+    if (!memory.empty()) r.text.push_back(memory);
+    r.text.push_back(std::move(text));
+    r.images = {image};
+    r.metadata = metadata;
+    return r;
+  }
 };
 
 struct Executed {
