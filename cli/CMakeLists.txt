@@ -7,10 +7,10 @@
 #                         the deployment's own (launch, validate, container, components, command);
 #                         the warm session that campaigns run episodes in
 #   src/campaign/         `spacemind campaign`, by job (campaign_run.hpp lists the files)
-add_library(sm_deployment STATIC src/launch/deployment.cpp src/launch/deployment_vars.cpp src/launch/launcher.cpp src/launch/launch_start.cpp src/launch/launch_watch.cpp
+add_library(sm_deployment STATIC src/launch/deployment.cpp src/launch/deployment_check.cpp src/launch/deployment_hosts.cpp src/launch/deployment_vars.cpp src/launch/launcher.cpp src/launch/launch_hosts.cpp src/launch/launch_start.cpp src/launch/launch_watch.cpp
   src/launch/launch_status.cpp src/launch/child_process.cpp)
 target_include_directories(sm_deployment PUBLIC src/launch)
-target_link_libraries(sm_deployment PUBLIC sm_core sm_cli PkgConfig::TINYXML2 PRIVATE sm_paths)
+target_link_libraries(sm_deployment PUBLIC sm_core sm_cli PkgConfig::TINYXML2 PRIVATE sm_paths sm_redis)
 
 add_executable(spacemind src/main.cpp
   src/commands/deployment_cmds.cpp src/commands/mcp_cmd.cpp src/commands/prompt_cmd.cpp src/commands/run_cmd.cpp

@@ -17,7 +17,7 @@ set(SM_FUZZ_LIBS_redis_contract sm_redis_contract sm_codec)
 set(SM_FUZZ_LIBS_png_base64 sm_codec)
 set(SM_FUZZ_LIBS_skill_md sm_skills)
 # the loader and the registry, without the bus
-set(SM_FUZZ_SRCS_deployment ${PROJECT_SOURCE_DIR}/cli/src/launch/deployment.cpp ${PROJECT_SOURCE_DIR}/cli/src/launch/deployment_vars.cpp ${PROJECT_SOURCE_DIR}/components/core/src/registry.cpp)
+set(SM_FUZZ_SRCS_deployment ${PROJECT_SOURCE_DIR}/cli/src/launch/deployment.cpp ${PROJECT_SOURCE_DIR}/cli/src/launch/deployment_check.cpp ${PROJECT_SOURCE_DIR}/cli/src/launch/deployment_hosts.cpp ${PROJECT_SOURCE_DIR}/cli/src/launch/deployment_vars.cpp ${PROJECT_SOURCE_DIR}/components/core/src/registry.cpp)
 set(SM_FUZZ_INCS_deployment ${PROJECT_SOURCE_DIR}/cli/src/launch ${PROJECT_SOURCE_DIR}/components/core/include)
 set(SM_FUZZ_LIBS_deployment sm_types_fast sm_params sm_bus_names sm_cli sm_paths PkgConfig::TINYXML2 nlohmann_json::nlohmann_json)
 set(SM_FUZZ_LIBS_campaign sm_campaign)

@@ -28,16 +28,21 @@ else
   mapfile -t files < <(find . \( -path './build*' -o -name node_modules -o -name .git \) -prune -o \
                          \( -name '*.cpp' -o -name '*.hpp' -o -name '*.h' \) -print | sed 's|^\./||' | sort)
 fi
+present=()
+for f in "${files[@]}"; do [ -f "$f" ] && present+=("$f"); done
+if [ "$fix" = 1 ]; then
+  [ ${#present[@]} -eq 0 ] || "$cf" --style="file:$style" -i "${present[@]}"
+  echo "format: formatted ${#present[@]} C++ files"
+  exit 0
+fi
+# one clang-format for every file: each unformatted place is "FILE:LINE:COL: error: ..."; the first per file
 bad=0
-for f in "${files[@]}"; do
-  [ -f "$f" ] || continue
-  if [ "$fix" = 1 ]; then "$cf" --style="file:$style" -i "$f"; continue; fi
-  first=$("$cf" --style="file:$style" "$f" | diff "$f" - | sed -n '1p')
-  if [ -n "$first" ]; then
-    echo "format: $f is not formatted (first difference at ${first%%[acd]*}; scripts/check-format.sh --fix formats it)"
+if [ ${#present[@]} -gt 0 ]; then
+  while IFS= read -r line; do
+    echo "format: ${line%%:*} is not formatted (first difference at line $(echo "$line" | cut -d: -f2); scripts/check-format.sh --fix formats it)"
     bad=$((bad + 1))
-  fi
-done
+  done < <("$cf" --style="file:$style" --dry-run --Werror "${present[@]}" 2>&1 | grep -E '^[^ ]+:[0-9]+:[0-9]+: error:' | awk -F: '!seen[$1]++')
+fi
 if [ "$bad" -gt 0 ]; then
   echo "format: $bad file(s) of ${#files[@]} not formatted"
   exit 1

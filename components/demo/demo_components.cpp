@@ -2,6 +2,7 @@
 // (samples crossing processes, params, a service address handed to a component, housekeeping).
 
 #include <cmath>
+#include <thread>
 
 #include "spacemind/core/registry.hpp"
 #include "spacemind/core/topics.hpp"
@@ -13,19 +14,26 @@ namespace sm::demo {
 // Publishes rgb8 frames with a moving gradient at a fixed rate.
 class FramePublisher : public Component {
  public:
-  explicit FramePublisher(Context ctx) : Component(std::move(ctx), info()) {}
+  explicit FramePublisher(Context ctx) : Component(std::move(ctx), info()) {
+    // a process that hangs before its first heartbeat (health's and the launcher's tests)
+    std::this_thread::sleep_for(std::chrono::duration<double>(params().get_double("start_delay_s")));
+  }
   static const ComponentInfo& info() {
-    static const ComponentInfo i{"demo.FramePublisher",
-                                 "Synthetic camera: rgb8 frames with a moving gradient",
-                                 {
-                                     ParamSpec::Double("rate_hz", 5, "Hz", "frame rate").range(0.1, 200),
-                                     ParamSpec::Int("width", 320, "px", "frame width").range(1, 8192).fixed(),
-                                     ParamSpec::Int("height", 240, "px", "frame height").range(1, 8192).fixed(),
-                                 },
-                                 {PortSpec::publishes<::sm::Image>(topics::kImage, bus::QosPreset::BulkImage, "rgb8 frames")},
-                                 {},
-                                 {},
-                                 {{"frames_published", "", ""}, {"frames_dropped", "", "frames the middleware refused"}}};
+    static const ComponentInfo i{
+        "demo.FramePublisher",
+        "Synthetic camera: rgb8 frames with a moving gradient",
+        {
+            ParamSpec::Double("rate_hz", 5, "Hz", "frame rate").range(0.1, 200),
+            ParamSpec::Int("width", 320, "px", "frame width").range(1, 8192).fixed(),
+            ParamSpec::Int("height", 240, "px", "frame height").range(1, 8192).fixed(),
+            ParamSpec::Double("start_delay_s", 0, "s", "the component takes this long to be created: no heartbeat meanwhile (a hung start)")
+                .range(0, 3600)
+                .fixed(),
+        },
+        {PortSpec::publishes<::sm::Image>(topics::kImage, bus::QosPreset::BulkImage, "rgb8 frames")},
+        {},
+        {},
+        {{"frames_published", "", ""}, {"frames_dropped", "", "frames the middleware refused"}}};
     return i;
   }
 

@@ -51,10 +51,13 @@ const ComponentInfo& HealthMonitor::info() {
       {{"component_silent", ::sm::Severity::SEVERITY_ERROR, "no heartbeat for timeout_s (the launcher restarts its process per policy)"},
        {"component_recovered", ::sm::Severity::SEVERITY_INFO, "a silent component is heard again"},
        {"component_restarted", ::sm::Severity::SEVERITY_WARNING, "a component is heard with a new pid"},
-       {"component_missing", ::sm::Severity::SEVERITY_ERROR, "a watched component sent no heartbeat within startup_grace_s"}},
+       {"component_missing", ::sm::Severity::SEVERITY_ERROR,
+        "a watched component sent no heartbeat within startup_grace_s, and again each startup_grace_s while it stays unheard (the "
+        "launcher restarts its process per policy)"}},
       {{"heartbeats_received", "", ""},
        {"silent_reports", "", ""},
        {"restart_reports", "", ""},
+       {"missing_reports", "", "reports of a watched component never heard"},
        {"components_heard", "", "components heard so far", true},
        {"components_silent", "", "components silent now", true}}};
   return i;
@@ -114,10 +117,16 @@ void HealthMonitor::check() {
     }
   }
   double since = std::chrono::duration<double>(now - activated_).count();
-  if (since > params().get_double("startup_grace_s")) {
+  // Never heard after the grace: reported, and again each grace while it stays unheard (the launcher
+  // restarts a process that hangs before its first heartbeat; the new instance gets the same grace).
+  const double grace = params().get_double("startup_grace_s");
+  if (since > grace) {
     for (const auto& w : watch_) {
-      if (tracker_.entries().count(w) || missing_reported_.count(w)) continue;
-      missing_reported_.insert(w);
+      if (tracker_.entries().count(w)) continue;
+      auto last = missing_reported_.find(w);
+      if (last != missing_reported_.end() && std::chrono::duration<double>(now - last->second).count() < grace) continue;
+      missing_reported_[w] = now;
+      count("missing_reports");
       emit_event(::sm::Severity::SEVERITY_ERROR, "component_missing",
                  "watched component '" + w + "' has sent no heartbeat in " + std::to_string(static_cast<int>(since)) + " s", w);
     }

@@ -55,7 +55,7 @@ class HealthMonitor : public Component {
 
   HeartbeatTracker tracker_;
   std::set<std::string> watch_;
-  std::set<std::string> missing_reported_;
+  std::map<std::string, std::chrono::steady_clock::time_point> missing_reported_;  // never heard: when last reported
   std::chrono::steady_clock::time_point activated_;
   std::unique_ptr<bus::Reader<::sm::Heartbeat>> heartbeats_;
   std::uint64_t timer_ = 0;

@@ -44,7 +44,10 @@ class RedisGateway : public Component {
             ParamSpec::String("redis_host", "127.0.0.1", "Redis host").fixed(),
             ParamSpec::Int("redis_port", 6379, "", "Redis port").range(1, 65535).fixed(),
             ParamSpec::Int("redis_db", 0, "", "Redis database").range(0, 15).fixed(),
-            ParamSpec::String("redis_password", "", "Redis password (AUTH), empty for none").fixed(),
+            ParamSpec::String("redis_password_file", "", "a file holding the Redis password (AUTH; mode 600), empty for none").fixed(),
+            ParamSpec::String("redis_password_env", "",
+                              "or: the environment variable holding it (never a param value: argv and logs show those)")
+                .fixed(),
             ParamSpec::String("key_prefix", "", "prefix of the latest_* keys (the lab bridge uses agv_test:)").fixed(),
             ParamSpec::String("lidar_frame", "body",
                               "the frame the backend writes latest_lidar_data in: body (x forward, y right, z down: sm-sim, AirSim, "
@@ -111,7 +114,10 @@ class RedisGateway : public Component {
     opts_.host = params().get_string("redis_host");
     opts_.port = static_cast<int>(params().get_int("redis_port"));
     opts_.db = static_cast<int>(params().get_int("redis_db"));
-    opts_.password = params().get_string("redis_password");
+    std::string err;
+    auto password = redis::read_password(params().get_string("redis_password_file"), params().get_string("redis_password_env"), &err);
+    if (!password) throw std::runtime_error(err);
+    opts_.password = *password;
     opts_.timeout_s = 1.0;
     prefix_ = params().get_string("key_prefix");
     lidar_frame_ = *ct::parse_lidar_frame(params().get_string("lidar_frame"));  // one_of: always one of the two

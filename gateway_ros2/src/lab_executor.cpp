@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "leg_executor.hpp"
+#include "leg_params.hpp"
 #include "ros2_conversion.hpp"
 #include "ros2_qos.hpp"
 #include "spacemind/core/registry.hpp"
@@ -40,27 +41,14 @@ class RedisExecutor : public Component {
     static const ComponentInfo i{
         "lab.RedisExecutor",
         "The lab robot's executor: Redis topic.pose_change and topic.stop in, timed cmd_vel Twists out (for a robot without gateway.Ros2)",
-        {
-            ParamSpec::String("redis_host", "127.0.0.1", "the robot's Redis host").fixed(),
-            ParamSpec::Int("redis_port", 6379, "", "its port").range(1, 65535).fixed(),
-            ParamSpec::String("redis_password", "", "its password (AUTH), empty for none").fixed(),
-            ParamSpec::String("cmd_vel_topic", "/cmd_vel", "the ROS 2 topic the robot takes geometry_msgs/Twist on").fixed(),
-            ParamSpec::Double("linear_mps", motion::kLinearMps, "m/s", "forward and lateral speed of a leg (control's exec_linear_mps)")
-                .range(0.01, 20)
-                .fixed(),
-            ParamSpec::Double("angular_degps", motion::kAngularDegps, "deg/s", "yaw rate of a leg (control's exec_angular_degps)")
-                .range(0.1, 720)
-                .fixed(),
-            ParamSpec::Double("settle_s", motion::kSettleS, "s", "after each leg's zero Twist (control's exec_settle_s)")
-                .range(0, 10)
-                .fixed(),
-            ParamSpec::Double("cmd_rate_hz", 20.0, "Hz", "how often a leg's Twist is sent (base drivers stop when it stops coming)")
-                .range(1, 200)
-                .fixed(),
-            ParamSpec::Int("max_queued_motions", 4, "", "motions that may wait behind the running one; more are refused")
-                .range(1, 64)
-                .fixed(),
-        },
+        ros::with_leg_params(
+            {
+                ParamSpec::String("redis_host", "127.0.0.1", "the robot's Redis host").fixed(),
+                ParamSpec::Int("redis_port", 6379, "", "its port").range(1, 65535).fixed(),
+                ParamSpec::String("redis_password_file", "", "a file holding its password (AUTH; mode 600), empty for none").fixed(),
+                ParamSpec::String("redis_password_env", "", "or: the environment variable holding it").fixed(),
+            },
+            true),
         {
             PortSpec::publishes<RosTwist>(
                 "rt/cmd_vel", kRosCommandQos,
@@ -88,7 +76,10 @@ class RedisExecutor : public Component {
   void on_configure() override {
     redis_.host = params().get_string("redis_host");
     redis_.port = static_cast<int>(params().get_int("redis_port"));
-    redis_.password = params().get_string("redis_password");
+    std::string perr;
+    auto password = redis::read_password(params().get_string("redis_password_file"), params().get_string("redis_password_env"), &perr);
+    if (!password) throw std::runtime_error(perr);
+    redis_.password = *password;
     speeds_ = {params().get_double("linear_mps"), params().get_double("angular_degps"), params().get_double("settle_s")};
     rate_hz_ = params().get_double("cmd_rate_hz");
     std::string err;

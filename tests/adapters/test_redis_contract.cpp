@@ -1,6 +1,7 @@
 // sm-sim against a real redis-server: every key and channel, field, unit and timestamp of the Redis
 // contract (reference-spec §1), capture semantics per flavour, and bad input.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <cmath>
 #include <fstream>
@@ -311,4 +312,26 @@ TEST_F(ContractTest, ASceneResetRebuildsTheSceneFromTheOptionsAndRefusesWhatCann
   publish(ct::kSceneResetChannel, R"({"id": "../x", "argv": []})");
   publish(ct::kPoseChangeChannel, zero);
   EXPECT_TRUE(next_image(10s)) << sim_->output();
+}
+
+// A password from a file or the environment, never a command line; each refusal names its source.
+TEST(RedisPassword, ComesFromAPrivateFileOrAVariableAndEachRefusalNamesItsSource) {
+  std::string err;
+  EXPECT_EQ(sm::redis::read_password("", "", &err), std::string()) << "neither: no password";
+  const std::string file = sm::test::write_temp_file("redis.pw", "s3cret\nignored second line\n");
+  ASSERT_EQ(::chmod(file.c_str(), 0644), 0);
+  EXPECT_FALSE(sm::redis::read_password(file, "", &err));
+  EXPECT_NE(err.find("is readable by others (chmod 600 " + file + ")"), std::string::npos) << err;
+  ASSERT_EQ(::chmod(file.c_str(), 0600), 0);
+  EXPECT_EQ(sm::redis::read_password(file, "", &err), std::string("s3cret"));
+  EXPECT_FALSE(sm::redis::read_password(file + ".missing", "", &err));
+  EXPECT_NE(err.find("cannot read the Redis password file"), std::string::npos) << err;
+  ::setenv("SM_TEST_PW_SET", "from-env", 1);
+  ::unsetenv("SM_TEST_PW_UNSET");
+  EXPECT_EQ(sm::redis::read_password("", "SM_TEST_PW_SET", &err), std::string("from-env"));
+  EXPECT_FALSE(sm::redis::read_password("", "SM_TEST_PW_UNSET", &err));
+  EXPECT_NE(err.find("SM_TEST_PW_UNSET (the Redis password) is not set"), std::string::npos) << err;
+  EXPECT_FALSE(sm::redis::read_password(file, "SM_TEST_PW_SET", &err));
+  EXPECT_NE(err.find("not both"), std::string::npos) << err;
+  EXPECT_EQ(err.find("from-env"), std::string::npos) << "an error must never show the secret";
 }

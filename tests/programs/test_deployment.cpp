@@ -320,9 +320,11 @@ TEST(Deployment, ExtendsErrorsNameTheFileAndLine) {
 
 TEST(Deployment, TheExternalBackendAndLabDeploymentsStartNoSimulatorAndTakeTheRedisAddress) {
   for (const char* f : {"ue5.xml", "threejs.xml", "lab.xml"}) {
-    auto r =
-        sm::load_deployment(sm::test::source_dir() + "/deployment/" + f, sm::Registry::instance(),
-                            {{"redis_host", "10.1.2.3"}, {"redis_port", "6380"}, {"redis_password", "pw"}, {"key_prefix", "agv_test:"}});
+    auto r = sm::load_deployment(sm::test::source_dir() + "/deployment/" + f, sm::Registry::instance(),
+                                 {{"redis_host", "10.1.2.3"},
+                                  {"redis_port", "6380"},
+                                  {"redis_password_file", "/etc/spacemind/redis.pw"},
+                                  {"key_prefix", "agv_test:"}});
     ASSERT_TRUE(r.ok()) << f << "\n" << r.report();
     const auto& d = *r.deployment;
     for (const auto& s : d.services) EXPECT_TRUE(s.name != "redis" && s.name != "sim") << f << " starts " << s.name;
@@ -335,7 +337,7 @@ TEST(Deployment, TheExternalBackendAndLabDeploymentsStartNoSimulatorAndTakeTheRe
     auto value = [&](const std::string& n) { return *sm::substitute(gw->params.at(n), vars, nullptr); };
     EXPECT_EQ(value("redis_host"), "10.1.2.3") << f;
     EXPECT_EQ(value("redis_port"), "6380") << f;
-    EXPECT_EQ(value("redis_password"), "pw") << f;
+    EXPECT_EQ(value("redis_password_file"), "/etc/spacemind/redis.pw") << f;
     EXPECT_EQ(value("key_prefix"), "agv_test:") << f;
   }
   auto ros2 = sm::load_deployment(sm::test::source_dir() + "/deployment/lab-ros2.xml", sm::Registry::instance());
@@ -402,4 +404,115 @@ TEST(Deployment, EveryEpisodeDeploymentHasTheRolesTheProgramsDriveItBy) {
     EXPECT_GE(held[sm::roles::kBackendBridge], 1) << f;
     EXPECT_EQ(held[sm::roles::kResetsScene], std::string(f) == "lab-ros2.xml" ? 0 : 1) << f;
   }
+}
+
+// ---------------------------------------------------------------- hosts (deployment_hosts.cpp)
+
+namespace {
+// Three hosts as issue 27 splits them: the flight computer, the simulator PC (Redis, sm-sim, the
+// gateway) and the ground station.
+const char* kThreeHosts = R"(<deployment name="split" domain="3" transport="tuned">
+  <host name="flight" address="10.77.0.1"/>
+  <host name="io" address="10.77.0.2"/>
+  <host name="ground" address="10.77.0.3"/>
+  <service name="redis" type="redis-server" host="io" port="6379" password-env="SM_TEST_REDIS_PW"/>
+  <service name="vlm" type="exec" host="flight" command="/bin/true --port ${port}"/>
+  <process name="io" host="io">
+    <component name="counter" type="demo.FrameCounter">
+      <param name="redis_port" value="${redis.port}"/>
+      <param name="redis_host" value="${redis.host}"/>
+    </component>
+  </process>
+  <process name="flight" host="flight">
+    <component name="camera" type="demo.FramePublisher"/>
+  </process>
+</deployment>
+)";
+}  // namespace
+
+TEST(DeploymentHosts, AMapOfThreeHostsLoadsAndEachHostSeesTheOthersServicesAtTheirAddress) {
+  auto r = load("hosts3.xml", kThreeHosts);
+  ASSERT_TRUE(r.ok()) << r.report();
+  const auto& d = *r.deployment;
+  ASSERT_EQ(d.hosts.size(), 3u);
+  EXPECT_EQ(d.process("io")->host, "io");
+  EXPECT_EQ(d.discovery, "peers");
+  // from the flight computer, Redis is on the io host; on the io host itself, on loopback
+  auto from_flight = sm::service_vars(d, {}, "/bin", "flight");
+  EXPECT_EQ(from_flight["redis.host"], "10.77.0.2");
+  EXPECT_EQ(from_flight["redis.port"], "6379");
+  EXPECT_EQ(from_flight["host.address"], "10.77.0.1");
+  EXPECT_EQ(from_flight["redis.password_env"], "SM_TEST_REDIS_PW");
+  auto from_io = sm::service_vars(d, {}, "/bin", "io");
+  EXPECT_EQ(from_io["redis.host"], "127.0.0.1");
+  EXPECT_EQ(from_io["host.name"], "io");
+  const std::string map = sm::describe_hosts(d);
+  EXPECT_NE(map.find("io (10.77.0.2): services redis; processes io"), std::string::npos) << map;
+  EXPECT_NE(map.find("ground (10.77.0.3): no process"), std::string::npos) << map;
+}
+
+TEST(DeploymentHosts, EachRuleOfTheHostMapIsAnErrorWithItsLineAndFix) {
+  // a process with no host, an unknown host, a duplicate address, loopback between hosts
+  auto r = load("hosts-bad.xml", R"(<deployment name="bad" domain="3" transport="loopback">
+  <host name="flight" address="10.77.0.1"/>
+  <host name="io" address="10.77.0.1"/>
+  <host name="lab" address="127.0.0.1"/>
+  <process name="a">
+    <component name="camera" type="demo.FramePublisher"/>
+  </process>
+  <process name="b" host="fligth">
+    <component name="counter" type="demo.FrameCounter"/>
+  </process>
+</deployment>
+)");
+  EXPECT_TRUE(has_error(r, 1, {"transport \"loopback\" cannot reach other hosts", "transport=\"tuned\""}));
+  EXPECT_TRUE(has_error(r, 3, {"hosts 'flight' and 'io' have the same address 10.77.0.1"}));
+  EXPECT_TRUE(has_error(r, 4, {"a loopback address (127.0.0.1) cannot be reached from the other hosts"}));
+  EXPECT_TRUE(has_error(r, 5, {"process 'a' names no host", "host=\"flight\""}));
+  EXPECT_TRUE(has_error(r, 8, {"unknown host 'fligth'", "did you mean host=\"flight\"?"}));
+  // a host attribute without any <host>
+  auto lone = load("hosts-lone.xml", R"(<deployment name="lone" domain="3">
+  <process name="a" host="flight">
+    <component name="camera" type="demo.FramePublisher"/>
+  </process>
+</deployment>
+)");
+  EXPECT_TRUE(has_error(lone, 2, {"names host 'flight' but the deployment declares no <host>"}));
+}
+
+TEST(DeploymentHosts, AServiceAnotherHostUsesNeedsAFixedPortAndARedisAPassword) {
+  auto r = load("hosts-ports.xml", R"(<deployment name="ports" domain="3" transport="tuned">
+  <host name="flight" address="10.77.0.1"/>
+  <host name="io" address="10.77.0.2"/>
+  <arg name="redis_at" default="${redis.host}"/>
+  <service name="redis" type="redis-server" host="io"/>
+  <process name="flight" host="flight">
+    <component name="counter" type="demo.FrameCounter">
+      <param name="redis_host" value="${arg.redis_at}"/>
+    </component>
+  </process>
+</deployment>
+)");
+  EXPECT_TRUE(
+      has_error(r, 5, {"service 'redis' on host io has an automatic port, which host flight (that uses it) cannot know", "port=\"6379\""}));
+  EXPECT_TRUE(has_error(r, 5, {"a Redis open to the network needs a password", "password-file="}));
+  // the same Redis used on its own host only: neither is needed
+  auto local = load("hosts-local.xml", R"(<deployment name="ports" domain="3" transport="tuned">
+  <host name="flight" address="10.77.0.1"/>
+  <host name="io" address="10.77.0.2"/>
+  <service name="redis" type="redis-server" host="io"/>
+  <process name="io" host="io">
+    <component name="counter" type="demo.FrameCounter">
+      <param name="redis_port" value="${redis.port}"/>
+    </component>
+  </process>
+</deployment>
+)");
+  EXPECT_TRUE(local.ok()) << local.report();
+  auto pw = load("hosts-pw.xml", R"(<deployment name="pw" domain="3">
+  <service name="vlm" type="exec" command="/bin/true" password-file="/etc/pw"/>
+  <process name="a"><component name="camera" type="demo.FramePublisher"/></process>
+</deployment>
+)");
+  EXPECT_TRUE(has_error(pw, 2, {"password-file and password-env are for a redis-server service"}));
 }

@@ -215,6 +215,113 @@ TEST_F(HealthRestartTest, HungProcessIsReportedSilentAndTheLauncherRestartsIt) {
   EXPECT_TRUE(launcher_->wait_for_output("health reports camera silent", 5s)) << launcher_->output();
 }
 
+// A process that hangs before its first heartbeat (the camera's start never ends): health reports
+// the component never heard after its grace, and again while it stays unheard; the launcher kills
+// the instance by the process's restart policy (on-failure, once), then gives up and names why.
+// Before, health's report was only an event: the hung process was never restarted.
+TEST_F(LauncherTest, AProcessHealthNeverHeardIsRestartedByItsPolicyThenTheDeploymentEnds) {
+  sm::bus::Participant bus({domain_, "observer", ""});
+  sm::bus::Reader<sm::Event> ev(bus, sm::topics::kEvent, sm::bus::QosPreset::Telemetry);
+  const std::string status = sm::test::temp_dir() + "/never-heard-status.json";
+  auto l = launch(data("health_never_heard.xml"), {"--status", status});
+  auto e = await_event(ev, {"component_missing"}, "camera", 30s);
+  ASSERT_TRUE(e.has_value()) << l->output();
+  EXPECT_TRUE(l->wait_for_output("health has never heard camera of process sensors", 15s)) << l->output();
+  EXPECT_TRUE(l->wait_for_output("restarting (1/1)", 10s)) << l->output();
+  // the second instance hangs too: reported again, killed again, and the restart limit ends it
+  EXPECT_EQ(l->wait_exit(60s), 1) << l->output();
+  auto st = sm::test::read_json_file(status);
+  ASSERT_TRUE(st["ended_by"].is_object()) << st.dump();
+  EXPECT_EQ(st["ended_by"].value("kind", ""), "process_failed");
+  EXPECT_EQ(st["ended_by"].value("name", ""), "sensors");
+  EXPECT_EQ(st["ended_by"].value("why", ""), "restart limit reached");
+  bool seen = false;
+  for (const auto& c : st["children"]) {
+    if (c.value("name", "") != "sensors") continue;
+    seen = true;
+    EXPECT_EQ(c.value("killed_for", ""), "never heard: camera") << c.dump();
+    EXPECT_EQ(c.value("restarts", 0), 1) << c.dump();
+    EXPECT_EQ(c.value("last_exit", ""), "killed by signal 9 (Killed)") << c.dump();
+  }
+  EXPECT_TRUE(seen) << st.dump();
+}
+
+// A deployment with hosts runs one host's part per launcher: without --host, or with a wrong one,
+// nothing starts and the message says what to give; validate shows which part runs where.
+TEST_F(LauncherTest, ADeploymentWithHostsNeedsTheHostItsLauncherRuns) {
+  auto none = launch(data("two_hosts.xml"));
+  EXPECT_EQ(none->wait_exit(30s), 2) << none->output();
+  EXPECT_NE(none->output().find("two_hosts spans hosts flight, io: give --host NAME"), std::string::npos) << none->output();
+  auto typo = launch(data("two_hosts.xml"), {"--host", "flihgt"});
+  EXPECT_EQ(typo->wait_exit(30s), 2) << typo->output();
+  EXPECT_NE(typo->output().find("--host flihgt: no such host"), std::string::npos) << typo->output();
+  EXPECT_NE(typo->output().find("did you mean flight?"), std::string::npos) << typo->output();
+  auto single = launch(data("health_restart.xml"), {"--host", "flight"});
+  EXPECT_EQ(single->wait_exit(30s), 2) << single->output();
+  EXPECT_NE(single->output().find("declares no <host>"), std::string::npos) << single->output();
+  sm::test::Subprocess validate({sm::test::spacemind_exe(), "validate", data("two_hosts.xml")});
+  EXPECT_EQ(validate.wait_exit(30s), 0) << validate.output();
+  EXPECT_NE(validate.output().find("io (10.77.0.2): processes sensors"), std::string::npos) << validate.output();
+  EXPECT_NE(validate.output().find("flight (10.77.0.1): processes health"), std::string::npos) << validate.output();
+}
+
+// The launcher's Redis takes its password from an environment variable: it is in no process's
+// command line and no log line; Redis refuses a client without it and answers one with it.
+TEST_F(LauncherTest, ARedisPasswordIsInNoCommandLineAndNoLogAndRedisRequiresIt) {
+  const std::string secret = "pw-" + std::to_string(::getpid()) + "-s3cr\"t";
+  const std::string status = sm::test::temp_dir() + "/redis-password-status.json";
+  sm::test::Subprocess l(
+      {sm::test::spacemind_exe(), "launch", data("redis_password.xml"), "--domain", std::to_string(domain_), "--status", status},
+      {{"SM_TEST_REDIS_PASSWORD", secret}});
+  ASSERT_TRUE(l.wait_for_output("sensors: process up", 60s)) << l.output();
+  std::smatch m;
+  const std::string out = l.output();
+  ASSERT_TRUE(std::regex_search(out, m, std::regex("service redis ready on 127\\.0\\.0\\.1:(\\d+)"))) << out;
+  const int port = std::stoi(m[1]);
+  long redis_pid = 0;
+  const auto st = sm::test::read_json_file(status);
+  for (const auto& c : st["children"])
+    if (c.value("name", "") == "redis") redis_pid = c.value("pid", 0L);
+  ASSERT_GT(redis_pid, 0) << st.dump();
+  // no command line of the deployment holds the secret
+  for (pid_t pid : started_pids(out)) {
+    const std::string cmdline = sm::test::read_file("/proc/" + std::to_string(pid) + "/cmdline");
+    EXPECT_EQ(cmdline.find(secret), std::string::npos) << "pid " << pid;
+  }
+  auto ask = [&](const std::string& request) {
+    int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    a.sin_port = htons(static_cast<uint16_t>(port));
+    std::string got;
+    timeval tv{5, 0};
+    setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+    if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0 && ::send(fd, request.data(), request.size(), 0) > 0) {
+      char buf[256];
+      const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
+      if (n > 0) got.assign(buf, static_cast<std::size_t>(n));
+    }
+    ::close(fd);
+    return got;
+  };
+  EXPECT_EQ(ask("PING\r\n").rfind("-NOAUTH", 0), 0u) << "Redis answered a client without the password";
+  const std::string auth = "*2\r\n$4\r\nAUTH\r\n$" + std::to_string(secret.size()) + "\r\n" + secret + "\r\n";
+  EXPECT_EQ(ask(auth).rfind("+OK", 0), 0u) << "Redis refused the password";
+  l.signal(SIGINT);
+  EXPECT_EQ(l.wait_exit(30s), 0) << l.output();
+  EXPECT_EQ(l.output().find(secret), std::string::npos) << "the password reached the launcher's log";
+}
+
+// Without the variable it names, the Redis service does not start, and says which variable.
+TEST_F(LauncherTest, ARedisWhosePasswordVariableIsMissingDoesNotStart) {
+  sm::test::Subprocess l({sm::test::spacemind_exe(), "launch", data("redis_password.xml"), "--domain", std::to_string(domain_)},
+                         {{"SM_TEST_REDIS_PASSWORD", ""}});
+  EXPECT_EQ(l.wait_exit(30s), 1) << l.output();
+  EXPECT_NE(l.output().find("the environment variable SM_TEST_REDIS_PASSWORD (the Redis password) is not set"), std::string::npos)
+      << l.output();
+}
+
 TEST_F(LauncherTest, RequiredProcessFailingWithoutRestartStopsEverythingNonZero) {
   sm::bus::Participant bus({domain_, "observer", ""});
   sm::bus::Reader<sm::Heartbeat> hb(bus, sm::topics::kHeartbeat, sm::bus::QosPreset::Telemetry);

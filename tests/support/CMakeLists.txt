@@ -4,7 +4,7 @@ add_executable(sm-bus-echo bus_echo.cpp)
 target_link_libraries(sm-bus-echo PRIVATE sm_core)
 set_target_properties(sm-bus-echo PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
-add_library(sm_test_support STATIC test_support.cpp)
+add_library(sm_test_support STATIC test_support.cpp netns.cpp)
 target_include_directories(sm_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_compile_definitions(sm_test_support PRIVATE
   SM_TEST_PROFILES_DIR="${CMAKE_SOURCE_DIR}/deployment/profiles"

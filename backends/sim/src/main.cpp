@@ -61,7 +61,10 @@ class SimProcess {
     redis_.host = a.get("redis-host", "127.0.0.1");
     redis_.port = static_cast<int>(a.number("redis-port", 6379));
     redis_.db = static_cast<int>(a.number("redis-db", 0));
-    redis_.password = a.get("redis-password");
+    std::string perr;
+    auto password = sm::redis::read_password(a.get("redis-password-file"), a.get("redis-password-env"), &perr);
+    if (!password) throw std::runtime_error(perr);
+    redis_.password = *password;
     flavour_ = scene.cfg.flavour;
     publish_hz_ = a.number("publish-hz", flavour_ == "agv" ? 10 : 2);
     // the frame latest_lidar_data is written in: the lab robot's bridge writes REP-103 (y left)
@@ -251,7 +254,7 @@ class SimProcess {
       Args a(parsed);
       // the connection the reset came over is the process's, whatever the options say; what the
       // process was started with besides cannot change
-      static const char* const kConnection[] = {"redis-host", "redis-port", "redis-db", "redis-password"};
+      static const char* const kConnection[] = {"redis-host", "redis-port", "redis-db", "redis-password-file", "redis-password-env"};
       static const char* const kStartOnly[] = {"flavour",    "camera",      "key-prefix",    "render-threads",
                                                "publish-hz", "max-seconds", "clock-offset-s"};
       for (const char* o : kStartOnly)

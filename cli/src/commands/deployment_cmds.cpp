@@ -43,6 +43,7 @@ int cmd_launch(const Parsed& a, const std::string& self_exe) {
   if (a.has("transport")) o.transport_override = a.get("transport");
   if (a.has("duration")) o.duration_s = a.number("duration");
   o.status_file = a.get("status");
+  o.host = a.get("host");
   if (!deployment_args(a, &o.args)) return sm::exit_code::kUsage;
   return sm::launch(o);
 }
@@ -58,6 +59,7 @@ int cmd_validate(const Parsed& a, const std::string&) {
   }
   std::printf("%s: valid (%zu process(es), %zu service(s))\n", a.positional[0].c_str(), r.deployment->processes.size(),
               r.deployment->services.size());
+  if (!r.deployment->hosts.empty()) std::printf("hosts:\n%s\n", sm::describe_hosts(*r.deployment).c_str());
   return 0;
 }
 

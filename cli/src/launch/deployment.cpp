@@ -3,6 +3,7 @@
 #include <tinyxml2.h>
 
 #include <algorithm>
+#include <filesystem>
 #include <regex>
 #include <set>
 #include <sstream>
@@ -11,24 +12,6 @@
 #include "spacemind/core/registry.hpp"
 
 namespace sm {
-
-const ProcessDecl* Deployment::process(const std::string& n) const {
-  for (const auto& p : processes)
-    if (p.name == n) return &p;
-  return nullptr;
-}
-
-std::string Diagnostic::str() const {
-  std::string s = file + ":" + std::to_string(line) + ": error: " + message;
-  if (!fix.empty()) s += "\n    fix: " + fix;
-  return s;
-}
-
-std::string LoadResult::report() const {
-  std::string out;
-  for (const auto& e : errors) out += e.str() + "\n";
-  return out;
-}
 
 namespace {
 
@@ -90,8 +73,9 @@ class Parser {
         it->value = value;
       }
     }
-    apply_defaults(d);
-    validate_components(d);
+    apply_defaults(d, reg_, errors_);
+    check_components(d, reg_, errors_);
+    for (auto& e : check_hosts(d)) errors_.push_back(std::move(e));
     result.errors = errors_;
     if (errors_.empty()) result.deployment = std::move(d);
     return result;
@@ -164,7 +148,14 @@ class Parser {
   // merging: this file extends a base already parsed into d: an <arg>, <service> or <process> of an
   // existing name replaces it (in place), <omit service|process="name"/> removes one, the rest is added.
   void parse_root(const tinyxml2::XMLElement* root, Deployment& d, bool merging) {
-    check_attributes(root, {"name", "domain", "transport", "extends"});
+    check_attributes(root, {"name", "domain", "transport", "extends", "discovery"});
+    d.line = root->GetLineNum();
+    if (const char* disc = root->Attribute("discovery")) {
+      d.discovery = disc;
+      if (d.discovery != "peers" && d.discovery != "multicast")
+        error(root->GetLineNum(), "unknown discovery '" + d.discovery + "'",
+              "discovery=\"peers\" (unicast to every <host>'s address) or \"multicast\" (where the network carries it)");
+    }
     d.name = required_attr(root, "name", "<deployment name=\"demo\" domain=\"0\">");
     parse_int(root, "domain", 0, 232, &d.domain_id);
     if (const char* t = root->Attribute("transport")) d.transport = t;
@@ -193,6 +184,19 @@ class Parser {
         if ((sv ? d.services.size() : d.processes.size()) == before)
           error(e->GetLineNum(), std::string("<omit>: the base deployment has no ") + (sv ? "service" : "process") + " '" + what + "'",
                 "check the name in the extended file");
+      } else if (tag == "host") {
+        check_attributes(e, {"name", "address"});
+        HostDecl h;
+        h.line = e->GetLineNum();
+        h.name = required_attr(e, "name", "<host name=\"flight\" address=\"10.0.0.1\"/>");
+        h.address = required_attr(e, "address", "address=\"10.0.0.1\" (how the other hosts reach it)");
+        if (!h.name.empty() && !valid_name(h.name))
+          error(h.line, "host name '" + h.name + "' is not a lower-case identifier", "name=\"flight\"");
+        auto same = std::find_if(d.hosts.begin(), d.hosts.end(), [&](const HostDecl& o) { return o.name == h.name; });
+        if (merging && same != d.hosts.end())
+          *same = std::move(h);
+        else
+          d.hosts.push_back(std::move(h));
       } else if (tag == "env") {
         parse_env(e, d.env);
       } else if (tag == "arg") {
@@ -239,6 +243,8 @@ class Parser {
           if (merging) own_defaults_.insert(def.name);
           if (!def.name.empty()) d.defaults.push_back(std::move(def));
         }
+      } else if ((tag == "service" || tag == "process") && merging && place_on_host(e, d)) {
+        continue;  // <service name="redis" host="io"/>: the base's service, placed on a host
       } else if (tag == "service") {
         ServiceDecl s = parse_service(e);
         if (!s.name.empty() && !service_names.insert(s.name).second)
@@ -258,10 +264,10 @@ class Parser {
         else
           d.processes.push_back(std::move(p));
       } else {
-        std::string near = closest(tag, {"arg", "env", "defaults", "service", "process", "omit"});
+        std::string near = closest(tag, {"arg", "env", "defaults", "host", "service", "process", "omit"});
         error(e->GetLineNum(),
               "unknown element <" + tag + "> in <deployment>" + (tag == "omit" ? " (only in a file that extends another)" : ""),
-              near.empty() ? "allowed: <arg>, <env>, <defaults>, <service>, <process> (and <omit> with extends=)"
+              near.empty() ? "allowed: <arg>, <env>, <defaults>, <host>, <service>, <process> (and <omit> with extends=)"
                            : "did you mean <" + near + ">?");
       }
     }
@@ -275,7 +281,8 @@ class Parser {
       return;
     }
     const std::string child = file_;
-    const std::string base_path = resolve_relative(child, base);
+    const std::string base_path =
+        base[0] == '/' ? std::string(base) : (std::filesystem::path(child).parent_path() / base).lexically_normal().string();
     tinyxml2::XMLDocument base_doc;
     if (depth >= 4) {
       error(root->GetLineNum(), "extends=\"" + std::string(base) + "\": more than 4 levels of extends (a loop?)",
@@ -296,16 +303,26 @@ class Parser {
     parse_root(root, d, true);
   }
 
-  static std::string resolve_relative(const std::string& from_file, const std::string& rel) {
-    if (!rel.empty() && rel[0] == '/') return rel;
-    const auto slash = from_file.rfind('/');
-    return slash == std::string::npos ? rel : from_file.substr(0, slash + 1) + rel;
+  // In a file that extends another, a <service> or <process> with only a name and a host places the
+  // base's one on that host (the rest of it unchanged). False when e is not such an element.
+  bool place_on_host(const tinyxml2::XMLElement* e, Deployment& d) {
+    const char *name = e->Attribute("name"), *host = e->Attribute("host");
+    if (!name || !host || e->FirstChildElement() || e->FirstAttribute()->Next()->Next()) return false;
+    const bool service = std::string(e->Name()) == "service";
+    for (auto& s : d.services)
+      if (service && s.name == name) return s.host = host, true;
+    for (auto& p : d.processes)
+      if (!service && p.name == name) return p.host = host, true;
+    error(e->GetLineNum(), std::string("the base deployment has no ") + e->Name() + " '" + name + "' to place on host " + host,
+          "check the name in the extended file");
+    return true;
   }
 
   ServiceDecl parse_service(const tinyxml2::XMLElement* e) {
-    check_attributes(e, {"name", "type", "command", "port", "ready", "scene-reset"});
+    check_attributes(e, {"name", "type", "command", "port", "ready", "scene-reset", "host", "password-file", "password-env"});
     ServiceDecl s;
     s.line = e->GetLineNum();
+    if (const char* h = e->Attribute("host")) s.host = h;
     s.name = required_attr(e, "name", "<service name=\"redis\" type=\"redis-server\"/>");
     if (!s.name.empty() && !valid_name(s.name))
       error(s.line, "service name '" + s.name + "' is not a lower-case identifier", "name=\"redis\"");
@@ -327,19 +344,21 @@ class Parser {
       s.ready = r;
       if (s.ready != "tcp" && s.ready != "none") error(s.line, "unknown ready check '" + s.ready + "'", "ready=\"tcp\" or ready=\"none\"");
     }
-    if (const char* r = e->Attribute("scene-reset")) {
-      s.scene_reset = std::string(r) == "true";
-      if (std::string(r) != "true" && std::string(r) != "false") error(s.line, "scene-reset must be true or false", "scene-reset=\"true\"");
-    }
+    parse_bool(e, "scene-reset", &s.scene_reset);
+    for (auto [attr, out] : {std::pair{"password-file", &s.password_file}, std::pair{"password-env", &s.password_env}})
+      if (const char* v = e->Attribute(attr)) *out = v;
+    if (s.type != "redis-server" && !(s.password_file.empty() && s.password_env.empty()))
+      error(s.line, "password-file and password-env are for a redis-server service", "remove them, or type=\"redis-server\"");
     for (auto* c = e->FirstChildElement(); c; c = c->NextSiblingElement())
       error(c->GetLineNum(), std::string("<service> takes no child elements, found <") + c->Name() + ">");
     return s;
   }
 
   ProcessDecl parse_process(const tinyxml2::XMLElement* e) {
-    check_attributes(e, {"name", "restart", "max-restarts", "required"});
+    check_attributes(e, {"name", "restart", "max-restarts", "required", "host"});
     ProcessDecl p;
     p.line = e->GetLineNum();
+    if (const char* h = e->Attribute("host")) p.host = h;
     p.name = required_attr(e, "name", "<process name=\"sensors\">");
     if (!p.name.empty() && !valid_name(p.name))
       error(p.line, "process name '" + p.name + "' is not a lower-case identifier ([a-z][a-z0-9_]*)", "name=\"sensors\"");
@@ -401,84 +420,6 @@ class Parser {
       c.param_lines[n] = p->GetLineNum();
     }
     return c;
-  }
-
-  // Each default goes to every component whose type declares the param and does not set it.
-  void apply_defaults(Deployment& d) {
-    for (const auto& def : d.defaults) {
-      bool taken = false;
-      for (auto& p : d.processes)
-        for (auto& c : p.components) {
-          const auto* entry = reg_.find(c.type);
-          if (!entry) continue;
-          const bool declares =
-              std::any_of(entry->info.params.begin(), entry->info.params.end(), [&](const ParamSpec& s) { return s.name == def.name; });
-          if (!declares) continue;
-          taken = true;
-          if (c.params.count(def.name)) continue;
-          c.params[def.name] = def.value;
-          c.param_lines[def.name] = def.line;
-          c.from_defaults.insert(def.name);
-        }
-      if (!taken)
-        error(def.line, "no component in this deployment has a parameter '" + def.name + "'", "remove the default, or check its name");
-    }
-  }
-
-  void validate_components(const Deployment& d) {
-    auto vars = service_vars(d, {});
-    std::map<std::string, int> seen;  // component name -> line
-    for (const auto& p : d.processes) {
-      for (const auto& c : p.components) {
-        if (!c.name.empty()) {
-          auto [it, fresh] = seen.emplace(c.name, c.line);
-          if (!fresh)
-            error(c.line, "duplicate component name '" + c.name + "' (first defined at line " + std::to_string(it->second) + ")",
-                  "give each component a unique name, e.g. name=\"" + c.name + "_2\"");
-        }
-        if (c.type.empty()) continue;
-        const auto* entry = reg_.find(c.type);
-        if (!entry) {
-          std::string near = closest(c.type, reg_.types());
-          error(c.line, "unknown component type '" + c.type + "'",
-                near.empty() ? "registered types: " + join(reg_.types()) : "did you mean type=\"" + near + "\"?");
-          continue;
-        }
-        Params params(entry->info.params);
-        std::vector<std::string> names;
-        for (const auto& s : entry->info.params) names.push_back(s.name);
-        for (const auto& [pname, raw] : c.params) {
-          int line = c.param_lines.at(pname);
-          const ParamSpec* spec = params.spec(pname);
-          if (!spec) {
-            std::string near = closest(pname, names);
-            error(line, "component type '" + c.type + "' has no parameter '" + pname + "'",
-                  near.empty() ? (names.empty() ? "remove it: this type takes no parameters" : "parameters: " + join(names))
-                               : "did you mean name=\"" + near + "\"?");
-            continue;
-          }
-          std::string unknown;
-          auto text = substitute(raw, vars, &unknown);
-          if (!text) {
-            std::vector<std::string> known;
-            for (const auto& kv : vars) known.push_back("${" + kv.first + "}");
-            error(line, "parameter '" + pname + "' uses unknown variable '" + unknown + "'", "known: " + join(known));
-            continue;
-          }
-          std::string err;
-          if (!parse_param(*spec, *text, &err))
-            error(line,
-                  "parameter '" + pname + "' of '" + c.name + "'" + (c.from_defaults.count(pname) ? " (from <defaults>)" : "") + " " + err,
-                  "value=\"" + (spec->default_text ? *spec->default_text : std::string("...")) + "\"");
-        }
-        for (const auto& s : entry->info.params) {
-          if (!s.default_text && !c.params.count(s.name))
-            error(c.line, "component '" + c.name + "' (" + c.type + ") is missing required parameter '" + s.name + "'",
-                  "<param name=\"" + s.name + "\" value=\"...\"/>  (" + to_string(s.type) + (s.unit.empty() ? "" : ", " + s.unit) + ": " +
-                      s.description + ")");
-        }
-      }
-    }
   }
 
   std::string file_;

@@ -25,6 +25,7 @@ enum class RestartPolicy { Never, OnFailure };
 
 struct ProcessDecl {
   std::string name;
+  std::string host;  // the <host> it runs on (empty: a deployment without hosts: this one)
   RestartPolicy restart = RestartPolicy::Never;
   int max_restarts = 3;
   bool required = true;
@@ -36,6 +37,7 @@ struct ProcessDecl {
 // A program started before the processes, e.g. redis-server on a free loopback port.
 struct ServiceDecl {
   std::string name;
+  std::string host;                  // the <host> it runs on (empty: a deployment without hosts: this one)
   std::string type;                  // "redis-server" or "exec"
   std::vector<std::string> command;  // exec: program and arguments (no shell); ${port} is substituted
   bool auto_port = true;             // pick a free 127.0.0.1 port
@@ -44,6 +46,9 @@ struct ServiceDecl {
   // scene-reset="true": a simulated backend whose scene is reset between warm episodes (its command
   // may then differ from episode to episode: the differences go to it as a scene reset)
   bool scene_reset = false;
+  // redis-server: its password (requirepass) from a mode-600 file or an environment variable, never a
+  // command line; ${NAME.password_file} and ${NAME.password_env} hand the same source to its clients
+  std::string password_file, password_env;
   int line = 0;
 };
 
@@ -64,6 +69,15 @@ struct DefaultDecl {
   int line = 0;
 };
 
+// A computer of a deployment that spans several: <host name="flight" address="10.0.0.1"/>. Each
+// process and service then names its host; `spacemind launch FILE --host NAME` starts that host's
+// part. DDS discovers across hosts through the addresses (initial peers), or by multicast.
+struct HostDecl {
+  std::string name;
+  std::string address;  // an IPv4 address the other hosts reach this one at
+  int line = 0;
+};
+
 struct Deployment {
   std::string file;
   std::vector<ArgDecl> args;
@@ -74,8 +88,12 @@ struct Deployment {
   std::map<std::string, std::string> env;
   std::vector<ServiceDecl> services;
   std::vector<ProcessDecl> processes;
+  std::vector<HostDecl> hosts;      // empty: everything runs on the host that launches it
+  std::string discovery = "peers";  // with hosts: peers (unicast to every host's address) or multicast
+  int line = 1;                     // of <deployment>
 
   const ProcessDecl* process(const std::string& name) const;
+  const HostDecl* host(const std::string& name) const;
 };
 
 struct Diagnostic {
@@ -97,13 +115,28 @@ struct LoadResult {
 // overrides: argument values by name; an unknown name is an error.
 LoadResult load_deployment(const std::string& path, const Registry& registry, const std::map<std::string, std::string>& overrides = {});
 
+// deployment_check.cpp: each <defaults> value to every component whose type declares the param and does
+// not set it; then every component's type, params (names, values, ${...} variables) against the registry.
+void apply_defaults(Deployment& d, const Registry& registry, std::vector<Diagnostic>& errors);
+void check_components(const Deployment& d, const Registry& registry, std::vector<Diagnostic>& errors);
+
+// The host map's rules (deployment_hosts.cpp): with hosts, every process and service names a declared
+// one; names and addresses unique; no loopback address; a transport that reaches other hosts; a
+// service's port fixed where another host may need it.
+std::vector<Diagnostic> check_hosts(const Deployment& d);
+// "flight (10.0.0.1): processes flight, agent; io (10.0.0.2): services redis, sim; processes io"
+std::string describe_hosts(const Deployment& d);
+
 // Replaces ${name} by vars[name]. Unknown names: returns nullopt and sets *unknown to the name.
 std::optional<std::string> substitute(const std::string& text, const std::map<std::string, std::string>& vars, std::string* unknown);
 
 // Variables a deployment's services provide (${redis.host}, ${redis.port}, ...). With ports empty,
 // placeholder values are used (for validation before anything has started).
 // ${spacemind.bin} is the folder of the spacemind executable (bin_dir; a placeholder when empty).
+// from_host: the <host> whose processes and services see these values: a service on another host is
+// at that host's address, one on the same host at 127.0.0.1; ${host.name} and ${host.address} are
+// from_host's own.
 std::map<std::string, std::string> service_vars(const Deployment& d, const std::map<std::string, int>& ports,
-                                                const std::string& bin_dir = "");
+                                                const std::string& bin_dir = "", const std::string& from_host = "");
 
 }  // namespace sm

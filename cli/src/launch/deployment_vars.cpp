@@ -1,4 +1,5 @@
-// ${...} substitution and the variables a deployment's commands and params see (deployment.hpp).
+// The deployment model's small parts (deployment.hpp): lookups, diagnostics, ${...} substitution and the
+// variables a deployment's commands and params see.
 #include <map>
 #include <optional>
 #include <string>
@@ -6,6 +7,30 @@
 #include "deployment.hpp"
 
 namespace sm {
+
+const ProcessDecl* Deployment::process(const std::string& n) const {
+  for (const auto& p : processes)
+    if (p.name == n) return &p;
+  return nullptr;
+}
+
+const HostDecl* Deployment::host(const std::string& n) const {
+  for (const auto& h : hosts)
+    if (h.name == n) return &h;
+  return nullptr;
+}
+
+std::string Diagnostic::str() const {
+  std::string s = file + ":" + std::to_string(line) + ": error: " + message;
+  if (!fix.empty()) s += "\n    fix: " + fix;
+  return s;
+}
+
+std::string LoadResult::report() const {
+  std::string out;
+  for (const auto& e : errors) out += e.str() + "\n";
+  return out;
+}
 
 std::optional<std::string> substitute(const std::string& text, const std::map<std::string, std::string>& vars, std::string* unknown) {
   std::string out;
@@ -34,17 +59,26 @@ std::optional<std::string> substitute(const std::string& text, const std::map<st
   return out;
 }
 
-std::map<std::string, std::string> service_vars(const Deployment& d, const std::map<std::string, int>& ports, const std::string& bin_dir) {
+std::map<std::string, std::string> service_vars(const Deployment& d, const std::map<std::string, int>& ports, const std::string& bin_dir,
+                                                const std::string& from_host) {
   std::map<std::string, std::string> vars;
   vars["spacemind.bin"] = bin_dir.empty() ? "/usr/local/bin" : bin_dir;
   vars["deployment.name"] = d.name;
   vars["deployment.domain"] = std::to_string(d.domain_id);
+  const HostDecl* own = d.host(from_host);
+  vars["host.name"] = own ? own->name : "";
+  vars["host.address"] = own ? own->address : "127.0.0.1";
   for (const auto& s : d.services) {
-    vars[s.name + ".host"] = "127.0.0.1";
+    // on a deployment with hosts, a service on another host is reached at that host's address
+    const HostDecl* h = s.host.empty() || s.host == from_host ? nullptr : d.host(s.host);
+    const std::string address = h && !h->address.empty() ? h->address : "127.0.0.1";
+    vars[s.name + ".host"] = address;
     auto it = ports.find(s.name);
     int port = it != ports.end() ? it->second : (s.auto_port ? 1 : s.port);
     vars[s.name + ".port"] = std::to_string(port);
-    vars[s.name + ".url"] = "http://127.0.0.1:" + std::to_string(port);
+    vars[s.name + ".url"] = "http://" + address + ":" + std::to_string(port);
+    vars[s.name + ".password_file"] = s.password_file;  // where the secret is, never the secret
+    vars[s.name + ".password_env"] = s.password_env;
   }
   for (const auto& a : d.args) {
     std::string unknown;

@@ -12,8 +12,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
 #include <deque>
 #include <filesystem>
@@ -21,6 +23,7 @@
 
 #include "deployment.hpp"
 #include "launch_status.hpp"
+#include "spacemind/atomic_file.hpp"
 #include "spacemind/core/bus.hpp"
 #include "spacemind/core/logger.hpp"
 #include "spacemind/core/registry.hpp"
@@ -28,6 +31,7 @@
 #include "spacemind/core/topics.hpp"
 #include "spacemind/exit_codes.hpp"
 #include "spacemind/paths.hpp"
+#include "spacemind/redis/client.hpp"
 
 extern char** environ;
 
@@ -121,6 +125,7 @@ std::string Launcher::find_program(const std::string& prog) {
 
 bool Launcher::start_services() {
   for (const auto& s : d_.services) {
+    if (!local(s.host)) continue;  // another host's launcher starts it
     int port = s.auto_port ? free_loopback_port() : s.port;
     if (port <= 0) {
       log_.error("no free loopback port for service " + s.name);
@@ -139,23 +144,44 @@ bool Launcher::start_services() {
         start_failure_ = {s.name, "redis-server not found on PATH"};
         return false;
       }
-      c.argv = {prog,
-                "--bind",
-                "127.0.0.1",
-                "--port",
-                std::to_string(port),
-                "--save",
-                "",
-                "--appendonly",
-                "no",
-                "--daemonize",
-                "no",
-                "--protected-mode",
-                "yes",
-                "--dir",
-                run_dir_.empty() ? "/tmp" : run_dir_};
+      // a password never on the command line: requirepass in a file of the launcher's private run folder
+      std::string perr;
+      auto password = redis::read_password(s.password_file, s.password_env, &perr);
+      if (!password) {
+        log_.error("service " + s.name + ": " + perr);
+        start_failure_ = {s.name, perr};
+        return false;
+      }
+      c.argv = {prog};
+      if (!password->empty() && run_dir_.empty()) {
+        log_.error("service " + s.name + ": no private run folder for its password file");
+        start_failure_ = {s.name, "no private run folder for its password file"};
+        return false;
+      }
+      if (!password->empty()) {
+        std::string quoted;
+        for (char ch : *password) quoted += (ch == '"' || ch == '\\') ? std::string("\\") + ch : std::string(1, ch);
+        const std::string conf = run_dir_ + "/" + s.name + ".conf";
+        if (!files::write_atomic(conf, "requirepass \"" + quoted + "\"\n", &perr)) {
+          log_.error("service " + s.name + ": cannot write its configuration: " + perr);
+          start_failure_ = {s.name, "cannot write its configuration: " + perr};
+          return false;
+        }
+        c.argv.push_back(conf);
+        service_passwords_[s.name] = *password;
+      }
+      // on a deployment with hosts, also the host's own address (the other hosts reach it there)
+      std::vector<std::string> bind = {"127.0.0.1"};
+      if (const HostDecl* h = d_.host(s.host); h && h->address != "127.0.0.1") bind.push_back(h->address);
+      c.argv.push_back("--bind");
+      c.argv.insert(c.argv.end(), bind.begin(), bind.end());
+      for (const std::string& a :
+           {std::string("--port"), std::to_string(port), std::string("--save"), std::string(""), std::string("--appendonly"),
+            std::string("no"), std::string("--daemonize"), std::string("no"), std::string("--protected-mode"), std::string("yes"),
+            std::string("--dir"), run_dir_.empty() ? std::string("/tmp") : run_dir_})
+        c.argv.push_back(a);
     } else {
-      std::map<std::string, std::string> vars = service_vars(d_, ports_, bin_dir());
+      std::map<std::string, std::string> vars = service_vars(d_, ports_, bin_dir(), opt_.host);
       vars["port"] = std::to_string(port);
       for (const auto& w : s.command) {
         std::string unknown;
@@ -203,7 +229,8 @@ bool Launcher::wait_ready(Child& c, int port) {
       start_failure_ = {c.name, "exited during start-up (" + describe_status(status) + ")"};
       return false;
     }
-    if (probe_port(port, redis)) return true;
+    auto pw = service_passwords_.find(c.name);
+    if (probe_port(port, redis, pw == service_passwords_.end() ? std::string() : pw->second)) return true;
   }
   log_.error("service " + c.name + " not ready on port " + std::to_string(port) + " after 15 s");
   start_failure_ = {c.name, "not ready on port " + std::to_string(port) + " after 15 s"};
@@ -211,8 +238,9 @@ bool Launcher::wait_ready(Child& c, int port) {
 }
 
 void Launcher::prepare_processes() {
-  auto vars = service_vars(d_, ports_, bin_dir());
+  auto vars = service_vars(d_, ports_, bin_dir(), opt_.host);
   for (const auto& p : d_.processes) {
+    if (!local(p.host)) continue;  // another host's launcher starts it
     Child c;
     c.name = p.name;
     c.decl = &p;
@@ -228,6 +256,30 @@ void Launcher::prepare_processes() {
     c.env = base_env(p.env);
     processes_.push_back(std::move(c));
   }
+  missing_grace_s_ = health_grace_s(d_, vars);
+}
+
+// The longest startup_grace_s of the deployment's health monitors (the registry's default where one
+// does not set it): the launcher leaves an instance that young alone when health reports it missing.
+double Launcher::health_grace_s(const Deployment& d, const std::map<std::string, std::string>& vars) {
+  const auto* entry = Registry::instance().find("health.Monitor");
+  double grace = 0;
+  for (const auto& p : d.processes)
+    for (const auto& comp : p.components) {
+      if (comp.type != "health.Monitor") continue;
+      std::string text;
+      if (auto it = comp.params.find("startup_grace_s"); it != comp.params.end()) {
+        std::string unknown;
+        text = substitute(it->second, vars, &unknown).value_or("");
+      } else if (entry) {
+        for (const auto& spec : entry->info.params)
+          if (spec.name == "startup_grace_s" && spec.default_text) text = *spec.default_text;
+      }
+      char* end = nullptr;
+      const double v = std::strtod(text.c_str(), &end);
+      if (!text.empty() && end && *end == '\0') grace = std::max(grace, v);
+    }
+  return grace;
 }
 
 }  // namespace sm::launch_impl

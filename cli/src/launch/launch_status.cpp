@@ -21,7 +21,11 @@ std::string launch_status_json(const LaunchStatus& s) {
                         {"exits", c.exits},
                         {"restarts", c.restarts},
                         {"last_exit", c.last_exit},
-                        {"required", c.required}});
+                        {"required", c.required},
+                        {"killed_for", c.killed_for}});
+  json peers = json::array();
+  for (const auto& p : s.peers)
+    peers.push_back({{"name", p.name}, {"address", p.address}, {"reachable", p.reachable}, {"rtt_ms", p.rtt_ms}});
   json ended = nullptr;
   if (s.ended_by)
     ended = {{"kind", s.ended_by->kind}, {"name", s.ended_by->name}, {"detail", s.ended_by->detail}, {"why", s.ended_by->why}};
@@ -30,6 +34,8 @@ std::string launch_status_json(const LaunchStatus& s) {
               {"launcher_pid", s.launcher_pid},
               {"state", s.state},
               {"ended_by", ended},
+              {"host", s.host},
+              {"peers", peers},
               {"children", children}}
              .dump(2) +
          "\n";
@@ -63,7 +69,10 @@ std::optional<LaunchStatus> read_launch_status(const std::string& path, std::str
     }
     for (const auto& c : j.value("children", json::array()))
       s.children.push_back({c.value("name", ""), c.value("kind", ""), c.value("state", ""), c.value("pid", 0L), c.value("exits", 0),
-                            c.value("restarts", 0), c.value("last_exit", ""), c.value("required", true)});
+                            c.value("restarts", 0), c.value("last_exit", ""), c.value("required", true), c.value("killed_for", "")});
+    s.host = j.value("host", "");
+    for (const auto& p : j.value("peers", json::array()))
+      s.peers.push_back({p.value("name", ""), p.value("address", ""), p.value("reachable", "unchecked"), p.value("rtt_ms", -1.0)});
     return s;
   } catch (const json::exception& e) {
     if (error) *error = path + ": " + e.what();

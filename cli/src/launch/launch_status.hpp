@@ -6,8 +6,10 @@
 //   {"schema": "spacemind.launch_status/1", "deployment": "episode", "launcher_pid": 123,
 //    "state": "starting" | "running" | "stopping" | "stopped",
 //    "ended_by": null | {"kind": ..., "name": "sim", "detail": "exit code 1", "why": "restart limit reached"},
+//    "host": "" | "flight", "peers": [{"name": "io", "address": "10.0.0.2", "reachable": "yes", "rtt_ms": 0.1}],
 //    "children": [{"name": "io", "kind": "process" | "service", "state": ..., "pid": 456, "exits": 1,
-//                  "restarts": 1, "last_exit": "killed by signal 9 (Killed)", "required": true}, ...]}
+//                  "restarts": 1, "last_exit": "killed by signal 9 (Killed)", "required": true,
+//                  "killed_for": "" | "silent: camera" | "never heard: camera"}, ...]}
 //
 // ended_by.kind: service_failed (a service died), process_failed (a required process failed for
 // good), start_failed (a service or the bus could not start), invalid (the deployment was refused),
@@ -32,6 +34,8 @@ struct LaunchChildStatus {
   int restarts = 0;       // times the launcher restarted it
   std::string last_exit;  // "exit code 1", "killed by signal 9 (Killed)"; empty: none yet
   bool required = true;
+  // Why the launcher last killed it (health's report: "silent: camera", "never heard: camera"); empty: never.
+  std::string killed_for;
 };
 
 struct LaunchEnd {
@@ -41,12 +45,21 @@ struct LaunchEnd {
   std::string why;     // process_failed: "restart limit reached" | "restart policy is never"
 };
 
+// Another host of a deployment that spans several, as this launcher sees it.
+struct LaunchPeerStatus {
+  std::string name, address;
+  std::string reachable = "unchecked";  // yes | no | unknown (no ICMP socket here) | unchecked
+  double rtt_ms = -1;                   // the last echo's round trip (yes only)
+};
+
 struct LaunchStatus {
   std::string deployment;
   long launcher_pid = 0;
   std::string state = "starting";  // starting | running | stopping | stopped
   std::optional<LaunchEnd> ended_by;
   std::vector<LaunchChildStatus> children;
+  std::string host;                     // --host: the part of the deployment this launcher runs (empty: all of it)
+  std::vector<LaunchPeerStatus> peers;  // the deployment's other hosts
 };
 
 std::string launch_status_json(const LaunchStatus& s);

@@ -41,7 +41,7 @@ std::string Launcher::describe_status(int status) {
 }
 
 void Launcher::on_event(const ::sm::Event& e) {
-  if (e.id() != "component_silent") return;
+  if (e.id() != "component_silent" && e.id() != "component_missing") return;
   std::lock_guard<std::mutex> l(mu_);
   silent_reports_.push_back(e);
   on_signal(0);  // wake the loop

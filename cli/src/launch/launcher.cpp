@@ -80,8 +80,8 @@ int free_loopback_port() {
   return port;
 }
 
-// One TCP probe; with ping, also requires a Redis "+PONG".
-bool probe_port(int port, bool redis_ping) {
+// One TCP probe; with ping, also requires a Redis "+PONG" (after AUTH when there is a password).
+bool probe_port(int port, bool redis_ping, const std::string& password) {
   int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
   if (fd < 0) return false;
   sockaddr_in a{};
@@ -92,10 +92,19 @@ bool probe_port(int port, bool redis_ping) {
   setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
   bool ok = ::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
   if (ok && redis_ping) {
-    const char ping[] = "PING\r\n";
-    ok = ::send(fd, ping, sizeof ping - 1, MSG_NOSIGNAL) == static_cast<ssize_t>(sizeof ping - 1);
-    char buf[16] = {0};
-    ok = ok && ::recv(fd, buf, sizeof buf - 1, 0) >= 5 && std::strncmp(buf, "+PONG", 5) == 0;
+    std::string req = "PING\r\n";
+    if (!password.empty())  // RESP, so that no character of the password needs quoting
+      req = "*2\r\n$4\r\nAUTH\r\n$" + std::to_string(password.size()) + "\r\n" + password + "\r\n" + req;
+    ok = ::send(fd, req.data(), req.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(req.size());
+    std::string got;
+    char buf[64];
+    const std::string want = password.empty() ? "+PONG" : "+OK\r\n+PONG";
+    while (ok && got.size() < want.size()) {
+      const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
+      if (n <= 0) break;
+      got.append(buf, static_cast<std::size_t>(n));
+    }
+    ok = ok && got.compare(0, want.size(), want) == 0;
   }
   ::close(fd);
   return ok;
@@ -123,8 +132,20 @@ int Launcher::run() {
     return exit_code::kInvalid;
   }
   transport_ = *transport;
+  if (!select_host(&err)) {
+    log_.error(err);
+    end({"invalid", "", err, ""}, "stopped");
+    return exit_code::kInvalid;
+  }
   install_signals();
   run_dir_ = make_run_dir();
+  if (!write_host_profiles(&err)) {
+    log_.error("cannot write the transport profiles for host " + opt_.host + ": " + err);
+    end({"start_failed", "", err, ""}, "stopped");
+    shutdown();
+    return exit_code::kFailed;
+  }
+  check_peers();
 
   int rc = 0;
   publish_status();
@@ -143,8 +164,9 @@ int Launcher::run() {
   if (rc == 0) {
     prepare_processes();
     for (auto& c : processes_) spawn(c);
-    log_.info("deployment '" + d_.name + "' up: " + std::to_string(processes_.size()) + " process(es), " +
-              std::to_string(services_.size()) + " service(s), domain " + std::to_string(d_.domain_id));
+    log_.info("deployment '" + d_.name + "' up" + (opt_.host.empty() ? "" : " on host " + opt_.host) + ": " +
+              std::to_string(processes_.size()) + " process(es), " + std::to_string(services_.size()) + " service(s), domain " +
+              std::to_string(d_.domain_id));
     status_.state = "running";
     publish_status();
     rc = supervise();
@@ -186,6 +208,7 @@ int Launcher::supervise() {
     }
     if (reap(&rc)) return rc;  // waitpid(WNOHANG) every tick: SIGCHLD only wakes the loop
     handle_silent_reports();
+    if (!status_.peers.empty() && Clock::now() - last_peer_check_ > std::chrono::seconds(5)) check_peers();
     for (auto& c : processes_) {
       if (!c.restart_pending || Clock::now() < c.restart_at) continue;
       if (!spawn(c)) {
@@ -193,7 +216,8 @@ int Launcher::supervise() {
         c.finished = true;
       }
     }
-    bool all_done = true;
+    // a host of a deployment may run services only (the ground's console): it runs until stopped
+    bool all_done = !processes_.empty();
     for (auto& c : processes_) all_done = all_done && c.finished;
     if (all_done) {
       log_.info("all processes have exited");
@@ -257,14 +281,39 @@ void Launcher::handle_silent_reports() {
     reports.swap(silent_reports_);
   }
   for (const auto& e : reports) {
-    for (auto& c : processes_) {
-      if (c.name != e.process() || c.pid <= 0) continue;
-      if (e.subject_pid() != 0 && e.subject_pid() != c.pid) continue;  // about an instance already gone
-      log_.warn("health reports " + e.subject() + " silent in process " + c.name + " (pid " + std::to_string(c.pid) +
+    Child* c = reported_process(e);
+    if (!c) continue;
+    const bool missing = e.id() == "component_missing";
+    if (missing) {
+      log_.warn("health has never heard " + e.subject() + " of process " + c->name + " (pid " + std::to_string(c->pid) + ", up " +
+                std::to_string(static_cast<int>(std::chrono::duration<double>(Clock::now() - c->started_at).count())) +
+                " s); killing it so the restart policy applies");
+    } else {
+      log_.warn("health reports " + e.subject() + " silent in process " + c->name + " (pid " + std::to_string(c->pid) +
                 "); killing it so the restart policy applies");
-      ::kill(-c.pid, SIGKILL);
     }
+    child_status(*c).killed_for = (missing ? "never heard: " : "silent: ") + e.subject();
+    ::kill(-c->pid, SIGKILL);
   }
+}
+
+Child* Launcher::reported_process(const ::sm::Event& e) {
+  for (auto& c : processes_) {
+    if (c.pid <= 0 || c.finished) continue;
+    if (e.id() == "component_silent") {
+      if (c.name != e.process()) continue;
+      if (e.subject_pid() != 0 && e.subject_pid() != c.pid) continue;  // about an instance already gone
+      return &c;
+    }
+    // component_missing: the local process that holds the component (on another host: that host's
+    // launcher acts), and only an instance older than health's grace (a fresh restart gets its own)
+    bool holds = false;
+    for (const auto& comp : c.decl->components) holds = holds || comp.name == e.subject();
+    if (!holds) continue;
+    if (std::chrono::duration<double>(Clock::now() - c.started_at).count() < missing_grace_s_) return nullptr;
+    return &c;
+  }
+  return nullptr;
 }
 
 }  // namespace launch_impl

@@ -17,6 +17,7 @@ struct LaunchOptions {
   std::string self_exe;                     // the spacemind binary, run as "spacemind container ..." for each process
   std::map<std::string, std::string> args;  // <arg> values (--arg NAME=VALUE)
   std::string status_file;                  // non-empty: the machine-readable status (launch_status.hpp), kept up to date
+  std::string host;                         // a deployment with <host>s: the part this host runs (--host NAME)
 };
 
 // Exit code (spacemind/exit_codes.hpp): kOk clean stop, kFailed a required process or a service

@@ -12,6 +12,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -30,8 +31,11 @@ using Clock = std::chrono::steady_clock;
 extern int g_signal_pipe[2];  // the signal handler writes the signal's number; the loop reads it
 void on_signal(int sig);
 int free_loopback_port();
-// One TCP probe on loopback; with redis_ping, also requires a Redis "+PONG".
-bool probe_port(int port, bool redis_ping);
+// One TCP probe on loopback; with redis_ping, also requires a Redis "+PONG" (after AUTH with password).
+bool probe_port(int port, bool redis_ping, const std::string& password = "");
+// An ICMP echo to an IPv4 address: the round trip in ms, or nullopt (no reply in time; *no_socket
+// when this process may not send ICMP at all).
+std::optional<double> icmp_echo_ms(const std::string& address, int timeout_ms, bool* no_socket);
 
 struct Child {
   std::string name;
@@ -74,6 +78,7 @@ class Launcher {
   bool start_services();
   bool wait_ready(Child& c, int port);
   void prepare_processes();
+  static double health_grace_s(const Deployment& d, const std::map<std::string, std::string>& vars);
   static std::string describe_status(int status);
   void on_event(const ::sm::Event& e);
   void pump_output(int timeout_ms);
@@ -83,6 +88,13 @@ class Launcher {
   // Returns true when the deployment must stop, with *rc set.
   bool reap(int* rc);
   void handle_silent_reports();
+  // ---------------------------------------------------------------- hosts (launch_hosts.cpp)
+  bool select_host(std::string* error);          // --host against the deployment's <host> map
+  bool write_host_profiles(std::string* error);  // the transport towards the other hosts
+  void check_peers();                            // echo the other hosts that have not answered yet
+  bool local(const std::string& host) const { return opt_.host.empty() || host == opt_.host; }
+  // The process instance health reports (silent: its pid; never heard: the process holding the component).
+  Child* reported_process(const ::sm::Event& e);
   int supervise();
   void terminate(std::vector<Child>& group, const char* what);
   void shutdown();
@@ -104,8 +116,11 @@ class Launcher {
   std::vector<Output> outputs_;
   std::unique_ptr<bus::Participant> participant_;
   std::unique_ptr<bus::Reader<::sm::Event>> events_;
+  Clock::time_point last_peer_check_{};
   std::mutex mu_;
-  std::deque<::sm::Event> silent_reports_;
+  std::deque<::sm::Event> silent_reports_;  // health's component_silent and component_missing
+  // health's startup_grace_s: an instance younger than this is not killed for never being heard
+  double missing_grace_s_ = 10;
   // Processes get participant ids 16..63; tools, tests and the launcher itself take the free ids
   // below 16 automatically. The loopback profiles discover ids 0..63.
   static constexpr int kFirstProcessParticipantId = 16;
@@ -115,7 +130,9 @@ class Launcher {
   bool stopping_ = false;
   LaunchStatus status_;
   bool status_warned_ = false;
-  std::pair<std::string, std::string> start_failure_;  // the service that did not start, and why
+  std::pair<std::string, std::string> start_failure_;
+  std::map<std::string, std::string> service_passwords_;  // redis-server services with requirepass: the secret, for the ready probe  // the
+                                                          // service that did not start, and why
 };
 
 }  // namespace sm::launch_impl

@@ -41,7 +41,8 @@
   <arg name="keep_out" default="1.0" doc="control: the closest the camera's path may come to a LiDAR return, m"/>
   <arg name="redis_host" default="${redis.host}" doc="the backend's Redis (default: the redis-server started here)"/>
   <arg name="redis_port" default="${redis.port}" doc="its port"/>
-  <arg name="redis_password" default="" doc="its password (AUTH), empty for none"/>
+  <arg name="redis_password_file" default="" doc="a file holding its password (AUTH; mode 600), empty for none: never the password itself, which argv and logs would show"/>
+  <arg name="redis_password_env" default="" doc="or: the environment variable holding its password"/>
   <arg name="key_prefix" default="" doc="prefix of the latest_* keys (the lab's sensor bridge uses agv_test:)"/>
   <arg name="approval" default="none" doc="operator in the loop: each (every motion), translations, or none"/>
   <arg name="approval_timeout" default="120" doc="longest wait for the operator's decision on a motion, s (then a safe hold)"/>
@@ -71,7 +72,8 @@
     <component name="gateway_redis" type="gateway.Redis">
       <param name="redis_host" value="${arg.redis_host}"/>
       <param name="redis_port" value="${arg.redis_port}"/>
-      <param name="redis_password" value="${arg.redis_password}"/>
+      <param name="redis_password_file" value="${arg.redis_password_file}"/>
+      <param name="redis_password_env" value="${arg.redis_password_env}"/>
       <param name="key_prefix" value="${arg.key_prefix}"/>
     </component>
   </process>

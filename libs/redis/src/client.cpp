@@ -2,6 +2,10 @@
 
 #include <hiredis/hiredis.h>
 #include <poll.h>
+#include <sys/stat.h>
+
+#include <cstdlib>
+#include <fstream>
 
 namespace sm::redis {
 
@@ -22,6 +26,39 @@ Reply convert(const redisReply* r) {
   return out;
 }
 }  // namespace
+
+std::optional<std::string> read_password(const std::string& file, const std::string& env_var, std::string* error) {
+  if (!file.empty() && !env_var.empty()) {
+    if (error) *error = "give the Redis password as a file or as an environment variable, not both";
+    return std::nullopt;
+  }
+  if (!env_var.empty()) {
+    const char* v = std::getenv(env_var.c_str());
+    if (!v || !*v) {
+      if (error) *error = "the environment variable " + env_var + " (the Redis password) is not set";
+      return std::nullopt;
+    }
+    return std::string(v);
+  }
+  if (file.empty()) return std::string();
+  struct stat st {};
+  if (::stat(file.c_str(), &st) != 0) {
+    if (error) *error = "cannot read the Redis password file " + file;
+    return std::nullopt;
+  }
+  if (st.st_mode & (S_IRWXG | S_IRWXO)) {
+    if (error) *error = "the Redis password file " + file + " is readable by others (chmod 600 " + file + ")";
+    return std::nullopt;
+  }
+  std::ifstream in(file);
+  std::string line;
+  if (!in || !std::getline(in, line) || line.empty()) {
+    if (error) *error = "the Redis password file " + file + " is empty or unreadable";
+    return std::nullopt;
+  }
+  if (!line.empty() && line.back() == '\r') line.pop_back();
+  return line;
+}
 
 Client::~Client() { close(); }
 

@@ -21,6 +21,12 @@ struct Options {
   double timeout_s = 2.0;
 };
 
+// A Redis password from a file (its first line; the file must not be readable by group or others,
+// as ssh insists for keys) or from an environment variable: never from a command line, where `ps`
+// and the logs would show it. Both empty: no password (""). nullopt and *error (naming the file or
+// variable, never the secret) when the one named cannot be read.
+std::optional<std::string> read_password(const std::string& file, const std::string& env_var, std::string* error);
+
 struct Reply {
   enum class Type { Nil, String, Integer, Array, Status, Error } type = Type::Nil;
   long long integer = 0;
