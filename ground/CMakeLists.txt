@@ -3,6 +3,13 @@
 add_library(sm_ground_dds STATIC src/dds_entities.cpp src/enum_names.cpp)
 target_include_directories(sm_ground_dds PUBLIC src)
 target_link_libraries(sm_ground_dds PUBLIC sm_bus_names PRIVATE sm_types_cyclone)
+# Cyclone's DDS Security plugins (Debian ships them outside the library path)
+find_path(SM_CYCLONE_SECURITY_PLUGINS libdds_security_auth.so
+          PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/libddsc0debian /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE} /usr/local/lib NO_DEFAULT_PATH)
+if(NOT SM_CYCLONE_SECURITY_PLUGINS)
+  set(SM_CYCLONE_SECURITY_PLUGINS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/libddsc0debian)
+endif()
+target_compile_definitions(sm_ground_dds PRIVATE SM_CYCLONE_SECURITY_PLUGINS="${SM_CYCLONE_SECURITY_PLUGINS}")
 
 add_executable(sm-ground-listen src/listener.cpp)
 target_link_libraries(sm-ground-listen PRIVATE sm_ground_dds sm_types_cyclone sm_cli)

@@ -16,6 +16,13 @@ target_include_directories(sm_domain PUBLIC domain/include)
 add_library(sm_paths STATIC paths/src/paths.cpp paths/src/atomic_file.cpp paths/src/safe_name.cpp)
 target_include_directories(sm_paths PUBLIC paths/include)
 
+# A small certificate authority for DDS Security (spacemind pki): EC keys, X.509 certificates,
+# S/MIME-signed governance and permissions, the revocation list (OpenSSL's libcrypto).
+find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)
+add_library(sm_pki STATIC pki/src/pki.cpp)
+target_include_directories(sm_pki PUBLIC pki/include)
+target_link_libraries(sm_pki PRIVATE OpenSSL::Crypto sm_paths)
+
 # The episode record: the episode folder's files (summary.json, steps.jsonl, trace, sim-truth,
 # frames), with the one writer and the one reader of each.
 add_library(sm_record STATIC record/src/episode_record.cpp)

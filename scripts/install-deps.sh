@@ -11,6 +11,8 @@ PACKAGES=(
   cyclonedds-dev cyclonedds-tools
   # libraries
   libtinyxml2-dev nlohmann-json3-dev libhiredis-dev libcurl4-openssl-dev
+  # DDS Security: the CA of spacemind pki (libcrypto); iproute2 for the network-namespace tests
+  libssl-dev iproute2
   # simulator: ray casting, maths, PNG
   libembree-dev libeigen3-dev libpng-dev zlib1g-dev libdeflate-dev
   # simulator: the NASA FBX meshes (sm-sim --mesh-dir)

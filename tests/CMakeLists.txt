@@ -124,6 +124,11 @@ sm_test_suite(sm_security_tests LABEL system TIMEOUT 180
   LINKS sm_paths sm_campaign sm_evolution sm_skills sm_agent_logic sm_memory_logic nlohmann_json::nlohmann_json PkgConfig::HTTPLIB_T Threads::Threads
   DEPENDS spacemind sm-ground sm-argv-json WHITE_BOX agent memory DEFINES "SM_ARGV_JSON_EXE=\"$<TARGET_FILE:sm-argv-json>\"")
 
+# DDS Security (issue 27): spacemind pki, a secured deployment, intruders, revocation, the Cyclone ground
+sm_test_suite(sm_security_dds_tests LABEL system TIMEOUT 240 SERIAL
+  SOURCES system/test_dds_security.cpp LINKS sm_pki sm_deployment nlohmann_json::nlohmann_json
+  DEPENDS spacemind sm-intruder sm-ground-listen)
+
 # off one box (issue 27): hosts as network namespaces with veth links to a switch (tests/support/netns.hpp);
 # needs root and iproute2 (skips with the reason elsewhere, fails in CI)
 sm_test_suite(sm_network_tests LABEL system TIMEOUT 300 SERIAL

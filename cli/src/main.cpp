@@ -14,6 +14,7 @@
 
 #include "campaign_cmd.hpp"
 #include "commands.hpp"
+#include "dds_security.hpp"
 #include "operator_cmd.hpp"
 #include "prompt_cmd.hpp"
 #include "run_cmd.hpp"
@@ -192,6 +193,21 @@ std::vector<std::pair<std::string, Subcommand>> skill_and_operator_subcommands()
          {"revert WORKSPACE NAME", {"version"}, "--version is needed"},
          {"disable WORKSPACE NAME", {"reason"}, ""},
          {"audit WORKSPACE", {}, ""}}}},
+      {"pki",
+       {{O::Text("deployment", "FILE", "issue: the deployment whose processes get identities (one role per process)"),
+         O::Int("days", "N", "validity of what is made", 1, 36500, 365, "days")},
+        16,
+        "ACTION DIR [ROLE...]",
+        "DDS Security: a CA, identities and signed permissions per role, revocation",
+        [](const Parsed& o, const std::string&) {
+          return sm::security::pki_main(o.positional, o.get("deployment"), static_cast<int>(o.integer("days")));
+        },
+        {{"init DIR", {"days"}, "a CA, the governance and an empty revocation list"},
+         {"issue DIR [ROLE...]",
+          {"deployment", "days"},
+          "identities and permissions: every process of --deployment and ground, operator, launcher; or the roles named"},
+         {"revoke DIR ROLE", {}, "the role's identity into the revocation list"},
+         {"list DIR", {}, "the identities issued and the serials revoked"}}}},
       {"operator",
        {{domain_option("DDS domain (else $SPACEMIND_DOMAIN_ID, else 0)"), O::Text("name", "WHO", "the operator's name in every command"),
          O::Int("id", "N", "approve/deny: the motion (default: the one waiting)", 0, 9.0e15), O::Text("reason", "TEXT", "deny, estop: why"),

@@ -33,9 +33,7 @@ struct Decoded {
 }  // namespace
 
 Capture::Capture(int domain, std::vector<Sink> sinks) : sinks_(std::move(sinks)) {
-  participant_ = dds_create_participant(static_cast<dds_domainid_t>(domain), nullptr, nullptr);
-  if (participant_ < 0)
-    throw std::runtime_error("Cyclone DDS cannot join domain " + std::to_string(domain) + ": " + dds_strretcode(-participant_));
+  participant_ = make_participant(domain);
   try {
     waitset_ = dds_create_waitset(participant_);
     const auto& table = ground_topics();

@@ -2,7 +2,10 @@
 
 #include <dds/dds.h>
 
+#include <cstdlib>
+#include <filesystem>
 #include <stdexcept>
+#include <utility>
 
 namespace sm::ground {
 
@@ -26,6 +29,48 @@ dds_qos_t* qos_of(const bus::QosSpec& q) {
 }
 
 }  // namespace
+
+std::int32_t make_participant(int domain) {
+  const char* dir = std::getenv("SPACEMIND_SECURITY_DIR");
+  dds_qos_t* qos = nullptr;
+  if (dir && *dir) {
+    const char* role_env = std::getenv("SPACEMIND_SECURITY_ROLE");
+    const std::string d = dir, role = role_env && *role_env ? role_env : "ground";
+    const char* plugins_env = std::getenv("SPACEMIND_CYCLONE_SECURITY_PLUGINS");
+    const std::string plugins = plugins_env && *plugins_env ? plugins_env : SM_CYCLONE_SECURITY_PLUGINS;
+    const std::pair<const char*, std::string> files[] = {
+        {"dds.sec.auth.identity_ca", d + "/ca.pem"},
+        {"dds.sec.auth.identity_certificate", d + "/identities/" + role + ".pem"},
+        {"dds.sec.auth.private_key", d + "/identities/" + role + ".key"},
+        {"org.eclipse.cyclonedds.sec.auth.crl", d + "/crl.pem"},
+        {"dds.sec.access.permissions_ca", d + "/ca.pem"},
+        {"dds.sec.access.governance", d + "/governance.p7s"},
+        {"dds.sec.access.permissions", d + "/permissions/" + role + ".p7s"},
+    };
+    for (const auto& [name, path] : files)
+      if (!std::filesystem::exists(path))
+        throw std::runtime_error("DDS Security: " + path + " is missing (role " + role + "; spacemind pki issue " + d + " " + role + ")");
+    const std::pair<const char*, std::string> libraries[] = {
+        {"auth", "authentication"}, {"access", "access_control"}, {"crypto", "crypto"}};
+    qos = dds_create_qos();
+    for (const auto& [name, path] : files) dds_qset_prop(qos, name, ("file:" + path).c_str());
+    for (const auto& [kind, init] : libraries) {
+      const std::string lib = plugins + "/libdds_security_" + (std::string(kind) == "access" ? "ac" : kind) + ".so";
+      if (!std::filesystem::exists(lib))
+        throw std::runtime_error("DDS Security: Cyclone's plugin " + lib +
+                                 " is missing ($SPACEMIND_CYCLONE_SECURITY_PLUGINS names their folder)");
+      dds_qset_prop(qos, ("dds.sec." + std::string(kind) + ".library.path").c_str(), lib.c_str());
+      dds_qset_prop(qos, ("dds.sec." + std::string(kind) + ".library.init").c_str(), ("init_" + init).c_str());
+      dds_qset_prop(qos, ("dds.sec." + std::string(kind) + ".library.finalize").c_str(), ("finalize_" + init).c_str());
+    }
+  }
+  const dds_entity_t p = dds_create_participant(static_cast<dds_domainid_t>(domain), qos, nullptr);
+  if (qos) dds_delete_qos(qos);
+  if (p < 0)
+    throw std::runtime_error("cannot create a DDS participant on domain " + std::to_string(domain) + ": " + dds_strretcode(-p) +
+                             (dir && *dir ? std::string(" (DDS Security: check the PKI folder and Cyclone's log)") : std::string()));
+  return p;
+}
 
 std::int32_t make_reader(std::int32_t participant, const dds_topic_descriptor* desc, const std::string& topic, const bus::QosSpec& q) {
   dds_qos_t* qos = qos_of(q);

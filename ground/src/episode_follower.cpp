@@ -52,9 +52,7 @@ struct EpisodeFollower::Impl {
 EpisodeFollower::EpisodeFollower(int domain, std::string episode_id, Callbacks callbacks) : impl_(std::make_unique<Impl>()) {
   impl_->episode_id = std::move(episode_id);
   impl_->callbacks = std::move(callbacks);
-  impl_->participant = dds_create_participant(static_cast<dds_domainid_t>(domain), nullptr, nullptr);
-  if (impl_->participant < 0)
-    throw std::runtime_error("Cyclone DDS cannot join domain " + std::to_string(domain) + ": " + dds_strretcode(-impl_->participant));
+  impl_->participant = make_participant(domain);
   try {
     using bus::QosPreset;
     impl_->steps = reader(impl_->participant, &sm_StepRecord_desc, topics::kStepRecord,

@@ -67,9 +67,11 @@ int main(int argc, char** argv) {
   signal(SIGINT, on_signal);
   signal(SIGTERM, on_signal);
 
-  dds_entity_t participant = dds_create_participant(static_cast<dds_domainid_t>(domain), nullptr, nullptr);
-  if (participant < 0) {
-    std::fprintf(stderr, "cannot create participant on domain %d: %s\n", domain, dds_strretcode(-participant));
+  dds_entity_t participant = -1;
+  try {
+    participant = sm::ground::make_participant(domain);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "sm-ground-listen: %s\n", e.what());
     return 2;
   }
   dds_entity_t hb_reader = telemetry_reader(participant, &sm_Heartbeat_desc, "sm/hk/heartbeat");

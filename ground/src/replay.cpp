@@ -48,8 +48,7 @@ bool all_matched(const std::vector<dds_entity_t>& writers) {
 
 ReplayStats replay(const ReplayOptions& options, const std::atomic<bool>& stop) {
   mcap::Reader reader(options.file);
-  dds_entity_t participant = dds_create_participant(static_cast<dds_domainid_t>(options.domain), nullptr, nullptr);
-  if (participant < 0) throw std::runtime_error("Cyclone DDS cannot join domain " + std::to_string(options.domain));
+  dds_entity_t participant = make_participant(options.domain);
   struct Closer {
     dds_entity_t p;
     ~Closer() { dds_delete(p); }

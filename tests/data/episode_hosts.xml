@@ -4,7 +4,7 @@
      the simulator PC (redis-server, sm-sim and gateway_redis: the "UE5 PC") and the ground station
      (the console, recording). Each host runs `spacemind launch episode_hosts.xml --host NAME`; only
      DDS crosses between them. The network test builds these hosts as network namespaces. -->
-<deployment name="episode" extends="../../deployment/episode.xml" transport="tuned">
+<deployment name="episode" extends="../../deployment/episode.xml" transport="tuned" security="none">
   <host name="flight" address="10.77.0.1"/>
   <host name="io" address="10.77.0.2"/>
   <host name="ground" address="10.77.0.3"/>

@@ -411,7 +411,7 @@ TEST(Deployment, EveryEpisodeDeploymentHasTheRolesTheProgramsDriveItBy) {
 namespace {
 // Three hosts as issue 27 splits them: the flight computer, the simulator PC (Redis, sm-sim, the
 // gateway) and the ground station.
-const char* kThreeHosts = R"(<deployment name="split" domain="3" transport="tuned">
+const char* kThreeHosts = R"(<deployment name="split" domain="3" transport="tuned" security="none">
   <host name="flight" address="10.77.0.1"/>
   <host name="io" address="10.77.0.2"/>
   <host name="ground" address="10.77.0.3"/>
@@ -466,6 +466,8 @@ TEST(DeploymentHosts, EachRuleOfTheHostMapIsAnErrorWithItsLineAndFix) {
 </deployment>
 )");
   EXPECT_TRUE(has_error(r, 1, {"transport \"loopback\" cannot reach other hosts", "transport=\"tuned\""}));
+  // across hosts, secure is the default: the file must name its PKI folder, or say it runs open
+  EXPECT_TRUE(has_error(r, 1, {"a deployment across hosts is secured by default", "security=\"pki\"", "security=\"none\""}));
   EXPECT_TRUE(has_error(r, 3, {"hosts 'flight' and 'io' have the same address 10.77.0.1"}));
   EXPECT_TRUE(has_error(r, 4, {"a loopback address (127.0.0.1) cannot be reached from the other hosts"}));
   EXPECT_TRUE(has_error(r, 5, {"process 'a' names no host", "host=\"flight\""}));
@@ -481,7 +483,7 @@ TEST(DeploymentHosts, EachRuleOfTheHostMapIsAnErrorWithItsLineAndFix) {
 }
 
 TEST(DeploymentHosts, AServiceAnotherHostUsesNeedsAFixedPortAndARedisAPassword) {
-  auto r = load("hosts-ports.xml", R"(<deployment name="ports" domain="3" transport="tuned">
+  auto r = load("hosts-ports.xml", R"(<deployment name="ports" domain="3" transport="tuned" security="none">
   <host name="flight" address="10.77.0.1"/>
   <host name="io" address="10.77.0.2"/>
   <arg name="redis_at" default="${redis.host}"/>
@@ -497,7 +499,7 @@ TEST(DeploymentHosts, AServiceAnotherHostUsesNeedsAFixedPortAndARedisAPassword) 
       has_error(r, 5, {"service 'redis' on host io has an automatic port, which host flight (that uses it) cannot know", "port=\"6379\""}));
   EXPECT_TRUE(has_error(r, 5, {"a Redis open to the network needs a password", "password-file="}));
   // the same Redis used on its own host only: neither is needed
-  auto local = load("hosts-local.xml", R"(<deployment name="ports" domain="3" transport="tuned">
+  auto local = load("hosts-local.xml", R"(<deployment name="ports" domain="3" transport="tuned" security="none">
   <host name="flight" address="10.77.0.1"/>
   <host name="io" address="10.77.0.2"/>
   <service name="redis" type="redis-server" host="io"/>

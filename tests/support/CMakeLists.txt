@@ -17,3 +17,9 @@ target_compile_definitions(sm_test_support PRIVATE
   SM_TEST_SIM_EXE="$<TARGET_FILE:sm-sim>")
 target_link_libraries(sm_test_support PUBLIC Threads::Threads nlohmann_json::nlohmann_json PRIVATE sm_domain sm_record)
 
+
+# What an attacker on the vehicle's network would try (the security tests): motions, commands,
+# camera frames, with whatever DDS identity its environment gives it.
+add_executable(sm-intruder intruder.cpp)
+target_link_libraries(sm-intruder PRIVATE sm_core nlohmann_json::nlohmann_json)
+set_target_properties(sm-intruder PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

@@ -53,6 +53,8 @@ int cmd_validate(const Parsed& a, const std::string&) {
   std::map<std::string, std::string> args;
   if (!deployment_args(a, &args)) return sm::exit_code::kUsage;
   auto r = sm::load_deployment(a.positional[0], sm::Registry::instance(), args);
+  if (r.ok())
+    for (auto& e : sm::check_security(*r.deployment)) r.errors.push_back(std::move(e));
   if (!r.ok()) {
     std::fputs(r.report().c_str(), stderr);
     return 2;

@@ -148,7 +148,12 @@ class Parser {
   // merging: this file extends a base already parsed into d: an <arg>, <service> or <process> of an
   // existing name replaces it (in place), <omit service|process="name"/> removes one, the rest is added.
   void parse_root(const tinyxml2::XMLElement* root, Deployment& d, bool merging) {
-    check_attributes(root, {"name", "domain", "transport", "extends", "discovery"});
+    check_attributes(root, {"name", "domain", "transport", "extends", "discovery", "security"});
+    if (const char* sec = root->Attribute("security")) {
+      d.security = sec;
+      if (d.security != "none" && d.security.front() != '/')  // a PKI folder, relative to this file
+        d.security = std::filesystem::absolute(std::filesystem::path(file_).parent_path() / d.security).lexically_normal().string();
+    }
     d.line = root->GetLineNum();
     if (const char* disc = root->Attribute("discovery")) {
       d.discovery = disc;

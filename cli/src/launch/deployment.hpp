@@ -90,7 +90,10 @@ struct Deployment {
   std::vector<ProcessDecl> processes;
   std::vector<HostDecl> hosts;      // empty: everything runs on the host that launches it
   std::string discovery = "peers";  // with hosts: peers (unicast to every host's address) or multicast
-  int line = 1;                     // of <deployment>
+  // DDS Security: a PKI folder (spacemind pki; relative to the file), "none" (open), or "" (not
+  // said: open on one host; refused across hosts, where secure is the default)
+  std::string security;
+  int line = 1;  // of <deployment>
 
   const ProcessDecl* process(const std::string& name) const;
   const HostDecl* host(const std::string& name) const;
@@ -124,6 +127,10 @@ void check_components(const Deployment& d, const Registry& registry, std::vector
 // one; names and addresses unique; no loopback address; a transport that reaches other hosts; a
 // service's port fixed where another host may need it.
 std::vector<Diagnostic> check_hosts(const Deployment& d);
+// A deployment with a PKI folder (security="DIR"): the folder is one, and every process has its identity
+// and permissions in it (what `spacemind pki issue DIR --deployment FILE` makes). validate and launch
+// check it; the loader does not (pki issue loads the deployment to learn its processes).
+std::vector<Diagnostic> check_security(const Deployment& d);
 // "flight (10.0.0.1): processes flight, agent; io (10.0.0.2): services redis, sim; processes io"
 std::string describe_hosts(const Deployment& d);
 

@@ -2,6 +2,7 @@
 // the loader (so `spacemind validate` and `spacemind launch` refuse a wrong map before anything
 // starts), and its description for a person.
 #include <arpa/inet.h>
+#include <unistd.h>
 
 #include <map>
 #include <string>
@@ -92,6 +93,9 @@ std::vector<Diagnostic> check_hosts(const Deployment& d) {
       error(h.line, "hosts '" + it->second->name + "' and '" + h.name + "' have the same address " + h.address,
             "give each host its own address");
   }
+  if (d.security.empty() && d.hosts.size() > 1)
+    error(d.line, "a deployment across hosts is secured by default: say which PKI folder secures it, or that it runs open",
+          "security=\"pki\" (spacemind pki init pki; spacemind pki issue pki --deployment " + d.file + "), or security=\"none\"");
   if (d.transport == "loopback" && d.hosts.size() > 1)
     error(d.line, "transport \"loopback\" cannot reach other hosts (this deployment spans " + names_of(d.hosts) + ")",
           "transport=\"tuned\" (the launcher adds every host's address as a discovery peer)");
@@ -105,6 +109,24 @@ std::vector<Diagnostic> check_hosts(const Deployment& d) {
       error(s.line,
             "service '" + s.name + "' on host " + s.host + " has an automatic port, which host " + user + " (that uses it) cannot know",
             "port=\"" + std::string(s.type == "redis-server" ? "6379" : "8080") + "\"");
+  }
+  return out;
+}
+
+std::vector<Diagnostic> check_security(const Deployment& d) {
+  std::vector<Diagnostic> out;
+  auto error = [&](int line, std::string message, std::string fix) { out.push_back({d.file, line, std::move(message), std::move(fix)}); };
+  // a PKI folder: every process has its identity and permissions (spacemind pki issue)
+  if (!d.security.empty() && d.security != "none") {
+    auto has = [&](const std::string& rel) { return ::access((d.security + "/" + rel).c_str(), R_OK) == 0; };
+    if (!has("ca.pem") || !has("governance.p7s") || !has("crl.pem"))
+      error(d.line, "security=\"" + d.security + "\" is not a PKI folder (no ca.pem, governance.p7s or crl.pem)",
+            "spacemind pki init " + d.security);
+    else
+      for (const auto& p : d.processes)
+        if (!has("identities/" + p.name + ".pem") || !has("identities/" + p.name + ".key") || !has("permissions/" + p.name + ".p7s"))
+          error(p.line, "process '" + p.name + "' has no identity in " + d.security,
+                "spacemind pki issue " + d.security + " --deployment " + d.file);
   }
   return out;
 }

@@ -37,7 +37,7 @@ extern char** environ;
 
 namespace sm::launch_impl {
 
-std::vector<std::string> Launcher::base_env(const std::map<std::string, std::string>& extra) {
+std::vector<std::string> Launcher::base_env(const std::map<std::string, std::string>& extra, const std::string& role) {
   std::map<std::string, std::string> env;
   for (char** e = environ; *e; ++e) {
     std::string kv = *e;
@@ -49,6 +49,15 @@ std::vector<std::string> Launcher::base_env(const std::map<std::string, std::str
   env["FASTRTPS_DEFAULT_PROFILES_FILE"] = transport_.fastdds_profile;
   env["CYCLONEDDS_URI"] = transport_.cyclonedds_uri;
   env["SPACEMIND_DOMAIN_ID"] = std::to_string(d_.domain_id);
+  // DDS Security: the deployment's PKI folder and this child's identity (security="none": open, even
+  // where the environment names a folder)
+  if (d_.security == "none") {
+    env.erase("SPACEMIND_SECURITY_DIR");
+    env.erase("SPACEMIND_SECURITY_ROLE");
+  } else if (!d_.security.empty()) {
+    env["SPACEMIND_SECURITY_DIR"] = d_.security;
+    env["SPACEMIND_SECURITY_ROLE"] = role;
+  }
   std::vector<std::string> out;
   for (const auto& kv : env) out.push_back(kv.first + "=" + kv.second);
   return out;
@@ -201,7 +210,7 @@ bool Launcher::start_services() {
       }
       c.argv[0] = prog;
     }
-    c.env = base_env({});
+    c.env = base_env({}, "ground");  // a service that joins the bus is the ground's (the console, the recorder)
     services_.push_back(std::move(c));
     Child& started = services_.back();
     if (!spawn(started)) {
@@ -253,7 +262,7 @@ void Launcher::prepare_processes() {
       c.argv.push_back("--var");
       c.argv.push_back(kv.first + "=" + kv.second);
     }
-    c.env = base_env(p.env);
+    c.env = base_env(p.env, p.name);
     processes_.push_back(std::move(c));
   }
   missing_grace_s_ = health_grace_s(d_, vars);

@@ -112,6 +112,8 @@ bool probe_port(int port, bool redis_ping, const std::string& password) {
 
 int Launcher::run() {
   auto loaded = load_deployment(opt_.deployment_file, Registry::instance(), opt_.args);
+  if (loaded.ok())
+    for (auto& e : check_security(*loaded.deployment)) loaded.errors.push_back(std::move(e));
   status_.launcher_pid = static_cast<long>(::getpid());
   status_.deployment = std::filesystem::path(opt_.deployment_file).stem().string();
   if (!loaded.ok()) {
@@ -151,6 +153,13 @@ int Launcher::run() {
   publish_status();
   if (!start_services()) rc = 1, end({"start_failed", start_failure_.first, start_failure_.second, ""});
   if (rc == 0) {
+    if (d_.security == "none") {
+      ::unsetenv("SPACEMIND_SECURITY_DIR");
+    } else if (!d_.security.empty()) {
+      ::setenv("SPACEMIND_SECURITY_DIR", d_.security.c_str(), 1);
+      ::setenv("SPACEMIND_SECURITY_ROLE", "launcher", 1);
+      log_.info("DDS Security on: PKI folder " + d_.security + " (each process joins with its own identity)");
+    }
     try {
       participant_ = std::make_unique<bus::Participant>(bus::ParticipantOptions{d_.domain_id, "launcher", transport_.fastdds_profile});
       events_ = std::make_unique<bus::Reader<::sm::Event>>(*participant_, topics::kEvent, bus::QosPreset::Telemetry,

@@ -67,7 +67,8 @@ class Launcher {
  private:
   void install_signals();
   std::string make_run_dir();
-  std::vector<std::string> base_env(const std::map<std::string, std::string>& extra);
+  // The children's environment; role: the DDS Security identity the child joins with.
+  std::vector<std::string> base_env(const std::map<std::string, std::string>& extra, const std::string& role);
 
   // fork + exec with stdout/stderr into a pipe whose lines we forward. Only async-signal-safe calls
   // happen in the child.

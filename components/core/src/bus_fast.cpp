@@ -3,6 +3,7 @@
 
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
 #include <fastdds/dds/log/Log.hpp>
 #include <fastdds/dds/log/StdoutErrConsumer.hpp>
@@ -18,8 +19,11 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
+#include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <map>
+#include <sstream>
 
 namespace fdds = eprosima::fastdds::dds;
 
@@ -70,7 +74,53 @@ struct MatchCounter {
 };
 }  // namespace
 
+namespace {
+
+// DDS Security (cli/src/security/dds_security.hpp): $SPACEMIND_SECURITY_DIR names the PKI folder and
+// $SPACEMIND_SECURITY_ROLE this participant's identity (the launcher sets both for each process; a
+// tool run by hand is `operator`). A file that is missing is an error: a participant meant to be
+// secure never joins open. The builtin plugins: PKI-DH, Access-Permissions, AES-GCM-GMAC.
+void apply_security(fdds::DomainParticipantQos& qos) {
+  const char* dir = std::getenv("SPACEMIND_SECURITY_DIR");
+  if (!dir || !*dir) return;
+  const char* role_env = std::getenv("SPACEMIND_SECURITY_ROLE");
+  const std::string d = dir, role = role_env && *role_env ? role_env : "operator";
+  const std::pair<const char*, std::string> files[] = {
+      {"dds.sec.auth.builtin.PKI-DH.identity_ca", d + "/ca.pem"},
+      {"dds.sec.auth.builtin.PKI-DH.identity_certificate", d + "/identities/" + role + ".pem"},
+      {"dds.sec.auth.builtin.PKI-DH.private_key", d + "/identities/" + role + ".key"},
+      {"dds.sec.auth.builtin.PKI-DH.identity_crl", d + "/crl.pem"},
+      {"dds.sec.access.builtin.Access-Permissions.permissions_ca", d + "/ca.pem"},
+      {"dds.sec.access.builtin.Access-Permissions.governance", d + "/governance.p7s"},
+      {"dds.sec.access.builtin.Access-Permissions.permissions", d + "/permissions/" + role + ".p7s"},
+  };
+  auto& props = qos.properties().properties();
+  for (const auto& [name, path] : files) {
+    if (!std::filesystem::exists(path))
+      throw Error("DDS Security: " + path + " is missing (role " + role + "; spacemind pki issue " + d + " " + role + ")");
+    props.emplace_back(name, "file://" + path);
+  }
+  props.emplace_back("dds.sec.auth.plugin", "builtin.PKI-DH");
+  props.emplace_back("dds.sec.access.plugin", "builtin.Access-Permissions");
+  props.emplace_back("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
+}
+
+// A participant that failed authentication is refused by the plugins; we say so (once per peer).
+struct SecurityListener : fdds::DomainParticipantListener {
+  std::string name;
+  void onParticipantAuthentication(fdds::DomainParticipant*, eprosima::fastrtps::rtps::ParticipantAuthenticationInfo&& info) override {
+    if (info.status != eprosima::fastrtps::rtps::ParticipantAuthenticationInfo::UNAUTHORIZED_PARTICIPANT) return;
+    std::ostringstream guid;
+    guid << info.guid;
+    std::fprintf(stderr, "W %s: DDS Security refused participant %s: authentication failed (no valid identity of this CA)\n", name.c_str(),
+                 guid.str().c_str());
+  }
+};
+
+}  // namespace
+
 struct Participant::Impl {
+  SecurityListener security_listener;
   int domain_id = 0;
   std::string name;
   fdds::DomainParticipant* participant = nullptr;
@@ -146,7 +196,9 @@ Participant::Participant(const ParticipantOptions& options) : impl_(std::make_un
   }
   qos.name(options.name);
   if (options.participant_id >= 0) qos.wire_protocol().participant_id = options.participant_id;
-  impl_->participant = factory->create_participant(options.domain_id, qos);
+  apply_security(qos);
+  impl_->security_listener.name = options.name;
+  impl_->participant = factory->create_participant(options.domain_id, qos, &impl_->security_listener, fdds::StatusMask::none());
   if (!impl_->participant)
     throw Error("cannot create DDS participant '" + options.name + "' on domain " + std::to_string(options.domain_id));
   impl_->publisher = impl_->participant->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
