@@ -133,7 +133,7 @@ sm_test_suite(sm_security_dds_tests LABEL system TIMEOUT 240 SERIAL
 # needs root and iproute2 (skips with the reason elsewhere, fails in CI)
 sm_test_suite(sm_network_tests LABEL system TIMEOUT 300 SERIAL
   SOURCES system/test_network.cpp LINKS nlohmann_json::nlohmann_json PkgConfig::HTTPLIB_T Threads::Threads
-  DEPENDS spacemind sm-ground sm-sim sm-vlm-standin)
+  DEPENDS spacemind sm-ground sm-sim sm-vlm-standin sm-intruder)
 
 # ---------------------------------------------------------------- the architecture's layers
 # shared/design/ARCHITECTURE.md: include rules, no Embree in the flight binary; and the checker

@@ -6,9 +6,12 @@
 // the generated discovery peers. The stand-in model flies: its results say nothing about a VLM.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <regex>
+#include <set>
+#include <thread>
 
 #include <httplib.h>
 #include <nlohmann/json.hpp>
@@ -22,7 +25,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const std::vector<sm::test::NetnsLab::Host> kHosts = {{"flight", "10.77.0.1"}, {"io", "10.77.0.2"}, {"ground", "10.77.0.3"}};
+const std::vector<sm::test::NetnsLab::Host> kHosts = {
+    {"flight", "10.77.0.1"}, {"io", "10.77.0.2"}, {"ground", "10.77.0.3"}, {"intruder", "10.77.0.4"}};
+const std::vector<std::string> kDeploymentHosts = {"flight", "io", "ground"};
 
 #define SM_NEED_NAMESPACES(lab)                                                          \
   if (!(lab).available()) {                                                              \
@@ -35,16 +40,44 @@ class NetworkTest : public ::testing::Test {
   std::unique_ptr<sm::test::Subprocess> launch(const std::string& host, const std::vector<std::string>& extra = {}) {
     std::vector<std::string> argv = lab_.exec(host);
     for (const std::string& a :
-         {sm::test::spacemind_exe(), std::string("launch"), sm::test::source_dir() + "/tests/data/episode_hosts.xml", std::string("--host"),
-          host, std::string("--domain"), std::to_string(domain_), std::string("--status"), dir_ + "/" + host + "-status.json",
-          std::string("--arg"), "episode_dir=" + dir_, std::string("--arg"), std::string("episode_id=across-hosts")})
+         {sm::test::spacemind_exe(), std::string("launch"), deployment_, std::string("--host"), host, std::string("--domain"),
+          std::to_string(domain_), std::string("--status"), dir_ + "/" + host + "-status.json", std::string("--arg"), "episode_dir=" + dir_,
+          std::string("--arg"), std::string("episode_id=across-hosts")})
       argv.push_back(a);
     argv.insert(argv.end(), extra.begin(), extra.end());
     return std::make_unique<sm::test::Subprocess>(argv);
   }
+  // The console on the ground host, asked from inside that host: its state once it has heard the
+  // episode's verdict and the four components (or the last state it gave).
+  json console_state(std::string* why) {
+    if (!sm::test::wait_for_file(dir_ + "/console-url.txt", 30s)) return *why = "no console-url.txt", json();
+    std::smatch m;
+    const std::string url = sm::test::read_file(dir_ + "/console-url.txt");
+    if (!std::regex_search(url, m, std::regex(R"(http://127\.0\.0\.1:(\d+))"))) return *why = "no URL in " + url, json();
+    const int port = std::stoi(m[1]);
+    json state;
+    const bool entered = lab_.run_in("ground", [&] {
+      httplib::Client http("127.0.0.1", port);
+      http.set_read_timeout(10, 0);
+      for (int i = 0; i < 150; ++i) {  // the verdict and the 1 Hz heartbeats may land a moment after the file
+        auto r = http.Get("/api/state");
+        if (r && r->status == 200) state = json::parse(r->body, nullptr, false);
+        *why = r ? "HTTP " + std::to_string(r->status) : httplib::to_string(r.error());
+        std::set<std::string> names;
+        if (state.is_object())
+          for (const auto& c : state["components"]) names.insert(c.value("name", ""));
+        const bool all = names.count("agent") && names.count("control") && names.count("gateway_redis") && names.count("referee");
+        if (all && state["episode"].is_object() && !state["episode"]["verdict"].is_null()) break;
+        std::this_thread::sleep_for(100ms);
+      }
+    });
+    if (!entered) *why = "could not enter the ground host's namespace";
+    return state;
+  }
   sm::test::NetnsLab lab_{kHosts};
   int domain_ = sm::test::unique_domain();
   std::string dir_ = sm::test::temp_dir() + "/across-hosts-" + std::to_string(domain_);
+  std::string deployment_ = sm::test::source_dir() + "/tests/data/episode_hosts.xml";
 };
 
 TEST_F(NetworkTest, AnEpisodeFliesAcrossThreeHostsAndTheGroundConsoleShowsIt) {
@@ -67,30 +100,9 @@ TEST_F(NetworkTest, AnEpisodeFliesAcrossThreeHostsAndTheGroundConsoleShowsIt) {
   for (std::string line; std::getline(truth, line);) executed += line.find("\"kind\":\"pose_change\"") != std::string::npos;
   EXPECT_GT(executed, 0) << "no motion crossed from flight to io";
   // the console on the ground host followed the episode to its verdict
-  ASSERT_TRUE(sm::test::wait_for_file(dir_ + "/console-url.txt", 30s)) << ground->output();
-  std::smatch m;
-  const std::string url = sm::test::read_file(dir_ + "/console-url.txt");
-  ASSERT_TRUE(std::regex_search(url, m, std::regex(R"(http://127\.0\.0\.1:(\d+))"))) << url;
-  const int port = std::stoi(m[1]);
-  json state;
-  std::string http_error;
-  const bool entered = lab_.run_in("ground", [&] {
-    httplib::Client http("127.0.0.1", port);
-    http.set_read_timeout(10, 0);
-    for (int i = 0; i < 150; ++i) {  // the verdict and the 1 Hz heartbeats may land a moment after the file
-      auto r = http.Get("/api/state");
-      if (r && r->status == 200) state = json::parse(r->body, nullptr, false);
-      http_error = r ? "HTTP " + std::to_string(r->status) + ": " + r->body.substr(0, 200) : httplib::to_string(r.error());
-      std::set<std::string> names;
-      if (state.is_object())
-        for (const auto& c : state["components"]) names.insert(c.value("name", ""));
-      const bool all = names.count("agent") && names.count("control") && names.count("gateway_redis") && names.count("referee");
-      if (all && state["episode"].is_object() && !state["episode"]["verdict"].is_null()) break;
-      std::this_thread::sleep_for(100ms);
-    }
-  });
-  ASSERT_TRUE(entered) << "could not enter the ground host's namespace";
-  ASSERT_TRUE(state.is_object()) << "the console on the ground host did not answer: " << http_error << "\n" << ground->output();
+  std::string why;
+  const json state = console_state(&why);
+  ASSERT_TRUE(state.is_object()) << "the console on the ground host did not answer: " << why << "\n" << ground->output();
   ASSERT_TRUE(state["episode"].is_object()) << state.dump().substr(0, 2000);
   EXPECT_EQ(state["episode"].value("episode_id", ""), "across-hosts");
   EXPECT_FALSE(state["episode"]["verdict"].is_null()) << "the console never saw the verdict";
@@ -98,11 +110,104 @@ TEST_F(NetworkTest, AnEpisodeFliesAcrossThreeHostsAndTheGroundConsoleShowsIt) {
   for (const auto& c : state["components"]) heard.insert(c.value("name", ""));
   for (const char* c : {"agent", "control", "gateway_redis", "referee"}) EXPECT_TRUE(heard.count(c)) << "the console never heard " << c;
   // each launcher saw the other hosts answer
-  for (const auto& [host, address] : kHosts) {
+  for (const auto& host : kDeploymentHosts) {
     const json st = sm::test::read_json_file(dir_ + "/" + host + "-status.json");
     EXPECT_EQ(st.value("host", ""), host);
     for (const auto& p : st["peers"]) EXPECT_EQ(p.value("reachable", ""), "yes") << host << " -> " << p.dump();
   }
+  for (auto* l : {flight.get(), io.get(), ground.get()}) l->signal(SIGINT);
+  EXPECT_EQ(flight->wait_exit(60s), 0) << flight->output();
+  EXPECT_EQ(io->wait_exit(60s), 0) << io->output();
+  EXPECT_EQ(ground->wait_exit(60s), 0) << ground->output();
+}
+
+// The same episode with DDS Security on every participant (Fast DDS on flight and io, Cyclone DDS
+// on the ground), while an intruder host on the same network tries, first without an identity of
+// the CA, then with a valid one that carries no rights: motion commands (dx 0.777, a step no
+// policy takes), a shutdown to every component, camera frames. None is executed (sm-sim's truth
+// log), none is answered, no frame reaches it, the refusals are in the logs, and the episode ends
+// with the referee's verdict, which the secured console shows.
+TEST_F(NetworkTest, ASecuredEpisodeAcrossHostsExecutesNothingAnIntruderSends) {
+  SM_NEED_NAMESPACES(lab_);
+  fs::create_directories(dir_);
+  deployment_ = sm::test::write_temp_file(
+      "across-hosts-" + std::to_string(domain_) + "/secured.xml",
+      "<deployment name=\"episode\" extends=\"" + sm::test::source_dir() + "/tests/data/episode_hosts.xml\" security=\"pki\"/>\n");
+  const std::string pki = dir_ + "/pki";
+  for (const std::vector<std::string>& argv : {std::vector<std::string>{sm::test::spacemind_exe(), "pki", "init", pki},
+                                               {sm::test::spacemind_exe(), "pki", "issue", pki, "--deployment", deployment_},
+                                               {sm::test::spacemind_exe(), "pki", "issue", pki, "intruder"}}) {
+    sm::test::Subprocess p(argv);
+    ASSERT_EQ(p.wait_exit(60s), 0) << p.output();
+  }
+  auto io = launch("io");
+  auto ground = launch("ground");
+  auto flight = launch("flight");
+  // an attacker who has learned the hosts' addresses: unicast discovery towards each of them
+  std::string peers;
+  for (const auto& h : kHosts) peers += "<locator><udpv4><address>" + h.address + "</address></udpv4></locator>";
+  const std::string intruder_profile = sm::test::write_temp_file(
+      "across-hosts-" + std::to_string(domain_) + "/intruder-profile.xml",
+      "<?xml version=\"1.0\"?><dds xmlns=\"http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles\"><profiles><transport_descriptors>"
+      "<transport_descriptor><transport_id>udp</transport_id><type>UDPv4</type><maxInitialPeersRange>64</maxInitialPeersRange>"
+      "</transport_descriptor></transport_descriptors><participant profile_name=\"spacemind\" is_default_profile=\"true\"><rtps><builtin>"
+      "<metatrafficUnicastLocatorList><locator><udpv4><address>10.77.0.4</address><port>0</port></udpv4></locator>"
+      "</metatrafficUnicastLocatorList><initialPeersList>" +
+          peers +
+          "</initialPeersList></builtin><useBuiltinTransports>false</useBuiltinTransports><userTransports><transport_id>udp</transport_id>"
+          "</userTransports></rtps></participant></profiles></dds>\n");
+  auto intruder = [&](const std::map<std::string, std::string>& env) {
+    std::vector<std::string> argv = lab_.exec("intruder");
+    for (const std::string& a : {sm::test::binary_dir() + "/bin/sm-intruder", std::string("--domain"), std::to_string(domain_),
+                                 std::string("--seconds"), std::string("8"), std::string("--dx"), std::string("0.777")})
+      argv.push_back(a);
+    std::map<std::string, std::string> e = env;
+    e["FASTRTPS_DEFAULT_PROFILES_FILE"] = intruder_profile;
+    return std::make_unique<sm::test::Subprocess>(argv, e);
+  };
+  auto open = intruder({{"SPACEMIND_SECURITY_DIR", ""}});
+  auto rightless = intruder({{"SPACEMIND_SECURITY_DIR", pki}, {"SPACEMIND_SECURITY_ROLE", "intruder"}});
+  ASSERT_TRUE(sm::test::wait_for_file(dir_ + "/summary.json", 240s)) << "flight:\n" << flight->output() << "\nio:\n" << io->output();
+  ASSERT_EQ(open->wait_exit(60s), 0) << open->output();
+  ASSERT_EQ(rightless->wait_exit(60s), 0) << rightless->output();
+  auto report = [](const std::string& out) {
+    const auto brace = out.rfind("\n{");
+    return json::parse(brace == std::string::npos ? out : out.substr(brace + 1), nullptr, false);
+  };
+  std::ofstream(dir_ + "/flight.log") << flight->output();
+  std::ofstream(dir_ + "/io.log") << io->output();
+  const json a = report(open->output()), b = report(rightless->output());
+  ASSERT_TRUE(a.is_object()) << open->output();
+  ASSERT_TRUE(b.is_object()) << rightless->output();
+  EXPECT_GT(a.value("motions_written", 0), 0) << a;
+  EXPECT_EQ(a.value("motion_readers_matched", -1), 0) << a;
+  EXPECT_EQ(a.value("images_received", -1), 0) << a;
+  EXPECT_EQ(a.value("command_acks", -1), 0) << a;
+  EXPECT_TRUE(b.contains("motion_writer_error")) << b;  // refused where it is made: its permissions grant no motion
+  EXPECT_TRUE(b.contains("image_reader_error")) << b;
+  EXPECT_EQ(b.value("command_acks", -1), 0) << b;
+  // nothing the intruder sent was executed
+  std::ifstream truth(dir_ + "/sim-truth.jsonl");
+  int executed = 0, intruded = 0;
+  for (std::string line; std::getline(truth, line);) {
+    if (line.find("\"kind\":\"pose_change\"") == std::string::npos) continue;
+    ++executed;
+    const json j = json::parse(line, nullptr, false);
+    if (j.is_object() && std::fabs(j["command"]["d"][0].get<double>() - 0.777) < 1e-9) ++intruded;
+  }
+  EXPECT_GT(executed, 0) << "the episode's own motions did not cross";
+  EXPECT_EQ(intruded, 0) << "a motion of the intruder was executed";
+  const json summary = sm::test::read_json_file(dir_ + "/summary.json");
+  EXPECT_EQ(summary.value("verdict_source", ""), "referee") << summary.dump();
+  EXPECT_TRUE(flight->running()) << "the intruder's shutdown stopped the flight side:\n" << flight->output();
+  // the refusals are logged where the participants run
+  EXPECT_NE(flight->output().find("DDS Security refused participant"), std::string::npos) << flight->output();
+  EXPECT_NE(io->output().find("DDS Security refused participant"), std::string::npos) << io->output();
+  // the ground (Cyclone DDS, secured) saw the episode to its verdict
+  std::string why;
+  const json state = console_state(&why);
+  ASSERT_TRUE(state.is_object() && state["episode"].is_object()) << why << "\n" << state.dump().substr(0, 3000) << "\n" << ground->output();
+  EXPECT_FALSE(state["episode"]["verdict"].is_null()) << "the secured console never saw the verdict";
   for (auto* l : {flight.get(), io.get(), ground.get()}) l->signal(SIGINT);
   EXPECT_EQ(flight->wait_exit(60s), 0) << flight->output();
   EXPECT_EQ(io->wait_exit(60s), 0) << io->output();

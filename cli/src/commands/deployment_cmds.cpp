@@ -62,6 +62,10 @@ int cmd_validate(const Parsed& a, const std::string&) {
   std::printf("%s: valid (%zu process(es), %zu service(s))\n", a.positional[0].c_str(), r.deployment->processes.size(),
               r.deployment->services.size());
   if (!r.deployment->hosts.empty()) std::printf("hosts:\n%s\n", sm::describe_hosts(*r.deployment).c_str());
+  const std::string& sec = r.deployment->security;
+  std::printf("security: %s\n", sec.empty() || sec == "none"
+                                    ? "none (the DDS domain is open)"
+                                    : ("DDS Security, PKI folder " + sec + " (every process has its identity)").c_str());
   return 0;
 }
 

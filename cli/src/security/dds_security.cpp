@@ -13,6 +13,12 @@ namespace {
 std::string instance_topic(const std::string& topic, const std::string& instance) {
   std::string t = topic;
   for (auto at = t.find("{name}"); at != std::string::npos; at = t.find("{name}")) t.replace(at, 6, instance);
+  // any other placeholder ("{backend}": whichever component serves it) is any name
+  for (auto at = t.find('{'); at != std::string::npos; at = t.find('{')) {
+    const auto end = t.find('}', at);
+    if (end == std::string::npos) break;
+    t.replace(at, end - at + 1, "*");
+  }
   return t.rfind("rt/", 0) == 0 ? "rt/*" : t;  // ROS 2 topic names are params of the adapter
 }
 
