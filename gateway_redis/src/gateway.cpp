@@ -59,6 +59,10 @@ class RedisGateway : public Component {
             ParamSpec::Bool("publish_truth", true, "publish latest_pose_truth on the referee topic"),
             ParamSpec::Double("scene_reset_timeout_s", 10, "s", "warm episodes: longest wait for the backend's answer to a scene reset")
                 .range(0.1, 120),
+            ParamSpec::Double("observation_timeout_s", 10, "s",
+                              "control's: a motion stamped longer ago than this is one control has given up on (delivered after a link "
+                              "outage, say): not forwarded, never executed blind; 0: any age. Needs the hosts' clocks in step")
+                .range(0, 3600),
         },
         {
             PortSpec::publishes<::sm::Image>(topics::kImage, bus::QosPreset::BulkImage,
@@ -85,6 +89,8 @@ class RedisGateway : public Component {
          {"payload_rejected", ::sm::Severity::SEVERITY_WARNING,
           "a payload broke the contract (the message says how); at most once a second per complaint"},
          {"command_not_delivered", ::sm::Severity::SEVERITY_ERROR, "a motion or exposure command could not be published to Redis"},
+         {"command_expired", ::sm::Severity::SEVERITY_WARNING,
+          "a motion arrived older than observation_timeout_s (control gave up on it): not forwarded"},
          {"command_duplicate", ::sm::Severity::SEVERITY_WARNING,
           "a command sent again (control's resend) that the backend already got: not forwarded"},
          {"stop_forwarded", ::sm::Severity::SEVERITY_WARNING, "an e-stop went to the backend (with the time it took from control)"},
@@ -96,6 +102,7 @@ class RedisGateway : public Component {
          {"payloads_rejected", "", "payloads that broke the contract"},
          {"commands_forwarded", "", "commands published to Redis"},
          {"commands_duplicate", "", "commands already forwarded (by this or an earlier instance): dropped"},
+         {"commands_expired", "", "motions older than observation_timeout_s on arrival: dropped"},
          {"commands_lost", "", "commands that could not be"},
          {"stale_images", "", "frames older than the last one"},
          {"images_recovered", "", "frames taken from latest_image_data (bootstrap, or a lost topic.img)"},
@@ -128,10 +135,12 @@ class RedisGateway : public Component {
     truth_ = advertise<::sm::PoseTruth>(topics::kPoseTruth);
     propulsion_ = advertise<::sm::PropulsionReport>(topics::kPropulsion);
     pose_change_ = subscribe<::sm::PoseChange>(topics::kPoseChange, [this](const auto& c) {
+      if (expired("pose_change", c.header().stamp_ns(), c.command_id())) return;
       ct::PoseChange m{c.dx(), c.dy(), c.dz(), c.dpitch(), c.droll(), c.dyaw(), std::to_string(c.header().stamp_ns())};
       send(ct::kPoseChangeChannel, ct::pose_change_message(m), c.command_id(), m.timestamp);
     });
     pose_ = subscribe<::sm::AbsolutePose>(topics::kAbsolutePose, [this](const auto& c) {
+      if (expired("pose", c.header().stamp_ns(), c.command_id())) return;
       ct::AbsolutePose m{c.x(), c.y(), c.z(), c.pitch(), c.roll(), c.yaw(), std::to_string(c.header().stamp_ns())};
       send(ct::kPoseChannel, ct::pose_message(m), c.command_id(), m.timestamp);
     });
@@ -203,6 +212,21 @@ class RedisGateway : public Component {
   // not the last one forwarded on its channel, by this instance or an earlier one (the stamp is
   // kept in Redis, set in the same script as the PUBLISH): a restarted gateway never makes a motion
   // twice. A Redis without scripting gets a plain PUBLISH (this instance's memory still dedupes).
+  // A motion control has given up on (older than observation_timeout_s: it arrived after an outage, say)
+  // is dropped with an event, never executed without anyone waiting for its observation.
+  bool expired(const char* what, std::uint64_t stamp_ns, std::uint64_t command_id) {
+    const double max_age = params().get_double("observation_timeout_s");
+    if (max_age <= 0 || stamp_ns == 0) return false;
+    const double age = (static_cast<double>(bus::now_ns()) - static_cast<double>(stamp_ns)) / 1e9;
+    if (age <= max_age) return false;
+    count("commands_expired");
+    char text[200];
+    std::snprintf(text, sizeof text, "%s %llu is %.1f s old (observation_timeout_s %.1f): not forwarded", what,
+                  static_cast<unsigned long long>(command_id), age, max_age);
+    emit_event(::sm::Severity::SEVERITY_WARNING, "command_expired", text);
+    return true;
+  }
+
   void send(const char* channel, const std::string& payload, std::uint64_t command_id, std::string once = "") {
     std::string err;
     if (once == "0") once.clear();  // no stamp: nothing to tell a resend by

@@ -21,5 +21,5 @@ target_link_libraries(sm_test_support PUBLIC Threads::Threads nlohmann_json::nlo
 # What an attacker on the vehicle's network would try (the security tests): motions, commands,
 # camera frames, with whatever DDS identity its environment gives it.
 add_executable(sm-intruder intruder.cpp)
-target_link_libraries(sm-intruder PRIVATE sm_core nlohmann_json::nlohmann_json)
+target_link_libraries(sm-intruder PRIVATE sm_core sm_cli nlohmann_json::nlohmann_json)
 set_target_properties(sm-intruder PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

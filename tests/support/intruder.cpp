@@ -3,7 +3,7 @@
 // SPACEMIND_SECURITY_ROLE: a valid certificate without the rights, or forged permissions), then for
 // --seconds publishes motion commands (dx = --dx, a value no legitimate step uses), sends a shutdown
 // command to every component, and reads camera frames. It prints one JSON line: what it managed.
-//   sm-intruder --domain N [--seconds S] [--dx M]
+//   sm-intruder --domain N [--seconds S] [--dx M]   (sm-intruder --help)
 #include <chrono>
 #include <cstdio>
 #include <memory>
@@ -12,18 +12,23 @@
 
 #include <nlohmann/json.hpp>
 
+#include "spacemind/cli.hpp"
 #include "spacemind/core/bus.hpp"
 #include "spacemind/core/topics.hpp"
 
 int main(int argc, char** argv) {
-  int domain = 0;
-  double seconds = 5, dx = 0.777;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string k = argv[i];
-    if (k == "--domain") domain = std::atoi(argv[i + 1]);
-    if (k == "--seconds") seconds = std::atof(argv[i + 1]);
-    if (k == "--dx") dx = std::atof(argv[i + 1]);
+  static const std::vector<sm::cli::Option> options = {
+      sm::cli::Option::Int("domain", "N", "DDS domain", 0, 232, 0),
+      sm::cli::Option::Number("seconds", "S", "how long to try", 0, 3600, 5, "s"),
+      sm::cli::Option::Number("dx", "M", "the motion it sends (a step no policy takes)", -100, 100, 0.777, "m")};
+  const auto parsed = sm::cli::parse(argc, argv, 1, options);
+  if (!parsed.error.empty()) {
+    std::fprintf(stderr, "sm-intruder: %s\n%s", parsed.error.c_str(), sm::cli::usage("sm-intruder", options).c_str());
+    return 64;
   }
+  if (parsed.help) return std::fputs(sm::cli::usage("sm-intruder", options).c_str(), stdout), 0;
+  const int domain = static_cast<int>(parsed.integer("domain"));
+  const double seconds = parsed.number("seconds"), dx = parsed.number("dx");
   nlohmann::json report = {{"joined", false}};
   std::unique_ptr<sm::bus::Participant> p;
   try {

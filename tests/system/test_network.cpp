@@ -35,6 +35,11 @@ const std::vector<std::string> kDeploymentHosts = {"flight", "io", "ground"};
     GTEST_SKIP() << (lab).why_not();                                                     \
   }
 
+std::uint64_t wall_now_ns() {
+  return static_cast<std::uint64_t>(
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count());
+}
+
 class NetworkTest : public ::testing::Test {
  protected:
   std::unique_ptr<sm::test::Subprocess> launch(const std::string& host, const std::vector<std::string>& extra = {}) {
@@ -74,11 +79,86 @@ class NetworkTest : public ::testing::Test {
     if (!entered) *why = "could not enter the ground host's namespace";
     return state;
   }
+  json link_outage(std::chrono::milliseconds outage, int observation_timeout_s);
   sm::test::NetnsLab lab_{kHosts};
   int domain_ = sm::test::unique_domain();
-  std::string dir_ = sm::test::temp_dir() + "/across-hosts-" + std::to_string(domain_);
+  std::string dir_ = sm::test::temp_dir() + "/" + ::testing::UnitTest::GetInstance()->current_test_info()->name();
   std::string deployment_ = sm::test::source_dir() + "/tests/data/episode_hosts.xml";
 };
+
+// The outage scenario: the flight-io cable out for `outage` once two motions have run. Returns the summary.
+json NetworkTest::link_outage(std::chrono::milliseconds outage, int observation_timeout_s) {
+  fs::create_directories(dir_);
+  const std::vector<std::string> args = {
+      "--arg", "observation_timeout=" + std::to_string(observation_timeout_s), "--arg", "max_steps=40", "--arg", "standin_latency=0.3"};
+  auto io = launch("io", args);
+  auto ground = launch("ground", args);
+  auto flight = launch("flight", args);
+  auto executed = [&] {
+    std::vector<json> out;
+    std::ifstream truth(dir_ + "/sim-truth.jsonl");
+    for (std::string line; std::getline(truth, line);) {
+      const json j = json::parse(line, nullptr, false);
+      if (j.is_object() && j.value("kind", "") == "pose_change") out.push_back(j);
+    }
+    return out;
+  };
+  const auto until = std::chrono::steady_clock::now() + 120s;
+  while (executed().size() < 2 && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(50ms);  // polls the file
+  EXPECT_GE(executed().size(), 2u) << flight->output();
+  const std::uint64_t down_ns = wall_now_ns();
+  EXPECT_TRUE(lab_.set_link("io", false));
+  std::this_thread::sleep_for(outage);  // the outage itself: how long the cable stays out
+  const std::uint64_t up_ns = wall_now_ns();
+  EXPECT_TRUE(lab_.set_link("io", true));
+  if (!sm::test::wait_for_file(dir_ + "/summary.json", 240s)) {
+    ADD_FAILURE() << "no summary after the outage:\n" << flight->output();
+    return json();
+  }
+  const json summary = sm::test::read_json_file(dir_ + "/summary.json");
+  EXPECT_TRUE(summary.value("success", false) || !summary.value("failure", std::string()).empty()) << summary.dump();
+  int late = 0, during = 0;
+  for (const auto& m : executed()) {
+    const std::uint64_t wall = m.value("wall_ns", 0ULL), sent = m.value("sent_ns", 0ULL);
+    EXPECT_GT(sent, 0u) << m.dump();
+    if (sent > 0 && wall > sent && wall - sent > static_cast<std::uint64_t>(observation_timeout_s) * 1'000'000'000ULL + 500'000'000ULL)
+      ++late;
+    if (wall > down_ns && wall < up_ns) ++during;
+  }
+  EXPECT_EQ(late, 0) << "a motion older than control's observation timeout was executed";
+  EXPECT_EQ(during, 0) << "a motion crossed a link that was down";
+  // what health said, as the ground console saw it
+  std::string why;
+  const json state = console_state(&why);
+  EXPECT_TRUE(state.is_object()) << why;
+  double detect_s = -1, recover_s = -1;
+  for (const auto& e : state["events"]) {
+    if (e.value("subject", "") != "gateway_redis") continue;
+    const std::uint64_t at = e.value("stamp_ns", 0ULL);
+    if (e.value("id", "") == "component_silent" && at > down_ns && detect_s < 0) detect_s = (at - down_ns) / 1e9;
+    if (e.value("id", "") == "component_recovered" && at > up_ns && recover_s < 0) recover_s = (at - up_ns) / 1e9;
+  }
+  std::printf("link-fault figures (flight-io link down %.1f s): time to detect %.2f s, time to recover %.2f s, outcome %s (%s)\n",
+              outage.count() / 1000.0, detect_s, recover_s,
+              summary.value("success", false) ? "success" : summary.value("failure", std::string("?")).c_str(),
+              summary.value("detail", std::string()).c_str());
+  if (outage > 3s) {  // health's silence timeout is 2.5 s
+    EXPECT_GT(detect_s, 0) << "health never reported gateway_redis silent";
+    EXPECT_LT(detect_s, 5.0);
+  }
+  if (detect_s > 0) {
+    EXPECT_GT(recover_s, 0) << "health never heard gateway_redis again";
+    EXPECT_LT(recover_s, 10.0);
+  }
+  EXPECT_EQ(io->output().find("killing it so the restart policy applies"), std::string::npos)
+      << "the io launcher killed a healthy process for a silence seen across the link:\n"
+      << io->output();
+  for (auto* l : {flight.get(), io.get(), ground.get()}) l->signal(SIGINT);
+  EXPECT_EQ(flight->wait_exit(60s), 0) << flight->output();
+  EXPECT_EQ(io->wait_exit(60s), 0) << io->output();
+  EXPECT_EQ(ground->wait_exit(60s), 0) << ground->output();
+  return summary;
+}
 
 TEST_F(NetworkTest, AnEpisodeFliesAcrossThreeHostsAndTheGroundConsoleShowsIt) {
   SM_NEED_NAMESPACES(lab_);
@@ -131,7 +211,7 @@ TEST_F(NetworkTest, ASecuredEpisodeAcrossHostsExecutesNothingAnIntruderSends) {
   SM_NEED_NAMESPACES(lab_);
   fs::create_directories(dir_);
   deployment_ = sm::test::write_temp_file(
-      "across-hosts-" + std::to_string(domain_) + "/secured.xml",
+      std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "/secured.xml",
       "<deployment name=\"episode\" extends=\"" + sm::test::source_dir() + "/tests/data/episode_hosts.xml\" security=\"pki\"/>\n");
   const std::string pki = dir_ + "/pki";
   for (const std::vector<std::string>& argv : {std::vector<std::string>{sm::test::spacemind_exe(), "pki", "init", pki},
@@ -147,7 +227,7 @@ TEST_F(NetworkTest, ASecuredEpisodeAcrossHostsExecutesNothingAnIntruderSends) {
   std::string peers;
   for (const auto& h : kHosts) peers += "<locator><udpv4><address>" + h.address + "</address></udpv4></locator>";
   const std::string intruder_profile = sm::test::write_temp_file(
-      "across-hosts-" + std::to_string(domain_) + "/intruder-profile.xml",
+      std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "/intruder-profile.xml",
       "<?xml version=\"1.0\"?><dds xmlns=\"http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles\"><profiles><transport_descriptors>"
       "<transport_descriptor><transport_id>udp</transport_id><type>UDPv4</type><maxInitialPeersRange>64</maxInitialPeersRange>"
       "</transport_descriptor></transport_descriptors><participant profile_name=\"spacemind\" is_default_profile=\"true\"><rtps><builtin>"
@@ -212,6 +292,32 @@ TEST_F(NetworkTest, ASecuredEpisodeAcrossHostsExecutesNothingAnIntruderSends) {
   EXPECT_EQ(flight->wait_exit(60s), 0) << flight->output();
   EXPECT_EQ(io->wait_exit(60s), 0) << io->output();
   EXPECT_EQ(ground->wait_exit(60s), 0) << ground->output();
+}
+
+// The flight-io link taken down mid-episode for 6 s, then up again (control gives a motion up after
+// its 3 s observation timeout). No motion is executed blind: every one sm-sim runs was sent less
+// than the observation timeout before (a motion delivered after the outage, older than that, is
+// dropped by gateway_redis), none runs while the link is down; the episode resumes and ends with a
+// verdict or a named outcome; health (on flight) reports io's components silent and then recovered,
+// and the io launcher does not kill its healthy process for the silence seen from across the link.
+// Figures: time to detect, time to recover.
+TEST_F(NetworkTest, AFlightIoLinkOutageLongerThanTheObservationTimeoutEndsNamedAndExecutesNothingBlind) {
+  SM_NEED_NAMESPACES(lab_);
+  const json summary = link_outage(6s, 3);
+  ASSERT_TRUE(summary.is_object());
+  // control gave its motion up, the agent saw no new observation: a named outcome, not a hang
+  EXPECT_FALSE(summary.value("success", true));
+  EXPECT_NE(summary.value("detail", std::string()).find("sensor_loss"), std::string::npos) << summary.dump();
+}
+
+// the same cable out for 2 s against an 8 s observation timeout: the episode picks up where it was
+TEST_F(NetworkTest, AFlightIoLinkOutageShorterThanTheObservationTimeoutResumes) {
+  SM_NEED_NAMESPACES(lab_);
+  const json summary = link_outage(2s, 8);
+  ASSERT_TRUE(summary.is_object());
+  EXPECT_EQ(summary.value("detail", std::string()).find("sensor_loss"), std::string::npos)
+      << "the episode did not resume: " << summary.dump();
+  EXPECT_EQ(summary.value("verdict_source", ""), "referee") << summary.dump();
 }
 
 }  // namespace

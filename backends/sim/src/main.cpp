@@ -171,7 +171,7 @@ class SimProcess {
         return false;
       }
       sim_->pose_change(Vec3(c->dx, c->dy, c->dz), Euler{c->dpitch, c->droll, c->dyaw});
-      audit("pose_change", {c->dx, c->dy, c->dz}, {c->dpitch, c->droll, c->dyaw});
+      audit("pose_change", {c->dx, c->dy, c->dz}, {c->dpitch, c->droll, c->dyaw}, c->timestamp);
       return true;
     }
     if (m.channel == ct::kPoseChannel) {
@@ -212,7 +212,8 @@ class SimProcess {
 
   // --truth-log: every executed command and the pose it led to, one JSON line each, and every refused
   // one (kind "refused"): the audit trail tests use to prove that no executed motion broke a limit.
-  void audit(const char* kind, std::array<double, 3> d, std::array<double, 3> r) {
+  // sent: the command's own timestamp (the contract's "timestamp": when its sender stamped it), as sent_ns
+  void audit(const char* kind, std::array<double, 3> d, std::array<double, 3> r, const std::string& sent = "") {
     if (!truth_log_) return;
     const Pose& p = sim_->pose();
     const Euler e = euler_from_quat(p.orientation);
@@ -222,6 +223,7 @@ class SimProcess {
                      {"position", {p.position.x(), p.position.y(), p.position.z()}},
                      {"attitude_rpy_rad", {e.pitch, e.roll, e.yaw}},
                      {"collisions", sim_->collisions()}};
+    if (const auto stamp = ct::parse_stamp(sent)) j["sent_ns"] = *stamp;
     truth_log_->write(j);
   }
 
@@ -311,7 +313,7 @@ class SimProcess {
     p.drift = number("agv-drift-pct", 0) / 100.0;
     p.heading_drift_deg_per_m = number("agv-heading-drift-deg-per-m", 0);
     agv_.queue(c.dx, c.dy, c.dyaw, p);
-    audit("pose_change", {c.dx, c.dy, c.dz}, {c.dpitch, c.droll, c.dyaw});
+    audit("pose_change", {c.dx, c.dy, c.dz}, {c.dpitch, c.droll, c.dyaw}, c.timestamp);
   }
 
   // topic.stop: brake now (after moving the robot up to this instant), drop every queued leg,

@@ -77,8 +77,10 @@ std::map<std::string, std::string> service_vars(const Deployment& d, const std::
     int port = it != ports.end() ? it->second : (s.auto_port ? 1 : s.port);
     vars[s.name + ".port"] = std::to_string(port);
     vars[s.name + ".url"] = "http://" + address + ":" + std::to_string(port);
-    vars[s.name + ".password_file"] = s.password_file;  // where the secret is, never the secret
-    vars[s.name + ".password_env"] = s.password_env;
+    if (s.type == "redis-server") {
+      vars[s.name + ".password_file"] = s.password_file;  // where the secret is, never the secret
+      vars[s.name + ".password_env"] = s.password_env;
+    }
   }
   for (const auto& a : d.args) {
     std::string unknown;

@@ -265,24 +265,26 @@ void Launcher::prepare_processes() {
     c.env = base_env(p.env, p.name);
     processes_.push_back(std::move(c));
   }
-  missing_grace_s_ = health_grace_s(d_, vars);
+  missing_grace_s_ = health_param_s(d_, vars, "startup_grace_s");
+  silent_after_s_ = health_param_s(d_, vars, "timeout_s");
 }
 
-// The longest startup_grace_s of the deployment's health monitors (the registry's default where one
-// does not set it): the launcher leaves an instance that young alone when health reports it missing.
-double Launcher::health_grace_s(const Deployment& d, const std::map<std::string, std::string>& vars) {
+// The longest value of a health monitor's param (the registry's default where one does not set it):
+// startup_grace_s (an instance that young is left alone when health reports it missing), timeout_s
+// (a component this host heard more recently than that is not hung).
+double Launcher::health_param_s(const Deployment& d, const std::map<std::string, std::string>& vars, const std::string& param) {
   const auto* entry = Registry::instance().find("health.Monitor");
   double grace = 0;
   for (const auto& p : d.processes)
     for (const auto& comp : p.components) {
       if (comp.type != "health.Monitor") continue;
       std::string text;
-      if (auto it = comp.params.find("startup_grace_s"); it != comp.params.end()) {
+      if (auto it = comp.params.find(param); it != comp.params.end()) {
         std::string unknown;
         text = substitute(it->second, vars, &unknown).value_or("");
       } else if (entry) {
         for (const auto& spec : entry->info.params)
-          if (spec.name == "startup_grace_s" && spec.default_text) text = *spec.default_text;
+          if (spec.name == param && spec.default_text) text = *spec.default_text;
       }
       char* end = nullptr;
       const double v = std::strtod(text.c_str(), &end);

@@ -162,6 +162,13 @@ int Launcher::run() {
     }
     try {
       participant_ = std::make_unique<bus::Participant>(bus::ParticipantOptions{d_.domain_id, "launcher", transport_.fastdds_profile});
+      // what this host hears of its own components: a silence health reports from across a broken
+      // link is checked against it before a process is killed
+      heartbeats_ = std::make_unique<bus::Reader<::sm::Heartbeat>>(*participant_, topics::kHeartbeat, bus::QosPreset::Telemetry,
+                                                                   [this](const ::sm::Heartbeat& hb) {
+                                                                     std::lock_guard<std::mutex> l(mu_);
+                                                                     heard_[hb.header().source()] = {hb.pid(), Clock::now()};
+                                                                   });
       events_ = std::make_unique<bus::Reader<::sm::Event>>(*participant_, topics::kEvent, bus::QosPreset::Telemetry,
                                                            [this](const ::sm::Event& e) { on_event(e); });
     } catch (const std::exception& e) {
@@ -269,6 +276,7 @@ void Launcher::shutdown() {
   publish_status();
   terminate(processes_, "process");
   events_.reset();
+  heartbeats_.reset();
   participant_.reset();
   terminate(services_, "service");
   for (int i = 0; i < 5 && !outputs_.empty(); ++i) pump_output(20);
@@ -312,6 +320,18 @@ Child* Launcher::reported_process(const ::sm::Event& e) {
     if (e.id() == "component_silent") {
       if (c.name != e.process()) continue;
       if (e.subject_pid() != 0 && e.subject_pid() != c.pid) continue;  // about an instance already gone
+      // heard here, by this pid, within health's silence timeout: the link to health broke, not the process
+      std::pair<long, Clock::time_point> last{0, {}};
+      {
+        std::lock_guard<std::mutex> l(mu_);
+        if (auto it = heard_.find(e.subject()); it != heard_.end()) last = it->second;
+      }
+      const double ago = std::chrono::duration<double>(Clock::now() - last.second).count();
+      if (last.first == c.pid && ago < silent_after_s_) {
+        log_.warn("health reports " + e.subject() + " silent, but this host heard it " + std::to_string(ago).substr(0, 4) +
+                  " s ago: a broken link to health, not a hung process; left running");
+        return nullptr;
+      }
       return &c;
     }
     // component_missing: the local process that holds the component (on another host: that host's

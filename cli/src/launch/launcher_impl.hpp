@@ -79,7 +79,7 @@ class Launcher {
   bool start_services();
   bool wait_ready(Child& c, int port);
   void prepare_processes();
-  static double health_grace_s(const Deployment& d, const std::map<std::string, std::string>& vars);
+  static double health_param_s(const Deployment& d, const std::map<std::string, std::string>& vars, const std::string& param);
   static std::string describe_status(int status);
   void on_event(const ::sm::Event& e);
   void pump_output(int timeout_ms);
@@ -117,6 +117,9 @@ class Launcher {
   std::vector<Output> outputs_;
   std::unique_ptr<bus::Participant> participant_;
   std::unique_ptr<bus::Reader<::sm::Event>> events_;
+  std::unique_ptr<bus::Reader<::sm::Heartbeat>> heartbeats_;
+  std::map<std::string, std::pair<long, Clock::time_point>> heard_;  // component -> (pid, when this host last heard it)
+  double silent_after_s_ = 2.5;                                      // health's timeout_s
   Clock::time_point last_peer_check_{};
   std::mutex mu_;
   std::deque<::sm::Event> silent_reports_;  // health's component_silent and component_missing
