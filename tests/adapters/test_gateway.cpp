@@ -295,7 +295,8 @@ TEST_F(GatewayTest, AResentCommandIsForwardedOnlyOnceAlsoByARestartedGateway) {
   sm::PoseChange c;
   c.command_id(11);
   c.dx(1.0);
-  c.header().stamp_ns(424242);
+  const std::uint64_t stamp = sm::bus::now_ns();  // the motion's identity for the backend (and recent: not expired)
+  c.header().stamp_ns(stamp);
   ASSERT_TRUE(w.write(c));
   std::vector<sm::redis::Message> got;
   auto deadline = std::chrono::steady_clock::now() + 5s;
@@ -303,7 +304,7 @@ TEST_F(GatewayTest, AResentCommandIsForwardedOnlyOnceAlsoByARestartedGateway) {
   ASSERT_EQ(got.size(), 1u);
   auto key = redis_cli_.command({"GET", std::string("spacemind:gateway:last_forwarded:") + ct::kPoseChangeChannel}, &err);
   ASSERT_TRUE(key && key->type == sm::redis::Reply::Type::String) << err;
-  EXPECT_EQ(key->str, "424242") << "kept in Redis, for a gateway that starts after this one";
+  EXPECT_EQ(key->str, std::to_string(stamp)) << "kept in Redis, for a gateway that starts after this one";
   // the resend, to this instance and (the key cleared from its memory only) as a fresh one sees it
   ASSERT_TRUE(w.write(c));
   for (int i = 0; i < 100 && gw_->counter("commands_duplicate") < 1; ++i) std::this_thread::sleep_for(20ms);  // counter polling, bounded
@@ -315,7 +316,7 @@ TEST_F(GatewayTest, AResentCommandIsForwardedOnlyOnceAlsoByARestartedGateway) {
   ASSERT_TRUE(w.write(c));
   for (int i = 0; i < 250 && fresh->counter("commands_duplicate") < 1; ++i) std::this_thread::sleep_for(20ms);  // counter polling, bounded
   EXPECT_EQ(fresh->counter("commands_duplicate"), 1u) << "the restarted gateway knew it from Redis";
-  c.header().stamp_ns(424243);  // the next command goes through
+  c.header().stamp_ns(stamp + 1);  // the next command goes through
   ASSERT_TRUE(w.write(c));
   got.clear();
   deadline = std::chrono::steady_clock::now() + 5s;
@@ -323,8 +324,38 @@ TEST_F(GatewayTest, AResentCommandIsForwardedOnlyOnceAlsoByARestartedGateway) {
   ASSERT_EQ(got.size(), 1u) << "only the new command reached the backend";
   auto pc = ct::parse_pose_change(got[0].payload, &err);
   ASSERT_TRUE(pc) << err;
-  EXPECT_EQ(pc->timestamp, "424243");
+  EXPECT_EQ(pc->timestamp, std::to_string(stamp + 1));
   fresh->stop();
+}
+
+// A motion stamped longer ago than control's observation timeout is one control has given up on
+// (it arrived after a link outage, say): the gateway drops it with an event and executes nothing;
+// a fresh one right after goes through. Before, any stamp was forwarded.
+TEST_F(GatewayTest, AMotionOlderThanTheObservationTimeoutIsDroppedNotExecuted) {
+  sm::redis::Client sub;
+  std::string err;
+  ASSERT_TRUE(sub.connect({"127.0.0.1", redis_.port()}, &err));
+  ASSERT_TRUE(sub.subscribe({ct::kPoseChangeChannel}, &err));
+  sm::bus::Writer<sm::PoseChange> w(*world_, sm::topics::kPoseChange, sm::bus::QosPreset::Command);
+  ASSERT_TRUE(w.wait_for_match(1, 10s));
+  sm::PoseChange late;
+  late.command_id(21);
+  late.dx(0.5);
+  late.header().stamp_ns(sm::bus::now_ns() - 20'000'000'000ULL);  // 20 s ago; the observation timeout is 10 s
+  ASSERT_TRUE(w.write(late));
+  for (int i = 0; i < 250 && gw_->counter("commands_expired") < 1; ++i) std::this_thread::sleep_for(20ms);  // counter polling, bounded
+  EXPECT_EQ(gw_->counter("commands_expired"), 1u);
+  sm::PoseChange fresh;
+  fresh.command_id(22);
+  fresh.dx(0.25);
+  ASSERT_TRUE(w.write(fresh));
+  std::vector<sm::redis::Message> got;
+  const auto deadline = std::chrono::steady_clock::now() + 5s;
+  while (got.empty() && std::chrono::steady_clock::now() < deadline) ASSERT_TRUE(sub.read_messages(&got, 100, &err));
+  ASSERT_EQ(got.size(), 1u) << "only the fresh motion reaches the backend";
+  auto pc = ct::parse_pose_change(got[0].payload, &err);
+  ASSERT_TRUE(pc) << err;
+  EXPECT_DOUBLE_EQ(pc->dx, 0.25);
 }
 
 }  // namespace
