@@ -39,8 +39,8 @@ PACKAGES=(
   clang libfuzzer-14-dev
   # the formatter (.clang-format; scripts/check-format.sh, run by ctest as Format.*)
   clang-format-14
-  # process tools used by tests (pgrep/ps)
-  procps
+  # process tools used by tests (pgrep/ps); python3 runs scripts/code-size.py (ctest CodeSize.*)
+  procps python3
   # ground console browser test
   chromium
 )

@@ -146,6 +146,10 @@ add_test(NAME Layers.TheCheckerReportsEachKindOfViolation
 set_tests_properties(Layers.TheCheckerReportsEachKindOfViolation PROPERTIES LABELS unit
   PASS_REGULAR_EXPRESSION "rule 1.*rule 2.*rule 3.*rule 4.*rule 5.*rule 7.*layers: 6 violation")
 
+# ---------------------------------------------------------------- size (issue 24: no product file over 500 lines, no function over 120)
+add_test(NAME CodeSize.NoProductFileOver500LinesAndNoFunctionOver120 COMMAND python3 ${CMAKE_SOURCE_DIR}/scripts/code-size.py --root ${CMAKE_SOURCE_DIR})
+set_tests_properties(CodeSize.NoProductFileOver500LinesAndNoFunctionOver120 PROPERTIES LABELS unit)
+
 # ---------------------------------------------------------------- formatting (.clang-format)
 add_test(NAME Format.EveryCppFileIsAsClangFormatFormatsIt COMMAND ${CMAKE_SOURCE_DIR}/scripts/check-format.sh --root ${CMAKE_SOURCE_DIR})
 set_tests_properties(Format.EveryCppFileIsAsClangFormatFormatsIt PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION "format: all [0-9]+ C\\+\\+ files formatted")

@@ -220,10 +220,9 @@ class RedisGateway : public Component {
     const double age = (static_cast<double>(bus::now_ns()) - static_cast<double>(stamp_ns)) / 1e9;
     if (age <= max_age) return false;
     count("commands_expired");
-    char text[200];
-    std::snprintf(text, sizeof text, "%s %llu is %.1f s old (observation_timeout_s %.1f): not forwarded", what,
-                  static_cast<unsigned long long>(command_id), age, max_age);
-    emit_event(::sm::Severity::SEVERITY_WARNING, "command_expired", text);
+    emit_event(::sm::Severity::SEVERITY_WARNING, "command_expired",
+               std::string(what) + " " + std::to_string(command_id) + " is " + std::to_string(static_cast<int>(age)) +
+                   " s old (observation_timeout_s " + std::to_string(static_cast<int>(max_age)) + "): not forwarded");
     return true;
   }
 

@@ -25,6 +25,21 @@ std::string image_json(std::uint64_t ts, int w = 8, int h = 6) {
 
 class GatewayTest : public sm::test::BusTest {
  protected:
+  // The backend's side of topic.pose_change (subscribed before any motion is written)...
+  void listen_for_motions(sm::redis::Client& sub) {
+    std::string err;
+    ASSERT_TRUE(sub.connect({"127.0.0.1", redis_.port()}, &err)) << err;
+    ASSERT_TRUE(sub.subscribe({ct::kPoseChangeChannel}, &err)) << err;
+  }
+  // ...and what it heard there within 5 s (at most n messages).
+  static std::vector<sm::redis::Message> heard(sm::redis::Client& sub, std::size_t n) {
+    std::vector<sm::redis::Message> got;
+    std::string err;
+    const auto deadline = std::chrono::steady_clock::now() + 5s;
+    while (got.size() < n && std::chrono::steady_clock::now() < deadline)
+      if (!sub.read_messages(&got, 100, &err)) break;
+    return got;
+  }
   void SetUp() override {
     BusTest::SetUp();
     images_ = reader<sm::Image>(sm::topics::kImage, sm::bus::QosPreset::BulkImage);
@@ -288,8 +303,7 @@ TEST_F(GatewayTest, PoseChangeOnDdsIsPublishedToRedisInRadians) {
 TEST_F(GatewayTest, AResentCommandIsForwardedOnlyOnceAlsoByARestartedGateway) {
   sm::redis::Client sub;
   std::string err;
-  ASSERT_TRUE(sub.connect({"127.0.0.1", redis_.port()}, &err));
-  ASSERT_TRUE(sub.subscribe({ct::kPoseChangeChannel}, &err));
+  listen_for_motions(sub);
   sm::bus::Writer<sm::PoseChange> w(*world_, sm::topics::kPoseChange, sm::bus::QosPreset::Command);
   ASSERT_TRUE(w.wait_for_match(1, 10s));
   sm::PoseChange c;
@@ -298,9 +312,7 @@ TEST_F(GatewayTest, AResentCommandIsForwardedOnlyOnceAlsoByARestartedGateway) {
   const std::uint64_t stamp = sm::bus::now_ns();  // the motion's identity for the backend (and recent: not expired)
   c.header().stamp_ns(stamp);
   ASSERT_TRUE(w.write(c));
-  std::vector<sm::redis::Message> got;
-  auto deadline = std::chrono::steady_clock::now() + 5s;
-  while (got.empty() && std::chrono::steady_clock::now() < deadline) ASSERT_TRUE(sub.read_messages(&got, 100, &err));
+  std::vector<sm::redis::Message> got = heard(sub, 1);
   ASSERT_EQ(got.size(), 1u);
   auto key = redis_cli_.command({"GET", std::string("spacemind:gateway:last_forwarded:") + ct::kPoseChangeChannel}, &err);
   ASSERT_TRUE(key && key->type == sm::redis::Reply::Type::String) << err;
@@ -318,9 +330,7 @@ TEST_F(GatewayTest, AResentCommandIsForwardedOnlyOnceAlsoByARestartedGateway) {
   EXPECT_EQ(fresh->counter("commands_duplicate"), 1u) << "the restarted gateway knew it from Redis";
   c.header().stamp_ns(stamp + 1);  // the next command goes through
   ASSERT_TRUE(w.write(c));
-  got.clear();
-  deadline = std::chrono::steady_clock::now() + 5s;
-  while (got.empty() && std::chrono::steady_clock::now() < deadline) ASSERT_TRUE(sub.read_messages(&got, 100, &err));
+  got = heard(sub, 1);
   ASSERT_EQ(got.size(), 1u) << "only the new command reached the backend";
   auto pc = ct::parse_pose_change(got[0].payload, &err);
   ASSERT_TRUE(pc) << err;
@@ -334,8 +344,7 @@ TEST_F(GatewayTest, AResentCommandIsForwardedOnlyOnceAlsoByARestartedGateway) {
 TEST_F(GatewayTest, AMotionOlderThanTheObservationTimeoutIsDroppedNotExecuted) {
   sm::redis::Client sub;
   std::string err;
-  ASSERT_TRUE(sub.connect({"127.0.0.1", redis_.port()}, &err));
-  ASSERT_TRUE(sub.subscribe({ct::kPoseChangeChannel}, &err));
+  listen_for_motions(sub);
   sm::bus::Writer<sm::PoseChange> w(*world_, sm::topics::kPoseChange, sm::bus::QosPreset::Command);
   ASSERT_TRUE(w.wait_for_match(1, 10s));
   sm::PoseChange late;
@@ -349,9 +358,7 @@ TEST_F(GatewayTest, AMotionOlderThanTheObservationTimeoutIsDroppedNotExecuted) {
   fresh.command_id(22);
   fresh.dx(0.25);
   ASSERT_TRUE(w.write(fresh));
-  std::vector<sm::redis::Message> got;
-  const auto deadline = std::chrono::steady_clock::now() + 5s;
-  while (got.empty() && std::chrono::steady_clock::now() < deadline) ASSERT_TRUE(sub.read_messages(&got, 100, &err));
+  const auto got = heard(sub, 1);
   ASSERT_EQ(got.size(), 1u) << "only the fresh motion reaches the backend";
   auto pc = ct::parse_pose_change(got[0].payload, &err);
   ASSERT_TRUE(pc) << err;

@@ -205,49 +205,9 @@ class Parser {
       } else if (tag == "env") {
         parse_env(e, d.env);
       } else if (tag == "arg") {
-        check_attributes(e, {"name", "default", "doc"});
-        ArgDecl a;
-        a.name = required_attr(e, "name", "<arg name=\"task\" default=\"rendezvous-hold-front\"/>");
-        a.value = e->Attribute("default") ? e->Attribute("default") : "";
-        a.doc = e->Attribute("doc") ? e->Attribute("doc") : "";
-        a.line = e->GetLineNum();
-        if (!a.name.empty() && !valid_name(a.name))
-          error(a.line, "argument name '" + a.name + "' must be lower case letters, digits and '_'", "name=\"episode_dir\"");
-        auto same = std::find_if(d.args.begin(), d.args.end(), [&](const ArgDecl& o) { return o.name == a.name; });
-        if (merging && same != d.args.end() && !own_args_.count(a.name)) {
-          if (!e->Attribute("doc")) a.doc = same->doc;
-          own_args_.insert(a.name);
-          *same = std::move(a);  // the extending file's default
-        } else {
-          if (same != d.args.end()) error(a.line, "duplicate argument '" + a.name + "'", "give each <arg> a unique name");
-          if (merging) own_args_.insert(a.name);
-          d.args.push_back(std::move(a));
-        }
+        parse_arg(e, d, merging);
       } else if (tag == "defaults") {
-        check_attributes(e, {});
-        for (auto* p = e->FirstChildElement(); p; p = p->NextSiblingElement()) {
-          if (std::string(p->Name()) != "param") {
-            error(p->GetLineNum(), std::string("unknown element <") + p->Name() + "> in <defaults>", "<param name=\"...\" value=\"...\"/>");
-            continue;
-          }
-          check_attributes(p, {"name", "value"});
-          DefaultDecl def;
-          def.name = required_attr(p, "name", "<param name=\"model\" value=\"${arg.model}\"/>");
-          def.value = p->Attribute("value") ? p->Attribute("value") : "";
-          def.line = p->GetLineNum();
-          if (!p->Attribute("value"))
-            error(def.line, "<param name=\"" + def.name + "\"> in <defaults> needs a 'value' attribute", "value=\"...\"");
-          auto same = std::find_if(d.defaults.begin(), d.defaults.end(), [&](const DefaultDecl& o) { return o.name == def.name; });
-          if (merging && same != d.defaults.end() && !own_defaults_.count(def.name)) {
-            own_defaults_.insert(def.name);
-            *same = std::move(def);  // the extending file's value
-            continue;
-          }
-          if (same != d.defaults.end())
-            error(def.line, "default '" + def.name + "' set twice (first at line " + std::to_string(same->line) + ")");
-          if (merging) own_defaults_.insert(def.name);
-          if (!def.name.empty()) d.defaults.push_back(std::move(def));
-        }
+        parse_defaults(e, d, merging);
       } else if ((tag == "service" || tag == "process") && merging && place_on_host(e, d)) {
         continue;  // <service name="redis" host="io"/>: the base's service, placed on a host
       } else if (tag == "service") {
@@ -275,6 +235,56 @@ class Parser {
               near.empty() ? "allowed: <arg>, <env>, <defaults>, <host>, <service>, <process> (and <omit> with extends=)"
                            : "did you mean <" + near + ">?");
       }
+    }
+  }
+
+  // <arg name default doc>: in an extending file, one of the base's names replaces its default.
+  void parse_arg(const tinyxml2::XMLElement* e, Deployment& d, bool merging) {
+    check_attributes(e, {"name", "default", "doc"});
+    ArgDecl a;
+    a.name = required_attr(e, "name", "<arg name=\"task\" default=\"rendezvous-hold-front\"/>");
+    a.value = e->Attribute("default") ? e->Attribute("default") : "";
+    a.doc = e->Attribute("doc") ? e->Attribute("doc") : "";
+    a.line = e->GetLineNum();
+    if (!a.name.empty() && !valid_name(a.name))
+      error(a.line, "argument name '" + a.name + "' must be lower case letters, digits and '_'", "name=\"episode_dir\"");
+    auto same = std::find_if(d.args.begin(), d.args.end(), [&](const ArgDecl& o) { return o.name == a.name; });
+    if (merging && same != d.args.end() && !own_args_.count(a.name)) {
+      if (!e->Attribute("doc")) a.doc = same->doc;
+      own_args_.insert(a.name);
+      *same = std::move(a);  // the extending file's default
+    } else {
+      if (same != d.args.end()) error(a.line, "duplicate argument '" + a.name + "'", "give each <arg> a unique name");
+      if (merging) own_args_.insert(a.name);
+      d.args.push_back(std::move(a));
+    }
+  }
+
+  // <defaults><param name value/>...: in an extending file, one of the base's names replaces its value.
+  void parse_defaults(const tinyxml2::XMLElement* e, Deployment& d, bool merging) {
+    check_attributes(e, {});
+    for (auto* p = e->FirstChildElement(); p; p = p->NextSiblingElement()) {
+      if (std::string(p->Name()) != "param") {
+        error(p->GetLineNum(), std::string("unknown element <") + p->Name() + "> in <defaults>", "<param name=\"...\" value=\"...\"/>");
+        continue;
+      }
+      check_attributes(p, {"name", "value"});
+      DefaultDecl def;
+      def.name = required_attr(p, "name", "<param name=\"model\" value=\"${arg.model}\"/>");
+      def.value = p->Attribute("value") ? p->Attribute("value") : "";
+      def.line = p->GetLineNum();
+      if (!p->Attribute("value"))
+        error(def.line, "<param name=\"" + def.name + "\"> in <defaults> needs a 'value' attribute", "value=\"...\"");
+      auto same = std::find_if(d.defaults.begin(), d.defaults.end(), [&](const DefaultDecl& o) { return o.name == def.name; });
+      if (merging && same != d.defaults.end() && !own_defaults_.count(def.name)) {
+        own_defaults_.insert(def.name);
+        *same = std::move(def);  // the extending file's value
+        continue;
+      }
+      if (same != d.defaults.end())
+        error(def.line, "default '" + def.name + "' set twice (first at line " + std::to_string(same->line) + ")");
+      if (merging) own_defaults_.insert(def.name);
+      if (!def.name.empty()) d.defaults.push_back(std::move(def));
     }
   }
 
