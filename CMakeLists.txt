@@ -12,6 +12,19 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 option(SPACEMIND_BUILD_TESTS "Build the test suite" ON)
+# The system tests (label system/fault: whole deployments) are not run under the sanitizers
+# (scripts/sanitize.sh runs unit|component), so the sanitizer presets do not build them.
+option(SPACEMIND_BUILD_SYSTEM_TESTS "Build the system and fault tests (whole deployments)" ON)
+# RelWithDebInfo's debug information: lines (-g1: file, line and function in backtraces, perf and
+# sanitizer reports; a third less compile time, so a cold CI run fits its budget) or full (-g: gdb
+# sees variables and types). Reconfigure with -DSPACEMIND_DEBUG_INFO=full to debug.
+set(SPACEMIND_DEBUG_INFO "lines" CACHE STRING "RelWithDebInfo debug info: lines (-g1) or full (-g)")
+set_property(CACHE SPACEMIND_DEBUG_INFO PROPERTY STRINGS lines full)
+if(SPACEMIND_DEBUG_INFO STREQUAL "lines")
+  add_compile_options($<$<CONFIG:RelWithDebInfo>:-g1>)
+elseif(NOT SPACEMIND_DEBUG_INFO STREQUAL "full")
+  message(FATAL_ERROR "SPACEMIND_DEBUG_INFO=${SPACEMIND_DEBUG_INFO}: write lines or full")
+endif()
 option(SPACEMIND_BUILD_BENCH "Build benchmark programs" ON)
 # libFuzzer targets (fuzz/): with clang, configured with -fsanitize=fuzzer-no-link,address,undefined
 # (scripts/fuzz.sh). Without it the same targets are built as replay programs for the tests.

@@ -18,7 +18,7 @@ add_executable(spacemind src/main.cpp
   src/commands/deployment_cmds.cpp src/commands/mcp_cmd.cpp src/commands/prompt_cmd.cpp src/commands/run_cmd.cpp
   src/commands/skills_cmd.cpp src/commands/operator_cmd.cpp src/commands/warm_session.cpp src/commands/console_link.cpp
   src/campaign/campaign_cmd.cpp src/campaign/common.cpp src/campaign/worker.cpp src/campaign/local_executor.cpp
-  src/campaign/slurm_executor.cpp src/campaign/progress.cpp src/campaign/report_cmd.cpp)
+  src/campaign/slurm_executor.cpp src/campaign/task_files.cpp src/campaign/progress.cpp src/campaign/report_cmd.cpp)
 target_include_directories(spacemind PRIVATE src src/commands src/campaign)
 target_link_libraries(spacemind PRIVATE sm_deployment sm_cli sm_mcp_server sm_agent_logic sm_skill_router sm_paths sm_codec sm_ground_follow
   sm_campaign sm_domain sm_evolution sm_record sm_skills PkgConfig::HTTPLIB)

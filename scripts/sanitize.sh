@@ -31,9 +31,11 @@ if command -v npm >/dev/null 2>&1; then
   done
 fi
 
+# shellcheck source=lib/stage.sh
+source scripts/lib/stage.sh
 build_start=$(date +%s)
 cmake --preset "$preset" >/dev/null
-cmake --build --preset "$preset" -j2
+stage "$preset build" cmake --build --preset "$preset" -j2
 build_s=$(( $(date +%s) - build_start ))
 
 # shellcheck source=sanitizers/env.sh
@@ -45,6 +47,7 @@ set +e
 rc=${PIPESTATUS[0]}
 set -e
 test_s=$(( $(date +%s) - test_start ))
+if [ -n "${SM_STAGES_FILE:-}" ]; then printf '%s\t%s\t%s\n' "$preset ctest" "$test_s" "$rc" >>"$SM_STAGES_FILE"; fi
 
 summary=$(grep -E '^[0-9]+% tests passed, [0-9]+ tests? failed out of [0-9]+' "$log" | tail -1 || true)
 total=$(sed -E 's/.* out of ([0-9]+).*/\1/' <<<"$summary")

@@ -75,7 +75,7 @@ sm_test_suite(sm_gateway_ros2_tests LABEL component TIMEOUT 120
 # the launcher and whole deployments; serial: they compare /dev/shm before and after and time health
 sm_test_suite(sm_system_tests LABEL system TIMEOUT 180 SERIAL
   SOURCES programs/test_launcher.cpp LINKS sm_core DEPENDS spacemind sm-ground-listen sm-sim sm-sim-drive sm-vlm-standin)
-if(SPACEMIND_BUILD_BENCH)
+if(SPACEMIND_BUILD_BENCH AND TARGET sm_system_tests)
   add_dependencies(sm_system_tests tools_bench sim_bench)  # Programs.EveryProgramRefuses... runs them too
 endif()
 # the simulator's world and sensors (no Redis), the codec; real meshes (NASA FBX of ../shared)
@@ -132,7 +132,7 @@ sm_test_suite(sm_security_dds_tests LABEL system TIMEOUT 240 SERIAL
 # off one box (issue 27): hosts as network namespaces with veth links to a switch (tests/support/netns.hpp);
 # needs root and iproute2 (skips with the reason elsewhere, fails in CI)
 sm_test_suite(sm_network_tests LABEL system TIMEOUT 300 SERIAL
-  SOURCES system/test_network.cpp LINKS nlohmann_json::nlohmann_json PkgConfig::HTTPLIB_T Threads::Threads
+  SOURCES system/test_network.cpp LINKS sm_mcap nlohmann_json::nlohmann_json PkgConfig::HTTPLIB_T Threads::Threads
   DEPENDS spacemind sm-ground sm-sim sm-vlm-standin sm-intruder)
 
 # ---------------------------------------------------------------- the architecture's layers

@@ -156,6 +156,7 @@ std::vector<std::pair<std::string, Subcommand>> episode_subcommands() {
              O::Int("batch", "N", "slurm: episodes per array task (default: the pending ones over --jobs; 1 with --cold)", 1, 1000000),
              O::Int("max-episodes", "N", "worker: stop after N episodes", 0, 100000000),
              O::Text("worker", "ID", "worker: its name in logs and timings"),
+             O::Text("assignment", "FILE", "worker: the episodes a Slurm array task was given; results go to files, not the database"),
              O::Flag("resume", "continue a campaign's database: finished episodes are kept, the rest run"),
              O::Text("out", "DIR", "campaign folder (runs/campaigns/NAME): results.sqlite, episodes/, report/"),
              O::Int("retries", "N", "infrastructure failures retried per episode", 0, 100, 2), O::Text("model", "ALIAS", "model alias"),
@@ -171,7 +172,9 @@ std::vector<std::pair<std::string, Subcommand>> episode_subcommands() {
              {"run NAME|FILE",
               {"jobs", "executor", "cold", "batch", "resume", "out", "retries", "model", "vlm-url", "model-id", "limit", "timeout"},
               ""},
-             {"worker DIR", {"cold", "max-episodes", "worker", "retries", "model", "vlm-url", "model-id", "timeout"}, "what each job runs"},
+             {"worker DIR",
+              {"cold", "max-episodes", "worker", "assignment", "retries", "model", "vlm-url", "model-id", "timeout"},
+              "what each job runs"},
              {"status NAME|DIR", {"out"}, ""},
              {"report NAME|DIR", {"out"}, ""}}}}};
 }

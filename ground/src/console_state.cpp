@@ -52,6 +52,10 @@ void ConsoleState::on_sample(const CapturedSample& s) {
   const void* p = s.sample();
   if (!p) return;  // bytes that do not decode: recorded, not shown
   std::lock_guard<std::mutex> lock(mu_);
+  if (!gaps_.empty()) {  // written while the link was down (after the last heartbeat before it), come late
+    Gap& g = gaps_.back();
+    if (s.source_ns >= g.from_ns && (g.to_ns == 0 || s.source_ns < g.to_ns) && s.receive_ns >= g.detected_ns) ++g.caught_up[t];
+  }
   if (t == topics::kHeartbeat)
     on_heartbeat(p);
   else if (t == topics::kEvent)
@@ -119,6 +123,16 @@ void ConsoleState::on_heartbeat(const void* sample) {
   if (c.pid != 0 && c.pid != h.pid) ++c.restarts;  // the launcher restarted its process
   c.pid = h.pid;
   c.seen = std::chrono::steady_clock::now();
+  last_heartbeat_ = c.seen;
+  last_heartbeat_ns_ = wall_ns();
+  if (!gaps_.empty() && gaps_.back().to_ns == 0) {
+    Gap& g = gaps_.back();
+    g.to_ns = last_heartbeat_ns_;
+    console_event("info", "link_restored",
+                  "heard " + name + " again after " + std::to_string(static_cast<int>((g.to_ns - g.from_ns) / 1000000000ull)) +
+                      " s without any heartbeat");
+    publish_locked("link", link_json());
+  }
   json counters = json::object();
   for (uint32_t i = 0; i < h.counters._length; ++i) counters[str(h.counters._buffer[i].name)] = h.counters._buffer[i].value;
   c.last = {{"name", name},
@@ -359,6 +373,28 @@ void ConsoleState::command_failed(std::uint64_t correlation_id, const std::strin
   it->second.json["status"] = "refused";
   it->second.json["message"] = why;
   publish_locked("command", it->second.json);
+}
+
+void ConsoleState::console_event(const std::string& severity, const std::string& id, const std::string& message) {
+  json j = {{"stamp_ns", wall_ns()}, {"source", "console"}, {"severity", severity}, {"id", id}, {"message", message}, {"subject", "link"}};
+  events_.push_back(j);
+  while (events_.size() > kMaxEvents) events_.pop_front();
+  publish_locked("event", j);
+}
+
+void ConsoleState::watch_link() {
+  constexpr std::size_t kMaxGaps = 64;
+  std::lock_guard<std::mutex> lock(mu_);
+  if (last_heartbeat_ns_ == 0 || (!gaps_.empty() && gaps_.back().to_ns == 0)) return;  // nothing heard yet, or already open
+  const double age = std::chrono::duration<double>(std::chrono::steady_clock::now() - last_heartbeat_).count();
+  if (age <= options_.silent_after_s) return;
+  Gap g;
+  g.from_ns = last_heartbeat_ns_;
+  g.detected_ns = wall_ns();
+  gaps_.push_back(g);
+  while (gaps_.size() > kMaxGaps) gaps_.erase(gaps_.begin());
+  console_event("warning", "link_lost", "no heartbeat from any component for " + std::to_string(static_cast<int>(age)) + " s");
+  publish_locked("link", link_json());
 }
 
 void ConsoleState::expire_commands() {

@@ -50,6 +50,12 @@ class ConsoleState {
                     const std::string& origin);
   void command_failed(std::uint64_t correlation_id, const std::string& why);
   void expire_commands();  // pending past the timeout -> "timeout" (call often)
+  // The link to the vehicle: when no component's heartbeat has come for silent_after_s, a gap opens
+  // (from the last heartbeat; "link" SSE event and a console event); the next heartbeat closes it.
+  // Samples written during it (source stamp from its start to its end) that come after it was seen
+  // are counted per topic as caught up: what DDS durability kept (step records, verdicts) comes
+  // late, the rest is lost. Call often.
+  void watch_link();
   std::optional<nlohmann::json> command(std::uint64_t correlation_id) const;
 
   // SSE: the events after `after`, waiting up to `wait` for one; the oldest kept are 4096 back.
@@ -85,6 +91,12 @@ class ConsoleState {
     nlohmann::json json;
     std::chrono::steady_clock::time_point sent;
   };
+  struct Gap {
+    std::uint64_t from_ns = 0;             // the last heartbeat before it (this host's clock)
+    std::uint64_t detected_ns = 0;         // when the console saw it
+    std::uint64_t to_ns = 0;               // the first heartbeat after it (0: still open)
+    std::map<std::string, int> caught_up;  // topic -> samples written during the gap, received after it was seen
+  };
 
   void on_heartbeat(const void* sample);
   void on_event(const void* sample);
@@ -107,6 +119,8 @@ class ConsoleState {
   nlohmann::json component_json(const Component& c, std::chrono::steady_clock::time_point now) const;
   nlohmann::json episode_json(const Episode& e, bool with_lists) const;
   nlohmann::json frame_json() const;
+  nlohmann::json link_json() const;
+  void console_event(const std::string& severity, const std::string& id, const std::string& message);
   void publish_locked(const std::string& name, const nlohmann::json& data);
 
   ConsoleOptions options_;
@@ -119,6 +133,9 @@ class ConsoleState {
   nlohmann::json ledger_, lidar_, truth_;
   std::shared_ptr<const Frame> frame_;  // shared: served (and encoded) outside mu_
   std::map<std::uint64_t, Command> commands_;
+  std::vector<Gap> gaps_;  // the last kMaxGaps
+  std::uint64_t last_heartbeat_ns_ = 0;
+  std::chrono::steady_clock::time_point last_heartbeat_;
   // the operator in the loop: control's motions waiting for approval (and the last decisions), its
   // e-stop, and the episode the referee waits on for an operator verdict
   std::map<std::uint64_t, nlohmann::json> approvals_;  // command id -> the latest MotionApproval

@@ -59,9 +59,24 @@ json ConsoleState::snapshot(bool truth) const {
             {"frame", frame_json()},
             {"lidar", lidar_.is_null() ? json(nullptr) : lidar_},
             {"commands", commands},
-            {"operator", operator_json()}};
+            {"operator", operator_json()},
+            {"link", link_json()}};
   if (truth) j["truth"] = truth_.is_null() ? json(nullptr) : truth_;
   return j;
+}
+
+// The link to the vehicle: up (heartbeats coming), down (a gap is open) or unknown (none heard yet),
+// and the gaps with what came late from each.
+json ConsoleState::link_json() const {
+  json gaps = json::array();
+  for (const Gap& g : gaps_) {
+    json j = {{"from_ns", g.from_ns}, {"detected_ns", g.detected_ns}, {"caught_up", g.caught_up}};
+    j["to_ns"] = g.to_ns ? json(g.to_ns) : json(nullptr);
+    j["duration_s"] = g.to_ns ? json((g.to_ns - g.from_ns) / 1e9) : json(nullptr);
+    gaps.push_back(j);
+  }
+  const char* state = last_heartbeat_ns_ == 0 ? "unknown" : (!gaps_.empty() && gaps_.back().to_ns == 0) ? "down" : "up";
+  return {{"state", state}, {"gaps", gaps}};
 }
 
 // Outside mu_: the capture thread never waits for a page's copy or a PNG encode.

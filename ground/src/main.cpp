@@ -92,7 +92,10 @@ void run_until_stopped(double duration_s, sm::ground::Recorder* recorder, sm::gr
     if (duration_s > 0 && std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() >= duration_s) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the tick period
     if (recorder) recorder->tick();
-    if (state) state->expire_commands();
+    if (state) {
+      state->expire_commands();
+      state->watch_link();
+    }
   }
 }
 

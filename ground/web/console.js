@@ -11,7 +11,7 @@ const TOKEN_KEY = 'sm-ground-token';
 const PAGES = ['system', 'events', 'episode', 'campaign'];
 const SEVERITIES = ['DEBUG', 'INFO', 'WARNING', 'ERROR', 'FATAL'];
 const STREAM_EVENTS = ['heartbeat', 'event', 'episode', 'step', 'verdict', 'mutation', 'ledger',
-                       'frame', 'lidar', 'command', 'reset', 'operator'];
+                       'frame', 'lidar', 'command', 'reset', 'operator', 'link'];
 const MAX_EVENTS = 500;
 const MAX_STEPS = 1000;
 const MAX_COMMANDS = 200;
@@ -203,6 +203,7 @@ const STREAM_HANDLERS = {
   lidar: data => { state.lidar = data; scheduleLidarDraw(); },
   command: data => upsertCommand(data),
   operator: data => { state.operator = data; renderOperator(); },
+  link: data => { state.link = data; renderLink(); },
 };
 
 function applyStreamEvent(type, data) {
@@ -226,6 +227,25 @@ function applySnapshot(snap) {
   applyCommands(snap.commands || []);
   state.operator = snap.operator || null;
   renderOperator();
+  state.link = snap.link || null;
+  renderLink();
+}
+
+// The link to the vehicle, as sm-ground sees it: down while no component's heartbeat comes (a gap
+// open since its last one), and each gap with what came late once the link was back.
+function renderLink() {
+  const link = state.link || {state: 'unknown', gaps: []};
+  const badge = $('#link-badge');
+  const gaps = link.gaps || [];
+  const open = link.state === 'down' && gaps.length ? gaps[gaps.length - 1] : null;
+  badge.hidden = !open;
+  if (open) badge.textContent = `vehicle link down since ${new Date(open.from_ns / 1e6).toISOString().slice(11, 19)} UTC`;
+  const rows = gaps.map(g => {
+    const from = new Date(g.from_ns / 1e6).toISOString().slice(11, 19);
+    const late = Object.entries(g.caught_up || {}).map(([t, n]) => `${t} ${n}`).join(', ');
+    return g.to_ns === null ? `${from} (open)` : `${from} ${g.duration_s.toFixed(1)} s${late ? ` (late: ${late})` : ''}`;
+  });
+  setText('#link-gaps', rows.length ? `link gaps: ${rows.join(' · ')}` : 'link gaps: none');
 }
 
 // ---------------------------------------------------------------------------------------------------

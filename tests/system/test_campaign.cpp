@@ -11,12 +11,14 @@
 #include <fstream>
 #include <regex>
 #include <set>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
 #include "spacemind/campaign/campaign.hpp"
 #include "spacemind/campaign/results.hpp"
 #include "spacemind/domain/domain_lease.hpp"
+#include "support/netns.hpp"
 #include "support/test_support.hpp"
 
 namespace fs = std::filesystem;
@@ -685,5 +687,141 @@ TEST(CampaignFile, RefusesMalformedShapesAndHugeExpansionsWithAReason) {
     std::string err;
     EXPECT_FALSE(cp::load(f, known(), &err)) << text;
     EXPECT_NE(err.find(why), std::string::npos) << text << " -> " << err;
+  }
+}
+
+// Slurm on two nodes without SQLite over a network file system (issue 27 item 6): three hosts as
+// network and UTS namespaces cabled to a switch (tests/support/netns.hpp) sharing this machine's
+// file system as a cluster shares its home: `head` (slurmctld and the runner), `node1` and `node2`
+// (a slurmd each, one CPU each, so the two array tasks run one on each). The smoke campaign runs
+// across both; the runner is killed with -9 once the array is queued and `--resume` follows it.
+// Every episode ran exactly once, on the node its result says, and results.sqlite was opened on the
+// runner's host only: the array tasks handed back result files.
+TEST(CampaignSlurm, SmokeRunsAcrossTwoNodesAndOnlyTheRunnersHostOpensTheDatabase) {
+  for (const char* p :
+       {"/usr/sbin/slurmctld", "/usr/sbin/slurmd", "/usr/sbin/munged", "/usr/bin/sbatch", "/usr/bin/unshare", "/usr/bin/nsenter"})
+    if (!fs::exists(p)) {
+      if (sm::test::in_ci()) FAIL() << p << " is missing in CI";
+      GTEST_SKIP() << p << " is not installed (Debian: slurmctld slurmd slurm-client munge util-linux; scripts/install-deps.sh)";
+    }
+  sm::test::NetnsLab lab({{"head", "10.77.0.1"}, {"node1", "10.77.0.2"}, {"node2", "10.77.0.3"}});
+  if (!lab.available()) {
+    if (sm::test::in_ci()) FAIL() << "CI needs network namespaces: " << lab.why_not();
+    GTEST_SKIP() << lab.why_not();
+  }
+  const fs::path dir = temp_dir("slurm-two-nodes-cluster");
+  for (const char* sub : {"state", "spool-node1", "spool-node2"}) fs::create_directories(dir / sub);
+  {
+    std::ofstream key(dir / "munge.key", std::ios::binary);
+    std::ifstream rnd("/dev/urandom", std::ios::binary);
+    std::vector<char> b(1024);
+    rnd.read(b.data(), static_cast<std::streamsize>(b.size()));
+    key.write(b.data(), static_cast<std::streamsize>(b.size()));
+  }
+  fs::permissions(dir / "munge.key", fs::perms::owner_read | fs::perms::owner_write, fs::perm_options::replace);
+  std::ofstream(dir / "plugstack.conf").flush();
+  const std::string d = dir.string();
+  std::ofstream(dir / "slurm.conf") << "ClusterName=spacemind2\nSlurmctldHost=head(10.77.0.1)\nSlurmUser=root\nSlurmdUser=root\n"
+                                       "SlurmctldPort=6817\nSlurmdPort=6818\nAuthType=auth/munge\nAuthInfo=socket="
+                                    << d << "/munge.sock\nCredType=cred/munge\nStateSaveLocation=" << d << "/state\nSlurmdSpoolDir=" << d
+                                    << "/spool-%n\nSlurmctldPidFile=" << d << "/slurmctld.pid\nSlurmdPidFile=" << d
+                                    << "/slurmd-%n.pid\nSlurmctldLogFile=" << d << "/slurmctld.log\nSlurmdLogFile=" << d
+                                    << "/slurmd-%n.log\nPlugStackConfig=" << d
+                                    << "/plugstack.conf\nProctrackType=proctrack/linuxproc\nTaskPlugin=task/none\n"
+                                       "SelectType=select/cons_tres\nSelectTypeParameters=CR_Core\nMpiDefault=none\nReturnToService=2\n"
+                                       "SlurmdParameters=config_overrides\nSchedulerType=sched/builtin\n"
+                                       "JobAcctGatherType=jobacct_gather/none\nAccountingStorageType=accounting_storage/none\n"
+                                       "NodeName=node1 NodeAddr=10.77.0.2 CPUs=1 RealMemory=1000 State=UNKNOWN\n"
+                                       "NodeName=node2 NodeAddr=10.77.0.3 CPUs=1 RealMemory=1000 State=UNKNOWN\n"
+                                       "PartitionName=two Nodes=node1,node2 Default=YES MaxTime=INFINITE State=UP\n";
+  const std::map<std::string, std::string> env = {{"SLURM_CONF", d + "/slurm.conf"}};
+  // a program on a host: its network namespace, and its own hostname (UTS namespace); nsenter, not
+  // `ip netns exec`, which mounts a sysfs of its own and so hides the cgroup tree slurmd needs
+  auto on = [&](const std::string& host, std::vector<std::string> argv) {
+    std::vector<std::string> a = {"/usr/bin/nsenter", "--net=/run/netns/" + lab.ns(host)};
+    for (const std::string& s : {std::string("/usr/bin/unshare"), std::string("--uts"), std::string("/bin/sh"), std::string("-c"),
+                                 "hostname " + host + " && exec \"$0\" \"$@\""})
+      a.push_back(s);
+    a.insert(a.end(), argv.begin(), argv.end());
+    return a;
+  };
+  // munged's socket is a path, reachable from every namespace (a shared key stands for each node's own munged)
+  sm::test::Subprocess munge({"/usr/sbin/munged", "--foreground", "--socket=" + d + "/munge.sock", "--key-file=" + d + "/munge.key",
+                              "--pid-file=" + d + "/munged.pid", "--log-file=" + d + "/munged.log", "--seed-file=" + d + "/munge.seed",
+                              "--force"});
+  ASSERT_TRUE(sm::test::wait_for_file(d + "/munge.sock", 10s)) << munge.output();
+  sm::test::Subprocess ctld(on("head", {"/usr/sbin/slurmctld", "-D", "-f", d + "/slurm.conf"}), env);
+  sm::test::Subprocess n1(on("node1", {"/usr/sbin/slurmd", "-D", "-f", d + "/slurm.conf", "-N", "node1"}), env);
+  sm::test::Subprocess n2(on("node2", {"/usr/sbin/slurmd", "-D", "-f", d + "/slurm.conf", "-N", "node2"}), env);
+  std::string states;
+  for (int i = 0; i < 300 && states != "idle\nidle\n"; ++i) {  // both nodes registered: bounded (30 s)
+    sm::test::Subprocess s(on("head", {"/usr/bin/sinfo", "--noheader", "--Node", "--format", "%T"}), env);
+    s.wait_exit(10s);
+    states = s.output();
+    if (states != "idle\nidle\n") std::this_thread::sleep_for(100ms);
+  }
+  ASSERT_EQ(states, "idle\nidle\n") << "slurmctld: " << ctld.output() << "\nslurmd: " << n1.output() << n2.output();
+
+  const fs::path out = temp_dir("smoke-two-nodes");
+  {
+    sm::test::Subprocess first(on("head", {sm::test::spacemind_exe(), "campaign", "run", "smoke", "--executor", "slurm", "--jobs", "2",
+                                           "--batch", "2", "--out", out.string()}),
+                               env);
+    ASSERT_TRUE(first.wait_for_output("as Slurm job", 120s)) << first.output();
+    first.signal(SIGKILL);
+    first.wait_exit(10s);
+  }
+  sm::test::Subprocess again(
+      on("head", {sm::test::spacemind_exe(), "campaign", "run", "smoke", "--executor", "slurm", "--resume", "--out", out.string()}), env);
+  ASSERT_EQ(again.wait_exit(300s), 0) << again.output();
+  EXPECT_NE(again.output().find("following Slurm job"), std::string::npos) << again.output();
+  const fs::path db = out / "results.sqlite";
+  const auto rows = query(db,
+                          "SELECT key, state, attempts, json_extract(timing, '$.host') AS host, "
+                          "json_extract(timing, '$.worker') AS worker FROM episodes");
+  ASSERT_EQ(rows.size(), 4u);
+  std::set<std::string> hosts;
+  for (const auto& r : rows) {
+    EXPECT_EQ(r.at("state"), "done") << r.at("key");
+    EXPECT_EQ(r.at("attempts"), "1") << r.at("key") << ": run once";
+    EXPECT_TRUE(std::regex_match(r.at("worker"), std::regex("slurm-[0-9]+-[01]"))) << r.at("worker");
+    hosts.insert(r.at("host"));
+  }
+  EXPECT_EQ(hosts, (std::set<std::string>{"node1", "node2"})) << "each node ran its array task";
+  // exactly once: one result file per episode (merged), one "episode KEY" line in all the tasks' logs
+  std::map<std::string, int> results, started;
+  for (const auto& e : fs::directory_iterator(out / "slurm" / "results" / "merged")) ++results[e.path().filename().string()];
+  for (const auto& e : fs::directory_iterator(out / "slurm")) {
+    if (e.path().extension() != ".log") continue;
+    std::ifstream in(e.path());
+    std::smatch m;
+    for (std::string line; std::getline(in, line);)
+      if (std::regex_search(line, m, std::regex(R"(^worker \S+: episode (\S+) \(attempt)"))) ++started[m[1]];
+  }
+  EXPECT_EQ(results.size(), 4u);
+  ASSERT_EQ(started.size(), 4u) << "every episode started in a task's log";
+  for (const auto& [key, n] : started) EXPECT_EQ(n, 1) << key << " started " << n << " times";
+  // the database: on the runner's host only
+  EXPECT_EQ(query(db, "SELECT host FROM opened_by").size(), 1u);
+  EXPECT_EQ(query(db, "SELECT host FROM opened_by")[0].at("host"), "head");
+  expect_isolated(db, "smoke");
+}
+
+// A Slurm task's assignment file is the runner's; one that is not refuses the worker with the
+// reason, before anything runs.
+TEST(CampaignWorker, AMalformedAssignmentIsRefusedWithItsReason) {
+  const fs::path dir = temp_dir("bad-assignment");
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"not json", "not a JSON object"},
+      {R"({"schema": 2, "episodes": []})", "schema 2 is not 1"},
+      {R"({"schema": 1, "episodes": [{"key": "a"}]})", "an episode without key, folder and args"},
+      {R"({"schema": 1, "episodes": [{"key": "a", "folder": "/tmp/x", "args": {"max_steps": 3}}]})", "arg max_steps is not a string"},
+  };
+  for (const auto& [text, why] : cases) {
+    const std::string f = sm::test::write_temp_file("bad-assignment.json", text);
+    sm::test::Subprocess w({sm::test::spacemind_exe(), "campaign", "worker", dir.string(), "--assignment", f});
+    EXPECT_EQ(w.wait_exit(30s), 64) << w.output();
+    EXPECT_NE(w.output().find(why), std::string::npos) << text << " -> " << w.output();
+    EXPECT_FALSE(fs::exists(dir / "workers")) << "nothing ran";
   }
 }

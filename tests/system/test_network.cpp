@@ -16,6 +16,7 @@
 #include <httplib.h>
 #include <nlohmann/json.hpp>
 
+#include "spacemind/mcap/mcap.hpp"
 #include "support/netns.hpp"
 #include "support/test_support.hpp"
 
@@ -318,6 +319,100 @@ TEST_F(NetworkTest, AFlightIoLinkOutageShorterThanTheObservationTimeoutResumes) 
   EXPECT_EQ(summary.value("detail", std::string()).find("sensor_loss"), std::string::npos)
       << "the episode did not resume: " << summary.dump();
   EXPECT_EQ(summary.value("verdict_source", ""), "referee") << summary.dump();
+}
+
+// The ground's cable out for 6 s mid-episode (the console's silence limit is 3 s): the flight side
+// flies on (motions run while the ground is cut off; the referee's verdict), the console shows the
+// gap (link down, then up, with its bounds) and counts what came late, and the recording holds every
+// step record and the verdict: what DDS durability (transient local, 256 step records) kept was
+// delivered when the link came back. Figures: time to detect, time to recover.
+TEST_F(NetworkTest, TheGroundLinkDownLeavesTheFlightFlyingAndTheConsoleShowsTheGapAndCatchesUp) {
+  SM_NEED_NAMESPACES(lab_);
+  fs::create_directories(dir_);
+  const std::vector<std::string> args = {"--arg", "max_steps=40", "--arg", "standin_latency=0.4"};
+  auto io = launch("io", args);
+  auto ground = launch("ground", args);
+  auto flight = launch("flight", args);
+  auto motions = [&] {
+    std::vector<std::uint64_t> out;
+    std::ifstream truth(dir_ + "/sim-truth.jsonl");
+    for (std::string line; std::getline(truth, line);) {
+      const json j = json::parse(line, nullptr, false);
+      if (j.is_object() && j.value("kind", "") == "pose_change") out.push_back(j.value("wall_ns", 0ULL));
+    }
+    return out;
+  };
+  const auto until = std::chrono::steady_clock::now() + 120s;
+  while (motions().size() < 1 && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(50ms);  // polls the file
+  ASSERT_GE(motions().size(), 1u) << flight->output();
+  const std::uint64_t down_ns = wall_now_ns();
+  ASSERT_TRUE(lab_.set_link("ground", false));
+  std::this_thread::sleep_for(6s);  // the outage itself
+  const std::uint64_t up_ns = wall_now_ns();
+  ASSERT_TRUE(lab_.set_link("ground", true));
+  ASSERT_TRUE(sm::test::wait_for_file(dir_ + "/summary.json", 240s)) << flight->output();
+  const json summary = sm::test::read_json_file(dir_ + "/summary.json");
+  EXPECT_EQ(summary.value("verdict_source", ""), "referee") << summary.dump();
+  int during = 0;
+  for (std::uint64_t w : motions()) during += w > down_ns && w < up_ns;
+  EXPECT_GT(during, 0) << "no motion ran while the ground was cut off: the flight side waited for it";
+  std::string why;
+  json state;
+  for (int i = 0; i < 50; ++i) {  // the steps of the gap may come after the verdict: each reader is delivered on its own
+    state = console_state(&why);
+    if (state.is_object() && state["episode"].is_object() &&
+        static_cast<int>(state["episode"]["steps"].size()) >= summary.value("steps", 0))
+      break;
+    std::this_thread::sleep_for(200ms);
+  }
+  ASSERT_TRUE(state.is_object()) << why << "\n" << ground->output();
+  EXPECT_EQ(static_cast<int>(state["episode"]["steps"].size()), summary.value("steps", -1)) << "the console shows every step";
+  EXPECT_EQ(state["link"].value("state", ""), "up") << state["link"].dump();
+  ASSERT_FALSE(state["link"]["gaps"].empty()) << "the console showed no gap: " << state["link"].dump();
+  const json gap = state["link"]["gaps"][0];
+  ASSERT_TRUE(gap["to_ns"].is_number()) << gap.dump();
+  const double detect_s = (gap["detected_ns"].get<std::uint64_t>() - static_cast<double>(down_ns)) / 1e9;
+  const double recover_s = (gap["to_ns"].get<std::uint64_t>() - static_cast<double>(up_ns)) / 1e9;
+  EXPECT_LE(gap["from_ns"].get<std::uint64_t>(), down_ns + 1'500'000'000ULL) << "the gap begins at the last heartbeat before the cut";
+  EXPECT_GT(detect_s, 0) << gap.dump();
+  EXPECT_LT(detect_s, 5.5) << "3 s silence limit, 1 Hz heartbeats";
+  EXPECT_GT(recover_s, -0.5) << gap.dump();
+  EXPECT_LT(recover_s, 15.0) << gap.dump();
+  bool lost = false, restored = false;
+  for (const auto& e : state["events"]) {
+    lost = lost || e.value("id", "") == "link_lost";
+    restored = restored || e.value("id", "") == "link_restored";
+  }
+  EXPECT_TRUE(lost && restored) << "the console's event log names the gap";
+  for (auto* l : {flight.get(), io.get(), ground.get()}) l->signal(SIGINT);
+  EXPECT_EQ(flight->wait_exit(60s), 0) << flight->output();
+  EXPECT_EQ(io->wait_exit(60s), 0) << io->output();
+  EXPECT_EQ(ground->wait_exit(60s), 0) << ground->output();
+  // the recording: every step record of the episode and its verdict, those of the gap received late
+  std::set<std::string> steps;  // distinct records (a re-delivered history may repeat one)
+  int verdicts = 0, late_steps = 0;
+  const std::uint64_t gap_from = gap["from_ns"], gap_to = gap["to_ns"], gap_seen = gap["detected_ns"];
+  for (const auto& e : fs::directory_iterator(dir_ + "/recording")) {
+    if (e.path().extension() != ".mcap") continue;
+    sm::mcap::Reader r(e.path().string());
+    sm::mcap::Message m;
+    while (r.next(m)) {
+      const std::string& topic = r.channels().at(m.channel_id).topic;
+      if (topic == "sm/referee/result") ++verdicts;
+      if (topic != "sm/agent/step") continue;
+      steps.insert(m.data);
+      late_steps += m.publish_time_ns >= gap_from && m.publish_time_ns < gap_to && m.log_time_ns >= gap_seen;  // the console's rule
+    }
+  }
+  EXPECT_GE(verdicts, 1) << "the verdict reached the recording";
+  EXPECT_EQ(static_cast<int>(steps.size()), summary.value("steps", -1)) << "every step record is in the recording";
+  EXPECT_GT(late_steps, 0) << "the steps flown while the ground was cut off came late, when the link returned";
+  EXPECT_EQ(late_steps, gap["caught_up"].value("sm/agent/step", 0)) << "the console counts what the recorder holds: " << gap.dump();
+  std::printf(
+      "ground-link figures (ground cable down 6.0 s): time to detect %.2f s, time to recover %.2f s, motions while cut off %d, "
+      "step records caught up %d, outcome %s\n",
+      detect_s, recover_s, during, late_steps,
+      summary.value("success", false) ? "success" : summary.value("failure", std::string("?")).c_str());
 }
 
 }  // namespace

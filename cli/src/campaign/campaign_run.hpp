@@ -3,6 +3,7 @@
 //   worker.cpp          the worker: claims episodes from the database and runs them, warm or cold
 //   local_executor.cpp  --executor local: --jobs workers on this machine
 //   slurm_executor.cpp  --executor slurm: the workers as a Slurm job array
+//   task_files.cpp      Slurm across nodes: a task's assignment file and its result files, merged by the runner
 //   progress.cpp        the progress lines and the closing line, from the database
 //   report_cmd.cpp      `status` and `report`
 //   common.cpp          what they share: the output folder, provenance, importing a finished episode
@@ -24,6 +25,7 @@
 #include "spacemind/campaign/campaign.hpp"
 #include "spacemind/campaign/results.hpp"
 #include "spacemind/cli.hpp"
+#include "warm_session.hpp"  // EpisodeOutcome
 
 namespace sm::cli::campaign_run {
 
@@ -64,7 +66,35 @@ bool import_finished(ResultsDb& db, const Row& r, double begun_s, double ended_s
 // The options a runner passes on to its workers.
 std::vector<std::string> worker_options(const Parsed& o);
 
-// `spacemind campaign worker DIR` (worker.cpp).
+// What an episode's end does to its row: finished is imported (an infrastructure failure when it has
+// no summary), an infrastructure failure counted (up to attempts), interrupted released. Refused:
+// released, and false (the campaign stops: a configuration error). who: the worker, for messages.
+bool record_outcome(ResultsDb& db, const Row& row, const EpisodeOutcome& r, const json& timing, int attempts, const std::string& who);
+std::string this_host();  // gethostname
+
+// Slurm across nodes (task_files.cpp): no array task opens results.sqlite (SQLite's WAL does not work
+// over a network file system). The runner writes each task an assignment (the campaign's facts and
+// the episodes it claimed for it: key, group, folder, attempt, args); the task writes one result file
+// per episode, results/<key>.a<attempt>.json, atomically; the runner merges them.
+struct Assignment {
+  json campaign;  // name, deployment, evolution, operator (the database's meta)
+  std::vector<Row> episodes;
+};
+bool write_assignment(const fs::path& file, const json& campaign_meta, const std::vector<Row>& rows, std::string* error);
+std::optional<Assignment> read_assignment(const fs::path& file, std::string* error);
+fs::path result_file(const fs::path& results_dir, const std::string& key, int attempt);
+bool write_result(const fs::path& results_dir, const Row& row, const EpisodeOutcome& r, const json& timing, const std::string& worker,
+                  std::string* error);
+// Each result whose row is running that attempt goes into the database once (record_outcome), and
+// every result file read moves to results/merged/ (one its row no longer waits for too: a runner
+// killed between the two steps). Files that are not results are left alone, with a message.
+struct MergeCount {
+  std::size_t merged = 0, refused = 0;
+};
+MergeCount merge_results(ResultsDb& db, const fs::path& results_dir, int attempts);
+
+// `spacemind campaign worker DIR` (worker.cpp): from the database, or with --assignment FILE from
+// that file, writing result files instead (a Slurm array task on any node).
 int cmd_worker(const std::string& dir, const Parsed& o, const std::string& self_exe);
 
 // Progress from the database, whoever runs the episodes (progress.cpp): one line per episode that

@@ -72,27 +72,108 @@ EpisodeOutcome run_cold(const std::string& self_exe, const std::string& campaign
   return out;
 }
 
+// Where a worker's episodes come from and where their ends go.
+class EpisodeSource {
+ public:
+  virtual ~EpisodeSource() = default;
+  virtual json meta() const = 0;  // the campaign's facts: name, deployment, evolution, operator
+  // The next episode, claimed for this worker; nullopt when none is left for it.
+  virtual std::optional<Row> next(int domain) = 0;
+  // False: stop (the episode was refused, a configuration error). A result that cannot be kept is an error too.
+  virtual bool report(const Row& row, const EpisodeOutcome& r, const json& timing) = 0;
+};
+
+// A worker on the runner's host: the database.
+class DbSource : public EpisodeSource {
+ public:
+  DbSource(const fs::path& dir, int attempts, std::string who)
+      : db_((dir / "results.sqlite").string()), episodes_(dir / "episodes"), attempts_(attempts), who_(std::move(who)) {}
+  json meta() const override { return db_.meta().value("campaign", json::object()); }
+  std::optional<Row> next(int domain) override {
+    while (!g_stop) {
+      if (auto row = db_.claim_next(episodes_.string(), domain)) return row;
+      const auto k = db_.counts();
+      if (k.pending == 0 || k.running == 0) return std::nullopt;  // nothing left (or nothing that can become ready)
+      for (int i = 0; i < 10 && !g_stop; ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));  // a later round waits for this one
+    }
+    return std::nullopt;
+  }
+  bool report(const Row& row, const EpisodeOutcome& r, const json& timing) override {
+    return record_outcome(db_, row, r, timing, attempts_, who_);
+  }
+
+ private:
+  ResultsDb db_;
+  fs::path episodes_;
+  int attempts_;
+  std::string who_;
+};
+
+// A Slurm array task on any node: its assignment file, one result file per episode.
+class FileSource : public EpisodeSource {
+ public:
+  FileSource(Assignment a, fs::path results, std::string who) : a_(std::move(a)), results_(std::move(results)), who_(std::move(who)) {}
+  json meta() const override { return a_.campaign; }
+  std::optional<Row> next(int domain) override {
+    if (g_stop || at_ >= a_.episodes.size()) return std::nullopt;
+    Row r = a_.episodes[at_++];
+    r.domain = domain;
+    return r;
+  }
+  bool report(const Row& row, const EpisodeOutcome& r, const json& timing) override {
+    std::string err;
+    if (!write_result(results_, row, r, timing, who_, &err)) {
+      std::fprintf(stderr, "worker %s: %s: its result cannot be written: %s\n", who_.c_str(), row.key.c_str(), err.c_str());
+      return false;
+    }
+    if (r.kind == EpisodeOutcome::Kind::Refused)
+      std::fprintf(stderr, "worker %s: %s was refused: %s\n", who_.c_str(), row.key.c_str(), r.why.c_str());
+    return r.kind != EpisodeOutcome::Kind::Refused;
+  }
+
+ private:
+  Assignment a_;
+  std::size_t at_ = 0;
+  fs::path results_;
+  std::string who_;
+};
+
+std::unique_ptr<EpisodeSource> open_source(const fs::path& dir, const Parsed& o, const std::string& id, int attempts) {
+  std::error_code ec;
+  if (o.has("assignment")) {
+    std::string err;
+    auto a = read_assignment(o.get("assignment"), &err);
+    if (!a) {
+      std::fprintf(stderr, "spacemind campaign worker: %s\n", err.c_str());
+      return nullptr;
+    }
+    return std::make_unique<FileSource>(std::move(*a), dir / "slurm" / "results", id);
+  }
+  if (!fs::exists(dir / "results.sqlite", ec)) {
+    std::fprintf(stderr, "spacemind campaign worker: no results.sqlite in %s (a campaign runner registers it)\n", dir.c_str());
+    return nullptr;
+  }
+  return std::make_unique<DbSource>(dir, attempts, id);
+}
+
 }  // namespace
 
 int cmd_worker(const std::string& dir_arg, const Parsed& o, const std::string& self_exe) {
   const fs::path dir = fs::absolute(dir_arg);
   std::error_code ec;
-  if (!fs::exists(dir / "results.sqlite", ec)) {
-    std::fprintf(stderr, "spacemind campaign worker: no results.sqlite in %s (a campaign runner registers it)\n", dir.c_str());
-    return sm::exit_code::kUsage;
-  }
-  ResultsDb db((dir / "results.sqlite").string());
-  const json meta = db.meta().value("campaign", json::object());
+  const bool cold = o.has("cold");
+  const int attempts = static_cast<int>(o.integer("retries", 2)) + 1;
+  const std::size_t max = o.has("max-episodes") ? static_cast<std::size_t>(o.integer("max-episodes")) : SIZE_MAX;
+  const std::string host = this_host();
+  const std::string id = o.get("worker", host + "-" + std::to_string(::getpid()));
+  const auto source = open_source(dir, o, id, attempts);
+  if (!source) return sm::exit_code::kUsage;
+  const json meta = source->meta();
   const std::string name = meta.value("name", "campaign");
   const std::string deployment = paths::deployment_dir() + "/" + meta.value("deployment", std::string("episode.xml"));
   const bool evolution = meta.value("evolution", false);
   const std::string operator_script = meta.value("operator", std::string());  // lab rehearsals: a scripted operator per episode
-  const bool cold = o.has("cold");
-  const int attempts = static_cast<int>(o.integer("retries", 2)) + 1;
-  const std::size_t max = o.has("max-episodes") ? static_cast<std::size_t>(o.integer("max-episodes")) : SIZE_MAX;
-  char host[256] = "host";
-  ::gethostname(host, sizeof host - 1);
-  const std::string id = o.get("worker", std::string(host) + "-" + std::to_string(::getpid()));
   struct sigaction sa {};
   sa.sa_handler = [](int) { g_stop = true; };
   ::sigaction(SIGINT, &sa, nullptr);
@@ -105,8 +186,8 @@ int cmd_worker(const std::string& dir_arg, const Parsed& o, const std::string& s
     std::fprintf(stderr, "spacemind campaign worker: no free DDS domain id (20-229 are all held)\n");
     return sm::exit_code::kTempFail;
   }
-  const fs::path episodes = dir / "episodes", logs = dir / "workers";
-  fs::create_directories(episodes, ec);
+  const fs::path logs = dir / "workers";
+  fs::create_directories(dir / "episodes", ec);
   fs::create_directories(logs, ec);
   const auto margs = model_args(o, false);
   std::unique_ptr<WarmSession> session;
@@ -124,20 +205,17 @@ int cmd_worker(const std::string& dir_arg, const Parsed& o, const std::string& s
                 "--keep-going", "--duration", "604800"},
                so);
   }
-  std::printf("worker %s: %s, domain %d, %s\n", id.c_str(), dir.c_str(), lease->domain(), cold ? "cold episodes" : "warm episodes");
+  std::printf("worker %s on %s: %s, domain %d, %s%s\n", id.c_str(), host.c_str(), dir.c_str(), lease->domain(),
+              cold ? "cold episodes" : "warm episodes", o.has("assignment") ? ", results as files" : "");
   std::fflush(stdout);
   std::size_t ran = 0;
   int rc = 0;
   while (!g_stop && ran < max) {
-    auto row = db.claim_next(episodes.string(), lease->domain());
-    if (!row) {
-      const auto k = db.counts();
-      if (k.pending == 0 || k.running == 0) break;  // nothing left (or nothing that can become ready)
-      for (int i = 0; i < 10 && !g_stop; ++i)
-        std::this_thread::sleep_for(std::chrono::milliseconds(100));  // a later round waits for this one
-      continue;
-    }
+    auto row = source->next(lease->domain());
+    if (!row) break;
     ++ran;
+    std::printf("worker %s: episode %s (attempt %d)\n", id.c_str(), row->key.c_str(), row->attempts);
+    std::fflush(stdout);
     fs::remove_all(row->folder, ec);  // a previous attempt's leftovers (`spacemind run` creates its own)
     EpisodeOutcome r;
     // self-evolution: a group's rounds share one learned-skill workspace
@@ -156,24 +234,12 @@ int cmd_worker(const std::string& dir_arg, const Parsed& o, const std::string& s
       q.timeout_s = o.has("timeout") ? o.number("timeout") : max_wall + 120;
       r = session->run(q, g_stop);
     }
-    json timing = {{"path", cold ? "cold" : "warm"}, {"worker", id}, {"launched", r.launched}};
+    json timing = {{"path", cold ? "cold" : "warm"}, {"worker", id}, {"host", host}, {"launched", r.launched}};
     if (evolution && !cold) timing["reflected"] = r.reflected;
     if (r.launched && !cold) timing["launch_s"] = r.launch_s;
-    switch (r.kind) {
-      case EpisodeOutcome::Kind::Finished:
-        if (std::string why; !import_finished(db, *row, r.begun_s, r.ended_s, timing, &why)) db.infra_failure(row->key, why, attempts);
-        break;
-      case EpisodeOutcome::Kind::Refused:
-        db.release(row->key);
-        std::fprintf(stderr, "worker %s: %s was refused: %s\n", id.c_str(), row->key.c_str(), r.why.c_str());
-        rc = 64;
-        g_stop = true;
-        break;
-      case EpisodeOutcome::Kind::InfraFailure:
-        db.infra_failure(row->key, r.why, attempts);
-        std::fprintf(stderr, "worker %s: %s: infrastructure failure: %s\n", id.c_str(), row->key.c_str(), r.why.c_str());
-        break;
-      case EpisodeOutcome::Kind::Interrupted: db.release(row->key); break;
+    if (!source->report(*row, r, timing)) {
+      rc = sm::exit_code::kUsage;
+      g_stop = true;
     }
     std::fflush(stderr);
   }

@@ -1,9 +1,11 @@
 #include "spacemind/campaign/results.hpp"
 
 #include <sqlite3.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 namespace sm::campaign {
@@ -116,6 +118,21 @@ ResultsDb::ResultsDb(const std::string& path) : path_(path) {
     while (q.step() == SQLITE_ROW) has_source = has_source || q.text(1) == "verdict_source";
   }
   if (!has_source) exec("ALTER TABLE episodes ADD COLUMN verdict_source TEXT");
+  // every host that opened the file: SQLite's WAL needs one host (shared memory), so a campaign's
+  // database is opened by its runner's host only; a second host here says something broke that rule
+  exec("CREATE TABLE IF NOT EXISTS opened_by (host TEXT PRIMARY KEY, first_at REAL NOT NULL, last_at REAL NOT NULL)");
+  char host[256] = {};
+  if (::gethostname(host, sizeof host - 1) != 0) std::snprintf(host, sizeof host, "unknown");
+  Stmt q(db_, "INSERT INTO opened_by (host, first_at, last_at) VALUES (?, ?, ?) ON CONFLICT(host) DO UPDATE SET last_at=excluded.last_at");
+  q.bind(1, std::string(host)).bind(2, now_s()).bind(3, now_s());
+  q.step();
+}
+
+std::vector<std::string> ResultsDb::opened_by() const {
+  std::vector<std::string> out;
+  Stmt q(db_, "SELECT host FROM opened_by ORDER BY first_at");
+  while (q.step() == SQLITE_ROW) out.push_back(q.text(0));
+  return out;
 }
 
 ResultsDb::~ResultsDb() { sqlite3_close(db_); }

@@ -1,4 +1,5 @@
-// A campaign's results in SQLite (WAL; safe with several writers: local jobs, Slurm array tasks):
+// A campaign's results in SQLite (WAL; safe with several writers on one host: the local jobs; on a
+// cluster the runner alone, merging its array tasks' result files):
 // one row per episode, from 'pending' to 'running' to 'done' (the model's outcome, success or not)
 // or 'infra_failed' (the infrastructure failed more often than the retry limit; never counted as
 // the model's failure). Every write is one transaction; a killed writer leaves the file consistent.
@@ -69,6 +70,9 @@ class ResultsDb {
   std::vector<Row> rows() const;
   std::vector<Row> running() const;
   Counts counts() const;
+  // The hosts (gethostname) that have opened this file, first first: the runner's only, by design
+  // (Slurm array tasks on other nodes hand back result files instead).
+  std::vector<std::string> opened_by() const;
 
  private:
   void exec(const std::string& sql) const;
