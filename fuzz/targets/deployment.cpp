@@ -23,53 +23,29 @@ struct FakeType {
   const char* type;
   std::vector<const char*> params;
 };
-// From deployment/*.xml and tests/data/*.xml: every component type and the params set on it (and
-// the names of <defaults>, which every type takes here).
+// From deployment/*.xml and tests/data/*.xml: every component type and the params set on it; each
+// also takes the names of <defaults> (kDefaults).
+const std::vector<const char*> kDefaults = {"base_url",  "condition",    "episode_dir", "model", "model_id", "observation_timeout_s",
+                                            "satellite", "tool_profile", "trace_dir"};
 const std::vector<FakeType> kTypes = {
     {"agent.Agent",
-     {"auto_start", "base_url", "condition", "episode_dir", "episode_id", "learned_workspace", "max_steps", "max_wall_s", "mode", "model",
-      "model_id", "observation_timeout_s", "route", "satellite", "task", "tool_profile", "tool_timeout_s", "trace_dir"}},
+     {"auto_start", "episode_id", "learned_workspace", "max_steps", "max_wall_s", "mode", "route", "task", "tool_timeout_s"}},
     {"control.Control",
-     {"approval", "approval_timeout_s", "base_url", "completion", "condition", "degrees_of_freedom", "delta_v_budget", "dynamics",
-      "episode_dir", "keep_out_m", "max_rotation_deg", "max_translation_m", "model", "model_id", "observation_timeout_s", "satellite",
-      "tool_profile", "trace_dir"}},
-    {"demo.FrameCounter",
-     {"base_url", "condition", "episode_dir", "model", "model_id", "observation_timeout_s", "redis_port", "satellite", "tool_profile",
-      "trace_dir"}},
-    {"demo.FramePublisher",
-     {"base_url", "condition", "episode_dir", "height", "model", "model_id", "observation_timeout_s", "rate_hz", "satellite",
-      "tool_profile", "trace_dir", "width"}},
-    {"demo.SensorLogger",
-     {"base_url", "condition", "episode_dir", "model", "model_id", "observation_timeout_s", "satellite", "tool_profile", "trace_dir"}},
-    {"evolution.Evolution",
-     {"base_url", "condition", "episode_dir", "mode", "model", "model_id", "observation_timeout_s", "satellite", "task", "tool_profile",
-      "trace_dir", "workspace"}},
-    {"gateway.Redis",
-     {"base_url", "condition", "episode_dir", "key_prefix", "model", "model_id", "observation_timeout_s", "redis_host",
-      "redis_password_env", "redis_password_file", "redis_port", "satellite", "tool_profile", "trace_dir"}},
-    {"gateway.Ros2",
-     {"angular_degps", "base_url", "camera_format", "camera_topic", "cmd_vel_topic", "condition", "episode_dir", "linear_mps", "model",
-      "model_id", "observation_timeout_s", "satellite", "scan_topic", "settle_s", "tool_profile", "trace_dir"}},
-    {"health.Monitor",
-     {"base_url", "condition", "episode_dir", "model", "model_id", "observation_timeout_s", "satellite", "tool_profile", "trace_dir",
-      "watch"}},
-    {"knowledge.Knowledge",
-     {"base_url", "condition", "enabled", "episode_dir", "model", "model_id", "observation_timeout_s", "satellite", "tool_profile",
-      "trace_dir"}},
-    {"memory.Memory",
-     {"base_url", "condition", "enabled", "episode_dir", "memory_steps", "model", "model_id", "observation_timeout_s", "satellite",
-      "summary", "tool_profile", "trace_dir"}},
-    {"perception.Perception",
-     {"base_url", "condition", "episode_dir", "hfov_deg", "model", "model_id", "observation_timeout_s", "satellite", "tool_profile",
-      "trace_dir"}},
-    {"referee.Referee",
-     {"anomaly", "base_url", "condition", "episode_dir", "judge", "model", "model_id", "observation_timeout_s", "satellite", "tool_profile",
-      "trace_dir", "verdict"}},
-    {"skill_gateway.Gateway",
-     {"base_url", "condition", "episode_dir", "model", "model_id", "observation_timeout_s", "satellite", "tool_profile", "trace_dir"}},
-    {"tools.Tools",
-     {"base_url", "call_timeout_s", "condition", "episode_dir", "model", "model_id", "observation_timeout_s", "satellite", "tool_profile",
-      "trace_dir"}},
+     {"approval", "approval_timeout_s", "completion", "degrees_of_freedom", "delta_v_budget", "dynamics", "keep_out_m", "max_rotation_deg",
+      "max_translation_m"}},
+    {"demo.FrameCounter", {"redis_port"}},
+    {"demo.FramePublisher", {"height", "rate_hz", "width"}},
+    {"demo.SensorLogger", {}},
+    {"evolution.Evolution", {"mode", "task", "workspace"}},
+    {"gateway.Redis", {"key_prefix", "redis_host", "redis_password_env", "redis_password_file", "redis_port"}},
+    {"gateway.Ros2", {"angular_degps", "camera_format", "camera_topic", "cmd_vel_topic", "linear_mps", "scan_topic", "settle_s"}},
+    {"health.Monitor", {"watch"}},
+    {"knowledge.Knowledge", {"enabled"}},
+    {"memory.Memory", {"enabled", "memory_steps", "summary"}},
+    {"perception.Perception", {"hfov_deg"}},
+    {"referee.Referee", {"anomaly", "judge", "verdict"}},
+    {"skill_gateway.Gateway", {}},
+    {"tools.Tools", {"call_timeout_s"}},
 };
 
 std::string& fuzz_dir() {
@@ -89,7 +65,8 @@ void setup() {
     sm::ComponentInfo info;
     info.type = t.type;
     info.description = "fuzz stand-in";
-    for (const char* p : t.params) info.params.push_back(sm::ParamSpec::String(p, "", "fuzz"));
+    for (const auto* list : {&kDefaults, &t.params})
+      for (const char* p : *list) info.params.push_back(sm::ParamSpec::String(p, "", "fuzz"));
     sm::Registry::instance().add(std::move(info), nullptr);
   }
 }

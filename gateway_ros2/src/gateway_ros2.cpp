@@ -14,6 +14,7 @@
 #include <map>
 #include <thread>
 
+#include "leg_driven.hpp"
 #include "leg_executor.hpp"
 #include "leg_params.hpp"
 #include "ros2_conversion.hpp"
@@ -34,9 +35,9 @@ using gateway_ros2::kRosCommandQos;
 using gateway_ros2::kRosSensorQos;
 }  // namespace
 
-class Ros2Gateway : public Component {
+class Ros2Gateway : public ros::LegDrivenComponent {
  public:
-  explicit Ros2Gateway(Context ctx) : Component(std::move(ctx), info()) {}
+  explicit Ros2Gateway(Context ctx) : LegDrivenComponent(std::move(ctx), info()) {}
   ~Ros2Gateway() override {
     stop_sensors();
     stop();
@@ -129,12 +130,7 @@ class Ros2Gateway : public Component {
     lidar_ = advertise<::sm::Lidar>(topics::kLidar);
     // The robot's topics are named by params, so these are made here rather than through
     // advertise()/subscribe() (their declared topics are the defaults; the README says so).
-    twist_ = std::make_unique<bus::Writer<RosTwist>>(participant(), dds_name(params().get_string("cmd_vel_topic"), "cmd_vel_topic"),
-                                                     kRosCommandQos);
-    executor_ = std::make_unique<ros::LegExecutor>(
-        [this](const ros::Velocity& v) { send_twist(v); },
-        [this](std::uint64_t /*id*/, bool completed) { count(completed ? "motions_completed" : "motions_cancelled"); },
-        static_cast<std::size_t>(params().get_int("max_queued_motions")));
+    make_leg_driver();
     if (compressed)
       compressed_in_ =
           std::make_unique<bus::Reader<RosCompressedImage>>(participant(), dds_name(camera, "camera_topic"), sensor_qos,
@@ -162,7 +158,7 @@ class Ros2Gateway : public Component {
   }
   void on_deactivate() override {
     stop_sensors();
-    if (executor_) executor_->cancel();  // a robot left moving is the one thing not to do
+    cancel_motions();
   }
 
  private:
@@ -307,16 +303,6 @@ class Ros2Gateway : public Component {
   }
 
   // ------------------------------------------------------------------ DDS -> robot
-  // Called by the leg executor with its lock held (never two at once).
-  void send_twist(const ros::Velocity& v) {
-    RosTwist t;
-    t.linear().x(v.vx), t.linear().y(v.vy), t.angular().z(v.wz);
-    if (twist_->forward(t))
-      count("twists_sent");
-    else
-      count("twists_lost");
-  }
-
   // On the executor: checked and queued; the legs run on the leg executor's own thread.
   void on_pose_change(const ::sm::PoseChange& c) {
     count("motions_received");
@@ -329,48 +315,23 @@ class Ros2Gateway : public Component {
                     id.c_str(), c.dz(), c.dpitch(), c.droll());
       emit_event(::sm::Severity::SEVERITY_WARNING, "non_planar_ignored", b);
     }
-    ros::LegExecutor::Motion m;
-    m.id = c.command_id();
-    m.legs = ros::plan_legs(c.dx(), c.dy(), c.dyaw(),
-                            {params().get_double("linear_mps"), params().get_double("angular_degps"), params().get_double("settle_s")});
-    m.rate_hz = params().get_double("cmd_rate_hz");
-    m.settle_s = params().get_double("settle_s");
-    switch (executor_->enqueue(std::move(m))) {
-      case ros::LegExecutor::Queued::Yes: return;
-      case ros::LegExecutor::Queued::Engaged: return refuse(id, "the e-stop is engaged (waiting for its release)");
-      case ros::LegExecutor::Queued::Full: return refuse(id, "max_queued_motions motions already wait");
-    }
-  }
-
-  void refuse(const std::string& id, const std::string& why) {
-    count("motions_refused");
-    emit_event(::sm::Severity::SEVERITY_WARNING, "motion_refused", "motion " + id + " not executed: " + why);
+    queue_motion(c.command_id(), id, c.dx(), c.dy(), c.dyaw(),
+                 {params().get_double("linear_mps"), params().get_double("angular_degps"), params().get_double("settle_s")},
+                 params().get_double("cmd_rate_hz"));
   }
 
   // On the middleware thread, as it arrives.
   void on_motion_stop(const ::sm::MotionStop& s) {
     const auto received = std::chrono::steady_clock::now();
-    if (!s.engaged()) {
-      if (executor_->engaged()) {
-        executor_->release();
-        emit_event(::sm::Severity::SEVERITY_INFO, "estop_released", "e-stop released: " + s.reason());
-      }
-      return;
-    }
-    const std::size_t cancelled = executor_->stop_now();  // returns once the zero Twist is written
-    const double latency_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - received).count();
-    count("stops");
-    telemetry("stop_latency_ms", latency_ms, "ms");
-    char b[120];
-    std::snprintf(b, sizeof b, "zero Twist %.3f ms after the stop arrived; %zu motion(s) cancelled: ", latency_ms, cancelled);
-    emit_event(::sm::Severity::SEVERITY_WARNING, "estop_engaged", b + s.reason());
+    if (s.engaged())
+      engage_stop(s.reason(), received);
+    else
+      release_stop(s.reason());
   }
 
   std::unique_ptr<bus::Writer<::sm::Image>> image_;
   std::unique_ptr<bus::Writer<::sm::FrameNotice>> frame_;
   std::unique_ptr<bus::Writer<::sm::Lidar>> lidar_;
-  std::unique_ptr<bus::Writer<RosTwist>> twist_;
-  std::unique_ptr<ros::LegExecutor> executor_;  // after twist_ (its sink), before the readers that feed it
 
   std::mutex slots_mu_;
   std::condition_variable slots_cv_;

@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <thread>
 
+#include "leg_driven.hpp"
 #include "leg_executor.hpp"
 #include "leg_params.hpp"
 #include "ros2_conversion.hpp"
@@ -29,9 +30,9 @@ using RosTwist = ::geometry_msgs::msg::dds_::Twist_;
 using ros::kRosCommandQos;
 }  // namespace
 
-class RedisExecutor : public Component {
+class RedisExecutor : public ros::LegDrivenComponent {
  public:
-  explicit RedisExecutor(Context ctx) : Component(std::move(ctx), info()) {}
+  explicit RedisExecutor(Context ctx) : LegDrivenComponent(std::move(ctx), info()) {}
   ~RedisExecutor() override {
     stop_listener();
     stop();
@@ -82,14 +83,7 @@ class RedisExecutor : public Component {
     redis_.password = *password;
     speeds_ = {params().get_double("linear_mps"), params().get_double("angular_degps"), params().get_double("settle_s")};
     rate_hz_ = params().get_double("cmd_rate_hz");
-    std::string err;
-    auto topic = ros::dds_topic_name(params().get_string("cmd_vel_topic"), &err);
-    if (!topic) throw std::runtime_error("cmd_vel_topic: " + err);
-    twist_ = std::make_unique<bus::Writer<RosTwist>>(participant(), *topic, kRosCommandQos);
-    executor_ = std::make_unique<ros::LegExecutor>(
-        [this](const ros::Velocity& v) { send_twist(v); },
-        [this](std::uint64_t, bool completed) { count(completed ? "motions_completed" : "motions_cancelled"); },
-        static_cast<std::size_t>(params().get_int("max_queued_motions")));
+    make_leg_driver();
   }
   void on_activate() override {
     running_ = true;
@@ -97,7 +91,7 @@ class RedisExecutor : public Component {
   }
   void on_deactivate() override {
     stop_listener();
-    if (executor_) executor_->cancel();  // a robot left moving is the one thing not to do
+    cancel_motions();
   }
 
  private:
@@ -132,11 +126,7 @@ class RedisExecutor : public Component {
       auto st = ct::parse_stop(m.payload, &err);
       if (!st) return engage("topic.stop could not be read (" + err + "): engaged, as a stop must");
       if (st->engaged) return engage(st->reason);
-      if (executor_->engaged()) {
-        executor_->release();
-        emit_event(::sm::Severity::SEVERITY_INFO, "estop_released", "e-stop released: " + st->reason);
-      }
-      return;
+      return release_stop(st->reason);
     }
     count("motions_received");
     auto c = ct::parse_pose_change(m.payload, &err);
@@ -145,47 +135,15 @@ class RedisExecutor : public Component {
     if (c->dz != 0 || c->dpitch != 0 || c->droll != 0)
       emit_event(::sm::Severity::SEVERITY_WARNING, "non_planar_ignored",
                  "motion " + id + ": dz, dpitch and droll ignored (the robot moves in x, y and yaw only)");
-    ros::LegExecutor::Motion motion;
-    motion.id = ++motions_;
-    motion.legs = ros::plan_legs(c->dx, c->dy, c->dyaw, speeds_);
-    motion.rate_hz = rate_hz_;
-    motion.settle_s = speeds_.settle_s;
-    switch (executor_->enqueue(std::move(motion))) {
-      case ros::LegExecutor::Queued::Yes: return;
-      case ros::LegExecutor::Queued::Engaged: return refuse(id, "the e-stop is engaged (waiting for its release)");
-      case ros::LegExecutor::Queued::Full: return refuse(id, "max_queued_motions motions already wait");
-    }
+    queue_motion(++motions_, id, c->dx, c->dy, c->dyaw, speeds_, rate_hz_);
   }
 
-  void engage(const std::string& reason) {
-    const auto received = std::chrono::steady_clock::now();
-    const std::size_t cancelled = executor_->stop_now();  // returns once the zero Twist is written
-    const double latency_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - received).count();
-    count("stops");
-    telemetry("stop_latency_ms", latency_ms, "ms");
-    char b[120];
-    std::snprintf(b, sizeof b, "zero Twist %.3f ms after the stop arrived; %zu motion(s) cancelled: ", latency_ms, cancelled);
-    emit_event(::sm::Severity::SEVERITY_WARNING, "estop_engaged", b + reason);
-  }
-
-  void refuse(const std::string& id, const std::string& why) {
-    count("motions_refused");
-    emit_event(::sm::Severity::SEVERITY_WARNING, "motion_refused", "motion " + id + " not executed: " + why);
-  }
-
-  // Called by the leg executor with its lock held (never two at once).
-  void send_twist(const ros::Velocity& v) {
-    RosTwist t;
-    t.linear().x(v.vx), t.linear().y(v.vy), t.angular().z(v.wz);
-    count(twist_->forward(t) ? "twists_sent" : "twists_lost");  // a ROS message: no header of ours
-  }
+  void engage(const std::string& reason) { engage_stop(reason, std::chrono::steady_clock::now()); }
 
   redis::Options redis_;
   motion::Speeds speeds_;
   double rate_hz_ = 20;
   std::uint64_t motions_ = 0;  // listener thread
-  std::unique_ptr<bus::Writer<RosTwist>> twist_;
-  std::unique_ptr<ros::LegExecutor> executor_;  // after twist_ (its sink)
   std::atomic<bool> running_{false};
   std::thread listener_;  // last: it uses everything above
 };

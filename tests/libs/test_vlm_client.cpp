@@ -49,6 +49,22 @@ struct Waits {
   }
 };
 
+ChatRequest decision();
+
+// One decision asked of a client of `c`, the back-off waits it took recorded (not slept).
+struct Asked {
+  ChatResponse r;
+  std::vector<double> waits;
+};
+Asked ask_once(const ModelConfig& c) {
+  Client client(c);
+  Waits w;
+  w.attach(client);
+  Asked a{client.chat(decision()), {}};
+  a.waits = w.s;
+  return a;
+}
+
 ChatRequest decision() {
   ChatRequest r;
   r.call_type = "decision";
@@ -321,16 +337,13 @@ TEST(VlmClient, RetriesA429AfterItsRetryAfterSeconds) {
   server.push_ok(completion("ok now"));
   ModelConfig c = config_for(server.base_url());
   c.retry_after_max_s = 5;
-  Client client(c);
-  Waits w;
-  w.attach(client);
-  ChatResponse r = client.chat(decision());
+  const auto [r, waits] = ask_once(c);
   ASSERT_TRUE(r.ok) << r.error;
   EXPECT_EQ(r.attempts, 3);
   EXPECT_EQ(r.content, "ok now");
-  ASSERT_EQ(w.s.size(), 2u);
-  EXPECT_DOUBLE_EQ(w.s[0], 2.0);
-  EXPECT_DOUBLE_EQ(w.s[1], 5.0) << "a huge Retry-After is capped";
+  ASSERT_EQ(waits.size(), 2u);
+  EXPECT_DOUBLE_EQ(waits[0], 2.0);
+  EXPECT_DOUBLE_EQ(waits[1], 5.0) << "a huge Retry-After is capped";
 }
 
 TEST(VlmClient, Retries5xxWithJitteredExponentialBackoffThenGivesUp) {
@@ -340,19 +353,16 @@ TEST(VlmClient, Retries5xxWithJitteredExponentialBackoffThenGivesUp) {
   c.max_attempts = 4;
   c.backoff_initial_s = 1;
   c.backoff_max_s = 3;
-  Client client(c);
-  Waits w;
-  w.attach(client);
-  ChatResponse r = client.chat(decision());
+  const auto [r, waits] = ask_once(c);
   EXPECT_FALSE(r.ok);
   EXPECT_EQ(r.attempts, 4);
   EXPECT_EQ(server.requests(), 4u);
   EXPECT_NE(r.error.find("HTTP 503"), std::string::npos);
-  ASSERT_EQ(w.s.size(), 3u);
+  ASSERT_EQ(waits.size(), 3u);
   const double cap[] = {1, 2, 3};
   for (int i = 0; i < 3; ++i) {
-    EXPECT_GE(w.s[i], cap[i] * 0.5) << i;
-    EXPECT_LE(w.s[i], cap[i]) << i;
+    EXPECT_GE(waits[i], cap[i] * 0.5) << i;
+    EXPECT_LE(waits[i], cap[i]) << i;
   }
 }
 
@@ -387,10 +397,7 @@ TEST(VlmClient, ASlowServerHitsTheTotalTimeoutAndIsRetried) {
 TEST(VlmClient, ARefusedConnectionIsRetriedAndReported) {
   int port = sm::test::free_loopback_port();  // nothing listens there
   ModelConfig c = config_for("http://127.0.0.1:" + std::to_string(port) + "/v1");
-  Client client(c);
-  Waits w;
-  w.attach(client);
-  ChatResponse r = client.chat(decision());
+  const auto [r, waits] = ask_once(c);
   EXPECT_FALSE(r.ok);
   EXPECT_EQ(r.attempts, 3);
   EXPECT_NE(r.error.find("transport"), std::string::npos) << r.error;
@@ -416,10 +423,7 @@ TEST(VlmClient, BrokenOrEmptyBodiesAreRetried) {
   server.push_ok(completion("finally"));
   ModelConfig c = config_for(server.base_url());
   c.max_attempts = 4;
-  Client client(c);
-  Waits w;
-  w.attach(client);
-  ChatResponse r = client.chat(decision());
+  const auto [r, waits] = ask_once(c);
   ASSERT_TRUE(r.ok) << r.error;
   EXPECT_EQ(r.attempts, 4);
   EXPECT_EQ(r.content, "finally");

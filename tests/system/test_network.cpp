@@ -87,7 +87,7 @@ class NetworkTest : public ::testing::Test {
   std::string deployment_ = sm::test::source_dir() + "/tests/data/episode_hosts.xml";
 };
 
-// The outage scenario: the flight-io cable out for `outage` once two motions have run. Returns the summary.
+// The outage scenario: the flight-io cable out for `outage` once the first motion has run. Returns the summary.
 json NetworkTest::link_outage(std::chrono::milliseconds outage, int observation_timeout_s) {
   fs::create_directories(dir_);
   const std::vector<std::string> args = {
@@ -105,8 +105,10 @@ json NetworkTest::link_outage(std::chrono::milliseconds outage, int observation_
     return out;
   };
   const auto until = std::chrono::steady_clock::now() + 120s;
-  while (executed().size() < 2 && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(50ms);  // polls the file
-  EXPECT_GE(executed().size(), 2u) << flight->output();
+  // the cable goes out after the first motion: the episode still needs more (after the second, the
+  // last could be on its way already, and an episode that needs no motion more ends well regardless)
+  while (executed().empty() && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(50ms);  // polls the file
+  EXPECT_GE(executed().size(), 1u) << flight->output();
   const std::uint64_t down_ns = wall_now_ns();
   EXPECT_TRUE(lab_.set_link("io", false));
   std::this_thread::sleep_for(outage);  // the outage itself: how long the cable stays out
