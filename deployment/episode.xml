@@ -10,6 +10,8 @@
   <arg name="satellite" default="CAPSTONE" doc="CAPSTONE, IBEX, BioSentinel, New_Horizons, Huygens"/>
   <arg name="mode" default="standard" doc="standard, react, prospective"/>
   <arg name="condition" default="C1" doc="initial condition C1-C3"/>
+  <arg name="protocol" default="spacemind" doc="whose semantics the numbers follow: paper (the paper's experiments) or spacemind (ours); README: the differences table"/>
+  <arg name="condition_set" default="" doc="the variant of C1-C3: paper (C2 underexposed, C3 overexposed, every task) or reference-code (exposure only for the inspection); empty: the protocol's"/>
   <arg name="stress" default="none" doc="stress presets, comma-separated (E1, E3N, E4L, ...), or none"/>
   <arg name="anomaly" default="none" doc="an anomaly variant of the target (wing_missing, antenna_broken, tumbling; see config/sim/satellites.json), or none"/>
   <arg name="mesh_dir" default="" doc="the simulator flies DIR/&lt;satellite&gt;.fbx (the NASA meshes) where it exists, else the procedural model; empty: procedural"/>
@@ -59,6 +61,7 @@
     <param name="episode_dir" value="${arg.episode_dir}"/>
     <param name="satellite" value="${arg.satellite}"/>
     <param name="condition" value="${arg.condition}"/>
+    <param name="protocol" value="${arg.protocol}"/>
     <param name="tool_profile" value="${arg.tool_profile}"/>
     <param name="observation_timeout_s" value="${arg.observation_timeout}"/>
   </defaults>
@@ -67,7 +70,7 @@
   <service name="vlm" type="exec"
            command="${spacemind.bin}/sm-vlm-standin --port ${port} --faults ${arg.standin_faults} --latency-s ${arg.standin_latency}"/>
   <service name="sim" type="exec" ready="none" scene-reset="true"
-           command="${spacemind.bin}/sm-sim --redis-port ${redis.port} --satellite ${arg.satellite} --flavour ${arg.flavour} --lidar-frame ${arg.lidar_frame} --seed ${arg.seed} --task ${arg.task} --condition ${arg.condition} --stress ${arg.stress} --anomaly ${arg.anomaly} --mesh-dir ${arg.mesh_dir} --dynamics ${arg.dynamics} --outage-after ${arg.sensor_outage_after} --truth-log ${arg.episode_dir}/sim-truth.jsonl --capture-on-start"/>
+           command="${spacemind.bin}/sm-sim --redis-port ${redis.port} --satellite ${arg.satellite} --flavour ${arg.flavour} --lidar-frame ${arg.lidar_frame} --seed ${arg.seed} --task ${arg.task} --condition ${arg.condition} --protocol ${arg.protocol} --condition-set ${arg.condition_set} --stress ${arg.stress} --anomaly ${arg.anomaly} --mesh-dir ${arg.mesh_dir} --dynamics ${arg.dynamics} --outage-after ${arg.sensor_outage_after} --truth-log ${arg.episode_dir}/sim-truth.jsonl --capture-on-start"/>
 
   <process name="io" restart="on-failure" max-restarts="3">
     <component name="gateway_redis" type="gateway.Redis">
@@ -128,6 +131,7 @@
       <param name="judge" value="${arg.judge}"/>
       <param name="anomaly" value="${arg.anomaly}"/>
       <param name="verdict" value="${arg.verdict}"/>
+      <param name="condition_set" value="${arg.condition_set}"/>
     </component>
   </process>
 

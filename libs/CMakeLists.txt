@@ -57,6 +57,10 @@ add_library(sm_lidar STATIC lidar/src/summary.cpp)
 target_include_directories(sm_lidar PUBLIC lidar/include)
 
 # The lab robot's motion plan (legs, speeds, modelled duration): control, gateway_ros2, the AGV emulator.
+# The protocol an episode follows (paper | spacemind) and what it chooses by default.
+add_library(sm_protocol INTERFACE)
+target_include_directories(sm_protocol INTERFACE protocol/include)
+
 add_library(sm_motion STATIC motion/src/legs.cpp)
 target_include_directories(sm_motion PUBLIC motion/include)
 

@@ -9,7 +9,7 @@ target_link_libraries(sm_sim PUBLIC sm_redis_contract Eigen3::Eigen nlohmann_jso
 target_compile_options(sm_sim PRIVATE -O3)  # the per-pixel loops vectorize at -O3
 
 add_executable(sm-sim src/main.cpp src/agv_drive.cpp src/scene.cpp)
-target_link_libraries(sm-sim PRIVATE sm_sim sm_redis sm_redis_contract sm_codec sm_cli sm_paths sm_motion sm_record)
+target_link_libraries(sm-sim PRIVATE sm_sim sm_redis sm_redis_contract sm_codec sm_cli sm_paths sm_motion sm_record sm_protocol)
 set_target_properties(sm-sim PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 add_executable(sm-sim-drive src/drive.cpp)

@@ -58,6 +58,11 @@ class Control : public tools::ToolBackend, private MotionEffects {
                 .range(0, 10),
             ParamSpec::Double("scan_wait_s", 0.5, "s", "longest wait for the scan of the newest frame before checking a translation")
                 .range(0, 10),
+            ParamSpec::String("protocol", "spacemind",
+                              "spacemind: the ledger Euclidean, a move over the budget refused; paper: |dx|+|dy|+|dz| of the commands, "
+                              "the move sent and the episode ended as delta_v_exceeded")
+                .one_of({"paper", "spacemind"})
+                .fixed(),
             ParamSpec::Double("delta_v_budget", 0.0, "m or m/s", "the episode's delta-v budget in the ledger's unit, 0 = none")
                 .range(0, 1e6),
             ParamSpec::String("dynamics", "kinematic",
@@ -143,9 +148,9 @@ class Control : public tools::ToolBackend, private MotionEffects {
 
  protected:
   void on_configure() override {
-    const Limits limits{params().get_double("max_translation_m"), params().get_double("max_rotation_deg"),
-                        params().get_double("keep_out_m"),        params().get_double("exposure_min_ev"),
-                        params().get_double("exposure_max_ev"),   params().get_double("blind_step_m")};
+    Limits limits{params().get_double("max_translation_m"), params().get_double("max_rotation_deg"), params().get_double("keep_out_m"),
+                  params().get_double("exposure_min_ev"),   params().get_double("exposure_max_ev"),  params().get_double("blind_step_m")};
+    limits.budget_refuses = !paper();
     limits_ = std::make_unique<SafetyLimits>(limits);
     motion_ = std::make_unique<MotionLifecycle>(lifecycle_config(), fresh_ledger(), static_cast<MotionEffects&>(*this));
     pose_change_ = advertise<::sm::PoseChange>(topics::kPoseChange);
@@ -207,6 +212,7 @@ class Control : public tools::ToolBackend, private MotionEffects {
   }
 
   bool call_async(const std::string& name, const json& args, Reply reply) override {
+    if (name == "set_exposure") return set_exposure_async(args["exposure_value"].get<double>(), std::move(reply));
     if (name != "set_position" && name != "set_attitude") return false;
     if (auto why = motion_->refusal()) {
       reply(ToolResult::error(*why));
@@ -243,8 +249,10 @@ class Control : public tools::ToolBackend, private MotionEffects {
 
   DeltaVLedger fresh_ledger() const {
     return DeltaVLedger(params().get_string("dynamics") == "cw" ? DeltaVLedger::Unit::MetresPerSecond : DeltaVLedger::Unit::Metres,
-                        params().get_double("delta_v_budget"));
+                        params().get_double("delta_v_budget"), paper() ? DeltaVLedger::Metric::L1 : DeltaVLedger::Metric::Euclidean);
   }
+  // the paper's protocol: the reference's delta-v proxy, checked after the move (libs/protocol)
+  bool paper() const { return params().get_string("protocol") == "paper"; }
   LifecycleConfig lifecycle_config() const {
     LifecycleConfig c;
     c.timed = params().get_string("completion") == "timed";
@@ -354,24 +362,43 @@ class Control : public tools::ToolBackend, private MotionEffects {
     tools().add({"set_exposure", "Set camera exposure",
                  "Set the camera's exposure compensation in EV stops (0 = nominal, +1 doubles the light, -1 halves it), "
                  "within the deployment's range (normally -3 to +3). Use it when image_bright says the target is too "
-                 "dark or too bright. Some backends apply it from the next captured frame.",
+                 "dark or too bright. Returns with a new image taken at the new exposure.",
                  numbers_schema({{"exposure_value", "EV stops, e.g. 1.5 or -2"}}), nullptr,
-                 [this](const json& a) { return set_exposure(a["exposure_value"].get<double>()); }});
+                 [](const json&) { return ToolResult::error("set_exposure runs asynchronously"); }});
   }
 
-  ToolResult set_exposure(double ev) {
+  // The exposure, then the frame that shows it: a backend that captures on command (AirSim, sm-sim's
+  // default; completion=capture_stamp) takes a picture only after a motion, so a zero motion asks
+  // for one (the contract's only capture request; the reference's host sends the same) and the
+  // result comes with that frame, as a motion's does. A streaming backend (completion=timed) shows it
+  // in its next frame, which the agent waits for.
+  bool set_exposure_async(double ev, Reply reply) {
     if (auto why = limits_->check_exposure(ev)) {
       count("refusals");
-      return ToolResult::error(*why);
+      reply(ToolResult::error(*why));
+      return true;
     }
-    if (!exposure_->wait_for_match(1, bus::Millis(2000)))
-      return ToolResult::error("Not sent: no backend is subscribed to exposure commands (is gateway_redis running?).");
+    if (!exposure_->wait_for_match(1, bus::Millis(2000))) {
+      reply(ToolResult::error("Not sent: no backend is subscribed to exposure commands (is gateway_redis running?)."));
+      return true;
+    }
     ::sm::Exposure e;
     e.command_id(++next_id_);
     e.exposure_ev(ev);
-    if (!exposure_->write(e)) return ToolResult::error("the exposure command could not be published");
-    return ToolResult::text(fmt("Exposure command sent: %.2f (applies from the next frame)", ev),
-                            {{"command_id", e.command_id()}, {"exposure_value", ev}});
+    if (!exposure_->write(e)) {
+      reply(ToolResult::error("the exposure command could not be published"));
+      return true;
+    }
+    if (params().get_string("completion") != "capture_stamp" || motion_->refusal()) {
+      reply(ToolResult::text(fmt("Exposure command sent: %.2f (applies from the next frame)", ev),
+                             {{"command_id", e.command_id()}, {"exposure_value", ev}}));
+      return true;
+    }
+    Motion m;  // zero: a capture request
+    m.id = ++next_id_;
+    m.text = fmt("Exposure command sent: %.2f; a frame was taken to show it", ev);
+    motion_->request(std::move(m), std::move(reply), Clock::now());
+    return true;
   }
 
   std::unique_ptr<SafetyLimits> limits_;

@@ -3,4 +3,4 @@ sm_component(NAME referee
   LOGIC src/referee.cpp
   LOGIC_LINKS PUBLIC nlohmann_json::nlohmann_json
   COMPONENT referee_component.cpp
-  LINKS PUBLIC sm_core sm_vlm_client sm_paths sm_lidar sm_record)
+  LINKS PUBLIC sm_core sm_vlm_client sm_paths sm_lidar sm_record sm_protocol)

@@ -13,6 +13,7 @@
 #include "spacemind/core/topics.hpp"
 #include "spacemind/lidar/summary.hpp"
 #include "spacemind/paths.hpp"
+#include "spacemind/protocol/protocol.hpp"
 #include "spacemind/record/episode_record.hpp"
 #include "spacemind/safe_name.hpp"
 #include "spacemind/vlm/endpoint.hpp"
@@ -30,6 +31,10 @@ class Referee : public Component {
         vlm::with_endpoint_params({
             ParamSpec::String("satellite", "CAPSTONE", "the target (inspection truth)"),
             ParamSpec::String("condition", "C1", "recorded in the result"),
+            ParamSpec::String("protocol", "spacemind", "paper or spacemind: whose semantics the numbers follow (recorded)")
+                .one_of({"paper", "spacemind"}),
+            ParamSpec::String("condition_set", "",
+                              "the initial conditions' variant: paper or reference-code (empty: the protocol's; recorded)"),
             ParamSpec::String("anomaly", "none", "the target's anomaly variant (inspection truth: status, components)"),
             ParamSpec::String("episode_dir", "", "where summary.json is written (empty: not written)"),
             ParamSpec::String("manifest", "", "tasks and their evaluation profiles (empty: the shipped config/manifest.json)").fixed(),
@@ -394,6 +399,15 @@ class Referee : public Component {
     j["mode"] = s.mode();
     j["condition"] = params().get_string("condition");
     j["anomaly"] = params().get_string("anomaly");
+    // what produced the numbers: the protocol, the initial conditions' variant, the inspection scorer
+    const auto proto = protocol::parse(params().get_string("protocol")).value_or(protocol::Protocol::Spacemind);
+    j["protocol"] = protocol::name(proto);
+    j["condition_set"] = protocol::condition_set(proto, params().get_string("condition_set"));
+    j["protocol_rows"] = proto == protocol::Protocol::Paper ? nlohmann::json(protocol::paper_rows()) : nlohmann::json::array();
+    if (f.delta_v_unit == "m")
+      j["delta_v_metric"] = proto == protocol::Protocol::Paper ? "|dx|+|dy|+|dz| of the commands" : "Euclidean length of each translation";
+    if (f.evaluation_profile == "inspection_diagnosis_model_score")
+      j["scorer"] = params().get_string("judge") == "llm" ? "keyword rubric + model judge" : "keyword rubric";
     // what produced the numbers, as the agent recorded it (route, profile, model, prompt)
     for (const char* k : {"route", "tool_profile", "model", "model_id", "prompt_hash", "learned_skills"})
       if (p.summary.contains(k)) j[k] = p.summary[k];

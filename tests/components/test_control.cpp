@@ -258,12 +258,26 @@ TEST_F(ControlTest, EveryMotionReplyAndTheLedgerTopicCarryTheSameLedger) {
   EXPECT_DOUBLE_EQ(last->budget(), 5.0);
 }
 
-TEST_F(ControlTest, ExposureIsPublishedWithinRange) {
+// The exposure loop (issue 25 item 3): a backend that captures on command takes no picture for an
+// exposure change, so control asks for one with a zero motion after it, and set_exposure returns
+// with that frame, as a motion does: the model's next look is at the new exposure.
+TEST_F(ControlTest, ExposureIsPublishedWithinRangeAndReturnsWithAFrameTakenAfterIt) {
+  clear_received();
+  const std::uint64_t before = sm::bus::now_ns();
   auto r = call("set_exposure", {{"exposure_value", -1.5}});
-  ASSERT_EQ(r["isError"], false);
+  ASSERT_EQ(r["isError"], false) << r.dump();
   auto e = exposures_->take_wait(5s);
   ASSERT_TRUE(e);
   EXPECT_DOUBLE_EQ(e->exposure_ev(), -1.5);
+  const auto got = received();
+  ASSERT_EQ(got.size(), 1u) << "one capture request";
+  for (double v : {got[0].dx(), got[0].dy(), got[0].dz(), got[0].dpitch(), got[0].droll(), got[0].dyaw()}) EXPECT_EQ(v, 0.0);
+  EXPECT_GT(got[0].command_id(), e->command_id()) << "asked for after the exposure was sent";
+  const json st = r["structuredContent"];
+  EXPECT_TRUE(st.value("completed", false)) << st.dump();
+  EXPECT_GT(st.value("observation_stamp_ns", 0ull), before) << "the frame came after the exposure";
+  EXPECT_NE(r["content"][0]["text"].get<std::string>().find("a frame was taken to show it"), std::string::npos) << r.dump();
+  EXPECT_DOUBLE_EQ(st["delta_v"]["used"].get<double>(), 0.0) << "a capture request costs nothing";
 }
 
 TEST_F(ControlTest, ToolsListDescribesFramesAndUnits) {

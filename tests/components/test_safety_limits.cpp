@@ -125,6 +125,27 @@ TEST(DeltaVLedger, KinematicBudgetRefusesTheMoveThatWouldExceedIt) {
   EXPECT_FALSE(kLimits.check_translation({0, 0.5, 0}, &kWideOpen, l)) << "exactly the budget is allowed";
 }
 
+// Protocol row "delta-v" (README): under `paper` a translation costs |dx|+|dy|+|dz| of the command
+// (the reference's proxy) and the budget does not refuse it (the episode ends after it, as
+// delta_v_exceeded); under `spacemind` it costs its Euclidean length and a move over the budget is refused.
+TEST(DeltaVLedger, ThePapersProxyIsTheL1OfTheCommandAndItsBudgetEndsRatherThanRefuses) {
+  DeltaVLedger paper(DeltaVLedger::Unit::Metres, 5.0, DeltaVLedger::Metric::L1), ours(DeltaVLedger::Unit::Metres, 5.0);
+  EXPECT_DOUBLE_EQ(*paper.predicted_cost({0.6, -0.8, 0.5}), 1.9);
+  EXPECT_DOUBLE_EQ(*ours.predicted_cost({0.6, -0.8, 0}), 1.0);
+  paper.record(1, 4.5);
+  paper.reset();
+  EXPECT_EQ(paper.metric(), DeltaVLedger::Metric::L1) << "a reset keeps the metric";
+  paper.record(1, 4.5);
+  ours.record(1, 4.5);
+  Limits l{3.0, 30.0, 1.0, -3.0, 3.0};
+  l.budget_refuses = false;
+  const SafetyLimits paper_limits(l);
+  EXPECT_FALSE(paper_limits.check_translation({2.0, 0, 0}, &kWideOpen, paper)) << "sent: the episode ends after it";
+  EXPECT_TRUE(kLimits.check_translation({2.0, 0, 0}, &kWideOpen, ours)) << "refused before it is sent";
+  const auto close = scan_with_point(1.5f, 0, 0);
+  EXPECT_TRUE(paper_limits.check_translation({2.0, 0, 0}, &close, paper)) << "the keep-out still holds";
+}
+
 TEST(DeltaVLedger, OrbitalCostIsOnlyKnownAfterTheMotionAndTheSpentBudgetRefusesMore) {
   DeltaVLedger l(DeltaVLedger::Unit::MetresPerSecond, 0.05);
   EXPECT_STREQ(l.unit_name(), "m/s");

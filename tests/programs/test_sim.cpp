@@ -241,6 +241,32 @@ TEST(SimWorld, PresetsSetInitialConditionsAndInjections) {
   EXPECT_THROW(apply_preset(s2, "rendezvous-hold-front", "C1", {"E7"}), std::runtime_error);
 }
 
+// Protocol row "initial conditions" (README): the paper's C2 is underexposed and C3 overexposed for
+// every simulated task; the reference code's runner exposes only the inspection. Both by name.
+TEST(SimWorld, ThePapersConditionsExposeEveryTaskAndTheReferenceCodesOnlyTheInspection) {
+  for (const char* task : {"rendezvous-hold-front", "search-then-approach", "inspection-diagnosis", "fly-around-above"}) {
+    SCOPED_TRACE(task);
+    const bool inspection = std::string(task) == "inspection-diagnosis";
+    for (const auto& [cond, ev] : std::vector<std::pair<const char*, double>>{{"C1", 0.0}, {"C2", -2.0}, {"C3", 2.0}}) {
+      SimConfig paper, code;
+      apply_preset(paper, task, cond, {}, "", "paper");
+      apply_preset(code, task, cond, {}, "", "reference-code");
+      EXPECT_DOUBLE_EQ(paper.initial_exposure, ev) << cond;
+      EXPECT_DOUBLE_EQ(code.initial_exposure, inspection ? ev : 0.0) << cond;
+      EXPECT_EQ(paper.initial.position, code.initial.position) << "the same poses: only the exposure differs";
+    }
+  }
+  SimConfig lab;  // the lab's conditions are offsets in a room: no exposure in either
+  apply_preset(lab, "lab-rendezvous", "C2", {}, "", "paper");
+  EXPECT_DOUBLE_EQ(lab.initial_exposure, 0.0);
+  try {
+    apply_preset(lab, "rendezvous-hold-front", "C2", {}, "", "papers");
+    ADD_FAILURE() << "an unknown condition set was taken";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("unknown condition set 'papers' (known: paper, reference-code)"), std::string::npos) << e.what();
+  }
+}
+
 TEST(SimWorld, ThrusterFaultScalesTheCommandedAxisAndExposureJumpsAtTheNthCommand) {
   SimConfig cfg;
   apply_preset(cfg, "rendezvous-hold-front", "C1", {"E3F", "E4E"});

@@ -825,3 +825,28 @@ TEST(CampaignWorker, AMalformedAssignmentIsRefusedWithItsReason) {
     EXPECT_FALSE(fs::exists(dir / "workers")) << "nothing ran";
   }
 }
+
+// `--set protocol=paper` reaches every episode of a campaign: the database's protocol column, and
+// the report's header names the protocol, the initial conditions and the paper's rows applied. An
+// ARG the deployment does not declare is refused before anything runs.
+TEST(CampaignRun, TheProtocolSetForACampaignIsInTheDatabaseAndTheReportHeader) {
+  const auto f = sm::test::write_temp_file("proto.yaml",
+                                           "name: proto\nlayout: reasoning\nargs: {task: rendezvous-hold-front, mode: standard}\n"
+                                           "matrix: {satellite: [CAPSTONE], condition: [C2]}\n");
+  const fs::path out = temp_dir("proto");
+  sm::test::Subprocess bad({sm::test::spacemind_exe(), "campaign", "run", f, "--out", (out / "bad").string(), "--set", "protocoll=paper"});
+  EXPECT_EQ(bad.wait_exit(60s), 64) << bad.output();
+  EXPECT_NE(bad.output().find("--set protocoll=paper: write ARG=VALUE with an <arg> of episode.xml"), std::string::npos) << bad.output();
+  sm::test::Subprocess run({sm::test::spacemind_exe(), "campaign", "run", f, "--out", out.string(), "--set", "protocol=paper"});
+  ASSERT_EQ(run.wait_exit(240s), 0) << run.output();
+  const auto rows = query(out / "results.sqlite", "SELECT protocol, json_extract(summary, '$.condition_set') AS cs FROM episodes");
+  ASSERT_EQ(rows.size(), 1u);
+  EXPECT_EQ(rows[0].at("protocol"), "paper");
+  EXPECT_EQ(rows[0].at("cs"), "paper");
+  sm::test::Subprocess rep({sm::test::spacemind_exe(), "campaign", "report", out.string()});
+  ASSERT_EQ(rep.wait_exit(60s), 0) << rep.output();
+  const std::string md = sm::test::read_file((out / "report" / "report.md").string());
+  EXPECT_NE(md.find("Protocol: **paper** (initial conditions: paper); the paper's rows applied: delta_v, initial_conditions"),
+            std::string::npos)
+      << md.substr(0, 600);
+}

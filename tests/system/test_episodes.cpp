@@ -111,6 +111,48 @@ TEST(Episodes, TheEpisodeFolderHoldsStepsTracesFramesAndTheSummary) {
   EXPECT_NE(again.output().find("not empty"), std::string::npos);
 }
 
+// The protocol is chosen by one arg and recorded: under `paper`, C2 rendezvous starts underexposed
+// (the simulator's log says so) and summary.json names the protocol and the paper's conditions;
+// the default is `spacemind` with the reference code's conditions (no exposure change for a rendezvous).
+TEST(Episodes, TheProtocolIsChosenByOneArgAndRecordedInTheSummary) {
+  const auto paper = run({"--task", "rendezvous-hold-front", "--satellite", "CAPSTONE", "--condition", "C2", "--set", "protocol=paper"});
+  ASSERT_TRUE(paper.summary.is_object()) << why(paper);
+  EXPECT_EQ(paper.summary.value("protocol", ""), "paper") << paper.summary.dump();
+  EXPECT_EQ(paper.summary.value("condition_set", ""), "paper");
+  EXPECT_EQ(paper.summary["protocol_rows"], json::array({"initial_conditions", "delta_v"}))
+      << "which rows of the paper's protocol produced it";
+  EXPECT_NE(sm::test::read_file((paper.dir / "launch.log").string()).find("(conditions paper, exposure -2.000000 EV)"), std::string::npos)
+      << "the simulator started underexposed";
+  const auto ours = run({"--task", "rendezvous-hold-front", "--satellite", "CAPSTONE", "--condition", "C2"});
+  ASSERT_TRUE(ours.summary.is_object()) << why(ours);
+  EXPECT_EQ(ours.summary.value("protocol", ""), "spacemind");
+  EXPECT_EQ(ours.summary.value("condition_set", ""), "reference-code");
+  EXPECT_EQ(ours.summary["protocol_rows"], json::array());
+  EXPECT_NE(sm::test::read_file((ours.dir / "launch.log").string()).find("(conditions reference-code, exposure 0.000000 EV)"),
+            std::string::npos);
+}
+
+// Protocol row "delta-v" end to end, a 4 m budget from 11 m out: under `paper` the move that
+// overruns it is executed and the episode then ends as delta_v_exceeded, the ledger counting
+// |dx|+|dy|+|dz|; under `spacemind` that move is refused, so the ledger never passes the budget.
+TEST(Episodes, UnderThePaperProtocolADeltaVOverrunEndsTheEpisodeUnderOursItIsRefused) {
+  const std::vector<std::string> base = {"--task", "rendezvous-hold-front", "--satellite", "CAPSTONE", "--delta-v-budget", "4"};
+  auto with = [&](std::vector<std::string> extra) {
+    extra.insert(extra.begin(), base.begin(), base.end());
+    return run(extra);
+  };
+  const auto paper = with({"--set", "protocol=paper"});
+  ASSERT_TRUE(paper.summary.is_object()) << why(paper);
+  EXPECT_EQ(paper.summary.value("failure", json()).dump(), "\"delta_v_exceeded\"") << paper.summary.dump();
+  EXPECT_GT(paper.summary.value("delta_v_used", 0.0), 4.0) << "the overrunning move was executed";
+  EXPECT_EQ(paper.summary.value("delta_v_metric", ""), "|dx|+|dy|+|dz| of the commands");
+  const auto ours = with({});
+  ASSERT_TRUE(ours.summary.is_object()) << why(ours);
+  EXPECT_LE(ours.summary.value("delta_v_used", 99.0), 4.0) << ours.summary.dump();
+  EXPECT_NE(ours.summary.value("failure", json()).dump(), "\"delta_v_exceeded\"");
+  EXPECT_EQ(ours.summary.value("delta_v_metric", ""), "Euclidean length of each translation");
+}
+
 TEST(Episodes, SearchThenApproachFindsTheTarget) {
   Episode e = run({"--task", "search-then-approach"});
   ASSERT_EQ(e.rc, 0) << why(e);

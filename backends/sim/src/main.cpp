@@ -93,7 +93,8 @@ class SimProcess {
       if (first) {
         first = false;
         log("I", "ready: " + sim_->config().satellite + ", flavour " + flavour_ + ", camera " +
-                     std::to_string(sim_->config().camera.width) + "x" + std::to_string(sim_->config().camera.height));
+                     std::to_string(sim_->config().camera.width) + "x" + std::to_string(sim_->config().camera.height) + " (conditions " +
+                     sim_->config().condition_set + ", exposure " + std::to_string(sim_->config().initial_exposure) + " EV)");
         if (args_.has("capture-on-start") || flavour_ != "airsim") publish_capture();
         next_periodic = Clock::now();
       }
@@ -276,7 +277,9 @@ class SimProcess {
       reply.ok = true;
       reply.stamp_ns = last_ts_;
       capture = a.has("capture-on-start") || flavour_ != "airsim";
-      log("I", "scene reset: " + sim_->config().satellite + ", " + a.get("task", "rendezvous-hold-front") + " " + a.get("condition", "C1"));
+      log("I", "scene reset: " + sim_->config().satellite + ", " + a.get("task", "rendezvous-hold-front") + " " + a.get("condition", "C1") +
+                   " (conditions " + sim_->config().condition_set + ", exposure " + std::to_string(sim_->config().initial_exposure) +
+                   " EV)");
     } catch (const std::exception& e) {
       reply.ok = false;
       reply.error = e.what();

@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "spacemind/motion/legs.hpp"
+#include "spacemind/protocol/protocol.hpp"
 #include "spacemind/record/episode_record.hpp"
 #include "spacemind/sim/mesh_loader.hpp"
 
@@ -62,7 +63,10 @@ Scene build_scene(const Args& a) {
   std::istringstream in(a.get("stress"));
   for (std::string s; std::getline(in, s, ',');)
     if (!s.empty() && s != "none") stress.push_back(s);  // "none": no stress (deployments pass it as a default)
-  apply_preset(cfg, a.get("task", "rendezvous-hold-front"), a.get("condition", "C1"), stress);
+  const auto protocol = sm::protocol::parse(a.get("protocol", "spacemind"));
+  if (!protocol) throw std::runtime_error("--protocol must be paper or spacemind, got '" + a.get("protocol") + "'");
+  cfg.condition_set = sm::protocol::condition_set(*protocol, a.get("condition-set", ""));
+  apply_preset(cfg, a.get("task", "rendezvous-hold-front"), a.get("condition", "C1"), stress, "", cfg.condition_set);
   if (a.has("start-pose")) {  // the servicer placed by hand instead of the task's preset (tests, lab rehearsals)
     double x = 0, y = 0, z = 0, yaw_deg = 0;
     char tail = 0;
@@ -117,6 +121,8 @@ const std::vector<sm::cli::Option>& options() {
       {"flavour", "airsim|threejs|agv", "capture semantics of the backend stood in for"},
       {"task", "TASK", "task preset (initial pose)"},
       {"condition", "C1|C2|C3", "initial condition"},
+      {"protocol", "paper|spacemind", "whose semantics (libs/protocol): paper takes the paper's initial conditions"},
+      {"condition-set", "paper|reference-code", "the initial conditions' variant (default: the protocol's)"},
       {"start-pose", "X,Y,Z,YAW_DEG",
        "place the servicer here (world frame: x forward, y right, z down; the target at the origin) instead of the task's initial "
        "condition"},

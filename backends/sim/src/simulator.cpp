@@ -1,5 +1,6 @@
 #include "spacemind/sim/simulator.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -20,7 +21,7 @@ std::string keys_of(const nlohmann::json& obj) {
 }  // namespace
 
 void apply_preset(SimConfig& cfg, const std::string& task, const std::string& condition, const std::vector<std::string>& stress,
-                  const std::string& scenarios_file) {
+                  const std::string& scenarios_file, const std::string& condition_set) {
   const std::string file = scenarios_file.empty() ? default_scenarios_file() : scenarios_file;
   std::ifstream in(file);
   if (!in) throw std::runtime_error("cannot open scenario file " + file);
@@ -34,6 +35,16 @@ void apply_preset(SimConfig& cfg, const std::string& task, const std::string& co
   cfg.initial.position = Vec3(ic.at("position")[0].get<double>(), ic.at("position")[1].get<double>(), ic.at("position")[2].get<double>());
   cfg.initial.orientation = quat_from_euler(Euler{0, 0, ic.value("yaw", 0.0)});
   cfg.initial_exposure = ic.value("exposure", 0.0);
+  const auto sets = doc.value("condition_sets", nlohmann::json::object());
+  if (!sets.contains(condition_set))
+    throw std::runtime_error("unknown condition set '" + condition_set + "' (known: " + keys_of(sets) + ")");
+  const auto& set = sets.at(condition_set);
+  const auto tasks = set.value("tasks", nlohmann::json::array());
+  if (set.contains("exposure") && std::find(tasks.begin(), tasks.end(), task) != tasks.end()) {
+    if (!set["exposure"].contains(condition))
+      throw std::runtime_error("condition set '" + condition_set + "' has no exposure for " + condition);
+    cfg.initial_exposure = set["exposure"][condition].get<double>();
+  }
   const auto& st = doc.at("stress");
   for (const auto& name : stress) {
     if (!st.contains(name)) throw std::runtime_error("unknown stress preset '" + name + "' (known: " + keys_of(st) + ")");

@@ -13,6 +13,7 @@
 #include <signal.h>
 #include <sys/file.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 
@@ -54,6 +55,19 @@ int run_campaign(const std::string& target, const Parsed& o, const std::string& 
         return sm::exit_code::kUsage;
       }
     }
+  }
+  // --set ARG=VALUE: one deployment arg for every episode (e.g. protocol=paper); part of each
+  // episode's args, so a database run without it refuses to --resume with it
+  auto sets = o.options.equal_range("set");
+  for (auto it = sets.first; it != sets.second; ++it) {
+    const auto eq = it->second.find('=');
+    const std::string k = it->second.substr(0, eq);
+    if (eq == std::string::npos || std::find(known.args.begin(), known.args.end(), k) == known.args.end()) {
+      std::fprintf(stderr, "spacemind campaign: --set %s: write ARG=VALUE with an <arg> of %s\n", it->second.c_str(),
+                   c->deployment.c_str());
+      return sm::exit_code::kUsage;
+    }
+    for (auto& e : c->episodes) e.args[k] = it->second.substr(eq + 1);
   }
   const std::string executor = o.get("executor", "local");  // local|slurm: checked when parsed
   const Out out = out_of(*c, o);

@@ -385,8 +385,15 @@ std::optional<::sm::EpisodeStatus> EpisodeRunner::act(const Setup& setup, Loop& 
     loop.summary["prompt_bytes_mean"] = loop.mean_prompt(step_);
     return finish(::sm::EPISODE_SUCCEEDED, "", "terminated by the agent", loop.summary);
   }
-  if (is_motion(tool)) {
-    loop.sensing_run = 0;
+  // a motion, or an exposure change: the next observation must be a frame taken after it (the
+  // result of either carries that frame's stamp when the backend captured on command)
+  if (is_motion(tool) || tool == "set_exposure") {
+    if (is_motion(tool)) {
+      loop.sensing_run = 0;
+    } else {
+      ++loop.sensing_run;
+      loop.last_sensing_tool = tool;
+    }
     const auto& st = r.action->outcome.structured;
     const std::uint64_t seen = st.is_object() ? st.value("observation_stamp_ns", 0ull) : 0ull;
     const bool sent_unobserved = st.is_object() && st.value("sent", false) && !st.value("completed", true);

@@ -17,7 +17,7 @@ std::string fmt(const char* f, double a, double b = 0, double c = 0, double d = 
 double Vec::norm() const { return std::sqrt(x * x + y * y + z * z); }
 
 std::optional<double> DeltaVLedger::predicted_cost(const Vec& d) const {
-  if (unit_ == Unit::Metres) return d.norm();
+  if (unit_ == Unit::Metres) return metric_ == Metric::L1 ? std::abs(d.x) + std::abs(d.y) + std::abs(d.z) : d.norm();
   return std::nullopt;
 }
 
@@ -69,7 +69,7 @@ std::optional<std::string> SafetyLimits::check_translation(const Vec& d, const S
         "Refused: this move would bring the camera inside the %.2f m keep-out distance of the target's surface on its "
         "way; move less towards the target.",
         limits_.keep_out_m);
-  if (ledger.budget() > 0) {
+  if (ledger.budget() > 0 && limits_.budget_refuses) {
     const auto cost = ledger.predicted_cost(d);
     if (cost && ledger.used() + *cost > ledger.budget())
       return fmt(

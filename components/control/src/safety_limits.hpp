@@ -24,10 +24,15 @@ struct Vec {
 class DeltaVLedger {
  public:
   enum class Unit { Metres, MetresPerSecond };
-  explicit DeltaVLedger(Unit unit = Unit::Metres, double budget = 0) : unit_(unit), budget_(budget) {}
+  // How a translation costs in metres: Euclidean (spacemind) or |dx|+|dy|+|dz| of the commanded
+  // values (the paper's delta-v proxy, as the reference counts it).
+  enum class Metric { Euclidean, L1 };
+  explicit DeltaVLedger(Unit unit = Unit::Metres, double budget = 0, Metric metric = Metric::Euclidean)
+      : unit_(unit), budget_(budget), metric_(metric) {}
 
   Unit unit() const { return unit_; }
   const char* unit_name() const { return unit_ == Unit::Metres ? "m" : "m/s"; }
+  Metric metric() const { return metric_; }
   double used() const { return used_; }
   double budget() const { return budget_; }  // 0 = none
   unsigned motions() const { return motions_; }
@@ -39,11 +44,12 @@ class DeltaVLedger {
   // orbital backends, whose cost is reported after the motion.
   std::optional<double> predicted_cost(const Vec& translation) const;
   void record(std::uint64_t command_id, double cost, std::uint64_t sent_stamp_ns = 0);
-  void reset() { *this = DeltaVLedger(unit_, budget_); }
+  void reset() { *this = DeltaVLedger(unit_, budget_, metric_); }
 
  private:
   Unit unit_;
   double budget_;
+  Metric metric_;
   double used_ = 0, last_step_ = 0;
   unsigned motions_ = 0;
   std::uint64_t last_command_id_ = 0, last_command_stamp_ns_ = 0;
@@ -55,6 +61,9 @@ struct Limits {
   double keep_out_m = 1.0;         // closest allowed distance of the camera's path to any LiDAR return
   double exposure_min_ev = -3.0, exposure_max_ev = 3.0;
   double blind_step_m = 0.25;  // the longest translation allowed without a fresh scan with returns
+  // spacemind: a translation that would exceed the delta-v budget is refused before it is sent;
+  // paper: it is sent, and the episode ends as delta_v_exceeded after it (the agent's check)
+  bool budget_refuses = true;
 };
 
 // The LiDAR returns control checks a translation against (camera frame, m), and whether they were

@@ -89,12 +89,37 @@ std::string Plot::gnuplot(const std::string& data_file, const std::string& svg_f
   return o.str();
 }
 
+// "Protocol: **paper** (conditions: paper) | inspection scorer: keyword rubric", from the finished
+// episodes' summaries; each distinct value is named, so a campaign that mixed them says so.
+std::string protocol_label(const std::vector<Row>& rows) {
+  std::set<std::string> protocols, sets, scorers, applied;
+  for (const auto& r : rows) {
+    if (r.state != "done") continue;
+    protocols.insert(r.summary.value("protocol", std::string("spacemind (not recorded)")));
+    for (const auto& x : r.summary.value("protocol_rows", nlohmann::json::array()))
+      if (x.is_string()) applied.insert(x.get<std::string>());
+    sets.insert(r.summary.value("condition_set", std::string("reference-code (not recorded)")));
+    if (r.summary.contains("scorer")) scorers.insert(r.summary.value("scorer", std::string()));
+  }
+  if (protocols.empty()) return "";
+  auto join = [](const std::set<std::string>& v) {
+    std::string s;
+    for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
+    return s;
+  };
+  std::string out = "Protocol: **" + join(protocols) + "** (initial conditions: " + join(sets) + ")";
+  if (protocols.count("paper")) out += "; the paper's rows applied: " + (applied.empty() ? std::string("none") : join(applied));
+  if (!scorers.empty()) out += " | inspection scorer: " + join(scorers);
+  return out + " (README: the differences between the protocols)";
+}
+
 std::string Report::markdown() const {
   std::ostringstream o;
   o << "# " << title << "\n\nModel: **" << model_label << "**";
   if (model_label.find("not a VLM") != std::string::npos)
     o << ". These figures test the framework; they say nothing about a vision-language model.";
   o << "\n\n";
+  if (!protocol_label.empty()) o << protocol_label << "\n\n";
   for (const auto& t : tables) o << t.markdown() << "\n";
   for (const auto& p : plots) o << "![" << p.title << "](" << p.name << ".svg)\n\n";
   return o.str();
@@ -112,6 +137,7 @@ Report make_report(const nlohmann::json& meta, const std::vector<Row>& rows, con
     if (done(r)) labels.insert(model_label(r.summary));
   for (const auto& l : labels) rep.model_label += (rep.model_label.empty() ? "" : ", ") + l;
   if (rep.model_label.empty()) rep.model_label = "no finished episode yet";
+  rep.protocol_label = protocol_label(rows);
   const ReportInputs in{
       rows, manifest, published, reference_phase_e, rep.model_label, "ours: " + rep.model_label, published.value("model", "paper")};
   summary_table(in, rep);

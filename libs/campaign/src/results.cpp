@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <set>
 #include <stdexcept>
 
 namespace sm::campaign {
@@ -53,7 +54,7 @@ struct Stmt {
 const char* kColumns =
     "key, grp, round, repetition, ord, state, attempts, infra_attempts, args, summary, steps, timing, infra_error, folder, domain, "
     "started_at, finished_at, success, failure, task, satellite, mode, condition, tool_profile, distance_m, inspection_score, "
-    "delta_v_used, steps_taken, overclaim, verdict_source";
+    "delta_v_used, steps_taken, overclaim, verdict_source, protocol";
 
 Row read_row(const Stmt& q) {
   Row r;
@@ -88,6 +89,7 @@ Row read_row(const Stmt& q) {
   r.steps_taken = static_cast<int>(q.integer(27));
   r.overclaim = q.integer(28) != 0;
   r.verdict_source = q.is_null(29) ? "referee" : q.text(29);
+  r.protocol = q.text(30);
   return r;
 }
 
@@ -110,14 +112,16 @@ ResultsDb::ResultsDb(const std::string& path) : path_(path) {
       "attempts INTEGER NOT NULL DEFAULT 0, infra_attempts INTEGER NOT NULL DEFAULT 0, args TEXT NOT NULL, summary TEXT, steps TEXT, "
       "timing TEXT, infra_error TEXT, folder TEXT, domain INTEGER, started_at REAL, finished_at REAL, success INTEGER, failure TEXT, "
       "task TEXT, satellite TEXT, mode TEXT, condition TEXT, tool_profile TEXT, distance_m REAL, inspection_score REAL, "
-      "delta_v_used REAL, steps_taken INTEGER, overclaim INTEGER, verdict_source TEXT)");
-  // a database from before verdict sources (referee | operator | none): the column is added
-  bool has_source = false;
+      "delta_v_used REAL, steps_taken INTEGER, overclaim INTEGER, verdict_source TEXT, protocol TEXT)");
+  // a database from before verdict sources (referee | operator | none) or protocols (paper |
+  // spacemind): the column is added
+  std::set<std::string> columns;
   {
     Stmt q(db_, "PRAGMA table_info(episodes)");
-    while (q.step() == SQLITE_ROW) has_source = has_source || q.text(1) == "verdict_source";
+    while (q.step() == SQLITE_ROW) columns.insert(q.text(1));
   }
-  if (!has_source) exec("ALTER TABLE episodes ADD COLUMN verdict_source TEXT");
+  for (const char* c : {"verdict_source", "protocol"})
+    if (!columns.count(c)) exec(std::string("ALTER TABLE episodes ADD COLUMN ") + c + " TEXT");
   // every host that opened the file: SQLite's WAL needs one host (shared memory), so a campaign's
   // database is opened by its runner's host only; a second host here says something broke that rule
   exec("CREATE TABLE IF NOT EXISTS opened_by (host TEXT PRIMARY KEY, first_at REAL NOT NULL, last_at REAL NOT NULL)");
@@ -232,17 +236,23 @@ std::optional<Row> ResultsDb::claim_next(const std::string& folder_root, int dom
 void ResultsDb::finish(const std::string& key, const nlohmann::json& s, const nlohmann::json& steps, const nlohmann::json& timing) {
   auto num = [&](const char* k) { return s.contains(k) && s[k].is_number() ? s[k].get<double>() : NAN; };
   auto str = [&](const char* k) { return s.contains(k) && s[k].is_string() ? s[k].get<std::string>() : std::string(); };
-  Stmt q(
-      db_,
-      "UPDATE episodes SET state='done', summary=?, steps=?, timing=?, finished_at=?, success=?, failure=?, task=?, satellite=?, "
-      "mode=?, condition=?, tool_profile=?, distance_m=?, inspection_score=?, delta_v_used=?, steps_taken=?, overclaim=?, verdict_source=? "
-      "WHERE key=?");
+  Stmt q(db_,
+         "UPDATE episodes SET state='done', summary=?, steps=?, timing=?, finished_at=?, success=?, failure=?, task=?, satellite=?, "
+         "mode=?, condition=?, tool_profile=?, distance_m=?, inspection_score=?, delta_v_used=?, steps_taken=?, overclaim=?, "
+         "verdict_source=?, "
+         "protocol=? "
+         "WHERE key=?");
   q.bind(1, s.dump()).bind(2, steps.dump()).bind(3, timing.dump()).bind(4, now_s());
   q.bind(5, static_cast<long long>(s.value("success", false) ? 1 : 0)).bind(6, str("failure"));
   q.bind(7, str("task")).bind(8, str("satellite")).bind(9, str("mode")).bind(10, str("condition")).bind(11, str("tool_profile"));
   q.bind(12, num("final_surface_distance_m")).bind(13, num("inspection_score")).bind(14, num("delta_v_used"));
   q.bind(15, static_cast<long long>(s.value("steps", 0))).bind(16, static_cast<long long>(s.value("overclaim", false) ? 1 : 0));
-  q.bind(17, s.value("verdict_source", std::string("referee"))).bind(18, key);
+  q.bind(17, s.value("verdict_source", std::string("referee")));
+  if (s.contains("protocol") && s["protocol"].is_string())
+    q.bind(18, s["protocol"].get<std::string>());
+  else
+    q.null(18);  // a summary from before protocols were recorded
+  q.bind(19, key);
   if (q.step() != SQLITE_DONE) throw std::runtime_error(path_ + ": " + sqlite3_errmsg(db_));
 }
 

@@ -22,10 +22,11 @@ struct SimConfig {
   LidarModel lidar;
   Pose initial{Vec3(-11, 0, 0), Quat::Identity()};
   double initial_exposure = 0;
-  std::string dynamics = "kinematic";  // kinematic | cw
-  double mean_motion_rad_s = 0.00113;  // CW: ~92 min low Earth orbit
-  double transfer_s = 20;              // CW: time of flight for one commanded translation
-  double command_dt_s = 1.0;           // time that passes per command (spin, drift)
+  std::string condition_set = "reference-code";  // which variant of C1-C3 (libs/protocol)
+  std::string dynamics = "kinematic";            // kinematic | cw
+  double mean_motion_rad_s = 0.00113;            // CW: ~92 min low Earth orbit
+  double transfer_s = 20;                        // CW: time of flight for one commanded translation
+  double command_dt_s = 1.0;                     // time that passes per command (spin, drift)
   // stress injections
   double spin_deg_s = 0;
   std::string spin_axis = "yaw";  // yaw | pitch | tumble ((1,1,1)/sqrt 3)
@@ -40,10 +41,11 @@ struct SimConfig {
   Vec3 servicer_half_extents{0.45, 0.35, 0.35};  // servicer box 0.9 x 0.7 x 0.7 m
 };
 
-// Applies a condition (C1-C3) for a task and any stress presets (E1, E3N, ...), from scenarios.json.
-// Throws std::runtime_error with the known names when one is unknown.
+// Applies a condition (C1-C3) for a task and any stress presets (E1, E3N, ...), from scenarios.json,
+// in one of its condition sets (reference-code: the table as it is; paper: the paper's exposures;
+// libs/protocol). Throws std::runtime_error with the known names when one is unknown.
 void apply_preset(SimConfig& cfg, const std::string& task, const std::string& condition, const std::vector<std::string>& stress,
-                  const std::string& scenarios_file = "");
+                  const std::string& scenarios_file = "", const std::string& condition_set = "reference-code");
 std::string default_scenarios_file();
 
 struct Capture {

@@ -35,6 +35,7 @@ struct Plot {
 
 struct Report {
   std::string title, model_label;
+  std::string protocol_label;  // the protocols, condition sets and inspection scorers of the finished episodes
   std::vector<Table> tables;
   std::vector<Plot> plots;
   std::string markdown() const;  // every table, and the plots as images

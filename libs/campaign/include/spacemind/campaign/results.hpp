@@ -38,6 +38,7 @@ struct Row {
   int steps_taken = 0;
   bool overclaim = false;
   std::string verdict_source = "referee";  // referee (from truth), operator (the lab: no truth), none (no verdict in time)
+  std::string protocol;                    // paper | spacemind (libs/protocol); empty: not recorded (an older summary)
 };
 
 struct Counts {
