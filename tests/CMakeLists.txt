@@ -60,6 +60,8 @@ sm_test_suite(sm_perception_tests LABEL unit TIMEOUT 120 SOURCES components/test
 sm_test_suite(sm_gateway_tests LABEL component TIMEOUT 120
   SOURCES components/test_skill_gateway.cpp
   LINKS sm_skills sm_skill_router "$<LINK_LIBRARY:WHOLE_ARCHIVE,sm_skill_gateway>" PkgConfig::HTTPLIB_T)
+# knowledge_base's answers beside the inspection labels, per protocol (the overlap figure)
+sm_test_suite(sm_knowledge_tests LABEL unit TIMEOUT 60 SOURCES components/test_knowledge_overlap.cpp LINKS sm_knowledge_logic WHITE_BOX knowledge)
 # the Redis contract (sm-sim + real redis-server)
 sm_test_suite(sm_redis_tests LABEL component TIMEOUT 120
   SOURCES adapters/test_redis_contract.cpp libs/test_contract_payloads.cpp LINKS sm_redis sm_redis_contract sm_codec sm_sim DEPENDS sm-sim)
@@ -97,7 +99,7 @@ sm_test_suite(sm_prompt_tests LABEL component TIMEOUT 120 SOURCES programs/test_
 # ---------------------------------------------------------------- whole systems
 # whole episodes with `spacemind run` (each on its own domain; heavy, so long timeouts); the installed tree
 sm_test_suite(sm_episode_tests LABEL system TIMEOUT 200
-  SOURCES system/test_episodes.cpp programs/test_install.cpp LINKS sm_core nlohmann_json::nlohmann_json PkgConfig::HTTPLIB_T
+  SOURCES system/test_episodes.cpp programs/test_install.cpp LINKS sm_core sm_codec nlohmann_json::nlohmann_json PkgConfig::HTTPLIB_T
   DEPENDS spacemind sm-sim sm-vlm-standin DEFINES ${STANDIN})
 # the fault matrix (issue 16 item 3): kill -9 / SIGSTOP / a full disk mid-episode, one row each;
 # scripts/fault-matrix.sh prints the table. Heavy and disruptive (tmpfs mounts, SIGSTOP): serial.

@@ -1,8 +1,10 @@
 // knowledge.Knowledge: the knowledge_base tool. Answers with what the mission knows about the current
-// target (type, mission, size, known components) from config/knowledge/<satellite>.json; the reference
-// always answered "empty". Whether it answers is a deployment param, so ablations can switch it off.
+// target from config/knowledge/<satellite>.json (src/knowledge_text.hpp: the whole entry, or under the
+// paper's protocol mission facts only); the reference always answered "empty". Whether it answers is
+// a deployment param, so ablations can switch it off.
 #include <fstream>
 
+#include "knowledge_text.hpp"
 #include "spacemind/core/registry.hpp"
 #include "spacemind/paths.hpp"
 #include "spacemind/safe_name.hpp"
@@ -23,6 +25,9 @@ class Knowledge : public tools::ToolBackend {
         {
             ParamSpec::String("satellite", "CAPSTONE", "the current target"),
             ParamSpec::Bool("enabled", true, "answer with the mission's knowledge (false: report that none is available)"),
+            ParamSpec::String("protocol", "spacemind",
+                              "spacemind: the whole entry (type, components, notes); paper: mission facts only (name, mission, size)")
+                .one_of({"paper", "spacemind"}),
             ParamSpec::String("knowledge_dir", "", "folder with one <satellite>.json per target (empty: the shipped config/knowledge)")
                 .fixed(),
         },
@@ -70,15 +75,8 @@ class Knowledge : public tools::ToolBackend {
           "The knowledge base has no entry for this target. Do not assume its type, size or "
           "components: rely on what you observe.",
           {{"available", false}});
-    std::string text = entry_.value("name", "?") + ": " + entry_.value("type", "?") + ". Mission: " + entry_.value("mission", "?") +
-                       ". Maximum diameter " + json(entry_.value("max_diameter_m", 0.0)).dump() + " m. Known components: ";
-    const json comps = entry_.value("known_components", json::array());
-    for (std::size_t i = 0; i < comps.size(); ++i) text += (i ? "; " : "") + comps[i].get<std::string>();
-    text += ".";
-    if (entry_.contains("notes")) text += " Notes: " + entry_["notes"].get<std::string>();
-    json st = entry_;
-    st["available"] = true;
-    return ToolResult::text(text, st);
+    const Answer a = answer_for(entry_, params().get_string("protocol") == "paper");
+    return ToolResult::text(a.text, a.structured);
   }
 
   json entry_;

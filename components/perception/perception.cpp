@@ -28,6 +28,9 @@ class Perception : public tools::ToolBackend {
                               "part class colours of the backend's segmentation (empty: the shipped config/segmentation_legend.json)")
                 .fixed(),
             ParamSpec::Int("min_region_px", 30, "px", "smallest region part_segmentation counts as a part").range(1, 100000),
+            ParamSpec::String("protocol", "spacemind",
+                              "spacemind: part_segmentation also counts the visible regions of each class; paper: the image only")
+                .one_of({"paper", "spacemind"}),
         },
         {
             PortSpec::publishes<::sm::TargetEstimate>(topics::kTargetEstimate, bus::QosPreset::Sensor, "where the target is in each frame"),
@@ -142,6 +145,12 @@ class Perception : public tools::ToolBackend {
                  "each class are visible (parts hidden behind others are not counted). Use it to find and count parts.",
                  no_args, nullptr, [this](const json&) {
                    if (seg_.empty()) return ToolResult::error("Error: no segmentation image available from this backend.");
+                   if (params().get_string("protocol") == "paper") {  // the reference's tool: the image, no counts
+                     ToolResult r = ToolResult::text("segmentation " + std::to_string(seg_.cols) + "x" + std::to_string(seg_.rows),
+                                                     {{"image_width", seg_.cols}, {"image_height", seg_.rows}});
+                     r.add_image(seg_png_b64_, "image/png");
+                     return r;
+                   }
                    const auto parts = count_regions(seg_, legend_, static_cast<int>(params().get_int("min_region_px")));
                    std::string seen;
                    for (const auto& [cls, n] : parts) seen += (seen.empty() ? "" : ", ") + cls + " " + std::to_string(n);

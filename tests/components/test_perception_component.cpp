@@ -126,6 +126,31 @@ TEST_F(PerceptionComponentTest, ToolsWorkOnTheLatestFrameAndReturnMcpImageConten
   EXPECT_NE(zoom_bad["content"][0]["text"].get<std::string>().find("argument 'scale' must be >= 0.1"), std::string::npos);
 }
 
+// Protocol row "knowledge" (README): under `spacemind` part_segmentation also counts the visible
+// regions of each class; under `paper` it is the image alone, as the reference's tool returned it
+// (exact counts would hand the inspection's component score to the model).
+TEST_F(PerceptionComponentTest, UnderThePaperProtocolPartSegmentationIsTheImageWithoutCounts) {
+  publish_frame(-6);
+  ASSERT_TRUE(await_estimate());
+  const auto ours = call("part_segmentation");
+  EXPECT_NE(ours["content"][0]["text"].get<std::string>().find("visible part regions: "), std::string::npos) << ours.dump().substr(0, 300);
+  EXPECT_TRUE(ours["structuredContent"].contains("parts"));
+  client_.reset();
+  comp_->stop();
+  comp_ = sm::test::start_component(*host_, "perception.Perception", "perception", {{"protocol", "paper"}});
+  ASSERT_TRUE(comp_);
+  client_ = std::make_unique<sm::bus::Client<sm::ToolRequest, sm::ToolReply>>(*world_, sm::topics::tool_backend_service("perception"));
+  ASSERT_TRUE(client_->wait_for_service(10s));
+  ASSERT_TRUE(seg_w_->wait_for_match(1, 10s));
+  publish_frame(-6);
+  ASSERT_TRUE(await_estimate());
+  const auto paper = call("part_segmentation");
+  ASSERT_EQ(paper["isError"], false) << paper.dump().substr(0, 300);
+  EXPECT_EQ(paper["content"][0]["text"], "segmentation 1024x1024");
+  EXPECT_EQ(paper["content"][1]["mimeType"], "image/png") << "the image is still there";
+  EXPECT_FALSE(paper["structuredContent"].contains("parts"));
+}
+
 TEST_F(PerceptionComponentTest, UnknownToolIsAProtocolError) {
   sm::ToolRequest r;
   r.mcp_json(R"({"method":"tools/call","params":{"name":"fly_to_mars"}})");

@@ -10,6 +10,7 @@
 #include <mutex>
 #include <thread>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <regex>
@@ -17,6 +18,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "spacemind/codec/png.hpp"
 #include "spacemind/core/bus.hpp"
 #include "spacemind/core/topics.hpp"
 #include "support/test_support.hpp"
@@ -119,7 +121,7 @@ TEST(Episodes, TheProtocolIsChosenByOneArgAndRecordedInTheSummary) {
   ASSERT_TRUE(paper.summary.is_object()) << why(paper);
   EXPECT_EQ(paper.summary.value("protocol", ""), "paper") << paper.summary.dump();
   EXPECT_EQ(paper.summary.value("condition_set", ""), "paper");
-  EXPECT_EQ(paper.summary["protocol_rows"], json::array({"initial_conditions", "delta_v"}))
+  EXPECT_EQ(paper.summary["protocol_rows"], json::array({"initial_conditions", "delta_v", "knowledge"}))
       << "which rows of the paper's protocol produced it";
   EXPECT_NE(sm::test::read_file((paper.dir / "launch.log").string()).find("(conditions paper, exposure -2.000000 EV)"), std::string::npos)
       << "the simulator started underexposed";
@@ -151,6 +153,74 @@ TEST(Episodes, UnderThePaperProtocolADeltaVOverrunEndsTheEpisodeUnderOursItIsRef
   EXPECT_LE(ours.summary.value("delta_v_used", 99.0), 4.0) << ours.summary.dump();
   EXPECT_NE(ours.summary.value("failure", json()).dump(), "\"delta_v_exceeded\"");
   EXPECT_EQ(ours.summary.value("delta_v_metric", ""), "Euclidean length of each translation");
+}
+
+namespace {
+// The mean of the brighter-than-average pixels of a trace image (what image_bright measures: the lit target).
+double lit_mean(const fs::path& png) {
+  const std::string bytes = sm::test::read_file(png.string());
+  auto img = sm::codec::decode_png(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), nullptr);
+  if (!img) return -1;
+  double sum = 0, n = 0;
+  std::vector<double> grey;
+  for (std::size_t i = 0; i + 2 < img->pixels.size(); i += 3)
+    grey.push_back(0.299 * img->pixels[i] + 0.587 * img->pixels[i + 1] + 0.114 * img->pixels[i + 2]);
+  double avg = 0;
+  for (double g : grey) avg += g / static_cast<double>(grey.size());
+  for (double g : grey)
+    if (g > avg) sum += g, ++n;
+  return n > 0 ? sum / n : 0;
+}
+}  // namespace
+
+// The paper's Example 2 under the paper's protocol: a C2 inspection goes underexposed; the pilot
+// measures the frame with image_bright ("Too dark"), raises set_exposure, and the next frame it is
+// shown is brighter (set_exposure returns with a frame taken at the new exposure), then the
+// inspection proceeds to its report. The stand-in decides from the pixels and the tool results
+// only: not a VLM.
+TEST(Episodes, ExampleTwoADarkC2InspectionRaisesTheExposureAndTheNextFrameIsBrighter) {
+  // sm-sim's -2 EV is sRGB-encoded like a camera's JPEG, which leaves these targets at a lit mean
+  // of 54 to 190, above image_bright's "too dark" limit of 50; the paper's UE5 frames at -2 EV were
+  // black (its tone mapping). The reference's exposure disturbance E4E (-3 EV at the third command)
+  // gives the dark frame the paper shows.
+  const auto e =
+      run({"--task", "inspection-diagnosis", "--satellite", "CAPSTONE", "--condition", "C2", "--set", "protocol=paper", "--stress", "E4E"},
+          180s);
+  ASSERT_TRUE(e.summary.is_object()) << why(e);
+  int measured = -1, raised = -1;
+  for (std::size_t i = 0; i < e.steps.size(); ++i) {
+    const std::string tool = e.steps[i].value("tool", ""), result = e.steps[i].value("result", "");
+    if (tool == "image_bright" && result.find("Too dark") != std::string::npos && measured < 0) measured = static_cast<int>(i);
+    if (tool == "set_exposure" && measured >= 0 && raised < 0) {
+      raised = static_cast<int>(i);
+      EXPECT_NE(result.find("a frame was taken to show it"), std::string::npos) << result;
+    }
+  }
+  ASSERT_GE(measured, 0) << "image_bright never said too dark:\n" << why(e);
+  ASSERT_GT(raised, measured) << "no set_exposure after it";
+  // the images of the decisions, in order: the one that chose set_exposure, and the next
+  std::vector<fs::path> shown;
+  std::vector<std::string> chose;
+  std::ifstream trace(e.dir / "trace" / "trace.jsonl");
+  for (std::string line; std::getline(trace, line);) {
+    const json j = json::parse(line, nullptr, false);
+    if (!j.is_object() || j.value("call_type", "") != "decision") continue;
+    std::string image;
+    for (const auto& m : j["request"]["messages"])
+      if (m["content"].is_array())
+        for (const auto& part : m["content"])
+          if (part.value("type", "") == "image_file") image = part.value("path", "");
+    shown.push_back(e.dir / "trace" / image);
+    chose.push_back(j["response"].dump().find("set_exposure") != std::string::npos ? "set_exposure" : "");
+  }
+  const auto at = std::find(chose.begin(), chose.end(), "set_exposure");
+  ASSERT_NE(at, chose.end()) << "no decision chose set_exposure";
+  const std::size_t k = static_cast<std::size_t>(at - chose.begin());
+  ASSERT_LT(k + 1, shown.size()) << "no decision after set_exposure";
+  const double before = lit_mean(shown[k]), after = lit_mean(shown[k + 1]);
+  std::printf("Example 2 (stand-in, not a VLM): lit mean %.1f before set_exposure, %.1f in the next frame\n", before, after);
+  EXPECT_GT(after, before * 1.5) << shown[k] << " -> " << shown[k + 1];
+  EXPECT_TRUE(e.summary["self_report"].value("terminated", false)) << "the inspection went on to its report: " << e.summary.dump();
 }
 
 TEST(Episodes, SearchThenApproachFindsTheTarget) {

@@ -275,6 +275,40 @@ CallType classify(const Prompt& p) {
 }
 
 // No LiDAR text: the distance judged by the target's apparent size (decide()'s last resort).
+// Exposure, as the paper's Example 2 has it: a frame whose lit target is very dark (or washed out) is
+// measured with image_bright, and image_bright's verdict in the memory (the last step) is acted on
+// with set_exposure, 2 EV at a time from the exposure the memory says was last set. Only the
+// pixels and the tool results in the prompt; at most three corrections an episode.
+static std::optional<Action> correct_exposure(const Prompt& p, const View& v) {
+  const double lum = 0.299 * v.mean_r + 0.587 * v.mean_g + 0.114 * v.mean_b;
+  const bool dark = v.visible && lum < 50, bright = v.visible && lum > 200;  // image_bright's own limits, as its description says
+  if (!dark && !bright) return std::nullopt;
+  if (count_of(p.text, "set_exposure {") >= 3) return std::nullopt;
+  std::string last;  // the memory's newest step
+  {
+    std::istringstream in(p.text);
+    bool recent = false;
+    for (std::string line; std::getline(in, line);) {
+      if (line.rfind("Recent steps:", 0) == 0) recent = true;
+      if (recent && line.rfind("Step ", 0) == 0) last = line;
+    }
+  }
+  const bool measured = has(last, "image_bright {") && (has(last, "Too dark") || has(last, "Too bright"));
+  if (!measured)
+    return Action{"image_bright", json::object(),
+                  fmt("The target looks %s in this frame (mean %.0f of 255); measuring the brightness before judging it.",
+                      dark ? "very dark" : "washed out", lum)};
+  double ev = 0;
+  static const std::regex set_re(R"(set_exposure \{"exposure_value":(-?[0-9]+(?:\.[0-9]+)?)\})");
+  for (auto it = std::sregex_iterator(p.text.begin(), p.text.end(), set_re); it != std::sregex_iterator(); ++it) ev = std::stod((*it)[1]);
+  const double next = std::clamp(ev + (has(last, "Too dark") ? 2.0 : -2.0), -3.0, 3.0);
+  if (next == ev) return std::nullopt;  // at the end of the range: fly with what there is
+  return Action{"set_exposure",
+                {{"exposure_value", next}},
+                fmt("image_bright says the frame is %s; setting the exposure from %.1f to %.1f EV.",
+                    has(last, "Too dark") ? "too dark" : "too bright", ev, next)};
+}
+
 static Action by_apparent_size(const Prompt& p, const View& v, bool inspect, double hold, const PilotOptions& o) {
   // The base policy's documented weakness: it stops
   // when the target spans 60% of the image width, which for a large target (Huygens) is still out
@@ -351,6 +385,8 @@ Action decide(const Prompt& p, const PilotOptions& o) {
   if (inspect) hold = 4.0;
 
   if (!v.decoded) return motion(0, 0, 0, "No readable image in this observation; holding position and waiting for a new frame.");
+  if (offered("image_bright") && offered("set_exposure"))
+    if (auto a = correct_exposure(p, v)) return *a;
   if (!v.visible) {
     if (range && *range < hold)
       return motion(-1.0, 0, 0, fmt("Target not visible but LiDAR sees a surface at %.2f m; backing off.", *range));
@@ -389,9 +425,9 @@ Action decide(const Prompt& p, const PilotOptions& o) {
     const double err = *range - hold;
     if (std::fabs(err) <= 0.3) {
       if (inspect) {
-        if (offered("knowledge_base") && !has(p.text, "Known components") && !must_move)
+        if (offered("knowledge_base") && !has(p.text, "knowledge_base {") && !has(p.text, "Known components") && !must_move)
           return {"knowledge_base", json::object(), "At inspection distance; asking the knowledge base what this target should carry."};
-        if (offered("part_segmentation") && !has(p.text, "visible part regions") && !must_move)
+        if (offered("part_segmentation") && !has(p.text, "part_segmentation {") && !has(p.text, "visible part regions") && !must_move)
           return {"part_segmentation", json::object(), "Counting the parts I can see in the segmentation before reporting."};
         return terminate(inspection_report(p, v));
       }
