@@ -43,6 +43,7 @@ sm_test_suite(sm_tests LABEL component TIMEOUT 120
   SOURCES core/test_core_units.cpp core/test_component_docs.cpp core/test_component.cpp core/test_bus.cpp
           components/test_control.cpp components/test_perception_component.cpp components/test_tools_component.cpp
           components/test_evolution_component.cpp components/test_lab_completion.cpp components/test_memory_component.cpp
+          components/test_referee_component.cpp
           adapters/test_gateway.cpp adapters/test_follower.cpp programs/test_deployment.cpp
   LINKS sm_ground_follow sm_deployment sm_redis sm_redis_contract sm_codec sm_sim PkgConfig::HTTPLIB_T
   DEPENDS sm-bus-echo sm-vlm-standin sm-sim DEFINES ${STANDIN})

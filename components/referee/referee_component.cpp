@@ -13,7 +13,6 @@
 #include "spacemind/core/topics.hpp"
 #include "spacemind/lidar/summary.hpp"
 #include "spacemind/paths.hpp"
-#include "spacemind/protocol/protocol.hpp"
 #include "spacemind/record/episode_record.hpp"
 #include "spacemind/safe_name.hpp"
 #include "spacemind/vlm/endpoint.hpp"
@@ -126,6 +125,16 @@ class Referee : public Component {
     publish(w.p, w.f, *v, nullptr, extra);
     return CommandResult{true, w.p.status.episode_id() + ": operator verdict " + (v->success ? "success" : v->failure) + " recorded"};
   }
+  // A limit the verdict judges by stays as it was while an episode is flown or judged: its verdict
+  // would otherwise judge part of it by another (the old value is restored, the command refused).
+  void on_param_changed(const std::string& name) override {
+    static const std::set<std::string> kLimits = {"truth_wait_s", "inspection_max_m", "view_half_angle_deg"};
+    if (!kLimits.count(name)) return;
+    const std::string busy = !flying_.empty() ? flying_ : !pending_.empty() ? pending_.front().status.episode_id() : "";
+    if (!busy.empty())
+      throw std::runtime_error(name + " cannot change while episode " + busy +
+                               " is flown or judged: its verdict records the limits it was judged with; change it between episodes");
+  }
   // Warm episodes: the last episode's truth, scan, ledger and collision count are not this one's
   // (the scene was reset); samples stamped before not_before_ns are ignored from now on.
   void on_begin_episode(const nlohmann::json&, std::uint64_t not_before_ns) override {
@@ -180,6 +189,7 @@ class Referee : public Component {
     const auto st = s.state();
     if (st == ::sm::EPISODE_STARTING) {
       episodes_[s.episode_id()] = {};
+      flying_ = s.episode_id();
       max_collisions_ = latest_ && latest_->collision_count >= 0 ? latest_->collision_count : 0;
       base_collisions_ = max_collisions_;
       return;
@@ -187,6 +197,7 @@ class Referee : public Component {
     if (st == ::sm::EPISODE_RUNNING) return;
     if (judged_.count(s.episode_id())) return;
     judged_.insert(s.episode_id());  // one verdict per episode, even while a model judge is pending
+    if (flying_ == s.episode_id()) flying_.clear();
     auto summary = nlohmann::json::parse(s.summary_json().empty() ? "{}" : s.summary_json(), nullptr, false);
     if (summary.is_discarded()) summary = nlohmann::json::object();
     Pending p{s, summary,
@@ -220,6 +231,9 @@ class Referee : public Component {
       const std::uint64_t last_motion = it->summary.contains("delta_v") ? it->summary["delta_v"].value("last_command_id", 0ull) : 0ull;
       const bool have_ledger = last_motion == 0 || (last_ledger_ && last_ledger_->last_command_id() >= last_motion);
       if ((have && have_ledger) || std::chrono::steady_clock::now() >= it->deadline) {
+        // in the verdict itself, not only as events: what it was judged without
+        it->record["judged_without"] = {{"fresh_truth", !have}, {"ledger_of_last_motion", !have_ledger}};
+        if (!have_ledger) it->record["judged_without"]["ledger_command_id"] = last_motion;
         if (!have)
           emit_event(::sm::Severity::SEVERITY_WARNING, "truth_late",
                      "judging " + it->status.episode_id() + " without the last observation's truth");
@@ -249,6 +263,7 @@ class Referee : public Component {
     ::sm::EpisodeStatus status;
     nlohmann::json summary;
     std::chrono::steady_clock::time_point deadline;
+    nlohmann::json record = nlohmann::json::object();  // into the verdict as it is: the limits, what came late
   };
 
   // An operator's verdict from the command's arguments, or why they do not make one.
@@ -324,6 +339,13 @@ class Referee : public Component {
       lim.band_min_m = b.at(0).get<double>(), lim.band_max_m = b.at(1).get<double>();
     }
     Verdict v = judge(f, truth ? &*truth : nullptr, lim);
+    Pending q = p;  // the verdict records the limits it was judged with
+    q.record["limits"] = lim.to_json(params().get_double("truth_wait_s"), f.truth_needed_after_ns);
+    judge_and_publish_as(q, f, v, truth);
+  }
+
+  void judge_and_publish_as(const Pending& p, const EpisodeFacts& f, const Verdict& v, const std::optional<InspectionTruth>& truth) {
+    const auto& s = p.status;
     if (params().get_string("verdict") == "operator") {
       // no truth to judge by: the operator's verdict is the result; what the referee can say itself
       // (from truth, where an emulator gives some) stays beside it, marked as a check
@@ -393,21 +415,16 @@ class Referee : public Component {
     const auto& s = p.status;
     nlohmann::json j = v.to_json(f);
     if (!llm.is_null()) j["llm_judge"] = llm;
+    for (auto it = p.record.begin(); it != p.record.end(); ++it) j[it.key()] = it.value();
     for (auto it = extra.begin(); it != extra.end(); ++it) j[it.key()] = it.value();
     j["episode_id"] = s.episode_id();
     j["satellite"] = params().get_string("satellite");
     j["mode"] = s.mode();
     j["condition"] = params().get_string("condition");
     j["anomaly"] = params().get_string("anomaly");
-    // what produced the numbers: the protocol, the initial conditions' variant, the inspection scorer
-    const auto proto = protocol::parse(params().get_string("protocol")).value_or(protocol::Protocol::Spacemind);
-    j["protocol"] = protocol::name(proto);
-    j["condition_set"] = protocol::condition_set(proto, params().get_string("condition_set"));
-    j["protocol_rows"] = proto == protocol::Protocol::Paper ? nlohmann::json(protocol::paper_rows()) : nlohmann::json::array();
-    if (f.delta_v_unit == "m")
-      j["delta_v_metric"] = proto == protocol::Protocol::Paper ? "|dx|+|dy|+|dz| of the commands" : "Euclidean length of each translation";
-    if (f.evaluation_profile == "inspection_diagnosis_model_score")
-      j["scorer"] = params().get_string("judge") == "llm" ? "keyword rubric + model judge" : "keyword rubric";
+    const auto produced =
+        produced_by(params().get_string("protocol"), params().get_string("condition_set"), f, params().get_string("judge"));
+    for (auto it = produced.begin(); it != produced.end(); ++it) j[it.key()] = it.value();
     // what produced the numbers, as the agent recorded it (route, profile, model, prompt)
     for (const char* k : {"route", "tool_profile", "model", "model_id", "prompt_hash", "learned_skills"})
       if (p.summary.contains(k)) j[k] = p.summary[k];
@@ -463,7 +480,8 @@ class Referee : public Component {
   long max_collisions_ = 0, base_collisions_ = 0;
   std::map<std::string, Episode> episodes_;
   std::vector<Pending> pending_;
-  struct Awaiting {  // verdict=operator: judged as far as the referee can, waiting for the operator
+  std::string flying_;  // the episode started and not yet ended: its limits stay as they are
+  struct Awaiting {     // verdict=operator: judged as far as the referee can, waiting for the operator
     Pending p;
     EpisodeFacts f;
     nlohmann::json check;

@@ -122,6 +122,14 @@ struct Sample {
   std::uint16_t telemetry = 0, chatter = 0, events = 0;
 };
 
+// Writer options for a test: its compression and chunk size (0: the default).
+mcap::WriterOptions options_of(mcap::Compression c, std::size_t chunk_size = 0) {
+  mcap::WriterOptions o;
+  o.compression = c;
+  if (chunk_size) o.chunk_size = chunk_size;
+  return o;
+}
+
 std::vector<mcap::Message> read_all(mcap::Reader& reader) {
   std::vector<mcap::Message> out;
   for (mcap::Message m; reader.next(m);) out.push_back(m);
@@ -197,9 +205,7 @@ class McapRoundTrip : public testing::TestWithParam<mcap::Compression> {};
 TEST_P(McapRoundTrip, ReaderReturnsTheSchemasChannelsAndMessagesWrittenOverSeveralChunks) {
   TempDir dir;
   const std::string path = dir.file("round.mcap");
-  mcap::WriterOptions options;
-  options.compression = GetParam();
-  options.chunk_size = 2048;
+  const mcap::WriterOptions options = options_of(GetParam(), 2048);
   std::vector<mcap::Message> written;
   std::uint64_t bytes = 0, chunks = 0;
   {
@@ -290,9 +296,7 @@ TEST(McapReader, AFlippedByteInAChunkThrowsNamingTheCrc) {
   TempDir dir;
   const std::string path = dir.file("crc.mcap");
   {
-    mcap::WriterOptions options;
-    options.compression = mcap::Compression::None;  // so the payload can be found in the file
-    Sample sample(path, options);
+    Sample sample(path, options_of(mcap::Compression::None));  // so the payload can be found in the file
     sample.write(0, 5);
   }
   std::string bytes = read_bytes(path);
@@ -376,9 +380,7 @@ TEST(McapWriter, AFailedWriteLeavesNoTornRecordAndStopsTheWriter) {
     std::signal(SIGXFSZ, SIG_IGN);  // so that write(2) fails with EFBIG instead of killing us
     const rlimit limit{kLimit, kLimit};
     if (::setrlimit(RLIMIT_FSIZE, &limit) != 0) ::_exit(10);
-    mcap::WriterOptions options;
-    options.compression = mcap::Compression::None;
-    options.chunk_size = 700;
+    const mcap::WriterOptions options = options_of(mcap::Compression::None, 700);
     Sample sample(path, options);
     std::uint32_t i = 0;
     try {
@@ -481,9 +483,7 @@ TEST_P(McapOfficialReadersEach, IndexedAndStreamReadersCheckTheCrcsAndDecodeEver
   TempDir dir;
   const std::string path = dir.file("official.mcap");
   {
-    mcap::WriterOptions options;
-    options.compression = GetParam();
-    options.chunk_size = 4096;
+    mcap::WriterOptions options = options_of(GetParam(), 4096);
     options.profile = "x-spacemind";
     Sample sample(path, options);
     sample.write(0, 200);
@@ -503,9 +503,7 @@ TEST_F(McapOfficialReaders, CheckerFailsOnACompleteFileCalledTruncatedAndOnACorr
   TempDir dir;
   const std::string path = dir.file("complete.mcap");
   {
-    mcap::WriterOptions options;
-    options.compression = mcap::Compression::None;
-    Sample sample(path, options);
+    Sample sample(path, options_of(mcap::Compression::None));
     sample.write(0, 5);
   }
   sm::test::Subprocess called_truncated({"/usr/bin/env", "node", ground_js() + "/mcap_check.mjs", path, "--truncated"});

@@ -56,6 +56,13 @@ struct Asked {
   ChatResponse r;
   std::vector<double> waits;
 };
+// A reply that came, after `attempts` tries, with this content.
+void expect_answer(const ChatResponse& r, int attempts, const std::string& content) {
+  EXPECT_TRUE(r.ok) << r.error;
+  EXPECT_EQ(r.attempts, attempts);
+  EXPECT_EQ(r.content, content);
+}
+
 Asked ask_once(const ModelConfig& c) {
   Client client(c);
   Waits w;
@@ -338,9 +345,7 @@ TEST(VlmClient, RetriesA429AfterItsRetryAfterSeconds) {
   ModelConfig c = config_for(server.base_url());
   c.retry_after_max_s = 5;
   const auto [r, waits] = ask_once(c);
-  ASSERT_TRUE(r.ok) << r.error;
-  EXPECT_EQ(r.attempts, 3);
-  EXPECT_EQ(r.content, "ok now");
+  expect_answer(r, 3, "ok now");
   ASSERT_EQ(waits.size(), 2u);
   EXPECT_DOUBLE_EQ(waits[0], 2.0);
   EXPECT_DOUBLE_EQ(waits[1], 5.0) << "a huge Retry-After is capped";
@@ -388,9 +393,7 @@ TEST(VlmClient, ASlowServerHitsTheTotalTimeoutAndIsRetried) {
   auto t0 = std::chrono::steady_clock::now();
   ChatResponse r = client.chat(decision());
   double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  ASSERT_TRUE(r.ok) << r.error;
-  EXPECT_EQ(r.attempts, 2);
-  EXPECT_EQ(r.content, "in time");
+  expect_answer(r, 2, "in time");
   EXPECT_LT(took, 2.5) << "the first attempt was cut at the timeout, not waited out";
 }
 
@@ -424,9 +427,7 @@ TEST(VlmClient, BrokenOrEmptyBodiesAreRetried) {
   ModelConfig c = config_for(server.base_url());
   c.max_attempts = 4;
   const auto [r, waits] = ask_once(c);
-  ASSERT_TRUE(r.ok) << r.error;
-  EXPECT_EQ(r.attempts, 4);
-  EXPECT_EQ(r.content, "finally");
+  expect_answer(r, 4, "finally");
 }
 
 // ---------------------------------------------------------------- tool calls

@@ -131,6 +131,18 @@ ChatRequest decision_request(const std::string& task, const std::string& mode, c
   return r;
 }
 
+// A JSON-mode call (the schema named, any object) and the object its reply holds; null (and a test
+// failure) when the call fails or the reply holds none.
+json json_reply(Client& client, ChatRequest r, const std::string& schema) {
+  r.schema_name = schema;
+  r.response_schema = {{"type", "object"}};
+  ChatResponse resp = client.chat(r);
+  EXPECT_TRUE(resp.ok) << resp.error;
+  auto j = extract_json_object(resp.content);
+  EXPECT_TRUE(j) << resp.content;
+  return j.value_or(json());
+}
+
 }  // namespace
 
 TEST(Standin, ListsItselfAsAStandInNotAVlm) {
@@ -185,14 +197,9 @@ TEST(Standin, ProspectivePlansHaveThreeCandidatesAndSelectionsPickOne) {
   ChatRequest plan = decision_request("rendezvous-hold-front", "standard", f);
   plan.call_type = "plan";
   plan.tools = nullptr;
-  plan.schema_name = "prospective_plan";
-  plan.response_schema = {{"type", "object"}};
-  ChatResponse p = client.chat(plan);
-  ASSERT_TRUE(p.ok) << p.error;
-  auto j = extract_json_object(p.content);
-  ASSERT_TRUE(j) << p.content;
-  ASSERT_EQ((*j)["candidates"].size(), 3u);
-  for (const auto& c : (*j)["candidates"]) {
+  const json j = json_reply(client, plan, "prospective_plan");
+  ASSERT_EQ(j["candidates"].size(), 3u);
+  for (const auto& c : j["candidates"]) {
     EXPECT_TRUE(c["action"].is_string());
     EXPECT_TRUE(c["args"].is_object());
     EXPECT_TRUE(c["predicted_outcome"].is_string());
@@ -201,15 +208,10 @@ TEST(Standin, ProspectivePlansHaveThreeCandidatesAndSelectionsPickOne) {
   ChatRequest sel;
   sel.call_type = "select";
   sel.system = "Evaluate the candidates and select one.";
-  sel.text = {"Candidates:\n" + j->dump(2) + "\nSelect the best candidate. Output JSON only."};
-  sel.schema_name = "prospective_selection";
-  sel.response_schema = {{"type", "object"}};
-  ChatResponse sr = client.chat(sel);
-  ASSERT_TRUE(sr.ok) << sr.error;
-  auto pick = extract_json_object(sr.content);
-  ASSERT_TRUE(pick) << sr.content;
-  EXPECT_EQ((*pick)["selected"], 0);
-  EXPECT_EQ((*pick)["action"], (*j)["candidates"][0]["action"]);
+  sel.text = {"Candidates:\n" + j.dump(2) + "\nSelect the best candidate. Output JSON only."};
+  const json pick = json_reply(client, sel, "prospective_selection");
+  EXPECT_EQ(pick["selected"], 0);
+  EXPECT_EQ(pick["action"], j["candidates"][0]["action"]);
 }
 
 TEST(Standin, RoutesEveryTaskToItsOwnTaskSkillWithoutFallback) {
@@ -254,13 +256,8 @@ TEST(Standin, ReflectionsReportsAndScoresAreWellFormed) {
     r.call_type = schema;
     r.system = system;
     r.text = {user};
-    r.schema_name = schema;
-    r.response_schema = {{"type", "object"}};
-    ChatResponse resp = client.chat(r);
-    EXPECT_TRUE(resp.ok) << resp.error;
-    auto j = extract_json_object(resp.content);
-    EXPECT_TRUE(j) << resp.content;
-    return j.value_or(json::object());
+    const json j = json_reply(client, r, schema);
+    return j.is_null() ? json::object() : j;
   };
   json failed = text_call("skill_mutation", "You are the experience reflector.",
                           "Episode summary:\n" + json({{"episode_id", "e1"},

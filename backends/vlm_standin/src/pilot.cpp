@@ -275,14 +275,15 @@ CallType classify(const Prompt& p) {
 }
 
 // No LiDAR text: the distance judged by the target's apparent size (decide()'s last resort).
-// Exposure, as the paper's Example 2 has it: a frame whose lit target is very dark (or washed out) is
-// measured with image_bright, and image_bright's verdict in the memory (the last step) is acted on
-// with set_exposure, 2 EV at a time from the exposure the memory says was last set. Only the
-// pixels and the tool results in the prompt; at most three corrections an episode.
+// Exposure, as the paper's Example 2 has it: a frame whose lit target is very dark is measured with
+// image_bright, and image_bright's verdict in the memory (the last step) is acted on with
+// set_exposure, 2 EV at a time from the exposure the memory says was last set. Only the pixels and
+// the tool results in the prompt; at most three corrections an episode.
 static std::optional<Action> correct_exposure(const Prompt& p, const View& v) {
   const double lum = 0.299 * v.mean_r + 0.587 * v.mean_g + 0.114 * v.mean_b;
-  const bool dark = v.visible && lum < 50, bright = v.visible && lum > 200;  // image_bright's own limits, as its description says
-  if (!dark && !bright) return std::nullopt;
+  // image_bright's own limit, as its description says; a bright target is still one to fly by
+  // (the shipped targets at nominal exposure reach 190 and more), so only a dark one is corrected
+  if (!v.visible || lum >= 50) return std::nullopt;
   if (count_of(p.text, "set_exposure {") >= 3) return std::nullopt;
   std::string last;  // the memory's newest step
   {
@@ -296,8 +297,7 @@ static std::optional<Action> correct_exposure(const Prompt& p, const View& v) {
   const bool measured = has(last, "image_bright {") && (has(last, "Too dark") || has(last, "Too bright"));
   if (!measured)
     return Action{"image_bright", json::object(),
-                  fmt("The target looks %s in this frame (mean %.0f of 255); measuring the brightness before judging it.",
-                      dark ? "very dark" : "washed out", lum)};
+                  fmt("The target looks very dark in this frame (mean %.0f of 255); measuring the brightness before judging it.", lum)};
   double ev = 0;
   static const std::regex set_re(R"(set_exposure \{"exposure_value":(-?[0-9]+(?:\.[0-9]+)?)\})");
   for (auto it = std::sregex_iterator(p.text.begin(), p.text.end(), set_re); it != std::sregex_iterator(); ++it) ev = std::stod((*it)[1]);

@@ -8,6 +8,8 @@
 #include <set>
 #include <stdexcept>
 
+#include "spacemind/protocol/protocol.hpp"
+
 namespace sm::referee {
 
 namespace {
@@ -395,6 +397,29 @@ Verdict judge(const EpisodeFacts& f, const InspectionTruth* truth, const Limits&
              json(lim.band_max_m).dump() + " m band" +
              (v.distance_source == "lidar_nearest" ? " (by the nearest LiDAR return: the backend gives no surface distance)" : "");
   return v;
+}
+
+json Limits::to_json(double truth_wait_s, std::uint64_t truth_newer_than_ns) const {
+  return {{"band_m", {band_min_m, band_max_m}},
+          {"cone_m", {cone_min_m, cone_max_m}},
+          {"cone_half_angle_deg", cone_half_angle_deg},
+          {"inspection_max_m", inspection_max_m},
+          {"view_half_angle_deg", view_half_angle_deg},
+          {"truth_wait_s", truth_wait_s},
+          {"truth_newer_than_ns", truth_newer_than_ns},
+          {"truth_newer_than", "the episode's last observation and the send of its last command"}};
+}
+
+json produced_by(const std::string& protocol_name, const std::string& condition_set, const EpisodeFacts& f, const std::string& judge) {
+  const auto proto = protocol::parse(protocol_name).value_or(protocol::Protocol::Spacemind);
+  const bool paper = proto == protocol::Protocol::Paper;
+  json j = {{"protocol", protocol::name(proto)},
+            {"condition_set", protocol::condition_set(proto, condition_set)},
+            {"protocol_rows", paper ? json(protocol::paper_rows()) : json::array()}};
+  if (f.delta_v_unit == "m") j["delta_v_metric"] = paper ? "|dx|+|dy|+|dz| of the commands" : "Euclidean length of each translation";
+  if (f.evaluation_profile == "inspection_diagnosis_model_score")
+    j["scorer"] = judge == "llm" ? "keyword rubric + model judge" : "keyword rubric";
+  return j;
 }
 
 }  // namespace sm::referee

@@ -111,7 +111,13 @@ struct Limits {
   double band_min_m = 1.0, band_max_m = 3.0;
   double cone_min_m = 3.0, cone_max_m = 7.0, cone_half_angle_deg = 45.0;
   double inspection_max_m = 8.0, view_half_angle_deg = 20.0;
+  // As the verdict records them, with the truth wait and the stamp truth had to be newer than.
+  json to_json(double truth_wait_s, std::uint64_t truth_newer_than_ns) const;
 };
+
+// What produced the numbers, for the verdict: the protocol (libs/protocol) and the rows of the
+// paper's it applied, the initial conditions' variant, the delta-v metric, the inspection scorer.
+json produced_by(const std::string& protocol, const std::string& condition_set, const EpisodeFacts& f, const std::string& judge);
 Verdict judge(const EpisodeFacts& facts, const InspectionTruth* truth = nullptr, const Limits& limits = {});
 
 // Words in a termination reason with which the agent admits failure ("target lost", "abort", ...).
