@@ -101,7 +101,7 @@ target_link_libraries(sm_skills PUBLIC nlohmann_json::nlohmann_json PRIVATE sm_p
 # Campaigns: campaign files (the experiment matrix), the results database (SQLite), reports, and
 # the machine-wide DDS domain allocator.
 find_package(SQLite3 REQUIRED)
-add_library(sm_campaign STATIC campaign/src/campaign.cpp campaign/src/results.cpp campaign/src/report.cpp campaign/src/report_tables.cpp
+add_library(sm_campaign STATIC campaign/src/campaign.cpp campaign/src/results.cpp campaign/src/report.cpp campaign/src/report_tables.cpp campaign/src/report_aggregates.cpp
   campaign/src/paper_tables.cpp)
 target_include_directories(sm_campaign PUBLIC campaign/include)
 target_link_libraries(sm_campaign PUBLIC nlohmann_json::nlohmann_json PRIVATE SQLite::SQLite3 yaml-cpp sm_paths sm_cli sm_codec sm_skills)

@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <regex>
@@ -16,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "spacemind/campaign/campaign.hpp"
+#include "spacemind/campaign/report.hpp"
 #include "spacemind/campaign/results.hpp"
 #include "spacemind/domain/domain_lease.hpp"
 #include "support/netns.hpp"
@@ -849,4 +851,50 @@ TEST(CampaignRun, TheProtocolSetForACampaignIsInTheDatabaseAndTheReportHeader) {
   EXPECT_NE(md.find("Protocol: **paper** (initial conditions: paper); the paper's rows applied: delta_v, initial_conditions, knowledge"),
             std::string::npos)
       << md.substr(0, 600);
+}
+
+// Issue 25 item 5: the reference's benchmark summary from the database's rows, per model, task
+// family, tool profile and protocol: rates, calls by kind and the learning measures (their
+// arithmetic pinned on a curve of five failures then five successes).
+TEST(CampaignReport, TheAggregatesTableGroupsByModelFamilyProfileAndProtocolWithTheLearningMeasures) {
+  const auto lm = cp::learning_measures({0, 0, 0, 0, 0, 1, 1, 1, 1, 1});
+  EXPECT_DOUBLE_EQ(lm.gain, 1.0);
+  EXPECT_NEAR(lm.auc, (1.0 / 6 + 2.0 / 7 + 3.0 / 8 + 4.0 / 9 + 5.0 / 10) / 10, 1e-12);
+  EXPECT_DOUBLE_EQ(lm.last_minus_first, 1.0);
+  EXPECT_DOUBLE_EQ(cp::learning_measures({1, 0, 1, 1}).last_minus_first, 0.5) << "halves under ten runs";
+  std::vector<cp::Row> rows;
+  for (int i = 0; i < 10; ++i) {
+    cp::Row r;
+    r.key = "k" + std::to_string(i);
+    r.state = "done";
+    r.order = static_cast<std::size_t>(i);
+    r.args = {{"task", i < 8 ? "rendezvous-hold-front" : "lab-rendezvous"}, {"tool_profile", "hybrid_nav"}};
+    r.tool_profile = "hybrid_nav";
+    r.protocol = i < 8 ? "paper" : "spacemind";
+    r.success = i >= 5;
+    r.failure = i == 0 ? "collision" : i == 1 ? "overshoot" : i == 2 ? "target_lost" : "";
+    r.steps_taken = 4;
+    r.summary = {{"model", "standin"}, {"learned_skills", i >= 6 ? json::array({"x"}) : json::array()}};
+    r.steps = {{"tools", {{"set_position", 2}, {"lidar_info", 1}, {"image_bright", 1}, {"(no action)", 1}}}};
+    r.timing = {{"wall_s", 10.0}};
+    rows.push_back(r);
+  }
+  const auto rep = cp::make_report(json::object(), rows, json::object(), json::object(), {});
+  const auto it = std::find_if(rep.tables.begin(), rep.tables.end(), [](const cp::Table& t) { return t.name == "aggregates"; });
+  ASSERT_NE(it, rep.tables.end());
+  ASSERT_EQ(it->rows.size(), 2u) << "two protocols of one family: two groups";
+  const auto& paper = it->rows[0];  // "paper" sorts before "spacemind"
+  EXPECT_EQ(paper[1], "rendezvous");
+  EXPECT_EQ(paper[3], "paper");
+  EXPECT_EQ(paper[4], "8");
+  EXPECT_EQ(paper[5], "38%") << "3 of 8";
+  EXPECT_EQ(paper[6], "12%");
+  EXPECT_EQ(paper[7], "12%");
+  EXPECT_EQ(paper[8], "12%");
+  EXPECT_EQ(paper[10], "4.0") << "(no action) is not a call";
+  EXPECT_EQ(paper[11], "2.0");
+  EXPECT_EQ(paper[12], "2.0");
+  EXPECT_EQ(paper[13], "1.00");
+  EXPECT_EQ(paper[14], "25%") << "2 of 8 applied a learned skill";
+  EXPECT_EQ(it->rows[1][1], "rendezvous") << "the lab's tasks are of the same family";
 }

@@ -146,6 +146,7 @@ Report make_report(const nlohmann::json& meta, const std::vector<Row>& rows, con
       {"reasoning", reasoning_table}, {"tools", tools_table}, {"evolution", evolution_table}, {"lab", lab_table}, {"stress", stress_table}};
   if (auto it = kByLayout.find(layout); it != kByLayout.end()) it->second(in, rep);
   routing_table(in, rep);
+  aggregates_table(in, rep);
   overclaim_and_timing_tables(in, rep);
   return rep;
 }

@@ -89,6 +89,7 @@ struct ReportInputs {
 void summary_table(const ReportInputs& c, Report& out);
 void routing_table(const ReportInputs& c, Report& out);
 void overclaim_and_timing_tables(const ReportInputs& c, Report& out);
+void aggregates_table(const ReportInputs& c, Report& out);  // report_aggregates.cpp
 // The paper's tables, one per layout (paper_tables.cpp).
 void reasoning_table(const ReportInputs& c, Report& out);
 void tools_table(const ReportInputs& c, Report& out);

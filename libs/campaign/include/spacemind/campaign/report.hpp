@@ -5,6 +5,7 @@
 // it; the stand-in is labelled as not a VLM.
 #pragma once
 
+#include <cmath>
 #include <map>
 #include <string>
 #include <vector>
@@ -44,6 +45,14 @@ struct Report {
 // published: campaigns/published/paper.json; reference_phase_e: the reference's phase-E rows (may be empty)
 Report make_report(const nlohmann::json& meta, const std::vector<Row>& rows, const nlohmann::json& manifest,
                    const nlohmann::json& published, const std::vector<nlohmann::json>& reference_phase_e);
+
+// The learning measures of a success curve (1 or 0 per episode, in order): the second half's mean
+// minus the first's, the area under the running success rate (its mean), and the last five's mean
+// minus the first five's (the halves under ten episodes). NaN where there are too few.
+struct LearningMeasures {
+  double gain = NAN, auc = NAN, last_minus_first = NAN;
+};
+LearningMeasures learning_measures(const std::vector<double>& successes);
 
 // "stand-in (rule-based, not a VLM)" for the stand-in, else the served model id (or alias)
 std::string model_label(const nlohmann::json& summary);
