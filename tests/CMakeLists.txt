@@ -61,6 +61,8 @@ sm_test_suite(sm_perception_tests LABEL unit TIMEOUT 120 SOURCES components/test
 sm_test_suite(sm_gateway_tests LABEL component TIMEOUT 120
   SOURCES components/test_skill_gateway.cpp
   LINKS sm_skills sm_skill_router "$<LINK_LIBRARY:WHOLE_ARCHIVE,sm_skill_gateway>" PkgConfig::HTTPLIB_T)
+# the reference's skill rules, each quantity in the shipped SKILL.md text
+sm_test_suite(sm_skill_rules_tests LABEL unit TIMEOUT 60 SOURCES libs/test_skill_rules.cpp)
 # knowledge_base's answers beside the inspection labels, per protocol (the overlap figure)
 sm_test_suite(sm_knowledge_tests LABEL unit TIMEOUT 60 SOURCES components/test_knowledge_overlap.cpp LINKS sm_knowledge_logic WHITE_BOX knowledge)
 # the Redis contract (sm-sim + real redis-server)
