@@ -11,6 +11,7 @@
   <arg name="mode" default="standard" doc="standard, react, prospective"/>
   <arg name="condition" default="C1" doc="initial condition C1-C3"/>
   <arg name="protocol" default="spacemind" doc="whose semantics the numbers follow: paper (the paper's experiments) or spacemind (ours); README: the differences table"/>
+  <arg name="backend_simulated" default="true" doc="the backend is a simulator (sm-sim here): protocol=paper's motion envelope is refused otherwise"/>
   <arg name="condition_set" default="" doc="the variant of C1-C3: paper (C2 underexposed, C3 overexposed, every task) or reference-code (exposure only for the inspection); empty: the protocol's"/>
   <arg name="stress" default="none" doc="stress presets, comma-separated (E1, E3N, E4L, ...), or none"/>
   <arg name="anomaly" default="none" doc="an anomaly variant of the target (wing_missing, antenna_broken, tumbling; see config/sim/satellites.json), or none"/>
@@ -97,6 +98,7 @@
       <param name="degrees_of_freedom" value="${arg.degrees_of_freedom}"/>
       <param name="approval" value="${arg.approval}"/>
       <param name="approval_timeout_s" value="${arg.approval_timeout}"/>
+      <param name="backend_simulated" value="${arg.backend_simulated}"/>
     </component>
     <component name="knowledge" type="knowledge.Knowledge">
       <param name="enabled" value="${arg.knowledge}"/>

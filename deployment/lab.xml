@@ -15,6 +15,7 @@
 <deployment name="lab" domain="49" extends="episode.xml">
   <omit service="redis"/>
   <omit service="sim"/>
+  <arg name="backend_simulated" default="false" doc="a robot: protocol=paper's motion envelope is refused"/>
   <arg name="redis_host" default="127.0.0.1" doc="the lab bridge's Redis host"/>
   <arg name="redis_port" default="6379" doc="the lab bridge's Redis port"/>
   <arg name="key_prefix" default="" doc="the sensor bridge's key prefix (its default is agv_test:; the paper's runs: empty)"/>

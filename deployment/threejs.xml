@@ -8,6 +8,7 @@
 <deployment name="threejs" domain="48" extends="episode.xml">
   <omit service="redis"/>
   <omit service="sim"/>
+  <arg name="backend_simulated" default="false" doc="true marks the external Three.js environment as a simulator: only then does protocol=paper fly the reference's motion envelope"/>
   <arg name="redis_host" default="127.0.0.1" doc="the bridge's Redis host"/>
   <arg name="redis_port" default="6379" doc="the bridge's Redis port"/>
   <arg name="flavour" default="threejs" doc="recorded only: periodic captures at 2 Hz plus one per command"/>

@@ -12,4 +12,5 @@
   <arg name="redis_host" default="127.0.0.1" doc="the bridge's Redis host"/>
   <arg name="redis_port" default="6379" doc="the bridge's Redis port (the reference's is fixed at 6379)"/>
   <arg name="flavour" default="airsim" doc="recorded only: the backend captures after every command (AirSim)"/>
+  <arg name="backend_simulated" default="false" doc="true marks the external backend as a simulator (UE5/AirSim): only then does protocol=paper fly the reference's motion envelope"/>
 </deployment>

@@ -59,9 +59,13 @@ class Control : public tools::ToolBackend, private MotionEffects {
             ParamSpec::Double("scan_wait_s", 0.5, "s", "longest wait for the scan of the newest frame before checking a translation")
                 .range(0, 10),
             ParamSpec::String("protocol", "spacemind",
-                              "spacemind: the ledger Euclidean, a move over the budget refused; paper: |dx|+|dy|+|dz| of the commands, "
-                              "the move sent and the episode ended as delta_v_exceeded")
+                              "spacemind: the limits below, the ledger Euclidean, a move over the budget refused; paper: the reference's "
+                              "envelope (none: a simulator only), |dx|+|dy|+|dz| of the commands, the move sent and the episode ended "
+                              "as delta_v_exceeded")
                 .one_of({"paper", "spacemind"})
+                .fixed(),
+            ParamSpec::Bool("backend_simulated", false,
+                            "the backend is a simulator (protocol=paper needs it; false: a robot or an unmarked external backend)")
                 .fixed(),
             ParamSpec::Double("delta_v_budget", 0.0, "m or m/s", "the episode's delta-v budget in the ledger's unit, 0 = none")
                 .range(0, 1e6),
@@ -151,6 +155,18 @@ class Control : public tools::ToolBackend, private MotionEffects {
     Limits limits{params().get_double("max_translation_m"), params().get_double("max_rotation_deg"), params().get_double("keep_out_m"),
                   params().get_double("exposure_min_ev"),   params().get_double("exposure_max_ev"),  params().get_double("blind_step_m")};
     limits.budget_refuses = !paper();
+    limits.reference_envelope = paper();
+    if (paper()) {  // the reference's envelope is none: a simulator only, never a robot (fails closed)
+      std::string robot;
+      if (!params().get_bool("backend_simulated"))
+        robot = "backend_simulated is false (a robot, or an external backend not marked as a simulator)";
+      if (params().get_string("completion") == "timed") robot = "completion=timed (a streaming robot)";
+      if (params().get_string("approval") != "none")
+        robot = "approval=" + params().get_string("approval") + " (an operator in the loop: a robot)";
+      if (!robot.empty())
+        throw std::runtime_error("protocol=paper flies the reference's motion envelope (no step limit, no keep-out), refused here: " +
+                                 robot + "; fly the paper's protocol on a simulator, or protocol=spacemind");
+    }
     limits_ = std::make_unique<SafetyLimits>(limits);
     motion_ = std::make_unique<MotionLifecycle>(lifecycle_config(), fresh_ledger(), static_cast<MotionEffects&>(*this));
     pose_change_ = advertise<::sm::PoseChange>(topics::kPoseChange);

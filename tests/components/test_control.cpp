@@ -5,6 +5,7 @@
 #include <atomic>
 #include <condition_variable>
 #include <deque>
+#include <map>
 #include <thread>
 
 #include "spacemind/core/registry.hpp"
@@ -414,4 +415,42 @@ TEST_F(ControlOperatorTest, TheEstopCommandPublishesTheStopRefusesMotionAndReset
   ASSERT_TRUE(wait_stop(false));
   EXPECT_EQ(call("set_attitude", {{"dpitch", 0}, {"droll", 0}, {"dyaw", 5}})["isError"], false) << "released: motion again";
   EXPECT_EQ(received().size(), 1u);
+}
+
+namespace {
+class ControlProtocolTest : public sm::test::BusTest {};
+}  // namespace
+
+// Protocol row "motion_envelope": protocol=paper flies the reference's envelope (none), so control
+// configures it only on a backend marked as a simulator, with capture_stamp completion and no
+// operator; a robot, a streaming backend, an operator or an unmarked external backend is refused at
+// configure, with the reason in the configure_failed event (fails closed).
+TEST_F(ControlProtocolTest, ThePapersEnvelopeIsRefusedOnAnythingThatMayBeARobot) {
+  auto events = reader<sm::Event>(sm::topics::kEvent, sm::bus::QosPreset::Telemetry);
+  const auto* entry = sm::Registry::instance().find("control.Control");
+  ASSERT_TRUE(entry);
+  auto configured = [&](std::map<std::string, std::string> params, std::string* why) {
+    sm::Params p(entry->info.params);
+    EXPECT_TRUE(p.load(params).empty());
+    auto c = entry->factory(sm::Context{host_.get(), "control", "test", std::move(p), {}});
+    c->start();
+    EXPECT_TRUE(events->wait_for_match(1, 10s));
+    const bool ok = c->configure();
+    for (int i = 0; i < 100 && !ok && why->empty(); ++i)
+      if (auto e = events->take_wait(100ms); e && e->id() == "configure_failed") *why = e->message();
+    c->stop();
+    return ok;
+  };
+  std::string why;
+  EXPECT_TRUE(configured({{"protocol", "paper"}, {"backend_simulated", "true"}}, &why)) << why;
+  for (const auto& [params, says] : std::vector<std::pair<std::map<std::string, std::string>, std::string>>{
+           {{{"protocol", "paper"}}, "backend_simulated is false"},
+           {{{"protocol", "paper"}, {"backend_simulated", "true"}, {"completion", "timed"}}, "completion=timed"},
+           {{{"protocol", "paper"}, {"backend_simulated", "true"}, {"approval", "each"}}, "approval=each"}}) {
+    why.clear();
+    EXPECT_FALSE(configured(params, &why)) << says;
+    EXPECT_NE(why.find("protocol=paper flies the reference's motion envelope"), std::string::npos) << why;
+    EXPECT_NE(why.find(says), std::string::npos) << why;
+  }
+  EXPECT_TRUE(configured({{"completion", "timed"}}, &why)) << "ours configures anywhere";
 }

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <utility>
+#include <vector>
 
 #include "execution_model.hpp"
 #include "safety_limits.hpp"
@@ -144,6 +146,28 @@ TEST(DeltaVLedger, ThePapersProxyIsTheL1OfTheCommandAndItsBudgetEndsRatherThanRe
   EXPECT_TRUE(kLimits.check_translation({2.0, 0, 0}, &kWideOpen, ours)) << "refused before it is sent";
   const auto close = scan_with_point(1.5f, 0, 0);
   EXPECT_TRUE(paper_limits.check_translation({2.0, 0, 0}, &close, paper)) << "the keep-out still holds";
+}
+
+// Protocol row "motion_envelope" (README): the reference's envelope is none, so under `paper` (on a
+// simulator) a 5 m step, a path through the keep-out, a blind long step and a 90 degree turn are all
+// sent (the referee judges the overshoot or collision from geometry); a command that is not finite
+// is still refused. Ours refuses each.
+TEST(SafetyLimits, ThePapersEnvelopeSendsWhatOursRefusesButNeverANonFiniteCommand) {
+  Limits ref{3.0, 30.0, 1.0, -3.0, 3.0};
+  ref.reference_envelope = true;
+  const SafetyLimits paper(ref);
+  DeltaVLedger ledger;
+  const auto close = scan_with_point(1.5f, 0, 0);
+  const sm::control::Scan stale{{30.0f, 0, 0}, false};
+  for (const auto& [d, scan] :
+       std::vector<std::pair<Vec, const sm::control::Scan*>>{{{5.0, 0, 0}, &kWideOpen}, {{1.0, 0, 0}, &close}, {{2.0, 0, 0}, &stale}}) {
+    EXPECT_FALSE(paper.check_translation(d, scan, ledger)) << d.x;
+    EXPECT_TRUE(kLimits.check_translation(d, scan, ledger)) << d.x << ": ours refuses it";
+  }
+  EXPECT_FALSE(paper.check_rotation({0, 0, 90}));
+  EXPECT_TRUE(kLimits.check_rotation({0, 0, 90}));
+  EXPECT_TRUE(paper.check_translation({NAN, 0, 0}, &kWideOpen, ledger));
+  EXPECT_TRUE(paper.check_rotation({0, INFINITY, 0}));
 }
 
 TEST(DeltaVLedger, OrbitalCostIsOnlyKnownAfterTheMotionAndTheSpentBudgetRefusesMore) {

@@ -848,7 +848,8 @@ TEST(CampaignRun, TheProtocolSetForACampaignIsInTheDatabaseAndTheReportHeader) {
   sm::test::Subprocess rep({sm::test::spacemind_exe(), "campaign", "report", out.string()});
   ASSERT_EQ(rep.wait_exit(60s), 0) << rep.output();
   const std::string md = sm::test::read_file((out / "report" / "report.md").string());
-  EXPECT_NE(md.find("Protocol: **paper** (initial conditions: paper); the paper's rows applied: delta_v, initial_conditions, knowledge"),
+  EXPECT_NE(md.find("Protocol: **paper** (initial conditions: paper); the paper's rows applied: delta_v, initial_conditions, knowledge, "
+                    "motion_envelope"),
             std::string::npos)
       << md.substr(0, 600);
 }

@@ -121,7 +121,7 @@ TEST(Episodes, TheProtocolIsChosenByOneArgAndRecordedInTheSummary) {
   ASSERT_TRUE(paper.summary.is_object()) << why(paper);
   EXPECT_EQ(paper.summary.value("protocol", ""), "paper") << paper.summary.dump();
   EXPECT_EQ(paper.summary.value("condition_set", ""), "paper");
-  EXPECT_EQ(paper.summary["protocol_rows"], json::array({"initial_conditions", "delta_v", "knowledge"}))
+  EXPECT_EQ(paper.summary["protocol_rows"], json::array({"initial_conditions", "delta_v", "knowledge", "motion_envelope"}))
       << "which rows of the paper's protocol produced it";
   EXPECT_NE(sm::test::read_file((paper.dir / "launch.log").string()).find("(conditions paper, exposure -2.000000 EV)"), std::string::npos)
       << "the simulator started underexposed";

@@ -43,6 +43,7 @@ std::optional<std::string> SafetyLimits::check_translation(const Vec& d, const S
   const double norm = d.norm();
   const double max_t = limits_.max_translation_m;
   if (!std::isfinite(norm)) return std::string("Refused: the translation is not a finite number.");
+  if (limits_.reference_envelope) return check_budget(d, ledger);
   if (norm > max_t)
     return fmt(
         "Refused: a translation of %.2f m exceeds the %.2f m limit per step; split it into moves of at most "
@@ -69,6 +70,10 @@ std::optional<std::string> SafetyLimits::check_translation(const Vec& d, const S
         "Refused: this move would bring the camera inside the %.2f m keep-out distance of the target's surface on its "
         "way; move less towards the target.",
         limits_.keep_out_m);
+  return check_budget(d, ledger);
+}
+
+std::optional<std::string> SafetyLimits::check_budget(const Vec& d, const DeltaVLedger& ledger) const {
   if (ledger.budget() > 0 && limits_.budget_refuses) {
     const auto cost = ledger.predicted_cost(d);
     if (cost && ledger.used() + *cost > ledger.budget())
@@ -95,6 +100,7 @@ std::optional<std::string> SafetyLimits::check_rotation(const Vec& r) const {
   const double lim = limits_.max_rotation_deg;
   if (!std::isfinite(r.x) || !std::isfinite(r.y) || !std::isfinite(r.z))
     return std::string("Refused: the rotation is not a finite number.");
+  if (limits_.reference_envelope) return std::nullopt;
   // Each axis first: the combined angle is that of the attitude reached, so a 720 deg yaw (two
   // full turns, back where it started) would pass as 0 deg.
   for (double a : {r.x, r.y, r.z})

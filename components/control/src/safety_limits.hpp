@@ -64,6 +64,10 @@ struct Limits {
   // spacemind: a translation that would exceed the delta-v budget is refused before it is sent;
   // paper: it is sent, and the episode ends as delta_v_exceeded after it (the agent's check)
   bool budget_refuses = true;
+  // paper, on a simulator only: the reference's envelope, which is none (no step limit, no keep-out,
+  // no blind-step limit, no rotation limit; a command must still be finite), so the overshoots and
+  // collisions the paper counts can happen and the referee judges them from geometry
+  bool reference_envelope = false;
 };
 
 // The LiDAR returns control checks a translation against (camera frame, m), and whether they were
@@ -90,6 +94,7 @@ class SafetyLimits {
   std::optional<std::string> check_exposure(double ev) const;
 
  private:
+  std::optional<std::string> check_budget(const Vec& d, const DeltaVLedger& ledger) const;
   Limits limits_;
 };
 

@@ -24,7 +24,7 @@ inline const char* name(Protocol p) { return p == Protocol::Paper ? "paper" : "s
 // still runs as `spacemind` under either protocol (a summary records this list, so a number never
 // claims more of the paper's protocol than produced it).
 inline const std::vector<std::string>& paper_rows() {
-  static const std::vector<std::string> rows = {"initial_conditions", "delta_v", "knowledge"};
+  static const std::vector<std::string> rows = {"initial_conditions", "delta_v", "knowledge", "motion_envelope"};
   return rows;
 }
 
