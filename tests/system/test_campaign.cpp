@@ -839,6 +839,13 @@ TEST(CampaignRun, TheProtocolSetForACampaignIsInTheDatabaseAndTheReportHeader) {
   sm::test::Subprocess bad({sm::test::spacemind_exe(), "campaign", "run", f, "--out", (out / "bad").string(), "--set", "protocoll=paper"});
   EXPECT_EQ(bad.wait_exit(60s), 64) << bad.output();
   EXPECT_NE(bad.output().find("--set protocoll=paper: write ARG=VALUE with an <arg> of episode.xml"), std::string::npos) << bad.output();
+  // a lab campaign (a robot, or its emulator) cannot take the paper's motion envelope: refused once, up front
+  sm::test::Subprocess lab(
+      {sm::test::spacemind_exe(), "campaign", "run", "paper-lab-emulator", "--out", (out / "lab").string(), "--set", "protocol=paper"});
+  EXPECT_EQ(lab.wait_exit(60s), 64) << lab.output();
+  EXPECT_NE(lab.output().find("protocol=paper flies the reference's motion envelope, which lab-emulator.xml refuses"), std::string::npos)
+      << lab.output();
+  EXPECT_FALSE(fs::exists(out / "lab" / "episodes" / "")) << "nothing ran";
   sm::test::Subprocess run({sm::test::spacemind_exe(), "campaign", "run", f, "--out", out.string(), "--set", "protocol=paper"});
   ASSERT_EQ(run.wait_exit(240s), 0) << run.output();
   const auto rows = query(out / "results.sqlite", "SELECT protocol, json_extract(summary, '$.condition_set') AS cs FROM episodes");

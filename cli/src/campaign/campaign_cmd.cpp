@@ -16,6 +16,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
+#include <map>
 
 #include "campaign_run.hpp"
 #include "deployment.hpp"
@@ -45,10 +46,11 @@ int run_campaign(const std::string& target, const Parsed& o, const std::string& 
                  deployment.c_str());
     return 2;
   }
+  std::map<std::string, std::string> arg_defaults;
   {  // every arg the file sets must be one the deployment declares
     auto d = load_deployment(deployment, Registry::instance());
     if (d.deployment) {
-      for (const auto& a : d.deployment->args) known.args.push_back(a.name);
+      for (const auto& a : d.deployment->args) known.args.push_back(a.name), arg_defaults[a.name] = a.value;
       c = campaign::load(file, known, &err);
       if (!c) {
         std::fprintf(stderr, "spacemind campaign: %s", err.c_str());
@@ -68,6 +70,17 @@ int run_campaign(const std::string& target, const Parsed& o, const std::string& 
       return sm::exit_code::kUsage;
     }
     for (auto& e : c->episodes) e.args[k] = it->second.substr(eq + 1);
+  }
+  // the paper's motion envelope flies on a simulator only (control refuses it elsewhere): say so once
+  for (const auto& e : c->episodes) {
+    auto arg = [&](const std::string& k) { return e.args.count(k) ? e.args.at(k) : arg_defaults[k]; };
+    if (arg("protocol") == "paper" && arg("backend_simulated") != "true") {
+      std::fprintf(stderr,
+                   "spacemind campaign: %s: protocol=paper flies the reference's motion envelope, which %s refuses on a backend not "
+                   "marked as a simulator (backend_simulated=%s); set backend_simulated=true for a simulator, or use protocol=spacemind\n",
+                   e.key.c_str(), c->deployment.c_str(), arg("backend_simulated").c_str());
+      return sm::exit_code::kUsage;
+    }
   }
   const std::string executor = o.get("executor", "local");  // local|slurm: checked when parsed
   const Out out = out_of(*c, o);
