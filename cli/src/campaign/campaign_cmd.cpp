@@ -111,12 +111,7 @@ int run_campaign(const std::string& target, const Parsed& o, const std::string& 
   }
   // episodes a killed runner left 'running': imported if they finished, else run again (unless a
   // Slurm array of this campaign is still in the queue: its tasks are running them)
-  std::string slurm_job;
-  {
-    std::ifstream in(out.dir / "slurm" / "job");
-    std::getline(in, slurm_job);
-  }
-  const bool attached = executor == "slurm" && slurm_job_alive(slurm_job);
+  const bool attached = executor == "slurm" && !slurm_find_job(out.dir / "slurm").empty();
   for (const auto& r : attached ? std::vector<Row>{} : db.running()) {
     // its processes may still be shutting down (they hold the episode's domain until they are gone)
     if (r.domain >= 0 && !domain::DomainLease::wait_free(r.domain, 60)) {

@@ -116,6 +116,9 @@ int finish_line(const Campaign& c, ResultsDb& db, const Progress& pr, bool stopp
 // The executors (local_executor.cpp, slurm_executor.cpp).
 int run_local(const std::string& self_exe, const Campaign& c, const Out& out, ResultsDb& db, const Parsed& o);
 bool slurm_job_alive(const std::string& job);
+// The campaign's array still in the queue (slurm/job: its id, or the name it was submitted under),
+// as three squeue answers in a row say; "" when there is none.
+std::string slurm_find_job(const fs::path& sdir);
 int run_slurm(const std::string& self_exe, const Campaign& c, const Out& out, ResultsDb& db, const Parsed& o);
 
 // `status` and `report` (report_cmd.cpp).

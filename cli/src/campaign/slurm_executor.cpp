@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <thread>
 
@@ -26,19 +27,37 @@ bool slurm_job_alive(const std::string& job) {
 }
 
 namespace {
+// Gone from the queue, as three answers in a row say (0.5 s apart): one squeue that times out on a
+// loaded slurmctld answers nothing, and taking that for the end would count a running array's
+// episodes as failed and run them again.
+bool slurm_job_gone(const std::string& job) {
+  for (int i = 0; i < 3; ++i) {
+    if (slurm_job_alive(job)) return false;
+    if (i < 2) std::this_thread::sleep_for(std::chrono::milliseconds(500));  // between squeue answers: nothing to wait on
+  }
+  return true;
+}
+}  // namespace
 
 // slurm/job holds the array's id, or "submitting NAME" while sbatch runs: a runner killed then finds
 // the array by its name.
-std::string find_job(const fs::path& sdir) {
+std::string slurm_find_job(const fs::path& sdir) {
   std::ifstream in(sdir / "job");
   std::string line;
   std::getline(in, line);
   if (line.rfind("submitting ", 0) == 0) {
-    const std::string id = capture_stdout({"squeue", "--noheader", "--name", line.substr(11), "--format", "%A"});
-    line = id.substr(0, id.find_first_of(" \n"));
+    const std::string name = line.substr(11);
+    line.clear();
+    for (int i = 0; i < 3 && line.empty(); ++i) {  // three answers, as for an id
+      if (i) std::this_thread::sleep_for(std::chrono::milliseconds(500));
+      const std::string id = capture_stdout({"squeue", "--noheader", "--name", name, "--format", "%A"});
+      line = id.substr(0, id.find_first_of(" \n"));
+    }
   }
-  return slurm_job_alive(line) ? line : std::string();
+  return !line.empty() && !slurm_job_gone(line) ? line : std::string();
 }
+
+namespace {
 
 struct Submission {
   std::string job;  // empty: not submitted (the reason was printed)
@@ -103,7 +122,7 @@ int run_slurm(const std::string& self_exe, const Campaign& c, const Out& out, Re
   }
   const json meta = db.meta().value("campaign", json::object());
   Progress pr(db);
-  std::string job = find_job(sdir);
+  std::string job = slurm_find_job(sdir);
   if (!job.empty()) std::printf("campaign %s: following Slurm job %s, still in the queue\n", c.name.c_str(), job.c_str());
   // what a task of an earlier array handed back after its runner stopped; a row it left running
   // without a result was not finished (its task was cancelled or its runner killed): pending again
@@ -114,12 +133,19 @@ int run_slurm(const std::string& self_exe, const Campaign& c, const Out& out, Re
   // bounded: every array either finishes episodes or counts an infrastructure failure against each
   // episode it took (attempts), so the number of arrays is bounded by the attempts times the rounds
   const std::size_t max_submissions = static_cast<std::size_t>(attempts) * (c.episodes.size() + 1);
+  // submissions are numbered on from an earlier runner's (an array task of it may still be waiting
+  // to read its assignment: a file of it is never written again)
+  int number = 0;
+  for (const auto& e : fs::directory_iterator(sdir, ec))
+    if (e.path().filename().string().rfind("submission-", 0) == 0)
+      number = std::max(number, std::atoi(e.path().filename().string().substr(11).c_str()));
   for (std::size_t submitted = 0; !stopping && submitted <= max_submissions;) {
     if (job.empty()) {
       std::vector<Row> rows;
       while (auto r = db.claim_next((out.dir / "episodes").string(), -1)) rows.push_back(std::move(*r));
       if (rows.empty()) break;  // nothing ready: all done, or only what cannot become ready
-      const Submission s = submit(self_exe, c, meta, sdir, rows, static_cast<int>(++submitted), o);
+      ++submitted;
+      const Submission s = submit(self_exe, c, meta, sdir, rows, ++number, o);
       if (s.job.empty()) {
         for (const auto& r : rows) db.release(r.key);
         return 1;
@@ -129,7 +155,7 @@ int run_slurm(const std::string& self_exe, const Campaign& c, const Out& out, Re
                   job.c_str(), s.tasks, s.batch, static_cast<int>(o.integer("jobs", 1)));
       std::fflush(stdout);
     }
-    while (slurm_job_alive(job)) {
+    while (!slurm_job_gone(job)) {
       for (int i = 0; i < 10 && !g_stop; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the queue: nothing to wait on
       refused = merge_results(db, results, attempts).refused > 0 || refused;
       pr.update(db);
